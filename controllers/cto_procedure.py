@@ -1,0 +1,229 @@
+"""The CTO experiment of the paper's Fig. 4: planning -> tracking/steering -> adaptation, iterated.
+
+Each iteration i = 1, 2, ...:
+  1. plan the continued take-off from the plant's measured trimmed hover with the planner's model
+     (reduced model + defect network; at i = 1 the network's output is zero, i.e. the reference
+     model) -- controllers.cto_planner;
+  2. track the plan on the plant FMU with NMPC + planned feed-forward -- controllers.cto_tracking;
+  3. train the defect network on the plant data of all tracking runs so far (Eq. 6);
+until the planned trajectory stops changing: max over the plan of the (x, h) distance to the
+previous plan <= ``tolerance_m``, or ``max_iterations``.  The plan of the converged iteration is
+tracked once more with the final model; that run is "the plant trajectory of the final tracking".
+
+Entry point (``cosim.procedures`` group, name ``cto``):
+    run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> metrics dict
+Scenario tables used: ``[procedure.settings]`` with keys
+    max_iterations, tolerance_m, hidden, weight_decay, train_iterations, mass, hover_height,
+    plant = {FMU parameters}, planner = {CTOSettings fields}, tracking = {TrackingSettings fields},
+    model = {RotorcraftParams fields}
+Files written in out_dir:
+    results.csv   one file, column ``source`` = "plan" or "plant", ``iteration`` = 1..n (the plant
+                  rows are the final tracking, iteration = n); time, the 8 states, controls
+    cto_trajectory.png  altitude vs horizontal distance, one line per plan + the plant
+    cto_airspeed.png    airspeed vs time, same lines
+    cto_metrics.json    the returned metrics
+"""
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controllers.cto_planner import CTOPlanner, CTOSettings, check_terminal
+from controllers.cto_tracking import TrackingSettings, CTOTracker, fit_defect, measured_hover, track
+from models import rotorcraft as rc
+
+DEFECT_STATES = ("vx", "vz", "q", "Omega", "P_e")
+SETTING_KEYS = {"max_iterations", "tolerance_m", "hidden", "weight_decay", "train_iterations",
+                "mass", "hover_height", "plant", "planner", "tracking", "model", "defect_bound",
+                "fmu"}
+
+
+def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
+    """Defect network on the rates of DEFECT_STATES; inputs (x, u) normalised about the hover
+    (the horizontal position x gets a huge scale: it carries no physics)."""
+    from controllers.defect_network import DefectNetwork
+
+    p = model.meta["params"]
+    offset = [0.0, 10.0, 10.0, 0.0, 0.0, 0.0, p["omega_nominal"], p["oei_power"], 0.18, 0.0]
+    scale = [1e6, 5.0, 10.0, 2.0, 0.15, 0.1, 1.5, 2e5, 0.03, 0.05]
+    net = DefectNetwork(len(scale), len(DEFECT_STATES), hidden=hidden, seed=seed,
+                        input_scale=scale, input_offset=offset,
+                        output_scale=[1.0, 1.0, 0.2, 1.0, 1e5], defect_bound=defect_bound)
+    net.augment(model, DEFECT_STATES, xdot_inputs=())
+    return net
+
+
+def plan_change(a, b) -> float:
+    """max over a's times of the (x, h) distance between plans a and b (m)."""
+    rb = b.state_at(a.t)
+    return float(np.max(np.hypot(a.X[:, 0] - rb[:, 0], a.X[:, 1] - rb[:, 1])))
+
+
+def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
+    """The whole procedure; returns dict with plans, final plant trajectory, metrics."""
+    st = dict(settings)
+    unknown = set(st) - SETTING_KEYS
+    if unknown:
+        raise ValueError(f"procedure.settings: unknown key(s) {', '.join(sorted(unknown))}; "
+                         f"known: {', '.join(sorted(SETTING_KEYS))}")
+    mass = float(st.get("mass", 9000.0))
+    h0 = float(st.get("hover_height", 15.0))
+    model_over = {"mass": mass, **st.get("model", {})}
+    model = rc.reduced_model(**model_over)
+    planner_s = CTOSettings.from_dict({"hover_height": h0, **st.get("planner", {})})
+    track_s = TrackingSettings.from_dict(st.get("tracking", {}))
+    plant_pars = {"mass": mass, "hover_height": h0,
+                  "oei_power": model.meta["params"]["oei_power"], **st.get("plant", {})}
+    max_it = int(st.get("max_iterations", 8))
+    tol = float(st.get("tolerance_m", 1.0))
+    wall0 = time.perf_counter()
+
+    net = make_network(model, hidden=int(st.get("hidden", 12)), seed=seed,
+                       defect_bound=st.get("defect_bound", (3.0, 3.0, 0.5, 3.0, 5e5)))
+    t0 = time.perf_counter()
+    planner = CTOPlanner(model, planner_s, net=net)
+    tracker = CTOTracker(model, net, track_s)
+    build_s = time.perf_counter() - t0
+    x_hover, u_hover = measured_hover(fmu_path, plant_pars)
+
+    plans, runs, fits, samples, changes = [], [], [], [], []
+    converged = False
+    prev = None
+    for it in range(1, max_it + 1):
+        plan = planner.plan(x_hover, u_hover, p_m=net.params, warm=prev)
+        plans.append(plan)
+        change = np.inf if prev is None else plan_change(plan, prev)
+        changes.append(change)
+        log(f"iteration {it}: plan {plan.status}, altitude loss {plan.altitude_loss:.3f} m, "
+            f"solve {plan.solve_time_s:.2f} s, change {change:.3f} m")
+        if not plan.success:
+            log(f"iteration {it}: planning failed ({plan.status}); stopping")
+            break
+        run = track(plan, fmu_path, track_s, model=model, net=net, p_m=net.params,
+                    plant_parameters=plant_pars, tracker=tracker)
+        runs.append(run)
+        log(f"iteration {it}: tracking rms {run.rms_position_error(plan):.3f} m, "
+            f"NMPC failures {run.nmpc_failures}, wall {run.wall_time_s:.1f} s")
+        if change <= tol:
+            converged = True
+            break
+        samples.append(net.samples(run.X[1:], run.Xdot[1:], run.U[1:]))
+        fit = fit_defect(net, samples, weight_decay=float(st.get("weight_decay", 1e-4)),
+                         max_iter=int(st.get("train_iterations", 300)))
+        fits.append(fit)
+        log(f"iteration {it}: defect fit loss {fit['loss_before']:.4g} -> {fit['loss_after']:.4g}")
+        prev = plan
+
+    final_plan, final_run = plans[-1], runs[-1] if runs else None
+    metrics = _metrics(plans, final_run, planner_s, model, converged, changes, tol)
+    metrics.update({"fits": fits, "build_time_s": build_s,
+                    "procedure_wall_time_s": time.perf_counter() - wall0,
+                    "nmpc_mean_solve_time_s": (float(np.mean(final_run.nmpc_solve_times))
+                                               if final_run else None)})
+    return {"plans": plans, "runs": runs, "metrics": metrics, "settings": planner_s,
+            "model": model, "net": net}
+
+
+def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict:
+    on = model.meta["params"]["omega_nominal"]
+    m = {"iterations": len(plans), "converged": bool(converged), "tolerance_m": tol,
+         "plan_change_m": [None if not np.isfinite(c) else float(c) for c in changes],
+         "altitude_loss_m": [p.altitude_loss for p in plans],
+         "planning_solve_time_s": [p.solve_time_s for p in plans],
+         "planning_ipopt_iterations": [p.iterations for p in plans],
+         "planning_status": [p.status for p in plans]}
+    if run is not None:
+        xe = run.X[-1]
+        m.update({
+            "tracking_rms_error_m": run.rms_position_error(plans[-1]),
+            "tracking_max_error_m": float(np.max(run.position_error(plans[-1]))),
+            "min_height_m": float(np.min(run.X[:, 1])),
+            "plant_altitude_loss_m": float(run.X[0, 1] - np.min(run.X[:, 1])),
+            "final_speed_m_s": float(xe[2]),
+            "final_climb_rate_m_s": float(xe[3]),
+            "final_height_m": float(xe[1]),
+            "final_pitch_rate_rad_s": float(xe[5]),
+            "final_rotor_speed_ratio": float(xe[6] / on),
+            "min_rotor_speed_ratio": float(np.min(run.X[:, 6]) / on),
+            "plant_terminal_conditions": {k: bool(v) for k, v in
+                                          check_terminal(xe, s, on, tol=0.05).items()},
+            "plant_clearance_met": bool(np.min(run.X[:, 1]) >= s.clearance_height - 0.05),
+            "nmpc_failures": int(run.nmpc_failures)})
+    return m
+
+
+def write_results(out_dir: Path, result: dict) -> list[Path]:
+    """results.csv and the two Fig. 4 plots; returns the written paths."""
+    from models.rotorcraft import STATE_NAMES
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plans, runs = result["plans"], result["runs"]
+    path = out_dir / "results.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["source", "iteration", "time", *STATE_NAMES, "collective", "cyclic"])
+        for i, p in enumerate(plans, 1):
+            for t, x, u in zip(p.t, p.X, p.U):
+                w.writerow(["plan", i, f"{t:.6g}", *[f"{v:.8g}" for v in x],
+                            *[f"{v:.8g}" for v in u]])
+        if runs:
+            r = runs[-1]
+            for t, x, u in zip(r.t, r.X, r.U):
+                w.writerow(["plant", len(plans), f"{t:.6g}", *[f"{v:.8g}" for v in x],
+                            *[f"{v:.8g}" for v in u]])
+    return [path, *_plots(out_dir, plans, runs[-1] if runs else None)]
+
+
+def _plots(out_dir: Path, plans, run) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    markers = ["o", "v", ">", "<", "^", "s", "D", "p"]
+    paths = []
+    for name, xlabel, ylabel, xy in (
+            ("cto_trajectory.png", "horizontal distance (m)", "height (m)",
+             lambda t, X: (X[:, 0], X[:, 1])),
+            ("cto_airspeed.png", "time (s)", "airspeed (m/s)",
+             lambda t, X: (t, np.hypot(X[:, 2], X[:, 3])))):
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        for i, p in enumerate(plans):
+            a, b = xy(p.t, p.X)
+            ax.plot(a, b, linestyle="none", marker=markers[i % len(markers)], markersize=4,
+                    markerfacecolor="none", label=f"plan, iteration {i + 1}")
+        if run is not None:
+            a, b = xy(run.t, run.X)
+            ax.plot(a, b, "k-", lw=1.5, label="plant, final tracking")
+        ax.set_xlabel(xlabel); ax.set_ylabel(ylabel); ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = out_dir / name
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
+    """``cosim.procedures`` entry point: the whole iteration, files in out_dir, metrics back."""
+    proc = scenario.get("procedure", {})
+    settings = dict(proc.get("settings", {}))
+    fmu = settings.get("fmu")
+    if fmu:
+        fmu_path = (Path(scenario_dir) / fmu).resolve()
+    else:
+        from fmus.helicopter import build
+
+        fmu_path = build()
+    settings.pop("fmu", None)
+    result = run_iterations(settings, fmu_path, seed=seed)
+    write_results(Path(out_dir), result)
+    metrics = result["metrics"]
+    (Path(out_dir) / "cto_metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    return metrics

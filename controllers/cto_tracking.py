@@ -1,0 +1,257 @@
+"""Tracking of a planned CTO trajectory on the plant FMU by NMPC plus the planned controls as
+feed-forward (Bottasso et al. 2006, Eqs. 1-2), and the training of the defect network on the
+tracking data (Eqs. 3-6).
+
+The NMPC is ``controllers.transcription.TranscriptionProblem`` on the planner's model (reduced
+model + defect network): references over the window are the planned states, and the planned
+controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
+phase the plant holds its trim controls.  The plant FMU is stepped directly with fmpy
+(``fmpy.fmi2.FMU2Slave``); ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry
+point, written so that a co-simulation master can take the stepping over later.
+
+API
+    settings = TrackingSettings(...)
+    traj = track(plan, fmu_path, settings, recorder=None, model=..., net=..., p_m=...,
+                 plant_parameters={...})                       # -> PlantTrajectory
+    fit_defect(net, samples_list, ...) -> dict (loss before/after, iterations)
+    measured_hover(fmu_path, plant_parameters) -> (x_hover (8,), u_hover (2,))
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from models.rotorcraft import STATE_NAMES
+
+PLANT_EXTRA_OUTPUTS = ("P_req", "T", "v_i", "a1", "lambda_i", "k_G", "P_1", "P_2")
+
+
+@dataclass
+class TrackingSettings:
+    """comm_step: plant communication step (s); control_every: plant steps per NMPC solve (the
+    steering window Ts = control_every * comm_step, also the NMPC grid step); horizon_steps: NMPC
+    window in grid steps (Tp = horizon_steps * Ts); Q, R: NMPC weights (diagonals, SI units);
+    terminal_weight: P = terminal_weight * Q; max_iter: IPOPT iterations per solve."""
+
+    comm_step: float = 0.05
+    control_every: int = 2
+    horizon_steps: int = 10
+    Q: tuple = (1.0, 4.0, 1.0, 2.0, 50.0, 10.0, 1.0, 0.0)
+    R: tuple = (300.0, 300.0)
+    terminal_weight: float = 5.0
+    max_iter: int = 60
+    omega_range: tuple = (0.80, 1.10)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "TrackingSettings":
+        known = {f.name: f for f in fields(cls)}
+        unknown = set(values) - set(known)
+        if unknown:
+            raise ValueError(f"unknown tracking setting(s): {', '.join(sorted(unknown))}; "
+                             f"known: {', '.join(sorted(known))}")
+        out = {}
+        for k, v in values.items():
+            d = getattr(cls, k)
+            out[k] = tuple(float(a) for a in v) if isinstance(d, tuple) else type(d)(v)
+        return cls(**out)
+
+
+@dataclass
+class PlantTrajectory:
+    """Plant run: t (K,), X (K, 8) reduced states, Xdot (K, 8) their measured rates, U (K, 2) the
+    controls applied on the step that ended at t (U[0]: the trim), extra: arrays of other outputs;
+    nmpc_solve_times (s), nmpc_failures (count)."""
+
+    t: np.ndarray
+    X: np.ndarray
+    Xdot: np.ndarray
+    U: np.ndarray
+    extra: dict = field(default_factory=dict)
+    nmpc_solve_times: list = field(default_factory=list)
+    nmpc_failures: int = 0
+    wall_time_s: float = 0.0
+
+    def position_error(self, plan) -> np.ndarray:
+        """(K,) distance (m) between plant and planned positions (x, h) at the plant's times."""
+        ref = plan.state_at(self.t)
+        return np.hypot(self.X[:, 0] - ref[:, 0], self.X[:, 1] - ref[:, 1])
+
+    def rms_position_error(self, plan) -> float:
+        e = self.position_error(plan)
+        return float(np.sqrt(np.mean(e ** 2)))
+
+
+class _Plant:
+    """Minimal fmpy driver of the helicopter FMU (instantiate, parameters, step, read)."""
+
+    def __init__(self, fmu_path, parameters: dict | None = None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        md = read_model_description(str(fmu_path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self._dir = extract(str(fmu_path))
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName="helicopter")
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        params = dict(parameters or {})
+        unknown = [k for k in params if k not in self.vr]
+        if unknown:
+            raise ValueError(f"helicopter FMU has no parameter(s) {', '.join(unknown)}")
+        if params:
+            self.fmu.setReal([self.vr[k] for k in params], [float(v) for v in params.values()])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self._state_vr = [self.vr[s] for s in STATE_NAMES]
+        self._der_vr = [self.vr[f"der_{s}"] for s in STATE_NAMES]
+        self._extra_vr = [self.vr[s] for s in PLANT_EXTRA_OUTPUTS]
+        self._u_vr = [self.vr["collective"], self.vr["cyclic"]]
+
+    def read(self):
+        x = np.array(self.fmu.getReal(self._state_vr))
+        xd = np.array(self.fmu.getReal(self._der_vr))
+        ex = np.array(self.fmu.getReal(self._extra_vr))
+        return x, xd, ex
+
+    def trim(self):
+        return np.array(self.fmu.getReal([self.vr["trim_collective"], self.vr["trim_cyclic"]]))
+
+    def step(self, t, h, u):
+        self.fmu.setReal(self._u_vr, [float(u[0]), float(u[1])])
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def close(self):
+        import shutil
+
+        try:
+            self.fmu.terminate()
+            self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+
+def measured_hover(fmu_path, plant_parameters: dict | None = None):
+    """The plant's trimmed hover before the failure: reduced state (8,) and controls (2,)."""
+    plant = _Plant(fmu_path, plant_parameters)
+    try:
+        x, _, _ = plant.read()
+        return x, plant.trim()
+    finally:
+        plant.close()
+
+
+class CTOTracker:
+    """NMPC tracking controller (built once): ``control(t, x, u_prev, plan, p_m)`` -> u (2,)."""
+
+    def __init__(self, model, net, settings: TrackingSettings):
+        from controllers.transcription import TranscriptionProblem
+        from models.reduced import ReducedModel
+
+        s = self.s = settings
+        on = model.meta["params"]["omega_nominal"]
+        x_lb = np.array(model.x_lb, float); x_ub = np.array(model.x_ub, float)
+        x_lb[6], x_ub[6] = s.omega_range[0] * on, s.omega_range[1] * on
+        tm = ReducedModel(name=model.name, state_names=model.state_names,
+                          control_names=model.control_names, f=model.f, x_lb=x_lb, x_ub=x_ub,
+                          u_lb=model.u_lb, u_ub=model.u_ub, du_lb=model.du_lb, du_ub=model.du_ub,
+                          x_scale=model.x_scale, u_scale=model.u_scale, meta=model.meta)
+        self.dt = s.comm_step * s.control_every
+        Q = np.asarray(s.Q, float)
+        self.problem = TranscriptionProblem(
+            tm, s.horizon_steps, self.dt, Q=Q, R=np.asarray(s.R, float),
+            P=s.terminal_weight * np.diag(Q), defect=net, solver="ipopt",
+            max_iter=s.max_iter, solver_options={"ipopt": {"tol": 1e-6}})
+        self._warm = None
+        self.solve_times: list[float] = []
+        self.failures = 0
+
+    def reset(self):
+        self._warm = None
+
+    def control(self, t, x, u_prev, plan, p_m):
+        N, dt = self.s.horizon_steps, self.dt
+        tk = t + dt * np.arange(N + 1)
+        x_ref = plan.state_at(tk)
+        u_ref = plan.control_at(tk[:-1] + 0.5 * dt)
+        sol = self.problem.solve(x, None, x_ref, u_ref, u_prev, p_m, warm=self._warm)
+        self.solve_times.append(sol.solve_time_s)
+        if sol.success and np.all(np.isfinite(sol.u)):
+            self._warm = sol.shifted(1)
+            return sol.u[0]
+        self.failures += 1
+        self._warm = None
+        u = sol.u[0] if np.all(np.isfinite(sol.u[0])) else u_ref[0]
+        return np.clip(u, self.problem.model.u_lb, self.problem.model.u_ub)
+
+
+def track(plan, plant_fmu_path, settings: TrackingSettings, recorder=None, *, model, net=None,
+          p_m=None, plant_parameters: dict | None = None, tracker: CTOTracker | None = None,
+          end_time: float | None = None) -> PlantTrajectory:
+    """Fly the plant FMU along ``plan``: trim controls during the freeze, then NMPC (+ planned
+    controls as feed-forward) every ``control_every`` communication steps until the plan ends
+    (or ``end_time``).  recorder: optional callable(row: dict) called after every step."""
+    s = settings
+    tracker = tracker or CTOTracker(model, net, s)
+    tracker.reset()
+    n_solves0, fail0 = len(tracker.solve_times), tracker.failures
+    wall0 = time.perf_counter()
+    plant = _Plant(plant_fmu_path, plant_parameters)
+    try:
+        t_end = plan.t[-1] if end_time is None else float(end_time)
+        freeze_end = plan.t[plan.ocp_start]
+        h = s.comm_step
+        K = int(round(t_end / h))
+        x, xd, ex = plant.read()
+        u = plant.trim()
+        T, X, XD, U, EX = [0.0], [x], [xd], [u.copy()], [ex]
+        for k in range(K):
+            t = k * h
+            if t >= freeze_end - 1e-9 and (k - int(round(freeze_end / h))) % s.control_every == 0:
+                u = np.asarray(tracker.control(t, x, u, plan, p_m), float)
+            try:
+                plant.step(t, h, u)
+            except Exception as exc:   # fmpy raises FMICallException on fmi2Error
+                raise RuntimeError(f"helicopter FMU doStep failed at t = {t:.3f} s: {exc}") \
+                    from exc
+            x, xd, ex = plant.read()
+            T.append(t + h); X.append(x); XD.append(xd); U.append(u.copy()); EX.append(ex)
+            if recorder is not None:
+                row = {"time": t + h, **dict(zip(STATE_NAMES, x)),
+                       "collective": u[0], "cyclic": u[1],
+                       **dict(zip(PLANT_EXTRA_OUTPUTS, ex))}
+                recorder(row)
+    finally:
+        plant.close()
+    EX = np.array(EX)
+    return PlantTrajectory(
+        t=np.array(T), X=np.array(X), Xdot=np.array(XD), U=np.array(U),
+        extra={n: EX[:, j] for j, n in enumerate(PLANT_EXTRA_OUTPUTS)},
+        nmpc_solve_times=tracker.solve_times[n_solves0:],
+        nmpc_failures=tracker.failures - fail0, wall_time_s=time.perf_counter() - wall0)
+
+
+def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 300) -> dict:
+    """Train the defect network on plant data (Eq. 6 error), batch over all ``samples``
+    ((I, T) pairs from ``net.samples``), by L-BFGS on E + weight_decay |p|^2 (instead of the
+    paper's on-line steepest descent, Eq. 8).  Updates net.params; returns loss figures."""
+    from scipy.optimize import minimize
+
+    I = np.vstack([s[0] for s in samples])
+    T = np.vstack([s[1] for s in samples])
+    ok = np.all(np.isfinite(I), axis=1) & np.all(np.isfinite(T), axis=1)
+    data = (I[ok], T[ok])
+
+    def fun(p):
+        return (net.loss(data, p) + weight_decay * float(p @ p),
+                net.gradient(data, p) + 2 * weight_decay * p)
+
+    e0 = net.loss(data)
+    r = minimize(fun, net.params.copy(), jac=True, method="L-BFGS-B",
+                 options={"maxiter": int(max_iter)})
+    net.params = np.asarray(r.x, float)
+    return {"loss_before": float(e0), "loss_after": float(net.loss(data)),
+            "iterations": int(r.nit), "samples": int(ok.sum())}

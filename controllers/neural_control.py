@@ -1,0 +1,550 @@
+"""Real-time neural control (Bottasso et al. 2006, Sec. "Solution of Model Predictive Control
+Problem", Eqs. 9-16), generic over any ``models.reduced.ReducedModel``.
+
+Control law on the prediction window tau in [0, Tp] (Eqs. 9, 10, 16):
+
+    u(tau) = u_ref(tau) + sum_k phi_k(tau) u_NN_k(x0, p_c)
+
+- u_ref(tau) = u* - K (x(tau) - x*): the LQR of the reduced model linearised at (x*, u*),
+  applied along the predicted trajectory (the reference controller of the paper);
+- phi_k: linear hat functions on ``n_nodes`` equally spaced nodes over [0, Tp] (default;
+  ``shape = "constant"`` gives piecewise-constant ones), see ``controllers.shape_functions``;
+- u_NN(x0, p_c): one-hidden-layer tanh network of the normalised measured state
+  (x0 - x*)/x_scale (and the disturbances w) giving the n_nodes nodal values per control,
+  scaled by u_scale.  Its output weights start at zero, so before any learning u = u_ref exactly
+  (no pre-training).  Without biases (default) u_NN(x*) = 0: the reference equilibrium is kept.
+
+Discretisation: the window is a fixed grid of N = round(Tp / grid_step) steps of h; on step k the
+control is held at u_k = u_ref(x_k) + U_NN Phi[k], the state is advanced by one classical RK4
+step of the (adaptive) reduced model x_{k+1} = Psi(x_k, u_k), and the window cost is
+J = sum_k h [(x_k - x*)' Q (x_k - x*) + (u_k - u*)' R (u_k - u*)]  (Eq. 2).
+
+One update (per control step, ``iterations_per_step`` times) is ONE compiled CasADi Function
+call that does the three steps of the paper:
+  1. forward sweep, Eq. 12: x_{k+1} = Psi(x_k, u_k), x_0 = measured state (mapaccum);
+  2. backward co-state sweep, Eq. 13: lambda_N = 0 (Eq. 13b),
+     lambda_k = dL_k/dx_k + (dPsi/dx_k)' lambda_{k+1}  (the discrete adjoint of the RK4 grid;
+     dPsi/dx includes the closed-loop -K of u_ref; lambda_k -> lambda(t_k) of Eq. 13a as h -> 0);
+  3. transversality violation, Eq. 15: J_pc = sum_k (du_k/dp_c)' (dL_k/du_k + (dPsi/du_k)'
+     lambda_{k+1}) (exact gradient of the discrete window cost), and the steepest-descent step
+     of Eq. 14, p_c <- p_c - eta J_pc.
+||J_pc|| (at the p_c the update starts from) is the output ``transversality_norm``.
+
+Adaptive reduced model (``adaptive = true``): the reference model is augmented by
+``controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
+trained every control step by steepest descent on the defect error of the last
+``defect_window`` plant samples (x, der_x, u) (Eqs. 6-8); the prediction uses the current p_m.
+The inputs ``der_<state>`` (measured state rates) are then required.
+
+The command sent to the plant is u(0) after the update, clipped to [u_min, u_max] (the window
+problem itself is unconstrained, as in the paper).
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from controllers.shape_functions import shape_matrix
+from cosim.component import ComponentError, PythonComponent
+
+
+# --------------------------------------------------------------------------------------------
+# reference LQR
+# --------------------------------------------------------------------------------------------
+def _square(v, n: int, what: str) -> np.ndarray:
+    """Weight matrix from a diagonal list (n,) or a full matrix (n, n)."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.ndim == 1:
+        if a.size != n:
+            raise ValueError(f"{what}: expected {n} diagonal entries, got {a.size}")
+        return np.diag(a)
+    if a.shape != (n, n):
+        raise ValueError(f"{what}: expected a {n}x{n} matrix, got shape {a.shape}")
+    return a
+
+
+def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
+    """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref).
+
+    Uses ``controllers.lqr.lqr_gain`` (diagonal weights) when that module provides it, else
+    python-control's ``lqr`` on the CasADi Jacobians of model.f."""
+    try:
+        from controllers.lqr import lqr_gain  # the team's LQR module, when present
+    except ImportError:
+        lqr_gain = None
+    diagonal = np.allclose(Q, np.diag(np.diag(Q))) and np.allclose(R, np.diag(np.diag(R)))
+    if lqr_gain is not None and diagonal:
+        K = lqr_gain(model, np.diag(Q), np.diag(R), x_ref, u_ref, w_ref=w_ref)
+        return np.asarray(K, dtype=float).reshape(model.nu, model.nx)
+    import control
+
+    x = ca.SX.sym("x", model.nx)
+    u = ca.SX.sym("u", model.nu)
+    w = ca.SX.sym("w", model.nw)
+    xdot = model.f(x, u, w)
+    jac = ca.Function("jac", [x, u, w], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+    A, B = (np.array(m) for m in jac(x_ref, u_ref, w_ref))
+    K, _, _ = control.lqr(A, B, Q, R)
+    return np.asarray(K, dtype=float)
+
+
+# --------------------------------------------------------------------------------------------
+# control network
+# --------------------------------------------------------------------------------------------
+class NodalNetwork:
+    """u_NN(i, p_c): tanh one-hidden-layer network, n_in -> hidden -> n_out (= nu * n_nodes).
+
+    p_c = (vec V [hidden x n_in], vec W [n_out x hidden], a [hidden], b [n_out]) (a, b only
+    with ``bias``), column-major.  Output y = out_scale * (W tanh(V i + a) + b), reshaped to
+    (nu, n_nodes) column-major (column k = nodal values of node k); with ``bound`` (nu,) the
+    nodal values are bound * tanh(y / bound)."""
+
+    def __init__(self, n_in: int, nu: int, n_nodes: int, hidden: int, out_scale, bias: bool,
+                 seed: int, bound=None):
+        self.bound = None if bound is None else np.repeat(
+            np.asarray(bound, float).reshape(nu, 1), n_nodes, 1)
+        self.n_in, self.nu, self.n_nodes, self.hidden, self.bias = n_in, nu, n_nodes, hidden, bias
+        self.n_out = nu * n_nodes
+        self.out_scale = np.repeat(np.asarray(out_scale, float).reshape(nu, 1), n_nodes, 1)
+        rng = np.random.default_rng(seed)
+        V = rng.normal(0.0, 1.0 / math.sqrt(max(n_in, 1)), size=(hidden, n_in))
+        W = np.zeros((self.n_out, hidden))
+        parts = [V.ravel(order="F"), W.ravel(order="F")]
+        if bias:
+            parts += [np.zeros(hidden), np.zeros(self.n_out)]
+        self.initial_params = np.concatenate(parts)
+
+    @property
+    def n_params(self) -> int:
+        n = self.hidden * self.n_in + self.n_out * self.hidden
+        return n + (self.hidden + self.n_out if self.bias else 0)
+
+    def nodal_values(self, i, p):
+        """Symbolic (nu x n_nodes) nodal values for input i (n_in) and parameters p."""
+        o = 0
+        V = ca.reshape(p[o:o + self.hidden * self.n_in], self.hidden, self.n_in)
+        o += self.hidden * self.n_in
+        W = ca.reshape(p[o:o + self.n_out * self.hidden], self.n_out, self.hidden)
+        o += self.n_out * self.hidden
+        z = ca.mtimes(V, i)
+        if self.bias:
+            z = z + p[o:o + self.hidden]
+            o += self.hidden
+        y = ca.mtimes(W, ca.tanh(z))
+        if self.bias:
+            y = y + p[o:o + self.n_out]
+        U = ca.reshape(y, self.nu, self.n_nodes) * ca.DM(self.out_scale)
+        if self.bound is not None:  # smooth bound |U| < bound on every nodal value
+            U = ca.DM(self.bound) * ca.tanh(U / ca.DM(self.bound))
+        return U
+
+
+# --------------------------------------------------------------------------------------------
+# the window problem: forward sweep, co-state sweep, gradient, update (one Function)
+# --------------------------------------------------------------------------------------------
+class NeuralWindow:
+    """Compiled Functions of the prediction-window problem for one reduced model.
+
+    f: casadi Function (x, u, w, p_m) -> xdot (the adaptive reduced model; p_m may be empty).
+    K (nu x nx), Q (nx x nx), R (nu x nu), x_ref (nx), u_ref (nu): reference LQR and cost.
+    window Tp (s), grid_step h (s), shape kind and n_nodes, network ``net``; ``iterations``
+    steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off).
+
+    Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
+      cost(x0, w, p_c, p_m) -> J                               forward sweep only
+      sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
+      update(x0, w, p_c, p_m, eta) -> (u0 [nu], p_c_new, |J_pc|, J)   one call per control step
+    """
+
+    def __init__(self, f: ca.Function, K, Q, R, x_ref, u_ref, x_scale, window: float,
+                 grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
+                 iterations: int = 1, max_step: float | None = None, jit: bool = False,
+                 trainer: ca.Function | None = None):
+        nx, nu = f.size1_in(0), f.size1_in(1)
+        nw, npm = f.size1_in(2), f.size1_in(3)
+        self.nx, self.nu, self.nw, self.npm = nx, nu, nw, npm
+        self.N = N = max(1, int(round(window / grid_step)))
+        self.h = h = window / N
+        self.window = window
+        self.net = net
+        self.phi = shape_matrix(shape, n_nodes, np.arange(N) * h, window)  # (N, n_nodes)
+        K, Q, R = ca.DM(K), ca.DM(Q), ca.DM(R)
+        xr, ur = ca.DM(x_ref), ca.DM(u_ref)
+        xs = ca.DM(x_scale)
+
+        # --- one grid step (SX): state map Psi, stage cost L, and its adjoint -----------------
+        x = ca.SX.sym("x", nx)
+        v = ca.SX.sym("v", nu)
+        w = ca.SX.sym("w", nw)
+        pm = ca.SX.sym("p_m", npm)
+        lam = ca.SX.sym("lam", nx)
+        u = ur - ca.mtimes(K, x - xr) + v
+        k1 = f(x, u, w, pm)
+        k2 = f(x + h / 2 * k1, u, w, pm)
+        k3 = f(x + h / 2 * k2, u, w, pm)
+        k4 = f(x + h * k3, u, w, pm)
+        x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        dx, du = x - xr, u - ur
+        L = h * (ca.bilin(Q, dx, dx) + ca.bilin(R, du, du))
+        stage = ca.Function("stage", [x, v, w, pm], [x_next, L, u])
+        hamilton = L + ca.dot(lam, x_next)  # discrete Hamiltonian of step k
+        adjoint = ca.Function("costate_step", [lam, x, v, w, pm],
+                              [ca.gradient(hamilton, x), ca.gradient(hamilton, v)])
+        self.stage, self.adjoint = stage, adjoint
+
+        # --- network and its vector-Jacobian product (SX) --------------------------------------
+        x0 = ca.SX.sym("x0", nx)
+        pc = ca.SX.sym("p_c", net.n_params)
+        seed = ca.SX.sym("seed", nu, n_nodes)
+        net_in = ca.vertcat((x0 - xr) / xs, w)
+        U_nn = net.nodal_values(net_in, pc)
+        nodal = ca.Function("nodal", [x0, w, pc], [U_nn])
+        nodal_vjp = ca.Function("nodal_vjp", [x0, w, pc, seed],
+                                [ca.gradient(ca.dot(U_nn, seed), pc)])
+        self.nodal = nodal
+
+        fwd = stage.mapaccum("forward_sweep", N)
+        bwd = adjoint.mapaccum("costate_sweep", N)
+        phi = ca.DM(self.phi)
+        rev = list(range(N - 1, -1, -1))
+
+        def sweep(X0, Wd, PC, PM, with_costates=True):
+            Unn = nodal(X0, Wd, PC)
+            Vseq = ca.mtimes(Unn, phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
+            Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
+            Xn, Ls, Us = fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
+            Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
+            J = ca.sum2(Ls)
+            if not with_costates:
+                return J, None, None, None, None
+            # Eq. 13: backward from lambda_N = 0, over k = N-1..0
+            Lrev, Grev = bwd(ca.MX.zeros(nx), Xk[:, rev], Vseq[:, rev], Wr, PMr)
+            Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
+            Lam = ca.horzcat(Lrev[:, rev], ca.MX.zeros(nx))  # lambda_0..lambda_N
+            J_pc = nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
+            return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
+
+        X0 = ca.MX.sym("x0", nx)
+        Wd = ca.MX.sym("w", nw)
+        PC = ca.MX.sym("p_c", net.n_params)
+        PM = ca.MX.sym("p_m", npm)
+        ETA = ca.MX.sym("eta")
+        opts = {}
+        if jit:
+            import tempfile
+
+            opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
+                    "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
+                                    "directory": tempfile.gettempdir()}}
+        J, J_pc, Xt, Ut, Lam = sweep(X0, Wd, PC, PM)
+        self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
+                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
+        self.cost = ca.Function("neural_cost", [X0, Wd, PC, PM],
+                                [sweep(X0, Wd, PC, PM, with_costates=False)[0]],
+                                ["x0", "w", "p_c", "p_m"], ["J"])
+        # the real-time update: `iterations` x (forward, backward, steepest descent), then u(0)
+        pc_it, norm0, J0 = PC, None, None
+        for _ in range(max(1, int(iterations))):
+            Ji, gi = sweep(X0, Wd, pc_it, PM)[:2]
+            if norm0 is None:
+                norm0, J0 = ca.norm_2(gi), Ji
+            step = ETA * gi
+            if max_step is not None:  # trust region on the steepest-descent step
+                step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
+            pc_it = pc_it - step  # Eq. 14
+        v0 = ca.mtimes(nodal(X0, Wd, pc_it), phi[0, :].T)
+        u0 = ur - ca.mtimes(K, X0 - xr) + v0
+        self.update = ca.Function("neural_update", [X0, Wd, PC, PM, ETA],
+                                  [u0, pc_it, norm0, J0],
+                                  ["x0", "w", "p_c", "p_m", "eta"],
+                                  ["u0", "p_c_new", "transversality_norm", "J"], opts)
+        self.adaptive_update = None
+        if trainer is not None:
+            # defect training (Eqs. 6-8) then the control update with the new p_m: one call
+            t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
+                    for i in range(1, trainer.n_in())]
+            PM_new, E = trainer(PM, *t_in)
+            outs = self.update(X0, Wd, PC, PM_new, ETA)
+            self.adaptive_update = ca.Function(
+                "adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in], [*outs, PM_new, E],
+                ["x0", "w", "p_c", "p_m", "eta", *[trainer.name_in(i)
+                                                   for i in range(1, trainer.n_in())]],
+                ["u0", "p_c_new", "transversality_norm", "J", "p_m_new", "E"], opts)
+
+
+def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
+                   clip: float | None = 10.0) -> ca.Function:
+    """Compiled steepest-descent training of a bound ``DefectNetwork`` (Eqs. 6-8), one call.
+
+    Function (p_m, X [nx x M], Xdot [nx x M], U [nu x M], W [nw x M], mask [1 x M], eta_m)
+    -> (p_m_new, E): targets T_j = Xdot_j[D] - f(X_j, U_j, W_j)[D], error
+    E = sum_j mask_j ||(T_j - d(i_j; p_m)) / s_out||^2 / max(1, sum mask) (E before the step),
+    ``iterations`` steps p_m <- p_m - eta_m dE/dp_m with the gradient norm clipped to ``clip``
+    (the DefectNetwork's own rule); a non-finite gradient leaves p_m unchanged."""
+    nx, nu, nw, M = model.nx, model.nu, model.nw, int(n_samples)
+    x, xd = ca.SX.sym("x", nx), ca.SX.sym("xdot", nx)
+    u, w = ca.SX.sym("u", nu), ca.SX.sym("w", nw)
+    p = ca.SX.sym("p_m", defect.n_params)
+    D = list(defect.defect_idx)
+    target = xd[D] - model.f(x, u, w)[D]
+    err = ca.sumsqr((target - defect.defect(xd, x, u, p)) / ca.DM(defect.output_scale))
+    sample_err = ca.Function("defect_sample_error", [p, x, xd, u, w], [err])
+    P = ca.MX.sym("p_m", defect.n_params)
+    X, XD = ca.MX.sym("X", nx, M), ca.MX.sym("Xdot", nx, M)
+    U, W = ca.MX.sym("U", nu, M), ca.MX.sym("W", nw, M)
+    mask, eta = ca.MX.sym("mask", 1, M), ca.MX.sym("eta_m")
+    pm = ca.MX.sym("p", defect.n_params)
+    errs = sample_err.map(M)(pm, X, XD, U, W)
+    E = ca.dot(mask, errs) / ca.fmax(1, ca.sum2(mask))
+    loss = ca.Function("defect_loss", [pm, X, XD, U, W, mask], [E, ca.gradient(E, pm)])
+    p_it, E0 = P, None
+    for _ in range(max(1, int(iterations))):
+        Ei, g = loss(p_it, X, XD, U, W, mask)
+        E0 = Ei if E0 is None else E0
+        if clip is not None:
+            g = g * ca.fmin(1, clip / (ca.norm_2(g) + 1e-300))
+        ok = ca.logic_and(Ei < np.inf, ca.norm_2(g) < np.inf)  # False for nan too
+        p_it = ca.if_else(ok, p_it - eta * g, p_it)
+    return ca.Function("defect_train", [P, X, XD, U, W, mask, eta], [p_it, E0],
+                       ["p_m", "X", "Xdot", "U", "W", "mask", "eta_m"], ["p_m_new", "E"])
+
+
+# --------------------------------------------------------------------------------------------
+# the co-simulation component
+# --------------------------------------------------------------------------------------------
+def _load_model(name, model_parameters):
+    import models
+
+    params = dict(model_parameters or {})
+    try:
+        return models.reduced_model(name, **params)
+    except TypeError:
+        # factories that take a parameter dataclass (e.g. pendulum's PendulumParams) as `p`
+        if name == "pendulum":
+            from models.pendulum import PendulumParams, reduced_model
+
+            extra = {k: params.pop(k) for k in ("force_limit",) if k in params}
+            return reduced_model(PendulumParams.from_dict(params), **extra)
+        raise
+
+
+def settle_time(times, values, fraction: float = 0.05):
+    """First time after which ``values`` stays below ``fraction`` x its peak (None if the last
+    value is still above; nan for an empty or all-zero record).  times, values: 1-D arrays."""
+    t = np.asarray(times, float)
+    y = np.abs(np.asarray(values, float))
+    if y.size == 0 or not np.any(y > 0):
+        return float("nan")
+    above = np.nonzero(y >= fraction * np.max(y))[0]
+    last = above[-1]
+    if last == y.size - 1:
+        return None
+    return float(t[last + 1])
+
+
+class NeuralController(PythonComponent):
+    """Neural model-predictive control (Eqs. 9-16) on a ``models.reduced`` model.
+
+    Inputs: the model's state names (+ ``der_<state>`` when adaptive) and disturbance names.
+    Outputs: the model's control names, ``transversality_norm`` (||J_pc||, Eq. 15),
+    ``window_cost`` (J on the window before the update), ``update_time_ms`` (wall time of the
+    step's work: defect training + the compiled update), ``defect_loss`` (E of Eq. 6, nan when
+    not adaptive).
+
+    Parameters: see PARAMETERS; q, r are the diagonals (or full matrices) of the LQR and window
+    cost weights; x_ref/u_ref/w_ref the regulation set point (default zeros); u_min/u_max the
+    command bounds (default: the model's u_lb/u_ub).
+    """
+
+    PARAMETERS = {
+        "model": "pendulum",
+        "model_parameters": {},
+        "q": None,
+        "r": None,
+        "x_ref": None,
+        "u_ref": None,
+        "w_ref": None,
+        "prediction_window": 1.0,   # Tp, s
+        "grid_step": 0.02,          # h of the window grid, s
+        "n_nodes": 6,               # shape-function nodes per control
+        "shape": "hat",             # "hat" (linear) or "constant"
+        "hidden": 8,                # hidden neurons of the control network
+        "network_bias": False,
+        "v_max": None,              # smooth bound on the control defect |v| (units of u)
+        "learning_rate": 1.0,       # eta of Eq. 14
+        "iterations_per_step": 1,
+        "max_step": 0.5,            # bound on ||delta p_c|| per steepest-descent step
+        "u_min": None,
+        "u_max": None,
+        "adaptive": False,          # model-level defect network on/off
+        "defect_states": None,      # default: the model's velocity rows (last nx/2 states)
+        "defect_hidden": 8,
+        "defect_learning_rate": 0.5,
+        "defect_window": 10,        # samples (control steps) per training step, Eq. 6
+        "defect_iterations": 1,
+        "defect_input_scale": None,   # None: DefectNetwork.for_model defaults (from x/u_scale)
+        "defect_output_scale": None,  # None: DefectNetwork.for_model default
+        "seed": 0,
+        "jit": "auto",              # compile the update with a C compiler (casadi jit):
+                                    # true / false / "auto" (when gcc or cc is on PATH)
+    }
+
+    def __init__(self, name: str, **parameters: Any):
+        super().__init__(name, **parameters)
+        self.model = _load_model(self.p("model"), self.p("model_parameters"))
+        m = self.model
+        self.inputs = {s: 0.0 for s in m.state_names}
+        self.inputs.update({d: 0.0 for d in m.disturbance_names})
+        if self.p("adaptive"):
+            self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
+        self.outputs = {c: 0.0 for c in m.control_names}
+        self.outputs.update(transversality_norm=0.0, window_cost=0.0, update_time_ms=0.0,
+                            defect_loss=float("nan"))
+
+    # --- life cycle ----------------------------------------------------------------------
+    def setup(self, t0: float) -> None:
+        m = self.model
+        p = self.p
+        self.x_ref = _vec(p("x_ref"), m.nx, 0.0)
+        self.u_ref = _vec(p("u_ref"), m.nu, 0.0)
+        self.w_ref = _vec(p("w_ref"), m.nw, 0.0)
+        self.Q = _square(np.ones(m.nx) if p("q") is None else p("q"), m.nx, "q")
+        self.R = _square(np.ones(m.nu) if p("r") is None else p("r"), m.nu, "r")
+        self.K = reference_gain(m, self.Q, self.R, self.x_ref, self.u_ref, self.w_ref)
+        self.u_min = m.u_lb if p("u_min") is None else _vec(p("u_min"), m.nu, -np.inf)
+        self.u_max = m.u_ub if p("u_max") is None else _vec(p("u_max"), m.nu, np.inf)
+        if p("prediction_window") <= 0 or p("grid_step") <= 0:
+            raise ValueError("prediction_window and grid_step must be positive")
+
+        self.defect = None
+        if p("adaptive"):
+            from controllers.defect_network import DefectNetwork
+
+            states = p("defect_states")
+            if states is None:
+                states = m.state_names[m.nx // 2:]
+            self.defect = DefectNetwork.for_model(
+                m, defect_states=states, hidden=int(p("defect_hidden")), seed=int(p("seed")) + 1,
+                learning_rate=float(p("defect_learning_rate")),
+                input_scale=p("defect_input_scale"), output_scale=p("defect_output_scale"))
+            f = self.defect.augment(m)
+            self.p_m = self.defect.params.copy()
+            n = int(p("defect_window"))
+            trainer = defect_trainer(self.defect, m, n, int(p("defect_iterations")),
+                                     self.defect.clip)
+            # ring buffer of the last n plant samples (x, der_x, u, w); mask marks filled slots
+            self._buf = [np.zeros((m.nx, n)), np.zeros((m.nx, n)), np.zeros((m.nu, n)),
+                         np.zeros((m.nw, n)), np.zeros((1, n))]
+            self._buf_next = 0
+        else:
+            x = ca.SX.sym("x", m.nx)
+            u = ca.SX.sym("u", m.nu)
+            w = ca.SX.sym("w", m.nw)
+            f = ca.Function("f", [x, u, w, ca.SX.sym("p_m", 0)], [m.f(x, u, w)])
+            self.p_m = np.zeros(0)
+            trainer = None
+
+        self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
+                                m.u_scale, bool(p("network_bias")), int(p("seed")),
+                                bound=None if p("v_max") is None else _vec(p("v_max"), m.nu, 0))
+        self.window = NeuralWindow(
+            f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
+            float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
+            int(p("n_nodes")), self.net, iterations=int(p("iterations_per_step")),
+            max_step=None if p("max_step") is None else float(p("max_step")), jit=_use_jit(p("jit")),
+            trainer=trainer)
+        self.p_c = self.net.initial_params.copy()
+        self.u_prev = self.u_ref.copy()
+        self._t_start = t0
+        self._times: list[float] = []
+        self._norms: list[float] = []
+        self._update_ms: list[float] = []
+
+    def init_outputs(self, t0: float) -> None:
+        self._control(t0, train=False)
+
+    def step(self, t: float, h: float) -> None:
+        self._control(t + h, train=True)
+
+    # --- one control update --------------------------------------------------------------
+    def _control(self, t: float, train: bool) -> None:
+        m = self.model
+        tic = time.perf_counter()
+        x0 = np.array([self.inputs[s] for s in m.state_names], dtype=float)
+        w = np.array([self.inputs[d] for d in m.disturbance_names], dtype=float)
+        if not np.all(np.isfinite(x0)):
+            raise ComponentError(f"non-finite state input at t = {t:g} s: {x0}")
+        eta = float(self.p("learning_rate"))
+        if self.defect is not None:
+            if train:  # newest plant sample: state, measured rates, command held over the step
+                xdot = np.array([self.inputs[f"der_{s}"] for s in m.state_names], dtype=float)
+                j = self._buf_next
+                for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
+                    buf[:, j] = val
+                self._buf_next = (j + 1) % self._buf[0].shape[1]
+            u0, p_c, norm, J, p_m, E = self.window.adaptive_update(
+                x0, w, self.p_c, self.p_m, eta, *self._buf,
+                float(self.p("defect_learning_rate")))
+            self.p_m = np.array(p_m).reshape(-1)
+            self.outputs["defect_loss"] = float(E) if train else float("nan")
+        else:
+            u0, p_c, norm, J = self.window.update(x0, w, self.p_c, self.p_m, eta)
+        p_c = np.array(p_c).reshape(-1)
+        u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
+        if not (np.all(np.isfinite(p_c)) and np.all(np.isfinite(u))):
+            raise ComponentError(
+                f"neural control update diverged at t = {t:g} s (window cost {float(J):g}; "
+                f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
+        self.p_c = p_c
+        self.u_prev = u
+        ms = (time.perf_counter() - tic) * 1e3
+        for name, val in zip(m.control_names, u):
+            self.outputs[name] = float(val)
+        self.outputs["transversality_norm"] = float(norm)
+        self.outputs["window_cost"] = float(J)
+        self.outputs["update_time_ms"] = ms
+        self._times.append(t)
+        self._norms.append(float(norm))
+        self._update_ms.append(ms)
+
+    # --- metrics -------------------------------------------------------------------------
+    def metrics(self) -> dict[str, Any]:
+        if not self._times:
+            return {}
+        ms = np.array(self._update_ms[1:] or self._update_ms)  # first call may warm caches
+        settle = settle_time(np.array(self._times) - self._t_start, self._norms)
+        return {
+            "update_time_median_ms": float(np.median(ms)),
+            "update_time_p95_ms": float(np.percentile(ms, 95)),
+            "transversality_settle_time": settle,
+            "transversality_peak": float(np.max(self._norms)),
+            "transversality_final": float(self._norms[-1]),
+            "window_steps": self.window.N,
+        }
+
+
+def _vec(v, n: int, default: float) -> np.ndarray:
+    if v is None:
+        return np.full(n, float(default))
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size == 1 and n != 1:
+        a = np.full(n, float(a[0]))
+    if a.size != n:
+        raise ValueError(f"expected {n} values, got {a.size}")
+    return a
+
+
+def _use_jit(value) -> bool:
+    if isinstance(value, str):
+        if value != "auto":
+            raise ValueError(f"jit must be true, false or \"auto\", got '{value}'")
+        import shutil
+
+        return shutil.which("gcc") is not None or shutil.which("cc") is not None
+    return bool(value)

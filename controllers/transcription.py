@@ -1,0 +1,318 @@
+"""Direct transcription of the NMPC problem (Bottasso et al. 2006, Eqs. 1-2) by the implicit
+mid-point rule; the NLP is built once and re-solved with new parameters.
+
+Problem over the prediction window [t, t + N dt] (Tp = N dt), grid x_0..x_N, u_0..u_{N-1}:
+
+    min   sum_k dt [ (xm_k - xm*_k)' Q (xm_k - xm*_k) + (u_k - u*_k)' R (u_k - u*_k) ]
+          + (x_N - x*_N)' P (x_N - x*_N)                       (Eq. 2, mid-point quadrature)
+    s.t.  x_0 = measured state                                  xm_k = (x_k + x_{k+1}) / 2
+          x_{k+1} - x_k = dt * [ f(xm_k, u_k, w) + d(xdot_k, xm_k, u_k; p_m) ]
+                          with xdot_k = (x_{k+1} - x_k) / dt   (Eq. 1c, implicit mid-point)
+          x_lb <= x_k <= x_ub (k = 1..N),  u_lb <= u_k <= u_ub  (Eq. 1d)
+          du_lb <= (u_k - u_{k-1}) / dt <= du_ub, u_{-1} = u_prev   (control rates, Eq. 1d)
+          u_k = u_{Nc-1} for k >= Nc  (du/dt = 0 on [t + Tc, t + Tp], Eq. 1e; Tc = Nc dt)
+
+f is the ``ReducedModel``'s f(x, u, w) (w: measured disturbances, constant over the window);
+d is an optional ``DefectNetwork`` bound to the model (its xdot inputs are the mid-point
+difference, see controllers.defect_network).  Decision variables are scaled by the model's
+x_scale / u_scale, dynamics residuals by x_scale.
+
+Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, p_m.
+
+API
+    prob = TranscriptionProblem(model, N, dt, Nc=None, Q=None, R=None, P=None, defect=None,
+                                solver="ipopt" | "sqp", solver_options=None,
+                                max_iter=None, time_budget_s=None)
+    sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
+    sol.x (N+1, nx), sol.u (N, nu), sol.status, sol.success, sol.solve_time_s, sol.iterations,
+    sol.cost;  sol.shifted(m) -> Solution moved m grid steps ahead (warm start)
+    midpoint_defect(f, xk, xk1, uk, w, dt) -> x_{k+1} - x_k - dt f(xm, u_k, w)   (public helper)
+
+x_ref may be (nx,) or a trajectory (N+1, nx); u_ref (nu,) or (N, nu).  Solver "sqp" is CasADi's
+sqpmethod (qpsol from solver_options["qpsol"], default "qrqp"; e.g. "osqp", "qpoases", "hpipm")
+with the exact Hessian (no convexification; qrqp is a sparse active-set QP solver).  "fatrop"
+is rejected with a ValueError: its structure detection needs explicit stage dynamics.  A solve that exceeds ``time_budget_s`` (wall time) is reported as failed.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+
+def midpoint_defect(f: Callable, xk, xk1, uk, w, dt: float):
+    """Implicit mid-point residual  x_{k+1} - x_k - dt f((x_k + x_{k+1})/2, u_k, w)  (nx,)."""
+    return xk1 - xk - dt * f(0.5 * (xk + xk1), uk, w)
+
+
+@dataclass
+class Solution:
+    """One NLP solution: x (N+1, nx), u (N, nu); status text; success flag; wall time (s)."""
+
+    x: np.ndarray
+    u: np.ndarray
+    status: str
+    success: bool
+    solve_time_s: float
+    iterations: int
+    cost: float = float("nan")
+    lam_x: np.ndarray | None = field(default=None, repr=False)
+    lam_g: np.ndarray | None = field(default=None, repr=False)
+
+    def shifted(self, m: int) -> "Solution":
+        """The trajectories moved m grid steps ahead, the tail repeated (warm start)."""
+        m = int(max(m, 0))
+        if m == 0:
+            return self
+        N = self.u.shape[0]
+        m = min(m, N)
+        x = np.vstack([self.x[m:], np.repeat(self.x[-1:], m, axis=0)])
+        u = np.vstack([self.u[m:], np.repeat(self.u[-1:], m, axis=0)])
+        return replace(self, x=x, u=u, lam_x=None, lam_g=None)
+
+
+class TranscriptionProblem:
+    """NMPC NLP built once for ``model`` (a models.reduced.ReducedModel); see module docstring.
+
+    N: grid intervals over the prediction window; dt: grid step (s); Nc: free control intervals
+    (control horizon Tc = Nc dt, default N); Q (nx, nx) / R (nu, nu): weights (vector = diagonal);
+    P: terminal weight (nx, nx) or None; defect: DefectNetwork bound to the model, or None.
+    """
+
+    def __init__(self, model, horizon_steps: int, dt: float, control_steps: int | None = None,
+                 Q=None, R=None, P=None, defect=None, solver: str = "ipopt",
+                 solver_options: dict | None = None, max_iter: int | None = None,
+                 time_budget_s: float | None = None):
+        self.model = model
+        N = self.N = int(horizon_steps)
+        Nc = self.Nc = N if control_steps is None else int(control_steps)
+        if N < 1 or not (1 <= Nc <= N):
+            raise ValueError(f"need horizon_steps >= 1 and 1 <= control_steps <= horizon_steps, "
+                             f"got N = {N}, Nc = {Nc}")
+        self.dt = float(dt)
+        if not self.dt > 0:
+            raise ValueError(f"dt must be positive, got {dt}")
+        nx, nu, nw = self.nx, self.nu, self.nw = model.nx, model.nu, model.nw
+        self.Q = _mat(Q, nx, "Q")
+        self.R = _mat(R, nu, "R")
+        self.P = None if P is None else _mat(P, nx, "P")
+        self.defect = defect
+        self.n_pm = 0 if defect is None else defect.n_params
+        if defect is not None and defect.defect_idx is None:
+            raise ValueError("defect network is not bound to the model: use "
+                             "DefectNetwork.for_model(model, ...) or net.augment(model)")
+        self.solver_name = solver
+        self.time_budget_s = time_budget_s
+        self._build(solver, dict(solver_options or {}), max_iter)
+
+    # --- construction -------------------------------------------------------------------------
+    def _build(self, solver, opts, max_iter):
+        m, N, Nc, dt = self.model, self.N, self.Nc, self.dt
+        nx, nu, nw = self.nx, self.nu, self.nw
+        xs, us = ca.DM(m.x_scale), ca.DM(m.u_scale)
+
+        x0 = ca.SX.sym("x0", nx)
+        w = ca.SX.sym("w", nw)
+        xr = ca.SX.sym("x_ref", nx, N + 1)
+        ur = ca.SX.sym("u_ref", nu, N)
+        up = ca.SX.sym("u_prev", nu)
+        pm = ca.SX.sym("p_m", self.n_pm)
+        params = ca.vertcat(x0, w, ca.vec(xr), ca.vec(ur), up, pm)
+
+        f = m.f
+        net = self.defect
+        rate_bounded = bool(np.any(np.isfinite(m.du_lb)) or np.any(np.isfinite(m.du_ub)))
+
+        z, z_lb, z_ub = [], [], []          # decision variables (scaled), stage-wise
+        g, g_lb, g_ub = [], [], []
+        self._u_pos, self._x_pos = [], []    # offsets of u_k (k < Nc) and x_{k+1} in z
+        X = [x0]
+        U = []
+        off = 0
+        J = 0
+        for k in range(N):
+            if k < Nc:
+                uk_s = ca.SX.sym(f"u{k}", nu)
+                z.append(uk_s); z_lb.append(m.u_lb / m.u_scale); z_ub.append(m.u_ub / m.u_scale)
+                self._u_pos.append(off); off += nu
+                uk = uk_s * us
+            else:
+                uk = U[Nc - 1]
+            U.append(uk)
+            xk1_s = ca.SX.sym(f"x{k + 1}", nx)
+            z.append(xk1_s); z_lb.append(m.x_lb / m.x_scale); z_ub.append(m.x_ub / m.x_scale)
+            self._x_pos.append(off); off += nx
+            xk, xk1 = X[k], xk1_s * xs
+            X.append(xk1)
+            if net is None:
+                fk = f
+            else:
+                xdot_k = (xk1 - xk) / dt
+                fk = (lambda xm, u_, w_, _xd=xdot_k:
+                      f(xm, u_, w_) + net.defect_full(_xd, xm, u_, pm))
+            g.append(midpoint_defect(fk, xk, xk1, uk, w, dt) / xs)
+            g_lb.append(np.zeros(nx)); g_ub.append(np.zeros(nx))
+            if rate_bounded and k < Nc:
+                u_before = up if k == 0 else U[k - 1]
+                g.append((uk - u_before) / dt / us)
+                g_lb.append(m.du_lb / m.u_scale); g_ub.append(m.du_ub / m.u_scale)
+            ex = 0.5 * (xk + xk1) - 0.5 * (xr[:, k] + xr[:, k + 1])
+            eu = uk - ur[:, k]
+            J += dt * (ca.bilin(ca.DM(self.Q), ex, ex) + ca.bilin(ca.DM(self.R), eu, eu))
+        if self.P is not None:
+            eN = X[N] - xr[:, N]
+            J += ca.bilin(ca.DM(self.P), eN, eN)
+
+        Z = ca.vertcat(*z)
+        G = ca.vertcat(*g)
+        self._nz = Z.numel()
+        self._lbz, self._ubz = np.concatenate(z_lb), np.concatenate(z_ub)
+        self._lbg, self._ubg = np.concatenate(g_lb), np.concatenate(g_ub)
+        # finite bounds only where given (solvers treat +-inf as free)
+        self._traj = ca.Function("traj", [Z, params],
+                                 [ca.horzcat(*X).T, ca.horzcat(*U).T, J])
+        nlp = {"x": Z, "p": params, "f": J, "g": G}
+        self._solver = self._make_solver(solver, nlp, opts, max_iter, N, nx, nu)
+
+    def _make_solver(self, solver, nlp, opts, max_iter, N, nx, nu):
+        budget = self.time_budget_s
+        if solver == "ipopt":
+            ip = {"print_level": 0, "sb": "yes", "tol": 1e-8, "acceptable_tol": 1e-6,
+                  "mu_strategy": "adaptive"}
+            if max_iter is not None:
+                ip["max_iter"] = int(max_iter)
+            if budget is not None:
+                ip["max_wall_time"] = float(budget)
+            ip.update(opts.pop("ipopt", {}))
+            o = {"print_time": False, "ipopt": ip, "error_on_fail": False}
+            o.update(opts)
+            return ca.nlpsol("nmpc", "ipopt", nlp, o)
+        if solver == "sqp":
+            qpsol = opts.pop("qpsol", "qrqp")
+            qp_opts = {"qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
+                       "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
+                                         "max_iter": 20000, "polish": True},
+                                "error_on_fail": False},
+                       "qpoases": {"printLevel": "none", "error_on_fail": False, "sparse": True},
+                       "hpipm": {"error_on_fail": False},
+                       }.get(qpsol, {"error_on_fail": False})
+            qp_opts.update(opts.pop("qpsol_options", {}))
+            o = {"qpsol": qpsol, "qpsol_options": qp_opts, "print_header": False,
+                 "print_iteration": False, "print_time": False, "print_status": False,
+                 "error_on_fail": False, "tol_pr": 1e-7, "tol_du": 1e-7,
+                 "convexify_strategy": "none", "max_iter": 50}
+            if max_iter is not None:
+                o["max_iter"] = int(max_iter)
+            o.update(opts)
+            return ca.nlpsol("nmpc", "sqpmethod", nlp, o)
+        if solver == "fatrop":
+            # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
+            # the implicit mid-point residual couples x_{k+1} non-linearly, so it is rejected.
+            raise ValueError("solver 'fatrop' does not accept the implicit mid-point "
+                             "transcription (its structure detection needs explicit stage "
+                             "dynamics); use 'sqp' or 'ipopt'")
+        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp or fatrop")
+
+    # --- solving ------------------------------------------------------------------------------
+    def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m) -> np.ndarray:
+        """The NLP parameter vector for these values (shapes as in ``solve``)."""
+        N, nx, nu, nw = self.N, self.nx, self.nu, self.nw
+        x0 = _flat(x0, nx, "x0")
+        w = _flat([] if w is None else w, nw, "w")
+        xr = _traj(x_ref, N + 1, nx, "x_ref")
+        ur = _traj(u_ref, N, nu, "u_ref")
+        up = _flat(u_prev, nu, "u_prev")
+        pm = _flat([] if p_m is None else p_m, self.n_pm, "p_m")
+        return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm])
+
+    def initial_guess(self, x0, u_prev, warm: Solution | None) -> np.ndarray:
+        """Scaled decision vector from ``warm`` (its x[1:], u[:Nc]) or constant x0 / u_prev."""
+        m = self.model
+        z = np.empty(self._nz)
+        if warm is None:
+            xw = np.repeat(np.reshape(x0, (1, -1)), self.N + 1, axis=0)
+            uw = np.repeat(np.reshape(u_prev, (1, -1)), self.N, axis=0)
+        else:
+            xw, uw = warm.x, warm.u
+        for k, o in enumerate(self._u_pos):
+            z[o:o + self.nu] = uw[k] / m.u_scale
+        for k, o in enumerate(self._x_pos):
+            z[o:o + self.nx] = xw[k + 1] / m.x_scale
+        return np.clip(z, self._lbz, self._ubz)
+
+    def solve(self, x0, w=None, x_ref=None, u_ref=None, u_prev=None, p_m=None,
+              warm: Solution | None = None) -> Solution:
+        """Solve for measured state x0 (nx,), disturbances w (nw,), references x_ref ((nx,) or
+        (N+1, nx), default 0), u_ref ((nu,) or (N, nu), default 0), previous control u_prev
+        (nu,) (default u_ref[0]) and network parameters p_m; warm: initial guess."""
+        x_ref = np.zeros(self.nx) if x_ref is None else x_ref
+        u_ref = np.zeros(self.nu) if u_ref is None else u_ref
+        if u_prev is None:
+            u_prev = _traj(u_ref, self.N, self.nu, "u_ref")[0]
+        p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m)
+        z0 = self.initial_guess(np.asarray(x0, float), np.asarray(u_prev, float), warm)
+        args = dict(x0=z0, p=p, lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
+        if warm is not None and warm.lam_x is not None:
+            args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+        t0 = time.perf_counter()
+        try:
+            r = self._solver(**args)
+            err = None
+        except RuntimeError as e:       # solvers that still raise on failure
+            r, err = None, str(e).splitlines()[-1] if str(e) else "solver error"
+        elapsed = time.perf_counter() - t0
+        stats = self._solver.stats()
+        if r is None:
+            nan_x = np.full((self.N + 1, self.nx), np.nan)
+            return Solution(nan_x, np.full((self.N, self.nu), np.nan), err, False, elapsed,
+                            int(stats.get("iter_count", 0)))
+        zopt = np.array(r["x"]).reshape(-1)
+        X, U, J = self._traj(zopt, p)
+        X, U = np.array(X), np.array(U)
+        success = bool(stats.get("success", False)) and np.all(np.isfinite(zopt))
+        status = str(stats.get("return_status", "unknown"))
+        if self.time_budget_s is not None and elapsed > self.time_budget_s:
+            success, status = False, f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
+        return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)),
+                        float(J), np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
+
+
+def _mat(M, n, name) -> np.ndarray:
+    if M is None:
+        return np.eye(n)
+    a = np.asarray(M, float)
+    if a.ndim <= 1:
+        a = a.reshape(-1)
+        if a.size == 1:
+            a = np.full(n, a[0])
+        if a.size != n:
+            raise ValueError(f"{name}: expected {n} diagonal entries, got {a.size}")
+        return np.diag(a)
+    if a.shape != (n, n):
+        raise ValueError(f"{name}: expected shape ({n}, {n}), got {a.shape}")
+    return a
+
+
+def _flat(v, n, name) -> np.ndarray:
+    a = np.asarray(v, float).reshape(-1)
+    if a.size != n:
+        raise ValueError(f"{name}: expected {n} values, got {a.size}")
+    return a
+
+
+def _traj(v, rows, n, name) -> np.ndarray:
+    """(rows, n) from a constant (n,) or a trajectory (rows, n); returned row-major so that
+    ravel() matches ca.vec of an (n, rows) matrix."""
+    a = np.asarray(v, float)
+    if a.ndim <= 1:
+        a = a.reshape(-1)
+        if a.size != n:
+            raise ValueError(f"{name}: expected {n} values or a ({rows}, {n}) trajectory, "
+                             f"got {a.size} values")
+        return np.repeat(a[None, :], rows, axis=0)
+    if a.shape != (rows, n):
+        raise ValueError(f"{name}: expected shape ({rows}, {n}), got {a.shape}")
+    return a

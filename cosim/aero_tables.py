@@ -1,0 +1,282 @@
+"""Aerodynamic look-up tables (Cp, Ct vs pitch and tip-speed ratio) from any turbine FMU.
+
+``generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, ...)`` drives a turbine
+FMU (a bundled plant or any external FMI 2.0 Co-Simulation FMU) through every (pitch, TSR) point
+of a grid in steady wind with the rotor speed held at Omega = TSR V / R: for each point the FMU
+is reset and initialised with the pitch and rotor speed, stepped for ``settle_time`` and then for
+``average_time`` while aero torque and thrust are averaged; Cp = Q Omega / (0.5 rho pi R^2 V^3),
+Ct = T / (0.5 rho pi R^2 V^2), Cq = Cp / TSR.  The file is written in ROSCO's ``Cp_Ct_Cq`` text
+format (rows TSR, columns pitch) with a header naming the FMU, date, wind speed, grid and settings;
+``models.turbine.reduced.reduced_model(table_file=...)`` reads it.
+
+Variable names come from ``variable_map`` (logical name -> FMU variable name); the logical names
+are ``wind_speed, pitch_command, pitch_0, rotor_speed_0, hold_rotor_speed, aero_torque, thrust``
+(``pitch_0`` optional) plus optional ``rotor_radius`` / ``air_density`` parameters read from the
+FMU when ``rotor_radius`` / ``air_density`` are not given.  The FMU must be able to hold its rotor
+speed (a flag and a speed parameter); ``start_values`` sets further parameters (e.g. to switch off
+shear).  Uses fmpy directly (``read_model_description``, ``FMU2Slave``).
+
+CLI: ``add_cli(subparsers)`` adds ``aero-tables``; ``run_cli(args)`` runs it (exit 0 ok, 2 bad
+input, 1 simulation failure).
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_VARIABLE_MAP = {
+    "wind_speed": "wind_speed",
+    "pitch_command": "pitch_command",
+    "pitch_0": "pitch_0",
+    "rotor_speed_0": "rotor_speed_0",
+    "hold_rotor_speed": "hold_rotor_speed",
+    "aero_torque": "aero_torque",
+    "thrust": "thrust",
+    "rotor_radius": "rotor_radius",
+    "air_density": "air_density",
+}
+_REQUIRED = ("wind_speed", "pitch_command", "rotor_speed_0", "hold_rotor_speed", "aero_torque",
+             "thrust")
+
+
+class AeroTableError(ValueError):
+    """Bad input to the table generator (unknown FMU, missing variable, bad grid)."""
+
+
+def resolve_fmu(fmu: str | Path) -> Path:
+    """An FMU path, or the name of a bundled plant (``cosim.plants`` entry point) -> FMU path."""
+    path = Path(fmu)
+    if path.suffix.lower() == ".fmu" or path.exists():
+        if not path.is_file():
+            raise AeroTableError(f"FMU file not found: {path}")
+        return path
+    from importlib.metadata import entry_points
+
+    eps = {ep.name: ep for ep in entry_points(group="cosim.plants")}
+    if str(fmu) not in eps:
+        raise AeroTableError(f"'{fmu}' is neither an FMU file nor a bundled plant "
+                             f"(known: {', '.join(sorted(eps))})")
+    return Path(eps[str(fmu)].load()())
+
+
+def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, variable_map=None,
+                    settle_time: float = 5.0, average_time: float = 5.0, step: float = 0.05,
+                    rotor_radius: float | None = None, air_density: float | None = None,
+                    start_values: dict | None = None, progress=None) -> Path:
+    """Generate the Cp/Ct table of a turbine FMU; return the path of the written file.
+
+    pitch_grid_deg (deg), tsr_grid (-): strictly increasing grids; wind_speed (m/s) steady hub
+    wind; settle_time / average_time (s); step (s) communication step; rotor_radius (m) and
+    air_density (kg/m^3) default to the FMU's parameters of those names (``variable_map``);
+    start_values: extra FMU variable name -> value set before initialisation at every point;
+    progress: optional callable(done, total).
+    """
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    pitch_grid = np.asarray(pitch_grid_deg, dtype=float).ravel()
+    tsr_grid = np.asarray(tsr_grid, dtype=float).ravel()
+    for name, g in (("pitch", pitch_grid), ("tsr", tsr_grid)):
+        if g.size < 2 or np.any(np.diff(g) <= 0):
+            raise AeroTableError(f"{name} grid must have >= 2 strictly increasing values, got {g}")
+    if not wind_speed > 0:
+        raise AeroTableError(f"wind speed must be > 0, got {wind_speed}")
+    if settle_time < 0 or average_time <= 0 or step <= 0:
+        raise AeroTableError("settle_time >= 0, average_time > 0 and step > 0 are required")
+    if np.any(tsr_grid <= 0):
+        raise AeroTableError("TSR values must be > 0")
+
+    fmu_path = resolve_fmu(fmu_path)
+    vmap = {**DEFAULT_VARIABLE_MAP, **(variable_map or {})}
+    md = read_model_description(str(fmu_path))
+    if md.coSimulation is None:
+        raise AeroTableError(f"{fmu_path.name}: not a Co-Simulation FMU")
+    vars_ = {v.name: v for v in md.modelVariables}
+    for key in _REQUIRED:
+        if vmap[key] not in vars_:
+            raise AeroTableError(f"{fmu_path.name}: no variable '{vmap[key]}' (for '{key}'); "
+                                 f"pass variable_map={{'{key}': '<name>'}}")
+    for name in start_values or {}:
+        if name not in vars_:
+            raise AeroTableError(f"{fmu_path.name}: no variable '{name}' (in start_values)")
+
+    def start(key):
+        v = vars_.get(vmap.get(key, ""))
+        return None if v is None or v.start is None else float(v.start)
+
+    R = rotor_radius if rotor_radius is not None else start("rotor_radius")
+    rho = air_density if air_density is not None else start("air_density")
+    if start_values and vmap["air_density"] in start_values and air_density is None:
+        rho = float(start_values[vmap["air_density"]])
+    vr = lambda key: vars_[vmap[key]].valueReference
+
+    unzip = extract(str(fmu_path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="aero_tables")
+    n_settle = int(round(settle_time / step))
+    n_avg = max(1, int(round(average_time / step)))
+    cp = np.zeros((tsr_grid.size, pitch_grid.size))
+    ct = np.zeros_like(cp)
+    total, done = cp.size, 0
+    try:
+        fmu.instantiate()
+        if R is None or rho is None:   # calculated parameters: read them after initialisation
+            probe = [k for k, val in (("rotor_radius", R), ("air_density", rho))
+                     if val is None and vmap.get(k) in vars_]
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            got = dict(zip(probe, fmu.getReal([vars_[vmap[k]].valueReference for k in probe])))
+            fmu.reset()
+            R = got.get("rotor_radius", R)
+            rho = got.get("air_density", rho)
+        if R is None:
+            raise AeroTableError(f"{fmu_path.name}: rotor radius unknown (no "
+                                 f"'{vmap['rotor_radius']}' variable); pass rotor_radius")
+        rho = 1.225 if rho is None else rho
+        q_dyn = 0.5 * rho * math.pi * R ** 2 * wind_speed ** 2
+        first = True
+        for j, pitch_deg in enumerate(pitch_grid):
+            for i, tsr in enumerate(tsr_grid):
+                if not first:
+                    fmu.reset()
+                first = False
+                omega = tsr * wind_speed / R
+                pitch = math.radians(pitch_deg)
+                fmu.setupExperiment(startTime=0.0)
+                names = dict(start_values or {})
+                names[vmap["hold_rotor_speed"]] = 1.0
+                names[vmap["rotor_speed_0"]] = omega
+                if vmap.get("pitch_0") in vars_:
+                    names[vmap["pitch_0"]] = pitch
+                fmu.setReal([vars_[n].valueReference for n in names], list(names.values()))
+                fmu.enterInitializationMode()
+                fmu.setReal([vr("wind_speed"), vr("pitch_command")], [wind_speed, pitch])
+                fmu.exitInitializationMode()
+                t = 0.0
+                acc = np.zeros(2)
+                for k in range(n_settle + n_avg):
+                    status = fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                    t += step
+                    if k >= n_settle:
+                        acc += fmu.getReal([vr("aero_torque"), vr("thrust")])
+                torque, thrust = acc / n_avg
+                if not (math.isfinite(torque) and math.isfinite(thrust)):
+                    raise RuntimeError(f"{fmu_path.name}: non-finite loads at pitch {pitch_deg} deg,"
+                                       f" TSR {tsr}")
+                cp[i, j] = torque * omega / (q_dyn * wind_speed)
+                ct[i, j] = thrust / q_dyn
+                done += 1
+                if progress:
+                    progress(done, total)
+        fmu.terminate()
+    finally:
+        try:
+            fmu.freeInstance()
+        finally:
+            shutil.rmtree(unzip, ignore_errors=True)
+
+    header = [
+        f"----- Rotor performance tables (Cp, Ct, Cq) generated by cosim.aero_tables -----",
+        f"FMU: {fmu_path.name} (model '{md.modelName}', generated by {md.generationTool})",
+        f"date (UTC): {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M:%S')}",
+        f"steady wind speed {wind_speed} m/s, rotor speed held at TSR V / R, R = {R} m, "
+        f"rho = {rho} kg/m^3",
+        f"pitch grid {pitch_grid[0]}..{pitch_grid[-1]} deg ({pitch_grid.size}), TSR grid "
+        f"{tsr_grid[0]}..{tsr_grid[-1]} ({tsr_grid.size})",
+        f"settle {settle_time} s, average {average_time} s, step {step} s, start values "
+        f"{dict(start_values or {})}",
+    ]
+    return write_table(out_file, pitch_grid, tsr_grid, cp, ct, cp / tsr_grid[:, None],
+                       wind_speed=wind_speed, header=header)
+
+
+def write_table(path, pitch_deg, tsr, cp, ct, cq=None, wind_speed=np.nan, header=()) -> Path:
+    """Write a table in ROSCO's Cp_Ct_Cq text format (rows TSR, columns pitch)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fmt = lambda row: "   ".join(f"{v:.6f}" for v in row)
+    lines = [f"# {h.lstrip('# ')}" for h in header]
+    lines += ["", f"# Pitch angle vector, {len(pitch_deg)} entries - x axis (matrix columns) (deg)",
+              fmt(pitch_deg), f"# TSR vector, {len(tsr)} entries - y axis (matrix rows) (-)",
+              fmt(tsr), "# Wind speed vector - z axis (m/s)", f"{wind_speed:.4f}", ""]
+    for title, tab in (("# Power coefficient", cp), ("#  Thrust coefficient", ct),
+                       ("# Torque coefficient", cq)):
+        if tab is None:
+            continue
+        lines += [title, ""] + [fmt(row) for row in np.asarray(tab)] + [""]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+# --- CLI ---------------------------------------------------------------------------------------
+def _grid(text: str) -> np.ndarray:
+    """'start:stop:step' (inclusive) or 'a,b,c'."""
+    try:
+        if ":" in text:
+            a, b, s = (float(v) for v in text.split(":"))
+            if s <= 0:
+                raise ValueError
+            return np.round(np.arange(a, b + 0.5 * s, s), 10)
+        return np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise AeroTableError(f"bad grid '{text}': use start:stop:step or a comma list") from None
+
+
+def _pairs(items, cast=str) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise AeroTableError(f"expected name=value, got '{item}'")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = cast(v.strip())
+        except ValueError:
+            raise AeroTableError(f"bad value in '{item}'") from None
+    return out
+
+
+def add_cli(subparsers) -> None:
+    """Add the ``aero-tables`` sub-command to an argparse sub-parsers object."""
+    p = subparsers.add_parser(
+        "aero-tables", help="generate Cp/Ct tables (pitch x TSR) from a turbine FMU",
+        description="Drive a turbine FMU over a pitch x TSR grid with the rotor speed held and "
+                    "write Cp/Ct/Cq tables (ROSCO text format) for the reduced model.")
+    p.add_argument("fmu", help="FMU file or bundled plant name (e.g. nrel5mw)")
+    p.add_argument("--out", required=True, help="output table file")
+    p.add_argument("--pitch", default="-5:30:1", help="pitch grid, deg: start:stop:step or a,b,c")
+    p.add_argument("--tsr", default="2:14.5:0.5", help="TSR grid: start:stop:step or a,b,c")
+    p.add_argument("--wind", type=float, default=10.0, help="steady wind speed, m/s")
+    p.add_argument("--settle", type=float, default=5.0, help="settling time per point, s")
+    p.add_argument("--average", type=float, default=5.0, help="averaging time per point, s")
+    p.add_argument("--step", type=float, default=0.05, help="communication step, s")
+    p.add_argument("--rotor-radius", type=float, default=None, help="m (default: FMU parameter)")
+    p.add_argument("--air-density", type=float, default=None, help="kg/m^3 (default: FMU's)")
+    p.add_argument("--map", action="append", metavar="KEY=VAR",
+                   help="variable map entry, e.g. aero_torque=RtAeroMxh (repeatable)")
+    p.add_argument("--set", action="append", metavar="VAR=VALUE",
+                   help="FMU start value, e.g. shear_exp=0 (repeatable)")
+
+
+def run_cli(args) -> int:
+    """Run the ``aero-tables`` sub-command; print the written path.  Exit code 0/1/2."""
+    import sys
+
+    try:
+        path = generate_tables(
+            args.fmu, args.out, _grid(args.pitch), _grid(args.tsr), args.wind,
+            variable_map=_pairs(args.map), settle_time=args.settle, average_time=args.average,
+            step=args.step, rotor_radius=args.rotor_radius, air_density=args.air_density,
+            start_values=_pairs(args.set, float))
+    except AeroTableError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # FMU failure
+        print(f"error: table generation failed: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    return 0

@@ -1,0 +1,293 @@
+"""Master: owns time and steps the components along their connections.
+
+Promise:
+- fixed communication step ``h``; each component steps every ``rate`` communication steps with
+  step size ``rate * h`` (multi-rate), its outputs held in between;
+- ``jacobi``: at each communication point every due component reads the outputs of that point
+  (a snapshot taken before anyone steps), then all step;
+- ``gauss-seidel``: components step one after the other in an order taken from the connection
+  graph, each reading what its predecessors just produced.  Cycles are cut at edges leaving a
+  component without direct feedthrough (its outputs at t are its state and do not depend on its
+  inputs at t): a controller is then ordered before the plant it reads and the plant steps with
+  the command computed from its own outputs at t.  A cycle made only of feedthrough components is
+  an algebraic loop: it is reported (``AlgebraicLoopError``), never silently cut;
+- recording: the row for communication point t holds each FMU's outputs at t and each Python
+  component's outputs as it computed them at t (the command held over [t, t + h)); the row is
+  handed to observers once the step from t is done, so a failing step loses no earlier row; the
+  last row (stop time) holds the Python components' last commands;
+- events (``Event``) set a parameter or an unconnected input at the first communication point at
+  or after their time, before anything reads or steps there;
+- an exception in a component, an FMU error status or a non-finite output stops the run with a
+  ``SimulationError`` naming the component, the time and the reason; observers see every
+  communication point before that, so the recorder keeps every row up to the failure;
+- every component is terminated on every path.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+from cosim.component import Component, check_finite
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``src.src_var -> dst.dst_var``."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``time`` (s) set ``component.variable = value`` (a parameter or an unconnected input)."""
+
+    time: float
+    component: str
+    variable: str
+    value: Any
+
+
+class SimulationError(RuntimeError):
+    """A run failed: which component, at what time, why."""
+
+    def __init__(self, component: str, time: float, reason: str):
+        self.component, self.time, self.reason = component, time, reason
+        super().__init__(f"component '{component}' failed at t = {time:.6g} s: {reason}")
+
+
+class AlgebraicLoopError(ValueError):
+    """Gauss-Seidel cannot order a loop of direct-feedthrough components."""
+
+
+@dataclass
+class RunSummary:
+    """What a run measured about itself."""
+
+    start_time: float
+    end_time: float
+    steps: int
+    wall_time_s: float
+    component_wall_time_s: dict[str, float] = field(default_factory=dict)
+    error: SimulationError | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        """Wall time / simulated time (below 1: faster than real time)."""
+        span = self.end_time - self.start_time
+        return self.wall_time_s / span if span > 0 else float("nan")
+
+
+class Master:
+    """Fixed-step co-simulation master over named components."""
+
+    ALGORITHMS = ("jacobi", "gauss-seidel")
+
+    def __init__(
+        self,
+        components: dict[str, Component],
+        connections: Iterable[Connection],
+        step: float,
+        stop_time: float,
+        start_time: float = 0.0,
+        algorithm: str = "jacobi",
+        events: Iterable[Event] = (),
+        observers: Iterable[Any] = (),
+    ):
+        if algorithm not in self.ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {', '.join(self.ALGORITHMS)}, got '{algorithm}'")
+        if step <= 0:
+            raise ValueError("step must be positive")
+        if stop_time <= start_time:
+            raise ValueError("stop_time must be after start_time")
+        self.components = components
+        self.connections = list(connections)
+        self.h = float(step)
+        self.t0 = float(start_time)
+        self.t_end = float(stop_time)
+        self.algorithm = algorithm
+        self.events = sorted(events, key=lambda e: e.time)
+        self.observers = list(observers)
+        self.n_steps = int(round((self.t_end - self.t0) / self.h))
+        self.time = self.t0
+        # routing tables: per destination component, the list of (dst_var, src component, src_var)
+        self._routes: dict[str, list[tuple[str, Component, str]]] = {n: [] for n in components}
+        for c in self.connections:
+            self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
+        self.order = self._order()
+
+    # ------------------------------------------------------------------------- ordering
+    def _order(self) -> list[str]:
+        names = list(self.components)
+        if self.algorithm == "jacobi":
+            return names
+        edges = {(c.src, c.dst) for c in self.connections if c.src != c.dst}
+        order = _toposort(names, edges)
+        if order is None:
+            # cut edges that leave components without direct feedthrough, then retry
+            kept = {(a, b) for a, b in edges if self.components[a].feedthrough}
+            order = _toposort(names, kept)
+            if order is None:
+                cycle = _find_cycle(names, kept)
+                raise AlgebraicLoopError(
+                    "algebraic loop of direct-feedthrough components that gauss-seidel cannot "
+                    f"order: {' -> '.join(cycle + cycle[:1])}"
+                )
+        return order
+
+    # ---------------------------------------------------------------------------- run
+    def run(self) -> RunSummary:
+        wall0 = _time.perf_counter()
+        comps = self.components
+        summary = RunSummary(self.t0, self.t0, 0, 0.0)
+        error: SimulationError | None = None
+        current = "master"
+        n = 0
+        try:
+            for name in self.order:  # setup in dependency order
+                current = name
+                self._timed(comps[name], comps[name].setup, self.t0)
+                check_finite(comps[name])
+            for name in self.order:  # first outputs of feedthrough components
+                current = name
+                self._route(name)
+                self._timed(comps[name], comps[name].init_outputs, self.t0)
+                check_finite(comps[name])
+            current = "master"
+            for obs in self.observers:
+                obs.start(self)
+            ev = 0
+            for n in range(self.n_steps):
+                t = self.t0 + n * self.h
+                self.time = t
+                while ev < len(self.events) and self.events[ev].time <= t + 1e-9 * self.h:
+                    e = self.events[ev]
+                    current = e.component
+                    self._apply_event(e)
+                    ev += 1
+                due = [name for name in self.order if n % comps[name].rate == 0]
+                row = {name: dict(c.outputs) for name, c in comps.items()}
+                if self.algorithm == "jacobi":
+                    for name in due:
+                        self._route(name)
+                    for name in due:
+                        current = name
+                        c = comps[name]
+                        self._timed(c, c.step, t, c.rate * self.h)
+                        check_finite(c)
+                else:
+                    for name in due:
+                        current = name
+                        c = comps[name]
+                        self._route(name)
+                        self._timed(c, c.step, t, c.rate * self.h)
+                        check_finite(c)
+                current = "master"
+                for name in due:
+                    if comps[name].samples_at_step_start:
+                        row[name] = dict(comps[name].outputs)
+                self._notify(t, row)
+                self.time = self.t0 + (n + 1) * self.h
+            self._notify(self.t_end, {name: dict(c.outputs) for name, c in comps.items()})
+            summary.steps = self.n_steps
+            summary.end_time = self.t_end
+        except Exception as exc:  # every failure becomes a SimulationError with component + time
+            reason = str(exc) or type(exc).__name__
+            if isinstance(exc, SimulationError):
+                error = exc
+            else:
+                if not isinstance(exc, (RuntimeError, ValueError, ArithmeticError)):
+                    reason = f"{type(exc).__name__}: {reason}"
+                error = SimulationError(current, self.time, reason)
+            summary.steps = n
+            summary.end_time = self.time
+        finally:
+            for c in comps.values():
+                try:
+                    c.terminate()
+                except Exception:
+                    pass
+            summary.wall_time_s = _time.perf_counter() - wall0
+            summary.component_wall_time_s = {k: c.wall_time for k, c in comps.items()}
+            summary.error = error
+            for obs in self.observers:
+                try:
+                    obs.finish(self, summary)
+                except Exception:
+                    pass
+        return summary
+
+    # ------------------------------------------------------------------------ helpers
+    def _route(self, name: str) -> None:
+        routes = self._routes[name]
+        if routes:
+            self.components[name].set_inputs({dv: src.outputs[sv] for dv, src, sv in routes})
+
+    @staticmethod
+    def _timed(c: Component, fn, *args) -> None:
+        w0 = _time.perf_counter()
+        try:
+            fn(*args)
+        finally:
+            c.wall_time += _time.perf_counter() - w0
+
+    def _apply_event(self, e: Event) -> None:
+        c = self.components[e.component]
+        if e.variable in c.inputs:
+            c.set_inputs({e.variable: float(e.value)})
+        else:
+            c.set_parameter(e.variable, e.value)
+
+    def _notify(self, t: float, row: dict[str, dict[str, float]]) -> None:
+        for obs in self.observers:
+            obs.record(t, row)
+
+
+def _toposort(names: list[str], edges: set[tuple[str, str]]) -> list[str] | None:
+    """Kahn's algorithm, stable in the given name order; None if there is a cycle."""
+    indeg = {n: 0 for n in names}
+    for _, b in edges:
+        indeg[b] += 1
+    order, ready = [], [n for n in names if indeg[n] == 0]
+    while ready:
+        n = ready.pop(0)
+        order.append(n)
+        for a, b in sorted(edges, key=lambda e: names.index(e[1])):
+            if a == n:
+                indeg[b] -= 1
+                if indeg[b] == 0:
+                    ready.append(b)
+    return order if len(order) == len(names) else None
+
+
+def _find_cycle(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
+    succ = {n: [b for a, b in edges if a == n] for n in names}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def dfs(n):
+        state[n] = 1
+        stack.append(n)
+        for m in succ[n]:
+            if state.get(m) == 1:
+                return stack[stack.index(m):]
+            if m not in state:
+                found = dfs(m)
+                if found:
+                    return found
+        state[n] = 2
+        stack.pop()
+        return None
+
+    for n in names:
+        if n not in state:
+            found = dfs(n)
+            if found:
+                return list(found)
+    return []

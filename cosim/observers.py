@@ -1,0 +1,100 @@
+"""Observers: see every communication point, write nothing into the simulation.
+
+- ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``),
+  flushing at least every ``flush_s`` seconds of wall time and on every exit path, so a run that
+  fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
+- ``Progress`` draws a one-line progress bar on a terminal.
+"""
+from __future__ import annotations
+
+import csv
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+
+class Recorder:
+    """Streams the chosen variables to a CSV file and keeps them as arrays."""
+
+    def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
+        self.path = Path(path) if path is not None else None
+        self.variables = list(variables)
+        self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
+        self.flush_s = flush_s
+        self._rows: list[list[float]] = []
+        self._fh = None
+        self._writer = None
+        self._last_flush = 0.0
+        self._master = None
+
+    def start(self, master) -> None:
+        self._master = master
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "w", newline="")
+            self._writer = csv.writer(self._fh)
+            self._writer.writerow(self.columns)
+            self._last_flush = _time.perf_counter()
+
+    def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
+        comps = self._master.components
+        values = [t]
+        for c, v in self.variables:
+            out = row[c]
+            values.append(out[v] if v in out else comps[c].inputs[v])
+        self._rows.append(values)
+        if self._writer is not None:
+            self._writer.writerow([repr(float(x)) for x in values])
+            now = _time.perf_counter()
+            if now - self._last_flush > self.flush_s:
+                self._fh.flush()
+                self._last_flush = now
+
+    def finish(self, master, summary) -> None:
+        if self._fh is not None:
+            self._fh.flush()
+            self._fh.close()
+            self._fh = None
+
+    # ------------------------------------------------------------------ access for metrics
+    def array(self) -> np.ndarray:
+        """(n_rows, 1 + n_variables) array of what was recorded."""
+        if not self._rows:
+            return np.zeros((0, len(self.columns)))
+        return np.asarray(self._rows, dtype=float)
+
+    def series(self) -> dict[str, np.ndarray]:
+        a = self.array()
+        return {name: a[:, i] for i, name in enumerate(self.columns)}
+
+
+class Progress:
+    """A progress bar on stderr when it is a terminal (nothing otherwise)."""
+
+    def __init__(self, label: str, stream=None):
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self._last = 0.0
+
+    def start(self, master) -> None:
+        self._t0, self._t1 = master.t0, master.t_end
+
+    def record(self, t: float, row) -> None:
+        if not self.enabled:
+            return
+        now = _time.perf_counter()
+        if now - self._last < 0.1 and t < self._t1:
+            return
+        self._last = now
+        frac = (t - self._t0) / (self._t1 - self._t0)
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t = {t:.2f} s")
+        self.stream.flush()
+
+    def finish(self, master, summary) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()

@@ -1,0 +1,166 @@
+"""Build (and cache) a Python FMI 2.0 Co-Simulation FMU from a pythonfmu slave script.
+
+``build_fmu(script, packages=("models",))`` bundles the slave script, the named top-level project
+packages (copied as pythonfmu project files, so the FMU's Python can ``import models.pendulum``)
+and pythonfmu itself into an ``.fmu``.  The result is cached in ``$COSIM_FMU_CACHE`` (default
+``~/.cache/cosim/fmus``) under a key hashing the script, every file of the packages (sources and
+data, not ``__pycache__``), the build options and the pythonfmu version: a change of physics
+rebuilds, an unchanged source tree reuses the file.  Builds go to a private temporary directory
+and are moved into place with an atomic rename, so concurrent builders never see a partial file.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Iterable
+
+# Imported at module load on purpose: pythonfmu's FMI loader puts each loaded FMU's resources
+# folder first on sys.path, and a later first import of pythonfmu would then take the FMU's
+# bundled copy, which has no binaries (FMUs built with it could not run).
+import pythonfmu
+from pythonfmu.builder import FmuBuilder
+from pythonfmu.osutil import get_platform
+
+#: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
+DEFAULT_OPTIONS = {
+    "canHandleVariableCommunicationStepSize": True,
+    "canGetAndSetFMUstate": True,
+    "canSerializeFMUstate": True,
+}
+
+_IGNORED_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
+_IGNORED_SUFFIXES = {".pyc", ".pyo"}
+
+
+def cache_dir() -> Path:
+    """The FMU cache directory (created on demand)."""
+    root = os.environ.get("COSIM_FMU_CACHE") or Path.home() / ".cache" / "cosim" / "fmus"
+    root = Path(root).expanduser()
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def package_dir(name: str) -> Path:
+    """Directory of the importable top-level package ``name`` (ValueError if not a package)."""
+    if "." in name:
+        raise ValueError(f"'{name}' is not a top-level package name")
+    try:
+        # imported here on purpose: an FMU loaded later in this process then finds the project's
+        # package in sys.modules instead of importing its bundled copy from a temporary folder
+        module = importlib.import_module(name)
+    except ImportError as exc:
+        raise ValueError(f"'{name}' is not an importable package: {exc}") from exc
+    locations = list(getattr(module, "__path__", []))
+    if not locations:
+        raise ValueError(f"'{name}' is a module, not a package")
+    return Path(locations[0]).resolve()
+
+
+def _package_files(root: Path) -> list[Path]:
+    """Every file of a package tree that belongs in the FMU, sorted (deterministic hash)."""
+    files = []
+    for path in sorted(root.rglob("*")):
+        rel = path.relative_to(root)
+        if any(part in _IGNORED_DIRS for part in rel.parts):
+            continue
+        if path.is_file() and path.suffix not in _IGNORED_SUFFIXES:
+            files.append(path)
+    return files
+
+
+def source_hash(script: Path, packages: Iterable[str], options: dict | None = None) -> str:
+    """Hex digest of everything the FMU is built from (script, package files, options,
+    pythonfmu version)."""
+    h = hashlib.sha256()
+    h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
+    h.update(f"options {sorted((options or {}).items())}\0".encode())
+    h.update(b"script\0" + Path(script).read_bytes() + b"\0")
+    for name in packages:
+        root = package_dir(name)
+        h.update(f"package {name}\0".encode())
+        for f in _package_files(root):
+            h.update(str(f.relative_to(root).as_posix()).encode() + b"\0")
+            h.update(f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
+    """Copy the packages (without caches) into ``dest``; return the copied package dirs."""
+    staged = []
+    for name in packages:
+        target = dest / name
+        shutil.copytree(
+            package_dir(name),
+            target,
+            ignore=shutil.ignore_patterns(*_IGNORED_DIRS, *(f"*{s}" for s in _IGNORED_SUFFIXES)),
+        )
+        staged.append(target)
+    return staged
+
+
+def build_fmu(
+    script: Path,
+    *,
+    packages: Iterable[str] = ("models",),
+    options: dict | None = None,
+    force: bool = False,
+) -> Path:
+    """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
+
+    script: a Python file defining exactly one concrete ``pythonfmu.Fmi2Slave`` subclass.
+    packages: top-level project packages bundled as project files (importable in the FMU).
+    options: FMI CoSimulation flags overriding ``DEFAULT_OPTIONS``.
+    force: rebuild even if a cached FMU exists.
+    Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
+    """
+    script = Path(script).resolve()
+    if not script.is_file():
+        raise ValueError(f"FMU slave script not found: {script}")
+    if not FmuBuilder.has_binary():
+        raise RuntimeError(
+            f"cannot build the FMU of {script.name}: pythonfmu imported from "
+            f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
+            "in an FMU?); import fmus.builder before loading pythonfmu FMUs"
+        )
+    packages = tuple(packages)
+    opts = {**DEFAULT_OPTIONS, **(options or {})}
+    digest = source_hash(script, packages, opts)
+    target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
+    if target.is_file() and not force:
+        return target
+
+    saved_path = list(sys.path)
+    # pythonfmu imports the script by its stem: make sure it finds this file, not a module of
+    # that name already imported (e.g. by an FMU of an older build loaded in this process)
+    saved_module = sys.modules.pop(script.stem, None)
+    try:
+        with tempfile.TemporaryDirectory(prefix=f".build-{script.stem}-", dir=cache_dir()) as tmp:
+            tmp = Path(tmp)
+            staged = _stage_packages(packages, tmp / "src")
+            out = tmp / f"{script.stem}.fmu"
+            try:
+                FmuBuilder.build_FMU(script, dest=out, project_files=staged, **opts)
+            except Exception as exc:  # pythonfmu raises many types; report the script
+                raise RuntimeError(f"building the FMU of {script.name} failed: {exc}") from exc
+            if not out.is_file():
+                raise RuntimeError(f"building the FMU of {script.name} produced no file")
+            with zipfile.ZipFile(out) as z:
+                if not any(n.startswith(f"binaries/{get_platform()}/") for n in z.namelist()):
+                    raise RuntimeError(
+                        f"building the FMU of {script.name} produced no {get_platform()} binary"
+                    )
+            os.replace(out, target)  # atomic on one file system
+    finally:
+        # pythonfmu leaves the script folder on sys.path and the script in sys.modules
+        sys.path[:] = saved_path
+        if saved_module is None:
+            sys.modules.pop(script.stem, None)
+        else:
+            sys.modules[script.stem] = saved_module
+    return target

@@ -1,0 +1,13 @@
+"""The bundled rotorcraft plant FMU (registered as ``helicopter`` in ``cosim.plants``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmus.builder import build_fmu
+
+SLAVE_SCRIPT = Path(__file__).with_name("helicopter_slave.py")
+
+
+def build(force: bool = False) -> Path:
+    """Path of the (cached) helicopter FMU, built from ``fmus/helicopter_slave.py`` + ``models``."""
+    return build_fmu(SLAVE_SCRIPT, packages=("models",), force=force)

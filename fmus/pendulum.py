@@ -1,0 +1,13 @@
+"""The bundled pendulum plant FMU (registered as ``pendulum`` in ``cosim.plants``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmus.builder import build_fmu
+
+SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
+
+
+def build(force: bool = False) -> Path:
+    """Path of the (cached) pendulum FMU, built from ``fmus/pendulum_slave.py`` + ``models``."""
+    return build_fmu(SLAVE_SCRIPT, packages=("models",), force=force)

@@ -1,0 +1,189 @@
+"""Comprehensive wind-turbine plant as a pythonfmu FMI 2.0 Co-Simulation slave (one per turbine,
+built by ``fmus.turbine``).
+
+Variable names (stable; other modules connect to these):
+
+Inputs (continuous, sampled at each doStep):
+    wind_speed          m/s    hub-height free wind speed
+    pitch_command       rad    collective blade-pitch command
+    gen_torque_command  N m    generator torque command (high-speed shaft)
+
+Tunable parameters (may be changed between steps, e.g. by a scenario event):
+    ice                 -      icing level in [0, 1]: Cl x (1 - 0.3 ice), Cd x (1 + 2 ice)
+    hold_rotor_speed    -      1: rotor speed held at rotor_speed_0 (aero-table generation), 0: free
+    rotor_speed_0       rad/s  initial rotor speed (and the held value when hold_rotor_speed = 1)
+    shear_exp           -      power-law shear exponent (default 0.2)
+    tower_shadow        -      1: potential-flow tower shadow on (default), 0: off
+    air_density         kg/m^3 default 1.225
+Fixed parameters (start values, used at initialisation):
+    pitch_0 (rad), gen_torque_0 (N m, HSS), azimuth_0 (rad),
+    init_steady (1: inductions, tower and blade deflections start at quasi-static equilibrium),
+    internal_step (s)
+Calculated parameters: rotor_radius (m), gear_ratio (-)
+
+Outputs:
+    rotor_speed (rad/s), gen_speed (rad/s, HSS), azimuth (rad, blade 1, 0 = up), pitch (rad),
+    pitch_rate (rad/s), gen_torque (N m, HSS), elec_power (W), aero_torque (N m, LSS),
+    aero_power (W), thrust (N), tower_top_disp (m), tower_top_vel (m/s), tower_top_acc (m/s^2),
+    root_flap_moment_1/2/3 (N m), tip_flap_disp_1/2/3 (m), shaft_twist (rad),
+    tip_speed_ratio (-), rotor_speed_rate (rad/s^2), wind_speed_out (m/s, echo of the input),
+    der_rotor_speed, der_tower_top_disp, der_tower_top_vel, der_pitch, der_pitch_rate,
+    der_gen_torque  (time derivatives of the reduced-model states, same order as
+    models.turbine.reduced: rotor_speed, tower_top_disp, tower_top_vel, pitch, pitch_rate,
+    gen_torque)
+
+The module constant ``TURBINE`` names the parameter set (``models.turbine.params``);
+``fmus.turbine`` writes one copy of this script per turbine with that line changed.  Further
+fixed parameter: ``internal_step`` (s, largest RK4 sub-step, default 0.025; RK4 is stable up to
+about 0.055 s, limited by the 50 rad/s generator-torque lag).  Physics: ``models.turbine.plant``.
+
+Integration: classical RK4 with n = ceil(h / internal_step) sub-steps per communication step h,
+all folded into one CasADi Function call; outputs are evaluated at t + h with the inputs held.
+With ``init_steady`` the initial state is computed when leaving initialisation mode from the
+inputs set by then, and recomputed at the first doStep if the inputs changed before it.
+FMU state get/set includes the full internal state vector.
+"""
+from __future__ import annotations
+
+import math
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+TURBINE = "nrel5mw"
+
+#: cache of built plant models per turbine (instances of one process share the Functions)
+_MODELS = {}
+
+
+def _model(name):
+    if name not in _MODELS:
+        from models.turbine.params import turbine_params
+        from models.turbine.plant import PlantModel
+
+        m = PlantModel(turbine_params(name))
+        m.rhs = m.rhs.expand()
+        _MODELS[name] = m
+    return _MODELS[name]
+
+
+class Turbine(Fmi2Slave):
+    """Comprehensive wind-turbine plant (BEM + drive train + tower + blade flap), RK4 in doStep."""
+
+    author = "cosim-adaptive"
+    description = "Wind turbine plant " + TURBINE + ": inputs wind_speed, pitch_command, gen_torque_command"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        from models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
+        from models.turbine.params import turbine_params
+
+        p = turbine_params(TURBINE)
+        self._p = p
+        self.wind_speed = p.rated_wind_speed
+        self.pitch_command = 0.0
+        self.gen_torque_command = p.rated_gen_torque
+        units = {"wind_speed": "m/s", "pitch_command": "rad", "gen_torque_command": "N m (HSS)"}
+        for name in INPUT_NAMES:
+            self.register_variable(Real(name, causality=Fmi2Causality.input,
+                                        variability=Fmi2Variability.continuous,
+                                        description=units[name]))
+        tunable = {"ice": (0.0, "icing level 0..1: Cl x (1 - 0.3 ice), Cd x (1 + 2 ice)"),
+                   "hold_rotor_speed": (0.0, "1: rotor speed held at rotor_speed_0"),
+                   "rotor_speed_0": (p.rated_rotor_speed, "initial (or held) rotor speed, rad/s"),
+                   "shear_exp": (0.2, "power-law wind shear exponent"),
+                   "tower_shadow": (1.0, "1: potential-flow tower shadow on, 0: off"),
+                   "air_density": (p.air_density, "kg/m^3")}
+        fixed = {"pitch_0": (0.0, "initial pitch, rad"),
+                 "gen_torque_0": (p.rated_gen_torque, "initial generator torque, N m (HSS)"),
+                 "azimuth_0": (0.0, "initial azimuth of blade 1, rad (0 = up)"),
+                 "init_steady": (1.0, "1: start with inflow, tower, flap and twist at equilibrium"),
+                 "internal_step": (0.025, "largest RK4 sub-step, s")}
+        for table, var in ((tunable, Fmi2Variability.tunable), (fixed, Fmi2Variability.fixed)):
+            for name, (value, desc) in table.items():
+                setattr(self, name, float(value))
+                self.register_variable(Real(name, causality=Fmi2Causality.parameter,
+                                            variability=var, initial=Fmi2Initial.exact,
+                                            description=desc))
+        for name, value, desc in (("rotor_radius", p.tip_radius, "tip radius, m"),
+                                  ("gear_ratio", p.gear_ratio, "gearbox ratio")):
+            setattr(self, name, float(value))
+            self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
+                                        variability=Fmi2Variability.fixed,
+                                        initial=Fmi2Initial.calculated, description=desc))
+        self._outputs = OUTPUT_NAMES
+        for name in OUTPUT_NAMES:
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                        variability=Fmi2Variability.continuous))
+        self._x = None
+        self._init_inputs = None
+        self._stepped = False
+
+    # --- helpers ------------------------------------------------------------------------
+    def _inputs(self):
+        return [float(self.wind_speed), float(self.pitch_command), float(self.gen_torque_command)]
+
+    def _params(self):
+        return [float(self.ice), float(self.hold_rotor_speed), float(self.shear_exp),
+                float(self.tower_shadow), float(self.air_density)]
+
+    def _initialise(self):
+        m = _model(TURBINE)
+        u = self._inputs()
+        self._x = m.initial_state(u, self._params(), float(self.rotor_speed_0),
+                                  float(self.pitch_0), float(self.gen_torque_0),
+                                  float(self.azimuth_0), steady=bool(self.init_steady))
+        self._init_inputs = u
+        self._store(m.outputs(self._x, u, self._params()).nonzeros())
+
+    def _store(self, y):
+        for name, value in zip(self._outputs, y):
+            setattr(self, name, value)
+
+    # --- FMI ----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        if not self.internal_step > 0:
+            raise ValueError(f"internal_step must be > 0, got {self.internal_step}")
+        self._initialise()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._x is None or (not self._stepped and self._inputs() != self._init_inputs):
+            self._initialise()
+        if step_size <= 0.0:
+            return step_size == 0.0
+        m = _model(TURBINE)
+        if self.hold_rotor_speed:
+            self._x[1] = float(self.rotor_speed_0)
+            self._x[2] = self._x[1] * self._p.gear_ratio
+        n = max(1, math.ceil(step_size / self.internal_step - 1e-9))
+        x_next, y = m.stepper(n)(self._x, self._inputs(), self._params(), step_size)
+        x_next = x_next.full().ravel()
+        y = y.nonzeros()
+        if not all(map(math.isfinite, y)):
+            self.log(f"non-finite turbine state at t = {current_time + step_size:.6g} s "
+                     f"(inputs {self._inputs()})", status=Fmi2Status.error)
+            return False
+        x_next[0] = math.fmod(x_next[0], 2 * math.pi)
+        self._x = x_next
+        self._stepped = True
+        self._store(y)
+        return True
+
+    # --- FMU state: registered variables plus the internal state vector ------------------
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["__x"] = None if self._x is None else [float(v) for v in self._x]
+        state["__stepped"] = self._stepped
+        state["__init_inputs"] = self._init_inputs
+        return state
+
+    def _set_fmu_state(self, state):
+        import numpy as np
+
+        state = dict(state)
+        x = state.pop("__x", None)
+        self._stepped = bool(state.pop("__stepped", False))
+        self._init_inputs = state.pop("__init_inputs", None)
+        super()._set_fmu_state(state)
+        self._x = None if x is None else np.array(x, dtype=float)

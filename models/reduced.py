@@ -1,0 +1,72 @@
+"""ReducedModel: what a model-based controller needs to know about a reduced model.
+
+A reduced model is an explicit ODE  xdot = f(x, u, w)  with states x (nx), controls u (nu) and
+measured disturbances w (nw, held constant over a prediction window, e.g. hub-height wind speed),
+plus bounds and typical magnitudes for scaling.  Each physics module in ``models/`` offers a
+``reduced_model(...) -> ReducedModel`` so that NMPC, the adaptive defect network and the neural
+controller work on any of them unchanged.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass
+class ReducedModel:
+    """Explicit ODE model for controllers.
+
+    f: CasADi Function (x[nx], u[nu], w[nw]) -> xdot[nx] (w may have size 0).
+    Bounds are numpy arrays (use +-inf where unbounded); du_* bound the control rates (units/s).
+    x_scale / u_scale: typical magnitudes (positive) used to normalise network inputs and costs.
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    control_names: tuple[str, ...]
+    f: ca.Function
+    disturbance_names: tuple[str, ...] = ()
+    x_lb: np.ndarray | None = None
+    x_ub: np.ndarray | None = None
+    u_lb: np.ndarray | None = None
+    u_ub: np.ndarray | None = None
+    du_lb: np.ndarray | None = None
+    du_ub: np.ndarray | None = None
+    x_scale: np.ndarray | None = None
+    u_scale: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        nx, nu = self.nx, self.nu
+        inf = np.inf
+        self.x_lb = _vec(self.x_lb, nx, -inf)
+        self.x_ub = _vec(self.x_ub, nx, inf)
+        self.u_lb = _vec(self.u_lb, nu, -inf)
+        self.u_ub = _vec(self.u_ub, nu, inf)
+        self.du_lb = _vec(self.du_lb, nu, -inf)
+        self.du_ub = _vec(self.du_ub, nu, inf)
+        self.x_scale = _vec(self.x_scale, nx, 1.0)
+        self.u_scale = _vec(self.u_scale, nu, 1.0)
+
+    @property
+    def nx(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def nu(self) -> int:
+        return len(self.control_names)
+
+    @property
+    def nw(self) -> int:
+        return len(self.disturbance_names)
+
+
+def _vec(v, n, default) -> np.ndarray:
+    if v is None:
+        return np.full(n, default, dtype=float)
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size != n:
+        raise ValueError(f"expected {n} values, got {a.size}")
+    return a

@@ -1,0 +1,98 @@
+"""Shared fixtures: FMUs built for the tests from independent tools (CasADi's FMU export)."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _casadi_fmu(dest: Path, name: str, build) -> Path:
+    """Export, compile and pack an FMI 3.0 Model Exchange FMU with CasADi's DaeBuilder."""
+    import casadi as ca
+    import fmpy
+
+    cwd = os.getcwd()
+    dest.mkdir(parents=True, exist_ok=True)
+    os.chdir(dest)
+    try:
+        dae = ca.DaeBuilder(name)
+        build(dae)
+        files = dae.export_fmu()
+        inc = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
+        files = dae.compile_fmu(files, {"include_dirs": [inc]})
+        return dest / dae.pack_fmu(files, {"path": f"{name}.fmu"})
+    finally:
+        os.chdir(cwd)
+
+
+def _vdp(dae):
+    x = dae.add("x", "local", "continuous", {"start": 2.0})
+    v = dae.add("v", "local", "continuous", {"start": 0.0})
+    u = dae.add("u", "input", "continuous", {"start": 0.0})
+    mu = dae.add("mu", "parameter", "tunable", {"start": 1.0})
+    dae.eq(dae.der(x), v)
+    dae.eq(dae.der(v), mu * (1 - x ** 2) * v - x + u)
+    y = dae.add("y", "output", "continuous", {})
+    dae.eq(y, x)
+    w = dae.add("w", "output", "continuous", {})
+    dae.eq(w, v)
+
+
+@pytest.fixture(scope="session")
+def vdp_me_fmu(tmp_path_factory) -> Path:
+    """Van der Pol oscillator xdd = mu (1 - x^2) xd - x + u as an FMI 3.0 ME FMU (CasADi)."""
+    return _casadi_fmu(tmp_path_factory.mktemp("vdp"), "vdp", _vdp)
+
+
+FAILING_SLAVE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+
+class Failing(Fmi2Slave):
+    """x' = 1; doStep fails once t reaches fail_time (for the error-path tests)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x = 0.0
+        self.fail_time = 0.5
+        self.register_variable(Real("x", causality=Fmi2Causality.output))
+        self.register_variable(Real("fail_time", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.fail_time - 1e-12:
+            self.log("pressure exceeded its design limit", status=Fmi2Status.error)
+            return False
+        self.x += step_size
+        return True
+'''
+
+
+@pytest.fixture(scope="session")
+def failing_fmu(tmp_path_factory) -> Path:
+    """A pythonfmu FMU whose doStep returns an error from t = fail_time on."""
+    from fmus.builder import build_fmu
+
+    d = tmp_path_factory.mktemp("failing")
+    script = d / "failing_slave.py"
+    script.write_text(FAILING_SLAVE)
+    return build_fmu(script, packages=())
+
+
+@pytest.fixture(scope="session")
+def pendulum_fmu() -> Path:
+    from fmus.pendulum import build
+
+    return build()
+
+
+def run_cli(*args: str, cwd: Path | None = None):
+    """Run the installed ``cosim`` command in a subprocess; returns CompletedProcess."""
+    import subprocess
+
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)

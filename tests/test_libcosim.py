@@ -1,0 +1,79 @@
+"""The pendulum FMU gives the same open-loop trajectory in fmpy (FMU2Slave) and in OSP libcosim
+(libcosimpy), and both agree with scipy solve_ivp."""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from models.pendulum import STATE_NAMES, PendulumParams
+
+try:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+except ImportError as exc:  # pragma: no cover - depends on the optional test extra
+    pytest.skip(f"libcosimpy is not importable ({exc}); install the 'test' extra",
+                allow_module_level=True)
+
+from test_pendulum_fmu import Plant, reference  # noqa: E402
+
+H = 0.01  # s, communication step
+FORCES = [3.0 * math.sin(4.0 * k * H) - 1.0 for k in range(40)]  # N
+START = {"theta1_0": 0.08, "theta2_0": -0.03, "v_0": 0.1}
+MISMATCH = {"k1": 2.0, "c2": 0.05, "cart_friction": 0.3}
+
+
+@pytest.fixture(scope="module")
+def fmu_path(tmp_path_factory):
+    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
+    from fmus.pendulum import build
+
+    return build()
+
+
+def run_fmpy(path):
+    plant = Plant(path, {**START, **MISMATCH})
+    try:
+        out = []
+        for u in FORCES:
+            plant.step(H, u)
+            out.append(plant.get(STATE_NAMES))
+        return np.array(out)
+    finally:
+        plant.close()
+
+
+def run_libcosim(path):
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_step_size(round(H * 1e9))  # ns
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
+    assert index >= 0, "libcosim could not load the pendulum FMU"
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    override = CosimManipulator.create_override()
+    execution.add_manipulator(override)
+    for name, value in {**START, **MISMATCH}.items():
+        assert execution.real_initial_value(index, refs[name], value)
+    state_refs = [refs[n] for n in STATE_NAMES]
+    out = []
+    for u in FORCES:
+        assert override.slave_real_values(index, [refs["force"]], [u])
+        assert execution.step(), "libcosim step failed"
+        out.append(observer.last_real_values(index, state_refs))
+    return np.array(out)
+
+
+def test_fmpy_and_libcosim_agree(fmu_path):
+    a = run_fmpy(fmu_path)
+    b = run_libcosim(fmu_path)
+    assert a.shape == b.shape == (len(FORCES), 6)
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)  # same code, same inputs
+    x0 = [0.0, START["theta1_0"], START["theta2_0"], START["v_0"], 0.0, 0.0]
+    ref, _ = reference(x0, FORCES, [H] * len(FORCES), PendulumParams(**MISMATCH))
+    assert np.max(np.abs(b - ref)) / np.max(np.abs(ref)) < 2e-9

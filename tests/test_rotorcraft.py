@@ -1,0 +1,116 @@
+"""Reduced rotorcraft model (models.rotorcraft) and plant physics (models.rotorcraft_plant)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from models import rotorcraft as rc
+from models import rotorcraft_plant as rp
+
+P = rc.RotorcraftParams()
+F = rc.dynamics_function(P)
+OUT = rc.output_function(P)
+NAMES = OUT.name_out()
+
+
+def _level_trim(V, guess):
+    """Numerical level-flight trim (collective, cyclic, pitch) with scipy, rotor at nominal."""
+    def res(z):
+        x = [0, 50, V, 0, z[2], 0, P.omega_nominal, 1e6]
+        return np.array(F(x, z[:2])).ravel()[[2, 3, 5]]
+
+    z, info, ier, msg = fsolve(res, guess, xtol=1e-12, full_output=True)
+    assert ier == 1, msg
+    return z
+
+
+def test_hover_trim_matches_momentum_theory():
+    # numerical trim of the full reduced dynamics (inflow found by the model's Newton iteration)
+    x0, u0, info = rc.hover_trim(20.0, P)
+    z = _level_trim(1e-6, [u0[0] + 0.02, 0.01, 0.01])
+    x = [0, 50, 1e-6, 0, z[2], 0, P.omega_nominal, 1e6]
+    o = dict(zip(NAMES, (float(v) for v in OUT(x, z[:2]))))
+    W = P.mass * P.g
+    v_h = math.sqrt(W / (2 * P.rho * math.pi * P.radius ** 2))      # momentum theory
+    assert o["T"] == pytest.approx(W, rel=1e-6)
+    assert o["v_i"] == pytest.approx(v_h, rel=1e-5)
+    # blade-element collective for that inflow, and the closed-form trim agrees
+    ct = W / (P.rho * math.pi * P.radius ** 2 * (P.omega_nominal * P.radius) ** 2)
+    th0 = 1.5 * (4 * ct / (P.lift_slope * P.solidity) + v_h / (P.omega_nominal * P.radius))
+    assert z[0] == pytest.approx(th0, rel=1e-5)
+    assert u0[0] == pytest.approx(th0, rel=1e-9)
+    assert abs(z[1]) < 1e-6 and abs(z[2]) < 1e-6
+    # ideal induced power T v_h + profile power, with the loss fraction
+    prof = P.rho * math.pi * P.radius ** 2 * (P.omega_nominal * P.radius) ** 3 * P.solidity \
+        * P.cd0 / 8
+    assert o["P_req"] == pytest.approx((1 + P.power_loss_fraction) * (W * v_h + prof), rel=1e-5)
+    # the closed-form trim is an equilibrium of the dynamics (except the engine-power lag row)
+    xd = np.array(F(x0, u0)).ravel()
+    assert np.max(np.abs(xd[:7])) < 1e-6
+
+
+def test_power_required_curve_has_a_bucket():
+    speeds = np.arange(0.0, 81.0, 5.0)
+    guess = np.array([0.19, 0.0, 0.0])
+    power, parts = [], []
+    for V in speeds:
+        guess = _level_trim(max(V, 1e-6), guess)
+        x = [0, 50, max(V, 1e-6), 0, guess[2], 0, P.omega_nominal, 1e6]
+        o = dict(zip(NAMES, (float(v) for v in OUT(x, guess[:2]))))
+        power.append(o["P_req"])
+        parts.append((o["P_induced"], o["P_profile"], o["P_parasite"]))
+    power = np.array(power)
+    k = int(np.argmin(power))
+    assert 20.0 <= speeds[k] <= 60.0                  # minimum at a mid speed
+    assert power[0] > 1.4 * power[k] and power[-1] > power[k]
+    assert np.all(np.diff(power[:k + 1]) < 0) and np.all(np.diff(power[k:]) > 0)
+    ind, prof, par = np.array(parts).T
+    assert np.all(np.diff(ind) < 0)                   # induced falls with speed
+    assert np.all(np.diff(prof) > 0) and np.all(np.diff(par[1:]) > 0)
+    # in level flight the rotor's work on the vehicle is the parasite power D V
+    for V, z in ((40.0, _level_trim(40.0, guess)),):
+        x = [0, 50, V, 0, z[2], 0, P.omega_nominal, 1e6]
+        o = dict(zip(NAMES, (float(v) for v in OUT(x, z[:2]))))
+        assert o["P_main"] - o["P_induced"] - o["P_profile"] == pytest.approx(
+            o["P_parasite"], rel=1e-3)
+
+
+def test_climb_power_is_weight_times_climb_rate():
+    """Steady vertical climb at 2 m/s: extra main-rotor power over hover ~ W vz + induced change
+    (momentum theory: v_i = -vz/2 + sqrt(vz^2/4 + v_h^2))."""
+    vz = 2.0
+
+    def res(z):
+        x = [0, 50, 1e-6, vz, z[2], 0, P.omega_nominal, 1e6]
+        return np.array(F(x, z[:2])).ravel()[[2, 3, 5]]
+
+    z = fsolve(res, [0.2, 0.0, 0.0], xtol=1e-12)
+    x = [0, 50, 1e-6, vz, z[2], 0, P.omega_nominal, 1e6]
+    o = dict(zip(NAMES, (float(v) for v in OUT(x, z[:2]))))
+    W = P.mass * P.g
+    v_h = math.sqrt(W / (2 * P.rho * math.pi * P.radius ** 2))
+    v_i = -vz / 2 + math.sqrt(vz ** 2 / 4 + v_h ** 2)
+    assert o["v_i"] == pytest.approx(v_i, rel=1e-4)
+    assert o["P_main"] - o["P_profile"] == pytest.approx(W * (vz + v_i), rel=1e-4)
+
+
+def test_plant_hover_trim_is_equilibrium_and_ground_effect_reduces_power():
+    pp = rp.PlantParams()
+    import casadi as ca
+
+    x = ca.SX.sym("x", 12)
+    u = ca.SX.sym("u", 2)
+    xp, up, info = rp.hover_trim(15.0, pp)
+    pff = ca.SX.sym("p_ff")
+    xd2, outs2 = rp.dynamics(x, u, 0.0, pff, pp)
+    fp = ca.Function("fp", [x, u, pff], [xd2, outs2["P_req"], outs2["download"]])
+    r, preq, dl = fp(xp, up, info["P_governor_ff"])
+    assert np.max(np.abs(np.array(r).ravel()[:9])) < 1e-6
+    assert float(dl) == pytest.approx(pp.download_fraction * pp.base.mass * pp.base.g
+                                      / (1 - pp.download_fraction), rel=1e-6)
+    # Cheeseman-Bennett: lower hover -> smaller k_G -> less power for the same weight
+    low = rp.hover_trim(2.0, pp)[2]
+    high = rp.hover_trim(40.0, pp)[2]
+    assert low["k_G"] == pytest.approx(1 - (pp.base.radius / (4 * (2.0 + pp.base.hub_height))) ** 2)
+    assert low["P_req"] < high["P_req"]
