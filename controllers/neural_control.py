@@ -160,6 +160,9 @@ class NeuralWindow:
       cost(x0, w, p_c, p_m) -> J                               forward sweep only
       sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
       update(x0, w, p_c, p_m, eta) -> (u0 [nu], p_c_new, |J_pc|, J)   one call per control step
+      adaptive_update(x0, w, p_c, p_m, eta, X, Xdot, U, W, mask, eta_m)
+          -> (u0, p_c_new, |J_pc|, J, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
+          the defect-network training step first, then ``update`` with the new p_m.
     """
 
     def __init__(self, f: ca.Function, K, Q, R, x_ref, u_ref, x_scale, window: float,
@@ -260,10 +263,12 @@ class NeuralWindow:
             pc_it = pc_it - step  # Eq. 14
         v0 = ca.mtimes(nodal(X0, Wd, pc_it), phi[0, :].T)
         u0 = ur - ca.mtimes(K, X0 - xr) + v0
+        # only the Function the controller calls is compiled (jit); the other stays an MX graph
         self.update = ca.Function("neural_update", [X0, Wd, PC, PM, ETA],
                                   [u0, pc_it, norm0, J0],
                                   ["x0", "w", "p_c", "p_m", "eta"],
-                                  ["u0", "p_c_new", "transversality_norm", "J"], opts)
+                                  ["u0", "p_c_new", "transversality_norm", "J"],
+                                  {} if trainer is not None else opts)
         self.adaptive_update = None
         if trainer is not None:
             # defect training (Eqs. 6-8) then the control update with the new p_m: one call
@@ -354,8 +359,8 @@ class NeuralController(PythonComponent):
     Inputs: the model's state names (+ ``der_<state>`` when adaptive) and disturbance names.
     Outputs: the model's control names, ``transversality_norm`` (||J_pc||, Eq. 15),
     ``window_cost`` (J on the window before the update), ``update_time_ms`` (wall time of the
-    step's work: defect training + the compiled update), ``defect_loss`` (E of Eq. 6, nan when
-    not adaptive).
+    step's work: defect training + the compiled update) and, when adaptive, ``defect_loss``
+    (E of Eq. 6 on the sample buffer before the training step).
 
     Parameters: see PARAMETERS; q, r are the diagonals (or full matrices) of the LQR and window
     cost weights; x_ref/u_ref/w_ref the regulation set point (default zeros); u_min/u_max the
@@ -404,8 +409,9 @@ class NeuralController(PythonComponent):
         if self.p("adaptive"):
             self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
         self.outputs = {c: 0.0 for c in m.control_names}
-        self.outputs.update(transversality_norm=0.0, window_cost=0.0, update_time_ms=0.0,
-                            defect_loss=float("nan"))
+        self.outputs.update(transversality_norm=0.0, window_cost=0.0, update_time_ms=0.0)
+        if self.p("adaptive"):
+            self.outputs["defect_loss"] = 0.0
 
     # --- life cycle ----------------------------------------------------------------------
     def setup(self, t0: float) -> None:
@@ -492,7 +498,7 @@ class NeuralController(PythonComponent):
                 x0, w, self.p_c, self.p_m, eta, *self._buf,
                 float(self.p("defect_learning_rate")))
             self.p_m = np.array(p_m).reshape(-1)
-            self.outputs["defect_loss"] = float(E) if train else float("nan")
+            self.outputs["defect_loss"] = float(E)
         else:
             u0, p_c, norm, J = self.window.update(x0, w, self.p_c, self.p_m, eta)
         p_c = np.array(p_c).reshape(-1)

@@ -76,6 +76,8 @@ class RunSummary:
     wall_time_s: float
     component_wall_time_s: dict[str, float] = field(default_factory=dict)
     error: SimulationError | None = None
+    #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
+    setup_time_s: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -160,6 +162,7 @@ class Master:
                 self._timed(comps[name], comps[name].init_outputs, self.t0)
                 check_finite(comps[name])
             current = "master"
+            summary.setup_time_s = _time.perf_counter() - wall0
             for obs in self.observers:
                 obs.start(self)
             ev = 0

@@ -45,6 +45,21 @@ def package_version() -> str:
         return "unknown"
 
 
+def machine_description() -> str:
+    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)'."""
+    import os
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model} ({os.cpu_count()} cores, {platform.machine()})"
+
+
 def default_out_dir(scenario: dict) -> Path:
     return Path("results") / scenario["name"]
 
@@ -109,11 +124,12 @@ def run_scenario(
         "version": package_version(),
         "seed": sc["seed"],
         "python": platform.python_version(),
-        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "machine": machine_description(),
         "start_time": summary.start_time,
         "end_time": summary.end_time,
         "steps": summary.steps,
         "wall_time_s": summary.wall_time_s,
+        "setup_time_s": summary.setup_time_s,
         "real_time_factor": summary.real_time_factor,
         "component_wall_time_s": summary.component_wall_time_s,
         "completed": summary.error is None,

@@ -77,3 +77,22 @@ def test_fmpy_and_libcosim_agree(fmu_path):
     x0 = [0.0, START["theta1_0"], START["theta2_0"], START["v_0"], 0.0, 0.0]
     ref, _ = reference(x0, FORCES, [H] * len(FORCES), PendulumParams(**MISMATCH))
     assert np.max(np.abs(b - ref)) / np.max(np.abs(ref)) < 2e-9
+
+
+def test_cosim_master_and_libcosim_agree(fmu_path, tmp_path):
+    """The same open-loop experiment through cosim's own master (force from a table source)."""
+    from cosim.fmu import FMUComponent
+    from cosim.master import Connection, Master
+    from cosim.observers import Recorder
+    from cosim.signals import Table
+
+    table = tmp_path / "forces.csv"
+    table.write_text("time,force\n" + "".join(f"{k * H!r},{u!r}\n" for k, u in enumerate(FORCES)))
+    plant = FMUComponent("plant", fmu_path, parameters={**START, **MISMATCH})
+    src = Table("src", file=str(table))
+    rec = Recorder(None, [("plant", n) for n in STATE_NAMES])
+    s = Master({"src": src, "plant": plant}, [Connection("src", "force", "plant", "force")],
+               step=H, stop_time=len(FORCES) * H, algorithm="gauss-seidel", observers=[rec]).run()
+    assert s.error is None
+    ours = rec.array()[1:, 1:]  # rows at t = H, 2H, ...
+    np.testing.assert_allclose(ours, run_libcosim(fmu_path), rtol=1e-12, atol=1e-14)

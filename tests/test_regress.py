@@ -301,7 +301,7 @@ def test_parallel_cases_in_a_process_pool(tmp_path, capsys):
     assert read_csv(tmp_path / "references" / "c2" / "results.csv").data["src.value"].max() == pytest.approx(3.0)
     assert cli.main(["regress", str(suite), "--out", str(tmp_path / "o"), "--jobs", "2"]) == 0
     lines = [l for l in capsys.readouterr().out.splitlines() if l.startswith("PASS")]
-    assert len(lines) == 6
+    assert sorted(l.split()[1] for l in lines) == ["c0", "c1", "c2"]
 
 
 # ------------------------------------------------------------------------------ bad suites

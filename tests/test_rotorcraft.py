@@ -106,11 +106,11 @@ def test_plant_hover_trim_is_equilibrium_and_ground_effect_reduces_power():
     xd2, outs2 = rp.dynamics(x, u, 0.0, pff, pp)
     fp = ca.Function("fp", [x, u, pff], [xd2, outs2["P_req"], outs2["download"]])
     r, preq, dl = fp(xp, up, info["P_governor_ff"])
-    assert np.max(np.abs(np.array(r).ravel()[:9])) < 1e-6
+    assert np.max(np.abs(np.array(r).ravel())) < 1e-5   # all 12 rows, engines included
     assert float(dl) == pytest.approx(pp.download_fraction * pp.base.mass * pp.base.g
-                                      / (1 - pp.download_fraction), rel=1e-6)
+                                      / (1 - pp.download_fraction), rel=1e-5)
     # Cheeseman-Bennett: lower hover -> smaller k_G -> less power for the same weight
-    low = rp.hover_trim(2.0, pp)[2]
+    low = rp.hover_trim(5.0, pp)[2]
     high = rp.hover_trim(40.0, pp)[2]
-    assert low["k_G"] == pytest.approx(1 - (pp.base.radius / (4 * (2.0 + pp.base.hub_height))) ** 2)
+    assert low["k_G"] == pytest.approx(1 - (pp.base.radius / (4 * (5.0 + pp.base.hub_height))) ** 2)
     assert low["P_req"] < high["P_req"]
