@@ -1,6 +1,6 @@
 """Master overhead per communication step on the pendulum FMU: cosim vs a bare fmpy loop vs OSP
 libcosim, in one run, on the same FMU and the same work per step (set the force, step, read the
-six state outputs).
+FMU's outputs).
 
     python benchmarks/master_overhead.py [--steps 5000] [--repeat 3]
 
@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 H = 0.001
-OUTPUTS = ("x", "theta1", "theta2", "v", "omega1", "omega2")
+OUTPUTS: tuple[str, ...] = ()  # every output variable of the FMU (the master reads them all)
 
 
 def bare_fmpy(path: Path, steps: int) -> float:
@@ -104,6 +104,10 @@ def main() -> None:
     from fmus.pendulum import build
 
     path = build()
+    global OUTPUTS
+    from fmpy import read_model_description
+
+    OUTPUTS = tuple(v.name for v in read_model_description(str(path)).modelVariables if v.causality == "output")
     res: dict[str, list[float]] = {"fmpy": [], "cosim": [], "cosim+csv": [], "libcosim": []}
     for _ in range(args.repeat):
         res["fmpy"].append(bare_fmpy(path, args.steps))

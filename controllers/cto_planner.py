@@ -12,10 +12,15 @@ then, over a FIXED final time ``horizon`` (s), the OCP
           u_lb <= u_k <= u_ub,  du_lb <= (u_k - u_{k-1})/dt <= du_ub  (u_{-1}: frozen controls)
           Omega_lb <= Omega_k <= Omega_ub,  P_req(x_mid, u_k) <= power_max   (power bound)
           h_k >= clearance_height (15 ft, 14 CFR 29 take-off path),  h_k >= h_low
-          terminal: vx_N >= v_toss, vz_N >= climb_rate_min, |q_N| <= q_final_max,
-                    omega_final_min <= Omega_N / Omega_0 <= omega_final_max,
-                    h_N >= final_height_min (35 ft)
-solved by IPOPT through CasADi nlpsol (SX graph, exact Hessian).  The NLP is built once per
+          terminal, on every node of the last ``terminal_hold`` seconds (a sustained
+          climb-out, easier to track than a single end point), with tracking margins:
+                    vx >= v_toss + speed_margin, vz >= climb_rate_min + climb_margin,
+                    |q| <= q_final_max,
+                    omega_final_min + omega_margin <= Omega / Omega_0 <= omega_final_max;
+          and h_N >= final_height_min (35 ft)
+The terminal conditions carry slacks with an exact L1 penalty (``slack_weight``), so a plan
+is always returned; ``plan.extra["terminal_feasible"]`` says whether they are met.
+Solved by IPOPT through CasADi nlpsol (SX graph, exact Hessian).  The NLP is built once per
 planner; the start state, frozen controls, hover height and network parameters are NLP
 parameters, so re-planning with an adapted model needs no rebuild.
 
@@ -56,12 +61,18 @@ class CTOSettings:
     omega_final_min: float = 0.97         # Omega_N / Omega_0
     omega_final_max: float = 1.03
     q_final_max: float = 0.02             # rad/s, |pitch rate| at the end
+    terminal_hold: float = 1.0            # s, the speed/climb/pitch-rate/rotor-speed terminal
+                                          # conditions hold over this last part of the plan
+    speed_margin: float = 0.5             # m/s, planned above v_toss (tracking margin)
+    climb_margin: float = 0.3             # m/s, planned above climb_rate_min
+    omega_margin: float = 0.005           # planned above omega_final_min
     power_max: float = 2.4e6              # W, transmission limit on P_req (ASSUMED)
     pitch_min_deg: float = -20.0          # attitude bounds on the path (ASSUMED comfort limits)
     pitch_max_deg: float = 15.0
     rate_weight: float = 2e-2             # m per (normalised rate)^2 s, regularisation
     freeze_samples: int = 10              # samples of the freeze segment in the plan
     max_iter: int = 500                   # IPOPT iterations
+    slack_weight: float = 1000.0          # penalty (m per unit) on terminal-condition slacks
 
     @classmethod
     def from_dict(cls, values: dict) -> "CTOSettings":
@@ -183,6 +194,7 @@ class CTOPlanner:
         U = [Us[:, k] * us for k in range(N)]
         g, lbg, ubg = [], [], []
         J = hh - h_low
+        g.append(x0[1] - h_low); lbg.append(0.0); ubg.append(np.inf)   # the freeze's end too
         on = p.omega_nominal
         for k in range(N):
             g.append(midpoint_defect(lambda xm, u_, w_: self.f_p(xm, u_, pm),
@@ -195,19 +207,30 @@ class CTOPlanner:
             xm = 0.5 * (X[k] + X[k + 1])
             g.append(preq(xm, U[k])[i_preq] / s.power_max); lbg.append(-np.inf); ubg.append(1.0)
             g.append(X[k + 1][1] - h_low); lbg.append(0.0); ubg.append(np.inf)
-        xN = X[N]
-        g.append(ca.vertcat(xN[2] - s.v_toss, xN[3] - s.climb_rate_min, xN[5],
-                            xN[6] / on, xN[1] - s.final_height_min))
-        lbg += [0.0, 0.0, -s.q_final_max, s.omega_final_min, 0.0]
-        ubg += [np.inf, np.inf, s.q_final_max, s.omega_final_max, np.inf]
-        z = ca.vertcat(ca.vec(Xs), ca.vec(Us), h_low)
+        # terminal conditions, softened by slacks sl >= 0 with an exact (L1) penalty so that the
+        # iteration can go on from an infeasible plan; Plan.extra["terminal_slack"] reports them
+        sl = ca.SX.sym("slack", 5)
+        J += s.slack_weight * ca.dot(ca.DM([1.0, 1.0, 10.0, 100.0, 1.0]), sl)
+        n_hold = max(1, int(round(s.terminal_hold / dt)))
+        for k in range(N - n_hold + 1, N + 1):
+            xk = X[k]
+            g.append(ca.vertcat(xk[2] - s.v_toss - s.speed_margin + sl[0],
+                                xk[3] - s.climb_rate_min - s.climb_margin + sl[1],
+                                xk[5] + sl[2], xk[5] - sl[2], xk[6] / on + sl[3], xk[6] / on))
+            lbg += [0.0, 0.0, -s.q_final_max, -np.inf, s.omega_final_min + s.omega_margin,
+                    -np.inf]
+            ubg += [np.inf, np.inf, np.inf, s.q_final_max, np.inf, s.omega_final_max]
+        g.append(X[N][1] - s.final_height_min + sl[4]); lbg.append(0.0); ubg.append(np.inf)
+        z = ca.vertcat(ca.vec(Xs), ca.vec(Us), h_low, sl)
         xlb = np.array(m.x_lb, float).copy()
         xub = np.array(m.x_ub, float).copy()
         xlb[1] = max(xlb[1], s.clearance_height)       # never below the clearance height
         xlb[4] = math.radians(s.pitch_min_deg)
         xub[4] = math.radians(s.pitch_max_deg)
-        self._lbz = np.concatenate([np.tile(xlb / xs, N), np.tile(m.u_lb / us, N), [-np.inf]])
-        self._ubz = np.concatenate([np.tile(xub / xs, N), np.tile(m.u_ub / us, N), [np.inf]])
+        self._lbz = np.concatenate([np.tile(xlb / xs, N), np.tile(m.u_lb / us, N), [-np.inf],
+                                    np.zeros(5)])
+        self._ubz = np.concatenate([np.tile(xub / xs, N), np.tile(m.u_ub / us, N), [np.inf],
+                                    np.full(5, np.inf)])
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
         self._nX, self._nU = nx * N, nu * N
         self.N = N
@@ -265,7 +288,7 @@ class CTOPlanner:
             Xg, Ug = self.initial_guess(x1)
         xs, us = np.asarray(m.x_scale), np.asarray(m.u_scale)
         z0 = np.concatenate([(Xg / xs).T.ravel(order="F"), (Ug / us).T.ravel(order="F"),
-                             [min(np.min(Xg[:, 1]), x1[1])]])
+                             [min(np.min(Xg[:, 1]), x1[1])], np.zeros(5)])
         z0 = np.clip(z0, self._lbz, self._ubz)
         P = np.concatenate([x1, u_hover, [x_hover[1]], pm])
         t0 = time.perf_counter()
@@ -275,6 +298,7 @@ class CTOPlanner:
         z = np.array(r["x"]).ravel()
         X = (z[:self._nX].reshape(N, 8) * xs)
         U = (z[self._nX:self._nX + self._nU].reshape(N, 2) * us)
+        slack = z[-5:]
         t_ocp = s.freeze_time + self.dt * np.arange(N + 1)
         t = np.concatenate([tf[:-1], t_ocp])
         Xall = np.vstack([Xf[:-1], x1[None, :], X])
@@ -282,7 +306,9 @@ class CTOPlanner:
         return Plan(t=t, X=Xall, U=Uall, ocp_start=len(tf) - 1, hover_height=float(x_hover[1]),
                     success=bool(st.get("success", False)),
                     status=str(st.get("return_status", "")), solve_time_s=elapsed,
-                    iterations=int(st.get("iter_count", 0)), cost=float(r["f"]))
+                    iterations=int(st.get("iter_count", 0)), cost=float(r["f"]),
+                    extra={"terminal_slack": slack.tolist(),
+                           "terminal_feasible": bool(np.max(slack) <= 1e-5)})
 
 
 def check_terminal(X_end: np.ndarray, settings: CTOSettings, omega_nominal: float,

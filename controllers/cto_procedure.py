@@ -70,7 +70,7 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
     if unknown:
         raise ValueError(f"procedure.settings: unknown key(s) {', '.join(sorted(unknown))}; "
                          f"known: {', '.join(sorted(SETTING_KEYS))}")
-    mass = float(st.get("mass", 9000.0))
+    mass = float(st.get("mass", 8800.0))
     h0 = float(st.get("hover_height", 15.0))
     model_over = {"mass": mass, **st.get("model", {})}
     model = rc.reduced_model(**model_over)
@@ -99,7 +99,8 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
         change = np.inf if prev is None else plan_change(plan, prev)
         changes.append(change)
         log(f"iteration {it}: plan {plan.status}, altitude loss {plan.altitude_loss:.3f} m, "
-            f"solve {plan.solve_time_s:.2f} s, change {change:.3f} m")
+            f"solve {plan.solve_time_s:.2f} s, change {change:.3f} m, terminal slack "
+            f"{np.round(plan.extra['terminal_slack'], 4).tolist()}")
         if not plan.success:
             log(f"iteration {it}: planning failed ({plan.status}); stopping")
             break
@@ -108,7 +109,7 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
         runs.append(run)
         log(f"iteration {it}: tracking rms {run.rms_position_error(plan):.3f} m, "
             f"NMPC failures {run.nmpc_failures}, wall {run.wall_time_s:.1f} s")
-        if change <= tol:
+        if change <= tol and plan.extra["terminal_feasible"]:
             converged = True
             break
         samples.append(net.samples(run.X[1:], run.Xdot[1:], run.U[1:]))
@@ -135,7 +136,8 @@ def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict
          "altitude_loss_m": [p.altitude_loss for p in plans],
          "planning_solve_time_s": [p.solve_time_s for p in plans],
          "planning_ipopt_iterations": [p.iterations for p in plans],
-         "planning_status": [p.status for p in plans]}
+         "planning_status": [p.status for p in plans],
+         "plan_terminal_feasible": [bool(p.extra["terminal_feasible"]) for p in plans]}
     if run is not None:
         xe = run.X[-1]
         m.update({
@@ -150,8 +152,8 @@ def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict
             "final_rotor_speed_ratio": float(xe[6] / on),
             "min_rotor_speed_ratio": float(np.min(run.X[:, 6]) / on),
             "plant_terminal_conditions": {k: bool(v) for k, v in
-                                          check_terminal(xe, s, on, tol=0.05).items()},
-            "plant_clearance_met": bool(np.min(run.X[:, 1]) >= s.clearance_height - 0.05),
+                                          check_terminal(xe, s, on, tol=1e-3).items()},
+            "plant_clearance_met": bool(np.min(run.X[:, 1]) >= s.clearance_height - 1e-3),
             "nmpc_failures": int(run.nmpc_failures)})
     return m
 
@@ -211,18 +213,45 @@ def _plots(out_dir: Path, plans, run) -> list[Path]:
 
 
 def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
-    """``cosim.procedures`` entry point: the whole iteration, files in out_dir, metrics back."""
+    """``cosim.procedures`` entry point: the whole iteration, files in out_dir, metrics back.
+
+    ``[simulation] step`` is the plant communication step unless ``tracking.comm_step`` is
+    given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
+    raises cosim.scenario.ScenarioError; a plant failure cosim.master.SimulationError."""
+    from cosim.master import SimulationError
+    from cosim.scenario import ScenarioError
+
     proc = scenario.get("procedure", {})
-    settings = dict(proc.get("settings", {}))
-    fmu = settings.get("fmu")
+    settings = {k: (dict(v) if isinstance(v, dict) else v)
+                for k, v in proc.get("settings", {}).items()}
+    sim = scenario.get("simulation", {})
+    if "step" in sim:
+        settings.setdefault("tracking", {}).setdefault("comm_step", float(sim["step"]))
+    try:
+        ps = CTOSettings.from_dict({"hover_height": settings.get("hover_height", 15.0),
+                                    **settings.get("planner", {})})
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"procedure.settings.planner: {exc}") from None
+    if "stop_time" in sim and abs(float(sim["stop_time"]) - sim.get("start_time", 0.0)
+                                  - (ps.freeze_time + ps.horizon)) > 1e-9:
+        raise ScenarioError(f"simulation.stop_time = {sim['stop_time']} must equal "
+                            f"procedure.settings.planner freeze_time + horizon = "
+                            f"{ps.freeze_time + ps.horizon}")
+    fmu = settings.pop("fmu", None)
     if fmu:
-        fmu_path = (Path(scenario_dir) / fmu).resolve()
+        fmu_path = Path(fmu) if Path(fmu).is_absolute() else (Path(scenario_dir) / fmu).resolve()
+        if not fmu_path.is_file():
+            raise ScenarioError(f"procedure.settings.fmu: no such file {fmu_path}")
     else:
         from fmus.helicopter import build
 
         fmu_path = build()
-    settings.pop("fmu", None)
-    result = run_iterations(settings, fmu_path, seed=seed)
+    try:
+        result = run_iterations(settings, fmu_path, seed=seed)
+    except ValueError as exc:
+        raise ScenarioError(f"procedure.settings: {exc}") from None
+    except RuntimeError as exc:
+        raise SimulationError(f"cto procedure: {exc}") from exc
     write_results(Path(out_dir), result)
     metrics = result["metrics"]
     (Path(out_dir) / "cto_metrics.json").write_text(json.dumps(metrics, indent=2, default=float))

@@ -128,6 +128,12 @@ class DisconLibrary:
             _LOADED_WITHOUT_COPY[key] = owner
             path = self.library
         self._lib = ctypes.CDLL(str(path))
+        try:  # gfortran runtime (found through the library's dependencies): flushes stdout
+            self._flush = self._lib._gfortran_flush_i4
+            self._flush.argtypes = [ctypes.c_void_p]
+            self._flush.restype = None
+        except AttributeError:
+            self._flush = None
         try:
             self._fn = self._lib.DISCON
         except AttributeError:
@@ -141,6 +147,7 @@ class DisconLibrary:
         self._outname_b = str(outname).encode()
         self._msg = ctypes.create_string_buffer(MSG_SIZE)
         self._fail = ctypes.c_int32(0)
+        self.captured = ""
 
     def __setitem__(self, record: int, value: float) -> None:
         self.swap[record - 1] = value
@@ -148,15 +155,37 @@ class DisconLibrary:
     def __getitem__(self, record: int) -> float:
         return float(self.swap[record - 1])
 
-    def call(self) -> tuple[int, str]:
-        """Call DISCON once with the current swap array; returns (aviFAIL, message)."""
+    def call(self, capture: bool = False) -> tuple[int, str]:
+        """Call DISCON once with the current swap array; returns (aviFAIL, message).
+
+        capture: redirect the process's stdout (file descriptor 1) during the call and keep
+        what the library printed in ``self.captured`` (ROSCO prints a banner and input-file
+        warnings at the first call)."""
         self[REC["msg_len"]] = MSG_SIZE
         self[REC["infile_len"]] = len(self._infile_b)
         self[REC["outname_len"]] = len(self._outname_b)
         self._fail.value = 0
         self._msg.value = b""
-        self._fn(self.swap.ctypes.data_as(ctypes.POINTER(ctypes.c_float)),
-                 ctypes.byref(self._fail), self._infile_b, self._outname_b, self._msg)
+        args = (self.swap.ctypes.data_as(ctypes.POINTER(ctypes.c_float)),
+                ctypes.byref(self._fail), self._infile_b, self._outname_b, self._msg)
+        if not capture:
+            self._fn(*args)
+        else:
+            import sys
+            sys.stdout.flush()
+            with tempfile.TemporaryFile() as tmp:
+                saved = os.dup(1)
+                try:
+                    os.dup2(tmp.fileno(), 1)
+                    self._fn(*args)
+                    if self._flush is not None:
+                        self._flush(None)  # FLUSH of all Fortran units, while redirected
+                    ctypes.CDLL(None).fflush(None)  # and C stdio (a DISCON written in C)
+                finally:
+                    os.dup2(saved, 1)
+                    os.close(saved)
+                tmp.seek(0)
+                self.captured = tmp.read().decode(errors="replace")
         return int(self._fail.value), self._msg.value.decode(errors="replace").strip()
 
     def close(self) -> None:
@@ -189,7 +218,9 @@ class DisconController(PythonComponent):
     logging_level (ROSCO's LoggingLevel: 0 (default) = no .dbg files and no status lines on
     stdout, 1-3 = ROSCO's debug files in output_dir; -1 = keep the infile's value).  A
     logging_level >= 0 writes a patched copy of the infile into the work directory with the
-    relative file names inside it (PerfFileName, OL_Filename) made absolute.
+    relative file names inside it (PerfFileName, OL_Filename) made absolute.  quiet_init:
+    keep what the library prints at its first call (ROSCO's banner and input-file warnings)
+    off the terminal, in ``init_output`` and ``<output_dir>/<outname>.init.log``.
 
     Call sequence: the first ``step`` calls DISCON with iStatus = 0 (initialisation, dt = the
     component step), later steps with iStatus = 1, ``terminate`` with iStatus = -1.  aviFAIL < 0
@@ -201,7 +232,7 @@ class DisconController(PythonComponent):
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0}
     PARAMETERS = {"library": "", "infile": "", "output_dir": "", "outname": "discon",
                   "num_blades": 3, "copy_library": True, "gen_efficiency": 0.944,
-                  "logging_level": 0}
+                  "logging_level": 0, "quiet_init": True}
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
@@ -211,6 +242,7 @@ class DisconController(PythonComponent):
         self._status = 0
         self._calls = 0
         self.messages: list[str] = []
+        self.init_output = ""
 
     def _resolve(self) -> tuple[Path, Path]:
         library, infile = str(self.p("library")), str(self.p("infile"))
@@ -271,7 +303,12 @@ class DisconController(PythonComponent):
         lib[REC["num_blades"]] = int(self.p("num_blades"))
 
     def _call(self, t: float) -> None:
-        fail, msg = self.lib.call()
+        first = self._status == 0
+        fail, msg = self.lib.call(capture=first and bool(self.p("quiet_init")))
+        if first and self.lib.captured:
+            self.init_output = self.lib.captured
+            if self._workdir:
+                (Path(self._workdir) / f"{self.p('outname')}.init.log").write_text(self.init_output)
         self._calls += 1
         if fail < 0:
             raise ComponentError(f"DISCON '{self.lib.library.name}' failed at t = {t:g} s "

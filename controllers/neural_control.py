@@ -25,16 +25,22 @@ call that does the three steps of the paper:
   2. backward co-state sweep, Eq. 13: lambda_N = 0 (Eq. 13b),
      lambda_k = dL_k/dx_k + (dPsi/dx_k)' lambda_{k+1}  (the discrete adjoint of the RK4 grid;
      dPsi/dx includes the closed-loop -K of u_ref; lambda_k -> lambda(t_k) of Eq. 13a as h -> 0);
-  3. transversality violation, Eq. 15: J_pc = sum_k (du_k/dp_c)' (dL_k/du_k + (dPsi/du_k)'
+  3. transversality violation, Eq. 15: J_pc = sum_k (dv_k/dp_c)' (dL_k/du_k + (dPsi/du_k)'
      lambda_{k+1}) (exact gradient of the discrete window cost), and the steepest-descent step
-     of Eq. 14, p_c <- p_c - eta J_pc.
+     of Eq. 14, p_c <- p_c - eta J_pc, its length capped at ``max_step`` (a trust region that
+     keeps a large eta from diverging on the first, largest gradients).
 ||J_pc|| (at the p_c the update starts from) is the output ``transversality_norm``.
+``v_max`` optionally bounds the control defect smoothly (|v| < v_max): with short windows the
+finite-horizon optimum without terminal cost undoes the LQR and can destabilise the loop; the
+bound keeps the reference LQR in charge of large deviations.  ``jit`` compiles the update
+Function with the C compiler (about 3 s at setup; 5-10x faster steps).
 
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
 trained every control step by steepest descent on the defect error of the last
-``defect_window`` plant samples (x, der_x, u) (Eqs. 6-8); the prediction uses the current p_m.
-The inputs ``der_<state>`` (measured state rates) are then required.
+``defect_window`` plant samples (x, der_x, u) (Eqs. 6-8), inside the same compiled call as the
+control update, whose prediction then uses the new p_m.  The inputs ``der_<state>`` (measured
+state rates) are then required.
 
 The command sent to the plant is u(0) after the update, clipped to [u_min, u_max] (the window
 problem itself is unconstrained, as in the paper).
@@ -323,20 +329,15 @@ def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
 # --------------------------------------------------------------------------------------------
 # the co-simulation component
 # --------------------------------------------------------------------------------------------
-def _load_model(name, model_parameters):
+def _load_model(model, model_parameters):
+    """A ReducedModel given by its name in ``models.REDUCED_MODELS`` (or passed as one)."""
+    from models.reduced import ReducedModel
+
+    if isinstance(model, ReducedModel):
+        return model
     import models
 
-    params = dict(model_parameters or {})
-    try:
-        return models.reduced_model(name, **params)
-    except TypeError:
-        # factories that take a parameter dataclass (e.g. pendulum's PendulumParams) as `p`
-        if name == "pendulum":
-            from models.pendulum import PendulumParams, reduced_model
-
-            extra = {k: params.pop(k) for k in ("force_limit",) if k in params}
-            return reduced_model(PendulumParams.from_dict(params), **extra)
-        raise
+    return models.reduced_model(model, **dict(model_parameters or {}))
 
 
 def settle_time(times, values, fraction: float = 0.05):
@@ -362,9 +363,12 @@ class NeuralController(PythonComponent):
     step's work: defect training + the compiled update) and, when adaptive, ``defect_loss``
     (E of Eq. 6 on the sample buffer before the training step).
 
-    Parameters: see PARAMETERS; q, r are the diagonals (or full matrices) of the LQR and window
-    cost weights; x_ref/u_ref/w_ref the regulation set point (default zeros); u_min/u_max the
-    command bounds (default: the model's u_lb/u_ub).
+    Parameters: see PARAMETERS; ``model`` is a name of ``models.REDUCED_MODELS`` (built with
+    ``model_parameters``) or, from Python, a ReducedModel instance; q, r are the diagonals (or
+    full matrices) of the LQR and window cost weights; x_ref/u_ref/w_ref the regulation set
+    point (default zeros); u_min/u_max the command bounds (default: the model's u_lb/u_ub).
+    ``defect_states`` defaults to the last nx/2 states (the velocity rows of a mechanical model
+    written as (q, qdot)); give it explicitly for other state orderings.
     """
 
     PARAMETERS = {
@@ -390,9 +394,9 @@ class NeuralController(PythonComponent):
         "adaptive": False,          # model-level defect network on/off
         "defect_states": None,      # default: the model's velocity rows (last nx/2 states)
         "defect_hidden": 8,
-        "defect_learning_rate": 0.5,
-        "defect_window": 10,        # samples (control steps) per training step, Eq. 6
-        "defect_iterations": 1,
+        "defect_learning_rate": 0.3,
+        "defect_window": 50,        # samples (control steps) per training step, Eq. 6
+        "defect_iterations": 5,
         "defect_input_scale": None,   # None: DefectNetwork.for_model defaults (from x/u_scale)
         "defect_output_scale": None,  # None: DefectNetwork.for_model default
         "seed": 0,
@@ -463,10 +467,12 @@ class NeuralController(PythonComponent):
             f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
             float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
             int(p("n_nodes")), self.net, iterations=int(p("iterations_per_step")),
-            max_step=None if p("max_step") is None else float(p("max_step")), jit=_use_jit(p("jit")),
+            max_step=None if p("max_step") is None else float(p("max_step")),
+            jit=_use_jit(p("jit")),
             trainer=trainer)
         self.p_c = self.net.initial_params.copy()
         self.u_prev = self.u_ref.copy()
+        self._x_last = None
         self._t_start = t0
         self._times: list[float] = []
         self._norms: list[float] = []
@@ -476,7 +482,9 @@ class NeuralController(PythonComponent):
         self._control(t0, train=False)
 
     def step(self, t: float, h: float) -> None:
-        self._control(t + h, train=True)
+        # cosim's master steps a controller before the plant it reads (inputs at t, command
+        # held over [t, t + h), recorded in the row of t): the update is stamped t
+        self._control(t, train=True)
 
     # --- one control update --------------------------------------------------------------
     def _control(self, t: float, train: bool) -> None:
@@ -488,7 +496,11 @@ class NeuralController(PythonComponent):
             raise ComponentError(f"non-finite state input at t = {t:g} s: {x0}")
         eta = float(self.p("learning_rate"))
         if self.defect is not None:
-            if train:  # newest plant sample: state, measured rates, command held over the step
+            # newest plant sample: state, measured rates, and the command held over the step
+            # that produced them.  A state equal to the last one seen is not a new sample (a
+            # master that steps the controller before the plant shows it the initial state
+            # twice, the second time with rates computed before any command was applied).
+            if train and not np.array_equal(x0, self._x_last):
                 xdot = np.array([self.inputs[f"der_{s}"] for s in m.state_names], dtype=float)
                 j = self._buf_next
                 for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
@@ -498,6 +510,7 @@ class NeuralController(PythonComponent):
                 x0, w, self.p_c, self.p_m, eta, *self._buf,
                 float(self.p("defect_learning_rate")))
             self.p_m = np.array(p_m).reshape(-1)
+            self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
             self.outputs["defect_loss"] = float(E)
         else:
             u0, p_c, norm, J = self.window.update(x0, w, self.p_c, self.p_m, eta)
@@ -509,6 +522,7 @@ class NeuralController(PythonComponent):
                 f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
         self.p_c = p_c
         self.u_prev = u
+        self._x_last = x0
         ms = (time.perf_counter() - tic) * 1e3
         for name, val in zip(m.control_names, u):
             self.outputs[name] = float(val)

@@ -24,7 +24,8 @@ Parameters (scenario keys)
     fallback ("lqr" | "hold")
     adaptive (False), hidden (Nh = 8), learning_rate (eta), defect_states (state names, default
     all), xdot_inputs (state names whose rates enter i; default: states not in defect_states),
-    input_scale (None = from the model's scales), defect_bound (None), clip (10.0),
+    input_scale / output_scale (None = from the model's scales, see DefectNetwork.for_model),
+    defect_bound (None), clip (10.0),
     train_iterations (1), training_windows (1: the paper's "last steering window"), seed (0)
 Inputs: the model's state names, ``der_<state>`` (used when adaptive), disturbance names.
 Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS of the last
@@ -58,7 +59,7 @@ class NMPCController(PythonComponent):
         "solver": "sqp", "solver_options": {}, "max_iter": None, "time_budget_s": None,
         "fallback": "lqr",
         "adaptive": False, "hidden": 8, "learning_rate": 0.05, "defect_states": None,
-        "xdot_inputs": None, "input_scale": None, "defect_bound": None, "clip": 10.0,
+        "xdot_inputs": None, "input_scale": None, "output_scale": None, "defect_bound": None, "clip": 10.0,
         "train_iterations": 1, "training_windows": 1, "seed": 0,
     }
 
@@ -105,7 +106,8 @@ class NMPCController(PythonComponent):
                 m, defect_states=self.p("defect_states"), xdot_inputs=self.p("xdot_inputs"),
                 hidden=int(self.p("hidden")), seed=int(self.p("seed")),
                 learning_rate=float(self.p("learning_rate")), clip=self.p("clip"),
-                input_scale=self.p("input_scale"), defect_bound=self.p("defect_bound"))
+                input_scale=self.p("input_scale"), output_scale=self.p("output_scale"),
+                defect_bound=self.p("defect_bound"))
             self.p_m = self.net.params
         else:
             self.p_m = None

@@ -112,36 +112,90 @@ NREL5MW_GAIN_DATA = {"inertia": 43784725.0, "rotor_speed": 12.1 * RPM, "gearbox_
                      "dp_dtheta": -25.52e6}
 
 
+#: WindPACT 1.5 MW numbers computed from the project's WindPACT rotor (models.turbine, blade
+#: scaled from the 5-MW; steady BEM) by ``pitch_sensitivity("windpact15")`` and
+#: ``optimal_region2_k("windpact15")`` (tests/test_turbine_pi.py recomputes them).  The same two
+#: procedures on the 5-MW give dP/dtheta(0) = -23.75e6 W/rad, theta_K = 5.50 deg (published
+#: -25.52e6, 6.302336) and K = 2.235 N m/(rad/s)^2 (published 2.332287).
+WINDPACT15_GAIN_DATA = {"dp_dtheta": -6.481e6, "theta_k_deg": 5.8334, "region2_k": 0.15404}
+
+
 def _windpact15() -> BaselinePIParams:
     """WindPACT 1.5 MW with the 5-MW tuning law (omega_n = 0.6 rad/s, zeta = 0.7).
 
     Published data (REFERENCES.md section 3; WISDEM/Ref_Turbines WindPACT, FAST CertTest 13):
     gearbox 87.965, rated generator speed 1800 rpm (rotor 20.463 rpm), rated generator torque
-    8376.58 N m, rotor inertia 2,962,444 + hub 29,980 kg m^2, generator 56.442 kg m^2, tip
-    radius 35 m.  ASSUMPTIONS (no public WindPACT Cp table / baseline DISCON was available):
-    - dP/dtheta(0) scales with rated mechanical power at the same normalised sensitivity as
-      the 5-MW: -25.52e6 W/rad x (8376.58 x 1800 rpm) / 5296610 W = -7.61e6 W/rad, and
-      theta_K = 6.302336 deg as for the 5-MW;
-    - region-2 K = 0.5 rho pi R^5 Cp_max / (TSR^3 N^3) with the 5-MW optimum Cp 0.482 at
-      TSR 7.55 (this formula gives 2.343 for the 5-MW against the published 2.332);
-    - speeds of regions 1/1.5 and VS_RtGnSp at the 5-MW's fractions of rated speed (670, 871
-      and 1161.96 of 1173.7 rpm); max torque 1.1 x rated; torque rate 15000 N m/s x the rated
-      torque ratio; pitch 0-90 deg at 8 deg/s.
+    8376.58 N m, rotor inertia 2,962,444 kg m^2 (blades + hub, as in models.turbine.params),
+    generator 56.442 kg m^2.  Computed (WINDPACT15_GAIN_DATA): dP/dtheta(0), theta_K and the
+    region-2 K.  ASSUMPTIONS (no public WindPACT baseline DISCON was available): speeds of
+    regions 1 / 1.5 and VS_RtGnSp at the 5-MW's fractions of rated speed (670, 871 and
+    1161.96 of 1173.7 rpm), max torque 1.1 x rated, torque rate 15000 N m/s x the rated-torque
+    ratio, pitch 0-90 deg at 8 deg/s, 10 % slip in region 2.5.
     """
     n = 87.965
     w_rated = 1800.0 * RPM
     t_rated = 8376.58
     p_rated = t_rated * w_rated
-    inertia = 2962444.0 + 29980.0 + 56.442 * n**2
-    dp_dtheta = NREL5MW_GAIN_DATA["dp_dtheta"] * p_rated / NREL5MW.rated_power
-    kp, ki = pi_gains(inertia, 20.463 * RPM, n, dp_dtheta)
-    k2 = 0.5 * 1.225 * math.pi * 35.0**5 * 0.482 / (7.55**3 * n**3)
+    inertia = 2962444.0 + 56.442 * n**2
+    kp, ki = pi_gains(inertia, 20.463 * RPM, n, WINDPACT15_GAIN_DATA["dp_dtheta"])
     frac = lambda x: x / NREL5MW.ref_gen_speed * w_rated  # noqa: E731
     return replace(
-        NREL5MW, kp0=kp, ki0=ki, ref_gen_speed=w_rated, cut_in_speed=frac(NREL5MW.cut_in_speed),
-        region2_speed=frac(NREL5MW.region2_speed), region2_k=k2,
+        NREL5MW, kp0=kp, ki0=ki, theta_k=math.radians(WINDPACT15_GAIN_DATA["theta_k_deg"]),
+        ref_gen_speed=w_rated, cut_in_speed=frac(NREL5MW.cut_in_speed),
+        region2_speed=frac(NREL5MW.region2_speed), region2_k=WINDPACT15_GAIN_DATA["region2_k"],
         rated_torque_speed=frac(NREL5MW.rated_torque_speed), rated_power=p_rated,
         max_torque=1.1 * t_rated, max_torque_rate=15000.0 * t_rated / 43093.55, gearbox_ratio=n)
+
+
+def pitch_sensitivity(turbine: str, wind_speeds=None, d_theta: float = 0.002):
+    """Jonkman's (2009, 7.4) region-3 pitch sensitivity from the project's steady BEM rotor.
+
+    At each wind speed (default: rated to 25 m/s) the pitch theta_op that gives rated
+    mechanical power at rated rotor speed is found; dP/dtheta is then taken with the induced
+    velocities frozen (frozen wake, as in a FAST linearisation) by a central difference of
+    +-d_theta [rad]; a straight line dP/dtheta = a + b theta fitted through the points gives
+    dP/dtheta(0) = a [W/rad] and theta_K = a / b [rad] (the pitch where it doubles).
+    Returns (a, theta_K, rows) with rows (wind m/s, theta_op rad, dP/dtheta W/rad).
+    """
+    import numpy as np
+    from scipy.optimize import brentq
+
+    from models.turbine.bem import SteadyRotor
+    from models.turbine.params import turbine_params
+
+    p = turbine_params(turbine)
+    rotor = SteadyRotor(p)
+    w = p.rated_rotor_speed
+    power = p.rated_gen_torque * p.gear_ratio * w
+    if wind_speeds is None:
+        wind_speeds = [p.rated_wind_speed] + list(np.arange(12.0, 25.01, 1.0))
+    rows = []
+    for v in wind_speeds:
+        f = lambda th: rotor(v, w, th)["power"] - power  # noqa: E731
+        th = 0.0 if f(0.0) < 0 else brentq(f, 0.0, 0.7, xtol=1e-6)
+        r = rotor(v, w, th)
+        q = lambda t: float(rotor.qs(r["u_n"], r["u_t"], v, w, t, 0.0, rotor.rho)[2]) * w  # noqa
+        rows.append((float(v), th, (q(th + d_theta) - q(th - d_theta)) / (2 * d_theta)))
+    rows = np.array(rows)
+    b, a = np.polyfit(rows[:, 1], rows[:, 2], 1)
+    return float(a), float(a / b), rows
+
+
+def optimal_region2_k(turbine: str, wind_speed: float = 8.0) -> tuple[float, float, float]:
+    """Region-2 K = 0.5 rho pi R^5 Cp_max / (TSR_opt^3 N^3) [N m/(rad/s)^2 HSS] from the steady
+    BEM at pitch 0.  Returns (K, Cp_max, TSR_opt)."""
+    from scipy.optimize import minimize_scalar
+
+    from models.turbine.bem import SteadyRotor
+    from models.turbine.params import turbine_params
+
+    p = turbine_params(turbine)
+    rotor = SteadyRotor(p)
+    res = minimize_scalar(lambda lam: -rotor(wind_speed, lam * wind_speed / p.tip_radius, 0.0)["cp"],
+                          bounds=(4.0, 11.0), method="bounded", options={"xatol": 1e-3})
+    lam, cp = float(res.x), float(-res.fun)
+    k = 0.5 * rotor.rho * math.pi * p.tip_radius**5 * cp / (lam**3 * p.gear_ratio**3)
+    return k, cp, lam
 
 
 TURBINES: dict[str, BaselinePIParams] = {"nrel5mw": NREL5MW, "windpact15": _windpact15()}

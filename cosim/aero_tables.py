@@ -66,14 +66,14 @@ def resolve_fmu(fmu: str | Path) -> Path:
 def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, variable_map=None,
                     settle_time: float = 5.0, average_time: float = 5.0, step: float = 0.05,
                     rotor_radius: float | None = None, air_density: float | None = None,
-                    start_values: dict | None = None, progress=None) -> Path:
+                    start_values: dict | None = None, notes=(), progress=None) -> Path:
     """Generate the Cp/Ct table of a turbine FMU; return the path of the written file.
 
     pitch_grid_deg (deg), tsr_grid (-): strictly increasing grids; wind_speed (m/s) steady hub
     wind; settle_time / average_time (s); step (s) communication step; rotor_radius (m) and
     air_density (kg/m^3) default to the FMU's parameters of those names (``variable_map``);
     start_values: extra FMU variable name -> value set before initialisation at every point;
-    progress: optional callable(done, total).
+    notes: extra header lines (e.g. data attribution); progress: optional callable(done, total).
     """
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
@@ -190,7 +190,7 @@ def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, va
         f"{tsr_grid[0]}..{tsr_grid[-1]} ({tsr_grid.size})",
         f"settle {settle_time} s, average {average_time} s, step {step} s, start values "
         f"{dict(start_values or {})}",
-    ]
+    ] + [str(n) for n in notes]
     return write_table(out_file, pitch_grid, tsr_grid, cp, ct, cp / tsr_grid[:, None],
                        wind_speed=wind_speed, header=header)
 
@@ -248,7 +248,7 @@ def add_cli(subparsers) -> None:
                     "write Cp/Ct/Cq tables (ROSCO text format) for the reduced model.")
     p.add_argument("fmu", help="FMU file or bundled plant name (e.g. nrel5mw)")
     p.add_argument("--out", required=True, help="output table file")
-    p.add_argument("--pitch", default="-5:30:1", help="pitch grid, deg: start:stop:step or a,b,c")
+    p.add_argument("--pitch", default="-5:30:1", help="pitch grid, deg: start:stop:step or a,b,c (write --pitch=-5:30:1 when it starts negative)")
     p.add_argument("--tsr", default="2:14.5:0.5", help="TSR grid: start:stop:step or a,b,c")
     p.add_argument("--wind", type=float, default=10.0, help="steady wind speed, m/s")
     p.add_argument("--settle", type=float, default=5.0, help="settling time per point, s")
@@ -260,6 +260,8 @@ def add_cli(subparsers) -> None:
                    help="variable map entry, e.g. aero_torque=RtAeroMxh (repeatable)")
     p.add_argument("--set", action="append", metavar="VAR=VALUE",
                    help="FMU start value, e.g. shear_exp=0 (repeatable)")
+    p.add_argument("--note", action="append", default=[],
+                   help="extra header line, e.g. a data attribution (repeatable)")
 
 
 def run_cli(args) -> int:
@@ -271,7 +273,7 @@ def run_cli(args) -> int:
             args.fmu, args.out, _grid(args.pitch), _grid(args.tsr), args.wind,
             variable_map=_pairs(args.map), settle_time=args.settle, average_time=args.average,
             step=args.step, rotor_radius=args.rotor_radius, air_density=args.air_density,
-            start_values=_pairs(args.set, float))
+            start_values=_pairs(args.set, float), notes=args.note)
     except AeroTableError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

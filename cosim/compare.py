@@ -61,10 +61,10 @@ def coverage_problem(t_ref: np.ndarray, t_new: np.ndarray) -> str | None:
         return "the reference has no rows"
     problems = []
     if abs(t_new[0] - t_ref[0]) > time_tolerance(t_ref[0]):
-        problems.append(f"starts at t = {t_new[0]:.6g} s, reference at {t_ref[0]:.6g} s")
+        problems.append(f"run starts at t = {t_new[0]:.6g} s, reference at {t_ref[0]:.6g} s")
     if abs(t_new[-1] - t_ref[-1]) > time_tolerance(t_ref[-1]):
-        word = "ends early" if t_new[-1] < t_ref[-1] else "ends late"
-        problems.append(f"{word}: run ends at t = {t_new[-1]:.6g} s, reference at {t_ref[-1]:.6g} s")
+        word = "shorter" if t_new[-1] < t_ref[-1] else "longer"
+        problems.append(f"run ends at t = {t_new[-1]:.6g} s, reference at {t_ref[-1]:.6g} s ({word} run)")
     return "; ".join(problems) or None
 
 

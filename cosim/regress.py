@@ -32,6 +32,7 @@ Suite file (TOML; paths relative to the suite file)::
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import math
@@ -104,6 +105,11 @@ class Case:
 
     def tolerance_for(self, signal: str) -> Tolerance:
         return self.tolerances.get(signal, self.tolerance)
+
+    @property
+    def compares_signals(self) -> bool:
+        """False for a metrics-only case (``signals = []``): its reference needs no results.csv."""
+        return self.signals is None or len(self.signals) > 0
 
 
 @dataclass
@@ -268,12 +274,13 @@ def check_cases(suite: Suite, cases: list[Case], update: bool = False) -> list[d
         except ScenarioError as exc:
             raise SuiteError(f"{suite.path}: case '{c.name}': {exc}") from None
         if not update:
-            csv_path = c.reference / "results.csv"
             if not c.reference.is_dir():
                 raise SuiteError(f"{suite.path}: case '{c.name}': reference not found: {c.reference} "
                                  "(create it with cosim regress --update)")
-            if not csv_path.is_file():
-                raise SuiteError(f"{suite.path}: case '{c.name}': reference has no results.csv: {csv_path}")
+            needed = (["results.csv"] if c.compares_signals else []) + (["metrics.json"] if c.metrics else [])
+            for f in needed:
+                if not (c.reference / f).is_file():
+                    raise SuiteError(f"{suite.path}: case '{c.name}': reference has no {f}: {c.reference / f}")
     return loaded
 
 
@@ -298,6 +305,13 @@ def plants_used(scenario: dict) -> set[str]:
 
     scan(scenario.get("procedure", {}))
     return found
+
+
+def _all_plants() -> list[str]:
+    """A procedure may build any plant inside its run: build them all first."""
+    from cosim import registry
+
+    return registry.names("plant")
 
 
 def build_plants(names: Iterable[str]) -> dict[str, str]:
@@ -359,13 +373,15 @@ def run_case(case: Case, out_dir: str | Path, plots: bool = True, reference_requ
     out = Path(out_dir) / case.name
     t0 = _time.perf_counter()
     series, metrics, error = {}, {}, None
-    try:
-        rr = run_scenario(case.scenario, out, case.overrides, quiet=True, plots=False)
+    out.mkdir(parents=True, exist_ok=True)
+    try:  # what components print goes to the case's run.log, not between the verdict lines
+        with open(out / "run.log", "w") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+            rr = run_scenario(case.scenario, out, case.overrides, quiet=True, plots=False)
         metrics, error = rr.metrics, rr.error
         series = rr.series if rr.series and "time" in rr.series else {}
     except Exception as exc:  # ScenarioError was caught by check_cases; this is the toolchain's
         error = f"{type(exc).__name__}: {exc}"
-    if not series and (out / "results.csv").is_file():  # procedures write their own results.csv
+    if not series and case.compares_signals and (out / "results.csv").is_file():  # procedures
         try:
             series = read_csv(out / "results.csv").data
         except (OSError, ValueError) as exc:
@@ -384,22 +400,26 @@ def run_case(case: Case, out_dir: str | Path, plots: bool = True, reference_requ
 
 def _judge(case, result, series, metrics, out_dir, plots, reference_required) -> CaseResult:
     ref_csv = case.reference / "results.csv"
-    if not ref_csv.is_file():
+    ref_json = case.reference / "metrics.json"
+    present = ref_csv.is_file() if case.compares_signals else ref_json.is_file()
+    if not present:
         if reference_required:
-            result.message = f"reference not found: {ref_csv}"
+            result.message = f"reference not found: {ref_csv if case.compares_signals else ref_json}"
         else:
             result.status = "new"
-            result.message = (f"run failed: {result.error}" if result.error
-                              else f"no reference yet; the run ends at t = {result.end_time:.6g} s")
+            end = f"the run ends at t = {result.end_time:.6g} s" if not math.isnan(result.end_time) else "the run is done"
+            result.message = f"run failed: {result.error}" if result.error else f"no reference yet; {end}"
         return result
     try:
-        ref = read_csv(ref_csv)
-        ref_metrics_path = case.reference / "metrics.json"
-        ref_metrics = json.loads(ref_metrics_path.read_text()) if ref_metrics_path.is_file() else {}
+        ref = read_csv(ref_csv) if case.compares_signals else None
+        ref_metrics = json.loads(ref_json.read_text()) if ref_json.is_file() else {}
     except (OSError, ValueError) as exc:
         result.message = f"cannot read the reference: {exc}"
         return result
-    names = case.signals if case.signals is not None else [c for c in ref.columns if c != "time"]
+    if ref is None:
+        names = []
+    else:
+        names = case.signals if case.signals is not None else [c for c in ref.columns if c != "time"]
     t_new = series.get("time")
     diffs = Path(out_dir) / "diffs" / case.name
     for old in diffs.glob("*.png") if diffs.is_dir() else []:
@@ -431,9 +451,12 @@ def _judge(case, result, series, metrics, out_dir, plots, reference_required) ->
     parts = []
     if result.error:
         parts.append(f"run failed: {result.error}")
-    problem = coverage_problem(ref.time, t_new) if t_new is not None else "the run recorded no rows"
+    if ref is None:
+        problem = None
+    else:
+        problem = coverage_problem(ref.time, t_new) if t_new is not None else "the run recorded no rows"
     if problem and not result.error:
-        parts.append(f"run {problem}" if problem.startswith(("starts", "ends")) else problem)
+        parts.append(problem)
     missing = [s.name for s in bad_signals if math.isnan(s.t_worst)]
     if missing:
         parts.append("; ".join(s.summary() for s in bad_signals if math.isnan(s.t_worst)))
@@ -541,6 +564,7 @@ def run_suite(
     out = Path(out_dir) if out_dir is not None else Path("results") / "regress" / suite.path.stem
     out.mkdir(parents=True, exist_ok=True)
     build_errors = build_plants(set().union(*(plants_used(s) for s in scenarios)))
+    build_errors.update(build_plants(_all_plants() if any("procedure" in s for s in scenarios) else ()))
     width = max(len(c.name) for c in cases)
 
     results: dict[str, CaseResult] = {}
@@ -551,7 +575,8 @@ def run_suite(
 
     runnable = []
     for c, sc in zip(cases, scenarios):
-        failed = [build_errors[p] for p in sorted(plants_used(sc)) if p in build_errors]
+        used = plants_used(sc) | (set(build_errors) if "procedure" in sc else set())
+        failed = [build_errors[p] for p in sorted(used) if p in build_errors]
         if failed:
             done(CaseResult(c.name, "fail", f"run failed: {failed[0]}", error=failed[0], out_dir=str(out / c.name)))
         else:
@@ -621,26 +646,29 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
         return False
     out = Path(r.out_dir)
     try:
-        new = read_csv(out / "results.csv")
+        new = read_csv(out / "results.csv") if case.compares_signals else None
         new_metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").is_file() else {}
     except (OSError, ValueError) as exc:
         say(f"{case.name}: not updated, cannot read the new results: {exc}")
         return False
     ref_csv = case.reference / "results.csv"
-    old_columns = read_csv(ref_csv).columns[1:] if ref_csv.is_file() else None
-    if case.signals is not None:
+    old_columns = read_csv(ref_csv).columns[1:] if ref_csv.is_file() and new is not None else None
+    if new is None:
+        columns = []
+    elif case.signals is not None:
         columns = case.signals
     elif old_columns is not None:
         columns = [c for c in old_columns if c in new.data]
     else:
         columns = [c for c in new.columns if c != "time"]
-    absent = [c for c in columns if c not in new.data]
+    absent = [c for c in columns if c not in new.data] if new is not None else []
     if absent:
         say(f"{case.name}: not updated, the new results lack {', '.join(absent)}")
         return False
     if r.status == "new":
-        say(f"{case.name}: new reference {case.reference} ({_plural(len(columns), 'signal')}, "
-            f"t = {new.time[0]:.6g}..{new.time[-1]:.6g} s)")
+        span = f", t = {new.time[0]:.6g}..{new.time[-1]:.6g} s" if new is not None and new.time.size else ""
+        say(f"{case.name}: new reference {case.reference} ({_plural(len(columns), 'signal')}{span}, "
+            f"{_plural(len(case.metrics), 'metric')})")
     else:
         say(f"{case.name}: reference changes:")
         if old_columns is not None:
@@ -663,7 +691,8 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
             metrics[m] = v
         else:
             say(f"  metric {m} is not in the new run's metrics.json; not stored")
-    rows = write_csv(ref_csv, columns, new.data, every=case.decimate)
+    case.reference.mkdir(parents=True, exist_ok=True)
+    rows = write_csv(ref_csv, columns, new.data, every=case.decimate) if new is not None else 0
     from cosim.run import package_version, write_metrics
 
     write_metrics(case.reference / "metrics.json", {
@@ -674,11 +703,12 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
             "overrides": case.overrides,
             "version": package_version(),
             "written_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "end_time": float(new.time[-1]) if new.time.size else None,
+            "end_time": float(new.time[-1]) if new is not None and new.time.size else None,
             "decimate": case.decimate,
         },
     })
-    say(f"  wrote {ref_csv} ({rows} rows x {_plural(len(columns), 'signal')}) and metrics.json ({_plural(len(metrics), 'metric')})")
+    wrote = f"{ref_csv} ({rows} rows x {_plural(len(columns), 'signal')}) and " if new is not None else f"{case.reference}/"
+    say(f"  wrote {wrote}metrics.json ({_plural(len(metrics), 'metric')})")
     return True
 
 

@@ -56,7 +56,6 @@ def benchmark(turbine: str = "nrel5mw", t_end: float = 300.0, step: float = 0.02
     varying wind; return wall time per doStep and the real-time factor (wall / simulated)."""
     import math
     import shutil
-    import tempfile
     import time
 
     from fmpy import extract, read_model_description

@@ -20,6 +20,8 @@ Fixed parameters (start values, used at initialisation):
     init_steady (1: inductions, tower and blade deflections start at quasi-static equilibrium),
     internal_step (s)
 Calculated parameters: rotor_radius (m), gear_ratio (-)
+Consistent initial conditions for a wind speed: ``models.turbine.operating.operating_point(turbine,
+wind_speed)`` -> rotor_speed, pitch, gen_torque (use as rotor_speed_0, pitch_0, gen_torque_0).
 
 Outputs:
     rotor_speed (rad/s), gen_speed (rad/s, HSS), azimuth (rad, blade 1, 0 = up), pitch (rad),

@@ -17,6 +17,9 @@ try:
 except FileNotFoundError as exc:  # pragma: no cover - depends on the machine
     pytest.skip(f"ROSCO not available: {exc}", allow_module_level=True)
 
+import sys  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared one-DOF test rotor
 from test_turbine_pi import RATED_GEN, OneDofRotor, closed_loop  # noqa: E402
 
 CP = INFILE.parent / "Cp_Ct_Cq.NREL5MW.txt"
@@ -115,6 +118,9 @@ def test_output_dir_gets_the_debug_file(tmp_path):
     assert len(rows) >= 39  # one row per call (40 steps)
     patched = (out / "rosco.IN").read_text()
     assert str(CP.resolve()) in patched
+    # what ROSCO printed at its first call is kept off the terminal, in the component and a log
+    assert "Running ROSCO" in c.init_output
+    assert "Running ROSCO" in (out / "rosco.init.log").read_text()
 
 
 def test_temporary_workdir_removed_and_no_debug_files_by_default():
@@ -158,3 +164,17 @@ def test_entry_points_registered():
         assert eps[name].load() is cls
     from controllers.turbine_pi import TurbinePI
     assert eps["turbine_pi"].load() is TurbinePI
+
+
+def test_wind_ecg_scenario_runs_with_rosco(tmp_path):
+    from cosim.run import run_scenario
+    from cosim.scenario import load_scenario
+    from cosim.sweep import combinations, parse_axes
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "wind_ecg.toml"
+    ov = next(o for lab, o in combinations(parse_axes(load_scenario(path)["sweep"]))
+              if lab["controller"] == "rosco")
+    res = run_scenario(path, tmp_path, {**ov, "simulation.stop_time": 45.0})
+    assert res.error is None, res.error
+    assert 0.0 < res.metrics["rotor_speed_overshoot"] < 0.5
+    assert res.metrics["discon_calls"] == 900

@@ -149,9 +149,11 @@ def test_passing_case_and_reference_contents(tiny, tmp_path, capsys):
 def test_shifted_reference_fails_naming_signal_and_time(tiny, tmp_path, capsys):
     ref_csv = tmp_path / "references" / "tiny" / "results.csv"
     shift_reference(ref_csv, "src.value", 0.795, 0.805, 0.01)  # one sample, 10x the tolerance
+    shifted = ref_csv.read_text()
     capsys.readouterr()
     out = tmp_path / "out"
     assert regress(tiny, out) == 1
+    assert ref_csv.read_text() == shifted  # only --update writes a reference
     line = capsys.readouterr().out.splitlines()[0]
     assert line.startswith("FAIL  tiny")
     assert "src.value at t = 0.8 s" in line and "1 of 151 samples out" in line
@@ -178,10 +180,10 @@ def test_shorter_run_fails_and_says_so(tiny, tmp_path, capsys):
     capsys.readouterr()
     assert regress(tiny, tmp_path / "out") == 1
     line = capsys.readouterr().out.splitlines()[0]
-    assert "run ends early: run ends at t = 1 s, reference at 1.5 s" in line
+    assert "run ends at t = 1 s, reference at 1.5 s (shorter run)" in line
     (tmp_path / "suite.toml").write_text(SUITE.replace("stop_time\" = 1.5", "stop_time\" = 2.0"))
     assert regress(tiny, tmp_path / "out") == 1
-    assert "ends late: run ends at t = 2 s, reference at 1.5 s" in capsys.readouterr().out
+    assert "run ends at t = 2 s, reference at 1.5 s (longer run)" in capsys.readouterr().out
 
 
 def test_metric_outside_tolerance(tiny, tmp_path, capsys):
@@ -360,3 +362,18 @@ def test_project_suite_pendulum_matches_its_committed_reference(tmp_path, capsys
     tol = load_suite(suite).select(["pendulum_lqr"])[0].tolerance_for("ctrl.force")
     assert not compare_signal("ctrl.force", ref.time, ref.data["ctrl.force"] * 1.01, new.time,
                               new.data["ctrl.force"], tol).passed
+
+
+def test_metrics_only_case_needs_no_results_csv(tmp_path, capsys):
+    s = '[[case]]\nname = "m"\nscenario = "tiny.toml"\nsignals = []\nmetrics = ["peak"]\n'
+    suite = make_suite(tmp_path, s)
+    assert update(suite, tmp_path / "u") == 0
+    ref = tmp_path / "references" / "m"
+    assert not (ref / "results.csv").exists() and "peak" in json.loads((ref / "metrics.json").read_text())
+    assert regress(suite, tmp_path / "o") == 0
+    stored = json.loads((ref / "metrics.json").read_text())
+    stored["peak"] = 2.0
+    (ref / "metrics.json").write_text(json.dumps(stored))
+    capsys.readouterr()
+    assert regress(suite, tmp_path / "o") == 1
+    assert "metric peak = 1, reference 2" in capsys.readouterr().out

@@ -1,7 +1,5 @@
 """Steady BEM of the turbine plant vs ROSCO's table, an independent classic BEM, and the NREL
 5-MW published figures."""
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -9,17 +7,10 @@ from models.turbine.bem import SteadyRotor, polar_function
 from models.turbine.params import DEG, RPM, nrel5mw, turbine_params, windpact15
 from models.turbine.reduced import read_table
 
-ROSCO_TABLE = None
-try:
-    import rosco  # noqa: F401  (the wheel's deck lives next to the package)
-    import site
+from models.turbine.deck import find_deck
 
-    for root in site.getsitepackages():
-        cand = Path(root) / "Examples/Test_Cases/NREL-5MW/Cp_Ct_Cq.NREL5MW.txt"
-        if cand.is_file():
-            ROSCO_TABLE = cand
-except ImportError:
-    pass
+_DECK = find_deck()
+ROSCO_TABLE = None if _DECK is None else _DECK / "Cp_Ct_Cq.NREL5MW.txt"
 
 
 @pytest.fixture(scope="module")
@@ -124,3 +115,39 @@ def test_ice_lowers_power_and_windpact_scaling():
     assert cw["cp"] < clean["cp"]
     with pytest.raises(ValueError, match="unknown turbine"):
         turbine_params("vestas")
+
+
+def test_region3_pitch_and_region2_gain_vs_jonkman():
+    """Jonkman et al. 2009 Table 7-1: rated-speed pitch 6.60 / 14.92 / 23.47 deg at 13 / 18 /
+    25 m/s; sec. 7.3: region-2 gain K = 0.0255764 N m/rpm^2 (HSS)."""
+    from models.turbine.operating import operating_point, optimal_mode
+
+    for wind, pitch_deg in [(13.0, 6.60), (18.0, 14.92), (25.0, 23.47)]:
+        op = operating_point("nrel5mw", wind)
+        assert op["region"] == 3 and op["rotor_speed"] == pytest.approx(12.1 * RPM)
+        assert op["pitch"] / DEG == pytest.approx(pitch_deg, abs=1.0)
+    k_rpm = optimal_mode("nrel5mw")["k_opt"] * RPM ** 2
+    assert k_rpm == pytest.approx(0.0255764, rel=0.06)
+    op = operating_point("nrel5mw", 8.0)
+    assert op["region"] == 2 and op["pitch"] == 0.0
+    r = SteadyRotor(nrel5mw())(8.0, op["rotor_speed"], 0.0)
+    assert r["torque"] == pytest.approx(97.0 * op["gen_torque"], rel=1e-6)
+
+
+def test_committed_data_files_match_the_rosco_deck(tmp_path):
+    """The compact data files are a faithful extraction of the OpenFAST deck in the rosco wheel."""
+    import filecmp
+
+    from models.turbine.deck import extract_nrel5mw, find_deck
+    from models.turbine.params import DATA_DIR
+
+    deck = find_deck()
+    if deck is None:
+        pytest.skip("rosco wheel's NREL-5MW deck not installed")
+    extract_nrel5mw(deck, tmp_path)
+    files = sorted(tmp_path.rglob("*.txt"))
+    assert len(files) == 11
+    for f in files:
+        assert filecmp.cmp(f, DATA_DIR / f.relative_to(tmp_path), shallow=False), f.name
+    for f in files:
+        assert "NREL, Apache-2.0" in f.read_text()

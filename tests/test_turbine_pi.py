@@ -10,8 +10,9 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 from scipy.optimize import brentq
 
-from controllers.turbine_pi import (NREL5MW, NREL5MW_GAIN_DATA, RPM, TURBINES, TurbinePI,
-                                    gain_schedule, pi_gains, torque_law)
+from controllers.turbine_pi import (NREL5MW, NREL5MW_GAIN_DATA, RPM, TURBINES,
+                                    WINDPACT15_GAIN_DATA, TurbinePI, gain_schedule,
+                                    optimal_region2_k, pi_gains, pitch_sensitivity, torque_law)
 
 RATED_GEN = 1173.7 * RPM  # rad/s (Jonkman 2009 table 7-2)
 
@@ -187,16 +188,32 @@ def test_parameters_validated():
 
 def test_windpact_preset_uses_the_same_tuning_law():
     w = TURBINES["windpact15"]
-    inertia = 2962444.0 + 29980.0 + 56.442 * 87.965**2
-    dpdt = -25.52e6 * 8376.58 * 1800 * RPM / 5296610.0
+    inertia = 2962444.0 + 56.442 * 87.965**2
+    dpdt = WINDPACT15_GAIN_DATA["dp_dtheta"]
     kp = 2 * inertia * 20.463 * RPM * 0.7 * 0.6 / (87.965 * -dpdt)
     ki = inertia * 20.463 * RPM * 0.36 / (87.965 * -dpdt)
     assert w.kp0 == pytest.approx(kp) and w.ki0 == pytest.approx(ki)
+    assert w.theta_k == pytest.approx(math.radians(5.8334))
     assert w.ref_gen_speed == pytest.approx(1800 * RPM)
     assert torque_law(w, w.ref_gen_speed, 0.0, "constant_torque") == pytest.approx(8376.58)
-    # region-2 K from the optimum-Cp law gives the 5-MW's K within 0.5 %
-    k5 = 0.5 * 1.225 * math.pi * 63**5 * 0.482 / (7.55**3 * 97**3)
-    assert k5 == pytest.approx(NREL5MW.region2_k, rel=5e-3)
+
+
+def test_sensitivity_procedure_against_published_5mw_and_windpact_constants():
+    # Jonkman's procedure on the project's 5-MW rotor lands near the published numbers
+    a5, tk5, rows5 = pitch_sensitivity("nrel5mw")
+    assert a5 == pytest.approx(-25.52e6, rel=0.12)
+    assert math.degrees(tk5) == pytest.approx(6.302336, rel=0.2)
+    # region-3 operating pitch at 15 and 25 m/s: Jonkman 2009 table 7-1 (10.45, 23.47 deg)
+    th = dict((v, math.degrees(t)) for v, t, _ in rows5)
+    assert th[15.0] == pytest.approx(10.45, abs=0.5) and th[25.0] == pytest.approx(23.47, abs=0.6)
+    k5, cp5, lam5 = optimal_region2_k("nrel5mw")
+    assert k5 == pytest.approx(NREL5MW.region2_k, rel=0.06) and 0.47 < cp5 < 0.50
+    # the stored WindPACT constants are what the same procedures give
+    a, tk, _ = pitch_sensitivity("windpact15")
+    assert a == pytest.approx(WINDPACT15_GAIN_DATA["dp_dtheta"], rel=0.01)
+    assert math.degrees(tk) == pytest.approx(WINDPACT15_GAIN_DATA["theta_k_deg"], rel=0.01)
+    k, _, _ = optimal_region2_k("windpact15")
+    assert k == pytest.approx(WINDPACT15_GAIN_DATA["region2_k"], rel=0.01)
 
 
 # ------------------------------------------------------------------------ closed loop ---------
@@ -234,3 +251,42 @@ def test_gust_response_bounded_and_recovers(cp_path):
     assert 0.0 < over < 0.35
     assert abs(r["gen_speed"][-40:].mean() / RATED_GEN - 1.0) < 0.01
     assert np.all(np.abs(np.diff(r["pitch"])) <= math.radians(8.0) * 0.05 + 1e-12)
+
+
+# ------------------------------------------------------------------------ scenarios -----------
+SCENARIOS = __import__("pathlib").Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@pytest.mark.parametrize("name", ["wind_ecg", "wind_turbulence"])
+def test_turbine_scenarios_and_their_sweeps_validate(name):
+    from cosim.scenario import load_scenario
+    from cosim.sweep import combinations, parse_axes
+
+    path = SCENARIOS / f"{name}.toml"
+    sc = load_scenario(path)
+    axes = parse_axes(sc["sweep"])
+    combos = combinations(axes)
+    labels = {c[0]["controller"] for c in combos}
+    assert labels == {"pi", "rosco", "nmpc"}
+    for _, ov in combos:  # every combination is a valid scenario
+        load_scenario(path, ov)
+    if name == "wind_turbulence":
+        keys = {a.name for a in axes}
+        speeds = next(a.values for a in axes if a.name.endswith("mean_speed"))
+        seeds = next(a.values for a in axes if a.name.endswith("seed"))
+        assert speeds == [float(v) for v in range(13, 23)] and len(seeds) >= 2
+        assert len(combos) == 10 * len(seeds) * 3 and len(keys) == 3
+        assert sc["simulation"]["stop_time"] == 300.0
+        assert sc["components"]["wind"]["parameters"]["turbulence_class"] == "A"
+
+
+def test_wind_ecg_scenario_runs_with_the_pi(tmp_path):
+    from cosim.run import run_scenario
+
+    res = run_scenario(SCENARIOS / "wind_ecg.toml", tmp_path, ["simulation.stop_time=45"])
+    assert res.error is None, res.error
+    m = res.metrics
+    # the gust (20-30 s) drives the rotor above rated; the PI limits it and pitches at <= 8 deg/s
+    assert 0.05 < m["rotor_speed_overshoot"] < 0.5
+    assert m["pitch_rate_max_deg_s"] <= 8.0 + 1e-6
+    assert (tmp_path / "results.csv").is_file()

@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from models.turbine.params import RPM, nrel5mw, windpact15
-from models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES, PARAM_NAMES, PlantModel
+from models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES, PlantModel
 from models.turbine.structure import structural_frequencies
 
 
@@ -71,6 +71,40 @@ def test_rated_equilibrium_outputs(plant):
     xdot = np.array(plant.rhs(x, u, q)).ravel()
     assert np.max(np.abs(xdot[15:])) < 1e-4
     assert y["root_flap_moment_1"] == pytest.approx(y["root_flap_moment_2"], rel=1e-6)
+
+
+def test_loads_vary_with_azimuth_shear_and_shadow(plant):
+    """Shear and tower shadow make the blade-1 root moment depend on azimuth (up > down)."""
+    u = np.array([11.0, 0.0, 40_000.0])
+
+    def moment(psi, shear, shadow):
+        q = np.array([0.0, 0.0, shear, shadow, 1.225])
+        x = plant.initial_state(u, q, 11.0 * RPM, 0.0, 40_000.0, azimuth=psi)
+        return dict(zip(OUTPUT_NAMES, np.array(plant.outputs(x, u, q)).ravel()))["root_flap_moment_1"]
+
+    up, down = moment(0.0, 0.2, 0.0), moment(np.pi, 0.2, 0.0)
+    assert up > 1.05 * down
+    assert moment(np.pi, 0.2, 1.0) < down                  # shadow deficit in front of the tower
+    assert moment(0.0, 0.0, 0.0) == pytest.approx(moment(np.pi, 0.0, 0.0), rel=1e-6)
+
+
+def test_derivative_outputs_and_pitch_rate_limit(plant):
+    u = np.array([15.0, 0.5, 30_000.0])        # a large pitch step from 0.05 rad
+    q = np.array([0.0, 0.0, 0.2, 1.0, 1.225])
+    x = plant.initial_state(u, q, 1.3, 0.05, 40_000.0)
+    y = dict(zip(OUTPUT_NAMES, np.array(plant.outputs(x, u, q)).ravel()))
+    xdot = np.array(plant.rhs(x, u, q)).ravel()
+    assert y["der_rotor_speed"] == pytest.approx(xdot[1]) and y["rotor_speed_rate"] == y["der_rotor_speed"]
+    assert y["der_pitch_rate"] == pytest.approx(xdot[7])
+    assert y["der_gen_torque"] == pytest.approx((30_000.0 - 40_000.0) / 0.02)
+    step = plant.stepper(2)
+    rates = []
+    for _ in range(60):
+        x, yk = step(x, u, q, 0.05)
+        rates.append(dict(zip(OUTPUT_NAMES, np.array(yk).ravel()))["pitch_rate"])
+    rates = np.array(rates)
+    assert np.max(rates) <= 8 * np.pi / 180 + 1e-9          # Jonkman Table 7-2: 8 deg/s
+    assert np.max(rates) > 0.95 * 8 * np.pi / 180            # and the limit is reached
 
 
 # --- through the FMU -------------------------------------------------------------------------
@@ -146,7 +180,8 @@ def test_fmu_open_loop_matches_direct_integration(fmu, plant):
     direct = np.array(direct)
     scale = np.max(np.abs(direct), axis=0)
     err = np.max(np.abs(fmu_out - direct), axis=0) / scale
-    assert np.all(err < 2e-3), dict(zip(names, err))
+    # measured: 5e-6 (rotor speed) .. 7.5e-5 (aero torque) relative to the signal maximum
+    assert np.all(err < 5e-4), dict(zip(names, err))
     # and the run did something: pitch moved to the new command, rotor speed changed
     assert fmu_out[-1, 2] == pytest.approx(0.06, abs=2e-3)
     assert abs(fmu_out[-1, 0] - fmu_out[0, 0]) > 0.01

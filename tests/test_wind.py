@@ -96,20 +96,24 @@ def test_generated_std_matches_ntm(series_a15):
 
 def test_generated_spectrum_matches_kaimal(series_a15):
     u = series_a15.series("hub")
-    fs = 10.0
+    fs, T, V = 10.0, 600.0, 15.0
     f, pxx = welch(u - u.mean(), fs=fs, nperseg=1024)
     L = wind.kaimal_length_scales(90.0)[0]
-    ref = wind.kaimal_psd(f, wind.ntm_sigma(15.0, "A"), L, 15.0)
-    # band-averaged ratio in log-spaced bands (Welch averaging over ~11 segments: ~30 % noise
-    # per bin, less per band)
+    # a 600 s series can only hold the band [1/T, fs/2]; its variance is sigma_1^2 (pyconturb
+    # scales the discrete spectrum to it), so the reference is Kaimal renormalised to that
+    # band with the analytic cumulative F(f) = 1 - (1 + 6 f L / V)^(-2/3)
+    cdf = lambda x: 1.0 - (1.0 + 6.0 * x * L / V) ** (-2.0 / 3.0)  # noqa: E731
+    ref = wind.kaimal_psd(f, wind.ntm_sigma(V, "A"), L, V) / (cdf(fs / 2) - cdf(1 / T))
+    # band-averaged ratio in log-spaced bands (Welch over ~11 segments)
     edges = np.logspace(np.log10(0.02), np.log10(2.0), 7)
     for lo, hi in zip(edges[:-1], edges[1:]):
         band = (f >= lo) & (f < hi)
         ratio = pxx[band].sum() / ref[band].sum()
-        assert 0.7 < ratio < 1.3, (lo, hi, ratio)
-    # the -5/3 slope: power falls by ~ (10)^(5/3) = 46 from 0.1 to 1 Hz (Kaimal: 35.6 here)
+        assert 0.75 < ratio < 1.25, (lo, hi, ratio)
+    # the -5/3 slope: Kaimal falls by a factor 34 from 0.1 to 1 Hz here
     drop = np.interp(0.1, f, pxx) / np.interp(1.0, f, pxx)
-    assert 15 < drop < 90
+    assert drop == pytest.approx(float(wind.kaimal_psd(0.1, 1, L, V) / wind.kaimal_psd(1.0, 1, L, V)),
+                                 rel=0.4)
 
 
 def test_same_seed_same_series_other_seed_differs():

@@ -211,7 +211,7 @@ class PlantModel:
         x[0], x[1], x[2] = azimuth, rotor_speed, rotor_speed * p.gear_ratio
         x[6], x[8] = pitch, gen_torque
         wind = float(np.asarray(u).ravel()[0])
-        if not steady:
+        if not steady or wind < 0.5:   # no meaningful inflow equilibrium in (almost) still air
             return x
         u_n = 0.25 * wind * np.ones(N)
         u_t = np.zeros(N)
@@ -221,7 +221,7 @@ class PlantModel:
                 z[NS + N:NS + 2 * N], z[NS + 3 * N:NS + 4 * N] = un, ut
                 out = self.aux(z, u, q)
                 return out[0], out[1]
-            u_n, u_t, _ = solve_induction(qs, u_n, u_t, relax=0.3, tol=1e-7, max_iter=3000)
+            u_n, u_t, _ = solve_induction(qs, u_n, u_t, relax=0.3, tol=1e-7, max_iter=1000)
             x[NS + N:NS + 2 * N], x[NS + 3 * N:NS + 4 * N] = u_n, u_t
             x[NS:NS + N], x[NS + 2 * N:NS + 3 * N] = (1 - OYE_K) * u_n, (1 - OYE_K) * u_t
             _, _, thrust, f_blade, aero_torque = (np.array(v).ravel() for v in self.aux(x, u, q))

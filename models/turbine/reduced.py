@@ -52,12 +52,12 @@ def read_table(path) -> dict:
     for line in path.read_text().splitlines():
         s = line.strip()
         if s.startswith("#"):
-            low = s.lower()
+            low = s.lstrip("# ").lower()
             key = None
-            for name, tag in (("pitch", "pitch angle"), ("tsr", "tsr vector"),
-                              ("wind", "wind speed"), ("cp", "power coef"),
+            for name, tag in (("pitch", "pitch angle vector"), ("tsr", "tsr vector"),
+                              ("wind", "wind speed vector"), ("cp", "power coef"),
                               ("ct", "thrust coef"), ("cq", "torque coef")):
-                if tag in low:
+                if low.startswith(tag):
                     key = name
                     sections[key] = []
             if key is None:
@@ -85,14 +85,17 @@ def read_table(path) -> dict:
 
 
 def table_interpolants(table: dict) -> tuple[ca.Function, ca.Function]:
-    """B-spline interpolants cp(pitch rad, tsr), ct(pitch rad, tsr) (inputs clipped to the grid)."""
+    """B-spline interpolants cp(pitch rad, tsr), ct(pitch rad, tsr) (inputs clipped to the grid;
+    cubic, or degree n - 1 on a grid of n < 4 points)."""
     pitch = table["pitch_deg"] * DEG
     tsr = table["tsr"]
     fns = []
     for key in ("cp", "ct"):
         # values flattened with the first grid dimension (pitch) fastest
+        # cubic where the grid allows it (>= 4 points), lower degree on very small grids
+        degree = [min(3, pitch.size - 1), min(3, tsr.size - 1)]
         spline = ca.interpolant(key + "_spline", "bspline", [pitch, tsr],
-                                np.asarray(table[key]).reshape(-1))
+                                np.asarray(table[key]).reshape(-1), {"degree": degree})
         th, lam = ca.MX.sym("pitch"), ca.MX.sym("tsr")
         arg = ca.vertcat(ca.fmin(ca.fmax(th, pitch[0]), pitch[-1]),
                          ca.fmin(ca.fmax(lam, tsr[0]), tsr[-1]))

@@ -1,0 +1,278 @@
+"""Neural control (Bottasso et al. 2006, Eqs. 9-16): co-state gradient vs finite differences, the
+reference-control property, and the pendulum experiments of Figs. 6-7 against an independent
+plant (CVODES integration of models.pendulum, with joint springs for the mismatch case)."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from controllers.lqr import lqr_gain
+from controllers.neural_control import NeuralController, settle_time
+from controllers.shape_functions import shape_matrix
+from models.pendulum import STATE_NAMES, PendulumParams, dynamics
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+Q = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0]
+R = [0.1]
+
+
+def scenario_parts(name):
+    sc = tomllib.loads((SCENARIOS / name).read_text())
+    return (sc["components"]["plant"]["parameters"], dict(sc["components"]["ctrl"]["parameters"]),
+            sc["metrics"]["regulation_cost"])
+
+
+def closed_loop(ctrl, plant_params: dict, stop_time: float, h: float = 0.01, lqr_K=None):
+    """Run ``ctrl`` (or u = clip(-K x) if lqr_K is given) on a CVODES-integrated pendulum.
+
+    Ordering as cosim's gauss-seidel master with a plant without feedthrough: at each t the
+    controller reads the plant at t and its command is held over [t, t + h).  Returns
+    (times, states (n, 6), forces (n,), transversality norms (n,))."""
+    pp = {k: v for k, v in plant_params.items() if not k.endswith("_0")}
+    x0 = np.array([plant_params.get(f"{s}_0", 0.0) for s in STATE_NAMES])
+    p = PendulumParams(**pp)
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u")
+    F = ca.integrator("plant", "cvodes", {"x": x, "p": u, "ode": dynamics(x, u, p)}, 0, h,
+                      {"abstol": 1e-10, "reltol": 1e-10})
+    f = ca.Function("f", [x, u], [dynamics(x, u, p)])
+    xs, force = x0.copy(), 0.0
+    xdot = np.array(f(xs, force)).ravel()
+
+    def feed():
+        ctrl.set_inputs({s: float(v) for s, v in zip(STATE_NAMES, xs)})
+        ctrl.set_inputs({f"der_{s}": float(v) for s, v in zip(STATE_NAMES, xdot)
+                         if f"der_{s}" in ctrl.inputs})
+
+    if lqr_K is None:
+        ctrl.setup(0.0)
+        feed()
+        ctrl.init_outputs(0.0)
+    T, X, U, N = [], [], [], []
+    for k in range(int(round(stop_time / h)) + 1):
+        t = k * h
+        if lqr_K is None:
+            feed()
+            ctrl.step(t, h)
+            force = ctrl.outputs["force"]
+            N.append(ctrl.outputs["transversality_norm"])
+        else:
+            force = float(np.clip(-(lqr_K @ xs)[0], -50, 50))
+        T.append(t)
+        X.append(xs.copy())
+        U.append(force)
+        xs = np.array(F(x0=xs, p=force)["xf"]).ravel()
+        xdot = np.array(f(xs, force)).ravel()
+    return np.array(T), np.array(X), np.array(U), np.array(N)
+
+
+def regulation_cost(T, X, U, q, r):
+    """Integral of x'Qx (trapezoid) + u'Ru (left rectangles), as cosim.metrics does."""
+    xq = np.einsum("ij,j,ij->i", X, np.asarray(q), X)
+    dt = np.diff(T)
+    return float(np.sum(dt * 0.5 * (xq[1:] + xq[:-1])) + np.sum(dt * r[0] * U[:-1] ** 2))
+
+
+# --- shape functions ----------------------------------------------------------------------------
+def test_hat_functions_interpolate_nodes_and_sum_to_one():
+    t = np.linspace(0.0, 1.5, 31)
+    phi = shape_matrix("hat", 6, t, 1.5)
+    assert np.allclose(phi.sum(axis=1), 1.0)
+    nodes = np.linspace(0, 1.5, 6)
+    assert np.allclose(shape_matrix("hat", 6, nodes, 1.5), np.eye(6))
+    # linear between nodes: halfway between node 1 and 2 both weigh 0.5
+    assert np.allclose(shape_matrix("hat", 6, [0.45], 1.5)[0, 1:3], [0.5, 0.5])
+
+
+def test_constant_shape_functions_and_errors():
+    phi = shape_matrix("constant", 3, [0.0, 0.49, 0.51, 1.49, 1.5], 1.5)
+    assert np.array_equal(phi.argmax(axis=1), [0, 0, 1, 2, 2])
+    assert np.allclose(phi.sum(axis=1), 1.0)
+    with pytest.raises(ValueError, match="unknown shape-function kind 'cubic'"):
+        shape_matrix("cubic", 3, [0.0], 1.0)
+    with pytest.raises(ValueError, match="n_nodes >= 2"):
+        shape_matrix("hat", 1, [0.0], 1.0)
+
+
+# --- Eqs. 12-15: the co-state sweep gives the gradient of the window cost -------------------------
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_costate_gradient_matches_finite_differences(adaptive):
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, grid_step=0.02, n_nodes=4,
+                         adaptive=adaptive, network_bias=True, v_max=[5.0], jit=False)
+    c.setup(0.0)
+    rng = np.random.default_rng(3)
+    pc = c.p_c + 0.1 * rng.normal(size=c.p_c.size)  # non-zero output weights
+    pm = c.p_m + 0.1 * rng.normal(size=c.p_m.size)  # a non-trivial defect network
+    x0 = np.array([0.05, 0.08, -0.04, 0.2, -0.3, 0.4])
+    w = np.zeros(0)
+    J, J_pc, X, U, Lam = (np.array(a) for a in c.window.sweep(x0, w, pc, pm))
+    J_pc = J_pc.ravel()
+    assert np.allclose(Lam[:, -1], 0.0)  # Eq. 13b: lambda(t + Tp) = 0
+    assert np.allclose(X[:, 0], x0)      # Eq. 12b
+    fd = np.empty_like(J_pc)
+    eps = 1e-6
+    for i in range(pc.size):
+        d = np.zeros_like(pc)
+        d[i] = eps
+        fd[i] = (float(c.window.cost(x0, w, pc + d, pm))
+                 - float(c.window.cost(x0, w, pc - d, pm))) / (2 * eps)
+    assert np.max(np.abs(fd)) > 1e-3  # the test is not comparing zeros
+    assert np.max(np.abs(J_pc - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
+    assert J.item() == pytest.approx(float(c.window.cost(x0, w, pc, pm)), rel=1e-12)
+
+
+def test_steepest_descent_step_lowers_window_cost():
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=1.0, learning_rate=0.05,
+                         max_step=None, jit=False)
+    c.setup(0.0)
+    x0 = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    w = np.zeros(0)
+    J0 = float(c.window.cost(x0, w, c.p_c, c.p_m))
+    _, pc_new, norm, J = c.window.update(x0, w, c.p_c, c.p_m, 0.05)
+    g = np.array(c.window.sweep(x0, w, c.p_c, c.p_m)[1]).ravel()
+    assert float(norm) == pytest.approx(np.linalg.norm(g), rel=1e-12)
+    assert np.allclose(np.array(pc_new).ravel(), c.p_c - 0.05 * g)  # Eq. 14
+    assert float(J) == pytest.approx(J0, rel=1e-12)
+    assert float(c.window.cost(x0, w, pc_new, c.p_m)) < J0
+
+
+# --- Eq. 9: before learning the control is the reference LQR -------------------------------------
+def test_zero_network_output_gives_reference_lqr_exactly():
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.5, learning_rate=0.0, jit=False)
+    c.setup(0.0)
+    K = lqr_gain(c.model, Q, R)  # independent reference: the team's LQR
+    x0 = np.array([0.05, -0.02, 0.03, 0.1, -0.1, 0.05])  # |K x0| well inside the 50 N bound
+    assert np.array_equal(np.array(c.window.nodal(x0, np.zeros(0), c.p_c)), np.zeros((1, 6)))
+    for x in (x0, 0.3 * x0, np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])):
+        c.set_inputs(dict(zip(STATE_NAMES, x)))
+        c.step(0.0, 0.01)
+        assert c.outputs["force"] == pytest.approx(float(-(K @ x)[0]), rel=1e-12, abs=1e-12)
+    # along the predicted window too: u_k = -K x_k
+    _, _, X, U, _ = (np.array(a) for a in c.window.sweep(x0, np.zeros(0), c.p_c, c.p_m))
+    assert np.allclose(U.ravel(), -(K @ X[:, :-1]).ravel(), rtol=1e-12, atol=1e-12)
+
+
+def test_jit_and_interpreted_updates_agree():
+    kw = dict(q=Q, r=R, prediction_window=0.4, adaptive=True, seed=2)
+    a = NeuralController("a", jit=False, **kw)
+    b = NeuralController("b", jit=True, **kw)
+    a.setup(0.0)
+    b.setup(0.0)
+    rng = np.random.default_rng(0)
+    pc = a.p_c + 0.1 * rng.normal(size=a.p_c.size)
+    args = (np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]), np.zeros(0), pc, a.p_m, 0.1, *a._buf, 0.1)
+    for ya, yb in zip(a.window.adaptive_update(*args), b.window.adaptive_update(*args)):
+        assert np.allclose(np.array(ya), np.array(yb), rtol=1e-10, atol=1e-12)
+
+
+def test_parameter_errors():
+    with pytest.raises(ValueError, match="unknown parameter"):
+        NeuralController("ctrl", q=Q, r=R, window=1.0)
+    c = NeuralController("ctrl", q=Q, r=R, shape="cubic", jit=False)
+    with pytest.raises(ValueError, match="unknown shape-function kind"):
+        c.setup(0.0)
+    c = NeuralController("ctrl", q=[1.0, 2.0], r=R, jit=False)
+    with pytest.raises(ValueError, match="q: expected 6"):
+        c.setup(0.0)
+    assert "der_omega1" in NeuralController("c", q=Q, r=R, adaptive=True).inputs
+    assert "der_omega1" not in NeuralController("c", q=Q, r=R).inputs
+
+
+def test_settle_time_definition():
+    t = np.arange(6) * 0.1
+    assert settle_time(t, [0.0, 1.0, 0.5, 0.04, 0.01, 0.0]) == pytest.approx(0.3)
+    assert settle_time(t, [1.0, 0.0, 0.0, 0.0, 0.0, 0.2]) is None  # still above at the end
+
+
+# --- Fig. 6: transversality violation on the pendulum without mismatch ---------------------------
+def test_fig6_transversality_norm_falls_and_settles_within_floor():
+    plant, params, cost = scenario_parts("pendulum_neural.toml")
+    params["jit"] = False
+    c = NeuralController("ctrl", **params)
+    T, X, U, N = closed_loop(c, plant, stop_time=2.5)
+    peak = N.max()
+    assert N[-20:].max() < 0.01 * peak  # the violation falls by two orders of magnitude
+    settle = settle_time(T, N)
+    assert settle is not None and settle <= 1.0  # floor (paper: about 0.5 s)
+    assert np.max(np.abs(X[-50:, 1:3])) < 0.01  # links upright (the cart returns more slowly)
+    m = c.metrics()
+    assert m["transversality_settle_time"] == pytest.approx(settle)
+    assert m["update_time_median_ms"] > 0
+
+
+def test_adaptive_model_learns_the_missing_joint_springs():
+    """Model-level adaptation (Eqs. 3-8) on the Fig. 7 plant: after 2 s the defect network
+    explains the spring torques in the last steering windows' plant data that the spring-less
+    reference model misses (E of Eq. 6 with the learned p_m vs with the untrained network)."""
+    from controllers.neural_control import defect_trainer
+
+    plant, params, _ = scenario_parts("pendulum_window_sweep.toml")
+    params["jit"] = False
+    c = NeuralController("ctrl", **params)
+    closed_loop(c, plant, stop_time=2.0)
+    untrained = NeuralController("fresh", **params)
+    untrained.setup(0.0)
+    error = defect_trainer(c.defect, c.model, c._buf[0].shape[1], 1, None)
+    E_reference = float(error(untrained.p_m, *c._buf, 0.0)[1])  # W = b = 0: reference model
+    E_learned = float(error(c.p_m, *c._buf, 0.0)[1])
+    assert E_reference > 1e-3  # the springs are visible in the data
+    assert E_learned < 0.05 * E_reference
+
+
+# --- Fig. 7: with joint springs, neural NMPC beats the LQR at the longest window ------------------
+@pytest.mark.slow
+def test_fig7_neural_cost_below_lqr_at_longest_window():
+    plant, params, cost = scenario_parts("pendulum_window_sweep.toml")
+    sweep = tomllib.loads((SCENARIOS / "pendulum_window_sweep.toml").read_text())["sweep"]
+    params["prediction_window"] = max(sweep["window"])
+    c = NeuralController("ctrl", **params)
+    T, X, U, _ = closed_loop(c, plant, stop_time=10.0)
+    J_neural = regulation_cost(T, X, U, cost["q"], cost["r"])
+    K = lqr_gain(c.model, cost["q"], cost["r"])
+    T, X, U, _ = closed_loop(None, plant, stop_time=10.0, lqr_K=K)
+    J_lqr = regulation_cost(T, X, U, cost["q"], cost["r"])
+    assert J_neural <= 0.95 * J_lqr, (J_neural, J_lqr)
+
+
+# --- generic over ReducedModel: two controls, a measured disturbance ------------------------------
+def toy_model():
+    """Two coupled nonlinear oscillators driven by two controls and a disturbance w."""
+    from models.reduced import ReducedModel
+
+    x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("w", 1)
+    xdot = ca.vertcat(x[2], x[3],
+                      -2.0 * ca.sin(x[0]) + 0.5 * (x[1] - x[0]) - 0.1 * x[2] + u[0] + 0.3 * w,
+                      -1.0 * x[1] ** 3 - 0.5 * (x[1] - x[0]) + u[1] - 0.2 * w * x[1])
+    f = ca.Function("toy", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"])
+    return ReducedModel(name="toy", state_names=("a", "b", "va", "vb"), control_names=("ua", "ub"),
+                        f=f, disturbance_names=("gust",), x_scale=[0.5, 0.5, 1, 1],
+                        u_scale=[1.0, 2.0])
+
+
+def test_generic_model_with_disturbance_gradient_and_reference_property():
+    m = toy_model()
+    c = NeuralController("ctrl", model=m, q=[1, 1, 0.1, 0.1], r=[0.1, 0.2], x_ref=[0.1, 0, 0, 0],
+                         w_ref=[0.0], prediction_window=0.5, grid_step=0.05, n_nodes=3,
+                         shape="constant", adaptive=True, learning_rate=0.0, jit=False)
+    assert set(c.inputs) == {"a", "b", "va", "vb", "gust", "der_a", "der_b", "der_va", "der_vb"}
+    assert {"ua", "ub", "transversality_norm", "update_time_ms"} <= set(c.outputs)
+    c.setup(0.0)
+    x0, w = np.array([0.3, -0.2, 0.1, 0.0]), np.array([0.5])
+    c.set_inputs({**dict(zip(m.state_names, x0)), "gust": 0.5})
+    c.step(0.0, 0.01)
+    K = lqr_gain(m, [1, 1, 0.1, 0.1], [0.1, 0.2], x_ref=[0.1, 0, 0, 0])
+    u_lqr = -(K @ (x0 - [0.1, 0, 0, 0]))
+    assert [c.outputs["ua"], c.outputs["ub"]] == pytest.approx(u_lqr, rel=1e-12, abs=1e-12)
+    rng = np.random.default_rng(5)
+    pc = c.p_c + 0.2 * rng.normal(size=c.p_c.size)
+    pm = c.p_m + 0.1 * rng.normal(size=c.p_m.size)
+    g = np.array(c.window.sweep(x0, w, pc, pm)[1]).ravel()
+    eps = 1e-6
+    fd = np.array([(float(c.window.cost(x0, w, pc + eps * e, pm))
+                    - float(c.window.cost(x0, w, pc - eps * e, pm))) / (2 * eps)
+                   for e in np.eye(pc.size)])
+    assert np.max(np.abs(fd)) > 1e-3
+    assert np.max(np.abs(g - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
