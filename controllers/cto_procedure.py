@@ -79,7 +79,7 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
     plant_pars = {"mass": mass, "hover_height": h0,
                   "oei_power": model.meta["params"]["oei_power"], **st.get("plant", {})}
     max_it = int(st.get("max_iterations", 8))
-    tol = float(st.get("tolerance_m", 1.0))
+    tol = float(st.get("tolerance_m", 0.5))
     wall0 = time.perf_counter()
 
     net = make_network(model, hidden=int(st.get("hidden", 12)), seed=seed,

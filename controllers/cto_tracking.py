@@ -6,8 +6,9 @@ The NMPC is ``controllers.transcription.TranscriptionProblem`` on the planner's 
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
 phase the plant holds its trim controls.  The plant FMU is stepped directly with fmpy
-(``fmpy.fmi2.FMU2Slave``); ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry
-point, written so that a co-simulation master can take the stepping over later.
+(``fmpy.fmi2.FMU2Slave``, driver "fmpy") or by the co-simulation master (``cosim.master.Master``,
+gauss-seidel, the NMPC as a PythonComponent on rate ``control_every``, driver "master", the
+default); ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry point.
 
 API
     settings = TrackingSettings(...)
@@ -22,6 +23,7 @@ import time
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+from pathlib import Path
 
 from models.rotorcraft import STATE_NAMES
 
@@ -33,7 +35,9 @@ class TrackingSettings:
     """comm_step: plant communication step (s); control_every: plant steps per NMPC solve (the
     steering window Ts = control_every * comm_step, also the NMPC grid step); horizon_steps: NMPC
     window in grid steps (Tp = horizon_steps * Ts); Q, R: NMPC weights (diagonals, SI units);
-    terminal_weight: P = terminal_weight * Q; max_iter: IPOPT iterations per solve."""
+    terminal_weight: P = terminal_weight * Q; max_iter: IPOPT iterations per solve; driver:
+    "master" (the co-simulation master, gauss-seidel, controller rate = control_every) or
+    "fmpy" (the plant stepped directly by fmpy's FMU2Slave) -- the two give the same run."""
 
     comm_step: float = 0.05
     control_every: int = 2
@@ -43,6 +47,7 @@ class TrackingSettings:
     terminal_weight: float = 5.0
     max_iter: int = 60
     omega_range: tuple = (0.80, 1.10)
+    driver: str = "master"      # "master": cosim.master.Master steps the plant; "fmpy": direct
 
     @classmethod
     def from_dict(cls, values: dict) -> "TrackingSettings":
@@ -193,15 +198,33 @@ def track(plan, plant_fmu_path, settings: TrackingSettings, recorder=None, *, mo
           end_time: float | None = None) -> PlantTrajectory:
     """Fly the plant FMU along ``plan``: trim controls during the freeze, then NMPC (+ planned
     controls as feed-forward) every ``control_every`` communication steps until the plan ends
-    (or ``end_time``).  recorder: optional callable(row: dict) called after every step."""
+    (or ``end_time``).  recorder: with driver "master" an extra cosim observer (start / record /
+    finish); with driver "fmpy" a callable(row: dict) called after every step."""
     s = settings
     tracker = tracker or CTOTracker(model, net, s)
     tracker.reset()
     n_solves0, fail0 = len(tracker.solve_times), tracker.failures
     wall0 = time.perf_counter()
-    plant = _Plant(plant_fmu_path, plant_parameters)
+    t_end = plan.t[-1] if end_time is None else float(end_time)
+    if s.driver == "master":
+        T, X, XD, U, EX = _track_master(plan, plant_fmu_path, s, recorder, tracker, p_m,
+                                        plant_parameters, t_end)
+    elif s.driver == "fmpy":
+        T, X, XD, U, EX = _track_fmpy(plan, plant_fmu_path, s, recorder, tracker, p_m,
+                                      plant_parameters, t_end)
+    else:
+        raise ValueError(f"tracking driver must be 'master' or 'fmpy', got '{s.driver}'")
+    EX = np.array(EX)
+    return PlantTrajectory(
+        t=np.array(T), X=np.array(X), Xdot=np.array(XD), U=np.array(U),
+        extra={n: EX[:, j] for j, n in enumerate(PLANT_EXTRA_OUTPUTS)},
+        nmpc_solve_times=tracker.solve_times[n_solves0:],
+        nmpc_failures=tracker.failures - fail0, wall_time_s=time.perf_counter() - wall0)
+
+
+def _track_fmpy(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
+    plant = _Plant(fmu_path, plant_parameters)
     try:
-        t_end = plan.t[-1] if end_time is None else float(end_time)
         freeze_end = plan.t[plan.ocp_start]
         h = s.comm_step
         K = int(round(t_end / h))
@@ -220,18 +243,94 @@ def track(plan, plant_fmu_path, settings: TrackingSettings, recorder=None, *, mo
             x, xd, ex = plant.read()
             T.append(t + h); X.append(x); XD.append(xd); U.append(u.copy()); EX.append(ex)
             if recorder is not None:
-                row = {"time": t + h, **dict(zip(STATE_NAMES, x)),
-                       "collective": u[0], "cyclic": u[1],
-                       **dict(zip(PLANT_EXTRA_OUTPUTS, ex))}
-                recorder(row)
+                recorder({"time": t + h, **dict(zip(STATE_NAMES, x)),
+                          "collective": u[0], "cyclic": u[1],
+                          **dict(zip(PLANT_EXTRA_OUTPUTS, ex))})
     finally:
         plant.close()
-    EX = np.array(EX)
-    return PlantTrajectory(
-        t=np.array(T), X=np.array(X), Xdot=np.array(XD), U=np.array(U),
-        extra={n: EX[:, j] for j, n in enumerate(PLANT_EXTRA_OUTPUTS)},
-        nmpc_solve_times=tracker.solve_times[n_solves0:],
-        nmpc_failures=tracker.failures - fail0, wall_time_s=time.perf_counter() - wall0)
+    return T, X, XD, U, EX
+
+
+class CTOTrackingComponent:
+    """Factory of the co-simulation component wrapping a CTOTracker (see ``make``)."""
+
+    @staticmethod
+    def make(name, tracker, plan, p_m, freeze_end):
+        """A cosim PythonComponent: inputs the plant's reduced states and trim outputs, outputs
+        ``collective``, ``cyclic`` (rad); trim during the freeze, NMPC after."""
+        from cosim.component import PythonComponent
+
+        class _Tracking(PythonComponent):
+            INPUTS = {**{n: 0.0 for n in STATE_NAMES}, "trim_collective": 0.0,
+                      "trim_cyclic": 0.0}
+            OUTPUTS = {"collective": 0.0, "cyclic": 0.0}
+
+            def init_outputs(self, t0):
+                self.outputs.update(collective=self.inputs["trim_collective"],
+                                    cyclic=self.inputs["trim_cyclic"])
+
+            def step(self, t, h):
+                u_prev = np.array([self.outputs["collective"], self.outputs["cyclic"]])
+                if t >= freeze_end - 1e-9:
+                    x = np.array([self.inputs[n] for n in STATE_NAMES])
+                    u = tracker.control(t, x, u_prev, plan, p_m)
+                else:
+                    u = (self.inputs["trim_collective"], self.inputs["trim_cyclic"])
+                self.outputs.update(collective=float(u[0]), cyclic=float(u[1]))
+
+        return _Tracking(name)
+
+
+class _Collector:
+    """cosim observer keeping the plant outputs and the commands of every communication point."""
+
+    def __init__(self):
+        self.rows = []
+
+    def start(self, master):
+        pass
+
+    def record(self, t, row):
+        self.rows.append((t, row))
+
+    def finish(self, master, summary):
+        self.summary = summary
+
+
+def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
+    from cosim.fmu import FMUComponent
+    from cosim.master import Connection, Master
+
+    freeze_end = float(plan.t[plan.ocp_start])
+    if abs(freeze_end / (s.comm_step * s.control_every)
+           - round(freeze_end / (s.comm_step * s.control_every))) > 1e-9:
+        raise ValueError("freeze_time must be a multiple of comm_step * control_every")
+    plant = FMUComponent("plant", Path(fmu_path), parameters=dict(plant_parameters or {}),
+                         feedthrough=False)
+    ctrl = CTOTrackingComponent.make("ctrl", tracker, plan, p_m, freeze_end)
+    ctrl.rate = int(s.control_every)
+    conns = [Connection("plant", n, "ctrl", n) for n in (*STATE_NAMES, "trim_collective",
+                                                           "trim_cyclic")]
+    conns += [Connection("ctrl", n, "plant", n) for n in ("collective", "cyclic")]
+    col = _Collector()
+    obs = [col] + ([recorder] if recorder is not None else [])
+    m = Master({"plant": plant, "ctrl": ctrl}, conns, step=s.comm_step, stop_time=t_end,
+               algorithm="gauss-seidel", observers=obs)
+    summary = m.run()
+    if summary.error is not None:
+        raise RuntimeError(str(summary.error))
+    T, X, XD, U, EX = [], [], [], [], []
+    held = None
+    for t, row in col.rows:
+        p = row["plant"]
+        T.append(t)
+        X.append([p[n] for n in STATE_NAMES])
+        XD.append([p[f"der_{n}"] for n in STATE_NAMES])
+        EX.append([p[n] for n in PLANT_EXTRA_OUTPUTS])
+        # U[k]: the command held over the step that ended at t_k (U[0]: the trim)
+        U.append([p["trim_collective"], p["trim_cyclic"]] if held is None else held)
+        held = [row["ctrl"]["collective"], row["ctrl"]["cyclic"]]
+    return T, X, XD, U, EX
 
 
 def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 300) -> dict:

@@ -16,7 +16,8 @@ already been loaded").  ``DisconLibrary`` therefore loads a private copy of the 
 for every instance (``copy_library = true``), after loading the original once so that the
 copy's dependencies (ROSCO's bundled gfortran runtime, found through the original's
 ``$ORIGIN`` RPATH) resolve.  Files the controller writes (ROSCO: ``<outname>.RO.dbg``) go to
-``output_dir`` (default: a temporary directory removed at terminate).
+``output_dir`` (default: ``<run directory>/<name>_discon`` inside ``cosim run``, otherwise a
+temporary directory removed at terminate).
 """
 from __future__ import annotations
 
@@ -255,8 +256,10 @@ class DisconController(PythonComponent):
     def setup(self, t0: float) -> None:
         self.terminate()
         library, infile = self._resolve()
-        if self.p("output_dir"):
-            self._workdir = str(Path(self.p("output_dir")).resolve())
+        out_dir = self.p("output_dir") or (
+            str(Path(self.run_dir) / f"{self.name}_discon") if self.run_dir is not None else "")
+        if out_dir:
+            self._workdir = str(Path(out_dir).resolve())
             os.makedirs(self._workdir, exist_ok=True)
             self._own_workdir = False
         else:

@@ -272,7 +272,7 @@ class TranscriptionProblem:
         zopt = np.array(r["x"]).reshape(-1)
         X, U, J = self._traj(zopt, p)
         X, U = np.array(X), np.array(U)
-        success = bool(stats.get("success", False)) and np.all(np.isfinite(zopt))
+        success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(zopt)))
         status = str(stats.get("return_status", "unknown"))
         if self.time_budget_s is not None and elapsed > self.time_budget_s:
             success, status = False, f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"

@@ -47,6 +47,9 @@ class Component:
         self.rate: int = 1
         #: seconds of wall time spent in this component (setup + steps), filled by the master
         self.wall_time: float = 0.0
+        #: the run's results directory (set before setup by ``cosim run``; None outside a run),
+        #: for components that write files of their own (e.g. a DISCON library's logs)
+        self.run_dir = None
 
     # --- life cycle -----------------------------------------------------------------------
     def setup(self, t0: float) -> None:

@@ -475,7 +475,12 @@ def _judge(case, result, series, metrics, out_dir, plots, reference_required) ->
             counts.append(f"{len(bad_metrics)} of {len(result.metrics)} metrics fail")
         parts.append(", ".join(counts))
     elif ok and result.metrics:
-        parts.append(f"{len(result.metrics)} metrics within tolerance")
+        text = f"{_plural(len(result.metrics), 'metric')} within tolerance"
+        rated = [m for m in result.metrics if m.allowed > 0 and math.isfinite(m.deviation)]
+        if rated and not result.signals:
+            w = max(rated, key=lambda m: m.deviation / m.allowed)
+            text += f" (worst {w.name}: {100 * w.deviation / w.allowed:.3g} % of its tolerance)"
+        parts.append(text)
     result.message = "; ".join(parts) or "nothing compared"
     return result
 
@@ -563,6 +568,12 @@ def run_suite(
     scenarios = check_cases(suite, cases, update)
     out = Path(out_dir) if out_dir is not None else Path("results") / "regress" / suite.path.stem
     out.mkdir(parents=True, exist_ok=True)
+    from cosim import registry
+
+    known_plants = registry.names("plant")
+    for c, sc in zip(cases, scenarios):
+        for p in sorted(plants_used(sc) - set(known_plants)):
+            raise SuiteError(f"{suite.path}: case '{c.name}': unknown plant '{p}'; known: {', '.join(known_plants)}")
     build_errors = build_plants(set().union(*(plants_used(s) for s in scenarios)))
     build_errors.update(build_plants(_all_plants() if any("procedure" in s for s in scenarios) else ()))
     width = max(len(c.name) for c in cases)
@@ -619,6 +630,7 @@ def _execute(cases: list[Case], out: Path, jobs: int, plots: bool, reference_req
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
+    cases = sorted(cases, key=_expected_wall_time, reverse=True)  # longest first: shorter suite
     ctx = multiprocessing.get_context("spawn")  # a clean interpreter: no inherited FMU or thread state
     with ProcessPoolExecutor(max_workers=min(jobs, len(cases)), mp_context=ctx) as pool:
         futures = {pool.submit(run_case, c, out, plots, reference_required): c for c in cases}
@@ -632,6 +644,15 @@ def _execute(cases: list[Case], out: Path, jobs: int, plots: bool, reference_req
             except Exception as exc:
                 msg = f"{type(exc).__name__}: {exc}"
                 done(CaseResult(c.name, "fail", f"run failed: {msg}", error=msg, out_dir=str(out / c.name)))
+
+
+def _expected_wall_time(case: Case) -> float:
+    """The wall time stored with the case's reference by --update (0 when unknown)."""
+    try:
+        info = json.loads((case.reference / "metrics.json").read_text()).get("_reference", {})
+        return float(info.get("wall_time_s") or 0.0)
+    except (OSError, ValueError, AttributeError, TypeError):
+        return 0.0
 
 
 # ------------------------------------------------------------------------------ --update
@@ -705,6 +726,7 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
             "written_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "end_time": float(new.time[-1]) if new is not None and new.time.size else None,
             "decimate": case.decimate,
+            "wall_time_s": round(r.wall_time_s, 2),  # schedules the longest cases first
         },
     })
     wrote = f"{ref_csv} ({rows} rows x {_plural(len(columns), 'signal')}) and " if new is not None else f"{case.reference}/"

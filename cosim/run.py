@@ -90,6 +90,8 @@ def run_scenario(
         return _run_procedure(sc, out)
 
     system = build_system(sc)
+    for comp in system.components.values():
+        comp.run_dir = out
     recorder = Recorder(out / "results.csv", system.recorded)
     try:
         validate(sc["metrics"], recorder.columns)

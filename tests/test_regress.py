@@ -377,3 +377,11 @@ def test_metrics_only_case_needs_no_results_csv(tmp_path, capsys):
     capsys.readouterr()
     assert regress(suite, tmp_path / "o") == 1
     assert "metric peak = 1, reference 2" in capsys.readouterr().out
+
+
+def test_unknown_plant_is_bad_input_naming_the_case(tmp_path, capsys):
+    scenario = TINY.replace('[components.ramp]\nsource = "ramp"', '[components.ramp]\nplant = "pendulm"')
+    suite = make_suite(tmp_path, '[[case]]\nname = "typo"\nscenario = "tiny.toml"\n', scenario)
+    assert update(suite, tmp_path / "u") == 2
+    err = capsys.readouterr().err
+    assert "case 'typo': unknown plant 'pendulm'; known:" in err and "pendulum" in err

@@ -1,0 +1,227 @@
+"""TurbineNMPC: the adaptive transcription NMPC (``controllers.nmpc``) applied to a wind turbine.
+
+The reduced model is ``models.turbine.reduced`` (states rotor_speed, tower_top_disp,
+tower_top_vel, pitch, pitch_rate, gen_torque; disturbance wind_speed) with one change of control
+variable: the NLP's second control is the generator power command P_c = N T_c Omega (W, on the
+shaft) instead of the torque command T_c, so that the power limit P_c <= power_max is a plain box
+bound of the transcription (Eq. 1d).  The torque sent to the plant is T_c = P_c / (N Omega) with the
+measured rotor speed at every controller step, which is what the model assumes; it is then clipped
+to [0, T_max] and to the torque-rate limit.  Bounds in the NLP: pitch 0-35 deg (the Cp/Ct tables'
+range), pitch rate +-8 deg/s on the command and on the pitch-rate state, generator torque
+0..T_max on the torque state, power rate +-N Omega* Tdot_max (the torque-rate limit at rated
+speed), power command 0..power_max (default: the rated shaft power P_e / eta_gen).
+
+Disturbance: as in the paper (Bottasso et al. 2006, wind-turbine section) the hub-height wind
+speed is a measured disturbance, held constant over the prediction window at its latest value
+(optionally low-pass filtered, ``wind_filter_tau``).
+
+References, updated at every solve from the operating point at the low-pass filtered wind
+(``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
+Omega_op), from ``models.turbine.operating.operating_point`` (in region 3: rated rotor speed, the
+steady pitch, rated torque).  Operating points are computed on a 0.5 m/s wind grid on first use
+(cached per turbine) and interpolated linearly between grid nodes.
+
+Weights are given on scaled variables (``q_scaled`` / ``r_scaled``: diagonals for x / x_scale
+and u / u_scale); the parent's ``q`` / ``r`` are derived from them.  The fallback after a failed
+solve flies the previous successful plan (shifted), then the reference u*.
+
+Adaptive variant: ``adaptive = true`` trains the parent's defect network on the rotor-speed and
+tower-velocity rows (``defect_states``) from the plant's measured ``der_*`` rates; icing or any
+other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
+
+Parameters: every ``NMPCController`` parameter (defaults changed: model "nrel5mw",
+prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "sqp",
+fallback "hold", defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None =
+rated shaft power), q_scaled (6), r_scaled (2), reference_tau (s), wind_filter_tau (s, 0 = raw).
+Inputs: the six states, der_<state> (when adaptive), wind_speed.
+Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
+rotor_speed_ref (rad/s), wind_filtered (m/s), solve_time_ms, prediction_error.
+metrics(): the parent's (n_solves, solver_failures, solve_time_median_ms, solve_time_p95_ms,
+prediction_error_first/_last, training_loss_first/_last, mean_iterations).
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from controllers.nmpc import NMPCController
+from models.reduced import ReducedModel
+
+#: wind-speed grid step of the cached operating points (m/s)
+OP_GRID = 0.5
+
+
+@lru_cache(maxsize=None)
+def _op_node(turbine: str, wind: float) -> tuple[float, float, float]:
+    from models.turbine.operating import operating_point
+    op = operating_point(turbine, wind)
+    return op["rotor_speed"], op["pitch"], op["gen_torque"]
+
+
+def operating_reference(turbine: str, wind: float) -> tuple[float, float, float]:
+    """(rotor speed rad/s, pitch rad, gen torque N m HSS) of ``operating_point`` at ``wind``,
+    linearly interpolated between the nodes of a 0.5 m/s grid (cached; exact on the nodes).
+    The wind is clipped to 3-30 m/s."""
+    v = min(max(float(wind), 3.0), 30.0)
+    k = math.floor(v / OP_GRID + 1e-9)
+    v0 = k * OP_GRID
+    a = (v - v0) / OP_GRID
+    lo = _op_node(turbine, round(v0, 6))
+    if a < 1e-9:
+        return lo
+    hi = _op_node(turbine, round(v0 + OP_GRID, 6))
+    return tuple((1 - a) * l + a * h for l, h in zip(lo, hi))
+
+
+def power_controlled_model(base: ReducedModel, power_max: float | None = None) -> ReducedModel:
+    """``base`` (a turbine ReducedModel) with controls (pitch_command rad, gen_power_command W):
+    T_c = P_c / (N max(Omega, 0.1 Omega*)).  power_max default: rated shaft power P_e / eta."""
+    p = base.meta["params"]
+    n = p.gear_ratio
+    om_r = p.rated_rotor_speed
+    p_rated = p.rated_gen_torque * n * om_r           # shaft power at rated torque and speed
+    pmax = p_rated if power_max is None else float(power_max)
+    x = ca.MX.sym("x", base.nx)
+    u = ca.MX.sym("u", base.nu)
+    w = ca.MX.sym("w", base.nw)
+    tg_c = u[1] / (n * ca.fmax(x[0], 0.1 * om_r))
+    f = ca.Function(f"{base.name}_power_ctrl", [x, u, w], [base.f(x, ca.vertcat(u[0], tg_c), w)],
+                    ["x", "u", "w"], ["xdot"])
+    dp = n * om_r * p.gen_torque_rate_max
+    meta = dict(base.meta, base_model=base, power_max=pmax, rated_shaft_power=p_rated)
+    return ReducedModel(
+        name=f"{base.name}_power", state_names=base.state_names,
+        control_names=("pitch_command", "gen_power_command"),
+        disturbance_names=base.disturbance_names, f=f,
+        x_lb=base.x_lb, x_ub=base.x_ub,
+        u_lb=np.array([base.u_lb[0], 0.0]), u_ub=np.array([base.u_ub[0], pmax]),
+        du_lb=np.array([base.du_lb[0], -dp]), du_ub=np.array([base.du_ub[0], dp]),
+        x_scale=base.x_scale, u_scale=np.array([base.u_scale[0], p_rated]), meta=meta)
+
+
+class TurbineNMPC(NMPCController):
+    """Adaptive NMPC of collective pitch and generator torque; see the module docstring."""
+
+    PARAMETERS = {
+        **NMPCController.PARAMETERS,
+        "model": "nrel5mw", "prediction_window": 4.0, "steering_window": 0.2,
+        "grid_step": 0.2, "solver": "sqp", "fallback": "hold",
+        "defect_states": ("rotor_speed", "tower_top_vel"),
+        "power_max": None,
+        # diagonals on x / x_scale: rotor_speed, tower_top_disp, tower_top_vel, pitch,
+        # pitch_rate, gen_torque;  on u / u_scale: pitch_command, gen_power_command
+        "q_scaled": [1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
+        "r_scaled": [1.0, 10.0],
+        "reference_tau": 5.0, "wind_filter_tau": 0.0,
+    }
+
+    def __init__(self, name: str, **parameters: Any):
+        super().__init__(name, **parameters)
+        torque_model = self.model
+        if "gear_ratio" not in torque_model.meta:
+            raise ValueError(f"component '{name}': model '{torque_model.name}' is not a "
+                             f"turbine reduced model")
+        self.turbine = torque_model.name
+        self.model = power_controlled_model(torque_model, self.p("power_max"))
+        m = self.model
+        for key, n, scale in (("q_scaled", m.nx, m.x_scale), ("r_scaled", m.nu, m.u_scale)):
+            v = np.asarray(self.p(key), float).reshape(-1)
+            if v.size != n:
+                raise ValueError(f"component '{name}': {key} needs {n} values, got {v.size}")
+            target = key[0]
+            if self.parameters[target] is None:
+                self.parameters[target] = list(v / scale ** 2)
+        self.outputs.update(gen_power_command=0.0, rotor_speed_ref=0.0, wind_filtered=0.0)
+        self._wind_ref = None      # low-pass filtered wind for the references
+        self._wind_w = None        # wind used as the NLP disturbance
+        self._t_meas = None
+        self._tq_cmd = None
+        self._t_out = None
+        self._now = 0.0
+
+    # --- references -----------------------------------------------------------------------
+    def setup(self, t0: float) -> None:
+        self._wind_ref = None
+        self._wind_w = None
+        self._t_meas = None
+        self._tq_cmd = None
+        self._t_out = None
+        self._now = t0
+        super().setup(t0)
+
+    def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
+        """x* (6,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
+        om, th, tg = operating_reference(self.turbine, wind)
+        m = self.model
+        p = m.meta["params"]
+        x = np.array([om, 0.0, 0.0, th, 0.0, tg])
+        thrust = float(m.meta["aero"](x, [wind])[1])
+        x[1] = thrust / p.tower_stiffness
+        return x, np.array([th, p.gear_ratio * tg * om])
+
+    def _ref_wind(self) -> float:
+        if self._wind_ref is not None:
+            return self._wind_ref
+        return float(self.model.meta["params"].rated_wind_speed)
+
+    def x_ref_now(self) -> np.ndarray:
+        return self.reference(self._ref_wind())[0]
+
+    def u_ref_now(self) -> np.ndarray:
+        return self.reference(self._ref_wind())[1]
+
+    # --- measurements: filtered wind ---------------------------------------------------------
+    def _measure(self):
+        x, xd, w = super()._measure()
+        t, v = self._now, float(w[0])
+        if self._wind_ref is None or self._t_meas is None:
+            self._wind_ref = self._wind_w = v
+        else:
+            h = max(t - self._t_meas, 0.0)
+            for attr, tau in (("_wind_ref", self.p("reference_tau")),
+                              ("_wind_w", self.p("wind_filter_tau"))):
+                tau = float(tau or 0.0)
+                a = 0.0 if tau <= 0 else math.exp(-h / tau)
+                setattr(self, attr, a * getattr(self, attr) + (1 - a) * v)
+        self._t_meas = t
+        return x, xd, np.array([self._wind_w])
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def init_outputs(self, t0: float) -> None:
+        self._now = t0
+        x, _, _ = self._measure()
+        n = self.model.meta["gear_ratio"]
+        self.u_now = np.clip([x[3], n * x[5] * x[0]], self.model.u_lb, self.model.u_ub)
+        self._tq_cmd, self._t_out = float(x[5]), t0
+        super().init_outputs(t0)
+
+    def step(self, t: float, h: float) -> None:
+        self._now = t + h
+        super().step(t, h)
+
+    def _write_outputs(self, tm, x):
+        h = None if self._t_out is None else max(tm - self._t_out, 0.0)
+        super()._write_outputs(tm, x)
+        m = self.model
+        p = m.meta["params"]
+        tq = self.outputs["gen_power_command"] / (p.gear_ratio * max(x[0], 0.1 * p.rated_rotor_speed))
+        tq = min(max(tq, 0.0), p.gen_torque_max)
+        if h is not None:
+            d = p.gen_torque_rate_max * h
+            tq = min(max(tq, self._tq_cmd - d), self._tq_cmd + d)
+        self._tq_cmd, self._t_out = tq, tm
+        self.outputs["gen_torque_command"] = tq
+        self.outputs["rotor_speed_ref"] = float(self.x_ref_now()[0])
+        self.outputs["wind_filtered"] = self._ref_wind()
+
+    def fallback_action(self, x: np.ndarray) -> np.ndarray:
+        """The last successful plan, shifted to now; past its end, the reference u*."""
+        if self.warm is not None:
+            k = int(math.floor((self.t_last - self.t_warm) / self.dt + 1e-9))
+            if 0 <= k < self.N:
+                return self.warm.u[k]
+        return self.u_ref_now()
