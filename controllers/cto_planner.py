@@ -15,9 +15,9 @@ then, over a FIXED final time ``horizon`` (s), the OCP
           terminal, on every node of the last ``terminal_hold`` seconds (a sustained
           climb-out, easier to track than a single end point), with tracking margins:
                     vx >= v_toss + speed_margin, vz >= climb_rate_min + climb_margin,
-                    |q| <= q_final_max,
+                    |q| <= q_final_max - q_margin,
                     omega_final_min + omega_margin <= Omega / Omega_0 <= omega_final_max;
-          and h_N >= final_height_min (35 ft)
+          and h_N >= final_height_min + height_margin (35 ft + margin)
 The terminal conditions carry slacks with an exact L1 penalty (``slack_weight``), so a plan
 is always returned; ``plan.extra["terminal_feasible"]`` says whether they are met.
 Solved by IPOPT through CasADi nlpsol (SX graph, exact Hessian).  The NLP is built once per
@@ -61,11 +61,13 @@ class CTOSettings:
     omega_final_min: float = 0.97         # Omega_N / Omega_0
     omega_final_max: float = 1.03
     q_final_max: float = 0.02             # rad/s, |pitch rate| at the end
-    terminal_hold: float = 1.0            # s, the speed/climb/pitch-rate/rotor-speed terminal
+    terminal_hold: float = 2.0            # s, the speed/climb/pitch-rate/rotor-speed terminal
                                           # conditions hold over this last part of the plan
     speed_margin: float = 0.5             # m/s, planned above v_toss (tracking margin)
     climb_margin: float = 0.3             # m/s, planned above climb_rate_min
-    omega_margin: float = 0.005           # planned above omega_final_min
+    omega_margin: float = 0.01            # planned above omega_final_min
+    q_margin: float = 0.015               # rad/s, planned inside q_final_max
+    height_margin: float = 0.5            # m, planned above final_height_min
     power_max: float = 2.4e6              # W, transmission limit on P_req (ASSUMED)
     pitch_min_deg: float = -20.0          # attitude bounds on the path (ASSUMED comfort limits)
     pitch_max_deg: float = 15.0
@@ -217,10 +219,11 @@ class CTOPlanner:
             g.append(ca.vertcat(xk[2] - s.v_toss - s.speed_margin + sl[0],
                                 xk[3] - s.climb_rate_min - s.climb_margin + sl[1],
                                 xk[5] + sl[2], xk[5] - sl[2], xk[6] / on + sl[3], xk[6] / on))
-            lbg += [0.0, 0.0, -s.q_final_max, -np.inf, s.omega_final_min + s.omega_margin,
-                    -np.inf]
-            ubg += [np.inf, np.inf, np.inf, s.q_final_max, np.inf, s.omega_final_max]
-        g.append(X[N][1] - s.final_height_min + sl[4]); lbg.append(0.0); ubg.append(np.inf)
+            q_lim = max(s.q_final_max - s.q_margin, 0.0)
+            lbg += [0.0, 0.0, -q_lim, -np.inf, s.omega_final_min + s.omega_margin, -np.inf]
+            ubg += [np.inf, np.inf, np.inf, q_lim, np.inf, s.omega_final_max]
+        g.append(X[N][1] - s.final_height_min - s.height_margin + sl[4])
+        lbg.append(0.0); ubg.append(np.inf)
         z = ca.vertcat(ca.vec(Xs), ca.vec(Us), h_low, sl)
         xlb = np.array(m.x_lb, float).copy()
         xub = np.array(m.x_ub, float).copy()

@@ -42,7 +42,7 @@ class TrackingSettings:
     comm_step: float = 0.05
     control_every: int = 2
     horizon_steps: int = 10
-    Q: tuple = (1.0, 4.0, 2.0, 10.0, 50.0, 10.0, 20.0, 0.0)
+    Q: tuple = (1.0, 4.0, 2.0, 10.0, 50.0, 30.0, 20.0, 0.0)
     R: tuple = (300.0, 300.0)
     terminal_weight: float = 5.0
     max_iter: int = 60

@@ -100,7 +100,9 @@ class LQRController(PythonComponent):
 
         try:
             self.model = reduced_model(self.p("model"), **(self.p("model_parameters") or {}))
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
+            if "unknown model" in str(exc):
+                raise
             raise ValueError(f"component '{name}' (LQRController): bad model_parameters for "
                              f"model '{self.p('model')}': {exc}") from exc
         m = self.model

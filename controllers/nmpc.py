@@ -11,8 +11,10 @@ computed piecewise-constant controls over the next Ts.  If the solver fails or e
 K = control.lqr of the reference model linearised at (x_ref, u_ref), w = 0; ``hold``: the last
 control), and ``solver_failures`` counts it.  Subclasses may override ``fallback_action``.
 
-Time semantics (cosim.component): ``init_outputs(t0)`` solves from the state at t0;
-``step(t, h)`` reads the measurement at t + h and sets the command for [t + h, t + 2h].
+Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
+over [t, t + h); ``init_outputs(t0)`` makes the first solve from the state at t0 (a following
+``step(t0, h)`` reuses it).  A sample (x(t), xdot(t), u) pairs the rates measured at t with the
+command held over [t - h, t), which produced them.
 
 Parameters (scenario keys)
     model ("pendulum"), model_parameters ({}: keyword arguments of models.reduced_model)
@@ -127,7 +129,8 @@ class NMPCController(PythonComponent):
         self.window: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self.history: list[list] = []   # training buffers of past windows
         self.x_start = None
-        self.u_applied: list[np.ndarray] = []
+        self.u_applied: list[np.ndarray] = []   # commands held over the window's intervals
+        self._t_out = None                       # time of the last command
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
         self.failures = 0
@@ -174,15 +177,18 @@ class NMPCController(PythonComponent):
         self._write_outputs(t0, x)
 
     def step(self, t: float, h: float) -> None:
-        tm = t + h
+        """Sample the plant at t, learn / re-solve when a steering window ends, and set the
+        command held over [t, t + h)."""
+        eps = 1e-9 * max(1.0, abs(t))
         x, xd, w = self._measure()
-        self.window.append((x, xd, self.u_now.copy(), w))
-        self.u_applied.append(self.u_now.copy())
-        self.t_last = tm
-        if tm >= self.t_next - 1e-9 * max(1.0, abs(tm)):
-            self._end_window(tm, x, w, h)
-            self._new_window(tm, x, w)
-        self._write_outputs(tm, x)
+        if self._t_out is not None and t > self._t_out + eps:
+            # the plant's rates at t were produced under the command held over [t - h, t)
+            self.window.append((x, xd, self.u_now.copy(), w))
+        self.t_last = t
+        if t >= self.t_next - eps:
+            self._end_window(t, x, w, h)
+            self._new_window(t, x, w)
+        self._write_outputs(t, x)
 
     # --- one steering window ------------------------------------------------------------------
     def _end_window(self, tm, x, w, h):
@@ -227,6 +233,7 @@ class NMPCController(PythonComponent):
         self.u_applied = []
 
     def _write_outputs(self, tm, x):
+        new_interval = self._t_out is None or tm > self._t_out + 1e-9 * max(1.0, abs(tm))
         if self.plan is not None:
             k = int(math.floor((tm - self.t_plan) / self.dt + 1e-9))
             u = self.plan.u[min(max(k, 0), self.N - 1)]
@@ -236,6 +243,11 @@ class NMPCController(PythonComponent):
         if not np.all(np.isfinite(u)):
             raise ComponentError(f"non-finite control {u} at t = {tm}")
         self.u_now = u
+        if new_interval:
+            self.u_applied.append(u.copy())
+        else:
+            self.u_applied[-1] = u.copy()
+        self._t_out = tm
         for c, v in zip(self.model.control_names, u):
             self.outputs[c] = float(v)
         if self.pred_errors:

@@ -13,7 +13,8 @@ speed), power command 0..power_max (default: the rated shaft power P_e / eta_gen
 
 Disturbance: as in the paper (Bottasso et al. 2006, wind-turbine section) the hub-height wind
 speed is a measured disturbance, held constant over the prediction window at its latest value
-(optionally low-pass filtered, ``wind_filter_tau``).
+(low-pass filtered with time constant ``wind_filter_tau``, 1 s by default: the raw point
+wind's fast fluctuations, which the rotor averages out, only made the solves harder).
 
 References, updated at every solve from the operating point at the low-pass filtered wind
 (``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
@@ -30,9 +31,13 @@ tower-velocity rows (``defect_states``) from the plant's measured ``der_*`` rate
 other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
 Parameters: every ``NMPCController`` parameter (defaults changed: model "nrel5mw",
-prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "sqp",
-fallback "hold", defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None =
-rated shaft power), q_scaled (6), r_scaled (2), reference_tau (s), wind_filter_tau (s, 0 = raw).
+prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "ipopt", max_iter 30,
+solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}
+(warm-started interior point: no failure in the measured runs; sqpmethod with qrqp was 3x
+faster per median solve but had rare 1-4 s solves and failures), fallback "hold", defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None =
+rated shaft power), q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau
+(s, default 1; 0 = the raw hub-height wind).  The default weights keep the power near its bound
+(r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 Inputs: the six states, der_<state> (when adaptive), wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
 rotor_speed_ref (rad/s), wind_filtered (m/s), solve_time_ms, prediction_error.
@@ -109,14 +114,16 @@ class TurbineNMPC(NMPCController):
     PARAMETERS = {
         **NMPCController.PARAMETERS,
         "model": "nrel5mw", "prediction_window": 4.0, "steering_window": 0.2,
-        "grid_step": 0.2, "solver": "sqp", "fallback": "hold",
+        "grid_step": 0.2, "solver": "ipopt", "max_iter": 30, "fallback": "hold",
+        "solver_options": {"ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
+                                     "mu_init": 1e-3}},
         "defect_states": ("rotor_speed", "tower_top_vel"),
         "power_max": None,
         # diagonals on x / x_scale: rotor_speed, tower_top_disp, tower_top_vel, pitch,
         # pitch_rate, gen_torque;  on u / u_scale: pitch_command, gen_power_command
         "q_scaled": [1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
-        "r_scaled": [1.0, 10.0],
-        "reference_tau": 5.0, "wind_filter_tau": 0.0,
+        "r_scaled": [0.1, 1000.0],
+        "reference_tau": 5.0, "wind_filter_tau": 1.0,
     }
 
     def __init__(self, name: str, **parameters: Any):
@@ -138,19 +145,19 @@ class TurbineNMPC(NMPCController):
         self.outputs.update(gen_power_command=0.0, rotor_speed_ref=0.0, wind_filtered=0.0)
         self._wind_ref = None      # low-pass filtered wind for the references
         self._wind_w = None        # wind used as the NLP disturbance
-        self._t_meas = None
+        self._t_wind = None
         self._tq_cmd = None
-        self._t_out = None
-        self._now = 0.0
+        self._tq_t = None
+        self._t_sample = 0.0
 
     # --- references -----------------------------------------------------------------------
     def setup(self, t0: float) -> None:
         self._wind_ref = None
         self._wind_w = None
-        self._t_meas = None
+        self._t_wind = None
         self._tq_cmd = None
-        self._t_out = None
-        self._now = t0
+        self._tq_t = None
+        self._t_sample = t0
         super().setup(t0)
 
     def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
@@ -177,34 +184,34 @@ class TurbineNMPC(NMPCController):
     # --- measurements: filtered wind ---------------------------------------------------------
     def _measure(self):
         x, xd, w = super()._measure()
-        t, v = self._now, float(w[0])
-        if self._wind_ref is None or self._t_meas is None:
+        t, v = self._t_sample, float(w[0])
+        if self._wind_ref is None or self._t_wind is None:
             self._wind_ref = self._wind_w = v
         else:
-            h = max(t - self._t_meas, 0.0)
+            h = max(t - self._t_wind, 0.0)
             for attr, tau in (("_wind_ref", self.p("reference_tau")),
                               ("_wind_w", self.p("wind_filter_tau"))):
                 tau = float(tau or 0.0)
                 a = 0.0 if tau <= 0 else math.exp(-h / tau)
                 setattr(self, attr, a * getattr(self, attr) + (1 - a) * v)
-        self._t_meas = t
+        self._t_wind = t
         return x, xd, np.array([self._wind_w])
 
     # --- life cycle ---------------------------------------------------------------------------
     def init_outputs(self, t0: float) -> None:
-        self._now = t0
+        self._t_sample = t0
         x, _, _ = self._measure()
         n = self.model.meta["gear_ratio"]
         self.u_now = np.clip([x[3], n * x[5] * x[0]], self.model.u_lb, self.model.u_ub)
-        self._tq_cmd, self._t_out = float(x[5]), t0
+        self._tq_cmd, self._tq_t = float(x[5]), t0
         super().init_outputs(t0)
 
     def step(self, t: float, h: float) -> None:
-        self._now = t + h
+        self._t_sample = t          # the parent samples the plant at t (cosim.component)
         super().step(t, h)
 
     def _write_outputs(self, tm, x):
-        h = None if self._t_out is None else max(tm - self._t_out, 0.0)
+        h = None if self._tq_t is None else max(tm - self._tq_t, 0.0)
         super()._write_outputs(tm, x)
         m = self.model
         p = m.meta["params"]
@@ -213,7 +220,7 @@ class TurbineNMPC(NMPCController):
         if h is not None:
             d = p.gen_torque_rate_max * h
             tq = min(max(tq, self._tq_cmd - d), self._tq_cmd + d)
-        self._tq_cmd, self._t_out = tq, tm
+        self._tq_cmd, self._tq_t = tq, tm
         self.outputs["gen_torque_command"] = tq
         self.outputs["rotor_speed_ref"] = float(self.x_ref_now()[0])
         self.outputs["wind_filtered"] = self._ref_wind()

@@ -114,3 +114,28 @@ def test_plant_hover_trim_is_equilibrium_and_ground_effect_reduces_power():
     high = rp.hover_trim(40.0, pp)[2]
     assert low["k_G"] == pytest.approx(1 - (pp.base.radius / (4 * (5.0 + pp.base.hub_height))) ** 2)
     assert low["P_req"] < high["P_req"]
+
+
+def test_inflow_iteration_converges_over_the_cto_envelope():
+    """The unrolled Newton iteration solves C_T(blade) = C_T(Glauert) wherever the CTO goes:
+    speeds 0-40 m/s, climb/sink -4..4 m/s, pitch -20..15 deg, rotor speed 85-105 %."""
+    import casadi as ca
+
+    a = ca.SX.sym("a", 7)
+    li, a1 = rc.quasi_steady_inflow(a[0], a[1], a[2], a[3], a[4], a[5], a[6], P)
+    r, _ = rc._inflow_residual(li, a[0], a[1], a[2], a[3], a[4], a[5], a[6], P)
+    ct = rc.thrust_coefficient_blade(a[0], *rc.disc_components(a[2], a[3], a[1] - a[4], a[6], P),
+                                     li, P)
+    fn = ca.Function("chk", [a], [r, ct, li])
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for _ in range(400):
+        th0 = rng.uniform(0.12, 0.26)
+        thc = rng.uniform(-0.1, 0.1)
+        vx, vz = rng.uniform(0, 40), rng.uniform(-4, 4)
+        th, q = rng.uniform(-0.35, 0.26), rng.uniform(-0.3, 0.3)
+        om = rng.uniform(0.85, 1.05) * P.omega_nominal
+        r_, ct_, li_ = (float(v) for v in fn([th0, thc, vx, vz, th, q, om]))
+        assert li_ > 0 and ct_ > 0
+        worst = max(worst, abs(r_) / ct_)
+    assert worst < 1e-9

@@ -137,3 +137,20 @@ def test_warm_start_shift_and_failure_reporting():
     assert not budget.success and "time budget" in budget.status
     with pytest.raises(ValueError, match="fatrop"):
         TranscriptionProblem(m, 20, 0.05, solver="fatrop")
+
+
+def test_measured_disturbance_enters_the_model():
+    """A model with a disturbance input w (as the wind turbine's wind speed): a constant force
+    w on mass 1 is rejected exactly as a linear model with that input predicts."""
+    nx = 4
+    x, u, w = ca.SX.sym("x", nx), ca.SX.sym("u", 1), ca.SX.sym("w", 1)
+    E = np.array([[0], [0], [1.0], [0]])
+    f = ca.Function("lin_w", [x, u, w], [ca.DM(A_OSC) @ x + ca.DM(B_OSC) @ u + ca.DM(E) @ w])
+    m = ReducedModel("lin_w", ("a", "b", "va", "vb"), ("f",), f, disturbance_names=("gust",))
+    prob = TranscriptionProblem(m, 40, 0.05, Q=[1, 1, 0.1, 0.1], R=[1e-4])
+    sol = prob.solve(np.zeros(4), w=[0.7], u_prev=[0.0])
+    assert sol.success
+    # with an almost free control the input cancels the disturbance on the same row
+    assert np.allclose(sol.u[5:-5, 0], -0.7, atol=2e-2)
+    with pytest.raises(ValueError, match="w: expected 1 values"):
+        prob.solve(np.zeros(4))

@@ -1,0 +1,179 @@
+"""NMPCController (controllers.nmpc) in closed loop with an independent plant: RK4 on
+models.pendulum with joint springs the controller's reduced model lacks."""
+import tomllib
+from importlib.metadata import entry_points
+from pathlib import Path
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+
+from controllers.nmpc import NMPCController
+from models.pendulum import STATE_NAMES, PendulumParams, dynamics, linearize
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "pendulum_nmpc_adaptive.toml"
+Q = np.diag([10.0, 50.0, 50.0, 1.0, 1.0, 1.0])
+R = np.diag([0.1])
+
+
+def plant_step(p: PendulumParams, h: float, sub: int = 10) -> ca.Function:
+    """(x, u) -> (x after h, xdot there) by RK4 with ``sub`` sub-steps."""
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 1)
+    f = lambda z: dynamics(z, u, p)
+    xk, hs = x, h / sub
+    for _ in range(sub):
+        k1 = f(xk); k2 = f(xk + hs / 2 * k1); k3 = f(xk + hs / 2 * k2); k4 = f(xk + hs * k3)
+        xk = xk + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("plant_step", [x, u], [xk, dynamics(xk, u, p)])
+
+
+def closed_loop(ctrl, plant: PendulumParams, x0, stop_time, h=0.02):
+    """The master's gauss-seidel semantics: the controller samples x(t) and holds its command
+    over [t, t + h).  Returns the regulation cost int x'Qx + u'Ru dt, states, commands."""
+    F = plant_step(plant, h)
+    x = np.array(x0, float)
+    xd = np.array(ca.Function("f0", [], [dynamics(ca.DM(x), ca.DM([0.0]), plant)])()["o0"]).ravel()
+
+    def feed(x, xd):
+        d = {s: float(v) for s, v in zip(STATE_NAMES, x)}
+        d.update({f"der_{s}": float(v) for s, v in zip(STATE_NAMES, xd)})
+        ctrl.set_inputs(d)
+
+    ctrl.setup(0.0)
+    feed(x, xd)
+    ctrl.init_outputs(0.0)
+    J, X, U = 0.0, [x], []
+    for k in range(int(round(stop_time / h))):
+        feed(x, xd)
+        ctrl.step(k * h, h)
+        u = np.array([ctrl.outputs["force"]])
+        xn, xd = (np.array(v).ravel() for v in F(x, u))
+        J += h * (0.5 * (x @ Q @ x + xn @ Q @ xn) + u @ R @ u)
+        x = xn
+        X.append(x); U.append(u)
+    return J, np.array(X), np.array(U)
+
+
+def scenario_parameters():
+    sc = tomllib.loads(SCENARIO.read_text())
+    return sc, dict(sc["components"]["ctrl"]["parameters"])
+
+
+def test_registered_and_scenario_parameters_accepted():
+    eps = {e.name: e.value for e in entry_points(group="cosim.controllers")}
+    assert eps.get("nmpc") == "controllers.nmpc:NMPCController"
+    sc, params = scenario_parameters()
+    c = NMPCController("ctrl", **params)
+    assert {"x", "der_omega2"} <= set(c.inputs) and {"force", "solve_time_ms",
+                                                       "prediction_error"} <= set(c.outputs)
+    # the scenario connects every state and rate the controller reads
+    dests = {conn.split("->")[1].strip() for conn in sc["connections"]} - {"plant.force"}
+    assert {f"ctrl.{n}" for n in c.inputs} == dests
+    assert sc["components"]["ctrl"]["controller"] == "nmpc"
+    for key in ("regulation_cost",):
+        assert key in sc["metrics"]
+
+
+def test_bad_settings_are_rejected_with_names():
+    with pytest.raises(ValueError, match="unknown parameter"):
+        NMPCController("ctrl", horizon=3)
+    with pytest.raises(ValueError, match="fallback must be"):
+        NMPCController("ctrl", fallback="pid")
+    c = NMPCController("ctrl", prediction_window=1.0, grid_step=0.03)
+    with pytest.raises(ValueError, match="multiple of grid_step"):
+        c.setup(0.0)
+
+
+def test_nominal_plant_is_regulated_and_predicted_exactly():
+    c = NMPCController("ctrl", prediction_window=1.0, steering_window=0.02, grid_step=0.05,
+                       q=np.diag(Q).tolist(), r=[0.1], terminal_weight="lqr", solver="sqp")
+    J, X, U = closed_loop(c, PendulumParams(), [0, 0.1, -0.05, 0, 0, 0], 3.0)
+    m = c.metrics()
+    assert m["solver_failures"] == 0 and m["n_solves"] == 150
+    assert np.abs(X[-1]).max() < 0.1 and np.abs(X[-1, 1:3]).max() < 0.02
+    assert np.abs(U).max() <= 50.0 + 1e-9
+    # the reduced model is the plant: the one-window prediction error is integrator-level
+    assert m["prediction_error_first"] < 1e-6 and m["prediction_error_last"] < 1e-6
+    assert m["solve_time_p95_ms"] >= m["solve_time_median_ms"] > 0
+
+
+def test_forced_solver_failure_applies_lqr_fallback_and_counts_it():
+    A, B = linearize()
+    K = control.lqr(A, B, Q, R)[0]                      # independent of controllers/lqr.py
+    c = NMPCController("ctrl", prediction_window=1.0, steering_window=0.02, grid_step=0.05,
+                       q=np.diag(Q).tolist(), r=[0.1], solver="ipopt", max_iter=1,
+                       fallback="lqr")
+    F = plant_step(PendulumParams(), 0.02)
+    c.setup(0.0)
+    x = np.array([0.0, 0.15, -0.1, 0.0, 0.0, 0.0])
+    forces = []
+    for k in range(10):
+        c.set_inputs({s: float(v) for s, v in zip(STATE_NAMES, x)})
+        c.init_outputs(0.0) if k == 0 else c.step(k * 0.02, 0.02)
+        if k == 0:
+            c.step(0.0, 0.02)
+        u = c.outputs["force"]
+        assert np.isclose(u, np.clip(-(K @ x)[0], -50, 50), rtol=1e-9, atol=1e-9)
+        forces.append(u)
+        x = np.array(F(x, [u])[0]).ravel()
+    m = c.metrics()
+    assert m["solver_failures"] == m["n_solves"] == 10
+    assert len(set(np.round(forces, 6))) > 5            # feedback, not a frozen value
+
+
+def test_hold_fallback_keeps_the_last_command():
+    c = NMPCController("ctrl", prediction_window=1.0, steering_window=0.02, grid_step=0.05,
+                       solver="ipopt", max_iter=1, fallback="hold", u_ref=[3.0])
+    c.setup(0.0)
+    c.set_inputs({"theta1": 0.2})
+    c.init_outputs(0.0)
+    assert c.outputs["force"] == 3.0                   # first window: u_ref
+    c.set_inputs({"theta1": 0.1}); c.step(0.0, 0.02); c.step(0.02, 0.02)
+    assert c.outputs["force"] == 3.0 and c.metrics()["solver_failures"] == 2
+
+
+def test_steering_window_applies_the_plan_between_solves():
+    c = NMPCController("ctrl", prediction_window=0.6, steering_window=0.06, grid_step=0.03,
+                       control_horizon=0.3, q=np.diag(Q).tolist(), r=[0.1], solver="sqp")
+    J, X, U = closed_loop(c, PendulumParams(), [0, 0.05, 0, 0, 0, 0], 0.6)
+    assert c.metrics()["n_solves"] == 10                # t = 0, 0.06, ..., 0.54 (steps to 0.58)
+    # inside a window the commands follow the solved grid: 3 steps of 0.02 over 2 cells of 0.03
+    first = U[:3, 0]
+    assert first[0] == first[1] != first[2]
+
+
+def _adaptive_pair(stop_time):
+    sc, params = scenario_parameters()
+    plant = PendulumParams(**{k: v for k, v in sc["components"]["plant"]["parameters"].items()
+                              if not k.endswith("_0")})
+    x0 = [sc["components"]["plant"]["parameters"].get(f"{s}_0", 0.0) for s in STATE_NAMES]
+    assert plant.k1 > 0 and plant.k2 > 0
+    out = {}
+    for adaptive in (True, False):
+        c = NMPCController("ctrl", **{**params, "adaptive": adaptive})
+        J, X, U = closed_loop(c, plant, x0, stop_time)
+        out[adaptive] = (J, c.metrics(), X)
+    return out
+
+
+def test_adaptive_network_learns_the_springs_short_run():
+    out = _adaptive_pair(2.5)
+    J_on, m_on, X_on = out[True]
+    J_off, m_off, _ = out[False]
+    assert m_on["solver_failures"] == 0
+    assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
+    assert m_on["prediction_error_last"] < 0.2 * m_off["prediction_error_last"]
+    assert J_on < J_off
+    assert m_on["training_loss_last"] < 0.1 * m_on["training_loss_first"]
+
+
+@pytest.mark.slow
+def test_adaptive_scenario_full_length():
+    out = _adaptive_pair(5.0)
+    J_on, m_on, X_on = out[True]
+    J_off, m_off, _ = out[False]
+    assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
+    assert J_on < 0.1 * J_off
+    assert np.abs(X_on[-1, 1:3]).max() < 0.05
