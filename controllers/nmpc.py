@@ -2,13 +2,15 @@
 adaptive defect network (Bottasso et al. 2006, Eqs. 1-8), as a co-simulation component.
 
 Every steering window Ts the controller (1) takes the plant's measured response over the window
-just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes one
-steepest-descent step on the defect network (Eqs. 6-8); (2) records the one-window prediction
-error of the model used for that window; (3) re-solves the NLP of ``controllers.transcription``
-from the measured state, warm-started from the previous solution shifted by Ts; (4) applies the
-computed piecewise-constant controls over the next Ts.  If the solver fails or exceeds
+just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
+``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
+``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window);
+(2) records the one-window prediction error of the model used for that window; (3) re-solves
+the NLP of ``controllers.transcription`` from the measured state, warm-started from the
+previous solution shifted by Ts; (4) applies the computed piecewise-constant controls over the
+next Ts.  If the solver fails or exceeds
 ``time_budget_s`` the window is flown by the fallback (``lqr``: u = u_ref - K (x - x_ref) with
-K = control.lqr of the reference model linearised at (x_ref, u_ref), w = 0; ``hold``: the last
+K = control.lqr of the reference model linearised at (x_ref, u_ref, w_ref); ``hold``: the last
 control), and ``solver_failures`` counts it.  Subclasses may override ``fallback_action``.
 
 Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
@@ -21,6 +23,7 @@ Parameters (scenario keys)
     prediction_window Tp (s), control_horizon Tc (s, default Tp), steering_window Ts (s, a
     multiple of the component step), grid_step dt (s, default Ts; Tp, Tc multiples of it)
     q, r (diagonals or matrices), x_ref (nx), u_ref (nu) (both may be changed by events),
+    w_ref (nw, default 0: disturbance at which the LQR fallback / terminal weight is designed),
     terminal_weight (None, "lqr" = CARE solution, or diagonal/matrix)
     solver ("sqp" | "ipopt"), solver_options ({}), max_iter (None), time_budget_s (None)
     fallback ("lqr" | "hold")
@@ -39,7 +42,6 @@ training_loss_first / _last, mean_iterations.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import casadi as ca
@@ -57,11 +59,13 @@ class NMPCController(PythonComponent):
         "model": "pendulum", "model_parameters": {},
         "prediction_window": 1.0, "control_horizon": None, "steering_window": 0.02,
         "grid_step": None,
-        "q": None, "r": None, "x_ref": None, "u_ref": None, "terminal_weight": None,
+        "q": None, "r": None, "x_ref": None, "u_ref": None, "w_ref": None,
+        "terminal_weight": None,
         "solver": "sqp", "solver_options": {}, "max_iter": None, "time_budget_s": None,
         "fallback": "lqr",
         "adaptive": False, "hidden": 8, "learning_rate": 0.05, "defect_states": None,
-        "xdot_inputs": None, "input_scale": None, "output_scale": None, "defect_bound": None, "clip": 10.0,
+        "xdot_inputs": None, "input_scale": None, "output_scale": None, "defect_bound": None,
+        "clip": 10.0,
         "train_iterations": 1, "training_windows": 1, "seed": 0,
     }
 
@@ -131,6 +135,7 @@ class NMPCController(PythonComponent):
         self.x_start = None
         self.u_applied: list[np.ndarray] = []   # commands held over the window's intervals
         self._t_out = None                       # time of the last command
+        self._checked_step = False
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
         self.failures = 0
@@ -138,13 +143,14 @@ class NMPCController(PythonComponent):
         self.losses: list[tuple[float, float]] = []
 
     def _lqr(self):
-        """LQR gain of the reference model linearised at (x_ref, u_ref), w = 0."""
+        """LQR gain and CARE solution of the reference model linearised at (x_ref, u_ref, w_ref)."""
         import control
         m = self.model
         x = ca.SX.sym("x", m.nx); u = ca.SX.sym("u", m.nu); w = ca.SX.sym("w", m.nw)
         f = m.f(x, u, w)
         jac = ca.Function("ref_jacobians", [x, u, w], [ca.jacobian(f, x), ca.jacobian(f, u)])
-        A, B = (np.array(M) for M in jac(self.x_ref_now(), self.u_ref_now(), np.zeros(m.nw)))
+        w_ref = np.zeros(m.nw) if self.p("w_ref") is None else _vec(self.p("w_ref"), m.nw, "w_ref")
+        A, B = (np.array(M) for M in jac(self.x_ref_now(), self.u_ref_now(), w_ref))
         try:
             K, S, _ = control.lqr(A, B, self.Q, self.R)
         except Exception as e:
@@ -180,6 +186,12 @@ class NMPCController(PythonComponent):
         """Sample the plant at t, learn / re-solve when a steering window ends, and set the
         command held over [t, t + h)."""
         eps = 1e-9 * max(1.0, abs(t))
+        if not self._checked_step:
+            n = self.Ts / h
+            if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
+                raise ComponentError(f"steering_window ({self.Ts} s) must be a multiple of the "
+                                     f"component step ({h} s)")
+            self._checked_step = True
         x, xd, w = self._measure()
         if self._t_out is not None and t > self._t_out + eps:
             # the plant's rates at t were produced under the command held over [t - h, t)

@@ -20,18 +20,23 @@ x_scale / u_scale, dynamics residuals by x_scale.
 Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, p_m.
 
 API
-    prob = TranscriptionProblem(model, N, dt, Nc=None, Q=None, R=None, P=None, defect=None,
-                                solver="ipopt" | "sqp", solver_options=None,
-                                max_iter=None, time_budget_s=None)
+    prob = TranscriptionProblem(model, horizon_steps N, dt, control_steps Nc=None, Q=None,
+                                R=None, P=None, defect=None, solver="ipopt" | "sqp",
+                                solver_options=None, max_iter=None, time_budget_s=None)
+    (Q, R, P: matrices or diagonals; None Q/R = identity, None P = no terminal cost.
+    solver_options: "sqp": {"qpsol": "qrqp" | "osqp" | ..., "qpsol_options": {...}, any
+    sqpmethod option}; "ipopt": {"ipopt": {...ipopt options}, any nlpsol option}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
     sol.x (N+1, nx), sol.u (N, nu), sol.status, sol.success, sol.solve_time_s, sol.iterations,
     sol.cost;  sol.shifted(m) -> Solution moved m grid steps ahead (warm start)
     midpoint_defect(f, xk, xk1, uk, w, dt) -> x_{k+1} - x_k - dt f(xm, u_k, w)   (public helper)
 
 x_ref may be (nx,) or a trajectory (N+1, nx); u_ref (nu,) or (N, nu).  Solver "sqp" is CasADi's
-sqpmethod (qpsol from solver_options["qpsol"], default "qrqp"; e.g. "osqp", "qpoases", "hpipm")
-with the exact Hessian (no convexification; qrqp is a sparse active-set QP solver).  "fatrop"
-is rejected with a ValueError: its structure detection needs explicit stage dynamics.  A solve that exceeds ``time_budget_s`` (wall time) is reported as failed.
+sqpmethod (qpsol from solver_options["qpsol"], default "qrqp", CasADi's sparse active-set QP
+solver; "osqp" and "qpoases" also work but were 10-500x slower on the pendulum; "hpipm" and the
+"fatrop" NLP solver need explicit stage dynamics x_{k+1} = F(x_k, u_k), which the implicit
+mid-point residual is not: fatrop is rejected with a ValueError) with the exact Hessian (no
+convexification).  A solve that exceeds ``time_budget_s`` (wall time) is reported as failed.
 """
 from __future__ import annotations
 
@@ -187,7 +192,8 @@ class TranscriptionProblem:
             if budget is not None:
                 ip["max_wall_time"] = float(budget)
             ip.update(opts.pop("ipopt", {}))
-            o = {"print_time": False, "ipopt": ip, "error_on_fail": False}
+            o = {"print_time": False, "ipopt": ip, "error_on_fail": False,
+                 "show_eval_warnings": False}
             o.update(opts)
             return ca.nlpsol("nmpc", "ipopt", nlp, o)
         if solver == "sqp":
@@ -203,7 +209,7 @@ class TranscriptionProblem:
             o = {"qpsol": qpsol, "qpsol_options": qp_opts, "print_header": False,
                  "print_iteration": False, "print_time": False, "print_status": False,
                  "error_on_fail": False, "tol_pr": 1e-7, "tol_du": 1e-7,
-                 "convexify_strategy": "none", "max_iter": 50}
+                 "convexify_strategy": "none", "max_iter": 50, "show_eval_warnings": False}
             if max_iter is not None:
                 o["max_iter"] = int(max_iter)
             o.update(opts)
@@ -275,9 +281,10 @@ class TranscriptionProblem:
         success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(zopt)))
         status = str(stats.get("return_status", "unknown"))
         if self.time_budget_s is not None and elapsed > self.time_budget_s:
-            success, status = False, f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
-        return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)),
-                        float(J), np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
+            success = False
+            status = f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
+        return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)), float(J),
+                        np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
 
 
 def _mat(M, n, name) -> np.ndarray:

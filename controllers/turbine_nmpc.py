@@ -34,9 +34,10 @@ Parameters: every ``NMPCController`` parameter (defaults changed: model "nrel5mw
 prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "ipopt", max_iter 30,
 solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}
 (warm-started interior point: no failure in the measured runs; sqpmethod with qrqp was 3x
-faster per median solve but had rare 1-4 s solves and failures), fallback "hold", defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None =
-rated shaft power), q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau
-(s, default 1; 0 = the raw hub-height wind).  The default weights keep the power near its bound
+faster per median solve but had rare 1-4 s solves and failures), fallback "hold",
+defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated shaft power),
+q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
+raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 Inputs: the six states, der_<state> (when adaptive), wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
@@ -215,7 +216,8 @@ class TurbineNMPC(NMPCController):
         super()._write_outputs(tm, x)
         m = self.model
         p = m.meta["params"]
-        tq = self.outputs["gen_power_command"] / (p.gear_ratio * max(x[0], 0.1 * p.rated_rotor_speed))
+        om = max(x[0], 0.1 * p.rated_rotor_speed)
+        tq = self.outputs["gen_power_command"] / (p.gear_ratio * om)
         tq = min(max(tq, 0.0), p.gen_torque_max)
         if h is not None:
             d = p.gen_torque_rate_max * h

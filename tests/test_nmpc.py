@@ -177,3 +177,33 @@ def test_adaptive_scenario_full_length():
     assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
     assert J_on < 0.1 * J_off
     assert np.abs(X_on[-1, 1:3]).max() < 0.05
+
+
+def test_steering_window_must_be_a_multiple_of_the_step():
+    from cosim.component import ComponentError
+    c = NMPCController("ctrl", prediction_window=0.5, steering_window=0.05, grid_step=0.05)
+    c.setup(0.0)
+    c.init_outputs(0.0)
+    with pytest.raises(ComponentError, match="multiple of the component step"):
+        c.step(0.0, 0.02)
+
+
+def test_set_point_change_by_parameter_event():
+    """x_ref is read at every solve, so an event (set_parameter) moves the set point."""
+    c = NMPCController("ctrl", prediction_window=1.0, steering_window=0.04, grid_step=0.04,
+                       q=np.diag(Q).tolist(), r=[0.1], terminal_weight="lqr", solver="sqp")
+    F = plant_step(PendulumParams(), 0.02)
+    c.setup(0.0)
+    x = np.zeros(6)
+    c.set_inputs({s: 0.0 for s in STATE_NAMES})
+    c.init_outputs(0.0)
+    for k in range(300):
+        if k == 25:
+            c.set_parameter("x_ref", [0.5, 0, 0, 0, 0, 0])
+        c.set_inputs({s: float(v) for s, v in zip(STATE_NAMES, x)})
+        c.step(k * 0.02, 0.02)
+        x = np.array(F(x, [c.outputs["force"]])[0]).ravel()
+        if k == 24:
+            assert np.abs(x).max() < 1e-9                # at rest on the old set point
+    assert abs(x[0] - 0.5) < 0.05 and np.abs(x[1:3]).max() < 0.01
+    assert c.metrics()["solver_failures"] == 0

@@ -40,7 +40,8 @@ def test_reference_matches_operating_point(wind):
     assert x_ref[3] == pytest.approx(op["pitch"], abs=1e-12)
     assert x_ref[5] == pytest.approx(op["gen_torque"], rel=1e-12)
     assert u_ref[0] == pytest.approx(op["pitch"], abs=1e-12)
-    assert u_ref[1] == pytest.approx(P5.gear_ratio * op["gen_torque"] * op["rotor_speed"], rel=1e-12)
+    power = P5.gear_ratio * op["gen_torque"] * op["rotor_speed"]
+    assert u_ref[1] == pytest.approx(power, rel=1e-12)
     # steady tower deflection = model thrust / tower stiffness
     m = models.reduced_model("nrel5mw")
     thrust = float(m.meta["aero"](x_ref, [wind])[1])
@@ -118,10 +119,12 @@ def test_short_closed_loop_regulates_and_respects_bounds(tmp_path):
     tq = d["ctrl.gen_torque_command"].to_numpy()
     assert tq.min() >= 0.0 and tq.max() <= P5.gen_torque_max + 1e-6
     assert np.max(np.abs(np.diff(tq) / h)) <= P5.gen_torque_rate_max * 1.001
-    assert d["ctrl.gen_power_command"].max() <= P5.rated_gen_torque * P5.gear_ratio * OMEGA_R * (1 + 1e-9)
+    p_rated = P5.rated_gen_torque * P5.gear_ratio * OMEGA_R
+    assert d["ctrl.gen_power_command"].max() <= p_rated * (1 + 1e-9)
     # the torque sent is P / (N Omega) of the measured speed
     k = len(t) // 2
-    assert tq[k] == pytest.approx(d["ctrl.gen_power_command"][k] / (P5.gear_ratio * om[k]), rel=1e-6)
+    p_k = d["ctrl.gen_power_command"][k]
+    assert tq[k] == pytest.approx(p_k / (P5.gear_ratio * om[k]), rel=1e-6)
     m = res.metrics
     assert m["ctrl"]["n_solves"] >= 120
     assert m["ctrl"]["solver_failures"] <= 5
