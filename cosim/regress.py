@@ -481,8 +481,22 @@ def _judge(case, result, series, metrics, out_dir, plots, reference_required) ->
             w = max(rated, key=lambda m: m.deviation / m.allowed)
             text += f" (worst {w.name}: {100 * w.deviation / w.allowed:.3g} % of its tolerance)"
         parts.append(text)
+    if not ok:
+        stored = ref_metrics.get("_reference", {}) if isinstance(ref_metrics.get("_reference"), dict) else {}
+        if stored.get("scenario_sha256") and stored["scenario_sha256"] != scenario_digest(case.scenario):
+            parts.append(f"note: {case.scenario.name} changed since the reference was written")
     result.message = "; ".join(parts) or "nothing compared"
     return result
+
+
+def scenario_digest(path: Path) -> str:
+    """First 16 hex digits of the scenario file's SHA-256 (stored with a reference)."""
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    except OSError:
+        return ""
 
 
 def _file_name(signal: str) -> str:
@@ -721,6 +735,7 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
         "_reference": {
             "case": case.name,
             "scenario": case.scenario.name,
+            "scenario_sha256": scenario_digest(case.scenario),
             "overrides": case.overrides,
             "version": package_version(),
             "written_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),

@@ -219,7 +219,7 @@ def _execute(path: str, unique: dict, scheduler: str | None, workers: int | None
         n = workers or os.cpu_count() or 1
         n = max(1, min(n, len(unique)))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)
+                               dashboard_address=":0", silence_logs=50)
         client = Client(cluster)
     try:
         futures = {client.submit(_run_one, path, ov, d, key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False): k

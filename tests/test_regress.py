@@ -385,3 +385,11 @@ def test_unknown_plant_is_bad_input_naming_the_case(tmp_path, capsys):
     assert update(suite, tmp_path / "u") == 2
     err = capsys.readouterr().err
     assert "case 'typo': unknown plant 'pendulm'; known:" in err and "pendulum" in err
+
+
+def test_failure_notes_a_scenario_changed_since_the_reference(tiny, tmp_path, capsys):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(scenario.read_text().replace("frequency_hz = 0.5", "frequency_hz = 0.6"))
+    capsys.readouterr()
+    assert regress(tiny, tmp_path / "out") == 1
+    assert "note: tiny.toml changed since the reference was written" in capsys.readouterr().out
