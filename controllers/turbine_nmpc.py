@@ -15,6 +15,10 @@ Disturbance: as in the paper (Bottasso et al. 2006, wind-turbine section) the hu
 speed is a measured disturbance, held constant over the prediction window at its latest value
 (low-pass filtered with time constant ``wind_filter_tau``, 1 s by default: the raw point
 wind's fast fluctuations, which the rotor averages out, only made the solves harder).
+Variant ``wind_estimator = true``: the wind input is used only to start the estimator; the wind
+is the rotor-effective speed that balances the model's rotor equation with the measured
+rotor acceleration (``der_rotor_speed``) and generator torque (``wind_estimator`` Function,
+Newton steps from the last estimate), then filtered the same way.
 
 References, updated at every solve from the operating point at the low-pass filtered wind
 (``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
@@ -109,6 +113,26 @@ def power_controlled_model(base: ReducedModel, power_max: float | None = None) -
         x_scale=base.x_scale, u_scale=np.array([base.u_scale[0], p_rated]), meta=meta)
 
 
+def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
+    """Function (x (6,), rotor acceleration (rad/s^2), guess (m/s)) -> rotor-effective wind
+    (m/s): the v that balances the reduced model's rotor equation
+    M_a(Omega, theta, v - xdot_T) = J dOmega/dt + N T_g, by ``newton_steps`` Newton steps from the
+    guess (steps limited to +-3 m/s; the result clipped to 3-40 m/s)."""
+    p = model.meta["params"]
+    x = ca.MX.sym("x", model.nx)
+    acc = ca.MX.sym("acc")
+    v = ca.MX.sym("v")
+    target = p.drivetrain_inertia * acc + p.gear_ratio * x[5]
+    r = model.meta["aero"](x, v)[0] - target
+    newton = ca.Function("newton", [x, acc, v], [r, ca.jacobian(r, v)])
+    vk = v
+    for _ in range(newton_steps):
+        rk, dk = newton(x, acc, vk)
+        step = ca.if_else(ca.fabs(dk) > 1.0, rk / dk, 0.0)
+        vk = ca.fmin(ca.fmax(vk - ca.fmin(ca.fmax(step, -3.0), 3.0), 3.0), 40.0)
+    return ca.Function("wind_estimator", [x, acc, v], [vk])
+
+
 class TurbineNMPC(NMPCController):
     """Adaptive NMPC of collective pitch and generator torque; see the module docstring."""
 
@@ -124,7 +148,7 @@ class TurbineNMPC(NMPCController):
         # pitch_rate, gen_torque;  on u / u_scale: pitch_command, gen_power_command
         "q_scaled": [1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
         "r_scaled": [0.1, 1000.0],
-        "reference_tau": 5.0, "wind_filter_tau": 1.0,
+        "reference_tau": 5.0, "wind_filter_tau": 1.0, "wind_estimator": False,
     }
 
     def __init__(self, name: str, **parameters: Any):
@@ -159,6 +183,7 @@ class TurbineNMPC(NMPCController):
         self._tq_cmd = None
         self._tq_t = None
         self._t_sample = t0
+        self._estimator = wind_estimator(self.model) if self.p("wind_estimator") else None
         super().setup(t0)
 
     def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
@@ -186,6 +211,9 @@ class TurbineNMPC(NMPCController):
     def _measure(self):
         x, xd, w = super()._measure()
         t, v = self._t_sample, float(w[0])
+        if self._estimator is not None:
+            guess = v if self._wind_w is None else self._wind_w
+            v = float(self._estimator(x, xd[0], guess))
         if self._wind_ref is None or self._t_wind is None:
             self._wind_ref = self._wind_w = v
         else:

@@ -10,7 +10,10 @@
   only the controllers that have a window).
 Runs whose resolved overrides are identical are computed once and share their row's figures.
 ``plot = { x = "window", y = "regulation_cost", group = "controller" }`` (or a list of such) draws
-``y`` against ``x`` with one line per ``group`` into the sweep directory.
+``y`` against ``x`` with one line per ``group`` into the sweep directory;
+``plot = { signal = "plant.rotor_speed", reference = 1.267, group = "controller", overlay = "wind.wind_speed" }``
+draws a recorded signal against time, one line per run (labelled by ``group``), normalised by
+``reference`` (signal / reference) when given, with ``overlay`` on a second axis (the paper's Fig. 2).
 
 Each run writes its own results directory under the sweep directory; ``sweep.csv`` has one row per
 combination: the axis values, the run directory, whether it completed, its error, then every
@@ -249,6 +252,8 @@ def _plot(rows: list[dict], spec: dict, out: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if "signal" in spec:
+        return _plot_series(rows, spec, out, plt)
     x, y, group = spec.get("x"), spec.get("y"), spec.get("group")
     if not x or not y:
         raise ScenarioError("sweep.plot needs 'x' and 'y'")
@@ -271,6 +276,43 @@ def _plot(rows: list[dict], spec: dict, out: Path) -> Path | None:
         ax.legend(title=group)
     fig.tight_layout()
     f = out / spec.get("file", f"{y}_vs_{x}.png")
+    fig.savefig(f, dpi=100)
+    plt.close(fig)
+    return f
+
+
+def _plot_series(rows: list[dict], spec: dict, out: Path, plt) -> Path:
+    """A recorded signal against time, one line per completed run."""
+    import numpy as np
+
+    sig, group, overlay = spec["signal"], spec.get("group"), spec.get("overlay")
+    ref = float(spec.get("reference", 1.0))
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    drawn_overlay = False
+    for r in rows:
+        if not r["completed"]:
+            continue
+        path = out / r["run_dir"] / "results.csv"
+        with open(path, newline="") as fh:
+            header = next(csv.reader(fh))
+        if sig not in header:
+            raise ScenarioError(f"sweep.plot: '{sig}' is not recorded in {path}")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        t = data[:, 0]
+        label = str(r.get(group)) if group else r["run_dir"]
+        ax.plot(t, data[:, header.index(sig)] / ref, label=label, lw=1.2)
+        if overlay and not drawn_overlay and overlay in header:
+            ax2 = ax.twinx()
+            ov = data[:, header.index(overlay)]
+            ax2.plot(t, ov, color="0.6", lw=0.8, ls="--", label=overlay)
+            ax2.set_ylabel(spec.get("overlay_label", overlay))
+            drawn_overlay = True
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(spec.get("ylabel", f"{sig} / {ref:g}" if "reference" in spec else sig))
+    ax.grid(True, alpha=0.3)
+    ax.legend(title=group, loc="upper left")
+    fig.tight_layout()
+    f = out / spec.get("file", f"{sig.replace('.', '_')}_vs_time.png")
     fig.savefig(f, dpi=100)
     plt.close(fig)
     return f

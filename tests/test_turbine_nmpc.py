@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import models
-from controllers.turbine_nmpc import TurbineNMPC, operating_reference, power_controlled_model
+from controllers.turbine_nmpc import (TurbineNMPC, operating_reference, power_controlled_model,
+                                     wind_estimator)
 from models.turbine.operating import operating_point
 from models.turbine.params import DEG, turbine_params
 
@@ -71,6 +72,18 @@ def test_power_model_equals_torque_model():
     assert pm.u_ub[1] == pytest.approx(P5.rated_gen_torque * P5.gear_ratio * OMEGA_R)
     assert pm.du_ub[0] == pytest.approx(8 * DEG)
     assert TurbineNMPC("c", power_max=4e6).model.u_ub[1] == 4e6
+
+
+def test_wind_estimator_inverts_the_rotor_equation():
+    """The estimate v solves J dOmega/dt = M_a(v) - N T_g, with dOmega/dt from the model's f."""
+    pm = power_controlled_model(models.reduced_model("nrel5mw"))
+    est = wind_estimator(pm)
+    for v, om, th, tg, vt in ((13.0, 1.20, 0.10, 40e3, 0.1), (17.5, 1.30, 0.22, 43e3, -0.2),
+                              (23.0, 1.25, 0.35, 41e3, 0.0)):
+        x = np.array([om, 0.2, vt, th, 0.0, tg])
+        acc = float(pm.f(x, [th, P5.gear_ratio * tg * om], [v])[0])   # torque cmd = tg
+        assert float(est(x, acc, v + 2.5)) == pytest.approx(v, abs=1e-3)
+        assert float(est(x, acc, v - 2.5)) == pytest.approx(v, abs=1e-3)
 
 
 def test_rejects_non_turbine_model():
