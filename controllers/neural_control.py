@@ -54,6 +54,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from controllers.arrays import vector, weight_matrix
+
 from controllers.shape_functions import shape_matrix
 from cosim.component import ComponentError, PythonComponent
 
@@ -61,18 +63,6 @@ from cosim.component import ComponentError, PythonComponent
 # --------------------------------------------------------------------------------------------
 # reference LQR
 # --------------------------------------------------------------------------------------------
-def _square(v, n: int, what: str) -> np.ndarray:
-    """Weight matrix from a diagonal list (n,) or a full matrix (n, n)."""
-    a = np.asarray(v, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.ndim == 1:
-        if a.size != n:
-            raise ValueError(f"{what}: expected {n} diagonal entries, got {a.size}")
-        return np.diag(a)
-    if a.shape != (n, n):
-        raise ValueError(f"{what}: expected a {n}x{n} matrix, got shape {a.shape}")
-    return a
 
 
 def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
@@ -421,14 +411,14 @@ class NeuralController(PythonComponent):
     def setup(self, t0: float) -> None:
         m = self.model
         p = self.p
-        self.x_ref = _vec(p("x_ref"), m.nx, 0.0)
-        self.u_ref = _vec(p("u_ref"), m.nu, 0.0)
-        self.w_ref = _vec(p("w_ref"), m.nw, 0.0)
-        self.Q = _square(np.ones(m.nx) if p("q") is None else p("q"), m.nx, "q")
-        self.R = _square(np.ones(m.nu) if p("r") is None else p("r"), m.nu, "r")
+        self.x_ref = vector(p("x_ref"), m.nx, "x_ref", 0.0)
+        self.u_ref = vector(p("u_ref"), m.nu, "u_ref", 0.0)
+        self.w_ref = vector(p("w_ref"), m.nw, "w_ref", 0.0)
+        self.Q = weight_matrix(np.ones(m.nx) if p("q") is None else p("q"), m.nx, "q")
+        self.R = weight_matrix(np.ones(m.nu) if p("r") is None else p("r"), m.nu, "r")
         self.K = reference_gain(m, self.Q, self.R, self.x_ref, self.u_ref, self.w_ref)
-        self.u_min = m.u_lb if p("u_min") is None else _vec(p("u_min"), m.nu, -np.inf)
-        self.u_max = m.u_ub if p("u_max") is None else _vec(p("u_max"), m.nu, np.inf)
+        self.u_min = m.u_lb if p("u_min") is None else vector(p("u_min"), m.nu, "u_min", -np.inf)
+        self.u_max = m.u_ub if p("u_max") is None else vector(p("u_max"), m.nu, "u_max", np.inf)
         if p("prediction_window") <= 0 or p("grid_step") <= 0:
             raise ValueError("prediction_window and grid_step must be positive")
 
@@ -462,7 +452,7 @@ class NeuralController(PythonComponent):
 
         self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
                                 m.u_scale, bool(p("network_bias")), int(p("seed")),
-                                bound=None if p("v_max") is None else _vec(p("v_max"), m.nu, 0))
+                                bound=None if p("v_max") is None else vector(p("v_max"), m.nu, "v_max", 0))
         self.window = NeuralWindow(
             f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
             float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
@@ -549,15 +539,6 @@ class NeuralController(PythonComponent):
         }
 
 
-def _vec(v, n: int, default: float) -> np.ndarray:
-    if v is None:
-        return np.full(n, float(default))
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.size == 1 and n != 1:
-        a = np.full(n, float(a[0]))
-    if a.size != n:
-        raise ValueError(f"expected {n} values, got {a.size}")
-    return a
 
 
 def _use_jit(value) -> bool:

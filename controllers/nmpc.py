@@ -48,6 +48,7 @@ import casadi as ca
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
+from controllers.arrays import vector, weight_matrix
 from controllers.defect_network import DefectNetwork
 from controllers.transcription import TranscriptionProblem
 
@@ -99,13 +100,13 @@ class NMPCController(PythonComponent):
             raise ValueError(f"control_horizon ({Tc} s) exceeds prediction_window ({Tp} s)")
         self.Ts, self.dt, self.N, self.Nc = Ts, dt, N, Nc
         self.shift = max(int(round(Ts / dt)), 0)
-        self.Q = _weight(self.p("q"), m.nx, "q")
-        self.R = _weight(self.p("r"), m.nu, "r")
+        self.Q = weight_matrix(self.p("q"), m.nx, "q")
+        self.R = weight_matrix(self.p("r"), m.nu, "r")
         self.x_ref_now()  # validates
         self.K, S = self._lqr()
         tw = self.p("terminal_weight")
         P = None if tw is None else (S if isinstance(tw, str) and tw == "lqr"
-                                     else _weight(tw, m.nx, "terminal_weight"))
+                                     else weight_matrix(tw, m.nx, "terminal_weight"))
         self.net = None
         if self.p("adaptive"):
             self.net = DefectNetwork.for_model(
@@ -149,7 +150,7 @@ class NMPCController(PythonComponent):
         x = ca.SX.sym("x", m.nx); u = ca.SX.sym("u", m.nu); w = ca.SX.sym("w", m.nw)
         f = m.f(x, u, w)
         jac = ca.Function("ref_jacobians", [x, u, w], [ca.jacobian(f, x), ca.jacobian(f, u)])
-        w_ref = np.zeros(m.nw) if self.p("w_ref") is None else _vec(self.p("w_ref"), m.nw, "w_ref")
+        w_ref = np.zeros(m.nw) if self.p("w_ref") is None else vector(self.p("w_ref"), m.nw, "w_ref")
         A, B = (np.array(M) for M in jac(self.x_ref_now(), self.u_ref_now(), w_ref))
         try:
             K, S, _ = control.lqr(A, B, self.Q, self.R)
@@ -163,11 +164,11 @@ class NMPCController(PythonComponent):
     # --- references, measurements -------------------------------------------------------------
     def x_ref_now(self) -> np.ndarray:
         v = self.p("x_ref")
-        return np.zeros(self.model.nx) if v is None else _vec(v, self.model.nx, "x_ref")
+        return np.zeros(self.model.nx) if v is None else vector(v, self.model.nx, "x_ref")
 
     def u_ref_now(self) -> np.ndarray:
         v = self.p("u_ref")
-        return np.zeros(self.model.nu) if v is None else _vec(v, self.model.nu, "u_ref")
+        return np.zeros(self.model.nu) if v is None else vector(v, self.model.nu, "u_ref")
 
     def _measure(self):
         m = self.model
@@ -332,22 +333,4 @@ def _multiple(T, dt, name, dt_name) -> int:
     return int(round(n))
 
 
-def _vec(v, n, name) -> np.ndarray:
-    a = np.asarray(v, float).reshape(-1)
-    if a.size != n:
-        raise ValueError(f"{name}: expected {n} values, got {a.size}")
-    return a
 
-
-def _weight(v, n, name) -> np.ndarray:
-    if v is None:
-        return np.eye(n)
-    a = np.asarray(v, float)
-    if a.ndim <= 1:
-        a = a.reshape(-1)
-        if a.size != n:
-            raise ValueError(f"{name}: expected {n} diagonal entries, got {a.size}")
-        return np.diag(a)
-    if a.shape != (n, n):
-        raise ValueError(f"{name}: expected shape ({n}, {n}), got {a.shape}")
-    return a

@@ -47,6 +47,8 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from controllers.arrays import vector, weight_matrix
+
 
 def midpoint_defect(f: Callable, xk, xk1, uk, w, dt: float):
     """Implicit mid-point residual  x_{k+1} - x_k - dt f((x_k + x_{k+1})/2, u_k, w)  (nx,)."""
@@ -101,9 +103,9 @@ class TranscriptionProblem:
         if not self.dt > 0:
             raise ValueError(f"dt must be positive, got {dt}")
         nx, nu, nw = self.nx, self.nu, self.nw = model.nx, model.nu, model.nw
-        self.Q = _mat(Q, nx, "Q")
-        self.R = _mat(R, nu, "R")
-        self.P = None if P is None else _mat(P, nx, "P")
+        self.Q = weight_matrix(Q, nx, "Q")
+        self.R = weight_matrix(R, nu, "R")
+        self.P = None if P is None else weight_matrix(P, nx, "P")
         self.defect = defect
         self.n_pm = 0 if defect is None else defect.n_params
         if defect is not None and defect.defect_idx is None:
@@ -226,12 +228,12 @@ class TranscriptionProblem:
     def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m) -> np.ndarray:
         """The NLP parameter vector for these values (shapes as in ``solve``)."""
         N, nx, nu, nw = self.N, self.nx, self.nu, self.nw
-        x0 = _flat(x0, nx, "x0")
-        w = _flat([] if w is None else w, nw, "w")
+        x0 = vector(x0, nx, "x0")
+        w = vector([] if w is None else w, nw, "w")
         xr = _traj(x_ref, N + 1, nx, "x_ref")
         ur = _traj(u_ref, N, nu, "u_ref")
-        up = _flat(u_prev, nu, "u_prev")
-        pm = _flat([] if p_m is None else p_m, self.n_pm, "p_m")
+        up = vector(u_prev, nu, "u_prev")
+        pm = vector([] if p_m is None else p_m, self.n_pm, "p_m")
         return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm])
 
     def initial_guess(self, x0, u_prev, warm: Solution | None) -> np.ndarray:
@@ -287,27 +289,8 @@ class TranscriptionProblem:
                         np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
 
 
-def _mat(M, n, name) -> np.ndarray:
-    if M is None:
-        return np.eye(n)
-    a = np.asarray(M, float)
-    if a.ndim <= 1:
-        a = a.reshape(-1)
-        if a.size == 1:
-            a = np.full(n, a[0])
-        if a.size != n:
-            raise ValueError(f"{name}: expected {n} diagonal entries, got {a.size}")
-        return np.diag(a)
-    if a.shape != (n, n):
-        raise ValueError(f"{name}: expected shape ({n}, {n}), got {a.shape}")
-    return a
 
 
-def _flat(v, n, name) -> np.ndarray:
-    a = np.asarray(v, float).reshape(-1)
-    if a.size != n:
-        raise ValueError(f"{name}: expected {n} values, got {a.size}")
-    return a
 
 
 def _traj(v, rows, n, name) -> np.ndarray:

@@ -87,7 +87,7 @@ def run_scenario(
     _write_scenario(sc, out / "scenario.toml")
 
     if "procedure" in sc:
-        return _run_procedure(sc, out)
+        return _run_procedure(sc, out, quiet)
 
     system = build_system(sc)
     for comp in system.components.values():
@@ -159,7 +159,11 @@ def run_scenario(
     return RunResult(out, metrics, None if summary.error is None else str(summary.error), series)
 
 
-def _run_procedure(sc: dict, out: Path) -> RunResult:
+def _run_procedure(sc: dict, out: Path, quiet: bool = True) -> RunResult:
+    """A registered procedure drives the master itself; what it prints goes to the terminal, or
+    with ``quiet`` to ``procedure.log`` in the results directory."""
+    import contextlib
+
     from cosim import registry
 
     proc = sc["procedure"]
@@ -169,12 +173,16 @@ def _run_procedure(sc: dict, out: Path) -> RunResult:
         raise ScenarioError(f"procedure.name: {exc}") from None
     wall0 = _time.perf_counter()
     error = None
-    try:
-        metrics = dict(fn(sc, Path(sc["base_dir"]), out, sc["seed"]))
-    except ScenarioError:
-        raise
-    except SimulationError as exc:
-        metrics, error = {}, str(exc)
+    with contextlib.ExitStack() as stack:
+        if quiet:
+            log = stack.enter_context(open(out / "procedure.log", "w"))
+            stack.enter_context(contextlib.redirect_stdout(log))
+        try:
+            metrics = dict(fn(sc, Path(sc["base_dir"]), out, sc["seed"]))
+        except ScenarioError:
+            raise
+        except SimulationError as exc:
+            metrics, error = {}, str(exc)
     metrics.setdefault("scenario", sc["name"])
     metrics.setdefault("version", package_version())
     metrics.setdefault("seed", sc["seed"])

@@ -1,0 +1,38 @@
+"""Settings given as lists in a scenario, turned into checked numpy arrays (one place for all
+controllers): weight matrices and vectors of a stated length."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def weight_matrix(v, n: int, name: str) -> np.ndarray:
+    """(n, n) weight from None (identity), a scalar (times identity), a diagonal list (n,) or a
+    full matrix (n, n); ValueError naming the setting otherwise."""
+    if v is None:
+        return np.eye(n)
+    a = np.asarray(v, dtype=float)
+    if a.ndim <= 1:
+        a = a.reshape(-1)
+        if a.size == 1 and n != 1:
+            a = np.full(n, a[0])
+        if a.size != n:
+            raise ValueError(f"{name}: expected {n} diagonal entries, got {a.size}")
+        return np.diag(a)
+    if a.shape != (n, n):
+        raise ValueError(f"{name}: expected shape ({n}, {n}), got {a.shape}")
+    return a
+
+
+def vector(v, n: int, name: str, default: float | None = None) -> np.ndarray:
+    """(n,) vector from a list of n values or a scalar (repeated); None gives ``default``
+    repeated (or a ValueError when there is no default)."""
+    if v is None:
+        if default is None:
+            raise ValueError(f"{name} is required ({n} values)")
+        return np.full(n, float(default))
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size == 1 and n != 1:
+        a = np.full(n, a[0])
+    if a.size != n:
+        raise ValueError(f"{name}: expected {n} values, got {a.size}")
+    return a
