@@ -13,8 +13,9 @@ Promise:
   an algebraic loop: it is reported (``AlgebraicLoopError``), never silently cut;
 - recording: the row for communication point t holds each FMU's outputs at t and each Python
   component's outputs as it computed them at t (the command held over [t, t + h)); the row is
-  handed to observers once the step from t is done, so a failing step loses no earlier row; the
-  last row (stop time) holds the Python components' last commands;
+  handed to observers once the step from t is done, so a failing step loses no earlier row; at the
+  stop time, signal sources (no inputs) are sampled once more and controllers hold their last
+  command;
 - events (``Event``) set a parameter or an unconnected input at the first communication point at
   or after their time, before anything reads or steps there;
 - an exception in a component, an FMU error status or a non-finite output stops the run with a
@@ -197,6 +198,15 @@ class Master:
                         row[name] = dict(comps[name].outputs)
                 self._notify(t, row)
                 self.time = self.t0 + (n + 1) * self.h
+            # the last row: signal sources (Python components without inputs) are sampled at the
+            # stop time with a zero-length step; controllers keep their last command
+            for name in self.order:
+                c = comps[name]
+                if c.samples_at_step_start and not c.inputs:
+                    current = name
+                    self._timed(c, c.step, self.t_end, 0.0)
+                    check_finite(c)
+            current = "master"
             self._notify(self.t_end, {name: dict(c.outputs) for name, c in comps.items()})
             summary.steps = self.n_steps
             summary.end_time = self.t_end

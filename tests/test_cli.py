@@ -91,8 +91,8 @@ def test_set_override_changes_stop_time(tmp_path):
     rows = list(csv.reader(open(tmp_path / "o" / "results.csv")))
     assert float(rows[-1][0]) == pytest.approx(0.5)
     assert rows[0] == ["time", "src.value"]
-    # a source's value at each communication point; the last row holds the last sample
-    expected = 2 * np.sin(np.pi * np.minimum(np.arange(6), 4) * 0.1)
+    # a source's value at each communication point, the stop time included
+    expected = 2 * np.sin(np.pi * np.arange(6) * 0.1)
     np.testing.assert_allclose([float(r[1]) for r in rows[1:]], expected, atol=1e-12)
 
 
@@ -227,7 +227,7 @@ plot = { x = "f", y = "peak", group = "shape" }
     assert all(r["completed"] == "True" for r in ok) and all(r["completed"] == "False" for r in bad)
     assert all("unknown parameter(s) nope" in r["error"] for r in bad)
     for r in ok:  # peak of A sin(2 pi f t) sampled every 0.1 s over 1 s
-        t = np.minimum(np.arange(11), 9) * 0.1  # the last row holds the last sample
+        t = np.arange(11) * 0.1
         expected = (float(r["components.src.parameters.amplitude"]) * np.sin(2 * np.pi * float(r["f"]) * t)).max()
         assert float(r["peak"]) == pytest.approx(expected)
     assert (out / "peak_vs_f.png").is_file()
