@@ -251,7 +251,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     except ValueError as exc:
         raise ScenarioError(f"procedure.settings: {exc}") from None
     except RuntimeError as exc:
-        raise SimulationError(f"cto procedure: {exc}") from exc
+        raise SimulationError("plant (cto tracking)", float("nan"), str(exc)) from exc
     write_results(Path(out_dir), result)
     metrics = result["metrics"]
     (Path(out_dir) / "cto_metrics.json").write_text(json.dumps(metrics, indent=2, default=float))

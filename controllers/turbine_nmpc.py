@@ -184,6 +184,8 @@ class TurbineNMPC(NMPCController):
         self._tq_t = None
         self._t_sample = t0
         self._estimator = wind_estimator(self.model) if self.p("wind_estimator") else None
+        for k in range(round(3.0 / OP_GRID), round(30.0 / OP_GRID) + 1):  # every node, once, here
+            _op_node(self.turbine, round(k * OP_GRID, 6))
         super().setup(t0)
 
     def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:

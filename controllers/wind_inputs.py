@@ -144,7 +144,7 @@ class WindTurbulence(_FieldSource):
 class WindFile(_FieldSource):
     """Wind from a file: CSV (columns ``time_column``, ``column``) or TurbSim ``.bts``.
 
-    Parameters: path (relative paths are taken from the current directory), format ("" =
+    Parameters: path (in a scenario, relative to the scenario file), format ("" =
     by extension, "csv", "bts"), column / time_column (CSV), output ("hub" or "rotor_average",
     .bts only), hub_height [m] and rotor_diameter [m] (rotor average; hub_height 0 = the
     file's), time_offset [s] (file time = simulation time - time_offset), periodic (CSV: wrap

@@ -262,6 +262,7 @@ def add_cli(subparsers) -> None:
                    help="FMU start value, e.g. shear_exp=0 (repeatable)")
     p.add_argument("--note", action="append", default=[],
                    help="extra header line, e.g. a data attribution (repeatable)")
+    p.set_defaults(func=run_cli)
 
 
 def run_cli(args) -> int:

@@ -144,6 +144,12 @@ def main(argv: list[str] | None = None) -> int:
     except bad_input as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as exc:  # an output directory that cannot be written, a file in the way
+        print(f"cosim: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RuntimeError as exc:  # e.g. a bundled plant FMU that cannot be built here
+        print(f"cosim: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return EXIT_FAILED

@@ -188,10 +188,14 @@ class FMUComponent(Component):
         self.parameters[name] = value
         if self._fmu is not None:
             with self._calls(f"setting '{name}'"):
-                self._set_values({name: value})
-                if self.interface == "me":  # a parameter change is a discontinuity
+                if self.interface == "me":  # a parameter change is a discontinuity: event mode
+                    self._fmu.enterEventMode()
+                    self._set_values({name: value})
                     self._me_event_iteration()
+                    self._fmu.enterContinuousTimeMode()
                     self._solver.reset(self._time)
+                else:
+                    self._set_values({name: value})
 
     def terminate(self) -> None:
         fmu, self._fmu = self._fmu, None

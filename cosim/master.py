@@ -58,8 +58,13 @@ class Event:
 class SimulationError(RuntimeError):
     """A run failed: which component, at what time, why."""
 
-    def __init__(self, component: str, time: float, reason: str):
+    def __init__(self, component: str, time: float, reason: str, phase: str = "step",
+                 bad_input: bool = False):
         self.component, self.time, self.reason = component, time, reason
+        #: "setup" (building and initialising) or "step"
+        self.phase = phase
+        #: True when a component rejected its settings (a ValueError in setup, not an FMU error)
+        self.bad_input = bad_input
         super().__init__(f"component '{component}' failed at t = {time:.6g} s: {reason}")
 
 
@@ -151,8 +156,11 @@ class Master:
         summary = RunSummary(self.t0, self.t0, 0, 0.0)
         error: SimulationError | None = None
         current = "master"
+        phase = "setup"
         n = 0
         try:
+            for obs in self.observers:  # a run that fails in setup still leaves its (empty) table
+                obs.start(self)
             for name in self.order:  # setup in dependency order
                 current = name
                 self._timed(comps[name], comps[name].setup, self.t0)
@@ -163,9 +171,8 @@ class Master:
                 self._timed(comps[name], comps[name].init_outputs, self.t0)
                 check_finite(comps[name])
             current = "master"
+            phase = "step"
             summary.setup_time_s = _time.perf_counter() - wall0
-            for obs in self.observers:
-                obs.start(self)
             ev = 0
             for n in range(self.n_steps):
                 t = self.t0 + n * self.h
@@ -217,23 +224,34 @@ class Master:
             else:
                 if not isinstance(exc, (RuntimeError, ValueError, ArithmeticError)):
                     reason = f"{type(exc).__name__}: {reason}"
-                error = SimulationError(current, self.time, reason)
+                from cosim.component import ComponentError
+
+                bad_input = phase == "setup" and isinstance(exc, (ValueError, TypeError)) \
+                    and not isinstance(exc, ComponentError)
+                error = SimulationError(current, self.time, reason, phase, bad_input)
             summary.steps = n
             summary.end_time = self.time
         finally:
-            for c in comps.values():
+            cleanup: list[str] = []
+            for name, c in comps.items():
                 try:
                     c.terminate()
-                except Exception:
-                    pass
+                except Exception as exc:  # reported, not hidden: a leak the user should know of
+                    cleanup.append(f"terminating '{name}': {exc}")
             summary.wall_time_s = _time.perf_counter() - wall0
             summary.component_wall_time_s = {k: c.wall_time for k, c in comps.items()}
             summary.error = error
             for obs in self.observers:
                 try:
                     obs.finish(self, summary)
-                except Exception:
-                    pass
+                except Exception as exc:
+                    cleanup.append(f"{type(obs).__name__}: {exc}")
+            if cleanup and summary.error is None:
+                summary.error = SimulationError("master", self.time, "; ".join(cleanup))
+            elif cleanup:
+                import sys
+
+                print(f"cosim: after the failure also: {'; '.join(cleanup)}", file=sys.stderr)
         return summary
 
     # ------------------------------------------------------------------------ helpers

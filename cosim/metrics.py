@@ -43,14 +43,31 @@ def validate(metrics: dict, columns: list[str]) -> None:
         unknown = set(spec) - KEYS[kind]
         if unknown:
             raise MetricSpecError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} for kind '{kind}'")
+        if kind in SIGNAL_KINDS and not isinstance(spec.get("signal"), str):
+            raise MetricSpecError(f"{where}: 'signal' (a 'component.variable' string) is required")
+        for key in ("states", "controls", "signals"):
+            if key in spec and not (isinstance(spec[key], list) and all(isinstance(s, str) for s in spec[key])):
+                raise MetricSpecError(f"{where}.{key} must be a list of 'component.variable' strings")
         for sig in _signals(spec, kind):
             if sig not in columns:
                 raise MetricSpecError(f"{where}: '{sig}' is not recorded (add it to output.variables)")
-        if kind == "quadratic_cost":
-            for key, group in (("q", "states"), ("r", "controls")):
-                n = len(spec.get(group, []))
-                if key in spec and len(spec[key]) != n:
-                    raise MetricSpecError(f"{where}.{key} needs {n} values (one per entry of {group})")
+        groups = {"q": "states", "x_ref": "states", "r": "controls", "u_ref": "controls"}
+        if kind == "final_norm":
+            groups = {"ref": "signals" if "signals" in spec else "states"}
+        elif kind != "quadratic_cost":
+            groups = {}
+        for key, group in groups.items():
+            n = len(spec.get(group, []))
+            v = spec.get(key)
+            if v is not None and not (isinstance(v, list) and len(v) == n
+                                      and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                raise MetricSpecError(f"{where}.{key} must be a list of {n} numbers (one per entry of {group})")
+        for key in ("reference", "scale", "start", "end", "fraction"):
+            v = spec.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise MetricSpecError(f"{where}.{key} must be a number, got {v!r}")
+        if spec.get("reference") == 0:
+            raise MetricSpecError(f"{where}.reference must not be zero")
 
 
 def _signals(spec: dict, kind: str) -> list[str]:
@@ -67,10 +84,7 @@ def compute(metrics: dict, series: dict[str, np.ndarray]) -> dict[str, float]:
     t = series["time"]
     for name, spec in metrics.items():
         kind = spec.get("kind", DEFAULT_KINDS.get(name))
-        try:
-            out[name] = float(_compute(kind, spec, t, series))
-        except (ValueError, IndexError, ZeroDivisionError):
-            out[name] = float("nan")
+        out[name] = float(_compute(kind, spec, t, series))
     return out
 
 

@@ -95,6 +95,9 @@ def run_scenario(
     recorder = Recorder(out / "results.csv", system.recorded)
     try:
         validate(sc["metrics"], recorder.columns)
+        for v in sc["output"].get("plot_variables", []):
+            if v not in recorder.columns:
+                raise MetricSpecError(f"output.plot_variables: '{v}' is not recorded (add it to output.variables)")
     except MetricSpecError as exc:
         for c in system.components.values():
             c.terminate()
@@ -119,6 +122,9 @@ def run_scenario(
             c.terminate()
         raise ScenarioError(str(exc)) from None
     summary = master.run()
+    if summary.error is not None and summary.error.phase == "setup" and summary.error.bad_input:
+        # a component refused its settings while it was being set up: the user's mistake
+        raise ScenarioError(f"components.{summary.error.component}: {summary.error.reason}")
     series = recorder.series()
 
     metrics: dict[str, Any] = {

@@ -105,8 +105,15 @@ def scenario_from_dict(
         sim[k] = float(sim[k])
     if sim["step"] <= 0 or not math.isfinite(sim["step"]):
         raise ScenarioError(f"simulation.step must be a positive number of seconds, got {sim['step']}")
+    if not (math.isfinite(sim["start_time"]) and math.isfinite(sim["stop_time"])):
+        raise ScenarioError("simulation.start_time and simulation.stop_time must be finite")
     if sim["stop_time"] <= sim["start_time"]:
         raise ScenarioError("simulation.stop_time must be greater than simulation.start_time")
+    span = (sim["stop_time"] - sim["start_time"]) / sim["step"]
+    if abs(span - round(span)) > 1e-6 * max(1.0, span):
+        raise ScenarioError(
+            f"simulation.stop_time - start_time = {sim['stop_time'] - sim['start_time']:g} s is not a "
+            f"whole number of steps of {sim['step']:g} s")
     if sim["algorithm"] not in ("jacobi", "gauss-seidel"):
         raise ScenarioError(f"simulation.algorithm must be 'jacobi' or 'gauss-seidel', got '{sim['algorithm']}'")
     if not 0 < sim["rtol"] < 1:

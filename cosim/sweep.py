@@ -160,6 +160,21 @@ def run_sweep(
     if "sweep" not in sc:
         raise ScenarioError(f"{path.name} has no [sweep] table")
     axes = parse_axes(sc["sweep"])
+    plots = sc["sweep"].get("plot")
+    plot_specs = [] if not plots else (plots if isinstance(plots, list) else [plots])
+    for i, spec in enumerate(plot_specs):
+        where = f"sweep.plot[{i}]" if isinstance(plots, list) else "sweep.plot"
+        if not isinstance(spec, dict):
+            raise ScenarioError(f"{where} must be a table")
+        if "signal" in spec:
+            if not isinstance(spec["signal"], str):
+                raise ScenarioError(f"{where}.signal must be a 'component.variable' string")
+        elif not spec.get("x") or not spec.get("y"):
+            raise ScenarioError(f"{where} needs 'x' and 'y' (or 'signal' for a time-series plot)")
+        elif spec["x"] not in {a.name for a in axes}:
+            raise ScenarioError(f"{where}.x = '{spec['x']}' is not a sweep axis ({', '.join(a.name for a in axes)})")
+        if spec.get("group") and spec["group"] not in {a.name for a in axes}:
+            raise ScenarioError(f"{where}.group = '{spec['group']}' is not a sweep axis")
     combos = combinations(axes)
     base_overrides = dict(parse_override(o) for o in overrides)
     for _, ov in combos:  # validate every combination before anything runs
@@ -204,10 +219,8 @@ def run_sweep(
             w.writerow(r)
     (out / "sweep.json").write_text(json.dumps({"wall_time_s": wall, "runs": len(unique), "rows": len(rows),
                                                 "scheduler": scheduler or "local"}, indent=2) + "\n")
-    plots = sc["sweep"].get("plot")
-    if plots:
-        for spec in plots if isinstance(plots, list) else [plots]:
-            _plot(rows, spec, out)
+    for spec in plot_specs:
+        _plot(rows, spec, out)
     n_failed = sum(1 for r in rows if not r["completed"])
     return SweepSummary(out, table, len(rows), n_failed, wall, rows)
 
@@ -262,7 +275,7 @@ def _plot(rows: list[dict], spec: dict, out: Path) -> Path | None:
     for r in rows:
         if r.get(y) is None or not isinstance(r.get(y), (int, float)) or (isinstance(r[y], float) and math.isnan(r[y])):
             continue
-        groups.setdefault(r.get(group) if group else y, []).append((r[x], r[y]))
+        groups.setdefault(r.get(group) if group else y, []).append((r.get(x), r[y]))
     markers = "os^vD<>"
     for i, (g, pts) in enumerate(groups.items()):
         pts.sort(key=lambda p: p[0])

@@ -113,6 +113,11 @@ BAD_CASES = {
     "metric of unrecorded signal": (SINE + '\n[metrics]\npeak = { kind = "max", signal = "src.nothing" }\n', "'src.nothing' is not recorded"),
     "unknown metric kind": (SINE + '\n[metrics]\npeak = { kind = "maxx", signal = "src.value" }\n', "unknown kind 'maxx'"),
     "invalid toml": ("[simulation\n", "invalid TOML"),
+    "stop time not a whole number of steps": (SINE.replace("stop_time = 1.0", "stop_time = 1.05"), "not a whole number of steps"),
+    "infinite stop time": (SINE.replace("stop_time = 1.0", "stop_time = inf"), "must be finite"),
+    "metric without signal": (SINE + '\n[metrics]\npeak = { kind = "max" }\n', "'signal' (a 'component.variable' string) is required"),
+    "metric weights of wrong length": (SINE + '\n[metrics]\nregulation_cost = { states = ["src.value"], q = [1.0, 2.0] }\n', "metrics.regulation_cost.q must be a list of 1 numbers"),
+    "plot variable not recorded": (SINE + '\n[output]\nplot_variables = ["src.nothing"]\n', "output.plot_variables: 'src.nothing' is not recorded"),
     "event on unknown component": (SINE + '\n[[events]]\ntime = 0.5\nset = { "plnt.x" = 1.0 }\n', "no component 'plnt'"),
 }
 
@@ -153,6 +158,38 @@ def test_corrupt_fmu_and_wrong_causality_are_named(tmp_path, capsys, pendulum_fm
     text = SINE + '\n[components.p]\nfmu = "pendulum.fmu"\nparameters = { m0 = true }\n'
     assert main(["run", str(write(tmp_path, text)), "--quiet"]) == 2
     assert "'m0' expects a number" in capsys.readouterr().err
+
+
+def test_settings_refused_during_setup_are_bad_input(tmp_path, capsys):
+    """An NMPC whose window is not a multiple of its grid is refused when its NLP is built."""
+    text = """
+connections = ["plant.x -> ctrl.x", "plant.theta1 -> ctrl.theta1", "plant.theta2 -> ctrl.theta2",
+               "plant.v -> ctrl.v", "plant.omega1 -> ctrl.omega1", "plant.omega2 -> ctrl.omega2",
+               "ctrl.force -> plant.force"]
+[simulation]
+stop_time = 0.1
+step = 0.02
+[components.plant]
+plant = "pendulum"
+[components.ctrl]
+controller = "nmpc"
+parameters = { prediction_window = 0.5, grid_step = 0.03, steering_window = 0.02 }
+"""
+    code = main(["run", str(write(tmp_path, text)), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("cosim: error: components.ctrl:") and err.count("\n") == 1
+
+
+def test_aero_tables_command_writes_a_table(tmp_path):
+    out = tmp_path / "cp.txt"
+    r = run_cli("aero-tables", "nrel5mw", "--out", str(out), "--pitch=0,2", "--tsr", "7,8",
+                "--settle", "2", "--average", "1")
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert "Power coefficient" in text or "Cp" in text
+    r = run_cli("aero-tables", str(tmp_path / "missing.fmu"), "--out", str(out))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
 
 
 def test_algebraic_loop_is_bad_input(tmp_path, capsys):
