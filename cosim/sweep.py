@@ -278,8 +278,15 @@ def _plot(rows: list[dict], spec: dict, out: Path) -> Path | None:
         groups.setdefault(r.get(group) if group else y, []).append((r.get(x), r[y]))
     markers = "os^vD<>"
     for i, (g, pts) in enumerate(groups.items()):
-        pts.sort(key=lambda p: p[0])
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=markers[i % len(markers)], label=str(g))
+        # several runs at one x (e.g. seeds): each as a faint point, their mean as the line
+        by_x: dict[Any, list[float]] = {}
+        for px, py in pts:
+            by_x.setdefault(px, []).append(py)
+        xs = sorted(by_x, key=lambda v: (isinstance(v, str), v))
+        line, = ax.plot(xs, [sum(by_x[v]) / len(by_x[v]) for v in xs], marker=markers[i % len(markers)], label=str(g))
+        if any(len(by_x[v]) > 1 for v in xs):
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], ls="none", marker=markers[i % len(markers)],
+                    color=line.get_color(), alpha=0.3, ms=4)
     ax.set_xlabel(spec.get("xlabel", x))
     ax.set_ylabel(spec.get("ylabel", y))
     if spec.get("logy"):
