@@ -54,13 +54,14 @@ def resolve_fmu(fmu: str | Path) -> Path:
         if not path.is_file():
             raise AeroTableError(f"FMU file not found: {path}")
         return path
-    from importlib.metadata import entry_points
+    from cosim import registry
 
-    eps = {ep.name: ep for ep in entry_points(group="cosim.plants")}
-    if str(fmu) not in eps:
+    try:
+        build = registry.lookup("plant", str(fmu))
+    except registry.UnknownNameError:
         raise AeroTableError(f"'{fmu}' is neither an FMU file nor a bundled plant "
-                             f"(known: {', '.join(sorted(eps))})")
-    return Path(eps[str(fmu)].load()())
+                             f"(known: {', '.join(registry.names('plant'))})") from None
+    return Path(build())
 
 
 def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, variable_map=None,

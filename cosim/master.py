@@ -2,7 +2,8 @@
 
 Promise:
 - fixed communication step ``h``; each component steps every ``rate`` communication steps with
-  step size ``rate * h`` (multi-rate), its outputs held in between;
+  step size ``rate * h`` (multi-rate), its outputs held in between (a slow FMU's end-of-step
+  values are published at its next due point, so no row shows a value from its future);
 - ``jacobi``: at each communication point every due component reads the outputs of that point
   (a snapshot taken before anyone steps), then all step;
 - ``gauss-seidel``: components step one after the other in an order taken from the connection
@@ -157,6 +158,7 @@ class Master:
         error: SimulationError | None = None
         current = "master"
         phase = "setup"
+        pending: dict[str, dict[str, float]] = {}
         n = 0
         try:
             for obs in self.observers:  # a run that fails in setup still leaves its (empty) table
@@ -183,22 +185,21 @@ class Master:
                     self._apply_event(e)
                     ev += 1
                 due = [name for name in self.order if n % comps[name].rate == 0]
+                for name in due:  # a slow FMU's end-of-step values become visible now
+                    if name in pending:
+                        comps[name].outputs.update(pending.pop(name))
                 row = {name: dict(c.outputs) for name, c in comps.items()}
                 if self.algorithm == "jacobi":
                     for name in due:
                         self._route(name)
                     for name in due:
                         current = name
-                        c = comps[name]
-                        self._timed(c, c.step, t, c.rate * self.h)
-                        check_finite(c)
+                        self._step(comps[name], t, pending)
                 else:
                     for name in due:
                         current = name
-                        c = comps[name]
                         self._route(name)
-                        self._timed(c, c.step, t, c.rate * self.h)
-                        check_finite(c)
+                        self._step(comps[name], t, pending)
                 current = "master"
                 for name in due:
                     if comps[name].samples_at_step_start:
@@ -214,6 +215,9 @@ class Master:
                     self._timed(c, c.step, self.t_end, 0.0)
                     check_finite(c)
             current = "master"
+            for name, values in pending.items():  # the stop time is every component's due point
+                comps[name].outputs.update(values)
+            pending.clear()
             self._notify(self.t_end, {name: dict(c.outputs) for name, c in comps.items()})
             summary.steps = self.n_steps
             summary.end_time = self.t_end
@@ -255,6 +259,16 @@ class Master:
         return summary
 
     # ------------------------------------------------------------------------ helpers
+    def _step(self, c: Component, t: float, pending: dict) -> None:
+        """Step one component; a slow FMU (rate > 1) keeps showing its outputs at t until its
+        next due point, t + rate h, where its end-of-step values are published (causal rows)."""
+        held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
+        self._timed(c, c.step, t, c.rate * self.h)
+        check_finite(c)
+        if held is not None:
+            pending[c.name] = dict(c.outputs)
+            c.outputs.update(held)
+
     def _route(self, name: str) -> None:
         routes = self._routes[name]
         if routes:

@@ -149,6 +149,11 @@ def scenario_from_dict(
                 f"{where}.step = {spec['step']} must be a positive integer multiple of "
                 f"simulation.step = {sim['step']}"
             )
+        n_comp = (sim["stop_time"] - sim["start_time"]) / spec["step"]
+        if abs(n_comp - round(n_comp)) > 1e-6 * max(1.0, n_comp):
+            raise ScenarioError(
+                f"{where}.step = {spec['step']:g} s does not divide the run "
+                f"({sim['stop_time'] - sim['start_time']:g} s) into whole steps")
 
     conns = []
     for i, c in enumerate(data["connections"]):

@@ -149,3 +149,23 @@ def test_exception_in_component_is_reported_and_everything_terminated():
     s = m.run()
     assert "component 'boom' failed at t = 0.2 s: sensor cable cut" == str(s.error)
     assert terminated == ["boom"]
+
+
+def test_slow_fmu_like_component_publishes_at_its_next_due_point():
+    """A component whose outputs belong to the end of its step (an FMU) at rate 2 shows x(t) until
+    t + 2h: rows never hold values from the component's future."""
+
+    class One(PythonComponent):
+        OUTPUTS = {"y": 1.0}
+
+        def step(self, t, h):
+            pass
+
+    one, slow = One("one"), Integrator("slow", x0=0.0)
+    slow.rate = 2
+    rec = Recorder(None, [("slow", "x")])
+    Master({"one": one, "slow": slow}, [Connection("one", "y", "slow", "u")], step=0.1,
+           stop_time=0.6, algorithm="gauss-seidel", observers=[rec]).run()
+    a = rec.array()
+    # slow steps 0 -> 0.2, 0.2 -> 0.4, 0.4 -> 0.6: x is 0 until 0.2, 0.2 until 0.4, ...
+    np.testing.assert_allclose(a[:, 1], [0.0, 0.0, 0.2, 0.2, 0.4, 0.4, 0.6], atol=1e-12)
