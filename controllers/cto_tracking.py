@@ -97,20 +97,25 @@ class _Plant:
 
         md = read_model_description(str(fmu_path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self._dir = extract(str(fmu_path))
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName="helicopter")
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
         params = dict(parameters or {})
         unknown = [k for k in params if k not in self.vr]
         if unknown:
             raise ValueError(f"helicopter FMU has no parameter(s) {', '.join(unknown)}")
-        if params:
-            self.fmu.setReal([self.vr[k] for k in params], [float(v) for v in params.values()])
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        self._dir = extract(str(fmu_path))
+        self.fmu = None
+        try:
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
+                                 modelIdentifier=md.coSimulation.modelIdentifier,
+                                 instanceName="helicopter")
+            self.fmu.instantiate()
+            self.fmu.setupExperiment(startTime=0.0)
+            if params:
+                self.fmu.setReal([self.vr[k] for k in params], [float(v) for v in params.values()])
+            self.fmu.enterInitializationMode()
+            self.fmu.exitInitializationMode()
+        except BaseException:  # free the instance and the unzipped files on a failed start
+            self.close()
+            raise
         self._state_vr = [self.vr[s] for s in STATE_NAMES]
         self._der_vr = [self.vr[f"der_{s}"] for s in STATE_NAMES]
         self._extra_vr = [self.vr[s] for s in PLANT_EXTRA_OUTPUTS]
@@ -132,9 +137,13 @@ class _Plant:
     def close(self):
         import shutil
 
+        fmu, self.fmu = self.fmu, None
         try:
-            self.fmu.terminate()
-            self.fmu.freeInstance()
+            if fmu is not None:
+                try:
+                    fmu.terminate()
+                finally:
+                    fmu.freeInstance()
         finally:
             shutil.rmtree(self._dir, ignore_errors=True)
 
