@@ -80,8 +80,8 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
                   "oei_power": model.meta["params"]["oei_power"], **st.get("plant", {})}
     max_it = int(st.get("max_iterations", 8))
     tol = float(st.get("tolerance_m", 0.5))
-    if max_it < 1 or tol <= 0:
-        raise ValueError("max_iterations must be >= 1 and tolerance_m > 0")
+    if max_it < 1 or tol < 0:
+        raise ValueError("max_iterations must be >= 1 and tolerance_m >= 0")
     wall0 = time.perf_counter()
 
     net = make_network(model, hidden=int(st.get("hidden", 12)), seed=seed,
