@@ -311,6 +311,8 @@ def build_system(scenario: dict) -> System:
                             raise ScenarioError(f"{where}.{bad} applies only to FMU components")
                     kind = "controller" if "controller" in spec else "source"
                     cls = registry.lookup(kind, spec[kind])
+                    if "seed" in getattr(cls, "PARAMETERS", {}) and "seed" not in params:
+                        params["seed"] = scenario["seed"]  # one seed reaches every random element
                     comp = cls(name, **params)
                     if "feedthrough" in spec:
                         comp.feedthrough = bool(spec["feedthrough"])

@@ -270,3 +270,26 @@ plot = { x = "f", y = "peak", group = "shape" }
     assert (out / "peak_vs_f.png").is_file()
     # identical broken runs (their f does not matter) were computed once per amplitude
     assert len({r["run_dir"] for r in bad}) == 2
+
+
+def test_scenario_seed_reaches_random_components(tmp_path):
+    """The scenario's seed is the default seed of every component that has one: the same seed
+    gives the same turbulence, another seed another one."""
+    text = """
+[simulation]
+stop_time = 20.0
+step = 0.1
+[components.wind]
+source = "wind_turbulence"
+parameters = { mean_speed = 15.0, duration = 20.0, dt = 0.1 }
+"""
+    p = write(tmp_path, text)
+
+    def series(seed, name):
+        assert main(["run", str(p), "--out", str(tmp_path / name), "--quiet", "--no-plots",
+                     "--set", f"seed={seed}"]) == 0
+        return np.loadtxt(tmp_path / name / "results.csv", delimiter=",", skiprows=1)[:, 1]
+
+    a, b, c = series(3, "a"), series(3, "b"), series(4, "c")
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a - c).max() > 0.1
