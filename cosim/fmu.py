@@ -169,9 +169,10 @@ class FMUComponent(Component):
         with self._calls(f"step at t = {t:g} s"):
             self._write_inputs()
             if self.interface == "cs":
-                self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-                if self.fmi3:
-                    pass  # eventHandlingNeeded is only set in event mode, which we do not use
+                result = self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+                # FMI 3: (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
+                if self.fmi3 and result[1]:
+                    raise ComponentError(f"the FMU requested termination at t = {result[3]:g} s")
             else:
                 self._me_integrate(t, t + h)
             self._time = t + h
