@@ -56,6 +56,9 @@ from controllers.transcription import TranscriptionProblem
 class NMPCController(PythonComponent):
     """Transcription NMPC with adaptive reduced model; see the module docstring."""
 
+    #: values of the ``fallback`` parameter this class knows (subclasses add their own)
+    FALLBACKS: tuple[str, ...] = ("lqr", "hold")
+
     PARAMETERS = {
         "model": "pendulum", "model_parameters": {},
         "prediction_window": 1.0, "control_horizon": None, "steering_window": 0.02,
@@ -80,9 +83,9 @@ class NMPCController(PythonComponent):
         self.inputs.update({s: 0.0 for s in m.disturbance_names})
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
-        if self.p("fallback") not in ("lqr", "hold"):
-            raise ValueError(f"component '{name}': fallback must be 'lqr' or 'hold', "
-                             f"got {self.p('fallback')!r}")
+        if self.p("fallback") not in self.FALLBACKS:
+            raise ValueError(f"component '{name}': fallback must be one of "
+                             f"{', '.join(self.FALLBACKS)}, got {self.p('fallback')!r}")
         if self.p("solver") not in ("sqp", "ipopt"):
             raise ValueError(f"component '{name}': solver must be 'sqp' or 'ipopt', "
                              f"got {self.p('solver')!r}")

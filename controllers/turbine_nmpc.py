@@ -27,8 +27,9 @@ steady pitch, rated torque).  Operating points are computed on a 0.5 m/s wind gr
 (cached per turbine) and interpolated linearly between grid nodes.
 
 Weights are given on scaled variables (``q_scaled`` / ``r_scaled``: diagonals for x / x_scale
-and u / u_scale); the parent's ``q`` / ``r`` are derived from them.  The fallback after a failed
-solve flies the previous successful plan (shifted), then the reference u*.
+and u / u_scale); the parent's ``q`` / ``r`` are derived from them.  After a failed solve the window is flown by
+the baseline PI (``fallback = "pi"``, default) or by the previous successful plan, shifted
+(``fallback = "hold"``).
 
 Adaptive variant: ``adaptive = true`` trains the parent's defect network on the rotor-speed and
 tower-velocity rows (``defect_states``) from the plant's measured ``der_*`` rates; icing or any
@@ -38,7 +39,7 @@ Parameters: every ``NMPCController`` parameter (defaults changed: model "nrel5mw
 prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "ipopt", max_iter 30,
 solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}
 (warm-started interior point: no failure in the measured runs; sqpmethod with qrqp was 3x
-faster per median solve but had rare 1-4 s solves and failures), fallback "hold",
+faster per median solve but had rare 1-4 s solves and failures), fallback "pi",
 defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated shaft power),
 q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
@@ -134,12 +135,19 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
 
 
 class TurbineNMPC(NMPCController):
-    """Adaptive NMPC of collective pitch and generator torque; see the module docstring."""
+    """Adaptive NMPC of collective pitch and generator torque; see the module docstring.
+
+    ``fallback``: "pi" (default) applies the baseline gain-scheduled PI (controllers.turbine_pi),
+    the reference controller, which runs alongside the NMPC on the same measurements every step
+    so that it takes over bumplessly; "hold" flies the last successful plan, shifted to now.
+    """
+
+    FALLBACKS = ("hold", "pi")
 
     PARAMETERS = {
         **NMPCController.PARAMETERS,
         "model": "nrel5mw", "prediction_window": 4.0, "steering_window": 0.2,
-        "grid_step": 0.2, "solver": "ipopt", "max_iter": 30, "fallback": "hold",
+        "grid_step": 0.2, "solver": "ipopt", "max_iter": 30, "fallback": "pi",
         "solver_options": {"ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
                                      "mu_init": 1e-3}},
         "defect_states": ("rotor_speed", "tower_top_vel"),
@@ -186,6 +194,13 @@ class TurbineNMPC(NMPCController):
         self._estimator = wind_estimator(self.model) if self.p("wind_estimator") else None
         for k in range(round(3.0 / OP_GRID), round(30.0 / OP_GRID) + 1):  # every node, once, here
             _op_node(self.turbine, round(k * OP_GRID, 6))
+        self._pi = None
+        if self.p("fallback") == "pi":
+            from controllers.turbine_pi import TurbinePI
+
+            self._pi = TurbinePI(f"{self.name}_pi", turbine=self.turbine,
+                                 speed_input="rotor_speed", pitch_feedback="measured")
+            self._pi.setup(t0)
         super().setup(t0)
 
     def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
@@ -229,8 +244,14 @@ class TurbineNMPC(NMPCController):
         return x, xd, np.array([self._wind_w])
 
     # --- life cycle ---------------------------------------------------------------------------
+    def _feed_pi(self) -> None:
+        self._pi.set_inputs({"rotor_speed": self.inputs["rotor_speed"], "pitch": self.inputs["pitch"]})
+
     def init_outputs(self, t0: float) -> None:
         self._t_sample = t0
+        if self._pi is not None:
+            self._feed_pi()
+            self._pi.init_outputs(t0)
         x, _, _ = self._measure()
         n = self.model.meta["gear_ratio"]
         self.u_now = np.clip([x[3], n * x[5] * x[0]], self.model.u_lb, self.model.u_ub)
@@ -239,6 +260,9 @@ class TurbineNMPC(NMPCController):
 
     def step(self, t: float, h: float) -> None:
         self._t_sample = t          # the parent samples the plant at t (cosim.component)
+        if self._pi is not None:    # the fallback PI tracks the plant all the time
+            self._feed_pi()
+            self._pi.step(t, h)
         super().step(t, h)
 
     def _write_outputs(self, tm, x):
@@ -258,7 +282,12 @@ class TurbineNMPC(NMPCController):
         self.outputs["wind_filtered"] = self._ref_wind()
 
     def fallback_action(self, x: np.ndarray) -> np.ndarray:
-        """The last successful plan, shifted to now; past its end, the reference u*."""
+        """"pi": the baseline PI's command (pitch, and its torque as shaft power);
+        "hold": the last successful plan, shifted to now; past its end, the reference u*."""
+        if self._pi is not None:
+            n = self.model.meta["gear_ratio"]
+            return np.array([self._pi.outputs["pitch_command"],
+                             n * self._pi.outputs["gen_torque_command"] * max(x[0], 0.0)])
         if self.warm is not None:
             k = int(math.floor((self.t_last - self.t_warm) / self.dt + 1e-9))
             if 0 <= k < self.N:

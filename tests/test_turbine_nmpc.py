@@ -158,3 +158,26 @@ def test_gust_overshoot_below_half_of_pi(tmp_path):
         over[name] = res.metrics["rotor_speed_overshoot"]
     assert over["pi"] > 0.1
     assert over["nmpc"] <= 0.5 * over["pi"]
+
+
+def test_pi_fallback_flies_the_turbine_when_every_solve_fails(tmp_path):
+    """fallback = "pi": with a solver that cannot succeed (1 iteration), every window is flown by
+    the baseline PI running alongside, which regulates rated speed as the PI alone does."""
+    from cosim.run import run_scenario
+    import pandas as pd
+
+    op = operating_point("nrel5mw", 16.0)
+    plant = {"rotor_speed_0": OMEGA_R, "pitch_0": op["pitch"], "gen_torque_0": P5.rated_gen_torque,
+             "init_steady": 1}
+    sc = _scenario("nmpc_turbine", NMPC_CONNECTIONS, "wind_steady", {"speed": 16.0}, 20.0, plant,
+                   {"fallback": "pi", "max_iter": 1})
+    res = run_scenario(sc, tmp_path / "run")
+    assert res.ok, res.error
+    m = res.metrics["ctrl"]
+    assert m["solver_failures"] == m["n_solves"] > 0
+    d = pd.read_csv(tmp_path / "run" / "results.csv")
+    late = d["time"] >= 10.0
+    om = d["plant.rotor_speed"][late].to_numpy()
+    assert np.max(np.abs(om / OMEGA_R - 1)) < 0.01
+    with pytest.raises(ValueError, match="fallback must be one of hold, pi"):
+        TurbineNMPC("ctrl", fallback="lqr")
