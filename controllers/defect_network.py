@@ -93,6 +93,7 @@ class DefectNetwork:
         e = ca.sumsqr((t - d) / ca.DM(self.output_scale))
         self._e_fun = ca.Function("defect_err", [i, t, p], [e, ca.gradient(e, p)])
         self._batch_cache: dict[int, tuple[ca.Function, ca.Function]] = {}
+        self._ref_maps: dict[int, ca.Function] = {}
         self.loss_history: list[float] = []
 
     # --- sizes / layout --------------------------------------------------------------------
@@ -167,6 +168,7 @@ class DefectNetwork:
                 f"model '{model.name}' with {len(d_idx)} defect states and {ni} inputs")
         self.defect_idx, self.xdot_idx = tuple(d_idx), tuple(x_idx)
         self._f_ref = model.f
+        self._ref_maps = {}
         self._nx, self._nu, self._nw = model.nx, model.nu, model.nw
 
     def augment(self, model, defect_states: Sequence[str] | None = None,
@@ -215,7 +217,9 @@ class DefectNetwork:
         U = np.atleast_2d(np.asarray(U, float))
         M = X.shape[0]
         W = np.zeros((M, self._nw)) if W is None or self._nw == 0 else np.atleast_2d(W)
-        f0 = np.array(self._f_ref.map(M)(X.T, U.T, W.T)).T.reshape(M, self._nx)
+        if M not in self._ref_maps:  # one mapped Function per batch size, built once
+            self._ref_maps[M] = self._f_ref.map(M)
+        f0 = np.array(self._ref_maps[M](X.T, U.T, W.T)).T.reshape(M, self._nx)
         xi = list(self.xdot_idx)
         I = np.hstack([Xdot[:, xi], X, U])
         T = Xdot[:, list(self.defect_idx)] - f0[:, list(self.defect_idx)]
