@@ -66,28 +66,16 @@ from cosim.component import ComponentError, PythonComponent
 
 
 def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
-    """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref).
-
-    Uses ``controllers.lqr.lqr_gain`` (diagonal weights) when that module provides it, else
-    python-control's ``lqr`` on the CasADi Jacobians of model.f."""
-    try:
-        from controllers.lqr import lqr_gain  # the team's LQR module, when present
-    except ImportError:
-        lqr_gain = None
-    diagonal = np.allclose(Q, np.diag(np.diag(Q))) and np.allclose(R, np.diag(np.diag(R)))
-    if lqr_gain is not None and diagonal:
-        K = lqr_gain(model, np.diag(Q), np.diag(R), x_ref, u_ref, w_ref=w_ref)
-        return np.asarray(K, dtype=float).reshape(model.nu, model.nx)
+    """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref)
+    (the Jacobians of ``controllers.lqr.linearization``, python-control's ``lqr``; Q and R may
+    be full matrices)."""
     import control
 
-    x = ca.SX.sym("x", model.nx)
-    u = ca.SX.sym("u", model.nu)
-    w = ca.SX.sym("w", model.nw)
-    xdot = model.f(x, u, w)
-    jac = ca.Function("jac", [x, u, w], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
-    A, B = (np.array(m) for m in jac(x_ref, u_ref, w_ref))
+    from controllers.lqr import linearization
+
+    A, B = linearization(model, x_ref, u_ref, w_ref)
     K, _, _ = control.lqr(A, B, Q, R)
-    return np.asarray(K, dtype=float)
+    return np.asarray(K, dtype=float).reshape(model.nu, model.nx)
 
 
 # --------------------------------------------------------------------------------------------

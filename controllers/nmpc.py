@@ -149,12 +149,12 @@ class NMPCController(PythonComponent):
     def _lqr(self):
         """LQR gain and CARE solution of the reference model linearised at (x_ref, u_ref, w_ref)."""
         import control
+
+        from controllers.lqr import linearization
+
         m = self.model
-        x = ca.SX.sym("x", m.nx); u = ca.SX.sym("u", m.nu); w = ca.SX.sym("w", m.nw)
-        f = m.f(x, u, w)
-        jac = ca.Function("ref_jacobians", [x, u, w], [ca.jacobian(f, x), ca.jacobian(f, u)])
         w_ref = np.zeros(m.nw) if self.p("w_ref") is None else vector(self.p("w_ref"), m.nw, "w_ref")
-        A, B = (np.array(M) for M in jac(self.x_ref_now(), self.u_ref_now(), w_ref))
+        A, B = linearization(m, self.x_ref_now(), self.u_ref_now(), w_ref)
         try:
             K, S, _ = control.lqr(A, B, self.Q, self.R)
         except Exception as e:
