@@ -24,11 +24,11 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args(argv)
 
-    from controllers.cto_planner import CTOPlanner, CTOSettings
-    from controllers.cto_procedure import make_network, run_iterations
-    from controllers.cto_tracking import measured_hover
-    from fmus.helicopter import build
-    from models import rotorcraft as rc
+    from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings
+    from cosim.controllers.rotorcraft.procedure import make_network, run_iterations
+    from cosim.controllers.rotorcraft.tracking import measured_hover
+    from cosim.fmus.helicopter import build
+    from cosim.models.rotorcraft import longitudinal as rc
 
     sc = tomllib.loads(Path(a.scenario).read_text())
     st = sc["procedure"]["settings"]

@@ -101,7 +101,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from fmus.pendulum import build
+    from cosim.fmus.pendulum import build
 
     path = build()
     global OUTPUTS

@@ -27,8 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from controllers.neural_control import NeuralController  # noqa: E402
-from models.pendulum import STATE_NAMES, PendulumParams, dynamics  # noqa: E402
+from cosim.controllers.neural_control import NeuralController  # noqa: E402
+from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics  # noqa: E402
 
 
 def scenario(name: str):

@@ -1,4 +1,4 @@
-"""NMPC solve time per control step: controllers.transcription against do-mpc 5.1.2 on the same
+"""NMPC solve time per control step: cosim.controllers.transcription against do-mpc 5.1.2 on the same
 problem (double inverted pendulum, same model, horizon, weights, bounds), plus the two closed-loop
 costs, both loops simulated the same way (CasADi cvodes integrator on the pendulum model).
 
@@ -27,8 +27,8 @@ import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from controllers.transcription import TranscriptionProblem  # noqa: E402
-from models.pendulum import PendulumParams, dynamics, reduced_model  # noqa: E402
+from cosim.controllers.transcription import TranscriptionProblem  # noqa: E402
+from cosim.models.pendulum import PendulumParams, dynamics, reduced_model  # noqa: E402
 
 Q = np.diag([10.0, 50.0, 50.0, 1.0, 1.0, 1.0])
 R = np.diag([0.1])
@@ -39,7 +39,7 @@ U_MAX = 50.0
 def terminal_weight() -> np.ndarray:
     """CARE solution of the pendulum linearised upright (control.lqr), the terminal weight."""
     import control
-    from models.pendulum import linearize
+    from cosim.models.pendulum import linearize
     A, B = linearize()
     return np.asarray(control.lqr(A, B, Q, R)[1])
 

@@ -1,6 +1,6 @@
 """Speed of the wind-turbine experiments: real-time factor (wall time / simulated time) of a 300 s
 category-A turbulent run on the NREL 5-MW plant FMU with the baseline PI and with the adaptive
-NMPC (controllers.turbine_nmpc, same plant, same wind seed), the NMPC's solve time per step
+NMPC (cosim.controllers.turbine.nmpc, same plant, same wind seed), the NMPC's solve time per step
 (median, p95), and with ``--sweep`` the wall time of the full Fig. 3 sweep
 (``cosim sweep scenarios/wind_turbulence.toml`` on the local Dask cluster; long).
 

@@ -96,7 +96,7 @@ class LQRController(PythonComponent):
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name, **parameters)
-        from models import reduced_model
+        from cosim.models import reduced_model
 
         try:
             self.model = reduced_model(self.p("model"), **(self.p("model_parameters") or {}))

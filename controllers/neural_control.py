@@ -1,5 +1,5 @@
 """Real-time neural control (Bottasso et al. 2006, Sec. "Solution of Model Predictive Control
-Problem", Eqs. 9-16), generic over any ``models.reduced.ReducedModel``.
+Problem", Eqs. 9-16), generic over any ``cosim.models.reduced.ReducedModel``.
 
 Control law on the prediction window tau in [0, Tp] (Eqs. 9, 10, 16):
 
@@ -8,7 +8,7 @@ Control law on the prediction window tau in [0, Tp] (Eqs. 9, 10, 16):
 - u_ref(tau) = u* - K (x(tau) - x*): the LQR of the reduced model linearised at (x*, u*),
   applied along the predicted trajectory (the reference controller of the paper);
 - phi_k: linear hat functions on ``n_nodes`` equally spaced nodes over [0, Tp] (default;
-  ``shape = "constant"`` gives piecewise-constant ones), see ``controllers.shape_functions``;
+  ``shape = "constant"`` gives piecewise-constant ones), see ``cosim.controllers.shape_functions``;
 - u_NN(x0, p_c): one-hidden-layer tanh network of the normalised measured state
   (x0 - x*)/x_scale (and the disturbances w) giving the n_nodes nodal values per control,
   scaled by u_scale.  Its output weights start at zero, so before any learning u = u_ref exactly
@@ -36,7 +36,7 @@ bound keeps the reference LQR in charge of large deviations.  ``jit`` compiles t
 Function with the C compiler (about 3 s at setup; 5-10x faster steps).
 
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
-``controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
+``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
 trained every control step by steepest descent on the defect error of the last
 ``defect_window`` plant samples (x, der_x, u) (Eqs. 6-8), inside the same compiled call as the
 control update, whose prediction then uses the new p_m.  The inputs ``der_<state>`` (measured
@@ -54,9 +54,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from controllers.arrays import vector, weight_matrix
+from cosim.controllers.arrays import vector, weight_matrix
 
-from controllers.shape_functions import shape_matrix
+from cosim.controllers.shape_functions import shape_matrix
 from cosim.component import ComponentError, PythonComponent
 
 
@@ -67,11 +67,11 @@ from cosim.component import ComponentError, PythonComponent
 
 def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
     """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref)
-    (the Jacobians of ``controllers.lqr.linearization``, python-control's ``lqr``; Q and R may
+    (the Jacobians of ``cosim.controllers.lqr.linearization``, python-control's ``lqr``; Q and R may
     be full matrices)."""
     import control
 
-    from controllers.lqr import linearization
+    from cosim.controllers.lqr import linearization
 
     A, B = linearization(model, x_ref, u_ref, w_ref)
     K, _, _ = control.lqr(A, B, Q, R)
@@ -308,14 +308,14 @@ def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
 # the co-simulation component
 # --------------------------------------------------------------------------------------------
 def _load_model(model, model_parameters):
-    """A ReducedModel given by its name in ``models.REDUCED_MODELS`` (or passed as one)."""
-    from models.reduced import ReducedModel
+    """A ReducedModel given by its name in ``cosim.models.REDUCED_MODELS`` (or passed as one)."""
+    from cosim.models.reduced import ReducedModel
 
     if isinstance(model, ReducedModel):
         return model
-    import models
+    import cosim.models
 
-    return models.reduced_model(model, **dict(model_parameters or {}))
+    return cosim.models.reduced_model(model, **dict(model_parameters or {}))
 
 
 def settle_time(times, values, fraction: float = 0.05):
@@ -333,7 +333,7 @@ def settle_time(times, values, fraction: float = 0.05):
 
 
 class NeuralController(PythonComponent):
-    """Neural model-predictive control (Eqs. 9-16) on a ``models.reduced`` model.
+    """Neural model-predictive control (Eqs. 9-16) on a ``cosim.models.reduced`` model.
 
     Inputs: the model's state names (+ ``der_<state>`` when adaptive) and disturbance names.
     Outputs: the model's control names, ``transversality_norm`` (||J_pc||, Eq. 15),
@@ -341,7 +341,7 @@ class NeuralController(PythonComponent):
     step's work: defect training + the compiled update) and, when adaptive, ``defect_loss``
     (E of Eq. 6 on the sample buffer before the training step).
 
-    Parameters: see PARAMETERS; ``model`` is a name of ``models.REDUCED_MODELS`` (built with
+    Parameters: see PARAMETERS; ``model`` is a name of ``cosim.models.REDUCED_MODELS`` (built with
     ``model_parameters``) or, from Python, a ReducedModel instance; q, r are the diagonals (or
     full matrices) of the LQR and window cost weights; x_ref/u_ref/w_ref the regulation set
     point (default zeros); u_min/u_max the command bounds (default: the model's u_lb/u_ub).
@@ -412,7 +412,7 @@ class NeuralController(PythonComponent):
 
         self.defect = None
         if p("adaptive"):
-            from controllers.defect_network import DefectNetwork
+            from cosim.controllers.defect_network import DefectNetwork
 
             states = p("defect_states")
             if states is None:

@@ -6,7 +6,7 @@ just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptiv
 ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
 ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window);
 (2) records the one-window prediction error of the model used for that window; (3) re-solves
-the NLP of ``controllers.transcription`` from the measured state, warm-started from the
+the NLP of ``cosim.controllers.transcription`` from the measured state, warm-started from the
 previous solution shifted by Ts; (4) applies the computed piecewise-constant controls over the
 next Ts.  If the solver fails or exceeds
 ``time_budget_s`` the window is flown by the fallback (``lqr``: u = u_ref - K (x - x_ref) with
@@ -19,7 +19,7 @@ over [t, t + h); ``init_outputs(t0)`` makes the first solve from the state at t0
 command held over [t - h, t), which produced them.
 
 Parameters (scenario keys)
-    model ("pendulum"), model_parameters ({}: keyword arguments of models.reduced_model)
+    model ("pendulum"), model_parameters ({}: keyword arguments of cosim.models.reduced_model)
     prediction_window Tp (s), control_horizon Tc (s, default Tp), steering_window Ts (s, a
     multiple of the component step), grid_step dt (s, default Ts; Tp, Tc multiples of it)
     q, r (diagonals or matrices), x_ref (nx), u_ref (nu) (both may be changed by events),
@@ -48,9 +48,9 @@ import casadi as ca
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
-from controllers.arrays import vector, weight_matrix
-from controllers.defect_network import DefectNetwork
-from controllers.transcription import TranscriptionProblem
+from cosim.controllers.arrays import vector, weight_matrix
+from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.transcription import TranscriptionProblem
 
 
 class NMPCController(PythonComponent):
@@ -75,8 +75,8 @@ class NMPCController(PythonComponent):
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name, **parameters)
-        import models
-        self.model = models.reduced_model(self.p("model"), **dict(self.p("model_parameters") or {}))
+        import cosim.models
+        self.model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters") or {}))
         m = self.model
         self.inputs = {s: 0.0 for s in m.state_names}
         self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
@@ -150,7 +150,7 @@ class NMPCController(PythonComponent):
         """LQR gain and CARE solution of the reference model linearised at (x_ref, u_ref, w_ref)."""
         import control
 
-        from controllers.lqr import linearization
+        from cosim.controllers.lqr import linearization
 
         m = self.model
         w_ref = np.zeros(m.nw) if self.p("w_ref") is None else vector(self.p("w_ref"), m.nw, "w_ref")

@@ -14,7 +14,7 @@ Problem over the prediction window [t, t + N dt] (Tp = N dt), grid x_0..x_N, u_0
 
 f is the ``ReducedModel``'s f(x, u, w) (w: measured disturbances, constant over the window);
 d is an optional ``DefectNetwork`` bound to the model (its xdot inputs are the mid-point
-difference, see controllers.defect_network).  Decision variables are scaled by the model's
+difference, see cosim.controllers.defect_network).  Decision variables are scaled by the model's
 x_scale / u_scale, dynamics residuals by x_scale.
 
 Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, p_m.
@@ -47,7 +47,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from controllers.arrays import vector, weight_matrix
+from cosim.controllers.arrays import vector, weight_matrix
 
 
 def midpoint_defect(f: Callable, xk, xk1, uk, w, dt: float):
@@ -82,7 +82,7 @@ class Solution:
 
 
 class TranscriptionProblem:
-    """NMPC NLP built once for ``model`` (a models.reduced.ReducedModel); see module docstring.
+    """NMPC NLP built once for ``model`` (a cosim.models.reduced.ReducedModel); see module docstring.
 
     N: grid intervals over the prediction window; dt: grid step (s); Nc: free control intervals
     (control horizon Tc = Nc dt, default N); Q (nx, nx) / R (nu, nu): weights (vector = diagonal);

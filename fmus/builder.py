@@ -1,7 +1,7 @@
 """Build (and cache) a Python FMI 2.0 Co-Simulation FMU from a pythonfmu slave script.
 
-``build_fmu(script, packages=("models",))`` bundles the slave script, the named top-level project
-packages (copied as pythonfmu project files, so the FMU's Python can ``import models.pendulum``)
+``build_fmu(script, packages=("cosim.models",))`` bundles the slave script, the named top-level project
+packages (copied as pythonfmu project files, so the FMU's Python can ``import cosim.models.pendulum``)
 and pythonfmu itself into an ``.fmu``.  The result is cached in ``$COSIM_FMU_CACHE`` (default
 ``~/.cache/cosim/fmus``) under a key hashing the script, every file of the packages (sources and
 data, not ``__pycache__``), the build options and the pythonfmu version: a change of physics
@@ -46,10 +46,17 @@ def cache_dir() -> Path:
     return root
 
 
+#: ``__init__.py`` of each parent package staged above a bundled dotted package (``cosim`` above
+#: ``cosim.models``): in a process where the real package is importable its modules are found too.
+_STUB_PARENT = (
+    '"""Parent of the packages bundled in this FMU (see cosim.fmus.builder)."""\n'
+    "__path__ = __import__('pkgutil').extend_path(__path__, __name__)\n"
+)
+
+
 def package_dir(name: str) -> Path:
-    """Directory of the importable top-level package ``name`` (ValueError if not a package)."""
-    if "." in name:
-        raise ValueError(f"'{name}' is not a top-level package name")
+    """Directory of the importable package ``name`` (dotted names allowed; ValueError if not a
+    package)."""
     try:
         # imported here on purpose: an FMU loaded later in this process then finds the project's
         # package in sys.modules instead of importing its bundled copy from a temporary folder
@@ -80,6 +87,7 @@ def source_hash(script: Path, packages: Iterable[str], options: dict | None = No
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
     h.update(f"options {sorted((options or {}).items())}\0".encode())
+    h.update(_STUB_PARENT.encode() + b"\0")
     h.update(b"script\0" + Path(script).read_bytes() + b"\0")
     for name in packages:
         root = package_dir(name)
@@ -94,7 +102,12 @@ def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
     """Copy the packages (without caches) into ``dest``; return the copied package dirs."""
     staged = []
     for name in packages:
-        target = dest / name
+        parts = name.split(".")
+        for i in range(1, len(parts)):
+            parent = dest.joinpath(*parts[:i])
+            parent.mkdir(parents=True, exist_ok=True)
+            (parent / "__init__.py").write_text(_STUB_PARENT)
+        target = dest.joinpath(*parts)
         shutil.copytree(
             package_dir(name),
             target,
@@ -107,14 +120,14 @@ def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
 def build_fmu(
     script: Path,
     *,
-    packages: Iterable[str] = ("models",),
+    packages: Iterable[str] = ("cosim.models",),
     options: dict | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
 
     script: a Python file defining exactly one concrete ``pythonfmu.Fmi2Slave`` subclass.
-    packages: top-level project packages bundled as project files (importable in the FMU).
+    packages: project packages (dotted names) bundled as project files (importable in the FMU).
     options: FMI CoSimulation flags overriding ``DEFAULT_OPTIONS``.
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
@@ -126,7 +139,7 @@ def build_fmu(
         raise RuntimeError(
             f"cannot build the FMU of {script.name}: pythonfmu imported from "
             f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
-            "in an FMU?); import fmus.builder before loading pythonfmu FMUs"
+            "in an FMU?); import cosim.fmus.builder before loading pythonfmu FMUs"
         )
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
@@ -142,7 +155,10 @@ def build_fmu(
     try:
         with tempfile.TemporaryDirectory(prefix=f".build-{script.stem}-", dir=cache_dir()) as tmp:
             tmp = Path(tmp)
-            staged = _stage_packages(packages, tmp / "src")
+            src = tmp / "src"
+            src.mkdir()
+            _stage_packages(packages, src)
+            staged = sorted(src.iterdir())  # top-level folders: 'cosim' for 'cosim.models'
             out = tmp / f"{script.stem}.fmu"
             try:
                 FmuBuilder.build_FMU(script, dest=out, project_files=staged, **opts)

@@ -1,4 +1,4 @@
-"""pythonfmu slave: the "multibody" fallback rotorcraft (``models.rotorcraft_plant``) as an FMI 2.0
+"""pythonfmu slave: the "multibody" fallback rotorcraft (``cosim.models.rotorcraft.plant``) as an FMI 2.0
 Co-Simulation FMU, starting in trimmed hover; engine 1 fails at ``failure_time``.
 
 Variables (SI):
@@ -25,8 +25,8 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from models.rotorcraft import STATE_NAMES as REDUCED_NAMES
-from models.rotorcraft_plant import PLANT_STATE_NAMES
+from cosim.models.rotorcraft.longitudinal import STATE_NAMES as REDUCED_NAMES
+from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
 
 OUTPUT_NAMES = ("P_e", "P_req", "T", "v_i", "k_G")
 DERIVATIVE_NAMES = tuple(f"der_{s}" for s in REDUCED_NAMES)
@@ -42,8 +42,8 @@ FIXED = {"hover_height": (15.0, "hover height of the c.g. above the take-off sur
 
 def plant_params(values: dict):
     """PlantParams from the FMU's fixed parameters."""
-    from models.rotorcraft import RotorcraftParams
-    from models.rotorcraft_plant import PlantParams
+    from cosim.models.rotorcraft.longitudinal import RotorcraftParams
+    from cosim.models.rotorcraft.plant import PlantParams
 
     base = RotorcraftParams(mass=values["mass"], oei_power=values["oei_power"])
     return PlantParams(base=base, drag_area=values["drag_area"],
@@ -56,7 +56,7 @@ def make_stepper(n: int, pp):
     der_reduced[8]): n RK4 sub-steps of length dt with u and failed held."""
     import casadi as ca
 
-    from models import rotorcraft_plant as rp
+    from cosim.models.rotorcraft import plant as rp
 
     nx = len(PLANT_STATE_NAMES)
     x = ca.SX.sym("x", nx)
@@ -120,7 +120,7 @@ class Helicopter(Fmi2Slave):
 
     def _trim(self):
         """Hover trim for the current parameters: states, controls and outputs."""
-        from models.rotorcraft_plant import hover_trim
+        from cosim.models.rotorcraft.plant import hover_trim
 
         self._pp = plant_params({k: float(getattr(self, k)) for k in FIXED})
         xp, u, info = hover_trim(float(self.hover_height), self._pp)

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmus.builder import build_fmu
+from cosim.fmus.builder import build_fmu
 
 SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
 
 
 def build(force: bool = False) -> Path:
     """Path of the (cached) pendulum FMU, built from ``fmus/pendulum_slave.py`` + ``models``."""
-    return build_fmu(SLAVE_SCRIPT, packages=("models",), force=force)
+    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models",), force=force)

@@ -1,4 +1,4 @@
-"""pythonfmu slave: the double inverted pendulum on a cart (``models.pendulum``) as an FMI 2.0
+"""pythonfmu slave: the double inverted pendulum on a cart (``cosim.models.pendulum``) as an FMI 2.0
 Co-Simulation FMU.
 
 Variables (SI):
@@ -24,7 +24,7 @@ from dataclasses import fields
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from models.pendulum import STATE_NAMES, PendulumParams
+from cosim.models.pendulum import STATE_NAMES, PendulumParams
 
 PARAM_NAMES = tuple(f.name for f in fields(PendulumParams))
 INITIAL_NAMES = tuple(f"{s}_0" for s in STATE_NAMES)
@@ -36,7 +36,7 @@ def make_stepper(n: int):
     length dt with u held, then f(x_end, u)."""
     import casadi as ca
 
-    from models.pendulum import dynamics
+    from cosim.models.pendulum import dynamics
 
     x = ca.SX.sym("x", len(STATE_NAMES))
     u = ca.SX.sym("u", 1)

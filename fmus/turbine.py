@@ -9,14 +9,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from fmus.builder import build_fmu, cache_dir
+from cosim.fmus.builder import build_fmu, cache_dir
 
 SLAVE_SCRIPT = Path(__file__).with_name("turbine_slave.py")
 
 
 def slave_script(turbine: str) -> Path:
     """Path of the per-turbine copy of the slave script (written when its content changes)."""
-    from models.turbine.params import TURBINES
+    from cosim.models.turbine.params import TURBINES
 
     if turbine not in TURBINES:
         raise ValueError(f"unknown turbine '{turbine}'; known: {', '.join(TURBINES)}")
@@ -36,7 +36,7 @@ def slave_script(turbine: str) -> Path:
 
 def build(turbine: str = "nrel5mw", force: bool = False) -> Path:
     """Path of the (cached) plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
-    return build_fmu(slave_script(turbine), packages=("models",), force=force)
+    return build_fmu(slave_script(turbine), packages=("cosim.models",), force=force)
 
 
 def build_nrel5mw(force: bool = False) -> Path:
@@ -45,7 +45,7 @@ def build_nrel5mw(force: bool = False) -> Path:
 
 
 def build_windpact15(force: bool = False) -> Path:
-    """WindPACT 1.5 MW plant FMU (rotor derived from the 5-MW blade, see models.turbine.params)."""
+    """WindPACT 1.5 MW plant FMU (rotor derived from the 5-MW blade, see cosim.models.turbine.params)."""
     return build("windpact15", force=force)
 
 
@@ -61,7 +61,7 @@ def benchmark(turbine: str = "nrel5mw", t_end: float = 300.0, step: float = 0.02
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from models.turbine.params import turbine_params
+    from cosim.models.turbine.params import turbine_params
 
     p = turbine_params(turbine)
     path = build(turbine)

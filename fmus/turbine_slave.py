@@ -1,5 +1,5 @@
 """Comprehensive wind-turbine plant as a pythonfmu FMI 2.0 Co-Simulation slave (one per turbine,
-built by ``fmus.turbine``).
+built by ``cosim.fmus.turbine``).
 
 Variable names (stable; other modules connect to these):
 
@@ -20,7 +20,7 @@ Fixed parameters (start values, used at initialisation):
     init_steady (1: inductions, tower and blade deflections start at quasi-static equilibrium),
     internal_step (s)
 Calculated parameters: rotor_radius (m), gear_ratio (-)
-Consistent initial conditions for a wind speed: ``models.turbine.operating.operating_point(turbine,
+Consistent initial conditions for a wind speed: ``cosim.models.turbine.operating.operating_point(turbine,
 wind_speed)`` -> rotor_speed, pitch, gen_torque (use as rotor_speed_0, pitch_0, gen_torque_0).
 
 Outputs:
@@ -31,13 +31,13 @@ Outputs:
     tip_speed_ratio (-), rotor_speed_rate (rad/s^2), wind_speed_out (m/s, echo of the input),
     der_rotor_speed, der_tower_top_disp, der_tower_top_vel, der_pitch, der_pitch_rate,
     der_gen_torque  (time derivatives of the reduced-model states, same order as
-    models.turbine.reduced: rotor_speed, tower_top_disp, tower_top_vel, pitch, pitch_rate,
+    cosim.models.turbine.reduced: rotor_speed, tower_top_disp, tower_top_vel, pitch, pitch_rate,
     gen_torque)
 
-The module constant ``TURBINE`` names the parameter set (``models.turbine.params``);
-``fmus.turbine`` writes one copy of this script per turbine with that line changed.  Further
+The module constant ``TURBINE`` names the parameter set (``cosim.models.turbine.params``);
+``cosim.fmus.turbine`` writes one copy of this script per turbine with that line changed.  Further
 fixed parameter: ``internal_step`` (s, largest RK4 sub-step, default 0.025; RK4 is stable up to
-about 0.055 s, limited by the 50 rad/s generator-torque lag).  Physics: ``models.turbine.plant``.
+about 0.055 s, limited by the 50 rad/s generator-torque lag).  Physics: ``cosim.models.turbine.plant``.
 
 Integration: classical RK4 with n = ceil(h / internal_step) sub-steps per communication step h,
 all folded into one CasADi Function call; outputs are evaluated at t + h with the inputs held.
@@ -60,8 +60,8 @@ _MODELS = {}
 
 def _model(name):
     if name not in _MODELS:
-        from models.turbine.params import turbine_params
-        from models.turbine.plant import PlantModel
+        from cosim.models.turbine.params import turbine_params
+        from cosim.models.turbine.plant import PlantModel
 
         m = PlantModel(turbine_params(name))
         m.rhs = m.rhs.expand()
@@ -77,8 +77,8 @@ class Turbine(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        from models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
-        from models.turbine.params import turbine_params
+        from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
+        from cosim.models.turbine.params import turbine_params
 
         p = turbine_params(TURBINE)
         self._p = p

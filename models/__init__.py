@@ -1,15 +1,15 @@
 """Physics of the bundled systems, written once (CasADi expressions) and shared by plants and
-controllers.  ``reduced_model(name, **params)`` finds a system's ``ReducedModel`` by name."""
+cosim.controllers.  ``reduced_model(name, **params)`` finds a system's ``ReducedModel`` by name."""
 from __future__ import annotations
 
 import importlib
 
-#: model name -> "module:function" returning a models.reduced.ReducedModel
+#: model name -> "module:function" returning a cosim.models.reduced.ReducedModel
 REDUCED_MODELS: dict[str, str] = {
-    "pendulum": "models.pendulum:reduced_model",
-    "nrel5mw": "models.turbine.reduced:reduced_model_nrel5mw",
-    "windpact15": "models.turbine.reduced:reduced_model_windpact15",
-    "rotorcraft": "models.rotorcraft:reduced_model",
+    "pendulum": "cosim.models.pendulum:reduced_model",
+    "nrel5mw": "cosim.models.turbine.reduced:reduced_model_nrel5mw",
+    "windpact15": "cosim.models.turbine.reduced:reduced_model_windpact15",
+    "rotorcraft": "cosim.models.rotorcraft.longitudinal:reduced_model",
 }
 
 

@@ -119,7 +119,7 @@ def reduced_model(p: PendulumParams | None = None, force_limit: float = 50.0, **
     """The pendulum as a ``ReducedModel`` (no disturbances); force bounded by +-force_limit N.
 
     Parameters are a ``PendulumParams`` or its field names as keywords (``k1=30.0``)."""
-    from models.reduced import ReducedModel
+    from cosim.models.reduced import ReducedModel
 
     if p is None:
         p = PendulumParams.from_dict(params)

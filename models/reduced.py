@@ -16,7 +16,7 @@ import numpy as np
 
 @dataclass
 class ReducedModel:
-    """Explicit ODE model for controllers.
+    """Explicit ODE model for cosim.controllers.
 
     f: CasADi Function (x[nx], u[nu], w[nw]) -> xdot[nx] (w may have size 0).
     Bounds are numpy arrays (use +-inf where unbounded); du_* bound the control rates (units/s).

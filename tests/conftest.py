@@ -75,7 +75,7 @@ class Failing(Fmi2Slave):
 @pytest.fixture(scope="session")
 def failing_fmu(tmp_path_factory) -> Path:
     """A pythonfmu FMU whose doStep returns an error from t = fail_time on."""
-    from fmus.builder import build_fmu
+    from cosim.fmus.builder import build_fmu
 
     d = tmp_path_factory.mktemp("failing")
     script = d / "failing_slave.py"
@@ -85,7 +85,7 @@ def failing_fmu(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def pendulum_fmu() -> Path:
-    from fmus.pendulum import build
+    from cosim.fmus.pendulum import build
 
     return build()
 

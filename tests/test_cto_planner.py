@@ -1,11 +1,11 @@
-"""CTO planning OCP on the reduced rotorcraft model alone (controllers.cto_planner)."""
+"""CTO planning OCP on the reduced rotorcraft model alone (cosim.controllers.rotorcraft.planner)."""
 import math
 
 import numpy as np
 import pytest
 
-from controllers.cto_planner import CTOPlanner, CTOSettings, check_terminal
-from models import rotorcraft as rc
+from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
+from cosim.models.rotorcraft import longitudinal as rc
 
 MASS = 9000.0
 

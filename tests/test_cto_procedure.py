@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers import cto_procedure
-from models import rotorcraft_plant as rp
-from models.rotorcraft import RotorcraftParams
+from cosim.controllers.rotorcraft import procedure as cto_procedure
+from cosim.models.rotorcraft import plant as rp
+from cosim.models.rotorcraft.longitudinal import RotorcraftParams
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "helicopter_cto.toml"
 

@@ -1,11 +1,11 @@
-"""Tracking of a CTO plan on the plant FMU (controllers.cto_tracking): the co-simulation master
+"""Tracking of a CTO plan on the plant FMU (cosim.controllers.rotorcraft.tracking): the co-simulation master
 and the direct fmpy loop give the same run; the NMPC follows the plan."""
 import numpy as np
 import pytest
 
-from controllers.cto_planner import CTOPlanner, CTOSettings
-from controllers.cto_tracking import CTOTracker, TrackingSettings, measured_hover, track
-from models import rotorcraft as rc
+from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings
+from cosim.controllers.rotorcraft.tracking import CTOTracker, TrackingSettings, measured_hover, track
+from cosim.models.rotorcraft import longitudinal as rc
 
 MASS = 8600.0
 PLANT = {"mass": MASS, "hover_height": 15.0}
@@ -13,7 +13,7 @@ PLANT = {"mass": MASS, "hover_height": 15.0}
 
 @pytest.fixture(scope="module")
 def setup():
-    from fmus.helicopter import build
+    from cosim.fmus.helicopter import build
 
     fmu = build()
     model = rc.reduced_model(mass=MASS)

@@ -1,12 +1,12 @@
-"""Adaptive defect network (controllers.defect_network): gradients, exactness at zero output
+"""Adaptive defect network (cosim.controllers.defect_network): gradients, exactness at zero output
 weights, learning of a known defect, guards."""
 import casadi as ca
 import numpy as np
 import pytest
 
-from controllers.defect_network import DefectNetwork
-from controllers.transcription import TranscriptionProblem
-from models.pendulum import PendulumParams, dynamics_function, reduced_model
+from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.transcription import TranscriptionProblem
+from cosim.models.pendulum import PendulumParams, dynamics_function, reduced_model
 
 DEFECT = ("v", "omega1", "omega2")
 

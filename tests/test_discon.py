@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import brentq
 
 from cosim.component import ComponentError
-from controllers.discon import REC, DisconController, DisconLibrary, RoscoController, rosco_paths
+from cosim.controllers.turbine.discon import REC, DisconController, DisconLibrary, RoscoController, rosco_paths
 
 try:
     LIB, INFILE = rosco_paths()
@@ -162,7 +162,7 @@ def test_entry_points_registered():
     for name, cls in (("discon", DisconController), ("rosco", RoscoController)):
         assert name in eps, f"entry point {name} missing (pip install -e /work/main --no-deps)"
         assert eps[name].load() is cls
-    from controllers.turbine_pi import TurbinePI
+    from cosim.controllers.turbine.pi import TurbinePI
     assert eps["turbine_pi"].load() is TurbinePI
 
 

@@ -1,4 +1,4 @@
-"""fmus.builder: cache reuse, rebuild on source change, atomic concurrent builds, errors."""
+"""cosim.fmus.builder: cache reuse, rebuild on source change, atomic concurrent builds, errors."""
 from __future__ import annotations
 
 import os
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from fmus.builder import build_fmu, cache_dir, source_hash
+from cosim.fmus.builder import build_fmu, cache_dir, source_hash
 
 SLAVE = textwrap.dedent(
     """
@@ -112,7 +112,7 @@ def test_concurrent_builds_give_one_valid_fmu(project, tmp_path):
         f"""
         import sys
         sys.path.insert(0, {str(pkg_dir.parent)!r})
-        from fmus.builder import build_fmu
+        from cosim.fmus.builder import build_fmu
         print(build_fmu({str(script)!r}, packages=({pkg!r},)))
         """
     )
@@ -156,7 +156,7 @@ def test_unknown_package_is_value_error(project):
 
 def test_build_all_builds_registered_plants(monkeypatch, tmp_path):
     monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path / "cache"))
-    from fmus import build_all
+    from cosim.fmus import build_all
 
     built = build_all()
     assert "pendulum" in built

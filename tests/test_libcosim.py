@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from models.pendulum import STATE_NAMES, PendulumParams
+from cosim.models.pendulum import STATE_NAMES, PendulumParams
 
 try:
     from libcosimpy.CosimExecution import CosimExecution
@@ -31,7 +31,7 @@ MISMATCH = {"k1": 2.0, "c2": 0.05, "cart_friction": 0.3}
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
     os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
-    from fmus.pendulum import build
+    from cosim.fmus.pendulum import build
 
     return build()
 

@@ -1,4 +1,4 @@
-"""controllers.lqr: gains against scipy Riccati solutions on the linearisation printed in
+"""cosim.controllers.lqr: gains against scipy Riccati solutions on the linearisation printed in
 REFERENCES.md section 4, closed-loop stability, and the component's behaviour."""
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import solve_continuous_are, solve_discrete_are
 from scipy.signal import cont2discrete
 
-from controllers.lqr import LQRController, linearization, lqr_gain
-from models import reduced_model
-from models.pendulum import STATE_NAMES, dynamics_function
+from cosim.controllers.lqr import LQRController, linearization, lqr_gain
+from cosim.models import reduced_model
+from cosim.models.pendulum import STATE_NAMES, dynamics_function
 
 # Scenario defaults for the pendulum (chosen here: peak force 29 N from theta1 = 0.1 rad)
 Q = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0]

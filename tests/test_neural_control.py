@@ -1,6 +1,6 @@
 """Neural control (Bottasso et al. 2006, Eqs. 9-16): co-state gradient vs finite differences, the
 reference-control property, and the pendulum experiments of Figs. 6-7 against an independent
-plant (CVODES integration of models.pendulum, with joint springs for the mismatch case)."""
+plant (CVODES integration of cosim.models.pendulum, with joint springs for the mismatch case)."""
 from __future__ import annotations
 
 import tomllib
@@ -10,10 +10,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from controllers.lqr import lqr_gain
-from controllers.neural_control import NeuralController, settle_time
-from controllers.shape_functions import shape_matrix
-from models.pendulum import STATE_NAMES, PendulumParams, dynamics
+from cosim.controllers.lqr import lqr_gain
+from cosim.controllers.neural_control import NeuralController, settle_time
+from cosim.controllers.shape_functions import shape_matrix
+from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 Q = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0]
@@ -207,7 +207,7 @@ def test_adaptive_model_learns_the_missing_joint_springs():
     """Model-level adaptation (Eqs. 3-8) on the Fig. 7 plant: after 2 s the defect network
     explains the spring torques in the last steering windows' plant data that the spring-less
     reference model misses (E of Eq. 6 with the learned p_m vs with the untrained network)."""
-    from controllers.neural_control import defect_trainer
+    from cosim.controllers.neural_control import defect_trainer
 
     plant, params, _ = scenario_parts("pendulum_window_sweep.toml")
     params["jit"] = False
@@ -240,7 +240,7 @@ def test_fig7_neural_cost_below_lqr_at_longest_window():
 # --- generic over ReducedModel: two controls, a measured disturbance ------------------------------
 def toy_model():
     """Two coupled nonlinear oscillators driven by two controls and a disturbance w."""
-    from models.reduced import ReducedModel
+    from cosim.models.reduced import ReducedModel
 
     x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 2), ca.SX.sym("w", 1)
     xdot = ca.vertcat(x[2], x[3],

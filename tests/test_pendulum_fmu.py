@@ -1,4 +1,4 @@
-"""The pendulum FMU (fmus/pendulum_slave.py) against scipy solve_ivp of models.pendulum.dynamics,
+"""The pendulum FMU (fmus/pendulum_slave.py) against scipy solve_ivp of cosim.models.pendulum.dynamics,
 run through fmpy's FMU2Slave directly."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from models.pendulum import STATE_NAMES, PendulumParams, dynamics_function
+from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics_function
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
@@ -22,7 +22,7 @@ def fmu_path(tmp_path_factory):
     import os
 
     os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
-    from fmus.pendulum import build
+    from cosim.fmus.pendulum import build
 
     return build()
 
@@ -100,7 +100,7 @@ def test_model_description(fmu_path):
     assert md.coSimulation.canHandleVariableCommunicationStepSize
     assert md.coSimulation.canGetAndSetFMUstate
     names = zipfile.ZipFile(fmu_path).namelist()
-    assert "resources/models/pendulum.py" in names
+    assert "resources/cosim/models/pendulum.py" in names
 
 
 def test_open_loop_matches_solve_ivp(fmu_path):

@@ -1,11 +1,11 @@
-"""controllers.pid: a hand-computed sequence, anti-windup behaviour, setpoint handling."""
+"""cosim.controllers.pid: a hand-computed sequence, anti-windup behaviour, setpoint handling."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from controllers.pid import PIDController
+from cosim.controllers.pid import PIDController
 
 
 def run(pid, measurements, h=0.1, t0=0.0):

@@ -1,12 +1,12 @@
-"""Reduced rotorcraft model (models.rotorcraft) and plant physics (models.rotorcraft_plant)."""
+"""Reduced rotorcraft model (cosim.models.rotorcraft.longitudinal) and plant physics (cosim.models.rotorcraft.plant)."""
 import math
 
 import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from models import rotorcraft as rc
-from models import rotorcraft_plant as rp
+from cosim.models.rotorcraft import longitudinal as rc
+from cosim.models.rotorcraft import plant as rp
 
 P = rc.RotorcraftParams()
 F = rc.dynamics_function(P)

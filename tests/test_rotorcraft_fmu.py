@@ -2,15 +2,15 @@
 import numpy as np
 import pytest
 
-from models import rotorcraft as rc
-from models import rotorcraft_plant as rp
+from cosim.models.rotorcraft import longitudinal as rc
+from cosim.models.rotorcraft import plant as rp
 
 fmpy = pytest.importorskip("fmpy")
 
 
 @pytest.fixture(scope="module")
 def fmu_path():
-    from fmus.helicopter import build
+    from cosim.fmus.helicopter import build
 
     return build()
 

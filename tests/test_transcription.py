@@ -1,4 +1,4 @@
-"""Direct transcription by the implicit mid-point rule (controllers.transcription): against a
+"""Direct transcription by the implicit mid-point rule (cosim.controllers.transcription): against a
 reference integrator on a linear system, the LQR limit, horizons, bounds, solver status."""
 import casadi as ca
 import control
@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from controllers.transcription import Solution, TranscriptionProblem, midpoint_defect
-from models.pendulum import linearize
-from models.reduced import ReducedModel
+from cosim.controllers.transcription import Solution, TranscriptionProblem, midpoint_defect
+from cosim.models.pendulum import linearize
+from cosim.models.reduced import ReducedModel
 
 
 def linear_model(A, B, **kw) -> ReducedModel:
@@ -126,7 +126,7 @@ def test_reference_trajectory_and_cost():
 
 def test_warm_start_shift_and_failure_reporting():
     m = linear_model(A_OSC, B_OSC)
-    from models.pendulum import reduced_model
+    from cosim.models.pendulum import reduced_model
     prob = TranscriptionProblem(reduced_model(), 20, 0.05, solver="ipopt", max_iter=1)
     sol = prob.solve(np.array([0.0, 0.2, -0.1, 0, 0, 0]))
     assert sol.success is False and sol.iterations <= 1 and "Maximum" in sol.status

@@ -1,15 +1,15 @@
-"""cosim.aero_tables: a table generated from the bundled plant FMU equals the plant's own steady
+"""cosim.controllers.turbine.aero_tables: a table generated from the bundled plant FMU equals the plant's own steady
 BEM; bad inputs give clear errors and exit code 2; the CLI writes a file the reduced model reads."""
 import argparse
 
 import numpy as np
 import pytest
 
-from cosim.aero_tables import AeroTableError, add_cli, generate_tables, run_cli
-from fmus.turbine import build
-from models.turbine.bem import SteadyRotor
-from models.turbine.params import DEG, nrel5mw
-from models.turbine.reduced import read_table, reduced_model
+from cosim.controllers.turbine.aero_tables import AeroTableError, add_cli, generate_tables, run_cli
+from cosim.fmus.turbine import build
+from cosim.models.turbine.bem import SteadyRotor
+from cosim.models.turbine.params import DEG, nrel5mw
+from cosim.models.turbine.reduced import read_table, reduced_model
 
 UNIFORM = {"shear_exp": 0.0, "tower_shadow": 0.0}
 

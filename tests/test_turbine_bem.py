@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from models.turbine.bem import SteadyRotor, polar_function
-from models.turbine.params import DEG, RPM, nrel5mw, turbine_params, windpact15
-from models.turbine.reduced import read_table
+from cosim.models.turbine.bem import SteadyRotor, polar_function
+from cosim.models.turbine.params import DEG, RPM, nrel5mw, turbine_params, windpact15
+from cosim.models.turbine.reduced import read_table
 
-from models.turbine.deck import find_deck
+from cosim.models.turbine.deck import find_deck
 
 _DECK = find_deck()
 ROSCO_TABLE = None if _DECK is None else _DECK / "Cp_Ct_Cq.NREL5MW.txt"
@@ -120,7 +120,7 @@ def test_ice_lowers_power_and_windpact_scaling():
 def test_region3_pitch_and_region2_gain_vs_jonkman():
     """Jonkman et al. 2009 Table 7-1: rated-speed pitch 6.60 / 14.92 / 23.47 deg at 13 / 18 /
     25 m/s; sec. 7.3: region-2 gain K = 0.0255764 N m/rpm^2 (HSS)."""
-    from models.turbine.operating import operating_point, optimal_mode
+    from cosim.models.turbine.operating import operating_point, optimal_mode
 
     for wind, pitch_deg in [(13.0, 6.60), (18.0, 14.92), (25.0, 23.47)]:
         op = operating_point("nrel5mw", wind)
@@ -138,8 +138,8 @@ def test_committed_data_files_match_the_rosco_deck(tmp_path):
     """The compact data files are a faithful extraction of the OpenFAST deck in the rosco wheel."""
     import filecmp
 
-    from models.turbine.deck import extract_nrel5mw, find_deck
-    from models.turbine.params import DATA_DIR
+    from cosim.models.turbine.deck import extract_nrel5mw, find_deck
+    from cosim.models.turbine.params import DATA_DIR
 
     deck = find_deck()
     if deck is None:

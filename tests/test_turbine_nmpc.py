@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-import models
-from controllers.turbine_nmpc import (TurbineNMPC, operating_reference, power_controlled_model,
+import cosim.models
+from cosim.controllers.turbine.nmpc import (TurbineNMPC, operating_reference, power_controlled_model,
                                      wind_estimator)
-from models.turbine.operating import operating_point
-from models.turbine.params import DEG, turbine_params
+from cosim.models.turbine.operating import operating_point
+from cosim.models.turbine.params import DEG, turbine_params
 
 P5 = turbine_params("nrel5mw")
 OMEGA_R = P5.rated_rotor_speed
@@ -44,7 +44,7 @@ def test_reference_matches_operating_point(wind):
     power = P5.gear_ratio * op["gen_torque"] * op["rotor_speed"]
     assert u_ref[1] == pytest.approx(power, rel=1e-12)
     # steady tower deflection = model thrust / tower stiffness
-    m = models.reduced_model("nrel5mw")
+    m = cosim.models.reduced_model("nrel5mw")
     thrust = float(m.meta["aero"](x_ref, [wind])[1])
     assert x_ref[1] == pytest.approx(thrust / P5.tower_stiffness, rel=1e-9)
 
@@ -59,7 +59,7 @@ def test_reference_between_grid_nodes():
 
 
 def test_power_model_equals_torque_model():
-    base = models.reduced_model("nrel5mw")
+    base = cosim.models.reduced_model("nrel5mw")
     pm = power_controlled_model(base)
     rng = np.random.default_rng(0)
     for _ in range(5):
@@ -76,7 +76,7 @@ def test_power_model_equals_torque_model():
 
 def test_wind_estimator_inverts_the_rotor_equation():
     """The estimate v solves J dOmega/dt = M_a(v) - N T_g, with dOmega/dt from the model's f."""
-    pm = power_controlled_model(models.reduced_model("nrel5mw"))
+    pm = power_controlled_model(cosim.models.reduced_model("nrel5mw"))
     est = wind_estimator(pm)
     for v, om, th, tg, vt in ((13.0, 1.20, 0.10, 40e3, 0.1), (17.5, 1.30, 0.22, 43e3, -0.2),
                               (23.0, 1.25, 0.35, 41e3, 0.0)):

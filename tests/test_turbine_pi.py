@@ -10,7 +10,7 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 from scipy.optimize import brentq
 
-from controllers.turbine_pi import (NREL5MW, NREL5MW_GAIN_DATA, RPM, TURBINES,
+from cosim.controllers.turbine.pi import (NREL5MW, NREL5MW_GAIN_DATA, RPM, TURBINES,
                                     WINDPACT15_GAIN_DATA, TurbinePI, gain_schedule,
                                     optimal_region2_k, pi_gains, pitch_sensitivity, torque_law)
 
@@ -95,7 +95,7 @@ def closed_loop(ctrl, rotor, wind, t_end, h=0.05):
 
 @pytest.fixture(scope="module")
 def cp_path():
-    discon = pytest.importorskip("controllers.discon")
+    discon = pytest.importorskip("cosim.controllers.turbine.discon")
     try:
         _, infile = discon.rosco_paths()
     except FileNotFoundError as exc:
@@ -244,7 +244,7 @@ def test_region2_settles_on_the_k_omega2_equilibrium(cp_path):
 
 
 def test_gust_response_bounded_and_recovers(cp_path):
-    from models.wind import ecg_speed
+    from cosim.models.turbine.wind import ecg_speed
     rotor = OneDofRotor(cp_path, omega0=RATED_GEN / 97 * 0.99, pitch0=0.0)
     r = closed_loop(TurbinePI("ctrl"), rotor, lambda t: ecg_speed(t, 10.6, 14.4, 10.0, 5.0), 60.0)
     over = r["gen_speed"].max() / RATED_GEN - 1.0

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from models.turbine.params import RPM, nrel5mw, windpact15
-from models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES, PlantModel
-from models.turbine.structure import structural_frequencies
+from cosim.models.turbine.params import RPM, nrel5mw, windpact15
+from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES, PlantModel
+from cosim.models.turbine.structure import structural_frequencies
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def fmu():
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from fmus.turbine import build
+    from cosim.fmus.turbine import build
 
     path = build("nrel5mw")
     md = read_model_description(str(path))

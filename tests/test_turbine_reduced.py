@@ -4,10 +4,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import models
-from models.turbine.bem import SteadyRotor
-from models.turbine.params import DEG, RPM, nrel5mw
-from models.turbine.reduced import default_table_file, read_table, reduced_model
+import cosim.models
+from cosim.models.turbine.bem import SteadyRotor
+from cosim.models.turbine.params import DEG, RPM, nrel5mw
+from cosim.models.turbine.reduced import default_table_file, read_table, reduced_model
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,7 @@ def rm():
 
 
 def test_registry_and_bounds(rm):
-    m = models.reduced_model("nrel5mw")
+    m = cosim.models.reduced_model("nrel5mw")
     assert m.state_names == ("rotor_speed", "tower_top_disp", "tower_top_vel", "pitch",
                              "pitch_rate", "gen_torque")
     assert m.control_names == ("pitch_command", "gen_torque_command")
@@ -26,7 +26,7 @@ def test_registry_and_bounds(rm):
     assert m.du_lb == pytest.approx([-8 * DEG, -15_000.0])
     assert m.u_lb[0] == 0.0 and m.u_ub[0] == pytest.approx(35 * DEG)
     assert np.all(m.x_scale > 0) and np.all(m.u_scale > 0)
-    w = models.reduced_model("windpact15")
+    w = cosim.models.reduced_model("windpact15")
     assert w.meta["params"].tip_radius == 35.0
 
 
@@ -90,7 +90,7 @@ def test_default_table_from_plant(rm):
     values equal the plant's steady BEM, and the 5-MW peak Cp is near 0.482 at TSR ~7.5."""
     path = default_table_file("nrel5mw")
     t = read_table(path)
-    assert any("cosim.aero_tables" in h for h in t["header"])
+    assert any("aero_tables" in h for h in t["header"])  # written by cosim.aero_tables, now cosim.controllers.turbine.aero_tables
     assert any("FMU: turbine_nrel5mw" in h for h in t["header"])
     j0 = list(t["pitch_deg"]).index(0.0)
     k = int(np.argmax(t["cp"][:, j0]))
@@ -119,8 +119,8 @@ def test_bad_table_file(tmp_path):
 def test_reduced_model_tracks_plant_open_loop(rm):
     """Open-loop wind step 14 -> 16 m/s with fixed pitch/torque, uniform inflow: the reduced model
     (rigid drive train, table aerodynamics) follows the plant's rotor speed within ~0.5 %."""
-    from models.turbine.operating import operating_point
-    from models.turbine.plant import OUTPUT_NAMES, PlantModel
+    from cosim.models.turbine.operating import operating_point
+    from cosim.models.turbine.plant import OUTPUT_NAMES, PlantModel
 
     plant = PlantModel(nrel5mw())
     op = operating_point("nrel5mw", 14.0)

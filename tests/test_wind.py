@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from controllers.wind_inputs import WindFile, WindGust, WindSteady, WindTurbulence
-from models import wind
+from cosim.controllers.turbine.wind_inputs import WindFile, WindGust, WindSteady, WindTurbulence
+from cosim.models.turbine import wind
 
 
 # ---------------------------------------------------------------- ECG ---------------------------
@@ -150,7 +150,7 @@ def test_grid_must_be_odd():
 
 # ---------------------------------------------------------------- files -------------------------
 def _bts_bytes(ints, ny, nz, dt, slope, offset, zbot, zhub, uhub, ident=7, ntwr=0):
-    """Build a .bts image by hand (independent of models.wind.write_bts)."""
+    """Build a .bts image by hand (independent of cosim.models.turbine.wind.write_bts)."""
     desc = b"hand-made"
     out = struct.pack("<h4i", ident, nz, ny, ntwr, len(ints))
     out += struct.pack("<6f", 10.0, 5.0, dt, uhub, zhub, zbot)

@@ -112,7 +112,7 @@ NREL5MW_GAIN_DATA = {"inertia": 43784725.0, "rotor_speed": 12.1 * RPM, "gearbox_
                      "dp_dtheta": -25.52e6}
 
 
-#: WindPACT 1.5 MW numbers computed from the project's WindPACT rotor (models.turbine, blade
+#: WindPACT 1.5 MW numbers computed from the project's WindPACT rotor (cosim.models.turbine, blade
 #: scaled from the 5-MW; steady BEM) by ``pitch_sensitivity("windpact15")`` and
 #: ``optimal_region2_k("windpact15")`` (tests/test_turbine_pi.py recomputes them).  The same two
 #: procedures on the 5-MW give dP/dtheta(0) = -23.75e6 W/rad, theta_K = 5.50 deg (published
@@ -125,7 +125,7 @@ def _windpact15() -> BaselinePIParams:
 
     Published data (REFERENCES.md section 3; WISDEM/Ref_Turbines WindPACT, FAST CertTest 13):
     gearbox 87.965, rated generator speed 1800 rpm (rotor 20.463 rpm), rated generator torque
-    8376.58 N m, rotor inertia 2,962,444 kg m^2 (blades + hub, as in models.turbine.params),
+    8376.58 N m, rotor inertia 2,962,444 kg m^2 (blades + hub, as in cosim.models.turbine.params),
     generator 56.442 kg m^2.  Computed (WINDPACT15_GAIN_DATA): dP/dtheta(0), theta_K and the
     region-2 K.  ASSUMPTIONS (no public WindPACT baseline DISCON was available): speeds of
     regions 1 / 1.5 and VS_RtGnSp at the 5-MW's fractions of rated speed (670, 871 and
@@ -160,8 +160,8 @@ def pitch_sensitivity(turbine: str, wind_speeds=None, d_theta: float = 0.002):
     import numpy as np
     from scipy.optimize import brentq
 
-    from models.turbine.bem import SteadyRotor
-    from models.turbine.params import turbine_params
+    from cosim.models.turbine.bem import SteadyRotor
+    from cosim.models.turbine.params import turbine_params
 
     p = turbine_params(turbine)
     rotor = SteadyRotor(p)
@@ -186,8 +186,8 @@ def optimal_region2_k(turbine: str, wind_speed: float = 8.0) -> tuple[float, flo
     BEM at pitch 0.  Returns (K, Cp_max, TSR_opt)."""
     from scipy.optimize import minimize_scalar
 
-    from models.turbine.bem import SteadyRotor
-    from models.turbine.params import turbine_params
+    from cosim.models.turbine.bem import SteadyRotor
+    from cosim.models.turbine.params import turbine_params
 
     p = turbine_params(turbine)
     rotor = SteadyRotor(p)

@@ -2,7 +2,7 @@
 feed-forward (Bottasso et al. 2006, Eqs. 1-2), and the training of the defect network on the
 tracking data (Eqs. 3-6).
 
-The NMPC is ``controllers.transcription.TranscriptionProblem`` on the planner's model (reduced
+The NMPC is ``cosim.controllers.transcription.TranscriptionProblem`` on the planner's model (reduced
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
 phase the plant holds its trim controls.  The plant FMU is stepped directly with fmpy
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from pathlib import Path
 
-from models.rotorcraft import STATE_NAMES
+from cosim.models.rotorcraft.longitudinal import STATE_NAMES
 
 PLANT_EXTRA_OUTPUTS = ("P_req", "T", "v_i", "a1", "lambda_i", "k_G", "P_1", "P_2")
 
@@ -162,8 +162,8 @@ class CTOTracker:
     """NMPC tracking controller (built once): ``control(t, x, u_prev, plan, p_m)`` -> u (2,)."""
 
     def __init__(self, model, net, settings: TrackingSettings):
-        from controllers.transcription import TranscriptionProblem
-        from models.reduced import ReducedModel
+        from cosim.controllers.transcription import TranscriptionProblem
+        from cosim.models.reduced import ReducedModel
 
         s = self.s = settings
         on = model.meta["params"]["omega_nominal"]

@@ -39,8 +39,8 @@ from dataclasses import dataclass, field, fields
 import casadi as ca
 import numpy as np
 
-from controllers.transcription import midpoint_defect
-from models import rotorcraft as rc
+from cosim.controllers.transcription import midpoint_defect
+from cosim.models.rotorcraft import longitudinal as rc
 
 FT = 0.3048  # m
 

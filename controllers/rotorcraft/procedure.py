@@ -3,8 +3,8 @@
 Each iteration i = 1, 2, ...:
   1. plan the continued take-off from the plant's measured trimmed hover with the planner's model
      (reduced model + defect network; at i = 1 the network's output is zero, i.e. the reference
-     model) -- controllers.cto_planner;
-  2. track the plan on the plant FMU with NMPC + planned feed-forward -- controllers.cto_tracking;
+     model) -- cosim.controllers.rotorcraft.planner;
+  2. track the plan on the plant FMU with NMPC + planned feed-forward -- cosim.controllers.rotorcraft.tracking;
   3. train the defect network on the plant data of all tracking runs so far (Eq. 6);
 until the planned trajectory stops changing: max over the plan of the (x, h) distance to the
 previous plan <= ``tolerance_m``, or ``max_iterations``.  The plan of the converged iteration is
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.cto_planner import CTOPlanner, CTOSettings, check_terminal
-from controllers.cto_tracking import TrackingSettings, CTOTracker, fit_defect, measured_hover, track
-from models import rotorcraft as rc
+from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
+from cosim.controllers.rotorcraft.tracking import TrackingSettings, CTOTracker, fit_defect, measured_hover, track
+from cosim.models.rotorcraft import longitudinal as rc
 
 DEFECT_STATES = ("vx", "vz", "q", "Omega", "P_e")
 SETTING_KEYS = {"max_iterations", "tolerance_m", "hidden", "weight_decay", "train_iterations",
@@ -45,7 +45,7 @@ SETTING_KEYS = {"max_iterations", "tolerance_m", "hidden", "weight_decay", "trai
 def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
     """Defect network on the rates of DEFECT_STATES; inputs (x, u) normalised about the hover
     (the horizontal position x gets a huge scale: it carries no physics)."""
-    from controllers.defect_network import DefectNetwork
+    from cosim.controllers.defect_network import DefectNetwork
 
     p = model.meta["params"]
     offset = [0.0, 10.0, 10.0, 0.0, 0.0, 0.0, p["omega_nominal"], p["oei_power"], 0.18, 0.0]
@@ -162,7 +162,7 @@ def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict
 
 def write_results(out_dir: Path, result: dict) -> list[Path]:
     """results.csv and the two Fig. 4 plots; returns the written paths."""
-    from models.rotorcraft import STATE_NAMES
+    from cosim.models.rotorcraft.longitudinal import STATE_NAMES
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -245,7 +245,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
         if not fmu_path.is_file():
             raise ScenarioError(f"procedure.settings.fmu: no such file {fmu_path}")
     else:
-        from fmus.helicopter import build
+        from cosim.fmus.helicopter import build
 
         fmu_path = build()
     try:

@@ -1,6 +1,6 @@
-"""TurbineNMPC: the adaptive transcription NMPC (``controllers.nmpc``) applied to a wind turbine.
+"""TurbineNMPC: the adaptive transcription NMPC (``cosim.controllers.nmpc``) applied to a wind turbine.
 
-The reduced model is ``models.turbine.reduced`` (states rotor_speed, tower_top_disp,
+The reduced model is ``cosim.models.turbine.reduced`` (states rotor_speed, tower_top_disp,
 tower_top_vel, pitch, pitch_rate, gen_torque; disturbance wind_speed) with one change of control
 variable: the NLP's second control is the generator power command P_c = N T_c Omega (W, on the
 shaft) instead of the torque command T_c, so that the power limit P_c <= power_max is a plain box
@@ -22,7 +22,7 @@ Newton steps from the last estimate), then filtered the same way.
 
 References, updated at every solve from the operating point at the low-pass filtered wind
 (``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
-Omega_op), from ``models.turbine.operating.operating_point`` (in region 3: rated rotor speed, the
+Omega_op), from ``cosim.models.turbine.operating.operating_point`` (in region 3: rated rotor speed, the
 steady pitch, rated torque).  Operating points are computed on a 0.5 m/s wind grid on first use
 (cached per turbine) and interpolated linearly between grid nodes.
 
@@ -59,8 +59,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from controllers.nmpc import NMPCController
-from models.reduced import ReducedModel
+from cosim.controllers.nmpc import NMPCController
+from cosim.models.reduced import ReducedModel
 
 #: wind-speed grid step of the cached operating points (m/s)
 OP_GRID = 0.5
@@ -68,7 +68,7 @@ OP_GRID = 0.5
 
 @lru_cache(maxsize=None)
 def _op_node(turbine: str, wind: float) -> tuple[float, float, float]:
-    from models.turbine.operating import operating_point
+    from cosim.models.turbine.operating import operating_point
     op = operating_point(turbine, wind)
     return op["rotor_speed"], op["pitch"], op["gen_torque"]
 
@@ -137,7 +137,7 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
 class TurbineNMPC(NMPCController):
     """Adaptive NMPC of collective pitch and generator torque; see the module docstring.
 
-    ``fallback``: "pi" (default) applies the baseline gain-scheduled PI (controllers.turbine_pi),
+    ``fallback``: "pi" (default) applies the baseline gain-scheduled PI (cosim.controllers.turbine.pi),
     the reference controller, which runs alongside the NMPC on the same measurements every step
     so that it takes over bumplessly; "hold" flies the last successful plan, shifted to now.
     """
@@ -196,7 +196,7 @@ class TurbineNMPC(NMPCController):
             _op_node(self.turbine, round(k * OP_GRID, 6))
         self._pi = None
         if self.p("fallback") == "pi":
-            from controllers.turbine_pi import TurbinePI
+            from cosim.controllers.turbine.pi import TurbinePI
 
             self._pi = TurbinePI(f"{self.name}_pi", turbine=self.turbine,
                                  speed_input="rotor_speed", pitch_feedback="measured")

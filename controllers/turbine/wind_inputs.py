@@ -4,7 +4,7 @@ turbulence (pyconturb, generated once in setup) and wind files (CSV or TurbSim .
 Each has no inputs and the output ``wind_speed`` [m/s] (hub-height longitudinal speed, or the
 rotor-disk average when asked for).  Like ``cosim.signals``, the output after ``step(t, h)`` is
 the signal at t, held over [t, t + h).
-Formulas live in ``models.wind``.
+Formulas live in ``cosim.models.turbine.wind``.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.component import PythonComponent
-from models import wind
+from cosim.models.turbine import wind
 
 
 class WindSteady(PythonComponent):
@@ -68,7 +68,7 @@ class WindGust(PythonComponent):
 
 
 class _FieldSource(PythonComponent):
-    """Shared sampling of a models.wind.WindField (hub point or rotor average)."""
+    """Shared sampling of a cosim.models.turbine.wind.WindField (hub point or rotor average)."""
 
     field: wind.WindField | None = None
 

@@ -30,7 +30,7 @@ residual decreases monotonically in lambda_i, one root).
 
 State  x = (x m, h m, vx m/s, vz m/s, theta rad, q rad/s, Omega rad/s, P_e W), shape (8,).
 Control u = (collective th0 rad, longitudinal cyclic thc rad), shape (2,).
-The plant (``models.rotorcraft_plant``) reuses these pieces and adds flapping dynamics, dynamic
+The plant (``cosim.models.rotorcraft.plant``) reuses these pieces and adds flapping dynamics, dynamic
 inflow, ground effect, engines + governor and fuselage aerodynamics.
 """
 from __future__ import annotations
@@ -275,7 +275,7 @@ def reduced_model(p: RotorcraftParams | None = None, collective_deg=(0.0, 22.0),
     Bounds: collective and cyclic (deg), their rates (deg/s) and rotor speed as a fraction of
     nominal are ASSUMED operating limits (UH-60-like).  ``overrides`` replace RotorcraftParams
     fields (e.g. oei_power=1.3e6)."""
-    from models.reduced import ReducedModel
+    from cosim.models.reduced import ReducedModel
 
     p = p or RotorcraftParams()
     if overrides:

@@ -1,4 +1,4 @@
-"""The richer "multibody" rotorcraft plant: the reduced model's pieces (models.rotorcraft) plus
+"""The richer "multibody" rotorcraft plant: the reduced model's pieces (cosim.models.rotorcraft.longitudinal) plus
 what it leaves out.  Physics only (CasADi expressions); the FMU is fmus/helicopter_slave.py.
 
 Added to the reduced model:
@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import casadi as ca
 
-from models import rotorcraft as rc
+from cosim.models.rotorcraft import longitudinal as rc
 
 PLANT_STATE_NAMES = ("x", "h", "vx", "vz", "theta", "q", "Omega", "a1", "lambda_i",
                      "P_1", "P_2", "I_gov")

@@ -243,7 +243,7 @@ def read_bts(path: str | Path) -> tuple[WindField, dict]:
 
 def write_bts(path: str | Path, u: np.ndarray, v: np.ndarray, w: np.ndarray, *, dt: float,
               dy: float, dz: float, z_bottom: float, z_hub: float, u_hub: float,
-              periodic: bool = True, description: str = "written by models.wind") -> None:
+              periodic: bool = True, description: str = "written by cosim.models.turbine.wind") -> None:
     """Write a TurbSim .bts file (no tower points).  u, v, w: (nt, nz, ny) [m/s]."""
     comps = [np.asarray(c, dtype=float) for c in (u, v, w)]
     nt, nz, ny = comps[0].shape
