@@ -21,9 +21,8 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar
 
-
-class ComponentError(RuntimeError):
-    """A component failed during a run; the master adds the component name and the time."""
+from cosim.errors import ComponentError  # noqa: F401  (re-exported: components raise it)
+from cosim.settings import as_dict, parse
 
 
 class Component:
@@ -106,9 +105,19 @@ class PythonComponent(Component):
     INPUTS: ClassVar[dict[str, float]] = {}
     OUTPUTS: ClassVar[dict[str, float]] = {}
     PARAMETERS: ClassVar[dict[str, Any]] = {}
+    #: the typed settings (a dataclass built with ``cosim.settings.setting`` fields); when set,
+    #: the parameters are parsed by ``cosim.settings.parse`` into ``self.settings`` (unknown keys,
+    #: wrong types and values out of range are an InputError naming the key path)
+    Settings: ClassVar[type | None] = None
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name)
+        self.inputs = dict(self.INPUTS)
+        self.outputs = dict(self.OUTPUTS)
+        if self.Settings is not None:
+            self.settings = parse(self.Settings, parameters, where=f"components.{name}.parameters")
+            self.parameters = as_dict(self.settings)
+            return
         unknown = set(parameters) - set(self.PARAMETERS)
         if unknown:
             raise ValueError(
@@ -116,11 +125,20 @@ class PythonComponent(Component):
                 f"{', '.join(sorted(unknown))}; known: {', '.join(sorted(self.PARAMETERS)) or 'none'}"
             )
         self.parameters = {**self.PARAMETERS, **parameters}
-        self.inputs = dict(self.INPUTS)
-        self.outputs = dict(self.OUTPUTS)
 
     def p(self, name: str) -> Any:
+        """The setting ``name`` (typed settings first, else the parameter dict)."""
+        if self.Settings is not None:
+            return getattr(self.settings, name)
         return self.parameters[name]
+
+    def set_parameter(self, name: str, value: Any) -> None:
+        """Change a setting between steps (events), checked like the scenario's value."""
+        if self.Settings is None:
+            return super().set_parameter(name, value)
+        values = {**self.parameters, name: value}
+        self.settings = parse(self.Settings, values, where=f"components.{self.name}.parameters")
+        self.parameters = as_dict(self.settings)
 
 
 def check_finite(component: Component) -> None:

@@ -9,6 +9,7 @@ controller work on any of them unchanged.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -36,7 +37,9 @@ class ReducedModel:
     du_ub: np.ndarray | None = None
     x_scale: np.ndarray | None = None
     u_scale: np.ndarray | None = None
-    meta: dict = field(default_factory=dict)
+    #: the model's typed parameters (the dataclass of its physics module, e.g. PendulumParams)
+    params: Any = None
+    meta: dict = field(default_factory=dict)  # being replaced by ``params`` (issue 9)
 
     def __post_init__(self):
         nx, nu = self.nx, self.nu

@@ -1,0 +1,53 @@
+"""The toolchain's errors: one base, two kinds a user sees, each with its exit code.
+
+- ``InputError`` (exit 2): bad input caught before or while a run is set up -- a scenario or suite
+  file, an FMU path, a variable name, a value, a controller setting.  One line, no traceback.
+- ``SimulationError`` (exit 1): a run that failed -- names the component, the simulated time and
+  the reason; every result row up to that time is on disk.
+- ``ComponentError``: raised inside a component (an FMU status, a non-finite output, a failed
+  solve); the master wraps it in a ``SimulationError`` with the component's name and the time.
+
+The CLI maps the type to the exit code (``exit_code``) and nothing else.
+"""
+from __future__ import annotations
+
+import difflib
+from typing import Iterable
+
+
+class CosimError(Exception):
+    """Base of every error the toolchain raises on purpose."""
+
+    #: process exit code of the ``cosim`` command for this error
+    exit_code: int = 1
+
+
+class InputError(CosimError, ValueError):
+    """Bad input: one clear line, exit code 2."""
+
+    exit_code = 2
+
+
+class ComponentError(CosimError, RuntimeError):
+    """A component failed during a run; the master adds the component name and the time."""
+
+
+class SimulationError(CosimError, RuntimeError):
+    """A run failed: which component, at what time (s), why; exit code 1."""
+
+    exit_code = 1
+
+    def __init__(self, component: str, time: float, reason: str, phase: str = "step"):
+        self.component, self.time, self.reason = component, float(time), reason
+        #: "setup" (building and initialising) or "step"
+        self.phase = phase
+        super().__init__(f"component '{component}' failed at t = {time:.6g} s: {reason}")
+
+
+def did_you_mean(key: str, known: Iterable[str], what: str = "allowed") -> str:
+    """A hint for an unknown ``key``: " (did you mean 'x'?)" or "; allowed: a, b, c"."""
+    known = sorted(known)
+    close = difflib.get_close_matches(key, known, n=1)
+    if close:
+        return f" (did you mean '{close[0]}'?)"
+    return f"; {what}: {', '.join(known)}" if known else f"; {what}: none"
