@@ -5,7 +5,10 @@ installed package can add to:
 - ``cosim.plants``: name -> function returning the path of an FMU (built and cached on demand),
 - ``cosim.controllers`` and ``cosim.sources``: name -> ``PythonComponent`` class,
 - ``cosim.procedures``: name -> ``run(scenario, scenario_dir, out_dir, seed) -> metrics`` for
-  experiments that drive the master several times (e.g. plan/track iterations).
+  experiments that drive the master several times (e.g. plan/track iterations),
+- ``cosim.reduced_models``: name -> function ``(**params) -> ReducedModel`` (controllers' models),
+- ``cosim.commands``: CLI verb -> module with ``add_cli(subparsers)`` and ``run_cli(args) -> int``,
+- ``cosim.plots``: sweep plot kind -> function ``(rows, spec, path) -> None``.
 """
 from __future__ import annotations
 
@@ -17,10 +20,15 @@ GROUPS = {
     "controller": "cosim.controllers",
     "source": "cosim.sources",
     "procedure": "cosim.procedures",
+    "reduced_model": "cosim.reduced_models",
+    "command": "cosim.commands",
+    "plot": "cosim.plots",
 }
 
+from cosim.errors import InputError  # noqa: E402
 
-class UnknownNameError(ValueError):
+
+class UnknownNameError(InputError):
     """No registered entry of that kind has this name."""
 
 
@@ -30,7 +38,7 @@ def _entries(group: str) -> dict:
 
 
 def names(kind: str) -> list[str]:
-    """Registered names of a kind ('plant', 'controller', 'source', 'procedure')."""
+    """Registered names of a kind (a key of ``GROUPS``)."""
     return sorted(_entries(GROUPS[kind]))
 
 
