@@ -51,7 +51,8 @@ def bare_fmpy(path: Path, steps: int) -> float:
 
 def cosim_master(path: Path, steps: int, record: bool) -> float:
     from cosim.fmu import FMUComponent
-    from cosim.master import Connection, Master
+    from cosim.execution import Execution
+    from cosim.system import Connection
     from cosim.observers import Recorder
     from cosim.signals import Constant
 
@@ -61,7 +62,7 @@ def cosim_master(path: Path, steps: int, record: bool) -> float:
     tmp = tempfile.mkdtemp()
     if record:
         observers.append(Recorder(Path(tmp) / "results.csv", [("plant", n) for n in OUTPUTS]))
-    m = Master({"force": force, "plant": plant}, [Connection("force", "value", "plant", "force")],
+    m = Execution({"force": force, "plant": plant}, [Connection("force", "value", "plant", "force")],
                step=H, stop_time=steps * H, algorithm="gauss-seidel", observers=observers)
     s = m.run()
     assert s.error is None, s.error
@@ -117,7 +118,7 @@ def main() -> None:
         if lc is not None:
             res["libcosim"].append(lc)
     med = {k: statistics.median(v) for k, v in res.items() if v}
-    from cosim.run import machine_description
+    from cosim.runner import machine_description
 
     print(f"machine: {machine_description()}, Python {platform.python_version()}")
     print(f"pendulum FMU, {args.steps} steps of {H} s, median of {args.repeat} runs")

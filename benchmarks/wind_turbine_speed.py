@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=None, help="results directory (default: a temporary one)")
     args = ap.parse_args(argv)
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
 
     out = Path(args.out or tempfile.mkdtemp(prefix="wind_speed_"))
     runs = [("pi", "turbine_pi", {}), ("nmpc_adaptive", "nmpc_turbine", {"adaptive": True})]

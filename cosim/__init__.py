@@ -19,3 +19,40 @@ if (
     and not _os.path.isdir(_os.path.join(_here, "models"))
 ):
     __path__.append(_checkout)  # type: ignore[name-defined]  # noqa: F821
+
+
+# ------------------------------------------------------------------------- public Python API
+# Thin functions over the toolchain's applications, imported when called so `import cosim` stays
+# cheap (no numpy, fmpy or Dask until a run starts).
+
+def run(scenario, out=None, set=None, *, plots=None, base_dir=None):  # noqa: A002 (like --set)
+    """Run one scenario; returns a ``cosim.runner.RunResult`` (``metrics``, ``error``, ``paths``,
+    ``series``, ``exit_code``).
+
+    scenario: a TOML file path or a scenario dict (its relative paths are taken relative to
+    ``base_dir``, default the current directory); out: results directory (default
+    ``results/<name>``); set: overrides, ``{"simulation.stop_time": 2.0}`` like ``--set``.
+    A bad scenario raises ``cosim.errors.InputError``; a failed simulation is a result with
+    ``error`` set.
+    """
+    from cosim.runner import run_scenario
+
+    return run_scenario(scenario, out, dict(set or {}), plots=plots, base_dir=base_dir)
+
+
+def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noqa: A002
+    """Run a scenario's ``[sweep]`` (``cosim.sweep.run_sweep``); returns its ``SweepSummary``."""
+    from cosim.sweep import run_sweep
+
+    import json
+
+    overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
+    return run_sweep(scenario, out, overrides, scheduler=scheduler, workers=workers)
+
+
+def regress(suite, out=None, **options):
+    """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
+    plots); returns its ``SuiteResult``."""
+    from cosim.regress import run_suite
+
+    return run_suite(suite, out, **options)

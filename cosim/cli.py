@@ -13,11 +13,15 @@ Exit codes: 0 success; 1 a simulation failed (component, time and reason printed
 from __future__ import annotations
 
 import argparse
-import importlib
+import logging
+import os
 import sys
 from pathlib import Path
 
+from cosim.errors import CosimError
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+log = logging.getLogger("cosim")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,23 +29,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"cosim: error: {message}\n")
 
 
-def _bad_input_types():
-    from cosim.fmu import FMUInputError
-    from cosim.registry import UnknownNameError
-    from cosim.scenario import ScenarioError
-
-    return (ScenarioError, FMUInputError, UnknownNameError)
-
-
 def cmd_run(args) -> int:
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
 
     result = run_scenario(args.file, args.out, args.set or [], quiet=args.quiet,
                           plots=False if args.no_plots else None)
     if result.error:
         print(f"cosim: simulation failed: {result.error}", file=sys.stderr)
         print(f"cosim: results up to the failure are in {result.out_dir}", file=sys.stderr)
-        return EXIT_FAILED
+        return result.exit_code
     if not args.quiet:
         m = result.metrics
         rtf = m.get("real_time_factor")
@@ -94,10 +90,6 @@ def cmd_build_fmus(args) -> int:
     return EXIT_OK
 
 
-#: optional sub-commands: module providing add_cli(subparsers) and run_cli(args) -> int
-PLUGINS = {"aero-tables": "cosim.controllers.turbine.aero_tables", "regress": "cosim.regress"}
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -126,33 +118,41 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build-fmus", help="build (or find in the cache) every bundled plant FMU")
     b.set_defaults(func=cmd_build_fmus)
 
-    for name, module in PLUGINS.items():
+    from cosim import registry
+
+    for verb in registry.names("command"):  # verbs added by packages (entry points cosim.commands)
         try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        mod.add_cli(sub)
+            registry.lookup("command", verb).add_cli(sub)
+        except registry.UnknownNameError as exc:  # a broken plug-in must not take the CLI down
+            log.warning("%s", exc)
     return p
 
 
+def configure() -> None:
+    """The process-wide choices of the command line, made once here: log messages of the "cosim"
+    logger on stderr ("cosim: ..."), and a non-interactive plot backend unless MPLBACKEND says
+    otherwise."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    logger = logging.getLogger("cosim")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("cosim: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; the exit code comes from the error's type (``exit_code``)."""
+    configure()
     parser = build_parser()
     args = parser.parse_args(argv)
-    bad_input = _bad_input_types()
     try:
         return int(args.func(args) or 0)
-    except bad_input as exc:
-        print(f"cosim: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:  # an output directory that cannot be written, a file in the way
-        print(f"cosim: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except RuntimeError as exc:  # e.g. a bundled plant FMU that cannot be built here
-        print(f"cosim: failed: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+    except CosimError as exc:
+        kind = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
+        print(f"cosim: {kind}: {exc}", file=sys.stderr)
+        return exc.exit_code
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@
   file, an FMU path, a variable name, a value, a controller setting.  One line, no traceback.
 - ``SimulationError`` (exit 1): a run that failed -- names the component, the simulated time and
   the reason; every result row up to that time is on disk.
+- ``AlgebraicLoopError`` (an ``InputError``): connections gauss-seidel cannot order.
 - ``ComponentError``: raised inside a component (an FMU status, a non-finite output, a failed
   solve); the master wraps it in a ``SimulationError`` with the component's name and the time.
 
@@ -42,6 +43,24 @@ class SimulationError(CosimError, RuntimeError):
         #: "setup" (building and initialising) or "step"
         self.phase = phase
         super().__init__(f"component '{component}' failed at t = {time:.6g} s: {reason}")
+
+
+class Interrupted(SimulationError):
+    """A run ended early by SIGINT (exit code 130) or SIGTERM (143) at a step boundary."""
+
+    def __init__(self, signum: int, time: float):
+        import signal
+
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+        super().__init__("master", time, f"interrupted by {signal.Signals(signum).name}")
+
+    def __str__(self) -> str:
+        return f"interrupted at t = {self.time:.6g} s"
+
+
+class AlgebraicLoopError(InputError):
+    """Gauss-Seidel cannot order a loop of direct-feedthrough components (exit code 2)."""
 
 
 def did_you_mean(key: str, known: Iterable[str], what: str = "allowed") -> str:

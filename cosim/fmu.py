@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 
 from cosim.component import Component, ComponentError
+from cosim.errors import InputError
 
 
-class FMUInputError(ValueError):
+class FMUInputError(InputError):
     """A user's mistake about an FMU: file, variable name, causality or value."""
 
 

@@ -1,9 +1,18 @@
 """Observers: see every communication point, write nothing into the simulation.
 
+The contract (libcosim's ``observer``, under this project's names), called by ``Execution``:
+- ``start(execution)``: before setup (``execution.components``, ``.t0``, ``.t_end``, ``.h``);
+- ``record(t, row)``: once per communication point t (s), after the step from t is done, with
+  ``row``: component -> {variable: value at t} (see ``cosim.algorithms``); the last call is at the
+  stop time, unless the run failed;
+- ``finish(execution, summary)``: on every path, with the ``RunSummary`` (``summary.error`` set if
+  the run failed).
+
 - ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``),
   flushing at least every ``flush_s`` seconds of wall time and on every exit path, so a run that
   fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
 - ``Progress`` draws a one-line progress bar on a terminal.
+- ``Timing`` measures the wall time of each communication step (mean and maximum).
 """
 from __future__ import annotations
 
@@ -98,3 +107,30 @@ class Progress:
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class Timing:
+    """Wall time between consecutive communication points (one step of every component plus the
+    observers before it), in s; ``figures()`` gives the mean and the maximum."""
+
+    def __init__(self):
+        self._last: float | None = None
+        self._n, self._sum, self._max = 0, 0.0, 0.0
+
+    def start(self, master) -> None:
+        self._last = None
+
+    def record(self, t: float, row) -> None:
+        now = _time.perf_counter()
+        if self._last is not None:  # the first interval is setup, not a step
+            dt = now - self._last
+            self._n, self._sum, self._max = self._n + 1, self._sum + dt, max(self._max, dt)
+        self._last = now
+
+    def finish(self, master, summary) -> None:
+        pass
+
+    def figures(self) -> dict[str, float]:
+        if not self._n:
+            return {}
+        return {"step_wall_time_mean_s": self._sum / self._n, "step_wall_time_max_s": self._max}

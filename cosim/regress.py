@@ -368,7 +368,7 @@ class CaseResult:
 def run_case(case: Case, out_dir: str | Path, plots: bool = True, reference_required: bool = True) -> CaseResult:
     """Run one case in ``out_dir/<case>`` and compare it with its reference (never raises for a
     failing run: the run's error becomes the case's message)."""
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
 
     out = Path(out_dir) / case.name
     t0 = _time.perf_counter()
@@ -728,7 +728,7 @@ def _update_case(case: Case, r: CaseResult, stream) -> bool:
             say(f"  metric {m} is not in the new run's metrics.json; not stored")
     case.reference.mkdir(parents=True, exist_ok=True)
     rows = write_csv(ref_csv, columns, new.data, every=case.decimate) if new is not None else 0
-    from cosim.run import package_version, write_metrics
+    from cosim.runner import package_version, write_metrics
 
     write_metrics(case.reference / "metrics.json", {
         **metrics,
@@ -774,7 +774,7 @@ def _md(text: str) -> str:
 
 def write_report(result: SuiteResult, suite: Suite, jobs: int) -> Path:
     """``out_dir/report.md``: a table of cases, then every failing case's signals, metrics, plots."""
-    from cosim.run import package_version
+    from cosim.runner import package_version
 
     out = result.out_dir
     n_pass = sum(c.passed for c in result.cases)

@@ -17,10 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from cosim.component import Component
-from cosim.master import Connection, Event
+from cosim.errors import InputError
+from cosim.system import Connection, Event
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A mistake in a scenario file (exit code 2)."""
 
 

@@ -122,7 +122,7 @@ def _run_one(scenario_path: str, overrides: dict, out_dir: str) -> dict:
     """One sweep run (executes on a Dask worker).  Never raises: errors become the row's error."""
     import traceback
 
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
 
     try:
         res = run_scenario(scenario_path, out_dir, overrides, quiet=True)

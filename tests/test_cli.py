@@ -293,3 +293,48 @@ parameters = { mean_speed = 15.0, duration = 20.0, dt = 0.1 }
     a, b, c = series(3, "a"), series(3, "b"), series(4, "c")
     np.testing.assert_array_equal(a, b)
     assert np.abs(a - c).max() > 0.1
+
+
+def test_python_api_run_of_a_dict_with_set_matches_the_command_line(tmp_path):
+    """cosim.run on the pendulum scenario given as a dict, with a --set-like override, writes the
+    same rows and figures as `cosim run FILE --set ...` in another process."""
+    import tomllib
+
+    import cosim
+
+    data = tomllib.loads(PENDULUM.read_text())
+    assert callable(cosim.run)
+    r = cosim.run(data, out=tmp_path / "api", set={"simulation.stop_time": 1.5}, plots=False,
+                  base_dir=PENDULUM.parent)
+    assert r.ok and r.exit_code == 0 and r.error is None
+    assert set(r.paths) == {"results", "metrics", "scenario"}
+    cli = run_cli("run", str(PENDULUM), "--out", str(tmp_path / "cli"), "--set",
+                  "simulation.stop_time=1.5", "--quiet", "--no-plots")
+    assert cli.returncode == 0, cli.stderr
+    assert r.paths["results"].read_text() == (tmp_path / "cli" / "results.csv").read_text()
+    m_cli = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+    for k in ("regulation_cost", "final_state_norm", "max_force", "steps", "end_time"):
+        assert r.metrics[k] == pytest.approx(m_cli[k], rel=1e-12), k
+    assert r.metrics["end_time"] == 1.5 and r.series["time"][-1] == pytest.approx(1.5)
+    assert r.series["plant.theta1"][0] == pytest.approx(0.1)
+    assert callable(cosim.run)  # importing the toolchain's modules does not shadow the function
+
+
+def test_import_cosim_is_cheap():
+    import subprocess
+    import sys
+
+    code = "import sys, cosim; print(sorted(m for m in ('numpy', 'fmpy', 'dask', 'matplotlib') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_simulation_error_and_input_error_carry_their_exit_codes():
+    from cosim.errors import AlgebraicLoopError, InputError, SimulationError
+    from cosim.fmu import FMUInputError
+    from cosim.registry import UnknownNameError
+    from cosim.scenario import ScenarioError
+
+    for cls in (ScenarioError, FMUInputError, UnknownNameError, AlgebraicLoopError):
+        assert issubclass(cls, InputError) and cls.exit_code == 2
+    assert SimulationError("p", 1.0, "x").exit_code == 1

@@ -167,7 +167,7 @@ def test_entry_points_registered():
 
 
 def test_wind_ecg_scenario_runs_with_rosco(tmp_path):
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
     from cosim.scenario import load_scenario
     from cosim.sweep import combinations, parse_axes
 

@@ -17,7 +17,9 @@ import c_fmus
 from conftest import run_cli
 from cosim.cli import main
 from cosim.fmu import FMUComponent, FMUInputError
-from cosim.master import AlgebraicLoopError, Connection, Event, Master
+from cosim.errors import AlgebraicLoopError
+from cosim.execution import Execution as Master
+from cosim.system import Connection, Event
 from cosim.observers import Recorder
 from cosim.signals import Constant, Step
 

@@ -6,7 +6,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.fmu import FMUComponent, FMUInputError
-from cosim.master import Connection, Event, Master
+from cosim.execution import Execution as Master
+from cosim.system import Connection, Event
 from cosim.observers import Recorder
 from cosim.signals import Sine
 

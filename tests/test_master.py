@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from cosim.component import PythonComponent
-from cosim.master import AlgebraicLoopError, Connection, Event, Master
+from cosim.errors import AlgebraicLoopError
+from cosim.execution import Execution as Master
+from cosim.system import Connection, Event
 from cosim.observers import Recorder
 
 

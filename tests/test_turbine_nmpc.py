@@ -108,7 +108,7 @@ def _scenario(controller, connections, wind_source, wind_params, stop, plant_par
 
 
 def test_short_closed_loop_regulates_and_respects_bounds(tmp_path):
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
     # start 4 % over rated speed at the 16 m/s operating point with a 2 deg pitch error
     op = operating_point("nrel5mw", 16.0)
     sc = _scenario("nmpc_turbine", NMPC_CONNECTIONS, "wind_steady", {"speed": 16.0}, 25.0,
@@ -147,7 +147,7 @@ def test_short_closed_loop_regulates_and_respects_bounds(tmp_path):
 @pytest.mark.slow
 def test_gust_overshoot_below_half_of_pi(tmp_path):
     """Paper Fig. 2: ECG 10.6 -> 25 m/s in 10 s; NMPC overshoot <= 0.5 x the baseline PI's."""
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
     plant = {"rotor_speed_0": 1.2348, "pitch_0": 0.0, "gen_torque_0": 36100.0, "init_steady": 1}
     gust = {"preset": "paper", "start_time": 20.0}
     over = {}
@@ -163,7 +163,7 @@ def test_gust_overshoot_below_half_of_pi(tmp_path):
 def test_pi_fallback_flies_the_turbine_when_every_solve_fails(tmp_path):
     """fallback = "pi": with a solver that cannot succeed (1 iteration), every window is flown by
     the baseline PI running alongside, which regulates rated speed as the PI alone does."""
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
     import pandas as pd
 
     op = operating_point("nrel5mw", 16.0)

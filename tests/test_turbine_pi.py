@@ -281,7 +281,7 @@ def test_turbine_scenarios_and_their_sweeps_validate(name):
 
 
 def test_wind_ecg_scenario_runs_with_the_pi(tmp_path):
-    from cosim.run import run_scenario
+    from cosim.runner import run_scenario
 
     res = run_scenario(SCENARIOS / "wind_ecg.toml", tmp_path, ["simulation.stop_time=45"])
     assert res.error is None, res.error

@@ -219,8 +219,8 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
 
     ``[simulation] step`` is the plant communication step unless ``tracking.comm_step`` is
     given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
-    raises cosim.scenario.ScenarioError; a plant failure cosim.master.SimulationError."""
-    from cosim.master import SimulationError
+    raises cosim.scenario.ScenarioError; a plant failure cosim.errors.SimulationError."""
+    from cosim.errors import SimulationError
     from cosim.scenario import ScenarioError
 
     proc = scenario.get("procedure", {})

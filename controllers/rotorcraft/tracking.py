@@ -6,7 +6,7 @@ The NMPC is ``cosim.controllers.transcription.TranscriptionProblem`` on the plan
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
 phase the plant holds its trim controls.  The plant FMU is stepped directly with fmpy
-(``fmpy.fmi2.FMU2Slave``, driver "fmpy") or by the co-simulation master (``cosim.master.Master``,
+(``fmpy.fmi2.FMU2Slave``, driver "fmpy") or by the co-simulation master (``cosim.execution.Execution``,
 gauss-seidel, the NMPC as a PythonComponent on rate ``control_every``, driver "master", the
 default); ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry point.
 
@@ -47,7 +47,7 @@ class TrackingSettings:
     terminal_weight: float = 5.0
     max_iter: int = 60
     omega_range: tuple = (0.80, 1.10)
-    driver: str = "master"      # "master": cosim.master.Master steps the plant; "fmpy": direct
+    driver: str = "master"      # "master": cosim.execution.Execution steps the plant; "fmpy": direct
 
     @classmethod
     def from_dict(cls, values: dict) -> "TrackingSettings":
@@ -308,7 +308,8 @@ class _Collector:
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
     from cosim.fmu import FMUComponent
-    from cosim.master import Connection, Master
+    from cosim.execution import Execution
+    from cosim.system import Connection
 
     freeze_end = float(plan.t[plan.ocp_start])
     if abs(freeze_end / (s.comm_step * s.control_every)
@@ -323,8 +324,8 @@ def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t
     conns += [Connection("ctrl", n, "plant", n) for n in ("collective", "cyclic")]
     col = _Collector()
     obs = [col] + ([recorder] if recorder is not None else [])
-    m = Master({"plant": plant, "ctrl": ctrl}, conns, step=s.comm_step, stop_time=t_end,
-               algorithm="gauss-seidel", observers=obs)
+    m = Execution({"plant": plant, "ctrl": ctrl}, conns, step=s.comm_step, stop_time=t_end,
+                  algorithm="gauss-seidel", observers=obs)
     summary = m.run()
     if summary.error is not None:
         raise RuntimeError(str(summary.error))

@@ -1,0 +1,160 @@
+"""Co-simulation algorithms: how one communication step is taken (strategy objects).
+
+An algorithm owns the order in which components are set up and stepped, routes outputs to inputs
+along the system's connections, and handles multi-rate components.  ``Execution`` (the master loop)
+calls ``initialize(t0)`` once, ``do_step(n, t)`` for every communication point
+``t = t0 + n h``, and ``finish(t_end)`` at the stop time; ``do_step`` and ``finish`` return the row
+of the communication point they started from (component -> {variable: value}).
+
+Time semantics (shared by both algorithms):
+- each component steps every ``rate`` communication steps with step size ``rate * h``; a slow
+  FMU's end-of-step values are published at its next due point, so no row shows a value from its
+  future;
+- the row for t holds each FMU's outputs at t and each Python component's outputs as it computed
+  them at t (the command held over [t, t + h)); at the stop time, signal sources (no inputs) are
+  sampled once more and controllers hold their last command.
+
+``Jacobi``: every due component reads the outputs of the point (a snapshot before anyone steps),
+then all step.  ``GaussSeidel``: components step one after the other in the system's gauss-seidel
+order, each reading what its predecessors just produced.
+"""
+from __future__ import annotations
+
+import time as _time
+from typing import Callable
+
+from cosim.component import Component, check_finite
+from cosim.errors import ComponentError, CosimError, InputError, SimulationError
+from cosim.system import SystemStructure
+
+Row = dict[str, dict[str, float]]
+
+
+def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", check: bool = True) -> None:
+    """Call ``fn(*args)`` of component ``c`` at simulated time ``t`` (s): its wall time is added to
+    ``c.wall_time``, its outputs are checked finite, and any exception becomes a
+    ``SimulationError`` naming ``c``, ``t`` and the reason -- or, for a ValueError/TypeError in
+    ``phase == "setup"`` (a component refusing its settings), an ``InputError``."""
+    w0 = _time.perf_counter()
+    try:
+        fn(*args)
+    except Exception as exc:
+        raise _translate(exc, c.name, t, phase) from exc
+    finally:
+        c.wall_time += _time.perf_counter() - w0
+    if check:
+        try:
+            check_finite(c)
+        except ComponentError as exc:
+            raise SimulationError(c.name, t, str(exc), phase) from None
+
+
+def _translate(exc: Exception, name: str, t: float, phase: str) -> CosimError:
+    if isinstance(exc, SimulationError):
+        return exc
+    reason = str(exc) or type(exc).__name__
+    if phase == "setup" and isinstance(exc, (ValueError, TypeError)) and not isinstance(exc, ComponentError):
+        return InputError(f"components.{name}: {reason}")
+    if not isinstance(exc, (RuntimeError, ValueError, ArithmeticError)):
+        reason = f"{type(exc).__name__}: {reason}"
+    return SimulationError(name, t, reason, phase)
+
+
+class Algorithm:
+    """Base of the stepping strategies; subclasses choose the order and ``_advance``."""
+
+    name = ""
+
+    def __init__(self, system: SystemStructure, step: float):
+        self.system = system
+        self.h = float(step)
+        self.order = self._order()
+        #: end-of-step outputs of slow components, published at their next due point
+        self._pending: dict[str, dict[str, float]] = {}
+
+    def _order(self) -> list[str]:
+        return list(self.system.components)
+
+    def initialize(self, t0: float) -> None:
+        """Set up every component in order, then compute the first outputs of feedthrough ones."""
+        comps = self.system.components
+        for name in self.order:
+            invoke(comps[name], t0, comps[name].setup, t0, phase="setup")
+        for name in self.order:
+            self.system.route(name)
+            invoke(comps[name], t0, comps[name].init_outputs, t0, phase="setup")
+
+    def do_step(self, n: int, t: float) -> Row:
+        """Take communication step ``n`` from ``t`` to ``t + h``; the row for ``t``."""
+        comps = self.system.components
+        due = [name for name in self.order if n % comps[name].rate == 0]
+        for name in due:  # a slow FMU's end-of-step values become visible now
+            if name in self._pending:
+                comps[name].outputs.update(self._pending.pop(name))
+        row = {name: dict(c.outputs) for name, c in comps.items()}
+        self._advance(due, t)
+        for name in due:
+            if comps[name].samples_at_step_start:
+                row[name] = dict(comps[name].outputs)
+        return row
+
+    def finish(self, t_end: float) -> Row:
+        """The row at the stop time: sources sampled there, every pending output published."""
+        comps = self.system.components
+        for name in self.order:
+            c = comps[name]
+            if c.samples_at_step_start and not c.inputs:
+                invoke(c, t_end, c.step, t_end, 0.0)
+        for name, values in self._pending.items():  # the stop time is every component's due point
+            comps[name].outputs.update(values)
+        self._pending.clear()
+        return {name: dict(c.outputs) for name, c in comps.items()}
+
+    def _advance(self, due: list[str], t: float) -> None:
+        raise NotImplementedError
+
+    def _step(self, name: str, t: float) -> None:
+        """Step one component; a slow FMU (rate > 1) keeps showing its outputs at t until its
+        next due point, t + rate h, where its end-of-step values are published (causal rows)."""
+        c = self.system.components[name]
+        held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
+        invoke(c, t, c.step, t, c.rate * self.h)
+        if held is not None:
+            self._pending[name] = dict(c.outputs)
+            c.outputs.update(held)
+
+
+class Jacobi(Algorithm):
+    """All due components read the outputs of the communication point, then all step."""
+
+    name = "jacobi"
+
+    def _advance(self, due: list[str], t: float) -> None:
+        for name in due:
+            self.system.route(name)
+        for name in due:
+            self._step(name, t)
+
+
+class GaussSeidel(Algorithm):
+    """Components step in connection order, each reading its predecessors' fresh outputs."""
+
+    name = "gauss-seidel"
+
+    def _order(self) -> list[str]:
+        return self.system.gauss_seidel_order()
+
+    def _advance(self, due: list[str], t: float) -> None:
+        for name in due:
+            self.system.route(name)
+            self._step(name, t)
+
+
+ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+
+
+def make_algorithm(name: str, system: SystemStructure, step: float) -> Algorithm:
+    """The algorithm called ``name`` ("jacobi" or "gauss-seidel"); InputError otherwise."""
+    if name not in ALGORITHMS:
+        raise InputError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{name}'")
+    return ALGORITHMS[name](system, step)

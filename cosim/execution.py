@@ -1,0 +1,134 @@
+"""Execution: owns time and runs the master loop.
+
+One communication step (as libcosim's ``execution::step``): manipulators (events) at t, then the
+algorithm's step from t to t + h (``cosim.algorithms``), then observers see the row for t.
+
+Promise:
+- fixed communication step ``h``; ``n_steps = round((stop_time - start_time) / h)`` steps, and a
+  last row at the stop time (see ``cosim.algorithms`` for what each row holds);
+- observers are started before setup (a run that fails in setup still leaves its empty table),
+  see every communication point before a failure, and are finished on every path;
+- an exception in a component, an FMU error status or a non-finite output stops the run with a
+  ``SimulationError`` naming the component, the time and the reason (``RunSummary.error``); a
+  component refusing its settings in setup raises ``InputError`` (after cleaning up);
+- every component is terminated on every path.
+"""
+from __future__ import annotations
+
+import logging
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+from cosim.algorithms import Algorithm, _translate, make_algorithm
+from cosim.component import Component
+from cosim.errors import CosimError, InputError, SimulationError
+from cosim.manipulators import EventManipulator, Manipulator
+from cosim.system import Connection, Event, SystemStructure
+
+log = logging.getLogger("cosim")
+
+
+@dataclass
+class RunSummary:
+    """What a run measured about itself."""
+
+    start_time: float
+    end_time: float
+    steps: int
+    wall_time_s: float
+    component_wall_time_s: dict[str, float] = field(default_factory=dict)
+    error: SimulationError | None = None
+    #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
+    setup_time_s: float = 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Wall time / simulated time (below 1: faster than real time)."""
+        span = self.end_time - self.start_time
+        return self.wall_time_s / span if span > 0 else float("nan")
+
+
+class Execution:
+    """Fixed-step co-simulation of named components along their connections.
+
+    ``algorithm``: "jacobi", "gauss-seidel" or an ``Algorithm`` instance; ``events`` become an
+    ``EventManipulator`` placed before any other ``manipulators``; ``observers`` have
+    ``start(execution)``, ``record(t, row)`` and ``finish(execution, summary)`` (see
+    ``cosim.observers``).
+    """
+
+    def __init__(self, components: dict[str, Component], connections: Iterable[Connection],
+                 step: float, stop_time: float, start_time: float = 0.0,
+                 algorithm: str | Algorithm = "jacobi", events: Iterable[Event] = (),
+                 observers: Iterable[Any] = (), manipulators: Iterable[Manipulator] = ()):
+        if not step > 0:
+            raise InputError("step must be positive")
+        if not stop_time > start_time:
+            raise InputError("stop_time must be after start_time")
+        self.system = SystemStructure(components, connections)
+        self.components, self.connections = components, self.system.connections
+        self.h, self.t0, self.t_end = float(step), float(start_time), float(stop_time)
+        self.algorithm = algorithm if isinstance(algorithm, Algorithm) \
+            else make_algorithm(algorithm, self.system, self.h)
+        self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
+        self.observers = list(observers)
+        self.n_steps = int(round((self.t_end - self.t0) / self.h))
+        #: the current communication point, s
+        self.time = self.t0
+
+    @property
+    def order(self) -> list[str]:
+        """The order in which components are set up and stepped."""
+        return self.algorithm.order
+
+    def run(self) -> RunSummary:
+        """Set up, step to the stop time, terminate; failures end in ``summary.error``."""
+        wall0 = _time.perf_counter()
+        summary = RunSummary(self.t0, self.t0, 0, 0.0)
+        n = 0
+        try:
+            for obs in self.observers:
+                obs.start(self)
+            self.algorithm.initialize(self.t0)
+            summary.setup_time_s = _time.perf_counter() - wall0
+            for n in range(self.n_steps):
+                t = self.time = self.t0 + n * self.h
+                for man in self.manipulators:
+                    man.step_commencing(t)
+                self._notify(t, self.algorithm.do_step(n, t))
+                self.time = self.t0 + (n + 1) * self.h
+            self._notify(self.t_end, self.algorithm.finish(self.t_end))
+            summary.steps, summary.end_time = self.n_steps, self.t_end
+        except Exception as exc:  # every failure becomes a CosimError with component + time
+            summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
+            summary.steps, summary.end_time = n, self.time
+        finally:
+            self._close(summary, wall0)
+        if isinstance(summary.error, InputError):
+            raise summary.error
+        return summary
+
+    def _notify(self, t: float, row: dict[str, dict[str, float]]) -> None:
+        for obs in self.observers:
+            obs.record(t, row)
+
+    def _close(self, summary: RunSummary, wall0: float) -> None:
+        """Terminate every component and finish every observer, whatever happened before."""
+        cleanup: list[str] = []
+        for name, c in self.components.items():
+            try:
+                c.terminate()
+            except Exception as exc:  # reported, not hidden: a leak the user should know of
+                cleanup.append(f"terminating '{name}': {exc}")
+        summary.wall_time_s = _time.perf_counter() - wall0
+        summary.component_wall_time_s = {k: c.wall_time for k, c in self.components.items()}
+        for obs in self.observers:
+            try:
+                obs.finish(self, summary)
+            except Exception as exc:
+                cleanup.append(f"{type(obs).__name__}: {exc}")
+        if cleanup and summary.error is None:
+            summary.error = SimulationError("master", self.time, "; ".join(cleanup))
+        elif cleanup:
+            log.warning("after the failure also: %s", "; ".join(cleanup))

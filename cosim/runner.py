@@ -1,0 +1,252 @@
+"""One run of a scenario, end to end: load -> build -> execution -> results directory.
+
+Promise: ``run_scenario(path, out_dir, overrides)`` leaves a self-describing directory:
+``results.csv`` (streamed during the run), ``scenario.toml`` (the resolved scenario),
+``metrics.json`` (package version, seed, wall time, real-time factor, time in each component, the
+scenario's own figures, each component's figures) and ``plots/*.png``.  It returns a ``RunResult``;
+a failed simulation is a result with ``error`` set (its rows and metrics are still written), while a
+mistake in the scenario raises an ``InputError`` before anything runs.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import platform
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import CosimError, InputError, SimulationError
+from cosim.execution import Execution, RunSummary
+from cosim.observers import Progress, Recorder, Timing
+
+log = logging.getLogger("cosim")
+
+
+@dataclass
+class RunResult:
+    """What one run left: its directory, its figures, and why it failed (None when it did not)."""
+
+    out_dir: Path
+    metrics: dict[str, Any]
+    #: the failure as one line (component, time, reason), None for a completed run
+    error: str | None = None
+    #: recorded columns ("time", "component.variable") -> 1-D arrays of the rows
+    series: dict = field(default_factory=dict)
+    #: exit code of ``cosim run`` for this result (0, 1 a failed simulation, 130/143 interrupted)
+    exit_code: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+    @property
+    def paths(self) -> dict[str, Path]:
+        """The files of the results directory that exist: results, metrics, scenario, plots."""
+        names = {"results": "results.csv", "metrics": "metrics.json", "scenario": "scenario.toml",
+                 "plots": "plots"}
+        return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
+
+
+def package_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("cosim-adaptive")
+    except Exception:
+        return "unknown"
+
+
+def machine_description() -> str:
+    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)'."""
+    import os
+
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{model} ({os.cpu_count()} cores, {platform.machine()})"
+
+
+def default_out_dir(scenario: dict) -> Path:
+    return Path("results") / scenario["name"]
+
+
+def load(scenario: str | Path | dict, overrides=(), base_dir: str | Path | None = None) -> dict:
+    """A validated scenario dict from a file or from a dict (paths relative to ``base_dir``)."""
+    from cosim.scenario import load_scenario, scenario_from_dict
+
+    if not isinstance(scenario, dict):
+        return load_scenario(scenario, overrides)
+    if "base_dir" in scenario and not overrides:
+        return scenario
+    raw = {k: v for k, v in scenario.items() if k != "base_dir"}
+    base = Path(base_dir or scenario.get("base_dir", "."))
+    return scenario_from_dict(raw, base, overrides, default_name=scenario.get("name", "scenario"))
+
+
+def run_scenario(
+    scenario: str | Path | dict,
+    out_dir: str | Path | None = None,
+    overrides: list[str] | dict[str, Any] = (),
+    quiet: bool = True,
+    plots: bool | None = None,
+    base_dir: str | Path | None = None,
+) -> RunResult:
+    """Run a scenario file (or an already loaded dict) and write its results directory."""
+    sc = load(scenario, overrides, base_dir)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(sc)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_scenario(sc, out / "scenario.toml")
+    except OSError as exc:
+        raise InputError(f"cannot write the results directory {out}: {exc}") from None
+    if "procedure" in sc:
+        return _run_procedure(sc, out)
+
+    execution, recorder, timing = _prepare(sc, out, quiet)
+    summary = execution.run()
+    series = recorder.series()
+    metrics = _run_metrics(sc, summary, timing)
+    _add_figures(metrics, sc, series, execution.components)
+    write_metrics(out / "metrics.json", metrics)
+
+    want_plots = sc["output"]["plots"] if plots is None else plots
+    if want_plots and series["time"].size > 1:
+        from cosim.plots import plot_series
+
+        plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"])
+    err = summary.error
+    return RunResult(out, metrics, None if err is None else str(err), series,
+                     0 if err is None else err.exit_code)
+
+
+def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
+    """Build the system and its execution with a recorder (and a progress bar unless quiet)."""
+    from cosim.metrics import MetricSpecError, validate
+    from cosim.scenario import build_system
+
+    system = build_system(sc)
+    for comp in system.components.values():
+        comp.run_dir = out
+    recorder, timing = Recorder(out / "results.csv", system.recorded), Timing()
+    observers: list[Any] = [recorder, timing] + ([] if quiet else [Progress(sc["name"])])
+    sim = sc["simulation"]
+    try:
+        validate(sc["metrics"], recorder.columns)
+        for v in sc["output"].get("plot_variables", []):
+            if v not in recorder.columns:
+                raise MetricSpecError(f"output.plot_variables: '{v}' is not recorded (add it to output.variables)")
+        execution = Execution(system.components, system.connections, step=sim["step"],
+                              stop_time=sim["stop_time"], start_time=sim["start_time"],
+                              algorithm=sim["algorithm"], events=system.events, observers=observers)
+    except (MetricSpecError, InputError) as exc:  # algebraic loop, bad times, bad metric
+        for c in system.components.values():
+            c.terminate()
+        raise InputError(str(exc)) from None
+    return execution, recorder, timing
+
+
+def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any]:
+    """The figures every run reports about itself."""
+    metrics: dict[str, Any] = {
+        "scenario": sc["name"],
+        "version": package_version(),
+        "seed": sc["seed"],
+        "python": platform.python_version(),
+        "machine": machine_description(),
+        "start_time": summary.start_time,
+        "end_time": summary.end_time,
+        "steps": summary.steps,
+        "wall_time_s": summary.wall_time_s,
+        "setup_time_s": summary.setup_time_s,
+        "real_time_factor": summary.real_time_factor,
+        "component_wall_time_s": summary.component_wall_time_s,
+        "completed": summary.error is None,
+    }
+    metrics.update(timing.figures())
+    if summary.error is not None:
+        metrics["error"] = str(summary.error)
+    return metrics
+
+
+def _add_figures(metrics: dict, sc: dict, series: dict, components: dict) -> None:
+    """Add the scenario's own metrics and each component's figures (scalars also at top level,
+    where sweeps and regressions look, unless the name is taken)."""
+    from cosim.metrics import compute
+
+    metrics.update(compute(sc["metrics"], series) if series["time"].size else {})
+    for name, comp in components.items():
+        try:
+            cm = comp.metrics()
+        except Exception as exc:  # a component's own figures must not lose the run
+            cm = {"metrics_error": str(exc)}
+        if cm:
+            metrics[name] = cm
+            for k, v in cm.items():
+                if isinstance(v, (int, float, bool, str)):
+                    metrics.setdefault(k, v)
+
+
+def _run_procedure(sc: dict, out: Path) -> RunResult:
+    """A registered procedure drives the execution itself (its messages go to the "cosim" log)."""
+    from cosim import registry
+
+    proc = sc["procedure"]
+    try:
+        fn = registry.lookup("procedure", proc["name"])
+    except registry.UnknownNameError as exc:
+        raise InputError(f"procedure.name: {exc}") from None
+    wall0 = _time.perf_counter()
+    error: CosimError | None = None
+    try:
+        metrics = dict(fn(sc, Path(sc["base_dir"]), out, sc["seed"]))
+    except SimulationError as exc:
+        metrics, error = {}, exc
+    metrics.setdefault("scenario", sc["name"])
+    metrics.setdefault("version", package_version())
+    metrics.setdefault("seed", sc["seed"])
+    metrics["wall_time_s"] = _time.perf_counter() - wall0
+    metrics["completed"] = error is None
+    if error:
+        metrics["error"] = str(error)
+    write_metrics(out / "metrics.json", metrics)
+    return RunResult(out, metrics, None if error is None else str(error), {},
+                     0 if error is None else error.exit_code)
+
+
+def _clean(v):
+    """A JSON-safe copy: NaN -> null, inf -> "inf", numpy scalars and arrays -> Python."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if hasattr(v, "item") and callable(v.item):
+        try:
+            return _clean(v.item())
+        except (ValueError, TypeError):
+            return _clean(v.tolist())
+    if hasattr(v, "tolist"):
+        return _clean(v.tolist())
+    return v
+
+
+def write_metrics(path: Path, metrics: dict) -> None:
+    path.write_text(json.dumps(_clean(metrics), indent=2, sort_keys=False) + "\n")
+
+
+def _write_scenario(sc: dict, path: Path) -> None:
+    from cosim.tomlwrite import dumps
+
+    data = {k: v for k, v in sc.items() if k != "base_dir"}
+    text = f"# resolved scenario, written by cosim {package_version()}; paths are absolute\n"
+    path.write_text(text + dumps(data))
