@@ -50,7 +50,7 @@ def bare_fmpy(path: Path, steps: int) -> float:
 
 
 def cosim_master(path: Path, steps: int, record: bool) -> float:
-    from cosim.fmu import FMUComponent
+    from cosim.fmi import FMUComponent
     from cosim.master import Connection, Master
     from cosim.observers import Recorder
     from cosim.signals import Constant

@@ -5,7 +5,7 @@ heavy objects and makes outputs valid at ``t0``; ``step(t, h)`` advances it from
 ``t + h`` using the inputs last set, after which its outputs are the values at ``t + h``;
 ``terminate()`` frees it (called on every path, also after errors).
 
-Two kinds: FMUs (``cosim.fmu``) and Python components (this module's ``PythonComponent``:
+Two kinds: FMUs (``cosim.fmi``) and Python components (this module's ``PythonComponent``:
 controllers and signal sources).
 
 The master's time semantics (see ``cosim.master``): a component's outputs at a communication

@@ -281,7 +281,7 @@ class System:
 
 def build_system(scenario: dict) -> System:
     """Components (not yet set up), connections, events and the recorded variables."""
-    from cosim.fmu import FMUComponent, FMUInputError
+    from cosim.fmi import FMUComponent, FMUInputError
     from cosim import registry
 
     sim = scenario["simulation"]

@@ -1,4 +1,4 @@
-"""FMUs built from the models with pythonfmu (see ``cosim.fmus.builder``)."""
+"""FMUs built from the models with pythonfmu (see ``cosim.fmi.builder``)."""
 from __future__ import annotations
 
 from pathlib import Path

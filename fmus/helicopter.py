@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.fmus.builder import build_fmu
+from cosim.fmi.builder import build_fmu
 
 SLAVE_SCRIPT = Path(__file__).with_name("helicopter_slave.py")
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from cosim.fmus.builder import build_fmu, cache_dir
+from cosim.fmi.builder import build_fmu, cache_dir
 
 SLAVE_SCRIPT = Path(__file__).with_name("turbine_slave.py")
 

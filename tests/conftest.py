@@ -75,7 +75,7 @@ class Failing(Fmi2Slave):
 @pytest.fixture(scope="session")
 def failing_fmu(tmp_path_factory) -> Path:
     """A pythonfmu FMU whose doStep returns an error from t = fail_time on."""
-    from cosim.fmus.builder import build_fmu
+    from cosim.fmi.builder import build_fmu
 
     d = tmp_path_factory.mktemp("failing")
     script = d / "failing_slave.py"

@@ -1,4 +1,4 @@
-"""cosim.fmus.builder: cache reuse, rebuild on source change, atomic concurrent builds, errors."""
+"""cosim.fmi.builder: cache reuse, rebuild on source change, atomic concurrent builds, errors."""
 from __future__ import annotations
 
 import os
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.fmus.builder import build_fmu, cache_dir, source_hash
+from cosim.fmi.builder import build_fmu, cache_dir, source_hash
 
 SLAVE = textwrap.dedent(
     """
@@ -112,7 +112,7 @@ def test_concurrent_builds_give_one_valid_fmu(project, tmp_path):
         f"""
         import sys
         sys.path.insert(0, {str(pkg_dir.parent)!r})
-        from cosim.fmus.builder import build_fmu
+        from cosim.fmi.builder import build_fmu
         print(build_fmu({str(script)!r}, packages=({pkg!r},)))
         """
     )

@@ -16,7 +16,7 @@ import pytest
 import c_fmus
 from conftest import run_cli
 from cosim.cli import main
-from cosim.fmu import FMUComponent, FMUInputError
+from cosim.fmi import FMUComponent, FMUInputError
 from cosim.master import AlgebraicLoopError, Connection, Event, Master
 from cosim.observers import Recorder
 from cosim.signals import Constant, Step

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.fmu import FMUComponent, FMUInputError
+from cosim.fmi import FMUComponent, FMUInputError
 from cosim.master import Connection, Event, Master
 from cosim.observers import Recorder
 from cosim.signals import Sine

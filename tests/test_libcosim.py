@@ -81,7 +81,7 @@ def test_fmpy_and_libcosim_agree(fmu_path):
 
 def test_cosim_master_and_libcosim_agree(fmu_path, tmp_path):
     """The same open-loop experiment through cosim's own master (force from a table source)."""
-    from cosim.fmu import FMUComponent
+    from cosim.fmi import FMUComponent
     from cosim.master import Connection, Master
     from cosim.observers import Recorder
     from cosim.signals import Table

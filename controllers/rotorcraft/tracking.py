@@ -307,7 +307,7 @@ class _Collector:
 
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    from cosim.fmu import FMUComponent
+    from cosim.fmi import FMUComponent
     from cosim.master import Connection, Master
 
     freeze_end = float(plan.t[plan.ocp_start])

@@ -14,7 +14,6 @@ import hashlib
 import importlib.util
 import os
 import shutil
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -26,6 +25,8 @@ from typing import Iterable
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
+
+from cosim.fmi.loading import contained_imports
 
 #: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
 DEFAULT_OPTIONS = {
@@ -49,7 +50,7 @@ def cache_dir() -> Path:
 #: ``__init__.py`` of each parent package staged above a bundled dotted package (``cosim`` above
 #: ``cosim.models``): in a process where the real package is importable its modules are found too.
 _STUB_PARENT = (
-    '"""Parent of the packages bundled in this FMU (see cosim.fmus.builder)."""\n'
+    '"""Parent of the packages bundled in this FMU (see cosim.fmi.builder)."""\n'
     "__path__ = __import__('pkgutil').extend_path(__path__, __name__)\n"
 )
 
@@ -139,7 +140,7 @@ def build_fmu(
         raise RuntimeError(
             f"cannot build the FMU of {script.name}: pythonfmu imported from "
             f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
-            "in an FMU?); import cosim.fmus.builder before loading pythonfmu FMUs"
+            "in an FMU?); import cosim.fmi.builder before loading pythonfmu FMUs"
         )
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
@@ -148,11 +149,10 @@ def build_fmu(
     if target.is_file() and not force:
         return target
 
-    saved_path = list(sys.path)
-    # pythonfmu imports the script by its stem: make sure it finds this file, not a module of
-    # that name already imported (e.g. by an FMU of an older build loaded in this process)
-    saved_module = sys.modules.pop(script.stem, None)
-    try:
+    # pythonfmu imports the script by its stem (it must find this file, not a module of that name
+    # already imported, e.g. by an FMU of an older build loaded in this process) and leaves the
+    # script folder on sys.path and the script in sys.modules
+    with contained_imports(script.stem):
         with tempfile.TemporaryDirectory(prefix=f".build-{script.stem}-", dir=cache_dir()) as tmp:
             tmp = Path(tmp)
             src = tmp / "src"
@@ -172,11 +172,4 @@ def build_fmu(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
             os.replace(out, target)  # atomic on one file system
-    finally:
-        # pythonfmu leaves the script folder on sys.path and the script in sys.modules
-        sys.path[:] = saved_path
-        if saved_module is None:
-            sys.modules.pop(script.stem, None)
-        else:
-            sys.modules[script.stem] = saved_module
     return target

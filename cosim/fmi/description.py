@@ -1,0 +1,84 @@
+"""Model description: read an FMU's modelDescription.xml and answer questions about it.
+
+``read_description(path)`` validates the file (exists, is a zip, parses) and returns fmpy's
+``ModelDescription``; the helpers below choose the interface, read the declared feedthrough and
+list the variables for ``cosim inspect``.  Every mistake a user can make about the file is an
+``FMUInputError`` (an ``InputError``: exit code 2) naming the FMU.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import InputError
+
+
+class FMUInputError(InputError):
+    """A user's mistake about an FMU: file, variable name, causality or value."""
+
+
+def read_description(path: Path):
+    """fmpy ModelDescription of the FMU at ``path``; FMUInputError if missing or corrupt."""
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.exists():
+        raise FMUInputError(f"FMU file not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise FMUInputError(f"not an FMU (not a zip archive): {path}")
+    try:
+        return read_model_description(str(path), validate=False)
+    except Exception as exc:  # fmpy raises plain Exceptions for broken XML
+        raise FMUInputError(f"corrupt FMU {path}: {exc}") from None
+
+
+def variable_unit(v) -> str:
+    """The unit of a variable, its own or its declared type's ('' when none)."""
+    unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+    return unit or ""
+
+
+def describe_variables(md) -> list[dict[str, Any]]:
+    """Rows (name, causality, variability, type, start, unit, description) for ``cosim inspect``."""
+    rows = []
+    for v in md.modelVariables:
+        rows.append(
+            dict(
+                name=v.name,
+                causality=v.causality,
+                variability=v.variability,
+                type=v.type,
+                start=v.start,
+                unit=variable_unit(v),
+                description=v.description or "",
+            )
+        )
+    return rows
+
+
+def choose_interface(md, requested: str | None, path: Path) -> str:
+    """'cs' or 'me': the requested interface if the FMU has it, else Co-Simulation first."""
+    has_cs, has_me = md.coSimulation is not None, md.modelExchange is not None
+    if requested is None:
+        return "cs" if has_cs else "me"
+    requested = requested.lower()
+    if requested not in ("cs", "me"):
+        raise FMUInputError(f"interface must be 'cs' or 'me', got '{requested}'")
+    if requested == "cs" and not has_cs:
+        raise FMUInputError(f"FMU {path.name} has no Co-Simulation interface")
+    if requested == "me" and not has_me:
+        raise FMUInputError(f"FMU {path.name} has no Model Exchange interface")
+    return requested
+
+
+def has_feedthrough(md) -> bool:
+    """True when some output is declared to depend on an input (ModelStructure).  Outputs with
+    no declared dependencies are taken as not feedthrough (a Co-Simulation FMU computes its
+    outputs at the end of a step); a scenario can override with ``feedthrough = true``."""
+    inputs = {id(v) for v in md.modelVariables if v.causality == "input"}
+    for unknown in getattr(md, "outputs", []) or []:
+        deps = getattr(unknown, "dependencies", None)
+        if deps and any(id(d) in inputs for d in deps):
+            return True
+    return False

@@ -1,0 +1,75 @@
+"""Unpacking and instantiating an FMU, and keeping Python-built FMUs from leaking into the process.
+
+``contained_imports`` is the one place that guards ``sys.path`` and ``sys.modules`` around
+pythonfmu: its builder and its FMI loader both put folders first on ``sys.path`` and leave the
+slave module in ``sys.modules``.  ``instantiate`` unzips an FMU into a private temporary folder
+and creates the fmpy instance there (this layer is the only place FMU instances are created).
+"""
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from cosim.errors import ComponentError
+
+
+@contextmanager
+def contained_imports(module: str | None = None, restore_module: bool = True):
+    """Restore ``sys.path`` on exit; drop ``module`` from ``sys.modules`` on entry, so that an
+    import by that name finds the caller's file and not one imported earlier.  With
+    ``restore_module`` the module entry found on entry is put back on exit (or dropped again if
+    there was none); without it the newly imported module stays (an instance still runs it)."""
+    saved_path = list(sys.path)
+    saved_module = sys.modules.pop(module, None) if module else None
+    try:
+        yield
+    finally:
+        sys.path[:] = saved_path
+        if module and restore_module:
+            if saved_module is None:
+                sys.modules.pop(module, None)
+            else:
+                sys.modules[module] = saved_module
+
+
+def python_slave_module(unzipdir: Path) -> str | None:
+    """Name of the slave module a pythonfmu FMU imports (None for other FMUs)."""
+    marker = Path(unzipdir) / "resources" / "slavemodule.txt"
+    if not marker.is_file():
+        return None
+    return Path(marker.read_text().strip().splitlines()[0].strip()).stem
+
+
+def unpack(path: Path, name: str) -> str:
+    """Extract the FMU into a new temporary folder (removed by ``remove``); return the folder."""
+    from fmpy import extract
+
+    unzipdir = tempfile.mkdtemp(prefix=f"cosim-{name}-")
+    extract(str(path), unzipdir)
+    return unzipdir
+
+
+def remove(unzipdir: str | None) -> None:
+    """Delete an unpacked FMU's folder (nothing when None)."""
+    if unzipdir:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def instantiate(unzipdir: str, md, interface: str, logger):
+    """The fmpy instance of the unpacked FMU for 'cs' or 'me', with debug logging to ``logger``.
+
+    A pythonfmu FMU imports its slave module by name: an earlier FMU's module of that name is
+    dropped first, so a rebuilt FMU runs its own code; its resources folder, which pythonfmu puts
+    first on ``sys.path`` and is deleted at terminate, is taken off again."""
+    from fmpy.simulation import instantiate_fmu
+
+    fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
+    with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
+        try:
+            return instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
+                                   debug_logging=True)
+        except Exception as exc:
+            raise ComponentError(f"cannot instantiate: {exc}") from None
