@@ -42,6 +42,8 @@ def cmd_run(args) -> int:
         print(f"cosim: simulation failed: {result.error}", file=sys.stderr)
         print(f"cosim: results up to the failure are in {result.out_dir}", file=sys.stderr)
         return EXIT_FAILED
+    if result.metrics.get("terminated"):  # an FMU ended the run: a normal end, said once
+        print(f"cosim: {result.metrics['terminated']}", file=sys.stderr)
     if not args.quiet:
         m = result.metrics
         rtf = m.get("real_time_factor")

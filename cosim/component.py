@@ -144,5 +144,7 @@ class PythonComponent(Component):
 def check_finite(component: Component) -> None:
     """Raise ComponentError naming the first non-finite output."""
     for k, v in component.outputs.items():
+        if isinstance(v, (str, bytes)):  # FMI String and Binary outputs
+            continue
         if not math.isfinite(v):
             raise ComponentError(f"output '{k}' is {v}")

@@ -85,6 +85,9 @@ class RunSummary:
     error: SimulationError | None = None
     #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
     setup_time_s: float = 0.0
+    #: set when a component ended the run early on purpose (an FMU's termination request):
+    #: one line naming it and the time; the run is complete up to ``end_time``
+    terminated: str | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -179,6 +182,7 @@ class Master:
             for n in range(self.n_steps):
                 t = self.t0 + n * self.h
                 self.time = t
+                row, due = None, []
                 while ev < len(self.events) and self.events[ev].time <= t + 1e-9 * self.h:
                     e = self.events[ev]
                     current = e.component
@@ -223,7 +227,9 @@ class Master:
             summary.end_time = self.t_end
         except Exception as exc:  # every failure becomes a SimulationError with component + time
             reason = str(exc) or type(exc).__name__
-            if isinstance(exc, SimulationError):
+            if phase == "step" and getattr(exc, "ends_run", False):  # cosim.fmi.termination
+                self._end_early(exc, row, due, n, summary)
+            elif isinstance(exc, SimulationError):
                 error = exc
             else:
                 if not isinstance(exc, (RuntimeError, ValueError, ArithmeticError)):
@@ -259,6 +265,22 @@ class Master:
         return summary
 
     # ------------------------------------------------------------------------ helpers
+    def _end_early(self, exc, row, due, n: int, summary: RunSummary) -> None:
+        """A component asked to end the run at ``exc.time`` (s) while stepping from the
+        communication point t: record the row of t and, if later, a last row at ``exc.time``."""
+        comps, t = self.components, self.t0 + n * self.h
+        if row is None:
+            row = {name: dict(c.outputs) for name, c in comps.items()}
+        for name in due:
+            if comps[name].samples_at_step_start:
+                row[name] = dict(comps[name].outputs)
+        self._notify(t, row)
+        end = max(float(exc.time), t)
+        if end > t + 1e-9 * self.h:
+            self._notify(end, {name: dict(c.outputs) for name, c in comps.items()})
+        summary.steps, summary.end_time, summary.terminated = n + 1, end, str(exc)
+        self.time = end
+
     def _step(self, c: Component, t: float, pending: dict) -> None:
         """Step one component; a slow FMU (rate > 1) keeps showing its outputs at t until its
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""

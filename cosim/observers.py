@@ -34,8 +34,9 @@ class Recorder:
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "w", newline="")
-            self._writer = csv.writer(self._fh)
-            self._writer.writerow(self.columns)
+            csv.writer(self._fh).writerow(self.columns)
+            # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
+            self._writer = csv.writer(self._fh, quoting=csv.QUOTE_NONNUMERIC)
             self._last_flush = _time.perf_counter()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
@@ -46,7 +47,7 @@ class Recorder:
             values.append(out[v] if v in out else comps[c].inputs[v])
         self._rows.append(values)
         if self._writer is not None:
-            self._writer.writerow([repr(float(x)) for x in values])
+            self._writer.writerow([_cell(x) for x in values])
             now = _time.perf_counter()
             if now - self._last_flush > self.flush_s:
                 self._fh.flush()
@@ -63,11 +64,35 @@ class Recorder:
         """(n_rows, 1 + n_variables) array of what was recorded."""
         if not self._rows:
             return np.zeros((0, len(self.columns)))
-        return np.asarray(self._rows, dtype=float)
+        try:
+            return np.asarray(self._rows, dtype=float)
+        except (TypeError, ValueError):  # String/Binary columns: NaN in the numeric view
+            return np.asarray([[_number(x) for x in r] for r in self._rows], dtype=float)
 
     def series(self) -> dict[str, np.ndarray]:
         a = self.array()
         return {name: a[:, i] for i, name in enumerate(self.columns)}
+
+
+def _cell(x):
+    """One CSV cell: a float as its repr, an integer exact (64 bits and beyond), a Boolean as
+    1/0, a String as text (quoted), Binary as hex text (quoted)."""
+    if isinstance(x, bool):
+        return int(x)
+    if isinstance(x, (int, str)):
+        return x
+    if isinstance(x, bytes):
+        return x.hex()
+    if isinstance(x, np.generic):
+        return _cell(x.item())
+    return float(x)
+
+
+def _number(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return float("nan")
 
 
 class Progress:

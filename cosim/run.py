@@ -144,6 +144,8 @@ def run_scenario(
     }
     if summary.error is not None:
         metrics["error"] = str(summary.error)
+    if summary.terminated:  # an FMU ended the run on purpose: complete up to end_time
+        metrics["terminated"] = summary.terminated
     metrics.update(compute(sc["metrics"], series) if series["time"].size else {})
     for name, comp in system.components.items():
         try:

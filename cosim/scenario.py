@@ -282,6 +282,8 @@ class System:
 def build_system(scenario: dict) -> System:
     """Components (not yet set up), connections, events and the recorded variables."""
     from cosim.fmi import FMUComponent, FMUInputError
+    from cosim.fmi.arrays import expand_connection, expand_variable
+    from cosim.fmi.values import connection_problem
     from cosim import registry
 
     sim = scenario["simulation"]
@@ -326,12 +328,16 @@ def build_system(scenario: dict) -> System:
             comp.rate = int(round(spec["step"] / sim["step"]))
             comps[name] = comp
 
-        connections = [parse_connection(c) for c in scenario["connections"]]
+        connections = [e for c in scenario["connections"]  # whole arrays: one per element
+                       for e in expand_connection(comps, parse_connection(c))]
         seen_inputs: dict[tuple[str, str], str] = {}
         for c in connections:
             where = f"connection '{c}'"
             _check_var(comps, c.src, c.src_var, "output", where)
             _check_var(comps, c.dst, c.dst_var, "input", where)
+            problem = connection_problem(comps[c.src], c.src_var, comps[c.dst], c.dst_var)
+            if problem:
+                raise ScenarioError(f"{where}: {problem}")
             key = (c.dst, c.dst_var)
             if key in seen_inputs:
                 raise ScenarioError(f"{where}: input {c.dst}.{c.dst_var} is already driven by '{seen_inputs[key]}'")
@@ -364,6 +370,8 @@ def build_system(scenario: dict) -> System:
         out = scenario["output"]
         if "variables" in out:
             recorded = [_split_var(v, "output.variables") for v in out["variables"]]
+            recorded = [(c, e) for c, v in recorded
+                        for e in (expand_variable(comps[c], v) if c in comps else [v])]
             for comp, var in recorded:
                 _check_var(comps, comp, var, "any", f"output.variables '{comp}.{var}'")
         else:

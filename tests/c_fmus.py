@@ -3,7 +3,12 @@
 Two models, written for the test suite because no Python tool here exports them:
 - ``bouncing_ball()``: FMI 2.0 Model Exchange (states h, v; one event indicator; state events),
 - ``dahlquist(feedthrough=False)``: FMI 3.0 Co-Simulation, der(x) = -k x + u integrated exactly;
-  ``feedthrough=True`` adds the output y = x + d u declared as depending on u.
+  ``feedthrough=True`` adds the output y = x + d u declared as depending on u,
+- ``vanderpol()``: FMI 3.0 Model Exchange Van der Pol oscillator with an input and a termination
+  request at ``stop_time``,
+and those built by ``build(dest, model)`` (see each source's header comment).
+Models written later implement only the API functions they need: the rest come as weak stubs
+from ``fmi3_stubs.c`` / ``fmi2_stubs.c``, linked into the same binary.
 
 Each call compiles ``<source>.c`` into ``binaries/<platform>/<modelIdentifier>.so`` (platform
 ``linux64`` for FMI 2, ``x86_64-linux`` for FMI 3), fills in the ``modelDescription.xml``
@@ -13,6 +18,7 @@ binary refuses to instantiate with another one.  ``GccMissing`` when gcc is not 
 """
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -20,6 +26,8 @@ import uuid
 import zipfile
 from pathlib import Path
 from string import Template
+
+import numpy as np
 
 SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 
@@ -35,17 +43,17 @@ def fmi_include_dir() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def _compile(source: Path, out: Path, defines: dict[str, str]) -> None:
+def _compile(sources: list[Path], out: Path, defines: dict[str, str]) -> None:
     gcc = shutil.which("gcc")
     if gcc is None:
         raise GccMissing("gcc not found on PATH; the C test FMUs cannot be compiled")
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [gcc, "-shared", "-fPIC", "-O1", "-Wall", f"-I{fmi_include_dir()}"]
     cmd += [f"-D{k}={v}" for k, v in defines.items()]
-    cmd += [str(source), "-o", str(out), "-lm"]
+    cmd += [str(s) for s in sources] + ["-o", str(out), "-lm"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
-        raise RuntimeError(f"gcc failed on {source.name}:\n{r.stderr}")
+        raise RuntimeError(f"gcc failed on {sources[0].name}:\n{r.stderr}")
 
 
 def _pack(dest: Path, identifier: str, platform: str, source: str, xml: str,
@@ -55,16 +63,24 @@ def _pack(dest: Path, identifier: str, platform: str, source: str, xml: str,
     if build.exists():
         shutil.rmtree(build)
     binary = build / "binaries" / platform / f"{identifier}.so"
-    _compile(SOURCES / source, binary, defines)
+    # the model, plus weak stubs for the API functions it leaves out (fmi2_stubs.c, fmi3_stubs.c)
+    stubs = "fmi3_stubs.c" if platform == "x86_64-linux" else "fmi2_stubs.c"
+    sources = [SOURCES / source] + ([SOURCES / stubs] if source not in _COMPLETE else [])
+    _compile(sources, binary, defines)
     (build / "modelDescription.xml").write_text(xml)
     (build / "sources").mkdir()
-    shutil.copy(SOURCES / source, build / "sources" / source)
+    for f in sources + list(SOURCES.glob("*.h")):
+        shutil.copy(f, build / "sources" / f.name)
     fmu = dest / f"{identifier}.fmu"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for f in sorted(build.rglob("*")):
             if f.is_file():
                 z.write(f, f.relative_to(build).as_posix())
     return fmu
+
+
+#: sources that define every API function themselves (written before the stub files existed)
+_COMPLETE = {"bouncing_ball.c", "dahlquist.c"}
 
 
 def _guid() -> str:
@@ -110,6 +126,85 @@ def dahlquist(dest: Path, feedthrough: bool = False) -> Path:
     )
     defines = {"GUID": f'"{guid}"', "FEEDTHROUGH": "1" if feedthrough else "0"}
     return _pack(dest, ident, "x86_64-linux", "dahlquist.c", xml, defines)
+
+
+def built(tmp_path_factory, fn, **kw) -> Path:
+    """``fn(<fresh temporary folder>, **kw)`` for a pytest fixture; skips the test without gcc."""
+    import pytest
+
+    try:
+        return fn(tmp_path_factory.mktemp("c_fmus"), **kw)
+    except GccMissing as exc:
+        pytest.skip(str(exc))
+
+
+def build(dest: Path, model: str, fmi3: bool = True, identifier: str | None = None,
+          substitutions: dict[str, str] | None = None, defines: dict[str, str] | None = None) -> Path:
+    """Build ``fmu_sources/<model>.c`` with its ``<model>.xml`` into ``dest/<identifier>.fmu``.
+
+    substitutions: extra ``$name`` fields of the XML template; defines: extra -D macros."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    guid, ident = _guid(), identifier or model
+    xml = Template((SOURCES / f"{model}.xml").read_text()).substitute(
+        guid=guid, model_identifier=ident, **(substitutions or {}))
+    platform = "x86_64-linux" if fmi3 else "linux64"
+    return _pack(dest, ident, platform, f"{model}.c", xml,
+                 {"GUID": f'"{guid}"', **(defines or {})})
+
+
+def vanderpol(dest: Path) -> Path:
+    """FMI 3.0 Model Exchange Van der Pol oscillator (input u, parameters mu, stop_time)."""
+    return build(dest, "vanderpol")
+
+
+def stopper(dest: Path) -> Path:
+    """FMI 2.0 Co-Simulation clock x = t that ends the run at ``stop_time`` (fmi2Discard)."""
+    return build(dest, "stopper", fmi3=False)
+
+
+def all_types(dest: Path) -> Path:
+    """FMI 3.0 Co-Simulation feedthrough y_T = u_T of every FMI 3 variable type T."""
+    return build(dest, "all_types")
+
+
+def state_space(dest: Path) -> Path:
+    """FMI 3.0 Model Exchange der(x) = A x + u with arrays sized by the structural parameter n."""
+    return build(dest, "state_space")
+
+
+# ------------------------------------------------------------------ analytic references
+#: gravity of the bouncing ball model, m/s^2 (its start value)
+G = 9.81
+
+
+def ball_reference(t_end: float, h0: float, e_of_t, v_min: float = 0.1):
+    """Analytic bounce times and a function (h, v)(t) of the ball dropped at rest from h0.
+
+    Bounce k at t_k rebounds with speed w_k = e(t_k) w_{k-1} (w_0 = sqrt(2 g h0) the impact speed
+    of the first fall, t_1 = sqrt(2 h0 / g)), and flies 2 w_k / g; it rests once w_k < v_min."""
+    t1 = math.sqrt(2 * h0 / G)
+    bounces, speeds = [t1], []
+    w = math.sqrt(2 * G * h0)
+    while bounces[-1] < t_end:
+        w *= e_of_t(bounces[-1])
+        if w < v_min:
+            speeds.append(0.0)
+            break
+        speeds.append(w)
+        bounces.append(bounces[-1] + 2 * w / G)
+
+    def state(t: float):
+        if t < t1:
+            return h0 - G * t * t / 2, -G * t
+        k = int(np.searchsorted(bounces, t, side="right")) - 1
+        tau, w = t - bounces[k], speeds[k]
+        if w == 0.0:
+            return 0.0, 0.0
+        return w * tau - G * tau * tau / 2, w - G * tau
+
+    return np.array(bounces), speeds, state
+
 
 
 if __name__ == "__main__":  # build all three into ./c_fmus for a look

@@ -22,11 +22,7 @@ from cosim.observers import Recorder
 from cosim.signals import Constant, Step
 
 
-def _build(tmp_path_factory, fn, **kw) -> Path:
-    try:
-        return fn(tmp_path_factory.mktemp("c_fmus"), **kw)
-    except c_fmus.GccMissing as exc:
-        pytest.skip(str(exc))
+_build = c_fmus.built
 
 
 @pytest.fixture(scope="session")
@@ -48,35 +44,8 @@ def dahlquist_ft_fmu(tmp_path_factory) -> Path:
 
 
 # ----------------------------------------------------------------- FMI 2.0 Model Exchange
-G = 9.81
-
-
-def ball_reference(t_end: float, h0: float, e_of_t, v_min: float = 0.1):
-    """Analytic bounce times and a function (h, v)(t) of the ball dropped at rest from h0.
-
-    Bounce k at t_k rebounds with speed w_k = e(t_k) w_{k-1} (w_0 = sqrt(2 g h0) the impact speed
-    of the first fall, t_1 = sqrt(2 h0 / g)), and flies 2 w_k / g; it rests once w_k < v_min."""
-    t1 = math.sqrt(2 * h0 / G)
-    bounces, speeds = [t1], []
-    w = math.sqrt(2 * G * h0)
-    while bounces[-1] < t_end:
-        w *= e_of_t(bounces[-1])
-        if w < v_min:
-            speeds.append(0.0)
-            break
-        speeds.append(w)
-        bounces.append(bounces[-1] + 2 * w / G)
-
-    def state(t: float):
-        if t < t1:
-            return h0 - G * t * t / 2, -G * t
-        k = int(np.searchsorted(bounces, t, side="right")) - 1
-        tau, w = t - bounces[k], speeds[k]
-        if w == 0.0:
-            return 0.0, 0.0
-        return w * tau - G * tau * tau / 2, w - G * tau
-
-    return np.array(bounces), speeds, state
+G = c_fmus.G
+ball_reference = c_fmus.ball_reference
 
 
 def run_ball(fmu, stop=3.0, h=0.01, parameters=None, events=()):
@@ -238,13 +207,18 @@ def test_fmi3_non_tunable_and_unknown_parameters(dahlquist_fmu):
     assert s.error is not None and "not tunable" in s.error.reason
 
 
-def test_fmi3_cs_terminate_request_stops_the_run(dahlquist_fmu):
+def test_fmi3_cs_terminate_request_ends_the_run_normally(dahlquist_fmu):
+    """doStep from t = 0.5 returns terminateSimulation: the run ends there without an error and
+    keeps the row of t = 0.5 (x from the closed form, u = 0: x0 e^{-k t})."""
     plant = FMUComponent("plant", dahlquist_fmu, parameters={"stop_time": 0.5})
     rec = Recorder(None, [("plant", "x")])
     s = Master({"plant": plant}, [], step=0.1, stop_time=1.0, observers=[rec]).run()
-    assert s.error is not None and s.error.component == "plant"
-    assert s.error.time == pytest.approx(0.5) and "requested termination" in s.error.reason
-    np.testing.assert_allclose(rec.array()[:, 0], [0.0, 0.1, 0.2, 0.3, 0.4], atol=1e-12)
+    assert s.error is None
+    assert s.end_time == pytest.approx(0.5)
+    assert s.terminated == "FMU 'plant' requested the end of the simulation at t = 0.5 s (fmi3DoStep)"
+    a = rec.array()
+    np.testing.assert_allclose(a[:, 0], [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], atol=1e-12)
+    np.testing.assert_allclose(a[:, 1], np.exp(-a[:, 0]), atol=1e-12)
 
 
 FAIL_SCENARIO = """

@@ -21,10 +21,15 @@ from cosim.component import Component
 from cosim.errors import ComponentError, did_you_mean
 from cosim.fmi import loading
 from cosim.fmi.cosimulation import CoSimulationDriver
-from cosim.fmi.description import (FMUInputError, choose_interface, has_feedthrough,
-                                   read_description)
+from cosim.fmi.arrays import dimension_sizes, element_names, flatten
+from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
+                                   has_feedthrough, read_description)
 from cosim.fmi.model_exchange import ModelExchangeDriver
-from cosim.fmi.values import SUPPORTED_TYPES, VariableIO, check_value
+from cosim.fmi.termination import TerminationRequested
+from cosim.fmi.values import VariableIO, check_value, kind, start_value
+
+
+_ERROR_STATUS = 3  # fmi2Error / fmi3Error
 
 
 class _CallGuard:
@@ -39,16 +44,7 @@ class _CallGuard:
     def __exit__(self, etype, exc, tb):
         if exc is None or isinstance(exc, (ComponentError, FMUInputError)):
             return False
-        last = next((m for m in reversed(self.comp._log) if m.strip()), "")
-        detail = f"; FMU says: {last.strip()}" if last else ""
-        raise ComponentError(f"{self.what}: {exc}{detail}") from None
-
-
-def _start_float(v) -> float:
-    try:
-        return float(v.start) if v.start is not None else 0.0
-    except (TypeError, ValueError):
-        return 0.0
+        raise ComponentError(f"{self.what}: {exc}{self.comp._last_log()}") from None
 
 
 class FMUComponent(Component):
@@ -72,23 +68,55 @@ class FMUComponent(Component):
         self.interface = choose_interface(self.md, interface, self.path)
         self.rtol = float(rtol)
         self._vars = {v.name: v for v in self.md.modelVariables}
-        self._inputs = [v for v in self.md.modelVariables if v.causality == "input"]
-        self._outputs = [v for v in self.md.modelVariables if v.causality == "output"]
-        self.inputs = {v.name: _start_float(v) for v in self._inputs}
-        self.outputs = {v.name: 0.0 for v in self._outputs}
-        self.parameters = {}
+        check_supported(self.md, self.path)
         for key, value in (parameters or {}).items():
             self._check_settable(key, value)
-            self.parameters[key] = value
+        self.parameters = dict(parameters or {})
+        by_vr = {v.valueReference: v for v in self.md.modelVariables}
+        #: element names of every variable (``[name]`` for a scalar; cosim.fmi.arrays)
+        self._elements = {v.name: element_names(v.name, dimension_sizes(v, by_vr, self.parameters))
+                          for v in self.md.modelVariables}
+        self._element_of = {e: self._vars[n] for n, names in self._elements.items() for e in names}
+        for key, value in self.parameters.items():
+            self._check_size(key, value)
+        ins = [v for v in self.md.modelVariables if v.causality == "input"]
+        outs = [v for v in self.md.modelVariables if v.causality == "output"]
+        self.inputs = self._start_values(ins)
+        for v in ins:  # a scenario's start value of an input holds until something drives it
+            if v.name in self.parameters:
+                items = flatten(self.parameters[v.name])
+                names = self._elements[v.name]
+                self.inputs.update(zip(names, items if len(items) == len(names) else items * len(names)))
+        self.outputs = self._start_values(outs)
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
         self._fmu = None
         self._driver = None
         self._unzipdir: str | None = None
         self._log: deque[str] = deque(maxlen=20)
+        #: the worst status the FMU logged during the current step (fmi2/fmi3Status: 3 = error)
+        self._worst_logged = 0
         self._time = 0.0
-        numeric = [v for v in self._outputs if v.type in SUPPORTED_TYPES - {"String", "Binary"}]
-        self._out_io = VariableIO(numeric, self.fmi3)
-        self._in_io = VariableIO([v for v in self._inputs if v.type in SUPPORTED_TYPES], self.fmi3)
+        self._out_io = VariableIO([(v, self._elements[v.name]) for v in outs], self.fmi3)
+        self._in_io = VariableIO([(v, self._elements[v.name]) for v in ins], self.fmi3)
+
+    def _start_values(self, variables) -> dict[str, Any]:
+        """{element name: start value} of the variables (arrays broadcast a scalar start)."""
+        values = {}
+        for v in variables:
+            names, start = self._elements[v.name], start_value(v)
+            starts = start if isinstance(start, list) else [start] * len(names)
+            values.update(zip(names, starts if len(starts) == len(names) else [starts[0]] * len(names)))
+        return values
+
+    def array_elements(self, name: str) -> list[str] | None:
+        """The element names of the array variable ``name`` (None for scalars and unknowns)."""
+        v = self._vars.get(name)
+        return self._elements[name] if v is not None and getattr(v, "dimensions", None) else None
+
+    def variable_kind(self, name: str) -> str:
+        """'float', 'int', 'bool', 'str' or 'bytes': what the variable (or element) carries."""
+        v = self._element_of.get(name) or self._vars[name]
+        return kind(v.type)
 
     # ----------------------------------------------------------------------------- checks
     def _check_settable(self, key: str, value: Any) -> None:
@@ -96,22 +124,34 @@ class FMUComponent(Component):
         if v is None:
             raise FMUInputError(f"FMU '{self.name}' ({self.path.name}) has no variable '{key}'"
                                 + did_you_mean(key, self._vars, "variables"))
-        if v.causality not in ("parameter", "input") and not (
+        if v.causality not in ("parameter", "structuralParameter", "input") and not (
             v.causality == "local" and v.initial in (None, "exact", "approx") and v.start is not None
         ):
             raise FMUInputError(
                 f"FMU '{self.name}': variable '{key}' has causality '{v.causality}' and cannot be set"
             )
-        if v.type in SUPPORTED_TYPES:
-            check_value(f"FMU '{self.name}'", key, v.type, value)
+        if isinstance(value, (list, tuple)) and not getattr(v, "dimensions", None):
+            raise FMUInputError(f"FMU '{self.name}': '{key}' is a scalar, got the list {value!r}")
+        check_value(f"FMU '{self.name}'", key, v.type, value)
+        if hasattr(self, "_elements"):
+            self._check_size(key, value)
+
+    def _check_size(self, key: str, value: Any) -> None:
+        """An array parameter's list must have one value per element (a scalar sets them all)."""
+        n = len(self._elements[key])
+        if isinstance(value, (list, tuple)) and len(flatten(value)) != n:
+            raise FMUInputError(f"FMU '{self.name}': '{key}' has {n} elements, got "
+                                f"{len(flatten(value))} values")
 
     # ------------------------------------------------------------------------- life cycle
     def setup(self, t0: float) -> None:
         self._time = t0
+        self._written: dict[str, Any] = {}
         self._unzipdir = loading.unpack(self.path, self.name)
         self._fmu = fmu = loading.instantiate(self._unzipdir, self.md, self.interface, self._logger)
         with self._calls("initialisation"):
             values = {**self.parameters, **self.inputs}
+            self._written = dict(self.inputs)
             if self.fmi3:
                 self._set_values(values)
                 fmu.enterInitializationMode(startTime=t0, tolerance=self.rtol)
@@ -128,12 +168,21 @@ class FMUComponent(Component):
         self._read_outputs()
 
     def step(self, t: float, h: float) -> None:
+        self._worst_logged = 0
         with self._calls(f"step at t = {t:g} s"):
-            self._write_inputs()
-            if self.interface == "cs":
-                self._driver.step(t, h)
-            else:
-                self._driver.integrate(t, t + h)
+            try:
+                if self.interface == "cs":
+                    self._write_inputs()
+                    self._driver.step(t, h)
+                else:
+                    self._me_inputs()
+                    self._driver.integrate(t + h)
+            except TerminationRequested as exc:
+                if self._worst_logged >= _ERROR_STATUS:  # e.g. pythonfmu: discard + an error logged
+                    raise ComponentError(f"the FMU discarded the step with an error{self._last_log()}")
+                self._time = exc.time
+                self._read_outputs_after_termination()
+                raise TerminationRequested(exc.time, self.name, exc.how) from None
             self._time = t + h
             self._read_outputs()
 
@@ -149,7 +198,7 @@ class FMUComponent(Component):
         if self._fmu is not None:
             with self._calls(f"setting '{name}'"):
                 if self.interface == "me":  # a parameter change is a discontinuity: event mode
-                    self._driver.in_event_mode(self._time, lambda: self._set_values({name: value}))
+                    self._driver.in_event_mode(lambda: self._set_values({name: value}))
                 else:
                     self._set_values({name: value})
 
@@ -177,25 +226,68 @@ class FMUComponent(Component):
     # --------------------------------------------------------------------------- helpers
     def _logger(self, *args) -> None:
         # FMI 2: (env, instanceName, status, category, message); FMI 3: (env, status, category, message)
-        msg = args[-1]
+        msg, status = args[-1], args[-3]
+        self._worst_logged = max(self._worst_logged, int(status))
         if isinstance(msg, bytes):
             msg = msg.decode("utf-8", "replace")
         self._log.append(str(msg))
+
+    def _last_log(self) -> str:
+        """'; FMU says: <its last log message>' ('' when it said nothing)."""
+        last = next((m for m in reversed(self._log) if m.strip()), "")
+        return f"; FMU says: {last.strip()}" if last else ""
 
     def _calls(self, what: str) -> _CallGuard:
         return _CallGuard(self, what)
 
     def _set_values(self, values: dict[str, Any]) -> None:
-        variables = []
-        for key in values:
-            v = self._vars[key]
-            if v.type not in SUPPORTED_TYPES:
-                raise FMUInputError(f"FMU '{self.name}': cannot set '{key}' of type {v.type}")
-            variables.append(v)
-        VariableIO(variables, self.fmi3).write(self._fmu, values)
+        """Set variables by name (an array from a list, or a scalar for every element) or by
+        element name (``u[2]``; an array is always set whole, its other elements from the
+        current inputs); structural parameters first (they size the arrays)."""
+        flat: dict[str, Any] = {}
+        chosen: dict[str, Any] = {}
+        for key, value in values.items():
+            if key in self._vars:
+                v = self._vars[key]
+                names, items = self._elements[key], flatten(value)
+                flat.update(zip(names, items if len(items) == len(names) else items * len(names)))
+            else:
+                v = self._element_of[key]
+                flat[key] = value
+            chosen[v.name] = v
+        for name in chosen:
+            for e in self._elements[name]:
+                flat.setdefault(e, self.inputs.get(e))
+        order = sorted(chosen.values(), key=lambda v: v.causality != "structuralParameter")
+        VariableIO([(v, self._elements[v.name]) for v in order], self.fmi3).write(self._fmu, flat)
 
     def _write_inputs(self) -> None:
         self._in_io.write(self._fmu, self.inputs)
+        self._written = dict(self.inputs)
+
+    def _me_inputs(self) -> None:
+        """Model Exchange: inputs that changed since the last step jump the right-hand side.
+        Discrete ones are set in event mode (with event iteration), continuous ones in
+        continuous-time mode; either restarts the solver.  Unchanged inputs cost nothing."""
+        changed = [n for n, v in self.inputs.items() if self._written.get(n) != v]
+        if not changed:
+            return
+        discrete = {n: self.inputs[n] for n in changed
+                    if self._element_of[n].variability != "continuous"}
+        continuous = {n: self.inputs[n] for n in changed if n not in discrete}
+        if discrete:
+            self._driver.in_event_mode(lambda: self._set_values(discrete))
+        if continuous:
+            self._set_values(continuous)
+            self._driver.continuous_input_changed()
+        self._written.update(self.inputs)
+
+    def _read_outputs_after_termination(self) -> None:
+        """Outputs at the termination time, where the FMU still answers (it may not)."""
+        try:
+            self._read_outputs()
+        except Exception:
+            pass
 
     def _read_outputs(self) -> None:
         self.outputs.update(self._out_io.read(self._fmu))

@@ -1,7 +1,14 @@
-"""Co-Simulation driver: the FMU's own ``doStep`` from one communication point to the next."""
+"""Co-Simulation driver: the FMU's own ``doStep`` from one communication point to the next.
+
+A termination request (``cosim.fmi.termination``) raises ``TerminationRequested`` at the FMU's
+last successful time; any other error status propagates as fmpy's exception (the component
+turns it into a ``ComponentError`` with the FMU's last log message).
+"""
 from __future__ import annotations
 
-from cosim.errors import ComponentError
+from cosim.fmi.termination import TerminationRequested, fmi2_discard_is_termination
+
+_FMI2_DISCARD = 2
 
 
 class CoSimulationDriver:
@@ -11,7 +18,19 @@ class CoSimulationDriver:
         self.fmu, self.fmi3 = fmu, fmi3
 
     def step(self, t: float, h: float) -> None:
-        result = self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        # FMI 3: (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
-        if self.fmi3 and result[1]:
-            raise ComponentError(f"the FMU requested termination at t = {result[3]:g} s")
+        """doStep from t over h; TerminationRequested when the FMU asks to end the run."""
+        if self.fmi3:
+            # (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
+            _, terminate, _, last = self.fmu.doStep(currentCommunicationPoint=t,
+                                                        communicationStepSize=h)
+            if terminate:
+                raise TerminationRequested(max(last, t), how="fmi3DoStep")
+            return
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        except Exception as exc:
+            if getattr(exc, "status", None) == _FMI2_DISCARD:
+                last = fmi2_discard_is_termination(self.fmu, t)
+                if last is not None:
+                    raise TerminationRequested(last, how="fmi2Discard, fmi2Terminated") from None
+            raise

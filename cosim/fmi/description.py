@@ -82,3 +82,18 @@ def has_feedthrough(md) -> bool:
         if deps and any(id(d) in inputs for d in deps):
             return True
     return False
+
+
+def check_supported(md, path: Path) -> None:
+    """FMUInputError, before anything is instantiated, for what this toolchain does not run:
+    clocked FMUs (Clock variables, Scheduled Execution only) and FMI 1.0."""
+    name = Path(path).name
+    if md.fmiVersion.startswith("1"):
+        raise FMUInputError(f"FMU {name} is FMI {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
+    if md.coSimulation is None and md.modelExchange is None:
+        raise FMUInputError(f"FMU {name} offers only Scheduled Execution, an interface that is not "
+                            "supported (clocked FMUs); use an FMU with Co-Simulation or Model Exchange")
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        raise FMUInputError(f"FMU {name} has clock variables ({', '.join(clocks[:3])}"
+                            f"{', ...' if len(clocks) > 3 else ''}): clocks are not supported")

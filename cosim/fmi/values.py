@@ -72,45 +72,104 @@ def check_value(where: str, name: str, vtype: str, value: Any) -> None:
         raise FMUInputError(f"{where}: '{name}' expects hex text or bytes, got {value!r}")
 
 
+#: the largest integers a float type holds exactly (its mantissa)
+_EXACT_INT = {"Float32": 2**24, "Float64": 2**53, "Real": 2**53}
+
+
 def coerce(vtype: str, value: Any) -> Any:
-    """``value`` (a TOML value, or what an fmpy getter returned) as the Python kind of ``vtype``:
-    what fmpy's setter for ``vtype`` takes and what a component publishes.  Binary from a string
-    is read as hex text; a String from bytes is decoded as UTF-8."""
+    """``value`` (a TOML value, a connected output, or what an fmpy getter returned) as the Python
+    kind of ``vtype``: what fmpy's setter takes and what a component publishes.  Numbers convert
+    between int, float and bool only where no information is lost (ValueError otherwise).
+    Binary from a string is read as hex text; a String from bytes is decoded as UTF-8."""
     k = kind(vtype)
     if k == "float":
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > _EXACT_INT[vtype]:
+            raise ValueError(f"{value} is not exactly representable as {vtype}")
         return float(value)
     if k == "int":
-        return int(value)
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ValueError(f"{value!r} is not an integer")
+        v = int(value)
+        lo, hi = INT_RANGES[vtype]
+        if not lo <= v <= hi:
+            raise ValueError(f"{v} is outside the range [{lo}, {hi}] of {vtype}")
+        return v
     if k == "bool":
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and value not in (0, 1):
+            raise ValueError(f"{value!r} is not a Boolean (0 or 1)")
         return bool(value)
     if k == "bytes":
         return bytes.fromhex(value) if isinstance(value, str) else bytes(value)
     return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
 
 
+def start_value(v) -> Any:
+    """A variable's start value from its model description as its Python kind (the kind's zero
+    when it has none); a list of them for an array with a list of start values."""
+    if v.type not in SUPPORTED_TYPES:
+        return 0.0
+    k, start = kind(v.type), v.start
+    if start is None:
+        return {"float": 0.0, "int": 0, "bool": False, "str": "", "bytes": b""}[k]
+    if k == "bool":
+        return str(start).strip().lower() in ("true", "1")
+    if k in ("float", "int") and isinstance(start, str) and len(start.split()) > 1:
+        return [coerce(v.type, float(x) if k == "float" else int(x)) for x in start.split()]
+    if k == "int":
+        return int(start)
+    return coerce(v.type, float(start) if k == "float" else start)
+
+
+def connection_problem(src, src_var: str, dst, dst_var: str) -> str | None:
+    """Why ``src.src_var -> dst.dst_var`` cannot carry values (None if it can).  Numbers
+    (float, integer, Boolean) connect to each other: each value is converted where that is
+    lossless (checked at run time); String and Binary connect only to their own kind."""
+    ks = getattr(src, "variable_kind", lambda _: "float")(src_var)
+    kd = getattr(dst, "variable_kind", lambda _: "float")(dst_var)
+    numeric = {"float", "int", "bool"}
+    if ks == kd or (ks in numeric and kd in numeric):
+        return None
+    names = {"float": "a number", "int": "an integer", "bool": "a Boolean", "str": "a String",
+             "bytes": "a Binary"}
+    return f"cannot connect {names[ks]} output to {names[kd]} input"
+
+
 class VariableIO:
-    """Reads and writes a fixed list of scalar variables: one fmpy call per accessor.
+    """Reads and writes a fixed list of variables (scalars or FMI 3 arrays) with one fmpy call
+    per accessor.
 
-    variables: fmpy ScalarVariable objects; fmi3: whether the FMU is FMI 3."""
+    entries: (fmpy variable, its element names) pairs -- ``[name]`` for a scalar, ``name[1]``
+    ... for an array (``cosim.fmi.arrays``); fmi3: whether the FMU is FMI 3."""
 
-    def __init__(self, variables, fmi3: bool):
-        self.groups: dict[str, tuple[list[int], list[str], list[str]]] = {}
-        for v in variables:
-            vrs, names, types = self.groups.setdefault(accessor(v.type, fmi3), ([], [], []))
+    def __init__(self, entries, fmi3: bool):
+        self.groups: dict[str, tuple[list[int], list[tuple[str, list[str]]]]] = {}
+        for v, names in entries:
+            vrs, items = self.groups.setdefault(accessor(v.type, fmi3), ([], []))
             vrs.append(v.valueReference)
-            names.append(v.name)
-            types.append(v.type)
+            items.append((v.type, list(names)))
 
     def read(self, fmu) -> dict[str, Any]:
-        """{name: value} read from the FMU."""
+        """{element name: value} read from the FMU."""
         out = {}
-        for acc, (vrs, names, types) in self.groups.items():
-            raw = getattr(fmu, f"get{acc}")(vrs)
-            for n, t, val in zip(names, types, raw):
-                out[n] = coerce(t, val)
+        for acc, (vrs, items) in self.groups.items():
+            n = sum(len(names) for _, names in items)
+            getter = getattr(fmu, f"get{acc}")
+            values = iter(getter(vrs) if n == len(vrs) else getter(vrs, nValues=n))
+            for t, names in items:
+                for name in names:
+                    out[name] = coerce(t, next(values))
         return out
 
     def write(self, fmu, values: dict[str, Any]) -> None:
-        """Set every variable of the list from ``values`` (name -> value)."""
-        for acc, (vrs, names, types) in self.groups.items():
-            getattr(fmu, f"set{acc}")(vrs, [coerce(t, values[n]) for n, t in zip(names, types)])
+        """Set every variable of the list from ``values`` (element name -> value); ValueError
+        naming the variable when a value does not convert losslessly to its type."""
+        for acc, (vrs, items) in self.groups.items():
+            converted = []
+            for t, names in items:
+                for n in names:
+                    try:
+                        converted.append(coerce(t, values[n]))
+                    except (ValueError, TypeError) as exc:
+                        raise ValueError(f"'{n}' ({t}) cannot take {values[n]!r}: {exc}") from None
+            getattr(fmu, f"set{acc}")(vrs, converted)

@@ -1,0 +1,128 @@
+"""Every FMI 3 variable type through ``cosim run`` on a C feedthrough FMU (y_T = u_T): values set
+from TOML, connected between FMUs, recorded exactly in results.csv (64-bit integers to the last
+digit, Strings as quoted CSV text, Binary as hex); lossy or impossible connections refused; clocked
+FMUs refused up front."""
+from __future__ import annotations
+
+import csv
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+import c_fmus
+from conftest import run_cli
+from cosim.fmi import FMUComponent, FMUInputError
+
+
+@pytest.fixture(scope="module")
+def all_types_fmu(tmp_path_factory):
+    return c_fmus.built(tmp_path_factory, c_fmus.all_types)
+
+
+VALUES = ("{ u_Float32 = 0.1, u_Float64 = -1.5e-300, u_Int8 = -128, u_UInt8 = 255, u_Int16 = -32768, "
+          "u_UInt16 = 65535, u_Int32 = -2147483648, u_UInt32 = 4294967295, "
+          "u_Int64 = 9223372036854775807, u_Boolean = true, u_String = 'say \"hi\", then go', "
+          "u_Binary = \"00ff7f\", u_Enumeration = 3 }")
+
+
+def run(tmp_path, fmu, body, *extra):
+    shutil.copy(fmu, tmp_path / "all_types.fmu")
+    top, rest = body.split("\n", 1) if body.startswith("connections") else ("", body)
+    (tmp_path / "s.toml").write_text(top + "\n[simulation]\nstop_time = 0.2\nstep = 0.1\n" + rest)
+    out = tmp_path / "o"
+    r = run_cli("run", str(tmp_path / "s.toml"), "--out", str(out), "--quiet", "--no-plots", *extra)
+    return r, out
+
+
+def test_every_type_set_from_toml_is_recorded_exactly(tmp_path, all_types_fmu):
+    # UInt64's largest value does not fit TOML's 64-bit signed integers: it comes from a connection
+    # test below; here every other type at an extreme of its range
+    r, out = run(tmp_path, all_types_fmu, f"[components.a]\nfmu = \"all_types.fmu\"\nparameters = {VALUES}\n")
+    assert r.returncode == 0, r.stderr
+    lines = (out / "results.csv").read_text().splitlines()
+    header = next(csv.reader([lines[0]]))
+    last = dict(zip(header, next(csv.reader([lines[-1]]))))
+    expected = {"a.y_Float32": repr(float(np.float32(0.1))), "a.y_Float64": "-1.5e-300",
+                "a.y_Int8": "-128", "a.y_UInt8": "255", "a.y_Int16": "-32768", "a.y_UInt16": "65535",
+                "a.y_Int32": "-2147483648", "a.y_UInt32": "4294967295",
+                "a.y_Int64": "9223372036854775807", "a.y_Boolean": "1",
+                "a.y_String": 'say "hi", then go', "a.y_Binary": "00ff7f", "a.y_Enumeration": "3"}
+    assert {k: last[k] for k in expected} == expected
+    assert '"say ""hi"", then go"' in lines[-1] and '"00ff7f"' in lines[-1]  # quoted CSV text
+    assert ",9223372036854775807," in lines[-1]  # not through a float (9.223372036854776e+18)
+
+
+def test_connections_between_types(tmp_path, all_types_fmu):
+    body = f"""connections = ["a.y_Int64 -> b.u_Int64", "a.y_String -> b.u_String", "a.y_Int8 -> b.u_Float64", "a.y_UInt32 -> b.u_UInt64", "a.y_Boolean -> b.u_Int16", "three.value -> b.u_Int32"]
+[components.three]
+source = "constant"
+parameters = {{ value = 3.0 }}
+[components.a]
+fmu = "all_types.fmu"
+parameters = {VALUES}
+[components.b]
+fmu = "all_types.fmu"
+"""
+    r, out = run(tmp_path, all_types_fmu, body)
+    assert r.returncode == 0, r.stderr
+    last = list(csv.DictReader(open(out / "results.csv")))[-1]
+    assert last["b.y_Int64"] == "9223372036854775807" and last["b.y_String"] == 'say "hi", then go'
+    assert last["b.y_Float64"] == "-128.0" and last["b.y_UInt64"] == "4294967295"
+    assert last["b.y_Int16"] == "1" and last["b.y_Int32"] == "3"
+
+
+@pytest.mark.parametrize("conn, code, message", [
+    ("a.y_String -> b.u_Float64", 2, "cannot connect a String output to a number input"),
+    ("a.y_Binary -> b.u_String", 2, "cannot connect a Binary output to a String input"),
+    ("half.value -> b.u_Int32", 1, "'u_Int32' (Int32) cannot take 2.5: 2.5 is not an integer"),
+    ("a.y_UInt8 -> b.u_Int8", 1, "'u_Int8' (Int8) cannot take 255: 255 is outside the range"),
+])
+def test_lossy_or_impossible_connections_are_refused(tmp_path, all_types_fmu, conn, code, message):
+    body = f"""connections = ["{conn}"]
+[components.half]
+source = "constant"
+parameters = {{ value = 2.5 }}
+[components.a]
+fmu = "all_types.fmu"
+parameters = {VALUES}
+[components.b]
+fmu = "all_types.fmu"
+"""
+    r, _ = run(tmp_path, all_types_fmu, body)
+    assert r.returncode == code, r.stderr
+    assert message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_wrong_toml_values_are_refused(all_types_fmu):
+    with pytest.raises(FMUInputError, match=r"'u_UInt8' \(UInt8\) must be in \[0, 255\], got 256"):
+        FMUComponent("a", all_types_fmu, parameters={"u_UInt8": 256})
+    with pytest.raises(FMUInputError, match="'u_String' expects a string, got 3"):
+        FMUComponent("a", all_types_fmu, parameters={"u_String": 3})
+    with pytest.raises(FMUInputError, match="'u_Int32' is a scalar, got the list"):
+        FMUComponent("a", all_types_fmu, parameters={"u_Int32": [1, 2]})
+
+
+CLOCKED = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Clocked" instantiationToken="{x}">
+  <ScheduledExecution modelIdentifier="clocked"/>
+  <ModelVariables>
+    <Clock name="tick" valueReference="1" causality="input" variability="discrete" intervalVariability="constant" intervalDecimal="0.1"/>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>
+"""
+
+
+def test_clocked_fmu_is_refused_up_front(tmp_path):
+    fmu = tmp_path / "clocked.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", CLOCKED)
+    (tmp_path / "s.toml").write_text('[simulation]\nstop_time = 1.0\nstep = 0.1\n'
+                                     '[components.c]\nfmu = "clocked.fmu"\n')
+    r = run_cli("run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--quiet")
+    assert r.returncode == 2
+    assert r.stderr.strip() == ("cosim: error: FMU clocked.fmu offers only Scheduled Execution, an "
+                                "interface that is not supported (clocked FMUs); use an FMU with "
+                                "Co-Simulation or Model Exchange")
