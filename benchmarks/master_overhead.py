@@ -50,7 +50,7 @@ def bare_fmpy(path: Path, steps: int) -> float:
 
 
 def cosim_master(path: Path, steps: int, record: bool) -> float:
-    from cosim.fmu import FMUComponent
+    from cosim.fmi import FMUComponent
     from cosim.execution import Execution
     from cosim.system import Connection
     from cosim.observers import Recorder

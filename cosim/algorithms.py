@@ -71,6 +71,9 @@ class Algorithm:
         self.order = self._order()
         #: end-of-step outputs of slow components, published at their next due point
         self._pending: dict[str, dict[str, float]] = {}
+        #: the row and due components of the communication step being taken
+        self._row: Row | None = None
+        self._due: list[str] = []
 
     def _order(self) -> list[str]:
         return list(self.system.components)
@@ -92,8 +95,16 @@ class Algorithm:
             if name in self._pending:
                 comps[name].outputs.update(self._pending.pop(name))
         row = {name: dict(c.outputs) for name, c in comps.items()}
+        self._row, self._due = row, due
         self._advance(due, t)
-        for name in due:
+        return self.interrupted_row()
+
+    def interrupted_row(self) -> Row:
+        """The row of the communication point being stepped (also when a component ended the
+        run during the step): outputs at t, sampled components' commands computed at t."""
+        comps = self.system.components
+        row = self._row if self._row is not None else {n: dict(c.outputs) for n, c in comps.items()}
+        for name in self._due:
             if comps[name].samples_at_step_start:
                 row[name] = dict(comps[name].outputs)
         return row

@@ -5,7 +5,7 @@ heavy objects and makes outputs valid at ``t0``; ``step(t, h)`` advances it from
 ``t + h`` using the inputs last set, after which its outputs are the values at ``t + h``;
 ``terminate()`` frees it (called on every path, also after errors).
 
-Two kinds: FMUs (``cosim.fmu``) and Python components (this module's ``PythonComponent``:
+Two kinds: FMUs (``cosim.fmi``) and Python components (this module's ``PythonComponent``:
 controllers and signal sources).
 
 The master's time semantics (see ``cosim.master``): a component's outputs at a communication
@@ -144,5 +144,7 @@ class PythonComponent(Component):
 def check_finite(component: Component) -> None:
     """Raise ComponentError naming the first non-finite output."""
     for k, v in component.outputs.items():
+        if isinstance(v, (str, bytes)):  # FMI String and Binary outputs
+            continue
         if not math.isfinite(v):
             raise ComponentError(f"output '{k}' is {v}")

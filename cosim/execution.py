@@ -29,6 +29,16 @@ from cosim.system import Connection, Event, SystemStructure
 log = logging.getLogger("cosim")
 
 
+def _termination_request(exc: BaseException) -> BaseException | None:
+    """The termination request (an exception with ``ends_run``, e.g.
+    ``cosim.fmi.termination.TerminationRequested``) behind ``exc``, or None."""
+    while exc is not None:
+        if getattr(exc, "ends_run", False):
+            return exc
+        exc = exc.__cause__
+    return None
+
+
 @dataclass
 class RunSummary:
     """What a run measured about itself."""
@@ -41,6 +51,9 @@ class RunSummary:
     error: SimulationError | None = None
     #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
     setup_time_s: float = 0.0
+    #: set when a component ended the run early on purpose (an FMU's termination request):
+    #: one line naming it and the time; the run is complete up to ``end_time``
+    terminated: str | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -101,13 +114,28 @@ class Execution:
             self._notify(self.t_end, self.algorithm.finish(self.t_end))
             summary.steps, summary.end_time = self.n_steps, self.t_end
         except Exception as exc:  # every failure becomes a CosimError with component + time
-            summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
-            summary.steps, summary.end_time = n, self.time
+            request = _termination_request(exc)
+            if request is not None:  # a component ended the run on purpose: a normal end
+                self._end_early(request, n, summary)
+            else:
+                summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
+                summary.steps, summary.end_time = n, self.time
         finally:
             self._close(summary, wall0)
         if isinstance(summary.error, InputError):
             raise summary.error
         return summary
+
+    def _end_early(self, request: Exception, n: int, summary: RunSummary) -> None:
+        """A component asked to end the run at ``request.time`` (s) while stepping from the
+        communication point t: record the row of t and, if later, a last row at that time."""
+        t = self.t0 + n * self.h
+        self._notify(t, self.algorithm.interrupted_row())
+        end = max(float(request.time), t)
+        if end > t + 1e-9 * self.h:
+            self._notify(end, {name: dict(c.outputs) for name, c in self.components.items()})
+        summary.steps, summary.end_time, summary.terminated = n + 1, end, str(request)
+        self.time = end
 
     def _notify(self, t: float, row: dict[str, dict[str, float]]) -> None:
         for obs in self.observers:

@@ -174,6 +174,8 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
     metrics.update(timing.figures())
     if summary.error is not None:
         metrics["error"] = str(summary.error)
+    if summary.terminated:  # an FMU ended the run on purpose: complete up to end_time
+        metrics["terminated"] = summary.terminated
     return metrics
 
 

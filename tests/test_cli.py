@@ -331,7 +331,7 @@ def test_import_cosim_is_cheap():
 
 def test_simulation_error_and_input_error_carry_their_exit_codes():
     from cosim.errors import AlgebraicLoopError, InputError, SimulationError
-    from cosim.fmu import FMUInputError
+    from cosim.fmi import FMUInputError
     from cosim.registry import UnknownNameError
     from cosim.scenario import ScenarioError
 

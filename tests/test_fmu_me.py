@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.fmu import FMUComponent, FMUInputError
+from cosim.fmi import FMUComponent, FMUInputError
 from cosim.execution import Execution as Master
 from cosim.system import Connection, Event
 from cosim.observers import Recorder

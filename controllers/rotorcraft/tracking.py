@@ -307,7 +307,7 @@ class _Collector:
 
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    from cosim.fmu import FMUComponent
+    from cosim.fmi import FMUComponent
     from cosim.execution import Execution
     from cosim.system import Connection
 
