@@ -37,7 +37,7 @@ def main(argv=None):
     model = rc.reduced_model(mass=mass, **st.get("model", {}))
     ps = CTOSettings.from_dict({"hover_height": h0, **st.get("planner", {})})
     fmu = build()
-    plant = {"mass": mass, "hover_height": h0, "oei_power": model.meta["params"]["oei_power"],
+    plant = {"mass": mass, "hover_height": h0, "oei_power": model.params.oei_power,
              **st.get("plant", {})}
     x_h, u_h = measured_hover(fmu, plant)
 
@@ -59,7 +59,7 @@ def main(argv=None):
           f"altitude loss {p.altitude_loss:.3f} m")
 
     t0 = time.perf_counter()
-    res = run_iterations(st, fmu, seed=int(sc.get("seed", 0)), log=lambda s: None)
+    res = run_iterations(st, fmu, seed=int(sc.get("seed", 0)))
     wall = time.perf_counter() - t0
     m = res["metrics"]
     print("iteration  solve_s  ipopt_it  altitude_loss_m  plan_change_m  tracking_rms_m  "

@@ -23,13 +23,13 @@ def weight_matrix(v, n: int, name: str) -> np.ndarray:
     return a
 
 
-def vector(v, n: int, name: str, default: float | None = None) -> np.ndarray:
-    """(n,) vector from a list of n values or a scalar (repeated); None gives ``default``
-    repeated (or a ValueError when there is no default)."""
+def vector(v, n: int, name: str, default=None) -> np.ndarray:
+    """(n,) vector from a list of n values or a scalar (repeated); None gives ``default`` (a
+    scalar repeated or n values; a ValueError when there is no default)."""
     if v is None:
         if default is None:
             raise ValueError(f"{name} is required ({n} values)")
-        return np.full(n, float(default))
+        return np.broadcast_to(np.asarray(default, dtype=float), (n,)).copy()
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.size == 1 and n != 1:
         a = np.full(n, a[0])

@@ -6,12 +6,15 @@ continuous (``control.lqr``) or, given a sample time, the zero-order-hold discre
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from cosim.component import PythonComponent
+from cosim.controllers.arrays import vector, weight_matrix
+from cosim.settings import setting
 
 
 def linearization(model, x_ref, u_ref, w_ref=None) -> tuple[np.ndarray, np.ndarray]:
@@ -38,38 +41,79 @@ def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray,
     return E[:nx, :nx], E[:nx, nx:]
 
 
-def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.ndarray:
-    """State-feedback gain K (nu x nx) minimising the integral (or sum, when dt is given) of
-    dx' Q dx + du' R du with Q = diag(q), R = diag(r), about (x_ref, u_ref, w_ref).
+def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+        dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The one LQR routine of the project: gain K (nu x nx) and Riccati solution S (nx x nx).
 
-    dt: None -> continuous LQR; a sample time in s -> discrete LQR of the ZOH discretisation.
-    ValueError for wrong lengths or an unstabilisable pair.
+    A (nx x nx), B (nx x nu): xdot = A x + B u; Q (nx x nx) >= 0, R (nu x nu) > 0 (full
+    matrices).  dt None: continuous problem (python-control ``lqr``, the integral of
+    x'Qx + u'Ru); dt > 0 (s): discrete problem of the zero-order-hold discretisation
+    (``dlqr``, the sum).  ValueError for an unstabilisable pair or a bad dt.
     """
     import control
 
-    x_ref = np.zeros(model.nx) if x_ref is None else np.asarray(x_ref, float).reshape(-1)
-    u_ref = np.zeros(model.nu) if u_ref is None else np.asarray(u_ref, float).reshape(-1)
-    q = np.asarray(q, float).reshape(-1)
-    r = np.asarray(r, float).reshape(-1)
-    for label, vec, n in (("q", q, model.nx), ("r", r, model.nu), ("x_ref", x_ref, model.nx),
-                          ("u_ref", u_ref, model.nu)):
-        if vec.size != n:
-            raise ValueError(f"LQR: {label} needs {n} values for model '{model.name}', got {vec.size}")
-    if np.any(q < 0) or np.any(r <= 0):
-        raise ValueError("LQR: q must be >= 0 and r > 0")
-    A, B = linearization(model, x_ref, u_ref, w_ref)
-    Q, R = np.diag(q), np.diag(r)
     try:
         if dt is None:
-            K, _, _ = control.lqr(A, B, Q, R)
+            K, S, _ = control.lqr(A, B, Q, R)
         else:
             if not dt > 0:
                 raise ValueError(f"LQR: sample time must be > 0, got {dt}")
             Ad, Bd = zoh_discretize(A, B, float(dt))
-            K, _, _ = control.dlqr(Ad, Bd, Q, R)
+            K, S, _ = control.dlqr(Ad, Bd, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(f"LQR failed: {exc}") from exc
+    return np.asarray(K, float).reshape(B.shape[1], A.shape[0]), np.asarray(S, float)
+
+
+def _weight(v, n: int, label: str, model_name: str) -> np.ndarray:
+    """(n, n) weight from a diagonal (n values) or a full matrix (n x n)."""
+    a = np.asarray(v, float)
+    if a.ndim <= 1 and a.size != n:
+        raise ValueError(f"LQR: {label} needs {n} values for model '{model_name}', got {a.size}")
+    return weight_matrix(a, n, f"LQR: {label}")
+
+
+def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.ndarray:
+    """State-feedback gain K (nu x nx) minimising the integral (or sum, when dt is given) of
+    dx' Q dx + du' R du about (x_ref, u_ref, w_ref) of ``model`` linearised there.
+
+    q, r: diagonals of Q (nx values) and R (nu values), or full matrices (nx x nx, nu x nu).
+    dt: None -> continuous LQR; a sample time in s -> discrete LQR of the ZOH discretisation.
+    ValueError for wrong lengths, negative weights or an unstabilisable pair.
+    """
+    x_ref = np.zeros(model.nx) if x_ref is None else np.asarray(x_ref, float).reshape(-1)
+    u_ref = np.zeros(model.nu) if u_ref is None else np.asarray(u_ref, float).reshape(-1)
+    for label, vec, n in (("x_ref", x_ref, model.nx), ("u_ref", u_ref, model.nu)):
+        if vec.size != n:
+            raise ValueError(f"LQR: {label} needs {n} values for model '{model.name}', got {vec.size}")
+    Q = _weight(q, model.nx, "q", model.name)
+    R = _weight(r, model.nu, "r", model.name)
+    if np.min(np.linalg.eigvalsh(0.5 * (Q + Q.T))) < -1e-12 or \
+            np.min(np.linalg.eigvalsh(0.5 * (R + R.T))) <= 0:
+        raise ValueError("LQR: q must be >= 0 and r > 0")
+    A, B = linearization(model, x_ref, u_ref, w_ref)
+    try:
+        K, _ = lqr(A, B, Q, R, dt)
+    except ValueError as exc:
         raise ValueError(f"LQR for model '{model.name}' failed: {exc}") from exc
-    return np.asarray(K, float).reshape(model.nu, model.nx)
+    return K
+
+
+@dataclass
+class LQRSettings:
+    """Settings of ``LQRController`` (the scenario's ``components.<name>.parameters``)."""
+
+    model: str = setting("pendulum", doc="reduced model name (entry-point group cosim.reduced_models)")
+    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory")
+    q: list[float] | None = setting(None, doc="diagonal of Q, nx values (required)")
+    r: list[float] | None = setting(None, doc="diagonal of R, nu values (required)")
+    x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")
+    u_ref: list[float] | None = setting(None, doc="control at the set point, nu values (default zeros)")
+    u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
+    u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
+    w_ref: list[float] | None = setting(None, doc="disturbances at the linearisation point (default zeros)")
+    discrete: bool = setting(False, doc="design the discrete LQR of the ZOH discretisation")
+    dt: float | None = setting(None, unit="s", doc="sample time of the discrete design (default: the step size)")
 
 
 class LQRController(PythonComponent):
@@ -78,43 +122,26 @@ class LQRController(PythonComponent):
     Inputs: the model's state names; outputs: its control names.  ``discrete = true`` designs
     the discrete LQR for the sample time ``dt`` (s) or, if ``dt`` is not given, for the step h
     the master uses for this component (redesigned if h changes).  Attribute ``K`` (nu x nx).
+    Settings: ``LQRSettings``.
     """
 
-    PARAMETERS: dict[str, Any] = {
-        "model": "pendulum",
-        "model_parameters": {},
-        "q": None,            # diagonal of Q, nx values (required)
-        "r": None,            # diagonal of R, nu values (required)
-        "x_ref": None,        # default zeros
-        "u_ref": None,        # default zeros
-        "u_min": None,        # default the model's u_lb
-        "u_max": None,        # default the model's u_ub
-        "w_ref": None,        # disturbances at the linearisation point, default zeros
-        "discrete": False,
-        "dt": None,           # sample time for discrete = true, s (default: the step size)
-    }
+    Settings = LQRSettings
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name, **parameters)
-        from cosim.models import reduced_model
-
-        try:
-            self.model = reduced_model(self.p("model"), **(self.p("model_parameters") or {}))
-        except (TypeError, ValueError) as exc:
-            if "unknown model" in str(exc):
-                raise
-            raise ValueError(f"component '{name}' (LQRController): bad model_parameters for "
-                             f"model '{self.p('model')}': {exc}") from exc
+        self.model = load_model(self.p("model"), self.p("model_parameters"),
+                                f"component '{name}' (LQRController)")
         m = self.model
+        where = f"component '{name}' (LQRController)"
         if self.p("q") is None or self.p("r") is None:
-            raise ValueError(f"component '{name}' (LQRController): parameters q and r are required")
-        self.x_ref = _vector(self.p("x_ref"), m.nx, 0.0, "x_ref", name)
-        self.u_ref = _vector(self.p("u_ref"), m.nu, 0.0, "u_ref", name)
-        self.w_ref = _vector(self.p("w_ref"), m.nw, 0.0, "w_ref", name)
-        self.u_min = _vector(self.p("u_min"), m.nu, m.u_lb, "u_min", name)
-        self.u_max = _vector(self.p("u_max"), m.nu, m.u_ub, "u_max", name)
+            raise ValueError(f"{where}: parameters q and r are required")
+        self.x_ref = vector(self.p("x_ref"), m.nx, f"{where}: x_ref", 0.0)
+        self.u_ref = vector(self.p("u_ref"), m.nu, f"{where}: u_ref", 0.0)
+        self.w_ref = vector(self.p("w_ref"), m.nw, f"{where}: w_ref", 0.0)
+        self.u_min = vector(self.p("u_min"), m.nu, f"{where}: u_min", m.u_lb)
+        self.u_max = vector(self.p("u_max"), m.nu, f"{where}: u_max", m.u_ub)
         if np.any(self.u_min > self.u_max):
-            raise ValueError(f"component '{name}' (LQRController): u_min > u_max")
+            raise ValueError(f"{where}: u_min > u_max")
         self.inputs = {s: float(v) for s, v in zip(m.state_names, self.x_ref)}
         self.outputs = {c: float(v) for c, v in zip(m.control_names, self.u_ref)}
         self.K: np.ndarray | None = None
@@ -153,10 +180,19 @@ class LQRController(PythonComponent):
         return {"K": self.K.ravel().tolist()} if self.K is not None else {}
 
 
-def _vector(value, n: int, default, label: str, name: str) -> np.ndarray:
-    if value is None:
-        return np.broadcast_to(np.asarray(default, float), (n,)).copy()
-    a = np.asarray(value, float).reshape(-1)
-    if a.size != n:
-        raise ValueError(f"component '{name}' (LQRController): {label} needs {n} values, got {a.size}")
-    return a
+def load_model(model, model_parameters, where: str):
+    """The ReducedModel named ``model`` (``cosim.models.reduced_model``) built with
+    ``model_parameters``, or ``model`` itself when it is one (from Python).  An unknown name is
+    the registry's UnknownNameError; bad parameters a ValueError naming ``where``."""
+    from cosim.models import reduced_model
+    from cosim.models.reduced import ReducedModel
+    from cosim.registry import UnknownNameError
+
+    if isinstance(model, ReducedModel):
+        return model
+    try:
+        return reduced_model(model, **dict(model_parameters or {}))
+    except UnknownNameError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: bad model_parameters for model '{model}': {exc}") from exc

@@ -49,14 +49,18 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from cosim.controllers.arrays import vector, weight_matrix
-
+from cosim.controllers.lqr import load_model, lqr_gain
 from cosim.controllers.shape_functions import shape_matrix
+from cosim.models.integrators import rk4_step
+from cosim.models.reduced import ReducedModel
+from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
 
 
@@ -67,15 +71,8 @@ from cosim.component import ComponentError, PythonComponent
 
 def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
     """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref)
-    (the Jacobians of ``cosim.controllers.lqr.linearization``, python-control's ``lqr``; Q and R may
-    be full matrices)."""
-    import control
-
-    from cosim.controllers.lqr import linearization
-
-    A, B = linearization(model, x_ref, u_ref, w_ref)
-    K, _, _ = control.lqr(A, B, Q, R)
-    return np.asarray(K, dtype=float).reshape(model.nu, model.nx)
+    (``cosim.controllers.lqr.lqr_gain``; Q and R may be full matrices)."""
+    return lqr_gain(model, Q, R, x_ref, u_ref, w_ref)
 
 
 # --------------------------------------------------------------------------------------------
@@ -153,118 +150,122 @@ class NeuralWindow:
                  grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None):
-        nx, nu = f.size1_in(0), f.size1_in(1)
-        nw, npm = f.size1_in(2), f.size1_in(3)
-        self.nx, self.nu, self.nw, self.npm = nx, nu, nw, npm
+        self.nx, self.nu = f.size1_in(0), f.size1_in(1)
+        self.nw, self.npm = f.size1_in(2), f.size1_in(3)
         self.N = N = max(1, int(round(window / grid_step)))
-        self.h = h = window / N
+        self.h = window / N
         self.window = window
         self.net = net
-        self.phi = shape_matrix(shape, n_nodes, np.arange(N) * h, window)  # (N, n_nodes)
-        K, Q, R = ca.DM(K), ca.DM(Q), ca.DM(R)
-        xr, ur = ca.DM(x_ref), ca.DM(u_ref)
-        xs = ca.DM(x_scale)
+        self.phi = shape_matrix(shape, n_nodes, np.arange(N) * self.h, window)  # (N, n_nodes)
+        self._K, self._xr, self._ur = ca.DM(K), ca.DM(x_ref), ca.DM(u_ref)
+        self.stage, self.adjoint = self._grid_step(f, ca.DM(Q), ca.DM(R))
+        self.nodal, self._nodal_vjp = self._network(ca.DM(x_scale), n_nodes)
+        self._fwd = self.stage.mapaccum("forward_sweep", N)
+        self._bwd = self.adjoint.mapaccum("costate_sweep", N)
+        opts = _jit_options() if jit else {}
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", net.n_params), ca.MX.sym("p_m", self.npm)
+        J, J_pc, Xt, Ut, Lam = self._sweep(X0, Wd, PC, PM)
+        self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
+                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
+        self.cost = ca.Function("neural_cost", [X0, Wd, PC, PM],
+                                [self._sweep(X0, Wd, PC, PM, with_costates=False)[0]],
+                                ["x0", "w", "p_c", "p_m"], ["J"])
+        # only the Function the controller calls is compiled (jit); the other stays an MX graph
+        self.update = self._update_function(iterations, max_step,
+                                            {} if trainer is not None else opts)
+        self.adaptive_update = None
+        if trainer is not None:
+            self.adaptive_update = self._adaptive_function(trainer, opts)
 
-        # --- one grid step (SX): state map Psi, stage cost L, and its adjoint -----------------
-        x = ca.SX.sym("x", nx)
-        v = ca.SX.sym("v", nu)
-        w = ca.SX.sym("w", nw)
-        pm = ca.SX.sym("p_m", npm)
+    # --- one grid step (SX): state map Psi, stage cost L, and its adjoint ------------------
+    def _grid_step(self, f: ca.Function, Q: ca.DM, R: ca.DM) -> tuple[ca.Function, ca.Function]:
+        nx, nu, h = self.nx, self.nu, self.h
+        x, v = ca.SX.sym("x", nx), ca.SX.sym("v", nu)
+        w, pm = ca.SX.sym("w", self.nw), ca.SX.sym("p_m", self.npm)
         lam = ca.SX.sym("lam", nx)
-        u = ur - ca.mtimes(K, x - xr) + v
-        k1 = f(x, u, w, pm)
-        k2 = f(x + h / 2 * k1, u, w, pm)
-        k3 = f(x + h / 2 * k2, u, w, pm)
-        k4 = f(x + h * k3, u, w, pm)
-        x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        dx, du = x - xr, u - ur
+        u = self._ur - ca.mtimes(self._K, x - self._xr) + v   # held over the RK4 step
+        x_next = rk4_step(f, x, h, u, w, pm)
+        dx, du = x - self._xr, u - self._ur
         L = h * (ca.bilin(Q, dx, dx) + ca.bilin(R, du, du))
         stage = ca.Function("stage", [x, v, w, pm], [x_next, L, u])
         hamilton = L + ca.dot(lam, x_next)  # discrete Hamiltonian of step k
         adjoint = ca.Function("costate_step", [lam, x, v, w, pm],
                               [ca.gradient(hamilton, x), ca.gradient(hamilton, v)])
-        self.stage, self.adjoint = stage, adjoint
+        return stage, adjoint
 
-        # --- network and its vector-Jacobian product (SX) --------------------------------------
-        x0 = ca.SX.sym("x0", nx)
-        pc = ca.SX.sym("p_c", net.n_params)
-        seed = ca.SX.sym("seed", nu, n_nodes)
-        net_in = ca.vertcat((x0 - xr) / xs, w)
-        U_nn = net.nodal_values(net_in, pc)
+    # --- network and its vector-Jacobian product (SX) --------------------------------------
+    def _network(self, xs: ca.DM, n_nodes: int) -> tuple[ca.Function, ca.Function]:
+        x0, w = ca.SX.sym("x0", self.nx), ca.SX.sym("w", self.nw)
+        pc = ca.SX.sym("p_c", self.net.n_params)
+        seed = ca.SX.sym("seed", self.nu, n_nodes)
+        U_nn = self.net.nodal_values(ca.vertcat((x0 - self._xr) / xs, w), pc)
         nodal = ca.Function("nodal", [x0, w, pc], [U_nn])
         nodal_vjp = ca.Function("nodal_vjp", [x0, w, pc, seed],
                                 [ca.gradient(ca.dot(U_nn, seed), pc)])
-        self.nodal = nodal
+        return nodal, nodal_vjp
 
-        fwd = stage.mapaccum("forward_sweep", N)
-        bwd = adjoint.mapaccum("costate_sweep", N)
+    def _sweep(self, X0, Wd, PC, PM, with_costates: bool = True):
+        """(J, J_pc, X, U, Lambda) as MX expressions (Eqs. 12, 13, 15)."""
+        N, nx = self.N, self.nx
         phi = ca.DM(self.phi)
+        Vseq = ca.mtimes(self.nodal(X0, Wd, PC), phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
+        Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
+        Xn, Ls, Us = self._fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
+        Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
+        J = ca.sum2(Ls)
+        if not with_costates:
+            return J, None, None, None, None
+        # Eq. 13: backward from lambda_N = 0, over k = N-1..0
         rev = list(range(N - 1, -1, -1))
+        Lrev, Grev = self._bwd(ca.MX.zeros(nx), Xk[:, rev], Vseq[:, rev], Wr, PMr)
+        Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
+        Lam = ca.horzcat(Lrev[:, rev], ca.MX.zeros(nx))  # lambda_0..lambda_N
+        J_pc = self._nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
+        return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
 
-        def sweep(X0, Wd, PC, PM, with_costates=True):
-            Unn = nodal(X0, Wd, PC)
-            Vseq = ca.mtimes(Unn, phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
-            Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
-            Xn, Ls, Us = fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
-            Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
-            J = ca.sum2(Ls)
-            if not with_costates:
-                return J, None, None, None, None
-            # Eq. 13: backward from lambda_N = 0, over k = N-1..0
-            Lrev, Grev = bwd(ca.MX.zeros(nx), Xk[:, rev], Vseq[:, rev], Wr, PMr)
-            Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
-            Lam = ca.horzcat(Lrev[:, rev], ca.MX.zeros(nx))  # lambda_0..lambda_N
-            J_pc = nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
-            return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
-
-        X0 = ca.MX.sym("x0", nx)
-        Wd = ca.MX.sym("w", nw)
-        PC = ca.MX.sym("p_c", net.n_params)
-        PM = ca.MX.sym("p_m", npm)
+    def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
+        """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
         ETA = ca.MX.sym("eta")
-        opts = {}
-        if jit:
-            import tempfile
-
-            opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
-                    "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
-                                    "directory": tempfile.gettempdir()}}
-        J, J_pc, Xt, Ut, Lam = sweep(X0, Wd, PC, PM)
-        self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
-                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
-        self.cost = ca.Function("neural_cost", [X0, Wd, PC, PM],
-                                [sweep(X0, Wd, PC, PM, with_costates=False)[0]],
-                                ["x0", "w", "p_c", "p_m"], ["J"])
-        # the real-time update: `iterations` x (forward, backward, steepest descent), then u(0)
         pc_it, norm0, J0 = PC, None, None
         for _ in range(max(1, int(iterations))):
-            Ji, gi = sweep(X0, Wd, pc_it, PM)[:2]
+            Ji, gi = self._sweep(X0, Wd, pc_it, PM)[:2]
             if norm0 is None:
                 norm0, J0 = ca.norm_2(gi), Ji
             step = ETA * gi
             if max_step is not None:  # trust region on the steepest-descent step
                 step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
             pc_it = pc_it - step  # Eq. 14
-        v0 = ca.mtimes(nodal(X0, Wd, pc_it), phi[0, :].T)
-        u0 = ur - ca.mtimes(K, X0 - xr) + v0
-        # only the Function the controller calls is compiled (jit); the other stays an MX graph
-        self.update = ca.Function("neural_update", [X0, Wd, PC, PM, ETA],
-                                  [u0, pc_it, norm0, J0],
-                                  ["x0", "w", "p_c", "p_m", "eta"],
-                                  ["u0", "p_c_new", "transversality_norm", "J"],
-                                  {} if trainer is not None else opts)
-        self.adaptive_update = None
-        if trainer is not None:
-            # defect training (Eqs. 6-8) then the control update with the new p_m: one call
-            t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
-                    for i in range(1, trainer.n_in())]
-            PM_new, E = trainer(PM, *t_in)
-            outs = self.update(X0, Wd, PC, PM_new, ETA)
-            self.adaptive_update = ca.Function(
-                "adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in], [*outs, PM_new, E],
-                ["x0", "w", "p_c", "p_m", "eta", *[trainer.name_in(i)
-                                                   for i in range(1, trainer.n_in())]],
-                ["u0", "p_c_new", "transversality_norm", "J", "p_m_new", "E"], opts)
+        v0 = ca.mtimes(self.nodal(X0, Wd, pc_it), ca.DM(self.phi)[0, :].T)
+        u0 = self._ur - ca.mtimes(self._K, X0 - self._xr) + v0
+        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], [u0, pc_it, norm0, J0],
+                           ["x0", "w", "p_c", "p_m", "eta"],
+                           ["u0", "p_c_new", "transversality_norm", "J"], opts)
+
+    def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
+        """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        ETA = ca.MX.sym("eta")
+        names = [trainer.name_in(i) for i in range(1, trainer.n_in())]
+        t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
+                for i in range(1, trainer.n_in())]
+        PM_new, E = trainer(PM, *t_in)
+        outs = self.update(X0, Wd, PC, PM_new, ETA)
+        return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in],
+                           [*outs, PM_new, E], ["x0", "w", "p_c", "p_m", "eta", *names],
+                           ["u0", "p_c_new", "transversality_norm", "J", "p_m_new", "E"], opts)
+
+
+def _jit_options() -> dict:
+    """CasADi options compiling a Function with the system C compiler (shell)."""
+    import tempfile
+
+    return {"jit": True, "compiler": "shell", "jit_cleanup": True,
+            "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
+                            "directory": tempfile.gettempdir()}}
 
 
 def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
@@ -307,17 +308,6 @@ def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
 # --------------------------------------------------------------------------------------------
 # the co-simulation component
 # --------------------------------------------------------------------------------------------
-def _load_model(model, model_parameters):
-    """A ReducedModel given by its name in ``cosim.models.REDUCED_MODELS`` (or passed as one)."""
-    from cosim.models.reduced import ReducedModel
-
-    if isinstance(model, ReducedModel):
-        return model
-    import cosim.models
-
-    return cosim.models.reduced_model(model, **dict(model_parameters or {}))
-
-
 def settle_time(times, values, fraction: float = 0.05):
     """First time after which ``values`` stays below ``fraction`` x its peak (None if the last
     value is still above; nan for an empty or all-zero record).  times, values: 1-D arrays."""
@@ -332,6 +322,41 @@ def settle_time(times, values, fraction: float = 0.05):
     return float(t[last + 1])
 
 
+@dataclass
+class NeuralSettings:
+    """Settings of ``NeuralController`` (the scenario's ``components.<name>.parameters``)."""
+
+    model: str = setting("pendulum", doc="reduced model name (entry-point group cosim.reduced_models)")
+    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory")
+    q: list | None = setting(None, doc="diagonal (nx values) or full matrix of Q (default ones)")
+    r: list | None = setting(None, doc="diagonal (nu values) or full matrix of R (default ones)")
+    x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")
+    u_ref: list[float] | None = setting(None, doc="control at the set point (default zeros)")
+    w_ref: list[float] | None = setting(None, doc="disturbances at the LQR linearisation point (default zeros)")
+    prediction_window: float = setting(1.0, unit="s", doc="prediction window Tp")
+    grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
+    n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
+    shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
+    hidden: int = setting(8, min=1, doc="hidden tanh neurons of the control network")
+    network_bias: bool = setting(False, doc="biases in the control network")
+    v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: off)")
+    learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
+    iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
+    max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
+    u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
+    u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
+    adaptive: bool = setting(False, doc="model-level defect network on (Eqs. 3-8)")
+    defect_states: list[str] | None = setting(None, doc="states whose rates the defect corrects (default the last nx/2)")
+    defect_hidden: int = setting(8, min=1, doc="hidden neurons of the defect network")
+    defect_learning_rate: float = setting(0.3, min=0.0, doc="eta_m of the defect training (Eq. 8)")
+    defect_window: int = setting(50, min=1, doc="plant samples (control steps) per training step (Eq. 6)")
+    defect_iterations: int = setting(5, min=1, doc="training steps per control step")
+    defect_input_scale: list[float] | None = setting(None, doc="defect input scales (default from x/u_scale)")
+    defect_output_scale: list[float] | None = setting(None, doc="defect output scales (default DefectNetwork.for_model's)")
+    seed: int = setting(0, doc="seed of the networks' random initial input weights")
+    jit: bool | str = setting("auto", doc="compile the update with a C compiler: true, false or 'auto' (when gcc/cc is on PATH)")
+
+
 class NeuralController(PythonComponent):
     """Neural model-predictive control (Eqs. 9-16) on a ``cosim.models.reduced`` model.
 
@@ -341,50 +366,23 @@ class NeuralController(PythonComponent):
     step's work: defect training + the compiled update) and, when adaptive, ``defect_loss``
     (E of Eq. 6 on the sample buffer before the training step).
 
-    Parameters: see PARAMETERS; ``model`` is a name of ``cosim.models.REDUCED_MODELS`` (built with
-    ``model_parameters``) or, from Python, a ReducedModel instance; q, r are the diagonals (or
+    Settings: ``NeuralSettings``; ``model`` is a name of the ``cosim.reduced_models`` group (built
+    with ``model_parameters``) or, from Python, a ReducedModel instance; q, r are the diagonals (or
     full matrices) of the LQR and window cost weights; x_ref/u_ref/w_ref the regulation set
     point (default zeros); u_min/u_max the command bounds (default: the model's u_lb/u_ub).
     ``defect_states`` defaults to the last nx/2 states (the velocity rows of a mechanical model
     written as (q, qdot)); give it explicitly for other state orderings.
     """
 
-    PARAMETERS = {
-        "model": "pendulum",
-        "model_parameters": {},
-        "q": None,
-        "r": None,
-        "x_ref": None,
-        "u_ref": None,
-        "w_ref": None,
-        "prediction_window": 1.0,   # Tp, s
-        "grid_step": 0.02,          # h of the window grid, s
-        "n_nodes": 6,               # shape-function nodes per control
-        "shape": "hat",             # "hat" (linear) or "constant"
-        "hidden": 8,                # hidden neurons of the control network
-        "network_bias": False,
-        "v_max": None,              # smooth bound on the control defect |v| (units of u)
-        "learning_rate": 1.0,       # eta of Eq. 14
-        "iterations_per_step": 1,
-        "max_step": 0.5,            # bound on ||delta p_c|| per steepest-descent step
-        "u_min": None,
-        "u_max": None,
-        "adaptive": False,          # model-level defect network on/off
-        "defect_states": None,      # default: the model's velocity rows (last nx/2 states)
-        "defect_hidden": 8,
-        "defect_learning_rate": 0.3,
-        "defect_window": 50,        # samples (control steps) per training step, Eq. 6
-        "defect_iterations": 5,
-        "defect_input_scale": None,   # None: DefectNetwork.for_model defaults (from x/u_scale)
-        "defect_output_scale": None,  # None: DefectNetwork.for_model default
-        "seed": 0,
-        "jit": "auto",              # compile the update with a C compiler (casadi jit):
-                                    # true / false / "auto" (when gcc or cc is on PATH)
-    }
+    Settings = NeuralSettings
 
     def __init__(self, name: str, **parameters: Any):
+        model = parameters.get("model")
+        if isinstance(model, ReducedModel):  # from Python: the model object itself
+            parameters = {**parameters, "model": model.name}
         super().__init__(name, **parameters)
-        self.model = _load_model(self.p("model"), self.p("model_parameters"))
+        self.model = load_model(model if isinstance(model, ReducedModel) else self.p("model"),
+                                self.p("model_parameters"), f"component '{name}' (NeuralController)")
         m = self.model
         self.inputs = {s: 0.0 for s in m.state_names}
         self.inputs.update({d: 0.0 for d in m.disturbance_names})

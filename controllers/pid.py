@@ -17,17 +17,39 @@ parameter also changes the input).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 from cosim.component import PythonComponent
+from cosim.settings import setting
 
 ANTI_WINDUP = ("conditional", "back-calculation", "none")
+
+
+@dataclass
+class PIDSettings:
+    """Settings of ``PIDController`` (the scenario's ``components.<name>.parameters``)."""
+
+    kp: float = setting(1.0, doc="proportional gain (command units per measurement unit)")
+    ki: float = setting(0.0, unit="1/s", doc="integral gain (times kp's units)")
+    kd: float = setting(0.0, unit="s", doc="derivative gain (times kp's units)")
+    setpoint: float = setting(0.0, doc="set point when the setpoint input is not connected")
+    u_min: float | None = setting(None, doc="command lower limit (none: unbounded)")
+    u_max: float | None = setting(None, doc="command upper limit (none: unbounded)")
+    anti_windup: str = setting("conditional", choices=ANTI_WINDUP,
+                               doc="integrator anti-windup scheme")
+    tracking_time: float | None = setting(None, unit="s", doc="back-calculation time Tt (default from the gains)")
+    derivative_filter: float = setting(0.0, unit="s", min=0.0, doc="first-order derivative filter time constant Tf (0: none)")
+    derivative_on: str = setting("measurement", choices=("measurement", "error"),
+                                 doc="signal the derivative acts on")
+    u_bias: float = setting(0.0, doc="feed-forward offset added to the command")
 
 
 class PIDController(PythonComponent):
     """PID: inputs ``measurement``, ``setpoint``; output ``command``.
 
-    Parameters: kp, ki (1/s), kd (s) gains; setpoint; u_min, u_max (command limits); anti_windup
+    Settings (``PIDSettings``): kp, ki (1/s), kd (s) gains; setpoint; u_min, u_max (command
+    limits, none: unbounded); anti_windup
     ("conditional" | "back-calculation" | "none"); tracking_time Tt (s, back-calculation; default
     sqrt(Ti Td) with Ti = kp/ki, Td = kd/kp, or Ti without derivative, or h without kp);
     derivative_filter Tf (s, first-order filter time constant, 0 = unfiltered);
@@ -37,19 +59,7 @@ class PIDController(PythonComponent):
     feedthrough = True
     INPUTS = {"measurement": 0.0, "setpoint": 0.0}
     OUTPUTS = {"command": 0.0}
-    PARAMETERS: dict[str, Any] = {
-        "kp": 1.0,
-        "ki": 0.0,
-        "kd": 0.0,
-        "setpoint": 0.0,
-        "u_min": -math.inf,
-        "u_max": math.inf,
-        "anti_windup": "conditional",
-        "tracking_time": None,
-        "derivative_filter": 0.0,
-        "derivative_on": "measurement",
-        "u_bias": 0.0,
-    }
+    Settings = PIDSettings
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name, **parameters)
@@ -61,27 +71,28 @@ class PIDController(PythonComponent):
         self._t_prev: float | None = None
 
     def _check(self) -> None:
-        p = self.parameters
+        """Checks across settings (each setting's own type, choices and range: PIDSettings)."""
         where = f"component '{self.name}' (PIDController)"
-        if p["anti_windup"] not in ANTI_WINDUP:
-            raise ValueError(f"{where}: anti_windup must be one of {', '.join(ANTI_WINDUP)}, "
-                             f"got {p['anti_windup']!r}")
-        if p["derivative_on"] not in ("measurement", "error"):
-            raise ValueError(f"{where}: derivative_on must be 'measurement' or 'error'")
-        if float(p["u_min"]) > float(p["u_max"]):
+        if self._u_min > self._u_max:
             raise ValueError(f"{where}: u_min > u_max")
-        if float(p["derivative_filter"]) < 0:
-            raise ValueError(f"{where}: derivative_filter must be >= 0")
-        if p["tracking_time"] is not None and not float(p["tracking_time"]) > 0:
+        if self.p("tracking_time") is not None and not float(self.p("tracking_time")) > 0:
             raise ValueError(f"{where}: tracking_time must be > 0")
 
+    @property
+    def _u_min(self) -> float:
+        return -math.inf if self.p("u_min") is None else float(self.p("u_min"))
+
+    @property
+    def _u_max(self) -> float:
+        return math.inf if self.p("u_max") is None else float(self.p("u_max"))
+
     def set_parameter(self, name: str, value: Any) -> None:
-        old = self.parameters.get(name)
+        old = self.settings, self.parameters
         super().set_parameter(name, value)
         try:
             self._check()
         except ValueError:
-            self.parameters[name] = old
+            self.settings, self.parameters = old
             raise
         if name == "setpoint":
             self.inputs["setpoint"] = float(value)
@@ -97,7 +108,7 @@ class PIDController(PythonComponent):
         return float(self.p("u_bias")) + float(self.p("kp")) * e + self.integral + self.derivative
 
     def _clip(self, v: float) -> float:
-        return min(max(v, float(self.p("u_min"))), float(self.p("u_max")))
+        return min(max(v, self._u_min), self._u_max)
 
     def _tracking_time(self, h: float) -> float:
         if self.p("tracking_time") is not None:

@@ -52,10 +52,12 @@ def plant_params(values: dict):
 
 
 def make_stepper(n: int, pp):
-    """CasADi Function (xp[12], u[2], failed, p_ff, dt) -> (xp_end[12], outputs[5],
-    der_reduced[8]): n RK4 sub-steps of length dt with u and failed held."""
+    """CasADi Function (xp[12], u[2], failed, p_ff, h) -> (xp_end[12], outputs[5],
+    der_reduced[8]): n RK4 sub-steps of h / n with u and failed held
+    (``cosim.models.integrators.rk4_function``)."""
     import casadi as ca
 
+    from cosim.models.integrators import rk4_function
     from cosim.models.rotorcraft import plant as rp
 
     nx = len(PLANT_STATE_NAMES)
@@ -63,28 +65,20 @@ def make_stepper(n: int, pp):
     u = ca.SX.sym("u", 2)
     fl = ca.SX.sym("failed")
     pff = ca.SX.sym("p_ff")
-    dt = ca.SX.sym("dt")
     xd, outs = rp.dynamics(x, u, fl, pff, pp)
     f = ca.Function("f", [x, u, fl, pff], [xd])
-    k1 = f(x, u, fl, pff)
-    k2 = f(x + dt / 2 * k1, u, fl, pff)
-    k3 = f(x + dt / 2 * k2, u, fl, pff)
-    k4 = f(x + dt * k3, u, fl, pff)
-    rk4 = ca.Function("rk4", [x, u, fl, pff, dt], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     out = ca.Function("out", [x, u, fl, pff],
                       [ca.vertcat(*[outs[k] for k in OUTPUT_NAMES]),
                        ca.vertcat(xd[0:7], outs["der_P_e"])])
-    acc = rk4.mapaccum("rk4_acc", n)
+    step = rk4_function(f, n, f"helicopter_rk4_{n}")
     X = ca.MX.sym("x", nx)
     U = ca.MX.sym("u", 2)
     FL = ca.MX.sym("failed")
     PFF = ca.MX.sym("p_ff")
-    DT = ca.MX.sym("dt")
-    rep = lambda v: ca.repmat(v, 1, n)  # noqa: E731
-    traj = acc(X, rep(U), rep(FL), rep(PFF), rep(DT))
-    x_end = traj[:, -1]
+    H = ca.MX.sym("h")
+    x_end = step(X, U, FL, PFF, H)
     o, d = out(x_end, U, FL, PFF)
-    return ca.Function(f"helicopter_step_{n}", [X, U, FL, PFF, DT], [x_end, o, d])
+    return ca.Function(f"helicopter_step_{n}", [X, U, FL, PFF, H], [x_end, o, d])
 
 
 class Helicopter(Fmi2Slave):
@@ -163,7 +157,7 @@ class Helicopter(Fmi2Slave):
         failed = 1.0 if current_time >= self.failure_time - 1e-12 else 0.0
         n = max(1, math.ceil(step_size / self.internal_step - 1e-9))
         x_end, o, d = self._stepper(n)(self._state(), [float(self.collective), float(self.cyclic)],
-                                       failed, self._p_ff, step_size / n)
+                                       failed, self._p_ff, step_size)
         x_end = x_end.full().ravel().tolist()
         o = o.full().ravel().tolist()
         d = d.full().ravel().tolist()

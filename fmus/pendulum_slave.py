@@ -32,31 +32,25 @@ DERIVATIVE_NAMES = tuple(f"der_{s}" for s in STATE_NAMES)
 
 
 def make_stepper(n: int):
-    """CasADi Function (x[6], u[1], p[n_par], dt) -> [x_end; xdot_end] (12): n RK4 sub-steps of
-    length dt with u held, then f(x_end, u)."""
+    """CasADi Function (x[6], u[1], p[n_par], h) -> [x_end; xdot_end] (12): n RK4 sub-steps of
+    h / n with u held (``cosim.models.integrators.rk4_function``), then f(x_end, u)."""
     import casadi as ca
 
+    from cosim.models.integrators import rk4_function
     from cosim.models.pendulum import dynamics
 
     x = ca.SX.sym("x", len(STATE_NAMES))
     u = ca.SX.sym("u", 1)
     p = ca.SX.sym("p", len(PARAM_NAMES))
-    dt = ca.SX.sym("dt")
     params = PendulumParams(**{name: p[i] for i, name in enumerate(PARAM_NAMES)})
     f = ca.Function("f", [x, u, p], [dynamics(x, u, params)])
-    k1 = f(x, u, p)
-    k2 = f(x + dt / 2 * k1, u, p)
-    k3 = f(x + dt / 2 * k2, u, p)
-    k4 = f(x + dt * k3, u, p)
-    rk4 = ca.Function("rk4", [x, u, p, dt], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-    acc = rk4.mapaccum("rk4_acc", n)  # accumulates x; u, p, dt given one column per sub-step
+    step = rk4_function(f, n, f"pendulum_rk4_{n}")
     X = ca.MX.sym("x", len(STATE_NAMES))
     U = ca.MX.sym("u", 1)
     P = ca.MX.sym("p", len(PARAM_NAMES))
-    DT = ca.MX.sym("dt")
-    traj = acc(X, ca.repmat(U, 1, n), ca.repmat(P, 1, n), ca.repmat(DT, 1, n))
-    x_end = traj[:, -1]
-    return ca.Function(f"pendulum_step_{n}", [X, U, P, DT], [ca.vertcat(x_end, f(x_end, U, P))])
+    H = ca.MX.sym("h")
+    x_end = step(X, U, P, H)
+    return ca.Function(f"pendulum_step_{n}", [X, U, P, H], [ca.vertcat(x_end, f(x_end, U, P))])
 
 
 class Pendulum(Fmi2Slave):
@@ -128,7 +122,7 @@ class Pendulum(Fmi2Slave):
             return step_size == 0.0
         n = max(1, math.ceil(step_size / self.internal_step - 1e-9))
         out = self._stepper(n)(self._state(), float(self.force), self._params(),
-                               step_size / n).nonzeros()
+                               step_size).nonzeros()
         x_end, xdot = out[:6], out[6:]
         if not all(map(math.isfinite, out)):
             self.log(f"non-finite pendulum state at t = {current_time + step_size:.6g} s "

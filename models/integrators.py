@@ -30,12 +30,16 @@ def rk4_function(f: ca.Function, n_sub: int = 1, name: str = "rk4") -> ca.Functi
     """
     if int(n_sub) < 1:
         raise ValueError(f"n_sub must be >= 1, got {n_sub}")
-    x = ca.MX.sym("x", f.size1_in(0), f.size2_in(0))
-    args = [ca.MX.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(1, f.n_in())]
-    h = ca.MX.sym("h")
+    sym = ca.SX if f.is_a("SXFunction") else ca.MX  # an SX f is inlined into the sub-step
+    x = sym.sym("x", f.size1_in(0), f.size2_in(0))
+    args = [sym.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(1, f.n_in())]
+    h = sym.sym("h")
     step = ca.Function(f"{name}_sub", [x, *args, h], [rk4_step(f, x, h, *args)])
     if int(n_sub) == 1:
         return ca.Function(name, [x, *args, h], [step(x, *args, h)])
+    X = ca.MX.sym("x", f.size1_in(0), f.size2_in(0))
+    A = [ca.MX.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(1, f.n_in())]
+    H = ca.MX.sym("h")
     acc = step.mapaccum(f"{name}_acc", int(n_sub))  # accumulates x; args repeated per sub-step
-    xs = acc(x, *[ca.repmat(a, 1, int(n_sub)) for a in args], ca.repmat(h / n_sub, 1, int(n_sub)))
-    return ca.Function(name, [x, *args, h], [xs[:, -1]])
+    xs = acc(X, *[ca.repmat(a, 1, int(n_sub)) for a in A], ca.repmat(H / n_sub, 1, int(n_sub)))
+    return ca.Function(name, [X, *A, H], [xs[:, -1]])

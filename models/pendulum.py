@@ -139,5 +139,5 @@ def reduced_model(p: PendulumParams | None = None, force_limit: float = 50.0, **
         u_ub=[force_limit],
         x_scale=[0.5, 0.2, 0.2, 1.0, 1.0, 1.0],
         u_scale=[10.0],
-        meta={"params": p.as_dict()},
+        params=p,
     )

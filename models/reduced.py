@@ -14,6 +14,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.arrays import vector  # the one coercion helper (numpy only)
+
 
 @dataclass
 class ReducedModel:
@@ -44,14 +46,10 @@ class ReducedModel:
     def __post_init__(self):
         nx, nu = self.nx, self.nu
         inf = np.inf
-        self.x_lb = _vec(self.x_lb, nx, -inf)
-        self.x_ub = _vec(self.x_ub, nx, inf)
-        self.u_lb = _vec(self.u_lb, nu, -inf)
-        self.u_ub = _vec(self.u_ub, nu, inf)
-        self.du_lb = _vec(self.du_lb, nu, -inf)
-        self.du_ub = _vec(self.du_ub, nu, inf)
-        self.x_scale = _vec(self.x_scale, nx, 1.0)
-        self.u_scale = _vec(self.u_scale, nu, 1.0)
+        for name, n, default in (("x_lb", nx, -inf), ("x_ub", nx, inf), ("u_lb", nu, -inf),
+                                 ("u_ub", nu, inf), ("du_lb", nu, -inf), ("du_ub", nu, inf),
+                                 ("x_scale", nx, 1.0), ("u_scale", nu, 1.0)):
+            setattr(self, name, vector(getattr(self, name), n, f"{self.name}.{name}", default))
 
     @property
     def nx(self) -> int:
@@ -65,11 +63,3 @@ class ReducedModel:
     def nw(self) -> int:
         return len(self.disturbance_names)
 
-
-def _vec(v, n, default) -> np.ndarray:
-    if v is None:
-        return np.full(n, default, dtype=float)
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.size != n:
-        raise ValueError(f"expected {n} values, got {a.size}")
-    return a

@@ -23,7 +23,7 @@ def test_plan_meets_terminal_and_path_constraints(planned):
     model, s, planner, plan, x0, u0 = planned
     assert plan.success, plan.status
     assert plan.extra["terminal_feasible"], plan.extra["terminal_slack"]
-    on = model.meta["params"]["omega_nominal"]
+    on = model.params.omega_nominal
     met = check_terminal(plan.X[-1], s, on, tol=1e-4)
     assert all(met.values()), met
     assert plan.X[:, 1].min() >= s.clearance_height - 1e-4
@@ -74,6 +74,8 @@ def test_infeasible_terminal_speed_is_reported(planned):
 
 
 def test_settings_reject_unknown_keys():
-    with pytest.raises(ValueError, match="v_tos"):
+    with pytest.raises(ValueError, match=r"unknown key 'procedure.settings.planner.v_tos' \(did you mean 'v_toss'"):
         CTOSettings.from_dict({"v_tos": 3})
-    assert CTOSettings.from_dict({"intervals": 12.0}).intervals == 12
+    assert CTOSettings.from_dict({"intervals": 12}).intervals == 12
+    with pytest.raises(ValueError, match="'procedure.settings.planner.intervals' must be an integer"):
+        CTOSettings.from_dict({"intervals": 12.5})

@@ -81,13 +81,18 @@ def test_results_csv_is_consistent_with_the_plant_and_metrics(coarse_run):
     assert m["final_speed_m_s"] == pytest.approx(float(plant[-1]["vx"]), rel=1e-6)
 
 
-def test_unknown_setting_is_a_scenario_error(tmp_path):
+def test_unknown_setting_is_an_input_error_with_a_hint(tmp_path):
+    from cosim.errors import InputError
     from cosim.scenario import ScenarioError
 
     bad = {"simulation": {"stop_time": 11.0, "step": 0.05},
            "procedure": {"name": "cto", "settings": {"planner": {"horizont": 3}}}}
-    with pytest.raises(ScenarioError, match="horizont"):
+    with pytest.raises(InputError, match=r"'procedure.settings.planner.horizont' \(did you mean 'horizon'"):
         cto_procedure.run(bad, tmp_path, tmp_path, seed=0)
+    bad["procedure"]["settings"] = {"max_iteration": 3}
+    with pytest.raises(InputError, match=r"'procedure.settings.max_iteration' \(did you mean 'max_iterations'"):
+        cto_procedure.run({**bad, "simulation": {"stop_time": 11.0, "step": 0.05}}, tmp_path,
+                          tmp_path, seed=0)
     bad = {"simulation": {"stop_time": 5.0, "step": 0.05},
            "procedure": {"name": "cto", "settings": {}}}
     with pytest.raises(ScenarioError, match="stop_time"):

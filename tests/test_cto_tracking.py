@@ -1,5 +1,5 @@
-"""Tracking of a CTO plan on the plant FMU (cosim.controllers.rotorcraft.tracking): the co-simulation master
-and the direct fmpy loop give the same run; the NMPC follows the plan."""
+"""Tracking of a CTO plan on the plant FMU (cosim.controllers.rotorcraft.tracking): the run through
+cosim's master equals an independent direct fmpy loop; the NMPC follows the plan."""
 import numpy as np
 import pytest
 
@@ -22,22 +22,67 @@ def setup():
     return fmu, model, plan
 
 
-def test_master_and_fmpy_drivers_agree(setup):
+def _fmpy_track(fmu, plan, s, tracker, end_time):
+    """The tracking loop written directly on fmpy's FMU2Slave (independent of cosim's master):
+    trim controls over the freeze, then tracker.control every control_every steps."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="heli")
+    states = [vr[n] for n in rc.STATE_NAMES]
+    ders = [vr[f"der_{n}"] for n in rc.STATE_NAMES]
+    try:
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.setReal([vr[k] for k in PLANT], list(PLANT.values()))
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        x = np.array(slave.getReal(states))
+        u = np.array(slave.getReal([vr["trim_collective"], vr["trim_cyclic"]]))
+        X, XD, U = [x], [np.array(slave.getReal(ders))], [u.copy()]
+        k0 = int(round(plan.t[plan.ocp_start] / s.comm_step))
+        for k in range(int(round(end_time / s.comm_step))):
+            if k >= k0 and (k - k0) % s.control_every == 0:
+                u = np.asarray(tracker.control(k * s.comm_step, x, u, plan, None), float)
+            slave.setReal([vr["collective"], vr["cyclic"]], list(u))
+            slave.doStep(currentCommunicationPoint=k * s.comm_step,
+                         communicationStepSize=s.comm_step)
+            x = np.array(slave.getReal(states))
+            X.append(x); XD.append(np.array(slave.getReal(ders))); U.append(u.copy())
+        slave.terminate()
+        slave.freeInstance()
+    finally:
+        shutil.rmtree(unzip, ignore_errors=True)
+    return np.array(X), np.array(XD), np.array(U)
+
+
+def test_master_run_equals_a_direct_fmpy_loop(setup):
     fmu, model, plan = setup
-    runs = {}
-    for driver in ("master", "fmpy"):
-        s = TrackingSettings(control_every=4, horizon_steps=5, driver=driver)
-        runs[driver] = track(plan, fmu, s, model=model, plant_parameters=PLANT, end_time=2.4)
-    a, b = runs["master"], runs["fmpy"]
-    assert a.t.shape == b.t.shape and a.t[-1] == pytest.approx(2.4)
-    np.testing.assert_allclose(a.X, b.X, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(a.U, b.U, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(a.Xdot, b.Xdot, rtol=1e-9, atol=1e-9)
+    s = TrackingSettings(control_every=4, horizon_steps=5)
+    a = track(plan, fmu, s, model=model, plant_parameters=PLANT, end_time=2.4)
+    X, XD, U = _fmpy_track(fmu, plan, s, CTOTracker(model, None, s), 2.4)
+    assert a.t.shape == (X.shape[0],) and a.t[-1] == pytest.approx(2.4)
+    np.testing.assert_allclose(a.X, X, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a.U, U, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.Xdot, XD, rtol=1e-9, atol=1e-9)
     # the controls are the trim over the freeze and then change (NMPC on)
     k1 = int(round(1.0 / 0.05))
     assert np.all(a.U[:k1 + 1] == a.U[0])
     assert np.max(np.abs(a.U[k1 + 1:] - a.U[0])) > 1e-3
     assert len(a.nmpc_solve_times) == 7          # t = 1.0, 1.2, ..., 2.2 s (every 0.2 s)
+
+
+def test_removed_fmpy_driver_is_rejected_with_the_allowed_value():
+    with pytest.raises(ValueError, match="driver' must be one of 'master'"):
+        TrackingSettings.from_dict({"driver": "fmpy"})
+    with pytest.raises(ValueError, match="did you mean 'control_every'"):
+        TrackingSettings.from_dict({"control_evry": 2})
 
 
 def test_nmpc_follows_the_plan_better_than_open_loop(setup):

@@ -126,15 +126,15 @@ def test_component_discrete_designs_for_step_size(model):
 
 
 def test_component_errors():
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown key 'components.lqr.parameters.gain'"):
         LQRController("lqr", q=Q, r=R, gain=3)
     with pytest.raises(ValueError, match="q and r are required"):
         LQRController("lqr")
-    with pytest.raises(ValueError, match="x_ref needs 6"):
+    with pytest.raises(ValueError, match="x_ref: expected 6"):
         LQRController("lqr", q=Q, r=R, x_ref=[0, 0])
     with pytest.raises(ValueError, match="bad model_parameters"):
         LQRController("lqr", q=Q, r=R, model_parameters={"no_such": 1.0})
-    with pytest.raises(ValueError, match="unknown model"):
+    with pytest.raises(ValueError, match="unknown reduced_model 'nope'; known: .*pendulum"):
         LQRController("lqr", q=Q, r=R, model="nope")
 
 
@@ -155,3 +155,31 @@ def test_default_weights_stabilise_nonlinear_pendulum_from_0p1_rad(discrete):
                       atol=1e-10).y[:, -1]
     assert peak < 40.0
     assert np.max(np.abs(x)) < 1e-2
+
+
+def _readme_row(r: dict) -> str:
+    """A README settings-table row for one field of cosim.settings.describe."""
+    d = r["default"]
+    d = "none" if d is None else "`" + (str(d).lower() if isinstance(d, bool)
+                                        else repr(d).replace("'", '"')) + "`"
+    return f"| `{r['name']}` | {r['type']} | {r['unit'] or '-'} | {d} | {r['doc']} |"
+
+
+@pytest.mark.parametrize("cls_path", ["cosim.controllers.lqr:LQRSettings",
+                                      "cosim.controllers.pid:PIDSettings",
+                                      "cosim.controllers.neural_control:NeuralSettings"])
+def test_readme_settings_tables_agree_with_the_dataclasses(cls_path):
+    """README's key tables for lqr, pid and neural list exactly the dataclass fields."""
+    import importlib
+    from pathlib import Path
+
+    from cosim.settings import describe
+
+    mod, name = cls_path.split(":")
+    cls = getattr(importlib.import_module(mod), name)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    head = f"`{cls.__module__.replace('cosim.', '')}.{cls.__name__}`"
+    assert head in readme
+    section = readme.split(head, 1)[1].split("\n\n", 2)[1]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| `")]
+    assert rows == [_readme_row(r) for r in describe(cls)]

@@ -169,7 +169,7 @@ def test_jit_and_interpreted_updates_agree():
 
 
 def test_parameter_errors():
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown key 'components.ctrl.parameters.window'"):
         NeuralController("ctrl", q=Q, r=R, window=1.0)
     c = NeuralController("ctrl", q=Q, r=R, shape="cubic", jit=False)
     with pytest.raises(ValueError, match="unknown shape-function kind"):

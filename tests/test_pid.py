@@ -137,7 +137,7 @@ def test_bad_parameters():
         PIDController("pid", anti_windup="clamp")
     with pytest.raises(ValueError, match="u_min > u_max"):
         PIDController("pid", u_min=1.0, u_max=0.0)
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match=r"unknown key 'components.pid.parameters.kpp' \(did you mean 'kp'"):
         PIDController("pid", kpp=1.0)
     pid = PIDController("pid")
     with pytest.raises(ValueError, match="derivative_on"):

@@ -28,18 +28,19 @@ API
     planner = CTOPlanner(model, settings=CTOSettings(), net=None)      # net: DefectNetwork
     plan = planner.plan(x_hover, u_hover, p_m=None, warm=None)       # -> Plan
     plan.t (M,), plan.X (M, 8), plan.U (M, 2) (freeze samples + OCP grid), plan.altitude_loss
-    simulate(f, x0, u_of_t, t_grid, p_m) -> X  (RK4 with the planner's model)
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from cosim.controllers.transcription import midpoint_defect
+from cosim.models.integrators import rk4_function
+from cosim.settings import parse, setting
 from cosim.models.rotorcraft import longitudinal as rc
 
 FT = 0.3048  # m
@@ -50,42 +51,53 @@ class CTOSettings:
     """Manoeuvre and OCP settings (SI).  Defaults: 14 CFR 29 heights (15 ft clearance during,
     35 ft at the end); v_toss = 20 m/s (~39 kt) and the rest are ASSUMED figures."""
 
-    hover_height: float = 15.0            # m, c.g. above the take-off surface at the failure
-    freeze_time: float = 1.0              # s, controls frozen after the failure
-    horizon: float = 10.0                 # s, fixed final time of the OCP after the freeze
-    intervals: int = 40                   # OCP grid intervals
-    v_toss: float = 20.0                  # m/s, take-off safety speed (ASSUMED)
-    climb_rate_min: float = 0.5           # m/s, positive rate of climb at the end
-    clearance_height: float = 15 * FT     # m, never below (14 CFR 29.61-style 15 ft)
-    final_height_min: float = 35 * FT     # m, at the end (14 CFR 29.61: 35 ft)
-    omega_final_min: float = 0.97         # Omega_N / Omega_0
-    omega_final_max: float = 1.03
-    q_final_max: float = 0.02             # rad/s, |pitch rate| at the end
-    terminal_hold: float = 2.0            # s, the speed/climb/pitch-rate/rotor-speed terminal
-                                          # conditions hold over this last part of the plan
-    speed_margin: float = 0.5             # m/s, planned above v_toss (tracking margin)
-    climb_margin: float = 0.3             # m/s, planned above climb_rate_min
-    omega_margin: float = 0.01            # planned above omega_final_min
-    q_margin: float = 0.015               # rad/s, planned inside q_final_max
-    height_margin: float = 0.5            # m, planned above final_height_min
-    power_max: float = 2.4e6              # W, transmission limit on P_req (ASSUMED)
-    pitch_min_deg: float = -20.0          # attitude bounds on the path (ASSUMED comfort limits)
-    pitch_max_deg: float = 15.0
-    rate_weight: float = 2e-2             # m per (normalised rate)^2 s, regularisation
-    freeze_samples: int = 10              # samples of the freeze segment in the plan
-    max_iter: int = 500                   # IPOPT iterations
-    slack_weight: float = 1000.0          # penalty (m per unit) on terminal-condition slacks
+    hover_height: float = setting(15.0, unit="m",
+                                  doc="c.g. above the take-off surface at the failure")
+    freeze_time: float = setting(1.0, unit="s",
+                                 doc="controls frozen after the failure")
+    horizon: float = setting(10.0, unit="s",
+                             doc="fixed final time of the OCP after the freeze")
+    intervals: int = setting(40, doc="OCP grid intervals")
+    v_toss: float = setting(20.0, unit="m/s",
+                            doc="take-off safety speed (ASSUMED)")
+    climb_rate_min: float = setting(0.5, unit="m/s",
+                                    doc="positive rate of climb at the end")
+    clearance_height: float = setting(15 * FT, unit="m",
+                                      doc="never below (14 CFR 29.61-style 15 ft)")
+    final_height_min: float = setting(35 * FT, unit="m",
+                                      doc="at the end (14 CFR 29.61: 35 ft)")
+    omega_final_min: float = setting(0.97, doc="Omega_N / Omega_0 lower bound at the end")
+    omega_final_max: float = setting(1.03, doc="Omega_N / Omega_0 upper bound at the end")
+    q_final_max: float = setting(0.02, unit="rad/s",
+                                 doc="|pitch rate| at the end")
+    terminal_hold: float = setting(2.0, unit="s",
+                                   doc="the speed/climb/pitch-rate/rotor-speed terminal "
+                                       "conditions hold over this last part of the plan")
+    speed_margin: float = setting(0.5, unit="m/s",
+                                  doc="planned above v_toss (tracking margin)")
+    climb_margin: float = setting(0.3, unit="m/s",
+                                  doc="planned above climb_rate_min")
+    omega_margin: float = setting(0.01, doc="planned above omega_final_min")
+    q_margin: float = setting(0.015, unit="rad/s",
+                              doc="planned inside q_final_max")
+    height_margin: float = setting(0.5, unit="m",
+                                   doc="planned above final_height_min")
+    power_max: float = setting(2.4e6, unit="W",
+                               doc="transmission limit on P_req (ASSUMED)")
+    pitch_min_deg: float = setting(-20.0, unit="deg",
+                                   doc="lower pitch bound on the path (ASSUMED comfort limit)")
+    pitch_max_deg: float = setting(15.0, unit="deg",
+                                   doc="upper pitch bound on the path (ASSUMED comfort limit)")
+    rate_weight: float = setting(2e-2, unit="m s",
+                                 doc="weight of the (normalised control rate)^2 regularisation")
+    freeze_samples: int = setting(10, doc="samples of the freeze segment in the plan")
+    max_iter: int = setting(500, doc="IPOPT iterations")
+    slack_weight: float = setting(1000.0, doc="penalty (m per unit) on terminal-condition slacks")
 
     @classmethod
-    def from_dict(cls, values: dict) -> "CTOSettings":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown planner setting(s): {', '.join(sorted(unknown))}; "
-                             f"known: {', '.join(sorted(known))}")
-        types = {f.name: f.type for f in fields(cls)}
-        return cls(**{k: (int(v) if types[k] in (int, "int") else float(v))
-                      for k, v in values.items()})
+    def from_dict(cls, values: dict, where: str = "procedure.settings.planner") -> "CTOSettings":
+        """Checked settings (cosim.settings.parse: unknown keys rejected with a hint)."""
+        return parse(cls, values, where)
 
 
 @dataclass
@@ -129,23 +141,6 @@ class Plan:
         return self.U[k]
 
 
-def rk4_function(f_aug: ca.Function, n_params: int, substeps: int = 4) -> ca.Function:
-    """Function (x[8], u[2], p_m, dt) -> x after ``substeps`` RK4 steps of dt/substeps."""
-    x = ca.SX.sym("x", 8)
-    u = ca.SX.sym("u", 2)
-    p = ca.SX.sym("p", n_params)
-    dt = ca.SX.sym("dt")
-    h = dt / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = f_aug(xk, u, p)
-        k2 = f_aug(xk + h / 2 * k1, u, p)
-        k3 = f_aug(xk + h / 2 * k2, u, p)
-        k4 = f_aug(xk + h * k3, u, p)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4", [x, u, p, dt], [xk])
-
-
 def planner_dynamics(model, net=None) -> tuple[ca.Function, int]:
     """(f_p, n_p): f_p(x, u, p_m) -> xdot of the planner's model (reference model + defect)."""
     x = ca.SX.sym("x", model.nx)
@@ -168,9 +163,9 @@ class CTOPlanner:
         self.model = model
         self.s = settings or CTOSettings()
         self.net = net
-        self.params = params or rc.RotorcraftParams.from_dict(model.meta["params"])
+        self.params = params or model.params
         self.f_p, self.n_p = planner_dynamics(model, net)
-        self._rk4 = rk4_function(self.f_p, self.n_p, substeps=2)
+        self._rk4 = rk4_function(self.f_p, 2, "planner_rk4")  # (x, u, p_m, dt)
         self._build()
 
     # --- NLP ----------------------------------------------------------------------------------

@@ -12,10 +12,10 @@ tracked once more with the final model; that run is "the plant trajectory of the
 
 Entry point (``cosim.procedures`` group, name ``cto``):
     run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> metrics dict
-Scenario tables used: ``[procedure.settings]`` with keys
+Scenario tables used: ``[procedure.settings]`` (``ProcedureSettings``) with keys
     max_iterations, tolerance_m, hidden, weight_decay, train_iterations, mass, hover_height,
-    plant = {FMU parameters}, planner = {CTOSettings fields}, tracking = {TrackingSettings fields},
-    model = {RotorcraftParams fields}
+    defect_bound, fmu, plant = {FMU parameters}, planner = {CTOSettings fields},
+    tracking = {TrackingSettings fields}, model = {RotorcraftParams fields}
 Files written in out_dir:
     results.csv   one file, column ``source`` = "plan" or "plant", ``iteration`` = 1..n (the plant
                   rows are the final tracking, iteration = n); time, the 8 states, controls
@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,11 +37,31 @@ import numpy as np
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
 from cosim.controllers.rotorcraft.tracking import TrackingSettings, CTOTracker, fit_defect, measured_hover, track
 from cosim.models.rotorcraft import longitudinal as rc
+from cosim.settings import parse, setting
 
 DEFECT_STATES = ("vx", "vz", "q", "Omega", "P_e")
-SETTING_KEYS = {"max_iterations", "tolerance_m", "hidden", "weight_decay", "train_iterations",
-                "mass", "hover_height", "plant", "planner", "tracking", "model", "defect_bound",
-                "fmu"}
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class ProcedureSettings:
+    """``[procedure.settings]`` of the CTO procedure (sub-tables checked by their own classes)."""
+
+    max_iterations: int = setting(8, min=1, doc="iteration limit")
+    tolerance_m: float = setting(0.5, unit="m", min=0.0,
+                                 doc="converged when the plan moves <= this (max (x, h) distance)")
+    hidden: int = setting(12, min=1, doc="defect-network hidden neurons (Eq. 5)")
+    weight_decay: float = setting(1e-4, min=0.0, doc="L2 weight of the defect training")
+    train_iterations: int = setting(300, min=1, doc="L-BFGS iterations per training")
+    mass: float = setting(8800.0, unit="kg", min=0.0, doc="mass of the reduced model and the plant")
+    hover_height: float = setting(15.0, unit="m", doc="c.g. above the take-off surface at the failure")
+    plant: dict = setting({}, doc="helicopter FMU parameters")
+    planner: dict = setting({}, doc="CTOSettings fields (cosim.controllers.rotorcraft.planner)")
+    tracking: dict = setting({}, doc="TrackingSettings fields (cosim.controllers.rotorcraft.tracking)")
+    model: dict = setting({}, doc="RotorcraftParams fields of the reduced model")
+    defect_bound: list[float] = setting([3.0, 3.0, 0.5, 3.0, 5e5],
+                                        doc="smooth bounds of the defect outputs (vx, vz, q, Omega, P_e rates)")
+    fmu: str | None = setting(None, path=True, doc="plant FMU file (default: the bundled helicopter)")
 
 
 def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
@@ -47,8 +69,8 @@ def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0,
     (the horizontal position x gets a huge scale: it carries no physics)."""
     from cosim.controllers.defect_network import DefectNetwork
 
-    p = model.meta["params"]
-    offset = [0.0, 10.0, 10.0, 0.0, 0.0, 0.0, p["omega_nominal"], p["oei_power"], 0.18, 0.0]
+    p = model.params
+    offset = [0.0, 10.0, 10.0, 0.0, 0.0, 0.0, p.omega_nominal, p.oei_power, 0.18, 0.0]
     scale = [1e6, 5.0, 10.0, 2.0, 0.15, 0.1, 1.5, 2e5, 0.03, 0.05]
     net = DefectNetwork(len(scale), len(DEFECT_STATES), hidden=hidden, seed=seed,
                         input_scale=scale, input_offset=offset,
@@ -63,29 +85,21 @@ def plan_change(a, b) -> float:
     return float(np.max(np.hypot(a.X[:, 0] - rb[:, 0], a.X[:, 1] - rb[:, 1])))
 
 
-def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
-    """The whole procedure; returns dict with plans, final plant trajectory, metrics."""
-    st = dict(settings)
-    unknown = set(st) - SETTING_KEYS
-    if unknown:
-        raise ValueError(f"procedure.settings: unknown key(s) {', '.join(sorted(unknown))}; "
-                         f"known: {', '.join(sorted(SETTING_KEYS))}")
-    mass = float(st.get("mass", 8800.0))
-    h0 = float(st.get("hover_height", 15.0))
-    model_over = {"mass": mass, **st.get("model", {})}
-    model = rc.reduced_model(**model_over)
-    planner_s = CTOSettings.from_dict({"hover_height": h0, **st.get("planner", {})})
-    track_s = TrackingSettings.from_dict(st.get("tracking", {}))
-    plant_pars = {"mass": mass, "hover_height": h0,
-                  "oei_power": model.meta["params"]["oei_power"], **st.get("plant", {})}
-    max_it = int(st.get("max_iterations", 8))
-    tol = float(st.get("tolerance_m", 0.5))
-    if max_it < 1 or tol < 0:
-        raise ValueError("max_iterations must be >= 1 and tolerance_m >= 0")
+def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
+    """The whole procedure; returns dict with plans, final plant trajectory, metrics.
+    settings: the ``[procedure.settings]`` table (``ProcedureSettings``; InputError when bad).
+    Progress goes to this module's logger (INFO)."""
+    st = parse(ProcedureSettings, settings, "procedure.settings")
+    mass, h0 = float(st.mass), float(st.hover_height)
+    model = rc.reduced_model(**{"mass": mass, **st.model})
+    planner_s = CTOSettings.from_dict({"hover_height": h0, **st.planner})
+    track_s = TrackingSettings.from_dict(st.tracking)
+    plant_pars = {"mass": mass, "hover_height": h0, "oei_power": model.params.oei_power,
+                  **st.plant}
+    max_it, tol = st.max_iterations, float(st.tolerance_m)
     wall0 = time.perf_counter()
 
-    net = make_network(model, hidden=int(st.get("hidden", 12)), seed=seed,
-                       defect_bound=st.get("defect_bound", (3.0, 3.0, 0.5, 3.0, 5e5)))
+    net = make_network(model, hidden=st.hidden, seed=seed, defect_bound=tuple(st.defect_bound))
     t0 = time.perf_counter()
     planner = CTOPlanner(model, planner_s, net=net)
     tracker = CTOTracker(model, net, track_s)
@@ -100,25 +114,26 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
         plans.append(plan)
         change = np.inf if prev is None else plan_change(plan, prev)
         changes.append(change)
-        log(f"iteration {it}: plan {plan.status}, altitude loss {plan.altitude_loss:.3f} m, "
-            f"solve {plan.solve_time_s:.2f} s, change {change:.3f} m, terminal slack "
-            f"{np.round(plan.extra['terminal_slack'], 4).tolist()}")
+        log.info("iteration %d: plan %s, altitude loss %.3f m, solve %.2f s, change %.3f m, "
+                 "terminal slack %s", it, plan.status, plan.altitude_loss, plan.solve_time_s,
+                 change, np.round(plan.extra["terminal_slack"], 4).tolist())
         if not plan.success:
-            log(f"iteration {it}: planning failed ({plan.status}); stopping")
+            log.warning("iteration %d: planning failed (%s); stopping", it, plan.status)
             break
         run = track(plan, fmu_path, track_s, model=model, net=net, p_m=net.params,
                     plant_parameters=plant_pars, tracker=tracker)
         runs.append(run)
-        log(f"iteration {it}: tracking rms {run.rms_position_error(plan):.3f} m, "
-            f"NMPC failures {run.nmpc_failures}, wall {run.wall_time_s:.1f} s")
+        log.info("iteration %d: tracking rms %.3f m, NMPC failures %d, wall %.1f s", it,
+                 run.rms_position_error(plan), run.nmpc_failures, run.wall_time_s)
         if change <= tol and plan.extra["terminal_feasible"]:
             converged = True
             break
         samples.append(net.samples(run.X[1:], run.Xdot[1:], run.U[1:]))
-        fit = fit_defect(net, samples, weight_decay=float(st.get("weight_decay", 1e-4)),
-                         max_iter=int(st.get("train_iterations", 300)))
+        fit = fit_defect(net, samples, weight_decay=float(st.weight_decay),
+                         max_iter=st.train_iterations)
         fits.append(fit)
-        log(f"iteration {it}: defect fit loss {fit['loss_before']:.4g} -> {fit['loss_after']:.4g}")
+        log.info("iteration %d: defect fit loss %.4g -> %.4g", it, fit["loss_before"],
+                 fit["loss_after"])
         prev = plan
 
     final_plan, final_run = plans[-1], runs[-1] if runs else None
@@ -132,7 +147,7 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0, log=print) -> dict:
 
 
 def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict:
-    on = model.meta["params"]["omega_nominal"]
+    on = model.params.omega_nominal
     m = {"iterations": len(plans), "converged": bool(converged), "tolerance_m": tol,
          "plan_change_m": [None if not np.isfinite(c) else float(c) for c in changes],
          "altitude_loss_m": [p.altitude_loss for p in plans],
@@ -184,10 +199,7 @@ def write_results(out_dir: Path, result: dict) -> list[Path]:
 
 
 def _plots(out_dir: Path, plans, run) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no backend chosen, no global state
 
     markers = ["o", "v", ">", "<", "^", "s", "D", "p"]
     paths = []
@@ -196,7 +208,8 @@ def _plots(out_dir: Path, plans, run) -> list[Path]:
              lambda t, X: (X[:, 0], X[:, 1])),
             ("cto_airspeed.png", "time (s)", "airspeed (m/s)",
              lambda t, X: (t, np.hypot(X[:, 2], X[:, 3])))):
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig = Figure(figsize=(6.4, 4.2))
+        ax = fig.subplots()
         for i, p in enumerate(plans):
             a, b = xy(p.t, p.X)
             ax.plot(a, b, linestyle="none", marker=markers[i % len(markers)], markersize=4,
@@ -209,7 +222,6 @@ def _plots(out_dir: Path, plans, run) -> list[Path]:
         fig.tight_layout()
         p = out_dir / name
         fig.savefig(p, dpi=120)
-        plt.close(fig)
         paths.append(p)
     return paths
 
@@ -220,6 +232,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     ``[simulation] step`` is the plant communication step unless ``tracking.comm_step`` is
     given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
     raises cosim.scenario.ScenarioError; a plant failure cosim.master.SimulationError."""
+    from cosim.errors import InputError
     from cosim.master import SimulationError
     from cosim.scenario import ScenarioError
 
@@ -229,11 +242,8 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     sim = scenario.get("simulation", {})
     if "step" in sim:
         settings.setdefault("tracking", {}).setdefault("comm_step", float(sim["step"]))
-    try:
-        ps = CTOSettings.from_dict({"hover_height": settings.get("hover_height", 15.0),
-                                    **settings.get("planner", {})})
-    except (ValueError, TypeError) as exc:
-        raise ScenarioError(f"procedure.settings.planner: {exc}") from None
+    ps = CTOSettings.from_dict({"hover_height": settings.get("hover_height", 15.0),
+                                **settings.get("planner", {})})
     if "stop_time" in sim and abs(float(sim["stop_time"]) - sim.get("start_time", 0.0)
                                   - (ps.freeze_time + ps.horizon)) > 1e-9:
         raise ScenarioError(f"simulation.stop_time = {sim['stop_time']} must equal "
@@ -250,6 +260,8 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
         fmu_path = build()
     try:
         result = run_iterations(settings, fmu_path, seed=seed)
+    except InputError:
+        raise
     except ValueError as exc:
         raise ScenarioError(f"procedure.settings: {exc}") from None
     except RuntimeError as exc:

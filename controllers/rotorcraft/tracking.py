@@ -5,10 +5,10 @@ tracking data (Eqs. 3-6).
 The NMPC is ``cosim.controllers.transcription.TranscriptionProblem`` on the planner's model (reduced
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
-phase the plant holds its trim controls.  The plant FMU is stepped directly with fmpy
-(``fmpy.fmi2.FMU2Slave``, driver "fmpy") or by the co-simulation master (``cosim.master.Master``,
-gauss-seidel, the NMPC as a PythonComponent on rate ``control_every``, driver "master", the
-default); ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry point.
+phase the plant holds its trim controls.  The plant FMU is stepped by the co-simulation master
+(``cosim.fmu.FMUComponent`` + ``cosim.master.Master``, gauss-seidel, the NMPC as a
+PythonComponent on rate ``control_every``), exactly as ``cosim run`` steps it;
+``track(plan, plant_fmu_path, settings, recorder)`` is the one entry point.
 
 API
     settings = TrackingSettings(...)
@@ -19,48 +19,42 @@ API
 """
 from __future__ import annotations
 
+import dataclasses
 import time
-from dataclasses import dataclass, field, fields
-
-import numpy as np
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES
+from cosim.settings import parse, setting
 
 PLANT_EXTRA_OUTPUTS = ("P_req", "T", "v_i", "a1", "lambda_i", "k_G", "P_1", "P_2")
 
 
 @dataclass
 class TrackingSettings:
-    """comm_step: plant communication step (s); control_every: plant steps per NMPC solve (the
-    steering window Ts = control_every * comm_step, also the NMPC grid step); horizon_steps: NMPC
-    window in grid steps (Tp = horizon_steps * Ts); Q, R: NMPC weights (diagonals, SI units);
-    terminal_weight: P = terminal_weight * Q; max_iter: IPOPT iterations per solve; driver:
-    "master" (the co-simulation master, gauss-seidel, controller rate = control_every) or
-    "fmpy" (the plant stepped directly by fmpy's FMU2Slave) -- the two give the same run."""
+    """Settings of the CTO tracking (``procedure.settings.tracking``)."""
 
-    comm_step: float = 0.05
-    control_every: int = 2
-    horizon_steps: int = 10
-    Q: tuple = (1.0, 4.0, 2.0, 10.0, 50.0, 30.0, 20.0, 0.0)
-    R: tuple = (300.0, 300.0)
-    terminal_weight: float = 5.0
-    max_iter: int = 60
-    omega_range: tuple = (0.80, 1.10)
-    driver: str = "master"      # "master": cosim.master.Master steps the plant; "fmpy": direct
+    comm_step: float = setting(0.05, unit="s", min=0.0, doc="plant communication step")
+    control_every: int = setting(2, min=1, doc="plant steps per NMPC solve (the steering window "
+                                               "Ts = control_every * comm_step, also the NMPC grid step)")
+    horizon_steps: int = setting(10, min=1, doc="NMPC window in grid steps (Tp = horizon_steps * Ts)")
+    Q: tuple[float, ...] = setting((1.0, 4.0, 2.0, 10.0, 50.0, 30.0, 20.0, 0.0),
+                                   doc="NMPC state weights (diagonal, SI units), 8 values")
+    R: tuple[float, ...] = setting((300.0, 300.0), doc="NMPC control weights (diagonal), 2 values")
+    terminal_weight: float = setting(5.0, min=0.0, doc="terminal weight P = terminal_weight * Q")
+    max_iter: int = setting(60, min=1, doc="IPOPT iterations per NMPC solve")
+    omega_range: tuple[float, ...] = setting((0.80, 1.10), doc="rotor-speed bounds of the NMPC, "
+                                                               "fractions of nominal")
+    driver: str = setting("master", choices=("master",),
+                          doc="the plant is stepped by cosim's master (the same FMU component "
+                              "and master as cosim run; the former direct fmpy loop is gone)")
 
     @classmethod
-    def from_dict(cls, values: dict) -> "TrackingSettings":
-        known = {f.name: f for f in fields(cls)}
-        unknown = set(values) - set(known)
-        if unknown:
-            raise ValueError(f"unknown tracking setting(s): {', '.join(sorted(unknown))}; "
-                             f"known: {', '.join(sorted(known))}")
-        out = {}
-        for k, v in values.items():
-            d = getattr(cls, k)
-            out[k] = tuple(float(a) for a in v) if isinstance(d, tuple) else type(d)(v)
-        return cls(**out)
+    def from_dict(cls, values: dict, where: str = "procedure.settings.tracking") -> "TrackingSettings":
+        """Checked settings (cosim.settings.parse: unknown keys rejected with a hint)."""
+        return parse(cls, values, where)
 
 
 @dataclass
@@ -88,74 +82,20 @@ class PlantTrajectory:
         return float(np.sqrt(np.mean(e ** 2)))
 
 
-class _Plant:
-    """Minimal fmpy driver of the helicopter FMU (instantiate, parameters, step, read)."""
-
-    def __init__(self, fmu_path, parameters: dict | None = None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        md = read_model_description(str(fmu_path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        params = dict(parameters or {})
-        unknown = [k for k in params if k not in self.vr]
-        if unknown:
-            raise ValueError(f"helicopter FMU has no parameter(s) {', '.join(unknown)}")
-        self._dir = extract(str(fmu_path))
-        self.fmu = None
-        try:
-            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
-                                 modelIdentifier=md.coSimulation.modelIdentifier,
-                                 instanceName="helicopter")
-            self.fmu.instantiate()
-            self.fmu.setupExperiment(startTime=0.0)
-            if params:
-                self.fmu.setReal([self.vr[k] for k in params], [float(v) for v in params.values()])
-            self.fmu.enterInitializationMode()
-            self.fmu.exitInitializationMode()
-        except BaseException:  # free the instance and the unzipped files on a failed start
-            self.close()
-            raise
-        self._state_vr = [self.vr[s] for s in STATE_NAMES]
-        self._der_vr = [self.vr[f"der_{s}"] for s in STATE_NAMES]
-        self._extra_vr = [self.vr[s] for s in PLANT_EXTRA_OUTPUTS]
-        self._u_vr = [self.vr["collective"], self.vr["cyclic"]]
-
-    def read(self):
-        x = np.array(self.fmu.getReal(self._state_vr))
-        xd = np.array(self.fmu.getReal(self._der_vr))
-        ex = np.array(self.fmu.getReal(self._extra_vr))
-        return x, xd, ex
-
-    def trim(self):
-        return np.array(self.fmu.getReal([self.vr["trim_collective"], self.vr["trim_cyclic"]]))
-
-    def step(self, t, h, u):
-        self.fmu.setReal(self._u_vr, [float(u[0]), float(u[1])])
-        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-
-    def close(self):
-        import shutil
-
-        fmu, self.fmu = self.fmu, None
-        try:
-            if fmu is not None:
-                try:
-                    fmu.terminate()
-                finally:
-                    fmu.freeInstance()
-        finally:
-            shutil.rmtree(self._dir, ignore_errors=True)
-
-
 def measured_hover(fmu_path, plant_parameters: dict | None = None):
-    """The plant's trimmed hover before the failure: reduced state (8,) and controls (2,)."""
-    plant = _Plant(fmu_path, plant_parameters)
+    """The plant's trimmed hover before the failure: reduced state (8,) and controls (2,),
+    read from the FMU component after its initialisation (``cosim.fmu.FMUComponent``)."""
+    from cosim.fmu import FMUComponent
+
+    plant = FMUComponent("plant", Path(fmu_path), parameters=dict(plant_parameters or {}),
+                         feedthrough=False)
     try:
-        x, _, _ = plant.read()
-        return x, plant.trim()
+        plant.setup(0.0)
+        out = plant.get_outputs()
+        return (np.array([out[n] for n in STATE_NAMES]),
+                np.array([out["trim_collective"], out["trim_cyclic"]]))
     finally:
-        plant.close()
+        plant.terminate()
 
 
 class CTOTracker:
@@ -163,16 +103,12 @@ class CTOTracker:
 
     def __init__(self, model, net, settings: TrackingSettings):
         from cosim.controllers.transcription import TranscriptionProblem
-        from cosim.models.reduced import ReducedModel
 
         s = self.s = settings
-        on = model.meta["params"]["omega_nominal"]
+        on = model.params.omega_nominal
         x_lb = np.array(model.x_lb, float); x_ub = np.array(model.x_ub, float)
         x_lb[6], x_ub[6] = s.omega_range[0] * on, s.omega_range[1] * on
-        tm = ReducedModel(name=model.name, state_names=model.state_names,
-                          control_names=model.control_names, f=model.f, x_lb=x_lb, x_ub=x_ub,
-                          u_lb=model.u_lb, u_ub=model.u_ub, du_lb=model.du_lb, du_ub=model.du_ub,
-                          x_scale=model.x_scale, u_scale=model.u_scale, meta=model.meta)
+        tm = dataclasses.replace(model, x_lb=x_lb, x_ub=x_ub)
         self.dt = s.comm_step * s.control_every
         Q = np.asarray(s.Q, float)
         self.problem = TranscriptionProblem(
@@ -207,57 +143,21 @@ def track(plan, plant_fmu_path, settings: TrackingSettings, recorder=None, *, mo
           end_time: float | None = None) -> PlantTrajectory:
     """Fly the plant FMU along ``plan``: trim controls during the freeze, then NMPC (+ planned
     controls as feed-forward) every ``control_every`` communication steps until the plan ends
-    (or ``end_time``).  recorder: with driver "master" an extra cosim observer (start / record /
-    finish); with driver "fmpy" a callable(row: dict) called after every step."""
+    (or ``end_time``).  recorder: an extra cosim observer (start / record / finish)."""
     s = settings
     tracker = tracker or CTOTracker(model, net, s)
     tracker.reset()
     n_solves0, fail0 = len(tracker.solve_times), tracker.failures
     wall0 = time.perf_counter()
     t_end = plan.t[-1] if end_time is None else float(end_time)
-    if s.driver == "master":
-        T, X, XD, U, EX = _track_master(plan, plant_fmu_path, s, recorder, tracker, p_m,
-                                        plant_parameters, t_end)
-    elif s.driver == "fmpy":
-        T, X, XD, U, EX = _track_fmpy(plan, plant_fmu_path, s, recorder, tracker, p_m,
-                                      plant_parameters, t_end)
-    else:
-        raise ValueError(f"tracking driver must be 'master' or 'fmpy', got '{s.driver}'")
+    T, X, XD, U, EX = _track_master(plan, plant_fmu_path, s, recorder, tracker, p_m,
+                                    plant_parameters, t_end)
     EX = np.array(EX)
     return PlantTrajectory(
         t=np.array(T), X=np.array(X), Xdot=np.array(XD), U=np.array(U),
         extra={n: EX[:, j] for j, n in enumerate(PLANT_EXTRA_OUTPUTS)},
         nmpc_solve_times=tracker.solve_times[n_solves0:],
         nmpc_failures=tracker.failures - fail0, wall_time_s=time.perf_counter() - wall0)
-
-
-def _track_fmpy(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    plant = _Plant(fmu_path, plant_parameters)
-    try:
-        freeze_end = plan.t[plan.ocp_start]
-        h = s.comm_step
-        K = int(round(t_end / h))
-        x, xd, ex = plant.read()
-        u = plant.trim()
-        T, X, XD, U, EX = [0.0], [x], [xd], [u.copy()], [ex]
-        for k in range(K):
-            t = k * h
-            if t >= freeze_end - 1e-9 and (k - int(round(freeze_end / h))) % s.control_every == 0:
-                u = np.asarray(tracker.control(t, x, u, plan, p_m), float)
-            try:
-                plant.step(t, h, u)
-            except Exception as exc:   # fmpy raises FMICallException on fmi2Error
-                raise RuntimeError(f"helicopter FMU doStep failed at t = {t:.3f} s: {exc}") \
-                    from exc
-            x, xd, ex = plant.read()
-            T.append(t + h); X.append(x); XD.append(xd); U.append(u.copy()); EX.append(ex)
-            if recorder is not None:
-                recorder({"time": t + h, **dict(zip(STATE_NAMES, x)),
-                          "collective": u[0], "cyclic": u[1],
-                          **dict(zip(PLANT_EXTRA_OUTPUTS, ex))})
-    finally:
-        plant.close()
-    return T, X, XD, U, EX
 
 
 class CTOTrackingComponent:

@@ -134,19 +134,13 @@ def _inflow_residual(li, th0, thc, vx, vz, theta, q, omega, p: RotorcraftParams)
             - thrust_coefficient_momentum(li, mu_t, lam_t)), a1
 
 
-_NEWTON_CACHE: dict = {}
-
-
 def _newton_step(p: RotorcraftParams) -> ca.Function:
     """SX Function (li, th0, thc, vx, vz, theta, q, omega) -> (li_next, a1(li)): one Newton step
-    on the inflow residual (built once per parameter set; inlined when called on SX)."""
-    fn = _NEWTON_CACHE.get(p)
-    if fn is None:
-        a = ca.SX.sym("a", 8)
-        r, a1 = _inflow_residual(*[a[i] for i in range(8)], p)
-        dr = ca.jacobian(r, a[0])
-        fn = _NEWTON_CACHE[p] = ca.Function("inflow_newton", [a], [ca.fmax(a[0] - r / dr, 1e-4), a1])
-    return fn
+    on the inflow residual (built per expression, a few ms; inlined when called on SX)."""
+    a = ca.SX.sym("a", 8)
+    r, a1 = _inflow_residual(*[a[i] for i in range(8)], p)
+    dr = ca.jacobian(r, a[0])
+    return ca.Function("inflow_newton", [a], [ca.fmax(a[0] - r / dr, 1e-4), a1])
 
 
 def quasi_steady_inflow(th0, thc, vx, vz, theta, q, omega, p: RotorcraftParams,
@@ -300,5 +294,5 @@ def reduced_model(p: RotorcraftParams | None = None, collective_deg=(0.0, 22.0),
         du_ub=[rate_deg_s[0] * d2r, rate_deg_s[1] * d2r],
         x_scale=[10.0, 5.0, 10.0, 2.0, 0.1, 0.1, 1.0, 2.0e5],
         u_scale=[0.05, 0.05],
-        meta={"params": p.as_dict(), "assumed": list(RotorcraftParams.ASSUMED)},
+        params=p,
     )
