@@ -1,5 +1,6 @@
 """Settings given as lists in a scenario, turned into checked numpy arrays (one place for all
-controllers): weight matrices and vectors of a stated length."""
+controllers and ReducedModel): weight matrices, vectors of a stated length and reference
+trajectories."""
 from __future__ import annotations
 
 import numpy as np
@@ -35,4 +36,19 @@ def vector(v, n: int, name: str, default=None) -> np.ndarray:
         a = np.full(n, a[0])
     if a.size != n:
         raise ValueError(f"{name}: expected {n} values, got {a.size}")
+    return a
+
+
+def trajectory(v, rows: int, n: int, name: str) -> np.ndarray:
+    """(rows, n) from a constant (n,) or a trajectory (rows, n); returned row-major so that
+    ravel() matches ca.vec of an (n, rows) matrix.  ValueError naming the setting otherwise."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim <= 1:
+        a = a.reshape(-1)
+        if a.size != n:
+            raise ValueError(f"{name}: expected {n} values or a ({rows}, {n}) trajectory, "
+                             f"got {a.size} values")
+        return np.repeat(a[None, :], rows, axis=0)
+    if a.shape != (rows, n):
+        raise ValueError(f"{name}: expected shape ({rows}, {n}), got {a.shape}")
     return a

@@ -46,6 +46,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.arrays import vector
 
 def _sigmoid(z):
     return 1.0 / (1.0 + ca.exp(-z))
@@ -64,12 +65,12 @@ class DefectNetwork:
                  input_scale=None, output_scale=None, learning_rate: float = 0.05,
                  clip: float | None = 10.0, defect_bound=None, input_offset=None):
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
-        self.input_scale = _vec(input_scale, n_inputs, 1.0)
-        self.input_offset = _vec(input_offset, n_inputs, 0.0)
-        self.output_scale = _vec(output_scale, n_outputs, 1.0)
+        self.input_scale = vector(input_scale, n_inputs, "input_scale", 1.0)
+        self.input_offset = vector(input_offset, n_inputs, "input_offset", 0.0)
+        self.output_scale = vector(output_scale, n_outputs, "output_scale", 1.0)
         if np.any(self.input_scale <= 0) or np.any(self.output_scale <= 0):
             raise ValueError("input_scale and output_scale must be positive")
-        self.defect_bound = None if defect_bound is None else _vec(defect_bound, n_outputs, 0.0)
+        self.defect_bound = None if defect_bound is None else vector(defect_bound, n_outputs, "defect_bound", 0.0)
         self.learning_rate = float(learning_rate)
         self.clip = None if clip is None else float(clip)
         rng = np.random.default_rng(seed)
@@ -302,14 +303,3 @@ def _indices(model, defect_states, xdot_inputs):
     else:
         x_idx = idx(xdot_inputs, "xdot_inputs")
     return d_idx, x_idx
-
-
-def _vec(v, n, default) -> np.ndarray:
-    if v is None:
-        return np.full(n, float(default))
-    a = np.asarray(v, float).reshape(-1)
-    if a.size == 1 and n != 1:
-        a = np.full(n, float(a[0]))
-    if a.size != n:
-        raise ValueError(f"expected {n} values, got {a.size}")
-    return a

@@ -47,7 +47,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.arrays import vector, weight_matrix
+from cosim.controllers.arrays import trajectory, vector, weight_matrix
 
 
 def midpoint_defect(f: Callable, xk, xk1, uk, w, dt: float):
@@ -230,8 +230,8 @@ class TranscriptionProblem:
         N, nx, nu, nw = self.N, self.nx, self.nu, self.nw
         x0 = vector(x0, nx, "x0")
         w = vector([] if w is None else w, nw, "w")
-        xr = _traj(x_ref, N + 1, nx, "x_ref")
-        ur = _traj(u_ref, N, nu, "u_ref")
+        xr = trajectory(x_ref, N + 1, nx, "x_ref")
+        ur = trajectory(u_ref, N, nu, "u_ref")
         up = vector(u_prev, nu, "u_prev")
         pm = vector([] if p_m is None else p_m, self.n_pm, "p_m")
         return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm])
@@ -259,7 +259,7 @@ class TranscriptionProblem:
         x_ref = np.zeros(self.nx) if x_ref is None else x_ref
         u_ref = np.zeros(self.nu) if u_ref is None else u_ref
         if u_prev is None:
-            u_prev = _traj(u_ref, self.N, self.nu, "u_ref")[0]
+            u_prev = trajectory(u_ref, self.N, self.nu, "u_ref")[0]
         p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m)
         z0 = self.initial_guess(np.asarray(x0, float), np.asarray(u_prev, float), warm)
         args = dict(x0=z0, p=p, lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
@@ -287,22 +287,3 @@ class TranscriptionProblem:
             status = f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
         return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)), float(J),
                         np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
-
-
-
-
-
-
-def _traj(v, rows, n, name) -> np.ndarray:
-    """(rows, n) from a constant (n,) or a trajectory (rows, n); returned row-major so that
-    ravel() matches ca.vec of an (n, rows) matrix."""
-    a = np.asarray(v, float)
-    if a.ndim <= 1:
-        a = a.reshape(-1)
-        if a.size != n:
-            raise ValueError(f"{name}: expected {n} values or a ({rows}, {n}) trajectory, "
-                             f"got {a.size} values")
-        return np.repeat(a[None, :], rows, axis=0)
-    if a.shape != (rows, n):
-        raise ValueError(f"{name}: expected shape ({rows}, {n}), got {a.shape}")
-    return a
