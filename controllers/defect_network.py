@@ -48,6 +48,7 @@ import numpy as np
 
 from cosim.controllers.arrays import vector
 
+
 def _sigmoid(z):
     return 1.0 / (1.0 + ca.exp(-z))
 
