@@ -1,5 +1,6 @@
 """Settings given as lists in a scenario, turned into checked numpy arrays (one place for all
-controllers): weight matrices and vectors of a stated length."""
+controllers and ReducedModel): weight matrices, vectors of a stated length and reference
+trajectories."""
 from __future__ import annotations
 
 import numpy as np
@@ -23,16 +24,31 @@ def weight_matrix(v, n: int, name: str) -> np.ndarray:
     return a
 
 
-def vector(v, n: int, name: str, default: float | None = None) -> np.ndarray:
-    """(n,) vector from a list of n values or a scalar (repeated); None gives ``default``
-    repeated (or a ValueError when there is no default)."""
+def vector(v, n: int, name: str, default=None) -> np.ndarray:
+    """(n,) vector from a list of n values or a scalar (repeated); None gives ``default`` (a
+    scalar repeated or n values; a ValueError when there is no default)."""
     if v is None:
         if default is None:
             raise ValueError(f"{name} is required ({n} values)")
-        return np.full(n, float(default))
+        return np.broadcast_to(np.asarray(default, dtype=float), (n,)).copy()
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.size == 1 and n != 1:
         a = np.full(n, a[0])
     if a.size != n:
         raise ValueError(f"{name}: expected {n} values, got {a.size}")
+    return a
+
+
+def trajectory(v, rows: int, n: int, name: str) -> np.ndarray:
+    """(rows, n) from a constant (n,) or a trajectory (rows, n); returned row-major so that
+    ravel() matches ca.vec of an (n, rows) matrix.  ValueError naming the setting otherwise."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim <= 1:
+        a = a.reshape(-1)
+        if a.size != n:
+            raise ValueError(f"{name}: expected {n} values or a ({rows}, {n}) trajectory, "
+                             f"got {a.size} values")
+        return np.repeat(a[None, :], rows, axis=0)
+    if a.shape != (rows, n):
+        raise ValueError(f"{name}: expected shape ({rows}, {n}), got {a.shape}")
     return a

@@ -8,7 +8,7 @@ heavy objects and makes outputs valid at ``t0``; ``step(t, h)`` advances it from
 Two kinds: FMUs (``cosim.fmi``) and Python components (this module's ``PythonComponent``:
 controllers and signal sources).
 
-The master's time semantics (see ``cosim.master``): a component's outputs at a communication
+The master's time semantics (see ``cosim.algorithms``): a component's outputs at a communication
 point t are read before it steps; a Python controller's ``step(t, h)`` samples its inputs at t and
 its outputs are the command held over [t, t + h) (zero-order hold).  With ``gauss-seidel`` a
 controller is ordered before the plant it reads (the plant's outputs at t are its state, known
