@@ -35,12 +35,15 @@ from cosim.component import Component, check_finite
 
 @dataclass(frozen=True)
 class Connection:
-    """``src.src_var -> dst.dst_var``."""
+    """``src.src_var -> dst.dst_var``, the value mapped as ``factor * value + offset`` (SSP
+    linear transformations and unit conversions)."""
 
     src: str
     src_var: str
     dst: str
     dst_var: str
+    factor: float = 1.0
+    offset: float = 0.0
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -127,8 +130,14 @@ class Master:
         self.time = self.t0
         # routing tables: per destination component, the list of (dst_var, src component, src_var)
         self._routes: dict[str, list[tuple[str, Component, str]]] = {n: [] for n in components}
+        #: per destination component, (dst_var, factor, offset, src component, src_var) of the
+        #: connections with a linear map
+        self._mapped: dict[str, list[tuple[str, float, float, Component, str]]] = {n: [] for n in components}
         for c in self.connections:
-            self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
+            if c.factor == 1.0 and c.offset == 0.0:
+                self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
+            else:
+                self._mapped[c.dst].append((c.dst_var, c.factor, c.offset, components[c.src], c.src_var))
         self.order = self._order()
 
     # ------------------------------------------------------------------------- ordering
@@ -273,6 +282,9 @@ class Master:
         routes = self._routes[name]
         if routes:
             self.components[name].set_inputs({dv: src.outputs[sv] for dv, src, sv in routes})
+        mapped = self._mapped[name]
+        if mapped:
+            self.components[name].set_inputs({dv: f * src.outputs[sv] + o for dv, f, o, src, sv in mapped})
 
     @staticmethod
     def _timed(c: Component, fn, *args) -> None:

@@ -36,6 +36,7 @@ TOP_KEYS = {
     "metrics": dict,
     "sweep": dict,
     "procedure": dict,
+    "system": str,
 }
 SIMULATION_KEYS = {"start_time": float, "stop_time": float, "step": float, "algorithm": str, "rtol": float}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
@@ -50,6 +51,7 @@ COMPONENT_KEYS = {
     "rtol": float,
     "feedthrough": bool,
 }
+CONNECTION_KEYS = {"from": str, "to": str, "factor": float, "offset": float}
 EVENT_KEYS = {"time": float, "set": dict}
 OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list}
 PROCEDURE_KEYS = {"name": str, "settings": dict}
@@ -65,6 +67,11 @@ def _is_path_parameter(key: str) -> bool:
 def load_scenario(path: str | Path, overrides: list[str] | dict[str, Any] = ()) -> dict:
     """Read, override (``key.path=value``), validate and resolve a scenario file."""
     path = Path(path)
+    from cosim.ssp import is_ssp, ssp_scenario  # an SSP runs as a scenario of its own
+
+    if is_ssp(path):
+        data, base = ssp_scenario(path)
+        return scenario_from_dict(data, base, overrides, default_name=data["name"])
     if not path.is_file():
         raise ScenarioError(f"scenario file not found: {path}")
     try:
@@ -83,6 +90,10 @@ def scenario_from_dict(
     items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides]
     for key, value in items:
         set_dotted(data, key, value)
+    if "system" in data:  # an SSP as the plant system, extended by this scenario
+        from cosim.ssp import include_system
+
+        data = include_system(data, base_dir)
     _check_table(data, TOP_KEYS, "")
     data.setdefault("name", default_name)
     data.setdefault("seed", 0)
@@ -157,8 +168,15 @@ def scenario_from_dict(
 
     conns = []
     for i, c in enumerate(data["connections"]):
+        if isinstance(c, dict):  # {from, to, factor, offset}: to = factor * from + offset
+            _check_table(c, CONNECTION_KEYS, f"connections[{i}]")
+            conn = parse_connection(c, f"connections[{i}]")
+            conns.append({"from": f"{conn.src}.{conn.src_var}", "to": f"{conn.dst}.{conn.dst_var}",
+                          "factor": conn.factor, "offset": conn.offset})
+            continue
         if not isinstance(c, str):
-            raise ScenarioError(f"connections[{i}] must be a string 'a.out -> b.in'")
+            raise ScenarioError(f"connections[{i}] must be a string 'a.out -> b.in' or a table "
+                                "{from, to, factor, offset}")
         conns.append(str(parse_connection(c, f"connections[{i}]")))
     data["connections"] = conns
 
@@ -232,7 +250,14 @@ def get_dotted(data: dict, key: str, default: Any = None) -> Any:
     return d
 
 
-def parse_connection(text: str, where: str = "connection") -> Connection:
+def parse_connection(text: str | dict, where: str = "connection") -> Connection:
+    if isinstance(text, dict):
+        if "from" not in text or "to" not in text:
+            raise ScenarioError(f"{where}: a connection table needs 'from' and 'to'")
+        src, src_var = _split_var(text["from"], where)
+        dst, dst_var = _split_var(text["to"], where)
+        return Connection(src, src_var, dst, dst_var, float(text.get("factor", 1.0)),
+                          float(text.get("offset", 0.0)))
     if "->" not in text:
         raise ScenarioError(f"{where}: expected 'a.out -> b.in', got '{text}'")
     left, right = (s.strip() for s in text.split("->", 1))
