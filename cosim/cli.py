@@ -95,7 +95,8 @@ def cmd_build_fmus(args) -> int:
 
 
 #: optional sub-commands: module providing add_cli(subparsers) and run_cli(args) -> int
-PLUGINS = {"aero-tables": "cosim.controllers.turbine.aero_tables", "regress": "cosim.regress"}
+PLUGINS = {"aero-tables": "cosim.controllers.turbine.aero_tables", "regress": "cosim.regress",
+           "export-fmu": "cosim.export_fmu", "export-ssp": "cosim.ssp.cli"}
 
 
 def build_parser() -> argparse.ArgumentParser:

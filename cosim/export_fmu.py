@@ -1,0 +1,137 @@
+"""Export a configured controller (or signal source) of a scenario as an FMI 2.0 CS FMU.
+
+Promise: ``export_component(scenario, component, out)`` packages the component exactly as the
+scenario configures it -- its class, instance name and parameters (the seed included where the
+class takes one) baked into a generated pythonfmu slave script (``cosim.controller_slave``) --
+together with the ``cosim`` packages it imports, and writes ``out`` (a ``.fmu``).  The settings
+are checked first by constructing the component here (a mistake is a ``ScenarioError`` naming the
+key); the FMU builds its heavy objects when it is instantiated and set up.  The target Python
+needs the project's dependencies (numpy, casadi, ...) and pythonfmu, as every pythonfmu FMU does.
+
+CLI: ``cosim export-fmu scenario.toml --component ctrl --out Ctrl.fmu [--set key=value ...]``.
+"""
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from cosim.scenario import ScenarioError, load_scenario
+
+_SCRIPT = '''"""{doc}"""
+import json
+
+import cosim.controller_slave as _base  # a module: the slave class is this file's only class
+
+# pythonfmu 0.7's loader (findClass in its C++ wrapper) runs this file again at every
+# instantiation and then releases a reference to this module's namespace that it never took:
+# each run adds one here, or the namespace is freed after a few instances and the next crashes
+globals().setdefault("_namespace_refs", []).append(globals())
+
+
+class {ident}(_base.ControllerSlave):
+    COMPONENT_CLASS = {cls!r}
+    COMPONENT_NAME = {name!r}
+    PARAMETERS = json.loads({params!r})
+    author = "cosim export-fmu"
+    description = {doc!r}
+'''
+
+
+def model_identifier(out: Path) -> str:
+    """The FMU's model identifier (and slave class name) from the output file name."""
+    ident = re.sub(r"\W", "_", out.stem)
+    return ident if ident and not ident[0].isdigit() else f"fmu_{ident}"
+
+
+def _bundled_packages() -> tuple[str, ...]:
+    """``cosim`` and, where they live outside its folder (a source checkout), its sub-packages
+    models and controllers."""
+    from cosim.fmus.builder import package_dir
+
+    root = package_dir("cosim")
+    extra = tuple(p for p in ("cosim.models", "cosim.controllers")
+                  if not package_dir(p).is_relative_to(root))
+    return ("cosim",) + extra
+
+
+def _component_spec(sc: dict, component: str) -> tuple[type, dict, dict]:
+    """(class, parameters, spec) of a controller or source of the loaded scenario."""
+    from cosim import registry
+
+    comps = sc["components"]
+    if component not in comps:
+        raise ScenarioError(f"no component '{component}' in the scenario; "
+                            f"components: {', '.join(comps)}")
+    spec = comps[component]
+    kind = next((k for k in ("controller", "source") if k in spec), None)
+    if kind is None:
+        raise ScenarioError(f"components.{component} is an FMU already; export-fmu packages "
+                            "controllers and sources")
+    cls = registry.lookup(kind, spec[kind])
+    params = dict(spec["parameters"])
+    if "seed" in getattr(cls, "PARAMETERS", {}) and "seed" not in params:
+        params["seed"] = sc["seed"]
+    for key, value in params.items():
+        if isinstance(value, str) and Path(value).is_file():
+            raise ScenarioError(f"components.{component}.parameters.{key} names a file; exporting "
+                                "components that read files is not supported")
+    try:
+        json.dumps(params)
+    except TypeError as exc:
+        raise ScenarioError(f"components.{component}.parameters: {exc}") from None
+    try:  # the settings are checked here, where a mistake can name its key
+        cls(component, **params).terminate()
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ScenarioError(f"components.{component}: {str(exc).strip(chr(39))}") from None
+    return cls, params, spec
+
+
+def export_component(scenario: str | Path, component: str, out: str | Path,
+                     overrides: list[str] = ()) -> Path:
+    """Write the FMU of ``component`` of the scenario file to ``out``; return its path."""
+    from cosim.fmus.builder import build_fmu
+
+    scenario = Path(scenario)
+    out = Path(out)
+    if out.suffix.lower() != ".fmu":
+        raise ScenarioError(f"--out must name a .fmu file, got '{out}'")
+    sc = load_scenario(scenario, list(overrides))
+    cls, params, _ = _component_spec(sc, component)
+    ident = model_identifier(out)
+    doc = (f"{cls.__name__} '{component}' of scenario {sc['name']} as an FMU "
+           f"(exported by cosim export-fmu)")
+    text = _SCRIPT.format(doc=doc, ident=ident, cls=f"{cls.__module__}:{cls.__qualname__}",
+                          name=component, params=json.dumps(params, sort_keys=True))
+    with tempfile.TemporaryDirectory(prefix="cosim-export-") as tmp:
+        script = Path(tmp) / f"{ident}.py"
+        script.write_text(text)
+        built = build_fmu(script, packages=_bundled_packages(),
+                          options={"canGetAndSetFMUstate": False, "canSerializeFMUstate": False})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(built, out)
+    return out
+
+
+# ------------------------------------------------------------------------------------- CLI
+def add_cli(subparsers) -> None:
+    """The ``export-fmu`` sub-command."""
+    p = subparsers.add_parser(
+        "export-fmu", help="package a scenario's controller or source as an FMI 2.0 CS FMU",
+        description="Package a configured controller (LQR, PID, turbine PI, NMPC, neural control, "
+                    "...) of a scenario as an FMI 2.0 Co-Simulation FMU (pythonfmu) with its "
+                    "settings baked in.")
+    p.add_argument("file", help="scenario TOML (or SSP)")
+    p.add_argument("--component", required=True, help="name of the component to export")
+    p.add_argument("--out", required=True, help="FMU file to write (its stem is the model identifier)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
+    p.set_defaults(func=run_cli)
+
+
+def run_cli(args) -> int:
+    """Export and print the FMU's path (bad input raises ScenarioError: exit code 2)."""
+    path = export_component(args.file, args.component, args.out, args.set or [])
+    print(f"cosim: wrote {path}")
+    return 0
