@@ -1,0 +1,96 @@
+"""SSP export: ``cosim export-ssp`` writes a scenario's FMUs, connections (linear
+transformations) and parameters as an SSP 1.0 archive that fmpy.ssp opens and libcosim runs to
+the same numbers; with ``--with-controllers`` the closed loop (controller exported as an FMU)."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.cli import main
+from cosim.run import run_scenario
+from ssp_systems import DEG, PARAMS, STEP, STOP, lag_fmu, reference
+from test_export_fmu import SETPOINT, cosim_rows
+from test_ssp import _libcosim
+
+ROOT = Path(__file__).resolve().parents[1]
+N = round(STOP / STEP)
+
+
+@pytest.fixture(scope="module")
+def lag_scenario(tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc is needed to compile the C test FMUs")
+    d = tmp_path_factory.mktemp("lags")
+    a, b = lag_fmu(d / "a", "lag_a"), lag_fmu(d / "b", "lag_b")
+    p = PARAMS
+    toml = d / "two_lags.toml"
+    toml.write_text(f'''name = "two_lags"
+connections = [
+  {{ from = "a.y", to = "b.u", factor = {DEG!r} }},
+  {{ from = "b.y", to = "a.u", factor = -0.5, offset = 1.0 }},
+]
+[simulation]
+stop_time = {STOP}
+step = {STEP}
+[components.a]
+fmu = "{a}"
+parameters = {{ k = {p["k_a"]}, tau = {p["tau_a"]}, x0 = {p["x0_a"]} }}
+[components.b]
+fmu = "{b}"
+parameters = {{ k = {p["k_b"]}, tau = {p["tau_b"]}, x0 = {p["x0_b"]} }}
+''')
+    return toml
+
+
+def test_exported_ssp_opens_in_fmpy_and_runs_in_libcosim(lag_scenario, tmp_path):
+    from fmpy.ssp.ssd import read_ssd
+
+    ssp = tmp_path / "two_lags.ssp"
+    assert main(["export-ssp", str(lag_scenario), "--out", str(ssp)]) == 0
+    ssd = read_ssd(str(ssp))  # fmpy validates it against its SSP 1.0 schema
+    assert sorted(c.name for c in ssd.system.elements) == ["a", "b"]
+    assert len(ssd.system.connections) == 2
+    toml_run = run_scenario(lag_scenario, tmp_path / "toml", plots=False)
+    ours = np.column_stack([toml_run.series[k] for k in ("time", "a.y", "b.y")])
+    np.testing.assert_allclose(ours, reference(), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(_libcosim(ssp), ours[1:], rtol=1e-13, atol=1e-13)
+    again = run_scenario(ssp, tmp_path / "ssp", plots=False)  # and back through our reader
+    np.testing.assert_allclose(again.series["b.y"], ours[:, 2], rtol=0, atol=0)
+
+
+def test_closed_loop_with_exported_controller_runs_in_libcosim(tmp_path, capsys):
+    """The pendulum and its LQR (set-point move from rest) as one SSP; libcosim's own SSP loader
+    runs it to the numbers of ``cosim run`` with algorithm jacobi."""
+    lc = pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from cosim.models.pendulum import STATE_NAMES
+
+    start = "components.plant.parameters.theta1_0=0.0"
+    ssp = tmp_path / "pendulum_lqr.ssp"
+    assert main(["export-ssp", str(ROOT / "scenarios/pendulum_lqr.toml"), "--out", str(ssp),
+                 "--with-controllers", "--set", SETPOINT, "--set", start]) == 0
+    assert "2 FMU(s): plant, ctrl; 7 connection(s)" in capsys.readouterr().out
+    ours = cosim_rows(ROOT / "scenarios/pendulum_lqr.toml", tmp_path, "jacobi", ["force"],
+                      [SETPOINT, start])
+    ex = lc.CosimExecution.from_ssp_file(str(ssp))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = {n: {v.name.decode(): v.reference for v in ex.slave_variables(i)} for n, i in index.items()}
+    states = []
+    for _ in range(len(ours) - 1):
+        assert ex.step()
+        states.append(obs.last_real_values(index["plant"], [refs["plant"][s] for s in STATE_NAMES]))
+    np.testing.assert_allclose(np.array(states), ours[1:, 1:7], rtol=1e-12, atol=1e-12)
+
+
+def test_export_without_controllers_lists_what_is_left_out(tmp_path, capsys):
+    ssp = tmp_path / "plant.ssp"
+    assert main(["export-ssp", str(ROOT / "scenarios/pendulum_lqr.toml"), "--out", str(ssp)]) == 0
+    err = capsys.readouterr().err
+    assert "left out: component ctrl (controller)" in err and "ctrl.force -> plant.force" in err
+    assert main(["export-ssp", str(ROOT / "scenarios/pendulum_lqr.toml"), "--out", str(tmp_path / "x.zip")]) == 2
