@@ -42,11 +42,15 @@ class _Bridge:
         self.component = component
         self.t0 = 0.0
         self.initializing = False
-        self.stale = True  # inputs changed since the outputs were last computed
+        #: inputs changed since the outputs were last computed (``init_outputs`` of a stateful
+        #: controller, e.g. one that learns, is called again only when they did)
+        self.stale = True
 
     def set_input(self, name: str, value: float) -> None:
-        self.component.set_inputs({name: float(value)})
-        self.stale = True
+        value = float(value)
+        if value != self.component.inputs.get(name):  # a master may set the same values again
+            self.component.set_inputs({name: value})
+            self.stale = True
 
     def output(self, name: str) -> float:
         if self.initializing and self.stale:  # FMI: outputs in initialisation mode follow inputs

@@ -12,6 +12,7 @@ CLI: ``cosim export-fmu scenario.toml --component ctrl --out Ctrl.fmu [--set key
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shutil
@@ -90,8 +91,12 @@ def _component_spec(sc: dict, component: str) -> tuple[type, dict, dict]:
 
 
 def export_component(scenario: str | Path, component: str, out: str | Path,
-                     overrides: list[str] = ()) -> Path:
-    """Write the FMU of ``component`` of the scenario file to ``out``; return its path."""
+                     overrides: list[str] = (), unique: bool = False) -> Path:
+    """Write the FMU of ``component`` of the scenario file to ``out``; return its path.
+
+    The model identifier is the file's stem, with ``unique`` followed by a digest of the
+    component's class and settings: pythonfmu imports a slave by its identifier, so two different
+    FMUs of one identifier cannot run in one process (libcosim runs them all in one)."""
     from cosim.fmus.builder import build_fmu
 
     scenario = Path(scenario)
@@ -101,6 +106,10 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     sc = load_scenario(scenario, list(overrides))
     cls, params, _ = _component_spec(sc, component)
     ident = model_identifier(out)
+    if unique:
+        digest = hashlib.sha256(f"{cls.__module__}:{cls.__qualname__} {json.dumps(params, sort_keys=True)}"
+                                .encode()).hexdigest()[:10]
+        ident = f"{ident}_{digest}"
     doc = (f"{cls.__name__} '{component}' of scenario {sc['name']} as an FMU "
            f"(exported by cosim export-fmu)")
     text = _SCRIPT.format(doc=doc, ident=ident, cls=f"{cls.__module__}:{cls.__qualname__}",

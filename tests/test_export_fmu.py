@@ -46,26 +46,27 @@ class Slave:
         self.s.freeInstance()
 
 
-def fmpy_loop(plant_fmu, ctrl_fmu, plant_start, outputs, algorithm):
+def fmpy_loop(plant_fmu, ctrl_fmu, plant_start, outputs, algorithm, measured=STATE_NAMES):
     """Rows (t, plant states..., ctrl outputs...) at t = 0, h, ..., the controller computing its
-    command at t from the plant's states at t; ``jacobi``: the plant steps with the command of
-    t - h, ``gauss-seidel``: with the command of t."""
+    command at t from the plant's outputs ``measured`` at t; ``jacobi``: the plant steps with the
+    command of t - h, ``gauss-seidel``: with the command of t."""
     plant = Slave(plant_fmu, "plant", plant_start)
-    y = plant.get(STATE_NAMES)
-    ctrl = Slave(ctrl_fmu, "ctrl", inputs=dict(zip(STATE_NAMES, y)))
+    y = plant.get(measured)
+    ctrl = Slave(ctrl_fmu, "ctrl", inputs=dict(zip(measured, y)))
     u = ctrl.get(outputs)  # computed on leaving initialisation mode from y(0)
+    n = len(STATE_NAMES)
     rows = []
     try:
         for k in range(N):
             t = k * H
-            ctrl.set(dict(zip(STATE_NAMES, y)))
+            ctrl.set(dict(zip(measured, y)))
             held = u
             ctrl.s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
             u = ctrl.get(outputs)
-            rows.append([t] + y + u)
+            rows.append([t] + y[:n] + u)
             plant.set(dict(zip(outputs, held if algorithm == "jacobi" else u)))
             plant.s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-            y = plant.get(STATE_NAMES)
+            y = plant.get(measured)
     finally:
         ctrl.close()
         plant.close()

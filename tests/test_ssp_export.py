@@ -94,3 +94,45 @@ def test_export_without_controllers_lists_what_is_left_out(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "left out: component ctrl (controller)" in err and "ctrl.force -> plant.force" in err
     assert main(["export-ssp", str(ROOT / "scenarios/pendulum_lqr.toml"), "--out", str(tmp_path / "x.zip")]) == 2
+
+
+REST = ["components.plant.parameters.theta1_0=0.0", "components.plant.parameters.theta2_0=0.0",
+        "components.ctrl.parameters.x_ref=[0.2, 0, 0, 0, 0, 0]"]
+
+
+@pytest.mark.parametrize("scenario, stop", [("pendulum_neural.toml", 0.5),
+                                            ("pendulum_nmpc_adaptive.toml", 0.4)])
+def test_adaptive_controllers_run_in_libcosim_as_in_cosim(scenario, stop, tmp_path):
+    """Neural control (Eqs. 9-16, learning online) and the adaptive NMPC (transcription + defect
+    network), each exported as an FMU inside the SSP, closed around the pendulum in libcosim:
+    plant states and every controller output but wall-clock timings as in ``cosim run``."""
+    lc = pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimObserver import CosimObserver
+
+    over = REST + [f"simulation.stop_time={stop}", "simulation.algorithm='jacobi'"]
+    ssp = tmp_path / "loop.ssp"
+    assert main(["export-ssp", str(ROOT / "scenarios" / scenario), "--out", str(ssp),
+                 "--with-controllers", *sum((["--set", o] for o in over), [])]) == 0
+    res = run_scenario(ROOT / "scenarios" / scenario, tmp_path / "run", over, plots=False)
+    assert res.ok, res.error
+    ex = lc.CosimExecution.from_ssp_file(str(ssp))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    outs = {n: {v.name.decode(): v.reference for v in ex.slave_variables(i) if v.causality == 2}
+            for n, i in index.items()}
+    rows = []
+    for _ in range(len(res.series["time"]) - 1):
+        assert ex.step()
+        rows.append({f"{c}.{v}": obs.last_real_values(index[c], [r])[0]
+                     for c, vs in outs.items() for v, r in vs.items()})
+    compared = 0
+    for key in rows[0]:
+        if key not in res.series or key.endswith("_ms"):
+            continue
+        theirs, ours = np.array([r[key] for r in rows]), res.series[key]
+        # an FMU's outputs after the step from t are ours at t + h; a controller's, its command at t
+        expected = ours[1:] if key.startswith("plant.") else ours[:-1]
+        np.testing.assert_allclose(theirs, expected, rtol=1e-10, atol=1e-10 * max(1.0, np.max(np.abs(ours))), err_msg=key)
+        compared += 1
+    assert compared >= 7

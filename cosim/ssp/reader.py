@@ -83,6 +83,8 @@ class ComponentDescription:
     fmu: Path
     connectors: dict[str, Connector]
     bindings: list[Binding]
+    #: the OSP ``StepSizeHint`` annotation (s): this component's own step, if given
+    step: float | None = None
 
 
 @dataclass
@@ -287,7 +289,11 @@ def _component(c, base: Path, version: str) -> ComponentDescription:
     fmu = _resolve(c.get("source"), base, where)
     if not fmu.is_file():
         raise SSPError(f"{where}: FMU not found: {c.get('source')}")
-    return ComponentDescription(name, fmu, _connectors(c), _bindings(c, base, version, where))
+    step = None
+    for e in c.iterfind("ssd:Annotations/ssc:Annotation/*", NS):
+        if isinstance(e.tag, str) and e.tag.endswith("StepSizeHint") and e.get("value"):
+            step = float(e.get("value"))
+    return ComponentDescription(name, fmu, _connectors(c), _bindings(c, base, version, where), step)
 
 
 def _default_experiment(root) -> tuple[float | None, float | None, float | None]:

@@ -137,7 +137,8 @@ def scenario_data(desc: SystemDescription) -> dict:
     data = {
         "name": identifier(desc.name or "ssp"),
         "simulation": sim,
-        "components": {e.name: {"fmu": str(e.comp.fmu), "parameters": params[n]}
+        "components": {e.name: {"fmu": str(e.comp.fmu), "parameters": params[n],
+                                **({"step": e.comp.step} if e.comp.step else {})}
                        for n, e in elems.items()},
         "connections": [_connection(c, elems) for c in desc.connections],
     }

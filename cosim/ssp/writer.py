@@ -107,6 +107,11 @@ def _ssd(sc: dict, fmus: dict, mds: dict, conns: list) -> "etree._Element":
             bindings = etree.SubElement(comp, _q("ssd", "ParameterBindings"))
             etree.SubElement(bindings, _q("ssd", "ParameterBinding"),
                              {"source": f"parameters/{name}.ssv"})
+        step = sc["components"][name]["step"]
+        if step != sc["simulation"]["step"]:  # multi-rate: libcosim's step size hint
+            ann = etree.SubElement(etree.SubElement(comp, _q("ssd", "Annotations")),
+                                   _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"})
+            etree.SubElement(ann, f"{{{OSP_NS}}}StepSizeHint", {"value": repr(step)})
     if conns:
         connections = etree.SubElement(system, _q("ssd", "Connections"))
         for c in conns:
@@ -151,7 +156,8 @@ def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -
     if export_dir is not None:
         for name, spec in sc["components"].items():
             if name not in fmus:
-                fmus[name] = export_component(scenario, name, export_dir / f"{name}.fmu", overrides)
+                fmus[name] = export_component(scenario, name, export_dir / f"{name}.fmu", overrides,
+                                              unique=True)
                 spec["parameters"] = {}  # baked into the FMU
     if not fmus:
         raise ScenarioError("the scenario has no FMU components to export")
