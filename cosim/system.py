@@ -21,12 +21,15 @@ from cosim.errors import AlgebraicLoopError
 
 @dataclass(frozen=True)
 class Connection:
-    """``src.src_var -> dst.dst_var``."""
+    """``src.src_var -> dst.dst_var``, the value mapped as ``factor * value + offset`` (SSP
+    linear transformations and unit conversions; the identity by default)."""
 
     src: str
     src_var: str
     dst: str
     dst_var: str
+    factor: float = 1.0
+    offset: float = 0.0
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -50,14 +53,22 @@ class SystemStructure:
         self.connections = list(connections)
         #: per destination component: (dst_var, source component, src_var)
         self._routes: dict[str, list[tuple[str, Component, str]]] = {n: [] for n in components}
+        #: per destination component, the connections with a linear map:
+        #: (dst_var, factor, offset, source component, src_var)
+        self._mapped: dict[str, list[tuple[str, float, float, Component, str]]] = {n: [] for n in components}
         for c in self.connections:
-            self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
+            if c.factor == 1.0 and c.offset == 0.0:
+                self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
+            else:
+                self._mapped[c.dst].append((c.dst_var, c.factor, c.offset, components[c.src], c.src_var))
 
     def route(self, name: str) -> None:
         """Set the inputs of component ``name`` from the current outputs of its sources."""
-        routes = self._routes[name]
+        routes, mapped = self._routes[name], self._mapped[name]
         if routes:
             self.components[name].set_inputs({dv: src.outputs[sv] for dv, src, sv in routes})
+        if mapped:
+            self.components[name].set_inputs({dv: f * src.outputs[sv] + o for dv, f, o, src, sv in mapped})
 
     def gauss_seidel_order(self) -> list[str]:
         """Components in an order where each reads what its predecessors just produced."""
