@@ -132,6 +132,11 @@ def build_parser() -> argparse.ArgumentParser:
         except ImportError:
             continue
         mod.add_cli(sub)
+    from cosim import registry
+
+    for name in registry.names("command"):  # verbs of installed packages (cosim.commands)
+        if name not in PLUGINS:
+            registry.lookup("command", name).add_cli(sub)
     return p
 
 

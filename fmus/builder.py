@@ -18,7 +18,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Mapping
 
 # Imported at module load on purpose: pythonfmu's FMI loader puts each loaded FMU's resources
 # folder first on sys.path, and a later first import of pythonfmu would then take the FMU's
@@ -81,9 +81,10 @@ def _package_files(root: Path) -> list[Path]:
     return files
 
 
-def source_hash(script: Path, packages: Iterable[str], options: dict | None = None) -> str:
-    """Hex digest of everything the FMU is built from (script, package files, options,
-    pythonfmu version)."""
+def source_hash(script: Path, packages: Iterable[str], options: dict | None = None,
+                resources: Mapping[str, Path] | None = None) -> str:
+    """Hex digest of everything the FMU is built from (script, package files, options, extra
+    resource folders, pythonfmu version)."""
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
     h.update(f"options {sorted((options or {}).items())}\0".encode())
@@ -95,6 +96,10 @@ def source_hash(script: Path, packages: Iterable[str], options: dict | None = No
         for f in _package_files(root):
             h.update(str(f.relative_to(root).as_posix()).encode() + b"\0")
             h.update(f.read_bytes() + b"\0")
+    for name, folder in sorted((resources or {}).items()):
+        h.update(f"resources {name}\0".encode())
+        for f in _package_files(Path(folder)):
+            h.update(str(f.relative_to(folder).as_posix()).encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -122,6 +127,7 @@ def build_fmu(
     *,
     packages: Iterable[str] = ("cosim.models",),
     options: dict | None = None,
+    resources: Mapping[str, Path] | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
@@ -129,6 +135,8 @@ def build_fmu(
     script: a Python file defining exactly one concrete ``pythonfmu.Fmi2Slave`` subclass.
     packages: project packages (dotted names) bundled as project files (importable in the FMU).
     options: FMI CoSimulation flags overriding ``DEFAULT_OPTIONS``.
+    resources: extra folders copied into the FMU's ``resources/<name>`` (data files the slave
+        reads from ``self.resources``), hashed like the packages.
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
     """
@@ -143,7 +151,8 @@ def build_fmu(
         )
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
-    digest = source_hash(script, packages, opts)
+    resources = {name: Path(folder) for name, folder in (resources or {}).items()}
+    digest = source_hash(script, packages, opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -158,6 +167,8 @@ def build_fmu(
             src = tmp / "src"
             src.mkdir()
             _stage_packages(packages, src)
+            for name, folder in resources.items():
+                shutil.copytree(folder, src / name)
             staged = sorted(src.iterdir())  # top-level folders: 'cosim' for 'cosim.models'
             out = tmp / f"{script.stem}.fmu"
             try:

@@ -1,0 +1,298 @@
+"""pythonfmu slave: any MuJoCo (MJCF) model as an FMI 2.0 Co-Simulation FMU.
+
+The FMU built by ``cosim.fmus.mujoco_wrap.wrap_mujoco`` stores the model file and its assets in
+``resources/mujoco_model/`` with a ``manifest.json`` (``{"model": "<file>.xml", "joint_forces":
+[joint names]}``); this slave loads them with the ``mujoco`` wheel of the running Python.  The
+module is self-contained (numpy, mujoco, pythonfmu) because it is bundled alone; the wrapper
+imports :func:`layout` from it so that names are checked once, the same way, at wrap time.
+
+Variables (named after the model's own names; unnamed elements get ``joint3``, ``actuator0``,
+``sensor2``; a multi-element quantity gets one variable per element, ``name[k]``, k from 0):
+- inputs: ``<actuator>`` (``data.ctrl``, the actuator's control in its own units, held over the
+  step) and, for the joints listed at wrap time, ``<joint>.qfrc`` (generalised force on the
+  joint's degrees of freedom, N or N m, ``data.qfrc_applied``);
+- outputs (all evaluated at the communication point by ``mj_forward``): ``<joint>.q`` (m or rad;
+  quaternion elements for ball/free joints), ``<joint>.qd`` (m/s or rad/s),
+  ``der_<joint>.qd`` (``data.qacc``, m/s^2 or rad/s^2, with the inputs of the step just taken),
+  ``<sensor>`` (``data.sensordata``), ``time`` (s, MuJoCo's clock);
+- fixed parameters: ``timestep`` (physics step, s; default the model's), ``integrator``
+  (``Euler``, ``RK4``, ``implicit``, ``implicitfast``; default the model's), ``substeps``
+  (physics steps per communication step, 0 = h / timestep; either way h must be an integer
+  multiple of ``timestep``), ``<joint>.q_0`` / ``<joint>.qd_0`` (initial position, default the
+  model's ``qpos0``, and velocity, default 0);
+- tunable parameters, written into the ``MjModel`` when set: ``<body>.mass`` (kg; the body's
+  inertia is scaled with it), ``<joint>.stiffness`` (N/m or N m/rad), ``<joint>.damping`` (N s/m
+  or N m s/rad), ``<joint>.armature`` (kg or kg m^2), ``<joint>.frictionloss`` (N or N m) --
+  per-dof fields apply to every dof of the joint -- and ``<actuator>.gear`` (first gear element).
+
+State: ``getFMUstate``/``setFMUstate`` save and restore MuJoCo's full integration state
+(``mj_getState`` / ``mj_setState`` with ``mjSTATE_INTEGRATION``) with the parameter values.
+A communication step that is not an integer multiple of ``timestep``, an unknown integrator or
+a diverging simulation (MuJoCo's bad-acceleration warning) makes ``do_step`` log the reason and
+return fmi2Error.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+#: folder of the model inside the FMU's resources, and the wrap options file in it
+MODEL_FOLDER = "mujoco_model"
+MANIFEST = "manifest.json"
+INTEGRATORS = {"Euler": mujoco.mjtIntegrator.mjINT_EULER, "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+#: joint fields addressable by name: field -> (MjModel array, indexed per 'dof' or per 'jnt')
+JOINT_FIELDS = {"stiffness": ("jnt_stiffness", "jnt"), "damping": ("dof_damping", "dof"),
+                "armature": ("dof_armature", "dof"), "frictionloss": ("dof_frictionloss", "dof")}
+_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+_NQ = {mujoco.mjtJoint.mjJNT_FREE: (7, 6), mujoco.mjtJoint.mjJNT_BALL: (4, 3),
+       mujoco.mjtJoint.mjJNT_SLIDE: (1, 1), mujoco.mjtJoint.mjJNT_HINGE: (1, 1)}
+
+
+def element_names(model, obj, count: int, prefix: str) -> list[str]:
+    """Names of ``count`` model elements of type ``obj`` (``prefix<i>`` for unnamed ones)."""
+    return [mujoco.mj_id2name(model, obj, i) or f"{prefix}{i}" for i in range(count)]
+
+
+def columns(name: str, n: int) -> list[str]:
+    """One variable name per element: ``name`` if n == 1, else ``name[0] .. name[n-1]``."""
+    return [name] if n == 1 else [f"{name}[{k}]" for k in range(n)]
+
+
+def layout(model, joint_forces=()) -> dict:
+    """Variable layout of ``model``: {"joints": [(name, qpos slice, dof slice, jnt id)],
+    "actuators": [names], "sensors": [(name, slice)], "bodies": [names], "joint_forces": [names]}.
+
+    Raises ValueError naming the first unknown joint in ``joint_forces`` or a variable name that
+    two elements would share.
+    """
+    joints = []
+    for j, name in enumerate(element_names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt, "joint")):
+        nq, nv = _NQ[mujoco.mjtJoint(model.jnt_type[j])]
+        qa, da = int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
+        joints.append((name, slice(qa, qa + nq), slice(da, da + nv), j))
+    sensors = []
+    for s, name in enumerate(element_names(model, mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor, "sensor")):
+        adr = int(model.sensor_adr[s])
+        sensors.append((name, slice(adr, adr + int(model.sensor_dim[s]))))
+    joint_names = [j[0] for j in joints]
+    for name in joint_forces:
+        if name not in joint_names:
+            raise ValueError(f"joint_forces: the model has no joint '{name}' "
+                             f"(joints: {', '.join(joint_names) or 'none'})")
+    out = {"joints": joints, "sensors": sensors, "joint_forces": list(joint_forces),
+           "actuators": element_names(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu, "actuator"),
+           # body 0 is the world: it has no mass to set
+           "bodies": element_names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody, "body")[1:]}
+    seen: dict[str, str] = {}
+    for var, what in variable_names(out):
+        if var in seen:
+            raise ValueError(f"two model elements give the variable name '{var}' ({seen[var]} and "
+                             f"{what}): rename one in the MJCF")
+        seen[var] = what
+    return out
+
+
+def variable_names(lay: dict) -> list[tuple[str, str]]:
+    """Every FMU variable name of a layout with the element it comes from."""
+    names = [("time", "the clock"), ("timestep", "option"), ("integrator", "option"),
+             ("substeps", "option")]
+    for a in lay["actuators"]:
+        names += [(a, f"actuator '{a}'"), (f"{a}.gear", f"actuator '{a}'")]
+    for jname, qs, ds, _ in lay["joints"]:
+        what = f"joint '{jname}'"
+        for base, n in (("q", qs.stop - qs.start), ("qd", ds.stop - ds.start)):
+            names += [(v, what) for v in columns(f"{jname}.{base}", n)]
+            names += [(v, what) for v in columns(f"{jname}.{base}_0", n)]
+        names += [(v, what) for v in columns(f"der_{jname}.qd", ds.stop - ds.start)]
+        names += [(f"{jname}.{f}", what) for f in JOINT_FIELDS]
+        if jname in lay["joint_forces"]:
+            names += [(v, what) for v in columns(f"{jname}.qfrc", ds.stop - ds.start)]
+    for sname, sl in lay["sensors"]:
+        names += [(v, f"sensor '{sname}'") for v in columns(sname, sl.stop - sl.start)]
+    names += [(f"{b}.mass", f"body '{b}'") for b in lay["bodies"]]
+    return names
+
+
+def _item(array, index):
+    """Getter/setter pair for ``array[index]`` as a Python float."""
+    def get():
+        return float(array[index])
+
+    def put(value):
+        array[index] = value
+    return get, put
+
+
+class MujocoPlant(Fmi2Slave):
+    """A MuJoCo model stepped with ``mj_step``; variables as in the module docstring."""
+
+    author = "cosim-adaptive"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        folder = Path(self.resources) / MODEL_FOLDER
+        manifest = json.loads((folder / MANIFEST).read_text())
+        self._model = mujoco.MjModel.from_xml_path(str(folder / manifest["model"]))
+        self._data = mujoco.MjData(self._model)
+        self.description = f"MuJoCo model {manifest['model']} (mujoco {mujoco.__version__})"
+        self._layout = layout(self._model, manifest.get("joint_forces", ()))
+        m = self._model
+        self._qpos0 = np.array(m.qpos0, dtype=float)
+        self._qvel0 = np.zeros(m.nv)
+        self._mass0 = np.array(m.body_mass, dtype=float)
+        self._inertia0 = np.array(m.body_inertia, dtype=float)
+        self.timestep = float(m.opt.timestep)
+        names = {v: k for k, v in INTEGRATORS.items()}
+        self.integrator = names.get(int(m.opt.integrator), "Euler")
+        self.substeps = 0
+        self._register_options()
+        self._register_inputs()
+        self._register_joints()
+        self._register_sensors()
+        self._register_bodies()
+
+    # --- variables ------------------------------------------------------------------------
+    def _add(self, name, getter, setter=None, causality=Fmi2Causality.output,
+             variability=Fmi2Variability.continuous, description=None, kind=Real):
+        initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
+        self.register_variable(kind(name, causality=causality, variability=variability,
+                                    initial=initial, description=description,
+                                    getter=getter, setter=setter), nested=False)
+
+    def _register_options(self):
+        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        self._add("time", lambda: float(self._data.time), description="MuJoCo time, s")
+        self._add("timestep", lambda: self.timestep, lambda v: setattr(self, "timestep", v),
+                  description="physics step, s", **fixed)
+        self._add("integrator", lambda: self.integrator,
+                  lambda v: setattr(self, "integrator", v), kind=String,
+                  description="MuJoCo integrator: " + ", ".join(INTEGRATORS), **fixed)
+        self._add("substeps", lambda: self.substeps, lambda v: setattr(self, "substeps", v),
+                  kind=Integer, description="physics steps per communication step (0: h/timestep)",
+                  **fixed)
+
+    def _register_inputs(self):
+        m, d = self._model, self._data
+        tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
+        for i, name in enumerate(self._layout["actuators"]):
+            self._add(name, *_item(d.ctrl, i), causality=Fmi2Causality.input,
+                      description="actuator control")
+            self._add(f"{name}.gear", *_item(m.actuator_gear, (i, 0)),
+                      description="actuator gear (first element)", **tunable)
+
+    def _register_joints(self):
+        m, d = self._model, self._data
+        tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
+        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        for name, qs, ds, j in self._layout["joints"]:
+            for var, k in zip(columns(f"{name}.q", qs.stop - qs.start), range(qs.start, qs.stop)):
+                self._add(var, *_item(d.qpos, k)[:1])
+                self._add(var + "_0", *_item(self._qpos0, k), description="initial position",
+                          **fixed)
+            dofs = range(ds.start, ds.stop)
+            for var, k in zip(columns(f"{name}.qd", len(dofs)), dofs):
+                self._add(var, *_item(d.qvel, k)[:1])
+                self._add(var + "_0", *_item(self._qvel0, k), description="initial velocity",
+                          **fixed)
+            for var, k in zip(columns(f"der_{name}.qd", len(dofs)), dofs):
+                self._add(var, *_item(d.qacc, k)[:1], description="acceleration")
+            if name in self._layout["joint_forces"]:
+                for var, k in zip(columns(f"{name}.qfrc", len(dofs)), dofs):
+                    self._add(var, *_item(d.qfrc_applied, k), causality=Fmi2Causality.input,
+                              description="generalised force")
+            for field, (array, per) in JOINT_FIELDS.items():
+                index = slice(ds.start, ds.stop) if per == "dof" else j
+                self._add(f"{name}.{field}", *_joint_field(getattr(m, array), index), **tunable)
+
+    def _register_sensors(self):
+        d = self._data
+        for name, sl in self._layout["sensors"]:
+            for var, k in zip(columns(name, sl.stop - sl.start), range(sl.start, sl.stop)):
+                self._add(var, *_item(d.sensordata, k)[:1], description="sensor")
+
+    def _register_bodies(self):
+        m = self._model
+        for b, name in enumerate(self._layout["bodies"], start=1):
+            def set_mass(value, b=b):
+                m.body_mass[b] = value
+                scale = value / self._mass0[b] if self._mass0[b] > 0 else 1.0
+                m.body_inertia[b] = self._inertia0[b] * scale
+            self._add(f"{name}.mass", lambda b=b: float(m.body_mass[b]), set_mass,
+                      causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable,
+                      description="body mass, kg (inertia scaled with it)")
+
+    # --- FMI ------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._data.time = start_time
+
+    def exit_initialization_mode(self):
+        m, d = self._model, self._data
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, "
+                             f"got '{self.integrator}'")
+        if not self.timestep > 0:
+            raise ValueError(f"timestep must be > 0, got {self.timestep}")
+        m.opt.timestep = self.timestep
+        m.opt.integrator = INTEGRATORS[self.integrator]
+        d.qpos[:] = self._qpos0
+        d.qvel[:] = self._qvel0
+        mujoco.mj_forward(m, d)
+
+    def _substeps(self, step_size: float) -> int | None:
+        n = self.substeps if self.substeps > 0 else round(step_size / self.timestep)
+        if n < 1 or abs(n * self.timestep - step_size) > 1e-9 * step_size:
+            return None
+        return n
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if step_size <= 0.0:
+            return step_size == 0.0
+        n = self._substeps(step_size)
+        if n is None:
+            extra = f" x {self.substeps} substeps" if self.substeps > 0 else ""
+            self.log(f"communication step {step_size:g} s is not an integer multiple of the "
+                     f"physics step timestep = {self.timestep:g} s{extra}", status=Fmi2Status.error)
+            return False
+        m, d = self._model, self._data
+        bad = mujoco.mjtWarning.mjWARN_BADQACC
+        warnings = int(d.warning[bad].number)
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
+        if int(d.warning[bad].number) > warnings or not np.isfinite(d.qacc).all():
+            self.log(f"MuJoCo diverged (bad acceleration) between t = {current_time:g} s and "
+                     f"{current_time + step_size:g} s", status=Fmi2Status.error)
+            return False
+        return True
+
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        buf = np.empty(mujoco.mj_stateSize(self._model, _STATE_SPEC))
+        mujoco.mj_getState(self._model, self._data, buf, _STATE_SPEC)
+        state["__mujoco_state__"] = buf.tolist()
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        buf = np.asarray(state.pop("__mujoco_state__"), dtype=float)
+        super()._set_fmu_state(state)
+        mujoco.mj_setState(self._model, self._data, buf, _STATE_SPEC)
+        mujoco.mj_forward(self._model, self._data)  # derived outputs (qacc, sensors)
+        mujoco.mj_setState(self._model, self._data, buf, _STATE_SPEC)  # warm start as saved
+
+
+def _joint_field(array, index):
+    """Getter/setter of a joint field; a dof slice reads its first dof and sets all."""
+    def get():
+        return float(np.ravel(array[index])[0])
+
+    def put(value):
+        array[index] = value
+    return get, put
