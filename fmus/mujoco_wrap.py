@@ -31,8 +31,8 @@ def _load(path: Path):
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:
-        first = next((line.strip() for line in str(exc).splitlines() if line.strip()), str(exc))
-        raise InputError(f"{path.name}: not a valid MuJoCo model: {first}") from None
+        reason = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        raise InputError(f"{path.name}: not a valid MuJoCo model: {reason}") from None
 
 
 def _included(path: Path, root: Path) -> list[Path]:
@@ -144,8 +144,14 @@ def add_cli(engines) -> None:
 
 
 def run_cli(args) -> int:
-    """Wrap the model and print the FMU path; an InputError reaches the cli (exit 2)."""
+    """Wrap the model and print the FMU path: exit 0; bad input: one line on stderr, exit 2."""
+    import sys
+
     forces = "all" if args.joint_forces == ["all"] else args.joint_forces
-    path = wrap_mujoco(args.model, args.out, joint_forces=forces, force=args.force)
+    try:
+        path = wrap_mujoco(args.model, args.out, joint_forces=forces, force=args.force)
+    except InputError as exc:
+        print(f"cosim wrap mujoco: error: {exc}", file=sys.stderr)
+        return InputError.exit_code
     print(path)
     return 0
