@@ -8,7 +8,8 @@ installed package can add to:
   experiments that drive the master several times (e.g. plan/track iterations),
 - ``cosim.reduced_models``: name -> function ``(**params) -> ReducedModel`` (controllers' models),
 - ``cosim.commands``: CLI verb -> module with ``add_cli(subparsers)`` and ``run_cli(args) -> int``,
-- ``cosim.plots``: sweep plot kind -> function ``(rows, spec, path) -> None``.
+- ``cosim.plots``: sweep plot kind -> function ``(rows, spec, path) -> None``,
+- ``cosim.wrappers``: engine of ``cosim wrap ENGINE`` -> module with ``add_cli(engines)``.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ GROUPS = {
     "reduced_model": "cosim.reduced_models",
     "command": "cosim.commands",
     "plot": "cosim.plots",
+    "wrapper": "cosim.wrappers",
 }
 
 from cosim.errors import InputError  # noqa: E402
