@@ -33,10 +33,15 @@ def _bad_input_types():
     return (ScenarioError, FMUInputError, UnknownNameError)
 
 
+def _overrides(args) -> list[str]:
+    """``--set`` values, plus ``--yes``: go on with a very large run (``output.allow_large``)."""
+    return (args.set or []) + (["output.allow_large=true"] if args.yes else [])
+
+
 def cmd_run(args) -> int:
     from cosim.run import run_scenario
 
-    result = run_scenario(args.file, args.out, args.set or [], quiet=args.quiet,
+    result = run_scenario(args.file, args.out, _overrides(args), quiet=args.quiet,
                           plots=False if args.no_plots else None)
     if result.error:
         print(f"cosim: simulation failed: {result.error}", file=sys.stderr)
@@ -53,7 +58,7 @@ def cmd_run(args) -> int:
 def cmd_sweep(args) -> int:
     from cosim.sweep import run_sweep
 
-    summary = run_sweep(args.file, args.out, args.set or [], scheduler=args.scheduler,
+    summary = run_sweep(args.file, args.out, _overrides(args), scheduler=args.scheduler,
                         workers=args.workers, quiet=args.quiet)
     if not args.quiet:
         print(f"cosim: {summary.n_runs} runs, {summary.n_failed} failed, in {summary.wall_time_s:.1f} s; "
@@ -108,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. simulation.stop_time=5")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--yes", action="store_true", help="go on with a very large run (no size check)")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("sweep", help="run a scenario's [sweep] on a Dask cluster")
@@ -117,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="local cluster workers (default: number of cores)")
     s.add_argument("--set", action="append", metavar="KEY=VALUE")
     s.add_argument("--quiet", action="store_true")
+    s.add_argument("--yes", action="store_true", help="go on with very large runs (no size check)")
     s.set_defaults(func=cmd_sweep)
 
     i = sub.add_parser("inspect", help="list an FMU's variables")
@@ -136,13 +143,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from cosim.settings import printable
+
     parser = build_parser()
     args = parser.parse_args(argv)
     bad_input = _bad_input_types()
     try:
         return int(args.func(args) or 0)
     except bad_input as exc:
-        print(f"cosim: error: {exc}", file=sys.stderr)
+        print(f"cosim: error: {printable(str(exc))}", file=sys.stderr)  # one line, whatever the input held
         return EXIT_BAD_INPUT
     except OSError as exc:  # an output directory that cannot be written, a file in the way
         print(f"cosim: error: {exc}", file=sys.stderr)

@@ -27,7 +27,10 @@ KEYS = {
 }
 
 
-class MetricSpecError(ValueError):
+from cosim.errors import InputError, did_you_mean  # noqa: E402
+
+
+class MetricSpecError(InputError):
     """A [metrics] entry that cannot be computed (bad kind, key or signal name)."""
 
 
@@ -39,10 +42,11 @@ def validate(metrics: dict, columns: list[str]) -> None:
         if kind is None:
             raise MetricSpecError(f"{where}: 'kind' is required (one of {', '.join(sorted(KEYS))})")
         if kind not in KEYS:
-            raise MetricSpecError(f"{where}: unknown kind '{kind}' (one of {', '.join(sorted(KEYS))})")
-        unknown = set(spec) - KEYS[kind]
+            raise MetricSpecError(f"{where}: unknown kind '{kind}'{did_you_mean(str(kind), KEYS, 'one of')}")
+        unknown = sorted(set(spec) - KEYS[kind])
         if unknown:
-            raise MetricSpecError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} for kind '{kind}'")
+            raise MetricSpecError(f"{where}: unknown key(s) {', '.join(unknown)} for kind '{kind}'"
+                                  f"{did_you_mean(unknown[0], KEYS[kind])}")
         if kind in SIGNAL_KINDS and not isinstance(spec.get("signal"), str):
             raise MetricSpecError(f"{where}: 'signal' (a 'component.variable' string) is required")
         for key in ("states", "controls", "signals"):

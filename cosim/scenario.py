@@ -1,29 +1,38 @@
-"""Scenario: the TOML file a user writes, loaded, validated and built into a System.
+"""Scenario: the TOML file a user writes, loaded and validated into a plain dict.
 
 Promise: ``load_scenario(path, overrides)`` returns a plain dict with every key checked (unknown
-keys rejected by their key path), paths resolved relative to the scenario file and defaults
-filled in; ``build_system(scenario)`` turns it into components, connections and events, checking
-that every connected or recorded variable exists with the right causality.  Every user mistake
-raises ``ScenarioError`` with one line that names the key path and what was expected.
+keys rejected by their key path, every number finite), paths resolved relative to the scenario
+file and defaults filled in; ``build_system(scenario)`` (``cosim.build``) turns it into
+components, connections and events, checking that every connected or recorded variable exists
+with the right causality.  Every user mistake raises ``ScenarioError`` (an ``InputError``: exit
+code 2) with one line that names the key path and what was expected.
+
+Path-valued component settings are declared by the component class: the ``path=True`` fields of
+its ``Settings`` dataclass (``cosim.settings.path_keys``), else its ``PATH_PARAMETERS`` tuple;
+a class that declares neither (and every FMU) follows the naming convention ``file``, ``path``,
+``*_file``, ``*_path``.  Relative paths are resolved against the scenario file's folder.
 """
 from __future__ import annotations
 
 import copy
-import difflib
+import logging
 import math
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.component import Component
-from cosim.master import Connection, Event
+from cosim.errors import InputError
+from cosim.master import Connection
+from cosim.settings import check_table, printable
+
+_log = logging.getLogger(__name__)
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A mistake in a scenario file (exit code 2)."""
 
 
+_NUM = (int, float)
 TOP_KEYS = {
     "name": str,
     "description": str,
@@ -37,7 +46,7 @@ TOP_KEYS = {
     "sweep": dict,
     "procedure": dict,
 }
-SIMULATION_KEYS = {"start_time": float, "stop_time": float, "step": float, "algorithm": str, "rtol": float}
+SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -45,33 +54,44 @@ COMPONENT_KEYS = {
     "controller": str,
     "source": str,
     "parameters": dict,
-    "step": float,
+    "step": _NUM,
     "interface": str,
-    "rtol": float,
+    "rtol": _NUM,
     "feedthrough": bool,
 }
-EVENT_KEYS = {"time": float, "set": dict}
-OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list}
+EVENT_KEYS = {"time": _NUM, "set": dict}
+OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list, "allow_large": bool}
 PROCEDURE_KEYS = {"name": str, "settings": dict}
-#: parameter names whose string values are file paths, resolved relative to the scenario file
-PATH_PARAMETER_NAMES = {"file", "path", "library", "infile"}
+#: path-valued parameter names for components that declare none (and FMUs)
+CONVENTIONAL_PATH_NAMES = ("file", "path")
 
 
-def _is_path_parameter(key: str) -> bool:
-    return key in PATH_PARAMETER_NAMES or key.endswith("_file") or key.endswith("_path")
+def _check(table: dict, schema: dict, where: str) -> None:
+    """The shared checker (``cosim.settings.check_table``) raising ScenarioError."""
+    try:
+        check_table(table, schema, where)
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 # --------------------------------------------------------------------------------- loading
+def read_toml(path: Path, error: type[InputError] | None = None, what: str = "scenario") -> dict:
+    """A TOML file as a dict; a missing file, non-UTF-8 bytes or bad TOML is one line (``error``)."""
+    error = error or ScenarioError
+    if not path.is_file():
+        raise error(f"{what} file not found: {path}")
+    try:
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start}); TOML files must be UTF-8") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: invalid TOML: {exc}") from None
+
+
 def load_scenario(path: str | Path, overrides: list[str] | dict[str, Any] = ()) -> dict:
     """Read, override (``key.path=value``), validate and resolve a scenario file."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"scenario file not found: {path}")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
+    data = read_toml(path)
     return scenario_from_dict(data, path.parent.resolve(), overrides, default_name=path.stem)
 
 
@@ -80,21 +100,60 @@ def scenario_from_dict(
 ) -> dict:
     """Validate a scenario given as a dict (paths relative to ``base_dir``)."""
     data = copy.deepcopy(data)
-    items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides]
+    items = list(overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides])
+    shortened = any(k in ("simulation.stop_time", "simulation") for k, _ in items)
     for key, value in items:
         set_dotted(data, key, value)
-    _check_table(data, TOP_KEYS, "")
+    data.pop("base_dir", None)
+    check_finite(data)
+    _check(data, TOP_KEYS, "")
     data.setdefault("name", default_name)
     data.setdefault("seed", 0)
     data.setdefault("connections", [])
     data.setdefault("events", [])
     data.setdefault("metrics", {})
     data["base_dir"] = str(base_dir)
+    sim = _simulation(data.get("simulation"))
+    comps = data.get("components", {})
+    if not comps and "procedure" not in data:
+        raise ScenarioError("no [components.<name>] tables: a scenario needs at least one component")
+    for name, spec in comps.items():
+        _component(name, spec, sim, Path(base_dir))
+    data["connections"] = _connections(data["connections"])
+    data["events"] = _events(data["events"], sim, drop_late=shortened)
+    _output(data.setdefault("output", {}))
+    for mname, mspec in data["metrics"].items():
+        if not isinstance(mspec, dict):
+            raise ScenarioError(f"metrics.{mname} must be a table")
+    if "procedure" in data:
+        _check(data["procedure"], PROCEDURE_KEYS, "procedure")
+        if "name" not in data["procedure"]:
+            raise ScenarioError("procedure.name is required")
+        data["procedure"].setdefault("settings", {})
+    return data
 
-    sim = data.get("simulation")
+
+def check_finite(value: Any, where: str = "") -> None:
+    """ScenarioError naming the key path of the first NaN or infinite number in ``value``."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"'{where}' must be finite, got {value!r}")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            check_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            check_finite(v, f"{where}[{i}]")
+
+
+def _whole(n: float) -> bool:
+    return abs(n - round(n)) <= 1e-6 * max(1.0, n)
+
+
+def _simulation(sim: Any) -> dict:
+    """The checked ``[simulation]`` table with its defaults (times in s, as floats)."""
     if sim is None:
         raise ScenarioError("missing [simulation] table (stop_time and step are required)")
-    _check_table(sim, SIMULATION_KEYS, "simulation")
+    _check(sim, SIMULATION_KEYS, "simulation")
     for req in ("stop_time", "step"):
         if req not in sim:
             raise ScenarioError(f"simulation.{req} is required")
@@ -103,96 +162,127 @@ def scenario_from_dict(
     sim.setdefault("rtol", 1e-6)
     for k in ("start_time", "stop_time", "step", "rtol"):
         sim[k] = float(sim[k])
-    if sim["step"] <= 0 or not math.isfinite(sim["step"]):
+    if sim["step"] <= 0:
         raise ScenarioError(f"simulation.step must be a positive number of seconds, got {sim['step']}")
-    if not (math.isfinite(sim["start_time"]) and math.isfinite(sim["stop_time"])):
-        raise ScenarioError("simulation.start_time and simulation.stop_time must be finite")
     if sim["stop_time"] <= sim["start_time"]:
         raise ScenarioError("simulation.stop_time must be greater than simulation.start_time")
-    span = (sim["stop_time"] - sim["start_time"]) / sim["step"]
-    if abs(span - round(span)) > 1e-6 * max(1.0, span):
+    duration = sim["stop_time"] - sim["start_time"]
+    if not _whole(duration / sim["step"]):
         raise ScenarioError(
-            f"simulation.stop_time - start_time = {sim['stop_time'] - sim['start_time']:g} s is not a "
+            f"simulation.stop_time - start_time = {duration:g} s is not a "
             f"whole number of steps of {sim['step']:g} s")
     if sim["algorithm"] not in ("jacobi", "gauss-seidel"):
         raise ScenarioError(f"simulation.algorithm must be 'jacobi' or 'gauss-seidel', got '{sim['algorithm']}'")
     if not 0 < sim["rtol"] < 1:
         raise ScenarioError(f"simulation.rtol must be in (0, 1), got {sim['rtol']}")
+    return sim
 
-    comps = data.get("components", {})
-    if not comps and "procedure" not in data:
-        raise ScenarioError("no [components.<name>] tables: a scenario needs at least one component")
-    for name, spec in comps.items():
-        where = f"components.{name}"
-        if not isinstance(spec, dict):
-            raise ScenarioError(f"{where} must be a table")
-        if not name.isidentifier():
-            raise ScenarioError(f"{where}: component names must be identifiers (letters, digits, _)")
-        _check_table(spec, COMPONENT_KEYS, where)
-        kinds = [k for k in COMPONENT_KINDS if k in spec]
-        if len(kinds) != 1:
-            raise ScenarioError(f"{where} needs exactly one of {', '.join(COMPONENT_KINDS)}, got {kinds or 'none'}")
-        spec.setdefault("parameters", {})
-        if "fmu" in spec:
-            fmu = Path(spec["fmu"])
-            spec["fmu"] = str(fmu if fmu.is_absolute() else (base_dir / fmu))
-        for k, v in spec["parameters"].items():
-            if isinstance(v, str) and _is_path_parameter(k) and v:
-                p = Path(v)
-                if not p.is_absolute():
-                    spec["parameters"][k] = str(base_dir / p)
-        step = spec.get("step", sim["step"])
-        spec["step"] = float(step)
-        ratio = spec["step"] / sim["step"]
-        if spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise ScenarioError(
-                f"{where}.step = {spec['step']} must be a positive integer multiple of "
-                f"simulation.step = {sim['step']}"
-            )
-        n_comp = (sim["stop_time"] - sim["start_time"]) / spec["step"]
-        if abs(n_comp - round(n_comp)) > 1e-6 * max(1.0, n_comp):
-            raise ScenarioError(
-                f"{where}.step = {spec['step']:g} s does not divide the run "
-                f"({sim['stop_time'] - sim['start_time']:g} s) into whole steps")
 
+def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
+    """Check one ``[components.<name>]`` table in place: kind, paths, step."""
+    where = f"components.{printable(name)}"
+    if not name.isidentifier():
+        raise ScenarioError(f"{where}: component names must be identifiers (letters, digits, _)")
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where} must be a table")
+    _check(spec, COMPONENT_KEYS, where)
+    kinds = [k for k in COMPONENT_KINDS if k in spec]
+    if len(kinds) != 1:
+        raise ScenarioError(f"{where} needs exactly one of {', '.join(COMPONENT_KINDS)}, got {kinds or 'none'}")
+    spec.setdefault("parameters", {})
+    if "fmu" in spec:
+        fmu = Path(spec["fmu"])
+        spec["fmu"] = str(fmu if fmu.is_absolute() else (base_dir / fmu))
+    keys = component_path_keys(spec)
+    for k, v in spec["parameters"].items():
+        if isinstance(v, str) and v and (k in keys if keys is not None else _conventional_path(k)):
+            p = Path(v)
+            if not p.is_absolute():
+                spec["parameters"][k] = str(base_dir / p)
+    spec["step"] = float(spec.get("step", sim["step"]))
+    ratio = spec["step"] / sim["step"]
+    if spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ScenarioError(
+            f"{where}.step = {spec['step']} must be a positive integer multiple of "
+            f"simulation.step = {sim['step']}"
+        )
+    if not _whole((sim["stop_time"] - sim["start_time"]) / spec["step"]):
+        raise ScenarioError(
+            f"{where}.step = {spec['step']:g} s does not divide the run "
+            f"({sim['stop_time'] - sim['start_time']:g} s) into whole steps")
+
+
+def _conventional_path(key: str) -> bool:
+    return key in CONVENTIONAL_PATH_NAMES or key.endswith("_file") or key.endswith("_path")
+
+
+def component_path_keys(spec: dict) -> tuple[str, ...] | None:
+    """The path-valued parameters a controller's or source's class declares (``Settings``
+    fields with ``path=True``, else ``PATH_PARAMETERS``); None when it declares none, is an FMU,
+    or cannot be found (``build_system`` reports an unknown name)."""
+    from cosim import registry
+    from cosim.settings import path_keys
+
+    kind = "controller" if "controller" in spec else "source" if "source" in spec else None
+    if kind is None or not isinstance(spec[kind], str):
+        return None
+    try:
+        cls = registry.lookup(kind, spec[kind])
+    except InputError:
+        return None
+    settings = getattr(cls, "Settings", None)
+    if settings is not None:
+        return path_keys(settings)
+    declared = getattr(cls, "PATH_PARAMETERS", None)
+    return tuple(declared) if declared is not None else None
+
+
+def _connections(raw: list) -> list[str]:
     conns = []
-    for i, c in enumerate(data["connections"]):
+    for i, c in enumerate(raw):
         if not isinstance(c, str):
             raise ScenarioError(f"connections[{i}] must be a string 'a.out -> b.in'")
         conns.append(str(parse_connection(c, f"connections[{i}]")))
-    data["connections"] = conns
+    return conns
 
+
+def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
+    """Checked ``[[events]]``: a time inside the run (an event takes effect at the first
+    communication point at or after it, so it must come before the last step starts).  With
+    ``drop_late`` (the stop time came from an override, e.g. a suite's shortened run) events
+    after the run are dropped with a logged warning instead."""
     events = []
-    for i, e in enumerate(data["events"]):
+    last = sim["stop_time"] - sim["step"]
+    for i, e in enumerate(raw):
         where = f"events[{i}]"
         if not isinstance(e, dict):
             raise ScenarioError(f"{where} must be a table with 'time' and 'set'")
-        _check_table(e, EVENT_KEYS, where)
+        _check(e, EVENT_KEYS, where)
         if "time" not in e or "set" not in e:
             raise ScenarioError(f"{where} needs 'time' and 'set'")
+        t = float(e["time"])
+        if drop_late and t > last + 1e-9 * sim["step"]:
+            _log.info("%s.time = %g s is after the run (stop_time %g s was overridden): dropped",
+                         where, t, sim["stop_time"])
+            continue
+        if t < sim["start_time"] or t > last + 1e-9 * sim["step"]:
+            raise ScenarioError(
+                f"{where}.time = {t:g} s is outside the run: it must lie in [{sim['start_time']:g}, "
+                f"{last:g}] s (start_time to the start of the last step) to take effect")
         for target in e["set"]:
-            _split_var(target, f"{where}.set")
-        events.append({"time": float(e["time"]), "set": dict(e["set"])})
-    data["events"] = events
+            split_var(target, f"{where}.set")
+        events.append({"time": t, "set": dict(e["set"])})
+    return events
 
-    out = data.setdefault("output", {})
-    _check_table(out, OUTPUT_KEYS, "output")
+
+def _output(out: dict) -> None:
+    _check(out, OUTPUT_KEYS, "output")
     out.setdefault("plots", True)
     for key in ("variables", "plot_variables"):
         for i, v in enumerate(out.get(key, [])):
             if not isinstance(v, str):
                 raise ScenarioError(f"output.{key}[{i}] must be a string 'component.variable'")
-            _split_var(v, f"output.{key}[{i}]")
-
-    for mname, mspec in data["metrics"].items():
-        if not isinstance(mspec, dict):
-            raise ScenarioError(f"metrics.{mname} must be a table")
-    if "procedure" in data:
-        _check_table(data["procedure"], PROCEDURE_KEYS, "procedure")
-        if "name" not in data["procedure"]:
-            raise ScenarioError("procedure.name is required")
-        data["procedure"].setdefault("settings", {})
-    return data
+            split_var(v, f"output.{key}[{i}]")
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -202,7 +292,7 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ScenarioError(f"--set expects key.path=value, got '{text}'")
     key, raw = text.split("=", 1)
     key, raw = key.strip(), raw.strip()
-    if not key:
+    if not key or any(not p for p in key.split(".")):
         raise ScenarioError(f"--set expects key.path=value, got '{text}'")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
@@ -236,161 +326,34 @@ def parse_connection(text: str, where: str = "connection") -> Connection:
     if "->" not in text:
         raise ScenarioError(f"{where}: expected 'a.out -> b.in', got '{text}'")
     left, right = (s.strip() for s in text.split("->", 1))
-    src, src_var = _split_var(left, where)
-    dst, dst_var = _split_var(right, where)
+    src, src_var = split_var(left, where)
+    dst, dst_var = split_var(right, where)
     return Connection(src, src_var, dst, dst_var)
 
 
-def _split_var(text: str, where: str) -> tuple[str, str]:
+def split_var(text: str, where: str) -> tuple[str, str]:
+    """``"comp.var"`` -> ("comp", "var"); ScenarioError otherwise."""
     if "." not in text:
         raise ScenarioError(f"{where}: expected 'component.variable', got '{text}'")
     comp, var = text.split(".", 1)
-    if not comp or not var:
+    if not comp.strip() or not var.strip():
         raise ScenarioError(f"{where}: expected 'component.variable', got '{text}'")
     return comp.strip(), var.strip()
 
 
-_TYPE_NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true or false", list: "a list", dict: "a table"}
+_split_var = split_var  # the old private name
 
 
-def _check_table(table: dict, schema: dict, where: str) -> None:
-    prefix = f"{where}." if where else ""
-    for key, value in table.items():
-        if key == "base_dir" and not where:
-            continue
-        if key not in schema:
-            hint = difflib.get_close_matches(key, list(schema), n=1)
-            extra = f" (did you mean '{hint[0]}'?)" if hint else f"; allowed: {', '.join(sorted(schema))}"
-            raise ScenarioError(f"unknown key '{prefix}{key}'{extra}")
-        expected = schema[key]
-        ok = isinstance(value, expected) and not (expected in (int, float) and isinstance(value, bool))
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            ok = True
-        if not ok:
-            raise ScenarioError(f"'{prefix}{key}' must be {_TYPE_NAMES[expected]}, got {value!r}")
+def build_system(scenario: dict):
+    """Components (not yet set up), connections, events and recorded variables (``cosim.build``)."""
+    from cosim.build import build_system as build
+
+    return build(scenario)
 
 
-# --------------------------------------------------------------------------------- building
-@dataclass
-class System:
-    components: dict[str, Component]
-    connections: list[Connection]
-    events: list[Event]
-    recorded: list[tuple[str, str]]
+def __getattr__(name: str):
+    if name == "System":
+        from cosim.build import System
 
-
-def build_system(scenario: dict) -> System:
-    """Components (not yet set up), connections, events and the recorded variables."""
-    from cosim.fmu import FMUComponent, FMUInputError
-    from cosim import registry
-
-    sim = scenario["simulation"]
-    comps: dict[str, Component] = {}
-    try:
-        for name, spec in scenario["components"].items():
-            where = f"components.{name}"
-            params = dict(spec["parameters"])
-            try:
-                if "fmu" in spec or "plant" in spec:
-                    if "plant" in spec:
-                        builder = registry.lookup("plant", spec["plant"])
-                        fmu_path = Path(builder())
-                    else:
-                        fmu_path = Path(spec["fmu"])
-                    comp = FMUComponent(
-                        name,
-                        fmu_path,
-                        parameters=params,
-                        interface=spec.get("interface"),
-                        rtol=spec.get("rtol", sim["rtol"]),
-                        feedthrough=spec.get("feedthrough"),
-                    )
-                else:
-                    for bad in ("interface", "rtol"):
-                        if bad in spec:
-                            raise ScenarioError(f"{where}.{bad} applies only to FMU components")
-                    kind = "controller" if "controller" in spec else "source"
-                    cls = registry.lookup(kind, spec[kind])
-                    if "seed" in getattr(cls, "PARAMETERS", {}) and "seed" not in params:
-                        params["seed"] = scenario["seed"]  # one seed reaches every random element
-                    comp = cls(name, **params)
-                    if "feedthrough" in spec:
-                        comp.feedthrough = bool(spec["feedthrough"])
-            except ScenarioError:
-                raise
-            except (ValueError, TypeError, KeyError) as exc:
-                msg = str(exc).strip("'\"")
-                if not msg.startswith(("FMU", "component", "unknown", "corrupt", "not an FMU")):
-                    msg = f"{where}: {msg}"
-                raise ScenarioError(msg) from None
-            comp.rate = int(round(spec["step"] / sim["step"]))
-            comps[name] = comp
-
-        connections = [parse_connection(c) for c in scenario["connections"]]
-        seen_inputs: dict[tuple[str, str], str] = {}
-        for c in connections:
-            where = f"connection '{c}'"
-            _check_var(comps, c.src, c.src_var, "output", where)
-            _check_var(comps, c.dst, c.dst_var, "input", where)
-            key = (c.dst, c.dst_var)
-            if key in seen_inputs:
-                raise ScenarioError(f"{where}: input {c.dst}.{c.dst_var} is already driven by '{seen_inputs[key]}'")
-            seen_inputs[key] = str(c)
-
-        events = []
-        for i, e in enumerate(scenario["events"]):
-            for target, value in e["set"].items():
-                comp, var = _split_var(target, f"events[{i}].set")
-                where = f"events[{i}].set '{target}'"
-                if comp not in comps:
-                    raise ScenarioError(f"{where}: no component '{comp}'{_hint(comp, comps)}")
-                c = comps[comp]
-                if var in c.inputs:
-                    if (comp, var) in seen_inputs:
-                        raise ScenarioError(f"{where}: input is driven by '{seen_inputs[(comp, var)]}'; an event can only set an unconnected input")
-                elif var in c.parameters or isinstance(c, FMUComponent):
-                    if isinstance(c, FMUComponent):
-                        try:
-                            c._check_settable(var, value)
-                        except FMUInputError as exc:
-                            raise ScenarioError(f"{where}: {exc}") from None
-                        v = c._vars[var]
-                        if v.causality == "parameter" and v.variability != "tunable":
-                            raise ScenarioError(f"{where}: parameter '{var}' is {v.variability}, not tunable, so it cannot change during a run")
-                else:
-                    raise ScenarioError(f"{where}: '{comp}' has no input or parameter '{var}'")
-                events.append(Event(e["time"], comp, var, value))
-
-        out = scenario["output"]
-        if "variables" in out:
-            recorded = [_split_var(v, "output.variables") for v in out["variables"]]
-            for comp, var in recorded:
-                _check_var(comps, comp, var, "any", f"output.variables '{comp}.{var}'")
-        else:
-            recorded = [(n, v) for n, c in comps.items() for v in c.outputs]
-    except BaseException:
-        for c in comps.values():
-            c.terminate()
-        raise
-    return System(comps, connections, events, recorded)
-
-
-def _hint(name: str, names) -> str:
-    close = difflib.get_close_matches(name, list(names), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-def _check_var(comps: dict, comp: str, var: str, role: str, where: str) -> None:
-    if comp not in comps:
-        raise ScenarioError(f"{where}: no component '{comp}'{_hint(comp, comps)}")
-    c = comps[comp]
-    if role == "output" and var not in c.outputs:
-        if var in c.inputs:
-            raise ScenarioError(f"{where}: '{comp}.{var}' is an input, not an output")
-        raise ScenarioError(f"{where}: '{comp}' has no output '{var}'{_hint(var, c.outputs)}")
-    if role == "input" and var not in c.inputs:
-        if var in c.outputs:
-            raise ScenarioError(f"{where}: '{comp}.{var}' is an output, not an input")
-        raise ScenarioError(f"{where}: '{comp}' has no input '{var}'{_hint(var, c.inputs)}")
-    if role == "any" and var not in c.outputs and var not in c.inputs:
-        raise ScenarioError(f"{where}: '{comp}' has no variable '{var}'{_hint(var, {**c.outputs, **c.inputs})}")
+        return System
+    raise AttributeError(name)

@@ -5,7 +5,7 @@ A component declares its settings as a dataclass, one field per key, each made w
 
     @dataclass
     class LQRSettings:
-        model: str = setting("pendulum", doc="reduced model name (cosim.reduced_models)")
+        model: str = setting("my_model", doc="reduced model name (cosim.reduced_models)")
         q: list[float] | None = setting(None, doc="diagonal of Q, nx values")
         dt: float | None = setting(None, unit="s", doc="sample time of the discrete design")
 
@@ -97,8 +97,16 @@ def _finite(value: Any) -> bool:
     return True
 
 
+def printable(text: str) -> str:
+    """``text`` with control characters escaped (``\\r``, ``\\x00``): a key named in a one-line
+    message stays on one line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _check_value(key: str, value: Any, tp: Any, meta: dict, where: str) -> None:
-    name = f"{where}.{key}" if where else key
+    name = printable(f"{where}.{key}" if where else key)
     if not _conforms(value, tp):
         raise InputError(f"'{name}' must be {_describe_type(tp)}, got {value!r}")
     if not _finite(value):
@@ -122,7 +130,7 @@ def parse(cls: type, values: dict | None, where: str = "") -> Any:
     for key in values:
         if key not in fields:
             prefix = f"{where}." if where else ""
-            raise InputError(f"unknown key '{prefix}{key}'{did_you_mean(key, fields)}")
+            raise InputError(f"unknown key '{printable(prefix + key)}'{did_you_mean(key, fields)}")
     for key, value in values.items():
         _check_value(key, value, hints[key], dict(fields[key].metadata), where)
     missing = [n for n, f in fields.items() if n not in values
@@ -144,7 +152,7 @@ def check_table(table: dict, schema: dict[str, Any], where: str = "",
         if key in ignore:
             continue
         if key not in schema:
-            raise InputError(f"unknown key '{prefix}{key}'{did_you_mean(key, schema)}")
+            raise InputError(f"unknown key '{printable(prefix + key)}'{did_you_mean(key, schema)}")
         expected = schema[key]
         tp = Union[expected] if isinstance(expected, tuple) else expected  # noqa: UP007
         _check_value(key, value, tp, {}, where)
@@ -176,4 +184,121 @@ def as_dict(settings: Any) -> dict[str, Any]:
     return dataclasses.asdict(settings)
 
 
-__all__ = ["setting", "parse", "check_table", "describe", "path_keys", "as_dict", "dataclass"]
+# ------------------------------------------------------------------------------ README key tables
+#: README marks each generated table with these comments (name: the registered component name)
+BEGIN, END = "<!-- settings:{name} -->", "<!-- /settings:{name} -->"
+
+
+def _cell(text: Any) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _default_text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return f'`"{value}"`'
+    if isinstance(value, bool):
+        return f"`{str(value).lower()}`"
+    return f"`{value!r}`"
+
+
+def markdown_table(cls: type, name: str) -> str:
+    """README's key table of a settings dataclass, between its ``settings:name`` markers."""
+    lines = [BEGIN.format(name=name), "| key | type | unit | default | description |", "|---|---|---|---|---|"]
+    for row in describe(cls):
+        doc = row["doc"]
+        if row["choices"]:
+            doc += f" (one of {', '.join(map(repr, row['choices']))})"
+        if row["path"]:
+            doc += " (a path, relative to the scenario file)"
+        lines.append(f"| `{row['name']}` | {_cell(row['type'])} | {_cell(row['unit'])} | "
+                     f"{_cell(_default_text(row['default']))} | {_cell(doc.strip())} |")
+    lines.append(END.format(name=name))
+    return "\n".join(lines)
+
+
+def table_keys(markdown: str, name: str) -> list[str] | None:
+    """The keys listed in README's table of ``name`` (None when README has no such table)."""
+    begin, end = BEGIN.format(name=name), END.format(name=name)
+    if begin not in markdown:
+        return None
+    block = markdown.split(begin, 1)[1].split(end, 1)[0]
+    keys = []
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) > 1 and cells[0].startswith("`") and cells[0].endswith("`"):
+            keys.append(cells[0].strip("`"))
+    return keys
+
+
+def documented_names(markdown: str) -> list[str]:
+    """Names of every generated table in README."""
+    import re
+
+    return re.findall(r"<!-- settings:([\w.-]+) -->", markdown)
+
+
+def settings_classes() -> dict[str, type]:
+    """Registered controller and source name -> its ``Settings`` dataclass (those that have one)."""
+    from cosim import registry
+
+    found = {}
+    for kind in ("controller", "source"):
+        for name in registry.names(kind):
+            try:
+                cls = registry.lookup(kind, name)
+            except InputError:
+                continue
+            settings = getattr(cls, "Settings", None)
+            if settings is not None and dataclasses.is_dataclass(settings):
+                found[name] = settings
+    return found
+
+
+def refresh_readme(text: str, classes: dict[str, type], heading: str = "## Component settings") -> str:
+    """README text with every table regenerated and missing ones appended under ``heading``."""
+    for name, cls in classes.items():
+        begin, end = BEGIN.format(name=name), END.format(name=name)
+        table = markdown_table(cls, name)
+        if begin in text:
+            head, rest = text.split(begin, 1)
+            text = head + table + rest.split(end, 1)[1]
+        else:
+            if heading not in text:
+                text = text.rstrip("\n") + f"\n\n{heading}\n\nGenerated from each component's settings " \
+                    "dataclass by `python -m cosim.settings --readme README.md`.\n"
+            head, rest = text.split(heading, 1)
+            nxt = rest.find("\n## ")
+            cut = len(rest) if nxt < 0 else nxt
+            text = head + heading + rest[:cut].rstrip("\n") + f"\n\n### `{name}`\n\n{table}\n" + rest[cut:]
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m cosim.settings --markdown NAME`` prints one table; ``--readme FILE`` refreshes all."""
+    import argparse
+    from pathlib import Path
+
+    p = argparse.ArgumentParser(prog="python -m cosim.settings", description=main.__doc__)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--markdown", metavar="NAME", help="print the key table of a registered component")
+    g.add_argument("--readme", metavar="FILE", help="regenerate every key table in FILE")
+    args = p.parse_args(argv)
+    classes = settings_classes()
+    if args.markdown:
+        if args.markdown not in classes:
+            p.exit(2, f"no registered controller or source '{args.markdown}' with a Settings dataclass"
+                      f"{did_you_mean(args.markdown, classes)}\n")
+        print(markdown_table(classes[args.markdown], args.markdown))
+        return 0
+    path = Path(args.readme)
+    path.write_text(refresh_readme(path.read_text(encoding="utf-8"), classes), encoding="utf-8")
+    return 0
+
+
+__all__ = ["setting", "parse", "check_table", "describe", "path_keys", "as_dict", "dataclass",
+           "markdown_table", "table_keys", "documented_names", "settings_classes", "refresh_readme"]
+
+if __name__ == "__main__":
+    raise SystemExit(main())

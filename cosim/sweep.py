@@ -2,18 +2,17 @@
 
 ``[sweep]`` maps axis names to lists:
 - a dotted key (``"components.ctrl.parameters.window" = [0.2, 0.4]``) sets that key of the scenario;
-- a plain name whose values are tables ``{ label = "pi", set = { "components.ctrl.controller" = "turbine_pi", ... } }``
+- a plain name whose values are tables ``{ label = "pid", set = { "components.ctrl.controller" = "pid", ... } }``
   is a *variant* axis: each value sets several keys at once (a different controller with its own
   parameters and connections) and appears in the table under its label;
 - a plain name whose values are scalars is a *variable*: it is a column of the table and is
   substituted where a variant's ``set`` has the string ``"${name}"`` (so a window length reaches
   only the controllers that have a window).
 Runs whose resolved overrides are identical are computed once and share their row's figures.
-``plot = { x = "window", y = "regulation_cost", group = "controller" }`` (or a list of such) draws
-``y`` against ``x`` with one line per ``group`` into the sweep directory;
-``plot = { signal = "plant.rotor_speed", reference = 1.267, group = "controller", overlay = "wind.wind_speed" }``
-draws a recorded signal against time, one line per run (labelled by ``group``), normalised by
-``reference`` (signal / reference) when given, with ``overlay`` on a second axis (the paper's Fig. 2).
+``plot = { kind = "lines", x = "window", y = "regulation_cost", group = "controller" }`` (or a
+list of such tables) draws into the sweep directory; the kinds are found through the ``cosim.plots``
+entry-point group (``cosim.plots`` documents the bundled ``lines`` and ``series``), so a package
+adds its own exactly as a bundled one is added.
 
 Each run writes its own results directory under the sweep directory; ``sweep.csv`` has one row per
 combination: the axis values, the run directory, whether it completed, its error, then every
@@ -32,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cosim.errors import InputError
 from cosim.scenario import ScenarioError, load_scenario, parse_override
 
 RESERVED = {"plot"}
@@ -118,30 +118,83 @@ def _substitute(val, variables, where):
     return val
 
 
-def _run_one(scenario_path: str, overrides: dict, out_dir: str) -> dict:
-    """One sweep run (executes on a Dask worker).  Never raises: errors become the row's error."""
-    import traceback
-
-    from cosim.run import run_scenario
-
-    try:
-        res = run_scenario(scenario_path, out_dir, overrides, quiet=True)
-        return {"metrics": res.metrics, "error": res.error}
-    except ScenarioError as exc:
-        return {"metrics": {}, "error": f"bad scenario: {exc}"}
-    except Exception as exc:  # a bug in a component must not lose the sweep
-        return {"metrics": {}, "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+def _plants_used(scenarios: list[dict]) -> set[str]:
+    return {spec["plant"] for sc in scenarios for spec in sc.get("components", {}).values() if "plant" in spec}
 
 
-def _plants_used(sc: dict, overrides_list: list[dict]) -> set[str]:
-    names = {spec["plant"] for spec in sc.get("components", {}).values() if "plant" in spec}
-    for ov in overrides_list:
-        for k, v in ov.items():
-            if k.endswith(".plant") and isinstance(v, str):
-                names.add(v)
-            if isinstance(v, dict) and "plant" in v:
-                names.add(v["plant"])
-    return names
+def check_fmu_parameters(sc: dict, descriptions: dict[str, set[str]]) -> None:
+    """ScenarioError for a parameter an FMU component sets that its FMU does not have (read with
+    fmpy from the file, or from the bundled plant's build); ``descriptions`` caches the variable
+    names per FMU path for the caller."""
+    from fmpy import read_model_description
+
+    from cosim import registry
+    from cosim.errors import did_you_mean
+
+    for name, spec in sc.get("components", {}).items():
+        if not spec.get("parameters") or not ("fmu" in spec or "plant" in spec):
+            continue
+        path = spec["fmu"] if "fmu" in spec else str(registry.lookup("plant", spec["plant"])())
+        if path not in descriptions:
+            try:
+                md = read_model_description(path, validate=False)
+            except Exception:  # not an FMU: build_system reports it in the run
+                descriptions[path] = set()
+                continue
+            descriptions[path] = {v.name for v in md.modelVariables}
+        known = descriptions[path]
+        for key in spec["parameters"]:
+            if known and key not in known:
+                raise ScenarioError(f"components.{name}.parameters.{key}: the FMU of '{name}' "
+                                    f"({Path(path).name}) has no variable '{key}'{did_you_mean(key, known)}")
+
+
+@dataclass
+class SweepPlan:
+    """Everything a sweep needs, in memory: the scenario files are not read again after this."""
+
+    name: str
+    axes: list[Axis]
+    plots: list[tuple[Any, dict]]
+    #: per combination: (labels, index of its unique run)
+    rows: list[tuple[dict[str, Any], int]]
+    #: per unique run: the packed job (resolved scenario with content-addressed files)
+    jobs: list[Any]
+    #: digest -> bytes of every file the jobs name
+    blobs: dict[str, bytes]
+
+
+def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
+    """Check a sweep and every combination of it (FMU parameters against the FMUs' variables),
+    build the bundled plants once, and pack one job per distinct run."""
+    from cosim import registry
+    from cosim.shipping import pack
+
+    path = Path(path).resolve()
+    sc = load_scenario(path, overrides)
+    if "sweep" not in sc:
+        raise ScenarioError(f"{path.name} has no [sweep] table")
+    axes = parse_axes(sc["sweep"])
+    plots = check_plots(sc["sweep"].get("plot"), [a.name for a in axes])
+    base_overrides = dict(parse_override(o) for o in overrides)
+    unique: dict[str, int] = {}
+    resolved: list[dict] = []
+    rows = []
+    for labels, ov in combinations(axes):
+        merged = {**base_overrides, **ov}
+        k = json.dumps(merged, sort_keys=True, default=str)
+        if k not in unique:
+            unique[k] = len(resolved)
+            resolved.append(load_scenario(path, merged))  # every combination checked before any run
+        rows.append((labels, unique[k]))
+    for name in _plants_used(resolved):  # build FMUs once here: the client checks their variables
+        registry.lookup("plant", name)()
+    descriptions: dict[str, set[str]] = {}
+    for r in resolved:
+        check_fmu_parameters(r, descriptions)
+    blobs: dict[str, bytes] = {}
+    jobs = [pack(r, blobs) for r in resolved]
+    return SweepPlan(sc["name"], axes, plots, rows, jobs, blobs)
 
 
 def run_sweep(
@@ -153,60 +206,44 @@ def run_sweep(
     quiet: bool = True,
 ) -> SweepSummary:
     """Run every combination of ``path``'s [sweep] and write ``sweep.csv`` (+ plots)."""
-    from cosim import registry
+    return run_plan(plan_sweep(path, overrides), out_dir, scheduler, workers, quiet)
 
-    path = Path(path).resolve()
-    sc = load_scenario(path, overrides)
-    if "sweep" not in sc:
-        raise ScenarioError(f"{path.name} has no [sweep] table")
-    axes = parse_axes(sc["sweep"])
-    plots = sc["sweep"].get("plot")
-    plot_specs = [] if not plots else (plots if isinstance(plots, list) else [plots])
-    for i, spec in enumerate(plot_specs):
-        where = f"sweep.plot[{i}]" if isinstance(plots, list) else "sweep.plot"
-        if not isinstance(spec, dict):
-            raise ScenarioError(f"{where} must be a table")
-        if "signal" in spec:
-            if not isinstance(spec["signal"], str):
-                raise ScenarioError(f"{where}.signal must be a 'component.variable' string")
-        elif not spec.get("x") or not spec.get("y"):
-            raise ScenarioError(f"{where} needs 'x' and 'y' (or 'signal' for a time-series plot)")
-        elif spec["x"] not in {a.name for a in axes}:
-            raise ScenarioError(f"{where}.x = '{spec['x']}' is not a sweep axis ({', '.join(a.name for a in axes)})")
-        if spec.get("group") and spec["group"] not in {a.name for a in axes}:
-            raise ScenarioError(f"{where}.group = '{spec['group']}' is not a sweep axis")
-    combos = combinations(axes)
-    base_overrides = dict(parse_override(o) for o in overrides)
-    for _, ov in combos:  # validate every combination before anything runs
-        load_scenario(path, {**base_overrides, **ov})
-    out = Path(out_dir) if out_dir else Path("results") / f"{sc['name']}_sweep"
+
+def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str | None = None,
+             workers: int | None = None, quiet: bool = True) -> SweepSummary:
+    """Run a planned sweep on Dask (a local cluster, or ``scheduler``'s) and write the sweep
+    directory: one run directory per distinct run (written by the client from what the worker
+    returns), ``sweep.csv``, ``sweep.json`` and the plots."""
+    from cosim.shipping import write_back
+
+    out = Path(out_dir) if out_dir else Path("results") / f"{plan.name}_sweep"
     out.mkdir(parents=True, exist_ok=True)
-    for name in _plants_used(sc, [ov for _, ov in combos]):  # build FMUs once, before workers race
-        registry.lookup("plant", name)()
-
-    unique: dict[str, tuple[dict, str]] = {}
-    keys = []
-    for i, (labels, ov) in enumerate(combos):
-        k = json.dumps({**base_overrides, **ov}, sort_keys=True, default=str)
-        if k not in unique:
-            unique[k] = ({**base_overrides, **ov}, str(out / f"run_{len(unique):03d}"))
-        keys.append(k)
-
+    run_dirs = [out / f"run_{i:03d}" for i in range(len(plan.jobs))]
     wall0 = _time.perf_counter()
-    results = _execute(str(path), unique, scheduler, workers, quiet)
+
+    def done(i: int, res: dict) -> None:
+        write_back(res.pop("files", {}), run_dirs[i])
+
+    results = _execute(plan, scheduler, workers, quiet, done)
     rows = []
-    for (labels, _), k in zip(combos, keys):
-        res = results[k]
-        m = res["metrics"]
-        row = {**labels, "run_dir": os.path.relpath(unique[k][1], out), "completed": res["error"] is None,
+    for labels, i in plan.rows:
+        res = results[i]
+        row = {**labels, "run_dir": os.path.relpath(run_dirs[i], out), "completed": res["error"] is None,
                "error": res["error"] or ""}
-        for mk, mv in m.items():
+        for mk, mv in res["metrics"].items():
             if isinstance(mv, (int, float, bool)) and mk not in row:
                 row[mk] = mv
         rows.append(row)
     wall = _time.perf_counter() - wall0
+    table = _write_table(out / "sweep.csv", rows)
+    (out / "sweep.json").write_text(json.dumps({"wall_time_s": wall, "runs": len(plan.jobs), "rows": len(rows),
+                                                "scheduler": scheduler or "local"}, indent=2) + "\n")
+    draw_plots(plan.plots, rows, out)
+    n_failed = sum(1 for r in rows if not r["completed"])
+    return SweepSummary(out, table, len(rows), n_failed, wall, rows)
 
-    table = out / "sweep.csv"
+
+def _write_table(table: Path, rows: list[dict]) -> Path:
     columns: list[str] = []
     for r in rows:
         for c in r:
@@ -217,41 +254,42 @@ def run_sweep(
         w.writeheader()
         for r in rows:
             w.writerow(r)
-    (out / "sweep.json").write_text(json.dumps({"wall_time_s": wall, "runs": len(unique), "rows": len(rows),
-                                                "scheduler": scheduler or "local"}, indent=2) + "\n")
-    for spec in plot_specs:
-        _plot(rows, spec, out)
-    n_failed = sum(1 for r in rows if not r["completed"])
-    return SweepSummary(out, table, len(rows), n_failed, wall, rows)
+    return table
 
 
-def _execute(path: str, unique: dict, scheduler: str | None, workers: int | None, quiet: bool) -> dict:
+def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done) -> dict[int, dict]:
+    """Submit every job (its files scattered once per digest) and gather the results."""
     from dask.distributed import Client, LocalCluster, as_completed
+
+    from cosim.shipping import run_job
 
     cluster = None
     if scheduler:
         client = Client(scheduler)
     else:
-        n = workers or os.cpu_count() or 1
-        n = max(1, min(n, len(unique)))
+        n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=50)
         client = Client(cluster)
     try:
-        futures = {client.submit(_run_one, path, ov, d, key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False): k
-                   for i, (k, (ov, d)) in enumerate(unique.items())}
-        results = {}
-        done = 0
-        for fut in as_completed(futures):
-            k = futures[fut]
+        scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
+        futures = {}
+        for i, job in enumerate(plan.jobs):
+            digests = tuple(job.files)
+            fut = client.submit(run_job, job, *[scattered[d] for d in digests], digests=digests,
+                                key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False)
+            futures[fut] = i
+        results: dict[int, dict] = {}
+        for n_done, fut in enumerate(as_completed(futures), 1):
+            i = futures[fut]
             try:
-                results[k] = fut.result()
+                results[i] = fut.result()
             except Exception as exc:  # worker died
-                results[k] = {"metrics": {}, "error": f"worker failed: {exc}"}
-            done += 1
+                results[i] = {"metrics": {}, "error": f"worker failed: {exc}"}
+            done(i, results[i])
             if not quiet:
-                err = results[k]["error"]
-                print(f"[{done}/{len(unique)}] {unique[k][1]}: {'FAILED ' + err if err else 'ok'}", flush=True)
+                err = results[i]["error"]
+                print(f"[{n_done}/{len(plan.jobs)}] run_{i:03d}: {'FAILED ' + err if err else 'ok'}", flush=True)
         return results
     finally:
         client.close()
@@ -259,80 +297,31 @@ def _execute(path: str, unique: dict, scheduler: str | None, workers: int | None
             cluster.close()
 
 
-def _plot(rows: list[dict], spec: dict, out: Path) -> Path | None:
-    import matplotlib
+def check_plots(plots: dict | list | None, axes: list[str]) -> list[tuple[Any, dict]]:
+    """(plot function, spec) per ``[sweep] plot`` table, each checked before anything runs."""
+    from cosim import registry
+    from cosim.plots import plot_kind
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if "signal" in spec:
-        return _plot_series(rows, spec, out, plt)
-    x, y, group = spec.get("x"), spec.get("y"), spec.get("group")
-    if not x or not y:
-        raise ScenarioError("sweep.plot needs 'x' and 'y'")
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    groups: dict[Any, list[tuple[float, float]]] = {}
-    for r in rows:
-        if r.get(y) is None or not isinstance(r.get(y), (int, float)) or (isinstance(r[y], float) and math.isnan(r[y])):
-            continue
-        groups.setdefault(r.get(group) if group else y, []).append((r.get(x), r[y]))
-    markers = "os^vD<>"
-    for i, (g, pts) in enumerate(groups.items()):
-        # several runs at one x (e.g. seeds): each as a faint point, their mean as the line
-        by_x: dict[Any, list[float]] = {}
-        for px, py in pts:
-            by_x.setdefault(px, []).append(py)
-        xs = sorted(by_x, key=lambda v: (isinstance(v, str), v))
-        line, = ax.plot(xs, [sum(by_x[v]) / len(by_x[v]) for v in xs], marker=markers[i % len(markers)], label=str(g))
-        if any(len(by_x[v]) > 1 for v in xs):
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], ls="none", marker=markers[i % len(markers)],
-                    color=line.get_color(), alpha=0.3, ms=4)
-    ax.set_xlabel(spec.get("xlabel", x))
-    ax.set_ylabel(spec.get("ylabel", y))
-    if spec.get("logy"):
-        ax.set_yscale("log")
-    ax.grid(True, alpha=0.3)
-    if group:
-        ax.legend(title=group)
-    fig.tight_layout()
-    f = out / spec.get("file", f"{y}_vs_{x}.png")
-    fig.savefig(f, dpi=100)
-    plt.close(fig)
-    return f
+    specs = [] if not plots else (plots if isinstance(plots, list) else [plots])
+    out = []
+    for i, spec in enumerate(specs):
+        where = f"sweep.plot[{i}]" if isinstance(plots, list) else "sweep.plot"
+        if not isinstance(spec, dict):
+            raise ScenarioError(f"{where} must be a table")
+        try:
+            fn = registry.lookup("plot", plot_kind(spec))
+        except registry.UnknownNameError as exc:
+            raise ScenarioError(f"{where}.kind: {exc}") from None
+        check = getattr(fn, "check", None)
+        try:
+            if check is not None:
+                check(spec, axes, where)
+        except InputError as exc:
+            raise ScenarioError(str(exc)) from None
+        out.append((fn, spec))
+    return out
 
 
-def _plot_series(rows: list[dict], spec: dict, out: Path, plt) -> Path:
-    """A recorded signal against time, one line per completed run."""
-    import numpy as np
-
-    sig, group, overlay = spec["signal"], spec.get("group"), spec.get("overlay")
-    ref = float(spec.get("reference", 1.0))
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    drawn_overlay = False
-    for r in rows:
-        if not r["completed"]:
-            continue
-        path = out / r["run_dir"] / "results.csv"
-        with open(path, newline="") as fh:
-            header = next(csv.reader(fh))
-        if sig not in header:
-            raise ScenarioError(f"sweep.plot: '{sig}' is not recorded in {path}")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        t = data[:, 0]
-        label = str(r.get(group)) if group else r["run_dir"]
-        ax.plot(t, data[:, header.index(sig)] / ref, label=label, lw=1.2)
-        if overlay and not drawn_overlay and overlay in header:
-            ax2 = ax.twinx()
-            ov = data[:, header.index(overlay)]
-            ax2.plot(t, ov, color="0.6", lw=0.8, ls="--", label=overlay)
-            ax2.set_ylabel(spec.get("overlay_label", overlay))
-            drawn_overlay = True
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(spec.get("ylabel", f"{sig} / {ref:g}" if "reference" in spec else sig))
-    ax.grid(True, alpha=0.3)
-    ax.legend(title=group, loc="upper left")
-    fig.tight_layout()
-    f = out / spec.get("file", f"{sig.replace('.', '_')}_vs_time.png")
-    fig.savefig(f, dpi=100)
-    plt.close(fig)
-    return f
+def draw_plots(plots: list[tuple[Any, dict]], rows: list[dict], out: Path) -> list[Path]:
+    """Draw every checked sweep plot into the sweep directory ``out``."""
+    return [fn(rows, spec, out) for fn, spec in plots]

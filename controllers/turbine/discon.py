@@ -234,6 +234,7 @@ class DisconController(PythonComponent):
     PARAMETERS = {"library": "", "infile": "", "output_dir": "", "outname": "discon",
                   "num_blades": 3, "copy_library": True, "gen_efficiency": 0.944,
                   "logging_level": 0, "quiet_init": True}
+    PATH_PARAMETERS = ("library", "infile")  # resolved against the scenario file's folder
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
