@@ -162,6 +162,8 @@ class SweepPlan:
     jobs: list[Any]
     #: digest -> bytes of every file the jobs name
     blobs: dict[str, bytes]
+    #: per unique run: its resolved scenario as the client sees it (client paths)
+    scenarios: list[dict]
 
 
 def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
@@ -194,7 +196,7 @@ def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
         check_fmu_parameters(r, descriptions)
     blobs: dict[str, bytes] = {}
     jobs = [pack(r, blobs) for r in resolved]
-    return SweepPlan(sc["name"], axes, plots, rows, jobs, blobs)
+    return SweepPlan(sc["name"], axes, plots, rows, jobs, blobs, resolved)
 
 
 def run_sweep(
@@ -223,6 +225,8 @@ def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str 
 
     def done(i: int, res: dict) -> None:
         write_back(res.pop("files", {}), run_dirs[i])
+        if (run_dirs[i] / "scenario.toml").is_file():  # the worker's copy names its own cache paths
+            write_scenario(plan.scenarios[i], run_dirs[i] / "scenario.toml")
 
     results = _execute(plan, scheduler, workers, quiet, done)
     rows = []
@@ -241,6 +245,15 @@ def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str 
     draw_plots(plan.plots, rows, out)
     n_failed = sum(1 for r in rows if not r["completed"])
     return SweepSummary(out, table, len(rows), n_failed, wall, rows)
+
+
+def write_scenario(sc: dict, path: Path) -> None:
+    """The resolved scenario (client paths) as a run directory's ``scenario.toml``."""
+    from cosim.run import package_version
+    from cosim.tomlwrite import dumps
+
+    text = f"# resolved scenario, written by cosim {package_version()}; paths are absolute\n"
+    path.write_text(text + dumps({k: v for k, v in sc.items() if k != "base_dir"}))
 
 
 def _write_table(table: Path, rows: list[dict]) -> Path:

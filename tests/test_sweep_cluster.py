@@ -104,8 +104,10 @@ def test_sweep_runs_on_a_worker_that_cannot_see_the_client_files(client_dir, clu
     # the FMU went into the worker's content-addressed cache, once
     cached = list(worker_cache.glob("*/Plant.fmu"))
     assert len(cached) == 1 and len(cached[0].parent.name) == 64
-    # no client path leaked into what the worker ran
-    assert str(client_dir) not in (out / rows[0]["run_dir"] / "scenario.toml").read_text()
+    # each run directory describes the run as the client wrote it (its FMU path on the client)
+    by_source = {r["source"]: (out / r["run_dir"] / "scenario.toml").read_text() for r in at_01}
+    assert str(client_dir / "fmus" / "Plant.fmu") in by_source["file"] and "cosim-worker-cache" not in by_source["file"]
+    assert 'plant = "pendulum"' in by_source["bundled"]
 
 
 def test_sweep_axis_naming_a_parameter_the_fmu_lacks_is_exit_2_up_front(client_dir, tmp_path, capsys):
