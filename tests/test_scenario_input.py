@@ -127,3 +127,45 @@ def test_a_very_large_run_prints_an_estimate_and_needs_yes(tmp_path, capsys):
     p = tmp_path / "s.toml"
     sc = load(p, ["output.allow_large=true", "simulation.stop_time=2.0"])
     assert run_size(sc, 1, 1)["steps"] == 20 and run_size(sc, 1, 1)["values"] == 21 * 2
+
+
+def test_non_utf8_suite_is_one_line_exit_2(tmp_path, capsys):
+    (tmp_path / "suite.toml").write_bytes(b'description = "\xff"\n[[case]]\nname = "a"\nscenario = "s.toml"\n')
+    capsys.readouterr()
+    assert main(["regress", str(tmp_path / "suite.toml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "not UTF-8 text (byte 15)" in err and err.count("\n") == 1
+
+
+def test_shipped_files_are_content_addressed_and_placed_beside_the_scenario(tmp_path, monkeypatch):
+    """pack -> unpack on a 'worker' whose cache and folders are elsewhere: absolute paths become
+    cache paths named by SHA-256, relative names are placed into the new scenario folder."""
+    import hashlib
+
+    from cosim.shipping import collect, pack, unpack, write_back
+
+    client = tmp_path / "client"
+    (client / "data").mkdir(parents=True)
+    (client / "data" / "t.csv").write_text("time,value\n0,1\n")
+    (client / "lib.so").write_bytes(b"\x7fELF-not-really")
+    sc = {"base_dir": str(client), "components": {"c": {"parameters": {
+        "library": str(client / "lib.so"), "table": "data/t.csv", "label": "data"}}}}
+    blobs: dict[str, bytes] = {}
+    job = pack(sc, blobs)
+    d_lib = hashlib.sha256(b"\x7fELF-not-really").hexdigest()
+    assert set(blobs) == {d_lib, hashlib.sha256(b"time,value\n0,1\n").hexdigest()}
+    assert job.scenario["components"]["c"]["parameters"]["library"] == f"cosim-file:{d_lib}/lib.so"
+    monkeypatch.setenv("COSIM_WORKER_CACHE", str(tmp_path / "cache"))
+    worker = tmp_path / "worker" / "scenario"
+    local = unpack(job, blobs, worker)
+    params = local["components"]["c"]["parameters"]
+    assert params["library"] == str(tmp_path / "cache" / d_lib / "lib.so")
+    assert (worker / "data" / "t.csv").read_text() == "time,value\n0,1\n" and params["label"] == "data"
+    monkeypatch.setenv("COSIM_WORKER_CACHE", str(tmp_path / "fresh_cache"))
+    with pytest.raises(ValueError, match="does not match its digest"):
+        unpack(job, {k: b"tampered" for k in blobs}, tmp_path / "w2")
+    files = collect(worker)
+    write_back(files, tmp_path / "back")
+    assert (tmp_path / "back" / "data" / "t.csv").is_file()
+    with pytest.raises(ValueError, match="outside its run directory"):
+        write_back({"../escape.txt": b"x"}, tmp_path / "back2")
