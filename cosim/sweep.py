@@ -14,8 +14,11 @@ list of such tables) draws into the sweep directory; the kinds are found through
 entry-point group (``cosim.plots`` documents the bundled ``lines`` and ``series``), so a package
 adds its own exactly as a bundled one is added.
 
-Each run writes its own results directory under the sweep directory; ``sweep.csv`` has one row per
-combination: the axis values, the run directory, whether it completed, its error, then every
+``plan_sweep`` checks everything on the client first (every combination, every FMU parameter
+against its FMU's variables, every plot) and packs each distinct run with the files it names
+(``cosim.shipping``), so the workers need no shared disk; ``run_plan`` runs the jobs and the client
+writes each run's directory under the sweep directory from what its worker returns.  ``sweep.csv``
+has one row per combination: the axis values, the run directory, whether it completed, its error, then every
 scalar of its ``metrics.json``.  A failed run is a row with its error, never a lost sweep.
 """
 from __future__ import annotations
