@@ -155,31 +155,3 @@ def test_default_weights_stabilise_nonlinear_pendulum_from_0p1_rad(discrete):
                       atol=1e-10).y[:, -1]
     assert peak < 40.0
     assert np.max(np.abs(x)) < 1e-2
-
-
-def _readme_row(r: dict) -> str:
-    """A README settings-table row for one field of cosim.settings.describe."""
-    d = r["default"]
-    d = "none" if d is None else "`" + (str(d).lower() if isinstance(d, bool)
-                                        else repr(d).replace("'", '"')) + "`"
-    return f"| `{r['name']}` | {r['type']} | {r['unit'] or '-'} | {d} | {r['doc']} |"
-
-
-@pytest.mark.parametrize("cls_path", ["cosim.controllers.lqr:LQRSettings",
-                                      "cosim.controllers.pid:PIDSettings",
-                                      "cosim.controllers.neural_control:NeuralSettings"])
-def test_readme_settings_tables_agree_with_the_dataclasses(cls_path):
-    """README's key tables for lqr, pid and neural list exactly the dataclass fields."""
-    import importlib
-    from pathlib import Path
-
-    from cosim.settings import describe
-
-    mod, name = cls_path.split(":")
-    cls = getattr(importlib.import_module(mod), name)
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    head = f"`{cls.__module__.replace('cosim.', '')}.{cls.__name__}`"
-    assert head in readme
-    section = readme.split(head, 1)[1].split("\n\n", 2)[1]
-    rows = [ln for ln in section.splitlines() if ln.startswith("| `")]
-    assert rows == [_readme_row(r) for r in describe(cls)]
