@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fmpy import read_model_description
+
 from cosim.cli import main
 from cosim.runner import run_scenario
 from ssp_systems import DEG, PARAMS, STEP, STOP, lag_fmu, reference
@@ -136,3 +138,83 @@ def test_adaptive_controllers_run_in_libcosim_as_in_cosim(scenario, stop, tmp_pa
         np.testing.assert_allclose(theirs, expected, rtol=1e-10, atol=1e-10 * max(1.0, np.max(np.abs(ours))), err_msg=key)
         compared += 1
     assert compared >= 7
+
+
+def fmpy_jacobi(ssp, n):
+    """Run an exported SSP in a plain fmpy loop (Jacobi, the step of its DefaultExperiment).
+
+    The plant FMUs leave initialisation mode first; the exported controllers and sources get
+    the plants' initial outputs as inputs before they leave it.  Returns (rows, exported): rows
+    of {component.output: value} after each step, and the names of the exported components."""
+    from cosim.ssp.reader import read_ssp
+    from cosim.ssp.to_scenario import scenario_data
+    from test_export_fmu import Slave
+
+    data = scenario_data(read_ssp(ssp))
+    h = data["simulation"]["step"]
+    conns = [c if isinstance(c, dict) else dict(zip(("from", "to"), map(str.strip, c.split("->"))))
+             for c in data["connections"]]
+    specs = data["components"]
+    exported = {n for n, s in specs.items()
+                if "export-fmu" in (read_model_description(s["fmu"]).description or "")}
+    slaves, outputs = {}, {}
+
+    def outs(name):
+        md = slaves[name].md
+        return {f"{name}.{v.name}": v for v in md.modelVariables if v.causality == "output"}
+
+    def routed(name, values):
+        """Inputs of ``name`` from the outputs ``values`` ({component.output: value})."""
+        return {c["to"].split(".", 1)[1]: c.get("factor", 1.0) * values[c["from"]] + c.get("offset", 0.0)
+                for c in conns if c["to"].split(".")[0] == name and c["from"] in values}
+
+    def read(name):
+        keys = outs(name)
+        outputs.update(zip(keys, slaves[name].get([k.split(".", 1)[1] for k in keys])))
+
+    for group in ([n for n in specs if n not in exported], [n for n in specs if n in exported]):
+        for name in group:
+            slaves[name] = Slave(specs[name]["fmu"], name, specs[name]["parameters"],
+                                 routed(name, outputs))
+            read(name)
+    rows = []
+    try:
+        for k in range(n):
+            snapshot = dict(outputs)  # Jacobi: everyone reads the outputs at t
+            for name, s in slaves.items():
+                s.set(routed(name, snapshot))
+            for s in slaves.values():
+                s.s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            for name in slaves:
+                read(name)
+            rows.append(dict(outputs))
+    finally:
+        for s in slaves.values():
+            s.close()
+    return rows, exported
+
+
+def test_turbine_pi_and_wind_source_closed_loop_in_fmpy(tmp_path):
+    """The NREL 5-MW plant FMU, the ECG wind source and the baseline turbine PI, the last two
+    exported as FMUs, in a plain fmpy Jacobi loop: every output as in ``cosim run``."""
+    over = ["simulation.stop_time=3.0", "simulation.algorithm='jacobi'",
+            "components.wind.parameters.start_time=0.5"]
+    sc = ROOT / "scenarios/wind_ecg.toml"
+    ssp = tmp_path / "wind_ecg.ssp"
+    assert main(["export-ssp", str(sc), "--out", str(ssp), "--with-controllers",
+                 *sum((["--set", o] for o in over), [])]) == 0
+    res = run_scenario(sc, tmp_path / "run", over, plots=False)
+    assert res.ok, res.error
+    rows, exported = fmpy_jacobi(ssp, len(res.series["time"]) - 1)
+    assert exported == {"wind", "ctrl"}
+    compared = 0
+    for key in rows[0]:
+        if key not in res.series or key.endswith("_ms"):
+            continue
+        theirs, ours = np.array([r[key] for r in rows]), res.series[key]
+        expected = ours[:-1] if key.split(".")[0] in exported else ours[1:]
+        np.testing.assert_allclose(theirs, expected, rtol=1e-10,
+                                   atol=1e-10 * max(1.0, np.max(np.abs(ours))), err_msg=key)
+        compared += 1
+    assert compared >= 5
+    assert np.ptp(res.series["wind.wind_speed"]) > 1.0  # the gust arrived (m/s)
