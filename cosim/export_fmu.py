@@ -125,6 +125,12 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
 
 
 # ------------------------------------------------------------------------------------- CLI
+def add_scenario_arguments(p) -> None:
+    """The scenario file and its ``--set`` overrides (shared with ``export-ssp``)."""
+    p.add_argument("file", help="scenario TOML (or SSP)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
+
+
 def add_cli(subparsers) -> None:
     """The ``export-fmu`` sub-command."""
     p = subparsers.add_parser(
@@ -132,10 +138,9 @@ def add_cli(subparsers) -> None:
         description="Package a configured controller (LQR, PID, turbine PI, NMPC, neural control, "
                     "...) of a scenario as an FMI 2.0 Co-Simulation FMU (pythonfmu) with its "
                     "settings baked in.")
-    p.add_argument("file", help="scenario TOML (or SSP)")
+    add_scenario_arguments(p)
     p.add_argument("--component", required=True, help="name of the component to export")
     p.add_argument("--out", required=True, help="FMU file to write (its stem is the model identifier)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
     p.set_defaults(func=run_cli)
 
 

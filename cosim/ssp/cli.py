@@ -6,14 +6,15 @@ import sys
 
 def add_cli(subparsers) -> None:
     """The ``export-ssp`` sub-command."""
+    from cosim.export_fmu import add_scenario_arguments
+
     p = subparsers.add_parser(
         "export-ssp", help="write a scenario's FMUs, connections and parameters as an SSP 1.0 file",
         description="Write the FMU components of a scenario, their connections (with linear "
                     "transformations) and parameters as an SSP 1.0 archive; controllers and "
                     "sources (Python components) are left out and listed.")
-    p.add_argument("file", help="scenario TOML (or SSP)")
+    add_scenario_arguments(p)
     p.add_argument("--out", required=True, help="the .ssp file to write")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
     p.add_argument("--with-controllers", action="store_true",
                    help="also package the controllers and sources as FMUs (cosim export-fmu) so "
                         "that the closed loop runs in other SSP tools")
