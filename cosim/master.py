@@ -5,7 +5,9 @@ Promise:
   step size ``rate * h`` (multi-rate), its outputs held in between (a slow FMU's end-of-step
   values are published at its next due point, so no row shows a value from its future);
 - ``jacobi``: at each communication point every due component reads the outputs of that point
-  (a snapshot taken before anyone steps), then all step;
+  (a snapshot taken before anyone steps), then all step; signal sources (Python components
+  without inputs) are evaluated at that point first, so their value at t reaches every reader
+  at t under both algorithms;
 - ``gauss-seidel``: components step one after the other in an order taken from the connection
   graph, each reading what its predecessors just produced.  Cycles are cut at edges leaving a
   component without direct feedthrough (its outputs at t are its state and do not depend on its
@@ -194,11 +196,18 @@ class Master:
                         comps[name].outputs.update(pending.pop(name))
                 row = {name: dict(c.outputs) for name, c in comps.items()}
                 if self.algorithm == "jacobi":
+                    # signal sources (no inputs) first: their value at t is known before anyone
+                    # steps, so a table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
+                    sources = [m for m in due if _is_source(comps[m])]
+                    for name in sources:
+                        current = name
+                        self._step(comps[name], t, pending)
                     for name in due:
                         self._route(name)
                     for name in due:
-                        current = name
-                        self._step(comps[name], t, pending)
+                        if name not in sources:
+                            current = name
+                            self._step(comps[name], t, pending)
                 else:
                     for name in due:
                         current = name
@@ -214,7 +223,7 @@ class Master:
             # stop time with a zero-length step; controllers keep their last command
             for name in self.order:
                 c = comps[name]
-                if c.samples_at_step_start and not c.inputs:
+                if _is_source(c):
                     current = name
                     self._timed(c, c.step, self.t_end, 0.0)
                     check_finite(c)
@@ -314,6 +323,11 @@ class Master:
     def _notify(self, t: float, row: dict[str, dict[str, float]]) -> None:
         for obs in self.observers:
             obs.record(t, row)
+
+
+def _is_source(c: Component) -> bool:
+    """A Python signal source: no inputs, outputs sampled at the start of its step."""
+    return c.samples_at_step_start and not c.inputs
 
 
 def _toposort(names: list[str], edges: set[tuple[str, str]]) -> list[str] | None:

@@ -2,7 +2,8 @@
 
 constant (value), step (initial, final, time), ramp (start_value, slope, start_time, end_time),
 sine (amplitude, frequency_hz, phase_deg, offset), table (CSV file: first column time in s,
-other columns named signals, linear interpolation, held constant outside the table).
+other columns named signals; ``interpolation`` "linear" or "hold", integer and Boolean columns held
+by default; held constant outside the table).
 Each source's output at a communication point t is the signal at t.
 """
 from __future__ import annotations
@@ -64,38 +65,65 @@ class Sine(_Source):
 
 
 class Table(PythonComponent):
-    """Columns of a CSV file as outputs (header: ``time,<name>,...``), linearly interpolated."""
+    """Columns of a CSV file as outputs (header: ``time,<name>,...``).
 
-    PARAMETERS = {"file": ""}
+    ``interpolation``: "linear" (between rows) or "hold" (the value of the last row at or before
+    t, as fmpy treats discrete inputs); by default integer columns (every cell an integer) and
+    Boolean columns (true/false) are held, published as int/bool, and the others are linear.
+    Values are held constant outside the table."""
+
+    PARAMETERS = {"file": "", "interpolation": ""}
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
         path = Path(self.p("file"))
+        mode = self.p("interpolation")
+        if mode not in ("", "linear", "hold"):
+            raise ValueError(f"component '{name}': interpolation must be 'linear' or 'hold', got '{mode}'")
         if not path.is_file():
             raise ValueError(f"component '{name}': table file not found: {path}")
         with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+            rows = [r for r in csv.reader(fh) if r]
         if len(rows) < 2:
             raise ValueError(f"component '{name}': table {path} needs a header and at least one row")
         header = [h.strip() for h in rows[0]]
+        if any(len(r) != len(header) for r in rows[1:]) or len(header) < 2:
+            raise ValueError(f"component '{name}': table {path}: every row needs {len(header)} columns")
         try:
-            data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+            self._t = np.array([float(r[0]) for r in rows[1:]])
+            cols = {h: _column([r[i + 1].strip() for r in rows[1:]]) for i, h in enumerate(header[1:])}
         except ValueError as exc:
             raise ValueError(f"component '{name}': table {path}: {exc}") from None
-        if data.shape[1] != len(header) or len(header) < 2:
-            raise ValueError(f"component '{name}': table {path}: every row needs {len(header)} columns")
-        if np.any(np.diff(data[:, 0]) < 0):
+        if np.any(np.diff(self._t) < 0):
             raise ValueError(f"component '{name}': table {path}: time column must not decrease")
-        self._t = data[:, 0]
-        self._cols = {h: data[:, i + 1] for i, h in enumerate(header[1:])}
-        self.outputs = {h: float(c[0]) for h, c in self._cols.items()}
+        #: name -> (values, the same as floats, kind 'float'/'int'/'bool', held)
+        self._cols = {h: (v, np.asarray(v, dtype=float), k, mode == "hold" or (mode == "" and k != "float"))
+                      for h, (v, k) in cols.items()}
+        self.outputs = {h: _as(k, v[0]) for h, (v, _, k, _) in self._cols.items()}
 
     def _at(self, t):
-        for h, c in self._cols.items():
-            self.outputs[h] = float(np.interp(t, self._t, c))
+        i = max(int(np.searchsorted(self._t, t + 1e-12 * max(1.0, abs(t)), side="right")) - 1, 0)
+        for h, (v, vf, k, held) in self._cols.items():
+            self.outputs[h] = _as(k, v[i]) if held else float(np.interp(t, self._t, vf))
 
     def init_outputs(self, t0):
         self._at(t0)
 
     def step(self, t, h):
         self._at(t)
+
+
+def _column(cells: list[str]) -> tuple[np.ndarray, str]:
+    """A CSV column's values and kind: 'bool' (true/false), 'int' (every cell an integer) or
+    'float'."""
+    low = [c.lower() for c in cells]
+    if all(c in ("true", "false") for c in low):
+        return np.array([c == "true" for c in low], dtype=float), "bool"
+    try:
+        return np.array([int(c) for c in cells], dtype=object), "int"
+    except ValueError:
+        return np.array([float(c) for c in cells], dtype=float), "float"
+
+
+def _as(kind: str, value):
+    return {"bool": bool, "int": int, "float": float}[kind](value)

@@ -173,6 +173,32 @@ def state_space(dest: Path) -> Path:
     return build(dest, "state_space")
 
 
+def thermostat(dest: Path) -> Path:
+    """FMI 3.0 Model Exchange thermostat: discrete input, state events, time events."""
+    return build(dest, "thermostat")
+
+
+# ---------------------------------------------------------------- pytest fixtures
+def _fixture(fn):
+    """A session fixture building ``fn``'s FMU once (import it into a test module to use it)."""
+    import pytest
+
+    @pytest.fixture(scope="session", name=f"{fn.__name__}_fmu")
+    def fixture(tmp_path_factory):
+        return built(tmp_path_factory, fn)
+
+    fixture.__doc__ = fn.__doc__
+    return fixture
+
+
+bouncing_ball_fmu = _fixture(bouncing_ball)
+vanderpol_fmu = _fixture(vanderpol)
+stopper_fmu = _fixture(stopper)
+all_types_fmu = _fixture(all_types)
+state_space_fmu = _fixture(state_space)
+thermostat_fmu = _fixture(thermostat)
+
+
 # ------------------------------------------------------------------ analytic references
 #: gravity of the bouncing ball model, m/s^2 (its start value)
 G = 9.81

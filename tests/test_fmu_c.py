@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import c_fmus
+from c_fmus import bouncing_ball_fmu  # noqa: F401  (fixture)
 from conftest import run_cli
 from cosim.cli import main
 from cosim.fmi import FMUComponent, FMUInputError
@@ -23,12 +24,6 @@ from cosim.signals import Constant, Step
 
 
 _build = c_fmus.built
-
-
-@pytest.fixture(scope="session")
-def bouncing_ball_fmu(tmp_path_factory) -> Path:
-    """FMI 2.0 ME BouncingBall (g = 9.81, e = 0.7, h0 = 1, v_min = 0.1)."""
-    return _build(tmp_path_factory, c_fmus.bouncing_ball)
 
 
 @pytest.fixture(scope="session")

@@ -8,22 +8,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import c_fmus
+from c_fmus import bouncing_ball_fmu, vanderpol_fmu  # noqa: F401  (fixtures)
 from cosim.fmi import FMUComponent
 from cosim.master import Connection, Master
 from cosim.observers import Recorder
 from cosim.signals import Step
 
 RTOL = 1e-6
-
-
-@pytest.fixture(scope="module")
-def vanderpol_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.vanderpol)
-
-
-@pytest.fixture(scope="module")
-def ball_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.bouncing_ball)
 
 
 def vdp_exact(t, t_step, u_final):
@@ -59,14 +50,14 @@ def test_vanderpol_with_input_step_within_2x_of_fmpy(vanderpol_fmu):
     assert err_cosim <= 2 * err_fmpy, (err_cosim, err_fmpy)
 
 
-def test_bouncing_ball_within_2x_of_fmpy(ball_fmu):
+def test_bouncing_ball_within_2x_of_fmpy(bouncing_ball_fmu):
     from fmpy import simulate_fmu
 
     stop, h = 3.0, 0.01
     _, _, state = c_fmus.ball_reference(stop, 1.0, lambda _: 0.7)
     exact = lambda t: np.array([state(x)[0] for x in t])
-    a = cosim_me(ball_fmu, "h", stop, h)
-    r = simulate_fmu(str(ball_fmu), stop_time=stop, output_interval=h, relative_tolerance=RTOL,
+    a = cosim_me(bouncing_ball_fmu, "h", stop, h)
+    r = simulate_fmu(str(bouncing_ball_fmu), stop_time=stop, output_interval=h, relative_tolerance=RTOL,
                      output=["h"], record_events=False)
     err_cosim = np.abs(a[:, 1] - exact(a[:, 0])).max()
     err_fmpy = np.abs(r["h"] - exact(r["time"])).max()

@@ -13,20 +13,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import c_fmus
+from c_fmus import stopper_fmu, vanderpol_fmu  # noqa: F401  (fixtures)
 from conftest import run_cli
 from cosim.fmi import FMUComponent
 from cosim.master import Master
 from cosim.observers import Recorder
-
-
-@pytest.fixture(scope="session")
-def stopper_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.stopper)
-
-
-@pytest.fixture(scope="session")
-def vanderpol_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.vanderpol)
 
 
 SCENARIO = """

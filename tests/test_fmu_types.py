@@ -5,6 +5,7 @@ FMUs refused up front."""
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 import zipfile
 
@@ -12,13 +13,9 @@ import numpy as np
 import pytest
 
 import c_fmus
+from c_fmus import all_types_fmu  # noqa: F401  (fixture)
 from conftest import run_cli
 from cosim.fmi import FMUComponent, FMUInputError
-
-
-@pytest.fixture(scope="module")
-def all_types_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.all_types)
 
 
 VALUES = ("{ u_Float32 = 0.1, u_Float64 = -1.5e-300, u_Int8 = -128, u_UInt8 = 255, u_Int16 = -32768, "
@@ -54,18 +51,27 @@ def test_every_type_set_from_toml_is_recorded_exactly(tmp_path, all_types_fmu):
     assert ",9223372036854775807," in lines[-1]  # not through a float (9.223372036854776e+18)
 
 
-def test_connections_between_types(tmp_path, all_types_fmu):
-    body = f"""connections = ["a.y_Int64 -> b.u_Int64", "a.y_String -> b.u_String", "a.y_Int8 -> b.u_Float64", "a.y_UInt32 -> b.u_UInt64", "a.y_Boolean -> b.u_Int16", "three.value -> b.u_Int32"]
+def two_fmus(connections: list[str]) -> str:
+    """A scenario body: sources three (3.0) and half (2.5), FMUs a (VALUES) and b (start values)."""
+    return f"""connections = {json.dumps(connections)}
 [components.three]
 source = "constant"
 parameters = {{ value = 3.0 }}
+[components.half]
+source = "constant"
+parameters = {{ value = 2.5 }}
 [components.a]
 fmu = "all_types.fmu"
 parameters = {VALUES}
 [components.b]
 fmu = "all_types.fmu"
 """
-    r, out = run(tmp_path, all_types_fmu, body)
+
+
+def test_connections_between_types(tmp_path, all_types_fmu):
+    r, out = run(tmp_path, all_types_fmu, two_fmus([
+        "a.y_Int64 -> b.u_Int64", "a.y_String -> b.u_String", "a.y_Int8 -> b.u_Float64",
+        "a.y_UInt32 -> b.u_UInt64", "a.y_Boolean -> b.u_Int16", "three.value -> b.u_Int32"]))
     assert r.returncode == 0, r.stderr
     last = list(csv.DictReader(open(out / "results.csv")))[-1]
     assert last["b.y_Int64"] == "9223372036854775807" and last["b.y_String"] == 'say "hi", then go'
@@ -80,17 +86,7 @@ fmu = "all_types.fmu"
     ("a.y_UInt8 -> b.u_Int8", 1, "'u_Int8' (Int8) cannot take 255: 255 is outside the range"),
 ])
 def test_lossy_or_impossible_connections_are_refused(tmp_path, all_types_fmu, conn, code, message):
-    body = f"""connections = ["{conn}"]
-[components.half]
-source = "constant"
-parameters = {{ value = 2.5 }}
-[components.a]
-fmu = "all_types.fmu"
-parameters = {VALUES}
-[components.b]
-fmu = "all_types.fmu"
-"""
-    r, _ = run(tmp_path, all_types_fmu, body)
+    r, _ = run(tmp_path, all_types_fmu, two_fmus([conn]))
     assert r.returncode == code, r.stderr
     assert message in r.stderr and "Traceback" not in r.stderr
 

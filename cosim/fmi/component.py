@@ -167,6 +167,18 @@ class FMUComponent(Component):
                 self._driver = CoSimulationDriver(fmu, self.fmi3)
         self._read_outputs()
 
+    def init_outputs(self, t0: float) -> None:
+        """The inputs routed at t0 (e.g. a table's value at t0) replace the start values before
+        the first step; outputs that depend on them are read again."""
+        if self._fmu is None or all(self._written.get(n) == v for n, v in self.inputs.items()):
+            return
+        with self._calls(f"setting the inputs at t = {t0:g} s"):
+            if self.interface == "cs":
+                self._write_inputs()
+            else:
+                self._me_inputs()
+            self._read_outputs()
+
     def step(self, t: float, h: float) -> None:
         self._worst_logged = 0
         with self._calls(f"step at t = {t:g} s"):

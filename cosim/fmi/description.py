@@ -39,8 +39,20 @@ def variable_unit(v) -> str:
     return unit or ""
 
 
+def dimensions_text(v) -> str:
+    """'' for a scalar, else '[3]', '[n]', '[n,n]': each dimension fixed or a structural
+    parameter's name."""
+    dims = getattr(v, "dimensions", None) or []
+    if not dims:
+        return ""
+    names = [d.start if d.start is not None else (d.variable.name if d.variable is not None
+                                                  else f"vr{d.valueReference}") for d in dims]
+    return f"[{','.join(str(n) for n in names)}]"
+
+
 def describe_variables(md) -> list[dict[str, Any]]:
-    """Rows (name, causality, variability, type, start, unit, description) for ``cosim inspect``."""
+    """Rows (name, causality, variability, type, start, unit, dims, description) for
+    ``cosim inspect``."""
     rows = []
     for v in md.modelVariables:
         rows.append(
@@ -51,6 +63,7 @@ def describe_variables(md) -> list[dict[str, Any]]:
                 type=v.type,
                 start=v.start,
                 unit=variable_unit(v),
+                dims=dimensions_text(v),
                 description=v.description or "",
             )
         )

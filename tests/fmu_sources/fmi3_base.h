@@ -10,12 +10,29 @@
 
 #ifndef GUID
 #error "compile with -DGUID=\"...\""
+/* Model Exchange: every state's nominal value is 1 */
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
+    (void)instance;
+    for (size_t i = 0; i < nx; i++) nominals[i] = 1.0;
+    return fmi3OK;
+}
+
+#ifdef NO_EVENT_INDICATORS
+/* Model Exchange without state events */
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 z[], size_t nz) {
+    (void)instance; (void)z; (void)nz;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { (void)instance; *n = 0; return fmi3OK; }
+#endif
 #endif
 
 typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
     int logging_on, initialized;
+    int event_mode;  /* 1 when discrete inputs may be set (instantiated, initialization, event mode) */
     double time;
 } Base;
 
@@ -40,7 +57,7 @@ static void *base_new(size_t size, fmi3String token, fmi3Boolean loggingOn,
     }
     Base *b = calloc(1, size);
     if (!b) return NULL;
-    b->env = env; b->log = log; b->logging_on = loggingOn;
+    b->env = env; b->log = log; b->logging_on = loggingOn; b->event_mode = 1;
     return b;
 }
 
@@ -58,12 +75,19 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                                        fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     ((Base *)instance)->time = startTime;
+    ((Base *)instance)->event_mode = 1;
     return fmi3OK;
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    ((Base *)instance)->event_mode = 1;
+    return fmi3OK;
+}
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    ((Base *)instance)->event_mode = 0;
+    return fmi3OK;
+}
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     ((Base *)instance)->time = time;
     return fmi3OK;
@@ -75,4 +99,20 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
     *terminateSimulation = fmi3False;
     return fmi3OK;
 }
+/* Model Exchange: every state's nominal value is 1 */
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
+    (void)instance;
+    for (size_t i = 0; i < nx; i++) nominals[i] = 1.0;
+    return fmi3OK;
+}
+
+#ifdef NO_EVENT_INDICATORS
+/* Model Exchange without state events */
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 z[], size_t nz) {
+    (void)instance; (void)z; (void)nz;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { (void)instance; *n = 0; return fmi3OK; }
+#endif
 #endif

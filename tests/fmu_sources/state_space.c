@@ -5,6 +5,7 @@
    before initialisation), A an n x n matrix (row-major), x0, u and x vectors of n elements.
    Value references: 0 time, 1 n (UInt64), 2 A, 3 x0, 4 x, 5 der(x), 6 u.
    fmi3Get/SetFloat64 serialise each array variable's elements in turn (row-major). */
+#define NO_EVENT_INDICATORS
 #include "fmi3_base.h"
 
 #define MAXN 8
@@ -137,18 +138,6 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
     return fmi3OK;
 }
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
-    (void)instance;
-    for (size_t i = 0; i < nx; i++) nominals[i] = 1.0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 z[], size_t nz) {
-    (void)instance; (void)z; (void)nz;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { (void)instance; *n = 0; return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) {
     *n = ((StateSpace *)instance)->n;
     return fmi3OK;

@@ -4,6 +4,7 @@
    No event indicators; a time event at stop_time (nextEventTime) where updateDiscreteStates
    asks the importer to terminate the simulation.
    Value references: 0 time, 1 x0, 2 der(x0), 3 x1, 4 der(x1), 5 mu, 6 u, 7 stop_time. */
+#define NO_EVENT_INDICATORS
 #include "fmi3_base.h"
 
 enum { VR_TIME, VR_X0, VR_DX0, VR_X1, VR_DX1, VR_MU, VR_U, VR_STOP };
@@ -102,16 +103,4 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
     return fmi3OK;
 }
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
-    (void)instance;
-    for (size_t i = 0; i < nx; i++) nominals[i] = 1.0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 z[], size_t nz) {
-    (void)instance; (void)z; (void)nz;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) { (void)instance; *n = 0; return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) { (void)instance; *n = 2; return fmi3OK; }
