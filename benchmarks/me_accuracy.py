@@ -9,8 +9,8 @@ Cases (errors against exact solutions, never against either importer's output):
 - bouncing ball (FMI 2.0 ME, state events), h0 = 1 m, e = 0.7, 3 s on a 0.01 s grid; reference:
   the analytic solution (tests/c_fmus.py ``ball_reference``).
 For each: the largest absolute error over the grid of each importer, the error ratio
-cosim / fmpy (target <= 2) and the wall-time ratio cosim / fmpy (best of ``--repeat`` runs,
-instantiation included in both; target <= 1.5).  Last line: one JSON object.
+cosim / fmpy (target <= 2) and the CPU-time ratio cosim / fmpy (best of ``--repeat`` alternating
+runs, unpacking and instantiation included in both; target <= 1.5).  Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -64,14 +64,21 @@ def run_cosim(path: Path, var: str, stop: float, h: float, rtol: float):
     return a[:, 0], a[:, 1]
 
 
-def measure(run, path, var, stop, h, rtol, exact, repeat):
-    """(max |error| over the grid, best wall time in s) of one importer."""
-    best = float("inf")
+def measure(path, var, stop, h, rtol, exact, repeat):
+    """{importer: (max |error| over the grid, best CPU time in s, best wall time in s)}.
+
+    fmpy and cosim run alternately, ``repeat`` times each; the best of each counts (CPU time of
+    this process is the ratio's measure: other processes on a shared machine do not enter it)."""
+    best = {name: [float("inf"), float("inf"), float("inf")] for name in ("fmpy", "cosim")}
     for _ in range(repeat):
-        w0 = time.perf_counter()
-        t, y = run(path, var, stop, h, rtol)
-        best = min(best, time.perf_counter() - w0)
-    return float(np.max(np.abs(y - exact(np.asarray(t))))), best
+        for name, run in (("fmpy", run_fmpy), ("cosim", run_cosim)):
+            c0, w0 = time.process_time(), time.perf_counter()
+            t, y = run(path, var, stop, h, rtol)
+            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            err = float(np.max(np.abs(y - exact(np.asarray(t)))))
+            b = best[name]
+            b[:] = [err, min(b[1], cpu), min(b[2], wall)]
+    return best
 
 
 def main() -> None:
@@ -86,14 +93,16 @@ def main() -> None:
         }
         result = {"rtol": args.rtol}
         print(f"ME accuracy and speed vs fmpy.simulate_fmu, rtol = {args.rtol:g}, "
-              f"best of {args.repeat} runs")
+              f"best of {args.repeat} alternating runs each")
         for name, (path, var, stop, h, exact) in cases.items():
-            e_f, w_f = measure(run_fmpy, path, var, stop, h, args.rtol, exact, args.repeat)
-            e_c, w_c = measure(run_cosim, path, var, stop, h, args.rtol, exact, args.repeat)
+            m = measure(path, var, stop, h, args.rtol, exact, args.repeat)
+            (e_f, c_f, w_f), (e_c, c_c, w_c) = m["fmpy"], m["cosim"]
             result[name] = dict(error_cosim=e_c, error_fmpy=e_f, error_ratio=e_c / e_f,
-                                wall_cosim_s=w_c, wall_fmpy_s=w_f, speed_ratio=w_c / w_f)
+                                cpu_cosim_s=c_c, cpu_fmpy_s=c_f, speed_ratio=c_c / c_f,
+                                wall_cosim_s=w_c, wall_fmpy_s=w_f)
             print(f"  {name:<14} max|error| cosim {e_c:.3g}  fmpy {e_f:.3g}  ratio {e_c / e_f:.2f};"
-                  f"  wall cosim {w_c * 1e3:.1f} ms  fmpy {w_f * 1e3:.1f} ms  ratio {w_c / w_f:.2f}")
+                  f"  CPU cosim {c_c * 1e3:.1f} ms  fmpy {c_f * 1e3:.1f} ms  ratio {c_c / c_f:.2f}"
+                  f"  (wall {w_c * 1e3:.0f} / {w_f * 1e3:.0f} ms)")
     result["worst_error_ratio"] = max(result[n]["error_ratio"] for n in cases)
     result["worst_speed_ratio"] = max(result[n]["speed_ratio"] for n in cases)
     print(json.dumps(result))

@@ -122,3 +122,40 @@ def test_clocked_fmu_is_refused_up_front(tmp_path):
     assert r.stderr.strip() == ("cosim: error: FMU clocked.fmu offers only Scheduled Execution, an "
                                 "interface that is not supported (clocked FMUs); use an FMU with "
                                 "Co-Simulation or Model Exchange")
+
+
+FMI2_SLAVE = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real, String
+
+
+class Echo(Fmi2Slave):
+    """FMI 2.0 feedthrough of every FMI 2 type: y_T = u_T at the end of each step."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u_r, self.u_i, self.u_b, self.u_s = 0.0, 0, False, ""
+        self.y_r, self.y_i, self.y_b, self.y_s = 0.0, 0, False, ""
+        for cls, n in ((Real, "r"), (Integer, "i"), (Boolean, "b"), (String, "s")):
+            self.register_variable(cls(f"u_{n}", causality=Fmi2Causality.input))
+            self.register_variable(cls(f"y_{n}", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.y_r, self.y_i, self.y_b, self.y_s = self.u_r, self.u_i, self.u_b, self.u_s
+        return True
+'''
+
+
+def test_fmi2_types_through_a_pythonfmu_fmu(tmp_path):
+    from cosim.fmi.builder import build_fmu
+
+    (tmp_path / "echo_slave.py").write_text(FMI2_SLAVE)
+    fmu = build_fmu(tmp_path / "echo_slave.py", packages=())
+    shutil.copy(fmu, tmp_path / "echo.fmu")
+    (tmp_path / "s.toml").write_text(
+        '[simulation]\nstop_time = 0.2\nstep = 0.1\n[components.e]\nfmu = "echo.fmu"\n'
+        "parameters = { u_r = 0.1, u_i = -2147483648, u_b = true, u_s = 'a, \"b\"' }\n")
+    r = run_cli("run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--quiet", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    last = list(csv.DictReader(open(tmp_path / "o" / "results.csv")))[-1]
+    assert {k: last[f"e.y_{k}"] for k in "ribs"} == {"r": "0.1", "i": "-2147483648", "b": "1",
+                                                      "s": 'a, "b"'}

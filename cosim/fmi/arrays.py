@@ -68,3 +68,12 @@ def expand_connection(components: dict, c) -> list:
         raise FMUInputError(f"connection '{c}': {c.src}.{c.src_var} has {len(src)} elements, "
                             f"{c.dst}.{c.dst_var} has {len(dst)}")
     return [type(c)(c.src, s, c.dst, d) for s, d in zip(src, dst)]
+
+
+def spread(names: list[str], value: Any) -> dict[str, Any]:
+    """{element name: value}: a list (flattened) gives one value per element, a single value (or a
+    list of one) goes to every element."""
+    items = flatten(value)
+    if len(items) != len(names):
+        items = items[:1] * len(names)
+    return dict(zip(names, items))

@@ -6,10 +6,15 @@ Promise: ``FMUComponent(name, path, ...)`` validates the file and the scenario's
 - for Model Exchange integrates the FMU between communication points with fmpy's CVODE at the
   given relative tolerance, with time, state and step events (``cosim.fmi.model_exchange``),
 - turns an error status (discard/error/fatal) into a ``ComponentError`` with the FMU's last log
-  message, and frees the instance on every path (``terminate``).
+  message, and frees the instance on every path (``terminate``),
+- raises ``TerminationRequested`` (``cosim.fmi.termination``) when the FMU asks to end the run,
+  with its outputs at that time read,
+- names FMI 3 array elements ``y[1]``, ``y[2]``, ... (``cosim.fmi.arrays``) and keeps every value
+  in its own Python kind (``cosim.fmi.values``): inputs and outputs are dicts of element name ->
+  float, int, bool, str or bytes.
 
-Bad input (missing or corrupt file, unknown variable, wrong causality or type) raises
-``FMUInputError`` naming the FMU and the variable; the CLI turns it into exit code 2.
+Bad input (missing or corrupt file, clocks, unknown variable, wrong causality, type or size)
+raises ``FMUInputError`` naming the FMU and the variable; the CLI turns it into exit code 2.
 """
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ from cosim.component import Component
 from cosim.errors import ComponentError, did_you_mean
 from cosim.fmi import loading
 from cosim.fmi.cosimulation import CoSimulationDriver
-from cosim.fmi.arrays import dimension_sizes, element_names, flatten
+from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
 from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
                                    has_feedthrough, read_description)
 from cosim.fmi.model_exchange import ModelExchangeDriver
@@ -65,10 +70,10 @@ class FMUComponent(Component):
         self.path = Path(path)
         self.md = read_description(self.path)
         self.fmi3 = self.md.fmiVersion.startswith("3")
+        check_supported(self.md, self.path)
         self.interface = choose_interface(self.md, interface, self.path)
         self.rtol = float(rtol)
         self._vars = {v.name: v for v in self.md.modelVariables}
-        check_supported(self.md, self.path)
         for key, value in (parameters or {}).items():
             self._check_settable(key, value)
         self.parameters = dict(parameters or {})
@@ -84,9 +89,7 @@ class FMUComponent(Component):
         self.inputs = self._start_values(ins)
         for v in ins:  # a scenario's start value of an input holds until something drives it
             if v.name in self.parameters:
-                items = flatten(self.parameters[v.name])
-                names = self._elements[v.name]
-                self.inputs.update(zip(names, items if len(items) == len(names) else items * len(names)))
+                self.inputs.update(spread(self._elements[v.name], self.parameters[v.name]))
         self.outputs = self._start_values(outs)
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
         self._fmu = None
@@ -103,9 +106,7 @@ class FMUComponent(Component):
         """{element name: start value} of the variables (arrays broadcast a scalar start)."""
         values = {}
         for v in variables:
-            names, start = self._elements[v.name], start_value(v)
-            starts = start if isinstance(start, list) else [start] * len(names)
-            values.update(zip(names, starts if len(starts) == len(names) else [starts[0]] * len(names)))
+            values.update(spread(self._elements[v.name], start_value(v)))
         return values
 
     def array_elements(self, name: str) -> list[str] | None:
@@ -261,8 +262,7 @@ class FMUComponent(Component):
         for key, value in values.items():
             if key in self._vars:
                 v = self._vars[key]
-                names, items = self._elements[key], flatten(value)
-                flat.update(zip(names, items if len(items) == len(names) else items * len(names)))
+                flat.update(spread(self._elements[key], value))
             else:
                 v = self._element_of[key]
                 flat[key] = value
