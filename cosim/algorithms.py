@@ -14,8 +14,9 @@ Time semantics (shared by both algorithms):
   them at t (the command held over [t, t + h)); at the stop time, signal sources (no inputs) are
   sampled once more and controllers hold their last command.
 
-``Jacobi``: every due component reads the outputs of the point (a snapshot before anyone steps),
-then all step.  ``GaussSeidel``: components step one after the other in the system's gauss-seidel
+``Jacobi``: signal sources (Python components without inputs) are evaluated at the point first,
+so their value at t reaches every reader at t; then every due component reads the outputs of the
+point (a snapshot before anyone steps), then all step.  ``GaussSeidel``: components step one after the other in the system's gauss-seidel
 order, each reading what its predecessors just produced.
 """
 from __future__ import annotations
@@ -58,6 +59,11 @@ def _translate(exc: Exception, name: str, t: float, phase: str) -> CosimError:
     if not isinstance(exc, (RuntimeError, ValueError, ArithmeticError)):
         reason = f"{type(exc).__name__}: {reason}"
     return SimulationError(name, t, reason, phase)
+
+
+def is_source(c: Component) -> bool:
+    """A Python signal source: no inputs, outputs sampled at the start of its step."""
+    return c.samples_at_step_start and not c.inputs
 
 
 class Algorithm:
@@ -114,7 +120,7 @@ class Algorithm:
         comps = self.system.components
         for name in self.order:
             c = comps[name]
-            if c.samples_at_step_start and not c.inputs:
+            if is_source(c):
                 invoke(c, t_end, c.step, t_end, 0.0)
         for name, values in self._pending.items():  # the stop time is every component's due point
             comps[name].outputs.update(values)
@@ -141,10 +147,17 @@ class Jacobi(Algorithm):
     name = "jacobi"
 
     def _advance(self, due: list[str], t: float) -> None:
+        # signal sources (no inputs) first: their value at t is known before anyone steps, so a
+        # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
+        comps = self.system.components
+        sources = [name for name in due if is_source(comps[name])]
+        for name in sources:
+            self._step(name, t)
         for name in due:
             self.system.route(name)
         for name in due:
-            self._step(name, t)
+            if name not in sources:
+                self._step(name, t)
 
 
 class GaussSeidel(Algorithm):

@@ -37,11 +37,13 @@ class MetricSpecError(InputError):
 def validate(metrics: dict, columns: list[str]) -> None:
     """Raise MetricSpecError for unknown kinds/keys or signals that are not recorded."""
     for name, spec in metrics.items():
-        kind = spec.get("kind", DEFAULT_KINDS.get(name))
         where = f"metrics.{name}"
+        if not isinstance(spec, dict):
+            raise MetricSpecError(f"{where} must be a table, got {spec!r}")
+        kind = spec.get("kind", DEFAULT_KINDS.get(name))
         if kind is None:
             raise MetricSpecError(f"{where}: 'kind' is required (one of {', '.join(sorted(KEYS))})")
-        if kind not in KEYS:
+        if not isinstance(kind, str) or kind not in KEYS:
             raise MetricSpecError(f"{where}: unknown kind '{kind}'{did_you_mean(str(kind), KEYS, 'one of')}")
         unknown = sorted(set(spec) - KEYS[kind])
         if unknown:

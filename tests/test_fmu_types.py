@@ -5,6 +5,7 @@ FMUs refused up front."""
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 import zipfile
 
@@ -12,13 +13,9 @@ import numpy as np
 import pytest
 
 import c_fmus
+from c_fmus import all_types_fmu  # noqa: F401  (fixture)
 from conftest import run_cli
 from cosim.fmi import FMUComponent, FMUInputError
-
-
-@pytest.fixture(scope="module")
-def all_types_fmu(tmp_path_factory):
-    return c_fmus.built(tmp_path_factory, c_fmus.all_types)
 
 
 VALUES = ("{ u_Float32 = 0.1, u_Float64 = -1.5e-300, u_Int8 = -128, u_UInt8 = 255, u_Int16 = -32768, "
@@ -54,18 +51,27 @@ def test_every_type_set_from_toml_is_recorded_exactly(tmp_path, all_types_fmu):
     assert ",9223372036854775807," in lines[-1]  # not through a float (9.223372036854776e+18)
 
 
-def test_connections_between_types(tmp_path, all_types_fmu):
-    body = f"""connections = ["a.y_Int64 -> b.u_Int64", "a.y_String -> b.u_String", "a.y_Int8 -> b.u_Float64", "a.y_UInt32 -> b.u_UInt64", "a.y_Boolean -> b.u_Int16", "three.value -> b.u_Int32"]
+def two_fmus(connections: list[str]) -> str:
+    """A scenario body: sources three (3.0) and half (2.5), FMUs a (VALUES) and b (start values)."""
+    return f"""connections = {json.dumps(connections)}
 [components.three]
 source = "constant"
 parameters = {{ value = 3.0 }}
+[components.half]
+source = "constant"
+parameters = {{ value = 2.5 }}
 [components.a]
 fmu = "all_types.fmu"
 parameters = {VALUES}
 [components.b]
 fmu = "all_types.fmu"
 """
-    r, out = run(tmp_path, all_types_fmu, body)
+
+
+def test_connections_between_types(tmp_path, all_types_fmu):
+    r, out = run(tmp_path, all_types_fmu, two_fmus([
+        "a.y_Int64 -> b.u_Int64", "a.y_String -> b.u_String", "a.y_Int8 -> b.u_Float64",
+        "a.y_UInt32 -> b.u_UInt64", "a.y_Boolean -> b.u_Int16", "three.value -> b.u_Int32"]))
     assert r.returncode == 0, r.stderr
     last = list(csv.DictReader(open(out / "results.csv")))[-1]
     assert last["b.y_Int64"] == "9223372036854775807" and last["b.y_String"] == 'say "hi", then go'
@@ -80,17 +86,7 @@ fmu = "all_types.fmu"
     ("a.y_UInt8 -> b.u_Int8", 1, "'u_Int8' (Int8) cannot take 255: 255 is outside the range"),
 ])
 def test_lossy_or_impossible_connections_are_refused(tmp_path, all_types_fmu, conn, code, message):
-    body = f"""connections = ["{conn}"]
-[components.half]
-source = "constant"
-parameters = {{ value = 2.5 }}
-[components.a]
-fmu = "all_types.fmu"
-parameters = {VALUES}
-[components.b]
-fmu = "all_types.fmu"
-"""
-    r, _ = run(tmp_path, all_types_fmu, body)
+    r, _ = run(tmp_path, all_types_fmu, two_fmus([conn]))
     assert r.returncode == code, r.stderr
     assert message in r.stderr and "Traceback" not in r.stderr
 
@@ -126,3 +122,40 @@ def test_clocked_fmu_is_refused_up_front(tmp_path):
     assert r.stderr.strip() == ("cosim: error: FMU clocked.fmu offers only Scheduled Execution, an "
                                 "interface that is not supported (clocked FMUs); use an FMU with "
                                 "Co-Simulation or Model Exchange")
+
+
+FMI2_SLAVE = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real, String
+
+
+class Echo(Fmi2Slave):
+    """FMI 2.0 feedthrough of every FMI 2 type: y_T = u_T at the end of each step."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u_r, self.u_i, self.u_b, self.u_s = 0.0, 0, False, ""
+        self.y_r, self.y_i, self.y_b, self.y_s = 0.0, 0, False, ""
+        for cls, n in ((Real, "r"), (Integer, "i"), (Boolean, "b"), (String, "s")):
+            self.register_variable(cls(f"u_{n}", causality=Fmi2Causality.input))
+            self.register_variable(cls(f"y_{n}", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.y_r, self.y_i, self.y_b, self.y_s = self.u_r, self.u_i, self.u_b, self.u_s
+        return True
+'''
+
+
+def test_fmi2_types_through_a_pythonfmu_fmu(tmp_path):
+    from cosim.fmi.builder import build_fmu
+
+    (tmp_path / "echo_slave.py").write_text(FMI2_SLAVE)
+    fmu = build_fmu(tmp_path / "echo_slave.py", packages=())
+    shutil.copy(fmu, tmp_path / "echo.fmu")
+    (tmp_path / "s.toml").write_text(
+        '[simulation]\nstop_time = 0.2\nstep = 0.1\n[components.e]\nfmu = "echo.fmu"\n'
+        "parameters = { u_r = 0.1, u_i = -2147483648, u_b = true, u_s = 'a, \"b\"' }\n")
+    r = run_cli("run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--quiet", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    last = list(csv.DictReader(open(tmp_path / "o" / "results.csv")))[-1]
+    assert {k: last[f"e.y_{k}"] for k in "ribs"} == {"r": "0.1", "i": "-2147483648", "b": "1",
+                                                      "s": 'a, "b"'}

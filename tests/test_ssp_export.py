@@ -177,15 +177,22 @@ def fmpy_jacobi(ssp, n):
             slaves[name] = Slave(specs[name]["fmu"], name, specs[name]["parameters"],
                                  routed(name, outputs))
             read(name)
+    # signal sources (exported components nothing drives) are evaluated at t before the others
+    # read, as cosim's jacobi does (README, "Master algorithm")
+    sources = [n for n in slaves if n in exported and not any(c["to"].split(".")[0] == n for c in conns)]
     rows = []
     try:
         for k in range(n):
+            for name in sources:
+                slaves[name].s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+                read(name)
             snapshot = dict(outputs)  # Jacobi: everyone reads the outputs at t
-            for name, s in slaves.items():
-                s.set(routed(name, snapshot))
-            for s in slaves.values():
-                s.s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-            for name in slaves:
+            others = [name for name in slaves if name not in sources]
+            for name in others:
+                slaves[name].set(routed(name, snapshot))
+            for name in others:
+                slaves[name].s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            for name in others:
                 read(name)
             rows.append(dict(outputs))
     finally:
