@@ -73,9 +73,11 @@ def _weight(v, n: int, label: str, model_name: str) -> np.ndarray:
     return weight_matrix(a, n, f"LQR: {label}")
 
 
-def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.ndarray:
-    """State-feedback gain K (nu x nx) minimising the integral (or sum, when dt is given) of
-    dx' Q dx + du' R du about (x_ref, u_ref, w_ref) of ``model`` linearised there.
+def lqr_design(model, q, r, x_ref=None, u_ref=None, w_ref=None,
+               dt=None) -> tuple[np.ndarray, np.ndarray]:
+    """Gain K (nu x nx) and Riccati solution S (nx x nx) of the LQR minimising the integral (or
+    sum, when dt is given) of dx' Q dx + du' R du about (x_ref, u_ref, w_ref) of ``model``
+    linearised there (the cost-to-go of the linear loop from dx is dx' S dx).
 
     q, r: diagonals of Q (nx values) and R (nu values), or full matrices (nx x nx, nu x nu).
     dt: None -> continuous LQR; a sample time in s -> discrete LQR of the ZOH discretisation.
@@ -93,10 +95,14 @@ def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.nda
         raise ValueError("LQR: q must be >= 0 and r > 0")
     A, B = linearization(model, x_ref, u_ref, w_ref)
     try:
-        K, _ = lqr(A, B, Q, R, dt)
+        return lqr(A, B, Q, R, dt)
     except ValueError as exc:
         raise ValueError(f"LQR for model '{model.name}' failed: {exc}") from exc
-    return K
+
+
+def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.ndarray:
+    """The gain K (nu x nx) of ``lqr_design`` (same arguments)."""
+    return lqr_design(model, q, r, x_ref, u_ref, w_ref, dt)[0]
 
 
 @dataclass

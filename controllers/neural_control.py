@@ -56,23 +56,12 @@ import casadi as ca
 import numpy as np
 
 from cosim.controllers.arrays import vector, weight_matrix
-from cosim.controllers.lqr import load_model, lqr_gain
+from cosim.controllers.lqr import load_model, lqr_design
 from cosim.controllers.shape_functions import shape_matrix
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
-
-
-# --------------------------------------------------------------------------------------------
-# reference LQR
-# --------------------------------------------------------------------------------------------
-
-
-def reference_gain(model, Q: np.ndarray, R: np.ndarray, x_ref, u_ref, w_ref) -> np.ndarray:
-    """Continuous-time LQR gain K (nu x nx) of ``model`` linearised at (x_ref, u_ref, w_ref)
-    (``cosim.controllers.lqr.lqr_gain``; Q and R may be full matrices)."""
-    return lqr_gain(model, Q, R, x_ref, u_ref, w_ref)
 
 
 # --------------------------------------------------------------------------------------------
@@ -129,13 +118,20 @@ class NodalNetwork:
 # --------------------------------------------------------------------------------------------
 # the window problem: forward sweep, co-state sweep, gradient, update (one Function)
 # --------------------------------------------------------------------------------------------
+#: regularisation of the normalised step (|i|^2 of the normalised network input below which the
+#: step stops growing): 1e-4 = a state 1 % of x_scale from the reference
+NLMS_EPS = 1e-4
+
+
 class NeuralWindow:
     """Compiled Functions of the prediction-window problem for one reduced model.
 
     f: casadi Function (x, u, w, p_m) -> xdot (the adaptive reduced model; p_m may be empty).
     K (nu x nx), Q (nx x nx), R (nu x nu), x_ref (nx), u_ref (nu): reference LQR and cost.
     window Tp (s), grid_step h (s), shape kind and n_nodes, network ``net``; ``iterations``
-    steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off).
+    steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off);
+    terminal_weight P (nx x nx) adds (x_N - x*)' P (x_N - x*) to J (None: no terminal cost),
+    and the co-state sweep then starts from lambda_N = 2 P (x_N - x*).
 
     Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
       cost(x0, w, p_c, p_m) -> J                               forward sweep only
@@ -149,8 +145,13 @@ class NeuralWindow:
     def __init__(self, f: ca.Function, K, Q, R, x_ref, u_ref, x_scale, window: float,
                  grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
-                 trainer: ca.Function | None = None):
+                 trainer: ca.Function | None = None, terminal_weight=None,
+                 normalized: bool = False):
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
+        #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
+        self._P = None if terminal_weight is None else ca.DM(terminal_weight)
+        self._xs = ca.DM(x_scale)
+        self._normalized = bool(normalized)
         self.nw, self.npm = f.size1_in(2), f.size1_in(3)
         self.N = N = max(1, int(round(window / grid_step)))
         self.h = window / N
@@ -214,13 +215,18 @@ class NeuralWindow:
         Xn, Ls, Us = self._fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
         Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
         J = ca.sum2(Ls)
+        lam_N = ca.MX.zeros(nx)  # Eq. 13b
+        if self._P is not None:  # terminal cost and its co-state
+            dxN = Xn[:, N - 1] - self._xr
+            J = J + ca.bilin(self._P, dxN, dxN)
+            lam_N = ca.mtimes(self._P + self._P.T, dxN)
         if not with_costates:
             return J, None, None, None, None
-        # Eq. 13: backward from lambda_N = 0, over k = N-1..0
+        # Eq. 13: backward from lambda_N, over k = N-1..0
         rev = list(range(N - 1, -1, -1))
-        Lrev, Grev = self._bwd(ca.MX.zeros(nx), Xk[:, rev], Vseq[:, rev], Wr, PMr)
+        Lrev, Grev = self._bwd(lam_N, Xk[:, rev], Vseq[:, rev], Wr, PMr)
         Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
-        Lam = ca.horzcat(Lrev[:, rev], ca.MX.zeros(nx))  # lambda_0..lambda_N
+        Lam = ca.horzcat(Lrev[:, rev], lam_N)  # lambda_0..lambda_N
         J_pc = self._nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
         return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
 
@@ -230,11 +236,15 @@ class NeuralWindow:
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
         ETA = ca.MX.sym("eta")
         pc_it, norm0, J0 = PC, None, None
+        eta = ETA
+        if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
+            i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
+            eta = ETA / (NLMS_EPS + i2)
         for _ in range(max(1, int(iterations))):
             Ji, gi = self._sweep(X0, Wd, pc_it, PM)[:2]
             if norm0 is None:
                 norm0, J0 = ca.norm_2(gi), Ji
-            step = ETA * gi
+            step = eta * gi
             if max_step is not None:  # trust region on the steepest-descent step
                 step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
             pc_it = pc_it - step  # Eq. 14
@@ -334,6 +344,8 @@ class NeuralSettings:
     u_ref: list[float] | None = setting(None, doc="control at the set point (default zeros)")
     w_ref: list[float] | None = setting(None, doc="disturbances at the LQR linearisation point (default zeros)")
     prediction_window: float = setting(1.0, unit="s", doc="prediction window Tp")
+    terminal_weight: str | None = setting(None, choices=("lqr",),
+                                          doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix (none: Eq. 2 as printed)")
     grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
     n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
     shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
@@ -341,6 +353,7 @@ class NeuralSettings:
     network_bias: bool = setting(False, doc="biases in the control network")
     v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: off)")
     learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
+    normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
     u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
@@ -402,7 +415,7 @@ class NeuralController(PythonComponent):
         self.w_ref = vector(p("w_ref"), m.nw, "w_ref", 0.0)
         self.Q = weight_matrix(np.ones(m.nx) if p("q") is None else p("q"), m.nx, "q")
         self.R = weight_matrix(np.ones(m.nu) if p("r") is None else p("r"), m.nu, "r")
-        self.K = reference_gain(m, self.Q, self.R, self.x_ref, self.u_ref, self.w_ref)
+        self.K, S = lqr_design(m, self.Q, self.R, self.x_ref, self.u_ref, self.w_ref)
         self.u_min = m.u_lb if p("u_min") is None else vector(p("u_min"), m.nu, "u_min", -np.inf)
         self.u_max = m.u_ub if p("u_max") is None else vector(p("u_max"), m.nu, "u_max", np.inf)
         if p("prediction_window") <= 0 or p("grid_step") <= 0:
@@ -445,7 +458,8 @@ class NeuralController(PythonComponent):
             int(p("n_nodes")), self.net, iterations=int(p("iterations_per_step")),
             max_step=None if p("max_step") is None else float(p("max_step")),
             jit=_use_jit(p("jit")),
-            trainer=trainer)
+            trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
+            normalized=bool(p("normalized_step")))
         self.p_c = self.net.initial_params.copy()
         self.u_prev = self.u_ref.copy()
         self._x_last = None

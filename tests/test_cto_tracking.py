@@ -101,3 +101,25 @@ def test_nmpc_follows_the_plan_better_than_open_loop(setup):
     e_closed = closed.position_error(plan)
     e_open = opened.position_error(plan)
     assert e_closed.max() < 0.5 * e_open.max()
+
+
+def test_online_steepest_descent_and_batch_lbfgs_both_lower_the_defect_loss(setup):
+    """Both trainings of the defect network on one tracking run's plant data lower E (Eq. 6)
+    from the untrained network's: the paper's on-line steepest descent (Eqs. 7-8) and L-BFGS."""
+    from cosim.controllers.rotorcraft.procedure import make_network
+    from cosim.controllers.rotorcraft.tracking import adapt_defect_online, fit_defect
+
+    fmu, model, plan = setup
+    s = TrackingSettings(control_every=4, horizon_steps=5)
+    run = track(plan, fmu, s, model=model, plant_parameters=PLANT, end_time=4.0)
+    results = {}
+    for kind in ("steepest_descent", "lbfgs"):
+        net = make_network(model, hidden=6, seed=0)
+        data = net.samples(run.X[1:], run.Xdot[1:], run.U[1:])
+        if kind == "lbfgs":
+            results[kind] = fit_defect(net, [data], max_iter=100)
+        else:
+            results[kind] = adapt_defect_online(net, data, window=20, iterations=20,
+                                                learning_rate=0.5)
+        assert results[kind]["loss_after"] < 0.7 * results[kind]["loss_before"], (kind, results)
+    assert results["lbfgs"]["loss_before"] == pytest.approx(results["steepest_descent"]["loss_before"])

@@ -116,6 +116,31 @@ def test_plant_hover_trim_is_equilibrium_and_ground_effect_reduces_power():
     assert low["P_req"] < high["P_req"]
 
 
+@pytest.mark.parametrize("speed", [0.0, 5.0, 10.0, 20.0])
+def test_ground_effect_fades_with_forward_speed_as_cheeseman_bennett(speed):
+    """k_G = 1 - (R/4z)^2 / (1 + (V/v_i)^2) (Cheeseman & Bennett 1955), V/v_i = mu/lambda_i
+    computed here from the disc geometry (the in-plane speed mu Omega R over lambda_i Omega R)."""
+    import casadi as ca
+
+    pp = rp.PlantParams()
+    p = pp.base
+    xp, up, info = rp.hover_trim(5.0, pp)
+    xp = list(xp)
+    xp[2] = speed
+    theta, li, omega = xp[4], xp[8], xp[6]
+    x = ca.SX.sym("x", 12)
+    kg = ca.Function("kg", [x], [rp.dynamics(x, up, 0.0, info["P_governor_ff"], pp)[1]["k_G"]])
+    tau = up[1] - theta
+    mu = speed * math.cos(tau) / (omega * p.radius)
+    z = 5.0 + p.hub_height
+    expected = 1 - (p.radius / (4 * z)) ** 2 / (1 + (mu / li) ** 2)
+    assert float(kg(xp)) == pytest.approx(expected, rel=1e-12)
+    if speed == 0.0:
+        assert expected == pytest.approx(info["k_G"], rel=1e-12)   # hover: the hover trim's
+    if speed >= 20.0:   # V/v_i = 1.5 with the hover inflow: two thirds of the cushion gone
+        assert 1 - expected < 0.35 * (1 - info["k_G"])
+
+
 def test_inflow_iteration_converges_over_the_cto_envelope():
     """The unrolled Newton iteration solves C_T(blade) = C_T(Glauert) wherever the CTO goes:
     speeds 0-40 m/s, climb/sink -4..4 m/s, pitch -20..15 deg, rotor speed 85-105 %."""

@@ -5,7 +5,9 @@ Each iteration i = 1, 2, ...:
      (reduced model + defect network; at i = 1 the network's output is zero, i.e. the reference
      model) -- cosim.controllers.rotorcraft.planner;
   2. track the plan on the plant FMU with NMPC + planned feed-forward -- cosim.controllers.rotorcraft.tracking;
-  3. train the defect network on the plant data of all tracking runs so far (Eq. 6);
+  3. train the defect network (Eq. 6): batch L-BFGS on the plant data of all tracking runs so far
+     (``training = "lbfgs"``, default) or the paper's on-line steepest descent (Eqs. 7-8) along
+     the latest run (``training = "steepest_descent"``);
 until the planned trajectory stops changing: max over the plan of the (x, h) distance to the
 previous plan <= ``tolerance_m``, or ``max_iterations``.  The plan of the converged iteration is
 tracked once more with the final model; that run is "the plant trajectory of the final tracking".
@@ -35,7 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
-from cosim.controllers.rotorcraft.tracking import TrackingSettings, CTOTracker, fit_defect, measured_hover, track
+from cosim.controllers.rotorcraft.tracking import (CTOTracker, TrackingSettings,
+                                                  adapt_defect_online, fit_defect,
+                                                  measured_hover, track)
 from cosim.models.rotorcraft import longitudinal as rc
 from cosim.settings import parse, setting
 
@@ -62,6 +66,12 @@ class ProcedureSettings:
     defect_bound: list[float] = setting([3.0, 3.0, 0.5, 3.0, 5e5],
                                         doc="smooth bounds of the defect outputs (vx, vz, q, Omega, P_e rates)")
     fmu: str | None = setting(None, path=True, doc="plant FMU file (default: the bundled helicopter)")
+    training: str = setting("lbfgs", choices=("lbfgs", "steepest_descent"),
+                            doc="defect training: batch L-BFGS on all runs so far, or the paper's "
+                                "on-line steepest descent (Eqs. 7-8) along the latest run")
+    learning_rate: float = setting(0.5, min=0.0, doc="eta of Eq. 8 (training = steepest_descent)")
+    training_window: int = setting(20, min=1, doc="samples per steepest-descent window")
+    window_iterations: int = setting(20, min=1, doc="steepest-descent steps per window")
 
 
 def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
@@ -129,8 +139,12 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
             converged = True
             break
         samples.append(net.samples(run.X[1:], run.Xdot[1:], run.U[1:]))
-        fit = fit_defect(net, samples, weight_decay=float(st.weight_decay),
-                         max_iter=st.train_iterations)
+        if st.training == "lbfgs":
+            fit = fit_defect(net, samples, weight_decay=float(st.weight_decay),
+                             max_iter=st.train_iterations)
+        else:
+            fit = adapt_defect_online(net, samples[-1], st.training_window,
+                                      st.window_iterations, st.learning_rate)
         fits.append(fit)
         log.info("iteration %d: defect fit loss %.4g -> %.4g", it, fit["loss_before"],
                  fit["loss_after"])

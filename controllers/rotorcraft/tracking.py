@@ -14,7 +14,8 @@ API
     settings = TrackingSettings(...)
     traj = track(plan, fmu_path, settings, recorder=None, model=..., net=..., p_m=...,
                  plant_parameters={...})                       # -> PlantTrajectory
-    fit_defect(net, samples_list, ...) -> dict (loss before/after, iterations)
+    fit_defect(net, samples_list, ...) -> dict (loss before/after, iterations)   batch L-BFGS
+    adapt_defect_online(net, samples, ...) -> dict                              Eqs. 7-8 on-line
     measured_hover(fmu_path, plant_parameters) -> (x_hover (8,), u_hover (2,))
 """
 from __future__ import annotations
@@ -263,3 +264,23 @@ def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 3
     net.params = np.asarray(r.x, float)
     return {"loss_before": float(e0), "loss_after": float(net.loss(data)),
             "iterations": int(r.nit), "samples": int(ok.sum())}
+
+
+def adapt_defect_online(net, samples, window: int = 20, iterations: int = 1,
+                        learning_rate: float = 0.05) -> dict:
+    """The paper's on-line adaptation (Eqs. 7-8) on one tracking run: the run's samples (I, T)
+    from ``net.samples``, in flight order, in consecutive windows of ``window`` samples, each
+    trained by ``iterations`` clipped steepest-descent steps p_m <- p_m - eta dE/dp_m
+    (``DefectNetwork.train_step``, eta = ``learning_rate``).  Updates net.params; returns loss
+    figures on the whole run (before / after) and the number of steps."""
+    I, T = samples
+    ok = np.all(np.isfinite(I), axis=1) & np.all(np.isfinite(T), axis=1)
+    data = (I[ok], T[ok])
+    e0 = net.loss(data)
+    net.learning_rate = float(learning_rate)
+    steps = 0
+    for k in range(0, data[0].shape[0], int(window)):
+        net.train_step((data[0][k:k + window], data[1][k:k + window]), int(iterations))
+        steps += int(iterations)
+    return {"loss_before": float(e0), "loss_after": float(net.loss(data)), "iterations": steps,
+            "samples": int(ok.sum())}

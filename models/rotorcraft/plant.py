@@ -7,8 +7,13 @@ Added to the reduced model:
   tau_f a1' = a1_qs - a1, tau_f = 16 / (gamma Omega);
 - dynamic uniform inflow (Pitt & Peters, Vertica 5(1), 1981): (8 / (3 pi)) lambda_i' / Omega =
   C_T(blade) - C_T(Glauert(lambda_i));
-- ground effect (Cheeseman & Bennett, ARC R&M 3021, 1955): the induced inflow at the disc is
-  k_G lambda_i, k_G = 1 - (R / (4 z))^2, z = rotor height above the surface (clipped at 0.5 R);
+- ground effect with its forward-speed fade (Cheeseman & Bennett, "The effect of the ground on
+  a helicopter rotor in forward flight", ARC R&M 3021, 1955; the form quoted by Leishman,
+  "Principles of Helicopter Aerodynamics", 2nd ed. 2006, Sec. 5.11 (Ground effect)):
+  T / T_inf = 1 / (1 - (R / (4 z))^2 / (1 + (V / v_i)^2)) at constant power, i.e. the induced
+  inflow at the disc is k_G lambda_i with k_G = 1 - (R / (4 z))^2 / (1 + (V / v_i)^2); z = rotor
+  height above the surface (clipped at 0.5 R), V / v_i = mu / lambda_i (in-plane speed over the
+  induced velocity), so the cushion fades once the wake is swept behind the rotor (V >> v_i);
 - two engines with first-order lags and a PI rotor-speed governor; at the failure one engine's
   command drops to zero (run-down lag) and the live one is limited to its OEI power;
 - fuselage aerodynamics: drag area CDS = 1.5 m^2 (upper end of 1.26-1.5, REFERENCES s.5; the
@@ -71,11 +76,13 @@ class PlantParams:
         return cls(base=base, **{k: float(v) for k, v in values.items()})
 
 
-def ground_factor(h, pp: PlantParams):
-    """k_G = 1 - (R / (4 z))^2 with z = h + hub height (clipped at 0.5 R); 1 without ground effect."""
+def ground_factor(h, pp: PlantParams, speed_ratio=0.0):
+    """Cheeseman-Bennett k_G = 1 - (R / (4 z))^2 / (1 + (V / v_i)^2), z = h + hub height (m,
+    clipped at 0.5 R), ``speed_ratio`` = V / v_i (= mu / lambda_i; 0 in hover); 1 without ground
+    effect.  Expressions or numbers."""
     p = pp.base
     z = ca.fmax(h + p.hub_height, 0.5 * p.radius)
-    return 1.0 - pp.ground_effect * (p.radius / (4.0 * z)) ** 2
+    return 1.0 - pp.ground_effect * (p.radius / (4.0 * z)) ** 2 / (1.0 + speed_ratio ** 2)
 
 
 def hover_trim(height: float, pp: PlantParams = PlantParams()):
@@ -96,7 +103,8 @@ def dynamics(xp, u, failed, p_ff, pp: PlantParams = PlantParams()):
     vx, vz, theta, q, omega = xp[2], xp[3], xp[4], xp[5], xp[6]
     a1, li, p1, p2, igov = xp[7], xp[8], xp[9], xp[10], xp[11]
     th0, thc = u[0], u[1]
-    kg = ground_factor(xp[1], pp)
+    mu_c, _ = rc.disc_components(vx, vz, thc - theta, omega, p)
+    kg = ground_factor(xp[1], pp, mu_c / ca.fmax(li, 1e-4))  # fades with V / v_i
     loads = rc.rotor_loads(th0, thc, vx, vz, theta, q, omega, li, a1, p, induced_factor=kg)
     # flapping: first-order TPP dynamics towards the quasi-steady flapping
     a1_qs = rc.flapping_quasi_steady(th0, q, omega, loads["mu"], loads["lam_c"], kg * li, p)
