@@ -11,7 +11,8 @@ import pytest
 import c_fmus
 from c_fmus import thermostat_fmu  # noqa: F401  (fixture)
 from cosim.fmi import FMUComponent
-from cosim.master import Connection, Master
+from cosim.execution import Execution as Master
+from cosim.system import Connection
 from cosim.observers import Recorder
 from cosim.signals import Step
 

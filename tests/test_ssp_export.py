@@ -102,6 +102,20 @@ REST = ["components.plant.parameters.theta1_0=0.0", "components.plant.parameters
         "components.ctrl.parameters.x_ref=[0.2, 0, 0, 0, 0, 0]"]
 
 
+def _without_procedure(path: Path, folder: Path) -> Path:
+    """A copy of a scenario without its [procedure] (e.g. the learning-off twin run), which
+    makes it one system that export-ssp can write."""
+    import tomllib
+
+    from cosim import tomlwrite
+
+    data = tomllib.loads(path.read_text())
+    data.pop("procedure", None)
+    out = folder / path.name
+    out.write_text(tomlwrite.dumps(data))
+    return out
+
+
 @pytest.mark.parametrize("scenario, stop", [("pendulum_neural.toml", 0.5),
                                             ("pendulum_nmpc_adaptive.toml", 0.4)])
 def test_adaptive_controllers_run_in_libcosim_as_in_cosim(scenario, stop, tmp_path):
@@ -113,9 +127,10 @@ def test_adaptive_controllers_run_in_libcosim_as_in_cosim(scenario, stop, tmp_pa
 
     over = REST + [f"simulation.stop_time={stop}", "simulation.algorithm='jacobi'"]
     ssp = tmp_path / "loop.ssp"
-    assert main(["export-ssp", str(ROOT / "scenarios" / scenario), "--out", str(ssp),
+    single = _without_procedure(ROOT / "scenarios" / scenario, tmp_path)
+    assert main(["export-ssp", str(single), "--out", str(ssp),
                  "--with-controllers", *sum((["--set", o] for o in over), [])]) == 0
-    res = run_scenario(ROOT / "scenarios" / scenario, tmp_path / "run", over, plots=False)
+    res = run_scenario(single, tmp_path / "run", over, plots=False)
     assert res.ok, res.error
     ex = lc.CosimExecution.from_ssp_file(str(ssp))
     obs = CosimObserver.create_last_value()
