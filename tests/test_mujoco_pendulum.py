@@ -112,7 +112,7 @@ def test_neural_beats_lqr_on_mujoco_pendulum_at_longest_window(tmp_path):
 
     sweep = tomllib.loads((SCENARIOS / "pendulum_mujoco_window_sweep.toml").read_text())
     lqr_set = dict(sweep["sweep"]["controller"][0]["set"])  # the sweep's "lqr" rows
-    lqr_set["output.variables"] = ["plant.cart.q", "plant.hinge1.q", "plant.theta2", "ctrl.force"]
+    lqr_set["output.variables"] = sweep["output"]["variables"]
     run_scenario(SCENARIOS / "pendulum_mujoco_neural.toml", tmp_path / "lqr", overrides=lqr_set,
                  plots=False)
     lqr = json.loads((tmp_path / "lqr" / "metrics.json").read_text())
