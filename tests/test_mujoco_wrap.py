@@ -345,3 +345,24 @@ def test_joint_forces_act_as_generalised_forces(arm_xml, tmp_path):
         for _ in range(5):
             mujoco.mj_step(m, d)
     assert rows[-1][OUTPUTS.index("rail.qd")] == pytest.approx(d.qvel[5], abs=1e-13)
+
+
+def test_step_not_a_multiple_of_the_physics_step_fails_with_the_reason(arm_fmu, tmp_path, capsys):
+    """0.003 s is no multiple of the arm's 2 ms physics step: the run stops at t = 0 naming it."""
+    from cosim.cli import main
+
+    scenario = tmp_path / "bad_step.toml"
+    scenario.write_text(f"""name = "bad_step"
+connections = []
+[simulation]
+stop_time = 0.03
+step = 0.003
+[components.arm]
+fmu = "{arm_fmu}"
+[output]
+variables = ["arm.shoulder.q"]
+""")
+    code = main(["run", str(scenario), "--out", str(tmp_path / "run"), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "'arm'" in err and "t = 0" in err and "not an integer multiple" in err
