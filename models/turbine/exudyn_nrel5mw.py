@@ -342,6 +342,7 @@ class FlexibleTurbine:
         kd[self.i_gen] = 50.0 * self.p.drivetrain_inertia
         kd[self.i_pitch] = self._kd0[self.i_pitch]
         self._set_gains(self._kp0, kd)
+        self._drive()
         self._mode, self._wind = "settle", wind
         self._integrate(settle_time)
         self._mode = "run"
@@ -408,8 +409,10 @@ class FlexibleTurbine:
             m2 = self._kp0[i2] * q[i2] + self._kd0[i2] * qd[i2]    # about the hinge x (edge)
             ang = th + t.blade_disc.twist[0]        # hinge axes turned about -z by pitch + twist
             c, s = math.cos(ang), math.sin(ang)
-            y[f"root_flap_moment_{b + 1}"] = float(-(m1 * c - m2 * s))
-            y[f"root_edge_moment_{b + 1}"] = float(-(m2 * c + m1 * s))
+            # out-of-plane (positive: tip downwind) and in-plane (positive: tip towards the
+            # direction of rotation) moments at the innermost hinge, coned blade frame
+            y[f"root_flap_moment_{b + 1}"] = float(m1 * c - m2 * s)
+            y[f"root_edge_moment_{b + 1}"] = float(m1 * s + m2 * c)
         y.update({"der_rotor_speed": self._rotor_acc, "der_tower_top_disp": y["tower_top_vel"],
                   "der_tower_top_vel": y["tower_top_acc"], "der_pitch": y["pitch_rate"],
                   "der_pitch_rate": float(self.pitch_acc), "der_gen_torque": self.torque_rate})
