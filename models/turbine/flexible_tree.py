@@ -4,7 +4,9 @@ Formulation (chosen for speed, see README "exudyn plants"): the tower and each b
 finite elements (RFEM, Wittbrodt et al., "Rigid Finite Element Method in Analysis of Dynamics of
 Offshore Structures", Springer 2013, ch. 2): a beam of length L cut into n segments of length
 l = L/n gets a spring-hinge at the middle of each segment, s_i = (i + 1/2) l, with the stiffness of
-that segment concentrated in it, k_i = 1 / int_{i l}^{(i+1) l} ds / EI(s); the rigid pieces between
+that segment concentrated in it, k_i = 1 / int_{i l}^{(i+1) l} ds / EI(s), placed where it gives a tip
+load's deflection exactly (see ``discretise``; not the segment middle, because the NREL blade's EI
+falls by 1e5 from root to tip); the rigid pieces between
 hinges carry the distributed mass (exact mass, first and second moments).  Every hinge has two
 revolute joints (flap and edge for a blade, about the principal axes turned by the local structural
 twist and the pitch; fore-aft and side-side for the tower); torsion is rigid.  Geometric (centrifugal
@@ -58,7 +60,6 @@ def discretise(length, x, mass, ei1, ei2, n, twist=None, polar=None, fine=4001) 
     pol = np.zeros_like(s) if polar is None else np.interp(s / length, x, polar)
     tw = np.zeros_like(s) if twist is None else np.interp(s / length, x, twist)
     seg = length / n
-    hinge = (np.arange(n) + 0.5) * seg
 
     def integral(y, a, b):
         sel = (s >= a - 1e-12) & (s <= b + 1e-12)
@@ -66,6 +67,11 @@ def discretise(length, x, mass, ei1, ei2, n, twist=None, polar=None, fine=4001) 
 
     k1 = np.array([1.0 / integral(f1, i * seg, (i + 1) * seg) for i in range(n)])
     k2 = np.array([1.0 / integral(f2, i * seg, (i + 1) * seg) for i in range(n)])
+    # hinge where a tip load bends the segment exactly: (L - s_i)^2 = int (L - s)^2 / EI ds /
+    # int 1 / EI ds (flap compliance; the NREL blade's EI falls by 1e5 from root to tip, and a
+    # mid-segment hinge would overestimate the tip deflection by 37 %)
+    hinge = np.array([length - np.sqrt(integral(f1 * (length - s) ** 2, i * seg, (i + 1) * seg)
+                                       * k1[i]) for i in range(n)])
     bounds = np.concatenate([[0.0], hinge, [length]])
     pm, pc, pi, pp = [], [], [], []
     for a, b in zip(bounds[:-1], bounds[1:]):
@@ -145,24 +151,24 @@ def _beam_inertia(ip, ipol):
     return np.diag([ip, ip, max(ipol, 1e-6 * ip + 1e-9)])
 
 
-def add_beam(spec: TreeSpec, parent, d: Discretisation, jt, base_rot, zeta, omega, prefix,
-             pitch_axis=False):
+def add_beam(spec: TreeSpec, parent, d: Discretisation, jt, zeta, omega, groups):
     """Append the hinges of a beam along the local z axis of ``parent``'s frame (the beam root at
-    the parent joint origin).  Each hinge: joint about local y (flap / fore-aft) then about local x
-    (edge / side-side); the hinge frames are turned about -z by the structural twist (blades).
-    Returns the link indices of the rigid pieces (root piece = parent)."""
+    the parent joint origin; ``parent`` = -1: clamped to the ground at the origin).  Each hinge:
+    joint about local y (flap / fore-aft) then about local x (edge / side-side), stiffness k1, k2
+    and damping 2 zeta_i k_i / omega_i; the hinge frames are turned about -z by the structural
+    twist.  Returns the link indices of the rigid pieces (root piece = parent)."""
     pieces = [parent]
-    spec.add_mass(parent, d.piece_mass[0], (0, 0, d.piece_com[0]),
-                  _beam_inertia(d.piece_iperp[0], d.piece_ipolar[0]))
+    if parent >= 0:
+        spec.add_mass(parent, d.piece_mass[0], (0, 0, d.piece_com[0]),
+                      _beam_inertia(d.piece_iperp[0], d.piece_ipolar[0]))
     prev_s, prev_tw = 0.0, 0.0
     for i, s in enumerate(d.hinge_s):
         tw = d.twist[i]
-        rot = rot_z(-(tw - prev_tw))
         c1 = 2 * zeta[0] * d.k1[i] / omega[0]
         c2 = 2 * zeta[1] * d.k2[i] / omega[1]
-        a = spec.add(jt.RevoluteY, pieces[-1], rot=rot, offset=(0, 0, s - prev_s), kp=d.k1[i],
-                     kd=c1, group=f"{prefix}_1")
-        b = spec.add(jt.RevoluteX, a, kp=d.k2[i], kd=c2, group=f"{prefix}_2")
+        a = spec.add(jt.RevoluteY, pieces[-1], rot=rot_z(-(tw - prev_tw)),
+                     offset=(0, 0, s - prev_s), kp=d.k1[i], kd=c1, group=groups[0])
+        b = spec.add(jt.RevoluteX, a, kp=d.k2[i], kd=c2, group=groups[1])
         spec.add_mass(b, d.piece_mass[i + 1], (0, 0, d.piece_com[i + 1] - s),
                       _beam_inertia(d.piece_iperp[i + 1], d.piece_ipolar[i + 1]))
         pieces.append(b)
@@ -190,7 +196,7 @@ class TreeModel:
     shaft_rot: np.ndarray
 
 
-def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=5, n_tower=4, jt=None):
+def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=8, n_tower=4, jt=None):
     """Kinematic-tree lists for the turbine (see module docstring).  ``jt``: exudyn.JointType."""
     spec = TreeSpec()
     L_b = p.tip_radius - p.hub_radius
@@ -199,19 +205,9 @@ def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=5, n_tower=4, jt=None)
     td = discretise(p.tower_height, ep.tower_x, ep.tower_mass, ep.tower_ei_fa, ep.tower_ei_ss,
                     n_tower)
     w_t = 2 * np.pi * DAMPING_FREQ["tower"]
-    # tower: base piece is ground; first hinge link is the root of the chain
-    prev, prev_s = -1, 0.0
-    tower_links = []
-    for i, s in enumerate(td.hinge_s):
-        c1 = 2 * ep.tower_damping * td.k1[i] / w_t
-        c2 = 2 * ep.tower_damping * td.k2[i] / w_t
-        a = spec.add(jt.RevoluteY, prev, offset=(0, 0, s - prev_s), kp=td.k1[i], kd=c1,
-                     group="tower_fa")
-        b = spec.add(jt.RevoluteX, a, kp=td.k2[i], kd=c2, group="tower_ss")
-        spec.add_mass(b, td.piece_mass[i + 1], (0, 0, td.piece_com[i + 1] - s),
-                      _beam_inertia(td.piece_iperp[i + 1], 0.0))
-        tower_links.append(b)
-        prev, prev_s = b, s
+    tower_links = add_beam(spec, -1, td, jt, (ep.tower_damping,) * 2, (w_t, w_t),
+                           ("tower_fa", "tower_ss"))
+    prev_s = td.hinge_s[-1]
     top = tower_links[-1]
     h_top = p.tower_height - prev_s          # tower top above the last hinge
     iy = ep.nacelle_yaw_inertia
@@ -232,14 +228,14 @@ def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=5, n_tower=4, jt=None)
         pl = spec.add(jt.RevoluteZ, rotor, rot=r_b, offset=r_b @ (0, 0, p.hub_radius),
                       group="pitch")
         pitch.append(pl)
-        blades.append(add_beam(spec, pl, bd, jt, None, (ep.blade_damping,) * 2, (w_f, w_e),
-                               f"blade{b + 1}"))
+        blades.append(add_beam(spec, pl, bd, jt, (ep.blade_damping,) * 2, (w_f, w_e),
+                               (f"blade{b + 1}_1", f"blade{b + 1}_2")))
     apex = np.array([0, 0, p.tower_height + ep.twr2shft]) + shaft_rot @ (-p.overhang, 0, 0)
     return spec, dict(tower_top=top, generator=gen, rotor=rotor, pitch=pitch, blade_links=blades,
                       blade_disc=bd, tower_disc=td, apex=apex, shaft_rot=shaft_rot)
 
 
-def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None, n_blade=5, n_tower=4,
+def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None, n_blade=8, n_tower=4,
                gravity=9.80665) -> TreeModel:
     """Add the turbine's kinematic tree (node + ObjectKinematicTree) to ``mbs``."""
     import exudyn as exu
