@@ -13,3 +13,26 @@ SLAVE_SCRIPT = Path(__file__).with_name("exudyn_slave.py")
 def build(force: bool = False) -> Path:
     """Path of the (cached) exudyn NREL 5-MW plant FMU."""
     return build_fmu(SLAVE_SCRIPT, packages=("cosim.models",), force=force)
+
+
+STEADY_OUTPUTS = ("rotor_speed", "elec_power", "aero_power", "thrust", "tower_top_disp",
+                  "tip_flap_disp_1")
+
+
+def steady_run(build_fn, wind: float, t_end: float = 10.0, extra=(), step: float = 0.05):
+    """Run a turbine plant FMU (``build_fn()`` -> path) in fmpy with fixed inputs at the
+    ``nrel5mw`` operating point of ``wind`` (m/s); return (means of STEADY_OUTPUTS over the last
+    4 s, the full result array)."""
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    from cosim.models.turbine.operating import operating_point
+
+    op = operating_point("nrel5mw", wind)
+    start = {"rotor_speed_0": op["rotor_speed"], "pitch_0": op["pitch"],
+             "gen_torque_0": op["gen_torque"], "wind_speed": wind,
+             "pitch_command": op["pitch"], "gen_torque_command": op["gen_torque"]}
+    res = simulate_fmu(str(build_fn()), stop_time=t_end, step_size=step, output_interval=step,
+                       start_values=start, output=list(STEADY_OUTPUTS) + list(extra))
+    late = res["time"] > t_end - 4.0
+    return {k: float(np.mean(res[k][late])) for k in STEADY_OUTPUTS}, res

@@ -145,8 +145,8 @@ class FlexibleTurbine:
         ti.generalizedAlpha.spectralRadius = self.s.spectral_radius
         ss.solution.file.write = False
         ss.solution.sensors.writePeriod = 1e9
-        ss.displayComputationTime = False
-        ss.displayStatistics = False
+        ss.show.computationTime = False
+        ss.show.statistics = False
         return ss
 
     def _integrate(self, h):
