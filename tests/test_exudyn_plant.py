@@ -37,3 +37,47 @@ def test_steady_operation_against_nrel5mw(wind):
     assert np.all(np.isfinite(res["root_edge_moment_1"]))
     # gravity swings the in-plane root moment once per revolution (absent from nrel5mw)
     assert np.ptp(res["root_edge_moment_1"]) > 1e6
+
+
+def test_fmu_state_restore_repeats_the_run():
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from cosim.fmus.exudyn_turbine import build
+
+    path = build()
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(path))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="a")
+    out = [vr[n] for n in ("rotor_speed", "tower_top_disp", "tip_flap_disp_2")]
+    try:
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setReal([vr["settle_time"], vr["wind_speed"], vr["pitch_command"], vr["pitch_0"]],
+                  [2.0, 15.0, 0.18, 0.18])
+        s.exitInitializationMode()
+        for k in range(10):
+            s.doStep(k * 0.05, 0.05)
+        state = s.getFMUstate()
+        s.setReal([vr["pitch_command"]], [0.25])          # a pitch step after the save
+        run = []
+        for k in range(10, 20):
+            s.doStep(k * 0.05, 0.05)
+            run.append(s.getReal(out))
+        s.setFMUstate(state)                               # restores the inputs too
+        s.setReal([vr["pitch_command"]], [0.25])
+        again = []
+        for k in range(10, 20):
+            s.doStep(k * 0.05, 0.05)
+            again.append(s.getReal(out))
+        s.terminate()
+    finally:
+        s.freeInstance()
+        shutil.rmtree(unzip, ignore_errors=True)
+    assert np.array(again) == pytest.approx(np.array(run), rel=1e-5, abs=1e-6)
+    assert run[-1][0] != pytest.approx(run[0][0], rel=1e-6)     # the run did move

@@ -143,6 +143,7 @@ class FlexibleTurbine:
         ti.newton.useModifiedNewton = True
         ti.newton.relativeTolerance = self.s.newton_tolerance
         ti.generalizedAlpha.spectralRadius = self.s.spectral_radius
+        ti.generalizedAlpha.computeInitialAccelerations = not getattr(self, "_given_acc", False)
         ss.solution.file.write = False
         ss.solution.sensors.writePeriod = 1e9
         ss.show.computationTime = False
@@ -195,16 +196,19 @@ class FlexibleTurbine:
         sd = self.mbs.systemData
         return np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t())
 
-    def set_coordinates(self, q, qd):
+    def set_coordinates(self, q, qd, qdd=None):
+        """Set the tree's coordinates and velocities (and accelerations: given, they start the
+        next solver run instead of exudyn's computed initial accelerations)."""
         import exudyn as exu
 
         sd = self.mbs.systemData
         for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
             sd.SetODE2Coordinates(list(map(float, q)), configuration=cfg)
             sd.SetODE2Coordinates_t(list(map(float, qd)), configuration=cfg)
-            sd.SetODE2Coordinates_tt([0.0] * len(q), configuration=cfg)
-        if self._solver is not None:
-            self._solver = None     # re-initialise from the new state
+            sd.SetODE2Coordinates_tt(list(map(float, np.zeros(len(q)) if qdd is None else qdd)),
+                                     configuration=cfg)
+        self._given_acc = qdd is not None
+        self._solver = None     # re-initialise from the new state
 
     # --- aerodynamics ----------------------------------------------------------------------
     def _wind_at(self, pos, wind, q):
@@ -421,7 +425,8 @@ class FlexibleTurbine:
     # --- state save/restore --------------------------------------------------------------------
     def get_state(self) -> dict:
         q, qd = self.coordinates()
-        return {"q": q.tolist(), "qd": qd.tolist(), "t": self.t,
+        qdd = np.array(self.mbs.systemData.GetODE2Coordinates_tt())
+        return {"q": q.tolist(), "qd": qd.tolist(), "qdd": qdd.tolist(), "t": self.t,
                 "pitch": self.pitch_state.tolist(), "pitch_acc": self.pitch_acc,
                 "tg": self.gen_torque, "tg_rate": self.torque_rate,
                 "oye": [v.tolist() for v in (self.y_n, self.u_n, self.y_t, self.u_t)],
@@ -429,7 +434,7 @@ class FlexibleTurbine:
                 "q_params": dict(self.q), "hold": self.hold_speed}
 
     def set_state(self, st: dict):
-        self.set_coordinates(np.array(st["q"]), np.array(st["qd"]))
+        self.set_coordinates(np.array(st["q"]), np.array(st["qd"]), np.array(st["qdd"]))
         self.t = self._t_pre = st["t"]
         self.pitch_state = np.array(st["pitch"])
         self.pitch_acc, self.gen_torque, self.torque_rate = st["pitch_acc"], st["tg"], st["tg_rate"]
