@@ -22,6 +22,7 @@ L_BLADE = 61.5   # m, tip radius 63 - hub radius 1.5 (Jonkman 2009 Table 1-1)
 def _static(mbs):
     ss = exu.SimulationSettings()
     ss.staticSolver.verboseMode = 0
+    ss.solution.file.write = False       # exudyn writes solution/ into the working directory
     exu.SolveStatic(mbs, ss)
     return np.array(mbs.systemData.GetODE2Coordinates())
 
@@ -144,7 +145,9 @@ def test_rfem_blade_matches_geometrically_exact_reference():
     _static(mbs)
     tip_ref = mbs.GetNodeOutput(nodes[-1], exu.OutputVariableType.Displacement)[2]
     mbs, _ = _ge_blade(40)
-    f_ref, _ = es.ComputeODE2Eigenvalues(mbs, convert2Frequencies=True, numberOfEigenvalues=4)
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    f_ref, _ = es.ComputeODE2Eigenvalues(mbs, ss, convert2Frequencies=True, numberOfEigenvalues=4)
     flap_ref, edge_ref = f_ref[0], f_ref[1]          # 0.67 / 1.08 Hz (flap softer than edge)
 
     mbs, spec, d = _rfem_blade(8, tip_force=1e4)
@@ -153,7 +156,7 @@ def test_rfem_blade_matches_geometrically_exact_reference():
     tip = o[-1] + A[-1][:, 2] * (L_BLADE - d.hinge_s[-1])
     assert tip[0] == pytest.approx(tip_ref, rel=0.03)
     mbs, _, _ = _rfem_blade(8)
-    M, K, _ = es.ComputeLinearizedSystem(mbs)
+    M, K, _ = es.ComputeLinearizedSystem(mbs, ss)
     import scipy.linalg as sl
     f = np.sqrt(sl.eigh(K, M, eigvals_only=True)[:2]) / (2 * np.pi)
     assert f[0] == pytest.approx(flap_ref, rel=0.03)

@@ -52,7 +52,9 @@ def parked_frequencies(p=None, n_blade=8, n_tower=4, gravity=9.80665, n_modes=14
     mbs = sc.AddSystem()
     tree = build_tree(mbs, p or nrel5mw(), n_blade=n_blade, n_tower=n_tower, gravity=gravity)
     mbs.Assemble()
-    M, K, _ = es.ComputeLinearizedSystem(mbs)
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    M, K, _ = es.ComputeLinearizedSystem(mbs, ss)
     locked = set(tree.groups["generator"] + tree.groups["pitch"])
     free = [i for i in range(tree.n) if i not in locked]
     M, K = M[np.ix_(free, free)], K[np.ix_(free, free)]
