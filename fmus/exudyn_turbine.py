@@ -1,6 +1,6 @@
 """The exudyn NREL 5-MW plant FMU (``nrel5mw_exudyn`` in ``cosim.plants``) and its real-time
 benchmark helper.  Built and cached like ``cosim.fmus.turbine`` (``cosim.fmus.builder.build_fmu``
-with ``cosim.models`` bundled); exudyn itself is imported from the running environment."""
+with ``cosim.models`` and ``cosim.fmus`` bundled: the slave extends the ``nrel5mw`` slave); exudyn itself is imported from the running environment."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,7 +12,7 @@ SLAVE_SCRIPT = Path(__file__).with_name("exudyn_slave.py")
 
 def build(force: bool = False) -> Path:
     """Path of the (cached) exudyn NREL 5-MW plant FMU."""
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models",), force=force)
+    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus"), force=force)
 
 
 STEADY_OUTPUTS = ("rotor_speed", "elec_power", "aero_power", "thrust", "tower_top_disp",
