@@ -5,13 +5,16 @@ gen_torque, azimuth, steady)`` sets the state, ``advance(h, wind, pitch_command,
 integrates h seconds and ``outputs()`` returns the values of ``OUTPUT_NAMES``.
 
 Coupling (loosely coupled, zero-order hold over one solver step ``solver_step``): before every
-solver step (exudyn pre-step user function) the deflected positions and velocities of the 17 aerodynamic nodes of each blade
-are read from exudyn sensors; the relative wind (power-law shear and potential-flow tower shadow as
-in ``plant.py``, minus the structural velocity) is projected on the coned blade frame of the
-rotor link; ``bem.element_aero`` (one CasADi call for all 51 elements, the tangential velocity
-passed per element as omega_eff = v_tan / r_p) gives the element loads and quasi-steady induction;
-Øye's dynamic-inflow states advance by explicit Euler; the loads are applied to the links as force
-and moment about the link origin; the pitch actuator (2nd order, angle and rate limits, as in
+solver step (exudyn pre-step user function) the deflected positions and velocities of the 17
+aerodynamic nodes of each blade are computed from exudyn's coordinates by one CasADi
+forward-kinematics call (``flexible_tree.point_kinematics_function``; reading one exudyn sensor of
+the 61-link tree costs about 0.1 ms, 100 of them per step were the bottleneck); the relative wind
+(power-law shear and potential-flow tower shadow as in ``plant.py``, minus the structural
+velocity) is projected on the coned blade frame of the rotor link; ``bem.element_aero`` (one
+CasADi call for all 51 elements, the tangential velocity passed per element as
+omega_eff = v_tan / r_p) gives the element loads and quasi-steady induction;
+Øye's dynamic-inflow states advance by explicit Euler; the loads are applied as exudyn link
+forces and torques (``_apply_loads``: exudyn 1.13.6's sign and reference-point convention); the pitch actuator (2nd order, angle and rate limits, as in
 ``plant.py``) and the generator-torque lag advance with RK4 / exactly, and drive the pitch joints
 (stiff P-D servo towards the actuator angle) and the generator joint (torque -N T_g on the LSS
 equivalent).  exudyn's generalized-alpha solver (modified Newton) integrates the structure.
@@ -383,7 +386,6 @@ class FlexibleTurbine:
         q, qd = self.coordinates()
         e = self.aero_loads(wind, self.q)
         rp, dr = self.geo.rp, self.geo.dr
-        ne = p.blade.r.size
         om = float(qd[self.i_gen] + qd[self.i_shaft])
         wg = p.gear_ratio * float(qd[self.i_gen])
         tg = self.gen_torque
@@ -393,7 +395,6 @@ class FlexibleTurbine:
         N = self.geo.r.size
         frames = [a_rot @ rb for rb in self.r_blade]
         top = [pos[-1], vel[-1], np.array(mbs.GetSensorValues(self.s_top_acc))]
-        L = p.tip_radius - p.hub_radius
         az = math.fmod(float(q[self.i_gen] + q[self.i_shaft]), 2 * math.pi)
         y = {"rotor_speed": om, "gen_speed": wg, "azimuth": az + 2 * math.pi if az < 0 else az,
              "pitch": float(self.pitch_state[0]), "pitch_rate": float(self.pitch_state[1]),

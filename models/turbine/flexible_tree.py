@@ -58,7 +58,6 @@ def discretise(length, x, mass, ei1, ei2, n, twist=None, polar=None, fine=4001) 
     f1 = 1.0 / np.interp(s / length, x, ei1)
     f2 = 1.0 / np.interp(s / length, x, ei2)
     pol = np.zeros_like(s) if polar is None else np.interp(s / length, x, polar)
-    tw = np.zeros_like(s) if twist is None else np.interp(s / length, x, twist)
     seg = length / n
 
     def integral(y, a, b):
