@@ -118,7 +118,12 @@ class Algorithm:
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""
         c = self.system.components[name]
         held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
+        w0 = c.wall_time
         invoke(c, t, c.step, t, c.rate * self.h)
+        if c.step_timeout is not None and c.wall_time - w0 > c.step_timeout:
+            # an in-process step cannot be stopped, only reported once it returns
+            raise SimulationError(name, t, f"the step took {c.wall_time - w0:.3g} s of wall time, "
+                                           f"more than step_timeout = {c.step_timeout:g} s")
         if held is not None:
             self._pending[name] = dict(c.outputs)
             c.outputs.update(held)

@@ -1,6 +1,6 @@
 """The ``cosim`` command.
 
-  cosim run FILE [--out DIR] [--set key.path=value ...] [--quiet] [--no-plots]
+  cosim run FILE [--out DIR] [--set key.path=value ...] [--quiet] [--no-plots] [--force]
   cosim sweep FILE [--out DIR] [--scheduler ADDRESS] [--workers N] [--set ...]
   cosim inspect FILE.fmu
   cosim build-fmus
@@ -8,7 +8,8 @@
   cosim regress SUITE ...     (scripted regression against stored references)
 
 Exit codes: 0 success; 1 a simulation failed (component, time and reason printed; rows kept);
-2 bad input (scenario, FMU path, variable names, values), one line, no traceback.
+2 bad input (scenario, FMU path, variable names, values, a results directory in use or not
+empty), one line, no traceback; 130 / 143 interrupted by SIGINT / SIGTERM (rows and metrics kept).
 """
 from __future__ import annotations
 
@@ -33,7 +34,10 @@ def cmd_run(args) -> int:
     from cosim.runner import run_scenario
 
     result = run_scenario(args.file, args.out, args.set or [], quiet=args.quiet,
-                          plots=False if args.no_plots else None)
+                          plots=False if args.no_plots else None, force=args.force)
+    if result.metrics.get("interrupted"):
+        print(f"cosim: {result.error}; results in {result.out_dir}", file=sys.stderr)
+        return result.exit_code
     if result.error:
         print(f"cosim: simulation failed: {result.error}", file=sys.stderr)
         print(f"cosim: results up to the failure are in {result.out_dir}", file=sys.stderr)
@@ -100,6 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. simulation.stop_time=5")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--force", action="store_true",
+                   help="replace an earlier run in the results directory (its results and plots are deleted first)")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("sweep", help="run a scenario's [sweep] on a Dask cluster")
@@ -153,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
         kind = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
         print(f"cosim: {kind}: {exc}", file=sys.stderr)
         return exc.exit_code
+    except KeyboardInterrupt:  # outside a run's steps (loading, building FMUs): no rows to keep
+        print("cosim: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

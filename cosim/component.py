@@ -49,6 +49,8 @@ class Component:
         #: the run's results directory (set before setup by ``cosim run``; None outside a run),
         #: for components that write files of their own (e.g. a DISCON library's logs)
         self.run_dir = None
+        #: seconds of wall time one step may take (``step_timeout``); None: no limit
+        self.step_timeout: float | None = None
 
     # --- life cycle -----------------------------------------------------------------------
     def setup(self, t0: float) -> None:

@@ -33,6 +33,11 @@ class ComponentError(CosimError, RuntimeError):
     """A component failed during a run; the master adds the component name and the time."""
 
 
+class StepDiscarded(ComponentError):
+    """A component refused a step (FMI status Discard): it may succeed from a saved state with
+    smaller steps (``[simulation] rollback``)."""
+
+
 class SimulationError(CosimError, RuntimeError):
     """A run failed: which component, at what time (s), why; exit code 1."""
 

@@ -22,7 +22,8 @@ from typing import Any, Iterable
 
 from cosim.algorithms import Algorithm, _translate, make_algorithm
 from cosim.component import Component
-from cosim.errors import CosimError, InputError, SimulationError
+from cosim.errors import CosimError, InputError, Interrupted, SimulationError
+from cosim.interrupts import Interrupts, catch_interrupts
 from cosim.manipulators import EventManipulator, Manipulator
 from cosim.system import Connection, Event, SystemStructure
 
@@ -83,31 +84,58 @@ class Execution:
         return self.algorithm.order
 
     def run(self) -> RunSummary:
-        """Set up, step to the stop time, terminate; failures end in ``summary.error``."""
+        """Set up, step to the stop time, terminate; failures end in ``summary.error``.
+
+        SIGINT/SIGTERM (main thread) end the run at the next communication point with an
+        ``Interrupted`` error; a second one keeps the rows recorded so far and exits at once
+        (``cosim.interrupts``)."""
         wall0 = _time.perf_counter()
         summary = RunSummary(self.t0, self.t0, 0, 0.0)
-        n = 0
-        try:
-            for obs in self.observers:
-                obs.start(self)
-            self.algorithm.initialize(self.t0)
-            summary.setup_time_s = _time.perf_counter() - wall0
-            for n in range(self.n_steps):
-                t = self.time = self.t0 + n * self.h
-                for man in self.manipulators:
-                    man.step_commencing(t)
-                self._notify(t, self.algorithm.do_step(n, t))
-                self.time = self.t0 + (n + 1) * self.h
-            self._notify(self.t_end, self.algorithm.finish(self.t_end))
-            summary.steps, summary.end_time = self.n_steps, self.t_end
-        except Exception as exc:  # every failure becomes a CosimError with component + time
-            summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
-            summary.steps, summary.end_time = n, self.time
-        finally:
-            self._close(summary, wall0)
+        self.steps_done = 0
+        with catch_interrupts(self._abort) as interrupts:
+            try:
+                self._simulate(summary, wall0, interrupts)
+            except Exception as exc:  # every failure becomes a CosimError with component + time
+                summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
+                summary.steps, summary.end_time = self.steps_done, self.time
+            finally:
+                self._close(summary, wall0)
         if isinstance(summary.error, InputError):
             raise summary.error
         return summary
+
+    def _simulate(self, summary: RunSummary, wall0: float, interrupts: Interrupts) -> None:
+        """The loop: manipulators at t, the algorithm's step from t, observers see the row."""
+        for obs in self.observers:
+            obs.start(self)
+        self.algorithm.initialize(self.t0)
+        interrupts.install()  # again: a component's library may have replaced the handlers
+        summary.setup_time_s = _time.perf_counter() - wall0
+        for n in range(self.n_steps):
+            t = self.time = self.t0 + n * self.h
+            self.steps_done = n  # steps completed before this one
+            if interrupts.signum is not None:
+                raise Interrupted(interrupts.signum, t)
+            for man in self.manipulators:
+                man.step_commencing(t)
+            self._notify(t, self.algorithm.do_step(n, t))
+            self.time = self.t0 + (n + 1) * self.h
+        if interrupts.signum is not None:
+            raise Interrupted(interrupts.signum, self.time)
+        self._notify(self.t_end, self.algorithm.finish(self.t_end))
+        summary.steps, summary.end_time = self.n_steps, self.t_end
+
+    def _abort(self, signum: int) -> None:
+        """A second interrupt: observers keep what they have (the rows), components in child
+        processes are ended, then the process exits."""
+        log.warning("interrupted again at t = %.6g s: stopping at once", self.time)
+        for obs in [*self.observers, *self.components.values()]:
+            abort = getattr(obs, "abort", None)
+            if abort is not None:
+                try:
+                    abort()
+                except Exception:  # exiting anyway; keep whatever the others can save
+                    pass
 
     def _notify(self, t: float, row: dict[str, dict[str, float]]) -> None:
         for obs in self.observers:

@@ -17,7 +17,10 @@ The contract (libcosim's ``observer``, under this project's names), called by ``
 from __future__ import annotations
 
 import csv
+import io
+import os
 import sys
+import threading
 import time as _time
 from pathlib import Path
 
@@ -25,7 +28,11 @@ import numpy as np
 
 
 class Recorder:
-    """Streams the chosen variables to a CSV file and keeps them as arrays."""
+    """Streams the chosen variables to a CSV file and keeps them as arrays.
+
+    Rows are formatted into a memory buffer and written to the file with ``os.write`` in whole
+    rows (at least every ``flush_s`` seconds of wall time, at the end, and on ``abort``), so a
+    process killed at any moment leaves a file of complete rows."""
 
     def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
         self.path = Path(path) if path is not None else None
@@ -33,19 +40,22 @@ class Recorder:
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
         self._rows: list[list[float]] = []
-        self._fh = None
+        self._fd: int | None = None
+        self._buf = io.StringIO()
         self._writer = None
         self._last_flush = 0.0
         self._master = None
+        self._lock = threading.Lock()  # abort() may run in the interrupt watchdog's thread
 
     def start(self, master) -> None:
         self._master = master
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "w", newline="")
-            self._writer = csv.writer(self._fh)
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            self._buf = io.StringIO()
+            self._writer = csv.writer(self._buf)
             self._writer.writerow(self.columns)
-            self._last_flush = _time.perf_counter()
+            self.flush()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
         comps = self._master.components
@@ -55,17 +65,39 @@ class Recorder:
             values.append(out[v] if v in out else comps[c].inputs[v])
         self._rows.append(values)
         if self._writer is not None:
-            self._writer.writerow([repr(float(x)) for x in values])
+            with self._lock:
+                self._writer.writerow([repr(float(x)) for x in values])
             now = _time.perf_counter()
             if now - self._last_flush > self.flush_s:
-                self._fh.flush()
-                self._last_flush = now
+                self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered rows (whole rows only) to the file."""
+        with self._lock:
+            if self._fd is None:
+                return
+            data = self._buf.getvalue().encode()
+            self._buf.seek(0)
+            self._buf.truncate()
+            self._write(data)
+        self._last_flush = _time.perf_counter()
+
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view):]
+
+    def abort(self) -> None:
+        """The process is about to end at once: write what is buffered."""
+        self.flush()
 
     def finish(self, master, summary) -> None:
-        if self._fh is not None:
-            self._fh.flush()
-            self._fh.close()
-            self._fh = None
+        if self._fd is not None:
+            try:
+                self.flush()
+            finally:
+                os.close(self._fd)
+                self._fd = None
 
     # ------------------------------------------------------------------ access for metrics
     def array(self) -> np.ndarray:

@@ -18,9 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import CosimError, InputError, SimulationError
+from cosim.errors import CosimError, InputError, Interrupted, SimulationError
 from cosim.execution import Execution, RunSummary
 from cosim.observers import Progress, Recorder, Timing
+from cosim.isolation import isolate
+from cosim.outdir import SCENARIO_MARK, claim
 
 log = logging.getLogger("cosim")
 
@@ -99,25 +101,37 @@ def run_scenario(
     quiet: bool = True,
     plots: bool | None = None,
     base_dir: str | Path | None = None,
+    force: bool | None = None,
 ) -> RunResult:
-    """Run a scenario file (or an already loaded dict) and write its results directory."""
+    """Run a scenario file (or an already loaded dict) and write its results directory.
+
+    The directory is locked for the run; ``force`` says what to do with one that is not empty
+    (``cosim.outdir.claim``: None takes it as it is, False refuses an earlier run or other files,
+    True replaces an earlier run)."""
     sc = load(scenario, overrides, base_dir)
     out = Path(out_dir) if out_dir is not None else default_out_dir(sc)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        _write_scenario(sc, out / "scenario.toml")
-    except OSError as exc:
-        raise InputError(f"cannot write the results directory {out}: {exc}") from None
     if "procedure" in sc:
-        return _run_procedure(sc, out)
+        with claim(out, force):
+            _write_scenario(sc, out / "scenario.toml")
+            return _run_procedure(sc, out)
+    execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    try:
+        with claim(out, force):
+            _write_scenario(sc, out / "scenario.toml")
+            summary = execution.run()
+            return _report(sc, out, summary, execution, recorder, timing, plots)
+    finally:
+        for c in execution.components.values():  # also when the directory was refused
+            c.terminate()
 
-    execution, recorder, timing = _prepare(sc, out, quiet)
-    summary = execution.run()
+
+def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, recorder: Recorder,
+            timing: Timing, plots: bool | None) -> RunResult:
+    """metrics.json and the plots of a finished (or failed) run; its RunResult."""
     series = recorder.series()
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
     write_metrics(out / "metrics.json", metrics)
-
     want_plots = sc["output"]["plots"] if plots is None else plots
     if want_plots and series["time"].size > 1:
         from cosim.plots import plot_series
@@ -136,6 +150,12 @@ def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Tim
     system = build_system(sc)
     for comp in system.components.values():
         comp.run_dir = out
+    try:
+        isolate(system.components, sc)
+    except InputError:
+        for c in system.components.values():
+            c.terminate()
+        raise
     recorder, timing = Recorder(out / "results.csv", system.recorded), Timing()
     observers: list[Any] = [recorder, timing] + ([] if quiet else [Progress(sc["name"])])
     sim = sc["simulation"]
@@ -174,6 +194,8 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
     metrics.update(timing.figures())
     if summary.error is not None:
         metrics["error"] = str(summary.error)
+    if isinstance(summary.error, Interrupted):
+        metrics["interrupted"] = True
     return metrics
 
 
@@ -248,5 +270,8 @@ def _write_scenario(sc: dict, path: Path) -> None:
     from cosim.tomlwrite import dumps
 
     data = {k: v for k, v in sc.items() if k != "base_dir"}
-    text = f"# resolved scenario, written by cosim {package_version()}; paths are absolute\n"
-    path.write_text(text + dumps(data))
+    text = f"{SCENARIO_MARK} {package_version()}; paths are absolute\n"
+    try:
+        path.write_text(text + dumps(data))
+    except OSError as exc:
+        raise InputError(f"cannot write the results directory {path.parent}: {exc}") from None

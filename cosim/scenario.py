@@ -38,7 +38,8 @@ TOP_KEYS = {
     "sweep": dict,
     "procedure": dict,
 }
-SIMULATION_KEYS = {"start_time": float, "stop_time": float, "step": float, "algorithm": str, "rtol": float}
+SIMULATION_KEYS = {"start_time": float, "stop_time": float, "step": float, "algorithm": str, "rtol": float,
+                   "step_timeout": float, "rollback": bool}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -50,6 +51,8 @@ COMPONENT_KEYS = {
     "interface": str,
     "rtol": float,
     "feedthrough": bool,
+    "isolation": str,
+    "step_timeout": float,
 }
 EVENT_KEYS = {"time": float, "set": dict}
 OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list}

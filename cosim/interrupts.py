@@ -1,0 +1,92 @@
+"""Interrupts: SIGINT and SIGTERM end a run at the next step boundary.
+
+``catch_interrupts(on_second)`` is a context manager installed by ``Execution.run`` for the
+duration of one run (main thread only; elsewhere it does nothing) and restores the previous
+handlers afterwards.  The first SIGINT or SIGTERM only sets ``Interrupts.signum``: nothing is
+raised inside a component (an FMU written in Python would report a KeyboardInterrupt raised in its
+callback as an FMU error), and the execution stops at the next communication point with an
+``Interrupted`` error (exit code 130 for SIGINT, 143 for SIGTERM).
+
+A second signal ends the process at once with the same exit code, after ``on_second(signum)``
+(which writes the rows recorded so far).  It is seen by a watchdog thread reading the
+interpreter's signal wake-up fd (``signal.set_wakeup_fd``), so it works even while the main thread
+is stuck in a component's native code (an FMU step that never returns).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import threading
+from typing import Callable, Iterator
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupts:
+    """The first signal received during a run (None until one arrives)."""
+
+    def __init__(self, on_second: Callable[[int], None] | None = None):
+        self.signum: int | None = None
+        self._on_second = on_second
+        self._seen = 0
+
+    def handler(self, signum, frame) -> None:
+        """The Python-level handler (main thread): remember the signal, raise nothing."""
+        if self.signum is None:
+            self.signum = signum
+
+    def install(self) -> None:
+        """(Re-)install the handlers, e.g. after a component's library replaced them."""
+        if threading.current_thread() is threading.main_thread():
+            for s in SIGNALS:
+                signal.signal(s, self.handler)
+
+    def _watch(self, sock: socket.socket) -> None:
+        """The watchdog: every byte is a signal number written by the C-level handler."""
+        while True:
+            try:
+                data = sock.recv(64)
+            except OSError:
+                return
+            if not data:
+                return
+            for signum in data:
+                if signum not in SIGNALS:
+                    continue
+                self._seen += 1
+                if self.signum is None:
+                    self.signum = signum
+                if self._seen >= 2:
+                    try:
+                        if self._on_second is not None:
+                            self._on_second(signum)
+                    finally:
+                        os._exit(128 + signum)
+
+
+@contextlib.contextmanager
+def catch_interrupts(on_second: Callable[[int], None] | None = None) -> Iterator[Interrupts]:
+    """Handle SIGINT/SIGTERM as described above while the block runs (main thread only)."""
+    state = Interrupts(on_second)
+    if threading.current_thread() is not threading.main_thread():
+        yield state
+        return
+    previous = {s: signal.getsignal(s) for s in SIGNALS}
+    reader, writer = socket.socketpair()
+    writer.setblocking(False)
+    old_fd = signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
+    watchdog = threading.Thread(target=state._watch, args=(reader,), daemon=True,
+                                name="cosim-interrupts")
+    watchdog.start()
+    state.install()
+    try:
+        yield state
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h if h is not None else signal.SIG_DFL)
+        signal.set_wakeup_fd(old_fd)
+        writer.close()  # the watchdog reads EOF and ends
+        watchdog.join(1.0)
+        reader.close()

@@ -1,0 +1,275 @@
+"""Out-of-process components: a proxy that runs a component in a child process.
+
+``ProcessComponent(inner, step_timeout=None)`` takes a component that is built but not set up
+(for an FMU: its model description read and its parameters checked, no native code loaded yet),
+sends it to a child process (``python -m cosim.isolation FD``: a fresh interpreter that shares
+nothing with the master, started with ``subprocess`` so that it also works inside daemonic
+processes such as Dask workers) and forwards the life cycle over a socket pair wrapped in
+``multiprocessing.connection.Connection`` (pickled messages).  One round trip per step carries
+the step's inputs out and its outputs back, so the master's semantics are unchanged.
+
+What can go wrong in the child becomes a ``ComponentError`` (the execution adds the component and
+the time): a crash ("segmentation fault (SIGSEGV)"), an exit ("exited with status 3"), a broken
+channel, or a step slower than ``step_timeout`` seconds of wall time, after which the child is
+killed.  Exceptions raised by the component travel back with their type and message.  The child
+ignores SIGINT (a terminal's Ctrl-C reaches the whole process group; the master decides when to
+stop) and ends when the master's end of the pipe closes.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+from typing import Any
+
+from cosim.component import Component
+from cosim.errors import ComponentError, InputError, StepDiscarded
+
+#: how long a child may take to terminate its component before it is killed, s
+TERMINATE_TIMEOUT_S = 10.0
+
+_SIGNAL_NAMES = {
+    signal.SIGSEGV: "segmentation fault", signal.SIGABRT: "aborted", signal.SIGBUS: "bus error",
+    signal.SIGFPE: "floating-point exception", signal.SIGILL: "illegal instruction",
+    signal.SIGKILL: "killed", signal.SIGTERM: "terminated",
+}
+
+
+def describe_exit(code: int) -> str:
+    """What a child's return code (negative: the signal that ended it) means, in words."""
+    if code < 0:
+        sig = signal.Signals(-code)
+        return f"{_SIGNAL_NAMES.get(sig, 'killed by a signal')} ({sig.name})"
+    return f"exited with status {code}"
+
+
+#: values of a component's ``isolation`` key
+MODES = ("process", "none")
+
+
+def default_isolation(spec: dict) -> str:
+    """"process" for an FMU given by path (foreign native code: a crash must not take the master
+    down), "none" for bundled plants (built from this project's sources by pythonfmu) and Python
+    components (controllers and sources: the project's or the user's own Python)."""
+    return "process" if "fmu" in spec else "none"
+
+
+def isolate(components: dict[str, Component], scenario: dict) -> None:
+    """Apply the scenario's ``isolation`` and ``step_timeout`` keys (per component, the latter
+    with a ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
+    default_timeout = _timeout(scenario["simulation"].get("step_timeout"), "simulation.step_timeout")
+    for name, comp in list(components.items()):
+        spec = scenario["components"][name]
+        mode = spec.get("isolation", default_isolation(spec))
+        if mode not in MODES:
+            raise InputError(f"components.{name}.isolation must be 'process' or 'none', got {mode!r}")
+        timeout = _timeout(spec.get("step_timeout"), f"components.{name}.step_timeout")
+        comp.step_timeout = default_timeout if timeout is None else timeout
+        if mode == "process":
+            components[name] = ProcessComponent(comp, comp.step_timeout)
+
+
+def _timeout(value, where: str) -> float | None:
+    if value is None:
+        return None
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise InputError(f"{where} must be a positive number of seconds, got {value!r}")
+    return float(value)
+
+
+# --------------------------------------------------------------------------------- the child
+def _serve(conn, comp: Component) -> None:
+    """The child's loop: one request, one answer, until "terminate" or a closed pipe."""
+    states: dict[int, Any] = {}
+
+    def save():
+        states[len(states)] = comp.get_state()
+        return len(states) - 1
+
+    ops = {
+        "setup": lambda t0: comp.setup(t0),
+        "init_outputs": lambda t0: comp.init_outputs(t0),
+        "step": lambda t, h: comp.step(t, h),
+        "set_parameter": lambda name, value: comp.set_parameter(name, value),
+        "metrics": lambda: comp.metrics(),
+        "get_state": save,
+        "set_state": lambda key: comp.set_state(states[key]),
+        "terminate": lambda: comp.terminate(),
+    }
+    while True:
+        try:
+            op, inputs, args = conn.recv()
+        except (EOFError, OSError):
+            comp.terminate()
+            return
+        try:
+            if inputs:
+                comp.set_inputs(inputs)
+            value = ops[op](*args)
+            conn.send(("ok", comp.outputs, value if op in ("metrics", "get_state") else None))
+        except Exception as exc:  # sent back with its kind; the master decides what it means
+            conn.send(("err", _kind(exc), str(exc) or type(exc).__name__))
+        if op == "terminate":
+            return
+
+
+def _kind(exc: Exception) -> str:
+    for cls in (StepDiscarded, InputError, ComponentError, NotImplementedError, KeyError,
+                TypeError, ValueError, ArithmeticError, RuntimeError):
+        if isinstance(exc, cls):
+            return cls.__name__
+    return type(exc).__name__
+
+
+_KINDS = {c.__name__: c for c in (StepDiscarded, InputError, ComponentError, NotImplementedError,
+                                  KeyError, TypeError, ValueError, ArithmeticError, RuntimeError)}
+
+
+# -------------------------------------------------------------------------------- the proxy
+class ProcessComponent(Component):
+    """``inner`` run in a child process; its variables and flags are mirrored here."""
+
+    def __init__(self, inner: Component, step_timeout: float | None = None):
+        super().__init__(inner.name)
+        self.inner_type = type(inner).__name__
+        self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
+        self.parameters = dict(inner.parameters)
+        self.feedthrough, self.samples_at_step_start = inner.feedthrough, inner.samples_at_step_start
+        self.rate, self.run_dir = inner.rate, inner.run_dir
+        #: wall-time limit of one step, s (past it the child is killed); None: no limit
+        self.step_timeout = step_timeout
+        self._inner: Component | None = inner
+        self._proc = None
+        self._conn = None
+        #: a request was sent and its answer not received (the child may be stuck in it)
+        self._busy = False
+
+    # ------------------------------------------------------------------ life cycle
+    def setup(self, t0: float) -> None:
+        ours, theirs = socket.socketpair()
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "cosim.isolation", str(theirs.fileno())],
+                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
+        except OSError as exc:
+            ours.close()
+            raise ComponentError(f"cannot start its process: {exc}") from None
+        finally:
+            theirs.close()
+        self._conn = Connection(ours.detach())
+        self._inner.run_dir = self.run_dir
+        inner, self._inner = self._inner, None
+        try:
+            self._conn.send(inner)
+        except (OSError, EOFError) as exc:
+            raise ComponentError(f"setup: its process died: {self._died()}") from None
+        self._call("setup", (t0,), "setup")
+
+    def init_outputs(self, t0: float) -> None:
+        self._call("init_outputs", (t0,), "initial outputs")
+
+    def step(self, t: float, h: float) -> None:
+        self._call("step", (t, h), f"step at t = {t:g} s", self.step_timeout)
+
+    def set_parameter(self, name: str, value: Any) -> None:
+        self._call("set_parameter", (name, value), f"setting '{name}'")
+        self.parameters[name] = value
+
+    def metrics(self) -> dict[str, Any]:
+        return self._call("metrics", (), "metrics") if self._conn is not None else {}
+
+    def get_state(self) -> Any:
+        return self._call("get_state", (), "saving its state")
+
+    def set_state(self, state: Any) -> None:
+        self._call("set_state", (state,), "restoring its state")
+
+    def terminate(self) -> None:
+        conn, proc, self._conn, self._proc = self._conn, self._proc, None, None
+        if proc is None:
+            return
+        try:
+            if self._busy:  # stuck in a request (e.g. interrupted while a step hangs)
+                proc.kill()
+            elif proc.poll() is None:
+                conn.send(("terminate", None, ()))
+                if conn.poll(TERMINATE_TIMEOUT_S):
+                    conn.recv()
+        except (EOFError, OSError):
+            pass
+        finally:
+            conn.close()
+            try:
+                proc.wait(TERMINATE_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+    # --------------------------------------------------------------------- channel
+    def _call(self, op: str, args: tuple, what: str, timeout: float | None = None):
+        """One round trip: send the inputs and the request, wait for the outputs."""
+        if self._conn is None:
+            raise ComponentError(f"{what}: its process is not running")
+        try:
+            self._busy = True
+            self._conn.send((op, self.inputs if op in ("init_outputs", "step", "setup") else None, args))
+            ready = self._conn.poll(timeout)
+            if not ready:
+                self._kill()
+                raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
+                                     "its process was killed")
+            status, outputs, value = self._conn.recv()
+            self._busy = False
+        except (EOFError, OSError) as exc:
+            raise ComponentError(f"{what}: its process died: {self._died()}") from None
+        if status == "err":
+            raise _KINDS.get(outputs, RuntimeError)(value if outputs in _KINDS else f"{outputs}: {value}")
+        self.outputs.update(outputs)
+        return value
+
+    def _died(self) -> str:
+        try:
+            return describe_exit(self._proc.wait(2.0))
+        except subprocess.TimeoutExpired:
+            self._kill()
+            return "its channel broke while it still ran (it was killed)"
+
+    def _kill(self) -> None:
+        self._proc.kill()
+        self._proc.wait()
+
+    def abort(self) -> None:
+        """The master is about to exit at once: end the child now."""
+        if self._proc is not None:
+            self._proc.kill()
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this process when the master dies, even by SIGKILL (a child
+    stuck in a step never reads the closed pipe)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def main(argv: list[str]) -> None:
+    """The child: ``python -m cosim.isolation FD`` (FD: its end of the socket pair)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    conn = Connection(int(argv[1]))
+    try:
+        comp = conn.recv()
+    except (EOFError, OSError):
+        return
+    _serve(conn, comp)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

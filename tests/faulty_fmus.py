@@ -1,0 +1,20 @@
+"""The "Faulty" FMI 2.0 CS test FMU (``tests/fmu_sources/faulty.c``), compiled with gcc by
+``c_fmus``' helpers: a first-order system that segfaults, hangs, exits or returns NaN from
+``fault_time`` on (parameter ``fault`` = 1, 2, 3, 4), and discards steps longer than ``max_step``."""
+from __future__ import annotations
+
+from pathlib import Path
+from string import Template
+
+from c_fmus import SOURCES, _guid, _pack
+
+SEGFAULT, HANG, EXIT, NAN = 1, 2, 3, 4
+
+
+def faulty(dest: Path) -> Path:
+    """``dest/faulty.fmu``."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    guid, ident = _guid(), "faulty"
+    xml = Template((SOURCES / "faulty.xml").read_text()).substitute(guid=guid, model_identifier=ident)
+    return _pack(dest, ident, "linux64", "faulty.c", xml, {"GUID": f'"{guid}"'})
