@@ -211,6 +211,10 @@ class FMUComponent(Component):
                 fmu.freeInstance()
             except Exception:
                 pass
+            try:  # unload the shared library: each run extracts the FMU to a new folder
+                fmu.freeLibrary()
+            except Exception:
+                pass
         if self._unzipdir:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             self._unzipdir = None
