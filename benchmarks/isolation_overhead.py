@@ -36,8 +36,8 @@ def per_step(path, steps: int, isolated: bool) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--repeat", type=int, default=3)
+    for option, default in (("--steps", 5000), ("--repeat", 3)):
+        ap.add_argument(option, type=int, default=default)
     args = ap.parse_args()
     from cosim.fmus.pendulum import build
     from cosim.runner import machine_description

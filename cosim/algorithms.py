@@ -24,7 +24,7 @@ import time as _time
 from typing import Callable
 
 from cosim.component import Component, check_finite
-from cosim.errors import ComponentError, CosimError, InputError, SimulationError
+from cosim.errors import ComponentError, CosimError, InputError, SimulationError, StepDiscarded
 from cosim.system import SystemStructure
 
 Row = dict[str, dict[str, float]]
@@ -49,6 +49,33 @@ def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", che
             raise SimulationError(c.name, t, str(exc), phase) from None
 
 
+#: how often a discarded step is halved before the run fails (2**10 sub-steps)
+MAX_HALVINGS = 10
+
+
+def step_with_rollback(c: Component, t: float, h: float, depth: int = 0) -> None:
+    """``c.step(t, h)``; when the component discards it (``StepDiscarded``), restore the state
+    saved before and take the step as two of h/2 (recursively, at most ``MAX_HALVINGS`` times),
+    the inputs held.  The component must implement ``get_state``/``set_state``."""
+    try:
+        state = c.get_state()
+    except NotImplementedError as exc:
+        raise ComponentError(f"rollback needs a saved state: {exc}") from None
+    try:
+        try:
+            c.step(t, h)
+            return
+        except StepDiscarded as exc:
+            if depth >= MAX_HALVINGS:
+                raise StepDiscarded(f"{exc}; still discarded after {MAX_HALVINGS} halvings of the step") from None
+            c.set_state(state)
+        c.rollbacks = getattr(c, "rollbacks", 0) + 1
+        step_with_rollback(c, t, h / 2, depth + 1)
+        step_with_rollback(c, t + h / 2, h / 2, depth + 1)
+    finally:
+        c.free_state(state)
+
+
 def _translate(exc: Exception, name: str, t: float, phase: str) -> CosimError:
     if isinstance(exc, SimulationError):
         return exc
@@ -65,9 +92,11 @@ class Algorithm:
 
     name = ""
 
-    def __init__(self, system: SystemStructure, step: float):
+    def __init__(self, system: SystemStructure, step: float, rollback: bool = False):
         self.system = system
         self.h = float(step)
+        #: re-run a discarded step from the saved state with smaller steps
+        self.rollback = bool(rollback)
         self.order = self._order()
         #: end-of-step outputs of slow components, published at their next due point
         self._pending: dict[str, dict[str, float]] = {}
@@ -119,7 +148,10 @@ class Algorithm:
         c = self.system.components[name]
         held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
         w0 = c.wall_time
-        invoke(c, t, c.step, t, c.rate * self.h)
+        if self.rollback:
+            invoke(c, t, step_with_rollback, c, t, c.rate * self.h)
+        else:
+            invoke(c, t, c.step, t, c.rate * self.h)
         if c.step_timeout is not None and c.wall_time - w0 > c.step_timeout:
             # an in-process step cannot be stopped, only reported once it returns
             raise SimulationError(name, t, f"the step took {c.wall_time - w0:.3g} s of wall time, "
@@ -158,8 +190,8 @@ class GaussSeidel(Algorithm):
 ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
 
 
-def make_algorithm(name: str, system: SystemStructure, step: float) -> Algorithm:
+def make_algorithm(name: str, system: SystemStructure, step: float, rollback: bool = False) -> Algorithm:
     """The algorithm called ``name`` ("jacobi" or "gauss-seidel"); InputError otherwise."""
     if name not in ALGORITHMS:
         raise InputError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{name}'")
-    return ALGORITHMS[name](system, step)
+    return ALGORITHMS[name](system, step, rollback)

@@ -87,6 +87,9 @@ class Component:
     def set_state(self, state: Any) -> None:
         raise NotImplementedError(f"{type(self).__name__} cannot restore a state")
 
+    def free_state(self, state: Any) -> None:
+        """Release a state from ``get_state`` that is no longer needed.  Default: nothing."""
+
     # --- metrics -------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:
         """Scalars (or short lists) this component adds to metrics.json under its name."""

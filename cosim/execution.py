@@ -56,13 +56,15 @@ class Execution:
     ``algorithm``: "jacobi", "gauss-seidel" or an ``Algorithm`` instance; ``events`` become an
     ``EventManipulator`` placed before any other ``manipulators``; ``observers`` have
     ``start(execution)``, ``record(t, row)`` and ``finish(execution, summary)`` (see
-    ``cosim.observers``).
+    ``cosim.observers``); ``rollback``: a step a component discards is re-run from its saved
+    state in smaller steps (``cosim.algorithms.step_with_rollback``).
     """
 
     def __init__(self, components: dict[str, Component], connections: Iterable[Connection],
                  step: float, stop_time: float, start_time: float = 0.0,
                  algorithm: str | Algorithm = "jacobi", events: Iterable[Event] = (),
-                 observers: Iterable[Any] = (), manipulators: Iterable[Manipulator] = ()):
+                 observers: Iterable[Any] = (), manipulators: Iterable[Manipulator] = (),
+                 rollback: bool = False):
         if not step > 0:
             raise InputError("step must be positive")
         if not stop_time > start_time:
@@ -71,7 +73,7 @@ class Execution:
         self.components, self.connections = components, self.system.connections
         self.h, self.t0, self.t_end = float(step), float(start_time), float(stop_time)
         self.algorithm = algorithm if isinstance(algorithm, Algorithm) \
-            else make_algorithm(algorithm, self.system, self.h)
+            else make_algorithm(algorithm, self.system, self.h, rollback)
         self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
         self.observers = list(observers)
         self.n_steps = int(round((self.t_end - self.t0) / self.h))

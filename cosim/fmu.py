@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from cosim.component import Component, ComponentError
-from cosim.errors import InputError
+from cosim.errors import InputError, StepDiscarded
 
 
 class FMUInputError(InputError):
@@ -228,6 +228,10 @@ class FMUComponent(Component):
     def set_state(self, state) -> None:
         self._fmu.setFMUState(state)
 
+    def free_state(self, state) -> None:
+        if self._fmu is not None:
+            self._fmu.freeFMUState(state)
+
     # --------------------------------------------------------------------------- helpers
     def _logger(self, *args) -> None:
         # FMI 2: (env, instanceName, status, category, message); FMI 3: (env, status, category, message)
@@ -248,7 +252,8 @@ class FMUComponent(Component):
                 return False
             last = next((m for m in reversed(self.comp._log) if m.strip()), "")
             detail = f"; FMU says: {last.strip()}" if last else ""
-            raise ComponentError(f"{self.what}: {exc}{detail}") from None
+            kind = StepDiscarded if getattr(exc, "status", None) == 2 else ComponentError  # discard
+            raise kind(f"{self.what}: {exc}{detail}") from None
 
     def _calls(self, what: str) -> "_CallGuard":
         return FMUComponent._CallGuard(self, what)

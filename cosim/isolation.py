@@ -85,9 +85,12 @@ def _serve(conn, comp: Component) -> None:
     """The child's loop: one request, one answer, until "terminate" or a closed pipe."""
     states: dict[int, Any] = {}
 
+    keys = iter(range(1 << 62))
+
     def save():
-        states[len(states)] = comp.get_state()
-        return len(states) - 1
+        key = next(keys)
+        states[key] = comp.get_state()
+        return key
 
     ops = {
         "setup": lambda t0: comp.setup(t0),
@@ -97,6 +100,7 @@ def _serve(conn, comp: Component) -> None:
         "metrics": lambda: comp.metrics(),
         "get_state": save,
         "set_state": lambda key: comp.set_state(states[key]),
+        "free_state": lambda key: comp.free_state(states.pop(key)),
         "terminate": lambda: comp.terminate(),
     }
     while True:
@@ -186,6 +190,10 @@ class ProcessComponent(Component):
 
     def set_state(self, state: Any) -> None:
         self._call("set_state", (state,), "restoring its state")
+
+    def free_state(self, state: Any) -> None:
+        if self._conn is not None:
+            self._call("free_state", (state,), "freeing a saved state")
 
     def terminate(self) -> None:
         conn, proc, self._conn, self._proc = self._conn, self._proc, None, None

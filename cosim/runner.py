@@ -166,7 +166,8 @@ def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Tim
                 raise MetricSpecError(f"output.plot_variables: '{v}' is not recorded (add it to output.variables)")
         execution = Execution(system.components, system.connections, step=sim["step"],
                               stop_time=sim["stop_time"], start_time=sim["start_time"],
-                              algorithm=sim["algorithm"], events=system.events, observers=observers)
+                              algorithm=sim["algorithm"], events=system.events, observers=observers,
+                              rollback=sim.get("rollback", False))
     except (MetricSpecError, InputError) as exc:  # algebraic loop, bad times, bad metric
         for c in system.components.values():
             c.terminate()

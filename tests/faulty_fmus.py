@@ -11,6 +11,20 @@ from c_fmus import SOURCES, _guid, _pack
 SEGFAULT, HANG, EXIT, NAN = 1, 2, 3, 4
 
 
+def write_scenario(directory: Path, fmu: Path, fault: int, extra: str = "", component: str = "",
+                   stop_time: float = 3.0) -> Path:
+    """``directory/s.toml``: the FMU (copied beside it) as component ``plant``, stepped by 0.1 s,
+    failing as ``fault`` says from t = 1 s; ``extra`` goes into [simulation], ``component`` into
+    the plant's table."""
+    import shutil
+
+    shutil.copy(fmu, Path(directory) / "faulty.fmu")
+    p = Path(directory) / "s.toml"
+    p.write_text(f"[simulation]\nstop_time = {stop_time}\nstep = 0.1\n{extra}\n[components.plant]\n"
+                 f'fmu = "faulty.fmu"\nparameters = {{ fault = {fault}, fault_time = 1.0 }}\n{component}\n')
+    return p
+
+
 def faulty(dest: Path) -> Path:
     """``dest/faulty.fmu``."""
     dest = Path(dest)

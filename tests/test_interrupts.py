@@ -18,7 +18,7 @@ import time
 import pytest
 
 from conftest import ROOT, run_cli
-from faulty_fmus import HANG, faulty
+from faulty_fmus import HANG, faulty, write_scenario
 
 PENDULUM = ROOT / "scenarios" / "pendulum_lqr.toml"
 COLUMNS = 8  # time + 6 states + force
@@ -95,18 +95,7 @@ def test_interrupts_end_the_run_at_a_step_boundary_every_time(tmp_path, c_scenar
 
 @pytest.mark.parametrize("isolation", ["none", "process"])
 def test_second_interrupt_exits_at_once_and_keeps_the_rows(tmp_path, isolation):
-    fmu = faulty(tmp_path / "fmu")
-    shutil.copy(fmu, tmp_path / "faulty.fmu")
-    p = tmp_path / "hang.toml"
-    p.write_text(f"""
-[simulation]
-stop_time = 3.0
-step = 0.1
-[components.plant]
-fmu = "faulty.fmu"
-isolation = "{isolation}"
-parameters = {{ fault = {HANG}, fault_time = 1.0 }}
-""")
+    p = write_scenario(tmp_path, faulty(tmp_path / "fmu"), HANG, component=f'isolation = "{isolation}"')
     out = tmp_path / "o"
     proc = start(out, scenario=p, stop_time=3.0)
     wait_for_rows(out, proc, n=-1)  # the table is open: the run is in its loop

@@ -7,12 +7,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import shutil
 
 import pytest
 
 from conftest import run_cli
-from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty
+from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty, write_scenario
 
 
 @pytest.fixture(scope="module")
@@ -24,19 +23,7 @@ def faulty_fmu(tmp_path_factory):
 
 
 def scenario(tmp_path, fmu, fault, extra="", component_extra=""):
-    shutil.copy(fmu, tmp_path / "faulty.fmu")
-    p = tmp_path / "s.toml"
-    p.write_text(f"""
-[simulation]
-stop_time = 3.0
-step = 0.1
-{extra}
-[components.plant]
-fmu = "faulty.fmu"
-parameters = {{ fault = {fault}, fault_time = 1.0 }}
-{component_extra}
-""")
-    return p
+    return write_scenario(tmp_path, fmu, fault, extra, component_extra)
 
 
 def rows(out):
