@@ -122,6 +122,7 @@ class Execution:
                 man.step_commencing(t)
             self._notify(t, self.algorithm.do_step(n, t))
             self.time = self.t0 + (n + 1) * self.h
+        self.steps_done = self.n_steps
         if interrupts.signum is not None:
             raise Interrupted(interrupts.signum, self.time)
         self._notify(self.t_end, self.algorithm.finish(self.t_end))
