@@ -47,7 +47,8 @@ TOP_KEYS = {
     "procedure": dict,
     "system": str,
 }
-SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM}
+SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
+                   "step_timeout": _NUM, "rollback": bool}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -59,6 +60,8 @@ COMPONENT_KEYS = {
     "interface": str,
     "rtol": _NUM,
     "feedthrough": bool,
+    "isolation": str,
+    "step_timeout": _NUM,
 }
 CONNECTION_KEYS = {"from": str, "to": str, "factor": _NUM, "offset": _NUM}
 EVENT_KEYS = {"time": _NUM, "set": dict}

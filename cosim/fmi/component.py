@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.component import Component
-from cosim.errors import ComponentError, did_you_mean
+from cosim.errors import ComponentError, StepDiscarded, did_you_mean
 from cosim.fmi import loading
 from cosim.fmi.cosimulation import CoSimulationDriver
 from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
@@ -35,6 +35,7 @@ from cosim.fmi.values import VariableIO, check_value, kind, start_value
 
 
 _ERROR_STATUS = 3  # fmi2Error / fmi3Error
+_DISCARD_STATUS = 2  # fmi2Discard / fmi3Discard: the step was not taken (rollback may retry it)
 
 
 class _CallGuard:
@@ -49,7 +50,8 @@ class _CallGuard:
     def __exit__(self, etype, exc, tb):
         if exc is None or isinstance(exc, (ComponentError, FMUInputError)):
             return False
-        raise ComponentError(f"{self.what}: {exc}{self.comp._last_log()}") from None
+        kind = StepDiscarded if getattr(exc, "status", None) == _DISCARD_STATUS else ComponentError
+        raise kind(f"{self.what}: {exc}{self.comp._last_log()}") from None
 
 
 class FMUComponent(Component):
@@ -219,7 +221,8 @@ class FMUComponent(Component):
         fmu, self._fmu = self._fmu, None
         self._driver = None
         if fmu is not None:
-            for call in (fmu.terminate, fmu.freeInstance):
+            # freeLibrary unloads the shared library: each run extracts the FMU to a new folder
+            for call in (fmu.terminate, fmu.freeInstance, fmu.freeLibrary):
                 try:
                     call()
                 except Exception:
@@ -235,6 +238,10 @@ class FMUComponent(Component):
 
     def set_state(self, state) -> None:
         self._fmu.setFMUState(state)
+
+    def free_state(self, state) -> None:
+        if self._fmu is not None:
+            self._fmu.freeFMUState(state)
 
     # --------------------------------------------------------------------------- helpers
     def _logger(self, *args) -> None:
