@@ -38,6 +38,20 @@ def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray,
     return E[:nx, :nx], E[:nx, nx:]
 
 
+def lqr_riccati(model, Q, R, x_ref, u_ref, w_ref=None) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous LQR of ``model`` linearised at (x_ref, u_ref, w_ref) with full weights
+    Q (nx, nx), R (nu, nu): gain K (nu, nx) and the CARE solution S (nx, nx) (the cost-to-go
+    of the linear closed loop, used as an NMPC terminal weight).  ValueError if it fails."""
+    import control
+
+    A, B = linearization(model, x_ref, u_ref, w_ref)
+    try:
+        K, S, _ = control.lqr(A, B, Q, R)
+    except Exception as exc:  # python-control raises ControlArgument / LinAlgError / ValueError
+        raise ValueError(f"LQR of model '{model.name}' failed ({exc})") from exc
+    return np.asarray(K, float).reshape(model.nu, model.nx), np.asarray(S, float)
+
+
 def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.ndarray:
     """State-feedback gain K (nu x nx) minimising the integral (or sum, when dt is given) of
     dx' Q dx + du' R du with Q = diag(q), R = diag(r), about (x_ref, u_ref, w_ref).

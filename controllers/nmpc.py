@@ -5,43 +5,40 @@ Every steering window Ts the controller (1) takes the plant's measured response 
 just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
 ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
 ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window);
-(2) records the one-window prediction error of the model used for that window; (3) re-solves
-the NLP of ``cosim.controllers.transcription`` from the measured state, warm-started from the
-previous solution shifted by Ts; (4) applies the computed piecewise-constant controls over the
-next Ts.  If the solver fails or exceeds
-``time_budget_s`` the window is flown by the fallback (``lqr``: u = u_ref - K (x - x_ref) with
-K = control.lqr of the reference model linearised at (x_ref, u_ref, w_ref); ``hold``: the last
-control), and ``solver_failures`` counts it.  Subclasses may override ``fallback_action``.
+(2) records the one-window prediction error of the model used for that window and, on the same
+window, of the reference model alone (the untrained network); (3) re-solves the NLP of
+``cosim.controllers.transcription`` from the measured state, warm-started from the previous
+solution shifted by Ts; (4) applies the computed piecewise-constant controls over the next Ts.
+If the solver fails or exceeds ``time_budget_s`` the window is flown by the fallback
+(``lqr``: u = u_ref - K (x - x_ref) with K the LQR gain of the reference model linearised at
+(x_ref, u_ref, w_ref), ``cosim.controllers.lqr``; ``hold``: the last control), and
+``solver_failures`` counts it.
+
+Composition: an application passes its own pieces to the constructor (``reduced_model``,
+``schedule``, ``measurement``, ``fallback_policy``, ``actuation``; protocols and defaults in
+``cosim.controllers.nmpc_parts``) instead of overriding methods; see
+``cosim.controllers.turbine.nmpc`` for a complete example.
 
 Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
 over [t, t + h); ``init_outputs(t0)`` makes the first solve from the state at t0 (a following
 ``step(t0, h)`` reuses it).  A sample (x(t), xdot(t), u) pairs the rates measured at t with the
 command held over [t - h, t), which produced them.
 
-Parameters (scenario keys)
-    model ("pendulum"), model_parameters ({}: keyword arguments of cosim.models.reduced_model)
-    prediction_window Tp (s), control_horizon Tc (s, default Tp), steering_window Ts (s, a
-    multiple of the component step), grid_step dt (s, default Ts; Tp, Tc multiples of it)
-    q, r (diagonals or matrices), x_ref (nx), u_ref (nu) (both may be changed by events),
-    w_ref (nw, default 0: disturbance at which the LQR fallback / terminal weight is designed),
-    terminal_weight (None, "lqr" = CARE solution, or diagonal/matrix)
-    solver ("sqp" | "ipopt"), solver_options ({}), max_iter (None), time_budget_s (None)
-    fallback ("lqr" | "hold")
-    adaptive (False), hidden (Nh = 8), learning_rate (eta), defect_states (state names, default
-    all), xdot_inputs (state names whose rates enter i; default: states not in defect_states),
-    input_scale / output_scale (None = from the model's scales, see DefectNetwork.for_model),
-    defect_bound (None), clip (10.0),
-    train_iterations (1), training_windows (1: the paper's "last steering window"), seed (0)
+Settings: ``NMPCSettings`` (one field per scenario key, with units and a one-line doc).
 Inputs: the model's state names, ``der_<state>`` (used when adaptive), disturbance names.
 Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS of the last
-window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end).
-metrics(): n_solves, solver_failures, solve_time_median_ms, solve_time_p95_ms,
+window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end), and the
+actuation's extra outputs.
+metrics(): n_solves, solver_failures, solve_time_median_ms, solve_time_p95_ms, mean_iterations,
 prediction_error_first / _last (RMS over windows ending in the first / last fifth of the run),
-training_loss_first / _last, mean_iterations.
+prediction_error_untrained_last (same windows, reference model alone), their ratios to the
+error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
+training_loss_first / _last.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -50,45 +47,85 @@ import numpy as np
 from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, HoldFallback,
+                                          LQRFallback, PassThrough, SettingsReference)
 from cosim.controllers.transcription import TranscriptionProblem
+from cosim.models.integrators import rk4_step
+from cosim.models.reduced import ReducedModel
+from cosim.settings import parse, setting
+
+Vec = list[float] | None
+Mat = list[float] | list[list[float]] | float | None
+
+
+@dataclass
+class NMPCSettings:
+    """Scenario keys of ``NMPCController`` (``components.<name>.parameters``)."""
+
+    model: str = setting("pendulum", doc="reduced model name (cosim.reduced_models entry point)")
+    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder")
+    prediction_window: float = setting(1.0, unit="s", min=0.0, doc="prediction horizon Tp")
+    control_horizon: float | None = setting(None, unit="s", doc="control horizon Tc (None: Tp)")
+    steering_window: float = setting(0.02, unit="s", min=0.0,
+                                     doc="re-solve period Ts, a multiple of the component step")
+    grid_step: float | None = setting(None, unit="s", doc="NLP grid step dt (None: Ts)")
+    q: Mat = setting(None, doc="state weight Q: diagonal (nx) or matrix (None: identity)")
+    r: Mat = setting(None, doc="control weight R: diagonal (nu) or matrix (None: identity)")
+    x_ref: Vec = setting(None, doc="state reference, nx values in model units (None: zeros)")
+    u_ref: Vec = setting(None, doc="control reference, nu values (None: zeros)")
+    w_ref: Vec = setting(None, doc="disturbance at which the LQR is designed (None: zeros)")
+    terminal_weight: str | Mat = setting(None, doc="terminal weight P: 'lqr' (CARE solution), "
+                                         "a diagonal or matrix (None: none)")
+    solver: str = setting("sqp", choices=("sqp", "ipopt"), doc="NLP solver")
+    solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options")
+    max_iter: int | None = setting(None, min=1, doc="iteration limit per solve (None: solver's)")
+    time_budget_s: float | None = setting(None, unit="s", doc="wall time after which a solve "
+                                          "counts as failed (None: no limit)")
+    fallback: str = setting("lqr", choices=("lqr", "hold"), doc="control after a failed solve")
+    adaptive: bool = setting(False, doc="train the defect network on-line (Eqs. 6-8)")
+    hidden: int = setting(8, min=1, doc="hidden neurons Nh of the defect network")
+    learning_rate: float = setting(0.05, min=0.0, doc="steepest-descent step eta (Eq. 8)")
+    defect_states: list[str] | None = setting(None, doc="states whose rates the network "
+                                              "corrects (None: all)")
+    xdot_inputs: list[str] | None = setting(None, doc="states whose rates enter the network "
+                                            "(None: states not in defect_states)")
+    input_scale: Vec = setting(None, doc="network input scales (None: the model's scales)")
+    output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
+    defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
+    clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
+    train_iterations: int = setting(1, min=1, doc="training steps per steering window")
+    training_windows: int = setting(1, min=1, doc="past windows in each training batch")
+    seed: int = setting(0, doc="seed of the network's random input weights")
 
 
 class NMPCController(PythonComponent):
-    """Transcription NMPC with adaptive reduced model; see the module docstring."""
+    """Transcription NMPC with adaptive reduced model; see the module docstring.
 
-    #: values of the ``fallback`` parameter this class knows (subclasses add their own)
-    FALLBACKS: tuple[str, ...] = ("lqr", "hold")
+    reduced_model: the ReducedModel to control (None: ``settings.model`` from the registry).
+    schedule, measurement, fallback_policy, actuation: the injected pieces (protocols in
+    ``cosim.controllers.nmpc_parts``; None: the defaults built from the settings).
+    """
 
-    PARAMETERS = {
-        "model": "pendulum", "model_parameters": {},
-        "prediction_window": 1.0, "control_horizon": None, "steering_window": 0.02,
-        "grid_step": None,
-        "q": None, "r": None, "x_ref": None, "u_ref": None, "w_ref": None,
-        "terminal_weight": None,
-        "solver": "sqp", "solver_options": {}, "max_iter": None, "time_budget_s": None,
-        "fallback": "lqr",
-        "adaptive": False, "hidden": 8, "learning_rate": 0.05, "defect_states": None,
-        "xdot_inputs": None, "input_scale": None, "output_scale": None, "defect_bound": None,
-        "clip": 10.0,
-        "train_iterations": 1, "training_windows": 1, "seed": 0,
-    }
+    Settings = NMPCSettings
 
-    def __init__(self, name: str, **parameters: Any):
+    def __init__(self, name: str, *, reduced_model: ReducedModel | None = None, schedule=None,
+                 measurement=None, fallback_policy=None, actuation=None, **parameters: Any):
         super().__init__(name, **parameters)
-        import cosim.models
-        self.model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters") or {}))
-        m = self.model
+        model = reduced_model
+        if model is None:
+            import cosim.models
+            model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters")))
+        self.model = m = model
+        self.schedule = schedule or SettingsReference(lambda: self.settings, m.nx, m.nu)
+        self.measurement = measurement or PassThrough()
+        self.actuation = actuation or DirectActuation(self.schedule)
+        self._fallback = fallback_policy
         self.inputs = {s: 0.0 for s in m.state_names}
         self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
         self.inputs.update({s: 0.0 for s in m.disturbance_names})
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
-        if self.p("fallback") not in self.FALLBACKS:
-            raise ValueError(f"component '{name}': fallback must be one of "
-                             f"{', '.join(self.FALLBACKS)}, got {self.p('fallback')!r}")
-        if self.p("solver") not in ("sqp", "ipopt"):
-            raise ValueError(f"component '{name}': solver must be 'sqp' or 'ipopt', "
-                             f"got {self.p('solver')!r}")
+        self.outputs.update({k: 0.0 for k in self.actuation.output_names})
 
     # --- set-up -----------------------------------------------------------------------------
     def setup(self, t0: float) -> None:
@@ -102,40 +139,33 @@ class NMPCController(PythonComponent):
         if Nc > N:
             raise ValueError(f"control_horizon ({Tc} s) exceeds prediction_window ({Tp} s)")
         self.Ts, self.dt, self.N, self.Nc = Ts, dt, N, Nc
-        self.shift = max(int(round(Ts / dt)), 0)
         self.Q = weight_matrix(self.p("q"), m.nx, "q")
         self.R = weight_matrix(self.p("r"), m.nu, "r")
-        self.x_ref_now()  # validates
-        self.K, S = self._lqr()
+        self.schedule.reset(t0)
+        self.measurement.reset(t0)
+        K, S = self._lqr(t0)
         tw = self.p("terminal_weight")
         P = None if tw is None else (S if isinstance(tw, str) and tw == "lqr"
                                      else weight_matrix(tw, m.nx, "terminal_weight"))
-        self.net = None
-        if self.p("adaptive"):
-            self.net = DefectNetwork.for_model(
-                m, defect_states=self.p("defect_states"), xdot_inputs=self.p("xdot_inputs"),
-                hidden=int(self.p("hidden")), seed=int(self.p("seed")),
-                learning_rate=float(self.p("learning_rate")), clip=self.p("clip"),
-                input_scale=self.p("input_scale"), output_scale=self.p("output_scale"),
-                defect_bound=self.p("defect_bound"))
-            self.p_m = self.net.params
-        else:
-            self.p_m = None
+        self.fallback = self._fallback or (LQRFallback(K) if self.p("fallback") == "lqr"
+                                           else HoldFallback())
+        self.fallback.reset(t0)
+        self.net = self._network()
+        self.p_m = None if self.net is None else self.net.params
         self.problem = TranscriptionProblem(
             m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
             solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
             time_budget_s=self.p("time_budget_s"))
         self._predictors: dict[int, ca.Function] = {}
-        # run state
-        self.t0 = t0
-        self.t_last = t0
-        self.u_now = self.u_ref_now().copy()
+        self._reset_run(t0)
+
+    def _reset_run(self, t0: float) -> None:
+        self.t0 = self.t_last = self.t_plan = self.t_next = t0
+        self.u_now = self.schedule.reference(t0)[1].copy()
         self.plan = None            # Solution being applied, or None (fallback window)
         self.warm = None            # last successful Solution (for warm start)
-        self.t_plan = t0
-        self.t_next = t0
         self.window: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.history: list[list] = []   # training buffers of past windows
+        self.history: list[tuple[np.ndarray, np.ndarray]] = []   # training batches of past windows
         self.x_start = None
         self.u_applied: list[np.ndarray] = []   # commands held over the window's intervals
         self._t_out = None                       # time of the last command
@@ -143,46 +173,52 @@ class NMPCController(PythonComponent):
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
         self.failures = 0
-        self.pred_errors: list[tuple[float, float]] = []
+        # per ended window: (t, error of the model used, error of the reference model alone,
+        # Ts x RMS of the scaled true defect over the window's samples)
+        self.windows_log: list[tuple[float, float, float, float]] = []
         self.losses: list[tuple[float, float]] = []
 
-    def _lqr(self):
-        """LQR gain and CARE solution of the reference model linearised at (x_ref, u_ref, w_ref)."""
-        import control
+    def _network(self) -> DefectNetwork | None:
+        if not self.p("adaptive"):
+            return None
+        return DefectNetwork.for_model(
+            self.model, defect_states=self.p("defect_states"), xdot_inputs=self.p("xdot_inputs"),
+            hidden=int(self.p("hidden")), seed=int(self.p("seed")),
+            learning_rate=float(self.p("learning_rate")), clip=self.p("clip"),
+            input_scale=self.p("input_scale"), output_scale=self.p("output_scale"),
+            defect_bound=self.p("defect_bound"))
 
-        from cosim.controllers.lqr import linearization
+    def _lqr(self, t0: float):
+        """LQR gain K (nu, nx) and CARE solution S (nx, nx) of the reference model linearised at
+        the reference at t0 and w_ref; (None, None) when neither fallback nor terminal weight
+        needs them."""
+        from cosim.controllers.lqr import lqr_riccati
 
-        m = self.model
-        w_ref = np.zeros(m.nw) if self.p("w_ref") is None else vector(self.p("w_ref"), m.nw, "w_ref")
-        A, B = linearization(m, self.x_ref_now(), self.u_ref_now(), w_ref)
-        try:
-            K, S, _ = control.lqr(A, B, self.Q, self.R)
-        except Exception as e:
-            if self.p("fallback") == "lqr" or self.p("terminal_weight") == "lqr":
-                raise ValueError(f"component '{self.name}': LQR of model '{m.name}' failed "
-                                 f"({e}); use fallback = 'hold'") from None
+        needed = (self._fallback is None and self.p("fallback") == "lqr") \
+            or self.p("terminal_weight") == "lqr"
+        if not needed:
             return None, None
-        return np.asarray(K), np.asarray(S)
-
-    # --- references, measurements -------------------------------------------------------------
-    def x_ref_now(self) -> np.ndarray:
-        v = self.p("x_ref")
-        return np.zeros(self.model.nx) if v is None else vector(v, self.model.nx, "x_ref")
-
-    def u_ref_now(self) -> np.ndarray:
-        v = self.p("u_ref")
-        return np.zeros(self.model.nu) if v is None else vector(v, self.model.nu, "u_ref")
-
-    def _measure(self):
         m = self.model
-        x = np.array([self.inputs[s] for s in m.state_names], float)
-        xd = np.array([self.inputs[f"der_{s}"] for s in m.state_names], float)
-        w = np.array([self.inputs[s] for s in m.disturbance_names], float)
-        return x, xd, w
+        w_ref = vector(self.p("w_ref"), m.nw, "w_ref", default=0.0)
+        x_ref, u_ref = self.schedule.reference(t0)
+        try:
+            return lqr_riccati(m, self.Q, self.R, x_ref, u_ref, w_ref)
+        except ValueError as e:
+            raise ValueError(f"component '{self.name}': {e}; use fallback = 'hold'") from None
+
+    # --- measurements -------------------------------------------------------------------------
+    def _measure(self, t: float):
+        m, u = self.model, self.inputs
+        x = np.array([u[s] for s in m.state_names], float)
+        xd = np.array([u[f"der_{s}"] for s in m.state_names], float)
+        w = np.array([u[s] for s in m.disturbance_names], float)
+        return self.measurement.measure(t, x, xd, w)
 
     # --- life cycle ---------------------------------------------------------------------------
     def init_outputs(self, t0: float) -> None:
-        x, _, w = self._measure()
+        self.fallback.observe(t0, None, self.inputs)
+        x, _, w = self._measure(t0)
+        self.u_now = np.asarray(self.actuation.reset(t0, x), float).copy()
         self._new_window(t0, x, w)
         self._write_outputs(t0, x)
 
@@ -196,26 +232,22 @@ class NMPCController(PythonComponent):
                 raise ComponentError(f"steering_window ({self.Ts} s) must be a multiple of the "
                                      f"component step ({h} s)")
             self._checked_step = True
-        x, xd, w = self._measure()
+        self.fallback.observe(t, h, self.inputs)
+        x, xd, w = self._measure(t)
         if self._t_out is not None and t > self._t_out + eps:
             # the plant's rates at t were produced under the command held over [t - h, t)
             self.window.append((x, xd, self.u_now.copy(), w))
         self.t_last = t
         if t >= self.t_next - eps:
-            self._end_window(t, x, w, h)
+            self._end_window(t, x, h)
             self._new_window(t, x, w)
         self._write_outputs(t, x)
 
     # --- one steering window ------------------------------------------------------------------
-    def _end_window(self, tm, x, w, h):
-        # one-window prediction error of the model that was used over the window
+    def _end_window(self, tm, x, h):
         if self.x_start is not None and self.u_applied:
-            xp = self._predict(self.x_start, np.array(self.u_applied), self.w_start, h)
-            e = (xp - x) / self.model.x_scale
-            if np.all(np.isfinite(e)):
-                self.pred_errors.append((tm, float(np.sqrt(np.mean(e ** 2)))))
-        # learning step on the window just ended (Eqs. 6-8)
-        if self.net is not None and self.window:
+            self._log_prediction(tm, x, h)
+        if self.net is not None and self.window:   # learning step on the window (Eqs. 6-8)
             X, Xd, U, W = (np.array(c) for c in zip(*self.window))
             self.history.append(self.net.samples(X, Xd, U, W))
             self.history = self.history[-int(self.p("training_windows")):]
@@ -227,13 +259,28 @@ class NMPCController(PythonComponent):
             self.p_m = self.net.params
         self.window = []
 
-    def _new_window(self, tm, x, w):
+    def _log_prediction(self, tm, x, h):
+        """One-window prediction errors of the model used and of the reference model alone."""
         m = self.model
-        xr, ur = self.x_ref_now(), self.u_ref_now()
+        U = np.array(self.u_applied)
+        e = (self._predict(self.x_start, U, self.w_start, h, self.p_m) - x) / m.x_scale
+        if self.net is None:
+            e0, size = e, float("nan")
+        else:
+            zero = np.zeros(self.net.n_params)
+            e0 = (self._predict(self.x_start, U, self.w_start, h, zero) - x) / m.x_scale
+            d = [(xd - np.array(m.f(xs, u, w)).ravel()) / m.x_scale
+                 for xs, xd, u, w in self.window]
+            size = self.Ts * float(np.sqrt(np.mean(np.square(d)))) if d else float("nan")
+        if np.all(np.isfinite(e)) and np.all(np.isfinite(e0)):
+            rms = lambda v: float(np.sqrt(np.mean(v ** 2)))  # noqa: E731
+            self.windows_log.append((tm, rms(e), rms(e0), size))
+
+    def _new_window(self, tm, x, w):
+        xr, ur = self.schedule.reference(tm)
         warm = None
         if self.warm is not None:
-            steps = int(round((tm - self.t_warm) / self.dt))
-            warm = self.warm.shifted(steps)
+            warm = self.warm.shifted(int(round((tm - self.t_warm) / self.dt)))
         sol = self.problem.solve(x, w, xr, ur, self.u_now, self.p_m, warm=warm)
         self.solve_times.append(sol.solve_time_s)
         self.iterations.append(sol.iterations)
@@ -248,13 +295,19 @@ class NMPCController(PythonComponent):
         self.x_start, self.w_start = x.copy(), w.copy()
         self.u_applied = []
 
+    def _plan_u(self, plan, t0, tm):
+        k = int(math.floor((tm - t0) / self.dt + 1e-9))
+        return plan.u[k] if 0 <= k < self.N else None
+
     def _write_outputs(self, tm, x):
         new_interval = self._t_out is None or tm > self._t_out + 1e-9 * max(1.0, abs(tm))
         if self.plan is not None:
             k = int(math.floor((tm - self.t_plan) / self.dt + 1e-9))
             u = self.plan.u[min(max(k, 0), self.N - 1)]
         else:
-            u = self.fallback_action(x)
+            xr, ur = self.schedule.reference(tm)
+            plan_u = None if self.warm is None else self._plan_u(self.warm, self.t_warm, tm)
+            u = self.fallback.action(FallbackContext(tm, x, self.u_now, plan_u, xr, ur))
         u = np.clip(np.asarray(u, float), self.model.u_lb, self.model.u_ub)
         if not np.all(np.isfinite(u)):
             raise ComponentError(f"non-finite control {u} at t = {tm}")
@@ -266,38 +319,43 @@ class NMPCController(PythonComponent):
         self._t_out = tm
         for c, v in zip(self.model.control_names, u):
             self.outputs[c] = float(v)
-        if self.pred_errors:
-            self.outputs["prediction_error"] = self.pred_errors[-1][1]
+        self.outputs.update(self.actuation.outputs(tm, x, u))
+        if self.windows_log:
+            self.outputs["prediction_error"] = self.windows_log[-1][1]
 
-    def fallback_action(self, x: np.ndarray) -> np.ndarray:
-        """Reference controller's action for state x (nx,) when the NLP failed."""
-        if self.p("fallback") == "lqr" and self.K is not None:
-            return self.u_ref_now() - self.K @ (x - self.x_ref_now())
-        return self.u_now
-
-    def _predict(self, x0, U, w, h):
-        """State after len(U) steps of h with the (augmented) model, RK4 with 4 sub-steps."""
+    def _predict(self, x0, U, w, h, p_m):
+        """State after len(U) steps of h with the (augmented) model, RK4 with 4 sub-steps
+        (cosim.models.integrators); p_m: network parameters (None without a network)."""
         n = len(U)
         if n not in self._predictors:
             m = self.model
             xs = ca.SX.sym("x", m.nx); Us = ca.SX.sym("U", m.nu, n)
             ws = ca.SX.sym("w", m.nw)
             ps = ca.SX.sym("p", 0 if self.net is None else self.net.n_params)
-            f = m.f if self.net is None else self.net.augment(m)
-            rhs = (lambda x_, u_: f(x_, u_, ws)) if self.net is None else \
-                (lambda x_, u_: f(x_, u_, ws, ps))
-            xk, hs = xs, h / 4
+            if self.net is None:
+                rhs = lambda x_, u_: m.f(x_, u_, ws)  # noqa: E731
+            else:
+                f = self.net.augment(m)
+                rhs = lambda x_, u_: f(x_, u_, ws, ps)  # noqa: E731
+            xk = xs
             for j in range(n):
                 for _ in range(4):
-                    k1 = rhs(xk, Us[:, j]); k2 = rhs(xk + hs / 2 * k1, Us[:, j])
-                    k3 = rhs(xk + hs / 2 * k2, Us[:, j]); k4 = rhs(xk + hs * k3, Us[:, j])
-                    xk = xk + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                    xk = rk4_step(rhs, xk, h / 4, Us[:, j])
             self._predictors[n] = ca.Function("predict", [xs, Us, ws, ps], [xk])
-        p = np.zeros(0) if self.p_m is None else self.p_m
+        p = np.zeros(0) if p_m is None else p_m
         return np.array(self._predictors[n](x0, U.T, w, p)).reshape(-1)
 
     # --- metrics ------------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:
+        """Solver figures and the prediction errors of the first / last fifth of the run.
+
+        ``prediction_error_untrained_last``: the same last-fifth windows predicted by the
+        reference model alone (the zero network), so that ``prediction_error_last`` /
+        ``prediction_error_untrained_last`` measures what the network learned on the same data.
+        ``*_rel``: each divided by Ts x RMS of the scaled true defect (xdot_meas - f(x, u, w)) /
+        x_scale over those windows' samples (the end-of-window error the unmodelled rates
+        would make, to first order); adaptive runs only.
+        """
         st = np.array(self.solve_times) * 1e3
         out: dict[str, Any] = {
             "n_solves": len(st),
@@ -306,27 +364,30 @@ class NMPCController(PythonComponent):
             "solve_time_p95_ms": float(np.percentile(st, 95)) if st.size else float("nan"),
             "mean_iterations": float(np.mean(self.iterations)) if self.iterations else float("nan"),
         }
-        first, last = _fifths(self.pred_errors, self.t0, self.t_last)
-        out["prediction_error_first"], out["prediction_error_last"] = first, last
+        log = np.array(self.windows_log, float).reshape(-1, 4)
+        first, last = _fifths(log[:, 0], self.t0, self.t_last)
+        rms = lambda v: float(np.sqrt(np.mean(v ** 2))) if v.size else float("nan")  # noqa: E731
+        out["prediction_error_first"] = rms(log[first, 1])
+        out["prediction_error_last"] = rms(log[last, 1])
+        if self.net is not None:
+            out["prediction_error_untrained_last"] = rms(log[last, 2])
+            size = rms(log[last, 3])
+            ok = math.isfinite(size) and size > 0
+            out["prediction_error_last_rel"] = out["prediction_error_last"] / size if ok else math.nan
+            out["prediction_error_untrained_last_rel"] = \
+                out["prediction_error_untrained_last"] / size if ok else math.nan
         if self.losses:
-            lf, ll = _fifths(self.losses, self.t0, self.t_last, rms=False)
-            out["training_loss_first"], out["training_loss_last"] = lf, ll
+            loss = np.array(self.losses)
+            lf, ll = _fifths(loss[:, 0], self.t0, self.t_last)
+            mean = lambda v: float(np.mean(v)) if v.size else float("nan")  # noqa: E731
+            out["training_loss_first"], out["training_loss_last"] = mean(loss[lf, 1]), mean(loss[ll, 1])
         return out
 
 
-def _fifths(series, t0, t1, rms=True):
-    """RMS (or mean) of values whose time lies in the first / last fifth of [t0, t1]."""
-    if not series:
-        return float("nan"), float("nan")
-    t = np.array([s[0] for s in series]); v = np.array([s[1] for s in series])
+def _fifths(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean masks of the times t in the first / last fifth of [t0, t1]."""
     span = max(t1 - t0, 1e-12)
-    res = []
-    for sel in (t <= t0 + span / 5 + 1e-12, t >= t1 - span / 5 - 1e-12):
-        if not np.any(sel):
-            res.append(float("nan"))
-        else:
-            res.append(float(np.sqrt(np.mean(v[sel] ** 2)) if rms else np.mean(v[sel])))
-    return res[0], res[1]
+    return t <= t0 + span / 5 + 1e-12, t >= t1 - span / 5 - 1e-12
 
 
 def _multiple(T, dt, name, dt_name) -> int:
@@ -336,4 +397,7 @@ def _multiple(T, dt, name, dt_name) -> int:
     return int(round(n))
 
 
-
+def parse_settings(cls: type, name: str, parameters: dict) -> Any:
+    """The settings ``cls`` of component ``name`` from its parameters (InputError on bad input),
+    for applications that need them before calling ``NMPCController.__init__``."""
+    return parse(cls, parameters, where=f"components.{name}.parameters")

@@ -311,7 +311,9 @@ def build_system(scenario: dict) -> System:
                             raise ScenarioError(f"{where}.{bad} applies only to FMU components")
                     kind = "controller" if "controller" in spec else "source"
                     cls = registry.lookup(kind, spec[kind])
-                    if "seed" in getattr(cls, "PARAMETERS", {}) and "seed" not in params:
+                    typed = getattr(cls, "Settings", None)
+                    keys = getattr(typed, "__dataclass_fields__", None) or getattr(cls, "PARAMETERS", {})
+                    if "seed" in keys and "seed" not in params:
                         params["seed"] = scenario["seed"]  # one seed reaches every random element
                     comp = cls(name, **params)
                     if "feedthrough" in spec:

@@ -19,7 +19,7 @@ Fixed parameters (start values, used at initialisation):
     pitch_0 (rad), gen_torque_0 (N m, HSS), azimuth_0 (rad),
     init_steady (1: inductions, tower and blade deflections start at quasi-static equilibrium),
     internal_step (s)
-Calculated parameters: rotor_radius (m), gear_ratio (-)
+Calculated parameters (start values in the model description): rotor_radius (m), gear_ratio (-)
 Consistent initial conditions for a wind speed: ``cosim.models.turbine.operating.operating_point(turbine,
 wind_speed)`` -> rotor_speed, pitch, gen_torque (use as rotor_speed_0, pitch_0, gen_torque_0).
 
@@ -39,8 +39,8 @@ The module constant ``TURBINE`` names the parameter set (``cosim.models.turbine.
 fixed parameter: ``internal_step`` (s, largest RK4 sub-step, default 0.025; RK4 is stable up to
 about 0.055 s, limited by the 50 rad/s generator-torque lag).  Physics: ``cosim.models.turbine.plant``.
 
-Integration: classical RK4 with n = ceil(h / internal_step) sub-steps per communication step h,
-all folded into one CasADi Function call; outputs are evaluated at t + h with the inputs held.
+Integration: classical RK4 (``cosim.models.integrators.rk4_function``) with
+n = ceil(h / internal_step) sub-steps per communication step h, all folded into one CasADi call; outputs are evaluated at t + h with the inputs held.
 With ``init_steady`` the initial state is computed when leaving initialisation mode from the
 inputs set by then, and recomputed at the first doStep if the inputs changed before it.
 FMU state get/set includes the full internal state vector.
@@ -54,19 +54,16 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 TURBINE = "nrel5mw"
 
-#: cache of built plant models per turbine (instances of one process share the Functions)
-_MODELS = {}
-
 
 def _model(name):
-    if name not in _MODELS:
-        from cosim.models.turbine.params import turbine_params
-        from cosim.models.turbine.plant import PlantModel
+    """The plant's equations of turbine ``name`` (cosim.models.turbine.plant), rhs expanded to
+    SX; its RK4 steppers come from cosim.models.integrators."""
+    from cosim.models.turbine.params import turbine_params
+    from cosim.models.turbine.plant import PlantModel
 
-        m = PlantModel(turbine_params(name))
-        m.rhs = m.rhs.expand()
-        _MODELS[name] = m
-    return _MODELS[name]
+    m = PlantModel(turbine_params(name))
+    m.rhs = m.rhs.expand()
+    return m
 
 
 class Turbine(Fmi2Slave):
@@ -110,9 +107,11 @@ class Turbine(Fmi2Slave):
         for name, value, desc in (("rotor_radius", p.tip_radius, "tip radius, m"),
                                   ("gear_ratio", p.gear_ratio, "gearbox ratio")):
             setattr(self, name, float(value))
+            # initial "approx": the value is in the model description (start), so tools read
+            # it without instantiating (cosim.controllers.turbine.aero_tables does)
             self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
                                         variability=Fmi2Variability.fixed,
-                                        initial=Fmi2Initial.calculated, description=desc))
+                                        initial=Fmi2Initial.approx, description=desc))
         self._outputs = OUTPUT_NAMES
         for name in OUTPUT_NAMES:
             setattr(self, name, 0.0)
@@ -121,6 +120,7 @@ class Turbine(Fmi2Slave):
         self._x = None
         self._init_inputs = None
         self._stepped = False
+        self._model = None          # the plant's equations, built at the first use
 
     # --- helpers ------------------------------------------------------------------------
     def _inputs(self):
@@ -130,8 +130,13 @@ class Turbine(Fmi2Slave):
         return [float(self.ice), float(self.hold_rotor_speed), float(self.shear_exp),
                 float(self.tower_shadow), float(self.air_density)]
 
+    def _plant(self):
+        if self._model is None:
+            self._model = _model(TURBINE)
+        return self._model
+
     def _initialise(self):
-        m = _model(TURBINE)
+        m = self._plant()
         u = self._inputs()
         self._x = m.initial_state(u, self._params(), float(self.rotor_speed_0),
                                   float(self.pitch_0), float(self.gen_torque_0),
@@ -154,7 +159,7 @@ class Turbine(Fmi2Slave):
             self._initialise()
         if step_size <= 0.0:
             return step_size == 0.0
-        m = _model(TURBINE)
+        m = self._plant()
         if self.hold_rotor_speed:
             self._x[1] = float(self.rotor_speed_0)
             self._x[2] = self._x[1] * self._p.gear_ratio

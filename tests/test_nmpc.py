@@ -77,9 +77,9 @@ def test_registered_and_scenario_parameters_accepted():
 
 
 def test_bad_settings_are_rejected_with_names():
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown key .*horizon.*did you mean 'control_horizon'"):
         NMPCController("ctrl", horizon=3)
-    with pytest.raises(ValueError, match="fallback must be"):
+    with pytest.raises(ValueError, match="fallback' must be one of 'lqr', 'hold'"):
         NMPCController("ctrl", fallback="pid")
     c = NMPCController("ctrl", prediction_window=1.0, grid_step=0.03)
     with pytest.raises(ValueError, match="multiple of grid_step"):
@@ -167,6 +167,15 @@ def test_adaptive_network_learns_the_springs_short_run():
     assert m_on["prediction_error_last"] < 0.2 * m_off["prediction_error_last"]
     assert J_on < J_off
     assert m_on["training_loss_last"] < 0.1 * m_on["training_loss_first"]
+    # the same last-fifth windows predicted by the zero network: to first order the reference
+    # model's end-of-window error is Ts x the true defect (constant over a 0.02 s window), so
+    # its ratio to Ts x RMS(defect) is about 1; the trained network removes most of it
+    assert 0.8 < m_on["prediction_error_untrained_last_rel"] < 1.2
+    assert m_on["prediction_error_last"] < 0.5 * m_on["prediction_error_untrained_last"]
+    assert m_on["prediction_error_last_rel"] == pytest.approx(
+        m_on["prediction_error_untrained_last_rel"] * m_on["prediction_error_last"]
+        / m_on["prediction_error_untrained_last"], rel=1e-9)
+    assert "prediction_error_untrained_last" not in m_off
 
 
 @pytest.mark.slow
@@ -175,8 +184,10 @@ def test_adaptive_scenario_full_length():
     J_on, m_on, X_on = out[True]
     J_off, m_off, _ = out[False]
     assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
-    assert J_on < 0.1 * J_off
+    assert J_on < 0.1 * J_off                       # issue 14 floor: at most 0.5 x
     assert np.abs(X_on[-1, 1:3]).max() < 0.05
+    # issue 14 floor on the same data: the final network at most 0.3 x the zero network
+    assert m_on["prediction_error_last"] <= 0.3 * m_on["prediction_error_untrained_last"]
 
 
 def test_steering_window_must_be_a_multiple_of_the_step():

@@ -37,7 +37,7 @@ def test_generated_table_matches_steady_bem(fmu_path, tmp_path):
     assert t["cp"][1, 0] == pytest.approx(0.482, abs=0.01)
     assert t["cp"][1, 0] > max(t["cp"][0, 0], t["cp"][2, 0])
     m = reduced_model("nrel5mw", out)
-    assert float(m.meta["cp"](0.0, 7.5)) == pytest.approx(t["cp"][1, 0], abs=1e-9)
+    assert float(m.params.cp(0.0, 7.5)) == pytest.approx(t["cp"][1, 0], abs=1e-9)
 
 
 def test_shear_and_shadow_change_the_average(fmu_path, tmp_path):

@@ -34,7 +34,7 @@ PI_CONNECTIONS = [
 @pytest.mark.parametrize("wind", [12.0, 16.0, 18.5, 24.0])
 def test_reference_matches_operating_point(wind):
     ctrl = TurbineNMPC("ctrl")
-    x_ref, u_ref = ctrl.reference(wind)
+    x_ref, u_ref = ctrl.schedule.at(wind)
     op = operating_point("nrel5mw", wind)          # grid nodes: exact
     assert x_ref[0] == pytest.approx(op["rotor_speed"], rel=1e-12)
     assert x_ref[0] == pytest.approx(OMEGA_R, rel=1e-9)       # region 3: rated speed
@@ -45,7 +45,7 @@ def test_reference_matches_operating_point(wind):
     assert u_ref[1] == pytest.approx(power, rel=1e-12)
     # steady tower deflection = model thrust / tower stiffness
     m = cosim.models.reduced_model("nrel5mw")
-    thrust = float(m.meta["aero"](x_ref, [wind])[1])
+    thrust = float(m.params.aero(x_ref, [wind])[1])
     assert x_ref[1] == pytest.approx(thrust / P5.tower_stiffness, rel=1e-9)
 
 
@@ -179,5 +179,5 @@ def test_pi_fallback_flies_the_turbine_when_every_solve_fails(tmp_path):
     late = d["time"] >= 10.0
     om = d["plant.rotor_speed"][late].to_numpy()
     assert np.max(np.abs(om / OMEGA_R - 1)) < 0.01
-    with pytest.raises(ValueError, match="fallback must be one of hold, pi"):
+    with pytest.raises(ValueError, match="fallback.*must be one of .hold., .pi."):
         TurbineNMPC("ctrl", fallback="lqr")

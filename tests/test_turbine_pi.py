@@ -178,11 +178,11 @@ def test_torque_rate_and_pitch_rate_limits():
 
 
 def test_parameters_validated():
-    with pytest.raises(ValueError, match="unknown turbine 'v164'"):
+    with pytest.raises(ValueError, match="turbine' must be one of 'nrel5mw', 'windpact15', got 'v164'"):
         TurbinePI("ctrl", turbine="v164")
-    with pytest.raises(ValueError, match="region3 must be one of"):
+    with pytest.raises(ValueError, match="region3' must be one of"):
         TurbinePI("ctrl", region3="mppt")
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown key 'components.ctrl.parameters.kp' .did you mean 'kp0'"):
         TurbinePI("ctrl", kp=1.0)
 
 

@@ -27,16 +27,16 @@ def test_registry_and_bounds(rm):
     assert m.u_lb[0] == 0.0 and m.u_ub[0] == pytest.approx(35 * DEG)
     assert np.all(m.x_scale > 0) and np.all(m.u_scale > 0)
     w = cosim.models.reduced_model("windpact15")
-    assert w.meta["params"].tip_radius == 35.0
+    assert w.params.turbine.tip_radius == 35.0
 
 
 def test_interpolants_reproduce_table_nodes(rm):
-    t = rm.meta["table"]
+    t = rm.params.table
     for i in (3, 11, 20):
         for j in (2, 5, 15, 30):
             th = t["pitch_deg"][j] * DEG
-            assert float(rm.meta["cp"](th, t["tsr"][i])) == pytest.approx(t["cp"][i, j], abs=1e-9)
-            assert float(rm.meta["ct"](th, t["tsr"][i])) == pytest.approx(t["ct"][i, j], abs=1e-9)
+            assert float(rm.params.cp(th, t["tsr"][i])) == pytest.approx(t["cp"][i, j], abs=1e-9)
+            assert float(rm.params.ct(th, t["tsr"][i])) == pytest.approx(t["ct"][i, j], abs=1e-9)
 
 
 def test_dynamics_match_hand_written_equations(rm):
@@ -47,8 +47,8 @@ def test_dynamics_match_hand_written_equations(rm):
     xdot = np.array(rm.f(x, u, [w])).ravel()
     v = w - x[2]
     lam = x[0] * p.tip_radius / v
-    cp = float(rm.meta["cp"](x[3], lam))
-    ct = float(rm.meta["ct"](x[3], lam))
+    cp = float(rm.params.cp(x[3], lam))
+    ct = float(rm.params.ct(x[3], lam))
     rho, A = 1.225, np.pi * p.tip_radius ** 2
     m_a = 0.5 * rho * A * cp * v ** 3 / x[0]
     f_a = 0.5 * rho * A * ct * v ** 2
@@ -71,8 +71,8 @@ def test_tower_frequency_of_reduced_model(rm):
 
 def test_smooth_gradient_across_table_nodes(rm):
     """The B-spline has a continuous gradient: one-sided finite differences at a grid node agree."""
-    cp = rm.meta["cp"]
-    t = rm.meta["table"]
+    cp = rm.params.cp
+    t = rm.params.table
     lam0 = t["tsr"][12]
     eps = 1e-5
     left = (float(cp(0.0, lam0)) - float(cp(0.0, lam0 - eps))) / eps
@@ -104,7 +104,7 @@ def test_default_table_from_plant(rm):
         assert t["ct"][i, j] == pytest.approx(r["ct"], abs=2e-4)
     # between nodes the spline stays close to the plant's own BEM
     r = rotor(V, 7.25 * V / 63.0, 2.5 * DEG)
-    assert float(rm.meta["cp"](2.5 * DEG, 7.25)) == pytest.approx(r["cp"], abs=3e-3)
+    assert float(rm.params.cp(2.5 * DEG, 7.25)) == pytest.approx(r["cp"], abs=3e-3)
 
 
 def test_bad_table_file(tmp_path):

@@ -46,9 +46,9 @@ def test_wind_gust_component_presets_and_step_semantics():
     assert moved.outputs["wind_speed"] == pytest.approx(17.8)
     iec = WindGust("wind", preset="iec", v_hub=12.0)
     assert iec.p("amplitude") == 15.0 and iec.p("v_hub") == 12.0
-    with pytest.raises(ValueError, match="unknown gust preset 'storm'"):
+    with pytest.raises(ValueError, match="preset' must be one of '', 'iec', 'paper', got 'storm'"):
         WindGust("wind", preset="storm")
-    with pytest.raises(ValueError, match="unknown parameter"):
+    with pytest.raises(ValueError, match="unknown key 'components.wind.parameters.speed'"):
         WindGust("wind", speed=3.0)
 
 

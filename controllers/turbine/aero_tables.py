@@ -11,10 +11,11 @@ format (rows TSR, columns pitch) with a header naming the FMU, date, wind speed,
 
 Variable names come from ``variable_map`` (logical name -> FMU variable name); the logical names
 are ``wind_speed, pitch_command, pitch_0, rotor_speed_0, hold_rotor_speed, aero_torque, thrust``
-(``pitch_0`` optional) plus optional ``rotor_radius`` / ``air_density`` parameters read from the
-FMU when ``rotor_radius`` / ``air_density`` are not given.  The FMU must be able to hold its rotor
+(``pitch_0`` optional) plus optional ``rotor_radius`` / ``air_density`` variables whose start
+values are used when ``rotor_radius`` / ``air_density`` are not given.  The FMU must be able to hold its rotor
 speed (a flag and a speed parameter); ``start_values`` sets further parameters (e.g. to switch off
-shear).  Uses fmpy directly (``read_model_description``, ``FMU2Slave``).
+shear).  Each grid point is a run of the FMU through ``cosim.fmu.FMUComponent`` and
+``cosim.master.Master``, the same component and master as ``cosim run``.
 
 CLI: ``add_cli(subparsers)`` adds ``aero-tables``; ``run_cli(args)`` runs it (exit 0 ok, 2 bad
 input, 1 simulation failure).
@@ -23,10 +24,11 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
+
+from cosim.errors import InputError
 
 DEFAULT_VARIABLE_MAP = {
     "wind_speed": "wind_speed",
@@ -43,7 +45,7 @@ _REQUIRED = ("wind_speed", "pitch_command", "rotor_speed_0", "hold_rotor_speed",
              "thrust")
 
 
-class AeroTableError(ValueError):
+class AeroTableError(InputError):
     """Bad input to the table generator (unknown FMU, missing variable, bad grid)."""
 
 
@@ -64,23 +66,29 @@ def resolve_fmu(fmu: str | Path) -> Path:
     return Path(build())
 
 
-def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, variable_map=None,
-                    settle_time: float = 5.0, average_time: float = 5.0, step: float = 0.05,
-                    rotor_radius: float | None = None, air_density: float | None = None,
-                    start_values: dict | None = None, notes=(), progress=None) -> Path:
-    """Generate the Cp/Ct table of a turbine FMU; return the path of the written file.
+class _Average:
+    """Master observer: mean of the named outputs of ``component`` over the rows after t_from (s)."""
 
-    pitch_grid_deg (deg), tsr_grid (-): strictly increasing grids; wind_speed (m/s) steady hub
-    wind; settle_time / average_time (s); step (s) communication step; rotor_radius (m) and
-    air_density (kg/m^3) default to the FMU's parameters of those names (``variable_map``);
-    start_values: extra FMU variable name -> value set before initialisation at every point;
-    notes: extra header lines (e.g. data attribution); progress: optional callable(done, total).
-    """
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    def __init__(self, component: str, names: tuple[str, ...], t_from: float):
+        self.component, self.names, self.t_from = component, names, t_from
+        self.sum, self.n = np.zeros(len(names)), 0
 
-    pitch_grid = np.asarray(pitch_grid_deg, dtype=float).ravel()
-    tsr_grid = np.asarray(tsr_grid, dtype=float).ravel()
+    def start(self, master) -> None:
+        pass
+
+    def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
+        if t > self.t_from:
+            self.sum += [row[self.component][k] for k in self.names]
+            self.n += 1
+
+    def finish(self, master, summary) -> None:
+        pass
+
+    def mean(self) -> np.ndarray:
+        return self.sum / max(self.n, 1)
+
+
+def _check_grids(pitch_grid, tsr_grid, wind_speed, settle_time, average_time, step) -> None:
     for name, g in (("pitch", pitch_grid), ("tsr", tsr_grid)):
         if g.size < 2 or np.any(np.diff(g) <= 0):
             raise AeroTableError(f"{name} grid must have >= 2 strictly increasing values, got {g}")
@@ -91,9 +99,15 @@ def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, va
     if np.any(tsr_grid <= 0):
         raise AeroTableError("TSR values must be > 0")
 
-    fmu_path = resolve_fmu(fmu_path)
-    vmap = {**DEFAULT_VARIABLE_MAP, **(variable_map or {})}
-    md = read_model_description(str(fmu_path))
+
+def _variables(fmu_path: Path, vmap: dict, start_values: dict):
+    """(model description, name -> variable) of the FMU, checked against the variable map."""
+    from cosim.fmu import FMUInputError, read_description
+
+    try:
+        md = read_description(fmu_path)
+    except FMUInputError as exc:
+        raise AeroTableError(str(exc)) from None
     if md.coSimulation is None:
         raise AeroTableError(f"{fmu_path.name}: not a Co-Simulation FMU")
     vars_ = {v.name: v for v in md.modelVariables}
@@ -101,88 +115,105 @@ def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, va
         if vmap[key] not in vars_:
             raise AeroTableError(f"{fmu_path.name}: no variable '{vmap[key]}' (for '{key}'); "
                                  f"pass variable_map={{'{key}': '<name>'}}")
-    for name in start_values or {}:
+    for name in start_values:
         if name not in vars_:
             raise AeroTableError(f"{fmu_path.name}: no variable '{name}' (in start_values)")
+    return md, vars_
 
+
+def _rotor_constants(fmu_path, vars_, vmap, start_values, rotor_radius, air_density):
+    """(R m, rho kg/m^3): given, else the start values of the FMU's variables of those names
+    (rho: a start value set in start_values first; 1.225 when unknown)."""
     def start(key):
         v = vars_.get(vmap.get(key, ""))
         return None if v is None or v.start is None else float(v.start)
 
     R = rotor_radius if rotor_radius is not None else start("rotor_radius")
     rho = air_density if air_density is not None else start("air_density")
-    if start_values and vmap["air_density"] in start_values and air_density is None:
+    if vmap["air_density"] in start_values and air_density is None:
         rho = float(start_values[vmap["air_density"]])
-    vr = lambda key: vars_[vmap[key]].valueReference
+    if R is None:
+        raise AeroTableError(f"{fmu_path.name}: rotor radius unknown (no start value of "
+                             f"'{vmap['rotor_radius']}'); pass rotor_radius")
+    return R, (1.225 if rho is None else rho)
 
-    unzip = extract(str(fmu_path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="aero_tables")
+
+def steady_loads(fmu_path: Path, values: dict, inputs: dict, vmap: dict, settle_time: float,
+                 average_time: float, step: float) -> tuple[float, float]:
+    """Mean (aero torque N m, thrust N) of one FMU run: parameters ``values`` and ``inputs``
+    (held) set before initialisation, stepped by ``cosim.master.Master`` for settle + average time, the
+    mean taken over the averaging rows.  RuntimeError if the run fails or the loads are not
+    finite."""
+    from cosim.fmu import FMUComponent
+    from cosim.master import Master
+
     n_settle = int(round(settle_time / step))
     n_avg = max(1, int(round(average_time / step)))
+    plant = FMUComponent("plant", fmu_path, parameters=values)
+    plant.set_inputs(inputs)
+    avg = _Average("plant", (vmap["aero_torque"], vmap["thrust"]), (n_settle + 0.5) * step)
+    summary = Master({"plant": plant}, [], step, (n_settle + n_avg) * step,
+                     observers=[avg]).run()
+    if summary.error is not None:
+        raise RuntimeError(str(summary.error))
+    torque, thrust = avg.mean()
+    if not (math.isfinite(torque) and math.isfinite(thrust)):
+        raise RuntimeError(f"{fmu_path.name}: non-finite loads")
+    return float(torque), float(thrust)
+
+
+def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, variable_map=None,
+                    settle_time: float = 5.0, average_time: float = 5.0, step: float = 0.05,
+                    rotor_radius: float | None = None, air_density: float | None = None,
+                    start_values: dict | None = None, notes=(), progress=None) -> Path:
+    """Generate the Cp/Ct table of a turbine FMU; return the path of the written file.
+
+    pitch_grid_deg (deg), tsr_grid (-): strictly increasing grids; wind_speed (m/s) steady hub
+    wind; settle_time / average_time (s); step (s) communication step; rotor_radius (m) and
+    air_density (kg/m^3) default to the start values of the FMU's variables of those names
+    (``variable_map``); start_values: extra FMU variable name -> value set before
+    initialisation at every point; notes: extra header lines (e.g. data attribution);
+    progress: optional callable(done, total).  Every grid point is one run of the FMU through
+    the same component and master as ``cosim run`` (``steady_loads``).
+    """
+    pitch_grid = np.asarray(pitch_grid_deg, dtype=float).ravel()
+    tsr_grid = np.asarray(tsr_grid, dtype=float).ravel()
+    _check_grids(pitch_grid, tsr_grid, wind_speed, settle_time, average_time, step)
+    fmu_path = resolve_fmu(fmu_path)
+    vmap = {**DEFAULT_VARIABLE_MAP, **(variable_map or {})}
+    start_values = dict(start_values or {})
+    md, vars_ = _variables(fmu_path, vmap, start_values)
+    R, rho = _rotor_constants(fmu_path, vars_, vmap, start_values, rotor_radius, air_density)
+    q_dyn = 0.5 * rho * math.pi * R ** 2 * wind_speed ** 2
     cp = np.zeros((tsr_grid.size, pitch_grid.size))
     ct = np.zeros_like(cp)
-    total, done = cp.size, 0
-    try:
-        fmu.instantiate()
-        if R is None or rho is None:   # calculated parameters: read them after initialisation
-            probe = [k for k, val in (("rotor_radius", R), ("air_density", rho))
-                     if val is None and vmap.get(k) in vars_]
-            fmu.setupExperiment(startTime=0.0)
-            fmu.enterInitializationMode()
-            fmu.exitInitializationMode()
-            got = dict(zip(probe, fmu.getReal([vars_[vmap[k]].valueReference for k in probe])))
-            fmu.reset()
-            R = got.get("rotor_radius", R)
-            rho = got.get("air_density", rho)
-        if R is None:
-            raise AeroTableError(f"{fmu_path.name}: rotor radius unknown (no "
-                                 f"'{vmap['rotor_radius']}' variable); pass rotor_radius")
-        rho = 1.225 if rho is None else rho
-        q_dyn = 0.5 * rho * math.pi * R ** 2 * wind_speed ** 2
-        first = True
-        for j, pitch_deg in enumerate(pitch_grid):
-            for i, tsr in enumerate(tsr_grid):
-                if not first:
-                    fmu.reset()
-                first = False
-                omega = tsr * wind_speed / R
-                pitch = math.radians(pitch_deg)
-                fmu.setupExperiment(startTime=0.0)
-                names = dict(start_values or {})
-                names[vmap["hold_rotor_speed"]] = 1.0
-                names[vmap["rotor_speed_0"]] = omega
-                if vmap.get("pitch_0") in vars_:
-                    names[vmap["pitch_0"]] = pitch
-                fmu.setReal([vars_[n].valueReference for n in names], list(names.values()))
-                fmu.enterInitializationMode()
-                fmu.setReal([vr("wind_speed"), vr("pitch_command")], [wind_speed, pitch])
-                fmu.exitInitializationMode()
-                t = 0.0
-                acc = np.zeros(2)
-                for k in range(n_settle + n_avg):
-                    status = fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-                    t += step
-                    if k >= n_settle:
-                        acc += fmu.getReal([vr("aero_torque"), vr("thrust")])
-                torque, thrust = acc / n_avg
-                if not (math.isfinite(torque) and math.isfinite(thrust)):
-                    raise RuntimeError(f"{fmu_path.name}: non-finite loads at pitch {pitch_deg} deg,"
-                                       f" TSR {tsr}")
-                cp[i, j] = torque * omega / (q_dyn * wind_speed)
-                ct[i, j] = thrust / q_dyn
-                done += 1
-                if progress:
-                    progress(done, total)
-        fmu.terminate()
-    finally:
-        try:
-            fmu.freeInstance()
-        finally:
-            shutil.rmtree(unzip, ignore_errors=True)
+    for j, pitch_deg in enumerate(pitch_grid):
+        for i, tsr in enumerate(tsr_grid):
+            omega, pitch = tsr * wind_speed / R, math.radians(pitch_deg)
+            values = {**start_values, vmap["hold_rotor_speed"]: 1.0, vmap["rotor_speed_0"]: omega}
+            if vmap.get("pitch_0") in vars_:
+                values[vmap["pitch_0"]] = pitch
+            inputs = {vmap["wind_speed"]: wind_speed, vmap["pitch_command"]: pitch}
+            try:
+                torque, thrust = steady_loads(fmu_path, values, inputs, vmap, settle_time,
+                                              average_time, step)
+            except RuntimeError as exc:
+                raise RuntimeError(f"pitch {pitch_deg} deg, TSR {tsr}: {exc}") from None
+            cp[i, j] = torque * omega / (q_dyn * wind_speed)
+            ct[i, j] = thrust / q_dyn
+            if progress:
+                progress(j * tsr_grid.size + i + 1, cp.size)
+    header = _header(fmu_path, md, wind_speed, R, rho, pitch_grid, tsr_grid, settle_time,
+                     average_time, step, start_values) + [str(n) for n in notes]
+    return write_table(out_file, pitch_grid, tsr_grid, cp, ct, cp / tsr_grid[:, None],
+                       wind_speed=wind_speed, header=header)
 
-    header = [
-        f"----- Rotor performance tables (Cp, Ct, Cq) generated by cosim.controllers.turbine.aero_tables -----",
+
+def _header(fmu_path, md, wind_speed, R, rho, pitch_grid, tsr_grid, settle_time, average_time,
+            step, start_values) -> list[str]:
+    return [
+        "----- Rotor performance tables (Cp, Ct, Cq) generated by "
+        "cosim.controllers.turbine.aero_tables -----",
         f"FMU: {fmu_path.name} (model '{md.modelName}', generated by {md.generationTool})",
         f"date (UTC): {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M:%S')}",
         f"steady wind speed {wind_speed} m/s, rotor speed held at TSR V / R, R = {R} m, "
@@ -190,10 +221,8 @@ def generate_tables(fmu_path, out_file, pitch_grid_deg, tsr_grid, wind_speed, va
         f"pitch grid {pitch_grid[0]}..{pitch_grid[-1]} deg ({pitch_grid.size}), TSR grid "
         f"{tsr_grid[0]}..{tsr_grid[-1]} ({tsr_grid.size})",
         f"settle {settle_time} s, average {average_time} s, step {step} s, start values "
-        f"{dict(start_values or {})}",
-    ] + [str(n) for n in notes]
-    return write_table(out_file, pitch_grid, tsr_grid, cp, ct, cp / tsr_grid[:, None],
-                       wind_speed=wind_speed, header=header)
+        f"{start_values}",
+    ]
 
 
 def write_table(path, pitch_deg, tsr, cp, ct, cq=None, wind_speed=np.nan, header=()) -> Path:

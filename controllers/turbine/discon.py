@@ -29,11 +29,13 @@ import os
 import shutil
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
+from cosim.settings import setting
 
 #: size of the swap array (ROSCO with Ext_Interface = 1 reads records up to 1018; structural
 #: and cable control use records from 2601 / 2801)
@@ -203,6 +205,26 @@ class DisconLibrary:
             self._copy_dir = None
 
 
+@dataclass
+class DisconSettings:
+    """Scenario keys of ``DisconController`` / ``RoscoController``."""
+
+    library: str = setting("", path=True, doc="DISCON shared library ('': the installed "
+                           "ROSCO's libdiscon.so)")
+    infile: str = setting("", path=True, doc="controller input file ('': ROSCO's NREL-5MW "
+                          "DISCON.IN)")
+    output_dir: str = setting("", doc="folder for the controller's files ('': the "
+                              "run directory, else a temporary one)")
+    outname: str = setting("discon", doc="root name of the controller's files")
+    num_blades: int = setting(3, min=1, doc="number of blades (record 61)")
+    copy_library: bool = setting(True, doc="load a private copy (several instances per process)")
+    gen_efficiency: float = setting(0.944, min=0.0, max=1.0, doc="electrical / mechanical power "
+                                    "(record 14 when gen_torque is not connected)")
+    logging_level: int = setting(0, min=-1, doc="ROSCO LoggingLevel (0: no files, 1-3: debug "
+                                 "files, -1: the infile's)")
+    quiet_init: bool = setting(True, doc="keep the library's first-call output off the terminal")
+
+
 class DisconController(PythonComponent):
     """A Bladed-style DISCON controller (default: the installed ROSCO with its NREL 5-MW
     DISCON.IN) as a Python component.
@@ -231,9 +253,7 @@ class DisconController(PythonComponent):
     INPUTS = {"gen_speed": 0.0, "rotor_speed": 0.0, "pitch": 0.0, "gen_torque": 0.0,
               "elec_power": 0.0, "wind_speed": 0.0, "tower_top_acc": 0.0, "azimuth": 0.0}
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0}
-    PARAMETERS = {"library": "", "infile": "", "output_dir": "", "outname": "discon",
-                  "num_blades": 3, "copy_library": True, "gen_efficiency": 0.944,
-                  "logging_level": 0, "quiet_init": True}
+    Settings = DisconSettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)

@@ -23,8 +23,8 @@ Newton steps from the last estimate), then filtered the same way.
 References, updated at every solve from the operating point at the low-pass filtered wind
 (``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
 Omega_op), from ``cosim.models.turbine.operating.operating_point`` (in region 3: rated rotor speed, the
-steady pitch, rated torque).  Operating points are computed on a 0.5 m/s wind grid on first use
-(cached per turbine) and interpolated linearly between grid nodes.
+steady pitch, rated torque).  Operating points are computed on a 0.5 m/s wind grid (in setup, once per
+controller) and interpolated linearly between grid nodes.
 
 Weights are given on scaled variables (``q_scaled`` / ``r_scaled``: diagonals for x / x_scale
 and u / u_scale); the parent's ``q`` / ``r`` are derived from them.  After a failed solve the window is flown by
@@ -35,7 +35,12 @@ Adaptive variant: ``adaptive = true`` trains the parent's defect network on the 
 tower-velocity rows (``defect_states``) from the plant's measured ``der_*`` rates; icing or any
 other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
-Parameters: every ``NMPCController`` parameter (defaults changed: model "nrel5mw",
+Composition: ``TurbineNMPC`` is the generic ``NMPCController`` given four pieces (no method of it
+is overridden): ``OperatingSchedule`` (reference), ``WindFilter`` (measurement: the wind
+estimator and filters), ``PIFallback`` or ``PlanFallback`` (fallback), ``PowerToTorque``
+(actuation: torque command from the power command, extra outputs).
+
+Settings (``TurbineNMPCSettings``): every ``NMPCSettings`` key (defaults changed: model "nrel5mw",
 prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "ipopt", max_iter 30,
 solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}
 (warm-started interior point: no failure in the measured runs; sqpmethod with qrqp was 3x
@@ -53,48 +58,78 @@ prediction_error_first/_last, training_loss_first/_last, mean_iterations).
 from __future__ import annotations
 
 import math
-from functools import lru_cache
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.nmpc import NMPCController
+from cosim.controllers.arrays import vector
+from cosim.controllers.nmpc import NMPCController, NMPCSettings, parse_settings
+from cosim.controllers.nmpc_parts import Fallback, FallbackContext, PlanFallback
 from cosim.models.reduced import ReducedModel
+from cosim.models.turbine.operating import OperatingPoints
+from cosim.models.turbine.reduced import TurbineModelParams
+from cosim.settings import setting
 
-#: wind-speed grid step of the cached operating points (m/s)
+#: wind-speed grid step of the operating-point table (m/s)
 OP_GRID = 0.5
+#: wind range of the operating-point table (m/s)
+OP_RANGE = (3.0, 30.0)
 
 
-@lru_cache(maxsize=None)
-def _op_node(turbine: str, wind: float) -> tuple[float, float, float]:
-    from cosim.models.turbine.operating import operating_point
-    op = operating_point(turbine, wind)
-    return op["rotor_speed"], op["pitch"], op["gen_torque"]
+class OperatingTable:
+    """(rotor speed rad/s, pitch rad, gen torque N m HSS) of ``OperatingPoints`` on a 0.5 m/s
+    wind grid, linearly interpolated between nodes (exact on them); wind clipped to 3-30 m/s.
+    Nodes are computed on first use, or all at once by ``fill()``."""
+
+    def __init__(self, turbine: str):
+        self._points: OperatingPoints | None = None
+        self.turbine = turbine
+        self._nodes: dict[float, tuple[float, float, float]] = {}
+
+    def _node(self, wind: float) -> tuple[float, float, float]:
+        if wind not in self._nodes:
+            if self._points is None:
+                self._points = OperatingPoints(self.turbine)
+            op = self._points(wind)
+            self._nodes[wind] = (op["rotor_speed"], op["pitch"], op["gen_torque"])
+        return self._nodes[wind]
+
+    def fill(self) -> None:
+        for k in range(round(OP_RANGE[0] / OP_GRID), round(OP_RANGE[1] / OP_GRID) + 1):
+            self._node(round(k * OP_GRID, 6))
+
+    def __call__(self, wind: float) -> tuple[float, float, float]:
+        v = min(max(float(wind), OP_RANGE[0]), OP_RANGE[1])
+        k = math.floor(v / OP_GRID + 1e-9)
+        v0 = k * OP_GRID
+        a = (v - v0) / OP_GRID
+        lo = self._node(round(v0, 6))
+        if a < 1e-9:
+            return lo
+        hi = self._node(round(v0 + OP_GRID, 6))
+        return tuple((1 - a) * l + a * h for l, h in zip(lo, hi))
 
 
 def operating_reference(turbine: str, wind: float) -> tuple[float, float, float]:
-    """(rotor speed rad/s, pitch rad, gen torque N m HSS) of ``operating_point`` at ``wind``,
-    linearly interpolated between the nodes of a 0.5 m/s grid (cached; exact on the nodes).
-    The wind is clipped to 3-30 m/s."""
-    v = min(max(float(wind), 3.0), 30.0)
-    k = math.floor(v / OP_GRID + 1e-9)
-    v0 = k * OP_GRID
-    a = (v - v0) / OP_GRID
-    lo = _op_node(turbine, round(v0, 6))
-    if a < 1e-9:
-        return lo
-    hi = _op_node(turbine, round(v0 + OP_GRID, 6))
-    return tuple((1 - a) * l + a * h for l, h in zip(lo, hi))
+    """(rotor speed rad/s, pitch rad, gen torque N m HSS) at ``wind`` (m/s), interpolated on
+    the 0.5 m/s grid of ``OperatingTable`` (build one of those for many calls)."""
+    return OperatingTable(turbine)(wind)
+
+
+def turbine_params_of(model: ReducedModel) -> TurbineModelParams:
+    """The model's TurbineModelParams; ValueError when it is not a turbine reduced model."""
+    if not isinstance(model.params, TurbineModelParams):
+        raise ValueError(f"model '{model.name}' is not a turbine reduced model")
+    return model.params
 
 
 def power_controlled_model(base: ReducedModel, power_max: float | None = None) -> ReducedModel:
     """``base`` (a turbine ReducedModel) with controls (pitch_command rad, gen_power_command W):
     T_c = P_c / (N max(Omega, 0.1 Omega*)).  power_max default: rated shaft power P_e / eta."""
-    p = base.meta["params"]
-    n = p.gear_ratio
-    om_r = p.rated_rotor_speed
-    p_rated = p.rated_gen_torque * n * om_r           # shaft power at rated torque and speed
+    prm = turbine_params_of(base)
+    n, om_r, p_rated = prm.gear_ratio, prm.rated_rotor_speed, prm.rated_shaft_power
     pmax = p_rated if power_max is None else float(power_max)
     x = ca.MX.sym("x", base.nx)
     u = ca.MX.sym("u", base.nu)
@@ -102,8 +137,7 @@ def power_controlled_model(base: ReducedModel, power_max: float | None = None) -
     tg_c = u[1] / (n * ca.fmax(x[0], 0.1 * om_r))
     f = ca.Function(f"{base.name}_power_ctrl", [x, u, w], [base.f(x, ca.vertcat(u[0], tg_c), w)],
                     ["x", "u", "w"], ["xdot"])
-    dp = n * om_r * p.gen_torque_rate_max
-    meta = dict(base.meta, base_model=base, power_max=pmax, rated_shaft_power=p_rated)
+    dp = n * om_r * prm.turbine.gen_torque_rate_max
     return ReducedModel(
         name=f"{base.name}_power", state_names=base.state_names,
         control_names=("pitch_command", "gen_power_command"),
@@ -111,7 +145,8 @@ def power_controlled_model(base: ReducedModel, power_max: float | None = None) -
         x_lb=base.x_lb, x_ub=base.x_ub,
         u_lb=np.array([base.u_lb[0], 0.0]), u_ub=np.array([base.u_ub[0], pmax]),
         du_lb=np.array([base.du_lb[0], -dp]), du_ub=np.array([base.du_ub[0], dp]),
-        x_scale=base.x_scale, u_scale=np.array([base.u_scale[0], p_rated]), meta=meta)
+        x_scale=base.x_scale, u_scale=np.array([base.u_scale[0], p_rated]),
+        params=replace(prm, power_max=pmax))
 
 
 def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
@@ -119,12 +154,12 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     (m/s): the v that balances the reduced model's rotor equation
     M_a(Omega, theta, v - xdot_T) = J dOmega/dt + N T_g, by ``newton_steps`` Newton steps from the
     guess (steps limited to +-3 m/s; the result clipped to 3-40 m/s)."""
-    p = model.meta["params"]
+    prm = turbine_params_of(model)
     x = ca.MX.sym("x", model.nx)
     acc = ca.MX.sym("acc")
     v = ca.MX.sym("v")
-    target = p.drivetrain_inertia * acc + p.gear_ratio * x[5]
-    r = model.meta["aero"](x, v)[0] - target
+    target = prm.turbine.drivetrain_inertia * acc + prm.gear_ratio * x[5]
+    r = prm.aero(x, v)[0] - target
     newton = ca.Function("newton", [x, acc, v], [r, ca.jacobian(r, v)])
     vk = v
     for _ in range(newton_steps):
@@ -134,162 +169,190 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     return ca.Function("wind_estimator", [x, acc, v], [vk])
 
 
+# --- the injected pieces ------------------------------------------------------------------------
+class WindFilter:
+    """Measurement filter: the wind the NLP and the references use (MeasurementFilter).
+
+    The measured wind (or, with ``estimator``, the rotor-effective wind balancing the rotor
+    equation with the measured acceleration, ``wind_estimator``) is low-pass filtered twice:
+    with ``wind_filter_tau`` (s) for the NLP's disturbance and ``reference_tau`` (s) for the
+    references (first order, exact discretisation a = exp(-h / tau); tau 0 = unfiltered).
+    ``settings``: callable returning the controller's current settings (events may change them);
+    ``estimator``: use the wind estimator.
+    """
+
+    def __init__(self, model: ReducedModel, settings: Callable[[], Any], estimator: bool = False):
+        self._settings = settings
+        self._estimator = wind_estimator(model) if estimator else None
+        self.reset(0.0)
+
+    def reset(self, t0: float) -> None:
+        self.reference_wind: float | None = None   # m/s, for the references (None: no sample yet)
+        self.wind: float | None = None             # m/s, the NLP's disturbance
+        self._t: float | None = None
+
+    def measure(self, t, x, xdot, w):
+        v = float(w[0])
+        if self._estimator is not None:
+            v = float(self._estimator(x, xdot[0], v if self.wind is None else self.wind))
+        if self.reference_wind is None or self._t is None:
+            self.reference_wind = self.wind = v
+        else:
+            h = max(t - self._t, 0.0)
+            s = self._settings()
+            a_ref, a_w = (0.0 if not tau or tau <= 0 else math.exp(-h / tau)
+                          for tau in (s.reference_tau, s.wind_filter_tau))
+            self.reference_wind = a_ref * self.reference_wind + (1 - a_ref) * v
+            self.wind = a_w * self.wind + (1 - a_w) * v
+        self._t = t
+        return x, xdot, np.array([self.wind])
+
+
+class OperatingSchedule:
+    """Reference schedule: x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and
+    u* = (theta_op, N T_op Omega_op) at the wind ``wind()`` (m/s; None: rated wind)."""
+
+    def __init__(self, model: ReducedModel, turbine: str, wind: Callable[[], float | None]):
+        self.model, self.prm = model, turbine_params_of(model)
+        self.table = OperatingTable(turbine)
+        self._wind = wind
+
+    def reset(self, t0: float) -> None:
+        self.table.fill()             # every node, once, before the run
+
+    def current_wind(self) -> float:
+        v = self._wind()
+        return float(self.prm.turbine.rated_wind_speed) if v is None else v
+
+    def at(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
+        """x* (6,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
+        om, th, tg = self.table(wind)
+        x = np.array([om, 0.0, 0.0, th, 0.0, tg])
+        x[1] = float(self.prm.aero(x, [wind])[1]) / self.prm.turbine.tower_stiffness
+        return x, np.array([th, self.prm.gear_ratio * tg * om])
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.at(self.current_wind())
+
+
+class PIFallback(Fallback):
+    """The baseline gain-scheduled PI (cosim.controllers.turbine.pi) run alongside on the same
+    measurements every step, so that it takes over bumplessly: (pitch, torque as shaft power)."""
+
+    def __init__(self, name: str, turbine: str, gear_ratio: float):
+        from cosim.controllers.turbine.pi import TurbinePI
+
+        self.pi = TurbinePI(name, turbine=turbine, speed_input="rotor_speed",
+                            pitch_feedback="measured")
+        self.n = gear_ratio
+
+    def reset(self, t0: float) -> None:
+        self.pi.setup(t0)
+
+    def observe(self, t, h, inputs) -> None:
+        self.pi.set_inputs({"rotor_speed": inputs["rotor_speed"], "pitch": inputs["pitch"]})
+        if h is None:
+            self.pi.init_outputs(t)
+        else:
+            self.pi.step(t, h)
+
+    def action(self, ctx: FallbackContext) -> np.ndarray:
+        out = self.pi.outputs
+        return np.array([out["pitch_command"],
+                         self.n * out["gen_torque_command"] * max(ctx.x[0], 0.0)])
+
+
+class PowerToTorque:
+    """Actuation: the torque sent is T_c = P_c / (N max(Omega, 0.1 Omega*)) of the measured
+    speed, clipped to [0, T_max] and to the torque-rate limit; extra outputs
+    gen_torque_command (N m HSS), rotor_speed_ref (rad/s), wind_filtered (m/s)."""
+
+    output_names = ("gen_torque_command", "rotor_speed_ref", "wind_filtered")
+
+    def __init__(self, model: ReducedModel, schedule: OperatingSchedule):
+        self.model, self.prm, self.schedule = model, turbine_params_of(model), schedule
+        self._tq: float | None = None
+        self._t: float | None = None
+
+    def reset(self, t0: float, x: np.ndarray) -> np.ndarray:
+        self._tq, self._t = float(x[5]), t0
+        u0 = [x[3], self.prm.gear_ratio * x[5] * x[0]]
+        return np.clip(u0, self.model.u_lb, self.model.u_ub)
+
+    def outputs(self, t: float, x: np.ndarray, u: np.ndarray) -> dict[str, float]:
+        p = self.prm.turbine
+        om = max(x[0], 0.1 * p.rated_rotor_speed)
+        tq = min(max(float(u[1]) / (p.gear_ratio * om), 0.0), p.gen_torque_max)
+        if self._t is not None:
+            d = p.gen_torque_rate_max * max(t - self._t, 0.0)
+            tq = min(max(tq, self._tq - d), self._tq + d)
+        self._tq, self._t = tq, t
+        wind = self.schedule.current_wind()
+        return {"gen_torque_command": tq, "rotor_speed_ref": float(self.schedule.at(wind)[0][0]),
+                "wind_filtered": wind}
+
+
+@dataclass
+class TurbineNMPCSettings(NMPCSettings):
+    """Scenario keys of ``TurbineNMPC``: the NMPC's (turbine defaults) and the turbine's own."""
+
+    model: str = setting("nrel5mw", doc="turbine reduced model (cosim.reduced_models)")
+    prediction_window: float = setting(4.0, unit="s", min=0.0, doc="prediction horizon Tp")
+    steering_window: float = setting(0.2, unit="s", min=0.0, doc="re-solve period Ts")
+    grid_step: float | None = setting(0.2, unit="s", doc="NLP grid step dt")
+    solver: str = setting("ipopt", choices=("sqp", "ipopt"), doc="NLP solver")
+    max_iter: int | None = setting(30, min=1, doc="iteration limit per solve")
+    solver_options: dict = setting(
+        {"ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2, "mu_init": 1e-3}},
+        doc="CasADi nlpsol options (warm-started interior point)")
+    fallback: str = setting("pi", choices=("hold", "pi"),
+                            doc="after a failed solve: the baseline PI or the last plan")
+    defect_states: list[str] | None = setting(["rotor_speed", "tower_top_vel"],
+                                              doc="states whose rates the network corrects")
+    power_max: float | None = setting(None, unit="W", min=0.0,
+                                      doc="shaft-power bound (None: rated shaft power)")
+    q_scaled: list[float] = setting([1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
+                                    doc="diagonal of Q on x / x_scale (6 values)")
+    r_scaled: list[float] = setting([0.1, 1000.0], doc="diagonal of R on u / u_scale (2 values)")
+    reference_tau: float = setting(5.0, unit="s", min=0.0,
+                                   doc="low-pass time constant of the references' wind")
+    wind_filter_tau: float = setting(1.0, unit="s", min=0.0,
+                                     doc="low-pass time constant of the NLP's wind (0: raw)")
+    wind_estimator: bool = setting(False, doc="estimate the rotor-effective wind from the rotor "
+                                   "equation instead of using the wind input")
+
+
 class TurbineNMPC(NMPCController):
     """Adaptive NMPC of collective pitch and generator torque; see the module docstring.
 
-    ``fallback``: "pi" (default) applies the baseline gain-scheduled PI (cosim.controllers.turbine.pi),
-    the reference controller, which runs alongside the NMPC on the same measurements every step
-    so that it takes over bumplessly; "hold" flies the last successful plan, shifted to now.
+    The generic ``NMPCController`` with the turbine's pieces injected; ``schedule.at(wind)``
+    gives the references at a wind speed.
     """
 
-    FALLBACKS = ("hold", "pi")
-
-    PARAMETERS = {
-        **NMPCController.PARAMETERS,
-        "model": "nrel5mw", "prediction_window": 4.0, "steering_window": 0.2,
-        "grid_step": 0.2, "solver": "ipopt", "max_iter": 30, "fallback": "pi",
-        "solver_options": {"ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2,
-                                     "mu_init": 1e-3}},
-        "defect_states": ("rotor_speed", "tower_top_vel"),
-        "power_max": None,
-        # diagonals on x / x_scale: rotor_speed, tower_top_disp, tower_top_vel, pitch,
-        # pitch_rate, gen_torque;  on u / u_scale: pitch_command, gen_power_command
-        "q_scaled": [1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
-        "r_scaled": [0.1, 1000.0],
-        "reference_tau": 5.0, "wind_filter_tau": 1.0, "wind_estimator": False,
-    }
+    Settings = TurbineNMPCSettings
 
     def __init__(self, name: str, **parameters: Any):
-        super().__init__(name, **parameters)
-        torque_model = self.model
-        if "gear_ratio" not in torque_model.meta:
-            raise ValueError(f"component '{name}': model '{torque_model.name}' is not a "
-                             f"turbine reduced model")
-        self.turbine = torque_model.name
-        self.model = power_controlled_model(torque_model, self.p("power_max"))
-        m = self.model
-        for key, n, scale in (("q_scaled", m.nx, m.x_scale), ("r_scaled", m.nu, m.u_scale)):
-            v = np.asarray(self.p(key), float).reshape(-1)
-            if v.size != n:
-                raise ValueError(f"component '{name}': {key} needs {n} values, got {v.size}")
-            target = key[0]
-            if self.parameters[target] is None:
-                self.parameters[target] = list(v / scale ** 2)
-        self.outputs.update(gen_power_command=0.0, rotor_speed_ref=0.0, wind_filtered=0.0)
-        self._wind_ref = None      # low-pass filtered wind for the references
-        self._wind_w = None        # wind used as the NLP disturbance
-        self._t_wind = None
-        self._tq_cmd = None
-        self._tq_t = None
-        self._t_sample = 0.0
+        import cosim.models
 
-    # --- references -----------------------------------------------------------------------
-    def setup(self, t0: float) -> None:
-        self._wind_ref = None
-        self._wind_w = None
-        self._t_wind = None
-        self._tq_cmd = None
-        self._tq_t = None
-        self._t_sample = t0
-        self._estimator = wind_estimator(self.model) if self.p("wind_estimator") else None
-        for k in range(round(3.0 / OP_GRID), round(30.0 / OP_GRID) + 1):  # every node, once, here
-            _op_node(self.turbine, round(k * OP_GRID, 6))
-        self._pi = None
-        if self.p("fallback") == "pi":
-            from cosim.controllers.turbine.pi import TurbinePI
-
-            self._pi = TurbinePI(f"{self.name}_pi", turbine=self.turbine,
-                                 speed_input="rotor_speed", pitch_feedback="measured")
-            self._pi.setup(t0)
-        super().setup(t0)
-
-    def reference(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
-        """x* (6,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
-        om, th, tg = operating_reference(self.turbine, wind)
-        m = self.model
-        p = m.meta["params"]
-        x = np.array([om, 0.0, 0.0, th, 0.0, tg])
-        thrust = float(m.meta["aero"](x, [wind])[1])
-        x[1] = thrust / p.tower_stiffness
-        return x, np.array([th, p.gear_ratio * tg * om])
-
-    def _ref_wind(self) -> float:
-        if self._wind_ref is not None:
-            return self._wind_ref
-        return float(self.model.meta["params"].rated_wind_speed)
-
-    def x_ref_now(self) -> np.ndarray:
-        return self.reference(self._ref_wind())[0]
-
-    def u_ref_now(self) -> np.ndarray:
-        return self.reference(self._ref_wind())[1]
-
-    # --- measurements: filtered wind ---------------------------------------------------------
-    def _measure(self):
-        x, xd, w = super()._measure()
-        t, v = self._t_sample, float(w[0])
-        if self._estimator is not None:
-            guess = v if self._wind_w is None else self._wind_w
-            v = float(self._estimator(x, xd[0], guess))
-        if self._wind_ref is None or self._t_wind is None:
-            self._wind_ref = self._wind_w = v
-        else:
-            h = max(t - self._t_wind, 0.0)
-            for attr, tau in (("_wind_ref", self.p("reference_tau")),
-                              ("_wind_w", self.p("wind_filter_tau"))):
-                tau = float(tau or 0.0)
-                a = 0.0 if tau <= 0 else math.exp(-h / tau)
-                setattr(self, attr, a * getattr(self, attr) + (1 - a) * v)
-        self._t_wind = t
-        return x, xd, np.array([self._wind_w])
-
-    # --- life cycle ---------------------------------------------------------------------------
-    def _feed_pi(self) -> None:
-        self._pi.set_inputs({"rotor_speed": self.inputs["rotor_speed"], "pitch": self.inputs["pitch"]})
-
-    def init_outputs(self, t0: float) -> None:
-        self._t_sample = t0
-        if self._pi is not None:
-            self._feed_pi()
-            self._pi.init_outputs(t0)
-        x, _, _ = self._measure()
-        n = self.model.meta["gear_ratio"]
-        self.u_now = np.clip([x[3], n * x[5] * x[0]], self.model.u_lb, self.model.u_ub)
-        self._tq_cmd, self._tq_t = float(x[5]), t0
-        super().init_outputs(t0)
-
-    def step(self, t: float, h: float) -> None:
-        self._t_sample = t          # the parent samples the plant at t (cosim.component)
-        if self._pi is not None:    # the fallback PI tracks the plant all the time
-            self._feed_pi()
-            self._pi.step(t, h)
-        super().step(t, h)
-
-    def _write_outputs(self, tm, x):
-        h = None if self._tq_t is None else max(tm - self._tq_t, 0.0)
-        super()._write_outputs(tm, x)
-        m = self.model
-        p = m.meta["params"]
-        om = max(x[0], 0.1 * p.rated_rotor_speed)
-        tq = self.outputs["gen_power_command"] / (p.gear_ratio * om)
-        tq = min(max(tq, 0.0), p.gen_torque_max)
-        if h is not None:
-            d = p.gen_torque_rate_max * h
-            tq = min(max(tq, self._tq_cmd - d), self._tq_cmd + d)
-        self._tq_cmd, self._tq_t = tq, tm
-        self.outputs["gen_torque_command"] = tq
-        self.outputs["rotor_speed_ref"] = float(self.x_ref_now()[0])
-        self.outputs["wind_filtered"] = self._ref_wind()
-
-    def fallback_action(self, x: np.ndarray) -> np.ndarray:
-        """"pi": the baseline PI's command (pitch, and its torque as shaft power);
-        "hold": the last successful plan, shifted to now; past its end, the reference u*."""
-        if self._pi is not None:
-            n = self.model.meta["gear_ratio"]
-            return np.array([self._pi.outputs["pitch_command"],
-                             n * self._pi.outputs["gen_torque_command"] * max(x[0], 0.0)])
-        if self.warm is not None:
-            k = int(math.floor((self.t_last - self.t_warm) / self.dt + 1e-9))
-            if 0 <= k < self.N:
-                return self.warm.u[k]
-        return self.u_ref_now()
+        s = parse_settings(self.Settings, name, parameters)
+        base = cosim.models.reduced_model(s.model, **dict(s.model_parameters))
+        try:
+            model = power_controlled_model(base, s.power_max)
+        except ValueError as exc:
+            raise ValueError(f"component '{name}': {exc}") from None
+        params = dict(parameters)
+        for key, n, scale in (("q_scaled", model.nx, model.x_scale),
+                              ("r_scaled", model.nu, model.u_scale)):
+            try:
+                v = vector(getattr(s, key), n, key)
+            except ValueError as exc:
+                raise ValueError(f"component '{name}': {exc}") from None
+            if getattr(s, key[0]) is None:
+                params[key[0]] = list(v / scale ** 2)
+        wind = WindFilter(model, lambda: self.settings, estimator=s.wind_estimator)
+        schedule = OperatingSchedule(model, base.name, lambda: wind.reference_wind)
+        fallback = (PIFallback(f"{name}_pi", base.name, model.params.gear_ratio)
+                    if s.fallback == "pi" else PlanFallback())
+        super().__init__(name, reduced_model=model, schedule=schedule, measurement=wind,
+                         fallback_policy=fallback, actuation=PowerToTorque(model, schedule),
+                         **params)

@@ -21,10 +21,12 @@ is ``pi_gains``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, replace
 
 from cosim.component import PythonComponent
+from cosim.settings import setting
 
 RPM = 2.0 * math.pi / 60.0
 
@@ -226,39 +228,74 @@ def torque_law(p: BaselinePIParams, gen_speed: float, pitch_command: float,
     return min(tq, p.max_torque)
 
 
+#: unit and one-line doc of each BaselinePIParams field (a TurbinePI setting overriding it)
+_GAIN_DOCS = {
+    "corner_freq": ("rad/s", "corner of the generator-speed low-pass filter"),
+    "kp0": ("s", "pitch proportional gain at theta = 0 (rad per rad/s HSS)"),
+    "ki0": ("", "pitch integral gain at theta = 0"),
+    "theta_k": ("rad", "pitch at which the pitch sensitivity doubles (GK = 1/2)"),
+    "ref_gen_speed": ("rad/s", "pitch-controller reference generator speed"),
+    "pitch_min": ("rad", "smallest pitch command"),
+    "pitch_max": ("rad", "largest pitch command"),
+    "max_pitch_rate": ("rad/s", "pitch-rate limit"),
+    "cut_in_speed": ("rad/s", "VS_CtInSp: generator speed of region 1 -> 1.5"),
+    "region2_speed": ("rad/s", "VS_Rgn2Sp: generator speed of region 1.5 -> 2"),
+    "region2_k": ("N m s^2/rad^2", "VS_Rgn2K: region-2 torque gain"),
+    "rated_torque_speed": ("rad/s", "VS_RtGnSp: start of region 3 in the torque law"),
+    "rated_power": ("W", "VS_RtPwr: rated mechanical power"),
+    "region3_min_pitch": ("rad", "VS_Rgn3MP: pitch above which region 3 applies"),
+    "slip_percent": ("%", "VS_SlPc: region-2.5 slip"),
+    "max_torque": ("N m", "VS_MaxTq: largest generator torque (HSS)"),
+    "max_torque_rate": ("N m/s", "VS_MaxRat: generator torque-rate limit"),
+    "gearbox_ratio": ("", "gearbox ratio N"),
+}
+
+
+def _pi_settings_class():
+    """TurbinePISettings: the controller's own keys plus an optional override (None: the
+    turbine's value) for every BaselinePIParams field."""
+    own = [
+        ("turbine", str, setting("nrel5mw", choices=tuple(TURBINES),
+                                 doc="parameter set of the baseline controller")),
+        ("region3", str, setting("constant_power", choices=("constant_power", "constant_torque"),
+                                 doc="torque law above rated speed")),
+        ("pitch_feedback", str, setting("command", choices=("command", "measured"),
+                                        doc="pitch the rate limit is referred to")),
+        ("speed_input", str, setting("gen_speed", choices=("gen_speed", "rotor_speed"),
+                                     doc="measured speed input used")),
+        ("pitch_0", float | None, setting(None, unit="rad", doc="initial pitch (None: the "
+                                          "measured pitch input)")),
+    ]
+    gains = [(f, float | None, setting(None, unit=u, doc=f"{d} (None: the turbine's)"))
+             for f, (u, d) in _GAIN_DOCS.items()]
+    cls = dataclasses.make_dataclass("TurbinePISettings", own + gains)
+    cls.__module__ = __name__
+    return cls
+
+
+TurbinePISettings = _pi_settings_class()
+
+
 class TurbinePI(PythonComponent):
     """Baseline turbine controller (filter + torque law + gain-scheduled PI pitch).
 
     Inputs: gen_speed [rad/s HSS] (or rotor_speed [rad/s] with speed_input = "rotor_speed"),
     pitch [rad] (used with pitch_feedback = "measured" and to initialise).
     Outputs: pitch_command [rad], gen_torque_command [N m HSS], gen_speed_filtered [rad/s].
-    Parameters: turbine ("nrel5mw" or "windpact15"), region3 ("constant_power" or
-    "constant_torque"), pitch_feedback ("command" or "measured"), speed_input, pitch_0
-    [rad] (initial pitch when the pitch input is not used), and overrides of any
-    BaselinePIParams field (kp0, ki0, theta_k, ref_gen_speed, max_pitch_rate, ...).
+    Settings: ``TurbinePISettings`` (turbine, region3, pitch_feedback, speed_input, pitch_0
+    and an override of any BaselinePIParams field); ``self.gains`` is the resulting
+    BaselinePIParams.
     """
 
     INPUTS = {"gen_speed": 0.0, "rotor_speed": 0.0, "pitch": 0.0}
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0, "gen_speed_filtered": 0.0}
-    PARAMETERS = {"turbine": "nrel5mw", "region3": "constant_power",
-                  "pitch_feedback": "command", "speed_input": "gen_speed", "pitch_0": None,
-                  **{f: None for f in BaselinePIParams.__dataclass_fields__}}
+    Settings = TurbinePISettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
-        turbine = str(self.p("turbine"))
-        if turbine not in TURBINES:
-            raise ValueError(f"component '{name}': unknown turbine '{turbine}'; known: "
-                             f"{', '.join(TURBINES)}")
         overrides = {f: float(self.p(f)) for f in BaselinePIParams.__dataclass_fields__
                      if self.p(f) is not None}
-        self.settings = replace(TURBINES[turbine], **overrides)
-        for key, allowed in (("region3", ("constant_power", "constant_torque")),
-                             ("pitch_feedback", ("command", "measured")),
-                             ("speed_input", ("gen_speed", "rotor_speed"))):
-            if self.p(key) not in allowed:
-                raise ValueError(f"component '{name}': {key} must be one of {allowed}, "
-                                 f"got '{self.p(key)}'")
+        self.gains = replace(TURBINES[self.p("turbine")], **overrides)
         self._speed_f = 0.0
         self._int_err = 0.0
         self._pitch = 0.0
@@ -267,7 +304,7 @@ class TurbinePI(PythonComponent):
     # --- helpers --------------------------------------------------------------------------
     def _speed(self) -> float:
         if self.p("speed_input") == "rotor_speed":
-            return self.inputs["rotor_speed"] * self.settings.gearbox_ratio
+            return self.inputs["rotor_speed"] * self.gains.gearbox_ratio
         return self.inputs["gen_speed"]
 
     def _initial_pitch(self) -> float:
@@ -291,7 +328,7 @@ class TurbinePI(PythonComponent):
     def init_outputs(self, t0: float) -> None:
         """First call (DISCON iStatus = 0): filter state = measured speed, integrator set so
         the PI output equals the current pitch, torque from the law without rate limit."""
-        s = self.settings
+        s = self.gains
         self._speed_f = self._speed()
         self._pitch = min(max(self._initial_pitch(), s.pitch_min), s.pitch_max)
         gk = gain_schedule(self._pitch, s.theta_k)
@@ -300,7 +337,7 @@ class TurbinePI(PythonComponent):
         self._publish()
 
     def step(self, t: float, h: float) -> None:
-        s = self.settings
+        s = self.gains
         a = math.exp(-h * s.corner_freq)
         self._speed_f = (1.0 - a) * self._speed() + a * self._speed_f
 
@@ -330,6 +367,6 @@ class TurbinePI(PythonComponent):
         self._publish()
 
     def metrics(self) -> dict:
-        s = self.settings
+        s = self.gains
         return {"kp0_s": s.kp0, "ki0": s.ki0, "theta_k_deg": math.degrees(s.theta_k),
                 "ref_gen_speed_rad_s": s.ref_gen_speed}

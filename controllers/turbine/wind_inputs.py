@@ -8,19 +8,66 @@ Formulas live in ``cosim.models.turbine.wind``.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from cosim.component import PythonComponent
 from cosim.models.turbine import wind
+from cosim.settings import as_dict, setting
+
+
+@dataclass
+class WindSteadySettings:
+    speed: float = setting(11.4, unit="m/s", doc="wind speed")
+
+
+@dataclass
+class WindGustSettings:
+    v_hub: float = setting(10.6, unit="m/s", doc="hub-height wind before the gust")
+    amplitude: float = setting(15.0, unit="m/s", doc="gust amplitude V_cg")
+    rise_time: float = setting(10.0, unit="s", doc="rise time T (> 0)")
+    start_time: float = setting(0.0, unit="s", doc="start of the gust")
+    preset: str = setting("", choices=("", *wind.ECG_PRESETS),
+                          doc="'iec' or 'paper' fills the values it defines ('': none)")
+    paper: bool = setting(False, doc="short for preset = 'paper'")
+
+
+@dataclass
+class WindTurbulenceSettings:
+    mean_speed: float = setting(15.0, unit="m/s", doc="hub-height mean wind speed")
+    turbulence_class: str = setting("A", doc="IEC turbulence class: A+, A, B or C")
+    seed: int = setting(0, doc="seed of the random phases")
+    duration: float = setting(300.0, unit="s", min=0.0, doc="length of the (periodic) series")
+    dt: float = setting(0.05, unit="s", min=0.0, doc="sample step of the series")
+    hub_height: float = setting(90.0, unit="m", doc="hub height")
+    grid: int = setting(1, min=1, doc="1: hub point; odd n > 1: n x n grid over the rotor")
+    rotor_diameter: float = setting(126.0, unit="m", doc="rotor diameter (grid, rotor average)")
+    alpha: float = setting(0.2, doc="power-law shear exponent")
+    output: str = setting("", choices=("", "hub", "rotor_average"),
+                          doc="signal output ('': rotor_average with a grid, else hub)")
+    start_time: float = setting(0.0, unit="s", doc="simulation time of the series' t = 0")
+
+
+@dataclass
+class WindFileSettings:
+    path: str = setting("", path=True, doc="CSV or TurbSim .bts file (required)")
+    format: str = setting("", choices=("", "csv", "bts"), doc="'' = by the file's extension")
+    column: str = setting("wind_speed", doc="CSV column of the wind speed")
+    time_column: str = setting("time", doc="CSV column of the time")
+    output: str = setting("hub", choices=("hub", "rotor_average"), doc="signal output (.bts)")
+    hub_height: float = setting(0.0, unit="m", doc="hub height (0: the file's)")
+    rotor_diameter: float = setting(126.0, unit="m", doc="rotor diameter (rotor average)")
+    time_offset: float = setting(0.0, unit="s", doc="file time = simulation time - offset")
+    periodic: bool = setting(False, doc="CSV: wrap around instead of holding the last value")
 
 
 class WindSteady(PythonComponent):
     """Constant wind.  Parameter ``speed`` [m/s]."""
 
     OUTPUTS = {"wind_speed": 0.0}
-    PARAMETERS = {"speed": 11.4}
+    Settings = WindSteadySettings
 
     def setup(self, t0: float) -> None:
         self.outputs["wind_speed"] = float(self.p("speed"))
@@ -40,8 +87,7 @@ class WindGust(PythonComponent):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
-    PARAMETERS = {"v_hub": 10.6, "amplitude": 15.0, "rise_time": 10.0, "start_time": 0.0,
-                  "preset": "", "paper": False}
+    Settings = WindGustSettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
@@ -50,9 +96,9 @@ class WindGust(PythonComponent):
             if preset not in wind.ECG_PRESETS:
                 raise ValueError(f"component '{name}': unknown gust preset '{preset}'; "
                                  f"known: {', '.join(wind.ECG_PRESETS)}")
-            for k, v in wind.ECG_PRESETS[preset].items():
-                if k not in parameters:
-                    self.parameters[k] = v
+            filled = {k: v for k, v in wind.ECG_PRESETS[preset].items() if k not in parameters}
+            self.settings = replace(self.settings, **filled)
+            self.parameters = as_dict(self.settings)
         if float(self.p("rise_time")) <= 0:
             raise ValueError(f"component '{name}': rise_time must be > 0 s")
 
@@ -103,9 +149,7 @@ class WindTurbulence(_FieldSource):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
-    PARAMETERS = {"mean_speed": 15.0, "turbulence_class": "A", "seed": 0, "duration": 300.0,
-                  "dt": 0.05, "hub_height": 90.0, "grid": 1, "rotor_diameter": 126.0,
-                  "alpha": 0.2, "output": "", "start_time": 0.0}
+    Settings = WindTurbulenceSettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
@@ -152,9 +196,7 @@ class WindFile(_FieldSource):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
-    PARAMETERS = {"path": "", "format": "", "column": "wind_speed", "time_column": "time",
-                  "output": "hub", "hub_height": 0.0, "rotor_diameter": 126.0,
-                  "time_offset": 0.0, "periodic": False}
+    Settings = WindFileSettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)

@@ -12,7 +12,6 @@ Reynolds-number effects, which are not modelled.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -97,7 +96,6 @@ def _read_table(path: Path) -> np.ndarray:
     return np.loadtxt(path, comments="#", ndmin=2)
 
 
-@lru_cache(maxsize=None)
 def _nrel5mw_blade() -> Blade:
     el = _read_table(DATA_DIR / "nrel5mw_blade.txt")
     names, polars = [], []

@@ -46,6 +46,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from cosim.models.integrators import rk4_function
+
 from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, polar_function
 from .bem import solve_induction
 from .params import TurbineParams
@@ -98,6 +100,25 @@ class PlantModel:
         self._steppers = {}
 
     # ------------------------------------------------------------------------------------------
+    def _free_wind(self, psi, wind, shear, shadow):
+        """Free wind (m/s, N elements) at every blade element: hub wind with power-law shear and
+        potential-flow tower shadow (below the hub only, tower diameter linear in height)."""
+        p, geo = self.p, self.geo
+        blade_of = np.repeat(np.arange(B), self.ne)
+        psi_e = psi + ca.DM(2 * np.pi * blade_of / B)
+        cpsi, spsi = ca.cos(psi_e), ca.sin(psi_e)
+        cone = p.precone
+        r = ca.DM(geo.r)
+        z = p.hub_height + r * np.cos(cone) * cpsi
+        v_z = wind * (ca.fmax(z, 1.0) / p.hub_height) ** shear
+        d_tw = p.tower_base_diameter + (p.tower_top_diameter - p.tower_base_diameter) * \
+            ca.fmin(ca.fmax(z, 0.0), p.tower_height) / p.tower_height
+        x_up = p.overhang + r * np.sin(-cone)
+        y_lat = r * spsi
+        rr2 = x_up ** 2 + y_lat ** 2
+        deficit = (d_tw / 2) ** 2 * (x_up ** 2 - y_lat ** 2) / rr2 ** 2
+        return v_z * (1 - shadow * ca.if_else(cpsi < 0, deficit, 0))
+
     def _equations(self, x, u, q):
         p, mp, geo, N, ne = self.p, self.mp, self.geo, self.N, self.ne
         psi, om, wg, twist, xt, vt, th, thd, tg = (x[i] for i in range(9))
@@ -108,21 +129,8 @@ class PlantModel:
         wind, th_cmd, tg_cmd = u[0], u[1], u[2]
         ice, hold, shear, shadow, rho = (q[i] for i in range(5))
 
-        blade_of = np.repeat(np.arange(B), ne)
-        psi_e = psi + ca.DM(2 * np.pi * blade_of / B)
-        cpsi, spsi = ca.cos(psi_e), ca.sin(psi_e)
         cone, tilt = p.precone, p.shaft_tilt
-        r = ca.DM(geo.r)
-        z = p.hub_height + r * np.cos(cone) * cpsi
-        v_z = wind * (ca.fmax(z, 1.0) / p.hub_height) ** shear
-        # tower shadow (below the hub only), tower diameter linear in height
-        d_tw = p.tower_base_diameter + (p.tower_top_diameter - p.tower_base_diameter) * \
-            ca.fmin(ca.fmax(z, 0.0), p.tower_height) / p.tower_height
-        x_up = p.overhang + r * np.sin(-cone)
-        y_lat = r * spsi
-        rr2 = x_up ** 2 + y_lat ** 2
-        deficit = (d_tw / 2) ** 2 * (x_up ** 2 - y_lat ** 2) / rr2 ** 2
-        v_sh = v_z * (1 - shadow * ca.if_else(cpsi < 0, deficit, 0))
+        v_sh = self._free_wind(psi, wind, shear, shadow)
         phi_e = ca.DM(np.tile(mp.phi_el, B))
         fld_e = ca.vertcat(*[ca.repmat(fld[b], ne, 1) for b in range(B)])
         v0n = v_sh * np.cos(tilt) * np.cos(cone) - vt * np.cos(tilt) - fld_e * phi_e
@@ -184,20 +192,14 @@ class PlantModel:
 
     # ------------------------------------------------------------------------------------------
     def stepper(self, nsub: int) -> ca.Function:
-        """Function (x, u, q, h) -> (x(t+h), y(t+h)): nsub RK4 steps of h/nsub, inputs held."""
+        """Function (x, u, q, h) -> (x(t+h), y(t+h)): nsub RK4 steps of h/nsub, inputs held
+        (``cosim.models.integrators.rk4_function``)."""
         if nsub not in self._steppers:
             x = ca.MX.sym("x", self.nx)
             u = ca.MX.sym("u", len(INPUT_NAMES))
             q = ca.MX.sym("q", len(PARAM_NAMES))
             h = ca.MX.sym("h")
-            dt = h / nsub
-            xk = x
-            for _ in range(nsub):
-                k1 = self.rhs(xk, u, q)
-                k2 = self.rhs(xk + dt / 2 * k1, u, q)
-                k3 = self.rhs(xk + dt / 2 * k2, u, q)
-                k4 = self.rhs(xk + dt * k3, u, q)
-                xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xk = rk4_function(self.rhs, nsub, f"turbine_rk4_{nsub}")(x, u, q, h)
             self._steppers[nsub] = ca.Function(f"turbine_step{nsub}", [x, u, q, h],
                                                [xk, self.outputs(xk, u, q)])
         return self._steppers[nsub]

@@ -21,6 +21,7 @@ bundled plant FMU in steady uniform wind with the rotor speed held (see its head
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -36,6 +37,44 @@ CONTROL_NAMES = ("pitch_command", "gen_torque_command")
 DISTURBANCE_NAMES = ("wind_speed",)
 #: upper pitch bound of the reduced model (acados 5-MW NMPC example: 0-35 deg; tables reach 35 deg)
 PITCH_MAX_REDUCED = 35.0 * DEG
+
+
+@dataclass(frozen=True)
+class TurbineModelParams:
+    """Typed parameters of a turbine ReducedModel (``ReducedModel.params``).
+
+    turbine: the physical parameters (TurbineParams, SI units); table_file: the Cp/Ct table read;
+    table: its contents (``read_table``); cp, ct: CasADi Functions (pitch rad, TSR) -> Cp, Ct;
+    aero: Function (x (6,), w (1,)) -> (aero_torque N m LSS, thrust N, tsr, cp, ct, elec_power W);
+    power_max: the shaft-power bound (W) of a power-controlled variant, else None.
+    """
+
+    turbine: TurbineParams
+    table_file: str
+    table: dict
+    cp: ca.Function
+    ct: ca.Function
+    aero: ca.Function
+    power_max: float | None = None
+
+    @property
+    def gear_ratio(self) -> float:
+        return self.turbine.gear_ratio
+
+    @property
+    def rated_rotor_speed(self) -> float:
+        """rad/s"""
+        return self.turbine.rated_rotor_speed
+
+    @property
+    def rated_gen_torque(self) -> float:
+        """N m, HSS"""
+        return self.turbine.rated_gen_torque
+
+    @property
+    def rated_shaft_power(self) -> float:
+        """W: rated generator torque x gear ratio x rated rotor speed"""
+        return self.rated_gen_torque * self.gear_ratio * self.rated_rotor_speed
 
 
 def default_table_file(turbine: str) -> Path:
@@ -136,9 +175,7 @@ def reduced_model(turbine: str = "nrel5mw", table_file=None) -> ReducedModel:
     generated from the bundled plant, ``models/turbine/data/<turbine>_cp_ct.txt``; a ROSCO
     ``Cp_Ct_Cq.*.txt`` file works too).
 
-    meta: 'params' (TurbineParams), 'table_file', 'table', 'cp'/'ct' Functions (pitch, tsr),
-    'aero' Function (x, w) -> (aero_torque, thrust, tsr, cp, ct, elec_power), 'gear_ratio',
-    'rated_rotor_speed', 'rated_gen_torque', 'rated_power'.
+    ``params``: a TurbineModelParams (physical parameters, the table, the cp/ct/aero Functions).
     """
     p = turbine_params(turbine)
     table_file = Path(table_file) if table_file is not None else default_table_file(turbine)
@@ -170,9 +207,8 @@ def reduced_model(turbine: str = "nrel5mw", table_file=None) -> ReducedModel:
         du_ub=np.array([p.pitch_rate_max, p.gen_torque_rate_max]),
         x_scale=np.array([om_r, 0.5, 0.2, 10 * DEG, 4 * DEG, tg_r]),
         u_scale=np.array([10 * DEG, tg_r]),
-        meta={"params": p, "table_file": str(table_file), "table": table, "cp": cp, "ct": ct,
-              "aero": aero_fn, "gear_ratio": p.gear_ratio, "rated_rotor_speed": om_r,
-              "rated_gen_torque": tg_r, "rated_power": p.rated_power},
+        params=TurbineModelParams(turbine=p, table_file=str(table_file), table=table, cp=cp,
+                                  ct=ct, aero=aero_fn),
     )
 
 

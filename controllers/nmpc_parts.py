@@ -1,0 +1,143 @@
+"""The pieces an application injects into ``cosim.controllers.nmpc.NMPCController``.
+
+The generic NMPC is made of a control law (the transcription NLP, the adaptive defect network)
+and four small, replaceable pieces.  An application (e.g. ``cosim.controllers.turbine.nmpc``)
+passes its own objects to the constructor instead of overriding the controller's insides:
+
+``schedule``     ReferenceSchedule: ``reset(t0)``; ``reference(t) -> (x_ref (nx,), u_ref (nu,))``,
+                 the point the NLP's stage cost and the LQR fallback are built around, at t (s).
+``measurement``  MeasurementFilter: ``reset(t0)``; ``measure(t, x, xdot, w) -> (x, xdot, w)``:
+                 turns the component's raw inputs (model state x (nx,), measured rates xdot
+                 (nx,), measured disturbance w (nw,), SI units of the model) into the values the
+                 controller uses (e.g. a filtered or estimated disturbance).  Called once per
+                 controller step, in time order.
+``fallback_policy`` Fallback: ``reset(t0)``; ``observe(t, h, inputs)`` at every controller step (h is
+                 None at the first call, ``inputs`` the component's input dict) so that a
+                 controller run alongside can track the plant; ``action(ctx) -> u (nu,)`` when the
+                 window's NLP failed.
+``actuation``    Actuation: ``output_names`` (extra outputs); ``reset(t0, x) -> u0 (nu,)`` the
+                 control taken as already applied at t0 (the NLP's u_prev of the first solve);
+                 ``outputs(t, x, u) -> {name: value}`` written after the model's control names
+                 (may override them, e.g. to convert a power command into a torque).
+
+The defaults (``SettingsReference``, ``PassThrough``, ``LQRFallback`` / ``HoldFallback``,
+``DirectActuation``) give the plain NMPC of the pendulum scenarios.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
+
+from cosim.controllers.arrays import vector
+
+
+class ReferenceSchedule(Protocol):
+    def reset(self, t0: float) -> None:
+        """Start of a run at t0 (s): build what the schedule needs (called in setup)."""
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(x_ref (nx,), u_ref (nu,)) at time t (s)."""
+
+
+class MeasurementFilter(Protocol):
+    def reset(self, t0: float) -> None: ...
+
+    def measure(self, t: float, x: np.ndarray, xdot: np.ndarray,
+                w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x (nx,), xdot (nx,), w (nw,)) the controller uses, from the raw inputs at t (s)."""
+
+
+@dataclass(frozen=True)
+class FallbackContext:
+    """What a fallback may use: time t (s), measured state x (nx,), the last applied control
+    u_last (nu,), the last successful plan's control for t (nu,) or None past its end or when
+    there is none, and the current reference (x_ref (nx,), u_ref (nu,))."""
+
+    t: float
+    x: np.ndarray
+    u_last: np.ndarray
+    plan_u: np.ndarray | None
+    x_ref: np.ndarray
+    u_ref: np.ndarray
+
+
+class Fallback:
+    """Base of the fallback policies: ``reset`` and ``observe`` do nothing by default."""
+
+    def reset(self, t0: float) -> None:
+        """Start of a run at t0 (s)."""
+
+    def observe(self, t: float, h: float | None, inputs: Mapping[str, float]) -> None:
+        """Every controller step at t (s) with step h (s; None at the first call)."""
+
+    def action(self, ctx: FallbackContext) -> np.ndarray:
+        """Control (nu,) for a window whose NLP failed."""
+        raise NotImplementedError
+
+
+class LQRFallback(Fallback):
+    """u = u_ref - K (x - x_ref) with a fixed gain K (nu, nx)."""
+
+    def __init__(self, gain: np.ndarray):
+        self.K = np.asarray(gain, float)
+
+    def action(self, ctx: FallbackContext) -> np.ndarray:
+        return ctx.u_ref - self.K @ (ctx.x - ctx.x_ref)
+
+
+class HoldFallback(Fallback):
+    """The last applied control."""
+
+    def action(self, ctx: FallbackContext) -> np.ndarray:
+        return ctx.u_last
+
+
+class PlanFallback(Fallback):
+    """The last successful plan, shifted to now; past its end (or without a plan), u_ref."""
+
+    def action(self, ctx: FallbackContext) -> np.ndarray:
+        return ctx.u_ref if ctx.plan_u is None else ctx.plan_u
+
+
+class SettingsReference:
+    """x_ref / u_ref read from the controller's settings at every call (events may change them);
+    None means zeros.  ``settings``: a callable returning the current settings object."""
+
+    def __init__(self, settings: Callable[[], Any], nx: int, nu: int):
+        self._settings, self.nx, self.nu = settings, nx, nu
+
+    def reset(self, t0: float) -> None:
+        pass
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        s = self._settings()
+        x = np.zeros(self.nx) if s.x_ref is None else vector(s.x_ref, self.nx, "x_ref")
+        u = np.zeros(self.nu) if s.u_ref is None else vector(s.u_ref, self.nu, "u_ref")
+        return x, u
+
+
+class PassThrough:
+    """The raw inputs, unchanged."""
+
+    def reset(self, t0: float) -> None:
+        pass
+
+    def measure(self, t, x, xdot, w):
+        return x, xdot, w
+
+
+class DirectActuation:
+    """No extra outputs; the first u_prev is the reference control at t0."""
+
+    output_names: tuple[str, ...] = ()
+
+    def __init__(self, reference: ReferenceSchedule):
+        self._reference = reference
+
+    def reset(self, t0: float, x: np.ndarray) -> np.ndarray:
+        return self._reference.reference(t0)[1]
+
+    def outputs(self, t: float, x: np.ndarray, u: np.ndarray) -> dict[str, float]:
+        return {}
