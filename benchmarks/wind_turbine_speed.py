@@ -59,9 +59,11 @@ def main(argv=None) -> int:
     from cosim.run import run_scenario
 
     out = Path(args.out or tempfile.mkdtemp(prefix="wind_speed_"))
-    runs = [("pi", "turbine_pi", {}), ("nmpc_adaptive", "nmpc_turbine", {"adaptive": True})]
+    exact = {"information": "plant_states"}   # the NMPC on the plant's states (as README's table)
+    runs = [("pi", "turbine_pi", {}),
+            ("nmpc_adaptive", "nmpc_turbine", {"adaptive": True, **exact})]
     if args.static:
-        runs.append(("nmpc", "nmpc_turbine", {"adaptive": False}))
+        runs.append(("nmpc", "nmpc_turbine", {"adaptive": False, **exact}))
     print(f"NREL 5-MW, {args.stop:g} s category-A turbulence at {args.mean_speed:g} m/s "
           f"(seed {args.seed}), communication step 0.05 s; results in {out}")
     print(f"{'controller':<15} {'RTF':>7} {'wall s':>8} {'std(W/W*-1)':>12} "

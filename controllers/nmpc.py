@@ -25,7 +25,8 @@ over [t, t + h); ``init_outputs(t0)`` makes the first solve from the state at t0
 command held over [t - h, t), which produced them.
 
 Settings: ``NMPCSettings`` (one field per scenario key, with units and a one-line doc).
-Inputs: the model's state names, ``der_<state>`` (used when adaptive), disturbance names.
+Inputs: the measurement filter's ``input_names``; by default the model's state names,
+``der_<state>`` (used when adaptive) and disturbance names.
 Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS of the last
 window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end), and the
 actuation's extra outputs.
@@ -48,7 +49,7 @@ from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, HoldFallback,
-                                          LQRFallback, PassThrough, SettingsReference)
+                                          LQRFallback, SettingsReference, StateMeasurement)
 from cosim.controllers.transcription import TranscriptionProblem
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
@@ -117,12 +118,10 @@ class NMPCController(PythonComponent):
             model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters")))
         self.model = m = model
         self.schedule = schedule or SettingsReference(lambda: self.settings, m.nx, m.nu)
-        self.measurement = measurement or PassThrough()
+        self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
         self.actuation = actuation or DirectActuation(self.schedule)
         self._fallback = fallback_policy
-        self.inputs = {s: 0.0 for s in m.state_names}
-        self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
-        self.inputs.update({s: 0.0 for s in m.disturbance_names})
+        self.inputs = {s: 0.0 for s in self.measurement.input_names}
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
         self.outputs.update({k: 0.0 for k in self.actuation.output_names})
@@ -208,11 +207,7 @@ class NMPCController(PythonComponent):
 
     # --- measurements -------------------------------------------------------------------------
     def _measure(self, t: float):
-        m, u = self.model, self.inputs
-        x = np.array([u[s] for s in m.state_names], float)
-        xd = np.array([u[f"der_{s}"] for s in m.state_names], float)
-        w = np.array([u[s] for s in m.disturbance_names], float)
-        return self.measurement.measure(t, x, xd, w)
+        return self.measurement.measure(t, self.inputs, self.u_now)
 
     # --- life cycle ---------------------------------------------------------------------------
     def init_outputs(self, t0: float) -> None:

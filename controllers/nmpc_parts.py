@@ -6,11 +6,12 @@ passes its own objects to the constructor instead of overriding the controller's
 
 ``schedule``     ReferenceSchedule: ``reset(t0)``; ``reference(t) -> (x_ref (nx,), u_ref (nu,))``,
                  the point the NLP's stage cost and the LQR fallback are built around, at t (s).
-``measurement``  MeasurementFilter: ``reset(t0)``; ``measure(t, x, xdot, w) -> (x, xdot, w)``:
-                 turns the component's raw inputs (model state x (nx,), measured rates xdot
-                 (nx,), measured disturbance w (nw,), SI units of the model) into the values the
-                 controller uses (e.g. a filtered or estimated disturbance).  Called once per
-                 controller step, in time order.
+``measurement``  MeasurementFilter: ``input_names`` (the component's inputs); ``reset(t0)``;
+                 ``measure(t, inputs, u_last) -> (x (nx,), xdot (nx,), w (nw,))``: the state,
+                 its rates and the disturbance the controller uses (SI units of the model), from
+                 the component's input dict at t (s) and the control applied over the last step
+                 (nu,), e.g. a state estimator on measured signals.  Called once per controller
+                 step, in time order.
 ``fallback_policy`` Fallback: ``reset(t0)``; ``observe(t, h, inputs)`` at every controller step (h is
                  None at the first call, ``inputs`` the component's input dict) so that a
                  controller run alongside can track the plant; ``action(ctx) -> u (nu,)`` when the
@@ -20,7 +21,7 @@ passes its own objects to the constructor instead of overriding the controller's
                  ``outputs(t, x, u) -> {name: value}`` written after the model's control names
                  (may override them, e.g. to convert a power command into a torque).
 
-The defaults (``SettingsReference``, ``PassThrough``, ``LQRFallback`` / ``HoldFallback``,
+The defaults (``SettingsReference``, ``StateMeasurement``, ``LQRFallback`` / ``HoldFallback``,
 ``DirectActuation``) give the plain NMPC of the pendulum scenarios.
 """
 from __future__ import annotations
@@ -42,11 +43,13 @@ class ReferenceSchedule(Protocol):
 
 
 class MeasurementFilter(Protocol):
+    input_names: tuple[str, ...]
+
     def reset(self, t0: float) -> None: ...
 
-    def measure(self, t: float, x: np.ndarray, xdot: np.ndarray,
-                w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x (nx,), xdot (nx,), w (nw,)) the controller uses, from the raw inputs at t (s)."""
+    def measure(self, t: float, inputs: Mapping[str, float],
+                u_last: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x (nx,), xdot (nx,), w (nw,)) the controller uses, from the inputs at t (s)."""
 
 
 @dataclass(frozen=True)
@@ -118,14 +121,27 @@ class SettingsReference:
         return x, u
 
 
-class PassThrough:
-    """The raw inputs, unchanged."""
+class StateMeasurement:
+    """The plant's states, their rates and the disturbances read directly from the inputs named
+    after them (``<state>``, ``der_<state>``, ``<disturbance>``)."""
+
+    def __init__(self, state_names, disturbance_names):
+        self.states, self.disturbances = tuple(state_names), tuple(disturbance_names)
+        self.input_names = (*self.states, *(f"der_{s}" for s in self.states),
+                            *self.disturbances)
 
     def reset(self, t0: float) -> None:
         pass
 
-    def measure(self, t, x, xdot, w):
-        return x, xdot, w
+    def read(self, inputs: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x, xdot, w) as read from the inputs."""
+        x = np.array([inputs[s] for s in self.states], float)
+        xd = np.array([inputs[f"der_{s}"] for s in self.states], float)
+        w = np.array([inputs[s] for s in self.disturbances], float)
+        return x, xd, w
+
+    def measure(self, t, inputs, u_last):
+        return self.read(inputs)
 
 
 class DirectActuation:

@@ -92,8 +92,11 @@ def test_rejects_non_turbine_model():
 
 
 def _scenario(controller, connections, wind_source, wind_params, stop, plant_params,
-              ctrl_params=None):
-    return {
+              ctrl_params=None, extra=None):
+    """A scenario dict: plant, wind, ctrl (and the ``extra`` components)."""
+    if controller == "nmpc_turbine" and connections is NMPC_CONNECTIONS:
+        ctrl_params = {"information": "plant_states", **(ctrl_params or {})}
+    sc = {
         "name": "turbine_nmpc_test", "seed": 0, "connections": connections,
         "simulation": {"stop_time": stop, "step": 0.05, "algorithm": "gauss-seidel"},
         "components": {
@@ -105,6 +108,8 @@ def _scenario(controller, connections, wind_source, wind_params, stop, plant_par
                                               "reference": OMEGA_R}},
         "output": {"plots": False},
     }
+    sc["components"].update(extra or {})
+    return sc
 
 
 def test_short_closed_loop_regulates_and_respects_bounds(tmp_path):

@@ -11,14 +11,23 @@ range), pitch rate +-8 deg/s on the command and on the pitch-rate state, generat
 0..T_max on the torque state, power rate +-N Omega* Tdot_max (the torque-rate limit at rated
 speed), power command 0..power_max (default: the rated shaft power P_e / eta_gen).
 
-Disturbance: as in the paper (Bottasso et al. 2006, wind-turbine section) the hub-height wind
-speed is a measured disturbance, held constant over the prediction window at its latest value
-(low-pass filtered with time constant ``wind_filter_tau``, 1 s by default: the raw point
-wind's fast fluctuations, which the rotor averages out, only made the solves harder).
-Variant ``wind_estimator = true``: the wind input is used only to start the estimator; the wind
-is the rotor-effective speed that balances the model's rotor equation with the measured
-rotor acceleration (``der_rotor_speed``) and generator torque (``wind_estimator`` Function,
-Newton steps from the last estimate), then filtered the same way.
+Information (``information``): what the NMPC reads.
+- ``"measured"`` (default; equal information with the PI and ROSCO): the noisy measured
+  generator speed, pitch, generator torque and tower-top acceleration of ``turbine_sensors``
+  (cosim.controllers.turbine.sensors); the state, its rates and the rotor-effective wind are
+  estimated from them (``MeasuredStateEstimation`` -> cosim.controllers.turbine.estimation:
+  filtered signals, leaky integration of the acceleration, the wind from the rotor-equation
+  inversion or ROSCO's EKF, ``wind_method``), and the defect network trains on those
+  measured, filtered rates.
+- ``"preview"``: the same, with the wind taken from the ``wind_speed`` input: a preview sensor
+  (connect it through turbine_sensors, whose ``wind_delay`` / ``wind_speed_noise`` set its
+  delay and noise).
+- ``"plant_states"``: the paper's setting (Bottasso et al. 2006, wind-turbine section): the
+  plant's own reduced states, exact ``der_*`` rates and hub-height wind input, zero delay, no
+  noise; with ``wind_estimator = true`` the wind input only starts an estimator balancing the
+  rotor equation with the exact acceleration.
+The wind is held constant over the prediction window at its latest value, low-pass filtered
+with time constant ``wind_filter_tau`` (1 s by default).
 
 References, updated at every solve from the operating point at the low-pass filtered wind
 (``reference_tau``): x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and u* = (theta_op, N T_op
@@ -32,12 +41,12 @@ the baseline PI (``fallback = "pi"``, default) or by the previous successful pla
 (``fallback = "hold"``).
 
 Adaptive variant: ``adaptive = true`` trains the parent's defect network on the rotor-speed and
-tower-velocity rows (``defect_states``) from the plant's measured ``der_*`` rates; icing or any
+tower-velocity rows (``defect_states``) from the rates the measurement piece gives; icing or any
 other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
 Composition: ``TurbineNMPC`` is the generic ``NMPCController`` given four pieces (no method of it
-is overridden): ``OperatingSchedule`` (reference), ``WindFilter`` (measurement: the wind
-estimator and filters), ``PIFallback`` or ``PlanFallback`` (fallback), ``PowerToTorque``
+is overridden): ``OperatingSchedule`` (reference), ``MeasuredStateEstimation`` or
+``PlantStateMeasurement`` with a ``WindFilter`` (measurement), ``PIFallback`` or ``PlanFallback`` (fallback), ``PowerToTorque``
 (actuation: torque command from the power command, extra outputs).
 
 Settings (``TurbineNMPCSettings``): every ``NMPCSettings`` key (defaults changed: model "nrel5mw",
@@ -49,7 +58,10 @@ defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated sha
 q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
-Inputs: the six states, der_<state> (when adaptive), wind_speed.
+and the information keys (information, wind_method, speed_corner, pitch_corner,
+torque_corner, acc_corner, tower_leak).
+Inputs: measured: gen_speed (rad/s HSS), pitch (rad), gen_torque (N m HSS), tower_top_acc
+(m/s^2) (+ wind_speed for preview); plant_states: the six states, der_<state>, wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
 rotor_speed_ref (rad/s), wind_filtered (m/s), solve_time_ms, prediction_error.
 metrics(): the parent's (n_solves, solver_failures, solve_time_median_ms, solve_time_p95_ms,
@@ -66,7 +78,8 @@ import numpy as np
 
 from cosim.controllers.arrays import vector
 from cosim.controllers.nmpc import NMPCController, NMPCSettings, parse_settings
-from cosim.controllers.nmpc_parts import Fallback, FallbackContext, PlanFallback
+from cosim.controllers.nmpc_parts import (Fallback, FallbackContext, PlanFallback,
+                                          StateMeasurement)
 from cosim.models.reduced import ReducedModel
 from cosim.models.turbine.operating import OperatingPoints
 from cosim.models.turbine.reduced import TurbineModelParams
@@ -171,19 +184,14 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
 
 # --- the injected pieces ------------------------------------------------------------------------
 class WindFilter:
-    """Measurement filter: the wind the NLP and the references use (MeasurementFilter).
-
-    The measured wind (or, with ``estimator``, the rotor-effective wind balancing the rotor
-    equation with the measured acceleration, ``wind_estimator``) is low-pass filtered twice:
-    with ``wind_filter_tau`` (s) for the NLP's disturbance and ``reference_tau`` (s) for the
-    references (first order, exact discretisation a = exp(-h / tau); tau 0 = unfiltered).
-    ``settings``: callable returning the controller's current settings (events may change them);
-    ``estimator``: use the wind estimator.
+    """The wind the NLP and the references use: an estimate or measurement v (m/s) low-pass
+    filtered twice, with ``wind_filter_tau`` (s) for the NLP's disturbance and ``reference_tau``
+    (s) for the references (first order, a = exp(-h / tau); tau 0 = unfiltered).
+    ``settings``: callable returning the controller's current settings (events may change them).
     """
 
-    def __init__(self, model: ReducedModel, settings: Callable[[], Any], estimator: bool = False):
+    def __init__(self, settings: Callable[[], Any]):
         self._settings = settings
-        self._estimator = wind_estimator(model) if estimator else None
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
@@ -191,10 +199,8 @@ class WindFilter:
         self.wind: float | None = None             # m/s, the NLP's disturbance
         self._t: float | None = None
 
-    def measure(self, t, x, xdot, w):
-        v = float(w[0])
-        if self._estimator is not None:
-            v = float(self._estimator(x, xdot[0], v if self.wind is None else self.wind))
+    def __call__(self, t: float, v: float) -> np.ndarray:
+        """The NLP's disturbance (1,) after the sample v (m/s) at t (s)."""
         if self.reference_wind is None or self._t is None:
             self.reference_wind = self.wind = v
         else:
@@ -205,7 +211,58 @@ class WindFilter:
             self.reference_wind = a_ref * self.reference_wind + (1 - a_ref) * v
             self.wind = a_w * self.wind + (1 - a_w) * v
         self._t = t
-        return x, xdot, np.array([self.wind])
+        return np.array([self.wind])
+
+
+class PlantStateMeasurement(StateMeasurement):
+    """``information = "plant_states"``: the plant's own reduced states, their exact rates
+    (``der_*`` outputs) and its wind input, zero delay and no noise (the setting of the paper's
+    simulations; kept as a named case, not the default).  With ``estimator`` the wind is the
+    rotor-effective speed balancing the rotor equation with the measured acceleration
+    (``wind_estimator``), started from the wind input."""
+
+    def __init__(self, model: ReducedModel, wind: WindFilter, estimator: bool = False):
+        super().__init__(model.state_names, model.disturbance_names)
+        self._wind = wind
+        self._estimator = wind_estimator(model) if estimator else None
+
+    def reset(self, t0: float) -> None:
+        self._wind.reset(t0)
+
+    def measure(self, t, inputs, u_last):
+        x, xd, w = self.read(inputs)
+        v = float(w[0])
+        if self._estimator is not None:
+            guess = v if self._wind.wind is None else self._wind.wind
+            v = float(self._estimator(x, xd[0], guess))
+        return x, xd, self._wind(t, v)
+
+
+class MeasuredStateEstimation:
+    """``information = "measured"`` (default) / ``"preview"``: the TurbineStateEstimator on the
+    measured signals (cosim.controllers.turbine.estimation); ``preview`` replaces its wind
+    estimate by the ``wind_speed`` input (a preview sensor, e.g. a lidar: connect it through
+    TurbineSensors, which adds its delay and noise)."""
+
+    def __init__(self, model: ReducedModel, settings: Callable[[], Any], wind: WindFilter,
+                 preview: bool = False, method: str = "inversion"):
+        from cosim.controllers.turbine.estimation import TurbineStateEstimator
+
+        self._wind, self.preview = wind, preview
+        self._last_input: dict = {}
+        self.estimator = TurbineStateEstimator(model, settings, self._disturbance, method)
+        self.input_names = self.estimator.input_names + (("wind_speed",) if preview else ())
+
+    def _disturbance(self, t: float, v: float) -> np.ndarray:
+        return self._wind(t, self._last_input["wind_speed"] if self.preview else v)
+
+    def reset(self, t0: float) -> None:
+        self._wind.reset(t0)
+        self.estimator.reset(t0)
+
+    def measure(self, t, inputs, u_last):
+        self._last_input = inputs
+        return self.estimator.measure(t, inputs, u_last)
 
 
 class OperatingSchedule:
@@ -237,7 +294,9 @@ class OperatingSchedule:
 
 class PIFallback(Fallback):
     """The baseline gain-scheduled PI (cosim.controllers.turbine.pi) run alongside on the same
-    measurements every step, so that it takes over bumplessly: (pitch, torque as shaft power)."""
+    measurements every step (the measured generator speed, or the plant's rotor speed with
+    ``information = "plant_states"``), so that it takes over bumplessly: (pitch, torque as
+    shaft power)."""
 
     def __init__(self, name: str, turbine: str, gear_ratio: float):
         from cosim.controllers.turbine.pi import TurbinePI
@@ -250,7 +309,8 @@ class PIFallback(Fallback):
         self.pi.setup(t0)
 
     def observe(self, t, h, inputs) -> None:
-        self.pi.set_inputs({"rotor_speed": inputs["rotor_speed"], "pitch": inputs["pitch"]})
+        speed = inputs["gen_speed"] / self.n if "gen_speed" in inputs else inputs["rotor_speed"]
+        self.pi.set_inputs({"rotor_speed": speed, "pitch": inputs["pitch"]})
         if h is None:
             self.pi.init_outputs(t)
         else:
@@ -318,8 +378,23 @@ class TurbineNMPCSettings(NMPCSettings):
                                    doc="low-pass time constant of the references' wind")
     wind_filter_tau: float = setting(1.0, unit="s", min=0.0,
                                      doc="low-pass time constant of the NLP's wind (0: raw)")
-    wind_estimator: bool = setting(False, doc="estimate the rotor-effective wind from the rotor "
-                                   "equation instead of using the wind input")
+    wind_estimator: bool = setting(False, doc="plant_states only: estimate the rotor-effective "
+                                   "wind from the rotor equation instead of the wind input")
+    information: str = setting("measured", choices=("measured", "preview", "plant_states"),
+                               doc="what the NMPC reads: measured signals (TurbineSensors), the "
+                               "same plus a preview wind sensor, or the plant's exact states")
+    speed_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
+                                  "measured generator speed")
+    pitch_corner: float = setting(6.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
+                                  "measured pitch")
+    torque_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
+                                   "measured generator torque")
+    acc_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
+                                "measured tower-top acceleration")
+    wind_method: str = setting("inversion", choices=("inversion", "ekf"), doc="measured: the "
+                               "rotor-effective wind estimator (cosim.controllers.turbine.estimation)")
+    tower_leak: float = setting(0.1, unit="rad/s", min=0.0, doc="leak of the integrators "
+                                "giving tower-top velocity and displacement")
 
 
 class TurbineNMPC(NMPCController):
@@ -349,10 +424,16 @@ class TurbineNMPC(NMPCController):
                 raise ValueError(f"component '{name}': {exc}") from None
             if getattr(s, key[0]) is None:
                 params[key[0]] = list(v / scale ** 2)
-        wind = WindFilter(model, lambda: self.settings, estimator=s.wind_estimator)
+        wind = WindFilter(lambda: self.settings)
+        if s.information == "plant_states":
+            measurement = PlantStateMeasurement(model, wind, estimator=s.wind_estimator)
+        else:
+            measurement = MeasuredStateEstimation(model, lambda: self.settings, wind,
+                                                  preview=s.information == "preview",
+                                                  method=s.wind_method)
         schedule = OperatingSchedule(model, base.name, lambda: wind.reference_wind)
         fallback = (PIFallback(f"{name}_pi", base.name, model.params.gear_ratio)
                     if s.fallback == "pi" else PlanFallback())
-        super().__init__(name, reduced_model=model, schedule=schedule, measurement=wind,
+        super().__init__(name, reduced_model=model, schedule=schedule, measurement=measurement,
                          fallback_policy=fallback, actuation=PowerToTorque(model, schedule),
                          **params)

@@ -1,0 +1,117 @@
+"""Turbine controllers under equal information (issue 14): the baseline PI, ROSCO and the
+adaptive NMPC all read the same noisy measured signals from ``turbine_sensors``
+(cosim.controllers.turbine.sensors: generator speed, pitch, generator torque, electrical power,
+tower-top acceleration); the NMPC estimates the rotor-effective wind with ROSCO's EKF
+(cosim.controllers.turbine.estimation) and trains on those signals.  ROSCO also reads the
+(noisy) nacelle wind channel, which its estimator uses only to start and when it leaves its
+operating range.
+
+    python benchmarks/turbine_equal_information.py [--speeds 15 18 22] [--seeds 11]
+        [--stop 120] [--ecg] [--controllers pi rosco nmpc] [--out DIR]
+
+Turbulence: IEC category A at the hub point (scenarios/wind_turbulence.toml), the first 30 s
+left out; ECG: the paper's gust (10.6 -> 25 m/s in 10 s from t = 20 s, 60 s).  Prints one line
+per run and, last, one JSON object with rotor_speed_std / rotor_speed_overshoot per case.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+OMEGA_R = 1.2671090   # rad/s, Jonkman et al. 2009, table 1-1
+SENSED = ("gen_speed", "rotor_speed", "pitch", "gen_torque", "elec_power", "tower_top_acc")
+READS = {
+    "pi": ("gen_speed", "pitch"),
+    "rosco": ("gen_speed", "rotor_speed", "pitch", "gen_torque", "elec_power", "tower_top_acc",
+              "wind_speed"),
+    "nmpc": ("gen_speed", "pitch", "gen_torque", "tower_top_acc"),
+}
+CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine"}
+
+
+def connections(kind: str) -> list[str]:
+    """Plant -> sensors -> controller -> plant for controller ``kind`` (pi, rosco, nmpc)."""
+    c = ["wind.wind_speed -> plant.wind_speed", "wind.wind_speed -> sens.wind_speed"]
+    c += [f"plant.{s} -> sens.{s}" for s in SENSED]
+    c += [f"sens.{s} -> ctrl.{s}" for s in READS[kind]]
+    if kind == "rosco":
+        c.append("plant.azimuth -> ctrl.azimuth")
+    return c + ["ctrl.pitch_command -> plant.pitch_command",
+                "ctrl.gen_torque_command -> plant.gen_torque_command"]
+
+
+def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int) -> dict:
+    ctrl = {"controller": CONTROLLER[kind], "step": 0.05,
+            "parameters": {"adaptive": True} if kind == "nmpc" else {}}
+    return {
+        "name": f"equal_information_{kind}", "seed": seed, "connections": connections(kind),
+        "simulation": {"stop_time": stop, "step": 0.05, "algorithm": "gauss-seidel"},
+        "components": {"plant": {"plant": "nrel5mw", "parameters": plant}, "wind": wind,
+                       "sens": {"controller": "turbine_sensors", "parameters": {"seed": seed}},
+                       "ctrl": ctrl},
+        "metrics": {
+            "rotor_speed_std": {"kind": "std", "signal": "plant.rotor_speed",
+                                "reference": OMEGA_R, "start": start},
+            "rotor_speed_overshoot": {"kind": "max", "signal": "plant.rotor_speed",
+                                      "reference": OMEGA_R, "start": start}},
+        "output": {"plots": False},
+    }
+
+
+def turbulence(kind, speed, seed, stop):
+    wind = {"source": "wind_turbulence", "parameters": {
+        "mean_speed": speed, "turbulence_class": "A", "seed": seed, "duration": max(stop, 60.0),
+        "dt": 0.05, "hub_height": 90.0}}
+    plant = {"rotor_speed_0": OMEGA_R, "pitch_0": 0.15, "gen_torque_0": 43093.55,
+             "init_steady": 1}
+    return scenario(kind, wind, plant, stop, 30.0, seed)
+
+
+def ecg(kind, seed):
+    wind = {"source": "wind_ecg", "parameters": {"preset": "paper", "start_time": 20.0}}
+    plant = {"rotor_speed_0": 1.2348, "pitch_0": 0.0, "gen_torque_0": 36100.0, "init_steady": 1}
+    return scenario(kind, wind, plant, 60.0, 0.0, seed)
+
+
+def run(sc: dict, out: Path) -> dict:
+    from cosim.run import run_scenario
+
+    res = run_scenario(sc, out)
+    if not res.ok:
+        return {"error": str(res.error)}
+    m = res.metrics
+    keep = {k: m[k] for k in ("rotor_speed_std", "rotor_speed_overshoot")}
+    if "ctrl" in m and "solver_failures" in m["ctrl"]:
+        keep["solver_failures"] = m["ctrl"]["solver_failures"]
+    keep["real_time_factor"] = m.get("real_time_factor")
+    return keep
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speeds", type=float, nargs="*", default=[15.0, 18.0, 22.0])
+    ap.add_argument("--seeds", type=int, nargs="*", default=[11])
+    ap.add_argument("--stop", type=float, default=120.0)
+    ap.add_argument("--ecg", action="store_true", help="also the paper's gust")
+    ap.add_argument("--controllers", nargs="*", default=["pi", "rosco", "nmpc"])
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    root = Path(args.out or tempfile.mkdtemp(prefix="equal_information_"))
+    results = {}
+    cases = [(f"turb{v:g}_s{s}", lambda k, v=v, s=s: turbulence(k, v, s, args.stop))
+             for v in args.speeds for s in args.seeds]
+    if args.ecg:
+        cases.append(("ecg", lambda k: ecg(k, 0)))
+    for case, make in cases:
+        for kind in args.controllers:
+            r = run(make(kind), root / case / kind)
+            results[f"{case}/{kind}"] = r
+            print(case, kind, json.dumps(r), flush=True)
+    print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

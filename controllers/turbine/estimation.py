@@ -1,0 +1,190 @@
+"""Turbine state and rotor-effective wind from measured signals only (equal information).
+
+``RotorWindEKF``: the extended Kalman filter of ROSCO's wind-speed estimator (ROSCO 2.10.6,
+``controller/src/ControllerBlocks.f90``, ``WindSpeedEstimator`` with ``WE_Mode = 2``, the mode
+of its NREL-5MW ``DISCON.IN``): states (rotor speed Omega rad/s, turbulent wind v_t m/s, mean
+wind v_m m/s), the rotor equation J dOmega/dt = M_a(Omega, theta, v_m + v_t) - N T_g as the
+process model, the turbulent part a first-order process with a = pi v_m / (2 L), L = 6 R,
+process noise Q = diag(1e-5, pi v_m^3 Ti^2 / L, 2^2 / 600) with Ti = 0.18, and the filtered
+rotor speed as the measurement with noise R_m = 0.02 (all ROSCO's constants).  The aerodynamic
+torque comes from the controller's own reduced model (its Cp table), as ROSCO's comes from its
+Cp surface; one difference: the rotor pole F[0, 0] is the model's dM_a/dOmega / J at the current
+estimate instead of ROSCO's table of steady-state poles (WE_FOPoles).
+
+``TurbineStateEstimator``: the NMPC's measurement filter (``cosim.controllers.nmpc_parts``) on
+the measured generator speed, pitch, generator torque and tower-top fore-aft acceleration
+(the inputs of ``TurbineSensors``):
+- rotor speed: the measured generator speed / N low-pass filtered at ``speed_corner`` (rad/s,
+  default 10: with the sensor noise of TurbineSensors a 0.1 s lag is enough; ROSCO's own
+  F_LPFCornerFreq of 1.5708 rad/s lags 0.6 s), the same signal feeds the EKF; its rate (the
+  training target of the defect network): the difference quotient of that signal;
+- pitch: measured, low-pass filtered at ``pitch_corner``; pitch rate: difference quotient of it;
+- generator torque: measured, low-pass filtered at ``torque_corner``;
+- tower-top velocity: leaky integral of the measured acceleration (leak ``tower_leak`` rad/s,
+  well below the 2.04 rad/s tower mode), its rate the measured acceleration low-pass filtered
+  at ``acc_corner``; tower-top displacement: the model's thrust at the estimate / k_T low-passed
+  at the leak frequency plus the leaky integral of the velocity (a complementary filter);
+- the rates of the other rows from the reduced model with the last command (kinematic rows);
+- wind (no wind sensor): ``wind_method = "inversion"`` (default): the v that balances the
+  reduced model's rotor equation M_a(Omega, theta, v) = J dOmega/dt + N T_g with the measured
+  signals above (Newton steps from the last estimate, ``cosim.controllers.turbine.nmpc.
+  wind_estimator``): the fixed point that ROSCO's immersion-and-invariance estimator
+  (WE_Mode = 1; Ortega, Mancilla-David and Jaramillo, Int. J. Adapt. Control Signal Process.
+  27 (2013) 413-425) converges to, solved directly; ``"ekf"``: ROSCO's EKF above (on the
+  NREL 5-MW in 18 m/s turbulence against the hub wind, measured with the PI: inversion error
+  std 1.8 m/s, correlation 0.84; EKF 2.3 m/s, 0.67).  Both start from the steady inversion
+  (dOmega/dt = 0) at the first measurement.
+Every low-pass is first order, discretised exactly (a = exp(-h w_c)).
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+
+from cosim.models.reduced import ReducedModel
+
+#: ROSCO's EKF constants (ControllerBlocks.f90, WindSpeedEstimator, WE_Mode = 2)
+ROSCO_TI = 0.18
+ROSCO_RM = 0.02
+ROSCO_Q_OMEGA = 1e-5
+ROSCO_Q_MEAN = 2.0 ** 2 / 600.0
+
+
+def _lowpass(prev: float | None, value: float, h: float, corner: float) -> float:
+    """One step of a first-order low-pass (corner rad/s) from ``prev`` (None: start at value)."""
+    if prev is None or corner <= 0:
+        return value
+    a = math.exp(-h * corner)
+    return a * prev + (1 - a) * value
+
+
+class RotorWindEKF:
+    """ROSCO's wind-speed EKF (module docstring) on a turbine ReducedModel's rotor equation.
+
+    ``update(h, omega, pitch, gen_torque)``: one step of h (s) with the (filtered) measured rotor
+    speed (rad/s), pitch (rad) and generator torque (N m HSS); returns the wind estimate (m/s).
+    ``start(omega, wind)``: initial state (ROSCO: v_m = v_h = the initial wind, v_t = 0).
+    """
+
+    def __init__(self, model: ReducedModel):
+        prm = model.params
+        self.J = prm.turbine.drivetrain_inertia
+        self.N = prm.gear_ratio
+        self.L = 6.0 * prm.turbine.tip_radius
+        om, th, tg, v = (ca.MX.sym(n) for n in ("om", "th", "tg", "v"))
+        x = ca.vertcat(om, 0, 0, th, 0, tg)
+        torque = prm.aero(x, v)[0]
+        self._f = ca.Function("ekf_terms", [om, th, tg, v],
+                              [torque, ca.jacobian(torque, om) / self.J,
+                               ca.jacobian(torque, v) / self.J])
+        self.xh = np.zeros(3)
+        self.P = np.diag([0.01, 0.01, 1.0])
+        self.K = np.zeros(3)
+
+    def start(self, omega: float, wind: float) -> None:
+        self.xh = np.array([omega, 0.0, max(wind, 3.0)])
+        self.P = np.diag([0.01, 0.01, 1.0])
+        self.K = np.zeros(3)
+
+    @property
+    def wind(self) -> float:
+        return float(self.xh[1] + self.xh[2])
+
+    def update(self, h: float, omega: float, pitch: float, gen_torque: float) -> float:
+        om_prev, v_t, v_m = self.xh
+        v_h = v_t + v_m
+        torque, a_op, b_op = (float(v) for v in self._f(omega, pitch, gen_torque, v_h))
+        a = math.pi * v_m / (2.0 * self.L)
+        F = np.array([[a_op, b_op, b_op],
+                      [0.0, -a, -math.pi * v_t / (2.0 * self.L)],
+                      [0.0, 0.0, 0.0]])
+        Q = np.diag([ROSCO_Q_OMEGA, math.pi * v_m ** 3 * ROSCO_TI ** 2 / self.L, ROSCO_Q_MEAN])
+        dx = np.array([(torque - self.N * gen_torque) / self.J, -a * v_t, 0.0])
+        self.xh = self.xh + h * dx
+        self.P = self.P + h * (F @ self.P + self.P @ F.T + Q - ROSCO_RM * np.outer(self.K, self.K))
+        self.K = self.P[:, 0] / (self.P[0, 0] + ROSCO_RM)
+        self.xh = self.xh + self.K * (omega - om_prev)          # ROSCO: innovation on om_r
+        self.P = (np.eye(3) - np.outer(self.K, [1.0, 0.0, 0.0])) @ self.P
+        self.xh[0] = max(self.xh[0], 1e-6)
+        if not np.all(np.isfinite(self.xh)):
+            self.start(omega, 3.0)
+        return self.wind
+
+
+def steady_wind(model: ReducedModel, omega: float, pitch: float, gen_torque: float,
+                guess: float = 12.0) -> float:
+    """Wind (m/s) at which the rotor is in equilibrium at (omega, pitch, gen_torque): the
+    reduced model's M_a(omega, pitch, v) = N T_g, by Newton steps from ``guess``."""
+    from cosim.controllers.turbine.nmpc import wind_estimator
+
+    x = np.array([omega, 0.0, 0.0, pitch, 0.0, gen_torque])
+    return float(wind_estimator(model, newton_steps=12)(x, 0.0, guess))
+
+
+class TurbineStateEstimator:
+    """Measurement filter of the turbine NMPC on measured signals (module docstring).
+
+    model: the NMPC's (power-controlled) turbine ReducedModel; settings: callable returning the
+    controller's settings (fields speed_corner, pitch_corner, torque_corner, acc_corner,
+    tower_leak in rad/s); wind: callable (t, v_estimate) -> NLP disturbance (the WindFilter);
+    method: "inversion" or "ekf" (the wind estimator).
+    """
+
+    input_names = ("gen_speed", "pitch", "gen_torque", "tower_top_acc")
+
+    def __init__(self, model: ReducedModel, settings, wind, method: str = "inversion"):
+        from cosim.controllers.turbine.nmpc import wind_estimator
+
+        self.model, self.prm = model, model.params
+        self._settings, self._wind = settings, wind
+        self.ekf = RotorWindEKF(model) if method == "ekf" else None
+        self._invert = wind_estimator(model)
+        self.reset(0.0)
+
+    def reset(self, t0: float) -> None:
+        self._t = None
+        self.wind_estimate: float | None = None
+        self._f: dict[str, float | None] = dict.fromkeys(
+            ("omega", "pitch", "torque", "acc", "vel", "disp", "static"))
+        self._prev_omega = self._prev_pitch = None
+
+    def measure(self, t: float, inputs: Mapping[str, float], u_last: np.ndarray):
+        s, prm = self._settings(), self.prm
+        om_m = inputs["gen_speed"] / prm.gear_ratio
+        h = 0.0 if self._t is None else max(t - self._t, 0.0)
+        f = self._f
+        first = f["omega"] is None
+        f["omega"] = _lowpass(f["omega"], om_m, h, s.speed_corner)
+        f["pitch"] = _lowpass(f["pitch"], inputs["pitch"], h, s.pitch_corner)
+        f["torque"] = _lowpass(f["torque"], inputs["gen_torque"], h, s.torque_corner)
+        f["acc"] = _lowpass(f["acc"], inputs["tower_top_acc"], h, s.acc_corner)
+        om_rate = 0.0 if h <= 0 else (f["omega"] - self._prev_omega) / h
+        p_rate = 0.0 if h <= 0 else (f["pitch"] - self._prev_pitch) / h
+        x = np.array([f["omega"], 0.0, 0.0, f["pitch"], p_rate, f["torque"]])
+        if first:
+            v = steady_wind(self.model, f["omega"], f["pitch"], f["torque"])
+            if self.ekf is not None:
+                self.ekf.start(f["omega"], v)
+            f["vel"], f["disp"] = 0.0, 0.0
+        elif h > 0:
+            f["vel"] += h * (inputs["tower_top_acc"] - s.tower_leak * f["vel"])
+            f["disp"] += h * (f["vel"] - s.tower_leak * f["disp"])
+            if self.ekf is not None:
+                v = self.ekf.update(h, f["omega"], f["pitch"], f["torque"])
+            else:
+                v = float(self._invert(x, om_rate, self.wind_estimate))
+        else:
+            v = self.wind_estimate
+        self.wind_estimate = v
+        x[2] = f["vel"]
+        static = float(prm.aero(x, [v])[1]) / prm.turbine.tower_stiffness
+        f["static"] = _lowpass(f["static"], static, h, s.tower_leak)   # complementary to disp
+        x[1] = f["static"] + f["disp"]
+        w = self._wind(t, v)
+        xd = np.array(self.model.f(x, u_last, w)).ravel()
+        xd[0], xd[2] = om_rate, f["acc"]
+        self._prev_omega, self._prev_pitch, self._t = f["omega"], f["pitch"], t
+        return x, xd, w
