@@ -166,7 +166,7 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     """Function (x (6,), rotor acceleration (rad/s^2), guess (m/s)) -> rotor-effective wind
     (m/s): the v that balances the reduced model's rotor equation
     M_a(Omega, theta, v - xdot_T) = J dOmega/dt + N T_g, by ``newton_steps`` Newton steps from the
-    guess (steps limited to +-3 m/s; the result clipped to 3-40 m/s)."""
+    guess (steps limited to +-3 m/s, +3 m/s where dM_a/dv <= 0; the result clipped to 3-40 m/s)."""
     prm = turbine_params_of(model)
     x = ca.MX.sym("x", model.nx)
     acc = ca.MX.sym("acc")
@@ -177,7 +177,10 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     vk = v
     for _ in range(newton_steps):
         rk, dk = newton(x, acc, vk)
-        step = ca.if_else(ca.fabs(dk) > 1.0, rk / dk, 0.0)
+        # the physical branch is the one where the torque grows with the wind; below it (the
+        # clipped high-TSR end of the table at large pitch) the torque falls with the wind and
+        # Newton would walk down: step up by 3 m/s instead
+        step = ca.if_else(dk > 1.0, rk / dk, -3.0)
         vk = ca.fmin(ca.fmax(vk - ca.fmin(ca.fmax(step, -3.0), 3.0), 3.0), 40.0)
     return ca.Function("wind_estimator", [x, acc, v], [vk])
 
