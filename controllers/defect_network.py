@@ -46,7 +46,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.arrays import vector
+from cosim.models.arrays import vector
 
 
 def _sigmoid(z):

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 from cosim.component import PythonComponent
-from cosim.controllers.arrays import vector, weight_matrix
+from cosim.models.arrays import vector, weight_matrix
 from cosim.settings import setting
 
 

@@ -55,7 +55,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.arrays import vector, weight_matrix
+from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
 from cosim.controllers.shape_functions import shape_matrix
 from cosim.models.integrators import rk4_step

@@ -47,7 +47,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.arrays import trajectory, vector, weight_matrix
+from cosim.models.arrays import trajectory, vector, weight_matrix
 
 
 def midpoint_defect(f: Callable, xk, xk1, uk, w, dt: float):

@@ -14,7 +14,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.arrays import vector  # the one coercion helper (numpy only)
+from cosim.models.arrays import vector  # the one coercion helper (numpy only)
 
 
 @dataclass
@@ -41,7 +41,6 @@ class ReducedModel:
     u_scale: np.ndarray | None = None
     #: the model's typed parameters (the dataclass of its physics module, e.g. PendulumParams)
     params: Any = None
-    meta: dict = field(default_factory=dict)  # being replaced by ``params`` (issue 9)
 
     def __post_init__(self):
         nx, nu = self.nx, self.nu
