@@ -144,6 +144,7 @@ class LQRController(PythonComponent):
             raise ValueError(f"{where}: u_min > u_max")
         self.inputs = {s: float(v) for s, v in zip(m.state_names, self.x_ref)}
         self.outputs = {c: float(v) for c, v in zip(m.control_names, self.u_ref)}
+        self.units = dict(m.units)  # states in, controls out: the model's units
         self.K: np.ndarray | None = None
         self._K_dt: float | None = None
 

@@ -51,6 +51,7 @@ from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.transcription import TranscriptionProblem
+from cosim.models.units import rates
 
 
 class NMPCController(PythonComponent):
@@ -83,6 +84,8 @@ class NMPCController(PythonComponent):
         self.inputs.update({s: 0.0 for s in m.disturbance_names})
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
+        self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
+                      "solve_time_ms": "ms"}
         if self.p("fallback") not in self.FALLBACKS:
             raise ValueError(f"component '{name}': fallback must be one of "
                              f"{', '.join(self.FALLBACKS)}, got {self.p('fallback')!r}")
@@ -259,7 +262,7 @@ class NMPCController(PythonComponent):
         if not np.all(np.isfinite(u)):
             raise ComponentError(f"non-finite control {u} at t = {tm}")
         self.u_now = u
-        if new_interval:
+        if new_interval or not self.u_applied:  # (init_outputs may run twice at t0)
             self.u_applied.append(u.copy())
         else:
             self.u_applied[-1] = u.copy()

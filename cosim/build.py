@@ -114,24 +114,30 @@ def _hint(name: str, names) -> str:
 
 
 def _connections(comps: dict, texts: list[str]) -> tuple[list[Connection], dict[tuple[str, str], str]]:
+    """The connections (whole arrays: one per element), checked: names, causality, kinds and
+    units (``cosim.units.connection_units``; not for a table that declares its own factor or
+    offset, which is the user's conversion)."""
     from cosim.fmi.arrays import expand_connection
     from cosim.fmi.values import connection_problem
+    from cosim.units import connection_units
 
-    connections = [e for c in texts  # whole arrays: one connection per element
+    connections = [(e, isinstance(c, dict) and ("factor" in c or "offset" in c)) for c in texts
                    for e in expand_connection(comps, parse_connection(c))]
     driven: dict[tuple[str, str], str] = {}
-    for c in connections:
+    for c, declared in connections:
         where = f"connection '{c}'"
         _check_var(comps, c.src, c.src_var, "output", where)
         _check_var(comps, c.dst, c.dst_var, "input", where)
         problem = connection_problem(comps[c.src], c.src_var, comps[c.dst], c.dst_var)
         if problem:
             raise ScenarioError(f"{where}: {problem}")
+        if not declared:
+            connection_units(comps[c.src], c.src_var, comps[c.dst], c.dst_var, where)
         key = (c.dst, c.dst_var)
         if key in driven:
             raise ScenarioError(f"{where}: input {c.dst}.{c.dst_var} is already driven by '{driven[key]}'")
         driven[key] = str(c)
-    return connections, driven
+    return [c for c, _ in connections], driven
 
 
 def _events(comps: dict, raw: list[dict], driven: dict) -> list[Event]:

@@ -7,8 +7,13 @@
   cosim aero-tables ...       (wind-turbine Cp/Ct tables from any turbine FMU)
   cosim regress SUITE ...     (scripted regression against stored references)
 
+  cosim --version
+  cosim                       (no command: the usage and the commands on stderr, exit code 2)
+
 Exit codes: 0 success; 1 a simulation failed (component, time and reason printed; rows kept);
-2 bad input (scenario, FMU path, variable names, values), one line, no traceback.
+2 bad input (scenario, FMU path, variable names, values), one line, no traceback -- also a
+command line without a command; 141 (128 + SIGPIPE, as for any Unix tool) when the reader of
+stdout went away (``cosim inspect X | head``), without a traceback.
 """
 from __future__ import annotations
 
@@ -21,12 +26,26 @@ from pathlib import Path
 from cosim.errors import CosimError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_PIPE_CLOSED = 141  # 128 + SIGPIPE: what a shell reports for a tool whose reader went away
 log = logging.getLogger("cosim")
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"cosim: error: {message}\n")
+
+
+class _Version(argparse.Action):
+    """``--version``: ``cosim <package version>`` on stdout, exit 0 (looked up only if asked)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from cosim.runner import package_version
+
+        print(f"cosim {package_version()}")
+        parser.exit(EXIT_OK)
 
 
 def _overrides(args) -> list[str]:
@@ -81,6 +100,7 @@ def cmd_build_fmus(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
+    p.add_argument("--version", action=_Version)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="run one scenario file")
@@ -139,13 +159,29 @@ def main(argv: list[str] | None = None) -> int:
 
     configure()
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:  # a command line without a command: what there is to run, as a usage error
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's final flush
+        return code
     except CosimError as exc:
         kind = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
         print(f"cosim: {kind}: {printable(str(exc))}", file=sys.stderr)  # one line, whatever the input held
         return exc.exit_code
+    except BrokenPipeError:
+        return _reader_gone()
+
+
+def _reader_gone() -> int:
+    """stdout's reader closed the pipe: point stdout at /dev/null so that the interpreter's final
+    flush cannot fail again (the recipe of the Python docs, "Note on SIGPIPE"); 128 + SIGPIPE."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return EXIT_PIPE_CLOSED
 
 
 if __name__ == "__main__":

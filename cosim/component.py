@@ -109,6 +109,10 @@ class PythonComponent(Component):
     #: the parameters are parsed by ``cosim.settings.parse`` into ``self.settings`` (unknown keys,
     #: wrong types and values out of range are an InputError naming the key path)
     Settings: ClassVar[type | None] = None
+    #: unit of each input and output (``cosim.units`` names, e.g. ``{"force": "N"}``), checked
+    #: against the connected variables at build time; a component whose variables depend on its
+    #: settings fills ``self.units`` in ``__init__`` instead.  Unlisted variables are unchecked.
+    UNITS: ClassVar[dict[str, str]] = {}
 
     def __init__(self, name: str, **parameters: Any):
         super().__init__(name)

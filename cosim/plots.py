@@ -40,9 +40,14 @@ def _figure(figsize):
 
 
 def plot_series(series: dict[str, np.ndarray], out_dir: Path, variables: list[str] | None = None,
-                title: str = "", max_per_figure: int = 8) -> list[Path]:
+                title: str = "", max_per_figure: int = 8,
+                units: dict[str, str] | None = None) -> list[Path]:
     """Write ``<component>.png`` figures of the recorded variables (one axis per variable, shared
-    time axis in s); returns the files."""
+    time axis in s, each labelled with its name and unit from ``units``, column -> unit name,
+    ``cosim.units.column_units``); returns the files."""
+    from cosim.units import label
+
+    units = units or {}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = series["time"]
@@ -58,7 +63,7 @@ def plot_series(series: dict[str, np.ndarray], out_dir: Path, variables: list[st
             axes = fig.subplots(len(chunk), 1, sharex=True, squeeze=False)
             for ax, col in zip(axes[:, 0], chunk):
                 ax.plot(t, series[col], lw=1.0)
-                ax.set_ylabel(col.split(".", 1)[1], fontsize=8)
+                ax.set_ylabel(label(col.split(".", 1)[1], units.get(col, "")), fontsize=8)
                 ax.grid(True, alpha=0.3)
             axes[-1, 0].set_xlabel("time [s]")
             fig.suptitle(f"{title} - {comp}" if title else comp)
@@ -123,17 +128,29 @@ def plot_lines(rows: list[dict], spec: dict, out_dir: Path) -> Path:
         if any(len(by_x[v]) > 1 for v in xs):
             ax.plot([p[0] for p in pts], [p[1] for p in pts], ls="none", marker=markers[i % len(markers)],
                     color=line.get_color(), alpha=0.3, ms=4)
-    ax.set_xlabel(spec.get("xlabel", x))
+    ax.set_xlabel(spec.get("xlabel", axis_label(x)))
     ax.set_ylabel(spec.get("ylabel", y))
     if spec.get("logy"):
         ax.set_yscale("log")
     ax.grid(True, alpha=0.3)
     if group:
-        ax.legend(title=group)
+        ax.legend(title=axis_label(group))
     fig.tight_layout()
     f = Path(out_dir) / spec.get("file", f"{y}_vs_{x}.png")
     fig.savefig(f, dpi=100)
     return f
+
+
+def axis_label(name: str) -> str:
+    """A readable name for a sweep axis: ``components.plant.parameters.k1`` -> ``plant.k1``,
+    ``components.ctrl.controller`` -> ``ctrl.controller``, ``simulation.step`` -> ``simulation
+    step``; a variant or variable axis keeps its name."""
+    parts = name.split(".")
+    if len(parts) >= 4 and parts[0] == "components" and parts[2] == "parameters":
+        return f"{parts[1]}.{'.'.join(parts[3:])}"
+    if len(parts) >= 3 and parts[0] == "components":
+        return ".".join(parts[1:])
+    return " ".join(parts)
 
 
 def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
@@ -167,7 +184,7 @@ def plot_runs_series(rows: list[dict], spec: dict, out_dir: Path) -> Path:
     ax.set_xlabel("time [s]")
     ax.set_ylabel(spec.get("ylabel", f"{sig} / {ref:g}" if "reference" in spec else sig))
     ax.grid(True, alpha=0.3)
-    ax.legend(title=group, loc="upper left")
+    ax.legend(title=axis_label(group) if group else None, loc="upper left")
     fig.tight_layout()
     f = Path(out_dir) / spec.get("file", f"{sig.replace('.', '_')}_vs_time.png")
     fig.savefig(f, dpi=100)

@@ -121,8 +121,10 @@ def run_scenario(
     want_plots = sc["output"]["plots"] if plots is None else plots
     if want_plots and series["time"].size > 1:
         from cosim.plots import plot_series
+        from cosim.units import column_units
 
-        plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"])
+        plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"],
+                    units=column_units(execution.components, series))
     err = summary.error
     return RunResult(out, metrics, None if err is None else str(err), series,
                      0 if err is None else err.exit_code)

@@ -10,7 +10,8 @@ Variables (SI):
   ``v_i`` (induced velocity at the disc, m/s), ``k_G`` (ground-effect factor), ``engine_failed``,
   ``der_<s>`` for each reduced-model state s (x, h, vx, vz, theta, q, Omega, P_e), and the hover
   trim ``trim_collective``, ``trim_cyclic`` (rad);
-- fixed parameters (read when leaving initialisation mode): ``hover_height`` (m, c.g. above the
+- fixed parameters (in initialisation mode the outputs follow them, ``StartOutputs``; final
+  when leaving it): ``hover_height`` (m, c.g. above the
   surface), ``failure_time`` (s), ``internal_step`` (s, largest RK4 sub-step), ``mass`` (kg),
   ``oei_power`` (W), ``drag_area`` (m^2), ``download_fraction``, ``ground_effect`` (1/0).
 
@@ -25,7 +26,10 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from cosim.fmus.runtime import StartOutputs
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES as REDUCED_NAMES
+from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
+from cosim.models.units import rates
 from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
 
 OUTPUT_NAMES = ("P_e", "P_req", "T", "v_i", "k_G")
@@ -38,6 +42,16 @@ FIXED = {"hover_height": (15.0, "hover height of the c.g. above the take-off sur
          "drag_area": (1.5, "fuselage drag area CDS, m^2"),
          "download_fraction": (0.04, "fuselage download / thrust in hover"),
          "ground_effect": (1.0, "1: Cheeseman-Bennett ground effect on, 0: off")}
+#: unit of every variable (written into the model description by ``cosim.fmi.builder``)
+UNITS = {**MODEL_UNITS, "trim_collective": "rad", "trim_cyclic": "rad", "a1": "rad", "lambda_i": "1", "P_1": "W", "P_2": "W", "I_gov": "W",
+         "P_req": "W", "T": "N", "v_i": "m/s", "k_G": "1", "engine_failed": "1",
+         **rates({s: MODEL_UNITS[s] for s in REDUCED_NAMES}),
+         "hover_height": "m", "failure_time": "s", "internal_step": "s", "mass": "kg",
+         "oei_power": "W", "drag_area": "m2", "download_fraction": "1", "ground_effect": "1"}
+#: display units users read: pitch angles in deg, rotor speed in rpm, powers in kW
+DISPLAY_UNITS = {**{n: "deg" for n in ("collective", "cyclic", "trim_collective", "trim_cyclic",
+                                       "theta", "a1")},
+                 "Omega": "rpm", **{n: "kW" for n in ("P_e", "P_req", "P_1", "P_2", "oei_power")}}
 
 
 def plant_params(values: dict):
@@ -81,7 +95,7 @@ def make_stepper(n: int, pp):
     return ca.Function(f"helicopter_step_{n}", [X, U, FL, PFF, H], [x_end, o, d])
 
 
-class Helicopter(Fmi2Slave):
+class Helicopter(StartOutputs, Fmi2Slave):
     """Longitudinal 9 t-class helicopter with flapping, dynamic inflow, ground effect, engines
     and governor, fuselage aerodynamics; RK4 inside doStep."""
 
@@ -100,13 +114,15 @@ class Helicopter(Fmi2Slave):
             setattr(self, name, value)
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed,
-                                        initial=Fmi2Initial.exact, description=desc))
+                                        initial=Fmi2Initial.exact, description=desc,
+                                        setter=self.start_setter(name)))
         self._outs = (PLANT_STATE_NAMES + OUTPUT_NAMES + DERIVATIVE_NAMES
                       + ("engine_failed", "trim_collective", "trim_cyclic"))
         for name in self._outs:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous))
+                                        variability=Fmi2Variability.continuous,
+                                        getter=self.start_getter(name)))
         self._steppers = {}
         self._pp = None
         self._p_ff = 0.0
@@ -143,13 +159,17 @@ class Helicopter(Fmi2Slave):
             setattr(self, name, value)
         self.engine_failed = float(failed)
 
-    def exit_initialization_mode(self):
-        if not self.internal_step > 0:
-            raise ValueError(f"internal_step must be > 0, got {self.internal_step}")
-        self._trim()   # parameters are final now; inputs are reset to the hover trim
+    def start_outputs(self):
+        """Hover trim of the current parameters (inputs reset to it) and its outputs."""
+        self._trim()
         x, o, d = self._stepper(1)(self._state(), [self.collective, self.cyclic], 0.0,
                                    self._p_ff, 0.0)
         self._evaluate(self._state(), o.full().ravel().tolist(), d.full().ravel().tolist(), 0.0)
+
+    def exit_initialization_mode(self):
+        if not self.internal_step > 0:
+            raise ValueError(f"internal_step must be > 0, got {self.internal_step}")
+        self.leave_initialisation()   # parameters are final now
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if step_size <= 0.0:

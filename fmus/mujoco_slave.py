@@ -3,7 +3,7 @@
 The FMU built by ``cosim.fmus.mujoco_wrap.wrap_mujoco`` stores the model file and its assets in
 ``resources/mujoco_model/`` with a ``manifest.json`` (``{"model": "<file>.xml", "joint_forces":
 [joint names]}``); this slave loads them with the ``mujoco`` wheel of the running Python.  The
-module is self-contained (numpy, mujoco, pythonfmu) because it is bundled alone; the wrapper
+module needs only numpy, mujoco, pythonfmu and ``cosim.fmus.runtime`` (bundled with it); the wrapper
 imports :func:`layout` from it so that names are checked once, the same way, at wrap time.
 
 Variables (named after the model's own names; unnamed elements get ``joint3``, ``actuator0``,
@@ -19,7 +19,8 @@ Variables (named after the model's own names; unnamed elements get ``joint3``, `
   (``Euler``, ``RK4``, ``implicit``, ``implicitfast``; default the model's), ``substeps``
   (physics steps per communication step, 0 = h / timestep; either way h must be an integer
   multiple of ``timestep``), ``<joint>.q_0`` / ``<joint>.qd_0`` (initial position, default the
-  model's ``qpos0``, and velocity, default 0);
+  model's ``qpos0``, and velocity, default 0; in initialisation mode the outputs follow them,
+  ``cosim.fmus.runtime.StartOutputs``);
 - tunable parameters, written into the ``MjModel`` when set: ``<body>.mass`` (kg; the body's
   inertia is scaled with it), ``<joint>.stiffness`` (N/m or N m/rad), ``<joint>.damping`` (N s/m
   or N m s/rad), ``<joint>.armature`` (kg or kg m^2), ``<joint>.frictionloss`` (N or N m) --
@@ -40,6 +41,8 @@ import mujoco
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from cosim.fmus.runtime import StartOutputs
 
 #: folder of the model inside the FMU's resources, and the wrap options file in it
 MODEL_FOLDER = "mujoco_model"
@@ -130,7 +133,7 @@ def _item(array, index):
     return get, put
 
 
-class MujocoPlant(Fmi2Slave):
+class MujocoPlant(StartOutputs, Fmi2Slave):
     """A MuJoCo model stepped with ``mj_step``; variables as in the module docstring."""
 
     author = "cosim-adaptive"
@@ -162,6 +165,10 @@ class MujocoPlant(Fmi2Slave):
     def _add(self, name, getter, setter=None, causality=Fmi2Causality.output,
              variability=Fmi2Variability.continuous, description=None, kind=Real):
         initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
+        if causality == Fmi2Causality.output:
+            getter = self.start_getter(getter)
+        elif setter is not None:
+            setter = self.start_setter(setter)
         self.register_variable(kind(name, causality=causality, variability=variability,
                                     initial=initial, description=description,
                                     getter=getter, setter=setter), nested=False)
@@ -233,7 +240,7 @@ class MujocoPlant(Fmi2Slave):
         self._data.time = start_time
 
     def exit_initialization_mode(self):
-        m, d = self._model, self._data
+        m = self._model
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, "
                              f"got '{self.integrator}'")
@@ -241,9 +248,13 @@ class MujocoPlant(Fmi2Slave):
             raise ValueError(f"timestep must be > 0, got {self.timestep}")
         m.opt.timestep = self.timestep
         m.opt.integrator = INTEGRATORS[self.integrator]
-        d.qpos[:] = self._qpos0
-        d.qvel[:] = self._qvel0
-        mujoco.mj_forward(m, d)
+        self.leave_initialisation()
+
+    def start_outputs(self):
+        """The initial positions and velocities and what MuJoCo derives from them."""
+        self._data.qpos[:] = self._qpos0
+        self._data.qvel[:] = self._qvel0
+        mujoco.mj_forward(self._model, self._data)
 
     def _substeps(self, step_size: float) -> int | None:
         n = self.substeps if self.substeps > 0 else round(step_size / self.timestep)

@@ -64,10 +64,12 @@ def _assets(path: Path) -> list[Path]:
     return [f.resolve() for f in files]
 
 
-def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()) -> list[str]:
+def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()
+                ) -> tuple[dict[str, str], dict[str, str]]:
     """Copy the model and the files it reads into ``dest``, write the manifest, check that the
-    copy loads and give the variable names (see ``mujoco_slave.variable_names``)."""
-    from cosim.fmus.mujoco_slave import MANIFEST, layout, variable_names
+    copy loads and give the variables' units and display units (``mujoco_units``)."""
+    from cosim.fmus.mujoco_slave import MANIFEST, layout
+    from cosim.fmus.mujoco_units import variable_units
 
     model = _load(model_xml)
     root = model_xml.parent.resolve()
@@ -89,7 +91,7 @@ def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()) -
     (dest / MANIFEST).write_text(json.dumps({"model": model_xml.name,
                                              "joint_forces": lay["joint_forces"]}))
     _load(dest / model_xml.name)  # the staged copy must be complete
-    return [name for name, _ in variable_names(lay)]
+    return variable_units(model, lay)
 
 
 def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
@@ -110,9 +112,10 @@ def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
     if joint_forces == "all":
         joint_forces = [j[0] for j in _joint_layout(model_xml)]
     with tempfile.TemporaryDirectory(prefix="cosim-mujoco-") as tmp:
-        stage_model(model_xml, Path(tmp) / MODEL_FOLDER, joint_forces)
-        cached = build_fmu(SLAVE_SCRIPT, packages=(), force=force,
-                           resources={MODEL_FOLDER: Path(tmp) / MODEL_FOLDER})
+        units, display = stage_model(model_xml, Path(tmp) / MODEL_FOLDER, joint_forces)
+        cached = build_fmu(SLAVE_SCRIPT, packages=("cosim.fmus.runtime",), force=force,
+                           resources={MODEL_FOLDER: Path(tmp) / MODEL_FOLDER},
+                           units=units, display_units=display)
     if out is None:
         return cached
     out = Path(out)

@@ -10,4 +10,7 @@ SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
 
 def build(force: bool = False) -> Path:
     """Path of the (cached) pendulum FMU, built from ``fmus/pendulum_slave.py`` + ``models``."""
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models",), force=force)
+    from cosim.fmus.pendulum_slave import DISPLAY_UNITS, UNITS
+
+    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus.runtime"), units=UNITS,
+                     display_units=DISPLAY_UNITS, force=force)

@@ -8,8 +8,11 @@ Variables (SI):
   step (so ``der_omega1`` is the angular acceleration the plant had at t+h with that force);
 - tunable parameters: every ``PendulumParams`` field (``m0, m1, m2, L1, L2, g, k1, k2, c1, c2,
   cart_friction``) -- the joint springs/dampers and cart friction are the plant/model mismatch;
-- fixed parameters: initial state ``x_0, theta1_0, theta2_0, v_0, omega1_0, omega2_0`` (read
-  when leaving initialisation mode) and ``internal_step`` (s, largest RK4 sub-step).
+- fixed parameters: initial state ``x_0, theta1_0, theta2_0, v_0, omega1_0, omega2_0`` and
+  ``internal_step`` (s, largest RK4 sub-step).  In initialisation mode the outputs are those of
+  the start values set so far (``cosim.fmus.runtime.StartOutputs``: libcosim reads them there);
+  leaving it fixes them.  Units: ``UNITS`` (declared in the model description, angles displayed
+  in deg).
 
 Integration: classical RK4 with n = ceil(h / internal_step) equal sub-steps per communication
 step h (variable h supported), all sub-steps folded into one CasADi Function call (mapaccum);
@@ -24,11 +27,24 @@ from dataclasses import fields
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from cosim.fmus.runtime import StartOutputs
 from cosim.models.pendulum import STATE_NAMES, PendulumParams
+from cosim.models.pendulum import UNITS as MODEL_UNITS
+from cosim.models.units import rates
 
 PARAM_NAMES = tuple(f.name for f in fields(PendulumParams))
 INITIAL_NAMES = tuple(f"{s}_0" for s in STATE_NAMES)
 DERIVATIVE_NAMES = tuple(f"der_{s}" for s in STATE_NAMES)
+_STATE_UNITS = {s: MODEL_UNITS[s] for s in STATE_NAMES}
+#: unit of every variable (written into the model description by ``cosim.fmi.builder``)
+UNITS = {"force": MODEL_UNITS["force"], "internal_step": "s",
+         "m0": "kg", "m1": "kg", "m2": "kg", "L1": "m", "L2": "m", "g": "m/s2",
+         "k1": "N.m/rad", "k2": "N.m/rad", "c1": "N.m.s/rad", "c2": "N.m.s/rad",
+         "cart_friction": "N.s/m",
+         **_STATE_UNITS, **{f"{s}_0": u for s, u in _STATE_UNITS.items()},
+         **rates(_STATE_UNITS)}
+#: display units users read the angles in
+DISPLAY_UNITS = {n: "deg" for n in ("theta1", "theta2", "theta1_0", "theta2_0")}
 
 
 def make_stepper(n: int):
@@ -53,7 +69,7 @@ def make_stepper(n: int):
     return ca.Function(f"pendulum_step_{n}", [X, U, P, H], [ca.vertcat(x_end, f(x_end, U, P))])
 
 
-class Pendulum(Fmi2Slave):
+class Pendulum(StartOutputs, Fmi2Slave):
     """Double inverted pendulum on a cart (Bogdanov 2004), RK4 inside doStep."""
 
     author = "cosim-adaptive"
@@ -64,19 +80,22 @@ class Pendulum(Fmi2Slave):
         self.force = 0.0
         self.register_variable(Real("force", causality=Fmi2Causality.input,
                                     variability=Fmi2Variability.continuous,
-                                    description="horizontal force on the cart, N"))
+                                    description="horizontal force on the cart, N",
+                                    setter=self.start_setter("force")))
         defaults = PendulumParams()
         for name in PARAM_NAMES:
             setattr(self, name, float(getattr(defaults, name)))
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.tunable,
-                                        initial=Fmi2Initial.exact))
+                                        initial=Fmi2Initial.exact,
+                                        setter=self.start_setter(name)))
         for name in INITIAL_NAMES:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed,
                                         initial=Fmi2Initial.exact,
-                                        description="initial value of " + name[:-2]))
+                                        description="initial value of " + name[:-2],
+                                        setter=self.start_setter(name)))
         self.internal_step = 1e-3
         self.register_variable(Real("internal_step", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.fixed,
@@ -85,7 +104,8 @@ class Pendulum(Fmi2Slave):
         for name in STATE_NAMES + DERIVATIVE_NAMES:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous))
+                                        variability=Fmi2Variability.continuous,
+                                        getter=self.start_getter(name)))
         self._steppers = {}
 
     # --- helpers ------------------------------------------------------------------------
@@ -108,14 +128,18 @@ class Pendulum(Fmi2Slave):
             setattr(self, name, value)
 
     # --- FMI ----------------------------------------------------------------------------
-    def exit_initialization_mode(self):
+    def start_outputs(self):
+        """States from the start values, derivatives at t0 (zero sub-steps; this also compiles
+        the n = 1 stepper)."""
         for name, init in zip(STATE_NAMES, INITIAL_NAMES):
             setattr(self, name, float(getattr(self, init)))
+        out = self._stepper(1)(self._state(), float(self.force), self._params(), 0.0).nonzeros()
+        self._store(self._state(), out[6:])
+
+    def exit_initialization_mode(self):
         if not self.internal_step > 0:
             raise ValueError(f"internal_step must be > 0, got {self.internal_step}")
-        # derivatives at t0 (zero sub-steps); also compiles the n = 1 stepper
-        out = self._stepper(1)(self._state(), self.force, self._params(), 0.0).nonzeros()
-        self._store(self._state(), out[6:])
+        self.leave_initialisation()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if step_size <= 0.0:

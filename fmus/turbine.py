@@ -36,7 +36,10 @@ def slave_script(turbine: str) -> Path:
 
 def build(turbine: str = "nrel5mw", force: bool = False) -> Path:
     """Path of the (cached) plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
-    return build_fmu(slave_script(turbine), packages=("cosim.models",), force=force)
+    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
+
+    return build_fmu(slave_script(turbine), packages=("cosim.models", "cosim.fmus.runtime"),
+                     units=UNITS, display_units=DISPLAY_UNITS, force=force)
 
 
 def build_nrel5mw(force: bool = False) -> Path:

@@ -41,8 +41,10 @@ about 0.055 s, limited by the 50 rad/s generator-torque lag).  Physics: ``cosim.
 
 Integration: classical RK4 with n = ceil(h / internal_step) sub-steps per communication step h,
 all folded into one CasADi Function call; outputs are evaluated at t + h with the inputs held.
-With ``init_steady`` the initial state is computed when leaving initialisation mode from the
-inputs set by then, and recomputed at the first doStep if the inputs changed before it.
+With ``init_steady`` the initial state is computed from the start values and inputs set so
+far when outputs are read in initialisation mode (``cosim.fmus.runtime.StartOutputs``: libcosim
+reads them there), again when leaving it, and at the first doStep if the inputs changed before
+it.  Units: ``UNITS`` (declared in the model description; rpm, deg, kW, kN display units).
 FMU state get/set includes the full internal state vector.
 """
 from __future__ import annotations
@@ -52,7 +54,29 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from cosim.fmus.runtime import StartOutputs
+from cosim.models.units import rates
+
 TURBINE = "nrel5mw"
+
+_STATES = {"rotor_speed": "rad/s", "tower_top_disp": "m", "tower_top_vel": "m/s", "pitch": "rad",
+           "pitch_rate": "rad/s", "gen_torque": "N.m"}
+#: unit of every variable (written into the model description by ``cosim.fmi.builder``)
+UNITS = {"wind_speed": "m/s", "pitch_command": "rad", "gen_torque_command": "N.m",
+         "ice": "1", "hold_rotor_speed": "1", "rotor_speed_0": "rad/s", "shear_exp": "1",
+         "tower_shadow": "1", "air_density": "kg/m3", "pitch_0": "rad", "gen_torque_0": "N.m",
+         "azimuth_0": "rad", "init_steady": "1", "internal_step": "s", "rotor_radius": "m",
+         "gear_ratio": "1", **_STATES, "gen_speed": "rad/s", "azimuth": "rad",
+         "elec_power": "W", "aero_torque": "N.m", "aero_power": "W", "thrust": "N",
+         "tower_top_acc": "m/s2", **{f"root_flap_moment_{k}": "N.m" for k in (1, 2, 3)},
+         **{f"tip_flap_disp_{k}": "m" for k in (1, 2, 3)}, "shaft_twist": "rad",
+         "tip_speed_ratio": "1", "rotor_speed_rate": "rad/s2", "wind_speed_out": "m/s",
+         **rates(_STATES)}
+#: display units users read: speeds in rpm, angles in deg, powers in kW, loads in kN (m)
+DISPLAY_UNITS = {**{n: "rpm" for n in ("rotor_speed", "gen_speed", "rotor_speed_0")},
+                 **{n: "deg" for n in ("pitch", "pitch_command", "pitch_0", "azimuth", "azimuth_0")},
+                 "pitch_rate": "deg/s", "elec_power": "kW", "aero_power": "kW", "thrust": "kN",
+                 **{f"root_flap_moment_{k}": "kN.m" for k in (1, 2, 3)}, "aero_torque": "kN.m"}
 
 #: cache of built plant models per turbine (instances of one process share the Functions)
 _MODELS = {}
@@ -69,7 +93,7 @@ def _model(name):
     return _MODELS[name]
 
 
-class Turbine(Fmi2Slave):
+class Turbine(StartOutputs, Fmi2Slave):
     """Comprehensive wind-turbine plant (BEM + drive train + tower + blade flap), RK4 in doStep."""
 
     author = "cosim-adaptive"
@@ -89,7 +113,7 @@ class Turbine(Fmi2Slave):
         for name in INPUT_NAMES:
             self.register_variable(Real(name, causality=Fmi2Causality.input,
                                         variability=Fmi2Variability.continuous,
-                                        description=units[name]))
+                                        description=units[name], setter=self.start_setter(name)))
         tunable = {"ice": (0.0, "icing level 0..1: Cl x (1 - 0.3 ice), Cd x (1 + 2 ice)"),
                    "hold_rotor_speed": (0.0, "1: rotor speed held at rotor_speed_0"),
                    "rotor_speed_0": (p.rated_rotor_speed, "initial (or held) rotor speed, rad/s"),
@@ -106,7 +130,7 @@ class Turbine(Fmi2Slave):
                 setattr(self, name, float(value))
                 self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                             variability=var, initial=Fmi2Initial.exact,
-                                            description=desc))
+                                            description=desc, setter=self.start_setter(name)))
         for name, value, desc in (("rotor_radius", p.tip_radius, "tip radius, m"),
                                   ("gear_ratio", p.gear_ratio, "gearbox ratio")):
             setattr(self, name, float(value))
@@ -117,7 +141,8 @@ class Turbine(Fmi2Slave):
         for name in OUTPUT_NAMES:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous))
+                                        variability=Fmi2Variability.continuous,
+                                        getter=self.start_getter(name)))
         self._x = None
         self._init_inputs = None
         self._stepped = False
@@ -144,10 +169,13 @@ class Turbine(Fmi2Slave):
             setattr(self, name, value)
 
     # --- FMI ----------------------------------------------------------------------------
+    def start_outputs(self):
+        self._initialise()
+
     def exit_initialization_mode(self):
         if not self.internal_step > 0:
             raise ValueError(f"internal_step must be > 0, got {self.internal_step}")
-        self._initialise()
+        self.leave_initialisation()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._x is None or (not self._stepped and self._inputs() != self._init_inputs):

@@ -17,6 +17,9 @@ import casadi as ca
 
 STATE_NAMES = ("x", "theta1", "theta2", "v", "omega1", "omega2")
 CONTROL_NAMES = ("force",)
+#: units of the states and the control (FMI spelling, see ``cosim.models.units``)
+UNITS = {"x": "m", "theta1": "rad", "theta2": "rad", "v": "m/s", "omega1": "rad/s",
+         "omega2": "rad/s", "force": "N"}
 
 
 @dataclass(frozen=True)
@@ -140,4 +143,5 @@ def reduced_model(p: PendulumParams | None = None, force_limit: float = 50.0, **
         x_scale=[0.5, 0.2, 0.2, 1.0, 1.0, 1.0],
         u_scale=[10.0],
         params=p,
+        units=dict(UNITS),
     )

@@ -42,6 +42,8 @@ class ReducedModel:
     #: the model's typed parameters (the dataclass of its physics module, e.g. PendulumParams)
     params: Any = None
     meta: dict = field(default_factory=dict)  # being replaced by ``params`` (issue 9)
+    #: unit of each state, control and disturbance name (``cosim.units`` names; may be partial)
+    units: dict = field(default_factory=dict)
 
     def __post_init__(self):
         nx, nu = self.nx, self.nu

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,3 +98,40 @@ def test_cosim_master_and_libcosim_agree(fmu_path, tmp_path):
     assert s.error is None
     ours = rec.array()[1:, 1:]  # rows at t = H, 2H, ...
     np.testing.assert_allclose(ours, run_libcosim(fmu_path), rtol=1e-12, atol=1e-14)
+
+
+
+def test_closed_loop_started_off_rest_matches_cosim_run(fmu_path, tmp_path):
+    """``scenarios/pendulum_lqr.toml`` (the pendulum 0.1 rad off upright, LQR exported as an
+    FMU) as an SSP in libcosim: libcosim sets the start values from the parameter set in
+    initialisation mode and reads the plant's outputs there to initialise the controller, so the
+    plant must show its start state in that mode (it showed zeros before: theta1 then differed
+    by 0.013 rad).  Same algorithm (jacobi) and step: the trajectories agree to round-off."""
+    from cosim.cli import main
+    from cosim.runner import run_scenario
+
+    scenario = Path(__file__).resolve().parents[1] / "scenarios/pendulum_lqr.toml"
+    over = ["simulation.stop_time=0.3", "simulation.algorithm='jacobi'"]
+    ssp = tmp_path / "loop.ssp"
+    assert main(["export-ssp", str(scenario), "--out", str(ssp), "--with-controllers",
+                 *sum((["--set", o] for o in over), [])]) == 0
+    res = run_scenario(scenario, tmp_path / "run", over, plots=False)
+    assert res.ok, res.error
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_ssp_file(str(ssp))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    plant = {v.name.decode(): v.reference for v in execution.slave_variables(index["plant"])}
+    ctrl = {v.name.decode(): v.reference for v in execution.slave_variables(index["ctrl"])}
+    rows = []
+    for _ in range(len(res.series["time"]) - 1):
+        assert execution.step(), "libcosim step failed"
+        rows.append(observer.last_real_values(index["plant"], [plant[n] for n in STATE_NAMES])
+                    + observer.last_real_values(index["ctrl"], [ctrl["force"]]))
+    rows = np.array(rows)
+    ours = np.column_stack([res.series[f"plant.{n}"] for n in STATE_NAMES])
+    assert ours[0, 1] == 0.1 and abs(res.series["ctrl.force"][0]) > 1.0  # off rest; LQR acts
+    # an FMU's outputs after the step from t are ours at t + h; the controller's, its command at t
+    np.testing.assert_allclose(rows[:, :6], ours[1:], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rows[:, 6], res.series["ctrl.force"][:-1], rtol=1e-12, atol=1e-12)

@@ -240,6 +240,8 @@ class TurbinePI(PythonComponent):
 
     INPUTS = {"gen_speed": 0.0, "rotor_speed": 0.0, "pitch": 0.0}
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0, "gen_speed_filtered": 0.0}
+    UNITS = {"gen_speed": "rad/s", "rotor_speed": "rad/s", "pitch": "rad", "pitch_command": "rad",
+             "gen_torque_command": "N.m", "gen_speed_filtered": "rad/s"}
     PARAMETERS = {"turbine": "nrel5mw", "region3": "constant_power",
                   "pitch_feedback": "command", "speed_input": "gen_speed", "pitch_0": None,
                   **{f: None for f in BaselinePIParams.__dataclass_fields__}}

@@ -27,6 +27,7 @@ from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.unit_xml import declare_units
 
 #: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
 DEFAULT_OPTIONS = {
@@ -129,6 +130,8 @@ def build_fmu(
     packages: Iterable[str] = ("cosim.models",),
     options: dict | None = None,
     resources: Mapping[str, Path] | None = None,
+    units: Mapping[str, str] | None = None,
+    display_units: Mapping[str, str] | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
@@ -138,6 +141,9 @@ def build_fmu(
     options: FMI CoSimulation flags overriding ``DEFAULT_OPTIONS``.
     resources: extra folders copied into the FMU's ``resources/<name>`` (data files the slave
         reads from ``self.resources``), hashed like the packages.
+    units: variable -> unit name (``cosim.units.CATALOGUE``), written with the unit definitions
+        into the model description (``cosim.fmi.unit_xml``; pythonfmu cannot declare units);
+        display_units: variable -> default display unit (``deg``, ``rpm``).
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
     """
@@ -153,7 +159,10 @@ def build_fmu(
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
     resources = {name: Path(folder) for name, folder in (resources or {}).items()}
-    digest = source_hash(script, packages, opts, resources)
+    units, display_units = dict(units or {}), dict(display_units or {})
+    declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
+    digest = source_hash(script, packages, {**opts, **declared} if units or display_units else opts,
+                         resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -182,5 +191,7 @@ def build_fmu(
                     raise RuntimeError(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
+            if units or display_units:
+                declare_units(out, units, display_units)
             os.replace(out, target)  # atomic on one file system
     return target

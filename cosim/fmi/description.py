@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import InputError
+from cosim.units import variable_unit
 
 
 class FMUInputError(InputError):
@@ -31,12 +32,6 @@ def read_description(path: Path):
         return read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises plain Exceptions for broken XML
         raise FMUInputError(f"corrupt FMU {path}: {exc}") from None
-
-
-def variable_unit(v) -> str:
-    """The unit of a variable, its own or its declared type's ('' when none)."""
-    unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-    return unit or ""
 
 
 def dimensions_text(v) -> str:
@@ -63,6 +58,7 @@ def describe_variables(md) -> list[dict[str, Any]]:
                 type=v.type,
                 start=v.start,
                 unit=variable_unit(v),
+                display_unit=getattr(v, "displayUnit", None) or "",
                 dims=dimensions_text(v),
                 description=v.description or "",
             )

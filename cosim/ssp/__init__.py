@@ -11,4 +11,4 @@
 from cosim.ssp.reader import SystemDescription, is_ssp, read_ssp  # noqa: F401
 from cosim.ssp.schema import SSPError  # noqa: F401
 from cosim.ssp.to_scenario import include_system, ssp_scenario  # noqa: F401
-from cosim.ssp.units import UnitError  # noqa: F401
+from cosim.units import UnitError  # noqa: F401

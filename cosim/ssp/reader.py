@@ -25,7 +25,7 @@ from typing import Any
 from urllib.parse import unquote, urlparse
 
 from cosim.ssp.schema import SSPError, validate
-from cosim.ssp.units import BaseUnit
+from cosim.units import BaseUnit
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

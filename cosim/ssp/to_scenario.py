@@ -22,7 +22,7 @@ from pathlib import Path
 
 from cosim.ssp.reader import Binding, ComponentDescription, SystemDescription, read_ssp
 from cosim.ssp.schema import SSPError
-from cosim.ssp.units import BaseUnit, UnitError, conversion, fmu_units, variable_unit
+from cosim.units import BaseUnit, UnitError, conversion, fmu_units, variable_unit
 
 log = logging.getLogger(__name__)
 
@@ -117,8 +117,10 @@ def _connection(conn, elems: dict[str, _Element]) -> str | dict:
     factor, offset = conn.factor * a, conn.factor * b + conn.offset
     text_from = f"{src.name}.{conn.start_connector}"
     text_to = f"{dst.name}.{conn.end_connector}"
-    if factor == 1.0 and offset == 0.0:
+    if factor == 1.0 and offset == 0.0 and not (su and du and su != du):
         return f"{text_from} -> {text_to}"
+    # a table: the conversion is declared (also a suppressed one, factor 1), so the build's
+    # unit check (cosim.units.connection_units) takes it as given
     return {"from": text_from, "to": text_to, "factor": factor, "offset": offset}
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from cosim.scenario import ScenarioError, load_scenario, parse_connection
 from cosim.ssp.reader import NS, SSD_NAME
 from cosim.ssp.schema import validate
-from cosim.ssp.units import variable_unit
+from cosim.units import variable_unit
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 

@@ -42,6 +42,9 @@ import casadi as ca
 
 STATE_NAMES = ("x", "h", "vx", "vz", "theta", "q", "Omega", "P_e")
 CONTROL_NAMES = ("collective", "cyclic")
+#: units of the states and controls (FMI spelling, see ``cosim.models.units``)
+UNITS = {"x": "m", "h": "m", "vx": "m/s", "vz": "m/s", "theta": "rad", "q": "rad/s",
+         "Omega": "rad/s", "P_e": "W", "collective": "rad", "cyclic": "rad"}
 INFLOW_NEWTON_ITERATIONS = 8
 _EPS_V2 = 1e-4  # (m/s)^2, keeps sqrt smooth at zero airspeed
 
@@ -295,4 +298,5 @@ def reduced_model(p: RotorcraftParams | None = None, collective_deg=(0.0, 22.0),
         x_scale=[10.0, 5.0, 10.0, 2.0, 0.1, 0.1, 1.0, 2.0e5],
         u_scale=[0.05, 0.05],
         params=p,
+        units=dict(UNITS),
     )
