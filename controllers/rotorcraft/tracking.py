@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES
+from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
 from cosim.settings import parse, setting
 
 PLANT_EXTRA_OUTPUTS = ("P_req", "T", "v_i", "a1", "lambda_i", "k_G", "P_1", "P_2")
@@ -173,6 +174,7 @@ class CTOTrackingComponent:
             INPUTS = {**{n: 0.0 for n in STATE_NAMES}, "trim_collective": 0.0,
                       "trim_cyclic": 0.0}
             OUTPUTS = {"collective": 0.0, "cyclic": 0.0}
+            UNITS = {**MODEL_UNITS, "trim_collective": "rad", "trim_cyclic": "rad"}
 
             def init_outputs(self, t0):
                 self.outputs.update(collective=self.inputs["trim_collective"],
