@@ -53,6 +53,7 @@ from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, Hold
 from cosim.controllers.transcription import TranscriptionProblem
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
+from cosim.models.units import rates
 from cosim.settings import parse, setting
 
 Vec = list[float] | None
@@ -125,6 +126,8 @@ class NMPCController(PythonComponent):
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
         self.outputs.update({k: 0.0 for k in self.actuation.output_names})
+        self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
+                      "solve_time_ms": "ms"}
 
     # --- set-up -----------------------------------------------------------------------------
     def setup(self, t0: float) -> None:
@@ -307,7 +310,7 @@ class NMPCController(PythonComponent):
         if not np.all(np.isfinite(u)):
             raise ComponentError(f"non-finite control {u} at t = {tm}")
         self.u_now = u
-        if new_interval:
+        if new_interval or not self.u_applied:  # (init_outputs may run twice at t0)
             self.u_applied.append(u.copy())
         else:
             self.u_applied[-1] = u.copy()

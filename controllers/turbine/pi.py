@@ -290,6 +290,8 @@ class TurbinePI(PythonComponent):
     INPUTS = {"gen_speed": 0.0, "rotor_speed": 0.0, "pitch": 0.0}
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0, "gen_speed_filtered": 0.0}
     Settings = TurbinePISettings
+    UNITS = {"gen_speed": "rad/s", "rotor_speed": "rad/s", "pitch": "rad", "pitch_command": "rad",
+             "gen_torque_command": "N.m", "gen_speed_filtered": "rad/s"}
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
