@@ -4,7 +4,7 @@
   cosim sweep FILE [--out DIR] [--scheduler ADDRESS] [--workers N] [--set ...]
   cosim inspect FILE.fmu
   cosim build-fmus
-  cosim aero-tables ...       (wind-turbine Cp/Ct tables from any turbine FMU)
+  cosim VERB ...              (verbs of installed packages, cosim.commands: aero-tables, wrap, ...)
   cosim regress SUITE ...     (scripted regression against stored references)
 
   cosim --version

@@ -47,7 +47,7 @@ class Component:
         #: seconds of wall time spent in this component (setup + steps), filled by the master
         self.wall_time: float = 0.0
         #: the run's results directory (set before setup by ``cosim run``; None outside a run),
-        #: for components that write files of their own (e.g. a DISCON library's logs)
+        #: for components that write files of their own (e.g. a controller library's log files)
         self.run_dir = None
         #: seconds of wall time one step may take (``step_timeout``); None: no limit
         self.step_timeout: float | None = None
