@@ -11,9 +11,11 @@ State  x = (cart position m, theta1 rad, theta2 rad, cart velocity m/s, theta1 r
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, asdict, fields
+from dataclasses import asdict, dataclass
 
 import casadi as ca
+
+from cosim.models.parameters import from_dict
 
 STATE_NAMES = ("x", "theta1", "theta2", "v", "omega1", "omega2")
 CONTROL_NAMES = ("force",)
@@ -44,11 +46,8 @@ class PendulumParams:
 
     @classmethod
     def from_dict(cls, values: dict) -> "PendulumParams":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown pendulum parameter(s): {', '.join(sorted(unknown))}")
-        return cls(**{k: float(v) for k, v in values.items()})
+        """The parameters from a dict of numbers (ValueError for unknown keys)."""
+        return from_dict(cls, values, "pendulum")
 
 
 def mass_matrix(q, p: PendulumParams):

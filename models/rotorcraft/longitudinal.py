@@ -36,9 +36,11 @@ inflow, ground effect, engines + governor and fuselage aerodynamics.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import casadi as ca
+
+from cosim.models.parameters import from_dict
 
 STATE_NAMES = ("x", "h", "vx", "vz", "theta", "q", "Omega", "P_e")
 CONTROL_NAMES = ("collective", "cyclic")
@@ -88,11 +90,8 @@ class RotorcraftParams:
 
     @classmethod
     def from_dict(cls, values: dict) -> "RotorcraftParams":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown rotorcraft parameter(s): {', '.join(sorted(unknown))}")
-        return cls(**{k: float(v) for k, v in values.items()})
+        """The parameters from a dict of numbers (ValueError for unknown keys)."""
+        return from_dict(cls, values, "rotorcraft")
 
 
 # --- rotor pieces (shared with the plant) -----------------------------------------------------
