@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import logging
 import math
 import os
 import re
@@ -39,6 +40,8 @@ from cosim.scenario import ScenarioError, load_scenario, parse_override
 
 RESERVED = {"plot"}
 _VAR = re.compile(r"^\$\{(\w+)\}$")
+
+_log = logging.getLogger("cosim.sweep")
 
 
 @dataclass
@@ -305,7 +308,7 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
             done(i, results[i])
             if not quiet:
                 err = results[i]["error"]
-                print(f"[{n_done}/{len(plan.jobs)}] run_{i:03d}: {'FAILED ' + err if err else 'ok'}", flush=True)
+                _log.info("[%d/%d] run_%03d: %s", n_done, len(plan.jobs), i, "FAILED " + err if err else "ok")
         return results
     finally:
         client.close()
