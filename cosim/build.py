@@ -160,6 +160,11 @@ def _check_event_target(c: Component, comp: str, var: str, value, where: str, dr
         if (comp, var) in driven:
             raise ScenarioError(f"{where}: input is driven by '{driven[(comp, var)]}'; "
                                 "an event can only set an unconnected input")
+        if isinstance(c, FMUComponent) and var in getattr(c, "_vars", {}):
+            try:  # the value must fit the input's type (a String for an Int32 is bad input)
+                c._check_settable(var, value)
+            except FMUInputError as exc:
+                raise ScenarioError(f"{where}: {exc}") from None
     elif isinstance(c, FMUComponent):
         try:
             c._check_settable(var, value)

@@ -33,7 +33,17 @@ class EventManipulator:
             e = self.events[self._next]
             c = self.system.components[e.component]
             if e.variable in c.inputs:
-                invoke(c, t, lambda: c.set_inputs({e.variable: float(e.value)}), check=False)
+                invoke(c, t, lambda: c.set_inputs({e.variable: _typed(c.inputs[e.variable], e.value)}),
+                       check=False)
             else:
                 invoke(c, t, c.set_parameter, e.variable, e.value, check=False)
             self._next += 1
+
+
+def _typed(current, value):
+    """An event's value for an input that holds ``current``: a number for a float input (TOML
+    integers included); any other kind (integer, Boolean, String, Binary as hex) as given, for
+    the component to check and convert (an FMU refuses what its type cannot hold)."""
+    if isinstance(current, float) and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return value

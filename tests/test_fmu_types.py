@@ -51,6 +51,26 @@ def test_every_type_set_from_toml_is_recorded_exactly(tmp_path, all_types_fmu):
     assert ",9223372036854775807," in lines[-1]  # not through a float (9.223372036854776e+18)
 
 
+def test_events_set_inputs_of_every_type(tmp_path, all_types_fmu):
+    """An [[events]] table sets String, Int64, Boolean and Float32 inputs at t = 0.1 s: the
+    feedthrough FMU's outputs carry them exactly from then on; a String for an Int32 input is
+    refused before the run (exit 2, naming the input)."""
+    body = ('[components.a]\nfmu = "all_types.fmu"\n[[events]]\ntime = 0.1\n'
+            'set = { "a.u_String" = "now", "a.u_Int64" = -9223372036854775807, '
+            '"a.u_Boolean" = true, "a.u_Float32" = 2 }\n')
+    r, out = run(tmp_path, all_types_fmu, body)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "results.csv").read_text().splitlines()))
+    first, last = rows[0], rows[-1]
+    assert first["a.y_String"] == "" and first["a.y_Int64"] == "0"
+    assert last["a.y_String"] == "now" and last["a.y_Int64"] == "-9223372036854775807"
+    assert last["a.y_Boolean"] == "1" and float(last["a.y_Float32"]) == 2.0
+    bad = '[components.a]\nfmu = "all_types.fmu"\n[[events]]\ntime = 0.1\nset = { "a.u_Int32" = "x" }\n'
+    (tmp_path / "bad").mkdir()
+    r, _ = run(tmp_path / "bad", all_types_fmu, bad)
+    assert r.returncode == 2 and "u_Int32" in r.stderr, r.stderr
+
+
 def two_fmus(connections: list[str]) -> str:
     """A scenario body: sources three (3.0) and half (2.5), FMUs a (VALUES) and b (start values)."""
     return f"""connections = {json.dumps(connections)}
