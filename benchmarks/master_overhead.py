@@ -1,133 +1,276 @@
-"""Master overhead per communication step on the pendulum FMU: cosim vs a bare fmpy loop vs OSP
-libcosim, in one run, on the same FMU and the same work per step (set the force, step, read the
-FMU's outputs).
+"""Master overhead per communication step on a C FMU that steps in well under a microsecond:
+``cosim run`` vs bare fmpy loops vs OSP libcosim, in one run, on the same FMUs.
 
-    python benchmarks/master_overhead.py [--steps 5000] [--repeat 3]
+    python benchmarks/master_overhead.py [--steps 20000] [--repeat 5] [--profile]
 
-Prints the time per step of each and the ratios.  The pendulum starts upright at rest with zero
-force, so every importer steps the same (equilibrium) trajectory; the FMU's own cost per step is
-the same in all three, the difference is the master's.
+The FMU is tests/fmu_sources/vanderpol_cs.c (FMI 2.0 Co-Simulation Van der Pol, outputs x0, x1,
+coupling inputs u0, u1; one RK4 step per doStep), compiled with gcc as tests/c_fmus.py does.
+Two systems:
+
+- ``single``: one FMU, nothing connected; every output recorded;
+- ``chain``: 10 FMUs in a ring, ``fmu<i>.x0 -> fmu<i+1>.u0`` and ``fmu<i>.x1 -> fmu<i+1>.u1``
+  (20 connections, jacobi); every output recorded.
+
+Per communication step it measures
+- ``fmpy``: a bare fmpy loop per FMU (``doStep`` + ``getReal`` of its outputs, fmpy's FMU2Slave);
+  for the chain the sum of ten such loops -- the issue's floor;
+- ``fmpy_coupled`` (chain only): the same ring hand-written in fmpy (getReal, setReal, doStep of
+  every FMU per step), i.e. the FMI calls a master must make;
+- ``cosim``: ``cosim run`` of the system as a scenario (results.csv streamed, metrics.json),
+  the run's wall time minus its setup; and its CPU time per step from two run lengths
+  (``(cpu(N) - cpu(N/4)) / (3N/4)``, which cancels setup and writing metrics);
+- ``libcosim_step``: libcosimpy stepping from Python (``execution.step()`` + reading the outputs
+  from a last-value observer every step), and ``libcosim``: ``simulate_until`` (libcosim's own
+  loop, with its last-value observer), both on the same FMU files.
+
+Repeats alternate between the contenders (fmpy, cosim, libcosim, fmpy, ...) so that a change of
+the machine's load hits all of them; the figures are medians (and minima) over the repeats.  The
+ratios ``cosim / fmpy`` are the issue's floors (at most 1.5).  ``--profile`` adds a cProfile of
+the chain's ``cosim run`` (top functions by own time).  The last line printed is one JSON object.
 """
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
+import json
+import os
 import platform
+import pstats
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-H = 0.001
-OUTPUTS: tuple[str, ...] = ()  # every output variable of the FMU (the master reads them all)
+H = 1e-3  # s, communication step
+OUTPUTS = ("x0", "x1")
+INPUTS = ("u0", "u1")
+N_CHAIN = 10
 
 
-def bare_fmpy(path: Path, steps: int) -> float:
+def build_fmus(dest: Path, n: int) -> list[Path]:
+    """n copies of the Van der Pol CS FMU (one file each, as separate models would be)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import c_fmus
+
+    return [c_fmus.vanderpol_cs(dest, identifier=f"vdp{i}") for i in range(n)]
+
+
+# ------------------------------------------------------------------------------- bare fmpy
+def _slaves(paths: list[Path]):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    md = read_model_description(str(path))
-    d = extract(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="plant")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    out_vrs = [vr[n] for n in OUTPUTS]
-    in_vrs = [vr["force"]]
-    t0 = time.perf_counter()
+    slaves = []
+    for i, p in enumerate(paths):
+        md = read_model_description(str(p))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(p)),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"fmu{i}")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        slaves.append((fmu, [vr[n] for n in OUTPUTS], [vr[n] for n in INPUTS]))
+    return slaves
+
+
+def _free(slaves) -> None:
+    for fmu, _, _ in slaves:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def bare_fmpy(paths: list[Path], steps: int) -> tuple[float, float]:
+    """(wall, cpu) s per step of one bare loop per FMU (doStep + getReal), summed over the FMUs."""
+    wall = cpu = 0.0
+    for s in _slaves(paths):
+        fmu, out_vrs, _ = s
+        w0, c0 = time.perf_counter(), time.process_time()
+        t = 0.0
+        for _ in range(steps):
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+            fmu.getReal(out_vrs)
+            t += H
+        wall += time.perf_counter() - w0
+        cpu += time.process_time() - c0
+        _free([s])
+    return wall / steps, cpu / steps
+
+
+def coupled_fmpy(paths: list[Path], steps: int) -> tuple[float, float]:
+    """(wall, cpu) s per step of the ring hand-written in fmpy (jacobi: read all, set all, step)."""
+    slaves = _slaves(paths)
+    n = len(slaves)
+    w0, c0 = time.perf_counter(), time.process_time()
     t = 0.0
     for _ in range(steps):
-        fmu.setReal(in_vrs, [0.0])
-        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-        fmu.getReal(out_vrs)
+        outs = [fmu.getReal(ov) for fmu, ov, _ in slaves]
+        for i, (fmu, _, iv) in enumerate(slaves):
+            fmu.setReal(iv, outs[i - 1])
+        for fmu, _, _ in slaves:
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
         t += H
-    wall = time.perf_counter() - t0
-    fmu.terminate()
-    fmu.freeInstance()
-    return wall / steps
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    _free(slaves)
+    return wall / steps, cpu / steps
 
 
-def cosim_master(path: Path, steps: int, record: bool) -> float:
-    from cosim.fmi import FMUComponent
-    from cosim.execution import Execution
-    from cosim.system import Connection
-    from cosim.observers import Recorder
-    from cosim.signals import Constant
-
-    plant = FMUComponent("plant", path)
-    force = Constant("force", value=0.0)
-    observers = []
-    tmp = tempfile.mkdtemp()
-    if record:
-        observers.append(Recorder(Path(tmp) / "results.csv", [("plant", n) for n in OUTPUTS]))
-    m = Execution({"force": force, "plant": plant}, [Connection("force", "value", "plant", "force")],
-               step=H, stop_time=steps * H, algorithm="gauss-seidel", observers=observers)
-    s = m.run()
-    assert s.error is None, s.error
-    # exclude setup (instantiate) the same way the other two loops do: time only the stepping
-    return (s.wall_time_s - s.setup_time_s) / steps
+# ----------------------------------------------------------------------------------- cosim
+def scenario(paths: list[Path], steps: int, chain: bool) -> dict:
+    names = [f"fmu{i}" for i in range(len(paths))]
+    connections = []
+    if chain:
+        for i, name in enumerate(names):
+            src = names[i - 1]
+            connections += [f"{src}.x0 -> {name}.u0", f"{src}.x1 -> {name}.u1"]
+    return {
+        "name": "master_overhead", "seed": 0, "connections": connections,
+        "simulation": {"stop_time": steps * H, "step": H, "algorithm": "jacobi"},
+        "components": {n: {"fmu": str(p)} for n, p in zip(names, paths)},
+        "output": {"plots": False},
+    }
 
 
-def libcosim(path: Path, steps: int) -> float | None:
-    try:
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimManipulator import CosimManipulator
-        from libcosimpy.CosimObserver import CosimObserver
-        from libcosimpy.CosimSlave import CosimLocalSlave
-    except ImportError:
-        return None
+def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[float, float]:
+    """(wall minus setup, cpu) s per step of ``cosim run``; cpu from two run lengths."""
+    from cosim.runner import run_scenario
+
+    cpu = {}
+    wall = 0.0
+    for n in (steps // 4, steps):
+        c0 = time.process_time()
+        r = run_scenario(scenario(paths, n, chain), out / f"run{n}", base_dir=out)
+        cpu[n] = time.process_time() - c0
+        assert r.ok, r.error
+        m = r.metrics
+        wall = (m["wall_time_s"] - m["setup_time_s"]) / n
+    return wall, (cpu[steps] - cpu[steps // 4]) / (steps - steps // 4)
+
+
+def profile_cosim(paths: list[Path], steps: int, out: Path, top: int = 14) -> str:
+    from cosim.runner import run_scenario
+
+    prof = cProfile.Profile()
+    prof.enable()
+    run_scenario(scenario(paths, steps, True), out / "profile", base_dir=out)
+    prof.disable()
+    s = io.StringIO()
+    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(top)
+    return s.getvalue()
+
+
+# -------------------------------------------------------------------------------- libcosim
+def _libcosim_execution(paths: list[Path], chain: bool):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
     log_output_level(CosimLogLevel.WARNING)
     ex = CosimExecution.from_step_size(round(H * 1e9))
-    idx = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
-    refs = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+    idx = [ex.add_local_slave(CosimLocalSlave(fmu_path=str(p), instance_name=f"fmu{i}"))
+           for i, p in enumerate(paths)]
+    refs = {v.name.decode(): v.reference for v in ex.slave_variables(idx[0])}
+    if chain:
+        for i in range(len(idx)):
+            for o, u in zip(OUTPUTS, INPUTS):
+                ex.connect_real_variables(idx[i - 1], refs[o], idx[i], refs[u])
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
-    ov = CosimManipulator.create_override()
-    ex.add_manipulator(ov)
-    out_refs = [refs[n] for n in OUTPUTS]
+    return ex, idx, obs, [refs[n] for n in OUTPUTS]
+
+
+def libcosim(paths: list[Path], steps: int, chain: bool) -> dict[str, float] | None:
+    """s per step of libcosim stepped from Python (reading outputs) and of simulate_until."""
+    try:
+        import libcosimpy  # noqa: F401
+    except ImportError:
+        return None
+    ex, idx, obs, out_refs = _libcosim_execution(paths, chain)
     ex.step()  # initialise outside the timed loop
-    t0 = time.perf_counter()
+    w0 = time.perf_counter()
     for _ in range(steps):
-        ov.slave_real_values(idx, [refs["force"]], [0.0])
         ex.step()
-        obs.last_real_values(idx, out_refs)
-    return (time.perf_counter() - t0) / steps
+        for i in idx:
+            obs.last_real_values(i, out_refs)
+    stepped = (time.perf_counter() - w0) / steps
+    ex, idx, obs, out_refs = _libcosim_execution(paths, chain)
+    ex.step()
+    w0 = time.perf_counter()
+    ex.simulate_until(round((steps + 1) * H * 1e9))
+    return {"libcosim_step": stepped, "libcosim": (time.perf_counter() - w0) / steps}
+
+
+# ------------------------------------------------------------------------------------ main
+def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) -> dict:
+    res: dict[str, list[float]] = {}
+
+    def add(key, value):
+        res.setdefault(key, []).append(value)
+
+    for _ in range(repeat):
+        w, c = bare_fmpy(paths, steps)
+        add("fmpy", w), add("fmpy_cpu", c)
+        if chain:
+            w, c = coupled_fmpy(paths, steps)
+            add("fmpy_coupled", w), add("fmpy_coupled_cpu", c)
+        w, c = cosim_run(paths, steps, chain, out)
+        add("cosim", w), add("cosim_cpu", c)
+        lc = libcosim(paths, steps, chain)
+        for k, v in (lc or {}).items():
+            add(k, v)
+    med = {k: statistics.median(v) for k, v in res.items()}
+    fig = {f"{k}_us": round(v * 1e6, 2) for k, v in med.items()}
+    fig.update({f"{k}_min_us": round(min(v) * 1e6, 2) for k, v in res.items()})
+    fig["cosim_over_fmpy"] = round(med["cosim"] / med["fmpy"], 3)
+    fig["cosim_over_fmpy_cpu"] = round(med["cosim_cpu"] / med["fmpy_cpu"], 3)
+    if chain:
+        fig["cosim_over_fmpy_coupled"] = round(med["cosim"] / med["fmpy_coupled"], 3)
+    if "libcosim" in med:
+        fig["cosim_over_libcosim"] = round(med["cosim"] / med["libcosim"], 3)
+    return fig
+
+
+def load_average() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--profile", action="store_true", help="cProfile the chain's cosim run")
     args = ap.parse_args()
-    from cosim.fmus.pendulum import build
-
-    path = build()
-    global OUTPUTS
-    from fmpy import read_model_description
-
-    OUTPUTS = tuple(v.name for v in read_model_description(str(path)).modelVariables if v.causality == "output")
-    res: dict[str, list[float]] = {"fmpy": [], "cosim": [], "cosim+csv": [], "libcosim": []}
-    for _ in range(args.repeat):
-        res["fmpy"].append(bare_fmpy(path, args.steps))
-        res["cosim"].append(cosim_master(path, args.steps, record=False))
-        res["cosim+csv"].append(cosim_master(path, args.steps, record=True))
-        lc = libcosim(path, args.steps)
-        if lc is not None:
-            res["libcosim"].append(lc)
-    med = {k: statistics.median(v) for k, v in res.items() if v}
     from cosim.runner import machine_description
 
-    print(f"machine: {machine_description()}, Python {platform.python_version()}")
-    print(f"pendulum FMU, {args.steps} steps of {H} s, median of {args.repeat} runs")
-    for k, v in med.items():
-        print(f"  {k:<10} {v * 1e6:8.1f} us/step   ratio to bare fmpy {v / med['fmpy']:.2f}")
-    if "libcosim" in med:
-        print(f"  cosim / libcosim = {med['cosim'] / med['libcosim']:.2f}  "
-              f"(cosim+csv / libcosim = {med['cosim+csv'] / med['libcosim']:.2f})")
-    print(f"  master overhead over bare fmpy: {(med['cosim'] - med['fmpy']) * 1e6:.1f} us/step")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        paths = build_fmus(tmp / "fmus", N_CHAIN)
+        load0 = load_average()
+        single = measure(paths[:1], args.steps, args.repeat, False, tmp / "single")
+        chain = measure(paths, args.steps // 2, args.repeat, True, tmp / "chain")
+        load1 = load_average()
+        prof = profile_cosim(paths, args.steps // 4, tmp) if args.profile else None
+
+    print(f"machine: {machine_description()}, Python {platform.python_version()}, "
+          f"load average {load0:.1f} -> {load1:.1f}")
+    print(f"vanderpol_cs FMU (FMI 2 CS, C), h = {H} s, median of {args.repeat} alternating repeats")
+    for label, fig in (("single FMU", single), (f"chain of {N_CHAIN}, 20 connections", chain)):
+        print(f"{label}:")
+        for k, v in fig.items():
+            if k.endswith("_us") and not k.endswith("_min_us"):
+                print(f"  {k[:-3]:<18} {v:9.2f} us/step")
+        print("  ratios: " + ", ".join(f"{k} {v}" for k, v in fig.items() if "_over_" in k))
+    if prof:
+        print(prof)
+    print(json.dumps({"machine": machine_description(), "python": platform.python_version(),
+                      "load_average": [load0, load1], "steps": args.steps, "repeat": args.repeat,
+                      "single": single, "chain": chain}))
 
 
 if __name__ == "__main__":

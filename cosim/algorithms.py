@@ -36,18 +36,32 @@ def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", che
     ``c.wall_time``, its outputs are checked finite, and any exception becomes a
     ``SimulationError`` naming ``c``, ``t`` and the reason -- or, for a ValueError/TypeError in
     ``phase == "setup"`` (a component refusing its settings), an ``InputError``."""
-    w0 = _time.perf_counter()
+    w0 = _clock()
     try:
         fn(*args)
     except Exception as exc:
         raise _translate(exc, c.name, t, phase) from exc
     finally:
-        c.wall_time += _time.perf_counter() - w0
-    if check:
+        c.wall_time += _clock() - w0
+    if check and not _all_finite(c.outputs):
         try:
             check_finite(c)
         except ComponentError as exc:
             raise SimulationError(c.name, t, str(exc), phase) from None
+
+
+_clock = _time.perf_counter
+
+
+def _all_finite(outputs: dict) -> bool:
+    """True when every output is a finite number, decided by one C-level sum (NaN or inf
+    anywhere makes ``s - s`` NaN); False means "look closer" (a non-finite value, an overflow of
+    the sum, or String/Binary outputs), which ``check_finite`` then decides value by value."""
+    try:
+        s = sum(outputs.values())
+        return s - s == 0
+    except (TypeError, ValueError):
+        return False
 
 
 def _translate(exc: Exception, name: str, t: float, phase: str) -> CosimError:
@@ -80,6 +94,12 @@ class Algorithm:
         #: the row and due components of the communication step being taken
         self._row: Row | None = None
         self._due: list[str] = []
+        #: (name, component) pairs in the system's order, made once at initialize
+        self._items: list[tuple[str, Component]] = []
+        #: when every component steps every communication step: the due list, and the
+        #: sampled components among them (fixed, so computed once)
+        self._every: list[str] | None = None
+        self._every_sampled: list[str] = []
 
     def _order(self) -> list[str]:
         return list(self.system.components)
@@ -87,6 +107,10 @@ class Algorithm:
     def initialize(self, t0: float) -> None:
         """Set up every component in order, then compute the first outputs of feedthrough ones."""
         comps = self.system.components
+        self._items = list(comps.items())
+        single_rate = all(c.rate == 1 for c in comps.values())
+        self._every = list(self.order) if single_rate else None
+        self._every_sampled = [n for n in self.order if comps[n].samples_at_step_start]
         for name in self.order:
             invoke(comps[name], t0, comps[name].setup, t0, phase="setup")
         for name in self.order:
@@ -96,12 +120,14 @@ class Algorithm:
     def do_step(self, n: int, t: float) -> Row:
         """Take communication step ``n`` from ``t`` to ``t + h``; the row for ``t``."""
         comps = self.system.components
-        due = [name for name in self.order if n % comps[name].rate == 0]
-        for name in due:  # a slow FMU's end-of-step values become visible now
-            if name in self._pending:
-                comps[name].outputs.update(self._pending.pop(name))
-        row = {name: dict(c.outputs) for name, c in comps.items()}
-        self._row, self._due = row, due
+        due = self._every
+        if due is None:
+            due = [name for name in self.order if n % comps[name].rate == 0]
+            for name in due:  # a slow FMU's end-of-step values become visible now
+                if name in self._pending:
+                    comps[name].outputs.update(self._pending.pop(name))
+        self._row = {name: c.outputs.copy() for name, c in self._items}
+        self._due = due
         self._advance(due, t)
         return self.interrupted_row()
 
@@ -110,9 +136,10 @@ class Algorithm:
         run during the step): outputs at t, sampled components' commands computed at t."""
         comps = self.system.components
         row = self._row if self._row is not None else {n: dict(c.outputs) for n, c in comps.items()}
-        for name in self._due:
-            if comps[name].samples_at_step_start:
-                row[name] = dict(comps[name].outputs)
+        sampled = self._every_sampled if self._due is self._every else \
+            [name for name in self._due if comps[name].samples_at_step_start]
+        for name in sampled:
+            row[name] = comps[name].outputs.copy()
         return row
 
     def finish(self, t_end: float) -> Row:
@@ -134,7 +161,10 @@ class Algorithm:
         """Step one component; a slow FMU (rate > 1) keeps showing its outputs at t until its
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""
         c = self.system.components[name]
-        held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
+        if c.rate == 1:
+            invoke(c, t, c.step, t, self.h)
+            return
+        held = dict(c.outputs) if not c.samples_at_step_start else None
         invoke(c, t, c.step, t, c.rate * self.h)
         if held is not None:
             self._pending[name] = dict(c.outputs)
@@ -150,14 +180,23 @@ class Jacobi(Algorithm):
         # signal sources (no inputs) first: their value at t is known before anyone steps, so a
         # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
         comps = self.system.components
-        sources = [name for name in due if is_source(comps[name])]
+        sources = [name for name in due if is_source(comps[name])] if self._sources is None \
+            or due is not self._every else self._sources
         for name in sources:
             self._step(name, t)
+        route = self.system.route
         for name in due:
-            self.system.route(name)
+            route(name)
         for name in due:
             if name not in sources:
                 self._step(name, t)
+
+    _sources: list[str] | None = None
+
+    def initialize(self, t0: float) -> None:
+        super().initialize(t0)
+        comps = self.system.components  # the sources among every component (fixed: no inputs)
+        self._sources = [name for name in self.order if is_source(comps[name])]
 
 
 class GaussSeidel(Algorithm):

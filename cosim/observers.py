@@ -8,20 +8,26 @@ The contract (libcosim's ``observer``, under this project's names), called by ``
 - ``finish(execution, summary)``: on every path, with the ``RunSummary`` (``summary.error`` set if
   the run failed).
 
-- ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``),
-  flushing at least every ``flush_s`` seconds of wall time and on every exit path, so a run that
-  fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
+- ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``) in
+  blocks: the rows since the last write are formatted together and written whole (one write, then
+  a flush) at least every ``flush_s`` seconds of wall time and on every exit path, so a row is on
+  disk within ``flush_s``, the file never ends in part of a row, and a run that fails at
+  t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
 - ``Progress`` draws a one-line progress bar on a terminal.
 - ``Timing`` measures the wall time of each communication step (mean and maximum).
 """
 from __future__ import annotations
 
 import csv
+import io
 import sys
 import time as _time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from cosim.system import tuple_getter
 
 
 class Recorder:
@@ -33,40 +39,64 @@ class Recorder:
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
         self._rows: list[list[float]] = []
+        #: rows[:_n_written] are in the file
+        self._n_written = 0
         self._fh = None
-        self._writer = None
         self._last_flush = 0.0
         self._master = None
+        #: the columns compiled at start: (component, from the row (outputs) or its inputs,
+        #: getter of a tuple of values), one entry per run of consecutive columns of one source
+        self._plan: list[tuple[str, bool, Any]] = []
 
     def start(self, master) -> None:
         self._master = master
+        self._plan = _compile_columns(master.components, self.variables)
+        self._rows, self._n_written = [], 0
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "w", newline="")
             csv.writer(self._fh).writerow(self.columns)
-            # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
-            self._writer = csv.writer(self._fh, quoting=csv.QUOTE_NONNUMERIC)
-            self._last_flush = _time.perf_counter()
+            self._fh.flush()
+            self._last_flush = _clock()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
         comps = self._master.components
         values = [t]
-        for c, v in self.variables:
-            out = row[c]
-            values.append(out[v] if v in out else comps[c].inputs[v])
+        try:
+            for c, from_row, get in self._plan:
+                values.extend(get(row[c] if from_row else comps[c].inputs))
+        except KeyError:  # a component changed its variables: look each one up
+            values = [t] + [row[c][v] if v in row[c] else comps[c].inputs[v] for c, v in self.variables]
         self._rows.append(values)
-        if self._writer is not None:
-            self._writer.writerow([_cell(x) for x in values])
-            now = _time.perf_counter()
+        if self._fh is not None:
+            now = _clock()
             if now - self._last_flush > self.flush_s:
-                self._fh.flush()
+                self._write_block()
                 self._last_flush = now
+
+    def _write_block(self) -> None:
+        """Write the rows recorded since the last block in one piece and flush it."""
+        block = self._rows[self._n_written:]
+        if not block:
+            return
+        self._n_written += len(block)
+        columns = list(zip(*block))
+        for j, col in enumerate(columns):  # plain floats and ints print as they are
+            if not set(map(type, col)) <= _PLAIN:
+                columns[j] = tuple(map(_cell, col))
+        text = io.StringIO()
+        # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
+        csv.writer(text, quoting=csv.QUOTE_NONNUMERIC).writerows(zip(*columns))
+        self._fh.write(text.getvalue())
+        self._fh.flush()
 
     def finish(self, master, summary) -> None:
         if self._fh is not None:
-            self._fh.flush()
-            self._fh.close()
-            self._fh = None
+            try:
+                self._write_block()
+            finally:
+                self._fh.close()
+                self._fh = None
 
     # ------------------------------------------------------------------ access for metrics
     def array(self) -> np.ndarray:
@@ -81,6 +111,24 @@ class Recorder:
     def series(self) -> dict[str, np.ndarray]:
         a = self.array()
         return {name: a[:, i] for i, name in enumerate(self.columns)}
+
+
+_clock = _time.perf_counter
+#: the types a CSV cell takes as they are (every other value goes through ``_cell``)
+_PLAIN = {float, int}
+
+
+def _compile_columns(components: dict, variables: list[tuple[str, str]]) -> list[tuple[str, bool, Any]]:
+    """Group consecutive recorded variables of one component and one source (its outputs as in
+    the row, or its inputs) into (component, from_row, getter) entries."""
+    runs: list[tuple[str, bool, list[str]]] = []
+    for c, v in variables:
+        from_row = v in components[c].outputs
+        if runs and runs[-1][0] == c and runs[-1][1] == from_row:
+            runs[-1][2].append(v)
+        else:
+            runs.append((c, from_row, [v]))
+    return [(c, from_row, tuple_getter(vs)) for c, from_row, vs in runs]
 
 
 def _cell(x):

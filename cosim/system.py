@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import Any, Iterable
 
 from cosim.component import Component
@@ -61,12 +62,25 @@ class SystemStructure:
                 self._routes[c.dst].append((c.dst_var, components[c.src], c.src_var))
             else:
                 self._mapped[c.dst].append((c.dst_var, c.factor, c.offset, components[c.src], c.src_var))
+        #: the identity routes compiled per destination: (source component, getter of the source
+        #: variables' values as a tuple, destination variables), one entry per source
+        self._plans = {n: _compile(routes) for n, routes in self._routes.items()}
+        #: destinations whose ``set_inputs`` is the base one (a plain dict update)
+        self._plain = {n for n, c in components.items() if type(c).set_inputs is Component.set_inputs}
 
     def route(self, name: str) -> None:
         """Set the inputs of component ``name`` from the current outputs of its sources."""
-        routes, mapped = self._routes[name], self._mapped[name]
-        if routes:
-            self.components[name].set_inputs({dv: src.outputs[sv] for dv, src, sv in routes})
+        plan, mapped = self._plans[name], self._mapped[name]
+        if plan:
+            dst = self.components[name]
+            if name in self._plain:  # the outputs are read now (a component may replace its dict)
+                for src, get, dvs in plan:
+                    dst.inputs.update(zip(dvs, get(src.outputs)))
+            else:
+                values = {}
+                for src, get, dvs in plan:
+                    values.update(zip(dvs, get(src.outputs)))
+                dst.set_inputs(values)
         if mapped:
             self.components[name].set_inputs({dv: f * src.outputs[sv] + o for dv, f, o, src, sv in mapped})
 
@@ -86,6 +100,30 @@ class SystemStructure:
                     f"order: {' -> '.join(cycle + cycle[:1])}"
                 )
         return order
+
+
+def _compile(routes: list[tuple[str, Component, str]]) -> list[tuple[Component, Any, tuple[str, ...]]]:
+    """(source, getter, destination variables) per source of ``routes`` (dst_var, source,
+    src_var): the getter (``operator.itemgetter``) reads the source variables in one C call."""
+    by_source: dict[int, tuple[Component, list[str], list[str]]] = {}
+    for dv, src, sv in routes:
+        by_source.setdefault(id(src), (src, [], []))
+        by_source[id(src)][1].append(sv)
+        by_source[id(src)][2].append(dv)
+    plan = []
+    for src, svs, dvs in by_source.values():
+        plan.append((src, tuple_getter(svs), tuple(dvs)))
+    return plan
+
+
+def tuple_getter(keys):
+    """``f(mapping) -> tuple of mapping[k] for k in keys`` in one C call (``operator.itemgetter``,
+    whose single-key form returns the bare value, wrapped for one key)."""
+    keys = list(keys)
+    if len(keys) == 1:
+        key = keys[0]
+        return lambda values: (values[key],)
+    return itemgetter(*keys)
 
 
 def _toposort(names: list[str], edges: set[tuple[str, str]]) -> list[str] | None:

@@ -163,6 +163,12 @@ def stopper(dest: Path) -> Path:
     return build(dest, "stopper", fmi3=False)
 
 
+def vanderpol_cs(dest: Path, identifier: str = "vanderpol_cs") -> Path:
+    """FMI 2.0 Co-Simulation Van der Pol oscillator with coupling inputs u0, u1 (one RK4 step per
+    doStep: a step costs well under a microsecond)."""
+    return build(dest, "vanderpol_cs", fmi3=False, identifier=identifier)
+
+
 def all_types(dest: Path) -> Path:
     """FMI 3.0 Co-Simulation feedthrough y_T = u_T of every FMI 3 variable type T."""
     return build(dest, "all_types")
@@ -194,6 +200,7 @@ def _fixture(fn):
 bouncing_ball_fmu = _fixture(bouncing_ball)
 vanderpol_fmu = _fixture(vanderpol)
 stopper_fmu = _fixture(stopper)
+vanderpol_cs_fmu = _fixture(vanderpol_cs)
 all_types_fmu = _fixture(all_types)
 state_space_fmu = _fixture(state_space)
 thermostat_fmu = _fixture(thermostat)

@@ -166,6 +166,8 @@ class FMUComponent(Component):
                 self._driver.start(t0)
             else:
                 self._driver = CoSimulationDriver(fmu, self.fmi3)
+        self._out_io.bind(fmu)
+        self._in_io.bind(fmu, setter=True)
         self._read_outputs()
 
     def init_outputs(self, t0: float) -> None:
@@ -181,23 +183,35 @@ class FMUComponent(Component):
             self._read_outputs()
 
     def step(self, t: float, h: float) -> None:
+        # the hot path: no context manager, no message formatted unless something fails
         self._worst_logged = 0
-        with self._calls(f"step at t = {t:g} s"):
-            try:
-                if self.interface == "cs":
-                    self._write_inputs()
-                    self._driver.step(t, h)
-                else:
-                    self._me_inputs()
-                    self._driver.integrate(t + h)
-            except TerminationRequested as exc:
-                if self._worst_logged >= _ERROR_STATUS:  # e.g. pythonfmu: discard + an error logged
-                    raise ComponentError(f"the FMU discarded the step with an error{self._last_log()}")
-                self._time = exc.time
-                self._read_outputs_after_termination()
-                raise TerminationRequested(exc.time, self.name, exc.how) from None
-            self._time = t + h
-            self._read_outputs()
+        try:
+            if self.interface == "cs":
+                self._in_io.write_changed(self._fmu, self.inputs)
+                self._driver.step(t, h)
+            else:
+                self._me_inputs()
+                self._driver.integrate(t + h)
+        except TerminationRequested as exc:
+            self._terminated(exc)
+        except (ComponentError, FMUInputError):
+            raise
+        except Exception as exc:
+            raise ComponentError(f"step at t = {t:g} s: {exc}{self._last_log()}") from None
+        self._time = t + h
+        try:
+            self._out_io.read_into(self._fmu, self.outputs)
+        except Exception as exc:
+            raise ComponentError(f"step at t = {t:g} s: {exc}{self._last_log()}") from None
+
+    def _terminated(self, exc: TerminationRequested) -> None:
+        """The FMU asked to end the run while stepping: its outputs at that time, then the
+        request named with this component (a discard with an error logged is a failure)."""
+        if self._worst_logged >= _ERROR_STATUS:  # e.g. pythonfmu: discard + an error logged
+            raise ComponentError(f"the FMU discarded the step with an error{self._last_log()}")
+        self._time = exc.time
+        self._read_outputs_after_termination()
+        raise TerminationRequested(exc.time, self.name, exc.how) from None
 
     def set_parameter(self, name: str, value: Any) -> None:
         self._check_settable(name, value)
@@ -235,6 +249,7 @@ class FMUComponent(Component):
 
     def set_state(self, state) -> None:
         self._fmu.setFMUState(state)
+        self._in_io.forget()  # the restored state carries its own input values
 
     # --------------------------------------------------------------------------- helpers
     def _logger(self, *args) -> None:
@@ -272,10 +287,11 @@ class FMUComponent(Component):
                 flat.setdefault(e, self.inputs.get(e))
         order = sorted(chosen.values(), key=lambda v: v.causality != "structuralParameter")
         VariableIO([(v, self._elements[v.name]) for v in order], self.fmi3).write(self._fmu, flat)
+        self._in_io.forget()  # an input may have been set here: write them all before the next step
 
     def _write_inputs(self) -> None:
         self._in_io.write(self._fmu, self.inputs)
-        self._written = dict(self.inputs)
+        self._written = dict(self.inputs)  # what init_outputs compares with
 
     def _me_inputs(self) -> None:
         """Model Exchange: inputs that changed since the last step jump the right-hand side.
@@ -302,4 +318,4 @@ class FMUComponent(Component):
             pass
 
     def _read_outputs(self) -> None:
-        self.outputs.update(self._out_io.read(self._fmu))
+        self._out_io.read_into(self._fmu, self.outputs)

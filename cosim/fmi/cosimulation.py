@@ -1,14 +1,22 @@
 """Co-Simulation driver: the FMU's own ``doStep`` from one communication point to the next.
 
-A termination request (``cosim.fmi.termination``) raises ``TerminationRequested`` at the FMU's
-last successful time; any other error status propagates as fmpy's exception (the component
-turns it into a ``ComponentError`` with the FMU's last log message).
+The FMU's ``fmi2DoStep``/``fmi3DoStep`` is called directly (fmpy's bound ctypes function, with the
+FMI 3 out-arguments made once), its status checked as fmpy checks it; an fmpy instance with an
+FMI call logger goes through fmpy's ``doStep``.  A termination request
+(``cosim.fmi.termination``) raises ``TerminationRequested`` at the FMU's last successful time; any
+other error status raises fmpy's ``FMICallException`` (the component turns it into a
+``ComponentError`` with the FMU's last log message).
 """
 from __future__ import annotations
+
+from ctypes import c_bool, c_double, pointer
+
+from fmpy.fmi1 import FMICallException
 
 from cosim.fmi.termination import TerminationRequested, fmi2_discard_is_termination
 
 _FMI2_DISCARD = 2
+_WARNING = 1  # statuses above fmi2Warning / fmi3Warning are failures
 
 
 class CoSimulationDriver:
@@ -16,21 +24,44 @@ class CoSimulationDriver:
 
     def __init__(self, fmu, fmi3: bool):
         self.fmu, self.fmi3 = fmu, fmi3
+        self._name = "fmi3DoStep" if fmi3 else "fmi2DoStep"
+        function = getattr(getattr(fmu, "dll", None), self._name, None)
+        if getattr(fmu, "fmiCallLogger", None) is not None or getattr(function, "argtypes", None) is None:
+            function = None
+        self._do_step, self._handle = function, fmu.component
+        #: FMI 3 out-arguments: eventHandlingNeeded, terminateSimulation, earlyReturn,
+        #: lastSuccessfulTime
+        self._out = (c_bool(), c_bool(), c_bool(), c_double())
+        self._out_ptrs = tuple(pointer(x) for x in self._out)
 
     def step(self, t: float, h: float) -> None:
         """doStep from t over h; TerminationRequested when the FMU asks to end the run."""
         if self.fmi3:
-            # (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
-            _, terminate, _, last = self.fmu.doStep(currentCommunicationPoint=t,
-                                                        communicationStepSize=h)
+            terminate, last = self._step_fmi3(t, h)
             if terminate:
                 raise TerminationRequested(max(last, t), how="fmi3DoStep")
             return
         try:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            if self._do_step is None:
+                self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+                return
+            status = self._do_step(self._handle, t, h, 1)
+            if status > _WARNING:
+                raise FMICallException(function=self._name, status=status)
         except Exception as exc:
             if getattr(exc, "status", None) == _FMI2_DISCARD:
                 last = fmi2_discard_is_termination(self.fmu, t)
                 if last is not None:
                     raise TerminationRequested(last, how="fmi2Discard, fmi2Terminated") from None
             raise
+
+    def _step_fmi3(self, t: float, h: float) -> tuple[bool, float]:
+        """(terminateSimulation, lastSuccessfulTime) of one fmi3DoStep."""
+        if self._do_step is None:
+            _, terminate, _, last = self.fmu.doStep(currentCommunicationPoint=t,
+                                                    communicationStepSize=h)
+            return terminate, last
+        status = self._do_step(self._handle, t, h, True, *self._out_ptrs)
+        if status > _WARNING:
+            raise FMICallException(function=self._name, status=status)
+        return self._out[1].value, self._out[3].value

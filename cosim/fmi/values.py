@@ -8,9 +8,13 @@ an ``int`` (exact to 64 bits), Boolean a ``bool``, String a ``str`` and Binary `
 """
 from __future__ import annotations
 
+from ctypes import c_double, c_uint32
 from typing import Any
 
+from fmpy.fmi1 import FMICallException
+
 from cosim.fmi.description import FMUInputError
+from cosim.system import tuple_getter
 
 FLOAT_TYPES = {"Real", "Float64", "Float32"}
 #: integer types -> (min, max) of their range
@@ -136,35 +140,112 @@ def connection_problem(src, src_var: str, dst, dst_var: str) -> str | None:
 
 
 class VariableIO:
-    """Reads and writes a fixed list of variables (scalars or FMI 3 arrays) with one fmpy call
+    """Reads and writes a fixed list of variables (scalars or FMI 3 arrays) with one FMI call
     per accessor.
 
     entries: (fmpy variable, its element names) pairs -- ``[name]`` for a scalar, ``name[1]``
-    ... for an array (``cosim.fmi.arrays``); fmi3: whether the FMU is FMI 3."""
+    ... for an array (``cosim.fmi.arrays``); fmi3: whether the FMU is FMI 3.
+
+    ``bind(fmu)`` (after instantiation) prepares the direct path for the float variables: their
+    value references and a value buffer as ctypes arrays made once, and the FMU's own
+    ``fmi2GetReal``/``fmi3GetFloat64`` (and setters) called with them, the status checked as fmpy
+    checks it (``FMICallException`` above warning).  Other types, and an fmpy instance with an
+    FMI call logger, go through fmpy's ``get<Type>``/``set<Type>``."""
 
     def __init__(self, entries, fmi3: bool):
+        self.fmi3 = fmi3
         self.groups: dict[str, tuple[list[int], list[tuple[str, list[str]]]]] = {}
         for v, names in entries:
             vrs, items = self.groups.setdefault(accessor(v.type, fmi3), ([], []))
             vrs.append(v.valueReference)
             items.append((v.type, list(names)))
+        #: the direct float path once bound: (names, getter of their values, function, handle,
+        #: value references, their number, value buffer, function name)
+        self._direct: tuple | None = None
+        #: the float values last written through the direct path (None: write them all again)
+        self._last: tuple | None = None
+
+    def bind(self, fmu, setter: bool = False) -> None:
+        """Prepare the direct path of the float group for the instantiated fmpy ``fmu``
+        (``setter``: for writing, else for reading); nothing when it does not apply."""
+        self._direct, self._last = None, None
+        acc = "Float64" if self.fmi3 else "Real"
+        if acc not in self.groups or getattr(fmu, "fmiCallLogger", None) is not None:
+            return
+        vrs, items = self.groups[acc]
+        if any(len(names) != 1 for _, names in items):  # FMI 3 arrays: fmpy's path
+            return
+        prefix = "fmi3" if self.fmi3 else "fmi2"
+        fname = f"{prefix}{'Set' if setter else 'Get'}{acc}"
+        function = getattr(getattr(fmu, "dll", None), fname, None)
+        if function is None or getattr(function, "argtypes", None) is None:
+            return
+        names = tuple(names[0] for _, names in items)
+        n = len(vrs)
+        self._direct = (names, tuple_getter(names), function,
+                        fmu.component, (c_uint32 * n)(*vrs), n, (c_double * n)(), fname)
+
+    def forget(self) -> None:
+        """The FMU's inputs may differ from what was last written (a state restored, a value
+        set by another path): the next ``write_changed`` writes everything."""
+        self._last = None
 
     def read(self, fmu) -> dict[str, Any]:
         """{element name: value} read from the FMU."""
-        out = {}
+        out: dict[str, Any] = {}
+        self.read_into(fmu, out)
+        return out
+
+    def read_into(self, fmu, out: dict) -> None:
+        """Read every variable of the list into ``out`` (element name -> value)."""
+        direct = self._direct
+        if direct is not None:
+            names, _, function, handle, vrs, n, buf, fname = direct
+            status = function(handle, vrs, n, buf, n) if self.fmi3 else function(handle, vrs, n, buf)
+            if status > _WARNING:
+                raise FMICallException(function=fname, status=status)
+            out.update(zip(names, buf))
+            if len(self.groups) == 1:
+                return
         for acc, (vrs, items) in self.groups.items():
+            if direct is not None and acc in ("Real", "Float64"):
+                continue
             n = sum(len(names) for _, names in items)
             getter = getattr(fmu, f"get{acc}")
             values = iter(getter(vrs) if n == len(vrs) else getter(vrs, nValues=n))
             for t, names in items:
                 for name in names:
                     out[name] = coerce(t, next(values))
-        return out
 
-    def write(self, fmu, values: dict[str, Any]) -> None:
+    def write_changed(self, fmu, values: dict[str, Any]) -> None:
+        """``write``, except that float values equal to those last written are not written
+        again (an FMU keeps its inputs between steps)."""
+        direct = self._direct
+        if direct is None:
+            return self.write(fmu, values)
+        names, getter, function, handle, vrs, n, buf, fname = direct
+        if len(self.groups) > 1:
+            self.write(fmu, values, skip=("Real", "Float64"))
+        new = getter(values)
+        if new != self._last:
+            for x in new:
+                if type(x) is not float:  # ints, Booleans, numpy scalars: checked conversion
+                    return self.write(fmu, values)
+            buf[:] = new
+            status = function(handle, vrs, n, buf, n) if self.fmi3 else function(handle, vrs, n, buf)
+            if status > _WARNING:
+                raise FMICallException(function=fname, status=status)
+            self._last = new
+
+    def write(self, fmu, values: dict[str, Any], skip: tuple[str, ...] = ()) -> None:
         """Set every variable of the list from ``values`` (element name -> value); ValueError
-        naming the variable when a value does not convert losslessly to its type."""
+        naming the variable when a value does not convert losslessly to its type.  ``skip``:
+        accessors left out."""
+        if not skip:
+            self._last = None
         for acc, (vrs, items) in self.groups.items():
+            if acc in skip:
+                continue
             converted = []
             for t, names in items:
                 for n in names:
@@ -173,3 +254,6 @@ class VariableIO:
                     except (ValueError, TypeError) as exc:
                         raise ValueError(f"'{n}' ({t}) cannot take {values[n]!r}: {exc}") from None
             getattr(fmu, f"set{acc}")(vrs, converted)
+
+
+_WARNING = 1  # fmi2Warning / fmi3Warning: statuses above it are failures (as fmpy raises)
