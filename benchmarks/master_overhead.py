@@ -16,9 +16,15 @@ Per communication step it measures
   for the chain the sum of ten such loops -- the issue's floor;
 - ``fmpy_coupled`` (chain only): the same ring hand-written in fmpy (getReal, setReal, doStep of
   every FMU per step), i.e. the FMI calls a master must make;
-- ``cosim``: ``cosim run`` of the system as a scenario (results.csv streamed, metrics.json),
-  the run's wall time minus its setup; and its CPU time per step from two run lengths
-  (``(cpu(N) - cpu(N/4)) / (3N/4)``, which cancels setup and writing metrics);
+- ``fmpy_csv``: the bare loops also writing their outputs to a CSV file with the csv module
+  (one ``writerow`` per step): the same recording work as cosim's results.csv;
+- ``cosim``: ``cosim run`` of the system as a scenario (results.csv of every output, metrics.json),
+  wall and CPU time per step from two run lengths (``(x(N) - x(N/4)) / (3N/4)``, which cancels
+  setup and teardown and keeps everything that grows with the steps); ``cosim_metrics_wall`` is
+  metrics.json's wall minus setup time over N (the issue's figure; it ends before the recorder's
+  last block is written, so for a run shorter than the flush interval it leaves results.csv out);
+- ``cosim_nocsv``: the same through ``Execution`` with the recorder in memory and the step
+  timing (``cosim run`` without formatting results.csv), timed from the first row to the end;
 - ``libcosim_step``: libcosimpy stepping from Python (``execution.step()`` + reading the outputs
   from a last-value observer every step), and ``libcosim``: ``simulate_until`` (libcosim's own
   loop, with its last-value observer), both on the same FMU files.
@@ -99,6 +105,29 @@ def bare_fmpy(paths: list[Path], steps: int) -> tuple[float, float]:
     return wall / steps, cpu / steps
 
 
+def bare_fmpy_csv(paths: list[Path], steps: int, out: Path) -> tuple[float, float]:
+    """(wall, cpu) s per step of one bare loop per FMU that also writes its outputs with the csv
+    module (one row per step), summed over the FMUs: the same recording work as cosim's."""
+    import csv
+
+    wall = cpu = 0.0
+    for k, s in enumerate(_slaves(paths)):
+        fmu, out_vrs, _ = s
+        with open(out / f"fmpy{k}.csv", "w", newline="") as fh:
+            w = csv.writer(fh, quoting=csv.QUOTE_NONNUMERIC)
+            w0, c0 = time.perf_counter(), time.process_time()
+            t = 0.0
+            for _ in range(steps):
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+                w.writerow([t] + fmu.getReal(out_vrs))
+                t += H
+            fh.flush()
+            wall += time.perf_counter() - w0
+            cpu += time.process_time() - c0
+        _free([s])
+    return wall / steps, cpu / steps
+
+
 def coupled_fmpy(paths: list[Path], steps: int) -> tuple[float, float]:
     """(wall, cpu) s per step of the ring hand-written in fmpy (jacobi: read all, set all, step)."""
     slaves = _slaves(paths)
@@ -133,20 +162,57 @@ def scenario(paths: list[Path], steps: int, chain: bool) -> dict:
     }
 
 
-def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[float, float]:
-    """(wall minus setup, cpu) s per step of ``cosim run``; cpu from two run lengths."""
+def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[float, float, float]:
+    """(wall, cpu, metrics wall) s per step of ``cosim run``: wall and cpu from two run lengths
+    (``(x(N) - x(N/4)) / (3N/4)``: everything that grows with the steps, results.csv included,
+    and nothing of setup or teardown); metrics wall is metrics.json's wall minus setup time of
+    the N-step run over N (it ends before the recorder writes its last block)."""
     from cosim.runner import run_scenario
 
-    cpu = {}
-    wall = 0.0
+    cpu, wall = {}, {}
     for n in (steps // 4, steps):
-        c0 = time.process_time()
+        w0, c0 = time.perf_counter(), time.process_time()
         r = run_scenario(scenario(paths, n, chain), out / f"run{n}", base_dir=out)
-        cpu[n] = time.process_time() - c0
+        wall[n], cpu[n] = time.perf_counter() - w0, time.process_time() - c0
         assert r.ok, r.error
         m = r.metrics
-        wall = (m["wall_time_s"] - m["setup_time_s"]) / n
-    return wall, (cpu[steps] - cpu[steps // 4]) / (steps - steps // 4)
+    dn = steps - steps // 4
+    return ((wall[steps] - wall[steps // 4]) / dn, (cpu[steps] - cpu[steps // 4]) / dn,
+            (m["wall_time_s"] - m["setup_time_s"]) / steps)
+
+
+class _Clock:
+    """Observer: wall and CPU time from the first communication point to the end."""
+
+    def start(self, execution) -> None:
+        self.first = None
+
+    def record(self, t, row) -> None:
+        if self.first is None:
+            self.first = (time.perf_counter(), time.process_time())
+
+    def finish(self, execution, summary) -> None:
+        self.last = (time.perf_counter(), time.process_time())
+
+
+def cosim_in_memory(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[float, float]:
+    """(wall, cpu) s per step of the same system through ``Execution`` with the recorder keeping
+    the rows in memory only (what metrics need) and the step timing: ``cosim run`` without
+    formatting results.csv."""
+    from cosim.build import build_system
+    from cosim.execution import Execution
+    from cosim.observers import Recorder, Timing
+    from cosim.runner import load
+
+    sc = load(scenario(paths, steps, chain), base_dir=out)
+    system = build_system(sc)
+    clock = _Clock()
+    observers = [Recorder(None, system.recorded), Timing(), clock]
+    summary = Execution(system.components, system.connections, step=H, stop_time=steps * H,
+                        algorithm="jacobi", observers=observers).run()
+    assert summary.error is None, summary.error
+    (w0, c0), (w1, c1) = clock.first, clock.last
+    return (w1 - w0) / steps, (c1 - c0) / steps
 
 
 def profile_cosim(paths: list[Path], steps: int, out: Path, top: int = 14) -> str:
@@ -210,14 +276,19 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
     def add(key, value):
         res.setdefault(key, []).append(value)
 
+    out.mkdir(parents=True, exist_ok=True)
     for _ in range(repeat):
         w, c = bare_fmpy(paths, steps)
         add("fmpy", w), add("fmpy_cpu", c)
+        w, c = bare_fmpy_csv(paths, steps, out)
+        add("fmpy_csv", w), add("fmpy_csv_cpu", c)
         if chain:
             w, c = coupled_fmpy(paths, steps)
             add("fmpy_coupled", w), add("fmpy_coupled_cpu", c)
-        w, c = cosim_run(paths, steps, chain, out)
-        add("cosim", w), add("cosim_cpu", c)
+        w, c, mw = cosim_run(paths, steps, chain, out)
+        add("cosim", w), add("cosim_cpu", c), add("cosim_metrics_wall", mw)
+        w, c = cosim_in_memory(paths, steps, chain, out)
+        add("cosim_nocsv", w), add("cosim_nocsv_cpu", c)
         lc = libcosim(paths, steps, chain)
         for k, v in (lc or {}).items():
             add(k, v)
@@ -226,6 +297,9 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
     fig.update({f"{k}_min_us": round(min(v) * 1e6, 2) for k, v in res.items()})
     fig["cosim_over_fmpy"] = round(med["cosim"] / med["fmpy"], 3)
     fig["cosim_over_fmpy_cpu"] = round(med["cosim_cpu"] / med["fmpy_cpu"], 3)
+    fig["cosim_over_fmpy_csv"] = round(med["cosim"] / med["fmpy_csv"], 3)
+    fig["cosim_nocsv_over_fmpy"] = round(med["cosim_nocsv"] / med["fmpy"], 3)
+    fig["cosim_nocsv_over_fmpy_cpu"] = round(med["cosim_nocsv_cpu"] / med["fmpy_cpu"], 3)
     if chain:
         fig["cosim_over_fmpy_coupled"] = round(med["cosim"] / med["fmpy_coupled"], 3)
     if "libcosim" in med:

@@ -44,10 +44,34 @@ def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", che
     finally:
         c.wall_time += _clock() - w0
     if check and not _all_finite(c.outputs):
-        try:
-            check_finite(c)
-        except ComponentError as exc:
-            raise SimulationError(c.name, t, str(exc), phase) from None
+        _check_outputs(c, t, phase)
+
+
+def step_component(c: Component, t: float, h: float) -> None:
+    """``invoke(c, t, c.step, t, h)`` without the generic call: the master's hot path."""
+    w0 = _clock()
+    try:
+        c.step(t, h)
+    except Exception as exc:
+        raise _translate(exc, c.name, t, "step") from exc
+    finally:
+        c.wall_time += _clock() - w0
+    outputs = c.outputs
+    try:  # _all_finite, inlined
+        s = sum(outputs.values())
+        if s - s == 0:
+            return
+    except (TypeError, ValueError):
+        pass
+    _check_outputs(c, t, "step")
+
+
+def _check_outputs(c: Component, t: float, phase: str) -> None:
+    """SimulationError naming ``c``, ``t`` and the first non-finite output, if there is one."""
+    try:
+        check_finite(c)
+    except ComponentError as exc:
+        raise SimulationError(c.name, t, str(exc), phase) from None
 
 
 _clock = _time.perf_counter
@@ -162,7 +186,7 @@ class Algorithm:
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""
         c = self.system.components[name]
         if c.rate == 1:
-            invoke(c, t, c.step, t, self.h)
+            step_component(c, t, self.h)
             return
         held = dict(c.outputs) if not c.samples_at_step_start else None
         invoke(c, t, c.step, t, c.rate * self.h)
@@ -179,24 +203,31 @@ class Jacobi(Algorithm):
     def _advance(self, due: list[str], t: float) -> None:
         # signal sources (no inputs) first: their value at t is known before anyone steps, so a
         # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
+        if due is self._every:  # every component every step: the lists made at initialize
+            h, route = self.h, self.system.route
+            for c in self._source_list:
+                step_component(c, t, h)
+            for name in self._routed:
+                route(name)
+            for c in self._others:
+                step_component(c, t, h)
+            return
         comps = self.system.components
-        sources = [name for name in due if is_source(comps[name])] if self._sources is None \
-            or due is not self._every else self._sources
+        sources = [name for name in due if is_source(comps[name])]
         for name in sources:
             self._step(name, t)
-        route = self.system.route
         for name in due:
-            route(name)
+            self.system.route(name)
         for name in due:
             if name not in sources:
                 self._step(name, t)
 
-    _sources: list[str] | None = None
-
     def initialize(self, t0: float) -> None:
         super().initialize(t0)
-        comps = self.system.components  # the sources among every component (fixed: no inputs)
-        self._sources = [name for name in self.order if is_source(comps[name])]
+        comps = self.system.components  # sources have no inputs: fixed once built
+        self._source_list = [comps[n] for n in self.order if is_source(comps[n])]
+        self._others = [comps[n] for n in self.order if not is_source(comps[n])]
+        self._routed = [n for n in self.order if self.system.has_routes(n)]
 
 
 class GaussSeidel(Algorithm):
@@ -208,9 +239,21 @@ class GaussSeidel(Algorithm):
         return self.system.gauss_seidel_order()
 
     def _advance(self, due: list[str], t: float) -> None:
+        if due is self._every:  # every component every step: the list made at initialize
+            h, route = self.h, self.system.route
+            for name, c, routed in self._sequence:
+                if routed:
+                    route(name)
+                step_component(c, t, h)
+            return
         for name in due:
             self.system.route(name)
             self._step(name, t)
+
+    def initialize(self, t0: float) -> None:
+        super().initialize(t0)
+        comps = self.system.components
+        self._sequence = [(n, comps[n], self.system.has_routes(n)) for n in self.order]
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}

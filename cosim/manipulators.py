@@ -29,6 +29,8 @@ class EventManipulator:
         self._next = 0
 
     def step_commencing(self, t: float) -> None:
+        if self._next >= len(self.events) or self.events[self._next].time > t + self._tol:
+            return  # nothing due: the common case, decided in one comparison
         while self._next < len(self.events) and self.events[self._next].time <= t + self._tol:
             e = self.events[self._next]
             c = self.system.components[e.component]

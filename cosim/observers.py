@@ -22,36 +22,45 @@ import csv
 import io
 import sys
 import time as _time
+from operator import itemgetter
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from cosim.system import tuple_getter
 
 
 class Recorder:
-    """Streams the chosen variables to a CSV file and keeps them as arrays."""
+    """Streams the chosen variables to a CSV file and keeps them as arrays.
+
+    Per communication point it keeps the row (a fresh dict per point, see ``cosim.algorithms``)
+    and the recorded inputs' values; the columns are extracted block-wise (C-level ``map`` over
+    the rows) when a block is written, or every ``BLOCK`` rows, and kept column by column."""
+
+    #: rows kept as row dicts at most (then extracted into columns), bounding the memory
+    BLOCK = 256
 
     def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
         self.path = Path(path) if path is not None else None
         self.variables = list(variables)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
-        self._rows: list[list[float]] = []
-        #: rows[:_n_written] are in the file
+        #: recorded values column by column ("time" first); rows [:_n_written] are in the file
+        self._cols: list[list] = [[] for _ in self.columns]
         self._n_written = 0
+        #: (t, row, recorded input values) since the last extraction
+        self._pending: list[tuple[float, dict, tuple]] = []
         self._fh = None
         self._last_flush = 0.0
         self._master = None
-        #: the columns compiled at start: (component, from the row (outputs) or its inputs,
-        #: getter of a tuple of values), one entry per run of consecutive columns of one source
-        self._plan: list[tuple[str, bool, Any]] = []
+        #: per recorded variable: (column, component, variable, from the row (an output) or
+        #: the index among the recorded inputs)
+        self._sources: list[tuple[int, str, str, int | None]] = []
+        self._inputs = lambda: ()
 
     def start(self, master) -> None:
         self._master = master
-        self._plan = _compile_columns(master.components, self.variables)
-        self._rows, self._n_written = [], 0
+        self._sources, self._inputs = _compile_columns(master.components, self.variables)
+        self._cols, self._n_written, self._pending = [[] for _ in self.columns], 0, []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "w", newline="")
@@ -60,30 +69,44 @@ class Recorder:
             self._last_flush = _clock()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
-        comps = self._master.components
-        values = [t]
-        try:
-            for c, from_row, get in self._plan:
-                values.extend(get(row[c] if from_row else comps[c].inputs))
-        except KeyError:  # a component changed its variables: look each one up
-            values = [t] + [row[c][v] if v in row[c] else comps[c].inputs[v] for c, v in self.variables]
-        self._rows.append(values)
+        pending = self._pending
+        pending.append((t, row, self._inputs()))
         if self._fh is not None:
             now = _clock()
             if now - self._last_flush > self.flush_s:
                 self._write_block()
                 self._last_flush = now
+                return
+        if len(pending) >= self.BLOCK:
+            self._extract()
+
+    def _extract(self) -> None:
+        """Move the pending rows into the columns."""
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        cols = self._cols
+        cols[0].extend(map(itemgetter(0), pending))
+        rows = list(map(itemgetter(1), pending))
+        inputs = None
+        for j, comp, var, k in self._sources:
+            if k is None:
+                cols[j].extend(map(itemgetter(var), map(itemgetter(comp), rows)))
+            else:
+                inputs = inputs or list(map(itemgetter(2), pending))
+                cols[j].extend(map(itemgetter(k), inputs))
 
     def _write_block(self) -> None:
         """Write the rows recorded since the last block in one piece and flush it."""
-        block = self._rows[self._n_written:]
-        if not block:
+        self._extract()
+        n0 = self._n_written
+        columns = [col[n0:] for col in self._cols]
+        if not columns[0]:
             return
-        self._n_written += len(block)
-        columns = list(zip(*block))
+        self._n_written += len(columns[0])
         for j, col in enumerate(columns):  # plain floats and ints print as they are
             if not set(map(type, col)) <= _PLAIN:
-                columns[j] = tuple(map(_cell, col))
+                columns[j] = list(map(_cell, col))
         text = io.StringIO()
         # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
         csv.writer(text, quoting=csv.QUOTE_NONNUMERIC).writerows(zip(*columns))
@@ -97,16 +120,18 @@ class Recorder:
             finally:
                 self._fh.close()
                 self._fh = None
+        self._extract()
 
     # ------------------------------------------------------------------ access for metrics
     def array(self) -> np.ndarray:
         """(n_rows, 1 + n_variables) array of what was recorded."""
-        if not self._rows:
+        self._extract()
+        if not self._cols[0]:
             return np.zeros((0, len(self.columns)))
         try:
-            return np.asarray(self._rows, dtype=float)
+            return np.asarray(self._cols, dtype=float).T
         except (TypeError, ValueError):  # String/Binary columns: NaN in the numeric view
-            return np.asarray([[_number(x) for x in r] for r in self._rows], dtype=float)
+            return np.asarray([[_number(x) for x in col] for col in self._cols], dtype=float).T
 
     def series(self) -> dict[str, np.ndarray]:
         a = self.array()
@@ -118,17 +143,20 @@ _clock = _time.perf_counter
 _PLAIN = {float, int}
 
 
-def _compile_columns(components: dict, variables: list[tuple[str, str]]) -> list[tuple[str, bool, Any]]:
-    """Group consecutive recorded variables of one component and one source (its outputs as in
-    the row, or its inputs) into (component, from_row, getter) entries."""
-    runs: list[tuple[str, bool, list[str]]] = []
-    for c, v in variables:
-        from_row = v in components[c].outputs
-        if runs and runs[-1][0] == c and runs[-1][1] == from_row:
-            runs[-1][2].append(v)
+def _compile_columns(components: dict, variables: list[tuple[str, str]]):
+    """(sources, inputs): per recorded variable (column, component, variable, None for an output
+    -- read from the row -- or its index among the recorded inputs), and a function returning
+    the recorded inputs' current values as a tuple."""
+    sources, inputs = [], []
+    for j, (c, v) in enumerate(variables, start=1):
+        if v in components[c].outputs:
+            sources.append((j, c, v, None))
         else:
-            runs.append((c, from_row, [v]))
-    return [(c, from_row, tuple_getter(vs)) for c, from_row, vs in runs]
+            sources.append((j, c, v, len(inputs)))
+            inputs.append((components[c], v))
+    if not inputs:
+        return sources, tuple
+    return sources, lambda: tuple(comp.inputs[v] for comp, v in inputs)
 
 
 def _cell(x):
@@ -194,11 +222,15 @@ class Timing:
         self._last = None
 
     def record(self, t: float, row) -> None:
-        now = _time.perf_counter()
-        if self._last is not None:  # the first interval is setup, not a step
-            dt = now - self._last
-            self._n, self._sum, self._max = self._n + 1, self._sum + dt, max(self._max, dt)
-        self._last = now
+        now = _clock()
+        last, self._last = self._last, now
+        if last is None:  # the first interval is setup, not a step
+            return
+        dt = now - last
+        self._n += 1
+        self._sum += dt
+        if dt > self._max:
+            self._max = dt
 
     def finish(self, master, summary) -> None:
         pass

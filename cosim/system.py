@@ -68,6 +68,10 @@ class SystemStructure:
         #: destinations whose ``set_inputs`` is the base one (a plain dict update)
         self._plain = {n for n, c in components.items() if type(c).set_inputs is Component.set_inputs}
 
+    def has_routes(self, name: str) -> bool:
+        """Whether any connection ends at component ``name``."""
+        return bool(self._plans[name] or self._mapped[name])
+
     def route(self, name: str) -> None:
         """Set the inputs of component ``name`` from the current outputs of its sources."""
         plan, mapped = self._plans[name], self._mapped[name]

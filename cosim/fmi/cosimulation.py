@@ -1,19 +1,20 @@
 """Co-Simulation driver: the FMU's own ``doStep`` from one communication point to the next.
 
-The FMU's ``fmi2DoStep``/``fmi3DoStep`` is called directly (fmpy's bound ctypes function, with the
-FMI 3 out-arguments made once), its status checked as fmpy checks it; an fmpy instance with an
-FMI call logger goes through fmpy's ``doStep``.  A termination request
+The FMU's ``fmi2DoStep``/``fmi3DoStep`` is called directly (``cosim.fmi.values.raw_function``,
+with the FMI 3 out-arguments made once), its status checked as fmpy checks it; an fmpy instance
+with an FMI call logger goes through fmpy's ``doStep``.  A termination request
 (``cosim.fmi.termination``) raises ``TerminationRequested`` at the FMU's last successful time; any
 other error status raises fmpy's ``FMICallException`` (the component turns it into a
 ``ComponentError`` with the FMU's last log message).
 """
 from __future__ import annotations
 
-from ctypes import c_bool, c_double, pointer
+from ctypes import c_bool, c_double, c_void_p, pointer
 
 from fmpy.fmi1 import FMICallException
 
 from cosim.fmi.termination import TerminationRequested, fmi2_discard_is_termination
+from cosim.fmi.values import raw_function
 
 _FMI2_DISCARD = 2
 _WARNING = 1  # statuses above fmi2Warning / fmi3Warning are failures
@@ -25,14 +26,14 @@ class CoSimulationDriver:
     def __init__(self, fmu, fmi3: bool):
         self.fmu, self.fmi3 = fmu, fmi3
         self._name = "fmi3DoStep" if fmi3 else "fmi2DoStep"
-        function = getattr(getattr(fmu, "dll", None), self._name, None)
-        if getattr(fmu, "fmiCallLogger", None) is not None or getattr(function, "argtypes", None) is None:
-            function = None
-        self._do_step, self._handle = function, fmu.component
+        self._do_step, self._handle = raw_function(fmu, self._name), c_void_p(fmu.component)
+        #: the step size as a ctypes double (made again only when it changes)
+        self._h, self._c_h = None, c_double()
         #: FMI 3 out-arguments: eventHandlingNeeded, terminateSimulation, earlyReturn,
         #: lastSuccessfulTime
         self._out = (c_bool(), c_bool(), c_bool(), c_double())
         self._out_ptrs = tuple(pointer(x) for x in self._out)
+        self._true = c_bool(True)
 
     def step(self, t: float, h: float) -> None:
         """doStep from t over h; TerminationRequested when the FMU asks to end the run."""
@@ -45,7 +46,9 @@ class CoSimulationDriver:
             if self._do_step is None:
                 self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
                 return
-            status = self._do_step(self._handle, t, h, 1)
+            if h != self._h:
+                self._h, self._c_h = h, c_double(h)
+            status = self._do_step(self._handle, c_double(t), self._c_h, 1)
             if status > _WARNING:
                 raise FMICallException(function=self._name, status=status)
         except Exception as exc:
@@ -61,7 +64,7 @@ class CoSimulationDriver:
             _, terminate, _, last = self.fmu.doStep(currentCommunicationPoint=t,
                                                     communicationStepSize=h)
             return terminate, last
-        status = self._do_step(self._handle, t, h, True, *self._out_ptrs)
+        status = self._do_step(self._handle, c_double(t), c_double(h), self._true, *self._out_ptrs)
         if status > _WARNING:
             raise FMICallException(function=self._name, status=status)
         return self._out[1].value, self._out[3].value

@@ -8,7 +8,7 @@ an ``int`` (exact to 64 bits), Boolean a ``bool``, String a ``str`` and Binary `
 """
 from __future__ import annotations
 
-from ctypes import c_double, c_uint32
+from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint32, c_void_p, cast
 from typing import Any
 
 from fmpy.fmi1 import FMICallException
@@ -148,9 +148,9 @@ class VariableIO:
 
     ``bind(fmu)`` (after instantiation) prepares the direct path for the float variables: their
     value references and a value buffer as ctypes arrays made once, and the FMU's own
-    ``fmi2GetReal``/``fmi3GetFloat64`` (and setters) called with them, the status checked as fmpy
-    checks it (``FMICallException`` above warning).  Other types, and an fmpy instance with an
-    FMI call logger, go through fmpy's ``get<Type>``/``set<Type>``."""
+    ``fmi2GetReal``/``fmi3GetFloat64`` (and setters) called with them (``raw_function``), the
+    status checked as fmpy checks it (``FMICallException`` above warning).  Other types, and an
+    fmpy instance with an FMI call logger, go through fmpy's ``get<Type>``/``set<Type>``."""
 
     def __init__(self, entries, fmi3: bool):
         self.fmi3 = fmi3
@@ -177,13 +177,13 @@ class VariableIO:
             return
         prefix = "fmi3" if self.fmi3 else "fmi2"
         fname = f"{prefix}{'Set' if setter else 'Get'}{acc}"
-        function = getattr(getattr(fmu, "dll", None), fname, None)
-        if function is None or getattr(function, "argtypes", None) is None:
+        function = raw_function(fmu, fname)
+        if function is None:
             return
         names = tuple(names[0] for _, names in items)
         n = len(vrs)
-        self._direct = (names, tuple_getter(names), function,
-                        fmu.component, (c_uint32 * n)(*vrs), n, (c_double * n)(), fname)
+        self._direct = (names, tuple_getter(names), function, c_void_p(fmu.component),
+                        (c_uint32 * n)(*vrs), c_size_t(n), (c_double * n)(), fname)
 
     def forget(self) -> None:
         """The FMU's inputs may differ from what was last written (a state restored, a value
@@ -257,3 +257,17 @@ class VariableIO:
 
 
 _WARNING = 1  # fmi2Warning / fmi3Warning: statuses above it are failures (as fmpy raises)
+
+
+def raw_function(fmu, name: str):
+    """The FMU's C function ``name`` as a ctypes function returning the status (an int) that
+    converts no arguments (the caller passes ctypes objects: ``c_void_p`` instance, ``c_double``
+    times, ``c_size_t`` counts, arrays): about half the cost of a call through argtypes.  None
+    when fmpy logs FMI calls (``fmiCallLogger``: its wrappers must see every call) or the
+    instance has no loaded library."""
+    if getattr(fmu, "fmiCallLogger", None) is not None:
+        return None
+    function = getattr(getattr(fmu, "dll", None), name, None)
+    if function is None:
+        return None
+    return cast(function, CFUNCTYPE(c_int))

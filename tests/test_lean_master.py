@@ -1,0 +1,150 @@
+"""The lean master path (direct FMI calls, inputs written when they change, compiled routes, the
+block-writing recorder) against hand-written fmpy loops making the FMI calls themselves, and the
+recorder's file contract (whole rows, on disk within the flush interval)."""
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+import c_fmus
+from cosim.component import PythonComponent
+from cosim.execution import Execution
+from cosim.fmi import FMUComponent
+from cosim.observers import Recorder
+from cosim.system import Connection, Event
+
+H = 1e-3
+N = 10  # FMUs in the ring
+
+
+@pytest.fixture(scope="module")
+def ring_fmus(tmp_path_factory):
+    dest = tmp_path_factory.mktemp("ring")
+    try:
+        return [c_fmus.vanderpol_cs(dest, identifier=f"vdp{i}") for i in range(N)]
+    except c_fmus.GccMissing as exc:
+        pytest.skip(str(exc))
+
+
+def fmpy_ring(paths, steps, events=()):
+    """Jacobi ring by hand in fmpy: read every output, set every input, step every FMU.
+    events: (step index, FMU index, input, value) set on an otherwise unconnected input."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    slaves = []
+    for i, p in enumerate(paths):
+        md = read_model_description(str(p))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(p)),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"fmu{i}")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        slaves.append((fmu, vr))
+    ring = len(paths) > 1
+    rows = []
+    for k in range(steps + 1):
+        outs = [fmu.getReal([vr["x0"], vr["x1"]]) for fmu, vr in slaves]
+        rows.append([k * H] + [x for o in outs for x in o])
+        if k == steps:
+            break
+        for step, i, name, value in events:
+            if step == k:
+                slaves[i][0].setReal([slaves[i][1][name]], [value])
+        for i, (fmu, vr) in enumerate(slaves):
+            if ring:
+                fmu.setReal([vr["u0"], vr["u1"]], outs[i - 1])
+            fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+    for fmu, _ in slaves:
+        fmu.terminate()
+        fmu.freeInstance()
+    return np.array(rows)
+
+
+def cosim_ring(paths, steps, events=(), path=None, flush_s=1.0):
+    comps = {f"fmu{i}": FMUComponent(f"fmu{i}", p) for i, p in enumerate(paths)}
+    names = list(comps)
+    conns = []
+    if len(paths) > 1:
+        for i, n in enumerate(names):
+            conns += [Connection(names[i - 1], "x0", n, "u0"), Connection(names[i - 1], "x1", n, "u1")]
+    rec = Recorder(path, [(n, v) for n in names for v in ("x0", "x1")], flush_s=flush_s)
+    ex = Execution(comps, conns, step=H, stop_time=steps * H, algorithm="jacobi", events=events,
+                   observers=[rec])
+    summary = ex.run()
+    assert summary.error is None, summary.error
+    return rec.array()
+
+
+def test_ring_of_ten_fmus_matches_a_hand_written_fmpy_loop_exactly(ring_fmus):
+    """Same FMI calls in the same order: the same numbers, to the last bit."""
+    ours, ref = cosim_ring(ring_fmus, 300), fmpy_ring(ring_fmus, 300)
+    assert ours.shape == ref.shape == (301, 1 + 2 * N)
+    np.testing.assert_array_equal(ours, ref)
+    assert np.ptp(ours[:, 1]) > 0.05  # the oscillators move (x0 from 2 over 0.3 s)
+
+
+def test_unconnected_input_set_by_an_event_reaches_the_fmu_once_and_stays(ring_fmus):
+    """Inputs are written only when they change: an event's value must still reach the FMU at its
+    step and hold afterwards, as the hand-written loop that sets it once."""
+    events = [Event(0.1, "fmu0", "u1", 3.0)]
+    ours = cosim_ring(ring_fmus[:1], 200, events=events)
+    ref = fmpy_ring(ring_fmus[:1], 200, events=[(100, 0, "u1", 3.0)])
+    np.testing.assert_array_equal(ours, ref)
+    free = fmpy_ring(ring_fmus[:1], 200)
+    assert np.abs(ours[-1, 2] - free[-1, 2]) > 1e-3  # the input changed the trajectory
+
+
+class FileWatcher(PythonComponent):
+    """Reads results.csv at every step: the file must always end in a whole row."""
+
+    OUTPUTS = {"rows_seen": 0.0}
+    PARAMETERS = {"path": ""}
+
+    def step(self, t, h):
+        text = open(self.p("path"), newline="").read()
+        assert text.endswith("\n"), f"torn row at t = {t}: {text[-40:]!r}"
+        rows = list(csv.reader(text.splitlines()))
+        assert len({len(r) for r in rows}) == 1, "rows of different lengths"
+        self.outputs["rows_seen"] = float(len(rows) - 1)
+
+
+def test_recorder_writes_whole_rows_within_the_flush_interval(tmp_path):
+    """flush_s = 0: every row is on disk before the next step (the watcher sees them all);
+    the final file is every row, parsed back to the same numbers."""
+    path = tmp_path / "results.csv"
+    watcher = FileWatcher("watch", path=str(path))
+    rec = Recorder(path, [("watch", "rows_seen")], flush_s=0.0)
+    Execution({"watch": watcher}, [], step=0.1, stop_time=2.0, observers=[rec]).run()
+    a = rec.array()
+    # at the step from t_k the rows of t_0 .. t_{k-1} are on disk (row k is recorded after it)
+    np.testing.assert_array_equal(a[:-1, 1], np.arange(20))
+    on_disk = np.loadtxt(path, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(on_disk, a)
+
+
+def test_recorder_holds_rows_until_the_interval_then_writes_all(tmp_path):
+    path = tmp_path / "results.csv"
+    watcher = FileWatcher("watch", path=str(path))
+    rec = Recorder(path, [("watch", "rows_seen")], flush_s=3600.0)
+    Execution({"watch": watcher}, [], step=0.1, stop_time=1.0, observers=[rec]).run()
+    assert rec.array()[:, 1].max() == 0.0  # only the header was on disk during the run
+    assert len(np.loadtxt(path, delimiter=",", skiprows=1)) == 11
+
+
+class Big(PythonComponent):
+    """Two huge finite outputs whose sum overflows: finite, so the run must not fail."""
+
+    OUTPUTS = {"a": 1e308, "b": 1e308}
+
+    def step(self, t, h):
+        pass
+
+
+def test_outputs_whose_sum_overflows_are_still_finite():
+    summary = Execution({"big": Big("big")}, [], step=0.1, stop_time=0.5).run()
+    assert summary.error is None
