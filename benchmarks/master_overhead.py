@@ -65,19 +65,12 @@ def build_fmus(dest: Path, n: int) -> list[Path]:
 
 # ------------------------------------------------------------------------------- bare fmpy
 def _slaves(paths: list[Path]):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    """(fmpy FMU2Slave, output value references, input value references) per FMU, initialised."""
+    import c_fmus
 
     slaves = []
     for i, p in enumerate(paths):
-        md = read_model_description(str(p))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(p)),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"fmu{i}")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        vr = {v.name: v.valueReference for v in md.modelVariables}
+        fmu, vr = c_fmus.fmpy_cs_slave(p, f"fmu{i}")
         slaves.append((fmu, [vr[n] for n in OUTPUTS], [vr[n] for n in INPUTS]))
     return slaves
 

@@ -18,6 +18,11 @@ Time semantics (shared by both algorithms):
 so their value at t reaches every reader at t; then every due component reads the outputs of the
 point (a snapshot before anyone steps), then all step.  ``GaussSeidel``: components step one after the other in the system's gauss-seidel
 order, each reading what its predecessors just produced.
+
+The hot path: when every component steps every communication step (no ``rate`` > 1), the lists of
+sources, routed components and the stepping order are made once at ``initialize``, and each
+component is stepped by ``step_component`` (its time accumulated, its outputs checked finite by
+one C-level sum, the value-by-value check only when that fails).
 """
 from __future__ import annotations
 

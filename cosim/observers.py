@@ -3,8 +3,9 @@
 The contract (libcosim's ``observer``, under this project's names), called by ``Execution``:
 - ``start(execution)``: before setup (``execution.components``, ``.t0``, ``.t_end``, ``.h``);
 - ``record(t, row)``: once per communication point t (s), after the step from t is done, with
-  ``row``: component -> {variable: value at t} (see ``cosim.algorithms``); the last call is at the
-  stop time, unless the run failed;
+  ``row``: component -> {variable: value at t} (see ``cosim.algorithms``), made afresh for every
+  point, so an observer may keep it (the recorder does, until it extracts a block) but never
+  changes it; the last call is at the stop time, unless the run failed;
 - ``finish(execution, summary)``: on every path, with the ``RunSummary`` (``summary.error`` set if
   the run failed).
 

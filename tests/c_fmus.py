@@ -184,6 +184,22 @@ def thermostat(dest: Path) -> Path:
     return build(dest, "thermostat")
 
 
+def fmpy_cs_slave(path: Path, instance_name: str):
+    """(fmpy FMU2Slave, {variable name: value reference}) of an FMI 2 CS FMU, instantiated and
+    initialised at t = 0 (the reference loops of tests and benchmarks drive it by hand)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
 # ---------------------------------------------------------------- pytest fixtures
 def _fixture(fn):
     """A session fixture building ``fn``'s FMU once (import it into a test module to use it)."""

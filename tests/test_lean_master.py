@@ -31,20 +31,7 @@ def ring_fmus(tmp_path_factory):
 def fmpy_ring(paths, steps, events=()):
     """Jacobi ring by hand in fmpy: read every output, set every input, step every FMU.
     events: (step index, FMU index, input, value) set on an otherwise unconnected input."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    slaves = []
-    for i, p in enumerate(paths):
-        md = read_model_description(str(p))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(p)),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"fmu{i}")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        slaves.append((fmu, vr))
+    slaves = [c_fmus.fmpy_cs_slave(p, f"fmu{i}") for i, p in enumerate(paths)]
     ring = len(paths) > 1
     rows = []
     for k in range(steps + 1):
