@@ -18,6 +18,11 @@ Time semantics (shared by both algorithms):
 so their value at t reaches every reader at t; then every due component reads the outputs of the
 point (a snapshot before anyone steps), then all step.  ``GaussSeidel``: components step one after the other in the system's gauss-seidel
 order, each reading what its predecessors just produced.
+
+The hot path: when every component steps every communication step (no ``rate`` > 1), the lists of
+sources, routed components and the stepping order are made once at ``initialize``, and each
+component is stepped by ``step_component`` (its time accumulated, its outputs checked finite by
+one C-level sum, the value-by-value check only when that fails).
 """
 from __future__ import annotations
 
@@ -36,18 +41,56 @@ def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", che
     ``c.wall_time``, its outputs are checked finite, and any exception becomes a
     ``SimulationError`` naming ``c``, ``t`` and the reason -- or, for a ValueError/TypeError in
     ``phase == "setup"`` (a component refusing its settings), an ``InputError``."""
-    w0 = _time.perf_counter()
+    w0 = _clock()
     try:
         fn(*args)
     except Exception as exc:
         raise _translate(exc, c.name, t, phase) from exc
     finally:
-        c.wall_time += _time.perf_counter() - w0
-    if check:
-        try:
-            check_finite(c)
-        except ComponentError as exc:
-            raise SimulationError(c.name, t, str(exc), phase) from None
+        c.wall_time += _clock() - w0
+    if check and not _all_finite(c.outputs):
+        _check_outputs(c, t, phase)
+
+
+def step_component(c: Component, t: float, h: float) -> None:
+    """``invoke(c, t, c.step, t, h)`` without the generic call: the master's hot path."""
+    w0 = _clock()
+    try:
+        c.step(t, h)
+    except Exception as exc:
+        raise _translate(exc, c.name, t, "step") from exc
+    finally:
+        c.wall_time += _clock() - w0
+    outputs = c.outputs
+    try:  # _all_finite, inlined
+        s = sum(outputs.values())
+        if s - s == 0:
+            return
+    except (TypeError, ValueError):
+        pass
+    _check_outputs(c, t, "step")
+
+
+def _check_outputs(c: Component, t: float, phase: str) -> None:
+    """SimulationError naming ``c``, ``t`` and the first non-finite output, if there is one."""
+    try:
+        check_finite(c)
+    except ComponentError as exc:
+        raise SimulationError(c.name, t, str(exc), phase) from None
+
+
+_clock = _time.perf_counter
+
+
+def _all_finite(outputs: dict) -> bool:
+    """True when every output is a finite number, decided by one C-level sum (NaN or inf
+    anywhere makes ``s - s`` NaN); False means "look closer" (a non-finite value, an overflow of
+    the sum, or String/Binary outputs), which ``check_finite`` then decides value by value."""
+    try:
+        s = sum(outputs.values())
+        return s - s == 0
+    except (TypeError, ValueError):
+        return False
 
 
 #: how often a discarded step is halved before the run fails (2**10 sub-steps)
@@ -109,6 +152,12 @@ class Algorithm:
         #: the row and due components of the communication step being taken
         self._row: Row | None = None
         self._due: list[str] = []
+        #: (name, component) pairs in the system's order, made once at initialize
+        self._items: list[tuple[str, Component]] = []
+        #: when every component steps every communication step: the due list, and the
+        #: sampled components among them (fixed, so computed once)
+        self._every: list[str] | None = None
+        self._every_sampled: list[str] = []
 
     def _order(self) -> list[str]:
         return list(self.system.components)
@@ -116,6 +165,12 @@ class Algorithm:
     def initialize(self, t0: float) -> None:
         """Set up every component in order, then compute the first outputs of feedthrough ones."""
         comps = self.system.components
+        self._items = list(comps.items())
+        # the hot path needs every component stepping every step, no rollback, no time-outs
+        single_rate = not self.rollback and all(
+            c.rate == 1 and getattr(c, "step_timeout", None) is None for c in comps.values())
+        self._every = list(self.order) if single_rate else None
+        self._every_sampled = [n for n in self.order if comps[n].samples_at_step_start]
         for name in self.order:
             invoke(comps[name], t0, comps[name].setup, t0, phase="setup")
         for name in self.order:
@@ -125,12 +180,14 @@ class Algorithm:
     def do_step(self, n: int, t: float) -> Row:
         """Take communication step ``n`` from ``t`` to ``t + h``; the row for ``t``."""
         comps = self.system.components
-        due = [name for name in self.order if n % comps[name].rate == 0]
-        for name in due:  # a slow FMU's end-of-step values become visible now
-            if name in self._pending:
-                comps[name].outputs.update(self._pending.pop(name))
-        row = {name: dict(c.outputs) for name, c in comps.items()}
-        self._row, self._due = row, due
+        due = self._every
+        if due is None:
+            due = [name for name in self.order if n % comps[name].rate == 0]
+            for name in due:  # a slow FMU's end-of-step values become visible now
+                if name in self._pending:
+                    comps[name].outputs.update(self._pending.pop(name))
+        self._row = {name: c.outputs.copy() for name, c in self._items}
+        self._due = due
         self._advance(due, t)
         return self.interrupted_row()
 
@@ -139,9 +196,10 @@ class Algorithm:
         run during the step): outputs at t, sampled components' commands computed at t."""
         comps = self.system.components
         row = self._row if self._row is not None else {n: dict(c.outputs) for n, c in comps.items()}
-        for name in self._due:
-            if comps[name].samples_at_step_start:
-                row[name] = dict(comps[name].outputs)
+        sampled = self._every_sampled if self._due is self._every else \
+            [name for name in self._due if comps[name].samples_at_step_start]
+        for name in sampled:
+            row[name] = comps[name].outputs.copy()
         return row
 
     def finish(self, t_end: float) -> Row:
@@ -163,6 +221,9 @@ class Algorithm:
         """Step one component; a slow FMU (rate > 1) keeps showing its outputs at t until its
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""
         c = self.system.components[name]
+        if c.rate == 1 and not self.rollback and c.step_timeout is None:
+            step_component(c, t, self.h)  # the hot path
+            return
         held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
         w0 = c.wall_time
         if self.rollback:
@@ -186,6 +247,15 @@ class Jacobi(Algorithm):
     def _advance(self, due: list[str], t: float) -> None:
         # signal sources (no inputs) first: their value at t is known before anyone steps, so a
         # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
+        if due is self._every:  # every component every step: the lists made at initialize
+            h, route = self.h, self.system.route
+            for c in self._source_list:
+                step_component(c, t, h)
+            for name in self._routed:
+                route(name)
+            for c in self._others:
+                step_component(c, t, h)
+            return
         comps = self.system.components
         sources = [name for name in due if is_source(comps[name])]
         for name in sources:
@@ -195,6 +265,13 @@ class Jacobi(Algorithm):
         for name in due:
             if name not in sources:
                 self._step(name, t)
+
+    def initialize(self, t0: float) -> None:
+        super().initialize(t0)
+        comps = self.system.components  # sources have no inputs: fixed once built
+        self._source_list = [comps[n] for n in self.order if is_source(comps[n])]
+        self._others = [comps[n] for n in self.order if not is_source(comps[n])]
+        self._routed = [n for n in self.order if self.system.has_routes(n)]
 
 
 class GaussSeidel(Algorithm):
@@ -206,9 +283,21 @@ class GaussSeidel(Algorithm):
         return self.system.gauss_seidel_order()
 
     def _advance(self, due: list[str], t: float) -> None:
+        if due is self._every:  # every component every step: the list made at initialize
+            h, route = self.h, self.system.route
+            for name, c, routed in self._sequence:
+                if routed:
+                    route(name)
+                step_component(c, t, h)
+            return
         for name in due:
             self.system.route(name)
             self._step(name, t)
+
+    def initialize(self, t0: float) -> None:
+        super().initialize(t0)
+        comps = self.system.components
+        self._sequence = [(n, comps[n], self.system.has_routes(n)) for n in self.order]
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}

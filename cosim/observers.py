@@ -3,14 +3,17 @@
 The contract (libcosim's ``observer``, under this project's names), called by ``Execution``:
 - ``start(execution)``: before setup (``execution.components``, ``.t0``, ``.t_end``, ``.h``);
 - ``record(t, row)``: once per communication point t (s), after the step from t is done, with
-  ``row``: component -> {variable: value at t} (see ``cosim.algorithms``); the last call is at the
-  stop time, unless the run failed;
+  ``row``: component -> {variable: value at t} (see ``cosim.algorithms``), made afresh for every
+  point, so an observer may keep it (the recorder does, until it extracts a block) but never
+  changes it; the last call is at the stop time, unless the run failed;
 - ``finish(execution, summary)``: on every path, with the ``RunSummary`` (``summary.error`` set if
   the run failed).
 
-- ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``),
-  flushing at least every ``flush_s`` seconds of wall time and on every exit path, so a run that
-  fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
+- ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``) in
+  blocks: the rows since the last write are formatted together and written whole (one write, then
+  a flush) at least every ``flush_s`` seconds of wall time and on every exit path, so a row is on
+  disk within ``flush_s``, the file never ends in part of a row, and a run that fails at
+  t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
 - ``Progress`` draws a one-line progress bar on a terminal.
 - ``Timing`` measures the wall time of each communication step (mean and maximum).
 """
@@ -22,97 +25,163 @@ import os
 import sys
 import threading
 import time as _time
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
 
 
+
 class Recorder:
     """Streams the chosen variables to a CSV file and keeps them as arrays.
 
-    Rows are formatted into a memory buffer and written to the file with ``os.write`` in whole
-    rows (at least every ``flush_s`` seconds of wall time, at the end, and on ``abort``), so a
-    process killed at any moment leaves a file of complete rows."""
+    Per communication point it keeps the row (a fresh dict per point, see ``cosim.algorithms``)
+    and the recorded inputs' values; the columns are extracted block-wise (C-level ``map`` over
+    the rows) when a block is written, or every ``BLOCK`` rows, and kept column by column.
+    A block is formatted in memory and written to the file with ``os.write`` in whole rows (at
+    least every ``flush_s`` seconds of wall time, at the end, and on ``abort``), so a process
+    killed at any moment leaves a file of complete rows."""
+
+    #: rows kept as row dicts at most (then extracted into columns), bounding the memory
+    BLOCK = 256
 
     def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
         self.path = Path(path) if path is not None else None
         self.variables = list(variables)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
-        self._rows: list[list[float]] = []
+        #: recorded values column by column ("time" first); rows [:_n_written] are in the file
+        self._cols: list[list] = [[] for _ in self.columns]
+        self._n_written = 0
+        #: (t, row, recorded input values) since the last extraction
+        self._pending: list[tuple[float, dict, tuple]] = []
         self._fd: int | None = None
-        self._buf = io.StringIO()
-        self._writer = None
         self._last_flush = 0.0
         self._master = None
+        #: per recorded variable: (column, component, variable, from the row (an output) or
+        #: the index among the recorded inputs)
+        self._sources: list[tuple[int, str, str, int | None]] = []
+        self._inputs = lambda: ()
         self._lock = threading.Lock()  # abort() may run in the interrupt watchdog's thread
 
     def start(self, master) -> None:
         self._master = master
+        self._sources, self._inputs = _compile_columns(master.components, self.variables)
+        self._cols, self._n_written, self._pending = [[] for _ in self.columns], 0, []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            self._buf = io.StringIO()
-            csv.writer(self._buf).writerow(self.columns)
-            # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
-            self._writer = csv.writer(self._buf, quoting=csv.QUOTE_NONNUMERIC)
-            self.flush()
+            header = io.StringIO()
+            csv.writer(header).writerow(self.columns)
+            self._write(header.getvalue().encode())
+            self._last_flush = _clock()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
-        comps = self._master.components
-        values = [t]
-        for c, v in self.variables:
-            out = row[c]
-            values.append(out[v] if v in out else comps[c].inputs[v])
-        self._rows.append(values)
-        if self._writer is not None:
-            with self._lock:
-                self._writer.writerow([_cell(x) for x in values])
-            now = _time.perf_counter()
+        pending = self._pending
+        pending.append((t, row, self._inputs()))
+        if self._fd is not None:
+            now = _clock()
             if now - self._last_flush > self.flush_s:
-                self.flush()
+                self._write_block()
+                self._last_flush = now
+                return
+        if len(pending) >= self.BLOCK:
+            with self._lock:
+                self._extract()
 
-    def flush(self) -> None:
-        """Write the buffered rows (whole rows only) to the file."""
+    def _extract(self) -> None:
+        """Move the pending rows into the columns."""
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        cols = self._cols
+        cols[0].extend(map(itemgetter(0), pending))
+        rows = list(map(itemgetter(1), pending))
+        inputs = None
+        for j, comp, var, k in self._sources:
+            if k is None:
+                cols[j].extend(map(itemgetter(var), map(itemgetter(comp), rows)))
+            else:
+                inputs = inputs or list(map(itemgetter(2), pending))
+                cols[j].extend(map(itemgetter(k), inputs))
+
+    def _write_block(self) -> None:
+        """Write the rows recorded since the last block in one piece (whole rows)."""
         with self._lock:
             if self._fd is None:
                 return
-            data = self._buf.getvalue().encode()
-            self._buf.seek(0)
-            self._buf.truncate()
-            self._write(data)
-        self._last_flush = _time.perf_counter()
+            self._extract()
+            n0 = self._n_written
+            columns = [col[n0:] for col in self._cols]
+            if not columns[0]:
+                return
+            self._n_written += len(columns[0])
+            for j, col in enumerate(columns):  # plain floats and ints print as they are
+                if not set(map(type, col)) <= _PLAIN:
+                    columns[j] = list(map(_cell, col))
+            text = io.StringIO()
+            # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
+            csv.writer(text, quoting=csv.QUOTE_NONNUMERIC).writerows(zip(*columns))
+            self._write(text.getvalue().encode())
 
     def _write(self, data: bytes) -> None:
         view = memoryview(data)
         while view:
             view = view[os.write(self._fd, view):]
 
+    def flush(self) -> None:
+        """Write the rows recorded so far (whole rows only) to the file."""
+        self._write_block()
+        self._last_flush = _clock()
+
     def abort(self) -> None:
-        """The process is about to end at once: write what is buffered."""
-        self.flush()
+        """The process is about to end at once: write what is recorded."""
+        self._write_block()
 
     def finish(self, master, summary) -> None:
         if self._fd is not None:
             try:
-                self.flush()
+                self._write_block()
             finally:
                 os.close(self._fd)
                 self._fd = None
+        self._extract()
 
     # ------------------------------------------------------------------ access for metrics
     def array(self) -> np.ndarray:
         """(n_rows, 1 + n_variables) array of what was recorded."""
-        if not self._rows:
+        self._extract()
+        if not self._cols[0]:
             return np.zeros((0, len(self.columns)))
         try:
-            return np.asarray(self._rows, dtype=float)
+            return np.asarray(self._cols, dtype=float).T
         except (TypeError, ValueError):  # String/Binary columns: NaN in the numeric view
-            return np.asarray([[_number(x) for x in r] for r in self._rows], dtype=float)
+            return np.asarray([[_number(x) for x in col] for col in self._cols], dtype=float).T
 
     def series(self) -> dict[str, np.ndarray]:
         a = self.array()
         return {name: a[:, i] for i, name in enumerate(self.columns)}
+
+
+_clock = _time.perf_counter
+#: the types a CSV cell takes as they are (every other value goes through ``_cell``)
+_PLAIN = {float, int}
+
+
+def _compile_columns(components: dict, variables: list[tuple[str, str]]):
+    """(sources, inputs): per recorded variable (column, component, variable, None for an output
+    -- read from the row -- or its index among the recorded inputs), and a function returning
+    the recorded inputs' current values as a tuple."""
+    sources, inputs = [], []
+    for j, (c, v) in enumerate(variables, start=1):
+        if v in components[c].outputs:
+            sources.append((j, c, v, None))
+        else:
+            sources.append((j, c, v, len(inputs)))
+            inputs.append((components[c], v))
+    if not inputs:
+        return sources, tuple
+    return sources, lambda: tuple(comp.inputs[v] for comp, v in inputs)
 
 
 def _cell(x):
@@ -178,11 +247,15 @@ class Timing:
         self._last = None
 
     def record(self, t: float, row) -> None:
-        now = _time.perf_counter()
-        if self._last is not None:  # the first interval is setup, not a step
-            dt = now - self._last
-            self._n, self._sum, self._max = self._n + 1, self._sum + dt, max(self._max, dt)
-        self._last = now
+        now = _clock()
+        last, self._last = self._last, now
+        if last is None:  # the first interval is setup, not a step
+            return
+        dt = now - last
+        self._n += 1
+        self._sum += dt
+        if dt > self._max:
+            self._max = dt
 
     def finish(self, master, summary) -> None:
         pass

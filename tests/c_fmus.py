@@ -163,6 +163,12 @@ def stopper(dest: Path) -> Path:
     return build(dest, "stopper", fmi3=False)
 
 
+def vanderpol_cs(dest: Path, identifier: str = "vanderpol_cs") -> Path:
+    """FMI 2.0 Co-Simulation Van der Pol oscillator with coupling inputs u0, u1 (one RK4 step per
+    doStep: a step costs well under a microsecond)."""
+    return build(dest, "vanderpol_cs", fmi3=False, identifier=identifier)
+
+
 def all_types(dest: Path) -> Path:
     """FMI 3.0 Co-Simulation feedthrough y_T = u_T of every FMI 3 variable type T."""
     return build(dest, "all_types")
@@ -176,6 +182,22 @@ def state_space(dest: Path) -> Path:
 def thermostat(dest: Path) -> Path:
     """FMI 3.0 Model Exchange thermostat: discrete input, state events, time events."""
     return build(dest, "thermostat")
+
+
+def fmpy_cs_slave(path: Path, instance_name: str):
+    """(fmpy FMU2Slave, {variable name: value reference}) of an FMI 2 CS FMU, instantiated and
+    initialised at t = 0 (the reference loops of tests and benchmarks drive it by hand)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
 
 
 # ---------------------------------------------------------------- pytest fixtures
@@ -194,6 +216,7 @@ def _fixture(fn):
 bouncing_ball_fmu = _fixture(bouncing_ball)
 vanderpol_fmu = _fixture(vanderpol)
 stopper_fmu = _fixture(stopper)
+vanderpol_cs_fmu = _fixture(vanderpol_cs)
 all_types_fmu = _fixture(all_types)
 state_space_fmu = _fixture(state_space)
 thermostat_fmu = _fixture(thermostat)
