@@ -10,9 +10,18 @@ from cosim.fmi.builder import build_fmu
 SLAVE_SCRIPT = Path(__file__).with_name("exudyn_slave.py")
 
 
+#: units of the variables this plant adds to the ``nrel5mw`` slave's (``turbine_slave.UNITS``)
+EXTRA_UNITS = {**{f"tip_edge_disp_{k}": "m" for k in (1, 2, 3)},
+               **{f"root_edge_moment_{k}": "N.m" for k in (1, 2, 3)}, "settle_time": "s"}
+
+
 def build(force: bool = False) -> Path:
     """Path of the (cached) exudyn NREL 5-MW plant FMU."""
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus"), force=force)
+    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
+
+    display = {**DISPLAY_UNITS, **{f"root_edge_moment_{k}": "kN.m" for k in (1, 2, 3)}}
+    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus"),
+                     units={**UNITS, **EXTRA_UNITS}, display_units=display, force=force)
 
 
 STEADY_OUTPUTS = ("rotor_speed", "elec_power", "aero_power", "thrust", "tower_top_disp",

@@ -16,7 +16,7 @@ from fmpy.fmi2 import FMU2Slave
 from cosim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANTS = ["pendulum", "helicopter", "nrel5mw", "windpact15", "pendulum_mujoco"]
+PLANTS = ["pendulum", "helicopter", "nrel5mw", "windpact15", "pendulum_mujoco", "nrel5mw_exudyn"]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -29,6 +29,8 @@ def plant_fmu(name: str) -> Path:
 
     if name == "pendulum_mujoco":
         pytest.importorskip("mujoco")
+    if name == "nrel5mw_exudyn":
+        pytest.importorskip("exudyn")
     return Path(registry.lookup("plant", name)())
 
 
