@@ -235,8 +235,10 @@ def _run_procedure(sc: dict, out: Path) -> RunResult:
     error: CosimError | None = None
     try:
         metrics = dict(fn(sc, Path(sc["base_dir"]), out, sc["seed"]))
-    except SimulationError as exc:
+    except SimulationError as exc:  # also an interrupt (Interrupted: exit 130/143)
         metrics, error = {}, exc
+        if isinstance(exc, Interrupted):
+            metrics["interrupted"] = True
     metrics.setdefault("scenario", sc["name"])
     metrics.setdefault("version", package_version())
     metrics.setdefault("seed", sc["seed"])

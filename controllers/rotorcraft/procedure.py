@@ -274,7 +274,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
         fmu_path = build()
     try:
         result = run_iterations(settings, fmu_path, seed=seed)
-    except InputError:
+    except (InputError, SimulationError):  # SimulationError: a failed or interrupted plant run
         raise
     except ValueError as exc:
         raise ScenarioError(f"procedure.settings: {exc}") from None

@@ -230,8 +230,8 @@ def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t
     m = Execution({"plant": plant, "ctrl": ctrl}, conns, step=s.comm_step, stop_time=t_end,
                   algorithm="gauss-seidel", observers=obs)
     summary = m.run()
-    if summary.error is not None:
-        raise RuntimeError(str(summary.error))
+    if summary.error is not None:  # an interrupt stays an interrupt (exit 130/143)
+        raise summary.error
     T, X, XD, U, EX = [], [], [], [], []
     held = None
     for t, row in col.rows:
