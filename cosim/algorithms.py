@@ -148,7 +148,8 @@ class Algorithm:
         self.rollback = bool(rollback)
         self.order = self._order()
         #: end-of-step outputs of slow components, published at their next due point
-        self._pending: dict[str, dict[str, float]] = {}
+        #: (the time its step ended, s; its outputs there)
+        self._pending: dict[str, tuple[float, dict[str, float]]] = {}
         #: the row and due components of the communication step being taken
         self._row: Row | None = None
         self._due: list[str] = []
@@ -185,7 +186,7 @@ class Algorithm:
             due = [name for name in self.order if n % comps[name].rate == 0]
             for name in due:  # a slow FMU's end-of-step values become visible now
                 if name in self._pending:
-                    comps[name].outputs.update(self._pending.pop(name))
+                    comps[name].outputs.update(self._pending.pop(name)[1])
         self._row = {name: c.outputs.copy() for name, c in self._items}
         self._due = due
         self._advance(due, t)
@@ -203,14 +204,19 @@ class Algorithm:
         return row
 
     def finish(self, t_end: float) -> Row:
-        """The row at the stop time: sources sampled there, every pending output published."""
+        """The row at the stop time: sources sampled there; a slow component's pending outputs
+        published if its step ended by then."""
         comps = self.system.components
         for name in self.order:
             c = comps[name]
             if is_source(c):
                 invoke(c, t_end, c.step, t_end, 0.0)
-        for name, values in self._pending.items():  # the stop time is every component's due point
-            comps[name].outputs.update(values)
+        for name, (end, values) in self._pending.items():
+            # a slow component whose last step ended by the stop time shows its end there; one
+            # whose step reaches past the stop time keeps showing its held values (no row shows
+            # a value from its future)
+            if end <= t_end + 1e-9 * self.h:
+                comps[name].outputs.update(values)
         self._pending.clear()
         return {name: dict(c.outputs) for name, c in comps.items()}
 
@@ -235,7 +241,7 @@ class Algorithm:
             raise SimulationError(name, t, f"the step took {c.wall_time - w0:.3g} s of wall time, "
                                            f"more than step_timeout = {c.step_timeout:g} s")
         if held is not None:
-            self._pending[name] = dict(c.outputs)
+            self._pending[name] = (t + c.rate * self.h, dict(c.outputs))
             c.outputs.update(held)
 
 
