@@ -14,7 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from cosim.component import PythonComponent
+from cosim.settings import setting
 
 
 class _Source(PythonComponent):
@@ -34,22 +37,67 @@ class _Source(PythonComponent):
         self.outputs["value"] = self.value(t0)
 
 
+@dataclass
+class ConstantSettings:
+    """Settings of ``constant``."""
+
+    value: float = setting(0.0, doc="the output, in the unit of the input it drives")
+
+
+@dataclass
+class StepSettings:
+    """Settings of ``step``."""
+
+    initial: float = setting(0.0, doc="output before ``time``")
+    final: float = setting(1.0, doc="output from ``time`` on")
+    time: float = setting(0.0, unit="s", doc="time of the step")
+
+
+@dataclass
+class RampSettings:
+    """Settings of ``ramp``."""
+
+    start_value: float = setting(0.0, doc="output until ``start_time``")
+    slope: float = setting(1.0, doc="rate of change between start_time and end_time, per second")
+    start_time: float = setting(0.0, unit="s", doc="start of the ramp")
+    end_time: float = setting(math.inf, unit="s", doc="end of the ramp (held after; default never)")
+
+
+@dataclass
+class SineSettings:
+    """Settings of ``sine``: offset + amplitude sin(2 pi f t + phase)."""
+
+    amplitude: float = setting(1.0, doc="amplitude")
+    frequency_hz: float = setting(1.0, unit="Hz", min=0.0, doc="frequency f")
+    phase_deg: float = setting(0.0, unit="deg", doc="phase at t = 0")
+    offset: float = setting(0.0, doc="mean value")
+
+
+@dataclass
+class TableSettings:
+    """Settings of ``table``."""
+
+    file: str = setting("", path=True, doc="CSV file: header time,<name>,...; first column time in s")
+    interpolation: str = setting("", doc="'linear', 'hold' or '' (integer and Boolean columns "
+                                         "held, others linear)")
+
+
 class Constant(_Source):
-    PARAMETERS = {"value": 0.0}
+    Settings = ConstantSettings
 
     def value(self, t):
         return float(self.p("value"))
 
 
 class Step(_Source):
-    PARAMETERS = {"initial": 0.0, "final": 1.0, "time": 0.0}
+    Settings = StepSettings
 
     def value(self, t):
         return float(self.p("final") if t >= self.p("time") - 1e-12 else self.p("initial"))
 
 
 class Ramp(_Source):
-    PARAMETERS = {"start_value": 0.0, "slope": 1.0, "start_time": 0.0, "end_time": math.inf}
+    Settings = RampSettings
 
     def value(self, t):
         tt = min(max(t, self.p("start_time")), self.p("end_time"))
@@ -57,7 +105,7 @@ class Ramp(_Source):
 
 
 class Sine(_Source):
-    PARAMETERS = {"amplitude": 1.0, "frequency_hz": 1.0, "phase_deg": 0.0, "offset": 0.0}
+    Settings = SineSettings
 
     def value(self, t):
         w = 2 * math.pi * self.p("frequency_hz")
@@ -72,7 +120,7 @@ class Table(PythonComponent):
     Boolean columns (true/false) are held, published as int/bool, and the others are linear.
     Values are held constant outside the table."""
 
-    PARAMETERS = {"file": "", "interpolation": ""}
+    Settings = TableSettings
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)

@@ -106,7 +106,7 @@ BAD_CASES = {
     "bad algorithm": (SINE.replace("step = 0.1", 'step = 0.1\nalgorithm = "newton"'), "simulation.algorithm must be"),
     "component step not multiple": (SINE.replace('source = "sine"', 'source = "sine"\nstep = 0.15'), "integer multiple"),
     "unknown source": (SINE.replace('"sine"', '"sinus"'), "unknown source 'sinus'"),
-    "unknown source parameter": (SINE.replace("amplitude", "amplitdue"), "unknown parameter(s) amplitdue"),
+    "unknown source parameter": (SINE.replace("amplitude", "amplitdue"), "unknown key 'components.src.parameters.amplitdue' (did you mean 'amplitude'?)"),
     "missing fmu": (SINE + '\n[components.p]\nfmu = "nowhere.fmu"\n', "FMU file not found"),
     "connection to missing variable": (SINE + '\nconnections = ["src.valu -> src.x"]\n'.replace("\nconnections", "\nconnections"), None),
     "bad connection syntax": ('connections = ["src.value => x"]\n' + SINE, "expected 'a.out -> b.in'"),
@@ -262,7 +262,7 @@ plot = { x = "f", y = "peak", group = "shape" }
     ok = [r for r in rows if r["shape"] == "sine"]
     bad = [r for r in rows if r["shape"] == "broken"]
     assert all(r["completed"] == "True" for r in ok) and all(r["completed"] == "False" for r in bad)
-    assert all("unknown parameter(s) nope" in r["error"] for r in bad)
+    assert all("unknown key" in r["error"] and "nope" in r["error"] for r in bad)
     for r in ok:  # peak of A sin(2 pi f t) sampled every 0.1 s over 1 s
         t = np.arange(11) * 0.1
         expected = (float(r["components.src.parameters.amplitude"]) * np.sin(2 * np.pi * float(r["f"]) * t)).max()

@@ -69,10 +69,10 @@ def test_fmu_messages_keep_their_quotes(tmp_path, capsys):
 
 
 def test_path_settings_are_declared_by_the_component_class(tmp_path):
-    """DISCON declares ``library`` and ``infile`` (PATH_PARAMETERS); the ``table`` source declares
-    nothing, so its ``file`` follows the naming convention; a plain string stays a string."""
+    """DISCON declares ``library`` and ``infile`` and the ``table`` source ``file`` as path
+    settings (``path=True`` fields of their Settings); a plain string stays a string."""
     assert component_path_keys({"controller": "discon"}) == ("library", "infile")
-    assert component_path_keys({"source": "table"}) is None
+    assert component_path_keys({"source": "table"}) == ("file",)
     p = tmp_path / "s.toml"
     p.write_text(SINE + '[components.ctrl]\ncontroller = "discon"\n'
                  'parameters = { library = "lib/libdiscon.so", infile = "DISCON.IN", outname = "run" }\n'
