@@ -30,6 +30,11 @@ call that does the three steps of the paper:
      of Eq. 14, p_c <- p_c - eta J_pc, its length capped at ``max_step`` (a trust region that
      keeps a large eta from diverging on the first, largest gradients).
 ||J_pc|| (at the p_c the update starts from) is the output ``transversality_norm``.
+Two options beyond the paper: ``normalized_step`` divides eta by (1e-4 + |i|^2), i the
+normalised network input (the NLMS rule of adaptive filtering: the gradient and the curvature of
+the window cost both scale with |x|^2, so a fixed eta stops learning as the state decays);
+``terminal_weight = "lqr"`` adds (x_N - x*)' S (x_N - x*) to J, S the reference LQR's CARE
+solution, and starts the co-state sweep from lambda_N = 2 S (x_N - x*) instead of 0 (Eq. 13b).
 ``v_max`` optionally bounds the control defect smoothly (|v| < v_max): with short windows the
 finite-horizon optimum without terminal cost undoes the LQR and can destabilise the loop; the
 bound keeps the reference LQR in charge of large deviations.  ``jit`` compiles the update
