@@ -12,6 +12,7 @@ from pathlib import Path
 
 from cosim.component import Component
 from cosim.errors import InputError, did_you_mean
+from cosim.fmi.step_constraint import check_step
 from cosim.system import Connection, Event
 from cosim.scenario import ScenarioError, parse_connection, split_var
 
@@ -33,6 +34,7 @@ def build_system(scenario: dict) -> System:
             comp = _make_component(name, spec, sim, scenario["seed"])
             comp.rate = int(round(spec["step"] / sim["step"]))
             comps[name] = comp
+            check_step(comp, spec["step"], f"components.{name}.step")
         connections, driven = _connections(comps, scenario["connections"])
         events = _events(comps, scenario["events"], driven)
         recorded = _recorded(comps, scenario["output"])

@@ -313,8 +313,10 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ScenarioError(f"--set expects key.path=value, got '{text}'")
     key, raw = text.split("=", 1)
     key, raw = key.strip(), raw.strip()
-    if not key or any(not p for p in key.split(".")):
-        raise ScenarioError(f"--set expects key.path=value, got '{text}'")
+    try:
+        split_key(key)
+    except ScenarioError:
+        raise ScenarioError(f"--set expects key.path=value, got '{text}'") from None
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -322,9 +324,27 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def split_key(key: str) -> list[str]:
+    """The parts of a dotted key path, read as a TOML dotted key: ``a.b.c`` -> [a, b, c], and a
+    quoted part keeps its dots: ``components.plant.parameters."hinge1.stiffness"`` ->
+    [components, plant, parameters, hinge1.stiffness].  ScenarioError for an empty or
+    malformed path."""
+    try:
+        d: Any = tomllib.loads(f"{key} = 0")
+    except tomllib.TOMLDecodeError:
+        raise ScenarioError(f"'{key}' is not a key path (a.b.c; quote a part that holds a dot: "
+                            'a."b.c")') from None
+    parts = []
+    while isinstance(d, dict) and len(d) == 1:
+        (part, d), = d.items()
+        parts.append(part)
+    return parts
+
+
 def set_dotted(data: dict, key: str, value: Any) -> None:
-    """Set ``data["a"]["b"]["c"] = value`` for key "a.b.c", creating tables on the way."""
-    parts = key.split(".")
+    """Set ``data["a"]["b"]["c"] = value`` for key "a.b.c", creating tables on the way
+    (``split_key``: a quoted part may hold dots)."""
+    parts = split_key(key)
     d = data
     for p in parts[:-1]:
         nxt = d.setdefault(p, {})
@@ -336,7 +356,7 @@ def set_dotted(data: dict, key: str, value: Any) -> None:
 
 def get_dotted(data: dict, key: str, default: Any = None) -> Any:
     d: Any = data
-    for p in key.split("."):
+    for p in split_key(key):
         if not isinstance(d, dict) or p not in d:
             return default
         d = d[p]

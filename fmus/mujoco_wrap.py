@@ -115,7 +115,8 @@ def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
         units, display = stage_model(model_xml, Path(tmp) / MODEL_FOLDER, joint_forces)
         cached = build_fmu(SLAVE_SCRIPT, packages=("cosim.fmus.runtime",), force=force,
                            resources={MODEL_FOLDER: Path(tmp) / MODEL_FOLDER},
-                           units=units, display_units=display)
+                           units=units, display_units=display,
+                           step_constraint=("timestep", "substeps"))
     if out is None:
         return cached
     out = Path(out)

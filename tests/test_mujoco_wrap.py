@@ -347,22 +347,61 @@ def test_joint_forces_act_as_generalised_forces(arm_xml, tmp_path):
     assert rows[-1][OUTPUTS.index("rail.qd")] == pytest.approx(d.qvel[5], abs=1e-13)
 
 
-def test_step_not_a_multiple_of_the_physics_step_fails_with_the_reason(arm_fmu, tmp_path, capsys):
-    """0.003 s is no multiple of the arm's 2 ms physics step: the run stops at t = 0 naming it."""
-    from cosim.cli import main
-
+def _step_scenario(tmp_path, arm_fmu, step, params=""):
     scenario = tmp_path / "bad_step.toml"
     scenario.write_text(f"""name = "bad_step"
 connections = []
 [simulation]
 stop_time = 0.03
-step = 0.003
+step = {step!r}
 [components.arm]
 fmu = "{arm_fmu}"
+parameters = {{ {params} }}
 [output]
 variables = ["arm.shoulder.q"]
 """)
+    return scenario
+
+
+@pytest.mark.parametrize("step, params, reason", [
+    (0.003, "", "the step 0.003 s is not an integer multiple of timestep = 0.002 s"),
+    (0.01, "timestep = 0.004", "the step 0.01 s is not an integer multiple of timestep = 0.004 s"),
+    (0.01, "substeps = 3", "the step 0.01 s must equal substeps x timestep = 3 x 0.002 s = 0.006 s"),
+])
+def test_step_not_a_multiple_of_the_physics_step_is_bad_input(arm_fmu, tmp_path, capsys,
+                                                             step, params, reason):
+    """A communication step the FMU's physics step cannot make (with the scenario's own
+    timestep/substeps) is refused before the run starts: one line, exit 2, no results."""
+    from cosim.cli import main
+
+    scenario = _step_scenario(tmp_path, arm_fmu, step, params)
     code = main(["run", str(scenario), "--out", str(tmp_path / "run"), "--quiet", "--no-plots"])
-    err = capsys.readouterr().err
-    assert code == 1
-    assert "'arm'" in err and "t = 0" in err and "not an integer multiple" in err
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and reason in err and "components.arm.step" in err
+    assert not (tmp_path / "run" / "results.csv").exists()
+
+
+def test_step_constraint_is_declared_in_a_valid_model_description(arm_fmu, tmp_path, capsys):
+    """The vendor annotation passes fmpy's schema validation, and steps that fit run."""
+    from cosim.cli import main
+    from cosim.fmi.step_constraint import StepConstraint, read_step_constraint
+
+    md = read_model_description(str(arm_fmu), validate=True)
+    assert read_step_constraint(arm_fmu, md) == StepConstraint("timestep", "substeps")
+    ok = _step_scenario(tmp_path, arm_fmu, 0.006, "substeps = 3")
+    assert main(["run", str(ok), "--out", str(tmp_path / "ok"), "--quiet", "--no-plots"]) == 0
+
+
+def test_set_reaches_a_parameter_whose_name_has_a_dot(arm_fmu, tmp_path):
+    """``--set 'components.arm.parameters."shoulder.q_0"=0.4'``: the quoted part keeps its dot
+    (a TOML dotted key), so the FMU starts the shoulder at 0.4 rad."""
+    from cosim.cli import main
+
+    scenario = _step_scenario(tmp_path, arm_fmu, 0.01)
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet", "--no-plots",
+                 "--set", 'components.arm.parameters."shoulder.q_0"=0.4']) == 0
+    with open(out / "results.csv", newline="") as fh:
+        first = next(csv.DictReader(fh))
+    assert float(first["arm.shoulder.q"]) == pytest.approx(0.4, abs=1e-15)

@@ -27,6 +27,7 @@ from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
 
 #: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
@@ -132,6 +133,7 @@ def build_fmu(
     resources: Mapping[str, Path] | None = None,
     units: Mapping[str, str] | None = None,
     display_units: Mapping[str, str] | None = None,
+    step_constraint: tuple[str, str | None] | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
@@ -144,6 +146,8 @@ def build_fmu(
     units: variable -> unit name (``cosim.units.CATALOGUE``), written with the unit definitions
         into the model description (``cosim.fmi.unit_xml``; pythonfmu cannot declare units);
         display_units: variable -> default display unit (``deg``, ``rpm``).
+    step_constraint: (internal-step parameter, sub-steps parameter or None) of a slave with a
+        fixed internal step, declared as a vendor annotation (``cosim.fmi.step_constraint``).
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
     """
@@ -161,8 +165,10 @@ def build_fmu(
     resources = {name: Path(folder) for name, folder in (resources or {}).items()}
     units, display_units = dict(units or {}), dict(display_units or {})
     declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
-    digest = source_hash(script, packages, {**opts, **declared} if units or display_units else opts,
-                         resources)
+    if step_constraint:
+        declared["step_constraint"] = list(step_constraint)
+    digest = source_hash(script, packages, {**opts, **declared} if units or display_units
+                         or step_constraint else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -193,5 +199,7 @@ def build_fmu(
                     )
             if units or display_units:
                 declare_units(out, units, display_units)
+            if step_constraint:
+                declare_step_constraint(out, *step_constraint)
             os.replace(out, target)  # atomic on one file system
     return target

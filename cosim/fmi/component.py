@@ -30,6 +30,7 @@ from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
 from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
                                    has_feedthrough, read_description)
 from cosim.fmi.model_exchange import ModelExchangeDriver
+from cosim.fmi.step_constraint import read_step_constraint
 from cosim.fmi.termination import TerminationRequested
 from cosim.fmi.values import VariableIO, check_value, kind, start_value
 
@@ -94,6 +95,8 @@ class FMUComponent(Component):
                 self.inputs.update(spread(self._elements[v.name], self.parameters[v.name]))
         self.outputs = self._start_values(outs)
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
+        #: the FMU's fixed internal step, if it declares one (cosim.fmi.step_constraint)
+        self.step_constraint = read_step_constraint(self.path, self.md) if self.interface == "cs" else None
         self._fmu = None
         self._driver = None
         self._unzipdir: str | None = None
@@ -110,6 +113,12 @@ class FMUComponent(Component):
         for v in variables:
             values.update(spread(self._elements[v.name], start_value(v)))
         return values
+
+    def parameter_value(self, name: str) -> Any:
+        """The value the FMU will start with: the scenario's, else the declared start value."""
+        if name in self.parameters:
+            return self.parameters[name]
+        return start_value(self._vars[name])
 
     def array_elements(self, name: str) -> list[str] | None:
         """The element names of the array variable ``name`` (None for scalars and unknowns)."""

@@ -7,15 +7,11 @@ exponents of every unit used and its display units (``cosim.units.CATALOGUE`` an
 """
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import Mapping
 
 from cosim.units import CATALOGUE, DISPLAY_UNITS, conversion
-
-DESCRIPTION = "modelDescription.xml"
 
 
 def _definitions(used: set[str], display: set[str]) -> ET.Element:
@@ -71,14 +67,6 @@ def annotate(root: ET.Element, units: Mapping[str, str],
 def declare_units(fmu: Path, units: Mapping[str, str],
                   display_units: Mapping[str, str] | None = None) -> None:
     """Rewrite the FMU archive at ``fmu`` with the units declared (see ``annotate``)."""
-    fmu = Path(fmu)
-    with zipfile.ZipFile(fmu) as z:
-        root = ET.fromstring(z.read(DESCRIPTION))
-        annotate(root, units, display_units)
-        text = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-        tmp = fmu.with_name(fmu.name + ".units")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
-            for info in z.infolist():
-                data = text if info.filename == DESCRIPTION else z.read(info)
-                out.writestr(info, data)
-    os.replace(tmp, fmu)
+    from cosim.fmi.step_constraint import rewrite_description
+
+    rewrite_description(fmu, lambda root: annotate(root, units, display_units))
