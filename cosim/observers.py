@@ -10,10 +10,10 @@ The contract (libcosim's ``observer``, under this project's names), called by ``
   the run failed).
 
 - ``Recorder`` streams rows to ``results.csv`` (header ``time`` then ``component.variable``) in
-  blocks: the rows since the last write are formatted together and written whole (one write, then
-  a flush) at least every ``flush_s`` seconds of wall time and on every exit path, so a row is on
-  disk within ``flush_s``, the file never ends in part of a row, and a run that fails at
-  t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
+  blocks: the rows since the last write are formatted together (in C, by a writer thread:
+  ``cosim.csv_blocks``) and written whole at least every ``flush_s`` seconds of wall time and on
+  every exit path (waiting for the writer), so a row is on disk within about ``flush_s``, the
+  file never ends in part of a row, and a run that fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
 - ``Progress`` draws a one-line progress bar on a terminal.
 - ``Timing`` measures the wall time of each communication step (mean and maximum).
 """
@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.csv_blocks import BlockWriter, write_all
+
 
 
 class Recorder:
@@ -38,9 +40,10 @@ class Recorder:
     Per communication point it keeps the row (a fresh dict per point, see ``cosim.algorithms``)
     and the recorded inputs' values; the columns are extracted block-wise (C-level ``map`` over
     the rows) when a block is written, or every ``BLOCK`` rows, and kept column by column.
-    A block is formatted in memory and written to the file with ``os.write`` in whole rows (at
-    least every ``flush_s`` seconds of wall time, at the end, and on ``abort``), so a process
-    killed at any moment leaves a file of complete rows."""
+    A block is handed to a writer thread (``cosim.csv_blocks.BlockWriter``: formatted by Arrow,
+    written with ``os.write`` in whole rows) at least every ``flush_s`` seconds of wall time
+    (``flush_s = 0``: every row, waiting until it is on disk), at the end and on ``abort`` (both
+    wait for the writer), so a process killed at any moment leaves a file of complete rows."""
 
     #: rows kept as row dicts at most (then extracted into columns), bounding the memory
     BLOCK = 256
@@ -55,7 +58,7 @@ class Recorder:
         self._n_written = 0
         #: (t, row, recorded input values) since the last extraction
         self._pending: list[tuple[float, dict, tuple]] = []
-        self._fd: int | None = None
+        self._writer: BlockWriter | None = None
         self._last_flush = 0.0
         self._master = None
         #: per recorded variable: (column, component, variable, from the row (an output) or
@@ -70,19 +73,20 @@ class Recorder:
         self._cols, self._n_written, self._pending = [[] for _ in self.columns], 0, []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
             header = io.StringIO()
             csv.writer(header).writerow(self.columns)
-            self._write(header.getvalue().encode())
+            write_all(fd, header.getvalue().encode())
+            self._writer = BlockWriter(fd)
             self._last_flush = _clock()
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
         pending = self._pending
         pending.append((t, row, self._inputs()))
-        if self._fd is not None:
+        if self._writer is not None:
             now = _clock()
             if now - self._last_flush > self.flush_s:
-                self._write_block()
+                self._write_block(wait=self.flush_s <= 0)  # 0: each row on disk before going on
                 self._last_flush = now
                 return
         if len(pending) >= self.BLOCK:
@@ -105,46 +109,43 @@ class Recorder:
                 inputs = inputs or list(map(itemgetter(2), pending))
                 cols[j].extend(map(itemgetter(k), inputs))
 
-    def _write_block(self) -> None:
-        """Write the rows recorded since the last block in one piece (whole rows)."""
+    def _write_block(self, wait: bool = False) -> None:
+        """Queue the rows recorded since the last block as one piece (whole rows) for the
+        writer thread (``cosim.csv_blocks``); wait: until it is on disk."""
         with self._lock:
-            if self._fd is None:
+            if self._writer is None:
                 return
             self._extract()
             n0 = self._n_written
             columns = [col[n0:] for col in self._cols]
-            if not columns[0]:
-                return
-            self._n_written += len(columns[0])
-            for j, col in enumerate(columns):  # plain floats and ints print as they are
-                if not set(map(type, col)) <= _PLAIN:
-                    columns[j] = list(map(_cell, col))
-            text = io.StringIO()
-            # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
-            csv.writer(text, quoting=csv.QUOTE_NONNUMERIC).writerows(zip(*columns))
-            self._write(text.getvalue().encode())
-
-    def _write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            view = view[os.write(self._fd, view):]
+            if columns[0]:
+                self._n_written += len(columns[0])
+                for j, col in enumerate(columns):  # plain floats and ints print as they are
+                    if not set(map(type, col)) <= _PLAIN:
+                        columns[j] = list(map(_cell, col))
+                self._writer.submit(columns)
+            if wait:
+                self._writer.drain()
 
     def flush(self) -> None:
         """Write the rows recorded so far (whole rows only) to the file."""
-        self._write_block()
+        self._write_block(wait=True)
         self._last_flush = _clock()
 
     def abort(self) -> None:
         """The process is about to end at once: write what is recorded."""
-        self._write_block()
+        self._write_block(wait=True)
 
     def finish(self, master, summary) -> None:
-        if self._fd is not None:
+        if self._writer is not None:
             try:
                 self._write_block()
             finally:
-                os.close(self._fd)
-                self._fd = None
+                writer, self._writer = self._writer, None
+                try:
+                    writer.close()
+                finally:
+                    os.close(writer.fd)
         self._extract()
 
     # ------------------------------------------------------------------ access for metrics

@@ -1,0 +1,132 @@
+"""Blocks of results.csv rows: formatted in C, written whole, off the master's thread.
+
+- ``format_block(columns)``: the rows of equal-length columns as CSV bytes (no header).
+  Columns of plain floats and integers are formatted by Apache Arrow's CSV writer (C++; shortest
+  round-trip form of each float: ``0.1``, ``1e-7``, ``1`` for 1.0, ``nan``, ``inf``; integers
+  exact), about ten times faster than Python's ``repr``; anything else (Booleans, Strings,
+  Binary, integers beyond 64 bits, a column mixing integers and floats) goes through the
+  ``csv`` module (floats as ``repr``, text quoted), as a row must never lose a digit.
+- ``BlockWriter(fd)``: converts a block to Arrow in the caller's thread (fast, but it holds the
+  GIL: done in a thread it would stall every FMI call of the master, which releases the GIL, for
+  a switch interval) and writes it to a file descriptor from one background thread, in the
+  order submitted, each with as many ``os.write`` calls as the kernel needs for the whole block
+  (the file never ends in part of a row).  Arrow formats without holding the GIL, so on a
+  machine with a second core the master goes on stepping while a block is formatted.
+  ``drain()`` waits for every block and raises the first write error (a full disk); the master
+  drains on flush, finish and abort.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import os
+import threading
+from collections import deque
+from typing import Sequence
+
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+
+#: rows end in CRLF, as the csv module (and RFC 4180) end them
+_OPTIONS = pa_csv.WriteOptions(include_header=False, eol="\r\n")
+_ARROW_TYPES = {frozenset({float}): pa.float64(), frozenset({int}): pa.int64()}
+
+
+def prepare_block(columns: Sequence[list]):
+    """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (plain float
+    and integer columns, converted here, in the caller's thread, as the conversion holds the GIL)
+    or the CSV bytes of the ``csv`` module (every other column; see the module docstring)."""
+    if not columns or not columns[0]:
+        return b""
+    types = [_ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
+    if all(t is not None for t in types):
+        try:
+            return pa.Table.from_arrays([pa.array(col, type=t) for col, t in zip(columns, types)],
+                                        names=[f"c{j}" for j in range(len(columns))])
+        except (OverflowError, pa.ArrowException):  # an integer beyond 64 bits
+            pass
+    text = io.StringIO()
+    # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
+    csv.writer(text, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\r\n").writerows(zip(*columns))
+    return text.getvalue().encode()
+
+
+def block_bytes(block) -> memoryview:
+    """The CSV text of a prepared block (Arrow formats without the GIL)."""
+    if isinstance(block, bytes):
+        return memoryview(block)
+    sink = pa.BufferOutputStream()
+    pa_csv.write_csv(block, sink, _OPTIONS)
+    return memoryview(sink.getvalue())
+
+
+def format_block(columns: Sequence[list]) -> bytes:
+    """CSV text (bytes) of the rows ``zip(*columns)``; see the module docstring."""
+    return bytes(block_bytes(prepare_block(columns)))
+
+
+def write_all(fd: int, data) -> None:
+    """Write every byte of ``data`` to ``fd`` (``os.write`` may write less than asked)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+class BlockWriter:
+    """Formats and writes blocks of columns to ``fd`` from one background thread (in order)."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        self._queue: deque = deque()
+        self._cv = threading.Condition()
+        self._busy = False
+        self._error: BaseException | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="cosim-results-writer", daemon=True)
+        self._thread.start()
+
+    def submit(self, columns: list[list]) -> None:
+        """Queue a block (converted here: ``prepare_block``); raise an earlier write error."""
+        block = prepare_block(columns)
+        with self._cv:
+            self._raise()
+            self._queue.append(block)
+            self._cv.notify_all()
+
+    def drain(self, timeout: float | None = None) -> None:
+        """Wait until every queued block is on disk (at most ``timeout`` s); raise a write error."""
+        with self._cv:
+            self._cv.wait_for(lambda: not self._queue and not self._busy, timeout)
+            self._raise()
+
+    def close(self) -> None:
+        """Drain, then stop the thread."""
+        try:
+            self.drain()
+        finally:
+            with self._cv:
+                self._closed = True
+                self._cv.notify_all()
+            self._thread.join()
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                self._cv.wait_for(lambda: self._queue or self._closed)
+                if not self._queue:
+                    return
+                block = self._queue.popleft()
+                self._busy = True
+            try:
+                write_all(self.fd, block_bytes(block))
+            except BaseException as exc:  # reported to the master by submit/drain
+                self._error = exc
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
