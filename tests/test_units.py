@@ -213,3 +213,42 @@ def test_pendulum_rates_in_initialisation_mode_are_the_model_rates():
 
     xdot = np.array(dynamics(ca.DM([0.0, 0.1, 0, 0, 0, 0]), ca.DM([2.0]), PendulumParams())).ravel()
     np.testing.assert_allclose(during, xdot[3:], rtol=1e-12)
+
+
+
+@pytest.mark.parametrize("scenario", ["wind_equal_information", "wind_turbulence"])
+def test_turbine_sensor_and_rosco_loops_are_checked(scenario):
+    """The sensors, the DISCON (ROSCO) wrapper and the wind sources declare SI units, so their
+    connections are checked: their own end of each has a unit, equal to the other end's where
+    that one declares its unit too."""
+    from cosim.build import build_system
+    from cosim.scenario import load_scenario
+    from cosim.units import connection_units
+
+    declared = {"TurbineSensors", "DisconController", "RoscoController", "WindTurbulence",
+                "WindGust", "WindSteady", "WindFile", "FMUComponent"}
+    system = build_system(load_scenario(ROOT / f"scenarios/{scenario}.toml"))
+    comps = system.components
+    try:
+        checked = 0
+        for c in system.connections:
+            src, dst = connection_units(comps[c.src], c.src_var, comps[c.dst], c.dst_var, str(c))
+            ends = [(type(comps[c.src]).__name__, src), (type(comps[c.dst]).__name__, dst)]
+            assert all(unit for kind, unit in ends if kind in declared), (str(c), ends)
+            if src and dst:
+                assert src == dst, str(c)
+                checked += 1
+        assert checked >= 3
+    finally:
+        for c in comps.values():
+            c.terminate()
+
+
+def test_a_pitch_into_a_torque_input_of_discon_is_refused():
+    from cosim.controllers.turbine.discon import DisconController
+    from cosim.controllers.turbine.sensors import TurbineSensors
+    from cosim.units import UnitError, connection_units
+
+    with pytest.raises(UnitError, match="cannot be converted"):
+        connection_units(TurbineSensors("s"), "pitch", DisconController.__new__(DisconController),
+                         "gen_torque", "c")

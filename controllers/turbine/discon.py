@@ -254,6 +254,10 @@ class DisconController(PythonComponent):
               "elec_power": 0.0, "wind_speed": 0.0, "tower_top_acc": 0.0, "azimuth": 0.0}
     OUTPUTS = {"pitch_command": 0.0, "gen_torque_command": 0.0}
     Settings = DisconSettings
+    #: SI, as the Bladed DISCON interface's swap array carries them (ROSCO's docs, avrSWAP)
+    UNITS = {"gen_speed": "rad/s", "rotor_speed": "rad/s", "pitch": "rad", "gen_torque": "N.m",
+             "elec_power": "W", "wind_speed": "m/s", "tower_top_acc": "m/s2", "azimuth": "rad",
+             "pitch_command": "rad", "gen_torque_command": "N.m"}
 
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)

@@ -28,6 +28,10 @@ from cosim.settings import setting
 
 CHANNELS = ("gen_speed", "rotor_speed", "pitch", "gen_torque", "elec_power", "tower_top_acc",
             "wind_speed")
+#: unit of each channel (``cosim.units`` names), the same on the input and the output
+CHANNEL_UNITS = {"gen_speed": "rad/s", "rotor_speed": "rad/s", "pitch": "rad",
+                 "gen_torque": "N.m", "elec_power": "W", "tower_top_acc": "m/s2",
+                 "wind_speed": "m/s"}
 
 
 @dataclass
@@ -48,6 +52,7 @@ class TurbineSensors(PythonComponent):
 
     INPUTS = {c: 0.0 for c in CHANNELS}
     OUTPUTS = {c: 0.0 for c in CHANNELS}
+    UNITS = CHANNEL_UNITS
     Settings = TurbineSensorsSettings
 
     def setup(self, t0: float) -> None:

@@ -67,6 +67,7 @@ class WindSteady(PythonComponent):
     """Constant wind.  Parameter ``speed`` [m/s]."""
 
     OUTPUTS = {"wind_speed": 0.0}
+    UNITS = {"wind_speed": "m/s"}
     Settings = WindSteadySettings
 
     def setup(self, t0: float) -> None:
@@ -87,6 +88,7 @@ class WindGust(PythonComponent):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
+    UNITS = {"wind_speed": "m/s"}
     Settings = WindGustSettings
 
     def __init__(self, name: str, **parameters):
@@ -149,6 +151,7 @@ class WindTurbulence(_FieldSource):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
+    UNITS = {"wind_speed": "m/s"}
     Settings = WindTurbulenceSettings
 
     def __init__(self, name: str, **parameters):
@@ -196,6 +199,7 @@ class WindFile(_FieldSource):
     """
 
     OUTPUTS = {"wind_speed": 0.0}
+    UNITS = {"wind_speed": "m/s"}
     Settings = WindFileSettings
 
     def __init__(self, name: str, **parameters):
