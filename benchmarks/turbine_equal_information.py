@@ -7,11 +7,18 @@ tower-top acceleration); the NMPC estimates the rotor-effective wind with ROSCO'
 operating range.
 
     python benchmarks/turbine_equal_information.py [--speeds 15 18 22] [--seeds 11]
-        [--stop 120] [--ecg] [--controllers pi rosco nmpc] [--out DIR]
+        [--stop 120] [--ecg] [--controllers pi rosco nmpc nmpc_off] [--wind hub_point]
+        [--out DIR]
 
-Turbulence: IEC category A at the hub point (scenarios/wind_turbulence.toml), the first 30 s
-left out; ECG: the paper's gust (10.6 -> 25 m/s in 10 s from t = 20 s, 60 s).  Prints one line
-per run and, last, one JSON object with rotor_speed_std / rotor_speed_overshoot per case.
+Turbulence: IEC category A, the first 30 s left out.  ``--wind hub_point`` (default): one
+hub-point series applied over the rotor with power-law shear (scenarios/wind_turbulence.toml);
+``--wind full_field``: a 13 x 13 field over the rotor (u, IEC Kaimal spectrum and coherence,
+alpha = 0.2, ``cosim wind-field``, written once per speed and seed into DIR/fields/) sampled by
+the plant at every blade element (rotational sampling); the wind source outputs the field's
+rotor-disk average, which ROSCO's (noisy) nacelle channel reads.  ECG: the paper's gust
+(10.6 -> 25 m/s in 10 s from t = 20 s, 60 s).  ``nmpc_off``: the NMPC with learning off
+(adaptive = false).  Prints one line per run and, last, one JSON object with rotor_speed_std /
+rotor_speed_overshoot per case.
 """
 from __future__ import annotations
 
@@ -28,7 +35,10 @@ READS = {
               "wind_speed"),
     "nmpc": ("gen_speed", "pitch", "gen_torque", "tower_top_acc"),
 }
-CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine"}
+READS["nmpc_off"] = READS["nmpc"]
+CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine",
+              "nmpc_off": "nmpc_turbine"}
+LEARNING = {"nmpc": True, "nmpc_off": False}
 
 
 def connections(kind: str) -> list[str]:
@@ -44,7 +54,7 @@ def connections(kind: str) -> list[str]:
 
 def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int) -> dict:
     ctrl = {"controller": CONTROLLER[kind], "step": 0.05,
-            "parameters": {"adaptive": True} if kind == "nmpc" else {}}
+            "parameters": {"adaptive": LEARNING[kind]} if kind in LEARNING else {}}
     return {
         "name": f"equal_information_{kind}", "seed": seed, "connections": connections(kind),
         "simulation": {"stop_time": stop, "step": 0.05, "algorithm": "gauss-seidel"},
@@ -60,13 +70,28 @@ def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed
     }
 
 
-def turbulence(kind, speed, seed, stop):
+def turbulence(kind, speed, seed, stop, field=None):
+    """Turbulence scenario; field: a full-field file (None: the hub-point series)."""
     wind = {"source": "wind_turbulence", "parameters": {
         "mean_speed": speed, "turbulence_class": "A", "seed": seed, "duration": max(stop, 60.0),
         "dt": 0.05, "hub_height": 90.0}}
     plant = {"rotor_speed_0": OMEGA_R, "pitch_0": 0.15, "gen_torque_0": 43093.55,
              "init_steady": 1}
+    if field is not None:
+        wind["parameters"].update(model="full_field", field_file=str(field))
+        plant["wind_field_file"] = str(field)
     return scenario(kind, wind, plant, stop, 30.0, seed)
+
+
+def field_file(folder: Path, speed: float, seed: int, stop: float) -> Path:
+    """The full-field file of (speed, seed), written once (13 x 13 points, u, 0.05 s)."""
+    from cosim.models.turbine.turbulence_field import generate_field
+
+    path = folder / f"ntm_A_{speed:g}ms_s{seed}_{max(stop, 60.0):g}s.npz"
+    if not path.is_file():
+        generate_field(speed, "A", seed=seed, duration=max(stop, 60.0), dt=0.05,
+                       hub_height=90.0).save(path)
+    return path
 
 
 def ecg(kind, seed):
@@ -96,11 +121,16 @@ def main(argv=None) -> int:
     ap.add_argument("--stop", type=float, default=120.0)
     ap.add_argument("--ecg", action="store_true", help="also the paper's gust")
     ap.add_argument("--controllers", nargs="*", default=["pi", "rosco", "nmpc"])
+    ap.add_argument("--wind", choices=("hub_point", "full_field"), default="hub_point")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     root = Path(args.out or tempfile.mkdtemp(prefix="equal_information_"))
     results = {}
-    cases = [(f"turb{v:g}_s{s}", lambda k, v=v, s=s: turbulence(k, v, s, args.stop))
+
+    def field(v, s):
+        return field_file(root / "fields", v, s, args.stop) if args.wind == "full_field" else None
+
+    cases = [(f"turb{v:g}_s{s}", lambda k, v=v, s=s: turbulence(k, v, s, args.stop, field(v, s)))
              for v in args.speeds for s in args.seeds]
     if args.ecg:
         cases.append(("ecg", lambda k: ecg(k, 0)))

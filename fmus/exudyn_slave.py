@@ -59,6 +59,7 @@ class TurbineExudyn(rigid.Turbine):
 
         if self._model is None:
             self._model = FlexibleTurbine(self._p, FlexSettings(solver_step=float(self.internal_step)))
+        self._model.wind_field = self._rotor_wind()   # full field (wind_field_file) or None
         u = self._inputs()
         self._model.initialise(u[0], float(self.rotor_speed_0), float(self.pitch_0),
                                float(self.gen_torque_0), float(self.azimuth_0),

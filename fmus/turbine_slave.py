@@ -19,6 +19,13 @@ Fixed parameters (start values, used at initialisation):
     pitch_0 (rad), gen_torque_0 (N m, HSS), azimuth_0 (rad),
     init_steady (1: inductions, tower and blade deflections start at quasi-static equilibrium),
     internal_step (s)
+    wind_field_file (String, "" = none): a full-field wind file (``.npz``,
+        ``cosim.models.turbine.turbulence_field``).  Given, every blade element sees the field
+        sampled at its rotating position (``cosim.models.turbine.rotor_sampling``: bilinear in
+        y-z, linear in time, field time = simulation time; the element positions and the time at
+        the middle of each communication step, held over it); the input wind_speed and shear_exp
+        are then not used (the field holds its own shear), and the Øye time constants, the
+        tip-speed ratio and wind_speed_out use the field's hub-point value.
 Calculated parameters (start values in the model description): rotor_radius (m), gear_ratio (-)
 Consistent initial conditions for a wind speed: ``cosim.models.turbine.operating.operating_point(turbine,
 wind_speed)`` -> rotor_speed, pitch, gen_torque (use as rotor_speed_0, pitch_0, gen_torque_0).
@@ -52,7 +59,7 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from cosim.fmus.runtime import StartOutputs
@@ -88,6 +95,8 @@ def _model(name):
 
     m = PlantModel(turbine_params(name))
     m.rhs = m.rhs.expand()
+    fns = m.field_functions()
+    fns["rhs"] = fns["rhs"].expand()
     return m
 
 
@@ -137,6 +146,13 @@ class Turbine(StartOutputs, Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
                                         variability=Fmi2Variability.fixed,
                                         initial=Fmi2Initial.approx, description=desc))
+        self.wind_field_file = ""
+        self.register_variable(String("wind_field_file", causality=Fmi2Causality.parameter,
+                                      variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                                      description="full-field wind file (.npz); '' = hub-point "
+                                                  "wind_speed input", setter=self.start_setter(
+                                                      "wind_field_file")))
+        self._field = None          # (path, RotorWind) of the loaded field file
         self._outputs = OUTPUT_NAMES
         for name in OUTPUT_NAMES:
             setattr(self, name, 0.0)
@@ -161,14 +177,36 @@ class Turbine(StartOutputs, Fmi2Slave):
             self._model = _model(TURBINE)
         return self._model
 
+    def _rotor_wind(self):
+        """The loaded field's sampler (``RotorWind``), None without a field file."""
+        path = str(self.wind_field_file or "")
+        if not path:
+            return None
+        if self._field is None or self._field[0] != path:
+            from cosim.models.turbine.rotor_sampling import RotorWind
+
+            self._field = (path, RotorWind.from_file(path, self._p))
+        return self._field[1]
+
+    def _field_inputs(self, t, azimuth):
+        """(u with the field's hub wind, element winds w) at time t [s] and blade-1 azimuth."""
+        rw = self._rotor_wind()
+        u = self._inputs()
+        u[0] = rw.hub(t)
+        return u, rw.elements(t, azimuth)
+
     def _initialise(self):
         m = self._plant()
-        u = self._inputs()
+        u, w = self._inputs(), None
+        if self._rotor_wind() is not None:
+            u, w = self._field_inputs(0.0, float(self.azimuth_0))
         self._x = m.initial_state(u, self._params(), float(self.rotor_speed_0),
                                   float(self.pitch_0), float(self.gen_torque_0),
-                                  float(self.azimuth_0), steady=bool(self.init_steady))
-        self._init_inputs = u
-        self._store(m.outputs(self._x, u, self._params()).nonzeros())
+                                  float(self.azimuth_0), steady=bool(self.init_steady), w=w)
+        self._init_inputs = self._inputs()
+        y = m.outputs(self._x, u, self._params()) if w is None else \
+            m.field_functions()["outputs"](self._x, u, self._params(), w)
+        self._store(y.nonzeros())
 
     def _store(self, y):
         for name, value in zip(self._outputs, y):
@@ -193,7 +231,12 @@ class Turbine(StartOutputs, Fmi2Slave):
             self._x[1] = float(self.rotor_speed_0)
             self._x[2] = self._x[1] * self._p.gear_ratio
         n = max(1, math.ceil(step_size / self.internal_step - 1e-9))
-        x_next, y = m.stepper(n)(self._x, self._inputs(), self._params(), step_size)
+        if self._rotor_wind() is None:
+            x_next, y = m.stepper(n)(self._x, self._inputs(), self._params(), step_size)
+        else:   # rotational sampling at the middle of the step
+            half = 0.5 * step_size
+            u, w = self._field_inputs(current_time + half, self._x[0] + half * self._x[1])
+            x_next, y = m.stepper(n, field=True)(self._x, u, self._params(), w, step_size)
         x_next = x_next.full().ravel()
         y = y.nonzeros()
         if not all(map(math.isfinite, y)):

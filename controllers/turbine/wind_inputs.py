@@ -1,5 +1,6 @@
 """Wind signal sources (Python components): steady wind, IEC extreme coherent gust, IEC NTM
-turbulence (pyconturb, generated once in setup) and wind files (CSV or TurbSim .bts).
+turbulence (pyconturb, generated once in setup, or read from a full-field file) and wind files
+(CSV or TurbSim .bts).
 
 Each has no inputs and the output ``wind_speed`` [m/s] (hub-height longitudinal speed, or the
 rotor-disk average when asked for).  Like ``cosim.signals``, the output after ``step(t, h)`` is
@@ -48,6 +49,12 @@ class WindTurbulenceSettings:
     output: str = setting("", choices=("", "hub", "rotor_average"),
                           doc="signal output ('': rotor_average with a grid, else hub)")
     start_time: float = setting(0.0, unit="s", doc="simulation time of the series' t = 0")
+    model: str = setting("hub_point", choices=("hub_point", "full_field"),
+                         doc="'hub_point': generate the series here; 'full_field': read field_file "
+                             "(the plant samples the same file per blade element)")
+    field_file: str = setting("", path=True,
+                              doc="full-field wind file (.npz, `cosim wind-field`), model = "
+                                  "'full_field' only")
 
 
 @dataclass
@@ -146,6 +153,11 @@ class WindTurbulence(_FieldSource):
     rotor_diameter [m], alpha (shear exponent), output ("hub" or "rotor_average"; with a grid
     the default is the rotor average and ``wind_speed_hub`` is output too), start_time [s]
     (the series' t = 0 is mapped to this simulation time).
+
+    ``model = "full_field"`` reads the field file ``field_file`` instead
+    (``cosim.models.turbine.turbulence_field``; give the plant the same file as
+    ``wind_field_file``): the output is the field's rotor-disk average (default) or its hub
+    value, ``wind_speed_hub`` the hub value; the generation parameters are then the file's.
     """
 
     OUTPUTS = {"wind_speed": 0.0}
@@ -157,13 +169,21 @@ class WindTurbulence(_FieldSource):
         grid = int(self.p("grid"))
         if grid < 1 or grid % 2 == 0:
             raise ValueError(f"component '{name}': grid must be 1 or an odd number > 1")
-        self._which = str(self.p("output") or ("rotor_average" if grid > 1 else "hub"))
+        full = self.p("model") == "full_field"
+        if full and not self.p("field_file"):
+            raise ValueError(f"component '{name}': model = 'full_field' needs field_file "
+                             "(write one with `cosim wind-field`)")
+        self._which = str(self.p("output") or ("rotor_average" if grid > 1 or full else "hub"))
         if self._which not in ("hub", "rotor_average"):
             raise ValueError(f"component '{name}': output must be 'hub' or 'rotor_average'")
-        if grid > 1:
+        if grid > 1 or full:
             self.outputs["wind_speed_hub"] = 0.0
 
     def setup(self, t0: float) -> None:
+        if self.p("model") == "full_field":
+            self._setup_full_field()
+            self._sample(t0)
+            return
         self.field = wind.generate_turbulence(
             float(self.p("mean_speed")), str(self.p("turbulence_class")),
             seed=int(self.p("seed")), duration=float(self.p("duration")),
@@ -174,12 +194,31 @@ class WindTurbulence(_FieldSource):
                           0.5 * float(self.p("rotor_diameter")))
         self._sample(t0)
 
+    def _setup_full_field(self) -> None:
+        """Hub and rotor-average series of the field file (the rotor average over the disk of
+        radius rotor_diameter / 2 at hub_height, ``FieldSampler.rotor_average``)."""
+        from cosim.models.turbine.rotor_sampling import FieldSampler
+        from cosim.models.turbine.turbulence_field import TurbulenceField
+
+        box = TurbulenceField.load(self.p("field_file"))
+        smp, hh = FieldSampler(box), float(self.p("hub_height"))
+        radius = 0.5 * float(self.p("rotor_diameter"))
+        hub = np.array([smp.hub(t, hh) for t in box.t])
+        avg = np.array([smp.rotor_average(t, hh, radius) for t in box.t])
+        self.field = wind.WindField(t=box.t - box.t[0], u=np.c_[hub, avg], y=np.zeros(2),
+                                    z=np.full(2, hh), periodic=box.periodic)
+        self._hub, self._series = hub, (avg if self._which == "rotor_average" else hub)
+        self._box_header = box.header
+
     def _sample(self, t: float) -> None:
         super()._sample(t - float(self.p("start_time")))
 
     def metrics(self) -> dict:
         m = super().metrics()
-        if m:
+        if m and self.p("model") == "full_field":
+            m["field_seed"] = self._box_header.get("seed")
+            m["wind_hub_std_m_s"] = float(np.std(self._hub))
+        elif m:
             m["ntm_sigma1_m_s"] = wind.ntm_sigma(float(self.p("mean_speed")),
                                                  str(self.p("turbulence_class")))
         return m

@@ -176,6 +176,7 @@ class FlexibleTurbine:
             self._apply_loads(self._last)
             return True
         self._t_pre = t + dt
+        self._t_wind = t if self._mode == "run" else 0.0   # full-field sampling time
         e = self.aero_loads(self._wind, self.q)
         if self._mode == "settle":
             self.u_n += 0.3 * (e["u_n_qs"] - self.u_n)
@@ -218,7 +219,9 @@ class FlexibleTurbine:
         """Free wind (global x) at the element positions (N, 3): shear and tower shadow."""
         p = self.p
         z = pos[:, 2]
-        v = wind * (np.maximum(z, 1.0) / p.hub_height) ** q["shear_exp"]
+        field = getattr(self, "wind_field", None)   # rotor_sampling.RotorWind, set by the FMU
+        v = wind * (np.maximum(z, 1.0) / p.hub_height) ** q["shear_exp"] if field is None else \
+            field.sampler(getattr(self, "_t_wind", 0.0), pos[:, 1], z)
         d_tw = p.tower_base_diameter + (p.tower_top_diameter - p.tower_base_diameter) * \
             np.clip(z, 0.0, p.tower_height) / p.tower_height
         x_up, y_lat = -pos[:, 0], pos[:, 1]

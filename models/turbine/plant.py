@@ -98,11 +98,34 @@ class PlantModel:
                                                           aux["thrust"], aux["f_blade"],
                                                           aux["aero_torque"]])
         self._steppers = {}
+        self._field_fns = None
+
+    def field_functions(self) -> dict[str, ca.Function]:
+        """The equations with the full-field wind: 'rhs' (x, u, q, w) -> xdot, 'outputs'
+        (x, u, q, w) -> y, 'aux' as ``aux`` with w; w (N,) the free axial wind at every element
+        [m/s] (blades stacked, ``rotor_sampling.element_positions`` order), u[0] the wind the
+        Øye time constants and the tip-speed ratio use (the field's hub value).  Built at the
+        first call."""
+        if self._field_fns is None:
+            x = ca.MX.sym("x", self.nx)
+            u = ca.MX.sym("u", len(INPUT_NAMES))
+            q = ca.MX.sym("q", len(PARAM_NAMES))
+            w = ca.MX.sym("w", self.N)
+            xdot, y, aux = self._equations(x, u, q, w)
+            self._field_fns = {
+                "rhs": ca.Function("turbine_rhs_field", [x, u, q, w], [xdot]),
+                "outputs": ca.Function("turbine_outputs_field", [x, u, q, w], [y]),
+                "aux": ca.Function("turbine_aux_field", [x, u, q, w],
+                                   [aux["u_n_qs"], aux["u_t_qs"], aux["thrust"], aux["f_blade"],
+                                    aux["aero_torque"]])}
+        return self._field_fns
 
     # ------------------------------------------------------------------------------------------
-    def _free_wind(self, psi, wind, shear, shadow):
-        """Free wind (m/s, N elements) at every blade element: hub wind with power-law shear and
-        potential-flow tower shadow (below the hub only, tower diameter linear in height)."""
+    def _free_wind(self, psi, wind, shear, shadow, v_field=None):
+        """Free wind (m/s, N elements) at every blade element: hub wind with power-law shear (or,
+        given, ``v_field``: the full-field wind sampled at each element, which holds its own
+        shear) and potential-flow tower shadow (below the hub only, tower diameter linear in
+        height)."""
         p, geo = self.p, self.geo
         blade_of = np.repeat(np.arange(B), self.ne)
         psi_e = psi + ca.DM(2 * np.pi * blade_of / B)
@@ -110,7 +133,7 @@ class PlantModel:
         cone = p.precone
         r = ca.DM(geo.r)
         z = p.hub_height + r * np.cos(cone) * cpsi
-        v_z = wind * (ca.fmax(z, 1.0) / p.hub_height) ** shear
+        v_z = wind * (ca.fmax(z, 1.0) / p.hub_height) ** shear if v_field is None else v_field
         d_tw = p.tower_base_diameter + (p.tower_top_diameter - p.tower_base_diameter) * \
             ca.fmin(ca.fmax(z, 0.0), p.tower_height) / p.tower_height
         x_up = p.overhang + r * np.sin(-cone)
@@ -119,7 +142,7 @@ class PlantModel:
         deficit = (d_tw / 2) ** 2 * (x_up ** 2 - y_lat ** 2) / rr2 ** 2
         return v_z * (1 - shadow * ca.if_else(cpsi < 0, deficit, 0))
 
-    def _equations(self, x, u, q):
+    def _equations(self, x, u, q, v_field=None):
         p, mp, geo, N, ne = self.p, self.mp, self.geo, self.N, self.ne
         psi, om, wg, twist, xt, vt, th, thd, tg = (x[i] for i in range(9))
         fl = x[9:12]
@@ -130,7 +153,7 @@ class PlantModel:
         ice, hold, shear, shadow, rho = (q[i] for i in range(5))
 
         cone, tilt = p.precone, p.shaft_tilt
-        v_sh = self._free_wind(psi, wind, shear, shadow)
+        v_sh = self._free_wind(psi, wind, shear, shadow, v_field)
         phi_e = ca.DM(np.tile(mp.phi_el, B))
         fld_e = ca.vertcat(*[ca.repmat(fld[b], ne, 1) for b in range(B)])
         v0n = v_sh * np.cos(tilt) * np.cos(cone) - vt * np.cos(tilt) - fld_e * phi_e
@@ -191,23 +214,33 @@ class PlantModel:
         return xdot, y, aux
 
     # ------------------------------------------------------------------------------------------
-    def stepper(self, nsub: int) -> ca.Function:
+    def stepper(self, nsub: int, field: bool = False) -> ca.Function:
         """Function (x, u, q, h) -> (x(t+h), y(t+h)): nsub RK4 steps of h/nsub, inputs held
-        (``cosim.models.integrators.rk4_function``)."""
-        if nsub not in self._steppers:
+        (``cosim.models.integrators.rk4_function``).  With ``field``: (x, u, q, w, h), the
+        element winds w (N,) held over the step as well (``field_functions``)."""
+        key = (nsub, bool(field))
+        if key not in self._steppers:
             x = ca.MX.sym("x", self.nx)
             u = ca.MX.sym("u", len(INPUT_NAMES))
             q = ca.MX.sym("q", len(PARAM_NAMES))
             h = ca.MX.sym("h")
-            xk = rk4_function(self.rhs, nsub, f"turbine_rk4_{nsub}")(x, u, q, h)
-            self._steppers[nsub] = ca.Function(f"turbine_step{nsub}", [x, u, q, h],
-                                               [xk, self.outputs(xk, u, q)])
-        return self._steppers[nsub]
+            if field:
+                fns, w = self.field_functions(), ca.MX.sym("w", self.N)
+                xk = rk4_function(fns["rhs"], nsub, f"turbine_rk4f_{nsub}")(x, u, q, w, h)
+                self._steppers[key] = ca.Function(f"turbine_step{nsub}_field", [x, u, q, w, h],
+                                                  [xk, fns["outputs"](xk, u, q, w)])
+            else:
+                xk = rk4_function(self.rhs, nsub, f"turbine_rk4_{nsub}")(x, u, q, h)
+                self._steppers[key] = ca.Function(f"turbine_step{nsub}", [x, u, q, h],
+                                                  [xk, self.outputs(xk, u, q)])
+        return self._steppers[key]
 
-    def initial_state(self, u, q, rotor_speed, pitch, gen_torque, azimuth=0.0, steady=True):
+    def initial_state(self, u, q, rotor_speed, pitch, gen_torque, azimuth=0.0, steady=True,
+                      w=None):
         """State vector with the given rotor speed, pitch, torque and azimuth; with ``steady``
         the induced velocities are at their quasi-steady fixed point and the tower, flap and shaft
-        twist at static equilibrium under the resulting loads (numpy (nx,))."""
+        twist at static equilibrium under the resulting loads (numpy (nx,)).  w: the element
+        winds of a full field (N,) [m/s], None for the hub-point wind."""
         p, mp, N = self.p, self.mp, self.N
         x = np.zeros(self.nx)
         x[0], x[1], x[2] = azimuth, rotor_speed, rotor_speed * p.gear_ratio
@@ -217,16 +250,17 @@ class PlantModel:
             return x
         u_n = 0.25 * wind * np.ones(N)
         u_t = np.zeros(N)
+        aux = self.aux if w is None else (lambda *a: self.field_functions()["aux"](*a, w))
         for _ in range(3):   # alternate inflow fixed point and structural statics
             def qs(un, ut, xx=x):
                 z = xx.copy()
                 z[NS + N:NS + 2 * N], z[NS + 3 * N:NS + 4 * N] = un, ut
-                out = self.aux(z, u, q)
+                out = aux(z, u, q)
                 return out[0], out[1]
             u_n, u_t, _ = solve_induction(qs, u_n, u_t, relax=0.3, tol=1e-7, max_iter=1000)
             x[NS + N:NS + 2 * N], x[NS + 3 * N:NS + 4 * N] = u_n, u_t
             x[NS:NS + N], x[NS + 2 * N:NS + 3 * N] = (1 - OYE_K) * u_n, (1 - OYE_K) * u_t
-            _, _, thrust, f_blade, aero_torque = (np.array(v).ravel() for v in self.aux(x, u, q))
+            _, _, thrust, f_blade, aero_torque = (np.array(v).ravel() for v in aux(x, u, q))
             kf = mp.k_f + mp.k_cf * rotor_speed ** 2
             # statics of the coupled system: k_T x_T = thrust cos(tilt), k_f q_b = f_b
             x[4] = thrust[0] * np.cos(p.shaft_tilt) / mp.k_T

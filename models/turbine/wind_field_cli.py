@@ -1,0 +1,49 @@
+"""``cosim wind-field OUT.npz``: write an IEC full-field turbulence file for the turbine plants.
+
+    cosim wind-field field.npz --mean-speed 18 --seed 1 [--class A] [--duration 120] [--dt 0.05]
+        [--points 13] [--half-width 65] [--hub-height 90] [--alpha 0.2] [--components u]
+
+The file (``cosim.models.turbine.turbulence_field``) goes to the plant's ``wind_field_file`` and to
+the ``wind_turbulence`` source's ``field_file`` (with ``model = "full_field"``).  Prints the path.
+Bad input: one line on stderr, exit code 2.
+"""
+from __future__ import annotations
+
+
+def add_cli(subparsers) -> None:
+    """Add the ``wind-field`` sub-command to an argparse sub-parsers object."""
+    p = subparsers.add_parser(
+        "wind-field", help="write an IEC full-field turbulence file (pyconturb) for the turbines",
+        description="IEC 61400-1 ed. 3 NTM turbulence box (Kaimal spectrum, IEC coherence, "
+                    "power-law shear) on a y-z grid over the rotor, as a .npz field file.")
+    p.add_argument("out", help="output .npz file")
+    p.add_argument("--mean-speed", type=float, required=True, help="hub-height mean, m/s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--class", dest="turbulence_class", default="A", help="A+, A, B or C")
+    p.add_argument("--duration", type=float, default=120.0, help="s (the field is periodic)")
+    p.add_argument("--dt", type=float, default=0.05, help="s")
+    p.add_argument("--points", type=int, default=13, help="grid points per axis (odd)")
+    p.add_argument("--half-width", type=float, default=65.0, help="m around the hub")
+    p.add_argument("--hub-height", type=float, default=90.0, help="m")
+    p.add_argument("--alpha", type=float, default=0.2, help="shear exponent")
+    p.add_argument("--components", choices=("u", "uvw"), default="u",
+                   help="u (what the plants use) or uvw (v, w: 3x the cost)")
+    p.set_defaults(func=run_cli)
+
+
+def run_cli(args) -> int:
+    """Generate and write the field; print its path.  Exit code 0 or 2."""
+    import sys
+
+    from .turbulence_field import generate_field
+
+    try:
+        box = generate_field(args.mean_speed, args.turbulence_class, seed=args.seed,
+                             duration=args.duration, dt=args.dt, hub_height=args.hub_height,
+                             half_width=args.half_width, n_points=args.points, alpha=args.alpha,
+                             components=args.components)
+    except ValueError as exc:
+        print(f"cosim wind-field: error: {exc}", file=sys.stderr)
+        return 2
+    print(box.save(args.out))
+    return 0
