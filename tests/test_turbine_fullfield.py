@@ -220,3 +220,25 @@ def test_rotor_average_below_hub_and_3p_in_torque(plant):
     assert peak_ratio(q_hp) < 2.0
     # the rotor-effective torque varies less in the full field (coherence) than at the hub
     assert np.std(q_ff[t >= 10]) < np.std(q_hp[t >= 10])
+
+
+def test_exudyn_plant_samples_the_field_at_its_nodes():
+    """The flexible plant's BEM sees the field at its deflected node positions: a uniform field
+    gives its hub-point loads without shear, a linear vertical shear field V + s (z - z_hub)
+    exactly at the nodes' heights."""
+    pytest.importorskip("exudyn")
+    from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine, FlexSettings, default_params
+
+    p = nrel5mw()
+    ft = FlexibleTurbine(p, FlexSettings())
+    q = {**default_params(p), "shear_exp": 0.0}
+    ft.initialise(16.0, p.rated_rotor_speed, 0.25, p.rated_gen_torque, 0.4, steady=False, q=q)
+    hub = ft.aero_loads(16.0, q)
+    ft.wind_field = RotorWind(_grid_field(lambda t, y, z: 16.0 + 0 * y), p)
+    full = ft.aero_loads(16.0, {**q, "shear_exp": 0.3})
+    np.testing.assert_allclose(full["p_n"], hub["p_n"], rtol=1e-12)
+    s = 0.02
+    ft.wind_field = RotorWind(_grid_field(lambda t, y, z: 16.0 + s * (z - 90.0) + 0 * y), p)
+    pos = hub["positions"]
+    free = ft._wind_at(pos, 16.0, {**q, "tower_shadow": 0.0})
+    np.testing.assert_allclose(free, 16.0 + s * (pos[:, 2] - 90.0), rtol=1e-12)

@@ -47,7 +47,7 @@ class WindTurbulenceSettings:
     rotor_diameter: float = setting(126.0, unit="m", doc="rotor diameter (grid, rotor average)")
     alpha: float = setting(0.2, doc="power-law shear exponent")
     output: str = setting("", choices=("", "hub", "rotor_average"),
-                          doc="signal output ('': rotor_average with a grid, else hub)")
+                          doc="signal output ('': rotor_average with a grid or a full field, else hub)")
     start_time: float = setting(0.0, unit="s", doc="simulation time of the series' t = 0")
     model: str = setting("hub_point", choices=("hub_point", "full_field"),
                          doc="'hub_point': generate the series here; 'full_field': read field_file "
