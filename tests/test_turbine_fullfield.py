@@ -242,3 +242,17 @@ def test_exudyn_plant_samples_the_field_at_its_nodes():
     pos = hub["positions"]
     free = ft._wind_at(pos, 16.0, {**q, "tower_shadow": 0.0})
     np.testing.assert_allclose(free, 16.0 + s * (pos[:, 2] - 90.0), rtol=1e-12)
+
+
+def test_wind_field_command(tmp_path):
+    from conftest import run_cli
+
+    out = tmp_path / "f.npz"
+    res = run_cli("wind-field", str(out), "--mean-speed", "12", "--seed", "4", "--points", "3",
+                  "--duration", "10", "--dt", "0.5", "--half-width", "20", "--class", "B")
+    assert res.returncode == 0, res.stderr
+    box = TurbulenceField.load(out)
+    assert box.u.shape == (20, 3, 3) and box.header["seed"] == 4
+    assert box.header["sigma"][0] == pytest.approx(ntm_sigma(12.0, "B"))
+    bad = run_cli("wind-field", str(out), "--mean-speed", "12", "--points", "4")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1

@@ -8,7 +8,10 @@ limits, a first-order generator-torque lag, and per-element Øye dynamic inflow 
 tangential induced velocities of every blade element of every blade (``bem.py``: BEM with the
 airfoil polars, Prandtl tip/hub losses, Buhl's high-induction correction).  The wind field has a
 power-law shear and potential-flow tower shadow (AeroDyn's model for an upwind rotor,
-u/V = 1 - (D/2)^2 (x^2 - y^2) / (x^2 + y^2)^2), so blade loads vary with azimuth.
+u/V = 1 - (D/2)^2 (x^2 - y^2) / (x^2 + y^2)^2), so blade loads vary with azimuth.  Full-field
+wind: ``field_functions`` / ``stepper(n, field=True)`` take the free axial wind of every element
+w (N,) as an extra input instead of the hub wind with shear (rotational sampling of a field file,
+``rotor_sampling.RotorWind``); the tower shadow still applies.
 
 State vector x (nx = 15 + 4 N, N = B x elements): see ``STATE_NAMES`` then the inflow blocks
 y_n[N], u_n[N], y_t[N], u_t[N] (Øye intermediate and induced velocities, m/s).

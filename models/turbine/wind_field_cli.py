@@ -10,6 +10,20 @@ Bad input: one line on stderr, exit code 2.
 from __future__ import annotations
 
 
+#: option -> (type, default, help); --mean-speed is required
+OPTIONS = {
+    "--mean-speed": (float, None, "hub-height mean, m/s (required)"),
+    "--seed": (int, 0, "seed of the random phases"),
+    "--class": (str, "A", "IEC turbulence class: A+, A, B or C"),
+    "--duration": (float, 120.0, "s (the field is periodic)"),
+    "--dt": (float, 0.05, "s"),
+    "--points": (int, 13, "grid points per axis (odd)"),
+    "--half-width": (float, 65.0, "m around the hub"),
+    "--hub-height": (float, 90.0, "m"),
+    "--alpha": (float, 0.2, "shear exponent"),
+}
+
+
 def add_cli(subparsers) -> None:
     """Add the ``wind-field`` sub-command to an argparse sub-parsers object."""
     p = subparsers.add_parser(
@@ -17,15 +31,9 @@ def add_cli(subparsers) -> None:
         description="IEC 61400-1 ed. 3 NTM turbulence box (Kaimal spectrum, IEC coherence, "
                     "power-law shear) on a y-z grid over the rotor, as a .npz field file.")
     p.add_argument("out", help="output .npz file")
-    p.add_argument("--mean-speed", type=float, required=True, help="hub-height mean, m/s")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--class", dest="turbulence_class", default="A", help="A+, A, B or C")
-    p.add_argument("--duration", type=float, default=120.0, help="s (the field is periodic)")
-    p.add_argument("--dt", type=float, default=0.05, help="s")
-    p.add_argument("--points", type=int, default=13, help="grid points per axis (odd)")
-    p.add_argument("--half-width", type=float, default=65.0, help="m around the hub")
-    p.add_argument("--hub-height", type=float, default=90.0, help="m")
-    p.add_argument("--alpha", type=float, default=0.2, help="shear exponent")
+    for flag, (kind, default, text) in OPTIONS.items():
+        p.add_argument(flag, type=kind, default=default, required=default is None, help=text,
+                       dest="turbulence_class" if flag == "--class" else None)
     p.add_argument("--components", choices=("u", "uvw"), default="u",
                    help="u (what the plants use) or uvw (v, w: 3x the cost)")
     p.set_defaults(func=run_cli)
