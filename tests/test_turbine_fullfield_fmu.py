@@ -80,3 +80,24 @@ def test_missing_field_file_is_an_input_error(tmp_path):
     bad = {"source": "wind_turbulence", "parameters": {"model": "full_field"}}
     with pytest.raises(ValueError, match="field_file"):
         run_scenario(_scenario({}, bad), tmp_path / "bad")
+
+
+@pytest.mark.slow
+def test_fig3_full_field_floor(tmp_path):
+    """Issue 14's floor on the full field, held-out seed 11, 18 m/s, 120 s (README: NMPC 0.0071,
+    PI 0.0309, ROSCO 0.0173): NMPC std at most 0.5 x PI and below ROSCO."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "turbine_equal_information.py"
+    spec = importlib.util.spec_from_file_location("turbine_equal_information", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    field = bench.field_file(tmp_path / "fields", 18.0, 11, 120.0)
+    std = {}
+    for kind in ("pi", "rosco", "nmpc"):
+        r = bench.run(bench.turbulence(kind, 18.0, 11, 120.0, field), tmp_path / kind)
+        assert "error" not in r, r
+        std[kind] = r["rotor_speed_std"]
+    assert std["nmpc"] <= 0.5 * std["pi"], std
+    assert std["nmpc"] < std["rosco"], std
