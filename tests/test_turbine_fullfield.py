@@ -3,7 +3,7 @@ the generated field's point spectrum and two-point coherence against the IEC 614
 Kaimal and exponential-coherence formulas (our own numpy implementation,
 ``cosim.models.turbine.wind.kaimal_psd`` and ``iec_coherence`` below); bilinear sampling exact on
 linear fields; a uniform field reproducing the hub-point plant; linear shear giving the blades'
-1P loads; the coherence lowering the rotor-average wind's std below the hub point's; and the 3P
+1P loads of the linearised plant's amplitude; the coherence lowering the rotor-average wind's std below the hub point's; and the 3P
 content that rotational sampling puts into the rotor torque."""
 import numpy as np
 import pytest
@@ -162,10 +162,34 @@ def test_uniform_field_reproduces_hub_point(plant):
     assert np.max(np.abs(y_ff[:, 0] - y_hub[:, 0])) > 1e-6   # the two samplings do differ
 
 
+def _linear_1p_amplitude(m, v, s, pitch=0.25):
+    """Analytic 1P amplitude of blade 1's root flap moment under u = v + s (z - z_hub), rotor
+    held: the plant linearised at the uniform-wind equilibrium (tower shadow off, so it is time
+    invariant in the element winds) and its frequency response at Omega to the element-wind
+    phasors s r_e cos(cone) exp(i 2 pi k / 3): |(C (i Omega I - A)^-1 B_w + D_w) d|."""
+    import casadi as ca
+
+    p, om = m.p, m.p.rated_rotor_speed
+    q, u, w0 = [0.0, 1.0, 0.0, 0.0, p.air_density], [v, pitch, p.rated_gen_torque], \
+        v * np.ones(m.N)
+    x0 = m.initial_state(u, q, om, pitch, p.rated_gen_torque, w=w0)
+    fns, X, W = m.field_functions(), ca.MX.sym("x", m.nx), ca.MX.sym("w", m.N)
+    f = fns["rhs"](X, u, q, W)
+    y = fns["outputs"](X, u, q, W)[_col("root_flap_moment_1")]
+    jac = ca.Function("linear_1p", [X, W], [ca.jacobian(f, X), ca.jacobian(f, W), ca.jacobian(y, X),
+                                      ca.jacobian(y, W)])
+    A, Bw, C, Dw = (np.array(j) for j in jac(x0, w0))
+    d = s * np.tile(p.blade.r, 3) * np.cos(p.precone) * \
+        np.exp(2j * np.pi * np.repeat(np.arange(3), p.blade.r.size) / 3)
+    G = C @ np.linalg.solve(1j * om * np.eye(m.nx) - A, Bw) + Dw
+    return float(abs((G @ d)[0]))
+
+
 def test_linear_shear_gives_1p_blade_loads(plant):
     """u = V + s (z - z_hub): each element sees V + s r cos(cone) cos(psi_k), a 1P oscillation;
-    with the rotor held, blade 1's root flap moment oscillates at 1P, linearly in s, the three
-    blades 120 deg apart, and the rotor torque (sum over blades) carries no 1P."""
+    with the rotor held, blade 1's root flap moment oscillates at 1P with the amplitude of the
+    linearised plant's frequency response (measured 0.7 % apart at s = 0.01), linearly in s, the
+    three blades 120 deg apart, and the rotor torque (sum over blades) carries no 1P."""
     p = plant.p
     f1p = p.rated_rotor_speed / (2 * np.pi)
     amp = {}
@@ -193,6 +217,7 @@ def test_linear_shear_gives_1p_blade_loads(plant):
         resid = y[keep, _col("root_flap_moment_1")] - basis @ coef[1]
         assert np.std(resid) < 0.05 * a1
     assert amp[0.02] / amp[0.01] == pytest.approx(2.0, rel=0.02)
+    assert amp[0.01] == pytest.approx(_linear_1p_amplitude(plant, 16.0, 0.01), rel=0.03)
 
 
 def test_rotor_average_below_hub_and_3p_in_torque(plant):
