@@ -3,8 +3,9 @@ the generated field's point spectrum and two-point coherence against the IEC 614
 Kaimal and exponential-coherence formulas (our own numpy implementation,
 ``cosim.models.turbine.wind.kaimal_psd`` and ``iec_coherence`` below); bilinear sampling exact on
 linear fields; a uniform field reproducing the hub-point plant; linear shear giving the blades'
-1P loads of the linearised plant's amplitude; the coherence lowering the rotor-average wind's std below the hub point's; and the 3P
-content that rotational sampling puts into the rotor torque."""
+1P loads of the linearised plant's amplitude; the coherence lowering the rotor-average wind's
+std below the hub point's; and the 3P content that rotational sampling puts into the rotor
+torque."""
 import numpy as np
 import pytest
 from scipy import signal
