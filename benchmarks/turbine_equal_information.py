@@ -7,7 +7,13 @@ tower-top acceleration); the NMPC estimates the rotor-effective wind with ROSCO'
 operating range.
 
     python benchmarks/turbine_equal_information.py [--speeds 15 18 22] [--seeds 11]
-        [--stop 120] [--ecg] [--controllers pi rosco nmpc] [--out DIR]
+        [--stop 120] [--ecg] [--ecg-stop 60] [--controllers pi rosco nmpc nmpc_off]
+        [--plant nrel5mw|nrel5mw_exudyn] [--nmpc-model NAME] [--out DIR]
+
+``--plant`` picks the plant (``cosim.plants``); the NMPC's reduced model (``--nmpc-model``)
+defaults to the one of the same name when ``cosim.reduced_models`` has it (``nrel5mw_exudyn``:
+Cp/Ct tables identified from the exudyn plant), else ``nrel5mw``.  ``nmpc_off`` is the NMPC with
+learning off (``adaptive = false``).
 
 Turbulence: IEC category A at the hub point (scenarios/wind_turbulence.toml), the first 30 s
 left out; ECG: the paper's gust (10.6 -> 25 m/s in 10 s from t = 20 s, 60 s).  Prints one line
@@ -28,7 +34,18 @@ READS = {
               "wind_speed"),
     "nmpc": ("gen_speed", "pitch", "gen_torque", "tower_top_acc"),
 }
-CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine"}
+READS["nmpc_off"] = READS["nmpc"]
+CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine",
+              "nmpc_off": "nmpc_turbine"}
+#: the run's plant and NMPC reduced model (``--plant``, ``--nmpc-model``)
+PLANT = {"plant": "nrel5mw", "model": "nrel5mw"}
+
+
+def nmpc_model(plant: str) -> str:
+    """The reduced model named like ``plant`` if registered, else ``nrel5mw``."""
+    from cosim import registry
+
+    return plant if plant in registry.names("reduced_model") else "nrel5mw"
 
 
 def connections(kind: str) -> list[str]:
@@ -42,13 +59,16 @@ def connections(kind: str) -> list[str]:
                 "ctrl.gen_torque_command -> plant.gen_torque_command"]
 
 
-def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int) -> dict:
-    ctrl = {"controller": CONTROLLER[kind], "step": 0.05,
-            "parameters": {"adaptive": True} if kind == "nmpc" else {}}
+def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int,
+             plant_name: str = "nrel5mw", model: str = "nrel5mw") -> dict:
+    params = {}
+    if kind.startswith("nmpc"):
+        params = {"adaptive": kind == "nmpc", "model": model}
+    ctrl = {"controller": CONTROLLER[kind], "step": 0.05, "parameters": params}
     return {
         "name": f"equal_information_{kind}", "seed": seed, "connections": connections(kind),
         "simulation": {"stop_time": stop, "step": 0.05, "algorithm": "gauss-seidel"},
-        "components": {"plant": {"plant": "nrel5mw", "parameters": plant}, "wind": wind,
+        "components": {"plant": {"plant": plant_name, "parameters": plant}, "wind": wind,
                        "sens": {"controller": "turbine_sensors", "parameters": {"seed": seed}},
                        "ctrl": ctrl},
         "metrics": {
@@ -66,13 +86,13 @@ def turbulence(kind, speed, seed, stop):
         "dt": 0.05, "hub_height": 90.0}}
     plant = {"rotor_speed_0": OMEGA_R, "pitch_0": 0.15, "gen_torque_0": 43093.55,
              "init_steady": 1}
-    return scenario(kind, wind, plant, stop, 30.0, seed)
+    return scenario(kind, wind, plant, stop, 30.0, seed, PLANT["plant"], PLANT["model"])
 
 
-def ecg(kind, seed):
+def ecg(kind, seed, stop=60.0):
     wind = {"source": "wind_ecg", "parameters": {"preset": "paper", "start_time": 20.0}}
     plant = {"rotor_speed_0": 1.2348, "pitch_0": 0.0, "gen_torque_0": 36100.0, "init_steady": 1}
-    return scenario(kind, wind, plant, 60.0, 0.0, seed)
+    return scenario(kind, wind, plant, stop, 0.0, seed, PLANT["plant"], PLANT["model"])
 
 
 def run(sc: dict, out: Path) -> dict:
@@ -83,8 +103,10 @@ def run(sc: dict, out: Path) -> dict:
         return {"error": str(res.error)}
     m = res.metrics
     keep = {k: m[k] for k in ("rotor_speed_std", "rotor_speed_overshoot")}
-    if "ctrl" in m and "solver_failures" in m["ctrl"]:
-        keep["solver_failures"] = m["ctrl"]["solver_failures"]
+    for key in ("solver_failures", "prediction_error_first", "prediction_error_last",
+                "prediction_error_untrained_last"):
+        if key in m.get("ctrl", {}):
+            keep[key] = m["ctrl"][key]
     keep["real_time_factor"] = m.get("real_time_factor")
     return keep
 
@@ -95,15 +117,21 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="*", default=[11])
     ap.add_argument("--stop", type=float, default=120.0)
     ap.add_argument("--ecg", action="store_true", help="also the paper's gust")
-    ap.add_argument("--controllers", nargs="*", default=["pi", "rosco", "nmpc"])
+    ap.add_argument("--ecg-stop", type=float, default=60.0, help="ECG run length, s")
+    ap.add_argument("--controllers", nargs="*", default=["pi", "rosco", "nmpc"],
+                    choices=sorted(CONTROLLER))
+    ap.add_argument("--plant", default="nrel5mw", help="plant (cosim.plants), e.g. nrel5mw_exudyn")
+    ap.add_argument("--nmpc-model", default=None,
+                    help="NMPC reduced model (default: the plant's own if registered)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
+    PLANT.update(plant=args.plant, model=args.nmpc_model or nmpc_model(args.plant))
     root = Path(args.out or tempfile.mkdtemp(prefix="equal_information_"))
     results = {}
     cases = [(f"turb{v:g}_s{s}", lambda k, v=v, s=s: turbulence(k, v, s, args.stop))
              for v in args.speeds for s in args.seeds]
     if args.ecg:
-        cases.append(("ecg", lambda k: ecg(k, 0)))
+        cases.append(("ecg", lambda k: ecg(k, 0, args.ecg_stop)))
     for case, make in cases:
         for kind in args.controllers:
             r = run(make(kind), root / case / kind)
