@@ -17,8 +17,11 @@ speed (a flag and a speed parameter); ``start_values`` sets further parameters (
 shear).  Each grid point is a run of the FMU through ``cosim.fmi.FMUComponent`` and
 ``cosim.execution.Execution``, the same component and master as ``cosim run``.
 
+``table_differences(a, b, pitch_range, tsr_range)``: the largest Cp/Ct differences of two tables on
+their common grid points (and where).
+
 CLI: ``add_cli(subparsers)`` adds ``aero-tables``; ``run_cli(args)`` runs it (exit 0 ok, 2 bad
-input, 1 simulation failure).
+input, 1 simulation failure); ``--compare TABLE`` prints ``table_differences(TABLE, written)``.
 """
 from __future__ import annotations
 
@@ -243,6 +246,39 @@ def write_table(path, pitch_deg, tsr, cp, ct, cq=None, wind_speed=np.nan, header
     return path
 
 
+def table_differences(file_a, file_b, pitch_range=None, tsr_range=None) -> dict:
+    """Largest differences between two Cp/Ct tables on their common (pitch, TSR) grid points.
+
+    pitch_range (deg) / tsr_range: optional (lo, hi) windows of the points compared.  Returns
+    {key: dict(max_diff, pitch_deg, tsr, a, b, rms)} for key 'cp' and 'ct' (b - a at the point of
+    the largest |b - a|, the values there, and the RMS of b - a over the points), plus 'points'
+    (how many were compared).  AeroTableError when the grids share fewer than one point."""
+    from cosim.models.turbine.reduced import read_table
+
+    ta, tb = read_table(file_a), read_table(file_b)
+    keep = {}
+    for axis, rng in (("pitch_deg", pitch_range), ("tsr", tsr_range)):
+        common = np.intersect1d(np.round(ta[axis], 9), np.round(tb[axis], 9))
+        if rng is not None:
+            common = common[(common >= rng[0] - 1e-9) & (common <= rng[1] + 1e-9)]
+        if common.size == 0:
+            raise AeroTableError(f"the tables share no {axis} value in the window {rng}")
+        keep[axis] = common
+    ia = np.ix_([int(np.argmin(abs(ta["tsr"] - v))) for v in keep["tsr"]],
+                [int(np.argmin(abs(ta["pitch_deg"] - v))) for v in keep["pitch_deg"]])
+    ib = np.ix_([int(np.argmin(abs(tb["tsr"] - v))) for v in keep["tsr"]],
+                [int(np.argmin(abs(tb["pitch_deg"] - v))) for v in keep["pitch_deg"]])
+    out = {"points": int(keep["tsr"].size * keep["pitch_deg"].size)}
+    for key in ("cp", "ct"):
+        a, b = ta[key][ia], tb[key][ib]
+        d = b - a
+        i, j = np.unravel_index(int(np.argmax(np.abs(d))), d.shape)
+        out[key] = {"max_diff": float(d[i, j]), "pitch_deg": float(keep["pitch_deg"][j]),
+                    "tsr": float(keep["tsr"][i]), "a": float(a[i, j]), "b": float(b[i, j]),
+                    "rms": float(np.sqrt(np.mean(d ** 2)))}
+    return out
+
+
 # --- CLI ---------------------------------------------------------------------------------------
 def _grid(text: str) -> np.ndarray:
     """'start:stop:step' (inclusive) or 'a,b,c'."""
@@ -292,6 +328,9 @@ def add_cli(subparsers) -> None:
                    help="FMU start value, e.g. shear_exp=0 (repeatable)")
     p.add_argument("--note", action="append", default=[],
                    help="extra header line, e.g. a data attribution (repeatable)")
+    p.add_argument("--compare", default=None, metavar="TABLE",
+                   help="after writing, print (JSON) the largest Cp/Ct differences from TABLE "
+                        "on the common grid points (table_differences)")
     p.set_defaults(func=run_cli)
 
 
@@ -312,4 +351,12 @@ def run_cli(args) -> int:
         print(f"error: table generation failed: {exc}", file=sys.stderr)
         return 1
     print(path)
+    if getattr(args, "compare", None):
+        import json
+
+        try:
+            print(json.dumps(table_differences(args.compare, path)))
+        except (AeroTableError, ValueError, OSError) as exc:
+            print(f"error: --compare: {exc}", file=sys.stderr)
+            return 2
     return 0
