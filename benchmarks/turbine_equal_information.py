@@ -8,12 +8,14 @@ operating range.
 
     python benchmarks/turbine_equal_information.py [--speeds 15 18 22] [--seeds 11]
         [--stop 120] [--ecg] [--ecg-stop 60] [--controllers pi rosco nmpc nmpc_off]
-        [--plant nrel5mw|nrel5mw_exudyn] [--nmpc-model NAME] [--out DIR]
+        [--plant nrel5mw|nrel5mw_exudyn] [--nmpc-model NAME] [--nmpc-set KEY=VALUE ...]
+        [--out DIR]
 
 ``--plant`` picks the plant (``cosim.plants``); the NMPC's reduced model (``--nmpc-model``)
 defaults to the one of the same name when ``cosim.reduced_models`` has it (``nrel5mw_exudyn``:
 Cp/Ct tables identified from the exudyn plant), else ``nrel5mw``.  ``nmpc_off`` is the NMPC with
-learning off (``adaptive = false``).
+learning off (``adaptive = false``).  ``--nmpc-set`` adds NMPC scenario keys to both NMPC
+variants (values parsed as TOML, e.g. ``--nmpc-set wind_method='"ekf"'`` or ``speed_corner=4``).
 
 Turbulence: IEC category A at the hub point (scenarios/wind_turbulence.toml), the first 30 s
 left out; ECG: the paper's gust (10.6 -> 25 m/s in 10 s from t = 20 s, 60 s).  Prints one line
@@ -38,7 +40,7 @@ READS["nmpc_off"] = READS["nmpc"]
 CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine",
               "nmpc_off": "nmpc_turbine"}
 #: the run's plant and NMPC reduced model (``--plant``, ``--nmpc-model``)
-PLANT = {"plant": "nrel5mw", "model": "nrel5mw"}
+PLANT = {"plant": "nrel5mw", "model": "nrel5mw", "nmpc": {}}
 
 
 def nmpc_model(plant: str) -> str:
@@ -59,11 +61,27 @@ def connections(kind: str) -> list[str]:
                 "ctrl.gen_torque_command -> plant.gen_torque_command"]
 
 
+def nmpc_keys(items) -> dict:
+    """['key=value', ...] (TOML values; a bare word is taken as a string) -> dict."""
+    import tomllib
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SystemExit(f"error: --nmpc-set expects KEY=VALUE, got '{item}'")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value
+    return out
+
+
 def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int,
              plant_name: str = "nrel5mw", model: str = "nrel5mw") -> dict:
     params = {}
     if kind.startswith("nmpc"):
-        params = {"adaptive": kind == "nmpc", "model": model}
+        params = {"adaptive": kind == "nmpc", "model": model, **PLANT["nmpc"]}
     ctrl = {"controller": CONTROLLER[kind], "step": 0.05, "parameters": params}
     return {
         "name": f"equal_information_{kind}", "seed": seed, "connections": connections(kind),
@@ -123,9 +141,12 @@ def main(argv=None) -> int:
     ap.add_argument("--plant", default="nrel5mw", help="plant (cosim.plants), e.g. nrel5mw_exudyn")
     ap.add_argument("--nmpc-model", default=None,
                     help="NMPC reduced model (default: the plant's own if registered)")
+    ap.add_argument("--nmpc-set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="NMPC scenario keys for both NMPC variants (TOML values)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    PLANT.update(plant=args.plant, model=args.nmpc_model or nmpc_model(args.plant))
+    PLANT.update(plant=args.plant, model=args.nmpc_model or nmpc_model(args.plant),
+                 nmpc=nmpc_keys(args.nmpc_set))
     root = Path(args.out or tempfile.mkdtemp(prefix="equal_information_"))
     results = {}
     cases = [(f"turb{v:g}_s{s}", lambda k, v=v, s=s: turbulence(k, v, s, args.stop))
