@@ -29,7 +29,12 @@ call that does the three steps of the paper:
      lambda_{k+1}) (exact gradient of the discrete window cost), and the steepest-descent step
      of Eq. 14, p_c <- p_c - eta J_pc, its length capped at ``max_step`` (a trust region that
      keeps a large eta from diverging on the first, largest gradients).
-||J_pc|| (at the p_c the update starts from) is the output ``transversality_norm``.
+||J_pc|| at the p_c the update starts from (the network as it arrives at a new state) is the
+output ``transversality_norm``; at the p_c after the update (the violation left in the control
+actually sent) ``transversality_norm_applied``.  ``step_rule = "cauchy"`` replaces the fixed eta
+by eta g'g / g'Hg (g = J_pc, Hg by forward-mode AD through the sweeps): the exact minimiser of
+the window cost's quadratic model along the steepest-descent line, so that a few iterations per
+sample converge whatever the state's size (it costs about three sweeps per iteration).
 Two options beyond the paper: ``normalized_step`` divides eta by (1e-4 + |i|^2), i the
 normalised network input (the NLMS rule of adaptive filtering: the gradient and the curvature of
 the window cost both scale with |x|^2, so a fixed eta stops learning as the state decays);
@@ -141,9 +146,10 @@ class NeuralWindow:
     Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
       cost(x0, w, p_c, p_m) -> J                               forward sweep only
       sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
-      update(x0, w, p_c, p_m, eta) -> (u0 [nu], p_c_new, |J_pc|, J)   one call per control step
+      update(x0, w, p_c, p_m, eta) -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new)
+          one call per control step
       adaptive_update(x0, w, p_c, p_m, eta, X, Xdot, U, W, mask, eta_m)
-          -> (u0, p_c_new, |J_pc|, J, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
+          -> (u0, p_c_new, |J_pc|, J, |J_pc| new, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
           the defect-network training step first, then ``update`` with the new p_m.
     """
 
@@ -151,7 +157,9 @@ class NeuralWindow:
                  grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
-                 normalized: bool = False):
+                 normalized: bool = False, step_rule: str = "fixed"):
+        #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
+        self._cauchy = step_rule == "cauchy"
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
         #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
@@ -235,6 +243,15 @@ class NeuralWindow:
         J_pc = self._nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
         return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
 
+    def _cauchy_length(self) -> ca.Function:
+        """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        g = self._sweep(X0, Wd, PC, PM)[1]
+        curv = ca.dot(g, ca.jtimes(g, PC, g))
+        length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
+        return ca.Function("cauchy_length", [X0, Wd, PC, PM], [length])
+
     def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
         """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
@@ -242,6 +259,7 @@ class NeuralWindow:
         ETA = ca.MX.sym("eta")
         pc_it, norm0, J0 = PC, None, None
         eta = ETA
+        cauchy = self._cauchy_length() if self._cauchy else None
         if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
             i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
             eta = ETA / (NLMS_EPS + i2)
@@ -250,14 +268,19 @@ class NeuralWindow:
             if norm0 is None:
                 norm0, J0 = ca.norm_2(gi), Ji
             step = eta * gi
+            if self._cauchy:  # exact minimiser along -g of the window cost's quadratic model
+                step = ETA * cauchy(X0, Wd, pc_it, PM) * gi
             if max_step is not None:  # trust region on the steepest-descent step
                 step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
             pc_it = pc_it - step  # Eq. 14
         v0 = ca.mtimes(self.nodal(X0, Wd, pc_it), ca.DM(self.phi)[0, :].T)
         u0 = self._ur - ca.mtimes(self._K, X0 - self._xr) + v0
-        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], [u0, pc_it, norm0, J0],
+        # the violation left in the control actually applied (the window at p_c_new)
+        norm1 = ca.norm_2(self._sweep(X0, Wd, pc_it, PM)[1])
+        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], [u0, pc_it, norm0, J0, norm1],
                            ["x0", "w", "p_c", "p_m", "eta"],
-                           ["u0", "p_c_new", "transversality_norm", "J"], opts)
+                           ["u0", "p_c_new", "transversality_norm", "J",
+                            "transversality_norm_applied"], opts)
 
     def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
         """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
@@ -271,7 +294,8 @@ class NeuralWindow:
         outs = self.update(X0, Wd, PC, PM_new, ETA)
         return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in],
                            [*outs, PM_new, E], ["x0", "w", "p_c", "p_m", "eta", *names],
-                           ["u0", "p_c_new", "transversality_norm", "J", "p_m_new", "E"], opts)
+                           ["u0", "p_c_new", "transversality_norm", "J",
+                            "transversality_norm_applied", "p_m_new", "E"], opts)
 
 
 def _jit_options() -> dict:
@@ -360,6 +384,8 @@ class NeuralSettings:
     learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
     normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
+    step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
+                             doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
     u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
     u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
@@ -379,7 +405,8 @@ class NeuralController(PythonComponent):
     """Neural model-predictive control (Eqs. 9-16) on a ``cosim.models.reduced`` model.
 
     Inputs: the model's state names (+ ``der_<state>`` when adaptive) and disturbance names.
-    Outputs: the model's control names, ``transversality_norm`` (||J_pc||, Eq. 15),
+    Outputs: the model's control names, ``transversality_norm`` (||J_pc||, Eq. 15, before the
+    step), ``transversality_norm_applied`` (after it, the control sent),
     ``window_cost`` (J on the window before the update), ``update_time_ms`` (wall time of the
     step's work: defect training + the compiled update) and, when adaptive, ``defect_loss``
     (E of Eq. 6 on the sample buffer before the training step).
@@ -407,7 +434,8 @@ class NeuralController(PythonComponent):
         if self.p("adaptive"):
             self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
         self.outputs = {c: 0.0 for c in m.control_names}
-        self.outputs.update(transversality_norm=0.0, window_cost=0.0, update_time_ms=0.0)
+        self.outputs.update(transversality_norm=0.0, transversality_norm_applied=0.0,
+                            window_cost=0.0, update_time_ms=0.0)
         if self.p("adaptive"):
             self.outputs["defect_loss"] = 0.0
 
@@ -464,7 +492,7 @@ class NeuralController(PythonComponent):
             max_step=None if p("max_step") is None else float(p("max_step")),
             jit=_use_jit(p("jit")),
             trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
-            normalized=bool(p("normalized_step")))
+            normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")))
         self.p_c = self.net.initial_params.copy()
         self.u_prev = self.u_ref.copy()
         self._x_last = None
@@ -501,14 +529,14 @@ class NeuralController(PythonComponent):
                 for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
                     buf[:, j] = val
                 self._buf_next = (j + 1) % self._buf[0].shape[1]
-            u0, p_c, norm, J, p_m, E = self.window.adaptive_update(
+            u0, p_c, norm, J, norm1, p_m, E = self.window.adaptive_update(
                 x0, w, self.p_c, self.p_m, eta, *self._buf,
                 float(self.p("defect_learning_rate")))
             self.p_m = np.array(p_m).reshape(-1)
             self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
             self.outputs["defect_loss"] = float(E)
         else:
-            u0, p_c, norm, J = self.window.update(x0, w, self.p_c, self.p_m, eta)
+            u0, p_c, norm, J, norm1 = self.window.update(x0, w, self.p_c, self.p_m, eta)
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
         if not (np.all(np.isfinite(p_c)) and np.all(np.isfinite(u))):
@@ -522,6 +550,7 @@ class NeuralController(PythonComponent):
         for name, val in zip(m.control_names, u):
             self.outputs[name] = float(val)
         self.outputs["transversality_norm"] = float(norm)
+        self.outputs["transversality_norm_applied"] = float(norm1)
         self.outputs["window_cost"] = float(J)
         self.outputs["update_time_ms"] = ms
         self._times.append(t)
