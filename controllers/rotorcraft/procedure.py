@@ -72,6 +72,11 @@ class ProcedureSettings:
     learning_rate: float = setting(0.5, min=0.0, doc="eta of Eq. 8 (training = steepest_descent)")
     training_window: int = setting(20, min=1, doc="samples per steepest-descent window")
     window_iterations: int = setting(20, min=1, doc="steepest-descent steps per window")
+    training_passes: int = setting(1, min=1, doc="passes over the training data per training (steepest_descent)")
+    training_data: str = setting("latest", choices=("latest", "all"),
+                                 doc="steepest_descent on the latest run only, or on all runs so far in flight order")
+    training_step: str = setting("fixed", choices=("fixed", "armijo"),
+                                 doc="steepest-descent step: fixed eta (clipped gradient) or Armijo backtracking from eta")
 
 
 def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
@@ -143,8 +148,9 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
             fit = fit_defect(net, samples, weight_decay=float(st.weight_decay),
                              max_iter=st.train_iterations)
         else:
-            fit = adapt_defect_online(net, samples[-1], st.training_window,
-                                      st.window_iterations, st.learning_rate)
+            fit = adapt_defect_online(net, samples[-1] if st.training_data == "latest" else samples,
+                                      st.training_window, st.window_iterations, st.learning_rate,
+                                      passes=st.training_passes, step_rule=st.training_step)
         fits.append(fit)
         log.info("iteration %d: defect fit loss %.4g -> %.4g", it, fit["loss_before"],
                  fit["loss_after"])

@@ -270,20 +270,57 @@ def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 3
 
 
 def adapt_defect_online(net, samples, window: int = 20, iterations: int = 1,
-                        learning_rate: float = 0.05) -> dict:
-    """The paper's on-line adaptation (Eqs. 7-8) on one tracking run: the run's samples (I, T)
-    from ``net.samples``, in flight order, in consecutive windows of ``window`` samples, each
-    trained by ``iterations`` clipped steepest-descent steps p_m <- p_m - eta dE/dp_m
-    (``DefectNetwork.train_step``, eta = ``learning_rate``).  Updates net.params; returns loss
-    figures on the whole run (before / after) and the number of steps."""
-    I, T = samples
-    ok = np.all(np.isfinite(I), axis=1) & np.all(np.isfinite(T), axis=1)
-    data = (I[ok], T[ok])
-    e0 = net.loss(data)
+                        learning_rate: float = 0.05, passes: int = 1,
+                        step_rule: str = "fixed") -> dict:
+    """The paper's on-line adaptation (Eqs. 7-8) along tracking runs: ``samples`` is one run's
+    (I, T) from ``net.samples`` or a list of them (in flight order, oldest first); each run is
+    cut into consecutive windows of ``window`` samples, each trained by ``iterations``
+    steepest-descent steps p_m <- p_m - eta dE/dp_m on its own error E (Eq. 6); the whole
+    sequence is flown ``passes`` times.  ``step_rule``: "fixed" (eta = ``learning_rate``, the
+    gradient clipped to ``net.clip``: ``DefectNetwork.train_step``) or "armijo" (from eta =
+    ``learning_rate``, halved until E falls by at least 1e-4 eta |g|^2, at most 30 halvings; the
+    step is skipped if none does).  Updates net.params; returns loss figures on all the data
+    (before / after) and the number of steps."""
+    runs = [samples] if isinstance(samples, tuple) else list(samples)
+    data = []
+    for I, T in runs:
+        ok = np.all(np.isfinite(I), axis=1) & np.all(np.isfinite(T), axis=1)
+        data.append((I[ok], T[ok]))
+    everything = (np.vstack([d[0] for d in data]), np.vstack([d[1] for d in data]))
+    e0 = net.loss(everything)
     net.learning_rate = float(learning_rate)
     steps = 0
-    for k in range(0, data[0].shape[0], int(window)):
-        net.train_step((data[0][k:k + window], data[1][k:k + window]), int(iterations))
-        steps += int(iterations)
-    return {"loss_before": float(e0), "loss_after": float(net.loss(data)), "iterations": steps,
-            "samples": int(ok.sum())}
+    for _ in range(int(passes)):
+        for I, T in data:
+            for k in range(0, I.shape[0], int(window)):
+                win = (I[k:k + window], T[k:k + window])
+                if step_rule == "armijo":
+                    steps += _armijo_steps(net, win, int(iterations), float(learning_rate))
+                else:
+                    net.train_step(win, int(iterations))
+                    steps += int(iterations)
+    return {"loss_before": float(e0), "loss_after": float(net.loss(everything)),
+            "iterations": steps, "samples": int(everything[0].shape[0])}
+
+
+def _armijo_steps(net, win, iterations: int, eta0: float) -> int:
+    """``iterations`` steepest-descent steps on one window with Armijo backtracking; returns
+    the number of steps taken."""
+    taken = 0
+    for _ in range(iterations):
+        e, g = net.loss(win), net.gradient(win)
+        gg = float(g @ g)
+        if not (np.isfinite(e) and np.isfinite(gg)) or gg == 0.0:
+            break
+        eta = eta0
+        for _ in range(30):
+            p_new = net.params - eta * g
+            e_new = net.loss(win, p_new)
+            if np.isfinite(e_new) and e_new <= e - 1e-4 * eta * gg:
+                net.params = p_new
+                taken += 1
+                break
+            eta *= 0.5
+        else:
+            break
+    return taken
