@@ -123,3 +123,33 @@ def test_online_steepest_descent_and_batch_lbfgs_both_lower_the_defect_loss(setu
                                                 learning_rate=0.5)
         assert results[kind]["loss_after"] < 0.7 * results[kind]["loss_before"], (kind, results)
     assert results["lbfgs"]["loss_before"] == pytest.approx(results["steepest_descent"]["loss_before"])
+
+
+def test_armijo_passes_over_all_runs_approach_the_batch_lbfgs_fit(setup):
+    """The CTO's on-line steepest descent with the Armijo rule and repeated passes in flight
+    order over all runs so far (training_data = "all", training_passes) ends near the batch
+    L-BFGS minimum of the same E (Eq. 6), far below the single pass over the latest run
+    (measured: 1.04 against L-BFGS 0.93 and the single pass 5.10, from 5.11)."""
+    from cosim.controllers.rotorcraft.procedure import make_network
+    from cosim.controllers.rotorcraft.tracking import adapt_defect_online, fit_defect
+
+    fmu, model, plan = setup
+    s = TrackingSettings(control_every=4, horizon_steps=5)
+    run = track(plan, fmu, s, model=model, plant_parameters=PLANT, end_time=4.0)
+    nets = {k: make_network(model, hidden=6, seed=0) for k in ("lbfgs", "one_pass", "armijo")}
+    data = nets["lbfgs"].samples(run.X[1:], run.Xdot[1:], run.U[1:])
+    half = data[0].shape[0] // 2
+    runs = [(data[0][:half], data[1][:half]), (data[0][half:], data[1][half:])]
+    lb = fit_defect(nets["lbfgs"], runs, weight_decay=0.0, max_iter=200)
+    one = adapt_defect_online(nets["one_pass"], runs[-1], window=20, iterations=20,
+                              learning_rate=0.5)
+    arm = adapt_defect_online(nets["armijo"], runs, window=20, iterations=1, learning_rate=2.0,
+                              passes=100, step_rule="armijo")
+    everything = (data[0], data[1])
+    loss = {k: n.loss(everything) for k, n in nets.items()}
+    assert arm["loss_before"] == pytest.approx(lb["loss_before"])
+    assert arm["samples"] == data[0].shape[0]
+    assert loss["armijo"] == pytest.approx(arm["loss_after"])
+    assert loss["armijo"] < 0.5 * loss["one_pass"]
+    assert loss["armijo"] < 1.5 * loss["lbfgs"], (loss, arm, lb)
+    assert arm["iterations"] <= 100 * int(np.ceil(half / 20) * 2)

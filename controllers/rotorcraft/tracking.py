@@ -278,8 +278,10 @@ def adapt_defect_online(net, samples, window: int = 20, iterations: int = 1,
     steepest-descent steps p_m <- p_m - eta dE/dp_m on its own error E (Eq. 6); the whole
     sequence is flown ``passes`` times.  ``step_rule``: "fixed" (eta = ``learning_rate``, the
     gradient clipped to ``net.clip``: ``DefectNetwork.train_step``) or "armijo" (from eta =
-    ``learning_rate``, halved until E falls by at least 1e-4 eta |g|^2, at most 30 halvings; the
-    step is skipped if none does).  Updates net.params; returns loss figures on all the data
+    ``learning_rate`` / sqrt(1 + j) on pass j (a decreasing ceiling, as stochastic
+    approximation needs to settle rather than wander with the last windows), halved until E
+    falls by at least 1e-4 eta |g|^2, at most 30 halvings; the window's steps stop if none
+    does).  Updates net.params; returns loss figures on all the data
     (before / after) and the number of steps."""
     runs = [samples] if isinstance(samples, tuple) else list(samples)
     data = []
@@ -290,12 +292,13 @@ def adapt_defect_online(net, samples, window: int = 20, iterations: int = 1,
     e0 = net.loss(everything)
     net.learning_rate = float(learning_rate)
     steps = 0
-    for _ in range(int(passes)):
+    for j in range(int(passes)):
+        eta_j = float(learning_rate) / np.sqrt(1.0 + j)  # the Armijo trial step of pass j
         for I, T in data:
             for k in range(0, I.shape[0], int(window)):
                 win = (I[k:k + window], T[k:k + window])
                 if step_rule == "armijo":
-                    steps += _armijo_steps(net, win, int(iterations), float(learning_rate))
+                    steps += _armijo_steps(net, win, int(iterations), eta_j)
                 else:
                     net.train_step(win, int(iterations))
                     steps += int(iterations)
