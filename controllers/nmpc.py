@@ -78,8 +78,15 @@ class NMPCSettings:
     w_ref: Vec = setting(None, doc="disturbance at which the LQR is designed (None: zeros)")
     terminal_weight: str | Mat = setting(None, doc="terminal weight P: 'lqr' (CARE solution), "
                                          "a diagonal or matrix (None: none)")
-    solver: str = setting("sqp", choices=("sqp", "ipopt"), doc="NLP solver")
-    solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options")
+    solver: str = setting("sqp", choices=("sqp", "ipopt", "rti"),
+                          doc="NLP solver: CasADi sqpmethod, IPOPT, real-time iterations "
+                          "(one Gauss-Newton QP step per solve from the shifted solution, "
+                          "cosim.controllers.nmpc_solvers)")
+    solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options; rti: a table "
+                                   "rti (qpsol, qpsol_options, steps, tol, rescue) and ipopt "
+                                   "(its rescue solver's options)")
+    jit: bool = setting(False, doc="compile the NLP functions to C (gcc, cached by content "
+                        "in $COSIM_JIT_CACHE or ~/.cache/cosim/jit)")
     max_iter: int | None = setting(None, min=1, doc="iteration limit per solve (None: solver's)")
     time_budget_s: float | None = setting(None, unit="s", doc="wall time after which a solve "
                                           "counts as failed (None: no limit)")
@@ -157,7 +164,7 @@ class NMPCController(PythonComponent):
         self.problem = TranscriptionProblem(
             m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
             solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
-            time_budget_s=self.p("time_budget_s"))
+            time_budget_s=self.p("time_budget_s"), jit=self.p("jit"))
         self._predictors: dict[int, ca.Function] = {}
         self._reset_run(t0)
 
@@ -358,6 +365,7 @@ class NMPCController(PythonComponent):
         out: dict[str, Any] = {
             "n_solves": len(st),
             "solver_failures": int(self.failures),
+            "solver_rescues": self.problem.rescues,
             "solve_time_median_ms": float(np.median(st)) if st.size else float("nan"),
             "solve_time_p95_ms": float(np.percentile(st, 95)) if st.size else float("nan"),
             "mean_iterations": float(np.mean(self.iterations)) if self.iterations else float("nan"),

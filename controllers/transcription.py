@@ -47,6 +47,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.nmpc_solvers import RTISolver, compiled_nlpsol
 from cosim.models.arrays import trajectory, vector, weight_matrix
 
 
@@ -92,7 +93,7 @@ class TranscriptionProblem:
     def __init__(self, model, horizon_steps: int, dt: float, control_steps: int | None = None,
                  Q=None, R=None, P=None, defect=None, solver: str = "ipopt",
                  solver_options: dict | None = None, max_iter: int | None = None,
-                 time_budget_s: float | None = None):
+                 time_budget_s: float | None = None, jit: bool = False):
         self.model = model
         N = self.N = int(horizon_steps)
         Nc = self.Nc = N if control_steps is None else int(control_steps)
@@ -113,6 +114,7 @@ class TranscriptionProblem:
                              "DefectNetwork.for_model(model, ...) or net.augment(model)")
         self.solver_name = solver
         self.time_budget_s = time_budget_s
+        self.jit = bool(jit)
         self._build(solver, dict(solver_options or {}), max_iter)
 
     # --- construction -------------------------------------------------------------------------
@@ -185,44 +187,46 @@ class TranscriptionProblem:
         self._solver = self._make_solver(solver, nlp, opts, max_iter, N, nx, nu)
 
     def _make_solver(self, solver, nlp, opts, max_iter, N, nx, nu):
-        budget = self.time_budget_s
+        # option tables meant for another solver (rti uses ipopt's for its rescue solver)
+        if solver not in ("ipopt", "rti"):
+            opts.pop("ipopt", None)
+        if solver != "rti":
+            opts.pop("rti", None)
         if solver == "ipopt":
-            ip = {"print_level": 0, "sb": "yes", "tol": 1e-8, "acceptable_tol": 1e-6,
-                  "mu_strategy": "adaptive"}
-            if max_iter is not None:
-                ip["max_iter"] = int(max_iter)
-            if budget is not None:
-                ip["max_wall_time"] = float(budget)
-            ip.update(opts.pop("ipopt", {}))
-            o = {"print_time": False, "ipopt": ip, "error_on_fail": False,
-                 "show_eval_warnings": False}
-            o.update(opts)
-            return ca.nlpsol("nmpc", "ipopt", nlp, o)
+            return self._nlpsol("ipopt", nlp, _ipopt_options(opts, max_iter, self.time_budget_s))
         if solver == "sqp":
-            qpsol = opts.pop("qpsol", "qrqp")
-            qp_opts = {"qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                       "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
-                                         "max_iter": 20000, "polish": True},
-                                "error_on_fail": False},
-                       "qpoases": {"printLevel": "none", "error_on_fail": False, "sparse": True},
-                       "hpipm": {"error_on_fail": False},
-                       }.get(qpsol, {"error_on_fail": False})
-            qp_opts.update(opts.pop("qpsol_options", {}))
-            o = {"qpsol": qpsol, "qpsol_options": qp_opts, "print_header": False,
-                 "print_iteration": False, "print_time": False, "print_status": False,
-                 "error_on_fail": False, "tol_pr": 1e-7, "tol_du": 1e-7,
-                 "convexify_strategy": "none", "max_iter": 50, "show_eval_warnings": False}
-            if max_iter is not None:
-                o["max_iter"] = int(max_iter)
+            return self._nlpsol("sqpmethod", nlp, _sqp_options(opts, max_iter))
+        if solver == "rti":
+            o = dict(opts.pop("rti", {}))
+            ip = {"ipopt": opts.pop("ipopt", {})}
             o.update(opts)
-            return ca.nlpsol("nmpc", "sqpmethod", nlp, o)
+            rescue = o.pop("rescue", "ipopt")
+            if rescue not in ("ipopt", None):
+                raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
+            return RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
+                             qpsol_options=o.pop("qpsol_options", None),
+                             max_iter=50 if max_iter is None else int(max_iter),
+                             tol=float(o.pop("tol", 1e-9)), jit=self.jit,
+                             steps=int(o.pop("steps", 1)),
+                             rescue=None if rescue is None else self._nlpsol(
+                                 "ipopt", nlp, _ipopt_options(ip, max_iter, self.time_budget_s)))
         if solver == "fatrop":
             # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
             # the implicit mid-point residual couples x_{k+1} non-linearly, so it is rejected.
             raise ValueError("solver 'fatrop' does not accept the implicit mid-point "
                              "transcription (its structure detection needs explicit stage "
                              "dynamics); use 'sqp' or 'ipopt'")
-        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp or fatrop")
+        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti or fatrop")
+
+    def _nlpsol(self, plugin, nlp, opts):
+        if self.jit:
+            return compiled_nlpsol("nmpc", plugin, nlp, opts)
+        return ca.nlpsol("nmpc", plugin, nlp, opts)
+
+    @property
+    def rescues(self) -> int:
+        """Solves the real-time iteration handed to its IPOPT rescue (0 for other solvers)."""
+        return int(getattr(self._solver, "rescues", 0))
 
     # --- solving ------------------------------------------------------------------------------
     def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m) -> np.ndarray:
@@ -265,6 +269,8 @@ class TranscriptionProblem:
         args = dict(x0=z0, p=p, lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
         if warm is not None and warm.lam_x is not None:
             args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+        if self.solver_name == "rti":      # one real-time iteration from a warm start
+            args["single_step"] = warm is not None
         t0 = time.perf_counter()
         try:
             r = self._solver(**args)
@@ -287,3 +293,37 @@ class TranscriptionProblem:
             status = f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
         return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)), float(J),
                         np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
+
+
+def _ipopt_options(opts: dict, max_iter: int | None, budget: float | None) -> dict:
+    """nlpsol options of the IPOPT path (tolerances, warm start, wall-time budget)."""
+    ip = {"print_level": 0, "sb": "yes", "tol": 1e-8, "acceptable_tol": 1e-6,
+          "mu_strategy": "adaptive"}
+    if max_iter is not None:
+        ip["max_iter"] = int(max_iter)
+    if budget is not None:
+        ip["max_wall_time"] = float(budget)
+    ip.update(opts.pop("ipopt", {}))
+    o = {"print_time": False, "ipopt": ip, "error_on_fail": False, "show_eval_warnings": False}
+    o.update(opts)
+    return o
+
+
+def _sqp_options(opts: dict, max_iter: int | None) -> dict:
+    """sqpmethod options (exact Hessian, no convexification; qpsol default qrqp)."""
+    qpsol = opts.pop("qpsol", "qrqp")
+    qp_opts = {"qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
+               "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
+                                 "max_iter": 20000, "polish": True},
+                        "error_on_fail": False},
+               "qpoases": {"printLevel": "none", "error_on_fail": False, "sparse": True},
+               }.get(qpsol, {"error_on_fail": False})
+    qp_opts.update(opts.pop("qpsol_options", {}))
+    o = {"qpsol": qpsol, "qpsol_options": qp_opts, "print_header": False,
+         "print_iteration": False, "print_time": False, "print_status": False,
+         "error_on_fail": False, "tol_pr": 1e-7, "tol_du": 1e-7,
+         "convexify_strategy": "none", "max_iter": 50, "show_eval_warnings": False}
+    if max_iter is not None:
+        o["max_iter"] = int(max_iter)
+    o.update(opts)
+    return o

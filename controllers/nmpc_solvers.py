@@ -1,0 +1,163 @@
+"""Fast solver paths of the transcription NMPC (``cosim.controllers.transcription``).
+
+``RTISolver``  real-time iterations (Diehl, Bock, Schloeder, Findeisen, Nagy, Allgoewer 2002,
+               J. Process Control 12:577-585; Diehl, Bock, Schloeder 2005, SIAM J. Control
+               Optim. 43(5):1714-1736): at every sample ONE Gauss-Newton SQP step from the shifted
+               previous solution, the new measured state entering through the NLP parameters
+               (initial-value embedding); the QP is solved by a CasADi ``conic`` plugin
+               (``qrqp`` by default).  Without a warm start (first sample, after a failure) the
+               same Gauss-Newton SQP is iterated to convergence, so that the first solve is the
+               NLP's optimum.  Gauss-Newton: the QP Hessian is the cost's Hessian (the cost is a
+               sum of squares of linear maps of the scaled variables, so it is exact for the
+               cost and ignores the constraints' curvature); no multipliers are needed.
+``compiled_function`` / ``compiled_nlpsol``  CasADi C code generation compiled by the system C
+               compiler (``CC``, default ``gcc``) into a shared library cached by content:
+               ``$COSIM_JIT_CACHE`` (default ``~/.cache/cosim/jit``)/<sha256 of source, flags,
+               compiler and CasADi version>.so; a second build of the same NLP reuses it.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+log = logging.getLogger("cosim")
+
+#: flags of the shared libraries (O1: compile time of the generated NLP code grows fast with O2+)
+JIT_FLAGS = ("-O1", "-shared", "-fPIC")
+
+
+def jit_cache_dir() -> Path:
+    """Directory of the compiled NLP libraries: $COSIM_JIT_CACHE or ~/.cache/cosim/jit."""
+    env = os.environ.get("COSIM_JIT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "cosim" / "jit"
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC", "gcc")
+    if shutil.which(cc) is None:
+        raise ValueError(f"jit = true needs a C compiler: '{cc}' not found (set CC)")
+    return cc
+
+
+def compile_c(source: str) -> Path:
+    """Shared library of C ``source``, compiled once per content into ``jit_cache_dir()``."""
+    cc = _compiler()
+    key = "\0".join([source, cc, *JIT_FLAGS, ca.__version__])
+    digest = hashlib.sha256(key.encode()).hexdigest()[:32]
+    cache = jit_cache_dir()
+    lib = cache / f"{digest}.so"
+    if lib.exists():
+        return lib
+    cache.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=cache) as tmp:
+        src, out = Path(tmp) / "nlp.c", Path(tmp) / "nlp.so"
+        src.write_text(source)
+        r = subprocess.run([cc, *JIT_FLAGS, str(src), "-o", str(out), "-lm"],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"compiling the NLP functions failed: {r.stderr.strip()[-500:]}")
+        os.replace(out, lib)                 # atomic: a concurrent build finds whole files only
+    log.info("compiled NLP functions into %s", lib)
+    return lib
+
+
+def compiled_function(f: ca.Function) -> ca.Function:
+    """``f`` as C code compiled into the cache and loaded back (same name, inputs, outputs)."""
+    cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+    cg.add(f)
+    return ca.external(f.name(), str(compile_c(cg.dump())))
+
+
+def compiled_nlpsol(name: str, plugin: str, nlp: dict, opts: dict) -> ca.Function:
+    """``ca.nlpsol(name, plugin, nlp, opts)`` with the NLP's functions (objective, constraints,
+    their derivatives) generated as C, compiled into the cache and loaded from the library."""
+    solver = ca.nlpsol(name, plugin, nlp, opts)
+    with tempfile.TemporaryDirectory() as tmp:
+        c = Path(tmp) / f"{name}.c"
+        solver.generate_dependencies(c.name, {"with_header": False})
+        shutil.move(c.name, c)
+        source = c.read_text()
+    return ca.nlpsol(name, plugin, str(compile_c(source)), opts)
+
+
+class RTISolver:
+    """Gauss-Newton SQP on the NLP ``{"x": z, "p": p, "f": J, "g": g}`` (CasADi SX), called like a
+    CasADi nlpsol: ``solver(x0=, p=, lbx=, ubx=, lbg=, ubg=, single_step=)`` -> dict x, f,
+    lam_x, lam_g; ``stats()`` -> success, iter_count, return_status.
+
+    single_step True: at most ``steps`` QP steps from x0, fewer when converged (1: a real-time
+    iteration; success = the QPs solved and the steps are finite).  False: steps until max |dz| <= tol (success) or max_iter steps.
+    qpsol: a CasADi conic plugin ("qrqp", "osqp", "daqp", "qpoases", ...); jit: compile the
+    linearisation function (``compiled_function``).  rescue: an nlpsol of the same NLP (e.g. the
+    IPOPT path's) called from the same guess when the Gauss-Newton step fails (an infeasible
+    linearisation, typically a state bound the measured state makes unreachable to first
+    order); ``rescues`` counts those calls, the solve's success is then the rescue's.
+    """
+
+    def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
+                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False,
+                 rescue: ca.Function | None = None, steps: int = 1):
+        z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        H = ca.hessian(J, z)[0]
+        A = ca.jacobian(g, z)
+        lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
+        self.lin = compiled_function(lin) if jit else lin
+        opts = {"error_on_fail": False}
+        opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+                     "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
+                                       "max_iter": 20000, "polish": True}},
+                     "qpoases": {"printLevel": "none", "sparse": True}}.get(qpsol, {}))
+        opts.update(qpsol_options or {})
+        self.qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": A.sparsity()}, opts)
+        self.max_iter, self.tol, self.steps = int(max_iter), float(tol), max(int(steps), 1)
+        self.rescue, self.rescues = rescue, 0
+        self._stats = {"success": False, "iter_count": 0, "return_status": "not solved"}
+
+    def stats(self) -> dict:
+        return dict(self._stats)
+
+    def __call__(self, x0, p, lbx, ubx, lbg, ubg, lam_x0=None, lam_g0=None,
+                 single_step: bool = False) -> dict:
+        z = np.array(x0, float).reshape(-1)
+        lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
+        lbg, ubg = np.asarray(lbg, float), np.asarray(ubg, float)
+        lam_x = np.zeros(z.size) if lam_x0 is None else np.asarray(lam_x0, float)
+        lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
+        n = self.steps if single_step else self.max_iter
+        status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
+        for it in range(1, n + 1):
+            grad, gv, A, H, J = self.lin(z, p)
+            gv = np.array(gv).reshape(-1)
+            r = self.qp(h=H, g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z,
+                        lam_x0=lam_x, lam_a0=lam_g)
+            dz = np.array(r["x"]).reshape(-1)
+            if not (self.qp.stats().get("success", False) and np.all(np.isfinite(dz))):
+                status, qp_ok = f"QP failed: {self.qp.stats().get('return_status', '?')}", False
+                break
+            z = z + dz
+            lam_x, lam_g = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
+            if np.max(np.abs(dz), initial=0.0) <= self.tol:
+                status, ok = "converged", True
+                break
+        if single_step and qp_ok and not ok:
+            status, ok = "real-time iteration", True
+        self._stats = {"success": ok, "iter_count": it, "return_status": status}
+        if not ok and self.rescue is not None:
+            self.rescues += 1
+            r = self.rescue(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            st = self.rescue.stats()
+            self._stats = {"success": bool(st.get("success", False)),
+                           "iter_count": it + int(st.get("iter_count", 0)),
+                           "return_status": f"{status}; rescue: {st.get('return_status', '?')}"}
+            return {"x": np.array(r["x"]).reshape(-1), "f": float(r["f"]),
+                    "lam_x": np.array(r["lam_x"]).reshape(-1),
+                    "lam_g": np.array(r["lam_g"]).reshape(-1)}
+        return {"x": z, "f": float(J), "lam_x": lam_x, "lam_g": lam_g}

@@ -1,0 +1,93 @@
+"""The NMPC's fast solver paths (cosim.controllers.nmpc_solvers): real-time iterations and compiled
+NLP functions, checked against the IPOPT path's optimum and against do-mpc on the same NLP."""
+import importlib.util
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.controllers.nmpc import NMPCController
+from cosim.controllers.transcription import TranscriptionProblem
+from cosim.models.pendulum import PendulumParams, reduced_model
+
+from test_nmpc import Q, closed_loop
+
+ROOT = Path(__file__).resolve().parents[1]
+X0 = np.array([0.0, 0.2, -0.1, 0.0, 0.0, 0.0])
+
+
+def problem(solver, N=10, **kw):
+    return TranscriptionProblem(reduced_model(force_limit=50.0), N, 0.05, None, np.diag(Q), [0.1],
+                                np.diag(Q), solver=solver, **kw)
+
+
+def solve(prob, x0=X0, warm=None, u_prev=0.0):
+    return prob.solve(x0, None, np.zeros(6), np.zeros(1), [u_prev], None, warm=warm)
+
+
+def test_rti_first_solve_is_the_ipopt_optimum_and_later_solves_are_one_qp():
+    ref = solve(problem("ipopt"))
+    prob = problem("rti")
+    first = solve(prob)
+    assert ref.success and first.success and first.status == "converged"
+    assert np.abs(first.u - ref.u).max() < 1e-5 and np.abs(first.x - ref.x).max() < 1e-6
+    assert first.cost == pytest.approx(ref.cost, rel=1e-8)
+    # warm start: one Gauss-Newton QP step from the shifted solution
+    x1 = ref.x[1]
+    nxt = solve(prob, x1, first.shifted(1), first.u[0, 0])
+    full = solve(problem("ipopt"), x1, None, first.u[0, 0])
+    assert nxt.success and nxt.iterations == 1 and nxt.status == "real-time iteration"
+    assert np.abs(nxt.u - full.u).max() < 1e-2 * np.abs(full.u).max()
+
+
+def test_rti_rescue_by_ipopt_when_the_qp_fails():
+    opts = {"rti": {"qpsol_options": {"max_iter": 1}}}     # qrqp stops after one iteration
+    ref = solve(problem("ipopt"))
+    prob = problem("rti", solver_options=opts)
+    sol = solve(prob)
+    assert sol.success and prob.rescues == 1 and "rescue" in sol.status
+    assert np.abs(sol.u - ref.u).max() < 1e-6
+    bare = problem("rti", solver_options={"rti": {**opts["rti"], "rescue": None}})
+    sol = solve(bare)
+    assert not sol.success and bare.rescues == 0 and sol.status.startswith("QP failed")
+
+
+def test_jit_compiles_once_per_content_and_keeps_the_optimum(tmp_path, monkeypatch):
+    monkeypatch.setenv("COSIM_JIT_CACHE", str(tmp_path))
+    ref = solve(problem("ipopt", N=5))
+    for solver in ("ipopt", "rti"):
+        sol = solve(problem(solver, N=5, jit=True, solver_options={"rti": {"rescue": None}}))
+        assert sol.success and np.abs(sol.u - ref.u).max() < 1e-5
+    libs = sorted(tmp_path.glob("*.so"))
+    assert len(libs) == 2                              # the IPOPT NLP and the RTI linearisation
+    mtimes = [p.stat().st_mtime_ns for p in libs]
+    solve(problem("rti", N=5, jit=True, solver_options={"rti": {"rescue": None}}))
+    assert sorted(tmp_path.glob("*.so")) == libs and [p.stat().st_mtime_ns for p in libs] == mtimes
+
+
+def test_rti_closed_loop_cost_within_one_percent_of_ipopt():
+    cost = {}
+    for solver in ("ipopt", "rti"):
+        c = NMPCController("ctrl", prediction_window=1.0, steering_window=0.02, grid_step=0.05,
+                           q=np.diag(Q).tolist(), r=[0.1], terminal_weight="lqr", solver=solver)
+        cost[solver], X, _ = closed_loop(c, PendulumParams(), [0, 0.1, -0.05, 0, 0, 0], 2.0)
+        m = c.metrics()
+        assert m["solver_failures"] == 0 and np.abs(X[-1, 1:3]).max() < 0.02
+    assert m["mean_iterations"] < 1.5 and m["solver_rescues"] == 0
+    assert abs(cost["rti"] - cost["ipopt"]) < 0.01 * cost["ipopt"]
+
+
+def test_dompc_builds_the_same_nlp_on_a_tiny_horizon():
+    pytest.importorskip("do_mpc")
+    spec = importlib.util.spec_from_file_location("dompc_bench",
+                                                  ROOT / "benchmarks" / "nmpc_vs_dompc.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        c = bench.nlp_check(4, 0.025, "rti")
+    assert c["sizes_match"] and c["dompc_n_x"] == 94 and c["dompc_n_g"] == 78
+    assert c["ipopt_u_diff"] < 1e-6 and c["ipopt_x_diff"] < 1e-7
+    assert c["rti_u_diff"] < 1e-5
+    assert c["ipopt_cost"] == pytest.approx(c["dompc_cost"], rel=1e-8)
