@@ -24,6 +24,10 @@ mu_strategy adaptive, MUMPS, print_level 0) and the same warm start (the previou
 shifted one interval, tail repeated; do-mpc's ``opt_x_num`` is shifted before ``make_step``).
 Ours scales the variables by the model's x_scale / u_scale, do-mpc's are unscaled.
 
+Ours also with ``jit = True, warm_start = "primal-dual"`` (the same NLP and IPOPT, its functions
+compiled, cosim.controllers.nmpc_solvers, and the shifted multipliers given to IPOPT) and with
+real-time iterations (``--fast``, default rti: one Gauss-Newton QP step per sample).
+
 Timing: wall time of one controller call (guess, solver, unpack) and of the nlpsol call alone,
 in the same run on the same machine; closed loop simulated the same way (CasADi cvodes on the
 pendulum model), cost = int x'Qx + u'Ru dt (trapezoid in x).  Last line: one JSON object.
@@ -95,7 +99,7 @@ def ours(N: int, dt: float, solver: str, **kw):
     def ctrl(x):
         t0 = time.perf_counter()
         sol = prob.solve(x, None, np.zeros(6), np.zeros(1), state["u"], None,
-                         warm=None if state["warm"] is None else state["warm"].shifted(1))
+                         warm=None if state["warm"] is None else prob.shift(state["warm"], 1))
         sec = time.perf_counter() - t0
         state["solver_s"].append(sol.solve_time_s)
         if sol.success:
@@ -237,9 +241,12 @@ def main(argv=None) -> int:
     check = nlp_check(a.horizon, a.dt, a.fast)
     print_check(check, a.fast)
     res = {}
-    for name, make in (("do-mpc-ipopt", lambda: dompc(a.horizon, a.dt)),
-                       ("ours-ipopt", lambda: ours(a.horizon, a.dt, "ipopt")),
-                       (f"ours-{a.fast}", lambda: ours(a.horizon, a.dt, a.fast))):
+    paths = {"do-mpc-ipopt": lambda: dompc(a.horizon, a.dt),
+             "ours-ipopt": lambda: ours(a.horizon, a.dt, "ipopt"),
+             "ours-ipopt-jit-pd": lambda: ours(a.horizon, a.dt, "ipopt", jit=True,
+                                               warm_start="primal-dual"),
+             f"ours-{a.fast}": lambda: ours(a.horizon, a.dt, a.fast)}
+    for name, make in paths.items():
         ctrl, st = make()
         load = os.getloadavg()[0]
         J, ms, xf = closed_loop(ctrl, a.steps, a.dt)
@@ -250,15 +257,15 @@ def main(argv=None) -> int:
                      "failures": st["fail"], "x_end": float(np.abs(xf).max()), "load_1min": load}
     print(f"pendulum NMPC, N = {a.horizon}, dt = {a.dt} s, {a.steps} closed-loop steps, "
           f"x0 = {X0.tolist()}")
-    print(f"{'controller':14s} {'cost':>10s} {'median ms':>10s} {'p95 ms':>8s} "
+    print(f"{'controller':17s} {'cost':>10s} {'median ms':>10s} {'p95 ms':>8s} "
           f"{'solver median/p95 ms':>21s} {'fails':>6s} {'|x_end|':>8s} {'load':>5s}")
     for name, r in res.items():
-        print(f"{name:14s} {r['cost']:10.5f} {r['median_ms']:10.2f} {r['p95_ms']:8.2f} "
+        print(f"{name:17s} {r['cost']:10.5f} {r['median_ms']:10.2f} {r['p95_ms']:8.2f} "
               f"{r['solver_median_ms']:10.2f}/{r['solver_p95_ms']:<10.2f} {r['failures']:6d} "
               f"{r['x_end']:8.1e} {r['load_1min']:5.2f}")
     d = res["do-mpc-ipopt"]
     pairs = {}
-    for name in ("ours-ipopt", f"ours-{a.fast}"):
+    for name in list(paths)[1:]:
         r = res[name]
         pairs[name] = {"median_ratio": r["median_ms"] / d["median_ms"],
                        "p95_ratio": r["p95_ms"] / d["p95_ms"],

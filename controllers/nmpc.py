@@ -14,6 +14,12 @@ If the solver fails or exceeds ``time_budget_s`` the window is flown by the fall
 (x_ref, u_ref, w_ref), ``cosim.controllers.lqr``; ``hold``: the last control), and
 ``solver_failures`` counts it.
 
+Solver paths (``solver``, ``jit``, ``warm_start``; cosim.controllers.transcription and
+cosim.controllers.nmpc_solvers): CasADi sqpmethod, IPOPT, or real-time iterations (one
+Gauss-Newton QP step per solve from the shifted solution, an IPOPT rescue when the QP fails,
+``solver_rescues`` counts them); ``jit`` compiles the NLP's functions to C (cached by content);
+``warm_start = "primal-dual"`` also hands IPOPT the shifted multipliers.
+
 Composition: an application passes its own pieces to the constructor (``reduced_model``,
 ``schedule``, ``measurement``, ``fallback_policy``, ``actuation``; protocols and defaults in
 ``cosim.controllers.nmpc_parts``) instead of overriding methods; see
@@ -30,7 +36,7 @@ Inputs: the measurement filter's ``input_names``; by default the model's state n
 Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS of the last
 window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end), and the
 actuation's extra outputs.
-metrics(): n_solves, solver_failures, solve_time_median_ms, solve_time_p95_ms, mean_iterations,
+metrics(): n_solves, solver_failures, solver_rescues, solve_time_median_ms, solve_time_p95_ms, mean_iterations,
 prediction_error_first / _last (RMS over windows ending in the first / last fifth of the run),
 prediction_error_untrained_last (same windows, reference model alone), their ratios to the
 error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
@@ -87,6 +93,9 @@ class NMPCSettings:
                                    "(its rescue solver's options)")
     jit: bool = setting(False, doc="compile the NLP functions to C (gcc, cached by content "
                         "in $COSIM_JIT_CACHE or ~/.cache/cosim/jit)")
+    warm_start: str = setting("primal", choices=("primal", "primal-dual"),
+                              doc="warm start from the shifted solution, or from it and its "
+                              "shifted multipliers (IPOPT's warm_start_init_point)")
     max_iter: int | None = setting(None, min=1, doc="iteration limit per solve (None: solver's)")
     time_budget_s: float | None = setting(None, unit="s", doc="wall time after which a solve "
                                           "counts as failed (None: no limit)")
@@ -164,7 +173,8 @@ class NMPCController(PythonComponent):
         self.problem = TranscriptionProblem(
             m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
             solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
-            time_budget_s=self.p("time_budget_s"), jit=self.p("jit"))
+            time_budget_s=self.p("time_budget_s"), jit=self.p("jit"),
+            warm_start=self.p("warm_start"))
         self._predictors: dict[int, ca.Function] = {}
         self._reset_run(t0)
 
@@ -285,7 +295,7 @@ class NMPCController(PythonComponent):
         xr, ur = self.schedule.reference(tm)
         warm = None
         if self.warm is not None:
-            warm = self.warm.shifted(int(round((tm - self.t_warm) / self.dt)))
+            warm = self.problem.shift(self.warm, int(round((tm - self.t_warm) / self.dt)))
         sol = self.problem.solve(x, w, xr, ur, self.u_now, self.p_m, warm=warm)
         self.solve_times.append(sol.solve_time_s)
         self.iterations.append(sol.iterations)

@@ -12,8 +12,10 @@
                cost and ignores the constraints' curvature); no multipliers are needed.
 ``compiled_function`` / ``compiled_nlpsol``  CasADi C code generation compiled by the system C
                compiler (``CC``, default ``gcc``) into a shared library cached by content:
-               ``$COSIM_JIT_CACHE`` (default ``~/.cache/cosim/jit``)/<sha256 of source, flags,
-               compiler and CasADi version>.so; a second build of the same NLP reuses it.
+               ``$COSIM_JIT_CACHE`` (default ``~/.cache/cosim/jit``)/<sha256 of the C source,
+               flags, compiler and CasADi version>.so, or for a whole NLP solver
+               nlp-<sha256 of the serialized NLP, plugin, CasADi version>.so; a second build of
+               the same NLP loads the library without generating code again.
 """
 from __future__ import annotations
 
@@ -47,13 +49,13 @@ def _compiler() -> str:
     return cc
 
 
-def compile_c(source: str) -> Path:
-    """Shared library of C ``source``, compiled once per content into ``jit_cache_dir()``."""
+def compile_c(source: str, lib: Path | None = None) -> Path:
+    """Shared library of C ``source``, compiled once per content into ``jit_cache_dir()`` (or
+    into ``lib`` when given: a name the caller derived from what the source is made from)."""
     cc = _compiler()
     key = "\0".join([source, cc, *JIT_FLAGS, ca.__version__])
-    digest = hashlib.sha256(key.encode()).hexdigest()[:32]
     cache = jit_cache_dir()
-    lib = cache / f"{digest}.so"
+    lib = cache / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.so" if lib is None else lib
     if lib.exists():
         return lib
     cache.mkdir(parents=True, exist_ok=True)
@@ -78,14 +80,22 @@ def compiled_function(f: ca.Function) -> ca.Function:
 
 def compiled_nlpsol(name: str, plugin: str, nlp: dict, opts: dict) -> ca.Function:
     """``ca.nlpsol(name, plugin, nlp, opts)`` with the NLP's functions (objective, constraints,
-    their derivatives) generated as C, compiled into the cache and loaded from the library."""
-    solver = ca.nlpsol(name, plugin, nlp, opts)
-    with tempfile.TemporaryDirectory() as tmp:
-        c = Path(tmp) / f"{name}.c"
-        solver.generate_dependencies(c.name, {"with_header": False})
-        shutil.move(c.name, c)
-        source = c.read_text()
-    return ca.nlpsol(name, plugin, str(compile_c(source)), opts)
+    their derivatives) generated as C, compiled and loaded from the library.  The library is
+    found by the NLP's content (the serialized objective / constraint function and the plugin),
+    so a cached NLP skips the symbolic derivatives and the code generation."""
+    oracle = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]],
+                         ["x", "p"], ["f", "g"])
+    key = oracle.serialize()
+    digest = hashlib.sha256("\0".join([key, plugin, ca.__version__]).encode()).hexdigest()[:32]
+    lib = jit_cache_dir() / f"nlp-{digest}.so"
+    if not lib.exists():
+        solver = ca.nlpsol(name, plugin, nlp, opts)
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        cg.add(oracle)                      # what generate_dependencies writes, without a file
+        for f in solver.get_function():     # nlp_f, nlp_g, nlp_grad_f, nlp_jac_g, nlp_hess_l...
+            cg.add(solver.get_function(f))
+        compile_c(cg.dump(), lib)
+    return ca.nlpsol(name, plugin, str(lib), opts)
 
 
 class RTISolver:
@@ -161,3 +171,25 @@ class RTISolver:
                     "lam_x": np.array(r["lam_x"]).reshape(-1),
                     "lam_g": np.array(r["lam_g"]).reshape(-1)}
         return {"x": z, "f": float(J), "lam_x": lam_x, "lam_g": lam_g}
+
+
+class RescuedSolver:
+    """An nlpsol ``main`` (e.g. IPOPT warm-started from multipliers) with a ``rescue`` nlpsol of
+    the same NLP called from the same primal guess, without the multipliers, when ``main``
+    fails; called and queried like an nlpsol, ``rescues`` counts the rescue calls."""
+
+    def __init__(self, main: ca.Function, rescue: ca.Function):
+        self.main, self.rescue, self.rescues = main, rescue, 0
+        self._last = main
+
+    def stats(self) -> dict:
+        return self._last.stats()
+
+    def __call__(self, **args) -> dict:
+        self._last = self.main
+        r = self.main(**args)
+        if self.main.stats().get("success", False):
+            return r
+        self.rescues += 1
+        self._last = self.rescue
+        return self.rescue(**{k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")})

@@ -21,14 +21,21 @@ Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, 
 
 API
     prob = TranscriptionProblem(model, horizon_steps N, dt, control_steps Nc=None, Q=None,
-                                R=None, P=None, defect=None, solver="ipopt" | "sqp",
-                                solver_options=None, max_iter=None, time_budget_s=None)
+                                R=None, P=None, defect=None, solver="ipopt" | "sqp" | "rti",
+                                solver_options=None, max_iter=None, time_budget_s=None,
+                                jit=False, warm_start="primal" | "primal-dual")
+    (rti: real-time iterations, cosim.controllers.nmpc_solvers.RTISolver; jit: the NLP's
+    functions compiled to C, cached by content, cosim.controllers.nmpc_solvers.compile_c)
     (Q, R, P: matrices or diagonals; None Q/R = identity, None P = no terminal cost.
     solver_options: "sqp": {"qpsol": "qrqp" | "osqp" | ..., "qpsol_options": {...}, any
-    sqpmethod option}; "ipopt": {"ipopt": {...ipopt options}, any nlpsol option}.)
+    sqpmethod option}; "ipopt": {"ipopt": {...ipopt options}, any nlpsol option}; "rti":
+    {"rti": {"qpsol", "qpsol_options", "steps", "tol", "rescue": "ipopt" | None}, "ipopt": {...
+    the rescue solver's ipopt options}}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
     sol.x (N+1, nx), sol.u (N, nu), sol.status, sol.success, sol.solve_time_s, sol.iterations,
     sol.cost;  sol.shifted(m) -> Solution moved m grid steps ahead (warm start)
+    prob.shift(sol, m) -> the same, with warm_start = "primal-dual" also the multipliers
+    (IPOPT then starts from them: warm_start_init_point, WARM_IPOPT)
     midpoint_defect(f, xk, xk1, uk, w, dt) -> x_{k+1} - x_k - dt f(xm, u_k, w)   (public helper)
 
 x_ref may be (nx,) or a trajectory (N+1, nx); u_ref (nu,) or (N, nu).  Solver "sqp" is CasADi's
@@ -36,7 +43,12 @@ sqpmethod (qpsol from solver_options["qpsol"], default "qrqp", CasADi's sparse a
 solver; "osqp" and "qpoases" also work but were 10-500x slower on the pendulum; "hpipm" and the
 "fatrop" NLP solver need explicit stage dynamics x_{k+1} = F(x_k, u_k), which the implicit
 mid-point residual is not: fatrop is rejected with a ValueError) with the exact Hessian (no
-convexification).  A solve that exceeds ``time_budget_s`` (wall time) is reported as failed.
+convexification).  Solver "rti": real-time iterations (Diehl et al. 2005): one Gauss-Newton QP
+step from the warm start per solve (converged iterations without one), IPOPT from the same guess
+when the QP fails (``prob.rescues`` counts those).  The fatrop route was measured outside this
+module on an explicit-stage form (the mid-point state as a stage variable): 17-27 ms per warm
+solve against IPOPT's 17 ms on the pendulum, so it is not wired in.  A solve that exceeds
+``time_budget_s`` (wall time) is reported as failed.
 """
 from __future__ import annotations
 
@@ -47,7 +59,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.nmpc_solvers import RTISolver, compiled_nlpsol
+from cosim.controllers.nmpc_solvers import RTISolver, RescuedSolver, compiled_nlpsol
 from cosim.models.arrays import trajectory, vector, weight_matrix
 
 
@@ -93,7 +105,8 @@ class TranscriptionProblem:
     def __init__(self, model, horizon_steps: int, dt: float, control_steps: int | None = None,
                  Q=None, R=None, P=None, defect=None, solver: str = "ipopt",
                  solver_options: dict | None = None, max_iter: int | None = None,
-                 time_budget_s: float | None = None, jit: bool = False):
+                 time_budget_s: float | None = None, jit: bool = False,
+                 warm_start: str = "primal"):
         self.model = model
         N = self.N = int(horizon_steps)
         Nc = self.Nc = N if control_steps is None else int(control_steps)
@@ -115,6 +128,9 @@ class TranscriptionProblem:
         self.solver_name = solver
         self.time_budget_s = time_budget_s
         self.jit = bool(jit)
+        if warm_start not in ("primal", "primal-dual"):
+            raise ValueError(f"warm_start must be 'primal' or 'primal-dual', got {warm_start!r}")
+        self.warm_start = warm_start
         self._build(solver, dict(solver_options or {}), max_iter)
 
     # --- construction -------------------------------------------------------------------------
@@ -193,7 +209,14 @@ class TranscriptionProblem:
         if solver != "rti":
             opts.pop("rti", None)
         if solver == "ipopt":
-            return self._nlpsol("ipopt", nlp, _ipopt_options(opts, max_iter, self.time_budget_s))
+            plain = self._nlpsol("ipopt", nlp, _ipopt_options(
+                {**opts, "ipopt": dict(opts.get("ipopt", {}))}, max_iter, self.time_budget_s))
+            if self.warm_start == "primal":
+                return plain
+            # the shifted multipliers too (see shift); a failed warm solve is re-solved plainly
+            warm = {**opts, "ipopt": {**WARM_IPOPT, **opts.get("ipopt", {})}}
+            return RescuedSolver(self._nlpsol("ipopt", nlp, _ipopt_options(
+                warm, max_iter, self.time_budget_s)), plain)
         if solver == "sqp":
             return self._nlpsol("sqpmethod", nlp, _sqp_options(opts, max_iter))
         if solver == "rti":
@@ -223,9 +246,25 @@ class TranscriptionProblem:
             return compiled_nlpsol("nmpc", plugin, nlp, opts)
         return ca.nlpsol("nmpc", plugin, nlp, opts)
 
+    def shift(self, sol: Solution, m: int) -> Solution:
+        """``sol`` moved m grid steps ahead for a warm start: ``sol.shifted(m)``, and with
+        ``warm_start = "primal-dual"`` (and control_steps = horizon_steps, so that every stage has
+        the same variables and constraints) its multipliers moved by m stages, the last stage's
+        repeated."""
+        out = sol.shifted(m)
+        if (self.warm_start != "primal-dual" or self.Nc != self.N or m <= 0
+                or sol.lam_x is None or sol.lam_g is None):
+            return out
+        m = min(int(m), self.N)
+        nzs, ngs = self._nz // self.N, self._lbg.size // self.N
+        lx = np.concatenate([sol.lam_x[m * nzs:], np.tile(sol.lam_x[-nzs:], m)])
+        lg = np.concatenate([sol.lam_g[m * ngs:], np.tile(sol.lam_g[-ngs:], m)])
+        return replace(out, lam_x=lx, lam_g=lg)
+
     @property
     def rescues(self) -> int:
-        """Solves the real-time iteration handed to its IPOPT rescue (0 for other solvers)."""
+        """Solves handed to a rescue solver: real-time iterations whose QP failed, or
+        primal-dual warm-started IPOPT solves that failed (0 for other solvers)."""
         return int(getattr(self._solver, "rescues", 0))
 
     # --- solving ------------------------------------------------------------------------------
@@ -293,6 +332,12 @@ class TranscriptionProblem:
             status = f"time budget exceeded ({elapsed:.3g} s > {self.time_budget_s} s)"
         return Solution(X, U, status, success, elapsed, int(stats.get("iter_count", 0)), float(J),
                         np.array(r["lam_x"]).reshape(-1), np.array(r["lam_g"]).reshape(-1))
+
+
+#: IPOPT options of ``warm_start = "primal-dual"``: start from the given multipliers and a small
+#: barrier parameter, barely pushed off the bounds (the point is near the solution)
+WARM_IPOPT = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
+              "warm_start_mult_bound_push": 1e-6, "mu_init": 1e-5}
 
 
 def _ipopt_options(opts: dict, max_iter: int | None, budget: float | None) -> dict:

@@ -91,3 +91,19 @@ def test_dompc_builds_the_same_nlp_on_a_tiny_horizon():
     assert c["ipopt_u_diff"] < 1e-6 and c["ipopt_x_diff"] < 1e-7
     assert c["rti_u_diff"] < 1e-5
     assert c["ipopt_cost"] == pytest.approx(c["dompc_cost"], rel=1e-8)
+
+
+def test_primal_dual_warm_start_moves_the_multipliers_and_keeps_the_optimum():
+    prob = problem("ipopt", warm_start="primal-dual")
+    first = solve(prob)
+    w = prob.shift(first, 1)
+    nzs, ngs = prob._nz // prob.N, prob._lbg.size // prob.N
+    assert np.array_equal(w.lam_x[:-nzs], first.lam_x[nzs:])
+    assert np.array_equal(w.lam_g[-ngs:], first.lam_g[-ngs:]) and w.lam_g.size == first.lam_g.size
+    assert problem("ipopt").shift(first, 1).lam_x is None         # "primal": no multipliers
+    x1 = first.x[1]
+    nxt = solve(prob, x1, w, first.u[0, 0])
+    cold = solve(problem("ipopt"), x1, None, first.u[0, 0])
+    assert nxt.success and np.abs(nxt.u - cold.u).max() < 1e-5
+    with pytest.raises(ValueError, match="warm_start"):
+        problem("ipopt", warm_start="dual")
