@@ -45,9 +45,10 @@ solver; "osqp" and "qpoases" also work but were 10-500x slower on the pendulum; 
 mid-point residual is not: fatrop is rejected with a ValueError) with the exact Hessian (no
 convexification).  Solver "rti": real-time iterations (Diehl et al. 2005): one Gauss-Newton QP
 step from the warm start per solve (converged iterations without one), IPOPT from the same guess
-when the QP fails (``prob.rescues`` counts those).  The fatrop route was measured outside this
-module on an explicit-stage form (the mid-point state as a stage variable): 17-27 ms per warm
-solve against IPOPT's 17 ms on the pendulum, so it is not wired in.  A solve that exceeds
+when the QP fails (``prob.rescues`` counts those).  The fatrop route is measured outside this
+module (benchmarks/nmpc_fatrop_stage.py: the explicit-stage form, the mid-point state a stage
+variable): the same optimum, about half IPOPT's warm-solve time on the pendulum; it is not wired
+in here (the control-rate bounds and Nc < N couple stages).  A solve that exceeds
 ``time_budget_s`` (wall time) is reported as failed.
 """
 from __future__ import annotations
