@@ -1,24 +1,34 @@
-"""Many short runs in one process leave resident memory and open file descriptors flat after a
-warm-up, and no child process behind (psutil).  The plant is the hand-written C FMU, in process
-and in a child process; the bundled pythonfmu plants are left out on purpose: pythonfmu's own
-wrapper keeps about 45 KiB per instantiation (NTNU-IHB/PythonFMU#229), which an isolated plant
-(``isolation = "process"``) returns to the system when its process ends."""
+"""Many short runs in one process leave resident memory, Python objects and open file descriptors
+flat after a warm-up, and no child process behind (psutil).
+
+Plants: the hand-written C FMU (in process and in a child process) and the bundled pythonfmu
+pendulum under LQR, in process (``pendulum_lqr`` shortened to 0.2 s).  pythonfmu 0.7 keeps a slave
+class and its module alive per ``fmi2Instantiate`` (about 50 KiB per run for the pendulum); the
+pendulum is instantiated once and reset between runs (``cosim.fmi.pool``), which keeps it flat.
+``python -m pytest -s tests/test_leaks.py`` (and ``-m slow`` for the 1000-run versions) prints
+the figures.
+"""
 from __future__ import annotations
 
 import gc
 import shutil
+import statistics
+import tomllib
 
 import pytest
 
 import cosim
+from conftest import ROOT
 from faulty_fmus import faulty
 
 psutil = pytest.importorskip("psutil")
 
-MIB = 2 ** 20
+KIB, MIB = 2 ** 10, 2 ** 20
+#: the issue's floor: under 5 MiB over 1000 runs after the warm-up, i.e. 5.1 KiB per run
+PER_RUN_BOUND = 5 * MIB / 1000
 
 
-def scenario(fmu, isolation):
+def c_scenario(fmu, isolation):
     return {
         "connections": ["src.value -> pid.measurement", "pid.command -> plant.u"],
         "simulation": {"stop_time": 0.5, "step": 0.01, "algorithm": "gauss-seidel"},
@@ -31,26 +41,70 @@ def scenario(fmu, isolation):
     }
 
 
-def measure(sc, runs, out, warm_up):
+def pendulum_scenario():
+    """scenarios/pendulum_lqr.toml (bundled pythonfmu plant + LQR), 0.2 s, in process."""
+    sc = tomllib.loads((ROOT / "scenarios" / "pendulum_lqr.toml").read_text())
+    sc["simulation"]["stop_time"] = 0.2
+    sc["components"]["plant"]["isolation"] = "none"
+    return sc
+
+
+def measure(sc, runs, out, warm_up, every=None):
+    """Run ``runs`` times; marks (run, rss, fds, children, gc objects) at the end of the warm-up,
+    every ``every`` runs after it, and at the end."""
     proc = psutil.Process()
-    marks = {}
-    for i in range(runs):
+    every = every or runs
+    marks = []
+    for i in range(1, runs + 1):
         r = cosim.run(sc, out=out / str(i % 3), plots=False)
         assert r.ok, r.error
-        if i + 1 in (warm_up, runs):
+        if i == warm_up or (i > warm_up and ((i - warm_up) % every == 0 or i == runs)):
             gc.collect()
-            marks[i + 1] = (proc.memory_info().rss, proc.num_fds(), len(proc.children()))
-    return marks[warm_up], marks[runs]
+            marks.append((i, proc.memory_info().rss, proc.num_fds(), len(proc.children()),
+                          len(gc.get_objects())))
+    return marks
+
+
+def report(label, marks):
+    (i0, rss0, fds0, _, obj0), (i1, rss1, fds1, _, obj1) = marks[0], marks[-1]
+    print(f"\n{label}: runs {i0} -> {i1}: resident set {rss0 / MIB:.1f} -> {rss1 / MIB:.1f} MiB "
+          f"({(rss1 - rss0) / (i1 - i0) / KIB:.2f} KiB per run), Python objects {obj0} -> {obj1}, "
+          f"open fds {fds0} -> {fds1}")
+
+
+def window_growth(marks):
+    """Median resident-set growth per run over the windows between marks (B): a leak grows in
+    every window, a one-off heap extension (the allocator taking a new arena) in one."""
+    return statistics.median((b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(marks, marks[1:]))
+
+
+def test_pendulum_runs_in_process_keep_memory_flat(tmp_path):
+    marks = measure(pendulum_scenario(), 150, tmp_path, warm_up=30, every=20)
+    report("pendulum_lqr in process", marks)
+    print(f"median growth per 20-run window: {window_growth(marks) / KIB:.2f} KiB per run")
+    (_, _, fds0, kids0, obj0), (_, _, fds1, kids1, obj1) = marks[0], marks[-1]
+    assert fds1 == fds0 and kids1 == kids0 == 0
+    assert obj1 - obj0 < 100, f"{obj1 - obj0} Python objects more after 120 runs"  # was 57 per run
+    assert window_growth(marks) < PER_RUN_BOUND
+
+
+@pytest.mark.slow
+def test_1000_pendulum_runs_in_process_grow_under_5_mib(tmp_path):
+    marks = measure(pendulum_scenario(), 1000, tmp_path, warm_up=50)
+    report("pendulum_lqr in process", marks)
+    (_, rss0, fds0, kids0, obj0), (_, rss1, fds1, kids1, obj1) = marks
+    assert fds1 == fds0 and kids1 == kids0 == 0
+    assert obj1 - obj0 < 100
+    assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("isolation, runs", [("none", 1000), ("process", 150)])
-def test_many_runs_keep_memory_and_descriptors_flat(tmp_path, isolation, runs):
+def test_many_c_fmu_runs_keep_memory_and_descriptors_flat(tmp_path, isolation, runs):
     fmu = faulty(tmp_path / "fmu")
     shutil.rmtree(tmp_path / "fmu" / "faulty")
-    (rss0, fds0, kids0), (rss1, fds1, kids1) = measure(scenario(fmu, isolation), runs, tmp_path,
-                                                       warm_up=50)
-    print(f"\n{isolation}: {runs} runs, resident set {rss0 / MIB:.1f} -> {rss1 / MIB:.1f} MiB after "
-          f"run 50 -> {runs}, open fds {fds0} -> {fds1}")
+    marks = measure(c_scenario(fmu, isolation), runs, tmp_path, warm_up=50)
+    report(f"C FMU, isolation {isolation}", marks)
+    (_, rss0, fds0, kids0, _), (_, rss1, fds1, kids1, _) = marks
     assert fds1 == fds0 and kids1 == kids0 == 0
     assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.errors import SimulationError
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
 from cosim.controllers.rotorcraft.tracking import (CTOTracker, TrackingSettings,
                                                   adapt_defect_online, fit_defect,
@@ -130,8 +131,13 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
         if not plan.success:
             log.warning("iteration %d: planning failed (%s); stopping", it, plan.status)
             break
-        run = track(plan, fmu_path, track_s, model=model, net=net, p_m=net.params,
-                    plant_parameters=plant_pars, tracker=tracker)
+        try:
+            run = track(plan, fmu_path, track_s, model=model, net=net, p_m=net.params,
+                        plant_parameters=plant_pars, tracker=tracker)
+        except SimulationError as exc:  # failed or interrupted: the plans and rows so far stay
+            partial = getattr(exc, "trajectory", None)
+            exc.partial_result = {"plans": plans, "runs": runs + ([partial] if partial else [])}
+            raise
         runs.append(run)
         log.info("iteration %d: tracking rms %.3f m, NMPC failures %d, wall %.1f s", it,
                  run.rms_position_error(plan), run.nmpc_failures, run.wall_time_s)
@@ -191,6 +197,13 @@ def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict
 
 def write_results(out_dir: Path, result: dict) -> list[Path]:
     """results.csv and the two Fig. 4 plots; returns the written paths."""
+    path = write_rows(out_dir, result)
+    plans, runs = result["plans"], result["runs"]
+    return [path, *_plots(Path(out_dir), plans, runs[-1] if runs else None)]
+
+
+def write_rows(out_dir: Path, result: dict) -> Path:
+    """results.csv: every plan's nodes, then the last plant run's rows; returns its path."""
     from cosim.models.rotorcraft.longitudinal import STATE_NAMES
 
     out_dir = Path(out_dir)
@@ -209,7 +222,7 @@ def write_results(out_dir: Path, result: dict) -> list[Path]:
             for t, x, u in zip(r.t, r.X, r.U):
                 w.writerow(["plant", len(plans), f"{t:.6g}", *[f"{v:.8g}" for v in x],
                             *[f"{v:.8g}" for v in u]])
-    return [path, *_plots(out_dir, plans, runs[-1] if runs else None)]
+    return path
 
 
 def _plots(out_dir: Path, plans, run) -> list[Path]:
@@ -247,7 +260,6 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
     raises cosim.scenario.ScenarioError; a plant failure cosim.errors.SimulationError."""
     from cosim.errors import InputError
-    from cosim.errors import SimulationError
     from cosim.scenario import ScenarioError
 
     proc = scenario.get("procedure", {})
@@ -274,7 +286,9 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
         fmu_path = build()
     try:
         result = run_iterations(settings, fmu_path, seed=seed)
-    except (InputError, SimulationError):  # SimulationError: a failed or interrupted plant run
+    except (InputError, SimulationError) as exc:  # SimulationError: a failed or interrupted
+        if getattr(exc, "partial_result", None):  # plant run; its rows so far are kept
+            write_rows(Path(out_dir), exc.partial_result)
         raise
     except ValueError as exc:
         raise ScenarioError(f"procedure.settings: {exc}") from None

@@ -152,14 +152,18 @@ def track(plan, plant_fmu_path, settings: TrackingSettings, recorder=None, *, mo
     n_solves0, fail0 = len(tracker.solve_times), tracker.failures
     wall0 = time.perf_counter()
     t_end = plan.t[-1] if end_time is None else float(end_time)
-    T, X, XD, U, EX = _track_master(plan, plant_fmu_path, s, recorder, tracker, p_m,
-                                    plant_parameters, t_end)
-    EX = np.array(EX)
-    return PlantTrajectory(
+    (T, X, XD, U, EX), error = _track_master(plan, plant_fmu_path, s, recorder, tracker, p_m,
+                                             plant_parameters, t_end)
+    EX = np.array(EX).reshape(len(T), len(PLANT_EXTRA_OUTPUTS))
+    run = PlantTrajectory(
         t=np.array(T), X=np.array(X), Xdot=np.array(XD), U=np.array(U),
         extra={n: EX[:, j] for j, n in enumerate(PLANT_EXTRA_OUTPUTS)},
         nmpc_solve_times=tracker.solve_times[n_solves0:],
         nmpc_failures=tracker.failures - fail0, wall_time_s=time.perf_counter() - wall0)
+    if error is not None:  # an interrupt stays an interrupt (exit 130/143); the rows up to it
+        error.trajectory = run  # go with it (the CTO procedure keeps them in results.csv)
+        raise error
+    return run
 
 
 class CTOTrackingComponent:
@@ -230,8 +234,6 @@ def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t
     m = Execution({"plant": plant, "ctrl": ctrl}, conns, step=s.comm_step, stop_time=t_end,
                   algorithm="gauss-seidel", observers=obs)
     summary = m.run()
-    if summary.error is not None:  # an interrupt stays an interrupt (exit 130/143)
-        raise summary.error
     T, X, XD, U, EX = [], [], [], [], []
     held = None
     for t, row in col.rows:
@@ -243,7 +245,7 @@ def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t
         # U[k]: the command held over the step that ended at t_k (U[0]: the trim)
         U.append([p["trim_collective"], p["trim_cyclic"]] if held is None else held)
         held = [row["ctrl"]["collective"], row["ctrl"]["cyclic"]]
-    return T, X, XD, U, EX
+    return (T, X, XD, U, EX), summary.error
 
 
 def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 300) -> dict:

@@ -6,7 +6,8 @@ Promise: ``FMUComponent(name, path, ...)`` validates the file and the scenario's
 - for Model Exchange integrates the FMU between communication points with fmpy's CVODE at the
   given relative tolerance, with time, state and step events (``cosim.fmi.model_exchange``),
 - turns an error status (discard/error/fatal) into a ``ComponentError`` with the FMU's last log
-  message, and frees the instance on every path (``terminate``),
+  message, and ends the instance on every path (``terminate``): freed, or for a pythonfmu FMU
+  reset and kept for the next run in this thread (``cosim.fmi.pool``),
 - raises ``TerminationRequested`` (``cosim.fmi.termination``) when the FMU asks to end the run,
   with its outputs at that time read,
 - names FMI 3 array elements ``y[1]``, ``y[2]``, ... (``cosim.fmi.arrays``) and keeps every value
@@ -24,7 +25,7 @@ from typing import Any
 
 from cosim.component import Component
 from cosim.errors import ComponentError, StepDiscarded, did_you_mean
-from cosim.fmi import loading
+from cosim.fmi import pool
 from cosim.fmi.cosimulation import CoSimulationDriver
 from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
 from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
@@ -96,7 +97,7 @@ class FMUComponent(Component):
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
         self._fmu = None
         self._driver = None
-        self._unzipdir: str | None = None
+        self._instance: pool.Instance | None = None
         self._log: deque[str] = deque(maxlen=20)
         #: the worst status the FMU logged during the current step (fmi2/fmi3Status: 3 = error)
         self._worst_logged = 0
@@ -150,8 +151,9 @@ class FMUComponent(Component):
     def setup(self, t0: float) -> None:
         self._time = t0
         self._written: dict[str, Any] = {}
-        self._unzipdir = loading.unpack(self.path, self.name)
-        self._fmu = fmu = loading.instantiate(self._unzipdir, self.md, self.interface, self._logger)
+        self._instance = pool.open_instance(self.path, self.md, self.interface, self.name,
+                                            self._logger)
+        self._fmu = fmu = self._instance.fmu
         with self._calls("initialisation"):
             values = {**self.parameters, **self.inputs}
             self._written = dict(self.inputs)
@@ -233,17 +235,10 @@ class FMUComponent(Component):
                     self._set_values({name: value})
 
     def terminate(self) -> None:
-        fmu, self._fmu = self._fmu, None
-        self._driver = None
-        if fmu is not None:
-            # freeLibrary unloads the shared library: each run extracts the FMU to a new folder
-            for call in (fmu.terminate, fmu.freeInstance, fmu.freeLibrary):
-                try:
-                    call()
-                except Exception:
-                    pass
-        loading.remove(self._unzipdir)
-        self._unzipdir = None
+        instance, self._instance = self._instance, None
+        self._fmu = self._driver = None
+        if instance is not None:
+            instance.close()
 
     # ---------------------------------------------------------------- state save/restore
     def get_state(self):
