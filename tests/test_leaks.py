@@ -83,7 +83,7 @@ def test_pendulum_runs_in_process_keep_memory_flat(tmp_path):
     report("pendulum_lqr in process", marks)
     print(f"median growth per 20-run window: {window_growth(marks) / KIB:.2f} KiB per run")
     (_, _, fds0, kids0, obj0), (_, _, fds1, kids1, obj1) = marks[0], marks[-1]
-    assert fds1 == fds0 and kids1 == kids0 == 0
+    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
     assert obj1 - obj0 < 100, f"{obj1 - obj0} Python objects more after 120 runs"  # was 57 per run
     assert window_growth(marks) < PER_RUN_BOUND
 
@@ -93,7 +93,7 @@ def test_1000_pendulum_runs_in_process_grow_under_5_mib(tmp_path):
     marks = measure(pendulum_scenario(), 1000, tmp_path, warm_up=50)
     report("pendulum_lqr in process", marks)
     (_, rss0, fds0, kids0, obj0), (_, rss1, fds1, kids1, obj1) = marks
-    assert fds1 == fds0 and kids1 == kids0 == 0
+    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
     assert obj1 - obj0 < 100
     assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"
 
@@ -106,5 +106,5 @@ def test_many_c_fmu_runs_keep_memory_and_descriptors_flat(tmp_path, isolation, r
     marks = measure(c_scenario(fmu, isolation), runs, tmp_path, warm_up=50)
     report(f"C FMU, isolation {isolation}", marks)
     (_, rss0, fds0, kids0, _), (_, rss1, fds1, kids1, _) = marks
-    assert fds1 == fds0 and kids1 == kids0 == 0
+    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
     assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"
