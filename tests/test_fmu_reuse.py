@@ -3,6 +3,9 @@ bit for bit, as a freshly instantiated one and as fmpy's own simulate_fmu on the
 are never pooled, and a pool belongs to one thread."""
 from __future__ import annotations
 
+import gc
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -89,11 +92,23 @@ def test_pool_is_per_thread_and_skips_c_fmus(pendulum_fmu, tmp_path):
 
     def other_thread():
         r = cosim.run(scenario(pendulum_fmu), out=tmp_path / "t", plots=False)
-        seen.append((r.ok, len(pool.idle())))
-        pool.clear()
+        seen.append((r.ok, [i.unzipdir for i in pool.idle()]))
 
     t = threading.Thread(target=other_thread)
     t.start()
     t.join()
-    assert seen == [(True, 1)]
-    assert pool.idle() == []  # the other thread's instance never reached this thread's pool
+    [(ok, [folder])] = seen
+    assert ok and pool.idle() == []  # the other thread's instance never reached this pool
+    gc.collect()
+    assert not Path(folder).exists()  # freed with the thread's pool when the thread ended
+
+
+def test_idle_instances_are_freed_at_exit(pendulum_fmu, tmp_path):
+    code = ("import sys, cosim; from cosim.fmi import pool; "
+            f"r = cosim.run({scenario(pendulum_fmu)!r}, out=sys.argv[1], plots=False); "
+            "assert r.ok; print(pool.idle()[0].unzipdir)")
+    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "o")], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    folder = Path(done.stdout.strip())
+    assert folder.name.startswith("cosim-plant-") and not folder.exists()

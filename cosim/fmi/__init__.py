@@ -3,6 +3,7 @@
 - ``description``: reading a model description, the interface, declared feedthrough, variables;
 - ``values``: variable types, checks and the grouped fmpy get/set calls;
 - ``loading``: unpacking, instantiating, and containing pythonfmu's ``sys.path`` changes;
+- ``pool``: one instance per run; pythonfmu instances reset (``fmi2Reset``) and reused per thread;
 - ``component``: ``FMUComponent``, an FMU as a master component;
 - ``cosimulation`` / ``model_exchange``: the CS and ME drivers;
 - ``builder``: pythonfmu FMUs built (and cached) from slave scripts;

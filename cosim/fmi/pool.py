@@ -1,8 +1,9 @@
 """One FMU instance per run, and pythonfmu instances reused across runs through ``fmi2Reset``.
 
-Why reuse: pythonfmu 0.7's ``fmi2Instantiate`` imports the slave module, compiles and executes
-its source once more and keeps the class it finds alive (references it takes while searching the
-class's ``__mro__`` are never released), so every instantiation leaves a slave class, its
+Why reuse: pythonfmu 0.7's ``fmi2Instantiate`` (``findClass`` in its ``PySlaveInstance.cpp``,
+the class search of NTNU-IHB/PythonFMU#217) imports the slave module, executes its source once
+more into a new namespace and looks for the ``Fmi2Slave`` subclass there; the list it makes of
+each class's ``__mro__`` is never released, so every instantiation leaves a slave class, its
 functions and through them the slave module's namespace behind: 200 instantiations of a
 two-variable slave keep 200 classes (7 KiB each); the bundled pendulum, whose module is imported
 afresh per instance, kept about 50 KiB per run (``tests/test_leaks.py``).  ``fmi2Reset`` (FMI 2.0,
