@@ -18,7 +18,8 @@ Per communication step it measures
   every FMU per step), i.e. the FMI calls a master must make;
 - ``fmpy_csv``: the bare loops also writing their outputs to a CSV file with the csv module
   (one ``writerow`` per step): the same recording work as cosim's results.csv;
-- ``cosim``: ``cosim run`` of the system as a scenario (results.csv of every output, metrics.json),
+- ``cosim``: ``cosim run`` of the system as a scenario (results.csv of every output, metrics.json;
+  the FMUs in process, ``isolation = "none"``, as in the bare loops),
   wall and CPU time per step from two run lengths (``(x(N) - x(N/4)) / (3N/4)``, which cancels
   setup and teardown and keeps everything that grows with the steps); ``cosim_metrics_wall`` is
   metrics.json's wall minus setup time over N (the issue's figure; it ends before the recorder's
@@ -150,7 +151,9 @@ def scenario(paths: list[Path], steps: int, chain: bool) -> dict:
     return {
         "name": "master_overhead", "seed": 0, "connections": connections,
         "simulation": {"stop_time": steps * H, "step": H, "algorithm": "jacobi"},
-        "components": {n: {"fmu": str(p)} for n, p in zip(names, paths)},
+        # in process, as the bare fmpy loops (an FMU given by path is isolated by default:
+        # benchmarks/isolation_overhead.py measures that)
+        "components": {n: {"fmu": str(p), "isolation": "none"} for n, p in zip(names, paths)},
         "output": {"plots": False},
     }
 
