@@ -14,7 +14,8 @@ estimate instead of ROSCO's table of steady-state poles (WE_FOPoles).
 ``TurbineStateEstimator``: the NMPC's measurement filter (``cosim.controllers.nmpc_parts``) on
 the measured generator speed, pitch, generator torque and tower-top fore-aft acceleration
 (the inputs of ``TurbineSensors``):
-- rotor speed: the measured generator speed / N low-pass filtered at ``speed_corner`` (rad/s,
+- rotor speed: the measured generator speed / N, optionally through a drive-train notch
+  (``notch_frequency`` rad/s, 0 = off; ``NotchFilter``), then low-pass filtered at ``speed_corner`` (rad/s,
   default 10: with the sensor noise of TurbineSensors a 0.1 s lag is enough; ROSCO's own
   F_LPFCornerFreq of 1.5708 rad/s lags 0.6 s), the same signal feeds the EKF; its rate (the
   training target of the defect network): the difference quotient of that signal;
@@ -34,7 +35,9 @@ the measured generator speed, pitch, generator torque and tower-top fore-aft acc
   NREL 5-MW in 18 m/s turbulence against the hub wind, measured with the PI: inversion error
   std 1.8 m/s, correlation 0.84; EKF 2.3 m/s, 0.67).  Both start from the steady inversion
   (dOmega/dt = 0) at the first measurement.
-Every low-pass is first order, discretised exactly (a = exp(-h w_c)).
+Every low-pass is first order, discretised exactly (a = exp(-h w_c)).  The notch is ROSCO's
+(``NotchFilter`` below), so the speed the NMPC's torque law T = P / (N Omega) and the wind
+inversion read is notched too.
 """
 from __future__ import annotations
 
@@ -59,6 +62,47 @@ def _lowpass(prev: float | None, value: float, h: float, corner: float) -> float
         return value
     a = math.exp(-h * corner)
     return a * prev + (1 - a) * value
+
+
+class NotchFilter:
+    """ROSCO's notch filter (ROSCO 2.10.6, ``controller/src/Filters.f90``, ``NotchFilter``):
+    H(s) = (s^2 + 2 beta_num w s + w^2) / (s^2 + 2 beta_den w s + w^2), w the notch frequency
+    (rad/s), discretised by the bilinear (Tustin) transform s = K (z - 1) / (z + 1), K = 2 / h,
+    without pre-warping (ROSCO's coefficients nf_b2, nf_b1, nf_b0, nf_a1, nf_a0).  Gain 1 at
+    s = 0 and s -> infinity, beta_num / beta_den at s = j w; ROSCO's toolbox (``controller.py``)
+    tunes beta_num = 0 and beta_den = 0.25 for its tower notch.
+
+    ``step(value, h)``: one sample with step h (s); the first sample starts the filter at rest
+    at that value (ROSCO's reset); h <= 0 (a repeated sample time) returns the last output.
+    """
+
+    def __init__(self, frequency: float, beta_num: float, beta_den: float):
+        self.w, self.beta_num, self.beta_den = float(frequency), float(beta_num), float(beta_den)
+        self._h: float | None = None
+        self._x: tuple[float, float] | None = None
+        self._y = (0.0, 0.0)
+
+    def coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Discrete (b, a) in powers of z^-1 (a[0] = 1) for step h (s)."""
+        k, w = 2.0 / h, self.w
+        den = k * k + 2.0 * w * self.beta_den * k + w * w
+        b = np.array([k * k + 2.0 * w * self.beta_num * k + w * w, 2.0 * (w * w - k * k),
+                      k * k - 2.0 * w * self.beta_num * k + w * w]) / den
+        a = np.array([den, 2.0 * (w * w - k * k), k * k - 2.0 * w * self.beta_den * k + w * w]) / den
+        return b, a
+
+    def step(self, value: float, h: float) -> float:
+        if self._x is None:
+            self._x = self._y = (value, value)
+        if h <= 0:
+            return self._y[0]
+        if self._h is None or not math.isclose(h, self._h, rel_tol=1e-9):
+            self._h, (self._b, self._a) = h, self.coefficients(h)
+        b, a = self._b, self._a
+        y = (b[0] * value + b[1] * self._x[0] + b[2] * self._x[1]
+             - a[1] * self._y[0] - a[2] * self._y[1])
+        self._x, self._y = (value, self._x[0]), (y, self._y[0])
+        return y
 
 
 class RotorWindEKF:
@@ -150,6 +194,7 @@ class TurbineStateEstimator:
         self._f: dict[str, float | None] = dict.fromkeys(
             ("omega", "pitch", "torque", "acc", "vel", "disp", "static"))
         self._prev_omega = self._prev_pitch = None
+        self._notch: NotchFilter | None = None      # built at the first sample (settings)
 
     def measure(self, t: float, inputs: Mapping[str, float], u_last: np.ndarray):
         s, prm = self._settings(), self.prm
@@ -157,6 +202,10 @@ class TurbineStateEstimator:
         h = 0.0 if self._t is None else max(t - self._t, 0.0)
         f = self._f
         first = f["omega"] is None
+        if first and s.notch_frequency > 0:
+            self._notch = NotchFilter(s.notch_frequency, s.notch_beta_num, s.notch_beta_den)
+        if self._notch is not None:
+            om_m = self._notch.step(om_m, h)
         f["omega"] = _lowpass(f["omega"], om_m, h, s.speed_corner)
         f["pitch"] = _lowpass(f["pitch"], inputs["pitch"], h, s.pitch_corner)
         f["torque"] = _lowpass(f["torque"], inputs["gen_torque"], h, s.torque_corner)

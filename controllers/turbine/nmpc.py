@@ -388,6 +388,13 @@ class TurbineNMPCSettings(NMPCSettings):
                                "same plus a preview wind sensor, or the plant's exact states")
     speed_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
                                   "measured generator speed")
+    notch_frequency: float = setting(0.0, unit="rad/s", min=0.0, doc="drive-train notch on the "
+                                     "measured generator speed before the low-pass (ROSCO's "
+                                     "F_NotchFreqs; 0: off)")
+    notch_beta_num: float = setting(0.0, min=0.0, doc="notch numerator damping (ROSCO's "
+                                    "F_NotchBetaNum: depth)")
+    notch_beta_den: float = setting(0.25, min=0.0, doc="notch denominator damping (ROSCO's "
+                                    "F_NotchBetaDen: width)")
     pitch_corner: float = setting(6.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
                                   "measured pitch")
     torque_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
