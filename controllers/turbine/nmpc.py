@@ -58,8 +58,8 @@ defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated sha
 q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
-and the information keys (information, wind_method, speed_corner, pitch_corner,
-torque_corner, acc_corner, tower_leak).
+and the information keys (information, wind_method, speed_corner, notch_frequency,
+notch_beta_num, notch_beta_den, pitch_corner, torque_corner, acc_corner, tower_leak).
 Inputs: measured: gen_speed (rad/s HSS), pitch (rad), gen_torque (N m HSS), tower_top_acc
 (m/s^2) (+ wind_speed for preview); plant_states: the six states, der_<state>, wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
