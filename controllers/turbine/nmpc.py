@@ -61,8 +61,8 @@ defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated sha
 q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
-and the information keys (information, wind_method, speed_corner, pitch_corner,
-torque_corner, acc_corner, tower_leak).
+and the information keys (information, wind_method, speed_corner, notch_frequency,
+notch_beta_num, notch_beta_den, pitch_corner, torque_corner, acc_corner, tower_leak).
 Inputs: measured: gen_speed (rad/s HSS), pitch (rad), gen_torque (N m HSS), tower_top_acc
 (m/s^2) (+ wind_speed for preview); plant_states: the six states, der_<state>, wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
@@ -392,6 +392,13 @@ class TurbineNMPCSettings(NMPCSettings):
                                "same plus a preview wind sensor, or the plant's exact states")
     speed_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
                                   "measured generator speed")
+    notch_frequency: float = setting(0.0, unit="rad/s", min=0.0, doc="drive-train notch on the "
+                                     "measured generator speed before the low-pass (ROSCO's "
+                                     "F_NotchFreqs; 0: off)")
+    notch_beta_num: float = setting(0.0, min=0.0, doc="notch numerator damping (ROSCO's "
+                                    "F_NotchBetaNum: depth)")
+    notch_beta_den: float = setting(0.25, min=0.0, doc="notch denominator damping (ROSCO's "
+                                    "F_NotchBetaDen: width)")
     pitch_corner: float = setting(6.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
                                   "measured pitch")
     torque_corner: float = setting(10.0, unit="rad/s", min=0.0, doc="low-pass corner of the "
