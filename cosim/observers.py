@@ -47,6 +47,9 @@ class Recorder:
 
     #: rows kept as row dicts at most (then extracted into columns), bounding the memory
     BLOCK = 256
+    #: rows handed to the writer thread at most (so that it formats while the master steps,
+    #: rather than all at the end of a short run)
+    WRITE_ROWS = 4096
 
     def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
         self.path = Path(path) if path is not None else None
@@ -92,6 +95,8 @@ class Recorder:
         if len(pending) >= self.BLOCK:
             with self._lock:
                 self._extract()
+            if self._writer is not None and len(self._cols[0]) - self._n_written >= self.WRITE_ROWS:
+                self._write_block()  # formatted by the writer while the run goes on
 
     def _extract(self) -> None:
         """Move the pending rows into the columns."""
