@@ -130,18 +130,22 @@ class TurbineStateEstimator:
     model: the NMPC's (power-controlled) turbine ReducedModel; settings: callable returning the
     controller's settings (fields speed_corner, pitch_corner, torque_corner, acc_corner,
     tower_leak in rad/s); wind: callable (t, v_estimate) -> NLP disturbance (the WindFilter);
-    method: "inversion" or "ekf" (the wind estimator).
+    method: "inversion" or "ekf" (the wind estimator); defect: None or callable (x (6,), u (2,))
+    -> the defect network's rotor acceleration d_net (rad/s^2): the inversion then balances the
+    augmented rotor equation M_a = J (dOmega/dt - d_net) + N T_g (the adaptive reduced model's).
     """
 
     input_names = ("gen_speed", "pitch", "gen_torque", "tower_top_acc")
 
-    def __init__(self, model: ReducedModel, settings, wind, method: str = "inversion"):
+    def __init__(self, model: ReducedModel, settings, wind, method: str = "inversion",
+                 defect=None):
         from cosim.controllers.turbine.nmpc import wind_estimator
 
         self.model, self.prm = model, model.params
         self._settings, self._wind = settings, wind
         self.ekf = RotorWindEKF(model) if method == "ekf" else None
         self._invert = wind_estimator(model)
+        self._defect = defect
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
@@ -175,7 +179,9 @@ class TurbineStateEstimator:
             if self.ekf is not None:
                 v = self.ekf.update(h, f["omega"], f["pitch"], f["torque"])
             else:
-                v = float(self._invert(x, om_rate, self.wind_estimate))
+                d = 0.0 if self._defect is None else self._defect(
+                    np.r_[x[0], (f["static"] or 0.0) + f["disp"], f["vel"], x[3:]], u_last)
+                v = float(self._invert(x, om_rate - d, self.wind_estimate))
         else:
             v = self.wind_estimate
         self.wind_estimate = v

@@ -62,7 +62,19 @@ q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, de
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 and the information keys (information, wind_method, speed_corner, pitch_corner,
-torque_corner, acc_corner, tower_leak).
+torque_corner, acc_corner, tower_leak, wind_defect).
+
+Wind inversion and the defect network (``wind_defect``): with ``wind_defect = true`` the
+inversion balances the adaptive model's rotor equation, M_a(v) = J (dOmega/dt - d_net) + N T_g
+(``RotorDefect``).  It is off by default because, with the wind estimated from the rotor
+equation, a rotor-torque defect and a wind change are not separately identifiable: the network's
+rotor-row target xdot - f(x, u, v_hat) is then d_net itself (up to the wind filter's lag), so
+the pair (v_hat, d_net) drifts along the unobservable direction (measured on wind_icing: v_hat
+16 -> 10 m/s within 40 s on the clean plant); with the reduced model's inversion the target is ~0
+instead and the rotor row learns nothing.  With the sensors of turbine_sensors (no
+low-frequency thrust measurement: the tower displacement is the model's thrust / k_T), only a
+wind measurement (``information = "preview"`` or ``"plant_states"``) makes a quasi-steady
+rotor defect observable.
 Inputs: measured: gen_speed (rad/s HSS), pitch (rad), gen_torque (N m HSS), tower_top_acc
 (m/s^2) (+ wind_speed for preview); plant_states: the six states, der_<state>, wind_speed.
 Outputs: pitch_command (rad), gen_torque_command (N m HSS), gen_power_command (W),
@@ -188,6 +200,32 @@ def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     return ca.Function("wind_estimator", [x, acc, v], [vk])
 
 
+class RotorDefect:
+    """The defect network's learnt rotor acceleration d_net (rad/s^2) at (x, u): the term that
+    makes the adaptive reduced model's rotor equation J dOmega/dt = M_a(Omega, theta, v) -
+    N T_g + J d_net, so that the wind inversion balances the augmented model (pass
+    dOmega/dt - d_net as the acceleration to ``wind_estimator``; with learning off, or before
+    the network exists, d_net = 0 and the inversion is the reduced model's).
+
+    model: the NMPC's ReducedModel; network: callable returning (DefectNetwork or None, its
+    current parameters p_m or None).  The network's rate inputs are the kinematic rows'
+    f(x, u, w), which do not depend on the wind (``w`` only fills the call); 0 when the rotor
+    speed is not among its defect states.
+    """
+
+    def __init__(self, model: ReducedModel, network: Callable[[], tuple[Any, Any]]):
+        self.model, self._network = model, network
+
+    def __call__(self, x: np.ndarray, u: np.ndarray, w: np.ndarray | None = None) -> float:
+        net, p_m = self._network()
+        if net is None or p_m is None or 0 not in net.defect_idx:
+            return 0.0
+        w = np.zeros(self.model.nw) if w is None else w
+        xdot = np.array(self.model.f(x, u, w)).ravel()
+        i = np.concatenate([xdot[list(net.xdot_idx)], x, u])
+        return float(net.predict(i, p_m)[net.defect_idx.index(0)])
+
+
 # --- the injected pieces ------------------------------------------------------------------------
 class WindFilter:
     """The wind the NLP and the references use: an estimate or measurement v (m/s) low-pass
@@ -251,12 +289,14 @@ class MeasuredStateEstimation:
     TurbineSensors, which adds its delay and noise)."""
 
     def __init__(self, model: ReducedModel, settings: Callable[[], Any], wind: WindFilter,
-                 preview: bool = False, method: str = "inversion"):
+                 preview: bool = False, method: str = "inversion",
+                 defect: RotorDefect | None = None):
         from cosim.controllers.turbine.estimation import TurbineStateEstimator
 
         self._wind, self.preview = wind, preview
         self._last_input: dict = {}
-        self.estimator = TurbineStateEstimator(model, settings, self._disturbance, method)
+        self.estimator = TurbineStateEstimator(model, settings, self._disturbance, method,
+                                               defect=defect)
         self.input_names = self.estimator.input_names + (("wind_speed",) if preview else ())
 
     def _disturbance(self, t: float, v: float) -> np.ndarray:
@@ -402,6 +442,9 @@ class TurbineNMPCSettings(NMPCSettings):
                                "rotor-effective wind estimator (cosim.controllers.turbine.estimation)")
     tower_leak: float = setting(0.1, unit="rad/s", min=0.0, doc="leak of the integrators "
                                 "giving tower-top velocity and displacement")
+    wind_defect: bool = setting(False, doc="measured, inversion: balance the augmented rotor "
+                                "equation (reduced model + the network's rotor defect); off by "
+                                "default: the two are not separately identifiable (README, icing)")
 
 
 class TurbineNMPC(NMPCController):
@@ -435,9 +478,12 @@ class TurbineNMPC(NMPCController):
         if s.information == "plant_states":
             measurement = PlantStateMeasurement(model, wind, estimator=s.wind_estimator)
         else:
+            network = lambda: (getattr(self, "net", None), getattr(self, "p_m", None))  # noqa: E731
             measurement = MeasuredStateEstimation(model, lambda: self.settings, wind,
                                                   preview=s.information == "preview",
-                                                  method=s.wind_method)
+                                                  method=s.wind_method,
+                                                  defect=RotorDefect(model, network)
+                                                  if s.wind_defect else None)
         schedule = OperatingSchedule(model, base.name, lambda: wind.reference_wind)
         fallback = (PIFallback(f"{name}_pi", base.name, model.params.gear_ratio)
                     if s.fallback == "pi" else PlanFallback())
