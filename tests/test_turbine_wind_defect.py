@@ -3,7 +3,9 @@
 A known rotor-torque deficit (an iced rotor: the plant's acceleration is the reduced model's
 plus d < 0) is put in a defect network's bias; the inversion with the network's d_net
 (RotorDefect) must recover the true wind, the reduced model's alone reads the deficit as a
-lower wind.  Independent reference: the wind the rotor equation was built at.
+lower wind.  Independent reference: the wind the rotor equation was built at.  The slow test
+checks that a wind measurement (the preview-sensor twin of wind_icing) lets the network hold
+the iced rotor, against the same run with learning off.
 """
 from __future__ import annotations
 
@@ -68,3 +70,24 @@ def test_estimator_with_the_network_term_converges_to_the_true_wind(setup):
         est[name] = e.wind_estimate
     assert est["aug"] == pytest.approx(WIND, abs=0.05)
     assert est["clean"] < WIND - 1.0
+
+
+@pytest.mark.slow
+def test_preview_wind_makes_the_icing_defect_learnable(tmp_path):
+    """scenarios/wind_icing_preview.toml (240 s, ice 0 -> 1): with a wind measurement the
+    network holds the iced rotor, against its own learning-off twin (measured: mean
+    Omega/Omega* - 1 after 100 s -0.033 on, -0.191 off; std 0.038 on, 0.084 off)."""
+    from conftest import ROOT
+
+    from cosim.runner import run_scenario
+
+    m = {}
+    for label, adaptive in (("on", True), ("off", False)):
+        res = run_scenario(ROOT / "scenarios" / "wind_icing_preview.toml", tmp_path / label,
+                           overrides=[f"components.ctrl.parameters.adaptive={str(adaptive).lower()}"])
+        assert res.ok, res.error
+        m[label] = res.metrics
+    assert abs(m["on"]["rotor_speed_error_mean"]) < 0.08
+    assert abs(m["off"]["rotor_speed_error_mean"]) > 2 * abs(m["on"]["rotor_speed_error_mean"])
+    assert m["on"]["rotor_speed_std"] < 0.7 * m["off"]["rotor_speed_std"]
+    assert m["on"]["power_mean_w"] > m["off"]["power_mean_w"] + 0.5e6
