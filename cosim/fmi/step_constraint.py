@@ -93,7 +93,9 @@ def read_step_constraint(fmu: Path, md) -> StepConstraint | None:
     fixed = getattr(md.coSimulation, "fixedInternalStepSize", None) if md.coSimulation else None
     try:
         with zipfile.ZipFile(fmu) as z:
-            root = ET.fromstring(z.read(DESCRIPTION))
+            text = z.read(DESCRIPTION)
+        # parsed again only when it holds the annotation (most FMUs do not)
+        root = ET.fromstring(text) if b"<StepConstraint" in text else None
     except (OSError, KeyError, ET.ParseError, zipfile.BadZipFile):
         root = None
     node = None if root is None else root.find(f"VendorAnnotations/Tool[@name='{TOOL}']/StepConstraint")
