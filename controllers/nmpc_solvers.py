@@ -106,15 +106,13 @@ class RTISolver:
     single_step True: at most ``steps`` QP steps from x0, fewer when converged (1: a real-time
     iteration; success = the QPs solved and the steps are finite).  False: steps until max |dz| <= tol (success) or max_iter steps.
     qpsol: a CasADi conic plugin ("qrqp", "osqp", "daqp", "qpoases", ...); jit: compile the
-    linearisation function (``compiled_function``).  rescue: an nlpsol of the same NLP (e.g. the
-    IPOPT path's) called from the same guess when the Gauss-Newton step fails (an infeasible
+    linearisation function (``compiled_function``).  A failed Gauss-Newton step (an infeasible
     linearisation, typically a state bound the measured state makes unreachable to first
-    order); ``rescues`` counts those calls, the solve's success is then the rescue's.
+    order) is reported as such; ``RescuedSolver`` adds a rescue solver.
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
-                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False,
-                 rescue: ca.Function | None = None, steps: int = 1):
+                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
@@ -128,7 +126,6 @@ class RTISolver:
         opts.update(qpsol_options or {})
         self.qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": A.sparsity()}, opts)
         self.max_iter, self.tol, self.steps = int(max_iter), float(tol), max(int(steps), 1)
-        self.rescue, self.rescues = rescue, 0
         self._stats = {"success": False, "iter_count": 0, "return_status": "not solved"}
 
     def stats(self) -> dict:
@@ -160,36 +157,37 @@ class RTISolver:
         if single_step and qp_ok and not ok:
             status, ok = "real-time iteration", True
         self._stats = {"success": ok, "iter_count": it, "return_status": status}
-        if not ok and self.rescue is not None:
-            self.rescues += 1
-            r = self.rescue(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            st = self.rescue.stats()
-            self._stats = {"success": bool(st.get("success", False)),
-                           "iter_count": it + int(st.get("iter_count", 0)),
-                           "return_status": f"{status}; rescue: {st.get('return_status', '?')}"}
-            return {"x": np.array(r["x"]).reshape(-1), "f": float(r["f"]),
-                    "lam_x": np.array(r["lam_x"]).reshape(-1),
-                    "lam_g": np.array(r["lam_g"]).reshape(-1)}
         return {"x": z, "f": float(J), "lam_x": lam_x, "lam_g": lam_g}
 
 
 class RescuedSolver:
-    """An nlpsol ``main`` (e.g. IPOPT warm-started from multipliers) with a ``rescue`` nlpsol of
-    the same NLP called from the same primal guess, without the multipliers, when ``main``
-    fails; called and queried like an nlpsol, ``rescues`` counts the rescue calls."""
+    """A solver ``main`` (an nlpsol, e.g. IPOPT warm-started from multipliers, or an
+    ``RTISolver``) with a ``rescue`` nlpsol of the same NLP called from the same primal guess
+    (without the multipliers and ``main``'s own options) when ``main`` fails; called and queried
+    like an nlpsol.  ``rescues`` counts the rescue calls; after one, ``stats()`` has the rescue's
+    success, both iteration counts and ``"<main status>; rescue: <rescue status>"``."""
 
-    def __init__(self, main: ca.Function, rescue: ca.Function):
+    #: call arguments only ``main`` takes
+    MAIN_ONLY = ("lam_x0", "lam_g0", "single_step")
+
+    def __init__(self, main, rescue: ca.Function):
         self.main, self.rescue, self.rescues = main, rescue, 0
-        self._last = main
+        self._stats: dict = {}
 
     def stats(self) -> dict:
-        return self._last.stats()
+        return dict(self._stats)
 
     def __call__(self, **args) -> dict:
-        self._last = self.main
         r = self.main(**args)
-        if self.main.stats().get("success", False):
+        first = dict(self.main.stats())
+        self._stats = first
+        if first.get("success", False):
             return r
         self.rescues += 1
-        self._last = self.rescue
-        return self.rescue(**{k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")})
+        r = self.rescue(**{k: v for k, v in args.items() if k not in self.MAIN_ONLY})
+        st = self.rescue.stats()
+        self._stats = {"success": bool(st.get("success", False)),
+                       "iter_count": int(first.get("iter_count", 0)) + int(st.get("iter_count", 0)),
+                       "return_status": f"{first.get('return_status', '?')}; rescue: "
+                                        f"{st.get('return_status', '?')}"}
+        return r

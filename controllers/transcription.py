@@ -227,13 +227,15 @@ class TranscriptionProblem:
             rescue = o.pop("rescue", "ipopt")
             if rescue not in ("ipopt", None):
                 raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
-            return RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
-                             qpsol_options=o.pop("qpsol_options", None),
-                             max_iter=50 if max_iter is None else int(max_iter),
-                             tol=float(o.pop("tol", 1e-9)), jit=self.jit,
-                             steps=int(o.pop("steps", 1)),
-                             rescue=None if rescue is None else self._nlpsol(
-                                 "ipopt", nlp, _ipopt_options(ip, max_iter, self.time_budget_s)))
+            rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
+                            qpsol_options=o.pop("qpsol_options", None),
+                            max_iter=50 if max_iter is None else int(max_iter),
+                            tol=float(o.pop("tol", 1e-9)), jit=self.jit,
+                            steps=int(o.pop("steps", 1)))
+            if rescue is None:
+                return rti
+            return RescuedSolver(rti, self._nlpsol("ipopt", nlp, _ipopt_options(
+                ip, max_iter, self.time_budget_s)))
         if solver == "fatrop":
             # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
             # the implicit mid-point residual couples x_{k+1} non-linearly, so it is rejected.
