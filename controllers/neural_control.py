@@ -57,7 +57,6 @@ problem itself is unconstrained, as in the paper).
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -67,244 +66,10 @@ import numpy as np
 
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
-from cosim.controllers.shape_functions import shape_matrix
-from cosim.models.integrators import rk4_step
+from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS, REPLAY_WEIGHTINGS  # noqa: F401 (re-exported)
 from cosim.models.reduced import ReducedModel
 from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
-
-
-# --------------------------------------------------------------------------------------------
-# control network
-# --------------------------------------------------------------------------------------------
-class NodalNetwork:
-    """u_NN(i, p_c): tanh one-hidden-layer network, n_in -> hidden -> n_out (= nu * n_nodes).
-
-    p_c = (vec V [hidden x n_in], vec W [n_out x hidden], a [hidden], b [n_out]) (a, b only
-    with ``bias``), column-major.  Output y = out_scale * (W tanh(V i + a) + b), reshaped to
-    (nu, n_nodes) column-major (column k = nodal values of node k); with ``bound`` (nu,) the
-    nodal values are bound * tanh(y / bound)."""
-
-    def __init__(self, n_in: int, nu: int, n_nodes: int, hidden: int, out_scale, bias: bool,
-                 seed: int, bound=None):
-        self.bound = None if bound is None else np.repeat(
-            np.asarray(bound, float).reshape(nu, 1), n_nodes, 1)
-        self.n_in, self.nu, self.n_nodes, self.hidden, self.bias = n_in, nu, n_nodes, hidden, bias
-        self.n_out = nu * n_nodes
-        self.out_scale = np.repeat(np.asarray(out_scale, float).reshape(nu, 1), n_nodes, 1)
-        rng = np.random.default_rng(seed)
-        V = rng.normal(0.0, 1.0 / math.sqrt(max(n_in, 1)), size=(hidden, n_in))
-        W = np.zeros((self.n_out, hidden))
-        parts = [V.ravel(order="F"), W.ravel(order="F")]
-        if bias:
-            parts += [np.zeros(hidden), np.zeros(self.n_out)]
-        self.initial_params = np.concatenate(parts)
-
-    @property
-    def n_params(self) -> int:
-        n = self.hidden * self.n_in + self.n_out * self.hidden
-        return n + (self.hidden + self.n_out if self.bias else 0)
-
-    def nodal_values(self, i, p):
-        """Symbolic (nu x n_nodes) nodal values for input i (n_in) and parameters p."""
-        o = 0
-        V = ca.reshape(p[o:o + self.hidden * self.n_in], self.hidden, self.n_in)
-        o += self.hidden * self.n_in
-        W = ca.reshape(p[o:o + self.n_out * self.hidden], self.n_out, self.hidden)
-        o += self.n_out * self.hidden
-        z = ca.mtimes(V, i)
-        if self.bias:
-            z = z + p[o:o + self.hidden]
-            o += self.hidden
-        y = ca.mtimes(W, ca.tanh(z))
-        if self.bias:
-            y = y + p[o:o + self.n_out]
-        U = ca.reshape(y, self.nu, self.n_nodes) * ca.DM(self.out_scale)
-        if self.bound is not None:  # smooth bound |U| < bound on every nodal value
-            U = ca.DM(self.bound) * ca.tanh(U / ca.DM(self.bound))
-        return U
-
-
-# --------------------------------------------------------------------------------------------
-# the window problem: forward sweep, co-state sweep, gradient, update (one Function)
-# --------------------------------------------------------------------------------------------
-#: regularisation of the normalised step (|i|^2 of the normalised network input below which the
-#: step stops growing): 1e-4 = a state 1 % of x_scale from the reference
-NLMS_EPS = 1e-4
-
-
-class NeuralWindow:
-    """Compiled Functions of the prediction-window problem for one reduced model.
-
-    f: casadi Function (x, u, w, p_m) -> xdot (the adaptive reduced model; p_m may be empty).
-    K (nu x nx), Q (nx x nx), R (nu x nu), x_ref (nx), u_ref (nu): reference LQR and cost.
-    window Tp (s), grid_step h (s), shape kind and n_nodes, network ``net``; ``iterations``
-    steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off);
-    terminal_weight P (nx x nx) adds (x_N - x*)' P (x_N - x*) to J (None: no terminal cost),
-    and the co-state sweep then starts from lambda_N = 2 P (x_N - x*).
-
-    Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
-      cost(x0, w, p_c, p_m) -> J                               forward sweep only
-      sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
-      update(x0, w, p_c, p_m, eta) -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new)
-          one call per control step
-      adaptive_update(x0, w, p_c, p_m, eta, X, Xdot, U, W, mask, eta_m)
-          -> (u0, p_c_new, |J_pc|, J, |J_pc| new, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
-          the defect-network training step first, then ``update`` with the new p_m.
-    """
-
-    def __init__(self, f: ca.Function, K, Q, R, x_ref, u_ref, x_scale, window: float,
-                 grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
-                 iterations: int = 1, max_step: float | None = None, jit: bool = False,
-                 trainer: ca.Function | None = None, terminal_weight=None,
-                 normalized: bool = False, step_rule: str = "fixed"):
-        #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
-        self._cauchy = step_rule == "cauchy"
-        self.nx, self.nu = f.size1_in(0), f.size1_in(1)
-        #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
-        self._P = None if terminal_weight is None else ca.DM(terminal_weight)
-        self._xs = ca.DM(x_scale)
-        self._normalized = bool(normalized)
-        self.nw, self.npm = f.size1_in(2), f.size1_in(3)
-        self.N = N = max(1, int(round(window / grid_step)))
-        self.h = window / N
-        self.window = window
-        self.net = net
-        self.phi = shape_matrix(shape, n_nodes, np.arange(N) * self.h, window)  # (N, n_nodes)
-        self._K, self._xr, self._ur = ca.DM(K), ca.DM(x_ref), ca.DM(u_ref)
-        self.stage, self.adjoint = self._grid_step(f, ca.DM(Q), ca.DM(R))
-        self.nodal, self._nodal_vjp = self._network(ca.DM(x_scale), n_nodes)
-        self._fwd = self.stage.mapaccum("forward_sweep", N)
-        self._bwd = self.adjoint.mapaccum("costate_sweep", N)
-        opts = _jit_options() if jit else {}
-        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
-        PC, PM = ca.MX.sym("p_c", net.n_params), ca.MX.sym("p_m", self.npm)
-        J, J_pc, Xt, Ut, Lam = self._sweep(X0, Wd, PC, PM)
-        self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
-                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
-        self.cost = ca.Function("neural_cost", [X0, Wd, PC, PM],
-                                [self._sweep(X0, Wd, PC, PM, with_costates=False)[0]],
-                                ["x0", "w", "p_c", "p_m"], ["J"])
-        # only the Function the controller calls is compiled (jit); the other stays an MX graph
-        self.update = self._update_function(iterations, max_step,
-                                            {} if trainer is not None else opts)
-        self.adaptive_update = None
-        if trainer is not None:
-            self.adaptive_update = self._adaptive_function(trainer, opts)
-
-    # --- one grid step (SX): state map Psi, stage cost L, and its adjoint ------------------
-    def _grid_step(self, f: ca.Function, Q: ca.DM, R: ca.DM) -> tuple[ca.Function, ca.Function]:
-        nx, nu, h = self.nx, self.nu, self.h
-        x, v = ca.SX.sym("x", nx), ca.SX.sym("v", nu)
-        w, pm = ca.SX.sym("w", self.nw), ca.SX.sym("p_m", self.npm)
-        lam = ca.SX.sym("lam", nx)
-        u = self._ur - ca.mtimes(self._K, x - self._xr) + v   # held over the RK4 step
-        x_next = rk4_step(f, x, h, u, w, pm)
-        dx, du = x - self._xr, u - self._ur
-        L = h * (ca.bilin(Q, dx, dx) + ca.bilin(R, du, du))
-        stage = ca.Function("stage", [x, v, w, pm], [x_next, L, u])
-        hamilton = L + ca.dot(lam, x_next)  # discrete Hamiltonian of step k
-        adjoint = ca.Function("costate_step", [lam, x, v, w, pm],
-                              [ca.gradient(hamilton, x), ca.gradient(hamilton, v)])
-        return stage, adjoint
-
-    # --- network and its vector-Jacobian product (SX) --------------------------------------
-    def _network(self, xs: ca.DM, n_nodes: int) -> tuple[ca.Function, ca.Function]:
-        x0, w = ca.SX.sym("x0", self.nx), ca.SX.sym("w", self.nw)
-        pc = ca.SX.sym("p_c", self.net.n_params)
-        seed = ca.SX.sym("seed", self.nu, n_nodes)
-        U_nn = self.net.nodal_values(ca.vertcat((x0 - self._xr) / xs, w), pc)
-        nodal = ca.Function("nodal", [x0, w, pc], [U_nn])
-        nodal_vjp = ca.Function("nodal_vjp", [x0, w, pc, seed],
-                                [ca.gradient(ca.dot(U_nn, seed), pc)])
-        return nodal, nodal_vjp
-
-    def _sweep(self, X0, Wd, PC, PM, with_costates: bool = True):
-        """(J, J_pc, X, U, Lambda) as MX expressions (Eqs. 12, 13, 15)."""
-        N, nx = self.N, self.nx
-        phi = ca.DM(self.phi)
-        Vseq = ca.mtimes(self.nodal(X0, Wd, PC), phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
-        Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
-        Xn, Ls, Us = self._fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
-        Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
-        J = ca.sum2(Ls)
-        lam_N = ca.MX.zeros(nx)  # Eq. 13b
-        if self._P is not None:  # terminal cost and its co-state
-            dxN = Xn[:, N - 1] - self._xr
-            J = J + ca.bilin(self._P, dxN, dxN)
-            lam_N = ca.mtimes(self._P + self._P.T, dxN)
-        if not with_costates:
-            return J, None, None, None, None
-        # Eq. 13: backward from lambda_N, over k = N-1..0
-        rev = list(range(N - 1, -1, -1))
-        Lrev, Grev = self._bwd(lam_N, Xk[:, rev], Vseq[:, rev], Wr, PMr)
-        Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
-        Lam = ca.horzcat(Lrev[:, rev], lam_N)  # lambda_0..lambda_N
-        J_pc = self._nodal_vjp(X0, Wd, PC, ca.mtimes(Gseq, phi))  # Eq. 15
-        return J, J_pc, ca.horzcat(X0, Xn), Us, Lam
-
-    def _cauchy_length(self) -> ca.Function:
-        """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
-        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
-        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
-        g = self._sweep(X0, Wd, PC, PM)[1]
-        curv = ca.dot(g, ca.jtimes(g, PC, g))
-        length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
-        return ca.Function("cauchy_length", [X0, Wd, PC, PM], [length])
-
-    def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
-        """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
-        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
-        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
-        ETA = ca.MX.sym("eta")
-        pc_it, norm0, J0 = PC, None, None
-        eta = ETA
-        cauchy = self._cauchy_length() if self._cauchy else None
-        if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
-            i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
-            eta = ETA / (NLMS_EPS + i2)
-        for _ in range(max(1, int(iterations))):
-            Ji, gi = self._sweep(X0, Wd, pc_it, PM)[:2]
-            if norm0 is None:
-                norm0, J0 = ca.norm_2(gi), Ji
-            step = eta * gi
-            if self._cauchy:  # exact minimiser along -g of the window cost's quadratic model
-                step = ETA * cauchy(X0, Wd, pc_it, PM) * gi
-            if max_step is not None:  # trust region on the steepest-descent step
-                step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
-            pc_it = pc_it - step  # Eq. 14
-        v0 = ca.mtimes(self.nodal(X0, Wd, pc_it), ca.DM(self.phi)[0, :].T)
-        u0 = self._ur - ca.mtimes(self._K, X0 - self._xr) + v0
-        # the violation left in the control actually applied (the window at p_c_new)
-        norm1 = ca.norm_2(self._sweep(X0, Wd, pc_it, PM)[1])
-        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], [u0, pc_it, norm0, J0, norm1],
-                           ["x0", "w", "p_c", "p_m", "eta"],
-                           ["u0", "p_c_new", "transversality_norm", "J",
-                            "transversality_norm_applied"], opts)
-
-    def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
-        """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
-        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
-        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
-        ETA = ca.MX.sym("eta")
-        names = [trainer.name_in(i) for i in range(1, trainer.n_in())]
-        t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
-                for i in range(1, trainer.n_in())]
-        PM_new, E = trainer(PM, *t_in)
-        outs = self.update(X0, Wd, PC, PM_new, ETA)
-        return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in],
-                           [*outs, PM_new, E], ["x0", "w", "p_c", "p_m", "eta", *names],
-                           ["u0", "p_c_new", "transversality_norm", "J",
-                            "transversality_norm_applied", "p_m_new", "E"], opts)
-
-
-def _jit_options() -> dict:
-    """CasADi options compiling a Function with the system C compiler (shell)."""
-    import tempfile
-
-    return {"jit": True, "compiler": "shell", "jit_cleanup": True,
-            "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
-                            "directory": tempfile.gettempdir()}}
 
 
 def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
@@ -387,6 +152,10 @@ class NeuralSettings:
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
+    replay_states: int = setting(0, min=0, doc="earlier measured states the update also trains on (batch steepest descent on their mean window cost; 0: the current state only, as the paper)")
+    replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
+    replay_weighting: str = setting("equal", choices=REPLAY_WEIGHTINGS,
+                                    doc="weights of the replayed states' window costs: 'equal' or 'normalized' (each divided by 1e-4 + |i|^2, i its normalised network input)")
     u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
     u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
     adaptive: bool = setting(False, doc="model-level defect network on (Eqs. 3-8)")
@@ -435,6 +204,7 @@ class NeuralController(PythonComponent):
             self.inputs.update({f"der_{s}": 0.0 for s in m.state_names})
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(transversality_norm=0.0, transversality_norm_applied=0.0,
+                            nodal_gradient_norm=0.0, nodal_gradient_norm_applied=0.0,
                             window_cost=0.0, update_time_ms=0.0)
         if self.p("adaptive"):
             self.outputs["defect_loss"] = 0.0
@@ -492,7 +262,13 @@ class NeuralController(PythonComponent):
             max_step=None if p("max_step") is None else float(p("max_step")),
             jit=_use_jit(p("jit")),
             trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
-            normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")))
+            normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
+            replay=int(p("replay_states")), replay_weighting=str(p("replay_weighting")))
+        R = int(p("replay_states"))
+        # ring buffer of earlier measured states (x, w) for the replay; mask marks filled slots
+        self._replay = ([np.zeros((m.nx, R)), np.zeros((m.nw, R)), np.zeros((1, R))]
+                        if R else [])
+        self._replay_next, self._replay_count = 0, 0
         self.p_c = self.net.initial_params.copy()
         self.u_prev = self.u_ref.copy()
         self._x_last = None
@@ -529,14 +305,15 @@ class NeuralController(PythonComponent):
                 for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
                     buf[:, j] = val
                 self._buf_next = (j + 1) % self._buf[0].shape[1]
-            u0, p_c, norm, J, norm1, p_m, E = self.window.adaptive_update(
-                x0, w, self.p_c, self.p_m, eta, *self._buf,
+            *out, p_m, E = self.window.adaptive_update(
+                x0, w, self.p_c, self.p_m, eta, *self._replay, *self._buf,
                 float(self.p("defect_learning_rate")))
             self.p_m = np.array(p_m).reshape(-1)
             self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
             self.outputs["defect_loss"] = float(E)
         else:
-            u0, p_c, norm, J, norm1 = self.window.update(x0, w, self.p_c, self.p_m, eta)
+            out = self.window.update(x0, w, self.p_c, self.p_m, eta, *self._replay)
+        u0, p_c, norm, J, norm1, nodal, nodal1 = out
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
         if not (np.all(np.isfinite(p_c)) and np.all(np.isfinite(u))):
@@ -545,17 +322,31 @@ class NeuralController(PythonComponent):
                 f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
         self.p_c = p_c
         self.u_prev = u
+        if train and self._replay and not np.array_equal(x0, self._x_last):
+            self._remember(x0, w)
         self._x_last = x0
         ms = (time.perf_counter() - tic) * 1e3
         for name, val in zip(m.control_names, u):
             self.outputs[name] = float(val)
         self.outputs["transversality_norm"] = float(norm)
         self.outputs["transversality_norm_applied"] = float(norm1)
+        self.outputs["nodal_gradient_norm"] = float(nodal)
+        self.outputs["nodal_gradient_norm_applied"] = float(nodal1)
         self.outputs["window_cost"] = float(J)
         self.outputs["update_time_ms"] = ms
         self._times.append(t)
         self._norms.append(float(norm))
         self._update_ms.append(ms)
+
+    def _remember(self, x0: np.ndarray, w: np.ndarray) -> None:
+        """Keep every ``replay_stride``-th new measured state in the replay ring buffer."""
+        self._replay_count += 1
+        if (self._replay_count - 1) % int(self.p("replay_stride")):
+            return
+        j = self._replay_next
+        for buf, val in zip(self._replay, (x0, w, 1.0)):
+            buf[:, j] = val
+        self._replay_next = (j + 1) % self._replay[0].shape[1]
 
     # --- metrics -------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:

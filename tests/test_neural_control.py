@@ -137,7 +137,7 @@ def test_steepest_descent_step_lowers_window_cost():
     x0 = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
     w = np.zeros(0)
     J0 = float(c.window.cost(x0, w, c.p_c, c.p_m))
-    _, pc_new, norm, J, norm_new = c.window.update(x0, w, c.p_c, c.p_m, 0.05)
+    _, pc_new, norm, J, norm_new, *_ = c.window.update(x0, w, c.p_c, c.p_m, 0.05)
     g = np.array(c.window.sweep(x0, w, c.p_c, c.p_m)[1]).ravel()
     assert float(norm) == pytest.approx(np.linalg.norm(g), rel=1e-12)
     assert np.allclose(np.array(pc_new).ravel(), c.p_c - 0.05 * g)  # Eq. 14
@@ -162,7 +162,7 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
     eps = 1e-3
     curv = (cost(eps) - 2 * cost(0.0) + cost(-eps)) / eps ** 2   # g'Hg
     alpha = g @ g / curv
-    _, pc_new, _, _, _ = c.window.update(x0, w, pc, c.p_m, 1.0)
+    pc_new = c.window.update(x0, w, pc, c.p_m, 1.0)[1]
     step = pc - np.array(pc_new).ravel()
     assert np.allclose(step, alpha * g, rtol=1e-4)
     assert cost(alpha) < min(cost(0.8 * alpha), cost(1.2 * alpha))

@@ -1,0 +1,305 @@
+"""The prediction-window problem of real-time neural control (Bottasso et al. 2006, Eqs. 9-16):
+the control network ``NodalNetwork`` and ``NeuralWindow``, the compiled forward sweep (Eq. 12),
+co-state sweep (Eq. 13), transversality violation (Eq. 15) and steepest-descent update (Eq. 14).
+
+Beyond the paper's update, which corrects p_c on the window from the current state only, the
+update can train on a replay of recent states (experience replay / batch steepest descent):
+the descent direction is the (weighted) mean of J_pc over the current state and up to
+``replay`` earlier measured states, so that the network learns a control law over the region
+of state space the plant is crossing rather than the optimum at one state.
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from cosim.controllers.shape_functions import shape_matrix
+from cosim.models.integrators import rk4_step
+
+# --------------------------------------------------------------------------------------------
+# control network
+# --------------------------------------------------------------------------------------------
+class NodalNetwork:
+    """u_NN(i, p_c): tanh one-hidden-layer network, n_in -> hidden -> n_out (= nu * n_nodes).
+
+    p_c = (vec V [hidden x n_in], vec W [n_out x hidden], a [hidden], b [n_out]) (a, b only
+    with ``bias``), column-major.  Output y = out_scale * (W tanh(V i + a) + b), reshaped to
+    (nu, n_nodes) column-major (column k = nodal values of node k); with ``bound`` (nu,) the
+    nodal values are bound * tanh(y / bound)."""
+
+    def __init__(self, n_in: int, nu: int, n_nodes: int, hidden: int, out_scale, bias: bool,
+                 seed: int, bound=None):
+        self.bound = None if bound is None else np.repeat(
+            np.asarray(bound, float).reshape(nu, 1), n_nodes, 1)
+        self.n_in, self.nu, self.n_nodes, self.hidden, self.bias = n_in, nu, n_nodes, hidden, bias
+        self.n_out = nu * n_nodes
+        self.out_scale = np.repeat(np.asarray(out_scale, float).reshape(nu, 1), n_nodes, 1)
+        rng = np.random.default_rng(seed)
+        V = rng.normal(0.0, 1.0 / math.sqrt(max(n_in, 1)), size=(hidden, n_in))
+        W = np.zeros((self.n_out, hidden))
+        parts = [V.ravel(order="F"), W.ravel(order="F")]
+        if bias:
+            parts += [np.zeros(hidden), np.zeros(self.n_out)]
+        self.initial_params = np.concatenate(parts)
+
+    @property
+    def n_params(self) -> int:
+        n = self.hidden * self.n_in + self.n_out * self.hidden
+        return n + (self.hidden + self.n_out if self.bias else 0)
+
+    def nodal_values(self, i, p):
+        """Symbolic (nu x n_nodes) nodal values for input i (n_in) and parameters p."""
+        o = 0
+        V = ca.reshape(p[o:o + self.hidden * self.n_in], self.hidden, self.n_in)
+        o += self.hidden * self.n_in
+        W = ca.reshape(p[o:o + self.n_out * self.hidden], self.n_out, self.hidden)
+        o += self.n_out * self.hidden
+        z = ca.mtimes(V, i)
+        if self.bias:
+            z = z + p[o:o + self.hidden]
+            o += self.hidden
+        y = ca.mtimes(W, ca.tanh(z))
+        if self.bias:
+            y = y + p[o:o + self.n_out]
+        U = ca.reshape(y, self.nu, self.n_nodes) * ca.DM(self.out_scale)
+        if self.bound is not None:  # smooth bound |U| < bound on every nodal value
+            U = ca.DM(self.bound) * ca.tanh(U / ca.DM(self.bound))
+        return U
+
+
+# --------------------------------------------------------------------------------------------
+# the window problem: forward sweep, co-state sweep, gradient, update (one Function)
+# --------------------------------------------------------------------------------------------
+#: regularisation of the normalised step (|i|^2 of the normalised network input below which the
+#: step stops growing): 1e-4 = a state 1 % of x_scale from the reference
+NLMS_EPS = 1e-4
+
+
+#: replay weightings: "equal" (every state's window cost counts once) or "normalized" (each
+#: state's window cost divided by eps + |i|^2, i its normalised network input: the window cost
+#: scales with |x|^2, so without it the largest, oldest states of a decaying trajectory rule)
+REPLAY_WEIGHTINGS = ("equal", "normalized")
+
+
+class NeuralWindow:
+    """Compiled Functions of the prediction-window problem for one reduced model.
+
+    f: casadi Function (x, u, w, p_m) -> xdot (the adaptive reduced model; p_m may be empty).
+    K (nu x nx), Q (nx x nx), R (nu x nu), x_ref (nx), u_ref (nu): reference LQR and cost.
+    window Tp (s), grid_step h (s), shape kind and n_nodes, network ``net``; ``iterations``
+    steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off);
+    terminal_weight P (nx x nx) adds (x_N - x*)' P (x_N - x*) to J (None: no terminal cost),
+    and the co-state sweep then starts from lambda_N = 2 P (x_N - x*).  ``replay`` R > 0: the
+    descent is on the weighted mean window cost over the current state and R earlier states
+    (``replay_weighting``, see REPLAY_WEIGHTINGS), a batch steepest descent.
+
+    Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
+      cost(x0, w, p_c, p_m) -> J                               forward sweep only
+      sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
+      terms(x0, w, p_c, p_m) -> (J, J_pc, J_U [nu x n_nodes])  J_U = dJ/d(nodal values): the
+          transversality violation in the shape-function space, independent of the network
+      update(x0, w, p_c, p_m, eta[, X_r [nx x R], W_r [nw x R], mask_r [1 x R]])
+          -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new, |J_U|, |J_U| at p_c_new)
+          one call per control step; norms and J at the current state x0
+      adaptive_update(x0, w, p_c, p_m, eta[, X_r, W_r, mask_r], X, Xdot, U, W, mask, eta_m)
+          -> (update's outputs, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
+          the defect-network training step first, then ``update`` with the new p_m.
+    """
+
+    def __init__(self, f: ca.Function, K, Q, R, x_ref, u_ref, x_scale, window: float,
+                 grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
+                 iterations: int = 1, max_step: float | None = None, jit: bool = False,
+                 trainer: ca.Function | None = None, terminal_weight=None,
+                 normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
+                 replay_weighting: str = "equal"):
+        if step_rule not in ("fixed", "cauchy"):
+            raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
+        if replay_weighting not in REPLAY_WEIGHTINGS:
+            raise ValueError(f"replay_weighting must be one of {', '.join(REPLAY_WEIGHTINGS)}, "
+                             f"got '{replay_weighting}'")
+        #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
+        self._cauchy = step_rule == "cauchy"
+        self.nx, self.nu = f.size1_in(0), f.size1_in(1)
+        #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
+        self._P = None if terminal_weight is None else ca.DM(terminal_weight)
+        self._xs = ca.DM(x_scale)
+        self._normalized = bool(normalized)
+        self.replay, self._replay_normalized = int(replay), replay_weighting == "normalized"
+        self.nw, self.npm = f.size1_in(2), f.size1_in(3)
+        self.N = N = max(1, int(round(window / grid_step)))
+        self.h = window / N
+        self.window = window
+        self.net = net
+        self.phi = shape_matrix(shape, n_nodes, np.arange(N) * self.h, window)  # (N, n_nodes)
+        self._K, self._xr, self._ur = ca.DM(K), ca.DM(x_ref), ca.DM(u_ref)
+        self.stage, self.adjoint = self._grid_step(f, ca.DM(Q), ca.DM(R))
+        self.nodal, self._nodal_vjp = self._network(ca.DM(x_scale), n_nodes)
+        self._fwd = self.stage.mapaccum("forward_sweep", N)
+        self._bwd = self.adjoint.mapaccum("costate_sweep", N)
+        opts = _jit_options() if jit else {}
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", net.n_params), ca.MX.sym("p_m", self.npm)
+        J, J_pc, Xt, Ut, Lam, J_U = self._sweep(X0, Wd, PC, PM)
+        self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
+                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
+        self.terms = ca.Function("neural_terms", [X0, Wd, PC, PM], [J, J_pc, J_U],
+                                 ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "J_U"])
+        self.cost = ca.Function("neural_cost", [X0, Wd, PC, PM],
+                                [self._sweep(X0, Wd, PC, PM, with_costates=False)[0]],
+                                ["x0", "w", "p_c", "p_m"], ["J"])
+        # only the Function the controller calls is compiled (jit); the other stays an MX graph
+        self.update = self._update_function(iterations, max_step,
+                                            {} if trainer is not None else opts)
+        self.adaptive_update = None
+        if trainer is not None:
+            self.adaptive_update = self._adaptive_function(trainer, opts)
+
+    # --- one grid step (SX): state map Psi, stage cost L, and its adjoint ------------------
+    def _grid_step(self, f: ca.Function, Q: ca.DM, R: ca.DM) -> tuple[ca.Function, ca.Function]:
+        nx, nu, h = self.nx, self.nu, self.h
+        x, v = ca.SX.sym("x", nx), ca.SX.sym("v", nu)
+        w, pm = ca.SX.sym("w", self.nw), ca.SX.sym("p_m", self.npm)
+        lam = ca.SX.sym("lam", nx)
+        u = self._ur - ca.mtimes(self._K, x - self._xr) + v   # held over the RK4 step
+        x_next = rk4_step(f, x, h, u, w, pm)
+        dx, du = x - self._xr, u - self._ur
+        L = h * (ca.bilin(Q, dx, dx) + ca.bilin(R, du, du))
+        stage = ca.Function("stage", [x, v, w, pm], [x_next, L, u])
+        hamilton = L + ca.dot(lam, x_next)  # discrete Hamiltonian of step k
+        adjoint = ca.Function("costate_step", [lam, x, v, w, pm],
+                              [ca.gradient(hamilton, x), ca.gradient(hamilton, v)])
+        return stage, adjoint
+
+    # --- network and its vector-Jacobian product (SX) --------------------------------------
+    def _network(self, xs: ca.DM, n_nodes: int) -> tuple[ca.Function, ca.Function]:
+        x0, w = ca.SX.sym("x0", self.nx), ca.SX.sym("w", self.nw)
+        pc = ca.SX.sym("p_c", self.net.n_params)
+        seed = ca.SX.sym("seed", self.nu, n_nodes)
+        U_nn = self.net.nodal_values(ca.vertcat((x0 - self._xr) / xs, w), pc)
+        nodal = ca.Function("nodal", [x0, w, pc], [U_nn])
+        nodal_vjp = ca.Function("nodal_vjp", [x0, w, pc, seed],
+                                [ca.gradient(ca.dot(U_nn, seed), pc)])
+        return nodal, nodal_vjp
+
+    def _sweep(self, X0, Wd, PC, PM, with_costates: bool = True):
+        """(J, J_pc, X, U, Lambda, J_U) as MX expressions (Eqs. 12, 13, 15)."""
+        N, nx = self.N, self.nx
+        phi = ca.DM(self.phi)
+        Vseq = ca.mtimes(self.nodal(X0, Wd, PC), phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
+        Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
+        Xn, Ls, Us = self._fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
+        Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
+        J = ca.sum2(Ls)
+        lam_N = ca.MX.zeros(nx)  # Eq. 13b
+        if self._P is not None:  # terminal cost and its co-state
+            dxN = Xn[:, N - 1] - self._xr
+            J = J + ca.bilin(self._P, dxN, dxN)
+            lam_N = ca.mtimes(self._P + self._P.T, dxN)
+        if not with_costates:
+            return J, None, None, None, None, None
+        # Eq. 13: backward from lambda_N, over k = N-1..0
+        rev = list(range(N - 1, -1, -1))
+        Lrev, Grev = self._bwd(lam_N, Xk[:, rev], Vseq[:, rev], Wr, PMr)
+        Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
+        Lam = ca.horzcat(Lrev[:, rev], lam_N)  # lambda_0..lambda_N
+        J_U = ca.mtimes(Gseq, phi)  # dJ/d(nodal values) (nu, n_nodes)
+        J_pc = self._nodal_vjp(X0, Wd, PC, J_U)  # Eq. 15
+        return J, J_pc, ca.horzcat(X0, Xn), Us, Lam, J_U
+
+    # --- the descent objective: the current state, or it and a replay of earlier ones ------
+    def _replay_symbols(self) -> list:
+        """Inputs of the replay (empty without): states [nx x R], disturbances [nw x R], mask."""
+        R = self.replay
+        if R == 0:
+            return []
+        return [ca.MX.sym("x_replay", self.nx, R), ca.MX.sym("w_replay", self.nw, R),
+                ca.MX.sym("replay_mask", 1, R)]
+
+    def _descent_function(self) -> ca.Function:
+        """(x0, w, p_c, p_m[, X_r, W_r, mask_r]) -> (J_b, g, g'g / g'Hg): the weighted mean window
+        cost over the current state and the filled replay slots, its gradient in p_c (the mean
+        of the states' J_pc, Eq. 15) and the Cauchy length along -g (0 where g'Hg <= 0; Hg by
+        forward-mode AD through the sweeps)."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        rep = self._replay_symbols()
+        if rep:
+            Xs, Ws = ca.horzcat(X0, rep[0]), ca.horzcat(Wd, rep[1])
+            mask = ca.horzcat(ca.DM.ones(1, 1), rep[2])
+            one = ca.Function("window_cost_terms", [X0, Wd, PC, PM],
+                              list(self._sweep(X0, Wd, PC, PM)[:2]))
+            Js, Gs = one.map(self.replay + 1)(Xs, Ws, PC, PM)
+        else:
+            Xs, mask = X0, ca.DM.ones(1, 1)
+            Js, Gs = self._sweep(X0, Wd, PC, PM)[:2]
+        if self._replay_normalized:  # each state's cost relative to its size (see REPLAY_WEIGHTINGS)
+            i2 = ca.sum1(((Xs - ca.repmat(self._xr, 1, Xs.shape[1]))
+                          / ca.repmat(self._xs, 1, Xs.shape[1])) ** 2)
+            mask = mask / (NLMS_EPS + i2)
+        weights = mask / ca.sum2(mask)
+        J = ca.mtimes(Js, weights.T)
+        g = ca.mtimes(Gs, weights.T)
+        curv = ca.dot(g, ca.jtimes(g, PC, g))
+        length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
+        return ca.Function("neural_descent", [X0, Wd, PC, PM, *rep], [J, g, length])
+
+    def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
+        """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        ETA = ca.MX.sym("eta")
+        rep = self._replay_symbols()
+        descent = self._descent_function()
+        eta = ETA
+        if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
+            i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
+            eta = ETA / (NLMS_EPS + i2)
+        J0, g0, U0 = self.terms(X0, Wd, PC, PM)  # the network as it arrives at x0
+        pc_it = PC
+        for _ in range(max(1, int(iterations))):
+            _, gi, length = descent(X0, Wd, pc_it, PM, *rep)
+            # the Cauchy rule: the exact minimiser along -g of the objective's quadratic model
+            step = ETA * length * gi if self._cauchy else eta * gi
+            if max_step is not None:  # trust region on the steepest-descent step
+                step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
+            pc_it = pc_it - step  # Eq. 14
+        v0 = ca.mtimes(self.nodal(X0, Wd, pc_it), ca.DM(self.phi)[0, :].T)
+        u0 = self._ur - ca.mtimes(self._K, X0 - self._xr) + v0
+        # the violation left in the control actually applied (the window at p_c_new)
+        _, g1, U1 = self.terms(X0, Wd, pc_it, PM)
+        outs = [u0, pc_it, ca.norm_2(g0), J0, ca.norm_2(g1), ca.norm_fro(U0), ca.norm_fro(U1)]
+        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA, *rep], outs,
+                           ["x0", "w", "p_c", "p_m", "eta", *(s.name() for s in rep)],
+                           list(UPDATE_OUTPUTS), opts)
+
+    def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
+        """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        ETA = ca.MX.sym("eta")
+        rep = self._replay_symbols()
+        names = [trainer.name_in(i) for i in range(1, trainer.n_in())]
+        t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
+                for i in range(1, trainer.n_in())]
+        PM_new, E = trainer(PM, *t_in)
+        outs = self.update(X0, Wd, PC, PM_new, ETA, *rep)
+        return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *rep, *t_in],
+                           [*outs, PM_new, E],
+                           ["x0", "w", "p_c", "p_m", "eta", *(s.name() for s in rep), *names],
+                           [*UPDATE_OUTPUTS, "p_m_new", "E"], opts)
+
+
+#: outputs of ``NeuralWindow.update``, in order
+UPDATE_OUTPUTS = ("u0", "p_c_new", "transversality_norm", "J", "transversality_norm_applied",
+                  "nodal_gradient_norm", "nodal_gradient_norm_applied")
+
+
+def _jit_options() -> dict:
+    """CasADi options compiling a Function with the system C compiler (shell)."""
+    import tempfile
+
+    return {"jit": True, "compiler": "shell", "jit_cleanup": True,
+            "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
+                            "directory": tempfile.gettempdir()}}
