@@ -44,6 +44,11 @@ solution, and starts the co-state sweep from lambda_N = 2 S (x_N - x*) instead o
 finite-horizon optimum without terminal cost undoes the LQR and can destabilise the loop; the
 bound keeps the reference LQR in charge of large deviations.  ``jit`` compiles the update
 Function with the C compiler (about 3 s at setup; 5-10x faster steps).
+A third: ``replay_states`` R > 0 trains the network after each update on the current and the
+last R new states too, by an affine-projection step (``_project``): the per-sample update fits
+the current state only and leaves the network's slope between states untrained, so on arrival
+at the next state its output is no better than the zero network's; the projection fits the
+recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
@@ -66,7 +71,7 @@ import numpy as np
 
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
-from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS, REPLAY_WEIGHTINGS  # noqa: F401 (re-exported)
+from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
 from cosim.models.reduced import ReducedModel
 from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
@@ -152,10 +157,10 @@ class NeuralSettings:
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
-    replay_states: int = setting(0, min=0, doc="earlier measured states the update also trains on (batch steepest descent on their mean window cost; 0: the current state only, as the paper)")
+    replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
-    replay_weighting: str = setting("equal", choices=REPLAY_WEIGHTINGS,
-                                    doc="weights of the replayed states' window costs: 'equal' or 'normalized' (each divided by 1e-4 + |i|^2, i its normalised network input)")
+    replay_iterations: int = setting(1, min=1, doc="affine-projection steps per control step")
+    replay_regularization: float = setting(1e-6, min=0.0, doc="delta of the affine projection, relative to the mean diagonal of G G' (damps the replay's weakest directions)")
     u_min: list[float] | None = setting(None, doc="command lower bounds (default the model's u_lb)")
     u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
     adaptive: bool = setting(False, doc="model-level defect network on (Eqs. 3-8)")
@@ -263,13 +268,16 @@ class NeuralController(PythonComponent):
             jit=_use_jit(p("jit")),
             trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
             normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
-            replay=int(p("replay_states")), replay_weighting=str(p("replay_weighting")))
+            replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0)
         R = int(p("replay_states"))
         # ring buffer of earlier measured states (x, w) for the replay; mask marks filled slots
-        self._replay = ([np.zeros((m.nx, R)), np.zeros((m.nw, R)), np.zeros((1, R))]
+        self._replay = ([np.zeros((m.nx, R)), np.zeros((m.nw, R)), np.zeros(R, bool)]
                         if R else [])
         self._replay_next, self._replay_count = 0, 0
         self.p_c = self.net.initial_params.copy()
+        if R:  # the window cost's Hessian in the nodal values of the problem at rest (x*, u*)
+            self._H_inv = np.linalg.inv(np.array(self.window.nodal_hessian(
+                self.x_ref, self.w_ref, self.p_c, self.p_m)))
         self.u_prev = self.u_ref.copy()
         self._x_last = None
         self._t_start = t0
@@ -306,13 +314,13 @@ class NeuralController(PythonComponent):
                     buf[:, j] = val
                 self._buf_next = (j + 1) % self._buf[0].shape[1]
             *out, p_m, E = self.window.adaptive_update(
-                x0, w, self.p_c, self.p_m, eta, *self._replay, *self._buf,
+                x0, w, self.p_c, self.p_m, eta, *self._buf,
                 float(self.p("defect_learning_rate")))
             self.p_m = np.array(p_m).reshape(-1)
             self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
             self.outputs["defect_loss"] = float(E)
         else:
-            out = self.window.update(x0, w, self.p_c, self.p_m, eta, *self._replay)
+            out = self.window.update(x0, w, self.p_c, self.p_m, eta)
         u0, p_c, norm, J, norm1, nodal, nodal1 = out
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
@@ -320,8 +328,10 @@ class NeuralController(PythonComponent):
             raise ComponentError(
                 f"neural control update diverged at t = {t:g} s (window cost {float(J):g}; "
                 f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
-        self.p_c = p_c
         self.u_prev = u
+        if train and self._replay and eta != 0.0:
+            p_c = self._project(x0, w, p_c, eta)
+        self.p_c = p_c
         if train and self._replay and not np.array_equal(x0, self._x_last):
             self._remember(x0, w)
         self._x_last = x0
@@ -344,9 +354,35 @@ class NeuralController(PythonComponent):
         if (self._replay_count - 1) % int(self.p("replay_stride")):
             return
         j = self._replay_next
-        for buf, val in zip(self._replay, (x0, w, 1.0)):
-            buf[:, j] = val
+        self._replay[0][:, j], self._replay[1][:, j], self._replay[2][j] = x0, w, True
         self._replay_next = (j + 1) % self._replay[0].shape[1]
+
+    def _project(self, x0: np.ndarray, w: np.ndarray, p_c: np.ndarray, eta: float) -> np.ndarray:
+        """Train the network on the current and the replayed states: affine-projection steps
+        (Ozeki & Umeda 1984, the multi-input generalisation of NLMS) on the transversality
+        violations.  At each state j the nodal target step is e_j = -H^-1 J_U(x_j) (H the window
+        cost's Hessian in the nodal values at rest, x = x*: the Newton step of the window
+        problem linearised there), and
+        delta p_c = eta G' (G G' + delta I)^-1 e with G the stacked network Jacobians dU/dp_c:
+        the smallest change of the weights that moves the network's output at every replayed
+        state by its step at once.  Steepest descent on the states' mean window cost would move
+        the direction the replay barely spans, the difference between consecutive states, at
+        (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run."""
+        Xr, Wr, filled = self._replay
+        keep = np.concatenate([[True], filled])
+        X = np.column_stack([x0, Xr])
+        W = np.column_stack([w, Wr]) if w.size else np.zeros((0, X.shape[1]))
+        n = self.model.nu * self.net.n_nodes
+        rows = np.repeat(keep, n)
+        delta = float(self.p("replay_regularization"))
+        for _ in range(int(self.p("replay_iterations"))):
+            E, G = (np.array(a) for a in self.window.projection_terms(X, W, p_c, self.p_m))
+            e = -(self._H_inv @ E[:, keep]).ravel(order="F")
+            G = G[rows]
+            A = G @ G.T
+            A[np.diag_indices_from(A)] += delta * np.mean(np.diag(A)) + 1e-300
+            p_c = p_c + eta * (G.T @ np.linalg.solve(A, e))
+        return p_c
 
     # --- metrics -------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:

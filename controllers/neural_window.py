@@ -3,10 +3,11 @@ the control network ``NodalNetwork`` and ``NeuralWindow``, the compiled forward 
 co-state sweep (Eq. 13), transversality violation (Eq. 15) and steepest-descent update (Eq. 14).
 
 Beyond the paper's update, which corrects p_c on the window from the current state only, the
-update can train on a replay of recent states (experience replay / batch steepest descent):
-the descent direction is the (weighted) mean of J_pc over the current state and up to
-``replay`` earlier measured states, so that the network learns a control law over the region
-of state space the plant is crossing rather than the optimum at one state.
+network can be trained on a replay of recent states: ``projection_terms`` gives the nodal
+violation J_U and the network Jacobian dU/dp_c at each replayed state and ``nodal_hessian`` the
+window cost's Hessian in the nodal values, from which the controller takes an affine-projection
+step (``NeuralController._project``), so that the network carries what it learnt to the next
+state instead of matching the current one only.
 """
 from __future__ import annotations
 
@@ -77,12 +78,6 @@ class NodalNetwork:
 NLMS_EPS = 1e-4
 
 
-#: replay weightings: "equal" (every state's window cost counts once) or "normalized" (each
-#: state's window cost divided by eps + |i|^2, i its normalised network input: the window cost
-#: scales with |x|^2, so without it the largest, oldest states of a decaying trajectory rule)
-REPLAY_WEIGHTINGS = ("equal", "normalized")
-
-
 class NeuralWindow:
     """Compiled Functions of the prediction-window problem for one reduced model.
 
@@ -91,19 +86,23 @@ class NeuralWindow:
     window Tp (s), grid_step h (s), shape kind and n_nodes, network ``net``; ``iterations``
     steepest-descent steps per update, each limited to ||delta p_c|| <= max_step (None: off);
     terminal_weight P (nx x nx) adds (x_N - x*)' P (x_N - x*) to J (None: no terminal cost),
-    and the co-state sweep then starts from lambda_N = 2 P (x_N - x*).  ``replay`` R > 0: the
-    descent is on the weighted mean window cost over the current state and R earlier states
-    (``replay_weighting``, see REPLAY_WEIGHTINGS), a batch steepest descent.
+    and the co-state sweep then starts from lambda_N = 2 P (x_N - x*).  ``replay`` M > 0 adds
+    ``projection_terms`` for the network training of ``affine_projection_step`` over M states.
 
     Functions (inputs x0 [nx], w [nw], p_c [n_pc], p_m [n_pm], and eta for ``update``):
       cost(x0, w, p_c, p_m) -> J                               forward sweep only
       sweep(x0, w, p_c, p_m) -> (J, J_pc, X [nx x N+1], U [nu x N], Lambda [nx x N+1])
       terms(x0, w, p_c, p_m) -> (J, J_pc, J_U [nu x n_nodes])  J_U = dJ/d(nodal values): the
           transversality violation in the shape-function space, independent of the network
-      update(x0, w, p_c, p_m, eta[, X_r [nx x R], W_r [nw x R], mask_r [1 x R]])
+      nodal_sweep_at(x0, w, U [nu x n_nodes], p_m) -> J_U   for given nodal values
+      nodal_hessian(x0, w, p_c, p_m) -> H [n x n]    d2J/dU2 (U the n = nu n_nodes nodal
+          values, column-major) at the network's output
+      projection_terms(X [nx x M], W [nw x M], p_c, p_m) -> (E_U [n x M], G [n M x n_pc]):
+          column j of E_U = J_U at state j, rows n j .. n j + n - 1 of G = dU/dp_c there
+      update(x0, w, p_c, p_m, eta)
           -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new, |J_U|, |J_U| at p_c_new)
           one call per control step; norms and J at the current state x0
-      adaptive_update(x0, w, p_c, p_m, eta[, X_r, W_r, mask_r], X, Xdot, U, W, mask, eta_m)
+      adaptive_update(x0, w, p_c, p_m, eta, X, Xdot, U, W, mask, eta_m)
           -> (update's outputs, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
           the defect-network training step first, then ``update`` with the new p_m.
     """
@@ -112,13 +111,9 @@ class NeuralWindow:
                  grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
-                 normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
-                 replay_weighting: str = "equal"):
+                 normalized: bool = False, step_rule: str = "fixed", replay: int = 0):
         if step_rule not in ("fixed", "cauchy"):
             raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
-        if replay_weighting not in REPLAY_WEIGHTINGS:
-            raise ValueError(f"replay_weighting must be one of {', '.join(REPLAY_WEIGHTINGS)}, "
-                             f"got '{replay_weighting}'")
         #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
         self._cauchy = step_rule == "cauchy"
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
@@ -126,7 +121,6 @@ class NeuralWindow:
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
         self._xs = ca.DM(x_scale)
         self._normalized = bool(normalized)
-        self.replay, self._replay_normalized = int(replay), replay_weighting == "normalized"
         self.nw, self.npm = f.size1_in(2), f.size1_in(3)
         self.N = N = max(1, int(round(window / grid_step)))
         self.h = window / N
@@ -142,6 +136,8 @@ class NeuralWindow:
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", net.n_params), ca.MX.sym("p_m", self.npm)
         J, J_pc, Xt, Ut, Lam, J_U = self._sweep(X0, Wd, PC, PM)
+        self.nodal_hessian = self._nodal_hessian_function()
+        self.projection_terms = self._projection_function(int(replay), opts) if replay else None
         self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
                                  ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
         self.terms = ca.Function("neural_terms", [X0, Wd, PC, PM], [J, J_pc, J_U],
@@ -185,9 +181,18 @@ class NeuralWindow:
 
     def _sweep(self, X0, Wd, PC, PM, with_costates: bool = True):
         """(J, J_pc, X, U, Lambda, J_U) as MX expressions (Eqs. 12, 13, 15)."""
+        J, Xt, Ut, Lam, J_U = self._nodal_sweep(X0, Wd, self.nodal(X0, Wd, PC), PM,
+                                                with_costates)
+        if not with_costates:
+            return J, None, None, None, None, None
+        J_pc = self._nodal_vjp(X0, Wd, PC, J_U)  # Eq. 15
+        return J, J_pc, Xt, Ut, Lam, J_U
+
+    def _nodal_sweep(self, X0, Wd, Unn, PM, with_costates: bool = True):
+        """(J, X, U, Lambda, J_U) for the nodal values Unn (nu x n_nodes), as MX expressions."""
         N, nx = self.N, self.nx
         phi = ca.DM(self.phi)
-        Vseq = ca.mtimes(self.nodal(X0, Wd, PC), phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
+        Vseq = ca.mtimes(Unn, phi.T)  # (nu, N): v_k = U_NN phi(tau_k)
         Wr, PMr = ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N)
         Xn, Ls, Us = self._fwd(X0, Vseq, Wr, PMr)  # Eq. 12: x_1..x_N
         Xk = ca.horzcat(X0, Xn[:, :N - 1]) if N > 1 else X0
@@ -198,70 +203,67 @@ class NeuralWindow:
             J = J + ca.bilin(self._P, dxN, dxN)
             lam_N = ca.mtimes(self._P + self._P.T, dxN)
         if not with_costates:
-            return J, None, None, None, None, None
+            return J, None, None, None, None
         # Eq. 13: backward from lambda_N, over k = N-1..0
         rev = list(range(N - 1, -1, -1))
         Lrev, Grev = self._bwd(lam_N, Xk[:, rev], Vseq[:, rev], Wr, PMr)
         Gseq = Grev[:, rev]  # dJ/dv_k (nu, N)
         Lam = ca.horzcat(Lrev[:, rev], lam_N)  # lambda_0..lambda_N
         J_U = ca.mtimes(Gseq, phi)  # dJ/d(nodal values) (nu, n_nodes)
-        J_pc = self._nodal_vjp(X0, Wd, PC, J_U)  # Eq. 15
-        return J, J_pc, ca.horzcat(X0, Xn), Us, Lam, J_U
+        return J, ca.horzcat(X0, Xn), Us, Lam, J_U
 
-    # --- the descent objective: the current state, or it and a replay of earlier ones ------
-    def _replay_symbols(self) -> list:
-        """Inputs of the replay (empty without): states [nx x R], disturbances [nw x R], mask."""
-        R = self.replay
-        if R == 0:
-            return []
-        return [ca.MX.sym("x_replay", self.nx, R), ca.MX.sym("w_replay", self.nw, R),
-                ca.MX.sym("replay_mask", 1, R)]
-
-    def _descent_function(self) -> ca.Function:
-        """(x0, w, p_c, p_m[, X_r, W_r, mask_r]) -> (J_b, g, g'g / g'Hg): the weighted mean window
-        cost over the current state and the filled replay slots, its gradient in p_c (the mean
-        of the states' J_pc, Eq. 15) and the Cauchy length along -g (0 where g'Hg <= 0; Hg by
-        forward-mode AD through the sweeps)."""
+    # --- the network training over several states (affine projection) ----------------------
+    def _nodal_hessian_function(self) -> ca.Function:
+        """(x0, w, p_c, p_m) -> d2J/dU2 at U = the network's nodal values (forward over the
+        co-state sweep)."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
-        rep = self._replay_symbols()
-        if rep:
-            Xs, Ws = ca.horzcat(X0, rep[0]), ca.horzcat(Wd, rep[1])
-            mask = ca.horzcat(ca.DM.ones(1, 1), rep[2])
-            one = ca.Function("window_cost_terms", [X0, Wd, PC, PM],
-                              list(self._sweep(X0, Wd, PC, PM)[:2]))
-            Js, Gs = one.map(self.replay + 1)(Xs, Ws, PC, PM)
-        else:
-            Xs, mask = X0, ca.DM.ones(1, 1)
-            Js, Gs = self._sweep(X0, Wd, PC, PM)[:2]
-        if self._replay_normalized:  # each state's cost relative to its size (see REPLAY_WEIGHTINGS)
-            i2 = ca.sum1(((Xs - ca.repmat(self._xr, 1, Xs.shape[1]))
-                          / ca.repmat(self._xs, 1, Xs.shape[1])) ** 2)
-            mask = mask / (NLMS_EPS + i2)
-        weights = mask / ca.sum2(mask)
-        J = ca.mtimes(Js, weights.T)
-        g = ca.mtimes(Gs, weights.T)
-        curv = ca.dot(g, ca.jtimes(g, PC, g))
-        length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
-        return ca.Function("neural_descent", [X0, Wd, PC, PM, *rep], [J, g, length])
+        Us = ca.MX.sym("U", self.nu, self.net.n_nodes)
+        J_U = self._nodal_sweep(X0, Wd, Us, PM)[4]
+        #: (x0, w, U [nu x n_nodes], p_m) -> J_U: the violation for given nodal values
+        self.nodal_sweep_at = ca.Function("nodal_terms_at", [X0, Wd, Us, PM], [J_U],
+                                          ["x0", "w", "U", "p_m"], ["J_U"])
+        hess = ca.Function("nodal_hessian_at", [X0, Wd, Us, PM],
+                           [ca.jacobian(ca.vec(J_U), ca.vec(Us))])
+        return ca.Function("neural_nodal_hessian", [X0, Wd, PC, PM],
+                           [hess(X0, Wd, self.nodal(X0, Wd, PC), PM)],
+                           ["x0", "w", "p_c", "p_m"], ["H"])
+
+    def _projection_function(self, M: int, opts: dict) -> ca.Function:
+        """(X [nx x M], W [nw x M], p_c, p_m) -> (E_U [n x M], G [n M x n_pc]): the nodal
+        transversality violation J_U and the network Jacobian dU/dp_c at each of M states."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        J_U = self._sweep(X0, Wd, PC, PM)[5]
+        x, w, pc = ca.SX.sym("x", self.nx), ca.SX.sym("w", self.nw), ca.SX.sym("p_c", self.net.n_params)
+        dU = ca.Function("nodal_jacobian", [x, w, pc],
+                         [ca.jacobian(ca.vec(self.nodal(x, w, pc)), pc)])
+        one = ca.Function("projection_term", [X0, Wd, PC, PM], [ca.vec(J_U), dU(X0, Wd, PC)])
+        Xs, Ws = ca.MX.sym("X", self.nx, M), ca.MX.sym("W", self.nw, M)
+        E, G = one.map(M)(Xs, Ws, PC, PM)
+        n = self.nu * self.net.n_nodes
+        Gs = ca.vertcat(*[G[:, j * self.net.n_params:(j + 1) * self.net.n_params]
+                          for j in range(M)])
+        return ca.Function("neural_projection_terms", [Xs, Ws, PC, PM], [E, Gs],
+                           ["X", "W", "p_c", "p_m"], ["E_U", "G"], opts)
 
     def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
         """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
         ETA = ca.MX.sym("eta")
-        rep = self._replay_symbols()
-        descent = self._descent_function()
+        cauchy = self._cauchy_length() if self._cauchy else None
         eta = ETA
         if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
             i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
             eta = ETA / (NLMS_EPS + i2)
         J0, g0, U0 = self.terms(X0, Wd, PC, PM)  # the network as it arrives at x0
         pc_it = PC
-        for _ in range(max(1, int(iterations))):
-            _, gi, length = descent(X0, Wd, pc_it, PM, *rep)
-            # the Cauchy rule: the exact minimiser along -g of the objective's quadratic model
-            step = ETA * length * gi if self._cauchy else eta * gi
+        for it in range(max(1, int(iterations))):
+            gi = g0 if it == 0 else self._sweep(X0, Wd, pc_it, PM)[1]
+            step = eta * gi
+            if self._cauchy:  # exact minimiser along -g of the window cost's quadratic model
+                step = ETA * cauchy(X0, Wd, pc_it, PM) * gi
             if max_step is not None:  # trust region on the steepest-descent step
                 step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
             pc_it = pc_it - step  # Eq. 14
@@ -270,24 +272,30 @@ class NeuralWindow:
         # the violation left in the control actually applied (the window at p_c_new)
         _, g1, U1 = self.terms(X0, Wd, pc_it, PM)
         outs = [u0, pc_it, ca.norm_2(g0), J0, ca.norm_2(g1), ca.norm_fro(U0), ca.norm_fro(U1)]
-        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA, *rep], outs,
-                           ["x0", "w", "p_c", "p_m", "eta", *(s.name() for s in rep)],
-                           list(UPDATE_OUTPUTS), opts)
+        return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], outs,
+                           ["x0", "w", "p_c", "p_m", "eta"], list(UPDATE_OUTPUTS), opts)
+
+    def _cauchy_length(self) -> ca.Function:
+        """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
+        X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
+        PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
+        g = self._sweep(X0, Wd, PC, PM)[1]
+        curv = ca.dot(g, ca.jtimes(g, PC, g))
+        length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
+        return ca.Function("cauchy_length", [X0, Wd, PC, PM], [length])
 
     def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
         """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
         ETA = ca.MX.sym("eta")
-        rep = self._replay_symbols()
         names = [trainer.name_in(i) for i in range(1, trainer.n_in())]
         t_in = [ca.MX.sym(trainer.name_in(i), trainer.sparsity_in(i))
                 for i in range(1, trainer.n_in())]
         PM_new, E = trainer(PM, *t_in)
-        outs = self.update(X0, Wd, PC, PM_new, ETA, *rep)
-        return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *rep, *t_in],
-                           [*outs, PM_new, E],
-                           ["x0", "w", "p_c", "p_m", "eta", *(s.name() for s in rep), *names],
+        outs = self.update(X0, Wd, PC, PM_new, ETA)
+        return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in],
+                           [*outs, PM_new, E], ["x0", "w", "p_c", "p_m", "eta", *names],
                            [*UPDATE_OUTPUTS, "p_m_new", "E"], opts)
 
 

@@ -168,6 +168,74 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
     assert cost(alpha) < min(cost(0.8 * alpha), cost(1.2 * alpha))
 
 
+# --- the network training on a replay of recent states (affine projection) -----------------------
+def _replay_controller(**kw):
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, grid_step=0.02, n_nodes=4,
+                         terminal_weight="lqr", replay_states=2, jit=False, **kw)
+    c.setup(0.0)
+    return c
+
+
+def test_replay_terms_match_finite_differences():
+    """projection_terms: column j of E_U is the co-state J_U at state j (as ``terms``), and the
+    rows of G are dU/dp_c there, against central differences of the network's nodal values;
+    nodal_hessian against central differences of J_U in the nodal values."""
+    c = _replay_controller()
+    rng = np.random.default_rng(5)
+    pc = c.p_c + 0.1 * rng.normal(size=c.p_c.size)
+    X = np.array([[0.05, 0.08, -0.04, 0.2, -0.3, 0.4], [0.0, 0.1, 0.0, 0.0, 0.0, 0.0],
+                  [-0.1, 0.02, 0.05, 0.0, 0.3, -0.2]]).T
+    w = np.zeros(0)
+    E, G = (np.array(a) for a in c.window.projection_terms(X, np.zeros((0, 3)), pc, c.p_m))
+    n = E.shape[0]
+    eps = 1e-6
+    for j in range(3):
+        J_U = np.array(c.window.terms(X[:, j], w, pc, c.p_m)[2]).ravel(order="F")
+        assert np.allclose(E[:, j], J_U, rtol=1e-12, atol=1e-15)
+        fd = np.empty((n, pc.size))
+        for i in range(pc.size):
+            d = np.zeros_like(pc)
+            d[i] = eps
+            up, dn = (np.array(c.window.nodal(X[:, j], w, pc + s * d)).ravel(order="F")
+                      for s in (1, -1))
+            fd[:, i] = (up - dn) / (2 * eps)
+        assert np.max(np.abs(fd)) > 1e-2      # not comparing zeros
+        assert np.allclose(G[j * n:(j + 1) * n], fd, rtol=1e-6, atol=1e-8)
+    # the Hessian of the window cost in the nodal values, through a direct-nodal network
+    x0 = X[:, 0]
+    H = np.array(c.window.nodal_hessian(x0, w, pc, c.p_m))
+    U0 = np.array(c.window.nodal(x0, w, pc))
+    Hfd = np.empty((n, n))
+    for i in range(n):
+        d = np.zeros(n)
+        d[i] = 1e-5
+        up, dn = (np.array(c.window.nodal_sweep_at(x0, w, U0 + s * d.reshape(U0.shape, order="F"),
+                                                  c.p_m)).ravel(order="F") for s in (1, -1))
+        Hfd[:, i] = (up - dn) / 2e-5
+    assert np.allclose(H, Hfd, rtol=1e-5, atol=1e-8 * np.abs(H).max())
+    assert np.allclose(H, H.T, rtol=1e-8, atol=1e-12 * np.abs(H).max())
+
+
+def test_affine_projection_step_makes_every_replayed_state_nearly_optimal():
+    """Affine-projection steps with the replay full: the window violation J_U at the current and
+    both replayed states falls at once, though the three states differ by a few per cent only:
+    by more than 5x after one step (Gauss-Newton with the Hessian at rest, on a window cost not
+    exactly quadratic in the nodal values), by more than 50x after three."""
+    w = np.zeros(0)
+    base = np.array([0.02, 0.1, -0.05, 0.1, 0.2, -0.1])
+    states = [base * (1 + 0.02 * k) + 0.002 * k * np.array([0, 0, 0, 1, -1, 1]) for k in range(3)]
+    for iterations, floor in ((1, 0.2), (3, 0.02)):
+        c = _replay_controller(replay_iterations=iterations)
+        for x in states[:2]:
+            c._remember(x, w)
+        pc = c.p_c.copy()
+        before = [np.linalg.norm(np.array(c.window.terms(x, w, pc, c.p_m)[2])) for x in states]
+        pc_new = c._project(states[2], w, pc, 1.0)
+        after = [np.linalg.norm(np.array(c.window.terms(x, w, pc_new, c.p_m)[2])) for x in states]
+        assert min(before) > 1e-2
+        assert max(a / b for a, b in zip(after, before)) < floor
+
+
 # --- Eq. 9: before learning the control is the reference LQR -------------------------------------
 def test_zero_network_output_gives_reference_lqr_exactly():
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.5, learning_rate=0.0, jit=False)
@@ -240,22 +308,35 @@ def _mean_between(T, N, a, b):
 
 
 def test_fig6_learning_beats_its_learning_off_twin():
-    """Issue 14's Fig. 6 figure on an independent (CVODES) plant: from the scenario's start, the
-    mean ||J_pc|| of the applied control over 0.5-2 s with learning is at most 0.2x its
-    learning-off twin's (measured 0.010x through cosim), and so is the regulation cost lower.
-    The network's violation on arrival at a new state (before the step) is not below the
-    learning-off one (measured 1.3x): what one state teaches carries over only partly."""
+    """Issue 14's Fig. 6 figures on an independent (CVODES) plant, from the scenario's start, over
+    0.5-2 s: the mean ||J_pc|| of the applied control with learning is at most 0.2x its
+    learning-off twin's (measured 3e-5x through cosim), and so is the regulation cost lower.  The
+    network's violation on arrival at a new state, before that state's descent, trained on the
+    earlier states only (replay_states = 3, affine projection), is also at most 0.2x the
+    learning-off one (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||); with the paper's
+    per-sample update alone (replay_states = 0) it is not (measured 1.31x and 1.07x)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     params["jit"] = False
+    assert params["replay_states"] > 0
     runs = {}
-    for label, eta in (("on", params["learning_rate"]), ("off", 0.0)):
-        c = NeuralController("ctrl", **{**params, "learning_rate": eta})
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0}),
+                        ("per_sample", {"replay_states": 0})):
+        c = NeuralController("ctrl", **{**params, **over})
+        prior = []
+        step = c.step
+        c.step = lambda t, h: (step(t, h), prior.append((c.outputs["transversality_norm"],
+                                                           c.outputs["nodal_gradient_norm"])))
         T, X, U, N = closed_loop(c, plant, stop_time=2.0, norm="transversality_norm_applied")
-        runs[label] = (_mean_between(T, N, 0.5, 2.0),
+        P = np.array(prior)
+        runs[label] = (_mean_between(T, N, 0.5, 2.0), _mean_between(T, P[:, 0], 0.5, 2.0),
+                       _mean_between(T, P[:, 1], 0.5, 2.0),
                        regulation_cost(T, X, U, cost["q"], cost["r"]))
-    assert runs["off"][0] > 1e-3                      # the LQR is not optimal for the window
-    assert runs["on"][0] < 0.2 * runs["off"][0]       # the issue-14 floor
-    assert runs["on"][1] < runs["off"][1]
+    on, off, per_sample = runs["on"], runs["off"], runs["per_sample"]
+    assert off[0] > 1e-3                 # the LQR is not optimal for the window
+    assert on[0] < 0.2 * off[0]          # the issue-14 floor, the control sent
+    assert on[3] < off[3]
+    assert on[1] < 0.2 * off[1] and on[2] < 0.2 * off[2]      # the network on arrival
+    assert per_sample[1] > 0.5 * off[1] and per_sample[2] > 0.5 * off[2]
 
 
 def test_twin_procedure_reports_each_figure_beside_its_learning_off_run(tmp_path):
