@@ -366,11 +366,15 @@ def test_twin_procedure_reports_each_figure_beside_its_learning_off_run(tmp_path
 def test_fig6_full_run_learning_against_learning_off():
     """The whole 10 s scenario through cosim (the regression case's settings): the issue-14
     floor, transversality mean over 0.5-2 s at most 0.2x the learning-off twin's (measured
-    0.0104x: 4.14e-5 against 3.99e-3) and a lower regulation cost (7.986 against 8.109)."""
+    3.1e-5x: 1.23e-7 against 3.99e-3), the network's violation on arrival at each new state too
+    (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||) and a lower regulation cost (7.986
+    against 8.109)."""
     from cosim.runner import run_scenario
 
     m = run_scenario(SCENARIOS / "pendulum_neural.toml", None).metrics
     assert m["transversality_mean"] <= 0.2 * m["transversality_mean_learning_off"]
+    assert m["transversality_prior_mean"] <= 0.2 * m["transversality_prior_mean_learning_off"]
+    assert m["nodal_prior_mean"] <= 0.2 * m["nodal_prior_mean_learning_off"]
     assert m["regulation_cost"] < m["regulation_cost_learning_off"]
     # the learning-off twin's applied and arriving violations are the same signal
     assert m["transversality_prior_mean_learning_off"] == m["transversality_mean_learning_off"]
