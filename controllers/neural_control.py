@@ -275,8 +275,9 @@ class NeuralController(PythonComponent):
                         if R else [])
         self._replay_next, self._replay_count = 0, 0
         self.p_c = self.net.initial_params.copy()
-        if R:  # the window cost's Hessian in the nodal values of the problem at rest (x*, u*)
-            self._H_inv = np.linalg.inv(np.array(self.window.nodal_hessian(
+        if R:  # the window cost's Hessian in the nodal values of the problem at rest (x*, u*);
+            # pseudo-inverse: with fewer grid steps than nodes some nodal values do not act
+            self._H_inv = np.linalg.pinv(np.array(self.window.nodal_hessian(
                 self.x_ref, self.w_ref, self.p_c, self.p_m)))
         self.u_prev = self.u_ref.copy()
         self._x_last = None

@@ -236,6 +236,23 @@ def test_affine_projection_step_makes_every_replayed_state_nearly_optimal():
         assert max(a / b for a, b in zip(after, before)) < floor
 
 
+def test_replay_with_nodes_that_do_not_act():
+    """A 0.1 s window on a 0.02 s grid has 5 steps for 6 hat nodes: the last node's value never
+    acts and the nodal Hessian is singular; the projection (pseudo-inverse) still lowers the
+    violation and leaves that node's value alone."""
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.1, grid_step=0.02, n_nodes=6,
+                         replay_states=1, jit=False)
+    c.setup(0.0)
+    w = np.zeros(0)
+    x = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    c._remember(0.98 * x, w)
+    before = np.linalg.norm(np.array(c.window.terms(x, w, c.p_c, c.p_m)[2]))
+    pc = c._project(x, w, c.p_c, 1.0)
+    assert np.all(np.isfinite(pc))
+    assert np.linalg.norm(np.array(c.window.terms(x, w, pc, c.p_m)[2])) < 0.2 * before
+    assert abs(np.array(c.window.nodal(x, w, pc))[0, -1]) < 1e-9
+
+
 # --- Eq. 9: before learning the control is the reference LQR -------------------------------------
 def test_zero_network_output_gives_reference_lqr_exactly():
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.5, learning_rate=0.0, jit=False)
