@@ -63,12 +63,13 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from cosim.fmus.runtime import StartOutputs
+from cosim.models.turbine.reduced import STATE_NAMES as REDUCED_STATE_NAMES
+from cosim.models.turbine.reduced import UNITS as REDUCED_UNITS
 from cosim.models.units import rates
 
 TURBINE = "nrel5mw"
 
-_STATES = {"rotor_speed": "rad/s", "tower_top_disp": "m", "tower_top_vel": "m/s", "pitch": "rad",
-           "pitch_rate": "rad/s", "gen_torque": "N.m"}
+_STATES = {s: REDUCED_UNITS[s] for s in REDUCED_STATE_NAMES}
 #: unit of every variable (written into the model description by ``cosim.fmi.builder``)
 UNITS = {"wind_speed": "m/s", "pitch_command": "rad", "gen_torque_command": "N.m",
          "ice": "1", "hold_rotor_speed": "1", "rotor_speed_0": "rad/s", "shear_exp": "1",

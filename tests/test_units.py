@@ -216,7 +216,7 @@ def test_pendulum_rates_in_initialisation_mode_are_the_model_rates():
 
 
 
-@pytest.mark.parametrize("scenario", ["wind_equal_information", "wind_turbulence"])
+@pytest.mark.parametrize("scenario", ["wind_equal_information", "wind_turbulence", "wind_ecg"])
 def test_turbine_sensor_and_rosco_loops_are_checked(scenario):
     """The sensors, the DISCON (ROSCO) wrapper and the wind sources declare SI units, so their
     connections are checked: their own end of each has a unit, equal to the other end's where
@@ -226,7 +226,7 @@ def test_turbine_sensor_and_rosco_loops_are_checked(scenario):
     from cosim.units import connection_units
 
     declared = {"TurbineSensors", "DisconController", "RoscoController", "WindTurbulence",
-                "WindGust", "WindSteady", "WindFile", "FMUComponent"}
+                "WindGust", "WindSteady", "WindFile", "FMUComponent", "TurbineNMPC"}
     system = build_system(load_scenario(ROOT / f"scenarios/{scenario}.toml"))
     comps = system.components
     try:
@@ -252,3 +252,19 @@ def test_a_pitch_into_a_torque_input_of_discon_is_refused():
     with pytest.raises(UnitError, match="cannot be converted"):
         connection_units(TurbineSensors("s"), "pitch", DisconController.__new__(DisconController),
                          "gen_torque", "c")
+
+
+@pytest.mark.parametrize("information", ["measured", "plant_states"])
+def test_turbine_nmpc_units_are_the_plant_fmus(information):
+    """Every input and output of the turbine NMPC has a unit, and where the plant FMU has a
+    variable of the same name (read with fmpy from its model description) the units agree."""
+    from cosim.controllers.turbine.nmpc import TurbineNMPC
+
+    ctrl = TurbineNMPC("ctrl", information=information)
+    md = read_model_description(str(plant_fmu("nrel5mw")))
+    plant = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+    names = [*ctrl.inputs, *ctrl.outputs]
+    assert all(ctrl.units.get(n) for n in names), [n for n in names if not ctrl.units.get(n)]
+    shared = [n for n in names if n in plant]
+    assert len(shared) >= 4
+    assert {n: ctrl.units[n] for n in shared} == {n: plant[n] for n in shared}

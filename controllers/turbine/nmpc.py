@@ -99,7 +99,13 @@ from cosim.controllers.nmpc_parts import (Fallback, FallbackContext, PlanFallbac
 from cosim.models.reduced import ReducedModel
 from cosim.models.turbine.operating import OperatingPoints
 from cosim.models.turbine.reduced import TurbineModelParams
+from cosim.controllers.turbine.sensors import CHANNEL_UNITS
 from cosim.settings import setting
+
+#: units of the turbine NMPC's outputs (``cosim.units`` names); its inputs take the sensors' units
+OUTPUT_UNITS = {"pitch_command": "rad", "gen_power_command": "W", "gen_torque_command": "N.m",
+                "rotor_speed_ref": "rad/s", "wind_filtered": "m/s", "prediction_error": "1",
+                "solve_time_ms": "ms"}
 
 #: wind-speed grid step of the operating-point table (m/s)
 OP_GRID = 0.5
@@ -175,7 +181,9 @@ def power_controlled_model(base: ReducedModel, power_max: float | None = None) -
         u_lb=np.array([base.u_lb[0], 0.0]), u_ub=np.array([base.u_ub[0], pmax]),
         du_lb=np.array([base.du_lb[0], -dp]), du_ub=np.array([base.du_ub[0], dp]),
         x_scale=base.x_scale, u_scale=np.array([base.u_scale[0], p_rated]),
-        params=replace(prm, power_max=pmax))
+        params=replace(prm, power_max=pmax),
+        units={**{k: u for k, u in base.units.items() if k != "gen_torque_command"},
+               "gen_power_command": "W"})
 
 
 def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
@@ -498,3 +506,6 @@ class TurbineNMPC(NMPCController):
         super().__init__(name, reduced_model=model, schedule=schedule, measurement=measurement,
                          fallback_policy=fallback, actuation=PowerToTorque(model, schedule),
                          **params)
+        # measured channels in, commands out: SI, so every connection of the loop is checked
+        self.units.update({k: u for k, u in CHANNEL_UNITS.items() if k in self.inputs})
+        self.units.update({k: u for k, u in OUTPUT_UNITS.items() if k in self.outputs})

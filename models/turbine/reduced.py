@@ -35,6 +35,11 @@ STATE_NAMES = ("rotor_speed", "tower_top_disp", "tower_top_vel", "pitch", "pitch
                "gen_torque")
 CONTROL_NAMES = ("pitch_command", "gen_torque_command")
 DISTURBANCE_NAMES = ("wind_speed",)
+#: unit of each reduced-model state, control and disturbance (``cosim.units`` names); the plant
+#: FMU's same-named variables take theirs from here
+UNITS = {"rotor_speed": "rad/s", "tower_top_disp": "m", "tower_top_vel": "m/s", "pitch": "rad",
+         "pitch_rate": "rad/s", "gen_torque": "N.m", "pitch_command": "rad",
+         "gen_torque_command": "N.m", "wind_speed": "m/s"}
 #: upper pitch bound of the reduced model (acados 5-MW NMPC example: 0-35 deg; tables reach 35 deg)
 PITCH_MAX_REDUCED = 35.0 * DEG
 
@@ -209,6 +214,7 @@ def reduced_model(turbine: str = "nrel5mw", table_file=None) -> ReducedModel:
         u_scale=np.array([10 * DEG, tg_r]),
         params=TurbineModelParams(turbine=p, table_file=str(table_file), table=table, cp=cp,
                                   ct=ct, aero=aero_fn),
+        units=dict(UNITS),
     )
 
 
