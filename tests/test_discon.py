@@ -178,3 +178,41 @@ def test_wind_ecg_scenario_runs_with_rosco(tmp_path):
     assert res.error is None, res.error
     assert 0.0 < res.metrics["rotor_speed_overshoot"] < 0.5
     assert res.metrics["discon_calls"] == 900
+
+
+def test_first_calls_in_threads_restore_stdout_and_each_keep_their_banner():
+    """ROSCO's first call prints through file descriptor 1, which is the process's: calls from
+    several threads at once (a threaded sweep) must each capture their own banner and leave
+    descriptor 1 the file it was."""
+    import threading
+
+    before = os.fstat(1)
+    ctrls = [RoscoController(f"c{k}") for k in range(4)]
+    rotors = [OneDofRotor(CP, RATED_GEN / 97, 0.15) for _ in ctrls]
+    barrier = threading.Barrier(len(ctrls))
+    errors = []
+
+    def first_call(c, r):
+        try:
+            c.setup(0.0)
+            c.set_inputs(r.measurements(15.0))
+            c.init_outputs(0.0)
+            barrier.wait()
+            c.step(0.0, 0.05)  # ROSCO's first call (status 0) prints its banner
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=first_call, args=cr) for cr in zip(ctrls, rotors)]
+    try:
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        for c in ctrls:
+            c.terminate()
+    assert not errors
+    after = os.fstat(1)
+    assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
+    assert all(c.init_output.count("Running ROSCO") == 1 for c in ctrls), \
+        [c.init_output.count("Running ROSCO") for c in ctrls]

@@ -28,6 +28,7 @@ import math
 import os
 import shutil
 import tempfile
+import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +53,9 @@ REC = {"status": 1, "time": 2, "dt": 3, "pitch1": 4, "pitch_actuator": 10, "mech
 #: real path of a library used without a private copy -> the component that used it.  Its
 #: static state is not fresh after that (ROSCO never resets it), so it is not handed out again.
 _LOADED_WITHOUT_COPY: dict[str, str] = {}
+#: file descriptor 1 is the process's: one captured call at a time (two threads redirecting at
+#: once would restore each other's temporary file as stdout)
+_STDOUT_REDIRECT = threading.Lock()
 
 
 def rosco_paths() -> tuple[Path, Path]:
@@ -175,8 +179,8 @@ class DisconLibrary:
             self._fn(*args)
         else:
             import sys
-            sys.stdout.flush()
-            with tempfile.TemporaryFile() as tmp:
+            with _STDOUT_REDIRECT, tempfile.TemporaryFile() as tmp:
+                sys.stdout.flush()
                 saved = os.dup(1)
                 try:
                     os.dup2(tmp.fileno(), 1)
