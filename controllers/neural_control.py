@@ -73,6 +73,7 @@ from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
 from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
 from cosim.models.reduced import ReducedModel
+from cosim.models.units import rates
 from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
 
@@ -213,6 +214,9 @@ class NeuralController(PythonComponent):
                             window_cost=0.0, update_time_ms=0.0)
         if self.p("adaptive"):
             self.outputs["defect_loss"] = 0.0
+        # states and rates in, controls out: the model's units (diagnostics are unchecked)
+        self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
+                      "update_time_ms": "ms"}
 
     # --- life cycle ----------------------------------------------------------------------
     def setup(self, t0: float) -> None:

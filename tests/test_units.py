@@ -268,3 +268,27 @@ def test_turbine_nmpc_units_are_the_plant_fmus(information):
     shared = [n for n in names if n in plant]
     assert len(shared) >= 4
     assert {n: ctrl.units[n] for n in shared} == {n: plant[n] for n in shared}
+
+
+@pytest.mark.parametrize("scenario", ["pendulum_neural", "pendulum_nmpc_adaptive"])
+def test_neural_and_nmpc_loops_are_checked_on_both_ends(scenario):
+    """The neural controller and the NMPC take their model's units: every connection between
+    them and the plant FMU has a unit on both ends, the FMU's (read from its model description)
+    equal to the controller's."""
+    from cosim.build import build_system
+    from cosim.scenario import load_scenario
+    from cosim.units import connection_units
+
+    path = ROOT / f"scenarios/{scenario}.toml"
+    if not path.is_file():  # pragma: no cover
+        pytest.skip(f"no scenario {scenario}")
+    system = build_system(load_scenario(path))
+    comps = system.components
+    try:
+        ends = [connection_units(comps[c.src], c.src_var, comps[c.dst], c.dst_var, str(c))
+                for c in system.connections]
+        assert len(ends) >= 5
+        assert all(src and src == dst for src, dst in ends), ends
+    finally:
+        for c in comps.values():
+            c.terminate()
