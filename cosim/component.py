@@ -37,6 +37,11 @@ class Component:
     #: source); False when outputs after step(t, h) belong to t + h (an FMU).  The recorder uses it.
     samples_at_step_start: bool = True
 
+    #: names of the outputs whose values are always Python floats (never an int, a Boolean, a
+    #: string or a numpy scalar): the recorder keeps them as float64 without looking at each
+    #: value.  An FMU's Real/Float64 outputs; none for components that may publish anything.
+    float_outputs: frozenset[str] = frozenset()
+
     def __init__(self, name: str):
         self.name = name
         self.inputs: dict[str, float] = {}

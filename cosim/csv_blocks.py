@@ -1,7 +1,7 @@
 """Blocks of results.csv rows: formatted in C, written whole, off the master's thread.
 
 - ``format_block(columns)``: the rows of equal-length columns as CSV bytes (no header).
-  Columns of plain floats and integers are formatted by Apache Arrow's CSV writer (C++; shortest
+  float64 numpy arrays (taken without a copy) and columns of plain floats and integers are formatted by Apache Arrow's CSV writer (C++; shortest
   round-trip form of each float: ``0.1``, ``1e-7``, ``1`` for 1.0, ``nan``, ``inf``; integers
   exact), about ten times faster than Python's ``repr``; anything else (Booleans, Strings,
   Binary, integers beyond 64 bits, a column mixing integers and floats) goes through the
@@ -24,27 +24,32 @@ import threading
 from collections import deque
 from typing import Sequence
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 #: rows end in CRLF, as the csv module (and RFC 4180) end them
 _OPTIONS = pa_csv.WriteOptions(include_header=False, eol="\r\n")
-_ARROW_TYPES = {frozenset({float}): pa.float64(), frozenset({int}): pa.int64()}
+_FLOAT64 = pa.float64()
+_ARROW_TYPES = {frozenset({float}): _FLOAT64, frozenset({int}): pa.int64()}
 
 
-def prepare_block(columns: Sequence[list]):
-    """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (plain float
-    and integer columns, converted here, in the caller's thread, as the conversion holds the GIL)
-    or the CSV bytes of the ``csv`` module (every other column; see the module docstring)."""
-    if not columns or not columns[0]:
+def prepare_block(columns: Sequence):
+    """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (float64
+    numpy arrays, taken as they are, and plain float and integer lists, converted here, in the
+    caller's thread, as the conversion holds the GIL) or the CSV bytes of the ``csv`` module
+    (every other column; see the module docstring)."""
+    if not len(columns) or not len(columns[0]):
         return b""
-    types = [_ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
+    types = [_FLOAT64 if isinstance(col, np.ndarray) and col.dtype == np.float64
+             else _ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
     if all(t is not None for t in types):
         try:
             return pa.Table.from_arrays([pa.array(col, type=t) for col, t in zip(columns, types)],
                                         names=[f"c{j}" for j in range(len(columns))])
         except (OverflowError, pa.ArrowException):  # an integer beyond 64 bits
             pass
+    columns = [col.tolist() if isinstance(col, np.ndarray) else col for col in columns]
     text = io.StringIO()
     # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
     csv.writer(text, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\r\n").writerows(zip(*columns))

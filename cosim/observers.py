@@ -4,7 +4,7 @@ The contract (libcosim's ``observer``, under this project's names), called by ``
 - ``start(execution)``: before setup (``execution.components``, ``.t0``, ``.t_end``, ``.h``);
 - ``record(t, row)``: once per communication point t (s), after the step from t is done, with
   ``row``: component -> {variable: value at t} (see ``cosim.algorithms``), made afresh for every
-  point, so an observer may keep it (the recorder does, until it extracts a block) but never
+  point, so an observer may keep it (the recorder copies its values at once) but never
   changes it; the last call is at the stop time, unless the run failed;
 - ``finish(execution, summary)``: on every path, with the ``RunSummary`` (``summary.error`` set if
   the run failed).
@@ -13,7 +13,8 @@ The contract (libcosim's ``observer``, under this project's names), called by ``
   blocks: the rows since the last write are formatted together (in C, by a writer thread:
   ``cosim.csv_blocks``) and written whole at least every ``flush_s`` seconds of wall time and on
   every exit path (waiting for the writer), so a row is on disk within about ``flush_s``, the
-  file never ends in part of a row, and a run that fails at t = 250 s keeps its 250 s.  It also keeps the rows in memory for metrics and plots.
+  file never ends in part of a row, and a run that fails at t = 250 s keeps its 250 s.  It also
+  keeps the rows in memory (float64 blocks) for metrics and plots.
 - ``Progress`` draws a one-line progress bar on a terminal.
 - ``Timing`` measures the wall time of each communication step (mean and maximum).
 """
@@ -25,7 +26,6 @@ import os
 import sys
 import threading
 import time as _time
-from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -33,22 +33,23 @@ import numpy as np
 from cosim.csv_blocks import BlockWriter, write_all
 
 
-
 class Recorder:
     """Streams the chosen variables to a CSV file and keeps them as arrays.
 
-    Per communication point it keeps the row (a fresh dict per point, see ``cosim.algorithms``)
-    and the recorded inputs' values; the columns are extracted block-wise (C-level ``map`` over
-    the rows) when a block is written, or every ``BLOCK`` rows, and kept column by column.
-    A block is handed to a writer thread (``cosim.csv_blocks.BlockWriter``: formatted by Arrow,
-    written with ``os.write`` in whole rows) at least every ``flush_s`` seconds of wall time
-    (``flush_s = 0``: every row, waiting until it is on disk), at the end and on ``abort`` (both
-    wait for the writer), so a process killed at any moment leaves a file of complete rows."""
+    Per communication point one generated function (``_Layout.recorder``, the instance's
+    ``record``) copies the row's values: the
+    time and every output a component declares a float (``Component.float_outputs``: an FMU's
+    Real/Float64 outputs) go into one flat list, the other values (other outputs, recorded
+    inputs, read from the component) into a tuple per row.  Every ``WRITE_ROWS`` rows, or when a
+    block is written, the flat list becomes one float64 array (a block, column by column) and
+    the tuples columns.  A block is handed to a writer thread (``cosim.csv_blocks.BlockWriter``:
+    formatted by Arrow, written with ``os.write`` in whole rows) at least every ``flush_s``
+    seconds of wall time (``flush_s = 0``: every row, waiting until it is on disk), at the end
+    and on ``abort`` (both wait for the writer), so a process killed at any moment leaves a file
+    of complete rows."""
 
-    #: rows kept as row dicts at most (then extracted into columns), bounding the memory
-    BLOCK = 256
-    #: rows handed to the writer thread at most (so that it formats while the master steps,
-    #: rather than all at the end of a short run)
+    #: rows gathered at most before they become a block (so that the writer formats while the
+    #: master steps, rather than all at the end of a short run; and memory stays float64)
     WRITE_ROWS = 4096
 
     def __init__(self, path: Path | None, variables: list[tuple[str, str]], flush_s: float = 1.0):
@@ -56,24 +57,32 @@ class Recorder:
         self.variables = list(variables)
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
-        #: recorded values column by column ("time" first); rows [:_n_written] are in the file
-        self._cols: list[list] = [[] for _ in self.columns]
-        self._n_written = 0
-        #: (t, row, recorded input values) since the last extraction
-        self._pending: list[tuple[float, dict, tuple]] = []
         self._writer: BlockWriter | None = None
         self._last_flush = 0.0
-        self._master = None
-        #: per recorded variable: (column, component, variable, from the row (an output) or
-        #: the index among the recorded inputs)
-        self._sources: list[tuple[int, str, str, int | None]] = []
-        self._inputs = lambda: ()
         self._lock = threading.Lock()  # abort() may run in the interrupt watchdog's thread
+        self._layout = _Layout(None, self.variables)
+        self._clear()
+
+    def _clear(self) -> None:
+        layout = self._layout
+        #: the values of the float columns since the last block, row after row
+        self._flat: list[float] = []
+        #: per row since the last block: the values of the other columns
+        self._rows: list[tuple] = []
+        #: float blocks, (number of float columns, rows) each; and the other columns
+        self._blocks: list[np.ndarray] = []
+        self._other: list[list] = [[] for _ in layout.other]
+        self._n_rows = 0
+        #: rows in the file, and the blocks they fill
+        self._n_written, self._blocks_written = 0, 0
+        #: blocks before this one were merged (flush_s = 0 writes a block of each row)
+        self._merged = 0
+        self._flat_max = self.WRITE_ROWS * len(layout.floats)
+        self.record = layout.recorder(self)
 
     def start(self, master) -> None:
-        self._master = master
-        self._sources, self._inputs = _compile_columns(master.components, self.variables)
-        self._cols, self._n_written, self._pending = [[] for _ in self.columns], 0, []
+        self._layout = _Layout(master.components, self.variables)
+        self._clear()
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
@@ -82,37 +91,41 @@ class Recorder:
             write_all(fd, header.getvalue().encode())
             self._writer = BlockWriter(fd)
             self._last_flush = _clock()
+            self.record = self._layout.recorder(self)  # with the flush check
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
-        pending = self._pending
-        pending.append((t, row, self._inputs()))
-        if self._writer is not None:
-            now = _clock()
-            if now - self._last_flush > self.flush_s:
-                self._write_block(wait=self.flush_s <= 0)  # 0: each row on disk before going on
-                self._last_flush = now
-                return
-        if len(pending) >= self.BLOCK:
-            with self._lock:
-                self._extract()
-            if self._writer is not None and len(self._cols[0]) - self._n_written >= self.WRITE_ROWS:
+        self.record(t, row)  # the instance's own, made at start (``_Layout.recorder``)
+
+    def _row_added(self, now: float) -> None:
+        """After a row (``now``: the clock when a file is written): a block is due when the flush
+        interval has passed or ``WRITE_ROWS`` rows are gathered."""
+        if self._writer is not None and now - self._last_flush > self.flush_s:
+            self._write_block(wait=self.flush_s <= 0)  # 0: each row on disk before going on
+            self._last_flush = now
+        elif len(self._flat) >= self._flat_max:
+            if self._writer is not None:
                 self._write_block()  # formatted by the writer while the run goes on
+            else:
+                with self._lock:
+                    self._extract()
 
     def _extract(self) -> None:
-        """Move the pending rows into the columns."""
-        pending, self._pending = self._pending, []
-        if not pending:
+        """Move the rows gathered since the last block into a float block and the columns."""
+        flat, rows, layout = self._flat, self._rows, self._layout
+        n = len(flat) // len(layout.floats)
+        if layout.other:
+            n = min(n, len(rows))  # abort() from another thread: only whole rows
+        if not n:
             return
-        cols = self._cols
-        cols[0].extend(map(itemgetter(0), pending))
-        rows = list(map(itemgetter(1), pending))
-        inputs = None
-        for j, comp, var, k in self._sources:
-            if k is None:
-                cols[j].extend(map(itemgetter(var), map(itemgetter(comp), rows)))
-            else:
-                inputs = inputs or list(map(itemgetter(2), pending))
-                cols[j].extend(map(itemgetter(k), inputs))
+        k = n * len(layout.floats)
+        block = np.array(flat[:k] if k < len(flat) else flat, dtype=float)
+        del flat[:k]
+        self._blocks.append(block.reshape(n, -1).T.copy())
+        if layout.other:
+            done, rows[:n] = rows[:n], []
+            for col, values in zip(self._other, zip(*done)):
+                col.extend(values)
+        self._n_rows += n
 
     def _write_block(self, wait: bool = False) -> None:
         """Queue the rows recorded since the last block as one piece (whole rows) for the
@@ -121,14 +134,21 @@ class Recorder:
             if self._writer is None:
                 return
             self._extract()
-            n0 = self._n_written
-            columns = [col[n0:] for col in self._cols]
-            if columns[0]:
-                self._n_written += len(columns[0])
-                for j, col in enumerate(columns):  # plain floats and ints print as they are
-                    if not set(map(type, col)) <= _PLAIN:
-                        columns[j] = list(map(_cell, col))
+            if self._n_rows > self._n_written:
+                blocks = self._blocks[self._blocks_written:]
+                floats = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=1)
+                columns: list = [None] * len(self.columns)
+                for j, values in zip(self._layout.floats, floats):
+                    columns[j] = values
+                n0 = self._n_written
+                for j, col in zip(self._layout.other, self._other):
+                    col = col[n0:]  # plain floats and ints print as they are
+                    columns[j] = col if set(map(type, col)) <= _PLAIN else list(map(_cell, col))
                 self._writer.submit(columns)
+                if len(self._blocks) - self._merged >= 64:  # a few small blocks become one
+                    self._blocks[self._merged:] = [np.concatenate(self._blocks[self._merged:], axis=1)]
+                    self._merged = len(self._blocks)
+                self._n_written, self._blocks_written = self._n_rows, len(self._blocks)
             if wait:
                 self._writer.drain()
 
@@ -156,13 +176,17 @@ class Recorder:
     # ------------------------------------------------------------------ access for metrics
     def array(self) -> np.ndarray:
         """(n_rows, 1 + n_variables) array of what was recorded."""
-        self._extract()
-        if not self._cols[0]:
-            return np.zeros((0, len(self.columns)))
-        try:
-            return np.asarray(self._cols, dtype=float).T
-        except (TypeError, ValueError):  # String/Binary columns: NaN in the numeric view
-            return np.asarray([[_number(x) for x in col] for col in self._cols], dtype=float).T
+        with self._lock:
+            self._extract()
+        out = np.empty((self._n_rows, len(self.columns)))
+        if self._blocks:
+            out[:, self._layout.floats] = np.concatenate(self._blocks, axis=1).T
+        for j, col in zip(self._layout.other, self._other):
+            try:
+                out[:, j] = np.asarray(col, dtype=float)
+            except (TypeError, ValueError):  # String/Binary columns: NaN in the numeric view
+                out[:, j] = [_number(x) for x in col]
+        return out
 
     def series(self) -> dict[str, np.ndarray]:
         a = self.array()
@@ -174,20 +198,66 @@ _clock = _time.perf_counter
 _PLAIN = {float, int}
 
 
-def _compile_columns(components: dict, variables: list[tuple[str, str]]):
-    """(sources, inputs): per recorded variable (column, component, variable, None for an output
-    -- read from the row -- or its index among the recorded inputs), and a function returning
-    the recorded inputs' current values as a tuple."""
-    sources, inputs = [], []
-    for j, (c, v) in enumerate(variables, start=1):
-        if v in components[c].outputs:
-            sources.append((j, c, v, None))
+class _Layout:
+    """Where the recorder finds each column and the function that copies one row.
+
+    ``floats``: the column indices (time, 0, first) whose values are Python floats by
+    construction (the outputs named in the component's ``float_outputs``); ``other``: the
+    rest (other outputs, read from the row, and recorded inputs, read from the component at the
+    point, as they hold after the step's routing).  ``recorder(rec)`` makes the recorder's
+    per-row function: it extends ``rec``'s flat list with the float values of the row, in
+    column order, and appends the tuple of the other values (generated code, one subscript per
+    value, no loop).  ``components`` None (before the run): every column an output of the row,
+    none known to be a float."""
+
+    def __init__(self, components: dict | None, variables: list[tuple[str, str]]):
+        self.floats, self.other = [0], []
+        #: (component, variable) of each float column after the time; (component, variable)
+        #: of each other output, (None, source code) of each recorded input
+        self._float_src: list[tuple[str, str]] = []
+        self._other_src: list[tuple[str | None, str]] = []
+        #: the components whose rows are read, and those whose inputs are read
+        self._components: list[tuple[str, str]] = []
+        self._env: dict = {}
+        for j, (c, v) in enumerate(variables, start=1):
+            comp = components[c] if components is not None else None
+            if comp is None or v in comp.outputs:
+                self._components.append((c, v))
+                if v in getattr(comp, "float_outputs", ()):
+                    self.floats.append(j)
+                    self._float_src.append((c, v))
+                else:
+                    self.other.append(j)
+                    self._other_src.append((c, v))
+            else:
+                name = f"c{len(self._env)}"
+                self._env[name] = comp
+                self.other.append(j)
+                self._other_src.append((None, f"{name}.inputs[{v!r}]"))
+
+    def recorder(self, rec: "Recorder"):
+        """The function ``(t, row)`` that copies the row into ``rec``'s lists and checks
+        whether a block is due (``rec._row_added``: only when the interval has passed or the
+        list is full)."""
+        comps = list(dict.fromkeys(c for c, _ in self._components))
+        code = ["def record(t, row):"]
+        code += [f"    r{k} = row[{c!r}]" for k, c in enumerate(comps)]
+        local = {c: f"r{k}" for k, c in enumerate(comps)}
+        floats = ["t"] + [f"{local[c]}[{v!r}]" for c, v in self._float_src]
+        code.append(f"    extend(({', '.join(floats)},))")
+        if self._other_src:
+            others = [src if c is None else f"{local[c]}[{src!r}]" for c, src in self._other_src]
+            code.append(f"    append(({', '.join(others)},))")
+        if rec._writer is not None:
+            code += ["    now = clock()",
+                     "    if now - rec._last_flush > rec.flush_s or len(flat) >= flat_max:",
+                     "        rec._row_added(now)"]
         else:
-            sources.append((j, c, v, len(inputs)))
-            inputs.append((components[c], v))
-    if not inputs:
-        return sources, tuple
-    return sources, lambda: tuple(comp.inputs[v] for comp, v in inputs)
+            code += ["    if len(flat) >= flat_max:", "        rec._row_added(0.0)"]
+        env = dict(self._env, extend=rec._flat.extend, append=rec._rows.append, rec=rec,
+                   clock=_clock, flat=rec._flat, flat_max=rec._flat_max)
+        exec("\n".join(code), env)
+        return env["record"]
 
 
 def _cell(x):

@@ -33,7 +33,7 @@ from cosim.fmi.description import (FMUInputError, check_supported, choose_interf
 from cosim.fmi.model_exchange import ModelExchangeDriver
 from cosim.fmi.step_constraint import read_step_constraint
 from cosim.fmi.termination import TerminationRequested
-from cosim.fmi.values import VariableIO, check_value, kind, start_value
+from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, kind, start_value
 
 
 _ERROR_STATUS = 3  # fmi2Error / fmi3Error
@@ -95,6 +95,9 @@ class FMUComponent(Component):
             if v.name in self.parameters:
                 self.inputs.update(spread(self._elements[v.name], self.parameters[v.name]))
         self.outputs = self._start_values(outs)
+        #: Real/Float64/Float32 outputs: read as Python floats, start values coerced to float
+        self.float_outputs = frozenset(e for v in outs if v.type in FLOAT_TYPES
+                                       for e in self._elements[v.name])
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
         #: the FMU's fixed internal step, if it declares one (cosim.fmi.step_constraint)
         self.step_constraint = read_step_constraint(self.path, self.md) if self.interface == "cs" else None
