@@ -254,11 +254,10 @@ class Jacobi(Algorithm):
         # signal sources (no inputs) first: their value at t is known before anyone steps, so a
         # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
         if due is self._every:  # every component every step: the lists made at initialize
-            h, route = self.h, self.system.route
+            h = self.h
             for c in self._source_list:
                 step_component(c, t, h)
-            for name in self._routed:
-                route(name)
+            self._route_all()
             for c in self._others:
                 step_component(c, t, h)
             return
@@ -278,6 +277,7 @@ class Jacobi(Algorithm):
         self._source_list = [comps[n] for n in self.order if is_source(comps[n])]
         self._others = [comps[n] for n in self.order if not is_source(comps[n])]
         self._routed = [n for n in self.order if self.system.has_routes(n)]
+        self._route_all = self.system.router(self._routed)  # one call routes them all
 
 
 class GaussSeidel(Algorithm):
@@ -290,10 +290,10 @@ class GaussSeidel(Algorithm):
 
     def _advance(self, due: list[str], t: float) -> None:
         if due is self._every:  # every component every step: the list made at initialize
-            h, route = self.h, self.system.route
-            for name, c, routed in self._sequence:
-                if routed:
-                    route(name)
+            h = self.h
+            for route, c in self._sequence:
+                if route is not None:
+                    route()
                 step_component(c, t, h)
             return
         for name in due:
@@ -303,7 +303,8 @@ class GaussSeidel(Algorithm):
     def initialize(self, t0: float) -> None:
         super().initialize(t0)
         comps = self.system.components
-        self._sequence = [(n, comps[n], self.system.has_routes(n)) for n in self.order]
+        self._sequence = [(self.system.router([n]) if self.system.has_routes(n) else None, comps[n])
+                          for n in self.order]
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}

@@ -88,6 +88,29 @@ class SystemStructure:
         if mapped:
             self.components[name].set_inputs({dv: f * src.outputs[sv] + o for dv, f, o, src, sv in mapped})
 
+    def router(self, names: Iterable[str]):
+        """One function ``()`` that routes every destination in ``names``, in order, as
+        ``route`` does: generated code, the identity routes into a plain component as one
+        subscript read and one store per connection (the source's and destination's dicts
+        looked up at the call: a component may replace them), the others through ``route``."""
+        code, env = ["def route_all():"], {"route": self.route}
+        for k, name in enumerate(names):
+            plan, mapped = self._plans[name], self._mapped[name]
+            if not plan and not mapped:
+                continue
+            if mapped or name not in self._plain:
+                env[f"n{k}"] = name
+                code.append(f"    route(n{k})")
+                continue
+            env[f"d{k}"] = self.components[name]
+            code.append(f"    i = d{k}.inputs")
+            for m, (dv, src, sv) in enumerate(self._routes[name]):
+                env[f"s{k}_{m}"] = src
+                code.append(f"    i[{dv!r}] = s{k}_{m}.outputs[{sv!r}]")
+        code.append("    return None")
+        exec("\n".join(code), env)
+        return env["route_all"]
+
     def gauss_seidel_order(self) -> list[str]:
         """Components in an order where each reads what its predecessors just produced."""
         names = list(self.components)
