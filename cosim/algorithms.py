@@ -187,9 +187,11 @@ class Algorithm:
             for name in due:  # a slow FMU's end-of-step values become visible now
                 if name in self._pending:
                     comps[name].outputs.update(self._pending.pop(name)[1])
-        self._row = {name: c.outputs.copy() for name, c in self._items}
+        self._row = row = {name: c.outputs.copy() for name, c in self._items}
         self._due = due
         self._advance(due, t)
+        if due is self._every and not self._every_sampled:  # no sampled component: as it is
+            return row
         return self.interrupted_row()
 
     def interrupted_row(self) -> Row:

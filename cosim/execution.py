@@ -141,14 +141,20 @@ class Execution:
         self.algorithm.initialize(self.t0)
         interrupts.install()  # again: a component's library may have replaced the handlers
         summary.setup_time_s = _time.perf_counter() - wall0
+        # bound once: an event manipulator without events does nothing at any point
+        active = [m for m in self.manipulators
+                  if not (isinstance(m, EventManipulator) and not m.events)]
+        do_step, observers = self.algorithm.do_step, self.observers
         for n in range(self.n_steps):
             t = self.time = self.t0 + n * self.h
             self.steps_done = n  # steps completed before this one
             if interrupts.signum is not None:
                 raise Interrupted(interrupts.signum, t)
-            for man in self.manipulators:
+            for man in active:
                 man.step_commencing(t)
-            self._notify(t, self.algorithm.do_step(n, t))
+            row = do_step(n, t)
+            for obs in observers:
+                obs.record(t, row)
             self.time = self.t0 + (n + 1) * self.h
         self.steps_done = self.n_steps
         if interrupts.signum is not None:

@@ -313,30 +313,31 @@ class Progress:
 
 class Timing:
     """Wall time between consecutive communication points (one step of every component plus the
-    observers before it), in s; ``figures()`` gives the mean and the maximum."""
+    observers before it), in s; ``figures()`` gives the mean and the maximum.  Per point: one
+    clock read, one subtraction and one comparison (the mean comes from the first and the last
+    point)."""
 
     def __init__(self):
-        self._last: float | None = None
-        self._n, self._sum, self._max = 0, 0.0, 0.0
+        self._first: float | None = None
+        self._last, self._n, self._max = 0.0, 0, 0.0
 
     def start(self, master) -> None:
-        self._last = None
+        self._first, self._n, self._max = None, 0, 0.0
 
     def record(self, t: float, row) -> None:
         now = _clock()
-        last, self._last = self._last, now
-        if last is None:  # the first interval is setup, not a step
-            return
-        dt = now - last
+        if self._first is None:  # the first interval is setup, not a step
+            self._first = now
+        elif now - self._last > self._max:
+            self._max = now - self._last
+        self._last = now
         self._n += 1
-        self._sum += dt
-        if dt > self._max:
-            self._max = dt
 
     def finish(self, master, summary) -> None:
         pass
 
     def figures(self) -> dict[str, float]:
-        if not self._n:
+        if self._n < 2:
             return {}
-        return {"step_wall_time_mean_s": self._sum / self._n, "step_wall_time_max_s": self._max}
+        return {"step_wall_time_mean_s": (self._last - self._first) / (self._n - 1),
+                "step_wall_time_max_s": self._max}
