@@ -56,6 +56,7 @@ def turbulence_case(stop: float) -> dict:
     case = next(c for c in suite["case"] if c["name"] == "wind_turbulence_nmpc")
     s = dict(case["set"])
     s["simulation.stop_time"] = float(stop)
+    s["simulation.component_timing"] = True  # ctrl_wall_s
     s["components.wind.parameters.duration"] = float(stop)
     return s
 

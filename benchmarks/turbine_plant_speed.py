@@ -21,7 +21,8 @@ def scenario(turbine: str, stop: float, step: float) -> dict:
         "connections": ["wind.value -> plant.wind_speed", "plant.gen_speed -> ctrl.gen_speed",
                         "plant.pitch -> ctrl.pitch", "ctrl.pitch_command -> plant.pitch_command",
                         "ctrl.gen_torque_command -> plant.gen_torque_command"],
-        "simulation": {"stop_time": stop, "step": step, "algorithm": "gauss-seidel"},
+        "simulation": {"stop_time": stop, "step": step, "algorithm": "gauss-seidel",
+                       "component_timing": True},
         "components": {
             "plant": {"plant": turbine, "parameters": {"pitch_0": 0.25, "init_steady": 1}},
             "wind": {"source": "sine", "parameters": {"offset": 18.0, "amplitude": 2.0,

@@ -20,9 +20,11 @@ point (a snapshot before anyone steps), then all step.  ``GaussSeidel``: compone
 order, each reading what its predecessors just produced.
 
 The hot path: when every component steps every communication step (no ``rate`` > 1), the lists of
-sources, routed components and the stepping order are made once at ``initialize``, and each
-component is stepped by ``step_component`` (its time accumulated, its outputs checked finite by
-one C-level sum, the value-by-value check only when that fails).
+sources, routed components and the stepping order are made once at ``initialize``, the routing is
+one generated function (``SystemStructure.router``), and each component is stepped by
+``step_untimed`` (its outputs checked finite by one C-level sum, the value-by-value check only
+when that fails), or ``step_component``, which also accumulates its wall time, when the
+execution measures component timing.
 """
 from __future__ import annotations
 
@@ -53,14 +55,21 @@ def invoke(c: Component, t: float, fn: Callable, *args, phase: str = "step", che
 
 
 def step_component(c: Component, t: float, h: float) -> None:
-    """``invoke(c, t, c.step, t, h)`` without the generic call: the master's hot path."""
+    """``step_untimed`` with the step's wall time added to ``c.wall_time``."""
     w0 = _clock()
+    try:
+        step_untimed(c, t, h)
+    finally:
+        c.wall_time += _clock() - w0
+
+
+def step_untimed(c: Component, t: float, h: float) -> None:
+    """``invoke(c, t, c.step, t, h)`` without the generic call and the clock reads: the master's
+    hot path (``step_component`` when ``Execution(component_timing=True)``)."""
     try:
         c.step(t, h)
     except Exception as exc:
         raise _translate(exc, c.name, t, "step") from exc
-    finally:
-        c.wall_time += _clock() - w0
     outputs = c.outputs
     try:  # _all_finite, inlined
         s = sum(outputs.values())
@@ -140,6 +149,8 @@ class Algorithm:
     """Base of the stepping strategies; subclasses choose the order and ``_advance``."""
 
     name = ""
+    #: measure each component step's wall time (``c.wall_time``); set by ``Execution``
+    timed = True
 
     def __init__(self, system: SystemStructure, step: float, rollback: bool = False):
         self.system = system
@@ -230,7 +241,7 @@ class Algorithm:
         next due point, t + rate h, where its end-of-step values are published (causal rows)."""
         c = self.system.components[name]
         if c.rate == 1 and not self.rollback and c.step_timeout is None:
-            step_component(c, t, self.h)  # the hot path
+            (step_component if self.timed else step_untimed)(c, t, self.h)  # the hot path
             return
         held = dict(c.outputs) if c.rate > 1 and not c.samples_at_step_start else None
         w0 = c.wall_time
@@ -256,12 +267,12 @@ class Jacobi(Algorithm):
         # signal sources (no inputs) first: their value at t is known before anyone steps, so a
         # table drives an FMU with fmpy.simulate_fmu(input=...)'s timing
         if due is self._every:  # every component every step: the lists made at initialize
-            h = self.h
+            h, step = self.h, step_component if self.timed else step_untimed
             for c in self._source_list:
-                step_component(c, t, h)
+                step(c, t, h)
             self._route_all()
             for c in self._others:
-                step_component(c, t, h)
+                step(c, t, h)
             return
         comps = self.system.components
         sources = [name for name in due if is_source(comps[name])]
@@ -292,11 +303,11 @@ class GaussSeidel(Algorithm):
 
     def _advance(self, due: list[str], t: float) -> None:
         if due is self._every:  # every component every step: the list made at initialize
-            h = self.h
+            h, step = self.h, step_component if self.timed else step_untimed
             for route, c in self._sequence:
                 if route is not None:
                     route()
-                step_component(c, t, h)
+                step(c, t, h)
             return
         for name in due:
             self.system.route(name)

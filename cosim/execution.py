@@ -48,6 +48,7 @@ class RunSummary:
     end_time: float
     steps: int
     wall_time_s: float
+    #: wall time in each component (setup and steps), s; only with ``component_timing``
     component_wall_time_s: dict[str, float] = field(default_factory=dict)
     error: SimulationError | None = None
     #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
@@ -70,14 +71,16 @@ class Execution:
     ``EventManipulator`` placed before any other ``manipulators``; ``observers`` have
     ``start(execution)``, ``record(t, row)`` and ``finish(execution, summary)`` (see
     ``cosim.observers``); ``rollback``: a step a component discards is re-run from its saved
-    state in smaller steps (``cosim.algorithms.step_with_rollback``).
+    state in smaller steps (``cosim.algorithms.step_with_rollback``); ``component_timing``: the
+    wall time of every component step is measured (two clock reads per step, about 0.1-0.3 us)
+    and reported in ``RunSummary.component_wall_time_s`` (off: only when asked).
     """
 
     def __init__(self, components: dict[str, Component], connections: Iterable[Connection],
                  step: float, stop_time: float, start_time: float = 0.0,
                  algorithm: str | Algorithm = "jacobi", events: Iterable[Event] = (),
                  observers: Iterable[Any] = (), manipulators: Iterable[Manipulator] = (),
-                 rollback: bool = False):
+                 rollback: bool = False, component_timing: bool = False):
         if not step > 0:
             raise InputError("step must be positive")
         if not stop_time > start_time:
@@ -87,6 +90,8 @@ class Execution:
         self.h, self.t0, self.t_end = float(step), float(start_time), float(stop_time)
         self.algorithm = algorithm if isinstance(algorithm, Algorithm) \
             else make_algorithm(algorithm, self.system, self.h, rollback)
+        self.component_timing = bool(component_timing)
+        self.algorithm.timed = self.component_timing
         self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
         self.observers = list(observers)
         self.n_steps = int(round((self.t_end - self.t0) / self.h))
@@ -187,7 +192,8 @@ class Execution:
             except Exception as exc:  # reported, not hidden: a leak the user should know of
                 cleanup.append(f"terminating '{name}': {exc}")
         summary.wall_time_s = _time.perf_counter() - wall0
-        summary.component_wall_time_s = {k: c.wall_time for k, c in self.components.items()}
+        if self.component_timing:
+            summary.component_wall_time_s = {k: c.wall_time for k, c in self.components.items()}
         for obs in self.observers:
             try:
                 obs.finish(self, summary)

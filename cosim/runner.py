@@ -169,7 +169,8 @@ def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Tim
         execution = Execution(system.components, system.connections, step=sim["step"],
                               stop_time=sim["stop_time"], start_time=sim["start_time"],
                               algorithm=sim["algorithm"], events=system.events, observers=observers,
-                              rollback=sim.get("rollback", False))
+                              rollback=sim.get("rollback", False),
+                              component_timing=sim.get("component_timing", False))
     except (MetricSpecError, InputError) as exc:  # algebraic loop, bad times, bad metric
         for c in system.components.values():
             c.terminate()
@@ -191,9 +192,10 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
         "wall_time_s": summary.wall_time_s,
         "setup_time_s": summary.setup_time_s,
         "real_time_factor": summary.real_time_factor,
-        "component_wall_time_s": summary.component_wall_time_s,
         "completed": summary.error is None,
     }
+    if summary.component_wall_time_s:  # simulation.component_timing = true
+        metrics["component_wall_time_s"] = summary.component_wall_time_s
     metrics.update(timing.figures())
     if summary.error is not None:
         metrics["error"] = str(summary.error)

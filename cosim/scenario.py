@@ -48,7 +48,7 @@ TOP_KEYS = {
     "system": str,
 }
 SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
-                   "step_timeout": _NUM, "rollback": bool}
+                   "step_timeout": _NUM, "rollback": bool, "component_timing": bool}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,

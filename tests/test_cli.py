@@ -55,7 +55,21 @@ def test_pendulum_lqr_scenario_stabilises_and_matches_riccati_cost(tmp_path):
     assert len(rows) == 502 and float(rows[-1][0]) == pytest.approx(5.0)
     assert float(rows[1][2]) == pytest.approx(0.1)
     assert (out / "scenario.toml").is_file() and list((out / "plots").glob("*.png"))
-    assert set(m["component_wall_time_s"]) == {"plant", "ctrl"} and m["real_time_factor"] > 0
+    assert m["real_time_factor"] > 0
+    assert "component_wall_time_s" not in m  # only when asked: simulation.component_timing
+
+
+def test_component_timing_when_asked_covers_the_steps(tmp_path):
+    """simulation.component_timing = true: metrics.json has each component's wall time, and
+    each positive, their sum below the run's wall time."""
+    out = tmp_path / "out"
+    r = run_cli("run", str(PENDULUM), "--out", str(out), "--quiet",
+                "--set", "simulation.component_timing=true")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    times = m["component_wall_time_s"]
+    assert set(times) == {"plant", "ctrl"} and all(v > 0 for v in times.values())
+    assert sum(times.values()) < m["wall_time_s"]
 
 
 def test_pendulum_small_perturbation_cost_equals_sampled_linear_loop(tmp_path):

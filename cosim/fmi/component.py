@@ -26,7 +26,7 @@ from typing import Any
 from cosim.component import Component
 from cosim.errors import ComponentError, StepDiscarded, did_you_mean
 from cosim.fmi import pool
-from cosim.fmi.cosimulation import CoSimulationDriver
+from cosim.fmi.cosimulation import CoSimulationDriver, fast_step
 from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
 from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
                                    has_feedthrough, read_description)
@@ -103,6 +103,8 @@ class FMUComponent(Component):
         self.step_constraint = read_step_constraint(self.path, self.md) if self.interface == "cs" else None
         self._fmu = None
         self._driver = None
+        #: the whole CS step in one function, once set up (``cosim.fmi.cosimulation.fast_step``)
+        self._fast_step = None
         self._instance: pool.Instance | None = None
         self._log: deque[str] = deque(maxlen=20)
         #: the worst status the FMU logged during the current step (fmi2/fmi3Status: 3 = error)
@@ -184,6 +186,7 @@ class FMUComponent(Component):
                 self._driver = CoSimulationDriver(fmu, self.fmi3)
         self._out_io.bind(fmu)
         self._in_io.bind(fmu, setter=True)
+        self._fast_step = fast_step(self)
         self._read_outputs()
 
     def init_outputs(self, t0: float) -> None:
@@ -202,6 +205,9 @@ class FMUComponent(Component):
         # the hot path: no context manager, no message formatted unless something fails
         self._worst_logged = 0
         try:
+            if self._fast_step is not None:  # FMI 2 CS, floats: the whole step in one call
+                self._fast_step(t, h)
+                return
             if self.interface == "cs":
                 self._in_io.write_changed(self._fmu, self.inputs)
                 self._driver.step(t, h)
@@ -248,7 +254,7 @@ class FMUComponent(Component):
 
     def terminate(self) -> None:
         instance, self._instance = self._instance, None
-        self._fmu = self._driver = None
+        self._fmu = self._driver = self._fast_step = None
         if instance is not None:
             instance.close()
 

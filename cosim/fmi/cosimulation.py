@@ -52,11 +52,16 @@ class CoSimulationDriver:
             if status > _WARNING:
                 raise FMICallException(function=self._name, status=status)
         except Exception as exc:
-            if getattr(exc, "status", None) == _FMI2_DISCARD:
-                last = fmi2_discard_is_termination(self.fmu, t)
-                if last is not None:
-                    raise TerminationRequested(last, how="fmi2Discard, fmi2Terminated") from None
+            self.failed(exc, t)
             raise
+
+    def failed(self, exc: Exception, t: float) -> None:
+        """``fmi2DoStep`` from t failed with ``exc``: TerminationRequested when the FMU said
+        discard because it terminated (``cosim.fmi.termination``); else nothing (re-raise)."""
+        if getattr(exc, "status", None) == _FMI2_DISCARD:
+            last = fmi2_discard_is_termination(self.fmu, t)
+            if last is not None:
+                raise TerminationRequested(last, how="fmi2Discard, fmi2Terminated") from None
 
     def _step_fmi3(self, t: float, h: float) -> tuple[bool, float]:
         """(terminateSimulation, lastSuccessfulTime) of one fmi3DoStep."""
@@ -68,3 +73,60 @@ class CoSimulationDriver:
         if status > _WARNING:
             raise FMICallException(function=self._name, status=status)
         return self._out[1].value, self._out[3].value
+
+
+def fast_step(comp):
+    """The whole communication step of an FMI 2 CS ``FMUComponent`` in one function
+    ``(t, h)``: the changed float inputs written, ``fmi2DoStep``, the float outputs read, each
+    with the FMU's own C function and the ctypes arrays made once (``VariableIO.bind``), and
+    the outputs put into ``comp.outputs``; what ``comp.step`` did through ``write_changed``,
+    ``CoSimulationDriver.step`` and ``read_into``, without their calls.  None when that does not
+    apply (FMI 3, Model Exchange, an FMI call logger, inputs or outputs of other types), and
+    the component steps as before.  Failures raise what those raise: ``FMICallException``,
+    ``TerminationRequested``; a failed read a ``ComponentError``."""
+    from cosim.errors import ComponentError
+
+    drv, ins, outs = comp._driver, comp._in_io, comp._out_io
+    if comp.interface != "cs" or comp.fmi3 or drv is None or drv._do_step is None:
+        return None
+    if outs._direct is None or len(outs.groups) != 1:
+        return None
+    if ins.groups and (ins._direct is None or len(ins.groups) != 1):
+        return None
+    do_step, handle = drv._do_step, drv._handle
+    onames, _, oget, ohandle, ovrs, on, obuf, oname = outs._direct
+    if ins.groups:
+        _, iget, iset, ihandle, ivrs, inn, ibuf, iname = ins._direct
+    else:
+        iget = None
+
+    def step(t: float, h: float) -> None:
+        if iget is not None:
+            inputs = comp.inputs
+            new = iget(inputs)
+            if new != ins._last:
+                for x in new:
+                    if type(x) is not float:  # ints, Booleans, numpy scalars: checked conversion
+                        ins.write(comp._fmu, inputs)
+                        break
+                else:
+                    ibuf[:] = new
+                    status = iset(ihandle, ivrs, inn, ibuf)
+                    if status > _WARNING:
+                        raise FMICallException(function=iname, status=status)
+                    ins._last = new
+        if h != drv._h:
+            drv._h, drv._c_h = h, c_double(h)
+        status = do_step(handle, c_double(t), drv._c_h, 1)
+        if status > _WARNING:
+            exc = FMICallException(function="fmi2DoStep", status=status)
+            drv.failed(exc, t)
+            raise exc
+        comp._time = t + h
+        status = oget(ohandle, ovrs, on, obuf)
+        if status > _WARNING:
+            raise ComponentError(f"step at t = {t:g} s: {FMICallException(function=oname, status=status)}"
+                                 f"{comp._last_log()}")
+        comp.outputs.update(zip(onames, obuf))
+
+    return step
