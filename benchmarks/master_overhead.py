@@ -31,8 +31,15 @@ Per communication step it measures
   loop, with its last-value observer), both on the same FMU files.
 
 Repeats alternate between the contenders (fmpy, cosim, libcosim, fmpy, ...) so that a change of
-the machine's load hits all of them; the figures are medians (and minima) over the repeats.  The
-ratios ``cosim / fmpy`` are the issue's floors (at most 1.5).  ``--profile`` adds a cProfile of
+the machine's load hits all of them; the figures are medians (and minima) over the repeats.
+
+The rule for the issue's floors (at most 1.5): ``cosim_over_fmpy``, i.e. ``cosim run`` as a user
+runs it (results.csv of every output written at every step, metrics.json, the step timing;
+component timing off, its default) against the bare fmpy loop that records nothing (doStep +
+getReal of the same outputs every step).  ``cosim_over_fmpy_csv`` (the bare loop also writing the
+CSV) and, for the ring, ``cosim_over_fmpy_coupled`` (the same FMI calls by hand) are printed
+beside it, never instead of it.  ``*_cpu`` ratios are the process's CPU time per step, the
+writer thread's included: on a loaded machine they vary less than wall time.  ``--profile`` adds a cProfile of
 the chain's ``cosim run`` (top functions by own time).  The last line printed is one JSON object.
 """
 from __future__ import annotations

@@ -21,6 +21,7 @@ import csv
 import io
 import os
 import threading
+import time
 from collections import deque
 from typing import Sequence
 
@@ -80,8 +81,11 @@ def write_all(fd: int, data) -> None:
 class BlockWriter:
     """Formats and writes blocks of columns to ``fd`` from one background thread (in order)."""
 
-    def __init__(self, fd: int):
+    def __init__(self, fd: int, tick_s: float | None = None, on_tick=None):
+        """``on_tick()`` is called from the thread every ``tick_s`` seconds (wall time) while it
+        runs (the recorder's flush interval: no clock read on the master's side)."""
         self.fd = fd
+        self._tick_s, self._on_tick = tick_s, on_tick
         self._queue: deque = deque()
         self._cv = threading.Condition()
         self._busy = False
@@ -120,13 +124,25 @@ class BlockWriter:
             raise error
 
     def _run(self) -> None:
+        ticking = self._tick_s is not None and self._on_tick is not None
+        next_tick = time.monotonic() + self._tick_s if ticking else None
         while True:
             with self._cv:
-                self._cv.wait_for(lambda: self._queue or self._closed)
-                if not self._queue:
+                timeout = max(0.0, next_tick - time.monotonic()) if ticking else None
+                if not self._cv.wait_for(lambda: self._queue or self._closed, timeout):
+                    block = None  # the interval passed with nothing to write
+                elif not self._queue:
                     return
-                block = self._queue.popleft()
-                self._busy = True
+                else:
+                    block = self._queue.popleft()
+                    self._busy = True
+            if ticking and time.monotonic() >= next_tick:
+                next_tick += self._tick_s
+                if next_tick <= time.monotonic():  # late by more than an interval
+                    next_tick = time.monotonic() + self._tick_s
+                self._on_tick()
+            if block is None:
+                continue
             try:
                 write_all(self.fd, block_bytes(block))
             except BaseException as exc:  # reported to the master by submit/drain

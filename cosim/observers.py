@@ -58,7 +58,8 @@ class Recorder:
         self.columns = ["time"] + [f"{c}.{v}" for c, v in self.variables]
         self.flush_s = flush_s
         self._writer: BlockWriter | None = None
-        self._last_flush = 0.0
+        #: set by the writer thread every ``flush_s`` seconds: a block is due at the next row
+        self._flush_due = False
         self._lock = threading.Lock()  # abort() may run in the interrupt watchdog's thread
         self._layout = _Layout(None, self.variables)
         self._clear()
@@ -89,19 +90,24 @@ class Recorder:
             header = io.StringIO()
             csv.writer(header).writerow(self.columns)
             write_all(fd, header.getvalue().encode())
-            self._writer = BlockWriter(fd)
-            self._last_flush = _clock()
+            self._flush_due = False
+            self._writer = BlockWriter(fd, tick_s=self.flush_s if self.flush_s > 0 else None,
+                                       on_tick=self._tick)
             self.record = self._layout.recorder(self)  # with the flush check
 
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
         self.record(t, row)  # the instance's own, made at start (``_Layout.recorder``)
 
-    def _row_added(self, now: float) -> None:
-        """After a row (``now``: the clock when a file is written): a block is due when the flush
-        interval has passed or ``WRITE_ROWS`` rows are gathered."""
-        if self._writer is not None and now - self._last_flush > self.flush_s:
+    def _tick(self) -> None:
+        """The flush interval has passed (called from the writer thread)."""
+        self._flush_due = True
+
+    def _row_added(self) -> None:
+        """After a row: a block is due when the flush interval has passed (``flush_s = 0``:
+        at every row) or ``WRITE_ROWS`` rows are gathered."""
+        if self._writer is not None and (self._flush_due or self.flush_s <= 0):
+            self._flush_due = False
             self._write_block(wait=self.flush_s <= 0)  # 0: each row on disk before going on
-            self._last_flush = now
         elif len(self._flat) >= self._flat_max:
             if self._writer is not None:
                 self._write_block()  # formatted by the writer while the run goes on
@@ -155,7 +161,7 @@ class Recorder:
     def flush(self) -> None:
         """Write the rows recorded so far (whole rows only) to the file."""
         self._write_block(wait=True)
-        self._last_flush = _clock()
+        self._flush_due = False
 
     def abort(self) -> None:
         """The process is about to end at once: write what is recorded."""
@@ -237,7 +243,8 @@ class _Layout:
 
     def recorder(self, rec: "Recorder"):
         """The function ``(t, row)`` that copies the row into ``rec``'s lists and checks
-        whether a block is due (``rec._row_added``: only when the interval has passed or the
+        whether a block is due (``rec._row_added``: only when the interval has passed -- a
+        flag the writer thread sets, no clock read per row -- or the
         list is full)."""
         comps = list(dict.fromkeys(c for c, _ in self._components))
         code = ["def record(t, row):"]
@@ -248,14 +255,14 @@ class _Layout:
         if self._other_src:
             others = [src if c is None else f"{local[c]}[{src!r}]" for c, src in self._other_src]
             code.append(f"    append(({', '.join(others)},))")
-        if rec._writer is not None:
-            code += ["    now = clock()",
-                     "    if now - rec._last_flush > rec.flush_s or len(flat) >= flat_max:",
-                     "        rec._row_added(now)"]
+        if rec._writer is not None and rec.flush_s <= 0:
+            code.append("    rec._row_added()")
+        elif rec._writer is not None:
+            code += ["    if rec._flush_due or len(flat) >= flat_max:", "        rec._row_added()"]
         else:
-            code += ["    if len(flat) >= flat_max:", "        rec._row_added(0.0)"]
+            code += ["    if len(flat) >= flat_max:", "        rec._row_added()"]
         env = dict(self._env, extend=rec._flat.extend, append=rec._rows.append, rec=rec,
-                   clock=_clock, flat=rec._flat, flat_max=rec._flat_max)
+                   flat=rec._flat, flat_max=rec._flat_max)
         exec("\n".join(code), env)
         return env["record"]
 
