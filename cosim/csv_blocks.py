@@ -13,7 +13,9 @@
   (the file never ends in part of a row).  Arrow formats without holding the GIL, so on a
   machine with a second core the master goes on stepping while a block is formatted.
   ``drain()`` waits for every block and raises the first write error (a full disk); the master
-  drains on flush, finish and abort.
+  drains on flush, finish and abort.  ``BlockWriter(fd, tick_s, on_tick)`` also calls ``on_tick()`` from
+  that thread every ``tick_s`` seconds: the recorder's flush interval, so that the master reads
+  no clock per row.
 """
 from __future__ import annotations
 
