@@ -135,3 +135,49 @@ class Big(PythonComponent):
 def test_outputs_whose_sum_overflows_are_still_finite():
     summary = Execution({"big": Big("big")}, [], step=0.1, stop_time=0.5).run()
     assert summary.error is None
+
+
+class Mixed(PythonComponent):
+    """Outputs of every kind a Python component may publish, and an input fed by the ring."""
+
+    INPUTS = {"x": 0.0}
+    OUTPUTS = {"count": 0, "flag": False, "label": "a,b", "scaled": 0.0, "big": 2**70}
+
+    def step(self, t, h):
+        n = self.outputs["count"] + 1
+        self.outputs.update(count=n, flag=n % 2 == 0, label=f'say "{n}"',
+                            scaled=np.float64(self.inputs["x"]) * 3.0, big=2**70 + n)
+
+
+def test_float_blocks_write_the_same_file_as_the_value_by_value_path(ring_fmus, tmp_path):
+    """The recorder's float path (FMU outputs declared floats, kept as float64 blocks) writes
+    results.csv byte for byte as the path that checks every value's type (the same FMUs with
+    no output declared a float), beside integer, Boolean, text, numpy and beyond-64-bit columns
+    and a recorded input; the file parses back to the recorder's arrays."""
+    files = []
+    for declared in (True, False):
+        comps = {f"fmu{i}": FMUComponent(f"fmu{i}", p) for i, p in enumerate(ring_fmus[:2])}
+        if not declared:
+            for c in comps.values():
+                c.float_outputs = frozenset()
+        comps["mix"] = Mixed("mix")
+        conns = [Connection("fmu0", "x0", "fmu1", "u0"), Connection("fmu1", "x1", "fmu0", "u0"),
+                 Connection("fmu1", "x0", "mix", "x")]
+        variables = [("fmu0", "x0"), ("mix", "count"), ("fmu1", "x1"), ("mix", "flag"),
+                     ("mix", "label"), ("fmu1", "u0"), ("mix", "scaled"), ("mix", "big"),
+                     ("mix", "x"), ("fmu0", "x1")]
+        path = tmp_path / f"declared_{declared}.csv"
+        rec = Recorder(path, variables, flush_s=3600.0)
+        rec.WRITE_ROWS = 64  # several blocks in 300 rows
+        ex = Execution(comps, conns, step=H, stop_time=300 * H, algorithm="jacobi", observers=[rec])
+        assert ex.run().error is None
+        files.append((path.read_bytes(), rec.array()))
+    (fast, a_fast), (slow, a_slow) = files
+    assert fast == slow
+    np.testing.assert_array_equal(a_fast, a_slow)
+    rows = list(csv.reader(fast.decode().splitlines()))
+    assert len(rows) == 302 and rows[2][2] == "2" and rows[2][4] == "1" and rows[2][5] == 'say "2"'
+    assert rows[2][8] == str(2**70 + 2)  # every digit
+    numeric = [0, 1, 2, 3, 6, 7, 9, 10]
+    np.testing.assert_array_equal(np.array([[float(r[j]) for j in numeric] for r in rows[1:]]),
+                                  a_fast[:, numeric])
