@@ -1,7 +1,7 @@
 """Blocks of results.csv rows: formatted in C, written whole, off the master's thread.
 
 - ``format_block(columns)``: the rows of equal-length columns as CSV bytes (no header).
-  Columns of plain floats and integers are formatted by Apache Arrow's CSV writer (C++; shortest
+  float64 numpy arrays (taken without a copy) and columns of plain floats and integers are formatted by Apache Arrow's CSV writer (C++; shortest
   round-trip form of each float: ``0.1``, ``1e-7``, ``1`` for 1.0, ``nan``, ``inf``; integers
   exact), about ten times faster than Python's ``repr``; anything else (Booleans, Strings,
   Binary, integers beyond 64 bits, a column mixing integers and floats) goes through the
@@ -13,7 +13,9 @@
   (the file never ends in part of a row).  Arrow formats without holding the GIL, so on a
   machine with a second core the master goes on stepping while a block is formatted.
   ``drain()`` waits for every block and raises the first write error (a full disk); the master
-  drains on flush, finish and abort.
+  drains on flush, finish and abort.  ``BlockWriter(fd, tick_s, on_tick)`` also calls ``on_tick()`` from
+  that thread every ``tick_s`` seconds: the recorder's flush interval, so that the master reads
+  no clock per row.
 """
 from __future__ import annotations
 
@@ -21,30 +23,36 @@ import csv
 import io
 import os
 import threading
+import time
 from collections import deque
 from typing import Sequence
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 #: rows end in CRLF, as the csv module (and RFC 4180) end them
 _OPTIONS = pa_csv.WriteOptions(include_header=False, eol="\r\n")
-_ARROW_TYPES = {frozenset({float}): pa.float64(), frozenset({int}): pa.int64()}
+_FLOAT64 = pa.float64()
+_ARROW_TYPES = {frozenset({float}): _FLOAT64, frozenset({int}): pa.int64()}
 
 
-def prepare_block(columns: Sequence[list]):
-    """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (plain float
-    and integer columns, converted here, in the caller's thread, as the conversion holds the GIL)
-    or the CSV bytes of the ``csv`` module (every other column; see the module docstring)."""
-    if not columns or not columns[0]:
+def prepare_block(columns: Sequence):
+    """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (float64
+    numpy arrays, taken as they are, and plain float and integer lists, converted here, in the
+    caller's thread, as the conversion holds the GIL) or the CSV bytes of the ``csv`` module
+    (every other column; see the module docstring)."""
+    if not len(columns) or not len(columns[0]):
         return b""
-    types = [_ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
+    types = [_FLOAT64 if isinstance(col, np.ndarray) and col.dtype == np.float64
+             else _ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
     if all(t is not None for t in types):
         try:
             return pa.Table.from_arrays([pa.array(col, type=t) for col, t in zip(columns, types)],
                                         names=[f"c{j}" for j in range(len(columns))])
         except (OverflowError, pa.ArrowException):  # an integer beyond 64 bits
             pass
+    columns = [col.tolist() if isinstance(col, np.ndarray) else col for col in columns]
     text = io.StringIO()
     # numbers unquoted (floats as repr, integers exact), String and Binary quoted text
     csv.writer(text, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\r\n").writerows(zip(*columns))
@@ -75,8 +83,11 @@ def write_all(fd: int, data) -> None:
 class BlockWriter:
     """Formats and writes blocks of columns to ``fd`` from one background thread (in order)."""
 
-    def __init__(self, fd: int):
+    def __init__(self, fd: int, tick_s: float | None = None, on_tick=None):
+        """``on_tick()`` is called from the thread every ``tick_s`` seconds (wall time) while it
+        runs (the recorder's flush interval: no clock read on the master's side)."""
         self.fd = fd
+        self._tick_s, self._on_tick = tick_s, on_tick
         self._queue: deque = deque()
         self._cv = threading.Condition()
         self._busy = False
@@ -115,13 +126,25 @@ class BlockWriter:
             raise error
 
     def _run(self) -> None:
+        ticking = self._tick_s is not None and self._on_tick is not None
+        next_tick = time.monotonic() + self._tick_s if ticking else None
         while True:
             with self._cv:
-                self._cv.wait_for(lambda: self._queue or self._closed)
-                if not self._queue:
+                timeout = max(0.0, next_tick - time.monotonic()) if ticking else None
+                if not self._cv.wait_for(lambda: self._queue or self._closed, timeout):
+                    block = None  # the interval passed with nothing to write
+                elif not self._queue:
                     return
-                block = self._queue.popleft()
-                self._busy = True
+                else:
+                    block = self._queue.popleft()
+                    self._busy = True
+            if ticking and time.monotonic() >= next_tick:
+                next_tick += self._tick_s
+                if next_tick <= time.monotonic():  # late by more than an interval
+                    next_tick = time.monotonic() + self._tick_s
+                self._on_tick()
+            if block is None:
+                continue
             try:
                 write_all(self.fd, block_bytes(block))
             except BaseException as exc:  # reported to the master by submit/drain
