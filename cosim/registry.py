@@ -45,12 +45,21 @@ def names(kind: str) -> list[str]:
 
 
 def lookup(kind: str, name: str):
-    """The loaded object registered under ``name``; UnknownNameError lists the known names."""
+    """The loaded object registered under ``name``; UnknownNameError lists the known names.
+
+    Loaded once per process (``_load``): loading an entry point again at every run re-parses its
+    value and looks its attribute up by a fresh string, which CPython's type attribute cache then
+    keeps; a failed load is not remembered."""
     eps = _entries(GROUPS[kind])
     if name not in eps:
         known = ", ".join(sorted(eps)) or "none"
         raise UnknownNameError(f"unknown {kind} '{name}'; known: {known}")
+    return _load(kind, name)
+
+
+@lru_cache(maxsize=None)
+def _load(kind: str, name: str):
     try:
-        return eps[name].load()
+        return _entries(GROUPS[kind])[name].load()
     except (ImportError, AttributeError) as exc:
         raise UnknownNameError(f"{kind} '{name}' is registered but cannot be loaded: {exc}") from None

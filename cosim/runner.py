@@ -9,6 +9,7 @@ mistake in the scenario raises an ``InputError`` before anything runs.
 """
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import math
@@ -52,7 +53,9 @@ class RunResult:
         return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
 
 
+@functools.cache
 def package_version() -> str:
+    """This package's installed version (read once: the metadata file is parsed on each call)."""
     try:
         from importlib.metadata import version
 
@@ -61,8 +64,9 @@ def package_version() -> str:
         return "unknown"
 
 
+@functools.cache
 def machine_description() -> str:
-    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)'."""
+    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)' (read once)."""
     import os
 
     model = platform.processor() or platform.machine()

@@ -8,6 +8,7 @@ an ``int`` (exact to 64 bits), Boolean a ``bool``, String a ``str`` and Binary `
 """
 from __future__ import annotations
 
+import sys
 from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint32, c_void_p, cast
 from typing import Any
 
@@ -176,7 +177,9 @@ class VariableIO:
         if any(len(names) != 1 for _, names in items):  # FMI 3 arrays: fmpy's path
             return
         prefix = "fmi3" if self.fmi3 else "fmi2"
-        fname = f"{prefix}{'Set' if setter else 'Get'}{acc}"
+        # interned: the same object as fmpy's attribute name, so that CPython 3.11's type
+        # attribute cache does not keep a fresh string per run
+        fname = sys.intern(f"{prefix}{'Set' if setter else 'Get'}{acc}")
         function = raw_function(fmu, fname)
         if function is None:
             return
@@ -211,7 +214,7 @@ class VariableIO:
             if direct is not None and acc in ("Real", "Float64"):
                 continue
             n = sum(len(names) for _, names in items)
-            getter = getattr(fmu, f"get{acc}")
+            getter = getattr(fmu, sys.intern(f"get{acc}"))
             values = iter(getter(vrs) if n == len(vrs) else getter(vrs, nValues=n))
             for t, names in items:
                 for name in names:
@@ -253,7 +256,7 @@ class VariableIO:
                         converted.append(coerce(t, values[n]))
                     except (ValueError, TypeError) as exc:
                         raise ValueError(f"'{n}' ({t}) cannot take {values[n]!r}: {exc}") from None
-            getattr(fmu, f"set{acc}")(vrs, converted)
+            getattr(fmu, sys.intern(f"set{acc}"))(vrs, converted)  # interned: see ``bind``
 
 
 _WARNING = 1  # fmi2Warning / fmi3Warning: statuses above it are failures (as fmpy raises)
