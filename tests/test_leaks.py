@@ -1,5 +1,7 @@
-"""Many short runs in one process leave resident memory, Python objects and open file descriptors
-flat after a warm-up, and no child process behind (psutil).
+"""Many short runs in one process leave resident memory, the C heap, Python objects and open file
+descriptors flat after a warm-up, and no child process behind (psutil); the criterion
+(``memory_growth.failures``: Theil-Sen slope per run after discounting one step, and total growth
+under 5 MiB) flags an injected leak and lets a one-off step pass.
 
 Plants: the hand-written C FMU (in process and in a child process) and the bundled pythonfmu
 pendulum under LQR, in process (``pendulum_lqr`` shortened to 0.2 s).  pythonfmu 0.7 keeps a slave
@@ -14,41 +16,18 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
-import gc
 import shutil
-import statistics
 import tomllib
 
 import pytest
 
-import cosim
 from conftest import ROOT
 from faulty_fmus import faulty
 
 psutil = pytest.importorskip("psutil")
 
-KIB, MIB = 2 ** 10, 2 ** 20
-#: the issue's floor: under 5 MiB over 1000 runs after the warm-up, i.e. 5.1 KiB per run
-PER_RUN_BOUND = 5 * MIB / 1000
-
-
-class _MallInfo2(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd",
-                                                "usmblks", "fsmblks", "uordblks", "fordblks",
-                                                "keepcost")]
-
-
-def heap_in_use() -> int | None:
-    """Bytes the C allocator has handed out and not had back (glibc ``mallinfo2``: uordblks +
-    hblkhd), None elsewhere: unlike the resident set it does not count freed memory the
-    allocator keeps."""
-    try:
-        f = ctypes.CDLL(ctypes.util.find_library("c")).mallinfo2
-    except (AttributeError, OSError, TypeError):
-        return None
-    f.restype = _MallInfo2
-    m = f()
-    return m.uordblks + m.hblkhd
+from memory_growth import (HEAP_SLOPE_BOUND, KIB, MIB, failures, growth, measure,  # noqa: E402
+                           report, steady_slope)
 
 
 def c_scenario(fmu, isolation):
@@ -72,73 +51,94 @@ def pendulum_scenario():
     return sc
 
 
-def measure(sc, runs, out, warm_up, every=None):
-    """Run ``runs`` times; marks (run, rss, fds, children, gc objects, heap in use) at the end of
-    the warm-up, every ``every`` runs after it, and at the end."""
-    proc = psutil.Process()
-    every = every or runs
-    marks = []
-    for i in range(1, runs + 1):
-        r = cosim.run(sc, out=out / str(i % 3), plots=False)
-        assert r.ok, r.error
-        if i == warm_up or (i > warm_up and ((i - warm_up) % every == 0 or i == runs)):
-            gc.collect()
-            marks.append((i, proc.memory_info().rss, proc.num_fds(), len(proc.children()),
-                          len(gc.get_objects()), heap_in_use()))
-    return marks
+def check(label, marks):
+    g = growth(marks)
+    print("\n" + report(label, g))
+    assert not failures(g), failures(g)
+    return g
 
 
-def report(label, marks):
-    (i0, rss0, fds0, _, obj0, heap0), (i1, rss1, fds1, _, obj1, heap1) = marks[0], marks[-1]
-    heap = "" if heap0 is None else f", C heap in use {(heap1 - heap0) / KIB:+.0f} KiB"
-    print(f"\n{label}: runs {i0} -> {i1}: resident set {rss0 / MIB:.1f} -> {rss1 / MIB:.1f} MiB "
-          f"({(rss1 - rss0) / (i1 - i0) / KIB:.2f} KiB per run){heap}, Python objects {obj0} -> "
-          f"{obj1}, open fds {fds0} -> {fds1}")
-
-
-def check_heap(marks, bound=MIB):
-    """The memory handed out and not returned grows less than ``bound`` (glibc only)."""
-    heap0, heap1 = marks[0][-1], marks[-1][-1]
-    if heap0 is not None:
-        assert heap1 - heap0 < bound, f"C heap in use grew by {(heap1 - heap0) / MIB:.2f} MiB"
-
-
-def window_growth(marks):
-    """Median resident-set growth per run over the windows between marks (B): a leak grows in
-    every window, a one-off heap extension (the allocator taking a new arena) in one."""
-    return statistics.median((b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(marks, marks[1:]))
+def c_fmu(tmp_path):
+    fmu = faulty(tmp_path / "fmu")
+    shutil.rmtree(tmp_path / "fmu" / "faulty")
+    return fmu
 
 
 def test_pendulum_runs_in_process_keep_memory_flat(tmp_path):
-    marks = measure(pendulum_scenario(), 150, tmp_path, warm_up=30, every=20)
-    report("pendulum_lqr in process", marks)
-    print(f"median growth per 20-run window: {window_growth(marks) / KIB:.2f} KiB per run")
-    (_, _, fds0, kids0, obj0, _), (_, _, fds1, kids1, obj1, _) = marks[0], marks[-1]
-    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
-    assert obj1 - obj0 < 100, f"{obj1 - obj0} Python objects more after 120 runs"  # was 57 per run
-    check_heap(marks)  # was about 50 KiB per run: 6 MiB
-    assert window_growth(marks) < PER_RUN_BOUND
+    # was about 50 KiB per run (6 MiB) and 57 Python objects per run before cosim.fmi.pool
+    check("pendulum_lqr in process", measure(pendulum_scenario(), 150, tmp_path, warm_up=30,
+                                             every=10))
 
 
 @pytest.mark.slow
 def test_1000_pendulum_runs_in_process_grow_under_5_mib(tmp_path):
-    marks = measure(pendulum_scenario(), 1000, tmp_path, warm_up=50)
-    report("pendulum_lqr in process", marks)
-    (_, rss0, fds0, kids0, obj0, _), (_, rss1, fds1, kids1, obj1, _) = marks
-    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
-    assert obj1 - obj0 < 100
-    check_heap(marks)
-    assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"
+    check("pendulum_lqr in process", measure(pendulum_scenario(), 1000, tmp_path, warm_up=50,
+                                             every=25))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("isolation, runs", [("none", 1000), ("process", 150)])
 def test_many_c_fmu_runs_keep_memory_and_descriptors_flat(tmp_path, isolation, runs):
-    fmu = faulty(tmp_path / "fmu")
-    shutil.rmtree(tmp_path / "fmu" / "faulty")
-    marks = measure(c_scenario(fmu, isolation), runs, tmp_path, warm_up=50)
-    report(f"C FMU, isolation {isolation}", marks)
-    (_, rss0, fds0, kids0, _, _), (_, rss1, fds1, kids1, _, _) = marks
-    assert fds1 == fds0 and kids1 == kids0  # no descriptor, no child process left behind
-    check_heap(marks)
-    assert rss1 - rss0 < 5 * MIB, f"resident set grew by {(rss1 - rss0) / MIB:.2f} MiB"
+    check(f"C FMU, isolation {isolation}", measure(c_scenario(c_fmu(tmp_path), isolation), runs,
+                                                   tmp_path, warm_up=50, every=25 if runs > 500 else 10))
+
+
+def _libc():
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    return libc
+
+
+LEAK = 2 * KIB  # per run: under the resident-set slope bound (5.1 KiB), over the heap's (1.0 KiB)
+
+
+@pytest.mark.parametrize("kind", ["malloc", "python"])
+def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
+    """The C FMU's runs in process, each followed by a 2 KiB block kept for ever: malloc'd and
+    written through ctypes, or a Python bytes object appended to a list.  The same criterion
+    the leak tests use must flag it, and measure the injected rate."""
+    libc, kept = _libc(), []
+
+    def leak(i):
+        if kind == "malloc":
+            p = libc.malloc(LEAK)
+            ctypes.memset(p, 1, LEAK)
+            kept.append(p)
+        else:
+            kept.append(bytes([i % 256]) * LEAK)
+
+    try:
+        g = growth(measure(c_scenario(c_fmu(tmp_path), "none"), 60, tmp_path, warm_up=10,
+                           every=5, after_run=leak))
+    finally:
+        if kind == "malloc":
+            for p in kept:
+                libc.free(p)
+    print("\n" + report(f"C FMU with a {kind} leak of 2 KiB per run", g))
+    problems = failures(g)
+    assert any(p.startswith("C heap in use grows") for p in problems), problems
+    assert g.heap_slope == pytest.approx(LEAK, rel=0.25)  # the injected rate
+
+
+def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
+    """The same runs with one 3 MiB block taken and written once, at run 35 (like CPython's
+    interned-string table doubling, 1.85 MiB net, after the 1000 pendulum runs): flat."""
+    libc, kept = _libc(), []
+    step = 3 * MIB
+
+    def once(i):
+        if i == 35:
+            kept.append(libc.malloc(step))
+            ctypes.memset(kept[0], 1, step)
+
+    try:
+        marks = measure(c_scenario(c_fmu(tmp_path), "none"), 60, tmp_path, warm_up=10, every=5,
+                        after_run=once)
+    finally:
+        for p in kept:
+            libc.free(p)
+    g = check("C FMU with a one-off 3 MiB step", marks)
+    assert g.heap[1] - g.heap[0] >= step  # the step is in the figures the criterion judged
+    # a straight Theil-Sen fit through the step would call it a leak
+    assert steady_slope([m.run for m in marks], [m.heap for m in marks], steps=0) > HEAP_SLOPE_BOUND
