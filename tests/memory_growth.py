@@ -100,6 +100,13 @@ def steady_slope(runs, values, steps: int = 1) -> float:
     return float(theilslopes(y, np.asarray(runs, dtype=float))[0])
 
 
+def largest_step(runs, values) -> tuple[int, int, int]:
+    """(increment, first run, last run) of the largest increment between consecutive marks."""
+    d = np.diff(np.asarray(values, dtype=np.int64))
+    k = int(np.argmax(d))
+    return int(d[k]), int(runs[k]), int(runs[k + 1])
+
+
 @dataclass(frozen=True)
 class Growth:
     runs: tuple[int, int]
@@ -110,6 +117,7 @@ class Growth:
     objects: tuple[int, int]
     fds: tuple[int, int]
     children: tuple[int, int]
+    heap_step: tuple[int, int, int] | None = None  #: ``largest_step`` of the heap in use
 
 
 def growth(marks: list[Mark]) -> Growth:
@@ -120,7 +128,8 @@ def growth(marks: list[Mark]) -> Growth:
     return Growth((a.run, b.run), (a.rss, b.rss), steady_slope(runs, [m.rss for m in marks]),
                   (a.heap, b.heap) if has_heap else None,
                   steady_slope(runs, [m.heap for m in marks]) if has_heap else None,
-                  (a.objects, b.objects), (a.fds, b.fds), (a.children, b.children))
+                  (a.objects, b.objects), (a.fds, b.fds), (a.children, b.children),
+                  largest_step(runs, [m.heap for m in marks]) if has_heap else None)
 
 
 def failures(g: Growth, objects: int = OBJECT_BOUND) -> list[str]:
@@ -149,7 +158,8 @@ def report(label: str, g: Growth) -> str:
     """One line of figures (printed by the tests under ``-s``)."""
     heap = "" if g.heap is None else (
         f"; C heap in use {(g.heap[1] - g.heap[0]) / KIB:+.0f} KiB, "
-        f"slope {g.heap_slope / KIB:+.3f} KiB/run")
+        f"slope {g.heap_slope / KIB:+.3f} KiB/run, largest step {g.heap_step[0] / KIB:+.0f} KiB "
+        f"in runs {g.heap_step[1]}-{g.heap_step[2]}")
     return (f"{label}: runs {g.runs[0]} -> {g.runs[1]}: resident set {g.rss[0] / MIB:.1f} -> "
             f"{g.rss[1] / MIB:.1f} MiB ({(g.rss[1] - g.rss[0]) / MIB:+.2f} MiB), slope "
             f"{g.rss_slope / KIB:+.3f} KiB/run{heap}; Python objects {g.objects[0]} -> "
