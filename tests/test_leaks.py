@@ -26,8 +26,8 @@ from faulty_fmus import faulty
 
 psutil = pytest.importorskip("psutil")
 
-from memory_growth import (HEAP_SLOPE_BOUND, KIB, MIB, failures, growth, measure,  # noqa: E402
-                           report, steady_slope)
+from memory_growth import (HEAP_SLOPE_BOUND, KIB, MIB, failures, growth,  # noqa: E402
+                           heap_in_use, measure, report, steady_slope)
 
 
 def c_scenario(fmu, isolation):
@@ -79,8 +79,9 @@ def test_1000_pendulum_runs_in_process_grow_under_5_mib(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("isolation, runs", [("none", 1000), ("process", 150)])
 def test_many_c_fmu_runs_keep_memory_and_descriptors_flat(tmp_path, isolation, runs):
-    check(f"C FMU, isolation {isolation}", measure(c_scenario(c_fmu(tmp_path), isolation), runs,
-                                                   tmp_path, warm_up=50, every=25 if runs > 500 else 10))
+    sc = c_scenario(c_fmu(tmp_path), isolation)
+    check(f"C FMU, isolation {isolation}",
+          measure(sc, runs, tmp_path, warm_up=50, every=25 if runs > 500 else 10))
 
 
 def _libc():
@@ -90,9 +91,11 @@ def _libc():
     return libc
 
 
+needs_glibc = pytest.mark.skipif(heap_in_use() is None, reason="reads the C heap from glibc")
 LEAK = 2 * KIB  # per run: under the resident-set slope bound (5.1 KiB), over the heap's (1.0 KiB)
 
 
+@needs_glibc
 @pytest.mark.parametrize("kind", ["malloc", "python"])
 def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
     """The C FMU's runs in process, each followed by a 2 KiB block kept for ever: malloc'd and
@@ -121,9 +124,11 @@ def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
     assert g.heap_slope == pytest.approx(LEAK, rel=0.25)  # the injected rate
 
 
+@needs_glibc
 def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
     """The same runs with one 3 MiB block taken and written once, at run 35 (like CPython's
-    interned-string table doubling, 1.85 MiB net, after the 1000 pendulum runs): flat."""
+    interned-string table doubling, +1.83 MiB net, in the C FMU's 1000 runs after the
+    pendulum's): flat."""
     libc, kept = _libc(), []
     step = 3 * MIB
 
