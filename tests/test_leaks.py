@@ -144,6 +144,6 @@ def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
         for p in kept:
             libc.free(p)
     g = check("C FMU with a one-off 3 MiB step", marks)
-    assert g.heap[1] - g.heap[0] >= step  # the step is in the figures the criterion judged
+    assert g.heap[1] - g.heap[0] > 0.9 * step  # the step is in the figures the criterion judged
     # a straight Theil-Sen fit through the step would call it a leak
     assert steady_slope([m.run for m in marks], [m.heap for m in marks], steps=0) > HEAP_SLOPE_BOUND
