@@ -182,8 +182,8 @@ class FlexibleTurbine:
             self.u_n += 0.3 * (e["u_n_qs"] - self.u_n)
             self.u_t += 0.3 * (e["u_t_qs"] - self.u_t)
         else:
-            tau1, tau2 = (np.array(v).ravel() for v in oye_time_constants(self.geo, e["a"],
-                                                                           self._wind))
+            tau1, tau2 = (np.array(v).ravel() for v in oye_time_constants(
+                self.geo, e["a"], self.effective_wind(self._wind)))
             k = OYE_K
             self.y_n += dt * ((1 - k) * e["u_n_qs"] - self.y_n) / tau1
             self.u_n += dt * (self.y_n + k * e["u_n_qs"] - self.u_n) / tau2
@@ -215,6 +215,14 @@ class FlexibleTurbine:
         self._solver = None     # re-initialise from the new state
 
     # --- aerodynamics ----------------------------------------------------------------------
+    def effective_wind(self, wind: float) -> float:
+        """The rotor-effective wind [m/s] of Øye's time constants, the tip-speed ratio and
+        ``wind_speed_out``: with a full field, its disk average at the sampling time
+        (``RotorWind.rotor_effective``); else ``wind``, the wind_speed input."""
+        field = getattr(self, "wind_field", None)
+        return float(wind) if field is None else field.rotor_effective(getattr(self, "_t_wind",
+                                                                               0.0))
+
     def _wind_at(self, pos, wind, q):
         """Free wind (global x) at the element positions (N, 3): shear and tower shadow."""
         p = self.p
@@ -330,7 +338,8 @@ class FlexibleTurbine:
         qd[self.i_gen] = rotor_speed
         qq[self.i_pitch] = -pitch
         self.set_coordinates(qq, qd)
-        self.t = 0.0
+        self.t = self._t_wind = 0.0
+        wind = self.effective_wind(wind)      # a full field's own, at t = 0
         self.u_n = 0.25 * max(wind, 0.0) * np.ones(N)
         self.u_t = np.zeros(N)
         self.hold_speed = None
@@ -385,7 +394,7 @@ class FlexibleTurbine:
     def outputs(self, wind=None) -> dict:
         """Output values (plant.OUTPUT_NAMES + EXTRA_OUTPUTS) at the current state."""
         p, mbs, t = self.p, self.mbs, self.tree
-        wind = self._wind if wind is None else wind
+        wind = self.effective_wind(self._wind if wind is None else wind)
         q, qd = self.coordinates()
         e = self.aero_loads(wind, self.q)
         rp, dr = self.geo.rp, self.geo.dr

@@ -91,7 +91,8 @@ def element_positions(azimuth: float, r: np.ndarray, cone: float, hub_height: fl
 
 class RotorWind:
     """The wind a turbine's blade elements see in a field: ``elements(t, azimuth)`` (N,) [m/s]
-    at the BEM's radial stations of every blade (``element_positions``), ``hub(t)`` [m/s].
+    at the BEM's radial stations of every blade (``element_positions``), ``hub(t)`` [m/s],
+    ``rotor_effective(t)`` [m/s] (the disk average, ``FieldSampler.rotor_average``).
 
     p: ``cosim.models.turbine.params.TurbineParams`` (blade radii, precone, hub height, B)."""
 
@@ -101,6 +102,7 @@ class RotorWind:
         self.cone, self.hub_height, self.n_blades = float(p.precone), float(p.hub_height), \
             int(p.n_blades)
         self.radius = float(p.tip_radius)
+        self._disk = None           # rotor_average of every time slice, filled at the first use
 
     @classmethod
     def from_file(cls, path, p) -> "RotorWind":
@@ -114,3 +116,15 @@ class RotorWind:
 
     def hub(self, t: float) -> float:
         return self.sampler.hub(t, self.hub_height)
+
+    def rotor_effective(self, t: float) -> float:
+        """The rotor-effective wind at t [s]: ``FieldSampler.rotor_average`` over the disk of
+        radius tip_radius at hub_height (the wind source's ``rotor_average`` output).  The
+        average of every time slice is taken once; between slices it is linear in t, as the
+        sampler is, so the result equals ``sampler.rotor_average(t, ...)``."""
+        if self._disk is None:
+            smp = self.sampler
+            self._disk = np.array([smp.rotor_average(tk, self.hub_height, self.radius)
+                                   for tk in smp.field.t])
+        i0, i1, ft = self.sampler._time_weights(t)
+        return float((1.0 - ft) * self._disk[i0] + ft * self._disk[i1])
