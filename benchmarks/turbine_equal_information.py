@@ -9,13 +9,17 @@ operating range.
     python benchmarks/turbine_equal_information.py [--speeds 15 18 22] [--seeds 11]
         [--stop 120] [--ecg] [--ecg-stop 60] [--controllers pi rosco nmpc nmpc_off]
         [--wind hub_point|full_field] [--plant nrel5mw|nrel5mw_exudyn] [--nmpc-model NAME]
-        [--nmpc-set KEY=VALUE ...] [--out DIR]
+        [--nmpc-set KEY=VALUE ...] [--rosco-notch RAD_S] [--out DIR]
 
 ``--plant`` picks the plant (``cosim.plants``); the NMPC's reduced model (``--nmpc-model``)
 defaults to the one of the same name when ``cosim.reduced_models`` has it (``nrel5mw_exudyn``:
 Cp/Ct tables identified from the exudyn plant), else ``nrel5mw``.  ``nmpc_off`` is the NMPC with
 learning off (``adaptive = false``).  ``--nmpc-set`` adds NMPC scenario keys to both NMPC
 variants (values parsed as TOML, e.g. ``--nmpc-set wind_method='"ekf"'`` or ``speed_corner=4``).
+``--rosco-notch W`` gives ROSCO the same drive-train notch on its generator speed that
+``--nmpc-set notch_frequency=W`` gives the NMPC (a copy of ROSCO's NREL-5MW DISCON.IN with
+F_NumNotchFilts = 1, F_NotchFreqs = W rad/s, F_NotchBetaNum = 0, F_NotchBetaDen = 0.25, the NMPC's
+defaults, and F_GenSpdNotch_N = 1, F_GenSpdNotch_Ind = 1).
 
 Turbulence: IEC category A, the first 30 s left out.  ``--wind hub_point`` (default): one
 hub-point series applied over the rotor with power-law shear (scenarios/wind_turbulence.toml);
@@ -45,8 +49,11 @@ READS = {
 READS["nmpc_off"] = READS["nmpc"]
 CONTROLLER = {"pi": "turbine_pi", "rosco": "rosco", "nmpc": "nmpc_turbine",
               "nmpc_off": "nmpc_turbine"}
-#: the run's plant and NMPC reduced model (``--plant``, ``--nmpc-model``)
-PLANT = {"plant": "nrel5mw", "model": "nrel5mw", "nmpc": {}}
+#: the run's plant and NMPC reduced model (``--plant``, ``--nmpc-model``); ROSCO's keys
+PLANT = {"plant": "nrel5mw", "model": "nrel5mw", "nmpc": {}, "rosco": {}}
+#: DISCON.IN lines of a generator-speed notch (ROSCO 2.10.6 input names), value by key
+NOTCH_KEYS = ("F_NumNotchFilts", "F_NotchFreqs", "F_NotchBetaNum", "F_NotchBetaDen",
+              "F_GenSpdNotch_N", "F_GenSpdNotch_Ind")
 
 
 def nmpc_model(plant: str) -> str:
@@ -83,11 +90,32 @@ def nmpc_keys(items) -> dict:
     return out
 
 
+def notched_infile(dest: Path, frequency: float, beta_num: float = 0.0,
+                   beta_den: float = 0.25) -> Path:
+    """A copy of the installed ROSCO's NREL-5MW DISCON.IN at ``dest`` with one notch
+    (``frequency`` rad/s, ROSCO's F_NotchBetaNum / F_NotchBetaDen) on the generator speed."""
+    from cosim.controllers.turbine.discon import patch_infile, rosco_paths
+
+    patch_infile(rosco_paths()[1], dest, 0)
+    values = dict(zip(NOTCH_KEYS, (1, frequency, beta_num, beta_den, 1, 1)))
+    lines = []
+    for line in dest.read_text().splitlines():
+        _, sep, comment = line.partition("!")
+        key = comment.split()[0] if comment.split() else ""
+        lines.append(f"{values.pop(key):<20g}{sep}{comment}" if key in values else line)
+    if values:
+        raise SystemExit(f"error: ROSCO's DISCON.IN has no {', '.join(values)} line")
+    dest.write_text("\n".join(lines) + "\n")
+    return dest
+
+
 def scenario(kind: str, wind: dict, plant: dict, stop: float, start: float, seed: int,
              plant_name: str = "nrel5mw", model: str = "nrel5mw") -> dict:
     params = {}
     if kind.startswith("nmpc"):
         params = {"adaptive": kind == "nmpc", "model": model, **PLANT["nmpc"]}
+    elif kind == "rosco":
+        params = dict(PLANT["rosco"])
     ctrl = {"controller": CONTROLLER[kind], "step": 0.05, "parameters": params}
     return {
         "name": f"equal_information_{kind}", "seed": seed, "connections": connections(kind),
@@ -165,11 +193,19 @@ def main(argv=None) -> int:
                     help="NMPC reduced model (default: the plant's own if registered)")
     ap.add_argument("--nmpc-set", nargs="*", default=[], metavar="KEY=VALUE",
                     help="NMPC scenario keys for both NMPC variants (TOML values)")
+    ap.add_argument("--rosco-notch", type=float, default=0.0, metavar="RAD_S",
+                    help="ROSCO's generator-speed notch, rad/s (0: off, ROSCO's NREL-5MW deck)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     PLANT.update(plant=args.plant, model=args.nmpc_model or nmpc_model(args.plant),
                  nmpc=nmpc_keys(args.nmpc_set))
+    if args.rosco_notch < 0:
+        raise SystemExit(f"error: --rosco-notch must be >= 0, got {args.rosco_notch:g}")
     root = Path(args.out or tempfile.mkdtemp(prefix="equal_information_"))
+    if args.rosco_notch > 0:
+        root.mkdir(parents=True, exist_ok=True)
+        PLANT["rosco"] = {"infile": str(notched_infile(root / "DISCON_notch.IN",
+                                                       args.rosco_notch))}
     results = {}
 
     def field(v, s):
