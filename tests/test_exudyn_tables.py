@@ -58,13 +58,13 @@ def test_committed_table_is_what_the_exudyn_plant_gives(tmp_path):
     from cosim.controllers.turbine.aero_tables import generate_tables
 
     ref = read_table(EXUDYN_TABLE)
-    out = generate_tables("nrel5mw_exudyn", tmp_path / "t.txt", [1.0, 11.0], [7.0, 7.5], 10.0,
+    out = generate_tables("nrel5mw_exudyn", tmp_path / "t.txt", [0.0, 10.0], [7.0, 7.5], 10.0,
                           settle_time=2.0, average_time=3.0,
                           start_values={"shear_exp": 0.0, "tower_shadow": 0.0,
                                         "settle_time": 3.0})
     new = read_table(out)
     for i, tsr in enumerate((7.0, 7.5)):
-        for j, pitch in enumerate((1.0, 11.0)):
+        for j, pitch in enumerate((0.0, 10.0)):
             ii = list(ref["tsr"]).index(tsr)
             k = list(ref["pitch_deg"]).index(pitch)
             assert new["cp"][i, j] == pytest.approx(ref["cp"][ii, k], abs=2e-3)
