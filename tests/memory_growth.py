@@ -11,7 +11,9 @@ open file descriptors and the child processes.  ``failures`` says what grew too 
   would spread over the whole run;
 - total growth from the first mark to the last, under the issue's floor (5 MiB), the step
   included;
-- Python objects (fewer than 100 more), descriptors and children (none more).
+- Python objects the collector tracks: the same steady slope (under 0.5 a run; a leak of one
+  object per run fails) and under 5000 more in all (a cache filled once, at some run, is a step);
+  descriptors and children (none more).
 """
 from __future__ import annotations
 
@@ -33,8 +35,11 @@ TOTAL_BOUND = 5 * MIB
 RSS_SLOPE_BOUND = TOTAL_BOUND / 1000
 #: steady C-heap growth allowed per run (1.0 KiB): memory handed out and never returned
 HEAP_SLOPE_BOUND = MIB / 1000
-#: more Python objects tracked by the collector at the last mark than at the first
-OBJECT_BOUND = 100
+#: steady growth of the Python objects the collector tracks, per run (the marks themselves add
+#: one per mark)
+OBJECT_SLOPE_BOUND = 0.5
+#: more Python objects at the last mark than at the first, a one-off step included
+OBJECT_BOUND = 5000
 
 
 class _MallInfo2(ctypes.Structure):
@@ -118,6 +123,7 @@ class Growth:
     fds: tuple[int, int]
     children: tuple[int, int]
     heap_step: tuple[int, int, int] | None = None  #: ``largest_step`` of the heap in use
+    objects_slope: float = 0.0  #: objects per run, after the largest step
 
 
 def growth(marks: list[Mark]) -> Growth:
@@ -129,7 +135,8 @@ def growth(marks: list[Mark]) -> Growth:
                   (a.heap, b.heap) if has_heap else None,
                   steady_slope(runs, [m.heap for m in marks]) if has_heap else None,
                   (a.objects, b.objects), (a.fds, b.fds), (a.children, b.children),
-                  largest_step(runs, [m.heap for m in marks]) if has_heap else None)
+                  largest_step(runs, [m.heap for m in marks]) if has_heap else None,
+                  steady_slope(runs, [m.objects for m in marks]))
 
 
 def failures(g: Growth, objects: int = OBJECT_BOUND) -> list[str]:
@@ -146,6 +153,9 @@ def failures(g: Growth, objects: int = OBJECT_BOUND) -> list[str]:
                        f"(bound {HEAP_SLOPE_BOUND / KIB:.2f})")
         if g.heap[1] - g.heap[0] >= TOTAL_BOUND:
             out.append(f"C heap in use grew by {(g.heap[1] - g.heap[0]) / MIB:.2f} MiB (bound 5)")
+    if g.objects_slope >= OBJECT_SLOPE_BOUND:
+        out.append(f"Python objects grow {g.objects_slope:.2f} per run "
+                   f"(bound {OBJECT_SLOPE_BOUND})")
     if g.objects[1] - g.objects[0] >= objects:
         out.append(f"{g.objects[1] - g.objects[0]} Python objects more (bound {objects})")
     if g.fds[1] != g.fds[0] or g.children[1] != g.children[0]:
@@ -163,4 +173,4 @@ def report(label: str, g: Growth) -> str:
     return (f"{label}: runs {g.runs[0]} -> {g.runs[1]}: resident set {g.rss[0] / MIB:.1f} -> "
             f"{g.rss[1] / MIB:.1f} MiB ({(g.rss[1] - g.rss[0]) / MIB:+.2f} MiB), slope "
             f"{g.rss_slope / KIB:+.3f} KiB/run{heap}; Python objects {g.objects[0]} -> "
-            f"{g.objects[1]}, open fds {g.fds[0]} -> {g.fds[1]}")
+            f"{g.objects[1]} (slope {g.objects_slope:+.3f}/run), open fds {g.fds[0]} -> {g.fds[1]}")

@@ -147,3 +147,27 @@ def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
     assert g.heap[1] - g.heap[0] > 0.9 * step  # the step is in the figures the criterion judged
     # a straight Theil-Sen fit through the step would call it a leak
     assert steady_slope([m.run for m in marks], [m.heap for m in marks], steps=0) > HEAP_SLOPE_BOUND
+
+
+def test_the_criterion_counts_python_objects_by_their_steady_slope(tmp_path):
+    """One small list kept per run (a registry or cache that grows with every run) fails the
+    object slope; 2000 objects made once, at run 35 (a cache filled on first use), pass.  (A
+    dict of plain numbers would not do: CPython leaves it untracked by the collector.)"""
+    kept = []
+
+    def leak(i):
+        kept.append([i])
+
+    def once(i):
+        if i == 35:
+            kept.extend([{"k": k}] for k in range(2000))
+
+    sc = c_scenario(c_fmu(tmp_path), "none")
+    g = growth(measure(sc, 60, tmp_path, warm_up=10, every=5, after_run=leak))
+    print("\n" + report("C FMU keeping a list per run", g))
+    assert any(p.startswith("Python objects grow") for p in failures(g)), failures(g)
+    assert g.objects_slope >= 1.0  # the kept list, and one mark every five runs
+    kept.clear()
+    g = check("C FMU with 2000 objects made once", measure(sc, 60, tmp_path, warm_up=10,
+                                                            every=5, after_run=once))
+    assert g.objects[1] - g.objects[0] >= 2000
