@@ -1,27 +1,41 @@
-"""Real-time factor of the adaptive turbine NMPC: the IPOPT reference path against fast solver
-paths, all in the same run on the same machine.
+"""Real-time factor of the adaptive turbine NMPC: fast solver paths against a CONVERGED IPOPT
+reference, all in the same run on the same machine.
 
     python benchmarks/turbine_nmpc_rtf.py [--stop 60] [--fast NAME=JSON ...] [--no-ecg]
+                                          [--no-spread]
     python benchmarks/turbine_nmpc_rtf.py --stop 300        # the full 300 s turbulent run
 
-Fast paths (default both; controller parameters added to the reference's):
+Reference ``ipopt_converged``: IPOPT with tol 1e-10, no acceptable-point stop
+(acceptable_iter = 0), max_iter 200 -- every sample's NLP solved to its optimum, so that the
+closed loop depends on the NLP only, not on where a solver happens to stop.  Spread check
+``ipopt_converged_1e-9`` (off with ``--no-spread``): the same at tol 1e-9 -- how far two
+converged solutions of the same closed loop lie apart (the statistic's own reproducibility).
+
+Paths (controller parameters added to the scenario's; default all four):
+- ``ipopt``: the controller's default IPOPT (tol 1e-6, acceptable_tol 1e-4 after 2 iterations,
+  max_iter 30), the earlier reference;
 - ``ipopt_jit_pd``: ``{"solver": "ipopt", "jit": true, "warm_start": "primal-dual"}`` -- the same
-  NLP and solver, its functions compiled (cosim.controllers.nmpc_solvers, cache warmed before the
-  timed runs) and IPOPT warm-started from the shifted multipliers too;
+  NLP and solver options, its functions compiled (cosim.controllers.nmpc_solvers, cache warmed
+  before the timed runs) and IPOPT warm-started from the shifted multipliers too;
 - ``rti``: ``{"solver": "rti"}`` -- one Gauss-Newton QP step per sample (real-time iterations),
-  IPOPT rescue when the QP fails.
+  IPOPT rescue when the QP fails;
+- ``sqp_newton``: ``{"solver": "sqp-newton", "jit": true, "warm_start": "primal-dual"}`` -- full
+  steps of exact-Hessian SQP (qrqp QPs) from the shifted primal-dual solution until
+  max |dz| <= 1e-9 (scaled), the converged IPOPT as rescue.
 
 Runs (controller ``nmpc_turbine``, ``adaptive = true``, information = "measured" through
 ``turbine_sensors``, as the regression case ``wind_turbulence_nmpc``):
 - turbulence: scenarios/wind_turbulence.toml, 18 m/s category-A turbulence, seed 1, ``--stop`` s;
-  rotor_speed_std / overshoot from 30 s (the scenario's metrics);
+  rotor_speed_std / overshoot from 30 s (the scenario's metrics), and the same two over the
+  first 60 s after the start-up (30-90 s: a shorter statistic);
 - ECG: scenarios/wind_equal_information.toml (the paper's extreme coherent gust from 20 s, 60 s);
   rotor_speed_overshoot over the whole run.
 Per run: the runner's real-time factor (wall time including the controllers' set-up / simulated
 time), the loop-only factor (set-up excluded), the NMPC's median / p95 solve time, failed solves
-(the window flown by the fallback) and, for rti, the solves handed to its IPOPT rescue.  The
-machine is shared: the 1-minute load average is printed before each run, and the fast/IPOPT
-ratios are the figures to compare.  Last line: one JSON object.
+(the window flown by the fallback), the solves handed to a rescue solver, and the largest
+|rotor speed - reference run's| (rad/s) over the turbulent run.  The machine is shared: the
+1-minute load average is printed before each run, and the ratios to the reference in the same
+run are the figures to compare.  Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -34,13 +48,25 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import cosim  # noqa: E402
 
 
-FAST = {"ipopt_jit_pd": {"solver": "ipopt", "jit": True, "warm_start": "primal-dual"},
-        "rti": {"solver": "rti"}}
+#: IPOPT run to its optimum at every sample: tight tolerance, no acceptable-point stop
+CONVERGED_IPOPT = {"tol": 1e-10, "acceptable_iter": 0, "mu_init": 1e-3}
+REFERENCE = {"solver": "ipopt", "max_iter": 200,
+             "solver_options": {"ipopt": CONVERGED_IPOPT}}
+SPREAD = {"solver": "ipopt", "max_iter": 200,
+          "solver_options": {"ipopt": {**CONVERGED_IPOPT, "tol": 1e-9}}}
+FAST = {"ipopt": {"solver": "ipopt"},
+        "ipopt_jit_pd": {"solver": "ipopt", "jit": True, "warm_start": "primal-dual"},
+        "rti": {"solver": "rti"},
+        "sqp_newton": {"solver": "sqp-newton", "jit": True, "warm_start": "primal-dual"}}
+#: window of the shorter statistic (s): the first 60 s after the scenario's 30 s start
+SHORT = (30.0, 90.0)
 
 
 def warm_jit_cache(params: dict) -> None:
@@ -60,8 +86,13 @@ def turbulence_case(stop: float) -> dict:
     return s
 
 
+#: Omega* = 12.1 rpm (Jonkman et al. 2009, table 1-1), the scenarios' metric reference
+RATED_SPEED = 1.2671090
+
+
 def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
-    """One run with the controller parameters ``ctrl`` added; its figures."""
+    """One run with the controller parameters ``ctrl`` added; its figures (and, under
+    ``"_speed"``, its time and rotor-speed series, dropped from the JSON)."""
     s = dict(base_set)
     params = dict(s.get("components.ctrl.parameters", {"adaptive": True}))
     params.update(ctrl)
@@ -72,6 +103,9 @@ def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
     m = r.metrics
     span = m["end_time"] - m["start_time"]
     c = m["ctrl"]
+    t, w = np.asarray(r.series["time"]), np.asarray(r.series["plant.rotor_speed"])
+    short = (t >= SHORT[0]) & (t <= SHORT[1])
+    e = w[short] / RATED_SPEED - 1.0
     return {"load_1min": load, "wall_s": time.perf_counter() - t0,
             "rtf": m["real_time_factor"],
             "rtf_loop": (m["wall_time_s"] - m["setup_time_s"]) / span,
@@ -80,7 +114,28 @@ def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
             "n_solves": c["n_solves"], "failures": c["solver_failures"],
             "rescues": c.get("solver_rescues", 0), "mean_iterations": c["mean_iterations"],
             "rotor_speed_std": m["rotor_speed_std"],
-            "rotor_speed_overshoot": m["rotor_speed_overshoot"]}
+            "rotor_speed_overshoot": m["rotor_speed_overshoot"],
+            **({"rotor_speed_std_30_90": float(np.std(e)),
+                "rotor_speed_overshoot_30_90": float(np.max(e))} if t[-1] >= SHORT[1] else {}),
+            "_speed": (t, w)}
+
+
+def compare(res: dict, ref: str) -> None:
+    """Add ``vs_<ref>`` (ratios, % differences, max |rotor speed difference|) to every path."""
+    i = res[ref]
+    keys = [k for k in ("rotor_speed_std", "rotor_speed_overshoot", "rotor_speed_std_30_90",
+                        "rotor_speed_overshoot_30_90") if k in i]
+    for name, f in res.items():
+        if name == ref:
+            continue
+        c = {"rtf_ratio": f["rtf"] / i["rtf"], "rtf_loop_ratio": f["rtf_loop"] / i["rtf_loop"],
+             "solve_median_ratio": f["solve_median_ms"] / i["solve_median_ms"]}
+        for k in keys:
+            c[f"{k}_diff_pct"] = 100 * (f[k] - i[k]) / i[k]
+        (tf, wf), (ti, wi) = f["_speed"], i["_speed"]
+        if len(tf) == len(ti) and np.allclose(tf, ti):
+            c["rotor_speed_max_abs_diff"] = float(np.max(np.abs(wf - wi)))
+        f[f"vs_{ref}"] = c
 
 
 def main(argv=None) -> int:
@@ -89,40 +144,45 @@ def main(argv=None) -> int:
     ap.add_argument("--fast", action="append", metavar="NAME=JSON",
                     help="a fast path: its name and controller parameters (repeatable)")
     ap.add_argument("--no-ecg", action="store_true", help="skip the ECG runs")
+    ap.add_argument("--no-spread", action="store_true",
+                    help="skip the second converged reference (tol 1e-9)")
     a = ap.parse_args(argv)
     fast = dict(FAST) if not a.fast else {
         f.split("=", 1)[0]: json.loads(f.split("=", 1)[1]) for f in a.fast}
-    for params in fast.values():
+    paths = {"ipopt_converged": REFERENCE, **({} if a.no_spread else
+                                              {"ipopt_converged_1e-9": SPREAD}), **fast}
+    for params in paths.values():
         warm_jit_cache(params)
     cases = [("turbulence", "scenarios/wind_turbulence.toml", turbulence_case(a.stop))]
     if not a.no_ecg:
         cases.append(("ecg", "scenarios/wind_equal_information.toml", {}))
     out: dict = {"machine": f"{platform.processor() or platform.machine()}, "
-                 f"{os.cpu_count()} cores", "stop_s": a.stop, "fast": fast}
+                 f"{os.cpu_count()} cores", "python": platform.python_version(),
+                 "stop_s": a.stop, "reference": REFERENCE, "paths": paths}
     for label, scen, base in cases:
-        res = {"ipopt": run(scen, base, {"solver": "ipopt"})}
-        res.update({name: run(scen, base, params) for name, params in fast.items()})
-        out[label] = res
+        res = {name: run(scen, base, params) for name, params in paths.items()}
+        compare(res, "ipopt_converged")
         print(f"{label} ({base.get('simulation.stop_time', 'scenario')} s):")
-        print(f"  {'path':13s} {'load':>5s} {'RTF':>6s} {'RTF loop':>8s} {'median ms':>9s} "
+        print(f"  {'path':21s} {'load':>5s} {'RTF':>6s} {'RTF loop':>8s} {'median ms':>9s} "
               f"{'p95 ms':>7s} {'fails':>5s} {'rescues':>7s} {'speed std':>10s} {'overshoot':>10s}")
         for name, r in res.items():
-            print(f"  {name:13s} {r['load_1min']:5.2f} {r['rtf']:6.3f} {r['rtf_loop']:8.3f} "
+            print(f"  {name:21s} {r['load_1min']:5.2f} {r['rtf']:6.3f} {r['rtf_loop']:8.3f} "
                   f"{r['solve_median_ms']:9.2f} {r['solve_p95_ms']:7.2f} {r['failures']:5d} "
                   f"{r['rescues']:7d} {r['rotor_speed_std']:10.5f} "
                   f"{r['rotor_speed_overshoot']:10.5f}")
-        i = res["ipopt"]
-        for name in fast:
-            f = res[name]
-            f["vs_ipopt"] = c = {"rtf_ratio": f["rtf"] / i["rtf"],
-                                 "rtf_loop_ratio": f["rtf_loop"] / i["rtf_loop"],
-                                 "solve_median_ratio": f["solve_median_ms"] / i["solve_median_ms"]}
-            for k in ("rotor_speed_std", "rotor_speed_overshoot"):
-                c[f"{k}_diff_pct"] = 100 * (f[k] - i[k]) / i[k]
-            print(f"  {name}/ipopt: RTF {c['rtf_ratio']:.3f}, loop RTF {c['rtf_loop_ratio']:.3f}, "
-                  f"median solve {c['solve_median_ratio']:.3f}; std "
-                  f"{c['rotor_speed_std_diff_pct']:+.2f} %, overshoot "
-                  f"{c['rotor_speed_overshoot_diff_pct']:+.2f} %")
+        for name, r in res.items():
+            c = r.get("vs_ipopt_converged")
+            if c is None:
+                continue
+            extra = "".join(f", {k[len('rotor_speed_'):-len('_diff_pct')]} {c[k]:+.2f} %"
+                            for k in ("rotor_speed_std_30_90_diff_pct",
+                                      "rotor_speed_overshoot_30_90_diff_pct") if k in c)
+            print(f"  {name}/ipopt_converged: RTF {c['rtf_ratio']:.3f}, loop RTF "
+                  f"{c['rtf_loop_ratio']:.3f}, median solve {c['solve_median_ratio']:.3f}; std "
+                  f"{c['rotor_speed_std_diff_pct']:+.3f} %, overshoot "
+                  f"{c['rotor_speed_overshoot_diff_pct']:+.3f} %{extra}; max |dOmega| "
+                  f"{c.get('rotor_speed_max_abs_diff', float('nan')):.2e} rad/s")
+        out[label] = {n: {k: v for k, v in r.items() if k != "_speed"} for n, r in res.items()}
     print(json.dumps(out))
     return 0
 

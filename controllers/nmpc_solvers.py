@@ -112,11 +112,18 @@ class RTISolver:
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
-                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1):
+                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1,
+                 hessian: str = "gauss-newton"):
+        if hessian not in ("gauss-newton", "exact"):
+            raise ValueError(f"hessian must be 'gauss-newton' or 'exact', got {hessian!r}")
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        lam = ca.SX.sym("lam_g", g.numel())
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
-        lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
+        outs = [ca.gradient(J, z), g, A, H, J]
+        if hessian == "exact":              # Hessian of the Lagrangian J + lam_g' g
+            outs.append(ca.hessian(J + ca.dot(lam, g), z)[0])
+        lin = ca.Function("rti_lin", [z, p, lam], outs)
         self.lin = compiled_function(lin) if jit else lin
         opts = {"error_on_fail": False}
         opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
@@ -125,8 +132,34 @@ class RTISolver:
                      "qpoases": {"printLevel": "none", "sparse": True}}.get(qpsol, {}))
         opts.update(qpsol_options or {})
         self.qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": A.sparsity()}, opts)
+        self.qp_exact = (ca.conic("rti_qp_exact", qpsol, {"h": outs[5].sparsity(),
+                                                          "a": A.sparsity()}, opts)
+                         if hessian == "exact" else None)
+        self.hessian = hessian
         self.max_iter, self.tol, self.steps = int(max_iter), float(tol), max(int(steps), 1)
         self._stats = {"success": False, "iter_count": 0, "return_status": "not solved"}
+        #: exact-Hessian QPs that failed and were re-solved with the Gauss-Newton Hessian
+        self.gauss_newton_steps = 0
+
+    def _step(self, z, p, lam_x, lam_g, lbx, ubx, lbg, ubg):
+        """One SQP step from (z, lam_g): (QP solved, dz, lam_x, lam_g, cost at z)."""
+        out = self.lin(z, p, lam_g)
+        grad, gv, A, H, J = out[:5]
+        gv = np.array(gv).reshape(-1)
+        qp_args = dict(g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z)
+        if self.qp_exact is None:           # the QP solver's active set from the multipliers
+            qp_args.update(lam_x0=lam_x, lam_a0=lam_g)
+        else:   # measured: qrqp from the shifted multipliers' active set ran into its limit
+            # (1000 iterations) on most turbine samples; cold, it solved them in ~50 iterations
+            r = self.qp_exact(h=out[5], **qp_args)
+            dz = np.array(r["x"]).reshape(-1)
+            if self.qp_exact.stats().get("success", False) and np.all(np.isfinite(dz)):
+                return True, dz, r, J, ""
+            self.gauss_newton_steps += 1    # indefinite or failed: the convex GN QP instead
+        r = self.qp(h=H, **qp_args)
+        dz = np.array(r["x"]).reshape(-1)
+        ok = bool(self.qp.stats().get("success", False) and np.all(np.isfinite(dz)))
+        return ok, dz, r, J, self.qp.stats().get("return_status", "?")
 
     def stats(self) -> dict:
         return dict(self._stats)
@@ -141,13 +174,9 @@ class RTISolver:
         n = self.steps if single_step else self.max_iter
         status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
         for it in range(1, n + 1):
-            grad, gv, A, H, J = self.lin(z, p)
-            gv = np.array(gv).reshape(-1)
-            r = self.qp(h=H, g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z,
-                        lam_x0=lam_x, lam_a0=lam_g)
-            dz = np.array(r["x"]).reshape(-1)
-            if not (self.qp.stats().get("success", False) and np.all(np.isfinite(dz))):
-                status, qp_ok = f"QP failed: {self.qp.stats().get('return_status', '?')}", False
+            qp_ok, dz, r, J, qp_status = self._step(z, p, lam_x, lam_g, lbx, ubx, lbg, ubg)
+            if not qp_ok:
+                status = f"QP failed: {qp_status}"
                 break
             z = z + dz
             lam_x, lam_g = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
