@@ -32,6 +32,11 @@ import numpy as np
 
 log = logging.getLogger("cosim")
 
+#: step halvings of the exact-Hessian SQP's line search before the last (smallest) is taken
+ARMIJO_HALVINGS = 12
+#: max |dz| (scaled) below which the exact-Hessian SQP takes full steps without the line search
+#: (the local, quadratically converging regime; the l1 merit would reject them: Maratos effect)
+FULL_STEPS_BELOW = 1e-2
 #: flags of the shared libraries (O1: compile time of the generated NLP code grows fast with O2+)
 JIT_FLAGS = ("-O1", "-shared", "-fPIC")
 
@@ -125,6 +130,8 @@ class RTISolver:
             outs.append(ca.hessian(J + ca.dot(lam, g), z)[0])
         lin = ca.Function("rti_lin", [z, p, lam], outs)
         self.lin = compiled_function(lin) if jit else lin
+        merit = ca.Function("rti_fg", [z, p], [J, g])     # the line search's cost, constraints
+        self.fg = (compiled_function(merit) if jit else merit) if hessian == "exact" else None
         opts = {"error_on_fail": False}
         opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
                      "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
@@ -161,6 +168,29 @@ class RTISolver:
         ok = bool(self.qp.stats().get("success", False) and np.all(np.isfinite(dz)))
         return ok, dz, r, J, self.qp.stats().get("return_status", "?")
 
+    def _line_search(self, z, dz, p, lam_qp, nu, lbg, ubg):
+        """Armijo backtracking on the l1 merit J + nu |constraint violation|_1 (Nocedal & Wright
+        2006, Numerical Optimization, 2nd ed., algorithm 18.3); nu >= 1.1 max |lam| keeps the QP
+        step a descent direction.  Returns (step length, nu); the bounds on z hold for any
+        step length in (0, 1] (the QP keeps z + dz inside them)."""
+        def phi(zz):
+            J, gv = self.fg(zz, p)
+            gv = np.array(gv).reshape(-1)
+            return float(J) + nu * float(np.sum(np.maximum(gv - ubg, 0) + np.maximum(lbg - gv, 0)))
+
+        nu = max(nu, 1.1 * float(np.max(np.abs(lam_qp), initial=0.0)))
+        J0, g0 = self.fg(z, p)
+        g0 = np.array(g0).reshape(-1)
+        viol = float(np.sum(np.maximum(g0 - ubg, 0) + np.maximum(lbg - g0, 0)))
+        grad = np.array(self.lin(z, p, lam_qp)[0]).reshape(-1)
+        slope = float(grad @ dz) - nu * viol      # directional derivative of the merit
+        phi0, a = float(J0) + nu * viol, 1.0
+        for _ in range(ARMIJO_HALVINGS):
+            if phi(z + a * dz) <= phi0 + 1e-4 * a * min(slope, 0.0):
+                return a, nu
+            a *= 0.5
+        return a, nu
+
     def stats(self) -> dict:
         return dict(self._stats)
 
@@ -173,14 +203,19 @@ class RTISolver:
         lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
         n = self.steps if single_step else self.max_iter
         status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
+        nu = 0.0
         for it in range(1, n + 1):
             qp_ok, dz, r, J, qp_status = self._step(z, p, lam_x, lam_g, lbx, ubx, lbg, ubg)
             if not qp_ok:
                 status = f"QP failed: {qp_status}"
                 break
-            z = z + dz
-            lam_x, lam_g = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
-            if np.max(np.abs(dz), initial=0.0) <= self.tol:
+            lx, lg = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
+            a = 1.0
+            if self.fg is not None and np.max(np.abs(dz), initial=0.0) > FULL_STEPS_BELOW:
+                a, nu = self._line_search(z, dz, p, lg, nu, lbg, ubg)
+            z = z + a * dz
+            lam_x, lam_g = lam_x + a * (lx - lam_x), lam_g + a * (lg - lam_g)
+            if a == 1.0 and np.max(np.abs(dz), initial=0.0) <= self.tol:
                 status, ok = "converged", True
                 break
         if single_step and qp_ok and not ok:
