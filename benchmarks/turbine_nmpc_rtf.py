@@ -19,9 +19,12 @@ Paths (controller parameters added to the scenario's; default all four):
   before the timed runs) and IPOPT warm-started from the shifted multipliers too;
 - ``rti``: ``{"solver": "rti"}`` -- one Gauss-Newton QP step per sample (real-time iterations),
   IPOPT rescue when the QP fails;
-- ``sqp_newton``: ``{"solver": "sqp-newton", "jit": true, "warm_start": "primal-dual"}`` -- full
-  steps of exact-Hessian SQP (qrqp QPs) from the shifted primal-dual solution until
-  max |dz| <= 1e-9 (scaled), the converged IPOPT as rescue.
+- ``ipopt_converged_jit_pd``: the reference's IPOPT options with ``jit = true, warm_start =
+  "primal-dual"`` -- the same converged solve, compiled functions and shifted multipliers.
+(An exact-Hessian SQP iterated to convergence from the shifted solution, qrqp QPs, was measured
+and dropped: from the shifted multipliers qrqp hit its 1000-iteration limit on most samples;
+cold QPs with an l1-merit line search still handed 88 of 150 solves to the IPOPT rescue in the
+first 30 s, median 686 ms against IPOPT's ~200 ms -- commit 69b11e6.)
 
 Runs (controller ``nmpc_turbine``, ``adaptive = true``, information = "measured" through
 ``turbine_sensors``, as the regression case ``wind_turbulence_nmpc``):
@@ -64,7 +67,7 @@ SPREAD = {"solver": "ipopt", "max_iter": 200,
 FAST = {"ipopt": {"solver": "ipopt"},
         "ipopt_jit_pd": {"solver": "ipopt", "jit": True, "warm_start": "primal-dual"},
         "rti": {"solver": "rti"},
-        "sqp_newton": {"solver": "sqp-newton", "jit": True, "warm_start": "primal-dual"}}
+        "ipopt_converged_jit_pd": {**REFERENCE, "jit": True, "warm_start": "primal-dual"}}
 #: window of the shorter statistic (s): the first 60 s after the scenario's 30 s start
 SHORT = (30.0, 90.0)
 

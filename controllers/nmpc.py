@@ -84,7 +84,7 @@ class NMPCSettings:
     w_ref: Vec = setting(None, doc="disturbance at which the LQR is designed (None: zeros)")
     terminal_weight: str | Mat = setting(None, doc="terminal weight P: 'lqr' (CARE solution), "
                                          "a diagonal or matrix (None: none)")
-    solver: str = setting("sqp", choices=("sqp", "ipopt", "rti", "sqp-newton"),
+    solver: str = setting("sqp", choices=("sqp", "ipopt", "rti"),
                           doc="NLP solver: CasADi sqpmethod, IPOPT, real-time iterations "
                           "(one Gauss-Newton QP step per solve from the shifted solution, "
                           "cosim.controllers.nmpc_solvers)")

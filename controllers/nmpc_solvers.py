@@ -32,11 +32,6 @@ import numpy as np
 
 log = logging.getLogger("cosim")
 
-#: step halvings of the exact-Hessian SQP's line search before the last (smallest) is taken
-ARMIJO_HALVINGS = 12
-#: max |dz| (scaled) below which the exact-Hessian SQP takes full steps without the line search
-#: (the local, quadratically converging regime; the l1 merit would reject them: Maratos effect)
-FULL_STEPS_BELOW = 1e-2
 #: flags of the shared libraries (O1: compile time of the generated NLP code grows fast with O2+)
 JIT_FLAGS = ("-O1", "-shared", "-fPIC")
 
@@ -117,21 +112,12 @@ class RTISolver:
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
-                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1,
-                 hessian: str = "gauss-newton"):
-        if hessian not in ("gauss-newton", "exact"):
-            raise ValueError(f"hessian must be 'gauss-newton' or 'exact', got {hessian!r}")
+                 max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
-        lam = ca.SX.sym("lam_g", g.numel())
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
-        outs = [ca.gradient(J, z), g, A, H, J]
-        if hessian == "exact":              # Hessian of the Lagrangian J + lam_g' g
-            outs.append(ca.hessian(J + ca.dot(lam, g), z)[0])
-        lin = ca.Function("rti_lin", [z, p, lam], outs)
+        lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
         self.lin = compiled_function(lin) if jit else lin
-        merit = ca.Function("rti_fg", [z, p], [J, g])     # the line search's cost, constraints
-        self.fg = (compiled_function(merit) if jit else merit) if hessian == "exact" else None
         opts = {"error_on_fail": False}
         opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
                      "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
@@ -139,57 +125,8 @@ class RTISolver:
                      "qpoases": {"printLevel": "none", "sparse": True}}.get(qpsol, {}))
         opts.update(qpsol_options or {})
         self.qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": A.sparsity()}, opts)
-        self.qp_exact = (ca.conic("rti_qp_exact", qpsol, {"h": outs[5].sparsity(),
-                                                          "a": A.sparsity()}, opts)
-                         if hessian == "exact" else None)
-        self.hessian = hessian
         self.max_iter, self.tol, self.steps = int(max_iter), float(tol), max(int(steps), 1)
         self._stats = {"success": False, "iter_count": 0, "return_status": "not solved"}
-        #: exact-Hessian QPs that failed and were re-solved with the Gauss-Newton Hessian
-        self.gauss_newton_steps = 0
-
-    def _step(self, z, p, lam_x, lam_g, lbx, ubx, lbg, ubg):
-        """One SQP step from (z, lam_g): (QP solved, dz, lam_x, lam_g, cost at z)."""
-        out = self.lin(z, p, lam_g)
-        grad, gv, A, H, J = out[:5]
-        gv = np.array(gv).reshape(-1)
-        qp_args = dict(g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z)
-        if self.qp_exact is None:           # the QP solver's active set from the multipliers
-            qp_args.update(lam_x0=lam_x, lam_a0=lam_g)
-        else:   # measured: qrqp from the shifted multipliers' active set ran into its limit
-            # (1000 iterations) on most turbine samples; cold, it solved them in ~50 iterations
-            r = self.qp_exact(h=out[5], **qp_args)
-            dz = np.array(r["x"]).reshape(-1)
-            if self.qp_exact.stats().get("success", False) and np.all(np.isfinite(dz)):
-                return True, dz, r, J, ""
-            self.gauss_newton_steps += 1    # indefinite or failed: the convex GN QP instead
-        r = self.qp(h=H, **qp_args)
-        dz = np.array(r["x"]).reshape(-1)
-        ok = bool(self.qp.stats().get("success", False) and np.all(np.isfinite(dz)))
-        return ok, dz, r, J, self.qp.stats().get("return_status", "?")
-
-    def _line_search(self, z, dz, p, lam_qp, nu, lbg, ubg):
-        """Armijo backtracking on the l1 merit J + nu |constraint violation|_1 (Nocedal & Wright
-        2006, Numerical Optimization, 2nd ed., algorithm 18.3); nu >= 1.1 max |lam| keeps the QP
-        step a descent direction.  Returns (step length, nu); the bounds on z hold for any
-        step length in (0, 1] (the QP keeps z + dz inside them)."""
-        def phi(zz):
-            J, gv = self.fg(zz, p)
-            gv = np.array(gv).reshape(-1)
-            return float(J) + nu * float(np.sum(np.maximum(gv - ubg, 0) + np.maximum(lbg - gv, 0)))
-
-        nu = max(nu, 1.1 * float(np.max(np.abs(lam_qp), initial=0.0)))
-        J0, g0 = self.fg(z, p)
-        g0 = np.array(g0).reshape(-1)
-        viol = float(np.sum(np.maximum(g0 - ubg, 0) + np.maximum(lbg - g0, 0)))
-        grad = np.array(self.lin(z, p, lam_qp)[0]).reshape(-1)
-        slope = float(grad @ dz) - nu * viol      # directional derivative of the merit
-        phi0, a = float(J0) + nu * viol, 1.0
-        for _ in range(ARMIJO_HALVINGS):
-            if phi(z + a * dz) <= phi0 + 1e-4 * a * min(slope, 0.0):
-                return a, nu
-            a *= 0.5
-        return a, nu
 
     def stats(self) -> dict:
         return dict(self._stats)
@@ -203,19 +140,18 @@ class RTISolver:
         lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
         n = self.steps if single_step else self.max_iter
         status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
-        nu = 0.0
         for it in range(1, n + 1):
-            qp_ok, dz, r, J, qp_status = self._step(z, p, lam_x, lam_g, lbx, ubx, lbg, ubg)
-            if not qp_ok:
-                status = f"QP failed: {qp_status}"
+            grad, gv, A, H, J = self.lin(z, p)
+            gv = np.array(gv).reshape(-1)
+            r = self.qp(h=H, g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z,
+                        lam_x0=lam_x, lam_a0=lam_g)
+            dz = np.array(r["x"]).reshape(-1)
+            if not (self.qp.stats().get("success", False) and np.all(np.isfinite(dz))):
+                status, qp_ok = f"QP failed: {self.qp.stats().get('return_status', '?')}", False
                 break
-            lx, lg = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
-            a = 1.0
-            if self.fg is not None and np.max(np.abs(dz), initial=0.0) > FULL_STEPS_BELOW:
-                a, nu = self._line_search(z, dz, p, lg, nu, lbg, ubg)
-            z = z + a * dz
-            lam_x, lam_g = lam_x + a * (lx - lam_x), lam_g + a * (lg - lam_g)
-            if a == 1.0 and np.max(np.abs(dz), initial=0.0) <= self.tol:
+            z = z + dz
+            lam_x, lam_g = np.array(r["lam_x"]).reshape(-1), np.array(r["lam_a"]).reshape(-1)
+            if np.max(np.abs(dz), initial=0.0) <= self.tol:
                 status, ok = "converged", True
                 break
         if single_step and qp_ok and not ok:

@@ -205,9 +205,9 @@ class TranscriptionProblem:
 
     def _make_solver(self, solver, nlp, opts, max_iter, N, nx, nu):
         # option tables meant for another solver (rti uses ipopt's for its rescue solver)
-        if solver not in ("ipopt", "rti", "sqp-newton"):
+        if solver not in ("ipopt", "rti"):
             opts.pop("ipopt", None)
-        if solver not in ("rti", "sqp-newton"):
+        if solver != "rti":
             opts.pop("rti", None)
         if solver == "ipopt":
             plain = self._nlpsol("ipopt", nlp, _ipopt_options(
@@ -220,21 +220,18 @@ class TranscriptionProblem:
                 warm, max_iter, self.time_budget_s)), plain)
         if solver == "sqp":
             return self._nlpsol("sqpmethod", nlp, _sqp_options(opts, max_iter))
-        if solver in ("rti", "sqp-newton"):
+        if solver == "rti":
             o = dict(opts.pop("rti", {}))
             ip = {"ipopt": opts.pop("ipopt", {})}
             o.update(opts)
             rescue = o.pop("rescue", "ipopt")
-            rescue = None if rescue == "none" else rescue
             if rescue not in ("ipopt", None):
-                raise ValueError(f"solver_options.rescue must be 'ipopt' or 'none', got {rescue!r}")
+                raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
             rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
                             qpsol_options=o.pop("qpsol_options", None),
                             max_iter=50 if max_iter is None else int(max_iter),
                             tol=float(o.pop("tol", 1e-9)), jit=self.jit,
-                            steps=int(o.pop("steps", 1)),
-                            hessian=o.pop("hessian", "exact" if solver == "sqp-newton"
-                                          else "gauss-newton"))
+                            steps=int(o.pop("steps", 1)))
             if rescue is None:
                 return rti
             return RescuedSolver(rti, self._nlpsol("ipopt", nlp, _ipopt_options(
@@ -245,7 +242,7 @@ class TranscriptionProblem:
             raise ValueError("solver 'fatrop' does not accept the implicit mid-point "
                              "transcription (its structure detection needs explicit stage "
                              "dynamics); use 'sqp' or 'ipopt'")
-        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti, sqp-newton or fatrop")
+        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti or fatrop")
 
     def _nlpsol(self, plugin, nlp, opts):
         if self.jit:

@@ -107,27 +107,3 @@ def test_primal_dual_warm_start_moves_the_multipliers_and_keeps_the_optimum():
     assert nxt.success and np.abs(nxt.u - cold.u).max() < 1e-5
     with pytest.raises(ValueError, match="warm_start"):
         problem("ipopt", warm_start="dual")
-
-
-def test_sqp_newton_converges_to_the_ipopt_optimum_at_every_sample():
-    """solver "sqp-newton": exact-Hessian SQP iterated to max |dz| <= tol on each solve, so a warm
-    solve from the shifted solution lands on the NLP's optimum (a tight IPOPT, cold), not one
-    Gauss-Newton step away from it as rti does."""
-    tight = {"ipopt": {"tol": 1e-11, "acceptable_iter": 0}}
-    ref = solve(problem("ipopt", solver_options=tight))
-    prob = problem("sqp-newton", warm_start="primal-dual",
-                   solver_options={"rti": {"rescue": "none", "tol": 1e-10}})
-    first = solve(prob)
-    assert first.success and first.status == "converged"
-    # IPOPT relaxes the bounds by 1e-8 (bound_relax_factor): u = 50 at the force limit is
-    # 50.0000005 there, the SQP's exactly 50
-    assert np.abs(first.u - ref.u).max() < 2e-6 and np.abs(first.x - ref.x).max() < 1e-7
-    x1 = ref.x[1]
-    nxt = solve(prob, x1, prob.shift(first, 1), first.u[0, 0])
-    full = solve(problem("ipopt", solver_options=tight), x1, None, first.u[0, 0])
-    rti = solve(problem("rti"), x1, first.shifted(1), first.u[0, 0])
-    assert nxt.success and nxt.status == "converged" and nxt.iterations <= 6
-    assert np.abs(nxt.u - full.u).max() < 2e-6
-    assert np.abs(rti.u - full.u).max() > 1e-3
-    with pytest.raises(ValueError, match="hessian"):
-        problem("sqp-newton", solver_options={"rti": {"hessian": "bfgs"}})
