@@ -68,6 +68,8 @@ FAST = {"ipopt": {"solver": "ipopt"},
         "ipopt_jit_pd": {"solver": "ipopt", "jit": True, "warm_start": "primal-dual"},
         "rti": {"solver": "rti"},
         "ipopt_converged_jit_pd": {**REFERENCE, "jit": True, "warm_start": "primal-dual"}}
+#: |rotor speed difference| (rad/s) whose first crossing is reported as a divergence time
+DIVERGENCE = (1e-6, 1e-3)
 #: window of the shorter statistic (s): the first 60 s after the scenario's 30 s start
 SHORT = (30.0, 90.0)
 
@@ -137,7 +139,11 @@ def compare(res: dict, ref: str) -> None:
             c[f"{k}_diff_pct"] = 100 * (f[k] - i[k]) / i[k]
         (tf, wf), (ti, wi) = f["_speed"], i["_speed"]
         if len(tf) == len(ti) and np.allclose(tf, ti):
-            c["rotor_speed_max_abs_diff"] = float(np.max(np.abs(wf - wi)))
+            d = np.abs(wf - wi)
+            c["rotor_speed_max_abs_diff"] = float(np.max(d))
+            for lim in DIVERGENCE:          # when the two closed loops part (None: never)
+                k = np.flatnonzero(d > lim)
+                c[f"diverge_{lim:g}_s"] = float(tf[k[0]]) if k.size else None
         f[f"vs_{ref}"] = c
 
 
@@ -149,6 +155,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-ecg", action="store_true", help="skip the ECG runs")
     ap.add_argument("--no-spread", action="store_true",
                     help="skip the second converged reference (tol 1e-9)")
+    ap.add_argument("--save-series", metavar="PREFIX",
+                    help="write every run's rotor speed to PREFIX_<case>.npz")
     a = ap.parse_args(argv)
     fast = dict(FAST) if not a.fast else {
         f.split("=", 1)[0]: json.loads(f.split("=", 1)[1]) for f in a.fast}
@@ -184,8 +192,13 @@ def main(argv=None) -> int:
                   f"{c['rtf_loop_ratio']:.3f}, median solve {c['solve_median_ratio']:.3f}; std "
                   f"{c['rotor_speed_std_diff_pct']:+.3f} %, overshoot "
                   f"{c['rotor_speed_overshoot_diff_pct']:+.3f} %{extra}; max |dOmega| "
-                  f"{c.get('rotor_speed_max_abs_diff', float('nan')):.2e} rad/s")
+                  f"{c.get('rotor_speed_max_abs_diff', float('nan')):.2e} rad/s, beyond "
+                  + ", ".join(f"{lim:g} from {c.get(f'diverge_{lim:g}_s')} s"
+                              for lim in DIVERGENCE))
         out[label] = {n: {k: v for k, v in r.items() if k != "_speed"} for n, r in res.items()}
+        if a.save_series:
+            np.savez(f"{a.save_series}_{label}.npz", time=res[next(iter(res))]["_speed"][0],
+                     **{n: r["_speed"][1] for n, r in res.items()})
     print(json.dumps(out))
     return 0
 
