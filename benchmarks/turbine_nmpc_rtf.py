@@ -24,7 +24,8 @@ Paths (controller parameters added to the scenario's; default all four):
 (An exact-Hessian SQP iterated to convergence from the shifted solution, qrqp QPs, was measured
 and dropped: from the shifted multipliers qrqp hit its 1000-iteration limit on most samples;
 cold QPs with an l1-merit line search still handed 88 of 150 solves to the IPOPT rescue in the
-first 30 s, median 686 ms against IPOPT's ~200 ms -- commit 69b11e6.)
+first 30 s, median 686 ms at load 8.7, against the converged IPOPT's 189 ms at load 7.0 --
+commit 69b11e6.)
 
 Runs (controller ``nmpc_turbine``, ``adaptive = true``, information = "measured" through
 ``turbine_sensors``, as the regression case ``wind_turbulence_nmpc``):
