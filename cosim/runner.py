@@ -9,6 +9,7 @@ mistake in the scenario raises an ``InputError`` before anything runs.
 """
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import math
@@ -52,7 +53,9 @@ class RunResult:
         return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
 
 
+@functools.cache
 def package_version() -> str:
+    """This package's installed version (read once: the metadata file is parsed on each call)."""
     try:
         from importlib.metadata import version
 
@@ -61,8 +64,9 @@ def package_version() -> str:
         return "unknown"
 
 
+@functools.cache
 def machine_description() -> str:
-    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)'."""
+    """CPU model and core count, e.g. 'Intel(R) Xeon(R) ... (2 cores, x86_64)' (read once)."""
     import os
 
     model = platform.processor() or platform.machine()
@@ -169,7 +173,8 @@ def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Tim
         execution = Execution(system.components, system.connections, step=sim["step"],
                               stop_time=sim["stop_time"], start_time=sim["start_time"],
                               algorithm=sim["algorithm"], events=system.events, observers=observers,
-                              rollback=sim.get("rollback", False))
+                              rollback=sim.get("rollback", False),
+                              component_timing=sim.get("component_timing", False))
     except (MetricSpecError, InputError) as exc:  # algebraic loop, bad times, bad metric
         for c in system.components.values():
             c.terminate()
@@ -191,9 +196,10 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
         "wall_time_s": summary.wall_time_s,
         "setup_time_s": summary.setup_time_s,
         "real_time_factor": summary.real_time_factor,
-        "component_wall_time_s": summary.component_wall_time_s,
         "completed": summary.error is None,
     }
+    if summary.component_wall_time_s:  # simulation.component_timing = true
+        metrics["component_wall_time_s"] = summary.component_wall_time_s
     metrics.update(timing.figures())
     if summary.error is not None:
         metrics["error"] = str(summary.error)
