@@ -168,7 +168,8 @@ def main(argv=None) -> int:
         warm_jit_cache(params)
     cases = [("turbulence", "scenarios/wind_turbulence.toml", turbulence_case(a.stop))]
     if not a.no_ecg:
-        cases.append(("ecg", "scenarios/wind_equal_information.toml", {}))
+        cases.append(("ecg", "scenarios/wind_equal_information.toml",
+                      {"simulation.component_timing": True}))     # ctrl_wall_s
     out: dict = {"machine": f"{platform.processor() or platform.machine()}, "
                  f"{os.cpu_count()} cores", "python": platform.python_version(),
                  "stop_s": a.stop, "reference": REFERENCE, "paths": paths}
