@@ -216,3 +216,12 @@ def test_first_calls_in_threads_restore_stdout_and_each_keep_their_banner():
     assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
     assert all(c.init_output.count("Running ROSCO") == 1 for c in ctrls), \
         [c.init_output.count("Running ROSCO") for c in ctrls]
+
+
+def test_what_rosco_prints_is_written_out_when_the_controller_ends(tmp_path, capfd):
+    """ROSCO with logging on prints a status line every few seconds into gfortran's stdout
+    buffer; it must reach descriptor 1 when the controller ends, not when the process exits
+    (after everything else, e.g. pytest's summary)."""
+    c = RoscoController("ctrl", output_dir=str(tmp_path / "run"), logging_level=1)
+    closed_loop(c, OneDofRotor(CP, RATED_GEN / 97, 0.18), lambda t: 15.0, 30.0)
+    assert "Generator speed" in capfd.readouterr().out

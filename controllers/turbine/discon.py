@@ -185,9 +185,7 @@ class DisconLibrary:
                 try:
                     os.dup2(tmp.fileno(), 1)
                     self._fn(*args)
-                    if self._flush is not None:
-                        self._flush(None)  # FLUSH of all Fortran units, while redirected
-                    ctypes.CDLL(None).fflush(None)  # and C stdio (a DISCON written in C)
+                    self.flush()  # Fortran units and C stdio, while redirected
                 finally:
                     os.dup2(saved, 1)
                     os.close(saved)
@@ -195,8 +193,18 @@ class DisconLibrary:
                 self.captured = tmp.read().decode(errors="replace")
         return int(self._fail.value), self._msg.value.decode(errors="replace").strip()
 
+    def flush(self) -> None:
+        """Write out what the library printed and still holds in its Fortran (or C stdio)
+        buffers: otherwise it appears only when the process exits, after everything else."""
+        if getattr(self, "_lib", None) is None:
+            return
+        if getattr(self, "_flush", None) is not None:
+            self._flush(None)
+        ctypes.CDLL(None).fflush(None)
+
     def close(self) -> None:
         """Unload the (copied) library and remove the copy; safe to call twice."""
+        self.flush()
         lib = getattr(self, "_lib", None)
         if lib is not None and self._copy_dir is not None:
             try:
