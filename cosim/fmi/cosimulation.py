@@ -77,10 +77,10 @@ class CoSimulationDriver:
 
 def fast_step(comp):
     """The whole communication step of an FMI 2 CS ``FMUComponent`` in one function
-    ``(t, h)``: the changed float inputs written, ``fmi2DoStep``, the float outputs read, each
-    with the FMU's own C function and the ctypes arrays made once (``VariableIO.bind``), and
-    the outputs put into ``comp.outputs``; what ``comp.step`` did through ``write_changed``,
-    ``CoSimulationDriver.step`` and ``read_into``, without their calls.  None when that does not
+    ``(t, h)``: the changed float inputs written (``VariableIO.write_changed``), ``fmi2DoStep``,
+    the float outputs read, with the FMU's own C functions and the ctypes arrays made once
+    (``VariableIO.bind``), and the outputs put into ``comp.outputs``; what ``comp.step`` did
+    through ``CoSimulationDriver.step`` and ``read_into``, without their calls.  None when that does not
     apply (FMI 3, Model Exchange, an FMI call logger, inputs or outputs of other types), and
     the component steps as before.  Failures raise what those raise: ``FMICallException``,
     ``TerminationRequested``; a failed read a ``ComponentError``."""
@@ -95,26 +95,11 @@ def fast_step(comp):
         return None
     do_step, handle = drv._do_step, drv._handle
     onames, _, oget, ohandle, ovrs, on, obuf, oname = outs._direct
-    if ins.groups:
-        _, iget, iset, ihandle, ivrs, inn, ibuf, iname = ins._direct
-    else:
-        iget = None
+    write_changed = ins.write_changed if ins.groups else None
 
     def step(t: float, h: float) -> None:
-        if iget is not None:
-            inputs = comp.inputs
-            new = iget(inputs)
-            if new != ins._last:
-                for x in new:
-                    if type(x) is not float:  # ints, Booleans, numpy scalars: checked conversion
-                        ins.write(comp._fmu, inputs)
-                        break
-                else:
-                    ibuf[:] = new
-                    status = iset(ihandle, ivrs, inn, ibuf)
-                    if status > _WARNING:
-                        raise FMICallException(function=iname, status=status)
-                    ins._last = new
+        if write_changed is not None:
+            write_changed(comp._fmu, comp.inputs)
         if h != drv._h:
             drv._h, drv._c_h = h, c_double(h)
         status = do_step(handle, c_double(t), drv._c_h, 1)
