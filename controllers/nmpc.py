@@ -143,7 +143,8 @@ class NMPCController(PythonComponent):
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
         self.outputs.update({k: 0.0 for k in self.actuation.output_names})
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
-                      "solve_time_ms": "ms"}
+                      "solve_time_ms": "ms", "prediction_error": "1",
+                      **getattr(self.actuation, "units", {})}
 
     # --- set-up -----------------------------------------------------------------------------
     def setup(self, t0: float) -> None:

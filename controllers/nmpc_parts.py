@@ -148,6 +148,8 @@ class DirectActuation:
     """No extra outputs; the first u_prev is the reference control at t0."""
 
     output_names: tuple[str, ...] = ()
+    #: unit of each extra output (``cosim.units`` names)
+    units: dict[str, str] = {}
 
     def __init__(self, reference: ReferenceSchedule):
         self._reference = reference

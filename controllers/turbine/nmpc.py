@@ -105,11 +105,6 @@ from cosim.models.turbine.reduced import TurbineModelParams
 from cosim.controllers.turbine.sensors import CHANNEL_UNITS
 from cosim.settings import setting
 
-#: units of the turbine NMPC's outputs (``cosim.units`` names); its inputs take the sensors' units
-OUTPUT_UNITS = {"pitch_command": "rad", "gen_power_command": "W", "gen_torque_command": "N.m",
-                "rotor_speed_ref": "rad/s", "wind_filtered": "m/s", "prediction_error": "1",
-                "solve_time_ms": "ms"}
-
 #: wind-speed grid step of the operating-point table (m/s)
 OP_GRID = 0.5
 #: wind range of the operating-point table (m/s)
@@ -386,6 +381,7 @@ class PowerToTorque:
     gen_torque_command (N m HSS), rotor_speed_ref (rad/s), wind_filtered (m/s)."""
 
     output_names = ("gen_torque_command", "rotor_speed_ref", "wind_filtered")
+    units = {"gen_torque_command": "N.m", "rotor_speed_ref": "rad/s", "wind_filtered": "m/s"}
 
     def __init__(self, model: ReducedModel, schedule: OperatingSchedule):
         self.model, self.prm, self.schedule = model, turbine_params_of(model), schedule
@@ -509,6 +505,5 @@ class TurbineNMPC(NMPCController):
         super().__init__(name, reduced_model=model, schedule=schedule, measurement=measurement,
                          fallback_policy=fallback, actuation=PowerToTorque(model, schedule),
                          **params)
-        # measured channels in, commands out: SI, so every connection of the loop is checked
+        # measured channels in: the sensors' units (the outputs' come from the model and actuation)
         self.units.update({k: u for k, u in CHANNEL_UNITS.items() if k in self.inputs})
-        self.units.update({k: u for k, u in OUTPUT_UNITS.items() if k in self.outputs})
