@@ -2,7 +2,7 @@
 reference, all in the same run on the same machine.
 
     python benchmarks/turbine_nmpc_rtf.py [--stop 60] [--fast NAME=JSON ...] [--no-ecg]
-                                          [--no-spread]
+                                          [--no-turbulence] [--no-spread]
     python benchmarks/turbine_nmpc_rtf.py --stop 300        # the full 300 s turbulent run
     python benchmarks/turbine_nmpc_rtf.py --ctrl '{"adaptive": false}'   # learning off
 
@@ -144,6 +144,9 @@ def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
             "rescues": c.get("solver_rescues", 0), "mean_iterations": c["mean_iterations"],
             "rti_rejected": c.get("rti_rejected", 0),
             "rti_extra_iterations": c.get("rti_extra_iterations", 0),
+            **({"rti_kkt_median": c["rti_kkt_median"], "rti_kkt_p95": c["rti_kkt_p95"]}
+               if "rti_kkt_median" in c else {}),
+            **({"rti_convexified": c["rti_convexified"]} if "rti_convexified" in c else {}),
             "rotor_speed_std": m["rotor_speed_std"],
             "rotor_speed_overshoot": m["rotor_speed_overshoot"],
             **({"rotor_speed_std_30_90": float(np.std(e)),
@@ -179,6 +182,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fast", action="append", metavar="NAME=JSON",
                     help="a fast path: its name and controller parameters (repeatable)")
     ap.add_argument("--no-ecg", action="store_true", help="skip the ECG runs")
+    ap.add_argument("--no-turbulence", action="store_true",
+                    help="skip the turbulent runs (the ECG only)")
     ap.add_argument("--no-spread", action="store_true",
                     help="skip the second converged reference (tol 1e-9)")
     ap.add_argument("--ctrl", metavar="JSON", type=json.loads, default={},
@@ -198,7 +203,7 @@ def main(argv=None) -> int:
     paths = {n: {**a.ctrl, **p} for n, p in paths.items()}
     for params in paths.values():
         warm_jit_cache(params)
-    seeds = a.seeds or [None]
+    seeds = [] if a.no_turbulence else (a.seeds or [None])
     cases = [("turbulence" if s is None else f"turbulence_seed{s}",
               "scenarios/wind_turbulence.toml", turbulence_case(a.stop, s)) for s in seeds]
     if not a.no_ecg:
@@ -220,7 +225,11 @@ def main(argv=None) -> int:
                   f"{r['rescues']:7d} {r['rotor_speed_std']:10.5f} "
                   f"{r['rotor_speed_overshoot']:10.5f}"
                   + (f"  (rti: {r['rti_rejected']} steps rejected, "
-                     f"{r['rti_extra_iterations']} extra Gauss-Newton steps)"
+                     f"{r['rti_extra_iterations']} extra Gauss-Newton steps"
+                     + (f"; KKT residual after one step: median {r['rti_kkt_median']:.2g}, "
+                        f"p95 {r['rti_kkt_p95']:.2g}" if "rti_kkt_median" in r else "")
+                     + (f"; {r['rti_convexified']} Hessians convexified"
+                        if "rti_convexified" in r else "") + ")"
                      if r["rti_rejected"] or r["rti_extra_iterations"] else ""))
         for name, r in res.items():
             c = r.get("vs_ipopt_converged")
@@ -240,7 +249,7 @@ def main(argv=None) -> int:
         if a.save_series:
             np.savez(f"{a.save_series}_{label}.npz", time=res[next(iter(res))]["_speed"][0],
                      **{n: r["_speed"][1] for n, r in res.items()})
-    if a.seeds:
+    if a.seeds and seeds:
         out["over_seeds"] = over_seeds(out, [f"turbulence_seed{s}" for s in seeds])
         print(f"over seeds {seeds} (difference to ipopt_converged, mean +- sample std):")
         for name, c in out["over_seeds"].items():

@@ -125,12 +125,27 @@ class RTISolver:
     way; still not accepted: the solve fails ("not accepted"), so that ``RescuedSolver`` hands it
     to the rescue.  ``rejected`` counts the steps that failed the test, ``extra_iterations`` the
     further steps taken.
+
+    KKT acceptance (``accept_kkt`` = TOL, None: off; replaces the constraint-residual test when
+    set): the iterate after a step is accepted when the scaled KKT residual of the NLP at it
+    (``kkt``: stationarity of the Lagrangian with the QP's multipliers, primal infeasibility of
+    g and of the bounds, complementarity; IPOPT's scaled optimality error E_0) is <= TOL --
+    the step is then a solution of the NLP to TOL, not only a contraction of the constraint
+    residual.  Otherwise further steps and the rescue as above.  ``kkt_values`` holds the
+    residual after the first tested step of every call (the accuracy of one real-time
+    iteration, for the statistics).  ``accept_hessian``: the further steps are Gauss-Newton
+    steps ("gauss-newton", default) or Newton-SQP steps with the Lagrangian's exact Hessian and
+    the previous step's multipliers ("exact", condensed path only: ``_exact_step``) -- the
+    Gauss-Newton iteration contracts only linearly (by about 0.3 per step on the turbine's
+    NLPs, its multipliers reaching 1e2-1e3), so that it rarely reaches a KKT tolerance in a few
+    steps; Newton's does quadratically.
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
                  max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1,
                  condense: tuple | None = None, accept: float | None = None,
-                 accept_tol: float = 1e-8, accept_steps: int = 2):
+                 accept_tol: float = 1e-8, accept_steps: int = 2,
+                 accept_kkt: float | None = None, accept_hessian: str = "gauss-newton"):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
@@ -140,7 +155,20 @@ class RTISolver:
         gf = ca.Function("rti_g", [z, p], [g])           # the acceptance test's residual
         self.g = compiled_function(gf) if jit and self.accept is not None else gf
         self.accept_tol, self.accept_steps = float(accept_tol), max(int(accept_steps), 0)
+        self.accept_kkt = None if accept_kkt is None else float(accept_kkt)
         self.rejected = self.extra_iterations = 0
+        self.kkt_values: list[float] = []
+        lam = ca.SX.sym("lam_g", g.numel())   # the gradient of the Lagrangian and g at (z, p)
+        self._kkt = ca.Function("rti_kkt", [z, p, lam], [ca.gradient(J + ca.dot(lam, g), z), g])
+        if jit and self.accept_kkt is not None:
+            self._kkt = compiled_function(self._kkt)
+        if accept_hessian not in ("gauss-newton", "exact"):
+            raise ValueError(f"accept_hessian must be 'gauss-newton' or 'exact', "
+                             f"got {accept_hessian!r}")
+        self.exact = accept_hessian == "exact"
+        self.convexified = 0
+        if self.exact and (condense is None or self.accept_kkt is None):
+            raise ValueError("accept_hessian = 'exact' needs condense and accept_kkt")
         opts = {"error_on_fail": False}
         opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
                      "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
@@ -155,6 +183,15 @@ class RTISolver:
         else:
             self._cond = _Condensing(self.lin, z.numel(), p.numel(), g.numel(), *condense)
             self._qpsol, self._qp_opts, self.qp = qpsol, opts, None
+        self._last_qp = self.qp
+        if self.exact:   # the same linearisation with the Lagrangian's Hessian, p_ext = (p, lam_g)
+            HL = ca.hessian(J + ca.dot(lam, g), z)[0]
+            linx = ca.Function("rti_lin_exact", [z, ca.vertcat(p, lam)],
+                               [ca.gradient(J, z), g, A, HL, J])
+            linx = compiled_function(linx) if jit else linx
+            self._condx = _Condensing(linx, z.numel(), p.numel() + g.numel(), g.numel(),
+                                      *condense)
+            self._qpx = None
 
     def stats(self) -> dict:
         return dict(self._stats)
@@ -168,17 +205,25 @@ class RTISolver:
         lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
         n = self.steps if single_step else self.max_iter
         status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
-        test = single_step and self.accept is not None
-        if test:
+        kkt = single_step and self.accept_kkt is not None
+        test = kkt or (single_step and self.accept is not None)
+        if kkt:
+            bound = self.accept_kkt
+            n += self.accept_steps
+        elif test:
             bound = max(self.accept * self.residual(z, p, lbg, ubg), self.accept_tol)
             n += self.accept_steps
         step = self._sparse_step if self._cond is None else self._condensed_step
         accepted, r_last = False, np.nan
         for it in range(1, n + 1):
-            r, J = step(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
+            if test and self.exact and it > self.steps:   # Newton-SQP steps after a rejection
+                r, J = self._exact_step(z, p, lbx, ubx, lbg, ubg, lam_g)
+            else:
+                r, J = step(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
             dz = r["x"]
-            if not (self.qp.stats().get("success", False) and np.all(np.isfinite(dz))):
-                status, qp_ok = f"QP failed: {self.qp.stats().get('return_status', '?')}", False
+            qs = self._last_qp.stats()
+            if not (qs.get("success", False) and np.all(np.isfinite(dz))):
+                status, qp_ok = f"QP failed: {qs.get('return_status', '?')}", False
                 break
             z = z + dz
             lam_x, lam_g = r["lam_x"], r["lam_a"]
@@ -186,7 +231,12 @@ class RTISolver:
                 status, ok = "converged", True
                 break
             if test and it >= self.steps:   # the acceptance test at the iterate after step it
-                r_last = self.residual(z, p, lbg, ubg)
+                if kkt:
+                    r_last = self.kkt(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
+                    if it == self.steps:
+                        self.kkt_values.append(r_last)
+                else:
+                    r_last = self.residual(z, p, lbg, ubg)
                 accepted = r_last <= bound
                 if accepted:
                     break
@@ -195,8 +245,8 @@ class RTISolver:
         if test and it > self.steps:
             self.extra_iterations += it - self.steps
         if test and qp_ok and not ok and not accepted:
-            status = (f"not accepted: constraint residual {r_last:.3g} > {bound:.3g} "
-                      f"after {it} Gauss-Newton steps")
+            status = (f"not accepted: {'KKT' if kkt else 'constraint'} residual {r_last:.3g} > "
+                      f"{bound:.3g} after {it} Gauss-Newton steps")
         elif single_step and qp_ok and not ok:
             status, ok = "real-time iteration", True
         self._stats = {"success": ok, "iter_count": it, "return_status": status}
@@ -208,6 +258,42 @@ class RTISolver:
         gv = np.array(self.g(z, p)).reshape(-1)
         return float(np.max(np.maximum(lbg - gv, gv - ubg), initial=0.0))
 
+    def kkt(self, z, p, lbx, ubx, lbg, ubg, lam_x, lam_g, parts: bool = False):
+        """Scaled KKT residual of the NLP  min f(z, p)  s.t.  lbg <= g(z, p) <= ubg,
+        lbx <= z <= ubx  at the iterate z (nz,) with the multipliers lam_x (nz,), lam_g (ng,)
+        (CasADi's signs: L = f + lam_g' g + lam_x' z, lam > 0 pushing on an upper bound):
+
+            E = max( dual / s_d, primal, compl / s_c )
+
+        dual   = max |grad f + dg/dz' lam_g + lam_x| and the multipliers of the wrong sign for
+                 their bounds (lam > 0 at an infinite upper bound, lam < 0 at an infinite lower);
+        primal = the largest violation of g's bounds and of z's bounds;
+        compl  = max over the inequality rows and the bounds of |lam+ (ub - v)| + |lam- (v - lb)|
+                 (lam+ = max(lam, 0), lam- = max(-lam, 0); equality rows have none);
+        s_d = max(100, (|lam_g|_1 + |lam_x|_1) / (ng + nz)) / 100 and s_c the same over the
+        bound and inequality multipliers: IPOPT's scaled optimality error E_0 with
+        s_max = 100 (Waechter and Biegler 2006, Math. Program. 106:25-57, eq. 5), the quantity
+        IPOPT compares with its ``tol``.  parts: also return (dual, primal, compl, s_d, s_c)."""
+        gl, gv = self._kkt(z, p, lam_g)
+        gl, gv = np.array(gl).reshape(-1), np.array(gv).reshape(-1)
+        z, lam_x, lam_g = (np.asarray(v, float).reshape(-1) for v in (z, lam_x, lam_g))
+        lbx, ubx, lbg, ubg = (np.asarray(v, float).reshape(-1) for v in (lbx, ubx, lbg, ubg))
+        stat = gl + lam_x
+        sign = max(_wrong_sign(lam_x, lbx, ubx), _wrong_sign(lam_g, lbg, ubg))
+        dual = max(float(np.max(np.abs(stat), initial=0.0)), sign)
+        primal = max(float(np.max(np.maximum(lbg - gv, gv - ubg), initial=0.0)),
+                     float(np.max(np.maximum(lbx - z, z - ubx), initial=0.0)), 0.0)
+        cg, ineq = _complementarity(lam_g, gv, lbg, ubg)
+        cx, _ = _complementarity(lam_x, z, lbx, ubx)
+        compl = float(np.max(np.concatenate([cg, cx]), initial=0.0))
+        s_max = 100.0
+        s_d = max(s_max, (np.abs(lam_g).sum() + np.abs(lam_x).sum())
+                  / max(lam_g.size + lam_x.size, 1)) / s_max
+        s_c = max(s_max, (np.abs(lam_x).sum() + np.abs(lam_g[ineq]).sum())
+                  / max(lam_x.size + int(ineq.sum()), 1)) / s_max
+        e = max(dual / s_d, primal, compl / s_c)
+        return (e, (dual, primal, compl, s_d, s_c)) if parts else e
+
     def _sparse_step(self, z, p, lbx, ubx, lbg, ubg, lam_x, lam_g):
         """One Gauss-Newton QP step in all variables, warm-started from the multipliers: the
         step dz, its multipliers and the cost."""
@@ -215,6 +301,7 @@ class RTISolver:
         gv = np.array(gv).reshape(-1)
         r = self.qp(h=H, g=grad, a=A, lba=lbg - gv, uba=ubg - gv, lbx=lbx - z, ubx=ubx - z,
                     lam_x0=lam_x, lam_a0=lam_g)
+        self._last_qp = self.qp
         return ({k: np.array(r[k]).reshape(-1) for k in ("x", "lam_x", "lam_a")}, J)
 
     def _condensed_step(self, z, p, lbx, ubx, lbg, ubg, lam_x=None, lam_g=None):
@@ -229,9 +316,58 @@ class RTISolver:
         Hc, gc, rows, lo, hi, J = c.condense(z, p, lbx, ubx, lbg, ubg)
         r = self.qp(h=Hc, g=gc, a=rows, lba=lo, uba=hi, lbx=lbx[c.iu] - z[c.iu],
                     ubx=ubx[c.iu] - z[c.iu])
+        self._last_qp = self.qp
         dz, lam_x, lam_g = c.expand(z, p, lbg, r["x"], r["lam_a"], r["lam_x"])
         return ({"x": np.array(dz).reshape(-1), "lam_x": np.array(lam_x).reshape(-1),
                  "lam_a": np.array(lam_g).reshape(-1)}, float(J))
+
+    def _exact_step(self, z, p, lbx, ubx, lbg, ubg, lam_g):
+        """One Newton-SQP step by condensing: the QP's Hessian is the Lagrangian's,
+        grad^2 (f + lam_g' g) at z with the multipliers lam_g of the previous step (the
+        constraints' curvature the Gauss-Newton step leaves out: its iteration contracts only
+        linearly, this one quadratically near a solution with a positive definite reduced
+        Hessian).  The condensed (reduced) Hessian is convexified when it is not positive
+        definite: its eigenvalues raised to 1e-8 of the largest (``convexified`` counts those).
+        The step dz, its multipliers (the expansion's stationarity with the same Hessian) and
+        the cost."""
+        c = self._condx
+        finite = np.isfinite(lbx[c.ix]) | np.isfinite(ubx[c.ix])
+        if self._qpx is None or not np.array_equal(finite, c.finite):
+            c.build(finite)
+            self._qpx = ca.conic("rti_qp_exact", self._qpsol,
+                                 {"h": c.hc_sparsity, "a": c.rows_sparsity}, self._qp_opts)
+        pe = np.concatenate([np.asarray(p, float).reshape(-1), np.asarray(lam_g, float)])
+        Hc, gc, rows, lo, hi, J = c.condense(z, pe, lbx, ubx, lbg, ubg)
+        Hc = np.array(Hc)
+        w, V = np.linalg.eigh(0.5 * (Hc + Hc.T))
+        floor = 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1.0)
+        if w.min() < floor:
+            self.convexified += 1
+            Hc = (V * np.maximum(w, floor)) @ V.T
+        r = self._qpx(h=Hc, g=gc, a=rows, lba=lo, uba=hi, lbx=lbx[c.iu] - z[c.iu],
+                      ubx=ubx[c.iu] - z[c.iu])
+        self._last_qp = self._qpx
+        dz, lam_x, lam_g = c.expand(z, pe, lbg, r["x"], r["lam_a"], r["lam_x"])
+        return ({"x": np.array(dz).reshape(-1), "lam_x": np.array(lam_x).reshape(-1),
+                 "lam_a": np.array(lam_g).reshape(-1)}, float(J))
+
+
+def _wrong_sign(lam, lb, ub) -> float:
+    """Largest multiplier of the wrong sign for its bounds: lam > 0 with no upper bound,
+    lam < 0 with no lower bound (CasADi's signs)."""
+    up = np.where(np.isinf(ub), np.maximum(lam, 0.0), 0.0)
+    lo = np.where(np.isinf(lb), np.maximum(-lam, 0.0), 0.0)
+    return float(np.max(np.maximum(up, lo), initial=0.0))
+
+
+def _complementarity(lam, v, lb, ub):
+    """|lam+ (ub - v)| + |lam- (v - lb)| per inequality row (lb < ub; infinite sides count 0),
+    and the mask of those rows."""
+    ineq = lb < ub
+    dup = np.where(np.isfinite(ub), ub - v, 0.0)
+    dlo = np.where(np.isfinite(lb), v - lb, 0.0)
+    c = np.abs(np.maximum(lam, 0.0) * dup) + np.abs(np.maximum(-lam, 0.0) * dlo)
+    return c[ineq], ineq
 
 
 class _Condensing:

@@ -32,7 +32,11 @@ API
     {"rti": {"qpsol", "qpsol_options", "steps", "tol", "rescue": "ipopt" | None, "condense":
     true | false (the states eliminated through the dynamics rows, a dense QP in the controls
     for e.g. qpsol "daqp" or "qpoases"), "accept": kappa (default 0.5, RTI_ACCEPT) | false (off),
-    "accept_tol" (1e-8), "accept_steps" (2) (the acceptance test, RTISolver)}, "ipopt": {...
+    "accept_tol" (1e-8), "accept_steps" (2) (the acceptance test, RTISolver), "accept_kkt":
+    TOL | none (default none: off; set, the scaled KKT residual of the NLP at the iterate must be
+    <= TOL instead, RTISolver.kkt), "accept_hessian": "gauss-newton" (default) | "exact" (the
+    further steps Newton-SQP with the Lagrangian's Hessian; with condense and accept_kkt)},
+    "ipopt": {...
     the rescue solver's ipopt options}}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
     sol.x (N+1, nx), sol.u (N, nu), sol.status, sol.success, sol.solve_time_s, sol.iterations,
@@ -255,6 +259,9 @@ class TranscriptionProblem:
                             accept=None if (a := o.pop("accept", RTI_ACCEPT)) in (None, False)
                             else float(a), accept_tol=float(o.pop("accept_tol", 1e-8)),
                             accept_steps=int(o.pop("accept_steps", 2)),
+                            accept_kkt=None if (k := o.pop("accept_kkt", None)) in (None, False)
+                            else float(k),
+                            accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
                             condense=(np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
                                       np.array(self._dyn_rows)) if o.pop("condense", False)
                             else None)
@@ -299,12 +306,21 @@ class TranscriptionProblem:
     @property
     def rti_counts(self) -> dict:
         """Real-time iterations that failed the acceptance test (``rejected``) and the further
-        Gauss-Newton steps taken after them (``extra_iterations``); empty for other solvers."""
+        Gauss-Newton steps taken after them (``extra_iterations``); with the KKT test also the
+        median / 95th percentile of the KKT residual after the first step (``kkt_median``,
+        ``kkt_p95``); empty for other solvers."""
         if self.solver_name != "rti":
             return {}
         rti = getattr(self._solver, "main", self._solver)
-        return {"rejected": int(getattr(rti, "rejected", 0)),
-                "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
+        out = {"rejected": int(getattr(rti, "rejected", 0)),
+               "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
+        if getattr(rti, "exact", False):
+            out["convexified"] = int(rti.convexified)
+        kkt = getattr(rti, "kkt_values", [])
+        if kkt:                              # the KKT test's residual after one step
+            out.update(kkt_median=float(np.median(kkt)),
+                       kkt_p95=float(np.percentile(kkt, 95)))
+        return out
 
     # --- solving ------------------------------------------------------------------------------
     def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m) -> np.ndarray:

@@ -186,3 +186,123 @@ def test_rti_acceptance_test_takes_one_step_from_a_good_guess():
     assert st["success"] and st["iter_count"] == 1 and st["return_status"] == "real-time iteration"
     assert rti.rejected == 0 and rti.extra_iterations == 0
     assert abs(np.exp(z[0]) - p) < abs(np.exp(2.9) - p) / 10 and abs(z[0] - 3.0) < 6e-3
+
+
+# --- the KKT residual of the real-time iteration's acceptance test (RTISolver.kkt) -------------
+
+def _kkt_case():
+    """The pendulum NLP (N = 10, the force bound active), IPOPT converged to 1e-12 without bound
+    relaxation, and the rti solver of the same NLP with the KKT test: the IPOPT problem, the
+    RTISolver, the NLP parameters, the optimum and its multipliers."""
+    ipopt = problem("ipopt", solver_options={"ipopt": {"tol": 1e-12, "bound_relax_factor": 0.0}})
+    rp = problem("rti", solver_options={"rti": {"accept_kkt": 1e-6}})
+    x0 = np.array([0.0, 0.3, -0.15, 0.0, 0.0, 0.0])           # pushes the force to its bound
+    p = ipopt.parameters(x0, None, np.zeros(6), np.zeros(1), [0.0], None)
+    r = ipopt._solver(x0=ipopt.initial_guess(x0, np.zeros(1), None), p=p, lbx=ipopt._lbz,
+                      ubx=ipopt._ubz, lbg=ipopt._lbg, ubg=ipopt._ubg)
+    assert ipopt._solver.stats()["success"]
+    z, lx, lg = (np.array(r[k]).ravel() for k in ("x", "lam_x", "lam_g"))
+    return ipopt, rp._solver.main, p, z, lx, lg
+
+
+def test_kkt_residual_vanishes_at_the_ipopt_optimum_and_grows_linearly_off_it():
+    """At IPOPT's optimum (tol 1e-12) with IPOPT's multipliers the scaled KKT residual is at
+    round-off; moving z by eps (random direction) makes it grow in proportion to eps; moving an
+    active bound's variable off its bound by d with the multiplier kept gives complementarity
+    |lam| d exactly."""
+    ipopt, rti, p, z, lx, lg = _kkt_case()
+    b = (ipopt._lbz, ipopt._ubz, ipopt._lbg, ipopt._ubg)
+    active = np.flatnonzero(np.abs(lx) > 1e-6)
+    assert active.size >= 1                                      # a bound is active
+    e0, (dual, primal, compl, s_d, s_c) = rti.kkt(z, p, *b, lx, lg, parts=True)
+    assert e0 < 1e-9 and dual < 1e-9 and primal < 1e-9 and compl < 1e-9
+    rng = np.random.default_rng(0)
+    d = rng.standard_normal(z.size)
+    e = [rti.kkt(z + eps * d, p, *b, lx, lg) for eps in (1e-6, 1e-4, 1e-2)]
+    assert 1e-7 < e[0] < e[1] < e[2]
+    assert 50 < e[1] / e[0] < 200 and 50 < e[2] / e[1] < 200    # first order in eps
+    i = active[0]
+    zi = z.copy()
+    zi[i] += -0.1 if lx[i] > 0 else 0.1                          # inside the bounds
+    _, (_, primal_i, compl_i, _, s_c) = rti.kkt(zi, p, *b, lx, lg, parts=True)
+    assert compl_i == pytest.approx(abs(lx[i]) * 0.1, rel=1e-9)
+    # the primal part is the constraint residual of the contraction test
+    assert primal_i == pytest.approx(rti.residual(zi, p, b[2], b[3]), rel=1e-12, abs=1e-15)
+
+
+def test_kkt_stationarity_equals_a_finite_difference_gradient_of_the_lagrangian():
+    """The stationarity part (grad f + dg/dz' lam_g + lam_x) at a point off the optimum against
+    central differences of L(z) = f(z) + lam_g' g(z) + lam_x' z evaluated from the linearisation
+    function's f and g values only (no derivative of CasADi's)."""
+    ipopt, rti, p, z, lx, lg = _kkt_case()
+    rng = np.random.default_rng(1)
+    zp = z + 0.05 * rng.standard_normal(z.size)
+    lgp = lg + rng.standard_normal(lg.size)
+
+    def lagrangian(v):
+        _, gv, _, _, J = rti.lin(v, p)
+        return float(J) + float(np.dot(lgp, np.array(gv).ravel())) + float(np.dot(lx, v))
+
+    h = 1e-6
+    fd = np.array([(lagrangian(zp + h * e) - lagrangian(zp - h * e)) / (2 * h)
+                   for e in np.eye(z.size)])
+    stat = np.array(rti._kkt(zp, p, lgp)[0]).ravel() + lx
+    assert np.abs(stat - fd).max() < 1e-6 * max(1.0, np.abs(fd).max())
+    _, (dual, *_) = rti.kkt(zp, p, ipopt._lbz, ipopt._ubz, ipopt._lbg, ipopt._ubg, lx, lgp,
+                            parts=True)
+    assert dual == pytest.approx(np.abs(fd).max(), rel=1e-6)
+
+
+@pytest.mark.parametrize("condense", [False, True])
+def test_rti_multipliers_satisfy_kkt_at_its_converged_solve(condense):
+    """The first (converged) rti solve, sparse or condensed: its multipliers -- for the
+    condensed step recovered by the expansion -- make the KKT residual vanish, as IPOPT's do."""
+    opts = {"rti": {"accept_kkt": 1e-6, **({"condense": True, "qpsol": "daqp"} if condense
+                                            else {})}}
+    prob = problem("rti", solver_options=opts)
+    x0 = np.array([0.0, 0.3, -0.15, 0.0, 0.0, 0.0])
+    sol = solve(prob, x0)
+    assert sol.status == "converged"
+    rti = prob._solver.main
+    p = prob.parameters(x0, None, np.zeros(6), np.zeros(1), [0.0], None)
+    z = prob.initial_guess(x0, np.zeros(1), sol)
+    e = rti.kkt(z, p, prob._lbz, prob._ubz, prob._lbg, prob._ubg, sol.lam_x, sol.lam_g)
+    assert e < 1e-8
+
+
+def test_kkt_test_iterates_to_the_optimum_where_the_contraction_test_stops_early():
+    """exp NLP from z1 = 2.9 (ln p = 3): the contraction test accepts one step (5e-3 from the
+    optimum); the KKT test at 1e-6 rejects it and takes 2 further steps, ending within 1e-9 of
+    IPOPT's optimum (Newton's quadratic convergence on the constraint); from z1 = 2.5 two further
+    steps leave the residual at 1e-3: not accepted, the rescue's turn."""
+    from cosim.controllers.nmpc_solvers import RTISolver
+    nlp, p = _exp_nlp(), float(np.exp(3.0))
+    kappa = RTISolver(nlp, qpsol="qrqp", accept=0.5)
+    kkt = RTISolver(nlp, qpsol="qrqp", accept_kkt=1e-6)
+    a = np.array(_rti_call(kappa, np.array([2.9, 0.0]), p)["x"]).ravel()
+    b = np.array(_rti_call(kkt, np.array([2.9, 0.0]), p)["x"]).ravel()
+    assert kappa.stats()["iter_count"] == 1 and abs(a[0] - 3.0) > 1e-3
+    assert kkt.stats()["success"] and kkt.stats()["iter_count"] == 3
+    assert kkt.rejected == 1 and kkt.extra_iterations == 2 and abs(b[0] - 3.0) < 1e-9
+    _rti_call(kkt, np.array([2.5, 0.0]), p)
+    st = kkt.stats()
+    assert not st["success"] and st["return_status"].startswith("not accepted: KKT residual")
+
+
+def test_kkt_test_off_is_todays_rti_to_the_digit():
+    """accept_kkt none (explicitly) and absent give the same iterates, bit for bit, over a
+    closed-loop sequence of warm-started real-time iterations (condensed path), and build no
+    compiled KKT function."""
+    sols = []
+    for extra in ({}, {"accept_kkt": None}):
+        prob = problem("rti", solver_options={"rti": {"condense": True, "qpsol": "daqp",
+                                                      **extra}})
+        x, warm, u_prev, out = np.array([0.0, 0.3, -0.15, 0.0, 0.0, 0.0]), None, 0.0, []
+        for _ in range(8):
+            s = solve(prob, x, warm, u_prev)
+            out.append((s.u.copy(), s.x.copy(), s.status))
+            x, warm, u_prev = s.x[1], s.shifted(1), s.u[0, 0]
+        sols.append(out)
+        assert prob._solver.main.kkt_values == []
+    for (ua, xa, sa), (ub, xb, sb) in zip(*sols):
+        assert sa == sb and np.array_equal(ua, ub) and np.array_equal(xa, xb)
