@@ -146,7 +146,7 @@ def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
             "rti_extra_iterations": c.get("rti_extra_iterations", 0),
             **({"rti_kkt_median": c["rti_kkt_median"], "rti_kkt_p95": c["rti_kkt_p95"]}
                if "rti_kkt_median" in c else {}),
-            **({"rti_convexified": c["rti_convexified"]} if "rti_convexified" in c else {}),
+            **({"rti_indefinite": c["rti_indefinite"]} if "rti_indefinite" in c else {}),
             "rotor_speed_std": m["rotor_speed_std"],
             "rotor_speed_overshoot": m["rotor_speed_overshoot"],
             **({"rotor_speed_std_30_90": float(np.std(e)),
@@ -228,8 +228,8 @@ def main(argv=None) -> int:
                      f"{r['rti_extra_iterations']} extra Gauss-Newton steps"
                      + (f"; KKT residual after one step: median {r['rti_kkt_median']:.2g}, "
                         f"p95 {r['rti_kkt_p95']:.2g}" if "rti_kkt_median" in r else "")
-                     + (f"; {r['rti_convexified']} Hessians convexified"
-                        if "rti_convexified" in r else "") + ")"
+                     + (f"; {r['rti_indefinite']} indefinite Hessians (Gauss-Newton steps)"
+                        if "rti_indefinite" in r else "") + ")"
                      if r["rti_rejected"] or r["rti_extra_iterations"] else ""))
         for name, r in res.items():
             c = r.get("vs_ipopt_converged")

@@ -166,7 +166,7 @@ class RTISolver:
             raise ValueError(f"accept_hessian must be 'gauss-newton' or 'exact', "
                              f"got {accept_hessian!r}")
         self.exact = accept_hessian == "exact"
-        self.convexified = 0
+        self.indefinite = 0
         if self.exact and (condense is None or self.accept_kkt is None):
             raise ValueError("accept_hessian = 'exact' needs condense and accept_kkt")
         opts = {"error_on_fail": False}
@@ -326,8 +326,10 @@ class RTISolver:
         grad^2 (f + lam_g' g) at z with the multipliers lam_g of the previous step (the
         constraints' curvature the Gauss-Newton step leaves out: its iteration contracts only
         linearly, this one quadratically near a solution with a positive definite reduced
-        Hessian).  The condensed (reduced) Hessian is convexified when it is not positive
-        definite: its eigenvalues raised to 1e-8 of the largest (``convexified`` counts those).
+        Hessian).  When the condensed (reduced) Hessian is not positive definite (smallest
+        eigenvalue <= 1e-8 of the largest), the Gauss-Newton step is taken instead (its Hessian
+        is the cost's, positive definite; ``indefinite`` counts those): raising the eigenvalues
+        to a floor instead gave steps of the size of 1 / floor far from the solution.
         The step dz, its multipliers (the expansion's stationarity with the same Hessian) and
         the cost."""
         c = self._condx
@@ -339,11 +341,10 @@ class RTISolver:
         pe = np.concatenate([np.asarray(p, float).reshape(-1), np.asarray(lam_g, float)])
         Hc, gc, rows, lo, hi, J = c.condense(z, pe, lbx, ubx, lbg, ubg)
         Hc = np.array(Hc)
-        w, V = np.linalg.eigh(0.5 * (Hc + Hc.T))
-        floor = 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1.0)
-        if w.min() < floor:
-            self.convexified += 1
-            Hc = (V * np.maximum(w, floor)) @ V.T
+        w = np.linalg.eigvalsh(0.5 * (Hc + Hc.T))
+        if w.min() <= 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1.0):
+            self.indefinite += 1
+            return self._condensed_step(z, p, lbx, ubx, lbg, ubg)
         r = self._qpx(h=Hc, g=gc, a=rows, lba=lo, uba=hi, lbx=lbx[c.iu] - z[c.iu],
                       ubx=ubx[c.iu] - z[c.iu])
         self._last_qp = self._qpx
@@ -411,8 +412,10 @@ class _Condensing:
         gc = ca.densify(ca.mtimes(P.T, ca.mtimes(H, q) + grad))
         rows = ca.densify(ca.vertcat(ca.mtimes(A[ineq, :], P), P[fin, :]))
         off = ca.vertcat(ca.mtimes(A[ineq, :], q), q[fin])
-        lo = ca.vertcat(lbg[ineq] - gv[ineq], lbx[fin] - z[fin]) - off
-        hi = ca.vertcat(ubg[ineq] - gv[ineq], ubx[fin] - z[fin]) - off
+        def col(v, idx):                                  # v[idx], (0, 1) when idx is empty
+            return v[idx] if idx else ca.MX(0, 1)
+        lo = ca.vertcat(col(lbg, ineq) - col(gv, ineq), col(lbx, fin) - col(z, fin)) - off
+        hi = ca.vertcat(col(ubg, ineq) - col(gv, ineq), col(ubx, fin) - col(z, fin)) - off
         self.condense = ca.Function("rti_condense", [z, p, lbx, ubx, lbg, ubg],
                                     [Hc, gc, rows, lo, hi, J])
         self.hc_sparsity, self.rows_sparsity = Hc.sparsity(), rows.sparsity()
@@ -424,9 +427,11 @@ class _Condensing:
         if fin:
             lam_x[fin] = lam_rows[len(ineq):]
         lam_g = ca.MX(self.ng, 1)
-        lam_g[ineq] = lam_rows[:len(ineq)]
         # stationarity in dx: H dz + grad + A' lam_g + lam_x = 0, solved for the equality rows
-        rest = ca.mtimes(H, dz) + grad + ca.mtimes(A[ineq, :].T, lam_rows[:len(ineq)]) + lam_x
+        rest = ca.mtimes(H, dz) + grad + lam_x
+        if ineq:
+            lam_g[ineq] = lam_rows[:len(ineq)]
+            rest += ca.mtimes(A[ineq, :].T, lam_rows[:len(ineq)])
         lam_g[eq] = -ca.solve(Ax.T, rest[ix], "qr")
         self.expand = ca.Function("rti_expand", [z, p, lbg, du, lam_rows, lam_u],
                                   [dz, lam_x, lam_g])

@@ -315,7 +315,7 @@ class TranscriptionProblem:
         out = {"rejected": int(getattr(rti, "rejected", 0)),
                "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
         if getattr(rti, "exact", False):
-            out["convexified"] = int(rti.convexified)
+            out["indefinite"] = int(rti.indefinite)
         kkt = getattr(rti, "kkt_values", [])
         if kkt:                              # the KKT test's residual after one step
             out.update(kkt_median=float(np.median(kkt)),

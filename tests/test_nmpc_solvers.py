@@ -306,3 +306,60 @@ def test_kkt_test_off_is_todays_rti_to_the_digit():
         assert prob._solver.main.kkt_values == []
     for (ua, xa, sa), (ub, xb, sb) in zip(*sols):
         assert sa == sb and np.array_equal(ua, ub) and np.array_equal(xa, xb)
+
+
+def _curved_nlp():
+    """min (z1 - p)^2 + z2^2  s.t.  z2 = z1^2: reduced, min (z1 - p)^2 + z1^4, optimum the real
+    root of 2 z1^3 + z1 - p = 0.  The constraint's curvature (multiplier -2 z2 times 2) is what
+    the Gauss-Newton Hessian leaves out: its iteration contracts linearly, by about 0.37."""
+    import casadi as ca
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p")
+    return {"x": z, "p": p, "f": (z[0] - p) ** 2 + z[1] ** 2, "g": z[1] - z[0] ** 2}
+
+
+@pytest.mark.parametrize("hessian", ["gauss-newton", "exact"])
+def test_exact_hessian_further_steps_reach_the_kkt_tolerance(hessian):
+    """Condensed (z2 eliminated through the constraint, daqp), KKT test at 1e-6 from z = (1, 1),
+    p = 2: 4 further Gauss-Newton steps leave the KKT residual at 7e-3 (not accepted, the
+    rescue's turn); Newton-SQP steps with the Lagrangian's Hessian reach it in 3 (quadratic
+    convergence), within 1e-10 of the analytic optimum (numpy's root of the cubic)."""
+    from cosim.controllers.nmpc_solvers import RTISolver
+    root = [r.real for r in np.roots([2.0, 0.0, 1.0, -2.0]) if abs(r.imag) < 1e-12][0]
+    rti = RTISolver(_curved_nlp(), qpsol="daqp", condense=([1], [0]), accept_kkt=1e-6,
+                    accept_hessian=hessian, accept_steps=4)
+    out = rti(x0=[1.0, 1.0], p=2.0, lbx=[-np.inf, -np.inf], ubx=[np.inf, 10.0], lbg=[0.0],
+              ubg=[0.0], single_step=True)
+    z, st = np.array(out["x"]).ravel(), rti.stats()
+    assert rti.rejected == 1 and rti.kkt_values == [pytest.approx(0.48, rel=1e-9)]
+    if hessian == "exact":
+        assert st["success"] and st["iter_count"] == 4 and rti.indefinite == 0
+        assert abs(z[0] - root) < 1e-10 and abs(z[1] - root ** 2) < 1e-10
+    else:
+        assert not st["success"] and st["iter_count"] == 5
+        assert "KKT residual" in st["return_status"] and 1e-4 < abs(z[0] - root) < 1e-2
+    with pytest.raises(ValueError, match="condense and accept_kkt"):
+        RTISolver(_curved_nlp(), accept_kkt=1e-6, accept_hessian="exact")
+
+
+def test_exact_hessian_steps_fall_back_to_gauss_newton_where_indefinite():
+    """min (z1 - pi)^2 - 3 z2  s.t.  z2 = cos z1: the reduced Hessian 2 + 3 cos z1 is negative
+    near pi.  From z1 = 3.6 the first further step meets it (one Gauss-Newton step instead),
+    then Newton's converge to the minimiser scipy's minimize_scalar finds (4.6374); 6 further
+    Gauss-Newton steps do not reach the KKT tolerance."""
+    import casadi as ca
+    from scipy.optimize import minimize_scalar
+    from cosim.controllers.nmpc_solvers import RTISolver
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p")
+    nlp = {"x": z, "p": p, "f": (z[0] - p) ** 2 - 3 * z[1], "g": z[1] - ca.cos(z[0])}
+    ref = minimize_scalar(lambda a: (a - np.pi) ** 2 - 3 * np.cos(a), bracket=(3.5, 4.5),
+                          tol=1e-12).x
+    out = {}
+    for hessian in ("gauss-newton", "exact"):
+        rti = RTISolver(nlp, qpsol="daqp", condense=([1], [0]), accept_kkt=1e-6,
+                        accept_hessian=hessian, accept_steps=6)
+        r = rti(x0=[3.6, np.cos(3.6)], p=np.pi, lbx=[-np.inf, -np.inf], ubx=[np.inf, 10.0],
+                lbg=[0.0], ubg=[0.0], single_step=True)
+        out[hessian] = (np.array(r["x"]).ravel(), rti.stats(), rti.indefinite)
+    (zg, sg, ig), (ze, se, ie) = out["gauss-newton"], out["exact"]
+    assert not sg["success"] and ig == 0
+    assert se["success"] and ie == 1 and abs(ze[0] - ref) < 1e-6
