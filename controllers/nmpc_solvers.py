@@ -335,11 +335,11 @@ class RTISolver:
         c = self._condx
         finite = np.isfinite(lbx[c.ix]) | np.isfinite(ubx[c.ix])
         if self._qpx is None or not np.array_equal(finite, c.finite):
-            c.build(finite)
+            c.build(finite, reuse=True)
             self._qpx = ca.conic("rti_qp_exact", self._qpsol,
                                  {"h": c.hc_sparsity, "a": c.rows_sparsity}, self._qp_opts)
         pe = np.concatenate([np.asarray(p, float).reshape(-1), np.asarray(lam_g, float)])
-        Hc, gc, rows, lo, hi, J = c.condense(z, pe, lbx, ubx, lbg, ubg)
+        Hc, gc, rows, lo, hi, J, *lin = c.condense(z, pe, lbx, ubx, lbg, ubg)
         Hc = np.array(Hc)
         w = np.linalg.eigvalsh(0.5 * (Hc + Hc.T))
         if w.min() <= 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1.0):
@@ -348,7 +348,7 @@ class RTISolver:
         r = self._qpx(h=Hc, g=gc, a=rows, lba=lo, uba=hi, lbx=lbx[c.iu] - z[c.iu],
                       ubx=ubx[c.iu] - z[c.iu])
         self._last_qp = self._qpx
-        dz, lam_x, lam_g = c.expand(z, pe, lbg, r["x"], r["lam_a"], r["lam_x"])
+        dz, lam_x, lam_g = c.expand(*lin, r["x"], r["lam_a"], r["lam_x"])
         return ({"x": np.array(dz).reshape(-1), "lam_x": np.array(lam_x).reshape(-1),
                  "lam_a": np.array(lam_g).reshape(-1)}, float(J))
 
@@ -391,9 +391,12 @@ class _Condensing:
         self.ineq = np.setdiff1d(np.arange(ng), self.eq)
         self.finite = None
 
-    def build(self, finite: np.ndarray) -> None:
-        """The MX functions for the eliminated states whose bounds are finite (``finite``)."""
-        self.finite = finite.copy()
+    def build(self, finite: np.ndarray, reuse: bool = False) -> None:
+        """The MX functions for the eliminated states whose bounds are finite (``finite``).
+        reuse: ``condense`` also returns P, q and the linearisation (grad, A, H), which
+        ``expand`` then takes instead of evaluating the linearisation again (for the costlier
+        exact-Hessian linearisation)."""
+        self.finite, self.reuse = finite.copy(), reuse
         ix, iu, eq, ineq = (list(map(int, v)) for v in (self.ix, self.iu, self.eq, self.ineq))
         fin = [ix[k] for k in np.flatnonzero(finite)]
         z, p = ca.MX.sym("z", self.nz), ca.MX.sym("p", self.n_p)
@@ -412,15 +415,22 @@ class _Condensing:
         gc = ca.densify(ca.mtimes(P.T, ca.mtimes(H, q) + grad))
         rows = ca.densify(ca.vertcat(ca.mtimes(A[ineq, :], P), P[fin, :]))
         off = ca.vertcat(ca.mtimes(A[ineq, :], q), q[fin])
+
         def col(v, idx):                                  # v[idx], (0, 1) when idx is empty
             return v[idx] if idx else ca.MX(0, 1)
         lo = ca.vertcat(col(lbg, ineq) - col(gv, ineq), col(lbx, fin) - col(z, fin)) - off
         hi = ca.vertcat(col(ubg, ineq) - col(gv, ineq), col(ubx, fin) - col(z, fin)) - off
         self.condense = ca.Function("rti_condense", [z, p, lbx, ubx, lbg, ubg],
-                                    [Hc, gc, rows, lo, hi, J])
+                                    [Hc, gc, rows, lo, hi, J] + ([P, q, grad, A, H] if reuse
+                                                                 else []))
         self.hc_sparsity, self.rows_sparsity = Hc.sparsity(), rows.sparsity()
         du, lam_rows = ca.MX.sym("du", len(iu)), ca.MX.sym("lam_rows", rows.size1())
         lam_u = ca.MX.sym("lam_u", len(iu))
+        if reuse:                  # the condensing's P, q and linearisation as inputs
+            P, q = ca.MX.sym("P", P.sparsity()), ca.MX.sym("q", q.sparsity())
+            grad, A, H = (ca.MX.sym(n, v.sparsity()) for n, v in (("grad", grad), ("A", A),
+                                                                  ("H", H)))
+            Ax = A[eq, ix]
         dz = ca.mtimes(P, du) + q
         lam_x = ca.MX(self.nz, 1)
         lam_x[iu] = lam_u
@@ -428,13 +438,14 @@ class _Condensing:
             lam_x[fin] = lam_rows[len(ineq):]
         lam_g = ca.MX(self.ng, 1)
         # stationarity in dx: H dz + grad + A' lam_g + lam_x = 0, solved for the equality rows
-        rest = ca.mtimes(H, dz) + grad + lam_x
         if ineq:
             lam_g[ineq] = lam_rows[:len(ineq)]
-            rest += ca.mtimes(A[ineq, :].T, lam_rows[:len(ineq)])
+            rest = ca.mtimes(H, dz) + grad + ca.mtimes(A[ineq, :].T, lam_rows[:len(ineq)]) + lam_x
+        else:
+            rest = ca.mtimes(H, dz) + grad + lam_x
         lam_g[eq] = -ca.solve(Ax.T, rest[ix], "qr")
-        self.expand = ca.Function("rti_expand", [z, p, lbg, du, lam_rows, lam_u],
-                                  [dz, lam_x, lam_g])
+        ins = [P, q, grad, A, H] if reuse else [z, p, lbg]
+        self.expand = ca.Function("rti_expand", ins + [du, lam_rows, lam_u], [dz, lam_x, lam_g])
 
 
 class RescuedSolver:
