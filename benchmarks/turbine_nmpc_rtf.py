@@ -25,6 +25,12 @@ Paths (controller parameters added to the scenario's; default all of them):
 - ``rti_jit``: the same, its linearisation compiled;
 - ``rti_condensed``: the same step by condensing (the states eliminated through the dynamics
   rows, a dense 40-variable QP solved by daqp; cosim.controllers.nmpc_solvers);
+- ``rti_kkt``: rti_condensed with the KKT acceptance test (``accept_kkt = 1e-6``: the scaled KKT
+  residual of the NLP at the iterate, IPOPT's optimality error, at most the tolerance of the
+  controller's default IPOPT and of ``fatrop_jit``) and up to 6 further Newton-SQP steps with
+  the Lagrangian's exact Hessian (``accept_hessian = "exact"``), then the IPOPT rescue
+  (``rti_kkt_median`` / ``rti_kkt_p95``: the residual after the first step; ``rti_indefinite``:
+  further steps taken as Gauss-Newton steps because the reduced Hessian was indefinite);
 - ``ipopt_converged_jit_pd``: the reference's IPOPT options with ``jit = true, warm_start =
   "primal-dual"`` -- the same converged solve, compiled functions and shifted multipliers;
 - ``fatrop_converged`` / ``fatrop_converged_jit``: ``solver = "fatrop"`` (the same NLP in
@@ -80,6 +86,10 @@ FAST = {"ipopt": {"solver": "ipopt"},
         "rti_jit": {"solver": "rti", "jit": True},
         "rti_condensed": {"solver": "rti", "jit": True,
                           "solver_options": {"rti": {"condense": True, "qpsol": "daqp"}}},
+        "rti_kkt": {"solver": "rti", "jit": True,
+                    "solver_options": {"rti": {"condense": True, "qpsol": "daqp",
+                                               "accept_kkt": 1e-6, "accept_hessian": "exact",
+                                               "accept_steps": 6}}},
         "ipopt_converged_jit_pd": {**REFERENCE, "jit": True, "warm_start": "primal-dual"}}
 #: the explicit-stage form solved by fatrop to the reference's tolerance (nmpc_structured)
 FATROP = {"solver": "fatrop", "max_iter": 200, "solver_options": {"fatrop": {"tol": 1e-10}}}
