@@ -138,14 +138,19 @@ class RTISolver:
     the previous step's multipliers ("exact", condensed path only: ``_exact_step``) -- the
     Gauss-Newton iteration contracts only linearly (by about 0.3 per step on the turbine's
     NLPs, its multipliers reaching 1e2-1e3), so that it rarely reaches a KKT tolerance in a few
-    steps; Newton's does quadratically.
+    steps; Newton's does quadratically.  ``accept_indefinite``: where the reduced exact Hessian
+    is not positive definite (Newton's local convergence needs it), a Gauss-Newton step
+    ("gauss-newton", default) or no further step and Bock's contraction test on the iterate
+    instead of the KKT test ("contraction"; ``contraction_accepted`` counts the iterates it
+    accepted).
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,
                  max_iter: int = 50, tol: float = 1e-9, jit: bool = False, steps: int = 1,
                  condense: tuple | None = None, accept: float | None = None,
                  accept_tol: float = 1e-8, accept_steps: int = 2,
-                 accept_kkt: float | None = None, accept_hessian: str = "gauss-newton"):
+                 accept_kkt: float | None = None, accept_hessian: str = "gauss-newton",
+                 accept_indefinite: str = "gauss-newton"):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
@@ -166,7 +171,11 @@ class RTISolver:
             raise ValueError(f"accept_hessian must be 'gauss-newton' or 'exact', "
                              f"got {accept_hessian!r}")
         self.exact = accept_hessian == "exact"
-        self.indefinite = 0
+        self.indefinite = self.contraction_accepted = 0
+        if accept_indefinite not in ("gauss-newton", "contraction"):
+            raise ValueError(f"accept_indefinite must be 'gauss-newton' or 'contraction', "
+                             f"got {accept_indefinite!r}")
+        self.accept_indefinite = accept_indefinite
         if self.exact and (condense is None or self.accept_kkt is None):
             raise ValueError("accept_hessian = 'exact' needs condense and accept_kkt")
         opts = {"error_on_fail": False}
@@ -210,14 +219,24 @@ class RTISolver:
         if kkt:
             bound = self.accept_kkt
             n += self.accept_steps
+            if self.exact and self.accept_indefinite == "contraction":   # the fallback's bound
+                bound0 = max((0.5 if self.accept is None else self.accept)
+                             * self.residual(z, p, lbg, ubg), self.accept_tol)
         elif test:
             bound = max(self.accept * self.residual(z, p, lbg, ubg), self.accept_tol)
             n += self.accept_steps
         step = self._sparse_step if self._cond is None else self._condensed_step
-        accepted, r_last = False, np.nan
+        accepted, r_last, indefinite = False, np.nan, False
         for it in range(1, n + 1):
             if test and self.exact and it > self.steps:   # Newton-SQP steps after a rejection
                 r, J = self._exact_step(z, p, lbx, ubx, lbg, ubg, lam_g)
+                if r is None:     # indefinite, "contraction": the iterate judged by Bock's test
+                    it, indefinite = it - 1, True
+                    r_last = self.residual(z, p, lbg, ubg)
+                    accepted = r_last <= bound0
+                    self.contraction_accepted += int(accepted)
+                    bound = bound0
+                    break
             else:
                 r, J = step(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
             dz = r["x"]
@@ -245,8 +264,9 @@ class RTISolver:
         if test and it > self.steps:
             self.extra_iterations += it - self.steps
         if test and qp_ok and not ok and not accepted:
-            status = (f"not accepted: {'KKT' if kkt else 'constraint'} residual {r_last:.3g} > "
-                      f"{bound:.3g} after {it} Gauss-Newton steps")
+            status = (f"not accepted: {'KKT' if kkt and not indefinite else 'constraint'} "
+                      f"residual {r_last:.3g} > {bound:.3g} after {it} Gauss-Newton steps"
+                      + (" (reduced Hessian indefinite)" if indefinite else ""))
         elif single_step and qp_ok and not ok:
             status, ok = "real-time iteration", True
         self._stats = {"success": ok, "iter_count": it, "return_status": status}
@@ -328,8 +348,12 @@ class RTISolver:
         linearly, this one quadratically near a solution with a positive definite reduced
         Hessian).  When the condensed (reduced) Hessian is not positive definite (smallest
         eigenvalue <= 1e-8 of the largest), the Gauss-Newton step is taken instead (its Hessian
-        is the cost's, positive definite; ``indefinite`` counts those): raising the eigenvalues
-        to a floor instead gave steps of the size of 1 / floor far from the solution.
+        is the cost's, positive definite; ``indefinite`` counts those), or with
+        ``accept_indefinite = "contraction"`` no step: (None, J) -- the caller then judges the
+        iterate by the contraction test (``accept``'s kappa, 0.5 when off) instead of the KKT
+        test.  Raising the eigenvalues to a floor instead gave steps of the size of 1 / floor
+        far from the solution; mirroring them (|eigenvalues|) rescued 207 of 299 turbulent
+        samples against 262 with Gauss-Newton steps.
         The step dz, its multipliers (the expansion's stationarity with the same Hessian) and
         the cost."""
         c = self._condx
@@ -341,9 +365,13 @@ class RTISolver:
         pe = np.concatenate([np.asarray(p, float).reshape(-1), np.asarray(lam_g, float)])
         Hc, gc, rows, lo, hi, J, *lin = c.condense(z, pe, lbx, ubx, lbg, ubg)
         Hc = np.array(Hc)
-        w = np.linalg.eigvalsh(0.5 * (Hc + Hc.T))
-        if w.min() <= 1e-8 * max(float(np.max(np.abs(w), initial=0.0)), 1.0):
+        floor = 1e-8 * max(float(np.max(np.abs(np.diag(Hc)), initial=0.0)), 1.0)
+        try:                # positive definite (beyond the floor): Cholesky of Hc - floor I
+            np.linalg.cholesky(Hc - floor * np.eye(Hc.shape[0]))
+        except np.linalg.LinAlgError:
             self.indefinite += 1
+            if self.accept_indefinite == "contraction":
+                return None, float(J)
             return self._condensed_step(z, p, lbx, ubx, lbg, ubg)
         r = self._qpx(h=Hc, g=gc, a=rows, lba=lo, uba=hi, lbx=lbx[c.iu] - z[c.iu],
                       ubx=ubx[c.iu] - z[c.iu])

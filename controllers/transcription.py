@@ -35,7 +35,9 @@ API
     "accept_tol" (1e-8), "accept_steps" (2) (the acceptance test, RTISolver), "accept_kkt":
     TOL | none (default none: off; set, the scaled KKT residual of the NLP at the iterate must be
     <= TOL instead, RTISolver.kkt), "accept_hessian": "gauss-newton" (default) | "exact" (the
-    further steps Newton-SQP with the Lagrangian's Hessian; with condense and accept_kkt)},
+    further steps Newton-SQP with the Lagrangian's Hessian; with condense and accept_kkt),
+    "accept_indefinite": "gauss-newton" (default) | "contraction" (where the reduced Hessian is
+    indefinite: a Gauss-Newton step, or the contraction test instead of the KKT test)},
     "ipopt": {...
     the rescue solver's ipopt options}}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
@@ -262,6 +264,7 @@ class TranscriptionProblem:
                             accept_kkt=None if (k := o.pop("accept_kkt", None)) in (None, False)
                             else float(k),
                             accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
+                            accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
                             condense=(np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
                                       np.array(self._dyn_rows)) if o.pop("condense", False)
                             else None)
@@ -316,6 +319,7 @@ class TranscriptionProblem:
                "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
         if getattr(rti, "exact", False):
             out["indefinite"] = int(rti.indefinite)
+            out["contraction_accepted"] = int(rti.contraction_accepted)
         kkt = getattr(rti, "kkt_values", [])
         if kkt:                              # the KKT test's residual after one step
             out.update(kkt_median=float(np.median(kkt)),
