@@ -363,3 +363,25 @@ def test_exact_hessian_steps_fall_back_to_gauss_newton_where_indefinite():
     (zg, sg, ig), (ze, se, ie) = out["gauss-newton"], out["exact"]
     assert not sg["success"] and ig == 0
     assert se["success"] and ie == 1 and abs(ze[0] - ref) < 1e-6
+
+
+def test_indefinite_contraction_fallback_is_the_contraction_tested_step():
+    """accept_indefinite = "contraction": from z1 = 3.6 (z2 off the constraint by 0.05) the
+    one Gauss-Newton step fails the KKT test, the reduced exact Hessian there is indefinite, so
+    the iterate is judged by the contraction test instead -- accepted, and the same iterate, bit
+    for bit, as the solver with the contraction test alone (kappa 0.5)."""
+    import casadi as ca
+    from cosim.controllers.nmpc_solvers import RTISolver
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p")
+    nlp = {"x": z, "p": p, "f": (z[0] - p) ** 2 - 3 * z[1], "g": z[1] - ca.cos(z[0])}
+    args = dict(x0=[3.6, np.cos(3.6) + 0.05], p=np.pi, lbx=[-np.inf, -np.inf],
+                ubx=[np.inf, 10.0], lbg=[0.0], ubg=[0.0], single_step=True)
+    kappa = RTISolver(nlp, qpsol="daqp", condense=([1], [0]), accept=0.5)
+    a = np.array(kappa(**args)["x"]).ravel()
+    fb = RTISolver(nlp, qpsol="daqp", condense=([1], [0]), accept_kkt=1e-6,
+                   accept_hessian="exact", accept_indefinite="contraction")
+    b = np.array(fb(**args)["x"]).ravel()
+    assert kappa.stats()["success"] and fb.stats()["success"]
+    assert fb.rejected == 1 and fb.indefinite == 1 and fb.contraction_accepted == 1
+    assert fb.stats()["iter_count"] == 1 and fb.extra_iterations == 0
+    assert np.array_equal(a, b)
