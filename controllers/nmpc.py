@@ -42,7 +42,9 @@ Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS
 window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end), and the
 actuation's extra outputs.
 metrics(): n_solves, solver_failures, solver_rescues (rti also rti_rejected,
-rti_extra_iterations), solve_time_median_ms, solve_time_p95_ms, mean_iterations,
+rti_extra_iterations; with accept_kkt rti_kkt_median / rti_kkt_p95, the KKT residual after the
+first step, and with accept_hessian = "exact" rti_indefinite, rti_contraction_accepted),
+solve_time_median_ms, solve_time_p95_ms, mean_iterations,
 prediction_error_first / _last (RMS over windows ending in the first / last fifth of the run),
 prediction_error_untrained_last (same windows, reference model alone), their ratios to the
 error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
