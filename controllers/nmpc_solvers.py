@@ -10,6 +10,9 @@
                NLP's optimum.  Gauss-Newton: the QP Hessian is the cost's Hessian (the cost is a
                sum of squares of linear maps of the scaled variables, so it is exact for the
                cost and ignores the constraints' curvature); no multipliers are needed.
+               Acceptance tests of a step: Bock's contraction of the constraint residual
+               (``accept``) or the NLP's scaled KKT residual (``accept_kkt``, ``kkt``), with
+               Gauss-Newton or exact-Hessian (Newton-SQP) further steps.
 ``compiled_function`` / ``compiled_nlpsol``  CasADi C code generation compiled by the system C
                compiler (``CC``, default ``gcc``) into a shared library cached by content:
                ``$COSIM_JIT_CACHE`` (default ``~/.cache/cosim/jit``)/<sha256 of the C source,
@@ -346,8 +349,8 @@ class RTISolver:
         grad^2 (f + lam_g' g) at z with the multipliers lam_g of the previous step (the
         constraints' curvature the Gauss-Newton step leaves out: its iteration contracts only
         linearly, this one quadratically near a solution with a positive definite reduced
-        Hessian).  When the condensed (reduced) Hessian is not positive definite (smallest
-        eigenvalue <= 1e-8 of the largest), the Gauss-Newton step is taken instead (its Hessian
+        Hessian).  When the condensed (reduced) Hessian is not positive definite (no Cholesky
+        factor of Hc - 1e-8 max|diag Hc| I), the Gauss-Newton step is taken instead (its Hessian
         is the cost's, positive definite; ``indefinite`` counts those), or with
         ``accept_indefinite = "contraction"`` no step: (None, J) -- the caller then judges the
         iterate by the contraction test (``accept``'s kappa, 0.5 when off) instead of the KKT
