@@ -44,7 +44,9 @@ actuation's extra outputs.
 metrics(): n_solves, solver_failures, solver_rescues (rti also rti_rejected,
 rti_extra_iterations), solve_time_median_ms, solve_time_p95_ms, mean_iterations,
 prediction_error_first / _last (RMS over windows ending in the first / last fifth of the run),
-prediction_error_untrained_last (same windows, reference model alone), their ratios to the
+prediction_error_untrained_last (same windows, reference model alone), q_scaled_mean_<state>
+(with scheduled weights: the mean over the solves of each weight times x_scale^2), their
+ratios to the
 error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
 training_loss_first / _last.
 """
@@ -135,13 +137,18 @@ class NMPCController(PythonComponent):
     reduced_model: the ReducedModel to control (None: ``settings.model`` from the registry).
     schedule, measurement, fallback_policy, actuation: the injected pieces (protocols in
     ``cosim.controllers.nmpc_parts``; None: the defaults built from the settings).
+    weights: None (constant Q) or a callable (t, x) -> the diagonal of Q (nx,) at each solve
+    (``cosim.controllers.weight_schedule.WeightSchedule``); Q then enters the NLP as a
+    parameter (``q_parameter``), the NLP is still built once.
     """
 
     Settings = NMPCSettings
 
     def __init__(self, name: str, *, reduced_model: ReducedModel | None = None, schedule=None,
-                 measurement=None, fallback_policy=None, actuation=None, **parameters: Any):
+                 measurement=None, fallback_policy=None, actuation=None, weights=None,
+                 **parameters: Any):
         super().__init__(name, **parameters)
+        self.weights = weights      # WeightSchedule or None (constant Q)
         model = reduced_model
         if model is None:
             import cosim.models
@@ -191,7 +198,7 @@ class NMPCController(PythonComponent):
             m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
             solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
             time_budget_s=self.p("time_budget_s"), jit=self.p("jit"),
-            warm_start=self.p("warm_start"))
+            warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
         self._predictors: dict[int, ca.Function] = {}
         self._f_maps: dict[int, ca.Function] = {}     # the model mapped over n samples
         self._reset_run(t0)
@@ -208,6 +215,7 @@ class NMPCController(PythonComponent):
         self._t_out = None                       # time of the last command
         self._checked_step = False
         self.solve_times: list[float] = []
+        self.q_used: list[np.ndarray] = []       # scheduled diagonals of Q, per solve
         self.iterations: list[int] = []
         self.failures = 0
         # per ended window: (t, error of the model used, error of the reference model alone,
@@ -323,7 +331,11 @@ class NMPCController(PythonComponent):
         warm = None
         if self.warm is not None:
             warm = self.problem.shift(self.warm, int(round((tm - self.t_warm) / self.dt)))
-        sol = self.problem.solve(x, w, xr, ur, self.u_now, self.p_m, warm=warm)
+        q = None
+        if self.weights is not None:
+            q = np.asarray(self.weights(tm, x), float)
+            self.q_used.append(q)
+        sol = self.problem.solve(x, w, xr, ur, self.u_now, self.p_m, warm=warm, q=q)
         self.solve_times.append(sol.solve_time_s)
         self.iterations.append(sol.iterations)
         self.outputs["solve_time_ms"] = 1e3 * sol.solve_time_s
@@ -408,6 +420,10 @@ class NMPCController(PythonComponent):
             "solve_time_p95_ms": float(np.percentile(st, 95)) if st.size else float("nan"),
             "mean_iterations": float(np.mean(self.iterations)) if self.iterations else float("nan"),
         }
+        if self.q_used:     # mean scheduled weights, on x / x_scale (as q_scaled)
+            qm = np.mean(self.q_used, axis=0) * np.asarray(self.model.x_scale, float) ** 2
+            out.update({f"q_scaled_mean_{s}": float(v)
+                        for s, v in zip(self.model.state_names, qm)})
         log = np.array(self.windows_log, float).reshape(-1, 4)
         first, last = _fifths(log[:, 0], self.t0, self.t_last)
         rms = lambda v: float(np.sqrt(np.mean(v ** 2))) if v.size else float("nan")  # noqa: E731

@@ -23,7 +23,7 @@ x_scale / u_scale, the mid-point rows by x_scale, the rate rows by u_scale, as t
 API
     prob = StageProblem(model, N, dt, Nc=None, Q, R, P, defect=None, solver="fatrop",
                         solver_options=None, max_iter=None, time_budget_s=None, jit=False,
-                        warm_start="primal")
+                        warm_start="primal", q_parameter=False)
     the same interface as ``TranscriptionProblem`` (solve, shift, parameters, rescues);
     ``prob.stage_residual(sol, x0, w, x_ref, u_ref, u_prev, p_m)``: the stage form's constraint
     violations at the trajectories of a solution of either form (zero on its feasible set).
@@ -171,22 +171,22 @@ class StageProblem(TranscriptionProblem):
         return np.clip(self.stage_vector(xw, uw, u_prev), self._lbz, self._ubz)
 
     def stage_residual(self, sol: Solution, x0, w=None, x_ref=None, u_ref=None, u_prev=None,
-                       p_m=None) -> np.ndarray:
+                       p_m=None, q=None) -> np.ndarray:
         """Violation of the stage form's constraints (scaled; bounds of inequality rows: 0 when
         inside) at the trajectories of ``sol`` (a solution of either form)."""
         x_ref = np.zeros(self.nx) if x_ref is None else x_ref
         u_ref = np.zeros(self.nu) if u_ref is None else u_ref
-        p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m)
+        p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m, q)
         gv = np.array(self._g(self.stage_vector(sol.x, sol.u, u_prev), p)).ravel()
         return np.maximum(gv - self._ubg, 0.0) + np.minimum(gv - self._lbg, 0.0)
 
     def solve(self, x0, w=None, x_ref=None, u_ref=None, u_prev=None, p_m=None,
-              warm: Solution | None = None) -> Solution:
+              warm: Solution | None = None, q=None) -> Solution:
         """As ``TranscriptionProblem.solve``; warm: trajectories only (its multipliers, of
         either form, are not used)."""
         if warm is not None and warm.lam_x is not None:
             warm = replace(warm, lam_x=None, lam_g=None)
-        sol = super().solve(x0, w, x_ref, u_ref, u_prev, p_m, warm)
+        sol = super().solve(x0, w, x_ref, u_ref, u_prev, p_m, warm, q)
         if sol.status == "0":       # fatrop's return flag (CasADi stats "return_status")
             return replace(sol, status="Solve_Succeeded")
         if sol.status.isdigit():

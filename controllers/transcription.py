@@ -17,13 +17,18 @@ d is an optional ``DefectNetwork`` bound to the model (its xdot inputs are the m
 difference, see cosim.controllers.defect_network).  Decision variables are scaled by the model's
 x_scale / u_scale, dynamics residuals by x_scale.
 
-Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, p_m.
+Parameters of the NLP (set per solve, no rebuild): x0, w, x_ref, u_ref, u_prev, p_m, and with
+``q_parameter = True`` also q, the diagonal of Q (nx,) (gain-scheduled weights: the stage cost
+then reads dt [sum_i q_i (xm - xm*)_i^2 + (u - u*)' R (u - u*)]; Q given to the constructor must
+be diagonal and is the default q of ``solve``).  Off (default): Q is a constant of the NLP and
+the NLP is the one without the option, expression for expression.
 
 API
     prob = TranscriptionProblem(model, horizon_steps N, dt, control_steps Nc=None, Q=None,
                                 R=None, P=None, defect=None, solver="ipopt" | "sqp" | "rti",
                                 solver_options=None, max_iter=None, time_budget_s=None,
-                                jit=False, warm_start="primal" | "primal-dual")
+                                jit=False, warm_start="primal" | "primal-dual",
+                                q_parameter=False)
     (rti: real-time iterations, cosim.controllers.nmpc_solvers.RTISolver; jit: the NLP's
     functions compiled to C, cached by content, cosim.controllers.nmpc_solvers.compile_c)
     (Q, R, P: matrices or diagonals; None Q/R = identity, None P = no terminal cost.
@@ -34,7 +39,8 @@ API
     for e.g. qpsol "daqp" or "qpoases"), "accept": kappa (default 0.5, RTI_ACCEPT) | false (off),
     "accept_tol" (1e-8), "accept_steps" (2) (the acceptance test, RTISolver)}, "ipopt": {...
     the rescue solver's ipopt options}}.)
-    sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None)   # -> Solution
+    sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None, q=None)   # -> Solution
+    (q: the diagonal of Q, nx values, with q_parameter = True; None: the constructor's Q)
     sol.x (N+1, nx), sol.u (N, nu), sol.status, sol.success, sol.solve_time_s, sol.iterations,
     sol.cost;  sol.shifted(m) -> Solution moved m grid steps ahead (warm start)
     prob.shift(sol, m) -> the same, with warm_start = "primal-dual" also the multipliers
@@ -105,14 +111,15 @@ class TranscriptionProblem:
 
     N: grid intervals over the prediction window; dt: grid step (s); Nc: free control intervals
     (control horizon Tc = Nc dt, default N); Q (nx, nx) / R (nu, nu): weights (vector = diagonal);
-    P: terminal weight (nx, nx) or None; defect: DefectNetwork bound to the model, or None.
+    P: terminal weight (nx, nx) or None; defect: DefectNetwork bound to the model, or None;
+    q_parameter: the diagonal of Q an NLP parameter (``solve(..., q=)``), Q then diagonal.
     """
 
     def __init__(self, model, horizon_steps: int, dt: float, control_steps: int | None = None,
                  Q=None, R=None, P=None, defect=None, solver: str = "ipopt",
                  solver_options: dict | None = None, max_iter: int | None = None,
                  time_budget_s: float | None = None, jit: bool = False,
-                 warm_start: str = "primal"):
+                 warm_start: str = "primal", q_parameter: bool = False):
         self.model = model
         N = self.N = int(horizon_steps)
         Nc = self.Nc = N if control_steps is None else int(control_steps)
@@ -126,6 +133,10 @@ class TranscriptionProblem:
         self.Q = weight_matrix(Q, nx, "Q")
         self.R = weight_matrix(R, nu, "R")
         self.P = None if P is None else weight_matrix(P, nx, "P")
+        self.q_parameter = bool(q_parameter)
+        if self.q_parameter and np.count_nonzero(self.Q - np.diag(np.diag(self.Q))):
+            raise ValueError("q_parameter = True schedules the diagonal of Q: Q must be diagonal")
+        self._q_sym = ca.SX.sym("q", nx) if self.q_parameter else None
         self.defect = defect
         self.n_pm = 0 if defect is None else defect.n_params
         if defect is not None and defect.defect_idx is None:
@@ -142,19 +153,24 @@ class TranscriptionProblem:
     # --- construction -------------------------------------------------------------------------
     def _parameter_symbols(self):
         """Symbols x0, w, x_ref (nx, N+1), u_ref (nu, N), u_prev, p_m and their stack, the NLP
-        parameter vector (the layout of ``parameters``)."""
+        parameter vector (the layout of ``parameters``; with ``q_parameter`` the diagonal of Q,
+        ``self._q_sym``, last)."""
         N, nx, nu = self.N, self.nx, self.nu
         x0, w = ca.SX.sym("x0", nx), ca.SX.sym("w", self.nw)
         xr, ur = ca.SX.sym("x_ref", nx, N + 1), ca.SX.sym("u_ref", nu, N)
         up, pm = ca.SX.sym("u_prev", nu), ca.SX.sym("p_m", self.n_pm)
-        return x0, w, xr, ur, up, pm, ca.vertcat(x0, w, ca.vec(xr), ca.vec(ur), up, pm)
+        q = [] if self._q_sym is None else [self._q_sym]
+        return x0, w, xr, ur, up, pm, ca.vertcat(x0, w, ca.vec(xr), ca.vec(ur), up, pm, *q)
 
     def _stage_cost(self, xm, u, k, xr, ur):
         """dt [(xm - xm*_k)' Q (..) + (u - u*_k)' R (..)] of interval k, xm its mid-point state and
-        xm*_k = (x*_k + x*_{k+1}) / 2 (the objective of every form of this NLP)."""
+        xm*_k = (x*_k + x*_{k+1}) / 2 (the objective of every form of this NLP); Q is the
+        parameter diag(q) with ``q_parameter``."""
         ex = xm - 0.5 * (xr[:, k] + xr[:, k + 1])
         eu = u - ur[:, k]
-        return self.dt * (ca.bilin(ca.DM(self.Q), ex, ex) + ca.bilin(ca.DM(self.R), eu, eu))
+        qx = (ca.bilin(ca.DM(self.Q), ex, ex) if self._q_sym is None
+              else ca.dot(self._q_sym, ex * ex))
+        return self.dt * (qx + ca.bilin(ca.DM(self.R), eu, eu))
 
     def _terminal_cost(self, xN, xr):
         """(x_N - x*_N)' P (x_N - x*_N), 0 without P."""
@@ -307,7 +323,7 @@ class TranscriptionProblem:
                 "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
 
     # --- solving ------------------------------------------------------------------------------
-    def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m) -> np.ndarray:
+    def parameters(self, x0, w, x_ref, u_ref, u_prev, p_m, q=None) -> np.ndarray:
         """The NLP parameter vector for these values (shapes as in ``solve``)."""
         N, nx, nu, nw = self.N, self.nx, self.nu, self.nw
         x0 = vector(x0, nx, "x0")
@@ -316,7 +332,13 @@ class TranscriptionProblem:
         ur = trajectory(u_ref, N, nu, "u_ref")
         up = vector(u_prev, nu, "u_prev")
         pm = vector([] if p_m is None else p_m, self.n_pm, "p_m")
-        return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm])
+        if not self.q_parameter:
+            if q is not None:
+                raise ValueError("q (scheduled weights) given, but the NLP was built with "
+                                 "constant weights (q_parameter = False)")
+            return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm])
+        qd = np.diag(self.Q) if q is None else vector(q, nx, "q")
+        return np.concatenate([x0, w, xr.ravel(), ur.ravel(), up, pm, qd])
 
     def initial_guess(self, x0, u_prev, warm: Solution | None) -> np.ndarray:
         """Scaled decision vector from ``warm`` (its x[1:], u[:Nc]) or constant x0 / u_prev."""
@@ -334,15 +356,16 @@ class TranscriptionProblem:
         return np.clip(z, self._lbz, self._ubz)
 
     def solve(self, x0, w=None, x_ref=None, u_ref=None, u_prev=None, p_m=None,
-              warm: Solution | None = None) -> Solution:
+              warm: Solution | None = None, q=None) -> Solution:
         """Solve for measured state x0 (nx,), disturbances w (nw,), references x_ref ((nx,) or
         (N+1, nx), default 0), u_ref ((nu,) or (N, nu), default 0), previous control u_prev
-        (nu,) (default u_ref[0]) and network parameters p_m; warm: initial guess."""
+        (nu,) (default u_ref[0]) and network parameters p_m; warm: initial guess; q: the
+        diagonal of Q (nx,), only with ``q_parameter`` (None: the constructor's)."""
         x_ref = np.zeros(self.nx) if x_ref is None else x_ref
         u_ref = np.zeros(self.nu) if u_ref is None else u_ref
         if u_prev is None:
             u_prev = trajectory(u_ref, self.N, self.nu, "u_ref")[0]
-        p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m)
+        p = self.parameters(x0, w, x_ref, u_ref, u_prev, p_m, q)
         z0 = self.initial_guess(np.asarray(x0, float), np.asarray(u_prev, float), warm)
         args = dict(x0=z0, p=p, lbx=self._lbz, ubx=self._ubz, lbg=self._lbg, ubg=self._ubg)
         if warm is not None and warm.lam_x is not None:

@@ -65,12 +65,23 @@ same optimum at every sample (solver_options
 IPOPT's closed loop to 1e-9 rad/s on the ECG and with adaptive = false; the adaptive turbulent
 closed loop amplifies any difference, so there two converged solvers part), fallback "pi",
 defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated shaft power),
-q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
+q_scaled (6), r_scaled (2), weight_schedule (None; below), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 and the information keys (information, wind_method, speed_corner, notch_frequency,
 notch_beta_num, notch_beta_den, pitch_corner, torque_corner, acc_corner, tower_leak,
 wind_free_stream, wind_defect).
+
+Gain-scheduled weights (``weight_schedule``, default None: constant ``q_scaled``): e.g.
+``{variable = "wind", points = [15, 18, 22], pitch_rate = [1, 3, 10]}`` interpolates the scaled
+pitch-rate weight linearly in the wind, clamped outside the points, the other entries at
+``q_scaled``; or ``q_scaled = [[6 values], ...]`` one row per point.  ``variable = "wind"``: the
+references' wind (the wind estimate low-passed with ``reference_tau``, the same wind that
+schedules the operating point, so weights and references move together and slowly);
+``"pitch"``: the estimated pitch (deg; ROSCO's scheduling variable).  Both come from the
+measurements every controller gets.  The weights are an NLP parameter (every solver path;
+the NLP is built and compiled once; the jit cache key is the NLP with the parameter).
+metrics() then also gives q_scaled_mean_<state>.
 
 Wind inversion and the defect network (``wind_defect``): with ``wind_defect = true`` the
 inversion balances the adaptive model's rotor equation, M_a(v) = J (dOmega/dt - d_net) + N T_g
@@ -112,6 +123,7 @@ from cosim.models.reduced import ReducedModel
 from cosim.models.turbine.operating import OperatingPoints
 from cosim.models.turbine.reduced import TurbineModelParams
 from cosim.controllers.turbine.sensors import CHANNEL_UNITS
+from cosim.controllers.weight_schedule import WeightSchedule, parse_weight_schedule
 from cosim.settings import setting
 
 #: wind-speed grid step of the operating-point table (m/s)
@@ -496,6 +508,11 @@ class TurbineNMPCSettings(NMPCSettings):
     q_scaled: list[float] = setting([1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
                                     doc="diagonal of Q on x / x_scale (6 values)")
     r_scaled: list[float] = setting([0.1, 1000.0], doc="diagonal of R on u / u_scale (2 values)")
+    weight_schedule: dict | None = setting(
+        None, doc="gain-scheduled q_scaled: {variable = 'wind' (m/s, the references' filtered "
+        "wind) | 'pitch' (deg, the estimated pitch), points = [...], and per-state lists "
+        "(e.g. pitch_rate = [...]) or q_scaled = [[6 values] per point]}, linear and clamped "
+        "(cosim.controllers.weight_schedule; None: constant q_scaled)")
     reference_tau: float = setting(5.0, unit="s", min=0.0,
                                    doc="low-pass time constant of the references' wind")
     wind_filter_tau: float = setting(1.0, unit="s", min=0.0,
@@ -533,6 +550,32 @@ class TurbineNMPCSettings(NMPCSettings):
                                 "default: the two are not separately identifiable (README, icing)")
 
 
+#: scheduling variables of ``weight_schedule``: "wind" (m/s), "pitch" (deg)
+SCHEDULE_VARIABLES = ("wind", "pitch")
+
+
+def weight_schedule(name: str, s: TurbineNMPCSettings, model: ReducedModel,
+                    wind: WindFilter) -> WeightSchedule:
+    """The ``WeightSchedule`` of the ``weight_schedule`` setting: q_scaled interpolated in
+    ``variable`` ("wind": the references' low-passed wind estimate, ``reference_tau``, m/s, the
+    rated wind before the first sample; "pitch": the estimated pitch state, deg), returned as
+    the diagonal of Q in model units (q_scaled / x_scale^2).  ValueError on a bad schedule."""
+    if s.q is not None:
+        raise ValueError(f"component '{name}': weight_schedule schedules q_scaled; leave q unset")
+    try:
+        variable, points, table = parse_weight_schedule(
+            s.weight_schedule, model.state_names, vector(s.q_scaled, model.nx, "q_scaled"),
+            SCHEDULE_VARIABLES)
+    except ValueError as exc:
+        raise ValueError(f"component '{name}': {exc}") from None
+    rated = float(turbine_params_of(model).turbine.rated_wind_speed)
+    if variable == "wind":
+        read = lambda t, x: rated if wind.reference_wind is None else wind.reference_wind  # noqa: E731
+    else:
+        read = lambda t, x: math.degrees(float(x[3]))  # noqa: E731
+    return WeightSchedule(points, table / np.asarray(model.x_scale, float) ** 2, variable, read)
+
+
 class TurbineNMPC(NMPCController):
     """Adaptive NMPC of collective pitch and generator torque; see the module docstring.
 
@@ -561,6 +604,9 @@ class TurbineNMPC(NMPCController):
             if getattr(s, key[0]) is None:
                 params[key[0]] = list(v / scale ** 2)
         wind = WindFilter(lambda: self.settings)
+        weights = None
+        if s.weight_schedule is not None:
+            weights = weight_schedule(name, s, model, wind)
         if s.information == "plant_states":
             measurement = PlantStateMeasurement(model, wind, estimator=s.wind_estimator)
         else:
@@ -575,6 +621,6 @@ class TurbineNMPC(NMPCController):
                     if s.fallback == "pi" else PlanFallback())
         super().__init__(name, reduced_model=model, schedule=schedule, measurement=measurement,
                          fallback_policy=fallback, actuation=PowerToTorque(model, schedule),
-                         **params)
+                         weights=weights, **params)
         # measured channels in: the sensors' units (the outputs' come from the model and actuation)
         self.units.update({k: u for k, u in CHANNEL_UNITS.items() if k in self.inputs})
