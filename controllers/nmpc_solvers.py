@@ -78,16 +78,27 @@ def compiled_function(f: ca.Function) -> ca.Function:
     return ca.external(f.name(), str(compile_c(cg.dump())))
 
 
+def _oracle(nlp: dict) -> ca.Function:
+    """The NLP's objective and constraints as one function of (x, p)."""
+    return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+
+
+def nlp_digest(nlp: dict, plugin: str) -> str:
+    """The cache key of ``compiled_nlpsol``: sha256 (32 hex digits) of the serialized oracle
+    (objective and constraints as functions of x and p: every constant baked into them, e.g.
+    a constant weight matrix, and the parameter layout, e.g. scheduled weights), the plugin
+    and the CasADi version."""
+    key = _oracle(nlp).serialize()
+    return hashlib.sha256("\0".join([key, plugin, ca.__version__]).encode()).hexdigest()[:32]
+
+
 def compiled_nlpsol(name: str, plugin: str, nlp: dict, opts: dict) -> ca.Function:
     """``ca.nlpsol(name, plugin, nlp, opts)`` with the NLP's functions (objective, constraints,
     their derivatives) generated as C, compiled and loaded from the library.  The library is
     found by the NLP's content (the serialized objective / constraint function and the plugin),
     so a cached NLP skips the symbolic derivatives and the code generation."""
-    oracle = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]],
-                         ["x", "p"], ["f", "g"])
-    key = oracle.serialize()
-    digest = hashlib.sha256("\0".join([key, plugin, ca.__version__]).encode()).hexdigest()[:32]
-    lib = jit_cache_dir() / f"nlp-{digest}.so"
+    oracle = _oracle(nlp)
+    lib = jit_cache_dir() / f"nlp-{nlp_digest(nlp, plugin)}.so"
     if not lib.exists():
         solver = ca.nlpsol(name, plugin, nlp, opts)
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})

@@ -126,7 +126,7 @@ class StageProblem(TranscriptionProblem):
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         self._traj = ca.Function("traj", [Z, params], [ca.horzcat(*X).T, ca.horzcat(*U).T, J])
         self._g = ca.Function("stage_g", [Z, params], [G])
-        nlp = {"x": Z, "p": params, "f": J, "g": G}
+        nlp = self.nlp = {"x": Z, "p": params, "f": J, "g": G}
         o = dict(opts)
         o.pop("ipopt", None); o.pop("rti", None)
         fo = {**FATROP_DEFAULTS, **o.pop("fatrop", {})}

@@ -236,7 +236,7 @@ class TranscriptionProblem:
         # finite bounds only where given (solvers treat +-inf as free)
         self._traj = ca.Function("traj", [Z, params],
                                  [ca.horzcat(*X).T, ca.horzcat(*U).T, J])
-        nlp = {"x": Z, "p": params, "f": J, "g": G}
+        nlp = self.nlp = {"x": Z, "p": params, "f": J, "g": G}
         self._solver = self._make_solver(solver, nlp, opts, max_iter, N, nx, nu)
 
     def _make_solver(self, solver, nlp, opts, max_iter, N, nx, nu):

@@ -136,3 +136,16 @@ def test_controller_with_constant_schedule_flies_the_unscheduled_closed_loop():
         assert ("q_scaled_mean_" + c.model.state_names[0] in c.metrics()) == scheduled
     (j0, x0, _), (j1, x1, _) = runs[False], runs[True]
     assert np.abs(x1 - x0).max() < 1e-7 and j1 == pytest.approx(j0, rel=1e-7)
+
+
+def test_jit_cache_key_follows_what_the_compiled_functions_depend_on():
+    """compiled_nlpsol's key: scheduled NLPs with different base weights share one library
+    (the weights are a parameter), the unscheduled NLP bakes its Q in (a key per Q)."""
+    from cosim.controllers.nmpc_solvers import nlp_digest
+
+    m, N, dt, _, _ = oscillator_case()
+    key = lambda Qd, sched: nlp_digest(nmpc_problem(  # noqa: E731
+        m, N, dt, None, np.diag(Qd), [0.01], solver="sqp", q_parameter=sched).nlp, "sqpmethod")
+    a, b = [5.0, 1.0, 0.1, 0.1], [50.0, 1.0, 0.1, 0.1]
+    assert key(a, True) == key(b, True)
+    assert len({key(a, True), key(a, False), key(b, False)}) == 3
