@@ -15,7 +15,8 @@ operating range.
 defaults to the one of the same name when ``cosim.reduced_models`` has it (``nrel5mw_exudyn``:
 Cp/Ct tables identified from the exudyn plant), else ``nrel5mw``.  ``nmpc_off`` is the NMPC with
 learning off (``adaptive = false``).  ``--nmpc-set`` adds NMPC scenario keys to both NMPC
-variants (values parsed as TOML, e.g. ``--nmpc-set wind_method='"ekf"'`` or ``speed_corner=4``).
+variants (values parsed as TOML, e.g. ``--nmpc-set wind_method='"ekf"'`` or ``speed_corner=4``,
+or a table: ``'weight_schedule={variable="wind", points=[15,18,22], pitch_rate=[1,1,10]}'``).
 ``--plant-set`` adds plant parameters (FMU start values) to every run, e.g.
 ``--plant-set blade_torsion=1`` for the exudyn plant with blade torsion.  ``--rosco-notch W`` gives ROSCO the same drive-train notch on its generator speed that
 ``--nmpc-set notch_frequency=W`` gives the NMPC (a copy of ROSCO's NREL-5MW DISCON.IN with
