@@ -123,7 +123,7 @@ class RotorWindEKF:
         self.N = prm.gear_ratio
         self.L = 6.0 * prm.turbine.tip_radius
         om, th, tg, v = (ca.MX.sym(n) for n in ("om", "th", "tg", "v"))
-        x = ca.vertcat(om, 0, 0, th, 0, tg)
+        x = ca.vertcat(om, 0, 0, th, 0, tg, *([0] * (model.nx - 6)))   # flap variant: at rest
         torque = prm.aero(x, v)[0]
         self._f = ca.Function("ekf_terms", [om, th, tg, v],
                               [torque, ca.jacobian(torque, om) / self.J,
@@ -168,8 +168,54 @@ def steady_wind(model: ReducedModel, omega: float, pitch: float, gen_torque: flo
     reduced model's M_a(omega, pitch, v) = N T_g, by Newton steps from ``guess``."""
     from cosim.controllers.turbine.nmpc import wind_estimator
 
-    x = np.array([omega, 0.0, 0.0, pitch, 0.0, gen_torque])
+    x = np.zeros(model.nx)        # the flap variant's flap states at rest (no effect on M_a)
+    x[[0, 3, 5]] = omega, pitch, gen_torque
     return float(wind_estimator(model, newton_steps=12)(x, 0.0, guess))
+
+
+class FlapObserver:
+    """Collective flap (q m, qdot m/s) of the flap variant (``reduced_model(..., flap=True)``)
+    from the measurements every controller gets: an internal-model (open-loop) prediction of
+    the flap row of ``models/turbine/flap.py``,
+
+        m_f qddot = gamma F(x, v) / (B cos(precone)) - c_f qdot - (k_f + k_cf Omega^2) q - m_c a_T,
+
+    driven by the model's thrust F at the current state estimate and wind estimate v (the
+    thrust falls with qdot through eta_T: the mode's aerodynamic damping, 37 % of critical at
+    0.71-0.73 Hz on the 5-MW at 15-22 m/s) and by the measured, filtered tower-top acceleration
+    a_T (the tower row's coupling mass).  No flap sensor is read; the flap mode is so strongly
+    damped that the prediction forgets its start within about 1 s (1 / (zeta omega)), so an
+    open-loop observer converges without a correction term.  Started at the static deflection
+    F / stiffness with qdot = 0; integrated by ``substeps`` semi-implicit Euler steps per sample.
+    """
+
+    def __init__(self, model: ReducedModel, substeps: int = 5):
+        fm = model.params.flap
+        mp = fm.modal
+        x, w, a = ca.MX.sym("x", model.nx), ca.MX.sym("w", model.nw), ca.MX.sym("a")
+        thrust = model.params.aero(x, w)[1]
+        g_f = fm.flap_force(thrust) - mp.c_f * x[7] - fm.flap_stiffness(x[0]) * x[6]
+        self._qdd = ca.Function("flap_acc", [x, w, a], [(g_f - mp.m_c * a) / mp.m_f])
+        self._thrust = ca.Function("flap_thrust", [x, w], [thrust])
+        self.fm, self.substeps = fm, int(substeps)
+        self.q = self.qd = self.qdd = 0.0
+
+    def start(self, x: np.ndarray, v: float) -> None:
+        z = np.array(x, float)
+        z[7] = 0.0
+        self.q = float(self.fm.static_deflection(float(self._thrust(z, [v])), z[0]))
+        self.qd = self.qdd = 0.0
+
+    def step(self, h: float, x: np.ndarray, v: float, acc: float) -> None:
+        """Advance over h (s) at state estimate x (nx,; its flap entries are replaced), wind v
+        (m/s) and tower-top acceleration acc (m/s^2)."""
+        z = np.array(x, float)
+        dt = h / self.substeps
+        for _ in range(self.substeps):
+            z[6], z[7] = self.q, self.qd
+            self.qdd = float(self._qdd(z, [v], acc))
+            self.qd += dt * self.qdd
+            self.q += dt * self.qd
 
 
 class TurbineStateEstimator:
@@ -194,6 +240,7 @@ class TurbineStateEstimator:
         self.ekf = RotorWindEKF(model) if method == "ekf" else None
         self._invert = wind_estimator(model)
         self._defect = defect
+        self.flap = FlapObserver(model) if getattr(self.prm, "flap", None) is not None else None
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
@@ -220,13 +267,24 @@ class TurbineStateEstimator:
         f["acc"] = _lowpass(f["acc"], inputs["tower_top_acc"], h, s.acc_corner)
         om_rate = 0.0 if h <= 0 else (f["omega"] - self._prev_omega) / h
         p_rate = 0.0 if h <= 0 else (f["pitch"] - self._prev_pitch) / h
-        x = np.array([f["omega"], 0.0, 0.0, f["pitch"], p_rate, f["torque"]])
+        x = np.zeros(self.model.nx)
+        x[[0, 3, 4, 5]] = f["omega"], f["pitch"], p_rate, f["torque"]
+        flap = self.flap
         if first:
             v = steady_wind(self.model, f["omega"], f["pitch"], f["torque"])
             if self.ekf is not None:
                 self.ekf.start(f["omega"], v)
             f["vel"], f["disp"] = 0.0, 0.0
+            if flap is not None:
+                flap.start(x, v)
+                x[6] = flap.q
         elif h > 0:
+            if flap is not None:      # over the interval just ended, with the last wind estimate
+                z = x.copy()
+                z[1], z[2] = (f["static"] or 0.0) + f["disp"], f["vel"]
+                flap.step(h, z, self.wind_estimate, f["acc"])
+                # the inversion sees the flap velocity as the tower's (free stream only)
+                x[6], x[7] = flap.q, (flap.qd if s.wind_free_stream else 0.0)
             f["vel"] += h * (inputs["tower_top_acc"] - s.tower_leak * f["vel"])
             f["disp"] += h * (f["vel"] - s.tower_leak * f["disp"])
             # free stream: the rotor sees v - xdot_T, so v = (relative wind) + xdot_T
@@ -242,11 +300,15 @@ class TurbineStateEstimator:
             v = self.wind_estimate
         self.wind_estimate = v
         x[2] = f["vel"]
+        if flap is not None:
+            x[6], x[7] = flap.q, flap.qd
         static = float(prm.aero(x, [v])[1]) / prm.turbine.tower_stiffness
         f["static"] = _lowpass(f["static"], static, h, s.tower_leak)   # complementary to disp
         x[1] = f["static"] + f["disp"]
         w = self._wind(t, v)
         xd = np.array(self.model.f(x, u_last, w)).ravel()
         xd[0], xd[2] = om_rate, f["acc"]
+        if flap is not None:
+            xd[6], xd[7] = flap.qd, flap.qdd
         self._prev_omega, self._prev_pitch, self._t = f["omega"], f["pitch"], t
         return x, xd, w

@@ -386,7 +386,8 @@ class MeasuredStateEstimation:
 
 class OperatingSchedule:
     """Reference schedule: x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and
-    u* = (theta_op, N T_op Omega_op) at the wind ``wind()`` (m/s; None: rated wind)."""
+    u* = (theta_op, N T_op Omega_op) at the wind ``wind()`` (m/s; None: rated wind); the flap
+    variant adds (q_op, 0), q_op the model's static flap deflection at the operating thrust."""
 
     def __init__(self, model: ReducedModel, turbine: str, wind: Callable[[], float | None]):
         self.model, self.prm = model, turbine_params_of(model)
@@ -401,10 +402,14 @@ class OperatingSchedule:
         return float(self.prm.turbine.rated_wind_speed) if v is None else v
 
     def at(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
-        """x* (6,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
+        """x* (nx,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
         om, th, tg = self.table(wind)
-        x = np.array([om, 0.0, 0.0, th, 0.0, tg])
-        x[1] = float(self.prm.aero(x, [wind])[1]) / self.prm.turbine.tower_stiffness
+        x = np.zeros(self.model.nx)
+        x[[0, 3, 5]] = om, th, tg
+        thrust = float(self.prm.aero(x, [wind])[1])
+        x[1] = thrust / self.prm.turbine.tower_stiffness
+        if self.prm.flap is not None:    # the flap variant: static deflection, at rest
+            x[6] = self.prm.flap.static_deflection(thrust, om)
         return x, np.array([th, self.prm.gear_ratio * tg * om])
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -494,7 +499,8 @@ class TurbineNMPCSettings(NMPCSettings):
     power_max: float | None = setting(None, unit="W", min=0.0,
                                       doc="shaft-power bound (None: rated shaft power)")
     q_scaled: list[float] = setting([1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
-                                    doc="diagonal of Q on x / x_scale (6 values)")
+                                    doc="diagonal of Q on x / x_scale (6 values; a model with "
+                                    "flap states: 8, or 6 and weight 0 on the flap states)")
     r_scaled: list[float] = setting([0.1, 1000.0], doc="diagonal of R on u / u_scale (2 values)")
     reference_tau: float = setting(5.0, unit="s", min=0.0,
                                    doc="low-pass time constant of the references' wind")
@@ -552,6 +558,14 @@ class TurbineNMPC(NMPCController):
         except ValueError as exc:
             raise ValueError(f"component '{name}': {exc}") from None
         params = dict(parameters)
+        q_scaled = list(s.q_scaled)
+        if model.params.flap is not None:
+            if s.information == "plant_states":
+                raise ValueError(f"component '{name}': model '{s.model}' has flap states, which "
+                                 "the plant does not output; use information = 'measured' or "
+                                 "'preview'")
+            if len(q_scaled) == 6:    # the 6-state weights: no weight on the flap states
+                s = replace(s, q_scaled=q_scaled + [0.0, 0.0])
         for key, n, scale in (("q_scaled", model.nx, model.x_scale),
                               ("r_scaled", model.nu, model.u_scale)):
             try:

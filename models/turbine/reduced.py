@@ -29,17 +29,21 @@ import numpy as np
 
 from cosim.models.reduced import ReducedModel
 
+from .flap import FlapModel, collective_matrices, flap_model
 from .params import DATA_DIR, DEG, TurbineParams, turbine_params
 
 STATE_NAMES = ("rotor_speed", "tower_top_disp", "tower_top_vel", "pitch", "pitch_rate",
                "gen_torque")
+#: the flap variant's extra states (``flap=True``, ``flap.py``): collective tip-normalised flap
+#: deflection (m) and its rate (m/s)
+FLAP_STATE_NAMES = ("flap_disp", "flap_rate")
 CONTROL_NAMES = ("pitch_command", "gen_torque_command")
 DISTURBANCE_NAMES = ("wind_speed",)
 #: unit of each reduced-model state, control and disturbance (``cosim.units`` names); the plant
 #: FMU's same-named variables take theirs from here
 UNITS = {"rotor_speed": "rad/s", "tower_top_disp": "m", "tower_top_vel": "m/s", "pitch": "rad",
          "pitch_rate": "rad/s", "gen_torque": "N.m", "pitch_command": "rad",
-         "gen_torque_command": "N.m", "wind_speed": "m/s"}
+         "gen_torque_command": "N.m", "wind_speed": "m/s", "flap_disp": "m", "flap_rate": "m/s"}
 #: upper pitch bound of the reduced model (acados 5-MW NMPC example: 0-35 deg; tables reach 35 deg)
 PITCH_MAX_REDUCED = 35.0 * DEG
 
@@ -50,8 +54,9 @@ class TurbineModelParams:
 
     turbine: the physical parameters (TurbineParams, SI units); table_file: the Cp/Ct table read;
     table: its contents (``read_table``); cp, ct: CasADi Functions (pitch rad, TSR) -> Cp, Ct;
-    aero: Function (x (6,), w (1,)) -> (aero_torque N m LSS, thrust N, tsr, cp, ct, elec_power W);
-    power_max: the shaft-power bound (W) of a power-controlled variant, else None.
+    aero: Function (x (nx,), w (1,)) -> (aero_torque N m LSS, thrust N, tsr, cp, ct, elec_power W);
+    power_max: the shaft-power bound (W) of a power-controlled variant, else None;
+    flap: the flap variant's FlapModel (``flap.py``; states 7-8 flap_disp, flap_rate), else None.
     """
 
     turbine: TurbineParams
@@ -61,6 +66,7 @@ class TurbineModelParams:
     ct: ca.Function
     aero: ca.Function
     power_max: float | None = None
+    flap: FlapModel | None = None
 
     @property
     def gear_ratio(self) -> float:
@@ -175,10 +181,52 @@ def reduced_dynamics(p: TurbineParams, cp: ca.Function, ct: ca.Function, x, u, w
                   "elec_power": p.gen_efficiency * tg * om * n}
 
 
-def reduced_model(turbine: str = "nrel5mw", table_file=None) -> ReducedModel:
+def reduced_dynamics_flap(p: TurbineParams, fm: FlapModel, cp: ca.Function, ct: ca.Function, x,
+                          u, w, rho=None):
+    """xdot (8,) (CasADi) of the flap variant: x = (the 6 states of ``reduced_dynamics``,
+    flap_disp q m, flap_rate qdot m/s); also the dict of aero quantities.
+
+    Thrust at v_T = w - xdot_T - eta_T qdot, torque at v_Q = w - xdot_T - eta_Q qdot (``flap.py``);
+    tower and collective flap from the plant's ModalProps (``flap.collective_matrices``):
+    [[M_T, B m_c], [m_c, m_f]] (xddot_T, qddot) = (F - c_T xdot_T - k_T x_T,
+    gamma F / (B cos(precone)) - c_f qdot - (k_f + k_cf Omega^2) q).  The rotor, pitch and torque
+    rows are ``reduced_dynamics``'s; with qdot = 0 so are the aerodynamic loads."""
+    rho = p.air_density if rho is None else rho
+    om, xt, vt, th, thd, tg, q, qd = (x[i] for i in range(8))
+    th_c, tg_c = u[0], u[1]
+    cpl, mp = fm.coupling, fm.modal
+    R, A = p.tip_radius, p.rotor_area
+    v_t = ca.fmax(w[0] - vt - cpl.thrust_factor * qd, 0.5)
+    v_q = ca.fmax(w[0] - vt - cpl.torque_factor * qd, 0.5)
+    lam_t = ca.fmax(om * R / v_t, 0.1)
+    lam = ca.fmax(om * R / v_q, 0.1)
+    c_p, c_t = cp(th, lam), ct(th, lam_t)
+    m_a = 0.5 * rho * A * R * c_p / lam * v_q ** 2
+    f_a = 0.5 * rho * A * c_t * v_t ** 2
+    M, _, _ = collective_matrices(mp, fm.n_blades)
+    Minv = np.linalg.inv(M)
+    g_t = f_a - mp.c_T * vt - mp.k_T * xt
+    g_f = fm.flap_force(f_a) - mp.c_f * qd - fm.flap_stiffness(om) * q
+    n = p.gear_ratio
+    xdot = ca.vertcat(
+        (m_a - n * tg) / p.drivetrain_inertia,
+        vt,
+        Minv[0, 0] * g_t + Minv[0, 1] * g_f,
+        thd,
+        p.pitch_wn ** 2 * (th_c - th) - 2 * p.pitch_zeta * p.pitch_wn * thd,
+        (tg_c - tg) / p.gen_torque_tau,
+        qd,
+        Minv[1, 0] * g_t + Minv[1, 1] * g_f,
+    )
+    return xdot, {"aero_torque": m_a, "thrust": f_a, "tsr": lam, "cp": c_p, "ct": c_t,
+                  "elec_power": p.gen_efficiency * tg * om * n}
+
+
+def reduced_model(turbine: str = "nrel5mw", table_file=None, flap: bool = False) -> ReducedModel:
     """The reduced model of ``turbine`` with the Cp/Ct table ``table_file`` (default: the table
     generated from the bundled plant, ``models/turbine/data/<turbine>_cp_ct.txt``; a ROSCO
-    ``Cp_Ct_Cq.*.txt`` file works too).
+    ``Cp_Ct_Cq.*.txt`` file works too).  ``flap``: the 8-state variant with the collective blade
+    flap mode (``reduced_dynamics_flap``; default off: the 6-state model).
 
     ``params``: a TurbineModelParams (physical parameters, the table, the cp/ct/aero Functions).
     """
@@ -188,32 +236,37 @@ def reduced_model(turbine: str = "nrel5mw", table_file=None) -> ReducedModel:
         raise ValueError(f"Cp/Ct table file not found: {table_file}")
     table = read_table(table_file)
     cp, ct = table_interpolants(table)
-    x = ca.MX.sym("x", 6)
+    fm = flap_model(turbine) if flap else None
+    nx = 8 if flap else 6
+    x = ca.MX.sym("x", nx)
     u = ca.MX.sym("u", 2)
     w = ca.MX.sym("w", 1)
-    xdot, aero = reduced_dynamics(p, cp, ct, x, u, w)
+    xdot, aero = (reduced_dynamics_flap(p, fm, cp, ct, x, u, w) if flap
+                  else reduced_dynamics(p, cp, ct, x, u, w))
     f = ca.Function(f"{turbine}_reduced", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"])
     aero_fn = ca.Function(f"{turbine}_aero", [x, w], [aero[k] for k in
                           ("aero_torque", "thrust", "tsr", "cp", "ct", "elec_power")])
     inf = np.inf
     pitch_max = min(PITCH_MAX_REDUCED, p.pitch_max)
     om_r, tg_r = p.rated_rotor_speed, p.rated_gen_torque
+    extra = len(FLAP_STATE_NAMES) if flap else 0
     return ReducedModel(
         name=turbine,
-        state_names=STATE_NAMES,
+        state_names=STATE_NAMES + (FLAP_STATE_NAMES if flap else ()),
         control_names=CONTROL_NAMES,
         disturbance_names=DISTURBANCE_NAMES,
         f=f,
-        x_lb=np.array([0.0, -inf, -inf, p.pitch_min, -p.pitch_rate_max, 0.0]),
-        x_ub=np.array([inf, inf, inf, pitch_max, p.pitch_rate_max, p.gen_torque_max]),
+        x_lb=np.r_[0.0, -inf, -inf, p.pitch_min, -p.pitch_rate_max, 0.0, [-inf] * extra],
+        x_ub=np.r_[inf, inf, inf, pitch_max, p.pitch_rate_max, p.gen_torque_max, [inf] * extra],
         u_lb=np.array([p.pitch_min, 0.0]),
         u_ub=np.array([pitch_max, p.gen_torque_max]),
         du_lb=np.array([-p.pitch_rate_max, -p.gen_torque_rate_max]),
         du_ub=np.array([p.pitch_rate_max, p.gen_torque_rate_max]),
-        x_scale=np.array([om_r, 0.5, 0.2, 10 * DEG, 4 * DEG, tg_r]),
+        # flap: 1 m and 1 m/s, the order of the 120 s turbulent tip-deflection std (README)
+        x_scale=np.r_[om_r, 0.5, 0.2, 10 * DEG, 4 * DEG, tg_r, [1.0] * extra],
         u_scale=np.array([10 * DEG, tg_r]),
         params=TurbineModelParams(turbine=p, table_file=str(table_file), table=table, cp=cp,
-                                  ct=ct, aero=aero_fn),
+                                  ct=ct, aero=aero_fn, flap=fm),
         units=dict(UNITS),
     )
 
@@ -232,3 +285,14 @@ def reduced_model_nrel5mw_exudyn(table_file=None) -> ReducedModel:
     aero-tables nrel5mw_exudyn``: the command is in its header).  The physical parameters and the
     model name stay ``nrel5mw`` (the NMPC's operating schedule and fallback look them up)."""
     return reduced_model("nrel5mw", table_file or default_table_file("nrel5mw_exudyn"))
+
+
+def reduced_model_nrel5mw_flap(table_file=None) -> ReducedModel:
+    """The ``nrel5mw`` reduced model with the collective blade-flap mode (8 states, ``flap.py``)."""
+    return reduced_model("nrel5mw", table_file, flap=True)
+
+
+def reduced_model_nrel5mw_exudyn_flap(table_file=None) -> ReducedModel:
+    """``nrel5mw_exudyn`` (the exudyn plant's Cp/Ct tables) with the collective blade-flap mode
+    (8 states, ``flap.py``; the structure is the ``nrel5mw`` plant's ModalProps)."""
+    return reduced_model("nrel5mw", table_file or default_table_file("nrel5mw_exudyn"), flap=True)
