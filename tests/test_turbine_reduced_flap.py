@@ -155,3 +155,27 @@ def test_flap_observer_and_schedule(models):
         obs.step(0.05, x8, 18.0, 0.1)
     k = fm.flap_stiffness(x8[0])
     assert obs.q == pytest.approx(q_static - fm.modal.m_c * 0.1 / k, abs=1e-3)
+
+
+@pytest.mark.parametrize("wind", [12.0, 22.0])
+def test_flap_self_damping_is_the_bems(models, wind):
+    """The variant's aerodynamic + structural damping of the flap row, d g_f / d qdot (g_f =
+    m_c xddot_T + m_f qddot, the flap row's generalised force), against the plant's BEM
+    self-damping sum(d f_n / dv phi^2) + c_f at the operating point (flap.coupling_at; the
+    model's is the average over 12-22 m/s of its residual plus gamma eta_T dF/dv of its table)."""
+    from cosim.controllers.turbine.nmpc import operating_reference
+    from cosim.models.turbine.flap import collective_matrices
+
+    m8 = models[1]
+    fm = m8.params.flap
+    om, th, tg = operating_reference("nrel5mw", wind)
+    x = np.array([om, 0.0, 0.0, th, 0.0, tg, 0.0, 0.0])
+    xs = ca.SX.sym("x", 8)
+    J = np.array(ca.Function("J", [xs], [ca.jacobian(m8.f(xs, [th, tg], [wind]), xs)])(x))
+    M, _, _ = collective_matrices(fm.modal, fm.n_blades)
+    model_damping = -float(M[1] @ J[[2, 7], 7])
+    p = turbine_params("nrel5mw")
+    bem = coupling_at(p, fm.modal, wind, om, th)["self_damping"] + fm.modal.c_f
+    assert model_damping == pytest.approx(bem, rel=0.06)      # 0.96-1.03 at 12-22 m/s
+    # without the residual term the model damps the mode by only about two thirds of that
+    assert (model_damping - fm.coupling.residual_damping) / bem < 0.8

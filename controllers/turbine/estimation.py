@@ -178,7 +178,8 @@ class FlapObserver:
     from the measurements every controller gets: an internal-model (open-loop) prediction of
     the flap row of ``models/turbine/flap.py``,
 
-        m_f qddot = gamma F(x, v) / (B cos(precone)) - c_f qdot - (k_f + k_cf Omega^2) q - m_c a_T,
+        m_f qddot = gamma F(x, v) / (B cos(precone)) - (c_f + c_a) qdot - (k_f + k_cf Omega^2) q
+                    - m_c a_T,
 
     driven by the model's thrust F at the current state estimate and wind estimate v (the
     thrust falls with qdot through eta_T: the mode's aerodynamic damping, 37 % of critical at
@@ -194,7 +195,7 @@ class FlapObserver:
         mp = fm.modal
         x, w, a = ca.MX.sym("x", model.nx), ca.MX.sym("w", model.nw), ca.MX.sym("a")
         thrust = model.params.aero(x, w)[1]
-        g_f = fm.flap_force(thrust) - mp.c_f * x[7] - fm.flap_stiffness(x[0]) * x[6]
+        g_f = fm.flap_force(thrust) - fm.flap_damping * x[7] - fm.flap_stiffness(x[0]) * x[6]
         self._qdd = ca.Function("flap_acc", [x, w, a], [(g_f - mp.m_c * a) / mp.m_f])
         self._thrust = ca.Function("flap_thrust", [x, w], [thrust])
         self.fm, self.substeps = fm, int(substeps)

@@ -30,6 +30,14 @@ Aerodynamic coupling, three constants from the plant's own BEM and mode shape
   element-load Jacobian is diagonal and the two ratios are the same sum.)  The reduced model
   reads the thrust at v_T = w - xdot_T - eta_T qdot and the torque at v_Q = w - xdot_T -
   eta_Q qdot.
+- residual aerodynamic damping c_a: through v_T the mode damps itself by gamma eta_T dF/dv per
+  blade, but the BEM's self-damping is sum(d f_n / dv phi^2), larger (Cauchy-Schwarz: the product
+  of two weighted means of phi is below the weighted mean of phi^2): 4.7-4.9 kN s/m against
+  3.2-3.4 kN s/m at 15-22 m/s.  The difference c_a = sum(d f_n / dv phi^2) - gamma eta_T
+  d sum(f_n) / dv (1.5 kN s/m, 0.18 of critical at rated speed) is added to the flap row as a
+  viscous term -c_a qdot.  Without it the model's flap resonance is too sharp: on the exudyn
+  plant in open loop at 22 m/s (``benchmarks/turbine_pitch_response.py``) the 0.7 Hz flap
+  amplitude per pitch is 1.53x the plant's, with it about 1.0x.
 
 The coupling acts through the flap velocity only: the Cp/Ct tables were identified from the
 flexible plants in steady state, so the steady flap deflection is already in them; at rest
@@ -55,13 +63,15 @@ COUPLING_WINDS = (12.0, 15.0, 18.0, 22.0)
 class FlapCoupling:
     """Aerodynamic coupling constants of the collective flap mode (dimensionless).
 
-    load_fraction: gamma; thrust_factor, torque_factor: eta_T, eta_Q (means over ``winds``);
-    per_wind: dict name -> (n,) values at each wind of ``winds`` (m/s).
+    load_fraction: gamma; thrust_factor, torque_factor: eta_T, eta_Q; residual_damping: c_a
+    (N s/m) (means over ``winds``); per_wind: dict name -> (n,) values at each wind of ``winds``
+    (m/s).
     """
 
     load_fraction: float
     thrust_factor: float
     torque_factor: float
+    residual_damping: float
     winds: tuple
     per_wind: dict
 
@@ -79,6 +89,12 @@ class FlapModel:
     def flap_stiffness(self, rotor_speed):
         """k_f + k_cf Omega^2 (N/m); rotor_speed rad/s (float or CasADi)."""
         return self.modal.k_f + self.modal.k_cf * rotor_speed ** 2
+
+    @property
+    def flap_damping(self) -> float:
+        """c_f + c_a (N s/m): the plant's structural flap damping plus the residual aerodynamic
+        self-damping of the mode (``FlapCoupling.residual_damping``)."""
+        return self.modal.c_f + self.coupling.residual_damping
 
     def flap_force(self, thrust):
         """One blade's flap generalised force f_b = gamma F / (B cos(precone)) (N); F in N."""
@@ -115,7 +131,9 @@ def coupling_at(p: TurbineParams, mp: ModalProps, wind: float, rotor_speed: floa
 
     Returns dict: load_fraction_static sum(f_n phi) / sum(f_n); load_fraction_wind and
     load_fraction_pitch, the ratio of the changes d sum(f_n phi) / d sum(f_n) for a uniform wind
-    step and for a pitch step; thrust_factor, torque_factor (eta_T, eta_Q)."""
+    step and for a pitch step; thrust_factor, torque_factor (eta_T, eta_Q); self_damping
+    sum(d f_n / dv phi^2) (N s/m, the mode's own aerodynamic damping: the change of
+    sum(f_n phi) per unit flap velocity); thrust_slope d sum(f_n) / dv (N s/m, one blade)."""
     geo = element_geometry(p)
     n = geo.r.size
     phi = np.asarray(mp.phi_el, float)
@@ -136,12 +154,13 @@ def coupling_at(p: TurbineParams, mp: ModalProps, wind: float, rotor_speed: floa
         return np.array([float(c) for c in qs(u_n, u_t, v, theta)[2:]])
 
     base = loads(v_free)
+    # changes per unit velocity of the structure (the wind lowered): uniform and mode-shaped
     uni = (loads(v_free - eps) - loads(v_free + eps)) / (2 * eps)
     mode = (loads(v_free - eps * phi) - loads(v_free + eps * phi)) / (2 * eps)
     dth = loads(v_free, pitch + eps_pitch) - loads(v_free, pitch - eps_pitch)
     return {"load_fraction_static": base[2] / base[0], "load_fraction_wind": uni[2] / uni[0],
             "load_fraction_pitch": dth[2] / dth[0], "thrust_factor": mode[0] / uni[0],
-            "torque_factor": mode[1] / uni[1]}
+            "torque_factor": mode[1] / uni[1], "self_damping": -mode[2], "thrust_slope": -uni[0]}
 
 
 @lru_cache(maxsize=None)
@@ -154,7 +173,10 @@ def flap_coupling(turbine: str = "nrel5mw", winds: tuple = COUPLING_WINDS) -> Fl
     rows = [coupling_at(p, mp, v, *_operating_pitch(p, v)) for v in winds]
     per = {k: np.array([r[k] for r in rows]) for k in rows[0]}
     gamma = 0.5 * (per["load_fraction_wind"].mean() + per["load_fraction_pitch"].mean())
-    return FlapCoupling(load_fraction=float(gamma),
+    eta_t = per["thrust_factor"].mean()
+    per["residual_damping"] = per["self_damping"] - gamma * eta_t * per["thrust_slope"]
+    return FlapCoupling(load_fraction=float(gamma), residual_damping=float(
+                        per["residual_damping"].mean()),
                         thrust_factor=float(per["thrust_factor"].mean()),
                         torque_factor=float(per["torque_factor"].mean()),
                         winds=tuple(winds), per_wind=per)

@@ -189,7 +189,8 @@ def reduced_dynamics_flap(p: TurbineParams, fm: FlapModel, cp: ca.Function, ct: 
     Thrust at v_T = w - xdot_T - eta_T qdot, torque at v_Q = w - xdot_T - eta_Q qdot (``flap.py``);
     tower and collective flap from the plant's ModalProps (``flap.collective_matrices``):
     [[M_T, B m_c], [m_c, m_f]] (xddot_T, qddot) = (F - c_T xdot_T - k_T x_T,
-    gamma F / (B cos(precone)) - c_f qdot - (k_f + k_cf Omega^2) q).  The rotor, pitch and torque
+    gamma F / (B cos(precone)) - (c_f + c_a rho / rho_0) qdot - (k_f + k_cf Omega^2) q), rho_0 the
+    turbine's air density (at which c_a was computed).  The rotor, pitch and torque
     rows are ``reduced_dynamics``'s; with qdot = 0 so are the aerodynamic loads."""
     rho = p.air_density if rho is None else rho
     om, xt, vt, th, thd, tg, q, qd = (x[i] for i in range(8))
@@ -206,7 +207,8 @@ def reduced_dynamics_flap(p: TurbineParams, fm: FlapModel, cp: ca.Function, ct: 
     M, _, _ = collective_matrices(mp, fm.n_blades)
     Minv = np.linalg.inv(M)
     g_t = f_a - mp.c_T * vt - mp.k_T * xt
-    g_f = fm.flap_force(f_a) - mp.c_f * qd - fm.flap_stiffness(om) * q
+    c_flap = mp.c_f + cpl.residual_damping * rho / p.air_density   # c_a is aerodynamic: ~ rho
+    g_f = fm.flap_force(f_a) - c_flap * qd - fm.flap_stiffness(om) * q
     n = p.gear_ratio
     xdot = ca.vertcat(
         (m_a - n * tg) / p.drivetrain_inertia,
