@@ -16,6 +16,8 @@ defaults to the one of the same name when ``cosim.reduced_models`` has it (``nre
 Cp/Ct tables identified from the exudyn plant), else ``nrel5mw``.  ``nmpc_off`` is the NMPC with
 learning off (``adaptive = false``).  ``--nmpc-set`` adds NMPC scenario keys to both NMPC
 variants (values parsed as TOML, e.g. ``--nmpc-set wind_method='"ekf"'`` or ``speed_corner=4``).
+With ``--nmpc-set information='"preview"'`` the NMPC also reads the sensors' wind channel
+(the field's rotor-disk average; a diagnosis, not equal information).
 ``--plant-set`` adds plant parameters (FMU start values) to every run, e.g.
 ``--plant-set blade_torsion=1`` for the exudyn plant with blade torsion.  ``--rosco-notch W`` gives ROSCO the same drive-train notch on its generator speed that
 ``--nmpc-set notch_frequency=W`` gives the NMPC (a copy of ROSCO's NREL-5MW DISCON.IN with
@@ -69,6 +71,8 @@ def connections(kind: str) -> list[str]:
     c = ["wind.wind_speed -> plant.wind_speed", "wind.wind_speed -> sens.wind_speed"]
     c += [f"plant.{s} -> sens.{s}" for s in SENSED]
     c += [f"sens.{s} -> ctrl.{s}" for s in READS[kind]]
+    if kind.startswith("nmpc") and PLANT["nmpc"].get("information") == "preview":
+        c.append("sens.wind_speed -> ctrl.wind_speed")   # diagnosis only: not equal information
     if kind == "rosco":
         c.append("plant.azimuth -> ctrl.azimuth")
     return c + ["ctrl.pitch_command -> plant.pitch_command",

@@ -39,6 +39,10 @@ the measured generator speed, pitch, generator torque and tower-top fore-aft acc
   model's v_rel = w - xdot_T expects; off (default), the tower motion is counted twice: once in
   the estimate (lagged by the wind filter) and once in the model's v_rel.  Both start from the steady inversion
   (dOmega/dt = 0) at the first measurement.
+- the flap variant's collective flap deflection and rate (no flap sensor): ``FlapObserver``, the
+  model's flap row integrated open loop from the thrust at the estimate and the filtered
+  tower-top acceleration; in the wind inversion the flap rate is 0 unless ``wind_free_stream``
+  (as the tower velocity).
 Every low-pass is first order, discretised exactly (a = exp(-h w_c)).  The notch is ROSCO's
 (``NotchFilter`` below), so the speed the NMPC's torque law T = P / (N Omega) and the wind
 inversion read is notched too.

@@ -44,6 +44,14 @@ Adaptive variant: ``adaptive = true`` trains the parent's defect network on the 
 tower-velocity rows (``defect_states``) from the rates the measurement piece gives; icing or any
 other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
+Flap variant (``model = "nrel5mw_flap"`` or ``"nrel5mw_exudyn_flap"``; cosim.models.turbine.flap):
+two more states, the collective blade-flap deflection and rate, estimated from the same
+measurements by an open-loop internal model (``estimation.FlapObserver``); the schedule's
+reference adds their static values (deflection at the operating thrust, rate 0); ``q_scaled``
+may keep its 6 values (weight 0 on the flap states); x_scale 1 m and 1 m/s; no bounds on them;
+the defect network takes them as inputs (their rates are the observer's, not learnt).  Not with
+``information = "plant_states"`` (the plant has no such outputs).
+
 Composition: ``TurbineNMPC`` is the generic ``NMPCController`` given four pieces (no method of it
 is overridden): ``OperatingSchedule`` (reference), ``MeasuredStateEstimation`` or
 ``PlantStateMeasurement`` with a ``WindFilter`` (measurement), ``PIFallback`` or ``PlanFallback`` (fallback), ``PowerToTorque``
@@ -65,7 +73,7 @@ same optimum at every sample (solver_options
 IPOPT's closed loop to 1e-9 rad/s on the ECG and with adaptive = false; the adaptive turbulent
 closed loop amplifies any difference, so there two converged solvers part), fallback "pi",
 defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated shaft power),
-q_scaled (6), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
+q_scaled (6, or 8 with the flap variant), r_scaled (2), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 and the information keys (information, wind_method, speed_corner, notch_frequency,
