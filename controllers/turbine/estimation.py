@@ -41,8 +41,9 @@ the measured generator speed, pitch, generator torque and tower-top fore-aft acc
   (dOmega/dt = 0) at the first measurement.
 - the flap variant's collective flap deflection and rate (no flap sensor): ``FlapObserver``, the
   model's flap row integrated open loop from the thrust at the estimate and the filtered
-  tower-top acceleration; in the wind inversion the flap rate is 0 unless ``wind_free_stream``
-  (as the tower velocity).
+  tower-top acceleration (``flap_estimate = "observer"``), or the static deflection at the
+  thrust at the estimate with rate 0 (``"quasi_static"``); in the wind inversion the flap rate
+  is 0 unless ``wind_free_stream`` (as the tower velocity).
 Every low-pass is first order, discretised exactly (a = exp(-h w_c)).  The notch is ROSCO's
 (``NotchFilter`` below), so the speed the NMPC's torque law T = P / (N Omega) and the wind
 inversion read is notched too.
@@ -287,7 +288,10 @@ class TurbineStateEstimator:
             if flap is not None:      # over the interval just ended, with the last wind estimate
                 z = x.copy()
                 z[1], z[2] = (f["static"] or 0.0) + f["disp"], f["vel"]
-                flap.step(h, z, self.wind_estimate, f["acc"])
+                if getattr(s, "flap_estimate", "observer") == "quasi_static":
+                    flap.start(z, self.wind_estimate)
+                else:
+                    flap.step(h, z, self.wind_estimate, f["acc"])
                 # the inversion sees the flap velocity as the tower's (free stream only)
                 x[6], x[7] = flap.q, (flap.qd if s.wind_free_stream else 0.0)
             f["vel"] += h * (inputs["tower_top_acc"] - s.tower_leak * f["vel"])

@@ -46,7 +46,8 @@ other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
 Flap variant (``model = "nrel5mw_flap"`` or ``"nrel5mw_exudyn_flap"``; cosim.models.turbine.flap):
 two more states, the collective blade-flap deflection and rate, estimated from the same
-measurements by an open-loop internal model (``estimation.FlapObserver``); the schedule's
+measurements by an open-loop internal model (``estimation.FlapObserver``; ``flap_estimate =
+"quasi_static"``: the static deflection at the estimated thrust, rate 0); the schedule's
 reference adds their static values (deflection at the operating thrust, rate 0); ``q_scaled``
 may keep its 6 values (weight 0 on the flap states); x_scale 1 m and 1 m/s; no bounds on them;
 the defect network takes them as inputs (their rates are the observer's, not learnt).  Not with
@@ -78,7 +79,7 @@ raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 and the information keys (information, wind_method, speed_corner, notch_frequency,
 notch_beta_num, notch_beta_den, pitch_corner, torque_corner, acc_corner, tower_leak,
-wind_free_stream, wind_defect).
+wind_free_stream, flap_estimate, wind_defect).
 
 Wind inversion and the defect network (``wind_defect``): with ``wind_defect = true`` the
 inversion balances the adaptive model's rotor equation, M_a(v) = J (dOmega/dt - d_net) + N T_g
@@ -542,6 +543,9 @@ class TurbineNMPCSettings(NMPCSettings):
                                      "(the rotor's relative wind plus the estimated tower-top "
                                      "velocity), the w of the model's v_rel = w - xdot_T; off: "
                                      "the relative wind (tower motion counted twice)")
+    flap_estimate: str = setting("observer", choices=("observer", "quasi_static"), doc="flap "
+                                 "variant: its flap states from the open-loop internal model, or "
+                                 "the static deflection at the estimated thrust with rate 0")
     wind_defect: bool = setting(False, doc="measured, inversion: balance the augmented rotor "
                                 "equation (reduced model + the network's rotor defect); off by "
                                 "default: the two are not separately identifiable (README, icing)")
