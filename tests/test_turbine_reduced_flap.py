@@ -179,3 +179,34 @@ def test_flap_self_damping_is_the_bems(models, wind):
     assert model_damping == pytest.approx(bem, rel=0.06)      # 0.96-1.03 at 12-22 m/s
     # without the residual term the model damps the mode by only about two thirds of that
     assert (model_damping - fm.coupling.residual_damping) / bem < 0.8
+
+
+@pytest.mark.parametrize("mode", ["observer", "quasi_static"])
+def test_estimator_flap_states_in_steady_operation(models, mode):
+    """The measured-signal estimator of the flap variant, constant measurements at the 18 m/s
+    operating point: the flap states settle on the static deflection at the estimated thrust
+    (quasi_static: at every sample), rate 0; the 6 common states equal the 6-state model's."""
+    from types import SimpleNamespace
+
+    from cosim.controllers.turbine.estimation import TurbineStateEstimator
+    from cosim.controllers.turbine.nmpc import operating_reference, power_controlled_model
+
+    s = SimpleNamespace(notch_frequency=0.0, notch_beta_num=0.0, notch_beta_den=0.25,
+                        speed_corner=10.0, pitch_corner=6.0, torque_corner=10.0, acc_corner=10.0,
+                        tower_leak=0.1, wind_free_stream=False, flap_estimate=mode)
+    om, th, tg = operating_reference("nrel5mw", 18.0)
+    m6, m8 = (power_controlled_model(m) for m in models)
+    inputs = {"gen_speed": om * 97.0, "pitch": th, "gen_torque": tg, "tower_top_acc": 0.0}
+    u = np.array([th, 97.0 * tg * om])
+    out = {}
+    for name, m in (("6", m6), ("8", m8)):
+        est = TurbineStateEstimator(m, lambda: s, lambda t, v: np.array([v]))
+        for k in range(400):                                   # 20 s
+            x, xd, w = est.measure(0.05 * k, inputs, u)
+        out[name] = (x, xd, w)
+    x6, x8 = out["6"][0], out["8"][0]
+    assert x8[:6] == pytest.approx(x6, rel=1e-9, abs=1e-12)
+    assert out["8"][2] == pytest.approx(out["6"][2], rel=1e-12)
+    thrust = float(m8.params.aero(np.r_[x8[:6], 0.0, 0.0], out["8"][2])[1])
+    assert x8[6] == pytest.approx(m8.params.flap.static_deflection(thrust, x8[0]), rel=1e-6)
+    assert abs(x8[7]) < 1e-6 and abs(out["8"][1][7]) < 1e-5
