@@ -44,6 +44,15 @@ Adaptive variant: ``adaptive = true`` trains the parent's defect network on the 
 tower-velocity rows (``defect_states``) from the rates the measurement piece gives; icing or any
 other plant/model mismatch is learned on-line (see scenarios/wind_icing.toml).
 
+Flap variant (``model = "nrel5mw_flap"`` or ``"nrel5mw_exudyn_flap"``; cosim.models.turbine.flap):
+two more states, the collective blade-flap deflection and rate, estimated from the same
+measurements by an open-loop internal model (``estimation.FlapObserver``; ``flap_estimate =
+"quasi_static"``: the static deflection at the estimated thrust, rate 0); the schedule's
+reference adds their static values (deflection at the operating thrust, rate 0); ``q_scaled``
+may keep its 6 values (weight 0 on the flap states); x_scale 1 m and 1 m/s; no bounds on them;
+the defect network takes them as inputs (their rates are the observer's, not learnt).  Not with
+``information = "plant_states"`` (the plant has no such outputs).
+
 Composition: ``TurbineNMPC`` is the generic ``NMPCController`` given four pieces (no method of it
 is overridden): ``OperatingSchedule`` (reference), ``MeasuredStateEstimation`` or
 ``PlantStateMeasurement`` with a ``WindFilter`` (measurement), ``PIFallback`` or ``PlanFallback`` (fallback), ``PowerToTorque``
@@ -65,12 +74,12 @@ same optimum at every sample (solver_options
 IPOPT's closed loop to 1e-9 rad/s on the ECG and with adaptive = false; the adaptive turbulent
 closed loop amplifies any difference, so there two converged solvers part), fallback "pi",
 defect_states (rotor_speed, tower_top_vel)), plus power_max (W, None = rated shaft power),
-q_scaled (6), r_scaled (2), weight_schedule (None; below), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
+q_scaled (6, or 8 with the flap variant), r_scaled (2), weight_schedule (None; below), reference_tau (s, default 5), wind_filter_tau (s, default 1; 0 = the
 raw hub-height wind).  The default weights keep the power near its bound
 (r on power 1e3 against 1e4 on the rotor speed, both scaled) so the speed is regulated by pitch.
 and the information keys (information, wind_method, speed_corner, notch_frequency,
 notch_beta_num, notch_beta_den, pitch_corner, torque_corner, acc_corner, tower_leak,
-wind_free_stream, wind_defect).
+wind_free_stream, flap_estimate, wind_defect).
 
 Gain-scheduled weights (``weight_schedule``, default None: constant ``q_scaled``): e.g.
 ``{variable = "wind", points = [15, 18, 22], pitch_rate = [1, 3, 10]}`` interpolates the scaled
@@ -398,7 +407,8 @@ class MeasuredStateEstimation:
 
 class OperatingSchedule:
     """Reference schedule: x* = (Omega_op, x_T,op, 0, theta_op, 0, T_op) and
-    u* = (theta_op, N T_op Omega_op) at the wind ``wind()`` (m/s; None: rated wind)."""
+    u* = (theta_op, N T_op Omega_op) at the wind ``wind()`` (m/s; None: rated wind); the flap
+    variant adds (q_op, 0), q_op the model's static flap deflection at the operating thrust."""
 
     def __init__(self, model: ReducedModel, turbine: str, wind: Callable[[], float | None]):
         self.model, self.prm = model, turbine_params_of(model)
@@ -413,10 +423,14 @@ class OperatingSchedule:
         return float(self.prm.turbine.rated_wind_speed) if v is None else v
 
     def at(self, wind: float) -> tuple[np.ndarray, np.ndarray]:
-        """x* (6,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
+        """x* (nx,) and u* = (pitch rad, shaft power W) at ``wind`` (m/s)."""
         om, th, tg = self.table(wind)
-        x = np.array([om, 0.0, 0.0, th, 0.0, tg])
-        x[1] = float(self.prm.aero(x, [wind])[1]) / self.prm.turbine.tower_stiffness
+        x = np.zeros(self.model.nx)
+        x[[0, 3, 5]] = om, th, tg
+        thrust = float(self.prm.aero(x, [wind])[1])
+        x[1] = thrust / self.prm.turbine.tower_stiffness
+        if self.prm.flap is not None:    # the flap variant: static deflection, at rest
+            x[6] = self.prm.flap.static_deflection(thrust, om)
         return x, np.array([th, self.prm.gear_ratio * tg * om])
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -506,7 +520,8 @@ class TurbineNMPCSettings(NMPCSettings):
     power_max: float | None = setting(None, unit="W", min=0.0,
                                       doc="shaft-power bound (None: rated shaft power)")
     q_scaled: list[float] = setting([1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
-                                    doc="diagonal of Q on x / x_scale (6 values)")
+                                    doc="diagonal of Q on x / x_scale (6 values; a model with "
+                                    "flap states: 8, or 6 and weight 0 on the flap states)")
     r_scaled: list[float] = setting([0.1, 1000.0], doc="diagonal of R on u / u_scale (2 values)")
     weight_schedule: dict | None = setting(
         None, doc="gain-scheduled q_scaled: {variable = 'wind' (m/s, the references' filtered "
@@ -545,6 +560,9 @@ class TurbineNMPCSettings(NMPCSettings):
                                      "(the rotor's relative wind plus the estimated tower-top "
                                      "velocity), the w of the model's v_rel = w - xdot_T; off: "
                                      "the relative wind (tower motion counted twice)")
+    flap_estimate: str = setting("observer", choices=("observer", "quasi_static"), doc="flap "
+                                 "variant: its flap states from the open-loop internal model, or "
+                                 "the static deflection at the estimated thrust with rate 0")
     wind_defect: bool = setting(False, doc="measured, inversion: balance the augmented rotor "
                                 "equation (reduced model + the network's rotor defect); off by "
                                 "default: the two are not separately identifiable (README, icing)")
@@ -595,6 +613,14 @@ class TurbineNMPC(NMPCController):
         except ValueError as exc:
             raise ValueError(f"component '{name}': {exc}") from None
         params = dict(parameters)
+        q_scaled = list(s.q_scaled)
+        if model.params.flap is not None:
+            if s.information == "plant_states":
+                raise ValueError(f"component '{name}': model '{s.model}' has flap states, which "
+                                 "the plant does not output; use information = 'measured' or "
+                                 "'preview'")
+            if len(q_scaled) == 6:    # the 6-state weights: no weight on the flap states
+                s = replace(s, q_scaled=q_scaled + [0.0, 0.0])
         for key, n, scale in (("q_scaled", model.nx, model.x_scale),
                               ("r_scaled", model.nu, model.u_scale)):
             try:
