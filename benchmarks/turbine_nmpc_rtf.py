@@ -5,6 +5,8 @@ reference, all in the same run on the same machine.
                                           [--no-spread]
     python benchmarks/turbine_nmpc_rtf.py --stop 300        # the full 300 s turbulent run
     python benchmarks/turbine_nmpc_rtf.py --ctrl '{"adaptive": false}'   # learning off
+    python benchmarks/turbine_nmpc_rtf.py --stop 300 --no-ecg --no-spread --seeds 1 2 3 ...
+    python benchmarks/turbine_nmpc_rtf.py --merge run1.json run2.json ...  # statistics only
 
 Reference ``ipopt_converged``: IPOPT with tol 1e-10, no acceptable-point stop
 (acceptable_iter = 0), max_iter 200 -- every sample's NLP solved to its optimum, so that the
@@ -49,6 +51,15 @@ including the controllers' set-up / simulated time), the loop-only factor (set-u
 |rotor speed - reference run's| (rad/s) over the turbulent run.  The machine is shared: the
 1-minute load average is printed before each run, and the ratios to the reference in the same
 run are the figures to compare.  Last line: one JSON object.
+
+Over turbulence seeds (``--seeds``; or ``--merge`` of the JSON lines of earlier runs, e.g. disjoint
+seed sets run in two processes): per path and figure (std, overshoot) the per-seed % differences
+d_i to the reference of the same seed, their mean, sample sd, standard error, 90 % CI and a paired
+equivalence test (TOST, two one-sided t tests at alpha 0.05, margin ``--margin`` = +-2 %):
+"equivalent" when the 90 % CI lies inside the margin, "different" when it lies wholly outside,
+"inconclusive" otherwise; beside it the smallest margin the data support (max |CI end|) and the
+two-sided t test of a zero mean (``paired_equivalence``; the criterion is declared in
+notes/README-seeds.md).
 """
 from __future__ import annotations
 
@@ -62,6 +73,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -188,9 +200,17 @@ def main(argv=None) -> int:
                     help="turbulence seeds: one turbulent run per seed and path, and per path "
                     "the mean and spread over the seeds of its std / overshoot difference to "
                     "the reference (default: the scenario's seed 1 only)")
+    ap.add_argument("--margin", type=float, default=2.0,
+                    help="equivalence margin of the over-seeds TOST (%% of the reference)")
+    ap.add_argument("--merge", nargs="+", metavar="JSON_FILE",
+                    help="no runs: read the last JSON line of each file (earlier --seeds runs "
+                    "of this benchmark), merge their turbulence_seed<N> entries and print the "
+                    "over-seeds statistics")
     ap.add_argument("--save-series", metavar="PREFIX",
                     help="write every run's rotor speed to PREFIX_<case>.npz")
     a = ap.parse_args(argv)
+    if a.merge:
+        return merge(a.merge, a.margin)
     fast = dict(FAST) if not a.fast else {
         f.split("=", 1)[0]: json.loads(f.split("=", 1)[1]) for f in a.fast}
     paths = {"ipopt_converged": REFERENCE, **({} if a.no_spread else
@@ -241,35 +261,113 @@ def main(argv=None) -> int:
             np.savez(f"{a.save_series}_{label}.npz", time=res[next(iter(res))]["_speed"][0],
                      **{n: r["_speed"][1] for n, r in res.items()})
     if a.seeds:
-        out["over_seeds"] = over_seeds(out, [f"turbulence_seed{s}" for s in seeds])
-        print(f"over seeds {seeds} (difference to ipopt_converged, mean +- sample std):")
-        for name, c in out["over_seeds"].items():
-            print(f"  {name:21s} std {c['rotor_speed_std_diff_pct_mean']:+.2f} +- "
-                  f"{c['rotor_speed_std_diff_pct_sd']:.2f} %, overshoot "
-                  f"{c['rotor_speed_overshoot_diff_pct_mean']:+.2f} +- "
-                  f"{c['rotor_speed_overshoot_diff_pct_sd']:.2f} %, RTF "
-                  f"{c['rtf_mean']:.3f} (reference {c['reference_rtf_mean']:.3f}), failures "
-                  f"{c['failures']}")
+        out["over_seeds"] = over_seeds(out, [f"turbulence_seed{s}" for s in seeds], a.margin)
+        print_over_seeds(out["over_seeds"], seeds, a.margin)
     print(json.dumps(out))
     return 0
 
 
-def over_seeds(out: dict, labels: list[str]) -> dict:
-    """Per path: the per-seed % differences of std / overshoot to the reference, their mean and
-    sample standard deviation over the seeds, the mean RTFs and the total failed solves."""
+def merge(files: list[str], margin: float = 2.0) -> int:
+    """The over-seeds statistics of the turbulent runs in the last JSON lines of ``files``
+    (a seed found twice must carry the same figures; the first is kept).  Prints the table and
+    one JSON object: the per-seed runs and ``over_seeds``."""
+    out: dict = {"merged_from": [str(f) for f in files]}
+    for f in files:
+        o = json.loads(Path(f).read_text().strip().splitlines()[-1])
+        for k in ("machine", "python", "stop_s", "reference", "paths"):
+            out.setdefault(k, o.get(k))
+        for k, v in o.items():
+            if k.startswith("turbulence_seed"):
+                out.setdefault(k, v)
+    seeds = sorted(int(k[len("turbulence_seed"):]) for k in out if k.startswith("turbulence_seed"))
+    out["over_seeds"] = over_seeds(out, [f"turbulence_seed{s}" for s in seeds], margin)
+    print_over_seeds(out["over_seeds"], seeds, margin)
+    print(json.dumps(out))
+    return 0
+
+
+def paired_equivalence(d, margin: float = 2.0, alpha: float = 0.05) -> dict:
+    """Paired equivalence test of per-seed differences ``d`` (%, shape (N,)) against +-margin.
+
+    mean, sample sd (ddof 1), standard error sd/sqrt(N), the (1 - 2 alpha) CI mean -+
+    t_{1-alpha, N-1} se, the TOST p-value max(p_low, p_high) with p_low = P(T_{N-1} > (mean +
+    margin)/se) (H0: mean <= -margin) and p_high = P(T_{N-1} < (mean - margin)/se) (H0: mean >=
+    margin), the verdict ("equivalent": p_tost < alpha, i.e. the CI inside (-margin, margin);
+    "different": the CI wholly outside; else "inconclusive"), the smallest symmetric margin the
+    CI supports (max |CI end|), and the two-sided p of mean = 0."""
+    d = np.asarray(d, dtype=float)
+    n = d.size
+    r = {"n": int(n), "margin_pct": margin, "alpha": alpha, "mean": float(np.mean(d))}
+    if n < 2:
+        return {**r, "verdict": "n < 2"}
+    sd = float(np.std(d, ddof=1))
+    se, df = sd / np.sqrt(n), n - 1
+    q = float(stats.t.ppf(1.0 - alpha, df))
+    lo, hi = r["mean"] - q * se, r["mean"] + q * se
+    if se > 0:
+        p_low = float(stats.t.sf((r["mean"] + margin) / se, df))
+        p_high = float(stats.t.cdf((r["mean"] - margin) / se, df))
+        p_zero = float(2.0 * stats.t.sf(abs(r["mean"]) / se, df))
+    else:                                   # all differences equal
+        p_low = float(r["mean"] <= -margin)
+        p_high = float(r["mean"] >= margin)
+        p_zero = float(r["mean"] == 0.0)
+    p_tost = max(p_low, p_high)
+    verdict = ("equivalent" if p_tost < alpha else
+               "different" if lo >= margin or hi <= -margin else "inconclusive")
+    return {**r, "sd": sd, "se": float(se), "t_quantile": q, "ci_low": float(lo),
+            "ci_high": float(hi), "p_low": p_low, "p_high": p_high, "p_tost": p_tost,
+            "verdict": verdict, "smallest_margin_supported": float(max(abs(lo), abs(hi))),
+            "p_mean_zero": p_zero}
+
+
+def print_over_seeds(res: dict, seeds: list, margin: float) -> None:
+    """The per-seed table and the paired statistics of ``over_seeds``."""
+    print(f"over seeds {seeds}: difference to ipopt_converged (%) per seed")
+    for name, c in res.items():
+        for k in ("rotor_speed_std", "rotor_speed_overshoot"):
+            print(f"  {name:23s} {k[len('rotor_speed_'):]:9s} "
+                  + " ".join(f"{x:+6.1f}" for x in c[f"{k}_diff_pct"]))
+    print(f"paired statistics (TOST alpha 0.05, margin +-{margin:g} %): mean, sd, se, 90 % CI, "
+          "p_TOST, verdict, smallest margin supported, p(mean = 0)")
+    for name, c in res.items():
+        for k in ("rotor_speed_std", "rotor_speed_overshoot"):
+            e = c[f"{k}_equivalence"]
+            if e["n"] < 2:
+                continue
+            print(f"  {name:23s} {k[len('rotor_speed_'):]:9s} {e['mean']:+6.2f} {e['sd']:6.2f} "
+                  f"{e['se']:5.2f} [{e['ci_low']:+6.2f}, {e['ci_high']:+6.2f}] "
+                  f"p {e['p_tost']:.3f} {e['verdict']:12s} {e['smallest_margin_supported']:5.2f} "
+                  f"p0 {e['p_mean_zero']:.3f}")
+        print(f"  {name:23s} RTF {c['rtf_mean']:.3f} (reference {c['reference_rtf_mean']:.3f}), "
+              f"CPU RTF {c['rtf_cpu_mean']:.3f} (reference {c['reference_rtf_cpu_mean']:.3f}), "
+              f"failures {c['failures']}, rescues {c['rescues']}")
+
+
+def over_seeds(out: dict, labels: list[str], margin: float = 2.0) -> dict:
+    """Per path: the per-seed figures of the path and of the reference, the per-seed %
+    differences of std / overshoot to the reference, their mean and sample sd over the seeds, the
+    paired equivalence test (``paired_equivalence``, margin %), the mean RTFs and the total
+    failed / rescued solves."""
     res = {}
+    ref = "ipopt_converged"
     for name in out[labels[0]]:
-        if name == "ipopt_converged":
+        if name == ref:
             continue
         c = {"seeds": labels, "failures": sum(out[l][name]["failures"] for l in labels),
+             "rescues": sum(out[l][name].get("rescues", 0) for l in labels),
              "rtf_mean": float(np.mean([out[l][name]["rtf"] for l in labels])),
-             "reference_rtf_mean": float(np.mean([out[l]["ipopt_converged"]["rtf"]
-                                                  for l in labels]))}
+             "reference_rtf_mean": float(np.mean([out[l][ref]["rtf"] for l in labels])),
+             "rtf_cpu_mean": float(np.mean([out[l][name]["rtf_cpu"] for l in labels])),
+             "reference_rtf_cpu_mean": float(np.mean([out[l][ref]["rtf_cpu"] for l in labels]))}
         for k in ("rotor_speed_std", "rotor_speed_overshoot"):
             d = [out[l][name]["vs_ipopt_converged"][f"{k}_diff_pct"] for l in labels]
+            c[k] = [out[l][name][k] for l in labels]
+            c[f"reference_{k}"] = [out[l][ref][k] for l in labels]
             c[f"{k}_diff_pct"] = d
             c[f"{k}_diff_pct_mean"] = float(np.mean(d))
             c[f"{k}_diff_pct_sd"] = float(np.std(d, ddof=1)) if len(d) > 1 else 0.0
+            c[f"{k}_equivalence"] = paired_equivalence(d, margin)
         res[name] = c
     return res
 
