@@ -178,7 +178,8 @@ def run(sc: dict, out: Path) -> dict:
     m = res.metrics
     keep = {k: m[k] for k in ("rotor_speed_std", "rotor_speed_overshoot")}
     for key in ("solver_failures", "prediction_error_first", "prediction_error_last",
-                "prediction_error_untrained_last"):
+                "prediction_error_untrained_last", "prediction_error_network_last",
+                "gate_gain_mean", "gate_gain_mean_last", "gate_open_fraction"):
         if key in m.get("ctrl", {}):
             keep[key] = m["ctrl"][key]
     keep["real_time_factor"] = m.get("real_time_factor")

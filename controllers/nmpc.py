@@ -10,6 +10,11 @@ just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptiv
 window, of the reference model alone (the untrained network); (3) re-solves the NLP of
 ``cosim.controllers.transcription`` from the measured state, warm-started from the previous
 solution shifted by Ts; (4) applies the computed piecewise-constant controls over the next Ts.
+With ``gate_windows`` > 0 (default 0: off; cosim.controllers.network_gate) the network's
+correction enters the NLP scaled by a gain g in [0, 1] that is 1 only while the network's own
+one-window error (step 2, computed every window, before it trains on that window) is clearly
+below the zero network's over the last ``gate_windows`` windows (``gate_ratio``); the network
+keeps training whatever g is, and "the model used" in (2) is the gated one.
 If the solver fails or exceeds ``time_budget_s`` the window is flown by the fallback
 (``lqr``: u = u_ref - K (x - x_ref) with K the LQR gain of the reference model linearised at
 (x_ref, u_ref, w_ref), ``cosim.controllers.lqr``; ``hold``: the last control), and
@@ -46,7 +51,10 @@ rti_extra_iterations; with accept_kkt rti_kkt_median / rti_kkt_p95, the KKT resi
 first step, and with accept_hessian = "exact" rti_indefinite, rti_contraction_accepted),
 solve_time_median_ms, solve_time_p95_ms, mean_iterations,
 prediction_error_first / _last (RMS over windows ending in the first / last fifth of the run),
-prediction_error_untrained_last (same windows, reference model alone), q_scaled_mean_<state>
+prediction_error_untrained_last (same windows, reference model alone), with a gate
+prediction_error_network_last (same windows, the network's own prediction, used or not),
+gate_gain_mean / gate_gain_mean_last (the gain the windows were flown with: whole run / last
+fifth) and gate_open_fraction (windows with g > 0), q_scaled_mean_<state>
 (with scheduled weights: the mean over the solves of each weight times x_scale^2), their
 ratios to the
 error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
@@ -66,6 +74,7 @@ from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, HoldFallback,
                                           LQRFallback, SettingsReference, StateMeasurement)
+from cosim.controllers.network_gate import NetworkGate, gated_params
 from cosim.controllers.nmpc_structured import nmpc_problem
 from cosim.controllers.sample_filter import SampleLowpass
 from cosim.models.integrators import rk4_step
@@ -131,6 +140,12 @@ class NMPCSettings:
                                    "corner on the training inputs and targets (0: off; "
                                    "cosim.controllers.sample_filter)")
     train_lowpass_order: int = setting(2, min=1, doc="order of the train_lowpass filter")
+    gate_windows: int = setting(0, min=0, doc="validation gate on the network's correction: "
+                                "the last N windows of its prequential one-window error against "
+                                "the zero network's (0: off; cosim.controllers.network_gate)")
+    gate_ratio: list[float] | float = setting(
+        [0.7, 0.85], doc="gate: error ratio at or below which the correction is used in full "
+        "and at or above which it is not (linear between); one number: a hard switch")
 
 
 class NMPCController(PythonComponent):
@@ -167,6 +182,17 @@ class NMPCController(PythonComponent):
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
                       "solve_time_ms": "ms", "prediction_error": "1",
                       **getattr(self.actuation, "units", {})}
+        self._make_gate()       # a bad gate setting fails here, adaptive or not
+
+    def _make_gate(self) -> NetworkGate | None:
+        """The ``NetworkGate`` of gate_windows / gate_ratio (None when gate_windows = 0)."""
+        n = int(self.p("gate_windows"))
+        if n == 0:
+            return None
+        try:
+            return NetworkGate(n, self.p("gate_ratio"))
+        except ValueError as exc:
+            raise ValueError(f"component '{self.name}': {exc}") from None
 
     # --- set-up -----------------------------------------------------------------------------
     def setup(self, t0: float) -> None:
@@ -192,7 +218,8 @@ class NMPCController(PythonComponent):
                                            else HoldFallback())
         self.fallback.reset(t0)
         self.net = self._network()
-        self.p_m = None if self.net is None else self.net.params
+        self.gate = None if self.net is None else self._make_gate()
+        self.p_m = None if self.net is None else self._used_params()
         corner = float(self.p("train_lowpass"))
         self.train_filter = (SampleLowpass(corner, int(self.p("train_lowpass_order")))
                              if self.net is not None and corner > 0 else None)
@@ -223,6 +250,12 @@ class NMPCController(PythonComponent):
         # per ended window: (t, error of the model used, error of the reference model alone,
         # Ts x RMS of the scaled true defect over the window's samples)
         self.windows_log: list[tuple[float, float, float, float]] = []
+        # with a gate, per ended window: (t, the network's own error, the zero network's error,
+        # the gain the window was flown with)
+        self.gate_log: list[tuple[float, float, float, float]] = []
+        if getattr(self, "gate", None) is not None:
+            self.gate.reset()
+            self.p_m = self._used_params()
         self.losses: list[tuple[float, float]] = []
 
     def _network(self) -> DefectNetwork | None:
@@ -302,11 +335,20 @@ class NMPCController(PythonComponent):
             loss = self.net.train_step((I, T), iterations=int(self.p("train_iterations")))
             if math.isfinite(loss):
                 self.losses.append((tm, loss))
-            self.p_m = self.net.params
+            self.p_m = self._used_params()
         self.window = []
 
+    def _used_params(self) -> np.ndarray:
+        """The network parameters the NLP and the predictions use: the network's own, or with a
+        gate its output layer times the gate's gain."""
+        if self.gate is None:
+            return self.net.params
+        return gated_params(self.net, self.net.params, self.gate.gain)
+
     def _log_prediction(self, tm, x, h):
-        """One-window prediction errors of the model used and of the reference model alone."""
+        """One-window prediction errors of the model used and of the reference model alone;
+        with a gate also the network's own (its parameters from before it trains on this window:
+        prequential), which updates the gate."""
         m = self.model
         U = np.array(self.u_applied)
         e = (self._predict(self.x_start, U, self.w_start, h, self.p_m) - x) / m.x_scale
@@ -315,6 +357,14 @@ class NMPCController(PythonComponent):
         else:
             zero = np.zeros(self.net.n_params)
             e0 = (self._predict(self.x_start, U, self.w_start, h, zero) - x) / m.x_scale
+            if self.gate is not None:
+                g = self.gate.gain
+                e_net = e if g == 1.0 else \
+                    (self._predict(self.x_start, U, self.w_start, h, self.net.params) - x) / m.x_scale
+                rms_ = lambda v: float(np.sqrt(np.mean(v ** 2)))  # noqa: E731
+                if np.all(np.isfinite(e_net)) and np.all(np.isfinite(e0)):
+                    self.gate_log.append((tm, rms_(e_net), rms_(e0), g))
+                    self.gate.update(rms_(e_net), rms_(e0))
             size = float("nan")
             if self.window:          # the window's samples in one call of the mapped model
                 X, Xd, Uw, W = (np.array(c) for c in zip(*self.window))
@@ -438,6 +488,13 @@ class NMPCController(PythonComponent):
             out["prediction_error_last_rel"] = out["prediction_error_last"] / size if ok else math.nan
             out["prediction_error_untrained_last_rel"] = \
                 out["prediction_error_untrained_last"] / size if ok else math.nan
+        if self.gate_log:
+            gl = np.array(self.gate_log, float)
+            _, glast = _fifths(gl[:, 0], self.t0, self.t_last)
+            out["prediction_error_network_last"] = rms(gl[glast, 1])
+            out["gate_gain_mean"] = float(np.mean(gl[:, 3]))
+            out["gate_gain_mean_last"] = float(np.mean(gl[glast, 3])) if glast.any() else math.nan
+            out["gate_open_fraction"] = float(np.mean(gl[:, 3] > 0))
         if self.losses:
             loss = np.array(self.losses)
             lf, ll = _fifths(loss[:, 0], self.t0, self.t_last)
