@@ -5,7 +5,8 @@ Every steering window Ts the controller (1) takes the plant's measured response 
 just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
 ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
 ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
-``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.sample_filter);
+``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.sample_filter,
+and no training until the filter's start-up has decayed, ``SampleLowpass.settle_samples``);
 (2) records the one-window prediction error of the model used for that window and, on the same
 window, of the reference model alone (the untrained network); (3) re-solves the NLP of
 ``cosim.controllers.transcription`` from the measured state, warm-started from the previous
@@ -129,6 +130,7 @@ class NMPCSettings:
     seed: int = setting(0, doc="seed of the network's random input weights")
     train_lowpass: float = setting(0.0, unit="rad/s", min=0.0, doc="Butterworth low-pass "
                                    "corner on the training inputs and targets (0: off; "
+                                   "no training before the filter has settled; "
                                    "cosim.controllers.sample_filter)")
     train_lowpass_order: int = setting(2, min=1, doc="order of the train_lowpass filter")
 
@@ -293,16 +295,18 @@ class NMPCController(PythonComponent):
         if self.net is not None and self.window:   # learning step on the window (Eqs. 6-8)
             X, Xd, U, W = (np.array(c) for c in zip(*self.window))
             samples = self.net.samples(X, Xd, U, W)
-            if self.train_filter is not None:
+            if self.train_filter is not None:   # only rows after the filter's start-up
                 samples = self.train_filter(*samples, h=h)
-            self.history.append(samples)
-            self.history = self.history[-int(self.p("training_windows")):]
-            I = np.vstack([s[0] for s in self.history])
-            T = np.vstack([s[1] for s in self.history])
-            loss = self.net.train_step((I, T), iterations=int(self.p("train_iterations")))
-            if math.isfinite(loss):
-                self.losses.append((tm, loss))
-            self.p_m = self.net.params
+                samples = tuple(s[self.train_filter.settled] for s in samples)
+            if len(samples[0]):
+                self.history.append(samples)
+                self.history = self.history[-int(self.p("training_windows")):]
+                I = np.vstack([s[0] for s in self.history])
+                T = np.vstack([s[1] for s in self.history])
+                loss = self.net.train_step((I, T), iterations=int(self.p("train_iterations")))
+                if math.isfinite(loss):
+                    self.losses.append((tm, loss))
+                self.p_m = self.net.params
         self.window = []
 
     def _log_prediction(self, tm, x, h):

@@ -220,6 +220,47 @@ def test_set_point_change_by_parameter_event():
     assert c.metrics()["solver_failures"] == 0
 
 
+def test_low_passed_training_waits_for_the_filter_to_settle():
+    """``train_lowpass``: the filter starts at rest at the first sample, which it treats as the
+    whole past; the controller trains on no row before that start-up has decayed to 2 %
+    (``SampleLowpass.settle_samples``).  Targets replaced by a zero-mean oscillation at 16 x the
+    corner that starts at its peak (as the turbine's measured rotor acceleration does, README
+    issue 15): every target row trained on must stay within the Butterworth's gain there,
+    (wc / w)^2 = 0.0039 of the amplitude, plus the 2 % start-up residue -- before, the peak
+    entered the fit at gain 1 (a +0.1 rad/s^2 rotor bias and failed solves on the turbine)."""
+    sc, params = scenario_parameters()
+    plant = PendulumParams(**{k: v for k, v in sc["components"]["plant"]["parameters"].items()
+                              if not k.endswith("_0")})
+    x0 = [sc["components"]["plant"]["parameters"].get(f"{s}_0", 0.0) for s in STATE_NAMES]
+    wc, amp, h = 5.0, 0.5, 0.02
+    c = NMPCController("ctrl", **{**params, "adaptive": True, "train_lowpass": wc})
+    seen, rows = [], [0]
+    orig = type(c)._network
+
+    def network(self):
+        net = orig(self)
+        s, t = net.samples, net.train_step
+
+        def samples(*a):
+            I, T = s(*a)
+            k = rows[0] + np.arange(len(I))
+            rows[0] += len(I)
+            return I, amp * np.cos(16 * wc * h * k)[:, None] * np.ones((1, T.shape[1]))
+
+        net.samples = samples
+        net.train_step = lambda b, iterations=1: seen.append((rows[0], b)) or t(b, iterations)
+        return net
+
+    c._network = network.__get__(c)
+    closed_loop(c, plant, x0, 1.6)
+    n_settle = c.train_filter.settle_samples
+    assert 0.9 * 3.91 / (0.707 * wc) < n_settle * h < 1.2 * 3.91 / (0.707 * wc)
+    assert seen and seen[0][0] > n_settle           # nothing trained on before it
+    assert len(seen[0][1][0]) <= seen[0][0] - n_settle
+    T = np.vstack([b[1] for _, b in seen])
+    assert np.abs(T).max() < (0.02 + 0.01) * amp
+
+
 def test_low_passed_training_still_learns_the_static_spring_defect():
     """``train_lowpass``: the network trains on low-passed inputs and targets.  The pendulum's
     missing springs are a static linear defect, which the same filter on both sides keeps, so

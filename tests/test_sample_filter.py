@@ -49,3 +49,28 @@ def test_bad_settings_are_refused():
     f(np.zeros((3, 1)), h=H)
     with pytest.raises(ValueError, match="step changed"):
         f(np.zeros((3, 1)), h=0.1)
+
+
+@pytest.mark.parametrize("wc, order", [(0.5, 2), (2.0, 1), (5.0, 3)])
+def test_settled_rows_come_after_the_initial_states_response_decays_to_2_percent(wc, order):
+    """The filter's output minus the zero-state response (scipy.signal.dlsim of its
+    state-space form, another implementation than lfilter) is the response to the at-rest
+    initial state alone; it stays within 2 % of the first sample from settle_samples on and not
+    before, and ``settled`` marks exactly those rows, also when fed window by window."""
+    from scipy import signal
+
+    rng = np.random.default_rng(3)
+    y = 1.0 + 0.3 * rng.normal(size=(600, 1))
+    f = SampleLowpass(wc, order)
+    parts, masks = [], []
+    for k in range(0, 600, 4):
+        parts.append(f(y[k:k + 4], h=H)[0])
+        masks.append(f.settled)
+    out, settled = np.vstack(parts), np.concatenate(masks)
+    b, a = signal.butter(order, wc / (2 * np.pi), fs=1 / H)
+    _, zero_state, _ = signal.dlsim(signal.StateSpace(*signal.tf2ss(b, a), dt=H), y)
+    free = np.abs(out - zero_state)[:, 0] / y[0, 0]
+    n = f.settle_samples
+    assert 0 < n < 600
+    assert free[n:].max() <= 0.02 and free[n - 1] > 0.02
+    np.testing.assert_array_equal(settled, np.arange(600) >= n)
