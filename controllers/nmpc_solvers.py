@@ -164,8 +164,9 @@ class RTISolver:
                  condense: tuple | None = None, accept: float | None = None,
                  accept_tol: float = 1e-8, accept_steps: int = 2,
                  accept_kkt: float | None = None, accept_hessian: str = "gauss-newton",
-                 accept_indefinite: str = "gauss-newton"):
+                 accept_indefinite: str = "gauss-newton", bound_push: float | None = None):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        self.bound_push = None if bound_push in (None, False) else float(bound_push)
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
         lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
@@ -223,6 +224,8 @@ class RTISolver:
                  single_step: bool = False) -> dict:
         z = np.array(x0, float).reshape(-1)
         lbx, ubx = np.asarray(lbx, float), np.asarray(ubx, float)
+        if self.bound_push is not None:
+            z = push_from_bounds(z, lbx, ubx, self.bound_push)
         lbg, ubg = np.asarray(lbg, float), np.asarray(ubg, float)
         lam_x = np.zeros(z.size) if lam_x0 is None else np.asarray(lam_x0, float)
         lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
@@ -393,6 +396,23 @@ class RTISolver:
         dz, lam_x, lam_g = c.expand(*lin, r["x"], r["lam_a"], r["lam_x"])
         return ({"x": np.array(dz).reshape(-1), "lam_x": np.array(lam_x).reshape(-1),
                  "lam_a": np.array(lam_g).reshape(-1)}, float(J))
+
+
+def push_from_bounds(z, lb, ub, kappa: float) -> np.ndarray:
+    """z (n,) moved into the interior of [lb, ub] as IPOPT moves its starting point
+    (Waechter and Biegler 2006, Math. Program. 106:25-57, sec. 3.6; options bound_push =
+    bound_frac = kappa): at least p = min(kappa max(1, |b|), kappa (ub - lb)) from each finite
+    bound b; fixed variables (lb = ub) and free sides untouched."""
+    z = np.array(z, float).reshape(-1)
+    lb, ub = np.asarray(lb, float).reshape(-1), np.asarray(ub, float).reshape(-1)
+    width = np.where(np.isfinite(lb) & np.isfinite(ub), ub - lb, np.inf)
+    with np.errstate(invalid="ignore"):
+        pl = np.minimum(kappa * np.maximum(1.0, np.abs(lb)), kappa * width)
+        pu = np.minimum(kappa * np.maximum(1.0, np.abs(ub)), kappa * width)
+    box = width > 0
+    lo = np.where(np.isfinite(lb) & box, lb + pl, -np.inf)
+    hi = np.where(np.isfinite(ub) & box, ub - pu, np.inf)
+    return np.where(z < lo, lo, np.where(z > hi, hi, z))
 
 
 def _wrong_sign(lam, lb, ub) -> float:

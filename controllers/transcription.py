@@ -281,6 +281,7 @@ class TranscriptionProblem:
                             else float(k),
                             accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
                             accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
+                            bound_push=o.pop("bound_push", None),
                             condense=(np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
                                       np.array(self._dyn_rows)) if o.pop("condense", False)
                             else None)

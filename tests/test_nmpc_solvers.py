@@ -385,3 +385,42 @@ def test_indefinite_contraction_fallback_is_the_contraction_tested_step():
     assert fb.rejected == 1 and fb.indefinite == 1 and fb.contraction_accepted == 1
     assert fb.stats()["iter_count"] == 1 and fb.extra_iterations == 0
     assert np.array_equal(a, b)
+
+
+# --- bound_push: the guess moved off its bounds before the Gauss-Newton steps ----------------
+def _bound_trap_nlp():
+    """min (y - 1)^2 + 1e-3 u^2  s.t.  y = u^2 - 0.005 u,  0 <= u <= 2: at u = 0 (the lower
+    bound) the linearised y falls with u (dy/du = -0.005), so u = 0 is a KKT point (the
+    bound's multiplier positive) and a Gauss-Newton fixed point; the optimum is near u = 1
+    (the sign of dy/du changes at u = 0.0025, inside IPOPT's push 0.01 of the bound)."""
+    import casadi as ca
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 1)
+    u, y = z[0], z[1]
+    return {"x": z, "p": p, "f": (y - 1) ** 2 + 1e-3 * u ** 2 + 0 * p, "g": y - u ** 2 + 0.005 * u}
+
+
+def test_rti_bound_push_leaves_the_bound_kkt_point_that_plain_gauss_newton_keeps():
+    from scipy.optimize import minimize_scalar
+    from cosim.controllers.nmpc_solvers import RTISolver
+    nlp = _bound_trap_nlp()
+    args = dict(x0=[0.0, 0.0], p=[0.0], lbx=[0.0, -np.inf], ubx=[2.0, np.inf], lbg=[0.0],
+                ubg=[0.0])
+    ref = minimize_scalar(lambda u: (u * u - 0.005 * u - 1) ** 2 + 1e-3 * u * u,
+                          bounds=(0.0, 2.0), method="bounded", options={"xatol": 1e-12})
+    plain = RTISolver(nlp, qpsol="qrqp")
+    r = plain(**args)
+    assert plain.stats()["success"] and abs(r["x"][0]) < 1e-12      # stuck on the bound
+    pushed = RTISolver(nlp, qpsol="qrqp", bound_push=0.01)
+    r = pushed(**args)
+    assert pushed.stats()["success"]
+    assert r["x"][0] == pytest.approx(ref.x, abs=1e-6) and r["f"] == pytest.approx(ref.fun, rel=1e-6)
+
+
+def test_push_from_bounds_is_ipopts_starting_point_rule():
+    from cosim.controllers.nmpc_solvers import push_from_bounds
+    lb = np.array([0.0, -5.0, 1.0, -np.inf, 0.0, 2.0])
+    ub = np.array([2.0, 5.0, 1.001, np.inf, np.inf, 2.0])
+    z = np.array([0.0, 5.0, 1.0, 3.0, -1.0, 2.0])
+    # p = min(0.01 max(1, |b|), 0.01 (ub - lb)); free and fixed variables untouched
+    want = [0.01, 5.0 - 0.05, 1.0 + 1e-5, 3.0, 0.01, 2.0]
+    assert np.allclose(push_from_bounds(z, lb, ub, 0.01), want, rtol=0, atol=1e-15)
