@@ -157,6 +157,15 @@ class RTISolver:
     ("gauss-newton", default) or no further step and Bock's contraction test on the iterate
     instead of the KKT test ("contraction"; ``contraction_accepted`` counts the iterates it
     accepted).
+
+    ``bound_push`` (kappa, None: off): before the steps the guess is moved into the interior of
+    its bounds by IPOPT's starting-point rule (``push_from_bounds``; IPOPT's default 0.01 in
+    the scaled variables).  A guess ON a bound whose linearisation points the wrong way is a
+    Gauss-Newton fixed point and, if the bound's multiplier is positive, a KKT point the steps
+    never leave: on the turbine the pitch at its 0 rad bound, where the reduced model's rotor
+    acceleration rises with pitch (it falls beyond about 0.009 rad), so the iteration keeps
+    "do not pitch" through a gust (notes/README-rtiecg.md); IPOPT, pushed off the bound, finds
+    the pitching optimum from the same guess.
     """
 
     def __init__(self, nlp: dict, qpsol: str = "qrqp", qpsol_options: dict | None = None,

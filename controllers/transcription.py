@@ -42,7 +42,9 @@ API
     <= TOL instead, RTISolver.kkt), "accept_hessian": "gauss-newton" (default) | "exact" (the
     further steps Newton-SQP with the Lagrangian's Hessian; with condense and accept_kkt),
     "accept_indefinite": "gauss-newton" (default) | "contraction" (where the reduced Hessian is
-    indefinite: a Gauss-Newton step, or the contraction test instead of the KKT test)},
+    indefinite: a Gauss-Newton step, or the contraction test instead of the KKT test),
+    "bound_push": kappa | none (default none: off; the guess moved into the interior of its
+    bounds by IPOPT's starting-point rule before the steps, nmpc_solvers.push_from_bounds)},
     "ipopt": {...
     the rescue solver's ipopt options}}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None, q=None)   # -> Solution
