@@ -192,15 +192,17 @@ def test_a_directory_with_other_files_is_refused(tmp_path):
 
 
 SECOND_AFTER_RUN = """
-import os, signal, sys
+# raise_signal, not os.kill(getpid()): os.kill may deliver the signal to another thread (numpy's
+# BLAS threads), whose handler can run after the next line under load (seen: "no exit" printed)
+import signal, sys
 from cosim.interrupts import catch_interrupts, ending_after_interrupt
 with ending_after_interrupt():
     if sys.argv[1] == "interrupted":
         with catch_interrupts() as state:
-            os.kill(os.getpid(), signal.SIGINT)  # a run's first interrupt: only remembered
+            signal.raise_signal(signal.SIGINT)  # a run's first interrupt: only remembered
         print("run ended by", state.signum, flush=True)
 try:
-    os.kill(os.getpid(), signal.SIGINT)  # after the run: results being written, or shutdown
+    signal.raise_signal(signal.SIGINT)  # after the run: results being written, or shutdown
     print("no exit", flush=True)
 except KeyboardInterrupt:
     print("KeyboardInterrupt", flush=True)
