@@ -64,8 +64,8 @@ d_i to the reference of the same seed, their mean, sample sd, standard error, 90
 equivalence test (TOST, two one-sided t tests at alpha 0.05, margin ``--margin`` = +-2 %):
 "equivalent" when the 90 % CI lies inside the margin, "different" when it lies wholly outside,
 "inconclusive" otherwise; beside it the smallest margin the data support (max |CI end|) and the
-two-sided t test of a zero mean (``paired_equivalence``; the criterion is declared in
-notes/README-seeds.md).
+two-sided t test of a zero mean (``paired_equivalence``; the criterion was declared before the
+runs, README's Speed table says where).
 """
 from __future__ import annotations
 

@@ -255,9 +255,6 @@ class NMPCController(PythonComponent):
         # with a gate, per ended window: (t, the network's own error, the zero network's error,
         # the gain the window was flown with)
         self.gate_log: list[tuple[float, float, float, float]] = []
-        if getattr(self, "gate", None) is not None:
-            self.gate.reset()
-            self.p_m = self._used_params()
         self.losses: list[tuple[float, float]] = []
 
     def _network(self) -> DefectNetwork | None:
@@ -365,10 +362,10 @@ class NMPCController(PythonComponent):
                 g = self.gate.gain
                 e_net = e if g == 1.0 else \
                     (self._predict(self.x_start, U, self.w_start, h, self.net.params) - x) / m.x_scale
-                rms_ = lambda v: float(np.sqrt(np.mean(v ** 2)))  # noqa: E731
-                if np.all(np.isfinite(e_net)) and np.all(np.isfinite(e0)):
-                    self.gate_log.append((tm, rms_(e_net), rms_(e0), g))
-                    self.gate.update(rms_(e_net), rms_(e0))
+                r_net, r0 = _rms(e_net), _rms(e0)
+                if math.isfinite(r_net) and math.isfinite(r0):
+                    self.gate_log.append((tm, r_net, r0, g))
+                    self.gate.update(r_net, r0)
             size = float("nan")
             if self.window:          # the window's samples in one call of the mapped model
                 X, Xd, Uw, W = (np.array(c) for c in zip(*self.window))
@@ -379,8 +376,7 @@ class NMPCController(PythonComponent):
                 d = (Xd - f0) / m.x_scale
                 size = self.Ts * float(np.sqrt(np.mean(np.square(d))))
         if np.all(np.isfinite(e)) and np.all(np.isfinite(e0)):
-            rms = lambda v: float(np.sqrt(np.mean(v ** 2)))  # noqa: E731
-            self.windows_log.append((tm, rms(e), rms(e0), size))
+            self.windows_log.append((tm, _rms(e), _rms(e0), size))
 
     def _new_window(self, tm, x, w):
         xr, ur = self.schedule.reference(tm)
@@ -482,12 +478,11 @@ class NMPCController(PythonComponent):
                         for s, v in zip(self.model.state_names, qm)})
         log = np.array(self.windows_log, float).reshape(-1, 4)
         first, last = _fifths(log[:, 0], self.t0, self.t_last)
-        rms = lambda v: float(np.sqrt(np.mean(v ** 2))) if v.size else float("nan")  # noqa: E731
-        out["prediction_error_first"] = rms(log[first, 1])
-        out["prediction_error_last"] = rms(log[last, 1])
+        out["prediction_error_first"] = _rms(log[first, 1])
+        out["prediction_error_last"] = _rms(log[last, 1])
         if self.net is not None:
-            out["prediction_error_untrained_last"] = rms(log[last, 2])
-            size = rms(log[last, 3])
+            out["prediction_error_untrained_last"] = _rms(log[last, 2])
+            size = _rms(log[last, 3])
             ok = math.isfinite(size) and size > 0
             out["prediction_error_last_rel"] = out["prediction_error_last"] / size if ok else math.nan
             out["prediction_error_untrained_last_rel"] = \
@@ -495,7 +490,7 @@ class NMPCController(PythonComponent):
         if self.gate_log:
             gl = np.array(self.gate_log, float)
             _, glast = _fifths(gl[:, 0], self.t0, self.t_last)
-            out["prediction_error_network_last"] = rms(gl[glast, 1])
+            out["prediction_error_network_last"] = _rms(gl[glast, 1])
             out["gate_gain_mean"] = float(np.mean(gl[:, 3]))
             out["gate_gain_mean_last"] = float(np.mean(gl[glast, 3])) if glast.any() else math.nan
             out["gate_open_fraction"] = float(np.mean(gl[:, 3] > 0))
@@ -505,6 +500,12 @@ class NMPCController(PythonComponent):
             mean = lambda v: float(np.mean(v)) if v.size else float("nan")  # noqa: E731
             out["training_loss_first"], out["training_loss_last"] = mean(loss[lf, 1]), mean(loss[ll, 1])
         return out
+
+
+def _rms(v: np.ndarray) -> float:
+    """Root mean square of v (nan when v is empty)."""
+    v = np.asarray(v, float)
+    return float(np.sqrt(np.mean(v ** 2))) if v.size else float("nan")
 
 
 def _fifths(t: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:

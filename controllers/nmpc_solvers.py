@@ -164,7 +164,7 @@ class RTISolver:
     Gauss-Newton fixed point and, if the bound's multiplier is positive, a KKT point the steps
     never leave: on the turbine the pitch at its 0 rad bound, where the reduced model's rotor
     acceleration rises with pitch (it falls beyond about 0.009 rad), so the iteration keeps
-    "do not pitch" through a gust (notes/README-rtiecg.md); IPOPT, pushed off the bound, finds
+    "do not pitch" through a gust (README, Speed: "the real-time iteration trapped at the pitch bound"); IPOPT, pushed off the bound, finds
     the pitching optimum from the same guess.
     """
 
@@ -176,6 +176,9 @@ class RTISolver:
                  accept_indefinite: str = "gauss-newton", bound_push: float | None = None):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         self.bound_push = None if bound_push in (None, False) else float(bound_push)
+        if self.bound_push is not None and not 0.0 < self.bound_push <= 0.5:
+            raise ValueError(f"rti bound_push must be in (0, 0.5] (IPOPT's bound_frac range), "
+                             f"got {bound_push!r}")
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
         lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
@@ -421,7 +424,7 @@ def push_from_bounds(z, lb, ub, kappa: float) -> np.ndarray:
     box = width > 0
     lo = np.where(np.isfinite(lb) & box, lb + pl, -np.inf)
     hi = np.where(np.isfinite(ub) & box, ub - pu, np.inf)
-    return np.where(z < lo, lo, np.where(z > hi, hi, z))
+    return np.clip(z, lo, hi)
 
 
 def _wrong_sign(lam, lb, ub) -> float:
