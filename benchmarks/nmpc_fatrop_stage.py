@@ -1,5 +1,5 @@
 """The fatrop route, measured: the pendulum NMPC NLP of benchmarks/nmpc_vs_dompc.py in
-explicit-stage form (cosim.controllers.nmpc_structured.StageProblem, the NMPC's ``solver =
+explicit-stage form (cosim.controllers.mpc.stage_problem.StageProblem, the NMPC's ``solver =
 "fatrop"``), solved by CasADi's fatrop nlpsol, against our IPOPT path on the same problem in the
 same run.
 
@@ -27,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from nmpc_vs_dompc import Q, R, U_MAX, X0, our_problem, terminal_weight  # noqa: E402
-from cosim.controllers.nmpc_structured import StageProblem  # noqa: E402
+from cosim.controllers.mpc.stage_problem import StageProblem  # noqa: E402
 from cosim.models.pendulum import reduced_model  # noqa: E402
 
 

@@ -1,4 +1,4 @@
-"""NMPC solve time per control step, cosim.controllers.transcription against do-mpc 5.1.2 on the
+"""NMPC solve time per control step, cosim.controllers.mpc.transcription against do-mpc 5.1.2 on the
 same NLP solved by the same solver, and our fastest path (real-time iterations) beside them.
 
     python benchmarks/nmpc_vs_dompc.py [--steps 200] [--horizon 40] [--dt 0.025]
@@ -25,7 +25,7 @@ shifted one interval, tail repeated; do-mpc's ``opt_x_num`` is shifted before ``
 Ours scales the variables by the model's x_scale / u_scale, do-mpc's are unscaled.
 
 Ours also with ``jit = True, warm_start = "primal-dual"`` (the same NLP and IPOPT, its functions
-compiled, cosim.controllers.nmpc_solvers, and the shifted multipliers given to IPOPT) and with
+compiled, cosim.controllers.mpc.rti, and the shifted multipliers given to IPOPT) and with
 real-time iterations (``--fast``, default rti: one Gauss-Newton QP step per sample).
 
 Timing: wall time of one controller call (guess, solver, unpack) and of the nlpsol call alone,
@@ -46,7 +46,8 @@ import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from cosim.controllers.transcription import TranscriptionProblem, _ipopt_options  # noqa: E402
+from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
+from cosim.controllers.mpc.solvers import _ipopt_options  # noqa: E402
 from cosim.models.pendulum import PendulumParams, dynamics, reduced_model  # noqa: E402
 
 Q = np.diag([10.0, 50.0, 50.0, 1.0, 1.0, 1.0])
@@ -64,7 +65,7 @@ def terminal_weight() -> np.ndarray:
 
 
 def ipopt_options() -> dict:
-    """The nlpsol options of our IPOPT path (cosim.controllers.transcription), for both."""
+    """The nlpsol options of our IPOPT path (cosim.controllers.mpc.transcription), for both."""
     return _ipopt_options({}, None, None)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from turbine_nmpc_rtf import REFERENCE, ROOT, turbulence_case  # noqa: E402
 import cosim  # noqa: E402
-from cosim.controllers.transcription import TranscriptionProblem  # noqa: E402
+from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 
 
 def record(stop: float) -> list[dict]:

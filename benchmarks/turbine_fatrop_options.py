@@ -25,8 +25,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from record_turbine_nlp import record  # noqa: E402
-from cosim.controllers.nmpc_structured import StageProblem  # noqa: E402
-from cosim.controllers.transcription import Solution, TranscriptionProblem  # noqa: E402
+from cosim.controllers.mpc.stage_problem import StageProblem  # noqa: E402
+from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem  # noqa: E402
 
 IPOPT = {"ipopt": {"tol": 1e-10, "acceptable_iter": 0, "mu_init": 1e-3}}
 VARIANTS = {

@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import turbine_nmpc_rtf as rtf  # noqa: E402
 
 from cosim.controllers import nmpc as nmpc_module  # noqa: E402
-from cosim.controllers.transcription import TranscriptionProblem  # noqa: E402
+from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 
 PATHS = {"ipopt_converged": rtf.REFERENCE,
          "ipopt_converged_jit_pd": rtf.FAST["ipopt_converged_jit_pd"],

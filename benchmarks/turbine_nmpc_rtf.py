@@ -18,7 +18,7 @@ Paths (controller parameters added to the scenario's; default all of them):
 - ``ipopt``: the controller's default IPOPT (tol 1e-6, acceptable_tol 1e-4 after 2 iterations,
   max_iter 30), the earlier reference;
 - ``ipopt_jit_pd``: ``{"solver": "ipopt", "jit": true, "warm_start": "primal-dual"}`` -- the same
-  NLP and solver options, its functions compiled (cosim.controllers.nmpc_solvers, cache warmed
+  NLP and solver options, its functions compiled (cosim.controllers.mpc.rti, cache warmed
   before the timed runs) and IPOPT warm-started from the shifted multipliers too;
 - ``rti``: ``{"solver": "rti"}`` -- one Gauss-Newton QP step per sample (real-time iterations),
   accepted when it removes half of the shifted guess's constraint residual, else up to 2 further
@@ -26,7 +26,7 @@ Paths (controller parameters added to the scenario's; default all of them):
   is still not accepted (``solver_options.rti.accept = false``: no test);
 - ``rti_jit``: the same, its linearisation compiled;
 - ``rti_condensed``: the same step by condensing (the states eliminated through the dynamics
-  rows, a dense 40-variable QP solved by daqp; cosim.controllers.nmpc_solvers);
+  rows, a dense 40-variable QP solved by daqp; cosim.controllers.mpc.rti);
 - ``rti_kkt``: rti_condensed with the KKT acceptance test (``accept_kkt = 1e-6``: the scaled KKT
   residual of the NLP at the iterate, IPOPT's optimality error, at most the tolerance of the
   controller's default IPOPT and of ``fatrop_jit``) and up to 6 further Newton-SQP steps with
@@ -36,7 +36,7 @@ Paths (controller parameters added to the scenario's; default all of them):
 - ``ipopt_converged_jit_pd``: the reference's IPOPT options with ``jit = true, warm_start =
   "primal-dual"`` -- the same converged solve, compiled functions and shifted multipliers;
 - ``fatrop_converged`` / ``fatrop_converged_jit``: ``solver = "fatrop"`` (the same NLP in
-  explicit-stage form, cosim.controllers.nmpc_structured) at the reference's tol 1e-10 and
+  explicit-stage form, cosim.controllers.mpc.stage_problem) at the reference's tol 1e-10 and
   max_iter 200, without / with compiled functions; ``fatrop_jit``: the same at tol 1e-6.
 (An exact-Hessian SQP iterated to convergence from the shifted solution, qrqp QPs, was measured
 and dropped: from the shifted multipliers qrqp hit its 1000-iteration limit on most samples;
@@ -103,7 +103,7 @@ FAST = {"ipopt": {"solver": "ipopt"},
                                                "accept_kkt": 1e-6, "accept_hessian": "exact",
                                                "accept_steps": 6}}},
         "ipopt_converged_jit_pd": {**REFERENCE, "jit": True, "warm_start": "primal-dual"}}
-#: the explicit-stage form solved by fatrop to the reference's tolerance (nmpc_structured)
+#: the explicit-stage form solved by fatrop to the reference's tolerance (cosim.controllers.mpc.stage_problem)
 FATROP = {"solver": "fatrop", "max_iter": 200, "solver_options": {"fatrop": {"tol": 1e-10}}}
 #: ... and at tol 1e-6 (no acceptable-point stop: fatrop reports that as a failure)
 FAST.update(fatrop_converged=FATROP, fatrop_converged_jit={**FATROP, "jit": True},

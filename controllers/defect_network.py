@@ -16,7 +16,7 @@ numpy vector.  W and b start at zero, so before any learning the augmented model
 reference model; V starts random (``seed``) with N(0, 1/ni) entries, a at zero.
 
 Which xdot enters i: in training, the plant's *measured* rates (``der_<state>`` outputs of the
-FMU).  Inside the NLP, ``cosim.controllers.transcription`` feeds the implicit mid-point difference
+FMU).  Inside the NLP, ``cosim.controllers.mpc.transcription`` feeds the implicit mid-point difference
 (x_{k+1} - x_k)/dt.  With the default ``xdot_inputs`` these are rates of kinematic rows, where the
 mid-point difference equals the reference-model rate at the mid-point exactly, so training and
 prediction see the same quantity.  Putting the rates of the defect rows themselves into i (Eq. 5

@@ -77,7 +77,10 @@ def pack(scenario: dict, blobs: dict[str, bytes]) -> Job:
 
 
 def cache_root() -> Path:
-    return Path(os.environ.get("COSIM_WORKER_CACHE") or Path(tempfile.gettempdir()) / "cosim-worker-cache")
+    """The worker's file cache: ``cosim.cache.cache_dir("worker")``."""
+    from cosim.cache import cache_dir
+
+    return cache_dir("worker")
 
 
 def materialise(d: str, name: str, data: bytes | None, root: Path) -> Path:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cosim.controllers.defect_network import DefectNetwork
-from cosim.controllers.transcription import TranscriptionProblem
+from cosim.controllers.mpc.transcription import TranscriptionProblem
 from cosim.models.pendulum import PendulumParams, dynamics_function, reduced_model
 
 DEFECT = ("v", "omega1", "omega2")

@@ -1,4 +1,4 @@
-"""The validation gate on the adaptive defect network (cosim.controllers.network_gate, the
+"""The validation gate on the adaptive defect network (cosim.controllers.mpc.network_gate, the
 NMPC's ``gate_windows`` / ``gate_ratio``): its gain against a hand computation, the gated
 parameters against the network's own output, a gated-off controller against learning off, the
 gain the controller flies with against a recomputation from its own logged errors, and bad
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from cosim.controllers.defect_network import DefectNetwork
-from cosim.controllers.network_gate import NetworkGate, gate_gain, gated_params
-from cosim.controllers.nmpc import NMPCController
+from cosim.controllers.mpc.network_gate import NetworkGate, gate_gain, gated_params
+from cosim.controllers.mpc.controller import NMPCController
 from cosim.models.pendulum import STATE_NAMES, PendulumParams
 
 from test_nmpc import closed_loop, scenario_parameters

@@ -1,4 +1,4 @@
-"""NMPCController (cosim.controllers.nmpc) in closed loop with an independent plant: RK4 on
+"""NMPCController (cosim.controllers.mpc.controller) in closed loop with an independent plant: RK4 on
 cosim.models.pendulum with joint springs the controller's reduced model lacks."""
 import tomllib
 from importlib.metadata import entry_points
@@ -9,7 +9,7 @@ import control
 import numpy as np
 import pytest
 
-from cosim.controllers.nmpc import NMPCController
+from cosim.controllers.mpc.controller import NMPCController
 from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics, linearize
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,7 +63,7 @@ def scenario_parameters():
 
 def test_registered_and_scenario_parameters_accepted():
     eps = {e.name: e.value for e in entry_points(group="cosim.controllers")}
-    assert eps.get("nmpc") == "cosim.controllers.nmpc:NMPCController"
+    assert eps.get("nmpc") == "cosim.controllers.mpc.controller:NMPCController"
     sc, params = scenario_parameters()
     c = NMPCController("ctrl", **params)
     assert {"x", "der_omega2"} <= set(c.inputs) and {"force", "solve_time_ms",

@@ -1,4 +1,4 @@
-"""The NMPC's fast solver paths (cosim.controllers.nmpc_solvers): real-time iterations and compiled
+"""The NMPC's fast solver paths (cosim.controllers.mpc.rti): real-time iterations and compiled
 NLP functions, checked against the IPOPT path's optimum and against do-mpc on the same NLP."""
 import importlib.util
 import warnings
@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.controllers.nmpc import NMPCController
-from cosim.controllers.transcription import TranscriptionProblem
+from cosim.controllers.mpc.controller import NMPCController
+from cosim.controllers.mpc.transcription import TranscriptionProblem
 from cosim.models.pendulum import PendulumParams, reduced_model
 
 from test_nmpc import Q, closed_loop
@@ -150,7 +150,7 @@ def test_rti_acceptance_test_iterates_or_rescues_a_poor_step(accept_steps):
     residual above half the guess's (IPOPT's rescue returns the optimum), 3 meet it.  The
     reference is IPOPT converged on the same NLP."""
     import casadi as ca
-    from cosim.controllers.nmpc_solvers import RescuedSolver, RTISolver
+    from cosim.controllers.mpc.solvers import RescuedSolver, RTISolver
     nlp, p = _exp_nlp(), float(np.exp(3.0))
     ipopt = ca.nlpsol("ref", "ipopt", nlp, {"print_time": False,
                                             "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12}})
@@ -178,7 +178,7 @@ def test_rti_acceptance_test_iterates_or_rescues_a_poor_step(accept_steps):
 def test_rti_acceptance_test_takes_one_step_from_a_good_guess():
     """From z1 = 2.9 (ln p = 3) one Gauss-Newton step cuts the residual about 18-fold: accepted,
     exactly one step, within 6e-3 of IPOPT's optimum (Newton's quadratic contraction)."""
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     nlp, p = _exp_nlp(), float(np.exp(3.0))
     rti = RTISolver(nlp, qpsol="qrqp", accept=0.5)
     z = np.array(_rti_call(rti, np.array([2.9, 0.0]), p)["x"]).ravel()
@@ -275,7 +275,7 @@ def test_kkt_test_iterates_to_the_optimum_where_the_contraction_test_stops_early
     optimum); the KKT test at 1e-6 rejects it and takes 2 further steps, ending within 1e-9 of
     IPOPT's optimum (Newton's quadratic convergence on the constraint); from z1 = 2.5 two further
     steps leave the residual at 1e-3: not accepted, the rescue's turn."""
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     nlp, p = _exp_nlp(), float(np.exp(3.0))
     kappa = RTISolver(nlp, qpsol="qrqp", accept=0.5)
     kkt = RTISolver(nlp, qpsol="qrqp", accept_kkt=1e-6)
@@ -323,7 +323,7 @@ def test_exact_hessian_further_steps_reach_the_kkt_tolerance(hessian):
     p = 2: 4 further Gauss-Newton steps leave the KKT residual at 7e-3 (not accepted, the
     rescue's turn); Newton-SQP steps with the Lagrangian's Hessian reach it in 3 (quadratic
     convergence), within 1e-10 of the analytic optimum (numpy's root of the cubic)."""
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     root = [r.real for r in np.roots([2.0, 0.0, 1.0, -2.0]) if abs(r.imag) < 1e-12][0]
     rti = RTISolver(_curved_nlp(), qpsol="daqp", condense=([1], [0]), accept_kkt=1e-6,
                     accept_hessian=hessian, accept_steps=4)
@@ -348,7 +348,7 @@ def test_exact_hessian_steps_fall_back_to_gauss_newton_where_indefinite():
     Gauss-Newton steps do not reach the KKT tolerance."""
     import casadi as ca
     from scipy.optimize import minimize_scalar
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     z, p = ca.SX.sym("z", 2), ca.SX.sym("p")
     nlp = {"x": z, "p": p, "f": (z[0] - p) ** 2 - 3 * z[1], "g": z[1] - ca.cos(z[0])}
     ref = minimize_scalar(lambda a: (a - np.pi) ** 2 - 3 * np.cos(a), bracket=(3.5, 4.5),
@@ -371,7 +371,7 @@ def test_indefinite_contraction_fallback_is_the_contraction_tested_step():
     the iterate is judged by the contraction test instead -- accepted, and the same iterate, bit
     for bit, as the solver with the contraction test alone (kappa 0.5)."""
     import casadi as ca
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     z, p = ca.SX.sym("z", 2), ca.SX.sym("p")
     nlp = {"x": z, "p": p, "f": (z[0] - p) ** 2 - 3 * z[1], "g": z[1] - ca.cos(z[0])}
     args = dict(x0=[3.6, np.cos(3.6) + 0.05], p=np.pi, lbx=[-np.inf, -np.inf],
@@ -401,7 +401,7 @@ def _bound_trap_nlp():
 
 def test_rti_bound_push_leaves_the_bound_kkt_point_that_plain_gauss_newton_keeps():
     from scipy.optimize import minimize_scalar
-    from cosim.controllers.nmpc_solvers import RTISolver
+    from cosim.controllers.mpc.rti import RTISolver
     nlp = _bound_trap_nlp()
     args = dict(x0=[0.0, 0.0], p=[0.0], lbx=[0.0, -np.inf], ubx=[2.0, np.inf], lbg=[0.0],
                 ubg=[0.0])
@@ -417,7 +417,7 @@ def test_rti_bound_push_leaves_the_bound_kkt_point_that_plain_gauss_newton_keeps
 
 
 def test_push_from_bounds_is_ipopts_starting_point_rule():
-    from cosim.controllers.nmpc_solvers import push_from_bounds
+    from cosim.controllers.mpc.rti import push_from_bounds
     lb = np.array([0.0, -5.0, 1.0, -np.inf, 0.0, 2.0])
     ub = np.array([2.0, 5.0, 1.001, np.inf, np.inf, 2.0])
     z = np.array([0.0, 5.0, 1.0, 3.0, -1.0, 2.0])

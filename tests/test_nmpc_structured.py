@@ -1,4 +1,4 @@
-"""The explicit-stage form solved by fatrop (cosim.controllers.nmpc_structured) against an
+"""The explicit-stage form solved by fatrop (cosim.controllers.mpc.stage_problem) against an
 independent solver: IPOPT converged on the implicit mid-point transcription, from the same
 initial guess, on the pendulum, on a linear system with active rate and state bounds and a
 control horizon, and on real turbine NLPs (adaptive, with the defect network, rate bounds
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.controllers.nmpc import NMPCController
-from cosim.controllers.nmpc_structured import StageProblem, nmpc_problem
-from cosim.controllers.transcription import Solution, TranscriptionProblem
+from cosim.controllers.mpc.controller import NMPCController
+from cosim.controllers.mpc.stage_problem import StageProblem, nmpc_problem
+from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem
 from cosim.models.pendulum import PendulumParams, reduced_model
 
 from test_nmpc import Q, closed_loop

@@ -1,9 +1,9 @@
-"""SampleLowpass (cosim.controllers.sample_filter): the training-sample low-pass of the
+"""SampleLowpass (cosim.controllers.mpc.sample_filter): the training-sample low-pass of the
 defect network, against the closed-form gain of the bilinear Butterworth filter."""
 import numpy as np
 import pytest
 
-from cosim.controllers.sample_filter import SampleLowpass
+from cosim.controllers.mpc.sample_filter import SampleLowpass
 
 H = 0.05
 

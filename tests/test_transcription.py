@@ -1,4 +1,4 @@
-"""Direct transcription by the implicit mid-point rule (cosim.controllers.transcription): against a
+"""Direct transcription by the implicit mid-point rule (cosim.controllers.mpc.transcription): against a
 reference integrator on a linear system, the LQR limit, horizons, bounds, solver status."""
 import casadi as ca
 import control
@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from cosim.controllers.transcription import Solution, TranscriptionProblem, midpoint_defect
+from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem, midpoint_defect
 from cosim.models.pendulum import linearize
 from cosim.models.reduced import ReducedModel
 

@@ -1,13 +1,13 @@
-"""Gain-scheduled NMPC weights (cosim.controllers.weight_schedule, the NLP parameter q of
-cosim.controllers.transcription): a constant schedule is the unscheduled NLP on every solver
+"""Gain-scheduled NMPC weights (cosim.controllers.mpc.weight_schedule, the NLP parameter q of
+cosim.controllers.mpc.transcription): a constant schedule is the unscheduled NLP on every solver
 path, the interpolation is numpy.interp's, the parameter reaches the objective (a hand-computed
 cost), and bad schedules are one-line errors."""
 import numpy as np
 import pytest
 
-from cosim.controllers.nmpc import NMPCController
-from cosim.controllers.nmpc_structured import nmpc_problem
-from cosim.controllers.weight_schedule import WeightSchedule, parse_weight_schedule
+from cosim.controllers.mpc.controller import NMPCController
+from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.controllers.mpc.weight_schedule import WeightSchedule, parse_weight_schedule
 from cosim.models.pendulum import PendulumParams
 
 from test_nmpc import Q, closed_loop
@@ -141,7 +141,7 @@ def test_controller_with_constant_schedule_flies_the_unscheduled_closed_loop():
 def test_jit_cache_key_follows_what_the_compiled_functions_depend_on():
     """compiled_nlpsol's key: scheduled NLPs with different base weights share one library
     (the weights are a parameter), the unscheduled NLP bakes its Q in (a key per Q)."""
-    from cosim.controllers.nmpc_solvers import nlp_digest
+    from cosim.controllers.mpc.jit import nlp_digest
 
     m, N, dt, _, _ = oscillator_case()
     key = lambda Qd, sched: nlp_digest(nmpc_problem(  # noqa: E731

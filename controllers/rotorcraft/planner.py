@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.transcription import midpoint_defect
+from cosim.controllers.mpc.transcription import midpoint_defect
 from cosim.models.integrators import rk4_function
 from cosim.settings import parse, setting
 from cosim.models.rotorcraft import longitudinal as rc

@@ -2,7 +2,7 @@
 feed-forward (Bottasso et al. 2006, Eqs. 1-2), and the training of the defect network on the
 tracking data (Eqs. 3-6).
 
-The NMPC is ``cosim.controllers.transcription.TranscriptionProblem`` on the planner's model (reduced
+The NMPC is ``cosim.controllers.mpc.transcription.TranscriptionProblem`` on the planner's model (reduced
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
 phase the plant holds its trim controls.  The plant FMU is stepped by the co-simulation master
@@ -104,7 +104,7 @@ class CTOTracker:
     """NMPC tracking controller (built once): ``control(t, x, u_prev, plan, p_m)`` -> u (2,)."""
 
     def __init__(self, model, net, settings: TrackingSettings):
-        from cosim.controllers.transcription import TranscriptionProblem
+        from cosim.controllers.mpc.transcription import TranscriptionProblem
 
         s = self.s = settings
         on = model.params.omega_nominal

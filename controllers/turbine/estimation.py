@@ -11,7 +11,7 @@ torque comes from the controller's own reduced model (its Cp table), as ROSCO's 
 Cp surface; one difference: the rotor pole F[0, 0] is the model's dM_a/dOmega / J at the current
 estimate instead of ROSCO's table of steady-state poles (WE_FOPoles).
 
-``TurbineStateEstimator``: the NMPC's measurement filter (``cosim.controllers.nmpc_parts``) on
+``TurbineStateEstimator``: the NMPC's measurement filter (``cosim.controllers.mpc.parts``) on
 the measured generator speed, pitch, generator torque and tower-top fore-aft acceleration
 (the inputs of ``TurbineSensors``):
 - rotor speed: the measured generator speed / N, optionally through a drive-train notch

@@ -1,4 +1,4 @@
-"""TurbineNMPC: the adaptive transcription NMPC (``cosim.controllers.nmpc``) applied to a wind turbine.
+"""TurbineNMPC: the adaptive transcription NMPC (``cosim.controllers.mpc.controller``) applied to a wind turbine.
 
 The reduced model is ``cosim.models.turbine.reduced`` (states rotor_speed, tower_top_disp,
 tower_top_vel, pitch, pitch_rate, gen_torque; disturbance wind_speed) with one change of control
@@ -65,7 +65,7 @@ solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_i
 faster per median solve but had rare 1-4 s solves and failures; the fast paths are
 ``jit = true, warm_start = "primal-dual"`` -- the same NLP and IPOPT, compiled functions and
 shifted multipliers --, ``solver = "fatrop"`` (with ``jit = true``) -- the same NLP in
-explicit-stage form, cosim.controllers.nmpc_structured -- and ``solver = "rti"``, real-time
+explicit-stage form, cosim.controllers.mpc.stage_problem -- and ``solver = "rti"``, real-time
 iterations (fastest with ``jit = true`` and solver_options {"rti": {"condense": true, "qpsol":
 "daqp"}}: a dense QP in the controls), see benchmarks/turbine_nmpc_rtf.py; the adaptive NLP has
 several local optima (the defect network; benchmarks/turbine_nmpc_optima.py), converged to the
@@ -125,14 +125,14 @@ import casadi as ca
 import numpy as np
 
 from cosim.models.arrays import vector
-from cosim.controllers.nmpc import NMPCController, NMPCSettings, parse_settings
-from cosim.controllers.nmpc_parts import (Fallback, FallbackContext, PlanFallback,
+from cosim.controllers.mpc.controller import NMPCController, NMPCSettings, parse_settings
+from cosim.controllers.mpc.parts import (Fallback, FallbackContext, PlanFallback,
                                           StateMeasurement)
 from cosim.models.reduced import ReducedModel
 from cosim.models.turbine.operating import OperatingPoints
 from cosim.models.turbine.reduced import TurbineModelParams
 from cosim.controllers.turbine.sensors import CHANNEL_UNITS
-from cosim.controllers.weight_schedule import WeightSchedule, parse_weight_schedule
+from cosim.controllers.mpc.weight_schedule import WeightSchedule, parse_weight_schedule
 from cosim.settings import setting
 
 #: wind-speed grid step of the operating-point table (m/s)
@@ -187,7 +187,7 @@ class OperatingTable:
         (every field, arrays by their bytes), the grid, and the source of the modules that
         compute the nodes (steady BEM, operating points), so that a change to either is a new
         file."""
-        from cosim.controllers.nmpc_solvers import jit_cache_dir
+        from cosim.controllers.mpc.jit import jit_cache_dir
         from cosim.models.turbine import bem, operating
         from cosim.models.turbine.params import turbine_params
 
@@ -527,7 +527,7 @@ class TurbineNMPCSettings(NMPCSettings):
         None, doc="gain-scheduled q_scaled: {variable = 'wind' (m/s, the references' filtered "
         "wind) | 'pitch' (deg, the estimated pitch), points = [...], and per-state lists "
         "(e.g. pitch_rate = [...]) or q_scaled = [[6 values] per point]}, linear and clamped "
-        "(cosim.controllers.weight_schedule; None: constant q_scaled)")
+        "(cosim.controllers.mpc.weight_schedule; None: constant q_scaled)")
     reference_tau: float = setting(5.0, unit="s", min=0.0,
                                    doc="low-pass time constant of the references' wind")
     wind_filter_tau: float = setting(1.0, unit="s", min=0.0,

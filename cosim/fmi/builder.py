@@ -43,8 +43,9 @@ _IGNORED_SUFFIXES = {".pyc", ".pyo"}
 
 def cache_dir() -> Path:
     """The FMU cache directory (created on demand)."""
-    root = os.environ.get("COSIM_FMU_CACHE") or Path.home() / ".cache" / "cosim" / "fmus"
-    root = Path(root).expanduser()
+    from cosim.cache import cache_dir as project_cache_dir
+
+    root = project_cache_dir("fmus").expanduser()
     root.mkdir(parents=True, exist_ok=True)
     return root
 

@@ -1,4 +1,4 @@
-"""The pieces an application injects into ``cosim.controllers.nmpc.NMPCController``.
+"""The pieces an application injects into ``cosim.controllers.mpc.controller.NMPCController``.
 
 The generic NMPC is made of a control law (the transcription NLP, the adaptive defect network)
 and four small, replaceable pieces.  An application (e.g. ``cosim.controllers.turbine.nmpc``)

@@ -5,7 +5,7 @@
 last row outside them).  ``points`` (n,) strictly increasing, in the variable's unit;
 ``table`` (n, nx) the weights at the points; ``read(t, x)`` returns the current value of the
 variable (t in s, x the measured state (nx,)).  The NMPC passes the result as the NLP parameter
-q (``cosim.controllers.transcription``, ``q_parameter``), so the NLP is built once.
+q (``cosim.controllers.mpc.transcription``, ``q_parameter``), so the NLP is built once.
 
 ``parse_weight_schedule(spec, names, base, variables)``: the scenario form
 

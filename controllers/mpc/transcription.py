@@ -29,8 +29,8 @@ API
                                 solver_options=None, max_iter=None, time_budget_s=None,
                                 jit=False, warm_start="primal" | "primal-dual",
                                 q_parameter=False)
-    (rti: real-time iterations, cosim.controllers.nmpc_solvers.RTISolver; jit: the NLP's
-    functions compiled to C, cached by content, cosim.controllers.nmpc_solvers.compile_c)
+    (rti: real-time iterations, cosim.controllers.mpc.rti.RTISolver; jit: the NLP's
+    functions compiled to C, cached by content, cosim.controllers.mpc.jit.compile_c)
     (Q, R, P: matrices or diagonals; None Q/R = identity, None P = no terminal cost.
     solver_options: "sqp": {"qpsol": "qrqp" | "osqp" | ..., "qpsol_options": {...}, any
     sqpmethod option}; "ipopt": {"ipopt": {...ipopt options}, any nlpsol option}; "rti":
@@ -44,7 +44,7 @@ API
     "accept_indefinite": "gauss-newton" (default) | "contraction" (where the reduced Hessian is
     indefinite: a Gauss-Newton step, or the contraction test instead of the KKT test),
     "bound_push": kappa | none (default none: off; the guess moved into the interior of its
-    bounds by IPOPT's starting-point rule before the steps, nmpc_solvers.push_from_bounds)},
+    bounds by IPOPT's starting-point rule before the steps, cosim.controllers.mpc.rti.push_from_bounds)},
     "ipopt": {...
     the rescue solver's ipopt options}}.)
     sol = prob.solve(x0, w, x_ref, u_ref, u_prev, p_m, warm=None, q=None)   # -> Solution
@@ -66,7 +66,7 @@ at least half of the guess's constraint residual (otherwise up to 2 further step
 ``prob.rti_counts``), IPOPT from the same guess when the QP fails or the step is still not
 accepted (``prob.rescues`` counts those).  The fatrop route is the same NLP in
 explicit-stage form (the mid-point state a stage variable, the previous control a state for the
-rate bounds): ``cosim.controllers.nmpc_structured.StageProblem``, which ``nmpc_problem(...,
+rate bounds): ``cosim.controllers.mpc.stage_problem.StageProblem``, which ``nmpc_problem(...,
 solver="fatrop")`` and the NMPC controllers build.  A solve that exceeds
 ``time_budget_s`` (wall time) is reported as failed.
 """
@@ -79,7 +79,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.nmpc_solvers import RTISolver, RescuedSolver, compiled_nlpsol
+from cosim.controllers.mpc.solvers import make_solver
 from cosim.models.arrays import trajectory, vector, weight_matrix
 
 
@@ -248,61 +248,10 @@ class TranscriptionProblem:
         self._solver = self._make_solver(solver, nlp, opts, max_iter, N, nx, nu)
 
     def _make_solver(self, solver, nlp, opts, max_iter, N, nx, nu):
-        # option tables meant for another solver (rti uses ipopt's for its rescue solver)
-        if solver not in ("ipopt", "rti"):
-            opts.pop("ipopt", None)
-        if solver != "rti":
-            opts.pop("rti", None)
-        if solver == "ipopt":
-            plain = self._nlpsol("ipopt", nlp, _ipopt_options(
-                {**opts, "ipopt": dict(opts.get("ipopt", {}))}, max_iter, self.time_budget_s))
-            if self.warm_start == "primal":
-                return plain
-            # the shifted multipliers too (see shift); a failed warm solve is re-solved plainly
-            warm = {**opts, "ipopt": {**WARM_IPOPT, **opts.get("ipopt", {})}}
-            return RescuedSolver(self._nlpsol("ipopt", nlp, _ipopt_options(
-                warm, max_iter, self.time_budget_s)), plain)
-        if solver == "sqp":
-            return self._nlpsol("sqpmethod", nlp, _sqp_options(opts, max_iter))
-        if solver == "rti":
-            o = dict(opts.pop("rti", {}))
-            ip = {"ipopt": opts.pop("ipopt", {})}
-            o.update(opts)
-            rescue = o.pop("rescue", "ipopt")
-            if rescue not in ("ipopt", None):
-                raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
-            rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
-                            qpsol_options=o.pop("qpsol_options", None),
-                            max_iter=50 if max_iter is None else int(max_iter),
-                            tol=float(o.pop("tol", 1e-9)), jit=self.jit,
-                            steps=int(o.pop("steps", 1)),
-                            accept=None if (a := o.pop("accept", RTI_ACCEPT)) in (None, False)
-                            else float(a), accept_tol=float(o.pop("accept_tol", 1e-8)),
-                            accept_steps=int(o.pop("accept_steps", 2)),
-                            accept_kkt=None if (k := o.pop("accept_kkt", None)) in (None, False)
-                            else float(k),
-                            accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
-                            accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
-                            bound_push=o.pop("bound_push", None),
-                            condense=(np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
-                                      np.array(self._dyn_rows)) if o.pop("condense", False)
-                            else None)
-            if rescue is None:
-                return rti
-            return RescuedSolver(rti, self._nlpsol("ipopt", nlp, _ipopt_options(
-                ip, max_iter, self.time_budget_s)))
-        if solver == "fatrop":
-            # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
-            # the implicit mid-point residual couples x_{k+1} non-linearly, so it is rejected.
-            raise ValueError("solver 'fatrop' does not accept the implicit mid-point "
-                             "transcription (its structure detection needs explicit stage "
-                             "dynamics); use cosim.controllers.nmpc_structured.StageProblem")
-        raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti or fatrop")
-
-    def _nlpsol(self, plugin, nlp, opts):
-        if self.jit:
-            return compiled_nlpsol("nmpc", plugin, nlp, opts)
-        return ca.nlpsol("nmpc", plugin, nlp, opts)
+        condense = (np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
+                    np.array(self._dyn_rows))
+        return make_solver(solver, nlp, opts, max_iter=max_iter, time_budget_s=self.time_budget_s,
+                           warm_start=self.warm_start, jit=self.jit, condense_layout=condense)
 
     def shift(self, sol: Solution, m: int) -> Solution:
         """``sol`` moved m grid steps ahead for a warm start: ``sol.shifted(m)``, and with
@@ -420,45 +369,3 @@ class TranscriptionProblem:
 
 
 #: default contraction factor kappa of the real-time iteration's acceptance test
-#: (cosim.controllers.nmpc_solvers.RTISolver: the step must remove at least half of the shifted
-#: guess's constraint residual; None: no test)
-RTI_ACCEPT: float | None = 0.5
-
-#: IPOPT options of ``warm_start = "primal-dual"``: start from the given multipliers and a small
-#: barrier parameter, barely pushed off the bounds (the point is near the solution)
-WARM_IPOPT = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
-              "warm_start_mult_bound_push": 1e-6, "mu_init": 1e-5}
-
-
-def _ipopt_options(opts: dict, max_iter: int | None, budget: float | None) -> dict:
-    """nlpsol options of the IPOPT path (tolerances, warm start, wall-time budget)."""
-    ip = {"print_level": 0, "sb": "yes", "tol": 1e-8, "acceptable_tol": 1e-6,
-          "mu_strategy": "adaptive"}
-    if max_iter is not None:
-        ip["max_iter"] = int(max_iter)
-    if budget is not None:
-        ip["max_wall_time"] = float(budget)
-    ip.update(opts.pop("ipopt", {}))
-    o = {"print_time": False, "ipopt": ip, "error_on_fail": False, "show_eval_warnings": False}
-    o.update(opts)
-    return o
-
-
-def _sqp_options(opts: dict, max_iter: int | None) -> dict:
-    """sqpmethod options (exact Hessian, no convexification; qpsol default qrqp)."""
-    qpsol = opts.pop("qpsol", "qrqp")
-    qp_opts = {"qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
-               "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
-                                 "max_iter": 20000, "polish": True},
-                        "error_on_fail": False},
-               "qpoases": {"printLevel": "none", "error_on_fail": False, "sparse": True},
-               }.get(qpsol, {"error_on_fail": False})
-    qp_opts.update(opts.pop("qpsol_options", {}))
-    o = {"qpsol": qpsol, "qpsol_options": qp_opts, "print_header": False,
-         "print_iteration": False, "print_time": False, "print_status": False,
-         "error_on_fail": False, "tol_pr": 1e-7, "tol_du": 1e-7,
-         "convexify_strategy": "none", "max_iter": 50, "show_eval_warnings": False}
-    if max_iter is not None:
-        o["max_iter"] = int(max_iter)
-    o.update(opts)
-    return o

@@ -5,13 +5,13 @@ Every steering window Ts the controller (1) takes the plant's measured response 
 just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
 ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
 ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
-``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.sample_filter,
+``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.mpc.sample_filter,
 and no training until the filter's start-up has decayed, ``SampleLowpass.settle_samples``);
 (2) records the one-window prediction error of the model used for that window and, on the same
 window, of the reference model alone (the untrained network); (3) re-solves the NLP of
-``cosim.controllers.transcription`` from the measured state, warm-started from the previous
+``cosim.controllers.mpc.transcription`` from the measured state, warm-started from the previous
 solution shifted by Ts; (4) applies the computed piecewise-constant controls over the next Ts.
-With ``gate_windows`` > 0 (default 0: off; cosim.controllers.network_gate) the network's
+With ``gate_windows`` > 0 (default 0: off; cosim.controllers.mpc.network_gate) the network's
 correction enters the NLP scaled by a gain g in [0, 1] that is 1 only while the network's own
 one-window error (step 2, computed every window, before it trains on that window) is clearly
 below the zero network's over the last ``gate_windows`` windows (``gate_ratio``); the network
@@ -21,19 +21,19 @@ If the solver fails or exceeds ``time_budget_s`` the window is flown by the fall
 (x_ref, u_ref, w_ref), ``cosim.controllers.lqr``; ``hold``: the last control), and
 ``solver_failures`` counts it.
 
-Solver paths (``solver``, ``jit``, ``warm_start``; cosim.controllers.transcription and
-cosim.controllers.nmpc_solvers): CasADi sqpmethod, IPOPT, or real-time iterations (one
+Solver paths (``solver``, ``jit``, ``warm_start``; cosim.controllers.mpc.transcription and
+cosim.controllers.mpc.rti): CasADi sqpmethod, IPOPT, or real-time iterations (one
 Gauss-Newton QP step per solve from the shifted solution, accepted when it halves the
 guess's constraint residual, else up to 2 further steps; an IPOPT rescue when the QP fails or
 the step is still not accepted, ``solver_rescues`` counts them, ``rti_rejected`` /
 ``rti_extra_iterations`` the rejected steps and the further steps); ``jit`` compiles the NLP's functions to C (cached by content);
 ``warm_start = "primal-dual"`` also hands IPOPT the shifted multipliers; ``solver = "fatrop"``
 solves the same NLP in explicit-stage form (the mid-point state a stage variable,
-cosim.controllers.nmpc_structured) by the structure-exploiting fatrop.
+cosim.controllers.mpc.stage_problem) by the structure-exploiting fatrop.
 
 Composition: an application passes its own pieces to the constructor (``reduced_model``,
 ``schedule``, ``measurement``, ``fallback_policy``, ``actuation``; protocols and defaults in
-``cosim.controllers.nmpc_parts``) instead of overriding methods; see
+``cosim.controllers.mpc.parts``) instead of overriding methods; see
 ``cosim.controllers.turbine.nmpc`` for a complete example.
 
 Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
@@ -73,11 +73,11 @@ import numpy as np
 from cosim.component import ComponentError, PythonComponent
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
-from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, HoldFallback,
+from cosim.controllers.mpc.parts import (DirectActuation, FallbackContext, HoldFallback,
                                           LQRFallback, SettingsReference, StateMeasurement)
-from cosim.controllers.network_gate import NetworkGate, gated_params
-from cosim.controllers.nmpc_structured import nmpc_problem
-from cosim.controllers.sample_filter import SampleLowpass
+from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
+from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
@@ -108,8 +108,8 @@ class NMPCSettings:
     solver: str = setting("sqp", choices=("sqp", "ipopt", "rti", "fatrop"),
                           doc="NLP solver: CasADi sqpmethod, IPOPT, real-time iterations "
                           "(one Gauss-Newton QP step per solve from the shifted solution, "
-                          "cosim.controllers.nmpc_solvers), fatrop on the explicit-stage form "
-                          "(cosim.controllers.nmpc_structured)")
+                          "cosim.controllers.mpc.rti), fatrop on the explicit-stage form "
+                          "(cosim.controllers.mpc.stage_problem)")
     solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options; rti: a table "
                                    "rti (qpsol, qpsol_options, steps, tol, rescue, condense, "
                                    "accept, accept_tol, accept_steps, accept_kkt, accept_hessian, accept_indefinite, bound_push) and ipopt (its rescue "
@@ -140,11 +140,11 @@ class NMPCSettings:
     train_lowpass: float = setting(0.0, unit="rad/s", min=0.0, doc="Butterworth low-pass "
                                    "corner on the training inputs and targets (0: off; "
                                    "no training before the filter has settled; "
-                                   "cosim.controllers.sample_filter)")
+                                   "cosim.controllers.mpc.sample_filter)")
     train_lowpass_order: int = setting(2, min=1, doc="order of the train_lowpass filter")
     gate_windows: int = setting(0, min=0, doc="validation gate on the network's correction: "
                                 "the last N windows of its prequential one-window error against "
-                                "the zero network's (0: off; cosim.controllers.network_gate)")
+                                "the zero network's (0: off; cosim.controllers.mpc.network_gate)")
     gate_ratio: list[float] | float = setting(
         [0.7, 0.85], doc="gate: error ratio at or below which the correction is used in full "
         "and at or above which it is not (linear between); one number: a hard switch")
@@ -155,9 +155,9 @@ class NMPCController(PythonComponent):
 
     reduced_model: the ReducedModel to control (None: ``settings.model`` from the registry).
     schedule, measurement, fallback_policy, actuation: the injected pieces (protocols in
-    ``cosim.controllers.nmpc_parts``; None: the defaults built from the settings).
+    ``cosim.controllers.mpc.parts``; None: the defaults built from the settings).
     weights: None (constant Q) or a callable (t, x) -> the diagonal of Q (nx,) at each solve
-    (``cosim.controllers.weight_schedule.WeightSchedule``); Q then enters the NLP as a
+    (``cosim.controllers.mpc.weight_schedule.WeightSchedule``); Q then enters the NLP as a
     parameter (``q_parameter``), the NLP is still built once.
     """
 

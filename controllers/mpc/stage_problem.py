@@ -2,7 +2,7 @@
 (fatrop, Vanroye et al. 2023, "FATROP: A Fast Constrained Optimal Control Problem Solver for
 Robot Trajectory Optimization and Control", IROS; through CasADi's ``fatrop`` nlpsol).
 
-The NLP of ``cosim.controllers.transcription`` (same objective, bounds, parameters and scaling),
+The NLP of ``cosim.controllers.mpc.transcription`` (same objective, bounds, parameters and scaling),
 written so that every stage couples only to the next one through explicit linear dynamics:
 
     stage k = 0..N-1   states  s_k = (x_k, v_k)          (v_k: the previous control u_{k-1})
@@ -39,11 +39,9 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.nmpc_solvers import compiled_nlpsol
-from cosim.controllers.transcription import Solution, TranscriptionProblem
+from cosim.controllers.mpc.solvers import make_solver
+from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem
 
-#: fatrop's options of the stage form (tolerances as the IPOPT path's)
-FATROP_DEFAULTS = {"print_level": 0, "tol": 1e-8}
 
 
 def nmpc_problem(model, horizon_steps, dt, control_steps=None, Q=None, R=None, P=None,
@@ -127,19 +125,9 @@ class StageProblem(TranscriptionProblem):
         self._traj = ca.Function("traj", [Z, params], [ca.horzcat(*X).T, ca.horzcat(*U).T, J])
         self._g = ca.Function("stage_g", [Z, params], [G])
         nlp = self.nlp = {"x": Z, "p": params, "f": J, "g": G}
-        o = dict(opts)
-        o.pop("ipopt", None); o.pop("rti", None)
-        fo = {**FATROP_DEFAULTS, **o.pop("fatrop", {})}
-        if max_iter is not None:
-            fo["max_iter"] = int(max_iter)
-        structure = o.pop("structure_detection", "manual")
-        so = {"structure_detection": structure, "fatrop": fo, "print_time": False,
-              "error_on_fail": False, "equality": eq}
-        if structure == "manual":
-            so.update(N=N, nx=[nx + nu] * (N + 1), nu=[nu + nx] * N + [0], ng=ng)
-        so.update(o)
-        self._solver = compiled_nlpsol("nmpc", "fatrop", nlp, so) if self.jit \
-            else ca.nlpsol("nmpc", "fatrop", nlp, so)
+        self._solver = make_solver(solver, nlp, dict(opts), max_iter=max_iter, jit=self.jit,
+                                   fatrop_layout={"N": N, "nx": nx, "nu": nu, "ng": ng,
+                                                  "equality": eq})
 
     # --- guesses and checks -------------------------------------------------------------------
     def stage_vector(self, x, u, u_prev) -> np.ndarray:
