@@ -100,13 +100,23 @@ def _check_var(comps: dict, comp: str, var: str, role: str, where: str) -> None:
     if role == "output" and var not in c.outputs:
         if var in c.inputs:
             raise ScenarioError(f"{where}: '{comp}.{var}' is an input, not an output")
-        raise ScenarioError(f"{where}: '{comp}' has no output '{var}'{_hint(var, c.outputs)}")
+        raise ScenarioError(f"{where}: '{comp}' has no output '{var}'{_ports(var, c.outputs, 'outputs')}")
     if role == "input" and var not in c.inputs:
         if var in c.outputs:
             raise ScenarioError(f"{where}: '{comp}.{var}' is an output, not an input")
-        raise ScenarioError(f"{where}: '{comp}' has no input '{var}'{_hint(var, c.inputs)}")
+        raise ScenarioError(f"{where}: '{comp}' has no input '{var}'{_ports(var, c.inputs, 'inputs')}")
     if role == "any" and var not in c.outputs and var not in c.inputs:
-        raise ScenarioError(f"{where}: '{comp}' has no variable '{var}'{_hint(var, {**c.outputs, **c.inputs})}")
+        raise ScenarioError(f"{where}: '{comp}' has no variable '{var}'"
+                            f"{_ports(var, {**c.outputs, **c.inputs}, 'variables')}")
+
+
+def _ports(name: str, names, what: str, shown: int = 12) -> str:
+    """The close name, if any, and the valid ones (the first ``shown``, then how many more):
+    " (did you mean 'x'?); inputs: a, b, c" -- one line whatever the component's size."""
+    known = sorted(names)
+    listed = ", ".join(known[:shown]) + (f" ... and {len(known) - shown} more"
+                                          if len(known) > shown else "")
+    return f"{_hint(name, known)}; {what}: {listed or 'none'}"
 
 
 def _hint(name: str, names) -> str:

@@ -102,6 +102,20 @@ def cmd_build_fmus(args) -> int:
     return EXIT_OK
 
 
+def cmd_list(args) -> int:
+    from cosim.catalog import print_list
+
+    return print_list(sys.stdout)
+
+
+def cmd_describe(args) -> int:
+    from cosim.catalog import describe
+    from cosim.scenario import parse_override
+
+    settings = dict(parse_override(text) for text in (args.set or []))
+    return describe(args.name, settings, sys.stdout)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
     p.add_argument("--version", action=_Version)
@@ -131,6 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("inspect", help="list an FMU's variables")
     i.add_argument("file")
     i.set_defaults(func=cmd_inspect)
+
+    ls = sub.add_parser("list", help="the registered plants, controllers, sources, reduced models and procedures")
+    ls.set_defaults(func=cmd_list)
+
+    d = sub.add_parser("describe", help="one entry's inputs, outputs (with units) and settings")
+    d.add_argument("name", help="a name from `cosim list`")
+    d.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="a setting of the entry (TOML value), e.g. model=pendulum or 'q=[1, 2]'")
+    d.set_defaults(func=cmd_describe)
 
     b = sub.add_parser("build-fmus", help="build (or find in the cache) every bundled plant FMU")
     b.set_defaults(func=cmd_build_fmus)

@@ -21,6 +21,8 @@ from cosim.settings import setting
 
 
 class _Source(PythonComponent):
+    """A signal source: one output ``value``, the signal at t held over [t, t + h)."""
+
     OUTPUTS = {"value": 0.0}
 
     def value(self, t: float) -> float:
@@ -83,6 +85,8 @@ class TableSettings:
 
 
 class Constant(_Source):
+    """A constant: output ``value`` = ``value``."""
+
     Settings = ConstantSettings
 
     def value(self, t):
@@ -90,6 +94,8 @@ class Constant(_Source):
 
 
 class Step(_Source):
+    """A step: output ``value`` = ``initial`` before ``time`` (s), ``final`` from it on."""
+
     Settings = StepSettings
 
     def value(self, t):
@@ -97,6 +103,8 @@ class Step(_Source):
 
 
 class Ramp(_Source):
+    """A ramp: output ``value`` from ``start_value`` with ``slope`` between ``start_time`` and ``end_time`` (s), held outside."""
+
     Settings = RampSettings
 
     def value(self, t):
@@ -105,6 +113,8 @@ class Ramp(_Source):
 
 
 class Sine(_Source):
+    """A sine: output ``value`` = offset + amplitude sin(2 pi frequency_hz t + phase_deg)."""
+
     Settings = SineSettings
 
     def value(self, t):

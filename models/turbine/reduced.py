@@ -274,10 +274,12 @@ def reduced_model(turbine: str = "nrel5mw", table_file=None, flap: bool = False)
 
 
 def reduced_model_nrel5mw(table_file=None) -> ReducedModel:
+    """The NREL 5-MW reduced model: rotor speed, tower fore-aft, pitch and torque actuators (Cp/Ct tables)."""
     return reduced_model("nrel5mw", table_file)
 
 
 def reduced_model_windpact15(table_file=None) -> ReducedModel:
+    """The WindPACT 1.5 MW rigid-rotor reduced model (as ``nrel5mw``, its own parameters)."""
     return reduced_model("windpact15", table_file)
 
 
