@@ -53,15 +53,23 @@ class RunSummary:
     error: SimulationError | None = None
     #: wall time of setup and initial outputs (instantiating FMUs, building NLPs), s
     setup_time_s: float = 0.0
+    #: wall time of the communication steps alone (from the first step to the last), s
+    stepping_time_s: float = 0.0
     #: set when a component ended the run early on purpose (an FMU's termination request):
     #: one line naming it and the time; the run is complete up to ``end_time``
     terminated: str | None = None
 
     @property
     def real_time_factor(self) -> float:
-        """Wall time / simulated time (below 1: faster than real time)."""
+        """Stepping time / simulated time (below 1: faster than real time); set-up and teardown
+        are not in it (``setup_time_s``, ``teardown_time_s``)."""
         span = self.end_time - self.start_time
-        return self.wall_time_s / span if span > 0 else float("nan")
+        return self.stepping_time_s / span if span > 0 else float("nan")
+
+    @property
+    def teardown_time_s(self) -> float:
+        """Wall time of terminating the components and finishing the observers, s."""
+        return max(self.wall_time_s - self.setup_time_s - self.stepping_time_s, 0.0)
 
 
 class Execution:
@@ -112,6 +120,7 @@ class Execution:
         wall0 = _time.perf_counter()
         summary = RunSummary(self.t0, self.t0, 0, 0.0)
         self.steps_done = 0
+        self._loop_start: float | None = None
         with catch_interrupts(self._abort) as interrupts:
             try:
                 self._simulate(summary, wall0, interrupts)
@@ -122,6 +131,8 @@ class Execution:
                 else:
                     summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
                     summary.steps, summary.end_time = self.steps_done, self.time
+                    if self._loop_start is not None:  # failed while stepping
+                        summary.stepping_time_s = _time.perf_counter() - self._loop_start
             finally:
                 self._close(summary, wall0)
         if isinstance(summary.error, InputError):
@@ -137,6 +148,7 @@ class Execution:
         if end > t + 1e-9 * self.h:
             self._notify(end, {name: dict(c.outputs) for name, c in self.components.items()})
         summary.steps, summary.end_time, summary.terminated = n + 1, end, str(request)
+        summary.stepping_time_s = _time.perf_counter() - self._loop_start
         self.time = end
 
     def _simulate(self, summary: RunSummary, wall0: float, interrupts: Interrupts) -> None:
@@ -145,7 +157,8 @@ class Execution:
             obs.start(self)
         self.algorithm.initialize(self.t0)
         interrupts.install()  # again: a component's library may have replaced the handlers
-        summary.setup_time_s = _time.perf_counter() - wall0
+        self._loop_start = _time.perf_counter()
+        summary.setup_time_s = self._loop_start - wall0
         # bound once: an event manipulator without events does nothing at any point
         active = [m for m in self.manipulators
                   if not (isinstance(m, EventManipulator) and not m.events)]
@@ -166,6 +179,7 @@ class Execution:
             raise Interrupted(interrupts.signum, self.time)
         self._notify(self.t_end, self.algorithm.finish(self.t_end))
         summary.steps, summary.end_time = self.n_steps, self.t_end
+        summary.stepping_time_s = _time.perf_counter() - self._loop_start
 
     def _abort(self, signum: int) -> None:
         """A second interrupt: observers keep what they have (the rows), components in child

@@ -327,6 +327,9 @@ class Timing:
     def __init__(self):
         self._first: float | None = None
         self._last, self._n, self._max = 0.0, 0, 0.0
+        #: wall time before the execution: loading the scenario, building FMUs and components, s
+        #: (set by ``cosim.runner``)
+        self.build_time_s = 0.0
 
     def start(self, master) -> None:
         self._first, self._n, self._max = None, 0, 0.0

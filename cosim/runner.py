@@ -112,6 +112,7 @@ def run_scenario(
     The directory is locked for the run; ``force`` says what to do with one that is not empty
     (``cosim.outdir.claim``: None takes it as it is, False refuses an earlier run or other files,
     True replaces an earlier run)."""
+    wall0 = _time.perf_counter()
     sc = load(scenario, overrides, base_dir)
     out = Path(out_dir) if out_dir is not None else default_out_dir(sc)
     if "procedure" in sc:
@@ -119,6 +120,7 @@ def run_scenario(
             _write_scenario(sc, out / "scenario.toml")
             return _run_procedure(sc, out)
     execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    timing.build_time_s = _time.perf_counter() - wall0
     try:
         with claim(out, force):
             _write_scenario(sc, out / "scenario.toml")
@@ -133,8 +135,10 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
             timing: Timing, plots: bool | None) -> RunResult:
     """metrics.json and the plots of a finished (or failed) run; its RunResult."""
     series = recorder.series()
+    t_out = _time.perf_counter()
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
+    metrics["output_time_s"] = _time.perf_counter() - t_out
     write_metrics(out / "metrics.json", metrics)
     want_plots = sc["output"]["plots"] if plots is None else plots
     if want_plots and series["time"].size > 1:
@@ -143,6 +147,8 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
 
         plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"],
                     units=column_units(execution.components, series))
+        metrics["output_time_s"] = _time.perf_counter() - t_out    # the plots included
+        write_metrics(out / "metrics.json", metrics)
     err = summary.error
     return RunResult(out, metrics, None if err is None else str(err), series,
                      0 if err is None else err.exit_code)
@@ -194,7 +200,10 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
         "end_time": summary.end_time,
         "steps": summary.steps,
         "wall_time_s": summary.wall_time_s,
+        "build_time_s": timing.build_time_s,
         "setup_time_s": summary.setup_time_s,
+        "stepping_time_s": summary.stepping_time_s,
+        "teardown_time_s": summary.teardown_time_s,
         "real_time_factor": summary.real_time_factor,
         "completed": summary.error is None,
     }
