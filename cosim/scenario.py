@@ -272,7 +272,7 @@ def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
     communication point at or after it, so it must come before the last step starts).  With
     ``drop_late`` (the stop time came from an override, e.g. a suite's shortened run) events
     after the run are dropped with a logged warning instead."""
-    events = []
+    events, dropped = [], []
     last = sim["stop_time"] - sim["step"]
     for i, e in enumerate(raw):
         where = f"events[{i}]"
@@ -283,8 +283,7 @@ def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
             raise ScenarioError(f"{where} needs 'time' and 'set'")
         t = float(e["time"])
         if drop_late and t > last + 1e-9 * sim["step"]:
-            _log.info("%s.time = %g s is after the run (stop_time %g s was overridden): dropped",
-                         where, t, sim["stop_time"])
+            dropped.append(t)
             continue
         if t < sim["start_time"] or t > last + 1e-9 * sim["step"]:
             raise ScenarioError(
@@ -293,6 +292,9 @@ def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
         for target in e["set"]:
             split_var(target, f"{where}.set")
         events.append({"time": t, "set": dict(e["set"])})
+    if dropped:  # one line, however many
+        _log.info("%d event(s) after the run dropped (stop_time %g s was overridden; times %g to "
+                  "%g s)", len(dropped), sim["stop_time"], min(dropped), max(dropped))
     return events
 
 

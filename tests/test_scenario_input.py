@@ -51,12 +51,17 @@ def test_non_utf8_scenario_is_one_line_exit_2(tmp_path, capsys):
     assert code == 2 and "not UTF-8" in err and err.count("\n") == 1
 
 
-def test_events_after_an_overridden_stop_time_are_dropped(tmp_path):
+def test_events_after_an_overridden_stop_time_are_dropped(tmp_path, caplog):
     p = tmp_path / "s.toml"
     p.write_text(SINE + '[[events]]\ntime = 0.5\nset = { "src.amplitude" = 1.0 }\n'
-                 '[[events]]\ntime = 0.8\nset = { "src.amplitude" = 3.0 }\n')
-    sc = load_scenario(p, ["simulation.stop_time=0.6"])
+                 '[[events]]\ntime = 0.8\nset = { "src.amplitude" = 3.0 }\n'
+                 '[[events]]\ntime = 0.9\nset = { "src.amplitude" = 4.0 }\n')
+    with caplog.at_level("INFO", logger="cosim"):
+        sc = load_scenario(p, ["simulation.stop_time=0.6"])
     assert [e["time"] for e in sc["events"]] == [0.5]
+    lines = [r.getMessage() for r in caplog.records if "dropped" in r.getMessage()]
+    assert lines == ["2 event(s) after the run dropped (stop_time 0.6 s was overridden; "
+                     "times 0.8 to 0.9 s)"]                  # one summary line, not one per event
     with pytest.raises(ScenarioError, match="outside the run"):  # written in the file itself: refused
         load_scenario(p, {"simulation.start_time": 0.6})
 
