@@ -102,6 +102,9 @@ def wrap_exudyn(module_path, out_fmu, data=(), model_identifier: str | None = No
         built = sorted((tmp / "out").glob("*.fmu"))
         if len(built) != 1:
             raise RuntimeError(f"building the FMU of {module_path.name} produced no file")
+        from cosim.fmi.model_structure import declare_initial_unknowns
+
+        declare_initial_unknowns(built[0])       # pythonfmu 0.7 leaves them out
         shutil.move(str(built[0]), out_fmu)
     log.info("wrote %s", out_fmu)
     return out_fmu

@@ -27,6 +27,7 @@ from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
 
@@ -168,8 +169,10 @@ def build_fmu(
     declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
     if step_constraint:
         declared["step_constraint"] = list(step_constraint)
-    digest = source_hash(script, packages, {**opts, **declared} if units or display_units
-                         or step_constraint else opts, resources)
+    # "model_structure": builds since InitialUnknowns are declared (older cached FMUs lack them)
+    digest = source_hash(script, packages, {**opts, **declared, "model_structure": 2}
+                         if units or display_units or step_constraint
+                         else {**opts, "model_structure": 2}, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -198,6 +201,7 @@ def build_fmu(
                     raise RuntimeError(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
+            declare_initial_unknowns(out)            # pythonfmu 0.7 leaves them out
             if units or display_units:
                 declare_units(out, units, display_units)
             if step_constraint:
