@@ -46,6 +46,10 @@ _log = logging.getLogger("cosim.sweep")
 
 @dataclass
 class SweepSummary:
+    """What ``cosim.sweep`` returns: the sweep directory, its ``sweep.csv`` (``table``), the
+    number of runs and of failed runs, the wall time (s) and one dict per run (``rows``: the
+    swept values, the run's scalar metrics, ``error`` for a failed run)."""
+
     out_dir: Path
     table: Path
     n_runs: int
@@ -286,6 +290,13 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
     if scheduler:
         client = Client(scheduler)
     else:
+        from cosim.main_guard import unguarded_call
+
+        where = unguarded_call()
+        if where is not None:  # every spawned worker would import the script and sweep again
+            raise InputError(f"cosim.sweep is called at the top level of {where}: put the call "
+                             "under `if __name__ == \"__main__\":` (the local cluster's worker "
+                             "processes import the script again)")
         n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=50)

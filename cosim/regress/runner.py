@@ -19,6 +19,10 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 @dataclass
 class SuiteResult:
+    """What ``cosim.regress`` returns: the suite file, the output directory, one ``CaseResult``
+    per case run, the Markdown report (``report``), the JUnit file if asked, the cases whose
+    references were updated; ``exit_code`` is 0 when every case passed, else 1."""
+
     suite: Path
     out_dir: Path
     cases: list[CaseResult]
