@@ -52,6 +52,14 @@ def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noq
     return run_sweep(scenario, out, overrides, scheduler=scheduler, workers=workers)
 
 
+def load(directory):
+    """A results directory read back: a run's as a ``RunResult``, a sweep's as a
+    ``SweepSummary`` (``cosim.loading.load``); ``cosim.load(d).to_pandas()``."""
+    from cosim.loading import load as _load
+
+    return _load(directory)
+
+
 def regress(suite, out=None, **options):
     """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
     plots); returns its ``SuiteResult``."""

@@ -4,6 +4,8 @@
   file, an FMU path, a variable name, a value, a controller setting.  One line, no traceback.
 - ``SimulationError`` (exit 1): a run that failed -- names the component, the simulated time and
   the reason; every result row up to that time is on disk.
+- ``ScenarioError`` (an ``InputError``): a scenario file's mistake; ``UnitError`` and ``SSPError``
+  its kinds (incompatible units, a malformed SSP).
 - ``AlgebraicLoopError`` (an ``InputError``): connections gauss-seidel cannot order.
 - ``ComponentError``: raised inside a component (an FMU status, a non-finite output, a failed
   solve); the master wraps it in a ``SimulationError`` with the component's name and the time.
@@ -62,6 +64,18 @@ class Interrupted(SimulationError):
 
     def __str__(self) -> str:
         return f"interrupted at t = {self.time:.6g} s"
+
+
+class ScenarioError(InputError):
+    """A mistake in a scenario file (exit code 2)."""
+
+
+class UnitError(ScenarioError):
+    """Two connected units are incompatible, or a unit is used without a definition (exit 2)."""
+
+
+class SSPError(ScenarioError):
+    """A malformed or unsupported SSP file (a scenario mistake: exit code 2)."""
 
 
 class AlgebraicLoopError(InputError):

@@ -47,10 +47,19 @@ class RunResult:
 
     @property
     def paths(self) -> dict[str, Path]:
-        """The files of the results directory that exist: results, metrics, scenario, plots."""
+        """The files of the results directory that exist: results, metrics, scenario, plots,
+        parquet, mat."""
         names = {"results": "results.csv", "metrics": "metrics.json", "scenario": "scenario.toml",
-                 "plots": "plots"}
+                 "plots": "plots", "parquet": "results.parquet", "mat": "results.mat"}
         return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
+
+    def to_pandas(self):
+        """The recorded rows as a pandas DataFrame indexed by "time" (s), one column per
+        recorded variable ("component.variable")."""
+        import pandas as pd
+
+        frame = pd.DataFrame({k: v for k, v in self.series.items()})
+        return frame.set_index("time") if "time" in frame else frame
 
 
 @functools.cache
@@ -138,6 +147,12 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
     t_out = _time.perf_counter()
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
+    formats = sc["output"].get("format", ["csv"])
+    if set(formats) - {"csv"}:
+        from cosim.result_files import write_formats
+        from cosim.units import column_units
+
+        write_formats(formats, series, out, column_units(execution.components, series))
     metrics["output_time_s"] = _time.perf_counter() - t_out
     write_metrics(out / "metrics.json", metrics)
     want_plots = sc["output"]["plots"] if plots is None else plots
@@ -157,7 +172,7 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
 def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
     """Build the system and its execution with a recorder (and a progress bar unless quiet)."""
     from cosim.metrics import MetricSpecError, validate
-    from cosim.scenario import build_system
+    from cosim.build import build_system
 
     system = build_system(sc)
     for comp in system.components.values():

@@ -21,15 +21,11 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import InputError
+from cosim.errors import InputError, ScenarioError  # noqa: F401 (ScenarioError: raised here, re-exported)
 from cosim.settings import check_table, printable
 from cosim.system import Connection
 
 _log = logging.getLogger(__name__)
-
-
-class ScenarioError(InputError):
-    """A mistake in a scenario file (exit code 2)."""
 
 
 _NUM = (int, float)
@@ -65,7 +61,8 @@ COMPONENT_KEYS = {
 }
 CONNECTION_KEYS = {"from": str, "to": str, "factor": _NUM, "offset": _NUM}
 EVENT_KEYS = {"time": _NUM, "set": dict}
-OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list, "allow_large": bool}
+OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list, "allow_large": bool,
+               "format": list}
 PROCEDURE_KEYS = {"name": str, "settings": dict}
 #: path-valued parameter names for components that declare none (and FMUs)
 CONVENTIONAL_PATH_NAMES = ("file", "path")
@@ -301,6 +298,11 @@ def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
 def _output(out: dict) -> None:
     _check(out, OUTPUT_KEYS, "output")
     out.setdefault("plots", True)
+    from cosim.result_files import FORMATS
+
+    for i, f in enumerate(out.setdefault("format", ["csv"])):
+        if f not in FORMATS:
+            raise ScenarioError(f"output.format[{i}] = {f!r}: choose from {', '.join(FORMATS)}")
     for key in ("variables", "plot_variables"):
         for i, v in enumerate(out.get(key, [])):
             if not isinstance(v, str):
@@ -394,16 +396,3 @@ def split_var(text: str, where: str) -> tuple[str, str]:
 _split_var = split_var  # the old private name
 
 
-def build_system(scenario: dict):
-    """Components (not yet set up), connections, events and recorded variables (``cosim.build``)."""
-    from cosim.build import build_system as build
-
-    return build(scenario)
-
-
-def __getattr__(name: str):
-    if name == "System":
-        from cosim.build import System
-
-        return System
-    raise AttributeError(name)

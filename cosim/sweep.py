@@ -57,6 +57,13 @@ class SweepSummary:
     wall_time_s: float
     rows: list[dict[str, Any]]
 
+    def to_pandas(self):
+        """One row per run (the swept values, the run's scalar metrics, its error if any) as a
+        pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
 
 @dataclass
 class Axis:

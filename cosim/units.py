@@ -17,13 +17,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from cosim.scenario import ScenarioError
+from cosim.errors import ScenarioError, UnitError  # noqa: F401 (UnitError: raised here, re-exported)
 
 EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
-class UnitError(ScenarioError):
-    """Two connected units are incompatible, or a unit is used without a definition (exit 2)."""
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,6 @@ needs (fatrop: the explicit-stage form).
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
 from cosim.controllers.mpc.jit import compiled_nlpsol
 from cosim.controllers.mpc.rti import RTISolver

@@ -56,6 +56,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.turbine.rotor_wind import wind_estimator
 from cosim.models.reduced import ReducedModel
 
 #: ROSCO's EKF constants (ControllerBlocks.f90, WindSpeedEstimator, WE_Mode = 2)
@@ -171,8 +172,6 @@ def steady_wind(model: ReducedModel, omega: float, pitch: float, gen_torque: flo
                 guess: float = 12.0) -> float:
     """Wind (m/s) at which the rotor is in equilibrium at (omega, pitch, gen_torque): the
     reduced model's M_a(omega, pitch, v) = N T_g, by Newton steps from ``guess``."""
-    from cosim.controllers.turbine.nmpc import wind_estimator
-
     x = np.zeros(model.nx)        # the flap variant's flap states at rest (no effect on M_a)
     x[[0, 3, 5]] = omega, pitch, gen_torque
     return float(wind_estimator(model, newton_steps=12)(x, 0.0, guess))
@@ -239,7 +238,6 @@ class TurbineStateEstimator:
 
     def __init__(self, model: ReducedModel, settings, wind, method: str = "inversion",
                  defect=None):
-        from cosim.controllers.turbine.nmpc import wind_estimator
 
         self.model, self.prm = model, model.params
         self._settings, self._wind = settings, wind

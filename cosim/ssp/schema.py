@@ -10,7 +10,7 @@ import importlib.util
 from functools import lru_cache
 from pathlib import Path
 
-from cosim.scenario import ScenarioError
+from cosim.errors import SSPError  # noqa: F401 (raised here, re-exported)
 
 #: kind of file -> schema file name (the same names in both schema folders)
 SCHEMAS = {
@@ -18,10 +18,6 @@ SCHEMAS = {
     "ssv": "SystemStructureParameterValues.xsd",
     "ssm": "SystemStructureParameterMapping.xsd",
 }
-
-
-class SSPError(ScenarioError):
-    """A malformed or unsupported SSP file (a scenario mistake: exit code 2)."""
 
 
 def _package_dir(name: str) -> Path | None:

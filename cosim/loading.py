@@ -1,0 +1,51 @@
+"""``cosim.load(directory)``: a results directory read back -- a run's (``metrics.json`` +
+``results.csv``) as a ``RunResult``, a sweep's (``sweep.json`` + ``sweep.csv``) as a
+``SweepSummary`` -- so that ``cosim.load(d).to_pandas()`` works on anything a run or a sweep
+wrote, in another session or on another machine."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from cosim.errors import InputError
+
+
+def _value(text: str):
+    """A sweep.csv cell as the number or boolean it holds, else the text ('' -> None)."""
+    if text == "":
+        return None
+    if text in ("True", "False", "true", "false"):
+        return text.lower() == "true"
+    try:
+        number = float(text)
+    except ValueError:
+        return text
+    return int(number) if number.is_integer() and "." not in text and "e" not in text.lower() else number
+
+
+def load(directory: str | Path):
+    """The run or sweep in ``directory``: a ``cosim.runner.RunResult`` (metrics, series from
+    results.csv, error, exit code) or a ``cosim.sweep.SweepSummary`` (rows from sweep.csv).
+    InputError (one line) when the directory holds neither."""
+    d = Path(directory)
+    if (d / "sweep.json").is_file() and (d / "sweep.csv").is_file():
+        from cosim.sweep import SweepSummary
+
+        info = json.loads((d / "sweep.json").read_text())
+        with open(d / "sweep.csv", newline="") as f:
+            rows = [{k: _value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        failed = sum(1 for r in rows if r.get("completed") is False)
+        return SweepSummary(d, d / "sweep.csv", len(rows), failed,
+                            float(info.get("wall_time_s", float("nan"))), rows)
+    if (d / "metrics.json").is_file():
+        from cosim.result_files import read_results
+        from cosim.runner import RunResult
+
+        metrics = json.loads((d / "metrics.json").read_text())
+        series = read_results(d / "results.csv") if (d / "results.csv").is_file() else {}
+        error = metrics.get("error")
+        code = 0 if metrics.get("completed", error is None) else (130 if metrics.get("interrupted") else 1)
+        return RunResult(d, metrics, error, series, code)
+    raise InputError(f"{d}: not a run's or a sweep's results directory (no metrics.json or "
+                     "sweep.json)")
