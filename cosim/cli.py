@@ -204,6 +204,14 @@ def main(argv: list[str] | None = None) -> int:
         kind = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
         print(f"cosim: {kind}: {printable(str(exc))}", file=sys.stderr)  # one line, whatever the input held
         return exc.exit_code
+    except ModuleNotFoundError as exc:  # an optional engine that is not installed: its extra
+        from cosim.extras import missing_extra
+
+        line = missing_extra(exc)
+        if line is None:
+            raise
+        print(f"cosim: error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # outside a run's steps (loading, building FMUs): no rows to keep
         print("cosim: interrupted", file=sys.stderr)
         return 130

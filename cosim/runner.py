@@ -128,7 +128,14 @@ def run_scenario(
         with claim(out, force):
             _write_scenario(sc, out / "scenario.toml")
             return _run_procedure(sc, out)
-    execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    try:
+        execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    except ModuleNotFoundError as exc:
+        from cosim.extras import missing_extra
+
+        if missing_extra(exc) is None:
+            raise
+        raise InputError(missing_extra(exc)) from None
     timing.build_time_s = _time.perf_counter() - wall0
     try:
         with claim(out, force):

@@ -289,7 +289,14 @@ def _write_table(table: Path, rows: list[dict]) -> Path:
 
 def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done) -> dict[int, dict]:
     """Submit every job (its files scattered once per digest) and gather the results."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ModuleNotFoundError as exc:
+        from cosim.extras import missing_extra
+
+        if missing_extra(exc) is None:
+            raise
+        raise InputError(missing_extra(exc)) from None
 
     from cosim.shipping import run_job
 
