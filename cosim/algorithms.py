@@ -122,7 +122,7 @@ def step_with_rollback(c: Component, t: float, h: float, depth: int = 0) -> None
             if depth >= MAX_HALVINGS:
                 raise StepDiscarded(f"{exc}; still discarded after {MAX_HALVINGS} halvings of the step") from None
             c.set_state(state)
-        c.rollbacks = getattr(c, "rollbacks", 0) + 1
+        setattr(c, "rollbacks", getattr(c, "rollbacks", 0) + 1)  # counted on the component
         step_with_rollback(c, t, h / 2, depth + 1)
         step_with_rollback(c, t + h / 2, h / 2, depth + 1)
     finally:

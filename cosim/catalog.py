@@ -159,7 +159,7 @@ def _reduced_model(kind: str, name: str, settings: dict, out: IO[str]) -> None:
         print(f"{label} ({len(names)}):", file=out)
         for k, n in enumerate(names):
             unit = m.units.get(n, "")
-            bounds = "" if lb is None else f"  bounds [{lb[k]:g}, {ub[k]:g}]"
+            bounds = "" if lb is None or ub is None else f"  bounds [{lb[k]:g}, {ub[k]:g}]"
             print(f"  {n}" + (f"  [{unit}]" if unit else "") + bounds, file=out)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import sys
 from pathlib import Path
+from types import FrameType
 
 
 def _is_main_test(node: ast.expr) -> bool:
@@ -38,7 +39,8 @@ def unguarded_call() -> str | None:
     path = getattr(main, "__file__", None)
     if not path or getattr(main, "__name__", "") != "__main__":
         return None
-    frame, line = sys._getframe(1), None
+    frame: FrameType | None = sys._getframe(1)
+    line: int | None = None
     while frame is not None:           # the outermost frame of the script's module code
         if frame.f_globals.get("__name__") == "__main__" and frame.f_code.co_name == "<module>":
             line = frame.f_lineno

@@ -251,7 +251,7 @@ def settings_classes() -> dict[str, type]:
             except InputError:
                 continue
             settings = getattr(cls, "Settings", None)
-            if settings is not None and dataclasses.is_dataclass(settings):
+            if isinstance(settings, type) and dataclasses.is_dataclass(settings):
                 found[name] = settings
     return found
 

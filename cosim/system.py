@@ -81,7 +81,7 @@ class SystemStructure:
                 for src, get, dvs in plan:
                     dst.inputs.update(zip(dvs, get(src.outputs)))
             else:
-                values = {}
+                values: dict[str, float] = {}
                 for src, get, dvs in plan:
                     values.update(zip(dvs, get(src.outputs)))
                 dst.set_inputs(values)
@@ -93,7 +93,8 @@ class SystemStructure:
         ``route`` does: generated code, the identity routes into a plain component as one
         subscript read and one store per connection (the source's and destination's dicts
         looked up at the call: a component may replace them), the others through ``route``."""
-        code, env = ["def route_all():"], {"route": self.route}
+        code = ["def route_all():"]
+        env: dict[str, object] = {"route": self.route}
         for k, name in enumerate(names):
             plan, mapped = self._plans[name], self._mapped[name]
             if not plan and not mapped:

@@ -40,11 +40,9 @@ class BaseUnit:
     @classmethod
     def from_attributes(cls, attrib) -> "BaseUnit":
         """From the attributes of an ``ssc:BaseUnit`` element (strings)."""
-        values = {k: int(attrib[k]) for k in EXPONENTS if k in attrib}
-        for k in ("factor", "offset"):
-            if k in attrib:
-                values[k] = float(attrib[k])
-        return cls(**values)
+        exponents = {k: int(attrib[k]) for k in EXPONENTS if k in attrib}
+        return cls(**exponents, factor=float(attrib.get("factor", 1.0)),
+                   offset=float(attrib.get("offset", 0.0)))
 
     @classmethod
     def from_fmi(cls, base) -> "BaseUnit":
