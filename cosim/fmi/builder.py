@@ -86,12 +86,18 @@ def _package_files(root: Path) -> list[Path]:
     return files
 
 
+#: what this builder does to pythonfmu's archive, in the cache key: 2 = InitialUnknowns declared
+#: (``cosim.fmi.model_structure``; FMUs cached by older builds lack them)
+POST_PROCESSING = 2
+
+
 def source_hash(script: Path, packages: Iterable[str], options: dict | None = None,
                 resources: Mapping[str, Path] | None = None) -> str:
     """Hex digest of everything the FMU is built from (script, package files, options, extra
     resource folders, pythonfmu version)."""
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
+    h.update(f"post-processing {POST_PROCESSING}\0".encode())
     h.update(f"options {sorted((options or {}).items())}\0".encode())
     h.update(_STUB_PARENT.encode() + b"\0")
     h.update(b"script\0" + Path(script).read_bytes() + b"\0")
@@ -169,10 +175,8 @@ def build_fmu(
     declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
     if step_constraint:
         declared["step_constraint"] = list(step_constraint)
-    # "model_structure": builds since InitialUnknowns are declared (older cached FMUs lack them)
-    digest = source_hash(script, packages, {**opts, **declared, "model_structure": 2}
-                         if units or display_units or step_constraint
-                         else {**opts, "model_structure": 2}, resources)
+    digest = source_hash(script, packages, {**opts, **declared} if units or display_units
+                         or step_constraint else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
