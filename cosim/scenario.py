@@ -10,7 +10,9 @@ code 2) with one line that names the key path and what was expected.
 Path-valued component settings are declared by the component class: the ``path=True`` fields of
 its ``Settings`` dataclass (``cosim.settings.path_keys``), else its ``PATH_PARAMETERS`` tuple;
 a class that declares neither (and every FMU) follows the naming convention ``file``, ``path``,
-``*_file``, ``*_path``.  Relative paths are resolved against the scenario file's folder.
+``*_file``, ``*_path``.  A controller's reduced model names files too (``model_paths``):
+``model_parameters.fmu`` of ``model = "fmu"`` and the file of ``model = "file.py:function"``.
+Relative paths are resolved against the scenario file's folder.
 """
 from __future__ import annotations
 
@@ -213,6 +215,7 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
             p = Path(v)
             if not p.is_absolute():
                 spec["parameters"][k] = str(base_dir / p)
+    model_paths(spec["parameters"], base_dir)
     spec["step"] = float(spec.get("step", sim["step"]))
     ratio = spec["step"] / sim["step"]
     if spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
@@ -224,6 +227,22 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
         raise ScenarioError(
             f"{where}.step = {spec['step']:g} s does not divide the run "
             f"({sim['stop_time'] - sim['start_time']:g} s) into whole steps")
+
+
+def model_paths(params: dict, base_dir: Path) -> None:
+    """Resolve (in place) the files a controller's reduced model names: ``model_parameters.fmu``
+    when ``model = "fmu"``, and the file of ``model = "path/to/file.py:function"``."""
+    from cosim.models.user_model import is_file_model, split_file_model
+
+    model = params.get("model")
+    mp = params.get("model_parameters")
+    if model == "fmu" and isinstance(mp, dict) and isinstance(mp.get("fmu"), str) and mp["fmu"]:
+        if not Path(mp["fmu"]).is_absolute():
+            mp["fmu"] = str(base_dir / mp["fmu"])
+    elif is_file_model(model):
+        file, function = split_file_model(model)
+        if not Path(file).is_absolute():
+            params["model"] = f"{base_dir / file}:{function}"
 
 
 def _conventional_path(key: str) -> bool:

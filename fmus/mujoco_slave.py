@@ -149,8 +149,6 @@ class MujocoPlant(StartOutputs, Fmi2Slave):
         m = self._model
         self._qpos0 = np.array(m.qpos0, dtype=float)
         self._qvel0 = np.zeros(m.nv)
-        self._mass0 = np.array(m.body_mass, dtype=float)
-        self._inertia0 = np.array(m.body_inertia, dtype=float)
         self.timestep = float(m.opt.timestep)
         names = {v: k for k, v in INTEGRATORS.items()}
         self.integrator = names.get(int(m.opt.integrator), "Euler")
@@ -185,18 +183,21 @@ class MujocoPlant(StartOutputs, Fmi2Slave):
                   kind=Integer, description="physics steps per communication step (0: h/timestep)",
                   **fixed)
 
+    def _add_tunable(self, params: dict) -> None:
+        """Register tunable parameters {name: (getter, setter, description)}."""
+        for pname, (get, put, doc) in params.items():
+            self._add(pname, get, put, causality=Fmi2Causality.parameter,
+                      variability=Fmi2Variability.tunable, description=doc)
+
     def _register_inputs(self):
         m, d = self._model, self._data
-        tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
         for i, name in enumerate(self._layout["actuators"]):
             self._add(name, *_item(d.ctrl, i), causality=Fmi2Causality.input,
                       description="actuator control")
-            self._add(f"{name}.gear", *_item(m.actuator_gear, (i, 0)),
-                      description="actuator gear (first element)", **tunable)
+            self._add_tunable(gear_parameter(m, name, i))
 
     def _register_joints(self):
         m, d = self._model, self._data
-        tunable = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable)
         fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
         for name, qs, ds, j in self._layout["joints"]:
             for var, k in zip(columns(f"{name}.q", qs.stop - qs.start), range(qs.start, qs.stop)):
@@ -214,9 +215,7 @@ class MujocoPlant(StartOutputs, Fmi2Slave):
                 for var, k in zip(columns(f"{name}.qfrc", len(dofs)), dofs):
                     self._add(var, *_item(d.qfrc_applied, k), causality=Fmi2Causality.input,
                               description="generalised force")
-            for field, (array, per) in JOINT_FIELDS.items():
-                index = slice(ds.start, ds.stop) if per == "dof" else j
-                self._add(f"{name}.{field}", *_joint_field(getattr(m, array), index), **tunable)
+            self._add_tunable(joint_parameters(m, name, ds, j))
 
     def _register_sensors(self):
         d = self._data
@@ -225,15 +224,7 @@ class MujocoPlant(StartOutputs, Fmi2Slave):
                 self._add(var, *_item(d.sensordata, k)[:1], description="sensor")
 
     def _register_bodies(self):
-        m = self._model
-        for b, name in enumerate(self._layout["bodies"], start=1):
-            def set_mass(value, b=b):
-                m.body_mass[b] = value
-                scale = value / self._mass0[b] if self._mass0[b] > 0 else 1.0
-                m.body_inertia[b] = self._inertia0[b] * scale
-            self._add(f"{name}.mass", lambda b=b: float(m.body_mass[b]), set_mass,
-                      causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable,
-                      description="body mass, kg (inertia scaled with it)")
+        self._add_tunable(mass_parameters(self._model, self._layout["bodies"]))
 
     # --- FMI ------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -297,6 +288,52 @@ class MujocoPlant(StartOutputs, Fmi2Slave):
         mujoco.mj_setState(self._model, self._data, buf, _STATE_SPEC)
         mujoco.mj_forward(self._model, self._data)  # derived outputs (qacc, sensors)
         mujoco.mj_setState(self._model, self._data, buf, _STATE_SPEC)  # warm start as saved
+
+
+# ------------------------------------------------------- tunable parameters (shared code)
+def gear_parameter(model, name: str, i: int) -> dict:
+    """``{"<actuator>.gear": (getter, setter, description)}`` of actuator i (first gear element)."""
+    return {f"{name}.gear": (*_item(model.actuator_gear, (i, 0)), "actuator gear (first element)")}
+
+
+def joint_parameters(model, name: str, ds: slice, j: int) -> dict:
+    """``{"<joint>.<field>": (getter, setter, description)}`` for the ``JOINT_FIELDS`` of joint j
+    (dof slice ``ds``); a per-dof field is read from the first dof and set on all."""
+    out = {}
+    for field, (array, per) in JOINT_FIELDS.items():
+        index = slice(ds.start, ds.stop) if per == "dof" else j
+        out[f"{name}.{field}"] = (*_joint_field(getattr(model, array), index), None)
+    return out
+
+
+def mass_parameters(model, bodies) -> dict:
+    """``{"<body>.mass": (getter, setter, description)}`` of bodies 1.. (the body's inertia is
+    scaled with its mass from the values the model has now)."""
+    mass0 = np.array(model.body_mass, dtype=float)
+    inertia0 = np.array(model.body_inertia, dtype=float)
+    out = {}
+    for b, name in enumerate(bodies, start=1):
+        def set_mass(value, b=b):
+            model.body_mass[b] = value
+            scale = value / mass0[b] if mass0[b] > 0 else 1.0
+            model.body_inertia[b] = inertia0[b] * scale
+
+        out[f"{name}.mass"] = (lambda b=b: float(model.body_mass[b]), set_mass,
+                               "body mass, kg (inertia scaled with it)")
+    return out
+
+
+def tunable_parameters(model, lay: dict) -> dict:
+    """Every tunable parameter of the FMU of ``model`` (layout ``lay``): name -> (getter,
+    setter, description), the same setters the slave registers (``cosim.models.
+    mujoco_linearization`` applies a reduced model's parameters with them)."""
+    out = {}
+    for i, name in enumerate(lay["actuators"]):
+        out.update(gear_parameter(model, name, i))
+    for name, _, ds, j in lay["joints"]:
+        out.update(joint_parameters(model, name, ds, j))
+    out.update(mass_parameters(model, lay["bodies"]))
+    return out
 
 
 def _joint_field(array, index):

@@ -8,7 +8,8 @@ the FMU's ``resources/mujoco_model/`` next to a ``manifest.json``; the staged co
 again before building, so an FMU that could not find its files is never written.  The slave is
 ``cosim.fmus.mujoco_slave`` (variables and parameters documented there); the FMU needs the
 ``mujoco`` wheel in the Python that runs it.  FMUs are cached like the bundled plants
-(``cosim.fmi.builder``): the same model files and options reuse the cached build.
+(``cosim.fmi.builder``): the same model files and options reuse the cached build.  An actuator
+with ``ctrllimited`` declares its ``ctrlrange`` as its input's ``min``/``max``.
 """
 from __future__ import annotations
 
@@ -65,9 +66,10 @@ def _assets(path: Path) -> list[Path]:
 
 
 def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()
-                ) -> tuple[dict[str, str], dict[str, str]]:
+                ) -> tuple[dict[str, str], dict[str, str], dict[str, tuple[float, float]]]:
     """Copy the model and the files it reads into ``dest``, write the manifest, check that the
-    copy loads and give the variables' units and display units (``mujoco_units``)."""
+    copy loads and give the variables' units and display units (``mujoco_units``) and the
+    inputs' limits (``control_limits``)."""
     from cosim.fmus.mujoco_slave import MANIFEST, layout
     from cosim.fmus.mujoco_units import variable_units
 
@@ -91,7 +93,14 @@ def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()
     (dest / MANIFEST).write_text(json.dumps({"model": model_xml.name,
                                              "joint_forces": lay["joint_forces"]}))
     _load(dest / model_xml.name)  # the staged copy must be complete
-    return variable_units(model, lay)
+    return (*variable_units(model, lay), control_limits(model, lay))
+
+
+def control_limits(model, lay: dict) -> dict[str, tuple[float, float]]:
+    """actuator input -> (min, max): its ``ctrlrange`` where ``ctrllimited`` (MuJoCo clamps the
+    control to it), declared as the input's ``min``/``max``."""
+    return {name: (float(model.actuator_ctrlrange[i, 0]), float(model.actuator_ctrlrange[i, 1]))
+            for i, name in enumerate(lay["actuators"]) if model.actuator_ctrllimited[i]}
 
 
 def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
@@ -112,10 +121,10 @@ def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
     if joint_forces == "all":
         joint_forces = [j[0] for j in _joint_layout(model_xml)]
     with tempfile.TemporaryDirectory(prefix="cosim-mujoco-") as tmp:
-        units, display = stage_model(model_xml, Path(tmp) / MODEL_FOLDER, joint_forces)
+        units, display, limits = stage_model(model_xml, Path(tmp) / MODEL_FOLDER, joint_forces)
         cached = build_fmu(SLAVE_SCRIPT, packages=("cosim.fmus.runtime",), force=force,
                            resources={MODEL_FOLDER: Path(tmp) / MODEL_FOLDER},
-                           units=units, display_units=display,
+                           units=units, display_units=display, limits=limits,
                            step_constraint=("timestep", "substeps"))
     if out is None:
         return cached

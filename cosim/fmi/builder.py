@@ -26,6 +26,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
+from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
@@ -134,6 +135,7 @@ def build_fmu(
     units: Mapping[str, str] | None = None,
     display_units: Mapping[str, str] | None = None,
     step_constraint: tuple[str, str | None] | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
@@ -148,6 +150,7 @@ def build_fmu(
         display_units: variable -> default display unit (``deg``, ``rpm``).
     step_constraint: (internal-step parameter, sub-steps parameter or None) of a slave with a
         fixed internal step, declared as a vendor annotation (``cosim.fmi.step_constraint``).
+    limits: variable -> (min, max) declared on Real variables (``cosim.fmi.limits_xml``).
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
     """
@@ -167,8 +170,11 @@ def build_fmu(
     declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
     if step_constraint:
         declared["step_constraint"] = list(step_constraint)
+    limits = {k: (float(lo), float(hi)) for k, (lo, hi) in (limits or {}).items()}
+    if limits:
+        declared["limits"] = sorted((k, list(v)) for k, v in limits.items())
     digest = source_hash(script, packages, {**opts, **declared} if units or display_units
-                         or step_constraint else opts, resources)
+                         or step_constraint or limits else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -201,5 +207,7 @@ def build_fmu(
                 declare_units(out, units, display_units)
             if step_constraint:
                 declare_step_constraint(out, *step_constraint)
+            if limits:
+                declare_limits(out, limits)
             os.replace(out, target)  # atomic on one file system
     return target

@@ -1,0 +1,141 @@
+"""Linear model of an FMU made by ``cosim wrap mujoco``, by MuJoCo itself, in process.
+
+The MJCF model is loaded from the FMU's ``resources/mujoco_model/`` (its manifest names the file
+and the joint-force inputs) with the ``mujoco`` package; ``parameters`` are applied with the very
+setters the FMU's slave registers for its tunable parameters (``cosim.fmus.mujoco_slave.
+tunable_parameters``: ``<body>.mass`` with its inertia, ``<joint>.stiffness/damping/armature/
+frictionloss``, ``<actuator>.gear``); ``<joint>.q_0`` / ``<joint>.qd_0`` move the default
+operating point; ``timestep``, ``integrator`` and ``substeps`` do not enter the continuous model.
+
+Method: continuous Jacobians of  xdot = [qvel; qacc](qpos, qvel, ctrl, qfrc_applied)  by central
+differences of MuJoCo's forward dynamics (``mj_forward``), one pair of evaluations per state and
+input, step 1e-6 x max(1, |value|).  Central differences of ``mj_forward`` rather than
+``mjd_transitionFD``: the latter differentiates one discrete step of the model's integrator,
+whose conversion to continuous time (matrix logarithm) depends on the time step and, for the
+implicit integrators, is not the continuous model; ``mj_forward`` is the continuous model the
+integrators integrate.  Accuracy: truncation O(step^2) and rounding O(1e-16 / step), about 1e-9
+relative for smooth dynamics; tests/test_fmu_reduced_model.py measures the cart-pole against the
+textbook closed form (relative error below 1e-6) and the double pendulum against the analytic
+``cosim.models.pendulum`` (below 1e-6).
+
+States: every ``<joint>.q`` and ``<joint>.qd`` of the model's slide and hinge joints, each once,
+in any order; inputs: actuators (``data.ctrl``) and joint-force inputs ``<joint>.qfrc``.
+Models with ball or free joints or actuator activation states are not supported (InputError).
+"""
+from __future__ import annotations
+
+import json
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import InputError
+from cosim.models.fmu_reduced import state_list_error
+from cosim.models.linear_model import LinearModel
+
+#: relative central-difference step
+STEP = 1e-6
+
+
+def load_wrapped(path: Path):
+    """(MjModel, layout) of the MJCF model inside a wrapped FMU (``cosim.fmus.mujoco_slave``)."""
+    import mujoco
+
+    from cosim.fmus.mujoco_slave import MANIFEST, MODEL_FOLDER, layout
+
+    prefix = f"resources/{MODEL_FOLDER}/"
+    with tempfile.TemporaryDirectory(prefix="cosim-mjlin-") as tmp, zipfile.ZipFile(path) as z:
+        z.extractall(tmp, [n for n in z.namelist() if n.startswith(prefix)])
+        folder = Path(tmp) / prefix
+        manifest = json.loads((folder / MANIFEST).read_text())
+        model = mujoco.MjModel.from_xml_path(str(folder / manifest["model"]))
+    return model, layout(model, manifest.get("joint_forces", ()))
+
+
+def _state_map(model, lay) -> dict[str, tuple[str, int]]:
+    """state name -> ("q", qpos index) or ("qd", dof index) for slide and hinge joints."""
+    import mujoco
+
+    out = {}
+    plain = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+    for name, qs, ds, j in lay["joints"]:
+        if int(model.jnt_type[j]) not in plain:
+            raise InputError(f"model = 'fmu': joint '{name}' is a ball or free joint; reduced "
+                             "models of wrapped MuJoCo FMUs support slide and hinge joints only")
+        out[f"{name}.q"] = ("q", qs.start)
+        out[f"{name}.qd"] = ("qd", ds.start)
+    return out
+
+
+def _input_map(lay) -> dict[str, tuple[str, int]]:
+    """input name -> ("ctrl", actuator index) or ("qfrc", dof index)."""
+    out = {a: ("ctrl", i) for i, a in enumerate(lay["actuators"])}
+    for name, _, ds, _ in lay["joints"]:
+        if name in lay["joint_forces"]:
+            out[f"{name}.qfrc"] = ("qfrc", ds.start)
+    return out
+
+
+def _apply(model, lay, parameters: dict) -> dict[str, float]:
+    """Write the tunable parameters into ``model``; return the start-value overrides
+    (``<joint>.q_0``, ``.qd_0``) among the others."""
+    from cosim.fmus.mujoco_slave import tunable_parameters
+
+    setters = tunable_parameters(model, lay)
+    starts = {}
+    for name, value in parameters.items():
+        if name in setters:
+            setters[name][1](float(value))
+        elif name.endswith(("_0",)):
+            starts[name[:-2]] = float(value)
+    return starts
+
+
+def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> LinearModel:
+    """A, B, f0 of the wrapped MuJoCo model at the operating point (module docstring)."""
+    import mujoco
+
+    model, lay = load_wrapped(path)
+    if model.na:
+        raise InputError("model = 'fmu': the MuJoCo model has actuator activation states "
+                         "(dyntype), which reduced models of wrapped FMUs do not support")
+    smap, umap = _state_map(model, lay), _input_map(lay)
+    if sorted(states) != sorted(smap):
+        raise state_list_error(states, list(smap), "joint positions and velocities")
+    starts = _apply(model, lay, parameters)
+    x0 = np.array([about.get(s, starts.get(s, model.qpos0[smap[s][1]] if smap[s][0] == "q" else 0.0))
+                   for s in states], float)
+    u0 = np.array([about.get(u, 0.0) for u in inputs], float)
+    data = mujoco.MjData(model)
+    qi = [(k, smap[s]) for k, s in enumerate(states)]
+
+    def rates(x, u):
+        for k, (kind, i) in qi:
+            (data.qpos if kind == "q" else data.qvel)[i] = x[k]
+        for k, name in enumerate(inputs):
+            kind, i = umap[name]
+            (data.ctrl if kind == "ctrl" else data.qfrc_applied)[i] = u[k]
+        mujoco.mj_forward(model, data)
+        return np.array([data.qvel[i] if kind == "q" else data.qacc[i] for _, (kind, i) in qi])
+
+    A, B = central_differences(rates, x0, u0)
+    return LinearModel(states, inputs, A, B, rates(x0, u0), x0, u0,
+                       "MuJoCo mj_forward, central differences", {"step": STEP})
+
+
+def central_differences(f, x0: np.ndarray, u0: np.ndarray, step: float = STEP):
+    """(df/dx, df/du) of f(x, u) -> (nx,) at (x0, u0) by central differences, step
+    ``step`` x max(1, |value|) per coordinate."""
+    def column(k, z0, call):
+        e = step * max(1.0, abs(z0[k]))
+        zp, zm = z0.copy(), z0.copy()
+        zp[k] += e
+        zm[k] -= e
+        return (call(zp) - call(zm)) / (2.0 * e)
+
+    A = np.column_stack([column(k, x0, lambda z: f(z, u0)) for k in range(x0.size)])
+    B = np.column_stack([column(k, u0, lambda z: f(x0, z)) for k in range(u0.size)]) \
+        if u0.size else np.zeros((x0.size, 0))
+    return A, B
