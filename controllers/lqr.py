@@ -109,8 +109,11 @@ def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.nda
 class LQRSettings:
     """Settings of ``LQRController`` (the scenario's ``components.<name>.parameters``)."""
 
-    model: str = setting("pendulum", doc="reduced model name (entry-point group cosim.reduced_models)")
-    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory")
+    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
+                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
+                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
+    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory "
+                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     q: list[float] | None = setting(None, doc="diagonal of Q, nx values (required)")
     r: list[float] | None = setting(None, doc="diagonal of R, nu values (required)")
     x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")
@@ -188,9 +191,12 @@ class LQRController(PythonComponent):
 
 
 def load_model(model, model_parameters, where: str):
-    """The ReducedModel named ``model`` (``cosim.models.reduced_model``) built with
-    ``model_parameters``, or ``model`` itself when it is one (from Python).  An unknown name is
-    the registry's UnknownNameError; bad parameters a ValueError naming ``where``."""
+    """The ReducedModel named ``model`` (``cosim.models.reduced_model``: a registered name such
+    as ``"fmu"``, the plant FMU linearised by ``cosim.models.fmu_reduced``, or a user's
+    ``"path/to/file.py:function"``) built with ``model_parameters``, or ``model`` itself when it
+    is one (from Python).  An unknown name is the registry's UnknownNameError; bad parameters a
+    ValueError (an InputError from the model's builder stays one) naming ``where``."""
+    from cosim.errors import InputError
     from cosim.models import reduced_model
     from cosim.models.reduced import ReducedModel
     from cosim.registry import UnknownNameError
@@ -201,5 +207,7 @@ def load_model(model, model_parameters, where: str):
         return reduced_model(model, **dict(model_parameters or {}))
     except UnknownNameError:
         raise
+    except InputError as exc:   # already one clear line (model = "fmu", "file.py:function")
+        raise InputError(f"{where}: {exc}") from None
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: bad model_parameters for model '{model}': {exc}") from exc

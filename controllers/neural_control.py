@@ -136,8 +136,11 @@ def settle_time(times, values, fraction: float = 0.05):
 class NeuralSettings:
     """Settings of ``NeuralController`` (the scenario's ``components.<name>.parameters``)."""
 
-    model: str = setting("pendulum", doc="reduced model name (entry-point group cosim.reduced_models)")
-    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory")
+    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
+                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
+                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
+    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory "
+                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     q: list | None = setting(None, doc="diagonal (nx values) or full matrix of Q (default ones)")
     r: list | None = setting(None, doc="diagonal (nu values) or full matrix of R (default ones)")
     x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")

@@ -33,6 +33,8 @@ import numpy as np
 from cosim.errors import InputError
 from cosim.models.linear_model import LinearModel, linear_reduced_model
 
+#: keys of ``identification`` (``cosim.models.fmu_identification.identify``)
+IDENTIFICATION_KEYS = {"step", "bursts", "burst_steps", "amplitude", "seed"}
 #: the file ``cosim wrap mujoco`` writes into the FMU (``cosim.fmus.mujoco_slave``)
 MUJOCO_MANIFEST = "resources/mujoco_model/manifest.json"
 
@@ -44,6 +46,11 @@ def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=Non
     identification: settings of the Co-Simulation identification (``fmu_identification``).
     """
     path, md = _description(fmu)
+    identification = dict(identification or {})
+    bad = sorted(set(identification) - IDENTIFICATION_KEYS)
+    if bad:
+        raise InputError(f"model_parameters.identification: unknown key '{bad[0]}' (keys: "
+                         f"{', '.join(sorted(IDENTIFICATION_KEYS))})")
     states, inputs = _names(states, "states"), _names(inputs, "inputs")
     parameters, about = dict(parameters or {}), dict(about or {})
     variables = {v.name: v for v in md.modelVariables}
@@ -53,6 +60,8 @@ def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=Non
     if unknown:
         raise InputError(f"model_parameters.about: '{unknown[0]}' is neither a listed state nor "
                          f"a listed input (states: {', '.join(states)}; inputs: {', '.join(inputs)})")
+    starts = start_values(md, inputs)
+    about = {**{u: starts.get(u, 0.0) for u in inputs}, **about}
     lin = linearize(path, md, states, inputs, parameters, about, identification)
     lb = [_bound(variables[u].min, -np.inf) for u in inputs]
     ub = [_bound(variables[u].max, np.inf) for u in inputs]
@@ -75,7 +84,7 @@ def linearize(path: Path, md, states, inputs, parameters, about,
         return me_linearize(path, md, states, inputs, parameters, about)
     from cosim.models.fmu_identification import identify
 
-    return identify(path, md, states, inputs, parameters, about, **dict(identification or {}))
+    return identify(path, md, states, inputs, parameters, about, **identification)
 
 
 def is_mujoco_fmu(path: Path) -> bool:

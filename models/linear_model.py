@@ -86,3 +86,19 @@ def linear_reduced_model(lin: LinearModel, name: str, *, units: dict | None = No
         f=linear_function(lin, re.sub(r"_+", "_", re.sub(r"\W", "_", f"linear_{name}_f"))),
         u_lb=lb, u_ub=ub, x_scale=xs, u_scale=us, params=lin,
         units={n: units[n] for n in (*lin.state_names, *lin.input_names) if n in units})
+
+
+def central_differences(f, x0: np.ndarray, u0: np.ndarray, step: float = 1e-6):
+    """(df/dx, df/du) of f(x, u) -> (nx,) at (x0, u0) by central differences, step
+    ``step`` x max(1, |value|) per coordinate."""
+    def column(k, z0, call):
+        e = step * max(1.0, abs(z0[k]))
+        zp, zm = z0.copy(), z0.copy()
+        zp[k] += e
+        zm[k] -= e
+        return (call(zp) - call(zm)) / (2.0 * e)
+
+    A = np.column_stack([column(k, x0, lambda z: f(z, u0)) for k in range(x0.size)])
+    B = np.column_stack([column(k, u0, lambda z: f(x0, z)) for k in range(u0.size)]) \
+        if u0.size else np.zeros((x0.size, 0))
+    return A, B

@@ -33,7 +33,7 @@ import numpy as np
 
 from cosim.errors import InputError
 from cosim.models.fmu_reduced import state_list_error
-from cosim.models.linear_model import LinearModel
+from cosim.models.linear_model import LinearModel, central_differences
 
 #: relative central-difference step
 STEP = 1e-6
@@ -107,7 +107,7 @@ def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> 
     starts = _apply(model, lay, parameters)
     x0 = np.array([about.get(s, starts.get(s, model.qpos0[smap[s][1]] if smap[s][0] == "q" else 0.0))
                    for s in states], float)
-    u0 = np.array([about.get(u, 0.0) for u in inputs], float)
+    u0 = np.array([about[u] for u in inputs], float)
     data = mujoco.MjData(model)
     qi = [(k, smap[s]) for k, s in enumerate(states)]
 
@@ -120,22 +120,6 @@ def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> 
         mujoco.mj_forward(model, data)
         return np.array([data.qvel[i] if kind == "q" else data.qacc[i] for _, (kind, i) in qi])
 
-    A, B = central_differences(rates, x0, u0)
+    A, B = central_differences(rates, x0, u0, STEP)
     return LinearModel(states, inputs, A, B, rates(x0, u0), x0, u0,
                        "MuJoCo mj_forward, central differences", {"step": STEP})
-
-
-def central_differences(f, x0: np.ndarray, u0: np.ndarray, step: float = STEP):
-    """(df/dx, df/du) of f(x, u) -> (nx,) at (x0, u0) by central differences, step
-    ``step`` x max(1, |value|) per coordinate."""
-    def column(k, z0, call):
-        e = step * max(1.0, abs(z0[k]))
-        zp, zm = z0.copy(), z0.copy()
-        zp[k] += e
-        zm[k] -= e
-        return (call(zp) - call(zm)) / (2.0 * e)
-
-    A = np.column_stack([column(k, x0, lambda z: f(z, u0)) for k in range(x0.size)])
-    B = np.column_stack([column(k, u0, lambda z: f(x0, z)) for k in range(u0.size)]) \
-        if u0.size else np.zeros((x0.size, 0))
-    return A, B

@@ -55,7 +55,7 @@ def file_model(name: str, **params):
     file, function = split_file_model(name)
     path = Path(file)
     if not path.is_file():
-        raise InputError(f"model '{name}': file not found: {path}")
+        raise InputError(f"model '{name}': file not found")
     fn = getattr(_module(path.resolve()), function, None)
     if not callable(fn):
         raise InputError(f"model '{name}': {path.name} defines no function '{function}'")

@@ -184,6 +184,14 @@ def thermostat(dest: Path) -> Path:
     return build(dest, "thermostat")
 
 
+def pendulum_me(dest: Path, directional: bool = True) -> Path:
+    """FMI 2.0 Model Exchange damped pendulum with a torque input; ``directional``: declare
+    providesDirectionalDerivative (the binary implements it either way)."""
+    ident = "pendulum_me" if directional else "pendulum_me_fd"
+    return build(dest, "pendulum_me", fmi3=False, identifier=ident,
+                 substitutions={"directional": "true" if directional else "false"})
+
+
 def fmpy_cs_slave(path: Path, instance_name: str):
     """(fmpy FMU2Slave, {variable name: value reference}) of an FMI 2 CS FMU, instantiated and
     initialised at t = 0 (the reference loops of tests and benchmarks drive it by hand)."""
