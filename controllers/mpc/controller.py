@@ -91,8 +91,11 @@ Mat = list[float] | list[list[float]] | float | None
 class NMPCSettings:
     """Scenario keys of ``NMPCController`` (``components.<name>.parameters``)."""
 
-    model: str = setting("pendulum", doc="reduced model name (cosim.reduced_models entry point)")
-    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder")
+    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
+                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
+                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
+    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder "
+                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     prediction_window: float = setting(1.0, unit="s", min=0.0, doc="prediction horizon Tp")
     control_horizon: float | None = setting(None, unit="s", doc="control horizon Tc (None: Tp)")
     steering_window: float = setting(0.02, unit="s", min=0.0,
@@ -169,9 +172,10 @@ class NMPCController(PythonComponent):
         super().__init__(name, **parameters)
         self.weights = weights      # WeightSchedule or None (constant Q)
         model = reduced_model
-        if model is None:
-            import cosim.models
-            model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters")))
+        if model is None:       # a registered name, "fmu" or "file.py:function"
+            from cosim.controllers.lqr import load_model
+            model = load_model(self.p("model"), self.p("model_parameters"),
+                               f"component '{name}' (NMPCController)")
         self.model = m = model
         self.schedule = schedule or SettingsReference(lambda: self.settings, m.nx, m.nu)
         self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
