@@ -12,7 +12,9 @@ its ``Settings`` dataclass (``cosim.settings.path_keys``), else its ``PATH_PARAM
 a class that declares neither (and every FMU) follows the naming convention ``file``, ``path``,
 ``*_file``, ``*_path``.  A controller's reduced model names files too (``model_paths``):
 ``model_parameters.fmu`` of ``model = "fmu"`` and the file of ``model = "file.py:function"``.
-Relative paths are resolved against the scenario file's folder.
+Relative paths are resolved against the scenario file's folder.  A MuJoCo model file (``.xml``)
+given as a component's ``fmu`` or as ``model_parameters.fmu`` is wrapped into its FMU on first
+use (``cosim wrap mujoco``, cached by content) and the loaded scenario names that FMU.
 """
 from __future__ import annotations
 
@@ -208,7 +210,7 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
     spec.setdefault("parameters", {})
     if "fmu" in spec:
         fmu = Path(spec["fmu"])
-        spec["fmu"] = str(fmu if fmu.is_absolute() else (base_dir / fmu))
+        spec["fmu"] = wrapped(fmu if fmu.is_absolute() else (base_dir / fmu), f"{where}.fmu")
     keys = component_path_keys(spec)
     for k, v in spec["parameters"].items():
         if isinstance(v, str) and v and (k in keys if keys is not None else _conventional_path(k)):
@@ -237,12 +239,25 @@ def model_paths(params: dict, base_dir: Path) -> None:
     model = params.get("model")
     mp = params.get("model_parameters")
     if model == "fmu" and isinstance(mp, dict) and isinstance(mp.get("fmu"), str) and mp["fmu"]:
-        if not Path(mp["fmu"]).is_absolute():
-            mp["fmu"] = str(base_dir / mp["fmu"])
+        fmu = Path(mp["fmu"])
+        mp["fmu"] = wrapped(fmu if fmu.is_absolute() else base_dir / fmu, "model_parameters.fmu")
     elif is_file_model(model):
         file, function = split_file_model(model)
         if not Path(file).is_absolute():
             params["model"] = f"{base_dir / file}:{function}"
+
+
+def wrapped(path: Path, where: str) -> str:
+    """``path`` itself, or for a MuJoCo model file (``.xml``) named where an FMU is expected the
+    FMU ``cosim wrap mujoco`` makes of it (built on first use, then cached by content)."""
+    if path.suffix.lower() != ".xml":
+        return str(path)
+    from cosim.fmus.mujoco_wrap import wrap_mujoco
+
+    try:
+        return str(wrap_mujoco(path))
+    except InputError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def _conventional_path(key: str) -> bool:

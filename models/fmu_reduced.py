@@ -20,7 +20,9 @@ The derivation depends on the FMU (each module documents its method and accuracy
   central differences on set states (``cosim.models.fmu_me_linearization``);
 - other Co-Simulation FMUs: least-squares identification from excitation bursts started from a
   saved FMU state (``cosim.models.fmu_identification``).
-Every mistake (missing file, unknown state, input or parameter name) is an InputError, one line.
+``fmu`` may also name a MuJoCo model file (``.xml``): its FMU is made by ``cosim wrap mujoco``
+(cached).  Every mistake (missing file, unknown state, input or parameter name) is an
+InputError, one line.
 """
 from __future__ import annotations
 
@@ -102,6 +104,10 @@ def _description(fmu):
     path = Path(fmu)
     if not path.is_file():
         raise InputError(f"model_parameters.fmu: FMU file not found: {path}")
+    if path.suffix.lower() == ".xml":           # a MuJoCo model: its (cached) wrapped FMU
+        from cosim.fmus.mujoco_wrap import wrap_mujoco
+
+        path = wrap_mujoco(path)
     try:
         md = read_model_description(str(path))
     except Exception as exc:  # fmpy raises many types for a bad archive or XML

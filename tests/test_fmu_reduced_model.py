@@ -189,3 +189,41 @@ def test_bad_state_and_input_names_are_one_line(cartpole_fmu):
         fmu_model(cartpole_fmu, parameters={"pole.masss": 1.0})
     with pytest.raises(InputError, match=r"FMU file not found"):
         fmu_model(Path(cartpole_fmu).with_name("none.fmu"))
+
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "cartpole_mujoco_lqr.toml"
+
+
+def test_shipped_scenario_wraps_the_mjcf_and_stabilises(tmp_path):
+    """scenarios/cartpole_mujoco_lqr.toml names the MJCF file for the plant and for the model:
+    both become the cached FMU on loading (so a sweep ships the FMU); its LQR gain is
+    control.lqr's on the closed form and the run ends near upright (measured norm 0.0011)."""
+    import control
+
+    import cosim
+    from cosim.scenario import load_scenario
+    from cosim.shipping import PREFIX, pack
+
+    sc = load_scenario(SCENARIO)
+    plant = sc["components"]["plant"]["fmu"]
+    mp = sc["components"]["ctrl"]["parameters"]["model_parameters"]
+    assert plant.endswith(".fmu") and mp["fmu"] == plant
+    job = pack(sc, {})
+    assert job.scenario["components"]["ctrl"]["parameters"]["model_parameters"]["fmu"] \
+        .startswith(PREFIX)
+    res = cosim.run(SCENARIO, tmp_path / "run", plots=False)
+    assert res.error is None
+    A, B = cartpole_textbook()
+    K_ref = control.lqr(A, B, np.diag([10.0, 50.0, 1.0, 1.0]), np.array([[0.1]]))[0]
+    np.testing.assert_allclose(res.metrics["ctrl"]["K"], K_ref.ravel(), rtol=1e-5)
+    assert res.metrics["final_state_norm"] < 0.01 * np.hypot(0.2, 0.3)
+    assert res.metrics["max_force"] <= 20.0
+
+
+def test_missing_mjcf_in_a_scenario_is_one_line(tmp_path):
+    from cosim.scenario import ScenarioError, scenario_from_dict
+
+    sc = {"simulation": {"stop_time": 1.0, "step": 0.01},
+          "components": {"plant": {"fmu": "nowhere.xml"}}}
+    with pytest.raises(ScenarioError, match=r"^components.plant.fmu: MuJoCo model file not found"):
+        scenario_from_dict(sc, tmp_path)
