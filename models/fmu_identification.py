@@ -21,7 +21,8 @@ max error of A relative to max |A| 2e-5 at amplitude 1e-3, 2e-7 at 1e-4, 3e-9 at
 An FMU whose outputs carry solver noise (a variable-step integrator) needs a larger amplitude.
 Validation: the model, discretised, predicts two fresh bursts five times as long from their
 first state; a relative error above 1e-3 is an InputError (the listed states do not describe the
-FMU's motion: leaving out a pendulum state gives 2-18 %, the full state 3e-9), as is an FMU that
+FMU's motion: leaving out a pendulum state gives 1.2-9.5 %, the full state 3e-9; the cart
+position, on which no other state depends, may be left out), as is an FMU that
 cannot save its state (``canGetAndSetFMUstate``) and a matrix logarithm that is not real (the
 step is too long).  ``info`` keeps the one-step residual and the validation error.
 """

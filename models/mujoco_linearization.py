@@ -15,8 +15,8 @@ whose conversion to continuous time (matrix logarithm) depends on the time step 
 implicit integrators, is not the continuous model; ``mj_forward`` is the continuous model the
 integrators integrate.  Accuracy: truncation O(step^2) and rounding O(1e-16 / step), about 1e-9
 relative for smooth dynamics; tests/test_fmu_reduced_model.py measures the cart-pole against the
-textbook closed form (relative error below 1e-6) and the double pendulum against the analytic
-``cosim.models.pendulum`` (below 1e-6).
+textbook closed form (largest error 3e-13 of the largest entry) and the double pendulum off
+upright against the analytic ``cosim.models.pendulum`` (A 1e-10, B 7e-10).
 
 States: every ``<joint>.q`` and ``<joint>.qd`` of the model's slide and hinge joints, each once,
 in any order; inputs: actuators (``data.ctrl``) and joint-force inputs ``<joint>.qfrc``.

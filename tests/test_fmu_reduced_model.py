@@ -85,7 +85,8 @@ def test_parameters_change_the_model_only(cartpole_fmu):
 
 def test_double_pendulum_matches_analytic_model(tmp_path):
     """The bundled MuJoCo double pendulum (hinge2 relative) against cosim.models.pendulum
-    (absolute angles) transformed to MuJoCo's coordinates, at an operating point off upright."""
+    (absolute angles) transformed to MuJoCo's coordinates, at an operating point off upright:
+    1e-8 (measured A 1e-10, B 7e-10)."""
     from cosim.fmus.mujoco_pendulum import build
     from cosim.models import reduced_model
     from cosim.models.pendulum import linearize
@@ -100,8 +101,8 @@ def test_double_pendulum_matches_analytic_model(tmp_path):
     A_b, B_b = linearize(x0=T @ x_m)
     Ti = np.linalg.inv(T)
     A_ref, B_ref = Ti @ A_b @ T, Ti @ B_b
-    np.testing.assert_allclose(m.params.A, A_ref, rtol=1e-6, atol=1e-6 * np.abs(A_ref).max())
-    np.testing.assert_allclose(m.params.B, B_ref, rtol=1e-6, atol=1e-6 * np.abs(B_ref).max())
+    np.testing.assert_allclose(m.params.A, A_ref, rtol=1e-8, atol=1e-8 * np.abs(A_ref).max())
+    np.testing.assert_allclose(m.params.B, B_ref, rtol=1e-8, atol=1e-8 * np.abs(B_ref).max())
     np.testing.assert_allclose(m.params.x0, x_m)
 
 
@@ -123,7 +124,7 @@ def test_lqr_on_fmu_model_equals_python_control(cartpole_fmu):
         else:
             K_ref = control.lqr(A, B, Q, R)[0]
         assert np.abs(ctrl.K - K_ref).max() <= 0.03 * np.abs(K_ref).max()
-        np.testing.assert_allclose(ctrl.K, K_ref, rtol=1e-4)   # in fact far closer than 3 %
+        np.testing.assert_allclose(ctrl.K, K_ref, rtol=1e-9)   # in fact far closer than 3 %
 
 
 def test_wrap_declares_ctrlrange_as_min_max(cartpole_fmu):

@@ -113,13 +113,15 @@ def test_cosimulation_identification_matches_analytic_pendulum(pendulum_cs):
     assert np.abs(lin.A - A).max() <= 1e-5 * np.abs(A).max()
     assert np.abs(lin.B - B).max() <= 1e-8 * np.abs(B).max()
     assert np.abs(lin.f0).max() <= 1e-8
+    assert lin.info["validation_error"] <= 1e-6
     # the default plant (m2 = 0.75 kg) is a different model: the parameter took effect
     A_nominal, _ = linearize()
     assert np.abs(A_nominal - A).max() > 1e3 * np.abs(lin.A - A).max()
 
 
 def test_cosimulation_missing_state_is_one_line(pendulum_cs):
-    """Leaving a state out: the fit cannot describe the motion."""
+    """Leaving a state out: the identified model cannot predict longer bursts (measured 7.3 %
+    error without omega2, 3e-9 with every state)."""
     with pytest.raises(InputError, match=r"the listed states do not describe the FMU's motion"):
         _fmu_model(pendulum_cs, states=PENDULUM_STATES[:5], inputs=["force"])
     with pytest.raises(InputError, match=r"'theta' is not a Real output of the FMU"):
