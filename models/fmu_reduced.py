@@ -10,8 +10,8 @@ connects ``"plant.hinge.q -> ctrl.hinge.q"`` and ``"ctrl.slider -> plant.slider"
 believes); ``about`` = {name: value} is the operating point of states and inputs (default: the
 FMU's initial state with those parameters, inputs at their start values, else 0).  Inputs
 the model does not list are held at their start values.  Control bounds: the inputs' declared
-``min``/``max``; units: their declared units; scales: ``linear_model.default_scales`` unless
-``x_scale``/``u_scale`` are given.
+``min``/``max`` unless ``u_min``/``u_max`` are given; units: their declared units; scales:
+``linear_model.default_scales`` unless ``x_scale``/``u_scale`` are given.
 
 The derivation depends on the FMU (each module documents its method and accuracy):
 - made by ``cosim wrap mujoco`` (``resources/mujoco_model/manifest.json``): MuJoCo's own forward
@@ -42,10 +42,13 @@ MUJOCO_MANIFEST = "resources/mujoco_model/manifest.json"
 
 
 def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=None,
-                  x_scale=None, u_scale=None, identification=None):
-    """The linear ``ReducedModel`` of the FMU at ``fmu`` (see the module docstring).
+                  x_scale=None, u_scale=None, u_min=None, u_max=None, identification=None):
+    """The plant's own FMU linearised about an operating point (keys fmu, states, inputs,
+    parameters, about; see the module docstring).
 
-    identification: settings of the Co-Simulation identification (``fmu_identification``).
+    u_min / u_max: control bounds (nu values) instead of the inputs' declared min / max, for
+    every controller on this model; identification: settings of the Co-Simulation
+    identification (``fmu_identification.identify``: step, bursts, burst_steps, amplitude, seed).
     """
     path, md = _description(fmu)
     identification = dict(identification or {})
@@ -65,8 +68,10 @@ def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=Non
     starts = start_values(md, inputs)
     about = {**{u: starts.get(u, 0.0) for u in inputs}, **about}
     lin = linearize(path, md, states, inputs, parameters, about, identification)
-    lb = [_bound(variables[u].min, -np.inf) for u in inputs]
-    ub = [_bound(variables[u].max, np.inf) for u in inputs]
+    lb = _override(u_min, [_bound(variables[u].min, -np.inf) for u in inputs], "u_min")
+    ub = _override(u_max, [_bound(variables[u].max, np.inf) for u in inputs], "u_max")
+    if np.any(lb > ub):
+        raise InputError("model_parameters: u_min > u_max")
     units = {n: variables[n].unit for n in (*states, *inputs) if n in variables}
     nominal = {n: _bound(variables[n].nominal, None) for n in (*states, *inputs) if n in variables}
     return linear_reduced_model(lin, f"fmu_{Path(path).stem}", units=units, u_lb=lb, u_ub=ub,
@@ -145,6 +150,16 @@ def _check_parameters(parameters, variables) -> None:
         if variables[name].type == "Real" and (isinstance(value, bool) or
                                                not isinstance(value, (int, float))):
             raise InputError(f"model_parameters.parameters.{name} must be a number, got {value!r}")
+
+
+def _override(value, declared, key: str) -> np.ndarray:
+    """``value`` (one number per input) where given, else the declared bounds."""
+    from cosim.models.arrays import vector
+
+    try:
+        return vector(value, len(declared), f"model_parameters.{key}", declared)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
 
 
 def _bound(text, default):

@@ -62,6 +62,8 @@ def test_cartpole_matches_textbook_linearisation(cartpole_fmu):
     assert (m.u_lb[0], m.u_ub[0]) == (-20.0, 20.0)          # the actuator's ctrlrange
     assert m.units == {"cart.q": "m", "pole.q": "rad", "cart.qd": "m/s", "pole.qd": "rad/s",
                        "push": "N"}
+    m2 = fmu_model(cartpole_fmu, u_min=[-5.0], u_max=[10.0])   # bounds for every controller
+    assert (m2.u_lb[0], m2.u_ub[0]) == (-5.0, 10.0)
     # f is the linear model itself: a point off the operating point
     x, u = np.array([0.1, 0.05, -0.2, 0.3]), np.array([2.0])
     np.testing.assert_allclose(np.array(m.f(x, u, [])).ravel(), A @ x + B @ u, rtol=1e-6)
@@ -176,6 +178,31 @@ def test_nmpc_on_fmu_model_stabilises_wrapped_cartpole(cartpole_fmu, tmp_path):
     assert res.error is None
     assert res.metrics["ctrl"]["solver_failures"] == 0
     assert res.metrics["final"] < 0.05 * np.hypot(0.2, 0.3)
+
+
+def test_neural_on_fmu_model(cartpole_fmu, tmp_path):
+    """Neural control on the FMU's model: with learning off (learning_rate = 0) its control is
+    the LQR's of the same model, so the cost equals the LQR run's; with learning on it
+    stabilises the cart-pole too (measured: cost 4.2087 against the LQR's 4.1976, final norm
+    0.0011).  No claim that learning helps here: the model is exact."""
+    import cosim
+
+    weights = {"q": [10.0, 50.0, 1.0, 1.0], "r": [0.1]}
+    cost = {"kind": "quadratic_cost", "states": [f"plant.{s}" for s in STATES],
+            "controls": ["ctrl.push"], **weights}
+    runs = {}
+    for tag, controller, extra in (("lqr", "lqr", {}),
+                                   ("off", "neural", {"learning_rate": 0.0}),
+                                   ("on", "neural", {"learning_rate": 1.0})):
+        if controller == "neural":
+            extra = {**extra, "prediction_window": 1.0, "grid_step": 0.02,
+                     "terminal_weight": "lqr"}
+        sc = _scenario(cartpole_fmu, controller, {**weights, **extra}, stop=5.0)
+        sc["metrics"]["cost"] = cost
+        runs[tag] = cosim.run(sc, tmp_path / tag).metrics
+    assert runs["off"]["cost"] == pytest.approx(runs["lqr"]["cost"], rel=1e-9)
+    assert runs["on"]["final"] < 0.01 * np.hypot(0.2, 0.3)
+    assert runs["on"]["cost"] < 1.05 * runs["lqr"]["cost"]
 
 
 def test_bad_state_and_input_names_are_one_line(cartpole_fmu):
