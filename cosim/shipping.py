@@ -3,7 +3,8 @@
 The client packs each run as a ``Job``: its resolved scenario dict, in which every string naming
 a file on the client (an FMU, a controller's library or table: any absolute path to an existing
 file, and any relative path that exists beside the scenario) is replaced by a content address
-``cosim-file:<sha256>/<name>``, and the bytes of those files, once per digest.  A worker writes
+``cosim-file:<sha256>/<name>`` (a controller's ``model = "file.py:function"`` keeps its
+``:function``), and the bytes of those files, once per digest.  A worker writes
 each file once into its content-addressed cache (``$COSIM_WORKER_CACHE``, default
 ``<tmp>/cosim-worker-cache/<sha256>/<name>``), builds bundled plants locally (``plant = "..."``:
 the worker's own ``cosim`` install and FMU cache), runs the scenario in a private temporary
@@ -23,6 +24,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from cosim.models.user_model import is_file_model, split_file_model
 
 PREFIX = "cosim-file:"
 
@@ -63,6 +66,10 @@ def pack(scenario: dict, blobs: dict[str, bytes]) -> Job:
             return {k: visit(v) for k, v in value.items()}
         if isinstance(value, list):
             return [visit(v) for v in value]
+        if isinstance(value, str) and is_file_model(value):   # model = "file.py:function"
+            file, function = split_file_model(value)
+            if Path(file).is_absolute() and Path(file).is_file():
+                return f"{address(Path(file))}:{function}"
         if isinstance(value, str) and value and "\n" not in value and len(value) < 4096:
             p = Path(value)
             if p.is_absolute() and p.is_file():
@@ -115,7 +122,8 @@ def unpack(job: Job, blobs: dict[str, bytes], base_dir: Path) -> dict:
         if isinstance(value, list):
             return [visit(v) for v in value]
         if isinstance(value, str) and value.startswith(PREFIX):
-            return str(local[value[len(PREFIX):].split("/", 1)[0]])
+            d, name = value[len(PREFIX):].split("/", 1)
+            return str(local[d]) + name[len(job.files[d]):]    # ":function" of a model file
         return value
 
     sc = visit(job.scenario)

@@ -213,3 +213,22 @@ def test_file_model_bad_parameters_are_one_line(user_file):
 
     with pytest.raises(InputError, match=r"cartpole\(\*\*model_parameters\) failed: .*'mass'"):
         reduced_model(f"{user_file / 'models' / 'my_cartpole.py'}:cartpole", mass=1.0)
+
+
+def test_file_model_is_shipped_to_sweep_workers(user_file, tmp_path, monkeypatch):
+    """cosim sweep --scheduler: the model file travels with the job and keeps its ':function'."""
+    from cosim.scenario import scenario_from_dict
+    from cosim.shipping import PREFIX, pack, unpack
+
+    sc = scenario_from_dict({"simulation": {"stop_time": 0.1, "step": 0.01}, "components": {
+        "ctrl": {"controller": "lqr", "parameters": {"model": "models/my_cartpole.py:cartpole",
+                                                     "q": [1.0] * 4, "r": [0.1]}}}}, user_file)
+    blobs: dict = {}
+    job = pack(sc, blobs)
+    shipped = job.scenario["components"]["ctrl"]["parameters"]["model"]
+    assert shipped.startswith(PREFIX) and shipped.endswith("/my_cartpole.py:cartpole")
+    monkeypatch.setenv("COSIM_WORKER_CACHE", str(tmp_path / "worker"))
+    local = unpack(job, blobs, tmp_path / "run")
+    file, function = local["components"]["ctrl"]["parameters"]["model"].rsplit(":", 1)
+    assert function == "cartpole" and Path(file).read_text() == \
+        (user_file / "models" / "my_cartpole.py").read_text()
