@@ -1,17 +1,19 @@
-"""Linear model of an FMI 2.0 Model Exchange FMU from its own derivatives (fmpy, in process).
+"""Linear model of a Model Exchange FMU (FMI 2.0 or 3.0) from its own derivatives (fmpy, in
+process).
 
 The FMU is instantiated, given ``parameters`` and the inputs' operating values, initialised
 (event iteration included) and put in continuous-time mode; its initial continuous states are
 the default operating point, overridden by ``about``.  The states are set with
-``fmi2SetContinuousStates`` and the inputs with ``fmi2SetReal``; f0 is ``fmi2GetDerivatives``.
+``fmi2SetContinuousStates`` (``fmi3SetContinuousStates``) and the inputs with ``fmi2SetReal``
+(``fmi3SetFloat64``); f0 is ``fmi2GetDerivatives`` (``fmi3GetContinuousStateDerivatives``).
 
-Method: when the FMU declares ``providesDirectionalDerivative``, each column of A and B is one
-``fmi2GetDirectionalDerivative`` call (unknowns: the derivatives, known: one state or input with
-seed 1) -- exact to the FMU's own arithmetic; otherwise central differences of
-``fmi2GetDerivatives`` with step 1e-6 x max(1, |value|) (``linear_model.central_differences``;
+Method: when the FMU declares ``providesDirectionalDerivative(s)``, each column of A and B is
+one ``fmi2GetDirectionalDerivative`` (``fmi3GetDirectionalDerivative``) call (unknowns: the
+derivatives, known: one state or input with seed 1) -- exact to the FMU's own arithmetic;
+otherwise central differences of the derivatives with step 1e-6 x max(1, |value|) (``linear_model.central_differences``;
 about 1e-9 relative for smooth dynamics).  tests/test_fmu_reduced_model_fmi.py measures both
-against the analytic Jacobian of a damped pendulum (directional: 1e-12, differences: 1e-7
-relative).
+against the analytic Jacobian of a damped pendulum (FMI 2: directional exact, differences 3e-11
+relative) and the differences against a Van der Pol oscillator's (FMI 3: 9e-11).
 
 States: the listed ``states`` must be the FMU's continuous states (the variables its derivatives
 are declared of), each once, in any order: else an InputError listing them.
@@ -36,46 +38,85 @@ def continuous_states(md) -> list:
     return [d.variable.derivative for d in md.derivatives]
 
 
+#: fmpy setter per FMI 2 / FMI 3 variable type (FMI 3 names: ``set<Type>``)
+_FMI2_SETTERS = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
+                 "Boolean": "setBoolean", "String": "setString"}
+
+
 def set_values(fmu, variables: dict, values: dict) -> None:
-    """Set {name: value} on the FMU by type (Real, Integer, Boolean, String)."""
+    """Set {name: value} on an fmpy FMI 2 or FMI 3 instance by the variable's type."""
     for name, value in values.items():
         v = variables[name]
-        vr = [v.valueReference]
-        if v.type == "Real":
-            fmu.setReal(vr, [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            fmu.setInteger(vr, [int(value)])
-        elif v.type == "Boolean":
-            fmu.setBoolean(vr, [bool(value)])
+        setter = _FMI2_SETTERS.get(v.type, f"set{v.type}")
+        cast = float if v.type in ("Real", "Float64", "Float32") else \
+            bool if v.type == "Boolean" else str if v.type in ("String",) else int
+        getattr(fmu, setter)([v.valueReference], [cast(value)])
+
+
+class _Instance:
+    """An fmpy Model Exchange instance of an FMI 2.0 or 3.0 FMU, initialised with ``parameters``
+    and ``inputs`` and in continuous-time mode: states, derivatives, inputs, directional
+    derivatives in one interface."""
+
+    def __init__(self, path: Path, md, parameters: dict, inputs: dict):
+        from fmpy import extract
+
+        self.fmi3 = md.fmiVersion.startswith("3")
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Model as Model
         else:
-            fmu.setString(vr, [str(value)])
+            from fmpy.fmi2 import FMU2Model as Model
+        self.fmu = Model(guid=md.guid, unzipDirectory=extract(str(path)),
+                         modelIdentifier=md.modelExchange.modelIdentifier, instanceName="linearize")
+        self.nx = len(md.derivatives)
+        self.buf = np.zeros(self.nx)
+        self.ptr = self.buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.fmu.instantiate()
+        variables = {v.name: v for v in md.modelVariables}
+        try:
+            self._initialise(variables, parameters, inputs)
+        except Exception as exc:  # fmpy raises for any error status
+            self.fmu.freeInstance()
+            raise InputError(f"model = 'fmu': {path.name} failed to initialise with the model's "
+                             f"parameters: {str(exc).splitlines()[0] if str(exc) else exc!r}"
+                             ) from None
 
-
-def _initialised(path: Path, md, parameters: dict, inputs: dict):
-    """An fmpy FMU2Model of the FMU, initialised with ``parameters`` and ``inputs``, in
-    continuous-time mode."""
-    from fmpy import extract
-    from fmpy.fmi2 import FMU2Model
-
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)),
-                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="linearize")
-    fmu.instantiate()
-    variables = {v.name: v for v in md.modelVariables}
-    try:
-        fmu.setupExperiment(startTime=0.0)
+    def _initialise(self, variables, parameters, inputs) -> None:
+        fmu = self.fmu
+        if not self.fmi3:
+            fmu.setupExperiment(startTime=0.0)
         set_values(fmu, variables, parameters)
         set_values(fmu, variables, inputs)
-        fmu.enterInitializationMode()
+        fmu.enterInitializationMode(**({"startTime": 0.0} if self.fmi3 else {}))
         fmu.exitInitializationMode()
+        update = fmu.updateDiscreteStates if self.fmi3 else fmu.newDiscreteStates
         for _ in range(100):
-            if not fmu.newDiscreteStates()[0]:
+            if not update()[0]:
                 break
         fmu.enterContinuousTimeMode()
-    except Exception as exc:  # fmpy raises for any fmi2Error status
-        fmu.freeInstance()
-        raise InputError(f"model = 'fmu': {path.name} failed to initialise with the model's "
-                         f"parameters: {str(exc).splitlines()[0] if str(exc) else exc!r}") from None
-    return fmu
+
+    def states(self) -> np.ndarray:
+        self.fmu.getContinuousStates(self.ptr, self.nx)
+        return self.buf.copy()
+
+    def rates(self, x, u_vrs, u) -> np.ndarray:
+        """The derivatives at states x (FMU order) and inputs u (value references u_vrs)."""
+        self.buf[:] = x
+        self.fmu.setContinuousStates(self.ptr, self.nx)
+        if u_vrs:
+            (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(u_vrs, list(map(float, u)))
+        if self.fmi3:
+            self.fmu.getContinuousStateDerivatives(self.ptr, self.nx)
+        else:
+            self.fmu.getDerivatives(self.ptr, self.nx)
+        return self.buf.copy()
+
+    def directional(self, unknowns, known: int) -> list[float]:
+        return self.fmu.getDirectionalDerivative(unknowns, [known], [1.0])
+
+    def close(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
 
 
 def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> LinearModel:
@@ -85,44 +126,30 @@ def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> 
         raise state_list_error(states, own, "continuous states")
     perm = [own.index(s) for s in states]
     variables = {v.name: v for v in md.modelVariables}
-    fmu = _initialised(path, md, parameters, {u: about[u] for u in inputs})
+    inst = _Instance(path, md, parameters, {u: about[u] for u in inputs})
     try:
-        return _jacobians(fmu, md, states, inputs, perm, variables, about)
+        return _jacobians(inst, md, states, inputs, perm, variables, about)
     finally:
-        fmu.terminate()
-        fmu.freeInstance()
+        inst.close()
 
 
-def _jacobians(fmu, md, states, inputs, perm, variables, about) -> LinearModel:
-    nx = len(perm)
-    buf = np.zeros(nx)
-    ptr = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    fmu.getContinuousStates(ptr, nx)
-    x_own = buf.copy()
+def _jacobians(inst: _Instance, md, states, inputs, perm, variables, about) -> LinearModel:
+    x_own = inst.states()
     for k, s in enumerate(states):
         x_own[perm[k]] = about.get(s, x_own[perm[k]])
     u_vrs = [variables[u].valueReference for u in inputs]
     u0 = np.array([about[u] for u in inputs], float)
-
-    def rates(x, u):          # both in the FMU's state order
-        buf[:] = x
-        fmu.setContinuousStates(ptr, nx)
-        if u_vrs:
-            fmu.setReal(u_vrs, list(map(float, u)))
-        fmu.getDerivatives(ptr, nx)
-        return buf.copy()
-
-    f0 = rates(x_own, u0)
+    f0 = inst.rates(x_own, u_vrs, u0)
+    version = f"FMI {md.fmiVersion} Model Exchange"
     if md.modelExchange.providesDirectionalDerivative:
-        rates(x_own, u0)      # the operating point is the FMU's current state again
+        inst.rates(x_own, u_vrs, u0)      # the operating point is the FMU's current state again
         der_vrs = [d.variable.valueReference for d in md.derivatives]
         knowns = [v.valueReference for v in continuous_states(md)] + u_vrs
-        cols = [fmu.getDirectionalDerivative(der_vrs, [vr], [1.0]) for vr in knowns]
-        J = np.array(cols, float).T.reshape(nx, len(knowns))
-        A, B = J[:, :nx], J[:, nx:]
-        method = "FMI 2 Model Exchange, fmi2GetDirectionalDerivative"
+        J = np.array([inst.directional(der_vrs, vr) for vr in knowns], float).T
+        A, B = J[:, :inst.nx], J[:, inst.nx:]
+        method, info = f"{version}, directional derivatives", {}
     else:
-        A, B = central_differences(rates, x_own, u0, STEP)
-        method = "FMI 2 Model Exchange, central differences of fmi2GetDerivatives"
+        A, B = central_differences(lambda x, u: inst.rates(x, u_vrs, u), x_own, u0, STEP)
+        method, info = f"{version}, central differences of the derivatives", {"step": STEP}
     return LinearModel(states, inputs, A[np.ix_(perm, perm)], B[perm], f0[perm], x_own[perm],
-                       u0, method, {} if "Directional" in method else {"step": STEP})
+                       u0, method, info)

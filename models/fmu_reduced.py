@@ -16,10 +16,10 @@ the model does not list are held at their start values.  Control bounds: the inp
 The derivation depends on the FMU (each module documents its method and accuracy):
 - made by ``cosim wrap mujoco`` (``resources/mujoco_model/manifest.json``): MuJoCo's own forward
   dynamics differentiated in process (``cosim.models.mujoco_linearization``);
-- Model Exchange: the FMU's derivatives, by directional derivatives where it provides them, else
-  central differences on set states (``cosim.models.fmu_me_linearization``);
-- other Co-Simulation FMUs: least-squares identification from excitation bursts started from a
-  saved FMU state (``cosim.models.fmu_identification``).
+- Model Exchange (FMI 2.0 or 3.0): the FMU's derivatives, by directional derivatives where it
+  provides them, else central differences on set states (``cosim.models.fmu_me_linearization``);
+- other Co-Simulation FMUs (FMI 2.0): least-squares identification from excitation bursts
+  started from a saved FMU state (``cosim.models.fmu_identification``).
 ``fmu`` may also name a MuJoCo model file (``.xml``): its FMU is made by ``cosim wrap mujoco``
 (cached).  Every mistake (missing file, unknown state, input or parameter name) is an
 InputError, one line.
@@ -118,9 +118,13 @@ def _description(fmu):
     except Exception as exc:  # fmpy raises many types for a bad archive or XML
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"model_parameters.fmu: {path.name} is not a readable FMU: {reason}") from None
-    if md.fmiVersion != "2.0":
+    if md.fmiVersion not in ("2.0", "3.0"):
         raise InputError(f"model_parameters.fmu: {path.name} is an FMI {md.fmiVersion} FMU; "
-                         "reduced models are derived from FMI 2.0 FMUs")
+                         "reduced models are derived from FMI 2.0 and 3.0 FMUs")
+    if md.fmiVersion == "3.0" and md.modelExchange is None:
+        raise InputError(f"model_parameters.fmu: {path.name} is an FMI 3.0 Co-Simulation FMU; "
+                         "its model is identified only from FMI 2.0 Co-Simulation FMUs (FMI 3.0: "
+                         "Model Exchange)")
     return path, md
 
 
@@ -133,8 +137,12 @@ def _names(value, key: str) -> tuple[str, ...]:
     return tuple(value)
 
 
+#: FMI 2 and FMI 3 floating-point types
+REAL_TYPES = ("Real", "Float64", "Float32")
+
+
 def _check_inputs(inputs, variables) -> None:
-    valid = [n for n, v in variables.items() if v.causality == "input" and v.type == "Real"]
+    valid = [n for n, v in variables.items() if v.causality == "input" and v.type in REAL_TYPES]
     for name in inputs:
         if name not in valid:
             raise InputError(f"model_parameters.inputs: '{name}' is not a Real input of the FMU"
@@ -147,7 +155,7 @@ def _check_parameters(parameters, variables) -> None:
         if name not in valid:
             raise InputError(f"model_parameters.parameters: '{name}' is not a parameter of the "
                              f"FMU{_close(name, valid)} (parameters: {', '.join(valid)})")
-        if variables[name].type == "Real" and (isinstance(value, bool) or
+        if variables[name].type in REAL_TYPES and (isinstance(value, bool) or
                                                not isinstance(value, (int, float))):
             raise InputError(f"model_parameters.parameters.{name} must be a number, got {value!r}")
 
@@ -170,7 +178,7 @@ def start_values(md, names) -> dict[str, float]:
     """{name: float start} of the listed variables that declare a start value."""
     out = {}
     for v in md.modelVariables:
-        if v.name in names and v.start is not None and v.type == "Real":
+        if v.name in names and v.start is not None and v.type in REAL_TYPES:
             out[v.name] = float(v.start)
     return out
 

@@ -21,6 +21,8 @@ upright against the analytic ``cosim.models.pendulum`` (A 1e-10, B 7e-10).
 States: every ``<joint>.q`` and ``<joint>.qd`` of the model's slide and hinge joints, each once,
 in any order; inputs: actuators (``data.ctrl``) and joint-force inputs ``<joint>.qfrc``.
 Models with ball or free joints or actuator activation states are not supported (InputError).
+Contacts, joint limits and dry friction (``frictionloss``) make the dynamics non-smooth: the
+differences then give the slope across the kink, so linearise away from them.
 """
 from __future__ import annotations
 

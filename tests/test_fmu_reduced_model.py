@@ -70,9 +70,10 @@ def test_cartpole_matches_textbook_linearisation(cartpole_fmu):
 
 
 def test_parameters_change_the_model_only(cartpole_fmu):
-    """parameters = {pole.mass, pole.damping} gives the closed form of that plant (inertia scaled
-    with the mass, as the FMU's slave does); the state order is the listed one."""
-    m = fmu_model(cartpole_fmu, parameters={"pole.mass": 0.3, "pole.damping": 0.05},
+    """parameters = {pole.mass, pole.damping, push.gear} give the closed form of that plant
+    (inertia scaled with the mass, as the FMU's slave does); the state order is the listed one."""
+    m = fmu_model(cartpole_fmu, parameters={"pole.mass": 0.3, "pole.damping": 0.05,
+                                            "push.gear": 0.7},
                   states=["pole.q", "pole.qd", "cart.q", "cart.qd"])
     A, B = cartpole_textbook(m=0.3)
     # the damper adds -c th' to the pole equation: column th' of the inverse mass matrix times -c
@@ -82,7 +83,7 @@ def test_parameters_change_the_model_only(cartpole_fmu):
     A[2:, 3] = -0.05 * Minv[:, 1]
     order = [1, 3, 0, 2]
     np.testing.assert_allclose(m.params.A, A[np.ix_(order, order)], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(m.params.B, B[order], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(m.params.B, 0.7 * B[order], rtol=1e-6, atol=1e-9)  # gear 0.7
 
 
 def test_double_pendulum_matches_analytic_model(tmp_path):

@@ -49,7 +49,7 @@ def test_model_exchange_jacobian_matches_analytic(me_fmus, directional):
                    about={"theta": 0.4, "omega": 0.3, "u": 0.5})
     A, B, f0 = me_reference(0.4, 0.3, 0.5, c=0.2)
     lin = m.params
-    assert ("Directional" in lin.method) == directional
+    assert ("directional derivatives" in lin.method) == directional
     tol = 1e-12 if directional else 1e-7
     assert np.abs(lin.A - A).max() <= tol * np.abs(A).max()
     assert np.abs(lin.B - B).max() <= tol * np.abs(B).max()
@@ -81,11 +81,24 @@ def test_model_exchange_states_must_be_continuous_states(me_fmus):
         _fmu_model(me_fmus[0], states=["theta", "omega"], inputs=["m"])
 
 
-def test_fmi3_fmu_is_one_line(tmp_path_factory):
+def test_fmi3_model_exchange_matches_analytic_van_der_pol(tmp_path_factory):
+    """FMI 3.0 ME Van der Pol (no directional derivatives: central differences) off its limit
+    cycle with a model-only mu: der(x0) = x1, der(x1) = mu (1 - x0^2) x1 - x0 + u."""
     fmu = built(tmp_path_factory, vanderpol)
-    with pytest.raises(InputError, match=r"is an FMI 3.0 FMU; reduced models are derived from "
-                       r"FMI 2.0 FMUs"):
-        _fmu_model(fmu, states=["x0", "x1"], inputs=["u"])
+    mu, x0, x1, u = 1.5, 0.5, -0.3, 0.2
+    m = _fmu_model(fmu, states=["x1", "x0"], inputs=["u"], parameters={"mu": mu},
+                   about={"x0": x0, "x1": x1, "u": u})
+    A = np.array([[mu * (1 - x0 ** 2), -2 * mu * x0 * x1 - 1], [1.0, 0.0]])   # order x1, x0
+    B = np.array([[1.0], [0.0]])
+    f0 = np.array([mu * (1 - x0 ** 2) * x1 - x0 + u, x1])
+    lin = m.params
+    assert lin.method == "FMI 3.0 Model Exchange, central differences of the derivatives"
+    np.testing.assert_allclose(lin.A, A, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(lin.B, B, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(lin.f0, f0, rtol=1e-12)
+    # default operating point: the FMU's start state (2, 0)
+    np.testing.assert_allclose(_fmu_model(fmu, states=["x0", "x1"], inputs=["u"]).params.x0,
+                               [2.0, 0.0])
 
 
 # ------------------------------------------------------------ Co-Simulation: identification
