@@ -54,29 +54,25 @@ def set_values(fmu, variables: dict, values: dict) -> None:
 
 
 class _Instance:
-    """An fmpy Model Exchange instance of an FMI 2.0 or 3.0 FMU, initialised with ``parameters``
-    and ``inputs`` and in continuous-time mode: states, derivatives, inputs, directional
-    derivatives in one interface."""
+    """A Model Exchange instance of an FMI 2.0 or 3.0 FMU (``cosim.fmi.pool.open_instance``, the
+    project's one place that creates FMU instances), initialised with ``parameters`` and
+    ``inputs`` and in continuous-time mode: states, derivatives, inputs, directional derivatives
+    in one interface."""
 
     def __init__(self, path: Path, md, parameters: dict, inputs: dict):
-        from fmpy import extract
+        from cosim.fmi.pool import open_instance
 
         self.fmi3 = md.fmiVersion.startswith("3")
-        if self.fmi3:
-            from fmpy.fmi3 import FMU3Model as Model
-        else:
-            from fmpy.fmi2 import FMU2Model as Model
-        self.fmu = Model(guid=md.guid, unzipDirectory=extract(str(path)),
-                         modelIdentifier=md.modelExchange.modelIdentifier, instanceName="linearize")
+        self.instance = open_instance(path, md, "me", "linearize", None)
+        self.fmu = self.instance.fmu
         self.nx = len(md.derivatives)
         self.buf = np.zeros(self.nx)
         self.ptr = self.buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        self.fmu.instantiate()
         variables = {v.name: v for v in md.modelVariables}
         try:
             self._initialise(variables, parameters, inputs)
         except Exception as exc:  # fmpy raises for any error status
-            self.fmu.freeInstance()
+            self.instance.close()
             raise InputError(f"model = 'fmu': {path.name} failed to initialise with the model's "
                              f"parameters: {str(exc).splitlines()[0] if str(exc) else exc!r}"
                              ) from None
@@ -115,8 +111,7 @@ class _Instance:
         return self.fmu.getDirectionalDerivative(unknowns, [known], [1.0])
 
     def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
+        self.instance.close()
 
 
 def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> LinearModel:

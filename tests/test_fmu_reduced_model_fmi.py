@@ -141,6 +141,15 @@ def test_cosimulation_missing_state_is_one_line(pendulum_cs):
         _fmu_model(pendulum_cs, states=["theta", *PENDULUM_STATES[1:]], inputs=["force"])
 
 
+def test_cosimulation_needs_an_equilibrium(pendulum_cs):
+    """1e-3 rad off upright (set through the FMU's start parameter theta1_0) the pendulum falls:
+    refused, one line (measured free motion 0.0086 x the states' scales over a burst)."""
+    with pytest.raises(InputError, match=r"^model_parameters.about: the operating point is not "
+                       r"an equilibrium of the FMU \(.* 0.0086 x the states' scale in 10 steps\)"):
+        _fmu_model(pendulum_cs, states=PENDULUM_STATES, inputs=["force"],
+                   about={"theta1": 1e-3})
+
+
 def test_cosimulation_without_saved_states_is_one_line(vanderpol_cs_fmu):  # noqa: F811
     with pytest.raises(InputError, match=r"cannot save its state \(canGetAndSetFMUstate\)"):
         _fmu_model(vanderpol_cs_fmu, states=["x0", "x1"], inputs=["u0"])
