@@ -35,6 +35,9 @@ import numpy as np
 from cosim.errors import InputError
 from cosim.models.linear_model import LinearModel, linear_reduced_model
 
+#: keys of ``model_parameters`` for model = "fmu"
+MODEL_KEYS = ("fmu", "states", "inputs", "parameters", "about", "u_min", "u_max", "x_scale",
+              "u_scale", "identification")
 #: keys of ``identification`` (``cosim.models.fmu_identification.identify``)
 IDENTIFICATION_KEYS = {"step", "bursts", "burst_steps", "amplitude", "seed"}
 #: the file ``cosim wrap mujoco`` writes into the FMU (``cosim.fmus.mujoco_slave``)
@@ -42,7 +45,8 @@ MUJOCO_MANIFEST = "resources/mujoco_model/manifest.json"
 
 
 def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=None,
-                  x_scale=None, u_scale=None, u_min=None, u_max=None, identification=None):
+                  x_scale=None, u_scale=None, u_min=None, u_max=None, identification=None,
+                  **unknown):
     """The plant's own FMU linearised about an operating point (keys fmu, states, inputs,
     parameters, about; see the module docstring).
 
@@ -50,6 +54,9 @@ def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=Non
     every controller on this model; identification: settings of the Co-Simulation
     identification (``fmu_identification.identify``: step, bursts, burst_steps, amplitude, seed).
     """
+    if unknown:
+        raise InputError(f"model_parameters: unknown key '{sorted(unknown)[0]}' of model 'fmu' "
+                         f"(keys: {', '.join(MODEL_KEYS)})")
     path, md = _description(fmu)
     identification = dict(identification or {})
     bad = sorted(set(identification) - IDENTIFICATION_KEYS)
@@ -61,10 +68,13 @@ def reduced_model(fmu=None, states=None, inputs=None, parameters=None, about=Non
     variables = {v.name: v for v in md.modelVariables}
     _check_inputs(inputs, variables)
     _check_parameters(parameters, variables)
-    unknown = [k for k in about if k not in states and k not in inputs]
-    if unknown:
-        raise InputError(f"model_parameters.about: '{unknown[0]}' is neither a listed state nor "
-                         f"a listed input (states: {', '.join(states)}; inputs: {', '.join(inputs)})")
+    for k, v in about.items():
+        if k not in states and k not in inputs:
+            raise InputError(f"model_parameters.about: '{k}' is neither a listed state nor a "
+                             f"listed input (states: {', '.join(states)}; inputs: "
+                             f"{', '.join(inputs)})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f"model_parameters.about.{k} must be a number, got {v!r}")
     starts = start_values(md, inputs)
     about = {**{u: starts.get(u, 0.0) for u in inputs}, **about}
     lin = linearize(path, md, states, inputs, parameters, about, identification)

@@ -223,6 +223,23 @@ def test_bad_state_and_input_names_are_one_line(cartpole_fmu):
         fmu_model(cartpole_fmu, parameters={"pole.masss": 1.0})
     with pytest.raises(InputError, match=r"FMU file not found"):
         fmu_model(Path(cartpole_fmu).with_name("none.fmu"))
+    with pytest.raises(InputError, match=r"unknown key 'input' of model 'fmu' \(keys: fmu, "):
+        fmu_model(cartpole_fmu, input=["push"])
+    with pytest.raises(InputError, match=r"about: 'pole.x' is neither a listed state"):
+        fmu_model(cartpole_fmu, about={"pole.x": 0.1})
+
+
+@pytest.mark.parametrize("controller", ["lqr", "nmpc", "neural"])
+def test_bad_state_name_in_a_scenario_is_one_line(cartpole_fmu, tmp_path, controller):
+    """Through cosim.run: the component, then the model's message, on one line (exit 2)."""
+    import cosim
+
+    sc = _scenario(cartpole_fmu, controller, {"q": [1.0] * 4, "r": [0.1]})
+    sc["components"]["ctrl"]["parameters"]["model_parameters"]["states"][3] = "pole.v"
+    with pytest.raises(InputError, match=r"ctrl.*model_parameters.states must list each of the "
+                       r"FMU's joint positions and velocities once \('pole.v' is not one") as e:
+        cosim.run(sc, tmp_path / controller)
+    assert "\n" not in str(e.value) and e.value.exit_code == 2
 
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "cartpole_mujoco_lqr.toml"
