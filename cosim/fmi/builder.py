@@ -28,6 +28,7 @@ from pythonfmu.osutil import get_platform
 
 from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
 
@@ -174,8 +175,10 @@ def build_fmu(
     limits = {k: (float(lo), float(hi)) for k, (lo, hi) in (limits or {}).items()}
     if limits:
         declared["limits"] = sorted((k, list(v)) for k, v in limits.items())
-    digest = source_hash(script, packages, {**opts, **declared} if units or display_units
-                         or step_constraint or limits else opts, resources)
+    # "model_structure": builds since InitialUnknowns are declared (older cached FMUs lack them)
+    digest = source_hash(script, packages, {**opts, **declared, "model_structure": 2}
+                         if units or display_units or step_constraint or limits
+                         else {**opts, "model_structure": 2}, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -204,6 +207,7 @@ def build_fmu(
                     raise RuntimeError(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
+            declare_initial_unknowns(out)            # pythonfmu 0.7 leaves them out
             if units or display_units:
                 declare_units(out, units, display_units)
             if step_constraint:
