@@ -131,15 +131,12 @@ def test_lqr_on_fmu_model_equals_python_control(cartpole_fmu):
 
 
 def test_wrap_declares_ctrlrange_as_min_max(cartpole_fmu):
-    """`cosim wrap mujoco` writes the actuator's ctrlrange as the input's min/max; the model
-    description still passes fmpy's schema validation, and fmpy's full validation finds nothing
-    but the InitialUnknowns of the outputs, which pythonfmu 0.7 never lists (every pythonfmu
-    FMU has it)."""
+    """`cosim wrap mujoco` writes the actuator's ctrlrange as the input's min/max; the FMU still
+    passes fmpy's schema and full validation."""
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    problems = validate_fmu(str(cartpole_fmu))
-    assert [p for p in problems if not p.startswith("ModelStructure/InitialUnknowns")] == []
+    assert validate_fmu(str(cartpole_fmu)) == []
     md = read_model_description(str(cartpole_fmu), validate=True)
     push = next(v for v in md.modelVariables if v.name == "push")
     assert (float(push.min), float(push.max), float(push.start)) == (-20.0, 20.0, 0.0)
