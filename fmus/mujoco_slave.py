@@ -24,7 +24,9 @@ Variables (named after the model's own names; unnamed elements get ``joint3``, `
 - tunable parameters, written into the ``MjModel`` when set: ``<body>.mass`` (kg; the body's
   inertia is scaled with it), ``<joint>.stiffness`` (N/m or N m/rad), ``<joint>.damping`` (N s/m
   or N m s/rad), ``<joint>.armature`` (kg or kg m^2), ``<joint>.frictionloss`` (N or N m) --
-  per-dof fields apply to every dof of the joint -- and ``<actuator>.gear`` (first gear element).
+  per-dof fields apply to every dof of the joint -- and ``<actuator>.gear`` (first gear element);
+  their setters are module functions (``tunable_parameters``), which
+  ``cosim.models.mujoco_linearization`` also applies to the MjModel of a reduced model.
 
 State: ``getFMUstate``/``setFMUstate`` save and restore MuJoCo's full integration state
 (``mj_getState`` / ``mj_setState`` with ``mjSTATE_INTEGRATION``) with the parameter values.
