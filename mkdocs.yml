@@ -14,6 +14,7 @@ hooks:
 exclude_docs: |
   gen_reference.py
   README-build.md
+  README.front.md
 plugins:
   - search
   - mkdocstrings:
