@@ -27,9 +27,9 @@ def settings_page() -> str:
 
     classes = settings_classes()
     parts = ["# Component settings", "",
-             "Every key of a controller's or source's `parameters` table, generated from its "
-             "settings dataclass (`cosim.settings.setting` fields) when the site is built. "
-             "`cosim describe NAME` prints the same table for one entry.", ""]
+             ("Every key of a controller's or source's `parameters` table, generated from its "
+              "settings dataclass (`cosim.settings.setting` fields) when the site is built. "
+              "`cosim describe NAME` prints the same table for one entry."), ""]
     for name in sorted(classes):
         parts += [f"## `{name}`", "", markdown_table(classes[name], name).strip(), ""]
     return "\n".join(parts)
@@ -53,8 +53,8 @@ def cli_page() -> str:
 
     parser = build_parser()
     parts = ["# Command line", "",
-             "The help of `cosim` and of each command, generated from the argument parser "
-             "(`cosim.cli.build_parser`) when the site is built.", "",
+             ("The help of `cosim` and of each command, generated from the argument parser "
+              "(`cosim.cli.build_parser`) when the site is built."), "",
              "```text", _help(parser), "```", ""]
     for name, sub in sorted(_subparsers(parser).items()):
         parts += [f"## `cosim {name}`", "", "```text", _help(sub), "```", ""]

@@ -27,7 +27,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 FENCE = re.compile(r"^(?P<marker><!-- docs-test: (?P<what>[^>]*?) -->\n)?```(?P<lang>python|toml)[^\n]*\n"
-                   r"(?P<code>.*?)^```\s*$", re.M | re.S)
+                   r"(?P<code>.*?)^```\s*$", re.MULTILINE | re.DOTALL)
 
 
 @dataclass

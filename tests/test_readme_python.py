@@ -1,6 +1,6 @@
-"""README's "From Python" block runs as written from a plain script, and ``cosim.sweep`` called
-at the top level of a script (no ``if __name__ == "__main__":``) stops with one line saying what
-to add instead of Dask's "Nanny failed to start"."""
+"""``cosim.sweep`` called at the top level of a script (no ``if __name__ == "__main__":``) stops with one line saying what
+to add instead of Dask's "Nanny failed to start".  (The documentation's "From Python" block
+runs in tests/test_docs_examples.py.)"""
 from __future__ import annotations
 
 import os
@@ -9,9 +9,7 @@ import sys
 import textwrap
 from pathlib import Path
 
-import pytest
 
-from conftest import ROOT
 
 SWEEP = textwrap.dedent("""
     name = "tiny"
@@ -23,12 +21,6 @@ SWEEP = textwrap.dedent("""
     [sweep]
     "components.src.parameters.amplitude" = [1.0, 2.0]
 """)
-
-
-def readme_block() -> str:
-    text = (ROOT / "README.md").read_text()
-    start = text.index("### From Python\n\n```python\n") + len("### From Python\n\n```python\n")
-    return text[start:text.index("```", start)]
 
 
 def _run(script: Path, cwd: Path) -> subprocess.CompletedProcess:
@@ -56,17 +48,3 @@ def test_the_same_sweep_under_the_guard_runs(tmp_path):
     r = _run(script, tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().splitlines()[-1] == "2 0"
-
-
-@pytest.mark.slow
-def test_readme_python_block_runs_as_written(tmp_path):
-    (tmp_path / "scenarios").symlink_to(ROOT / "scenarios")
-    script = tmp_path / "example.py"
-    script.write_text(readme_block())
-    r = _run(script, tmp_path)
-    assert r.returncode == 0, r.stderr[-3000:]
-    lines = r.stdout.strip().splitlines()
-    ok, cost, path = lines[0].split()
-    assert ok == "True" and float(cost) > 0 and path.endswith("results.csv")
-    assert "0" == lines[-1]                                   # the regression case passed
-    assert any(line.split() == ["3", "0"] for line in lines)  # 3 sweep runs, none failed

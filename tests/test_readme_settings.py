@@ -1,13 +1,15 @@
-"""README's per-component key tables agree with the components' Settings dataclasses.
+"""The documentation's per-component key tables agree with the components' Settings dataclasses.
 
-For every registered controller or source whose class has a ``Settings`` dataclass, README holds
-a table (between ``<!-- settings:NAME -->`` markers) listing exactly its field names, in order,
-and README holds no table for a component without one.  Refresh the tables after a change with
-``python -m cosim.settings --readme README.md``.
+For every registered controller or source whose class has a ``Settings`` dataclass, the site's
+settings page (``docs/gen_reference.py``, run by ``mkdocs build``) holds a table (between
+``<!-- settings:NAME -->`` markers) listing exactly its field names, in order, and no table for a
+component without one.  ``cosim.settings.refresh_readme`` keeps the same tables in any markdown
+file (``python -m cosim.settings --readme FILE``).
 """
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -16,21 +18,29 @@ from conftest import ROOT
 from cosim.settings import (documented_names, markdown_table, refresh_readme, setting,
                             settings_classes, table_keys)
 
-README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 
-def test_every_settings_dataclass_has_its_readme_table():
+def _settings_page() -> str:
+    spec = importlib.util.spec_from_file_location("gen_reference", ROOT / "docs" / "gen_reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.settings_page()
+
+
+def test_every_settings_dataclass_has_its_table_on_the_site():
+    page = _settings_page()
     classes = settings_classes()
+    assert len(classes) >= 10                     # the bundled controllers and sources
     for name, cls in classes.items():
         fields = [f.name for f in dataclasses.fields(cls) if f.init]
-        assert table_keys(README, name) == fields, (
-            f"README's key table of '{name}' is out of date: run python -m cosim.settings --readme README.md")
-    stale = sorted(set(documented_names(README)) - set(classes))
-    assert not stale, f"README documents settings of {stale}, which have no Settings dataclass"
+        assert table_keys(page, name) == fields, f"the settings page's table of '{name}' is wrong"
+    stale = sorted(set(documented_names(page)) - set(classes))
+    assert not stale, f"the settings page documents {stale}, which have no Settings dataclass"
 
 
-def test_refreshing_readme_changes_nothing():
-    assert refresh_readme(README, settings_classes()) == README
+def test_refreshing_the_generated_tables_changes_nothing():
+    page = _settings_page().replace("# Component settings", "## Component settings", 1)
+    assert refresh_readme(page, settings_classes()) == page
 
 
 @dataclass
