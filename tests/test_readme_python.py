@@ -9,8 +9,6 @@ import sys
 import textwrap
 from pathlib import Path
 
-
-
 SWEEP = textwrap.dedent("""
     name = "tiny"
     [simulation]
