@@ -9,7 +9,8 @@
   ``cosim.run`` with ``stop_time`` cut to at most 0.5 s; the run must complete.
 - An HTML comment on the line before a block steers it: ``<!-- docs-test: skip REASON -->``,
   ``<!-- docs-test: slow -->`` (``@pytest.mark.slow``), ``<!-- docs-test: needs MODULE -->``
-  (skipped while MODULE is not importable).
+  (skipped while MODULE is not importable); several are joined by ``;``
+  (``<!-- docs-test: slow; needs MODULE -->``).
 """
 from __future__ import annotations
 
@@ -37,6 +38,10 @@ class Example:
     lang: str
     code: str
     marker: str
+
+    @property
+    def markers(self) -> list[str]:
+        return [m.strip() for m in self.marker.split(";") if m.strip()]
 
     @property
     def id(self) -> str:
@@ -67,7 +72,7 @@ def examples() -> list[Example]:
 def _params():
     out = []
     for ex in examples():
-        marks = [pytest.mark.slow] if ex.marker == "slow" else []
+        marks = [pytest.mark.slow] if "slow" in ex.markers else []
         out.append(pytest.param(ex, id=ex.id, marks=marks))
     return out
 
@@ -93,15 +98,16 @@ def folders(tmp_path_factory):
 
 
 def _skip_reason(ex: Example) -> str | None:
-    if ex.marker.startswith("skip"):
-        return ex.marker[4:].strip() or "marked skip"
-    if ex.marker.startswith("needs "):
-        module = ex.marker[6:].strip()
-        try:
-            if importlib.util.find_spec(module) is None:
+    for marker in ex.markers:
+        if marker.startswith("skip"):
+            return marker[4:].strip() or "marked skip"
+        if marker.startswith("needs "):
+            module = marker[6:].strip()
+            try:
+                if importlib.util.find_spec(module) is None:
+                    return f"needs {module}"
+            except ModuleNotFoundError:
                 return f"needs {module}"
-        except ModuleNotFoundError:
-            return f"needs {module}"
     return None
 
 
