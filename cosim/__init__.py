@@ -66,3 +66,21 @@ def regress(suite, out=None, **options):
     from cosim.regress import run_suite
 
     return run_suite(suite, out, **options)
+
+
+class _Package(type(_os)):
+    """The ``cosim`` package's module type: importing the sub-modules ``cosim.sweep`` and
+    ``cosim.regress`` leaves the functions ``cosim.sweep`` and ``cosim.regress`` in place.
+
+    The import system binds a sub-module to the package attribute of its name, which would turn
+    ``cosim.sweep`` into a module after its first call (a second call: "'module' object is not
+    callable").  The sub-modules stay in ``sys.modules`` (``from cosim.sweep import ...``).
+    """
+
+    def __setattr__(self, name, value):
+        if name in ("sweep", "regress") and isinstance(value, type(_os)):
+            return
+        super().__setattr__(name, value)
+
+
+__import__("sys").modules[__name__].__class__ = _Package
