@@ -13,6 +13,7 @@ hooks:
   - docs/gen_reference.py
 exclude_docs: |
   gen_reference.py
+  reference/package_functions.md
   README-build.md
   README.front.md
 plugins:
@@ -37,6 +38,9 @@ markdown_extensions:
   - pymdownx.details
   - pymdownx.highlight
   - pymdownx.inlinehilite
+  - pymdownx.snippets:
+      base_path: [docs]
+      check_paths: true
   - pymdownx.superfences:
       custom_fences:
         - name: mermaid

@@ -1,8 +1,9 @@
 """Generate the reference pages that come from the code: settings tables and the CLI.
 
 Writes ``docs/reference/settings.md`` (every controller's and source's settings, from
-``cosim.settings``) and ``docs/reference/cli.md`` (the argparse help of ``cosim`` and each
-command).  Run it as a script (``python docs/gen_reference.py``) or let ``mkdocs build`` run it:
+``cosim.settings``), ``docs/reference/cli.md`` (the argparse help of ``cosim`` and each
+command) and ``docs/reference/package_functions.md`` (``cosim.sweep`` and ``cosim.regress``,
+included into the Python API page).  Run it as a script (``python docs/gen_reference.py``) or let ``mkdocs build`` run it:
 ``mkdocs.yml`` lists this file under ``hooks:``, and ``on_pre_build`` below calls ``main``.
 A file is rewritten only when its text changes, so ``mkdocs serve`` does not rebuild in a loop.
 """
@@ -63,10 +64,29 @@ def cli_page() -> str:
     return "\n".join(parts)
 
 
+def package_functions(names: tuple[str, ...] = ("sweep", "regress")) -> str:
+    """Markdown of the ``cosim`` package functions whose names its sub-modules share.
+
+    mkdocstrings (griffe) resolves ``cosim.sweep`` to the module ``cosim/sweep.py``, so these are
+    read from ``cosim/__init__.py``'s syntax tree: signature and docstring, nothing imported.
+    """
+    import ast
+
+    tree = ast.parse((OUT.parent.parent / "cosim" / "__init__.py").read_text(encoding="utf-8"))
+    parts = []
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name in names:
+            doc = (ast.get_docstring(node) or "").replace("``", "`")
+            parts += [f"### `cosim.{node.name}`", "", "```python",
+                      f"cosim.{node.name}({ast.unparse(node.args)})", "```", "", doc, ""]
+    return "\n".join(parts)
+
+
 def main() -> int:
     OUT.mkdir(exist_ok=True)
     _write(OUT / "settings.md", settings_page())
     _write(OUT / "cli.md", cli_page())
+    _write(OUT / "package_functions.md", package_functions())
     return 0
 
 
