@@ -33,6 +33,11 @@ CASES = {
     # masses +50 % (cart and both links), no springs: a mismatch no setting was tuned for
     "mass50": (BUNDLED, {"k1": 0.0, "k2": 0.0, "m0": 2.25, "m1": 0.75, "m2": 1.125},
                "plant.theta1"),
+    # the MuJoCo scenario without its mismatch (the model's own physics): a check of the NMPC
+    "mujoco_nominal": (MUJOCO, {k: 0.0 for k in ("hinge1.stiffness", "hinge2.stiffness",
+                                                 "hinge1.damping", "hinge2.damping",
+                                                 "hinge1.armature", "hinge2.armature",
+                                                 "cart.damping")}, "plant.hinge1.q"),
     "mujoco_mass50": (MUJOCO, {"cart.mass": 2.25, "link1.mass": 0.75, "link2.mass": 1.125},
                       "plant.hinge1.q"),
 }
@@ -52,6 +57,10 @@ COLUMNS = {
     "adaptive": ("nmpc", lambda p: {"adaptive": True, **{k: None for k in _TUNED}}),
     "adaptive_paper": ("nmpc", lambda p: {"adaptive": True, "defect_update": "paper",
                                           **{k: None for k in _TUNED}}),
+    "adaptive_rls": ("nmpc", lambda p: {"adaptive": True, "defect_update": "rls",
+                                        **{k: None for k in _TUNED}}),
+    "adaptive_nlms": ("nmpc", lambda p: {"adaptive": True, "defect_update": "nlms",
+                                         **{k: None for k in _TUNED}}),
     "adaptive_obs": ("nmpc", lambda p: {"adaptive": True, "disturbance_observer": True,
                                         **{k: None for k in _TUNED}}),
 }

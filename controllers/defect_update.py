@@ -138,3 +138,19 @@ class OutputLayerNLMS:
             set_output_layer(self.net, theta)
         self.net.loss_history.append(e0)
         return e0
+
+
+def output_layer_update(net, kind: str, *, forgetting: float = 1.0, p0: float = 100.0,
+                        eta: float = 0.5, where: str = "defect_update"):
+    """The updater of ``kind`` ("rls", "nlms") for ``net``, or None for "paper" (the network's
+    own train_step).  ValueError naming ``where`` for a bad setting."""
+    try:
+        if kind == "paper":
+            return None
+        if kind == "rls":
+            return OutputLayerRLS(net, forgetting=forgetting, p0=p0)
+        if kind == "nlms":
+            return OutputLayerNLMS(net, eta=eta)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    raise ValueError(f"{where}: defect_update must be 'paper', 'rls' or 'nlms', got {kind!r}")

@@ -73,6 +73,7 @@ import numpy as np
 from cosim.component import ComponentError, PythonComponent
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.defect_update import output_layer_update
 from cosim.controllers.mpc.parts import (DirectActuation, FallbackContext, HoldFallback,
                                           LQRFallback, SettingsReference, StateMeasurement)
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
@@ -134,6 +135,14 @@ class NMPCSettings:
     output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
     defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
     clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
+    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
+                                 doc="how the network learns: the paper's steepest-descent "
+                                 "steps (Eqs. 6-8), or recursive least squares / normalised LMS "
+                                 "on its output layer, each sample once "
+                                 "(cosim.controllers.defect_update)")
+    rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
+    rls_p0: float = setting(100.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0)")
+    nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")
     train_iterations: int = setting(1, min=1, doc="training steps per steering window")
     training_windows: int = setting(1, min=1, doc="past windows in each training batch")
     seed: int = setting(0, doc="seed of the network's random input weights")
@@ -220,6 +229,9 @@ class NMPCController(PythonComponent):
                                            else HoldFallback())
         self.fallback.reset(t0)
         self.net = self._network()
+        self.updater = None if self.net is None else output_layer_update(
+            self.net, self.p("defect_update"), forgetting=self.p("rls_forgetting"),
+            p0=self.p("rls_p0"), eta=self.p("nlms_step"), where=f"component '{self.name}'")
         self.gate = None if self.net is None else self._make_gate()
         self.p_m = None if self.net is None else self._used_params()
         corner = float(self.p("train_lowpass"))
@@ -328,7 +340,11 @@ class NMPCController(PythonComponent):
             if self.train_filter is not None:   # only rows after the filter's start-up
                 samples = self.train_filter(*samples, h=h)
                 samples = tuple(s[self.train_filter.settled] for s in samples)
-            if len(samples[0]):
+            if len(samples[0]) and self.updater is not None:   # recursive: newest samples
+                loss = self.updater.step(samples)
+                if math.isfinite(loss):
+                    self.losses.append((tm, loss))
+            elif len(samples[0]):
                 self.history.append(samples)
                 self.history = self.history[-int(self.p("training_windows")):]
                 I = np.vstack([s[0] for s in self.history])
