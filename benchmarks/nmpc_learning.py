@@ -75,16 +75,17 @@ def scenario(case: str, column: str, stop: float, extra: dict | None = None) -> 
     sc["components"]["plant"].setdefault("parameters", {}).update(plant)
     kind, params = COLUMNS[column]
     ctrl = sc["components"]["ctrl"]
-    base = {**ctrl["parameters"], **(extra or {})}
+    base = dict(ctrl["parameters"])
     if kind == "lqr":
         ctrl["controller"] = "lqr"
         ctrl["parameters"] = {"model": base["model"], "q": base["q"], "r": base["r"],
-                              **params(base)}
+                              **params(base),
+                              **{k: v for k, v in (extra or {}).items() if k in ("q", "r")}}
         sc["connections"] = [c for c in sc["connections"] if "-> ctrl.der_" not in c]
         sc["output"]["variables"] = [v for v in sc["output"]["variables"]
                                      if not v.startswith("ctrl.") or v == "ctrl.force"]
     else:
-        new = {**base, **params(base)}
+        new = {**base, **params(base), **(extra or {})}
         ctrl["parameters"] = {k: v for k, v in new.items() if v is not None}
     return sc
 
