@@ -2,7 +2,7 @@
 scenarios and on mismatches nobody tuned the learning for (issue 24, items 3 and 5).
 
     python benchmarks/nmpc_learning.py [--cases mujoco springs mass50] [--stop 5 20]
-                                       [--columns lqr nmpc_off adaptive ...] [--json FILE]
+        [--weights scenario|robust] [--columns lqr nmpc_off adaptive ...] [--json FILE]
 
 Every case is one of the two adaptive NMPC scenarios (``scenarios/pendulum_mujoco_nmpc_adaptive.toml``,
 ``scenarios/pendulum_nmpc_adaptive.toml``) with its plant parameters possibly changed
@@ -40,6 +40,18 @@ CASES = {
                                                  "cart.damping")}, "plant.hinge1.q"),
     "mujoco_mass50": (MUJOCO, {"cart.mass": 2.25, "link1.mass": 0.75, "link2.mass": 1.125},
                       "plant.hinge1.q"),
+}
+
+#: controller weights: the scenarios' own, or weights for which the learning-off controllers are
+#: robustly stable on the mismatches.  With the scenarios' q, r and grid_step = 0.05 s the NMPC's
+#: law is the discrete LQR of its grid step (checked: its first-control gain equals
+#: control.dlqr of the ZOH model to 3 digits), and on the linearised MuJoCo mismatch (springs,
+#: dampers, cart friction) that law has a closed-loop pole at +0.63 1/s (the continuous LQR
+#: +0.29): learning off the pendulum is lost.  "robust" (grid 0.02 s, r = 0.01, cart-velocity
+#: weight 10): poles at most -0.29 (MuJoCo mismatch), -0.39 (springs), -1.15 (masses +50 %).
+WEIGHTS = {
+    "scenario": {},
+    "robust": {"grid_step": 0.02, "r": [0.01], "q": [10.0, 50.0, 50.0, 10.0, 1.0, 1.0]},
 }
 
 #: the scenarios' own learning settings (tuned on these scenarios)
@@ -126,10 +138,12 @@ def main(argv=None) -> int:
     ap.add_argument("--columns", nargs="+", default=list(COLUMNS), choices=COLUMNS)
     ap.add_argument("--stop", type=float, nargs="+", default=[5.0, 20.0])
     ap.add_argument("--out", type=Path, default=ROOT / "results/nmpc_learning")
+    ap.add_argument("--weights", default="scenario", choices=WEIGHTS)
     ap.add_argument("--ctrl", type=json.loads, default={}, metavar="JSON",
                     help="controller parameters set in every column, e.g. '{\"r\": [0.01]}'")
     ap.add_argument("--json", type=Path, default=None, help="also write the runs to this file")
     a = ap.parse_args(argv)
+    a.ctrl = {**WEIGHTS[a.weights], **a.ctrl}
     runs = []
     for stop in a.stop:
         for case in a.cases:
@@ -139,7 +153,8 @@ def main(argv=None) -> int:
                 except Exception as exc:     # e.g. a setting this branch does not have
                     r = {"case": case, "column": column, "stop": stop, "cost": math.nan,
                          "error": f"{type(exc).__name__}: {exc}".splitlines()[0], "lost": True}
-                print(f"{case:14s} {column:15s} {stop:5g} s: cost {r['cost']:10.4g}"
+                r["weights"] = a.weights
+                print(f"{a.weights:8s} {case:14s} {column:15s} {stop:5g} s: cost {r['cost']:10.4g}"
                       f"{'  LOST' if r['lost'] else ''}  failures {r.get('solver_failures')}"
                       f"  |theta1| last 1 s {r.get('theta1_last_s_max', math.nan):.4f}"
                       f"{'  ' + r['error'] if r.get('error') else ''}", flush=True)

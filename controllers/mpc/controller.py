@@ -2,11 +2,11 @@
 adaptive defect network (Bottasso et al. 2006, Eqs. 1-8), as a co-simulation component.
 
 Every steering window Ts the controller (1) takes the plant's measured response over the window
-just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, updates
-the network on them: by default (``defect_update = "rls"``) recursive least squares on its output
-layer, each new sample once (cosim.controllers.defect_update); with ``defect_update = "paper"``
-``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
-``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
+just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
+``train_iterations`` steepest-descent steps (Eqs. 6-8, ``defect_update = "paper"``, the
+default) on the samples of the last ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
+``defect_update = "rls"`` / ``"nlms"``: recursive least squares / normalised LMS on its output
+layer instead, each new sample once, cosim.controllers.defect_update;
 ``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.mpc.sample_filter,
 and no training until the filter's start-up has decayed, ``SampleLowpass.settle_samples``);
 (2) records the one-window prediction error of the model used for that window and, on the same
@@ -137,12 +137,12 @@ class NMPCSettings:
     output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
     defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
     clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
-    defect_update: str = setting("rls", choices=("paper", "rls", "nlms"),
-                                 doc="how the network learns: recursive least squares or "
-                                 "normalised LMS on its output layer, each sample once "
-                                 "(cosim.controllers.defect_update), or the paper's "
-                                 "steepest-descent steps (Eqs. 6-8: learning_rate, clip, "
-                                 "train_iterations, training_windows)")
+    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
+                                 doc="how the network learns: the paper's steepest-descent "
+                                 "steps (Eqs. 6-8: learning_rate, clip, train_iterations, "
+                                 "training_windows), or recursive least squares / normalised "
+                                 "LMS on its output layer, each sample once "
+                                 "(cosim.controllers.defect_update)")
     rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
     rls_p0: float = setting(100.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0)")
     nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")

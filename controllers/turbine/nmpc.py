@@ -515,9 +515,6 @@ class TurbineNMPCSettings(NMPCSettings):
         doc="CasADi nlpsol options (warm-started interior point)")
     fallback: str = setting("pi", choices=("hold", "pi"),
                             doc="after a failed solve: the baseline PI or the last plan")
-    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
-                                 doc="how the network learns (the turbine keeps the paper's "
-                                 "steepest-descent step, Eqs. 6-8)")
     defect_states: list[str] | None = setting(["rotor_speed", "tower_top_vel"],
                                               doc="states whose rates the network corrects")
     power_max: float | None = setting(None, unit="W", min=0.0,
