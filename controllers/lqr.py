@@ -2,7 +2,10 @@
 
 ``lqr_gain`` linearises ``model.f`` at (x_ref, u_ref, w_ref) with CasADi jacobians and solves the
 continuous (``control.lqr``) or, given a sample time, the zero-order-hold discrete
-(``control.dlqr``) problem.  ``LQRController`` applies u = sat(u_ref - K (x - x_ref)).
+(``control.dlqr``) problem.  ``LQRController`` applies u = sat(u_ref - K (x - x_ref)), or with
+``disturbance_observer = true`` the offset-free law u = sat(u_s - K (x_hat - x_s)) of
+``cosim.controllers.disturbance_observer`` (Pannocchia & Rawlings 2003, AIChE J. 49(2);
+Maeder, Borrelli & Morari 2009, Automatica 45(10)).
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from cosim.component import PythonComponent
+from cosim.controllers.disturbance_observer import ObserverSettings, observer_for
 from cosim.models.arrays import vector, weight_matrix
 from cosim.settings import setting
 
@@ -106,8 +110,8 @@ def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.nda
 
 
 @dataclass
-class LQRSettings:
-    """Settings of ``LQRController`` (the scenario's ``components.<name>.parameters``)."""
+class _LQRCore:
+    """The LQR's own settings (``LQRSettings`` adds the observer's after them)."""
 
     model: str = setting("pendulum", doc="reduced model name (entry-point group cosim.reduced_models)")
     model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory")
@@ -119,16 +123,24 @@ class LQRSettings:
     u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
     w_ref: list[float] | None = setting(None, doc="disturbances at the linearisation point (default zeros)")
     discrete: bool = setting(False, doc="design the discrete LQR of the ZOH discretisation")
-    dt: float | None = setting(None, unit="s", doc="sample time of the discrete design (default: the step size)")
+    dt: float | None = setting(None, unit="s", doc="sample time of the discrete design and of the observer (default: the step size)")
+
+
+@dataclass
+class LQRSettings(ObserverSettings, _LQRCore):
+    """Settings of ``LQRController`` (the scenario's ``components.<name>.parameters``)."""
 
 
 class LQRController(PythonComponent):
     """u = clip(u_ref - K (x - x_ref), u_min, u_max) for the reduced model named ``model``.
 
-    Inputs: the model's state names; outputs: its control names.  ``discrete = true`` designs
-    the discrete LQR for the sample time ``dt`` (s) or, if ``dt`` is not given, for the step h
-    the master uses for this component (redesigned if h changes).  Attribute ``K`` (nu x nx).
-    Settings: ``LQRSettings``.
+    Inputs: the model's state names (the ``measured_states`` with an observer); outputs: its
+    control names.  ``discrete = true`` designs the discrete LQR for the sample time ``dt`` (s)
+    or, if ``dt`` is not given, for the step h the master uses for this component (redesigned if
+    h changes).  Attribute ``K`` (nu x nx).  ``disturbance_observer = true`` adds the observer
+    (``observer``; discretised for ``dt`` or the step h) and the outputs ``d_hat[j]`` (the
+    estimate of the disturbance on the rate of ``disturbance_states[j]``, state unit/s) and
+    ``x_hat[i]`` for each unmeasured state i.  Settings: ``LQRSettings``.
     """
 
     Settings = LQRSettings
@@ -153,6 +165,22 @@ class LQRController(PythonComponent):
         self.units = dict(m.units)  # states in, controls out: the model's units
         self.K: np.ndarray | None = None
         self._K_dt: float | None = None
+        self.observer = None
+        if self.p("disturbance_observer"):
+            self._add_observer(where)
+
+    def _add_observer(self, where: str) -> None:
+        """The observer, its inputs (measured states only) and outputs (d_hat, x_hat)."""
+        m = self.model
+        Q = _weight(self.p("q"), m.nx, "q", m.name)
+        R = _weight(self.p("r"), m.nu, "r", m.name)
+        self.observer = observer_for(m, self.p, Q, R, self.x_ref, self.u_ref, self.w_ref,
+                                     f"{where}: disturbance observer")
+        meas = self.observer.design.measured_states
+        self.inputs = {s: v for s, v in self.inputs.items() if s in meas}
+        self.outputs.update(self.observer.outputs())
+        self._u_prev = self.u_ref.copy()
+        self._observing = False
 
     def _design(self, dt: float | None) -> None:
         self.K = lqr_gain(self.model, self.p("q"), self.p("r"), self.x_ref, self.u_ref,
@@ -167,13 +195,40 @@ class LQRController(PythonComponent):
         # else: designed on the first step, when the step size is known
 
     def _command(self) -> None:
+        if self.observer is not None:
+            return self._observed_command()
         x = np.array([self.inputs[s] for s in self.model.state_names], float)
         u = self.u_ref - self.K @ (x - self.x_ref)
         u = np.clip(u, self.u_min, self.u_max)
         self.outputs = {c: float(v) for c, v in zip(self.model.control_names, u)}
 
+    def _observed_command(self) -> None:
+        """u = sat(u_ref + du_s - K (dx_hat - dx_s)) from the observer's present estimate."""
+        obs = self.observer
+        dx_s, du_s = obs.target()
+        u = np.clip(self.u_ref + du_s - self.K @ (obs.x_hat - dx_s), self.u_min, self.u_max)
+        self._u_prev = u
+        self.outputs = {c: float(v) for c, v in zip(self.model.control_names, u)}
+        self.outputs.update(obs.outputs())
+
+    def _observe(self, h: float | None) -> None:
+        """Feed the observer the present measurement (the first one starts it, d_hat = 0)."""
+        obs, m = self.observer, self.model
+        ref = dict(zip(m.state_names, self.x_ref))
+        y = np.array([self.inputs[s] - ref[s] for s in obs.design.measured_states], float)
+        if h is None or not self._observing:
+            obs.reset(y)
+            self._observing = h is not None
+            return
+        dt = float(self.p("dt")) if self.p("dt") is not None else h
+        if obs.dt is None or not np.isclose(obs.dt, dt, rtol=1e-9, atol=0.0):
+            obs.discretize(dt)
+        obs.update(y, self._u_prev - self.u_ref)
+
     def init_outputs(self, t0: float) -> None:
         if self.K is not None:
+            if self.observer is not None:
+                self._observe(None)
             self._command()
 
     def step(self, t: float, h: float) -> None:
@@ -181,6 +236,8 @@ class LQRController(PythonComponent):
             self._K_dt is None or not np.isclose(self._K_dt, h, rtol=1e-9, atol=0.0)
         ):
             self._design(h)
+        if self.observer is not None:
+            self._observe(h)
         self._command()
 
     def metrics(self) -> dict[str, Any]:
