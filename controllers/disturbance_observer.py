@@ -189,6 +189,12 @@ class DisturbanceObserver:
         z_pred = self.Aa @ self.z + self.Ba @ np.asarray(du, float) + self.ca
         self.z = z_pred + self.L @ (np.asarray(y, float) - self.Ca @ z_pred)
 
+    def correct(self, y: np.ndarray, dx_pred: np.ndarray) -> None:
+        """The measurement update with the gain L from a state deviation dx_pred (nx) predicted
+        by another model (e.g. the nonlinear one over the last sample), d held."""
+        z_pred = np.concatenate([np.asarray(dx_pred, float).reshape(-1), self.d_hat])
+        self.z = z_pred + self.L @ (np.asarray(y, float) - self.Ca @ z_pred)
+
     @property
     def x_hat(self) -> np.ndarray:
         return self.z[:self.nx]
@@ -206,9 +212,12 @@ class DisturbanceObserver:
                     for i, s in enumerate(d.state_names) if s not in d.measured_states})
         return out
 
-    def target(self) -> tuple[np.ndarray, np.ndarray]:
+    def target(self, extra_rate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(dx_s, du_s) of the steady state under d_hat (and a known extra rate (nx), e.g. a
+        learned model correction at the reference)."""
         d = self.design
-        s = d.T @ -(d.f0 + d.Bd @ self.d_hat)
+        b = d.f0 + d.Bd @ self.d_hat
+        s = d.T @ -(b if extra_rate is None else b + np.asarray(extra_rate, float).reshape(-1))
         return s[:self.nx], s[self.nx:]
 
 
@@ -245,9 +254,17 @@ def _variances(v, n: int, label: str, where: str, positive: bool) -> np.ndarray:
     return a
 
 
-def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str) -> DisturbanceObserver:
+def disturbance_names(model, p) -> list[str]:
+    """The ``disturbance_states`` setting read by ``p`` or the model's default."""
+    dist = p("disturbance_states")
+    return default_disturbance_states(model) if dist is None else list(dist)
+
+
+def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str,
+                 Bd: np.ndarray | None = None) -> DisturbanceObserver:
     """The observer of the settings read by ``p(name)`` (``ObserverSettings`` keys) for
-    ``model`` linearised at (x_ref, u_ref, w_ref); Q (nx x nx), R (nu x nu) weigh the target.
+    ``model`` linearised at (x_ref, u_ref, w_ref); Q (nx x nx), R (nu x nu) weigh the target;
+    Bd: the disturbance matrix (None: from ``disturbance_states`` at this linearisation).
     ValueError (one line) for bad settings or an undetectable disturbance model."""
     import casadi as ca
 
@@ -255,13 +272,13 @@ def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str) -> Disturbance
 
     A, B = linearization(model, x_ref, u_ref, w_ref)
     f0 = np.array(ca.DM(model.f(x_ref, u_ref, w_ref))).reshape(-1)
-    dist = p("disturbance_states")
-    dist = default_disturbance_states(model) if dist is None else list(dist)
+    dist = disturbance_names(model, p)
     meas = p("measured_states")
     meas = list(model.state_names) if meas is None else list(meas)
     if not dist:
         raise ValueError(f"{where}: disturbance_states is empty")
-    Bd = disturbance_matrix(model.state_names, model.control_names, B, dist, where)
+    if Bd is None:
+        Bd = disturbance_matrix(model.state_names, model.control_names, B, dist, where)
     C = measurement_matrix(model.state_names, meas, where)
     check_detectable(A, Bd, C, where)
     qx = _variances(p("observer_qx"), model.nx, "observer_qx", where, False)

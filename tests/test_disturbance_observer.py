@@ -200,3 +200,68 @@ def test_pendulum_fmu_with_joint_springs_observer_lowers_cost(tmp_path):
                               "components.ctrl.parameters.disturbance_observer=true")
     assert observed["regulation_cost"] < 0.8 * plain["regulation_cost"]
     assert observed["final_state_norm"] < 0.1 * plain["final_state_norm"]
+
+
+# --- NMPC (cosim.controllers.mpc.offset_free) ---------------------------------------------------
+
+def _nmpc_with_force_offset(d, stop_time, **kw):
+    """NMPC on test_nmpc's RK4 pendulum (nominal parameters) whose force input carries a constant
+    offset d (N); returns the final state and the controller."""
+    import test_nmpc
+    from cosim.controllers.mpc.controller import NMPCController
+    from cosim.models.pendulum import PendulumParams
+
+    c = NMPCController("ctrl", prediction_window=0.5, steering_window=0.02, grid_step=0.05,
+                       q=np.diag(test_nmpc.Q).tolist(), r=[0.1], terminal_weight="lqr", **kw)
+    nominal = test_nmpc.plant_step
+
+    def offset_plant(p, h, sub=10):
+        F = nominal(p, h, sub)
+        x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 1)
+        return ca.Function("offset_plant", [x, u], F(x, u + d))
+
+    test_nmpc.plant_step = offset_plant
+    try:
+        _, X, _ = test_nmpc.closed_loop(c, PendulumParams(), [0, 0.1, -0.05, 0, 0, 0], stop_time)
+    finally:
+        test_nmpc.plant_step = nominal
+    return X[-1], c
+
+
+def test_nmpc_observer_removes_the_offset_of_a_constant_force():
+    from cosim.models.pendulum import linearize
+
+    d = 2.0
+    x, c = _nmpc_with_force_offset(d, 8.0)
+    assert abs(x[0]) > 0.3 and "d_hat[0]" not in c.outputs     # the plain NMPC's cart offset
+    x, c = _nmpc_with_force_offset(d, 8.0, disturbance_observer=True)
+    assert np.abs(x).max() < 1e-3 and c.metrics()["solver_failures"] == 0
+    _, B = linearize()        # the force enters the rate rows through D^-1: B[3:6] d
+    np.testing.assert_allclose([c.outputs[f"d_hat[{j}]"] for j in range(3)], B[3:, 0] * d,
+                               rtol=1e-3)
+    x, c = _nmpc_with_force_offset(d, 8.0, disturbance_observer=True, disturbance_states=["force"])
+    assert np.abs(x).max() < 1e-3 and c.outputs["d_hat[0]"] == pytest.approx(d, rel=1e-3)
+
+
+def test_nmpc_observer_runs_with_the_defect_network():
+    """The network trains on what d_hat leaves; together they stay offset-free."""
+    x, c = _nmpc_with_force_offset(
+        2.0, 8.0, disturbance_observer=True, adaptive=True, defect_states=["v", "omega1", "omega2"],
+        learning_rate=0.2, output_scale=[1.0, 1.0, 1.0], train_iterations=5, training_windows=25)
+    m = c.metrics()
+    assert np.abs(x).max() < 1e-3 and m["solver_failures"] == 0
+    assert np.isfinite(m["training_loss_last"])
+
+
+def test_nmpc_observer_settings_errors_one_line():
+    from cosim.controllers.mpc.controller import NMPCController
+
+    for kw, msg in ((dict(measured_states=["x"]), "measured_states is for the lqr controller only"),
+                    (dict(disturbance_states=["nope"]), "unknown disturbance state"),
+                    (dict(disturbance_states=["x", "theta1", "theta2", "v", "omega1", "omega2",
+                                              "force"]),
+                     "7 disturbances need at least 7 measured states, got 6")):
+        with pytest.raises(ValueError, match=msg) as exc:
+            c = NMPCController("ctrl", disturbance_observer=True, **kw)
+            c.setup(0.0)
+        assert "\n" not in str(exc.value)

@@ -73,6 +73,9 @@ import numpy as np
 from cosim.component import ComponentError, PythonComponent
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.disturbance_observer import ObserverSettings
+from cosim.controllers.mpc.offset_free import (OffsetFree, OffsetFreeMeasurement,
+                                               OffsetFreeReference)
 from cosim.controllers.mpc.parts import (DirectActuation, FallbackContext, HoldFallback,
                                           LQRFallback, SettingsReference, StateMeasurement)
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
@@ -88,8 +91,8 @@ Mat = list[float] | list[list[float]] | float | None
 
 
 @dataclass
-class NMPCSettings:
-    """Scenario keys of ``NMPCController`` (``components.<name>.parameters``)."""
+class _NMPCCore:
+    """The NMPC's own keys (``NMPCSettings`` adds the disturbance observer's after them)."""
 
     model: str = setting("pendulum", doc="reduced model name (cosim.reduced_models entry point)")
     model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder")
@@ -150,6 +153,12 @@ class NMPCSettings:
         "and at or above which it is not (linear between); one number: a hard switch")
 
 
+@dataclass
+class NMPCSettings(ObserverSettings, _NMPCCore):
+    """Scenario keys of ``NMPCController`` (``components.<name>.parameters``); the observer's
+    (``disturbance_observer`` ...): cosim.controllers.mpc.offset_free."""
+
+
 class NMPCController(PythonComponent):
     """Transcription NMPC with adaptive reduced model; see the module docstring.
 
@@ -175,12 +184,20 @@ class NMPCController(PythonComponent):
         self.model = m = model
         self.schedule = schedule or SettingsReference(lambda: self.settings, m.nx, m.nu)
         self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
+        self.offset_free = None     # disturbance observer (cosim.controllers.mpc.offset_free)
+        if self.p("disturbance_observer"):
+            self.offset_free = OffsetFree(m, self.p, f"component '{name}'")
+            self.schedule = OffsetFreeReference(self.schedule, self.offset_free)
+            self.measurement = OffsetFreeMeasurement(self.measurement, self.offset_free)
+            self.model = self.offset_free.model_d    # w carries d_hat from here on
         self.actuation = actuation or DirectActuation(self.schedule)
         self._fallback = fallback_policy
         self.inputs = {s: 0.0 for s in self.measurement.input_names}
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
         self.outputs.update({k: 0.0 for k in self.actuation.output_names})
+        if self.offset_free is not None:
+            self.outputs.update(self.offset_free.outputs())
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
                       "solve_time_ms": "ms", "prediction_error": "1",
                       **getattr(self.actuation, "units", {})}
@@ -232,7 +249,18 @@ class NMPCController(PythonComponent):
             warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
         self._predictors: dict[int, ca.Function] = {}
         self._f_maps: dict[int, ca.Function] = {}     # the model mapped over n samples
+        if self.offset_free is not None:
+            self._hook_observer()
         self._reset_run(t0)
+
+    def _hook_observer(self) -> None:
+        """The observer predicts with the NLP's model (network included) over each step."""
+        of = self.offset_free
+        of.predict = lambda x0, u, w, h: self._predict(x0, np.atleast_2d(u), w, h, self.p_m)
+        if self.net is not None:
+            f_aug, f = self.net.augment(self.model), self.model.f
+            of.rate_correction = lambda x, u, w: (np.array(f_aug(x, u, w, self.p_m))
+                                                  - np.array(f(x, u, w))).reshape(-1)
 
     def _reset_run(self, t0: float) -> None:
         self.t0 = self.t_last = self.t_plan = self.t_next = t0
@@ -278,12 +306,18 @@ class NMPCController(PythonComponent):
         if not needed:
             return None, None
         m = self.model
-        w_ref = vector(self.p("w_ref"), m.nw, "w_ref", default=0.0)
+        w_ref = vector(self.p("w_ref"), m.nw - self._nd, "w_ref", default=0.0)
+        w_ref = np.concatenate([w_ref, np.zeros(self._nd)])     # d_hat = 0 at t0
         x_ref, u_ref = self.schedule.reference(t0)
         try:
             return lqr_design(m, self.Q, self.R, x_ref, u_ref, w_ref)
         except ValueError as e:
             raise ValueError(f"component '{self.name}': {e}; use fallback = 'hold'") from None
+
+    @property
+    def _nd(self) -> int:
+        """Number of observer disturbances appended to w (0 without the observer)."""
+        return 0 if self.offset_free is None else self.offset_free.Bd.shape[1]
 
     # --- measurements -------------------------------------------------------------------------
     def _measure(self, t: float):
@@ -426,6 +460,8 @@ class NMPCController(PythonComponent):
         for c, v in zip(self.model.control_names, u):
             self.outputs[c] = float(v)
         self.outputs.update(self.actuation.outputs(tm, x, u))
+        if self.offset_free is not None:
+            self.outputs.update(self.offset_free.outputs())
         if self.windows_log:
             self.outputs["prediction_error"] = self.windows_log[-1][1]
 
