@@ -66,7 +66,8 @@ COLUMNS = {
     # the scenario as shipped: the paper's update with the scenario's tuned learning settings
     "adaptive_tuned": ("nmpc", lambda p: {"adaptive": True}),
     # the controller's default learning settings (the scenario's tuned ones removed)
-    "adaptive": ("nmpc", lambda p: {"adaptive": True, **{k: None for k in _TUNED}}),
+    "adaptive": ("nmpc", lambda p: {"adaptive": True, "defect_update": None,
+                                    **{k: None for k in _TUNED}}),
     "adaptive_paper": ("nmpc", lambda p: {"adaptive": True, "defect_update": "paper",
                                           **{k: None for k in _TUNED}}),
     "adaptive_rls": ("nmpc", lambda p: {"adaptive": True, "defect_update": "rls",
@@ -75,6 +76,9 @@ COLUMNS = {
                                          **{k: None for k in _TUNED}}),
     "adaptive_obs": ("nmpc", lambda p: {"adaptive": True, "disturbance_observer": True,
                                         **{k: None for k in _TUNED}}),
+    "adaptive_rls_obs": ("nmpc", lambda p: {"adaptive": True, "defect_update": "rls",
+                                            "disturbance_observer": True,
+                                            **{k: None for k in _TUNED}}),
 }
 
 

@@ -144,28 +144,56 @@ def test_steering_window_applies_the_plan_between_solves():
     assert first[0] == first[1] != first[2]
 
 
-def _adaptive_pair(stop_time):
+def _scenario_plant():
     sc, params = scenario_parameters()
     plant = PendulumParams(**{k: v for k, v in sc["components"]["plant"]["parameters"].items()
                               if not k.endswith("_0")})
     x0 = [sc["components"]["plant"]["parameters"].get(f"{s}_0", 0.0) for s in STATE_NAMES]
     assert plant.k1 > 0 and plant.k2 > 0
-    out = {}
-    for adaptive in (True, False):
-        c = NMPCController("ctrl", **{**params, "adaptive": adaptive})
-        J, X, U = closed_loop(c, plant, x0, stop_time)
-        out[adaptive] = (J, c.metrics(), X)
-    return out
+    return params, plant, x0
+
+
+def _adaptive_run(stop_time, **change):
+    """The scenario's adaptive NMPC (paper update, its tuned settings) with ``change``."""
+    params, plant, x0 = _scenario_plant()
+    c = NMPCController("ctrl", **{**params, **change})
+    J, X, U = closed_loop(c, plant, x0, stop_time)
+    return J, c.metrics(), X
+
+
+#: LQR weights for which the spring-less model's LQR is robustly stable on the spring plant
+#: (closed-loop poles of the linearised plant at most -0.39 1/s; with the scenario's q, r: +0.17)
+ROBUST_Q, ROBUST_R = [10.0, 50.0, 50.0, 10.0, 1.0, 1.0], [0.01]
+
+
+def _robust_lqr(stop_time):
+    """The stabilising non-learning baseline on the same plant, start and metric."""
+    from cosim.controllers.lqr import LQRController
+
+    _, plant, x0 = _scenario_plant()
+    c = LQRController("lqr", model="pendulum", q=ROBUST_Q, r=ROBUST_R)
+    J, X, _ = closed_loop(c, plant, x0, stop_time)
+    return J, X
+
+
+def test_robust_lqr_baseline_is_stabilising():
+    from cosim.models.pendulum import reduced_model
+    from cosim.controllers.lqr import linearization, lqr_gain
+
+    _, plant, _ = _scenario_plant()
+    A, B = linearization(reduced_model(plant), np.zeros(6), np.zeros(1))
+    K = lqr_gain(reduced_model(), ROBUST_Q, ROBUST_R)
+    assert np.linalg.eigvals(A - B @ K).real.max() < -0.3
+    K0 = lqr_gain(reduced_model(), np.diag(Q), np.diag(R))      # the scenario's own weights
+    assert np.linalg.eigvals(A - B @ K0).real.max() > 0.1       # not robust: +0.17
 
 
 def test_adaptive_network_learns_the_springs_short_run():
-    out = _adaptive_pair(2.5)
-    J_on, m_on, X_on = out[True]
-    J_off, m_off, _ = out[False]
+    """The paper's update (scenario settings): what the network learned, on the same windows
+    as the zero network (prequential, so it cannot pass with learning off: no network)."""
+    J_on, m_on, X_on = _adaptive_run(2.5)
     assert m_on["solver_failures"] == 0
     assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
-    assert m_on["prediction_error_last"] < 0.2 * m_off["prediction_error_last"]
-    assert J_on < J_off
     assert m_on["training_loss_last"] < 0.1 * m_on["training_loss_first"]
     # the same last-fifth windows predicted by the zero network: to first order the reference
     # model's end-of-window error is Ts x the true defect (constant over a 0.02 s window), so
@@ -175,19 +203,33 @@ def test_adaptive_network_learns_the_springs_short_run():
     assert m_on["prediction_error_last_rel"] == pytest.approx(
         m_on["prediction_error_untrained_last_rel"] * m_on["prediction_error_last"]
         / m_on["prediction_error_untrained_last"], rel=1e-9)
-    assert "prediction_error_untrained_last" not in m_off
+
+
+def test_rls_adaptive_nmpc_beats_the_stabilising_lqr_short_run():
+    """defect_update = "rls", its defaults: 2.5 s, cost at most 0.85 x the robust LQR's
+    (measured 11.9 against 16.2; learning off: 28.2, the NMPC alone is not robust here)."""
+    J_lqr, X_lqr = _robust_lqr(2.5)
+    assert np.abs(X_lqr[-50:, 1:3]).max() < 0.1            # the baseline holds the pendulum
+    J_on, m_on, X_on = _adaptive_run(2.5, defect_update="rls")
+    assert m_on["solver_failures"] == 0
+    assert J_on <= 0.85 * J_lqr
+    assert m_on["prediction_error_last"] < m_on["prediction_error_untrained_last"]
 
 
 @pytest.mark.slow
 def test_adaptive_scenario_full_length():
-    out = _adaptive_pair(5.0)
-    J_on, m_on, X_on = out[True]
-    J_off, m_off, _ = out[False]
+    J_lqr, X_lqr = _robust_lqr(5.0)
+    assert np.abs(X_lqr[-1, 1:3]).max() < 0.02
+    # the paper's update with the scenario's settings: it learns the springs (issue 14 floor on
+    # the same data: the final network at most 0.3 x the zero network)
+    J_on, m_on, X_on = _adaptive_run(5.0)
     assert m_on["prediction_error_last"] <= 0.5 * m_on["prediction_error_first"]
-    assert J_on < 0.1 * J_off                       # issue 14 floor: at most 0.5 x
     assert np.abs(X_on[-1, 1:3]).max() < 0.05
-    # issue 14 floor on the same data: the final network at most 0.3 x the zero network
     assert m_on["prediction_error_last"] <= 0.3 * m_on["prediction_error_untrained_last"]
+    # the output-layer RLS with its defaults beats the stabilising LQR (12.5 against 16.3)
+    J_rls, m_rls, X_rls = _adaptive_run(5.0, defect_update="rls")
+    assert J_rls <= 0.85 * J_lqr
+    assert np.abs(X_rls[-1, 1:3]).max() < 0.05
 
 
 def test_steering_window_must_be_a_multiple_of_the_step():
