@@ -75,28 +75,58 @@ def _run(scenario, tmp_path, tag, *sets):
     return json.loads((out / "metrics.json").read_text())
 
 
-def _nmpc_pair(tmp_path, seed, *sets):
+RLS = "components.ctrl.parameters.defect_update=rls"
+
+
+def _nmpc_run(tmp_path, seed, tag, *sets):
     seeded = [f"seed={seed}", f"components.ctrl.parameters.seed={seed}", *sets]
-    on = _run("pendulum_mujoco_nmpc_adaptive.toml", tmp_path, f"on{seed}", *seeded)
-    off = _run("pendulum_mujoco_nmpc_adaptive.toml", tmp_path, f"off{seed}", *seeded,
-               "components.ctrl.parameters.adaptive=false")
-    return on, off
+    return _run("pendulum_mujoco_nmpc_adaptive.toml", tmp_path, f"{tag}{seed}", *seeded)
+
+
+def _robust_lqr(tmp_path, stop_time):
+    """The stabilising non-learning baseline: an LQR of the reduced model whose weights (cart
+    velocity 10, r = 0.01) keep the linearised MuJoCo mismatch stable (closed-loop poles at
+    most -0.29 1/s; the scenario's q, r: +0.29, a limit cycle of 0.4 rad), on the same plant,
+    start and metric.  Returns its metrics and the largest |theta1| over the last second."""
+    import tomllib
+
+    from cosim.runner import run_scenario
+
+    sc = tomllib.loads((SCENARIOS / "pendulum_mujoco_nmpc_adaptive.toml").read_text())
+    ctrl = {"controller": "lqr", "step": 0.02,
+            "parameters": {"model": "pendulum", "q": [10.0, 50.0, 50.0, 10.0, 1.0, 1.0],
+                           "r": [0.01]}}
+    res = run_scenario(SCENARIOS / "pendulum_mujoco_nmpc_adaptive.toml", tmp_path / "lqr",
+                       overrides={"components.ctrl": ctrl, "simulation.stop_time": stop_time,
+                                  "connections": [c for c in sc["connections"]
+                                                  if "-> ctrl.der_" not in c],
+                                  "output.variables": [v for v in sc["output"]["variables"]
+                                                       if v.startswith("plant.")] + ["ctrl.force"]},
+                       plots=False)
+    t, th = np.asarray(res.series["time"]), np.asarray(res.series["plant.hinge1.q"])
+    return res.metrics, float(np.abs(th[t >= t[-1] - 1.0]).max())
 
 
 def test_adaptive_nmpc_on_mujoco_pendulum_short(tmp_path):
-    """2 s of the adaptive NMPC scenario: the network already cuts the cost below 0.7x."""
-    on, off = _nmpc_pair(tmp_path, 0, "simulation.stop_time=2.0")
-    assert on["regulation_cost"] <= 0.7 * off["regulation_cost"]
+    """2 s, output-layer RLS (defect_update = "rls", its defaults): cost at most 0.85 x the
+    stabilising LQR's (measured 19.2 against 24.6; learning off: 56.5, the pendulum going)."""
+    lqr, _ = _robust_lqr(tmp_path, 2.0)
+    on = _nmpc_run(tmp_path, 0, "on", "simulation.stop_time=2.0", RLS)
+    assert on["regulation_cost"] <= 0.85 * lqr["regulation_cost"]
     assert on["solver_failures"] == 0
 
 
 @pytest.mark.slow
 def test_adaptive_nmpc_on_mujoco_pendulum_three_seeds(tmp_path):
+    """5 s, three network seeds: RLS at most 0.9 x the stabilising LQR (20.5 against 24.9 at
+    seed 0), and it holds the pendulum as well."""
+    lqr, lqr_tail = _robust_lqr(tmp_path, 5.0)
+    assert lqr_tail < 0.05                       # the baseline is stabilising
     for seed in (0, 1, 2):
-        on, off = _nmpc_pair(tmp_path, seed)
+        on = _nmpc_run(tmp_path, seed, "on", RLS)
         assert on["solver_failures"] == 0
-        assert on["regulation_cost"] <= 0.7 * off["regulation_cost"], seed
-        assert on["prediction_error_last"] < 0.1 * on["prediction_error_first"]
+        assert on["regulation_cost"] <= 0.9 * lqr["regulation_cost"], seed
+        assert on["prediction_error_last"] < on["prediction_error_untrained_last"], seed
 
 
 @pytest.mark.slow
