@@ -27,7 +27,7 @@ def read(paths):
             continue
         for line in lines:
             m = LINE.match(line.strip())
-            if m:
+            if m and "interrupted" not in line:   # a run stopped by hand: see manual.log
                 w, case, col, stop, cost, lost, fail, tail = m.groups()
                 col = {"adaptive_paper": "adaptive"}.get(col, col)   # paper is the default
                 runs[(w, float(stop), case, col)] = (float(cost), bool(lost), fail, float(tail))
