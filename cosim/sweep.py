@@ -46,12 +46,23 @@ _log = logging.getLogger("cosim.sweep")
 
 @dataclass
 class SweepSummary:
+    """What ``cosim.sweep`` returns: the sweep directory, its ``sweep.csv`` (``table``), the
+    number of runs and of failed runs, the wall time (s) and one dict per run (``rows``: the
+    swept values, the run's scalar metrics, ``error`` for a failed run)."""
+
     out_dir: Path
     table: Path
     n_runs: int
     n_failed: int
     wall_time_s: float
     rows: list[dict[str, Any]]
+
+    def to_pandas(self):
+        """One row per run (the swept values, the run's scalar metrics, its error if any) as a
+        pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
 
 
 @dataclass
@@ -278,7 +289,14 @@ def _write_table(table: Path, rows: list[dict]) -> Path:
 
 def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done) -> dict[int, dict]:
     """Submit every job (its files scattered once per digest) and gather the results."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ModuleNotFoundError as exc:
+        from cosim.extras import missing_extra
+
+        if missing_extra(exc) is None:
+            raise
+        raise InputError(missing_extra(exc)) from None
 
     from cosim.shipping import run_job
 
@@ -286,6 +304,13 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
     if scheduler:
         client = Client(scheduler)
     else:
+        from cosim.main_guard import unguarded_call
+
+        where = unguarded_call()
+        if where is not None:  # every spawned worker would import the script and sweep again
+            raise InputError(f"cosim.sweep is called at the top level of {where}: put the call "
+                             "under `if __name__ == \"__main__\":` (the local cluster's worker "
+                             "processes import the script again)")
         n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=50)
