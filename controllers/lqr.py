@@ -123,7 +123,7 @@ class _LQRCore:
     u_max: list[float] | None = setting(None, doc="command upper bounds (default the model's u_ub)")
     w_ref: list[float] | None = setting(None, doc="disturbances at the linearisation point (default zeros)")
     discrete: bool = setting(False, doc="design the discrete LQR of the ZOH discretisation")
-    dt: float | None = setting(None, unit="s", doc="sample time of the discrete design and of the observer (default: the step size)")
+    dt: float | None = setting(None, unit="s", doc="sample time of the discrete design (default: the step size)")
 
 
 @dataclass
@@ -138,7 +138,7 @@ class LQRController(PythonComponent):
     control names.  ``discrete = true`` designs the discrete LQR for the sample time ``dt`` (s)
     or, if ``dt`` is not given, for the step h the master uses for this component (redesigned if
     h changes).  Attribute ``K`` (nu x nx).  ``disturbance_observer = true`` adds the observer
-    (``observer``; discretised for ``dt`` or the step h) and the outputs ``d_hat[j]`` (the
+    (``observer``; discretised for the step h) and the outputs ``d_hat[j]`` (the
     estimate of the disturbance on the rate of ``disturbance_states[j]``, state unit/s) and
     ``x_hat[i]`` for each unmeasured state i.  Settings: ``LQRSettings``.
     """
@@ -220,9 +220,8 @@ class LQRController(PythonComponent):
             obs.reset(y)
             self._observing = h is not None
             return
-        dt = float(self.p("dt")) if self.p("dt") is not None else h
-        if obs.dt is None or not np.isclose(obs.dt, dt, rtol=1e-9, atol=0.0):
-            obs.discretize(dt)
+        if obs.dt is None or not np.isclose(obs.dt, h, rtol=1e-9, atol=0.0):
+            obs.discretize(h)           # the observer predicts over the sample actually taken
         obs.update(y, self._u_prev - self.u_ref)
 
     def init_outputs(self, t0: float) -> None:
