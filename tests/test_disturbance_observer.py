@@ -265,3 +265,26 @@ def test_nmpc_observer_settings_errors_one_line():
             c = NMPCController("ctrl", disturbance_observer=True, **kw)
             c.setup(0.0)
         assert "\n" not in str(exc.value)
+
+
+def _mujoco_cost(tmp_path, name, *sets):
+    from cosim.runner import run_scenario
+
+    out = tmp_path / name
+    run_scenario(SCENARIOS / "pendulum_mujoco_nmpc_adaptive.toml", out, plots=False,
+                 overrides=list(sets))
+    m = json.loads((out / "metrics.json").read_text())
+    return m["regulation_cost"], m["ctrl"]["solver_failures"]
+
+
+@pytest.mark.slow
+def test_mujoco_adaptive_nmpc_with_observer_beats_the_observer_alone(tmp_path, adaptive="true"):
+    """MuJoCo pendulum (springs, dampers, armature, cart friction), 5 s: NMPC + observer with the
+    defect network against NMPC + observer with learning off, same start and seed (measured
+    25.4 against 100.2; benchmarks/observer_baselines.py).  ``adaptive = "false"`` in both runs
+    makes this fail (the learning-off check)."""
+    obs = "components.ctrl.parameters.disturbance_observer=true"
+    learned = _mujoco_cost(tmp_path, "learned", obs, f"components.ctrl.parameters.adaptive={adaptive}")
+    off = _mujoco_cost(tmp_path, "off", obs, "components.ctrl.parameters.adaptive=false")
+    assert learned[1] == 0 and off[1] == 0
+    assert learned[0] < 0.5 * off[0]
