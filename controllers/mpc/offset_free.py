@@ -29,6 +29,7 @@ import numpy as np
 
 from cosim.controllers.disturbance_observer import (disturbance_matrix, disturbance_names,
                                                     observer_for)
+from cosim.controllers.lqr import linearization
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
 
@@ -61,8 +62,6 @@ class OffsetFree:
         self.names = disturbance_names(model, p)
         if not self.names:
             raise ValueError(f"{where}: disturbance_states is empty")
-        from cosim.controllers.lqr import linearization
-
         x_ref = vector(p("x_ref"), model.nx, "x_ref", 0.0)
         u_ref = vector(p("u_ref"), model.nu, "u_ref", 0.0)
         self.nw = model.nw
