@@ -133,6 +133,22 @@ def target_map(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np
     return T
 
 
+def estimate_units(state_names, disturbance_states, measured_states, units) -> dict[str, str]:
+    """Units of ``d_hat[j]`` (the rate of a state's unit, or a control's unit) and of
+    ``x_hat[i]`` (each unmeasured state's) from the model's units (may be partial)."""
+    from cosim.models.units import rates
+
+    out = {}
+    for j, s in enumerate(disturbance_states):
+        u = rates({s: units[s]}).get(f"der_{s}") if s in state_names and s in units \
+            else units.get(s)
+        if u:
+            out[f"d_hat[{j}]"] = u
+    out.update({f"x_hat[{i}]": units[s] for i, s in enumerate(state_names)
+                if s not in measured_states and s in units})
+    return out
+
+
 @dataclass
 class ObserverDesign:
     """The continuous part of a design: linearisation A (nx x nx), B (nx x nu), the affine rate
@@ -211,6 +227,11 @@ class DisturbanceObserver:
         out.update({f"x_hat[{i}]": float(self.x_hat[i] + d.x_ref[i])
                     for i, s in enumerate(d.state_names) if s not in d.measured_states})
         return out
+
+    def output_units(self, units: dict) -> dict[str, str]:
+        """Units of ``outputs()`` from the model's units (name -> unit; may be partial)."""
+        d = self.design
+        return estimate_units(d.state_names, d.disturbance_states, d.measured_states, units)
 
     def target(self, extra_rate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(dx_s, du_s) of the steady state under d_hat (and a known extra rate (nx), e.g. a

@@ -179,6 +179,7 @@ class LQRController(PythonComponent):
         meas = self.observer.design.measured_states
         self.inputs = {s: v for s, v in self.inputs.items() if s in meas}
         self.outputs.update(self.observer.outputs())
+        self.units.update(self.observer.output_units(m.units))
         self._u_prev = self.u_ref.copy()
         self._observing = False
 

@@ -140,6 +140,20 @@ def test_default_disturbance_states_are_the_rate_rows():
     assert default_disturbance_states(spring_mass()) == ["v"]
 
 
+def test_estimate_outputs_carry_units():
+    from cosim.controllers.mpc.controller import NMPCController
+
+    c = LQRController("ctrl", q=[1.0] * 6, r=[1.0], disturbance_observer=True,
+                      measured_states=["x", "theta1", "theta2"],
+                      disturbance_states=["force", "omega1", "omega2"])
+    assert {k: v for k, v in c.units.items() if "hat" in k} == {
+        "d_hat[0]": "N", "d_hat[1]": "rad/s2", "d_hat[2]": "rad/s2",
+        "x_hat[3]": "m/s", "x_hat[4]": "rad/s", "x_hat[5]": "rad/s"}
+    assert set(c.inputs) == {"x", "theta1", "theta2"}
+    n = NMPCController("ctrl", disturbance_observer=True)
+    assert [n.units[f"d_hat[{j}]"] for j in range(3)] == ["m/s2", "rad/s2", "rad/s2"]
+
+
 def test_undetectable_disturbance_models_rejected_in_one_line():
     # x1' = x2 + d, x2' = -k x1 + u (no damping), x1 measured: a bias on x1' looks like x2
     A0 = np.array([[0.0, 1.0], [-K_SPRING / M, 0.0]])

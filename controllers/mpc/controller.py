@@ -201,6 +201,8 @@ class NMPCController(PythonComponent):
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
                       "solve_time_ms": "ms", "prediction_error": "1",
                       **getattr(self.actuation, "units", {})}
+        if self.offset_free is not None:
+            self.units.update(self.offset_free.output_units())
         self._make_gate()       # a bad gate setting fails here, adaptive or not
 
     def _make_gate(self) -> NetworkGate | None:

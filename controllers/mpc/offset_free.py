@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from cosim.controllers.disturbance_observer import (disturbance_matrix, disturbance_names,
-                                                    observer_for)
+                                                    estimate_units, observer_for)
 from cosim.controllers.lqr import linearization
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
@@ -118,6 +118,10 @@ class OffsetFree:
 
     def outputs(self) -> dict[str, float]:
         return {f"d_hat[{j}]": float(v) for j, v in enumerate(self.d_hat)}
+
+    def output_units(self) -> dict[str, str]:
+        m = self.model
+        return estimate_units(m.state_names, self.names, m.state_names, m.units)
 
 
 class OffsetFreeMeasurement:
