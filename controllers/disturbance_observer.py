@@ -249,7 +249,8 @@ class ObserverSettings:
     disturbance_observer: bool = setting(
         False, doc="offset-free control: estimate a constant disturbance d on the rates of "
         "disturbance_states (steady-state Kalman filter) and steer to the steady state that "
-        "cancels it (Pannocchia & Rawlings 2003; Maeder et al. 2009); outputs d_hat[j]")
+        "cancels it (Pannocchia & Rawlings 2003; Maeder et al. 2009); outputs d_hat[j]; lqr and "
+        "nmpc only (not nmpc_turbine)")
     disturbance_states: list[str] | None = setting(
         None, doc="states whose rates d enters, one component each (state unit/s); a control's "
         "name is a disturbance on that input (its unit, through B: matched).  Default: every "

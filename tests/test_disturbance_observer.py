@@ -279,6 +279,13 @@ def test_nmpc_observer_settings_errors_one_line():
             c = NMPCController("ctrl", disturbance_observer=True, **kw)
             c.setup(0.0)
         assert "\n" not in str(exc.value)
+    from cosim.controllers.mpc.parts import StateMeasurement
+    from cosim.models.pendulum import STATE_NAMES
+
+    with pytest.raises(ValueError, match="disturbance_observer needs the default reference and "
+                       "measurement"):       # an application's pieces (e.g. nmpc_turbine)
+        NMPCController("ctrl", disturbance_observer=True,
+                       measurement=StateMeasurement(STATE_NAMES, ()))
 
 
 def _mujoco_cost(tmp_path, name, *sets):

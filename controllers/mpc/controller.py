@@ -186,6 +186,10 @@ class NMPCController(PythonComponent):
         self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
         self.offset_free = None     # disturbance observer (cosim.controllers.mpc.offset_free)
         if self.p("disturbance_observer"):
+            if schedule is not None or measurement is not None:
+                raise ValueError(f"component '{name}': disturbance_observer needs the default "
+                                 "reference and measurement (it is not supported by "
+                                 f"{type(self).__name__}'s injected ones)")
             self.offset_free = OffsetFree(m, self.p, f"component '{name}'")
             self.schedule = OffsetFreeReference(self.schedule, self.offset_free)
             self.measurement = OffsetFreeMeasurement(self.measurement, self.offset_free)
