@@ -26,7 +26,9 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
+from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
 
@@ -85,12 +87,18 @@ def _package_files(root: Path) -> list[Path]:
     return files
 
 
+#: what this builder does to pythonfmu's archive, in the cache key: 2 = InitialUnknowns declared
+#: (``cosim.fmi.model_structure``; FMUs cached by older builds lack them)
+POST_PROCESSING = 2
+
+
 def source_hash(script: Path, packages: Iterable[str], options: dict | None = None,
                 resources: Mapping[str, Path] | None = None) -> str:
     """Hex digest of everything the FMU is built from (script, package files, options, extra
     resource folders, pythonfmu version)."""
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
+    h.update(f"post-processing {POST_PROCESSING}\0".encode())
     h.update(f"options {sorted((options or {}).items())}\0".encode())
     h.update(_STUB_PARENT.encode() + b"\0")
     h.update(b"script\0" + Path(script).read_bytes() + b"\0")
@@ -135,6 +143,7 @@ def build_fmu(
     units: Mapping[str, str] | None = None,
     display_units: Mapping[str, str] | None = None,
     step_constraint: tuple[str, str | None] | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
     force: bool = False,
 ) -> Path:
     """Build (or reuse from the cache) the FMU of a pythonfmu slave script; return its path.
@@ -149,6 +158,7 @@ def build_fmu(
         display_units: variable -> default display unit (``deg``, ``rpm``).
     step_constraint: (internal-step parameter, sub-steps parameter or None) of a slave with a
         fixed internal step, declared as a vendor annotation (``cosim.fmi.step_constraint``).
+    limits: variable -> (min, max) declared on Real variables (``cosim.fmi.limits_xml``).
     force: rebuild even if a cached FMU exists.
     Raises ValueError (missing script) or RuntimeError naming the script if pythonfmu fails.
     """
@@ -168,8 +178,11 @@ def build_fmu(
     declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
     if step_constraint:
         declared["step_constraint"] = list(step_constraint)
+    limits = {k: (float(lo), float(hi)) for k, (lo, hi) in (limits or {}).items()}
+    if limits:
+        declared["limits"] = sorted((k, list(v)) for k, v in limits.items())
     digest = source_hash(script, packages, {**opts, **declared} if units or display_units
-                         or step_constraint else opts, resources)
+                         or step_constraint or limits else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force:
         return target
@@ -198,9 +211,12 @@ def build_fmu(
                     raise RuntimeError(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
+            declare_initial_unknowns(out)            # pythonfmu 0.7 leaves them out
             if units or display_units:
                 declare_units(out, units, display_units)
             if step_constraint:
                 declare_step_constraint(out, *step_constraint)
+            if limits:
+                declare_limits(out, limits)
             os.replace(out, target)  # atomic on one file system
     return target
