@@ -13,8 +13,7 @@ import pytest
 from scipy.linalg import solve_discrete_are
 from scipy.signal import cont2discrete
 
-from cosim.controllers.disturbance_observer import (default_disturbance_states, kalman_gain,
-                                                    target_map)
+from cosim.controllers.disturbance_observer import default_disturbance_states, kalman_gain, target_map
 from cosim.controllers.lqr import LQRController
 from cosim.models import reduced_model
 from cosim.models.reduced import ReducedModel
@@ -222,6 +221,7 @@ def _nmpc_with_force_offset(d, stop_time, **kw):
     """NMPC on test_nmpc's RK4 pendulum (nominal parameters) whose force input carries a constant
     offset d (N); returns the final state and the controller."""
     import test_nmpc
+
     from cosim.controllers.mpc.controller import NMPCController
     from cosim.models.pendulum import PendulumParams
 

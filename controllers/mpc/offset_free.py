@@ -27,8 +27,12 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.disturbance_observer import (disturbance_matrix, disturbance_names,
-                                                    estimate_units, observer_for)
+from cosim.controllers.disturbance_observer import (
+    disturbance_matrix,
+    disturbance_names,
+    estimate_units,
+    observer_for,
+)
 from cosim.controllers.lqr import linearization
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
