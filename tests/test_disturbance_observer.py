@@ -13,8 +13,7 @@ import pytest
 from scipy.linalg import solve_discrete_are
 from scipy.signal import cont2discrete
 
-from cosim.controllers.disturbance_observer import (default_disturbance_states, kalman_gain,
-                                                    target_map)
+from cosim.controllers.disturbance_observer import default_disturbance_states, kalman_gain, target_map
 from cosim.controllers.lqr import LQRController
 from cosim.models import reduced_model
 from cosim.models.reduced import ReducedModel
@@ -140,6 +139,20 @@ def test_default_disturbance_states_are_the_rate_rows():
     assert default_disturbance_states(spring_mass()) == ["v"]
 
 
+def test_estimate_outputs_carry_units():
+    from cosim.controllers.mpc.controller import NMPCController
+
+    c = LQRController("ctrl", q=[1.0] * 6, r=[1.0], disturbance_observer=True,
+                      measured_states=["x", "theta1", "theta2"],
+                      disturbance_states=["force", "omega1", "omega2"])
+    assert {k: v for k, v in c.units.items() if "hat" in k} == {
+        "d_hat[0]": "N", "d_hat[1]": "rad/s2", "d_hat[2]": "rad/s2",
+        "x_hat[3]": "m/s", "x_hat[4]": "rad/s", "x_hat[5]": "rad/s"}
+    assert set(c.inputs) == {"x", "theta1", "theta2"}
+    n = NMPCController("ctrl", disturbance_observer=True)
+    assert [n.units[f"d_hat[{j}]"] for j in range(3)] == ["m/s2", "rad/s2", "rad/s2"]
+
+
 def test_undetectable_disturbance_models_rejected_in_one_line():
     # x1' = x2 + d, x2' = -k x1 + u (no damping), x1 measured: a bias on x1' looks like x2
     A0 = np.array([[0.0, 1.0], [-K_SPRING / M, 0.0]])
@@ -208,6 +221,7 @@ def _nmpc_with_force_offset(d, stop_time, **kw):
     """NMPC on test_nmpc's RK4 pendulum (nominal parameters) whose force input carries a constant
     offset d (N); returns the final state and the controller."""
     import test_nmpc
+
     from cosim.controllers.mpc.controller import NMPCController
     from cosim.models.pendulum import PendulumParams
 
@@ -265,3 +279,33 @@ def test_nmpc_observer_settings_errors_one_line():
             c = NMPCController("ctrl", disturbance_observer=True, **kw)
             c.setup(0.0)
         assert "\n" not in str(exc.value)
+    from cosim.controllers.mpc.parts import StateMeasurement
+    from cosim.models.pendulum import STATE_NAMES
+
+    with pytest.raises(ValueError, match="disturbance_observer needs the default reference and "
+                       "measurement"):       # an application's pieces (e.g. nmpc_turbine)
+        NMPCController("ctrl", disturbance_observer=True,
+                       measurement=StateMeasurement(STATE_NAMES, ()))
+
+
+def _mujoco_cost(tmp_path, name, *sets):
+    from cosim.runner import run_scenario
+
+    out = tmp_path / name
+    run_scenario(SCENARIOS / "pendulum_mujoco_nmpc_adaptive.toml", out, plots=False,
+                 overrides=list(sets))
+    m = json.loads((out / "metrics.json").read_text())
+    return m["regulation_cost"], m["ctrl"]["solver_failures"]
+
+
+@pytest.mark.slow
+def test_mujoco_adaptive_nmpc_with_observer_beats_the_observer_alone(tmp_path, adaptive="true"):
+    """MuJoCo pendulum (springs, dampers, armature, cart friction), 5 s: NMPC + observer with the
+    defect network against NMPC + observer with learning off, same start and seed (measured
+    25.4 against 100.2; benchmarks/observer_baselines.py).  ``adaptive = "false"`` in both runs
+    makes this fail (the learning-off check)."""
+    obs = "components.ctrl.parameters.disturbance_observer=true"
+    learned = _mujoco_cost(tmp_path, "learned", obs, f"components.ctrl.parameters.adaptive={adaptive}")
+    off = _mujoco_cost(tmp_path, "off", obs, "components.ctrl.parameters.adaptive=false")
+    assert learned[1] == 0 and off[1] == 0
+    assert learned[0] < 0.5 * off[0]

@@ -202,6 +202,10 @@ class NMPCController(PythonComponent):
         self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
         self.offset_free = None     # disturbance observer (cosim.controllers.mpc.offset_free)
         if self.p("disturbance_observer"):
+            if schedule is not None or measurement is not None:
+                raise ValueError(f"component '{name}': disturbance_observer needs the default "
+                                 "reference and measurement (it is not supported by "
+                                 f"{type(self).__name__}'s injected ones)")
             self.offset_free = OffsetFree(m, self.p, f"component '{name}'")
             self.schedule = OffsetFreeReference(self.schedule, self.offset_free)
             self.measurement = OffsetFreeMeasurement(self.measurement, self.offset_free)
@@ -217,6 +221,8 @@ class NMPCController(PythonComponent):
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
                       "solve_time_ms": "ms", "prediction_error": "1",
                       **getattr(self.actuation, "units", {})}
+        if self.offset_free is not None:
+            self.units.update(self.offset_free.output_units())
         self._make_gate()       # a bad gate setting fails here, adaptive or not
 
     def _make_gate(self) -> NetworkGate | None:

@@ -27,8 +27,13 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from cosim.controllers.disturbance_observer import (disturbance_matrix, disturbance_names,
-                                                    observer_for)
+from cosim.controllers.disturbance_observer import (
+    disturbance_matrix,
+    disturbance_names,
+    estimate_units,
+    observer_for,
+)
+from cosim.controllers.lqr import linearization
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
 
@@ -61,8 +66,6 @@ class OffsetFree:
         self.names = disturbance_names(model, p)
         if not self.names:
             raise ValueError(f"{where}: disturbance_states is empty")
-        from cosim.controllers.lqr import linearization
-
         x_ref = vector(p("x_ref"), model.nx, "x_ref", 0.0)
         u_ref = vector(p("u_ref"), model.nu, "u_ref", 0.0)
         self.nw = model.nw
@@ -119,6 +122,10 @@ class OffsetFree:
 
     def outputs(self) -> dict[str, float]:
         return {f"d_hat[{j}]": float(v) for j, v in enumerate(self.d_hat)}
+
+    def output_units(self) -> dict[str, str]:
+        m = self.model
+        return estimate_units(m.state_names, self.names, m.state_names, m.units)
 
 
 class OffsetFreeMeasurement:
