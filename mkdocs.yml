@@ -73,6 +73,7 @@ nav:
       - Regression suites: howto/regression.md
       - Faults, isolation, interrupts: howto/faults.md
       - Results files: howto/results-files.md
+  - Adaptation and baselines: adaptation.md
   - Paper experiments:
       - Overview: experiments/index.md
       - Double inverted pendulum: experiments/pendulum.md
