@@ -1,0 +1,195 @@
+"""Cases of benchmarks/adaptation.py: gymnasium's MuJoCo models, their mismatches and starts.
+
+Models (gymnasium 1.x, ``gymnasium/envs/mujoco/assets``), each wrapped by ``cosim wrap mujoco``:
+- ``inverted_pendulum`` (InvertedPendulum): cart-pole, one motor on the cart (ctrl +-3, gear 100);
+- ``inverted_double_pendulum`` (InvertedDoublePendulum): double pendulum on a cart (ctrl +-1,
+  gear 500);
+- ``reacher`` (Reacher): planar two-link arm, two joint motors (ctrl +-1, gear 200), regulated
+  from an offset to the straight arm (every configuration at rest is an equilibrium; gravity is
+  normal to the plane).  Its target joints (``target_x/_y``) are not in the controller's states.
+Left out, and why (checked with MuJoCo's linearisation about rest, ``mjd_transitionFD``):
+- Swimmer: the planar free root (``slider1``, ``slider2``, ``free_body_rot``) is not
+  controllable at first order about rest (controllability rank 5 of 10: propulsion by the fluid
+  is a second-order effect), and the task is swimming speed, not regulation;
+- Pusher: the object and goal slides (states 14-21) are reached only through contact
+  (controllability rank 14 of 22) and the task is pushing; the arm alone is a 7-joint Reacher
+  without gravity (zero gravity in the file);
+- Hopper, Walker2d, HalfCheetah, Ant, Humanoid, HumanoidStandup: floating bases whose equilibria
+  are ground-contact states (non-smooth dynamics; a smooth reduced ODE of the controllers does
+  not hold across contact changes);
+- Point: a ball resting on the floor (contact friction drives it) with "dummy actuators for
+  providing ranges" (the file's own comment).
+
+Weights (Bryson's rule, q_i = 1 / x_max_i^2, r = 1 / u_max^2 with u_max the ctrlrange; chosen
+once per model, the same for every controller and for the regulation-cost metric):
+- inverted_pendulum: slider 0.5 m, hinge 0.1 rad, rates 1 m/s, 1 rad/s, u 3 (ctrl units);
+- inverted_double_pendulum: slider 0.5 m, hinges 0.1 rad, rates 1 m/s, 1 rad/s, u 1;
+- reacher: joints 0.5 rad, rates 2 rad/s, u 1.
+
+Mismatches (set on the PLANT FMU's tunable parameters; the controllers' model keeps the file's
+values): ``mass`` every body +50 % (the slave scales the inertia with it; Reacher's joint
+armature, which dominates its inertia, +50 % too), ``gear`` every actuator gear -30 %,
+``spring`` joint springs (values below: about 30 % of the gravity stiffness m g l of each
+pendulum joint, a 1 rad/s cart spring; Reacher's about 10 % of its LQR's stiffness),
+``friction`` extra viscous damping and Coulomb friction (``frictionloss``, about 2 % of the
+cart's force, 5 % of Reacher's torque) on every joint, ``all`` the four at once.  The values
+below are absolute (the file's damping plus the extra).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: physical mismatches added to the plant, per model (SI units of the FMU's parameters)
+SPRINGS = {
+    "inverted_pendulum": {"slider.stiffness": 15.0, "hinge.stiffness": 4.5},
+    "inverted_double_pendulum": {"slider.stiffness": 20.0, "hinge.stiffness": 11.0,
+                                 "hinge2.stiffness": 3.7},
+    "reacher": {"joint0.stiffness": 40.0, "joint1.stiffness": 40.0},  # ~10 % of the LQR's
+}
+FRICTION = {   # extra damping (added to the file's) and Coulomb friction
+    "inverted_pendulum": {"slider.damping": 11.0, "hinge.damping": 2.0,
+                          "slider.frictionloss": 6.0, "hinge.frictionloss": 0.1},
+    "inverted_double_pendulum": {"slider.damping": 10.05, "hinge.damping": 0.55,
+                                 "hinge2.damping": 0.55, "slider.frictionloss": 10.0,
+                                 "hinge.frictionloss": 0.1, "hinge2.frictionloss": 0.1},
+    "reacher": {"joint0.damping": 11.0, "joint1.damping": 11.0, "joint0.frictionloss": 10.0,
+                "joint1.frictionloss": 10.0},
+}
+MISMATCHES = ("nominal", "mass", "gear", "spring", "friction", "all")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """One gymnasium model: its controlled joints, sampling and weights, starts and failure test.
+
+    joints: controlled joints (states ``<j>.q`` then ``<j>.qd``, in this order); step: control
+    and communication step, s; stop: simulated time, s; q, r: weight diagonals (states, inputs);
+    starts: start name -> FMU start values; lost_angles: joints whose |q| beyond ``lost_at`` (rad)
+    at any time, or beyond ``lost_final`` at the end, counts as a lost pendulum (None: no test).
+    """
+
+    key: str
+    joints: tuple[str, ...]
+    step: float
+    stop: float
+    q: tuple[float, ...]
+    r: tuple[float, ...]
+    starts: dict = field(default_factory=dict)
+    default_start: str = "medium"
+    lost_angles: tuple[str, ...] = ()
+    lost_at: float = 1.0
+    lost_final: float = 0.2
+
+    @property
+    def states(self) -> list[str]:
+        return [f"{j}.q" for j in self.joints] + [f"{j}.qd" for j in self.joints]
+
+    def rates(self) -> dict[str, str]:
+        """Plant output measuring each state's rate: ``<j>.q`` -> ``<j>.qd``, ``<j>.qd`` ->
+        ``der_<j>.qd`` (MuJoCo's qacc)."""
+        out = {f"{j}.q": f"{j}.qd" for j in self.joints}
+        out.update({f"{j}.qd": f"der_{j}.qd" for j in self.joints})
+        return out
+
+
+PLANTS = {
+    "inverted_pendulum": Plant(
+        "inverted_pendulum", ("slider", "hinge"), step=0.02, stop=3.0,
+        q=(4.0, 100.0, 1.0, 1.0), r=(1 / 9,),
+        starts={"small": {"hinge.q_0": 0.05}, "medium": {"hinge.q_0": 0.2},
+                "large": {"hinge.q_0": 0.4}, "xlarge": {"hinge.q_0": 0.6},
+                "xxlarge": {"hinge.q_0": 0.8}},
+        lost_angles=("hinge",), lost_at=1.3),   # the file's hinge limit is 90 deg
+    "inverted_double_pendulum": Plant(
+        "inverted_double_pendulum", ("slider", "hinge", "hinge2"), step=0.02, stop=3.0,
+        q=(4.0, 100.0, 100.0, 1.0, 1.0, 1.0), r=(1.0,),
+        starts={"small": {"hinge.q_0": 0.02}, "medium": {"hinge.q_0": 0.1},
+                "large": {"hinge.q_0": 0.2}, "xlarge": {"hinge.q_0": 0.3},
+                "xxlarge": {"hinge.q_0": 0.4}},
+        lost_angles=("hinge", "hinge2")),
+    "reacher": Plant(
+        "reacher", ("joint0", "joint1"), step=0.02, stop=2.0,
+        q=(4.0, 4.0, 0.25, 0.25), r=(1.0, 1.0),
+        starts={"small": {"joint0.q_0": 0.2, "joint1.q_0": -0.2},
+                "medium": {"joint0.q_0": 1.0, "joint1.q_0": -1.0},
+                "large": {"joint0.q_0": 2.5, "joint1.q_0": -2.5}}),
+}
+
+
+def asset(key: str) -> Path:
+    """The MJCF file of gymnasium's model ``key`` (``gymnasium/envs/mujoco/assets/<key>.xml``)."""
+    import gymnasium
+
+    path = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / f"{key}.xml"
+    if not path.is_file():
+        raise FileNotFoundError(f"gymnasium {gymnasium.__version__} has no {path.name}")
+    return path
+
+
+def file_values(key: str) -> dict[str, float]:
+    """The FMU parameters that mismatches scale, at the file's values: ``<body>.mass``,
+    ``<actuator>.gear``, ``<joint>.armature`` / ``.damping`` (names as ``cosim wrap mujoco``)."""
+    import mujoco
+
+    from cosim.fmus.mujoco_slave import layout
+
+    m = mujoco.MjModel.from_xml_path(str(asset(key)))
+    lay = layout(m)
+    out = {f"{b}.mass": float(m.body_mass[i]) for i, b in enumerate(lay["bodies"], start=1)}
+    out.update({f"{a}.gear": float(m.actuator_gear[i, 0]) for i, a in enumerate(lay["actuators"])})
+    for name, _, ds, _ in lay["joints"]:
+        out[f"{name}.armature"] = float(m.dof_armature[ds.start])
+        out[f"{name}.damping"] = float(m.dof_damping[ds.start])
+    return out
+
+
+def mismatch(key: str, kind: str) -> dict[str, float]:
+    """Plant parameters of mismatch ``kind`` (one of MISMATCHES) for model ``key``."""
+    if kind not in MISMATCHES:
+        raise ValueError(f"unknown mismatch '{kind}' (one of {', '.join(MISMATCHES)})")
+    if kind == "all":
+        out: dict[str, float] = {}
+        for part in MISMATCHES[1:-1]:
+            out.update(mismatch(key, part))
+        return out
+    values = file_values(key)
+    if kind == "mass":
+        out = {k: 1.5 * v for k, v in values.items() if k.endswith(".mass")}
+        out.update({k: 1.5 * v for k, v in values.items() if k.endswith(".armature") and v > 0})
+        return out
+    if kind == "gear":
+        return {k: 0.7 * v for k, v in values.items() if k.endswith(".gear")}
+    if kind == "spring":
+        return dict(SPRINGS[key])
+    if kind == "friction":
+        return dict(FRICTION[key])
+    return {}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One plant, mismatch and start: every controller runs it from the same start and seed."""
+
+    plant: Plant
+    mismatch: str
+    start: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.plant.key}/{self.mismatch}/{self.start}"
+
+
+def cases(quick: bool = False, plants=None) -> list[Case]:
+    """The benchmark's cases: per model every mismatch from the default start, then the starts
+    from small to large with all mismatches at once (``quick``: inverted_pendulum, nominal and
+    all, default start)."""
+    if quick:
+        p = PLANTS["inverted_pendulum"]
+        return [Case(p, "nominal", p.default_start), Case(p, "all", p.default_start)]
+    out = []
+    for key in plants or PLANTS:
+        p = PLANTS[key]
+        out += [Case(p, m, p.default_start) for m in MISMATCHES]
+        out += [Case(p, "all", s) for s in p.starts if s != p.default_start]
+    return out
