@@ -158,9 +158,14 @@ def run_one(job: tuple) -> dict:
         return row
     m = r.metrics or {}
     ctrl = m.get("ctrl", {}) if isinstance(m.get("ctrl"), dict) else {}
+    series = r.series or {}
     row.update(cost=m.get("regulation_cost"), final_state_norm=m.get("final_state_norm"),
+               final={s: float(series[f"plant.{s}"][-1]) for s in case.plant.states
+                      if len(series.get(f"plant.{s}", ())) > 0},
                solver_failures=ctrl.get("solver_failures"), wall_time_s=m.get("wall_time_s"))
-    why = lost(case.plant, r.series or {})
+    if "K" in ctrl:
+        row["K"] = ctrl["K"]
+    why = lost(case.plant, series)
     if r.error:
         row.update(status="error", reason=r.error[:200])
     elif why:

@@ -30,9 +30,12 @@ Mismatches (set on the PLANT FMU's tunable parameters; the controllers' model ke
 values): ``mass`` every body +50 % (the slave scales the inertia with it; Reacher's joint
 armature, which dominates its inertia, +50 % too), ``gear`` every actuator gear -30 %,
 ``spring`` joint springs (values below: about 30 % of the gravity stiffness m g l of each
-pendulum joint, a 1 rad/s cart spring; Reacher's about 10 % of its LQR's stiffness),
-``friction`` extra viscous damping and Coulomb friction (``frictionloss``, about 2 % of the
-cart's force, 5 % of Reacher's torque) on every joint, ``all`` the four at once.  The values
+joint of the single pendulum, 15 % for the double pendulum, a cart spring of about 1 rad/s;
+Reacher's about 10 % of its LQR's stiffness), ``friction`` extra viscous damping and Coulomb
+friction (``frictionloss``, about 1-2 % of the cart's force, 5 % of Reacher's torque) on every
+joint, ``all`` the four at once.  The double pendulum's values are half the single
+pendulum's rule: at the full rule the nominal LQR loses it from the smallest start (springs,
+or damping and friction together), so no case would compare controllers that hold.  The values
 below are absolute (the file's damping plus the extra).
 """
 from __future__ import annotations
@@ -43,16 +46,16 @@ from pathlib import Path
 #: physical mismatches added to the plant, per model (SI units of the FMU's parameters)
 SPRINGS = {
     "inverted_pendulum": {"slider.stiffness": 15.0, "hinge.stiffness": 4.5},
-    "inverted_double_pendulum": {"slider.stiffness": 20.0, "hinge.stiffness": 11.0,
-                                 "hinge2.stiffness": 3.7},
+    "inverted_double_pendulum": {"slider.stiffness": 10.0, "hinge.stiffness": 5.5,
+                                 "hinge2.stiffness": 1.85},
     "reacher": {"joint0.stiffness": 40.0, "joint1.stiffness": 40.0},  # ~10 % of the LQR's
 }
 FRICTION = {   # extra damping (added to the file's) and Coulomb friction
     "inverted_pendulum": {"slider.damping": 11.0, "hinge.damping": 2.0,
                           "slider.frictionloss": 6.0, "hinge.frictionloss": 0.1},
-    "inverted_double_pendulum": {"slider.damping": 10.05, "hinge.damping": 0.55,
-                                 "hinge2.damping": 0.55, "slider.frictionloss": 10.0,
-                                 "hinge.frictionloss": 0.1, "hinge2.frictionloss": 0.1},
+    "inverted_double_pendulum": {"slider.damping": 5.05, "hinge.damping": 0.3,
+                                 "hinge2.damping": 0.3, "slider.frictionloss": 5.0,
+                                 "hinge.frictionloss": 0.05, "hinge2.frictionloss": 0.05},
     "reacher": {"joint0.damping": 11.0, "joint1.damping": 11.0, "joint0.frictionloss": 10.0,
                 "joint1.frictionloss": 10.0},
 }
@@ -80,6 +83,8 @@ class Plant:
     lost_angles: tuple[str, ...] = ()
     lost_at: float = 1.0
     lost_final: float = 0.2
+    mismatches: tuple[str, ...] = MISMATCHES
+    sweep_starts: tuple[str, ...] | None = None   # None: every start but the default
 
     @property
     def states(self) -> list[str]:
@@ -95,25 +100,24 @@ class Plant:
 
 PLANTS = {
     "inverted_pendulum": Plant(
-        "inverted_pendulum", ("slider", "hinge"), step=0.02, stop=3.0,
+        "inverted_pendulum", ("slider", "hinge"), step=0.02, stop=2.0,
         q=(4.0, 100.0, 1.0, 1.0), r=(1 / 9,),
         starts={"small": {"hinge.q_0": 0.05}, "medium": {"hinge.q_0": 0.2},
-                "large": {"hinge.q_0": 0.4}, "xlarge": {"hinge.q_0": 0.6},
-                "xxlarge": {"hinge.q_0": 0.8}},
+                "large": {"hinge.q_0": 0.35}, "xlarge": {"hinge.q_0": 0.5}},
         lost_angles=("hinge",), lost_at=1.3),   # the file's hinge limit is 90 deg
     "inverted_double_pendulum": Plant(
-        "inverted_double_pendulum", ("slider", "hinge", "hinge2"), step=0.02, stop=3.0,
+        "inverted_double_pendulum", ("slider", "hinge", "hinge2"), step=0.02, stop=2.0,
         q=(4.0, 100.0, 100.0, 1.0, 1.0, 1.0), r=(1.0,),
         starts={"small": {"hinge.q_0": 0.02}, "medium": {"hinge.q_0": 0.1},
-                "large": {"hinge.q_0": 0.2}, "xlarge": {"hinge.q_0": 0.3},
-                "xxlarge": {"hinge.q_0": 0.4}},
+                "large": {"hinge.q_0": 0.2}},
         lost_angles=("hinge", "hinge2")),
     "reacher": Plant(
-        "reacher", ("joint0", "joint1"), step=0.02, stop=2.0,
+        "reacher", ("joint0", "joint1"), step=0.02, stop=1.5,
         q=(4.0, 4.0, 0.25, 0.25), r=(1.0, 1.0),
         starts={"small": {"joint0.q_0": 0.2, "joint1.q_0": -0.2},
                 "medium": {"joint0.q_0": 1.0, "joint1.q_0": -1.0},
-                "large": {"joint0.q_0": 2.5, "joint1.q_0": -2.5}}),
+                "large": {"joint0.q_0": 2.5, "joint1.q_0": -2.5}},
+        mismatches=("nominal", "mass", "gear", "all"), sweep_starts=("large",)),
 }
 
 
@@ -181,15 +185,17 @@ class Case:
 
 
 def cases(quick: bool = False, plants=None) -> list[Case]:
-    """The benchmark's cases: per model every mismatch from the default start, then the starts
-    from small to large with all mismatches at once (``quick``: inverted_pendulum, nominal and
-    all, default start)."""
+    """The benchmark's cases: per model its mismatches from the default start, then the other
+    starts (small to large, up to where the LQR loses the pendulum) with all mismatches at once
+    (``quick``: inverted_pendulum, nominal and all, default start).  Reacher runs fewer (its
+    springs and friction alone change little next to its 200 N m motors)."""
     if quick:
         p = PLANTS["inverted_pendulum"]
         return [Case(p, "nominal", p.default_start), Case(p, "all", p.default_start)]
     out = []
     for key in plants or PLANTS:
         p = PLANTS[key]
-        out += [Case(p, m, p.default_start) for m in MISMATCHES]
-        out += [Case(p, "all", s) for s in p.starts if s != p.default_start]
+        out += [Case(p, m, p.default_start) for m in p.mismatches]
+        sweep = p.sweep_starts or [s for s in p.starts if s != p.default_start]
+        out += [Case(p, "all", s) for s in sweep]
     return out
