@@ -6,7 +6,10 @@ Models (gymnasium 1.x, ``gymnasium/envs/mujoco/assets``), each wrapped by ``cosi
   gear 500);
 - ``reacher`` (Reacher): planar two-link arm, two joint motors (ctrl +-1, gear 200), regulated
   from an offset to the straight arm (every configuration at rest is an equilibrium; gravity is
-  normal to the plane).  Its target joints (``target_x/_y``) are not in the controller's states.
+  normal to the plane).  The file's ``target`` body (a marker the task moves; its two slides
+  touch nothing) is left out of the wrapped copy (``asset``): ``model = "fmu"`` takes every
+  joint of the FMU as a state, and the marker's undamped slides are neither controllable nor
+  part of the regulation.
 Left out, and why (checked with MuJoCo's linearisation about rest, ``mjd_transitionFD``):
 - Swimmer: the planar free root (``slider1``, ``slider2``, ``free_body_rot``) is not
   controllable at first order about rest (controllability rank 5 of 10: propulsion by the fluid
@@ -40,6 +43,7 @@ below are absolute (the file's damping plus the extra).
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,7 +73,9 @@ class Plant:
     joints: controlled joints (states ``<j>.q`` then ``<j>.qd``, in this order); step: control
     and communication step, s; stop: simulated time, s; q, r: weight diagonals (states, inputs);
     starts: start name -> FMU start values; lost_angles: joints whose |q| beyond ``lost_at`` (rad)
-    at any time, or beyond ``lost_final`` at the end, counts as a lost pendulum (None: no test).
+    at any time, or beyond ``lost_final`` at the end, counts as a lost pendulum (none: no test);
+    mismatches: those run from the default start; sweep_starts: the starts run with mismatch
+    ``all`` (None: every start but the default).
     """
 
     key: str
@@ -121,14 +127,37 @@ PLANTS = {
 }
 
 
+#: bodies of a gymnasium file left out of the benchmark's copy (see the module docstring)
+DROP_BODIES = {"reacher": ("target",)}
+
+
 def asset(key: str) -> Path:
-    """The MJCF file of gymnasium's model ``key`` (``gymnasium/envs/mujoco/assets/<key>.xml``)."""
+    """The MJCF file of gymnasium's model ``key`` (``gymnasium/envs/mujoco/assets/<key>.xml``),
+    or, for a model with ``DROP_BODIES``, a copy without those bodies (written once into the
+    temporary folder; the file reads no other files)."""
+    import tempfile
+    import xml.etree.ElementTree as ET
+
     import gymnasium
 
     path = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / f"{key}.xml"
     if not path.is_file():
         raise FileNotFoundError(f"gymnasium {gymnasium.__version__} has no {path.name}")
-    return path
+    if key not in DROP_BODIES:
+        return path
+    tree = ET.parse(path)
+    for parent in tree.iter():
+        for body in [b for b in parent.findall("body") if b.get("name") in DROP_BODIES[key]]:
+            parent.remove(body)
+    out = Path(tempfile.gettempdir()) / f"cosim-adaptation-gymnasium-{gymnasium.__version__}"
+    out.mkdir(exist_ok=True)
+    text = ET.tostring(tree.getroot(), encoding="unicode")
+    target = out / path.name
+    if not target.is_file() or target.read_text() != text:
+        part = target.with_name(f"{target.name}.{os.getpid()}")
+        part.write_text(text)
+        os.replace(part, target)        # atomic: parallel runs never read a partial file
+    return target
 
 
 def file_values(key: str) -> dict[str, float]:
