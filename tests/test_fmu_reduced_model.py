@@ -62,15 +62,18 @@ def test_cartpole_matches_textbook_linearisation(cartpole_fmu):
     assert (m.u_lb[0], m.u_ub[0]) == (-20.0, 20.0)          # the actuator's ctrlrange
     assert m.units == {"cart.q": "m", "pole.q": "rad", "cart.qd": "m/s", "pole.qd": "rad/s",
                        "push": "N"}
+    m2 = fmu_model(cartpole_fmu, u_min=[-5.0], u_max=[10.0])   # bounds for every controller
+    assert (m2.u_lb[0], m2.u_ub[0]) == (-5.0, 10.0)
     # f is the linear model itself: a point off the operating point
     x, u = np.array([0.1, 0.05, -0.2, 0.3]), np.array([2.0])
     np.testing.assert_allclose(np.array(m.f(x, u, [])).ravel(), A @ x + B @ u, rtol=1e-6)
 
 
 def test_parameters_change_the_model_only(cartpole_fmu):
-    """parameters = {pole.mass, pole.damping} gives the closed form of that plant (inertia scaled
-    with the mass, as the FMU's slave does); the state order is the listed one."""
-    m = fmu_model(cartpole_fmu, parameters={"pole.mass": 0.3, "pole.damping": 0.05},
+    """parameters = {pole.mass, pole.damping, push.gear} give the closed form of that plant
+    (inertia scaled with the mass, as the FMU's slave does); the state order is the listed one."""
+    m = fmu_model(cartpole_fmu, parameters={"pole.mass": 0.3, "pole.damping": 0.05,
+                                            "push.gear": 0.7},
                   states=["pole.q", "pole.qd", "cart.q", "cart.qd"])
     A, B = cartpole_textbook(m=0.3)
     # the damper adds -c th' to the pole equation: column th' of the inverse mass matrix times -c
@@ -80,12 +83,13 @@ def test_parameters_change_the_model_only(cartpole_fmu):
     A[2:, 3] = -0.05 * Minv[:, 1]
     order = [1, 3, 0, 2]
     np.testing.assert_allclose(m.params.A, A[np.ix_(order, order)], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(m.params.B, B[order], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(m.params.B, 0.7 * B[order], rtol=1e-6, atol=1e-9)  # gear 0.7
 
 
 def test_double_pendulum_matches_analytic_model(tmp_path):
     """The bundled MuJoCo double pendulum (hinge2 relative) against cosim.models.pendulum
-    (absolute angles) transformed to MuJoCo's coordinates, at an operating point off upright."""
+    (absolute angles) transformed to MuJoCo's coordinates, at an operating point off upright:
+    1e-8 (measured A 1e-10, B 7e-10)."""
     from cosim.fmus.mujoco_pendulum import build
     from cosim.models import reduced_model
     from cosim.models.pendulum import linearize
@@ -100,8 +104,8 @@ def test_double_pendulum_matches_analytic_model(tmp_path):
     A_b, B_b = linearize(x0=T @ x_m)
     Ti = np.linalg.inv(T)
     A_ref, B_ref = Ti @ A_b @ T, Ti @ B_b
-    np.testing.assert_allclose(m.params.A, A_ref, rtol=1e-6, atol=1e-6 * np.abs(A_ref).max())
-    np.testing.assert_allclose(m.params.B, B_ref, rtol=1e-6, atol=1e-6 * np.abs(B_ref).max())
+    np.testing.assert_allclose(m.params.A, A_ref, rtol=1e-8, atol=1e-8 * np.abs(A_ref).max())
+    np.testing.assert_allclose(m.params.B, B_ref, rtol=1e-8, atol=1e-8 * np.abs(B_ref).max())
     np.testing.assert_allclose(m.params.x0, x_m)
 
 
@@ -123,14 +127,16 @@ def test_lqr_on_fmu_model_equals_python_control(cartpole_fmu):
         else:
             K_ref = control.lqr(A, B, Q, R)[0]
         assert np.abs(ctrl.K - K_ref).max() <= 0.03 * np.abs(K_ref).max()
-        np.testing.assert_allclose(ctrl.K, K_ref, rtol=1e-4)   # in fact far closer than 3 %
+        np.testing.assert_allclose(ctrl.K, K_ref, rtol=1e-9)   # in fact far closer than 3 %
 
 
 def test_wrap_declares_ctrlrange_as_min_max(cartpole_fmu):
-    """`cosim wrap mujoco` writes the actuator's ctrlrange as the input's min/max; the model
-    description still passes fmpy's schema validation."""
+    """`cosim wrap mujoco` writes the actuator's ctrlrange as the input's min/max; the FMU still
+    passes fmpy's schema and full validation."""
     from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
 
+    assert validate_fmu(str(cartpole_fmu)) == []
     md = read_model_description(str(cartpole_fmu), validate=True)
     push = next(v for v in md.modelVariables if v.name == "push")
     assert (float(push.min), float(push.max), float(push.start)) == (-20.0, 20.0, 0.0)
@@ -177,6 +183,31 @@ def test_nmpc_on_fmu_model_stabilises_wrapped_cartpole(cartpole_fmu, tmp_path):
     assert res.metrics["final"] < 0.05 * np.hypot(0.2, 0.3)
 
 
+def test_neural_on_fmu_model(cartpole_fmu, tmp_path):
+    """Neural control on the FMU's model: with learning off (learning_rate = 0) its control is
+    the LQR's of the same model, so the cost equals the LQR run's; with learning on it
+    stabilises the cart-pole too (measured: cost 4.2087 against the LQR's 4.1976, final norm
+    0.0011).  No claim that learning helps here: the model is exact."""
+    import cosim
+
+    weights = {"q": [10.0, 50.0, 1.0, 1.0], "r": [0.1]}
+    cost = {"kind": "quadratic_cost", "states": [f"plant.{s}" for s in STATES],
+            "controls": ["ctrl.push"], **weights}
+    runs = {}
+    for tag, controller, extra in (("lqr", "lqr", {}),
+                                   ("off", "neural", {"learning_rate": 0.0}),
+                                   ("on", "neural", {"learning_rate": 1.0})):
+        if controller == "neural":
+            extra = {**extra, "prediction_window": 1.0, "grid_step": 0.02,
+                     "terminal_weight": "lqr"}
+        sc = _scenario(cartpole_fmu, controller, {**weights, **extra}, stop=5.0)
+        sc["metrics"]["cost"] = cost
+        runs[tag] = cosim.run(sc, tmp_path / tag).metrics
+    assert runs["off"]["cost"] == pytest.approx(runs["lqr"]["cost"], rel=1e-9)
+    assert runs["on"]["final"] < 0.01 * np.hypot(0.2, 0.3)
+    assert runs["on"]["cost"] < 1.05 * runs["lqr"]["cost"]
+
+
 def test_bad_state_and_input_names_are_one_line(cartpole_fmu):
     with pytest.raises(InputError, match=r"model_parameters.states .*'pole.v' is not one.*"
                        r"missing pole.qd") as e:
@@ -189,3 +220,58 @@ def test_bad_state_and_input_names_are_one_line(cartpole_fmu):
         fmu_model(cartpole_fmu, parameters={"pole.masss": 1.0})
     with pytest.raises(InputError, match=r"FMU file not found"):
         fmu_model(Path(cartpole_fmu).with_name("none.fmu"))
+    with pytest.raises(InputError, match=r"unknown key 'input' of model 'fmu' \(keys: fmu, "):
+        fmu_model(cartpole_fmu, input=["push"])
+    with pytest.raises(InputError, match=r"about: 'pole.x' is neither a listed state"):
+        fmu_model(cartpole_fmu, about={"pole.x": 0.1})
+
+
+@pytest.mark.parametrize("controller", ["lqr", "nmpc", "neural"])
+def test_bad_state_name_in_a_scenario_is_one_line(cartpole_fmu, tmp_path, controller):
+    """Through cosim.run: the component, then the model's message, on one line (exit 2)."""
+    import cosim
+
+    sc = _scenario(cartpole_fmu, controller, {"q": [1.0] * 4, "r": [0.1]})
+    sc["components"]["ctrl"]["parameters"]["model_parameters"]["states"][3] = "pole.v"
+    with pytest.raises(InputError, match=r"ctrl.*model_parameters.states must list each of the "
+                       r"FMU's joint positions and velocities once \('pole.v' is not one") as e:
+        cosim.run(sc, tmp_path / controller)
+    assert "\n" not in str(e.value) and e.value.exit_code == 2
+
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "cartpole_mujoco_lqr.toml"
+
+
+def test_shipped_scenario_wraps_the_mjcf_and_stabilises(tmp_path):
+    """scenarios/cartpole_mujoco_lqr.toml names the MJCF file for the plant and for the model:
+    both become the cached FMU on loading (so a sweep ships the FMU); its LQR gain is
+    control.lqr's on the closed form and the run ends near upright (measured norm 0.0011)."""
+    import control
+
+    import cosim
+    from cosim.scenario import load_scenario
+    from cosim.shipping import PREFIX, pack
+
+    sc = load_scenario(SCENARIO)
+    plant = sc["components"]["plant"]["fmu"]
+    mp = sc["components"]["ctrl"]["parameters"]["model_parameters"]
+    assert plant.endswith(".fmu") and mp["fmu"] == plant
+    job = pack(sc, {})
+    assert job.scenario["components"]["ctrl"]["parameters"]["model_parameters"]["fmu"] \
+        .startswith(PREFIX)
+    res = cosim.run(SCENARIO, tmp_path / "run", plots=False)
+    assert res.error is None
+    A, B = cartpole_textbook()
+    K_ref = control.lqr(A, B, np.diag([10.0, 50.0, 1.0, 1.0]), np.array([[0.1]]))[0]
+    np.testing.assert_allclose(res.metrics["ctrl"]["K"], K_ref.ravel(), rtol=1e-5)
+    assert res.metrics["final_state_norm"] < 0.01 * np.hypot(0.2, 0.3)
+    assert res.metrics["max_force"] <= 20.0
+
+
+def test_missing_mjcf_in_a_scenario_is_one_line(tmp_path):
+    from cosim.scenario import ScenarioError, scenario_from_dict
+
+    sc = {"simulation": {"stop_time": 1.0, "step": 0.01},
+          "components": {"plant": {"fmu": "nowhere.xml"}}}
+    with pytest.raises(ScenarioError, match=r"^components.plant.fmu: MuJoCo model file not found"):
+        scenario_from_dict(sc, tmp_path)

@@ -28,6 +28,7 @@ from pythonfmu.osutil import get_platform
 
 from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
+from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
 
@@ -86,12 +87,18 @@ def _package_files(root: Path) -> list[Path]:
     return files
 
 
+#: what this builder does to pythonfmu's archive, in the cache key: 2 = InitialUnknowns declared
+#: (``cosim.fmi.model_structure``; FMUs cached by older builds lack them)
+POST_PROCESSING = 2
+
+
 def source_hash(script: Path, packages: Iterable[str], options: dict | None = None,
                 resources: Mapping[str, Path] | None = None) -> str:
     """Hex digest of everything the FMU is built from (script, package files, options, extra
     resource folders, pythonfmu version)."""
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0".encode())
+    h.update(f"post-processing {POST_PROCESSING}\0".encode())
     h.update(f"options {sorted((options or {}).items())}\0".encode())
     h.update(_STUB_PARENT.encode() + b"\0")
     h.update(b"script\0" + Path(script).read_bytes() + b"\0")
@@ -204,6 +211,7 @@ def build_fmu(
                     raise RuntimeError(
                         f"building the FMU of {script.name} produced no {get_platform()} binary"
                     )
+            declare_initial_unknowns(out)            # pythonfmu 0.7 leaves them out
             if units or display_units:
                 declare_units(out, units, display_units)
             if step_constraint:
