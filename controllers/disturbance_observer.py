@@ -133,6 +133,22 @@ def target_map(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np
     return T
 
 
+def estimate_units(state_names, disturbance_states, measured_states, units) -> dict[str, str]:
+    """Units of ``d_hat[j]`` (the rate of a state's unit, or a control's unit) and of
+    ``x_hat[i]`` (each unmeasured state's) from the model's units (may be partial)."""
+    from cosim.models.units import rates
+
+    out = {}
+    for j, s in enumerate(disturbance_states):
+        u = rates({s: units[s]}).get(f"der_{s}") if s in state_names and s in units \
+            else units.get(s)
+        if u:
+            out[f"d_hat[{j}]"] = u
+    out.update({f"x_hat[{i}]": units[s] for i, s in enumerate(state_names)
+                if s not in measured_states and s in units})
+    return out
+
+
 @dataclass
 class ObserverDesign:
     """The continuous part of a design: linearisation A (nx x nx), B (nx x nu), the affine rate
@@ -212,6 +228,11 @@ class DisturbanceObserver:
                     for i, s in enumerate(d.state_names) if s not in d.measured_states})
         return out
 
+    def output_units(self, units: dict) -> dict[str, str]:
+        """Units of ``outputs()`` from the model's units (name -> unit; may be partial)."""
+        d = self.design
+        return estimate_units(d.state_names, d.disturbance_states, d.measured_states, units)
+
     def target(self, extra_rate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(dx_s, du_s) of the steady state under d_hat (and a known extra rate (nx), e.g. a
         learned model correction at the reference)."""
@@ -228,7 +249,8 @@ class ObserverSettings:
     disturbance_observer: bool = setting(
         False, doc="offset-free control: estimate a constant disturbance d on the rates of "
         "disturbance_states (steady-state Kalman filter) and steer to the steady state that "
-        "cancels it (Pannocchia & Rawlings 2003; Maeder et al. 2009); outputs d_hat[j]")
+        "cancels it (Pannocchia & Rawlings 2003; Maeder et al. 2009); outputs d_hat[j]; lqr and "
+        "nmpc only (not nmpc_turbine)")
     disturbance_states: list[str] | None = setting(
         None, doc="states whose rates d enters, one component each (state unit/s); a control's "
         "name is a disturbance on that input (its unit, through B: matched).  Default: every "
