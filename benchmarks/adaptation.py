@@ -3,7 +3,7 @@ wrapped by ``cosim wrap mujoco``, with mismatches set on the plant FMU, regulate
 controller from the same start and seed with the same measurements.
 
     python benchmarks/adaptation.py [--quick] [--plants KEY ...] [--controllers NAME ...]
-        [--jobs 2] [--stop S] [--record DIR] [--out DIR]
+        [--jobs 2] [--stop S] [--record DIR] [--update] [--out DIR]
 
 Cases, weights and mismatches: ``adaptation_cases`` (its docstring says which gymnasium models
 fit a regulation task and why the others do not).  Every controller's reduced model comes from
@@ -194,7 +194,8 @@ def ratios(rows: list[dict]) -> dict:
             return r["cost"] if r and r.get("status") == "ok" else None
         base = {k: cost(k) for k in NON_LEARNING if cost(k) is not None}
         best = min(base, key=base.get) if base else None
-        entry = {"best_non_learning": best, "best_cost": base.get(best)}
+        entry = {"best_non_learning": best, "best_cost": base.get(best),
+                 "held": sorted(k for k in runs if cost(k) is not None)}
         for label, a, b in (("nmpc_adaptive/best", "nmpc_adaptive", None),
                             ("nmpc_adaptive/nmpc", "nmpc_adaptive", "nmpc"),
                             ("neural/neural_off", "neural", "neural_off"),
@@ -203,6 +204,23 @@ def ratios(rows: list[dict]) -> dict:
             entry[label] = round(num / den, 4) if num is not None and den else None
         out[case] = entry
     return out
+
+
+def summary(quotient: dict) -> dict:
+    """Issue 24's Done-when counts over the cases: nmpc_adaptive <= 0.8 x best non-learning,
+    <= 1.02 x nmpc (learning off), neural <= neural_off and <= lqr; a failed run meets
+    nothing, and one that holds where the other failed meets it."""
+    def count(label, bound):
+        num, den = label.split("/")
+        return sum(1 for q in quotient.values()
+                   if (q.get(label) is not None and q[label] <= bound)
+                   or (num in q["held"] and (q["best_non_learning"] if den == "best" else den)
+                       not in q["held"]))      # held where the other lost or failed
+    return {"cases": len(quotient),
+            "adaptive_le_0.8_best": count("nmpc_adaptive/best", 0.8),
+            "adaptive_le_1.02_off": count("nmpc_adaptive/nmpc", 1.02),
+            "neural_le_off": count("neural/neural_off", 1.0),
+            "neural_le_lqr": count("neural/lqr", 1.0)}
 
 
 def cell(r: dict | None) -> str:
@@ -246,33 +264,55 @@ def parse(argv=None) -> argparse.Namespace:
     ap.add_argument("--record", default=None, help=f"folder for table.md and runs.json "
                     f"(default {RECORD.relative_to(RECORD.parents[2])}; with --quick: none)")
     ap.add_argument("--out", default=None, help="folder for the runs' results (default: temporary)")
+    ap.add_argument("--update", action="store_true", help="keep the record's runs of the "
+                    "(case, controller) pairs not run now (e.g. --controllers nmpc_do --update)")
     return ap.parse_args(argv)
+
+
+def run_all(cases, controllers, stop, jobs: int, out_dir) -> list[dict]:
+    """Every (case, controller) run, ``jobs`` at a time; prints one line per run."""
+    with tempfile.TemporaryDirectory(prefix="adaptation-") as tmp:
+        out = Path(out_dir or tmp)
+        fmus = wrap_all(dict.fromkeys(c.plant.key for c in cases), out / "fmus")
+        work = [(c, k, str(fmus[c.plant.key]), stop, str(out / "runs" / c.name.replace("/", "_") / k))
+                for c in cases for k in controllers]
+        rows = []
+        with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+            for row in pool.map(run_one, work):
+                rows.append(row)
+                print(f"{row['case']:<42} {row['controller']:<14} {cell(row)}"
+                      + (f"  ({row['reason']})" if row.get("reason") else ""), flush=True)
+    return rows
+
+
+def merged(rows: list[dict], record: Path) -> list[dict]:
+    """``rows`` with the record's runs of the other (case, controller) pairs kept, in
+    case order then CONTROLLERS order (``--update``)."""
+    path = record / "runs.json"
+    old = json.loads(path.read_text())["runs"] if path.is_file() else []
+    new = {(r["case"], r["controller"]) for r in rows}
+    every = [r for r in old if (r["case"], r["controller"]) not in new] + rows
+    order = {c: i for i, c in enumerate(dict.fromkeys(r["case"] for r in old + rows))}
+    return sorted(every, key=lambda r: (order[r["case"]], CONTROLLERS.index(r["controller"])))
 
 
 def main(argv=None) -> dict:
     from cosim.runner import machine_description
 
     args = parse(argv)
-    cases = ac.cases(args.quick, args.plants)
     stop = args.stop or (1.5 if args.quick else None)
-    with tempfile.TemporaryDirectory(prefix="adaptation-") as tmp:
-        out = Path(args.out or tmp)
-        fmus = wrap_all(dict.fromkeys(c.plant.key for c in cases), out / "fmus")
-        jobs = [(c, k, str(fmus[c.plant.key]), stop,
-                 str(out / "runs" / c.name.replace("/", "_") / k))
-                for c in cases for k in args.controllers]
-        rows = []
-        with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            for row in pool.map(run_one, jobs):
-                rows.append(row)
-                print(f"{row['case']:<42} {row['controller']:<14} {cell(row)}"
-                      + (f"  ({row['reason']})" if row.get("reason") else ""), flush=True)
-    quotient = ratios(rows)
-    md = table(rows, args.controllers, quotient)
-    print(md)
+    rows = run_all(ac.cases(args.quick, args.plants), args.controllers, stop, args.jobs, args.out)
     record = args.record or (None if args.quick else str(RECORD))
+    if record and args.update:
+        rows = merged(rows, Path(record))
+    kinds = [k for k in CONTROLLERS if any(r["controller"] == k for r in rows)]
+    quotient = ratios(rows)
+    done = summary(quotient)
+    md = table(rows, kinds, quotient) + "\n\nDone-when counts (of " + str(done["cases"]) + \
+        " cases): " + ", ".join(f"{k} {v}" for k, v in done.items() if k != "cases")
+    print(md)
     result = {"machine": machine_description(), "quick": args.quick, "stop": stop,
-              "controllers": list(args.controllers), "cases": quotient, "runs": rows}
+              "controllers": kinds, "summary": done, "cases": quotient, "runs": rows}
     if record:
         Path(record).mkdir(parents=True, exist_ok=True)
         (Path(record) / "table.md").write_text(md + "\n")

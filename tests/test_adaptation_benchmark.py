@@ -119,7 +119,7 @@ def test_wrapped_gymnasium_model_steps_as_mujoco(fmus, key):
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("key", ("inverted_pendulum", "inverted_double_pendulum"))
+@pytest.mark.parametrize("key", KEYS)
 def test_project_lqr_equals_dlqr_on_mujoco_map(fmus, key, tmp_path):
     """The benchmark's LQR (``model = "fmu"``, discrete design at the control step) has the gain
     of control.dlqr on MuJoCo's one-step map, within 3 % (issue 24, Done when)."""
