@@ -157,7 +157,7 @@ class NeuralSettings:
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
-    max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
+    max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent and per replay (affine-projection) step (none: off)")
     replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
     replay_iterations: int = setting(1, min=1, doc="affine-projection steps per control step")
@@ -336,6 +336,9 @@ class NeuralController(PythonComponent):
         self.u_prev = u
         if train and self._replay and eta != 0.0:
             p_c = self._project(x0, w, p_c, eta)
+            if not np.all(np.isfinite(p_c)):
+                raise ComponentError(f"neural control: the replay's affine projection gave "
+                                     f"non-finite weights at t = {t:g} s")
         self.p_c = p_c
         if train and self._replay and not np.array_equal(x0, self._x_last):
             self._remember(x0, w)
@@ -372,7 +375,15 @@ class NeuralController(PythonComponent):
         the smallest change of the weights that moves the network's output at every replayed
         state by its step at once.  Steepest descent on the states' mean window cost would move
         the direction the replay barely spans, the difference between consecutive states, at
-        (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run."""
+        (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run.
+
+        Each step is bounded to ||delta p_c|| <= ``max_step``, the trust region of the descent
+        steps.  The replayed states are consecutive, so G is nearly rank deficient (singular
+        values 0.005-80 on the Fig. 6 run) and the step amplifies differences between the
+        states' targets by up to 1/sigma_min; the linearisation dU = G delta holds only for
+        small delta.  Unbounded, from theta = (0.2, -0.1) rad one step of ||delta|| = 161 left
+        that region at t = 0.18 s, saturated the hidden layer and the v_max bound (G -> 0) and
+        the next solve gave ||delta|| = 3e6 and a NaN window cost."""
         Xr, Wr, filled = self._replay
         keep = np.concatenate([[True], filled])
         X = np.column_stack([x0, Xr])
@@ -380,13 +391,17 @@ class NeuralController(PythonComponent):
         n = self.model.nu * self.net.n_nodes
         rows = np.repeat(keep, n)
         delta = float(self.p("replay_regularization"))
+        max_step = self.p("max_step")
         for _ in range(int(self.p("replay_iterations"))):
             E, G = (np.array(a) for a in self.window.projection_terms(X, W, p_c, self.p_m))
             e = -(self._H_inv @ E[:, keep]).ravel(order="F")
             G = G[rows]
             A = G @ G.T
             A[np.diag_indices_from(A)] += delta * np.mean(np.diag(A)) + 1e-300
-            p_c = p_c + eta * (G.T @ np.linalg.solve(A, e))
+            step = eta * (G.T @ np.linalg.solve(A, e))
+            if max_step is not None:  # the descent steps' trust region (see the docstring)
+                step *= min(1.0, float(max_step) / (np.linalg.norm(step) + 1e-300))
+            p_c = p_c + step
         return p_c
 
     # --- metrics -------------------------------------------------------------------------

@@ -470,3 +470,21 @@ def test_generic_model_with_disturbance_gradient_and_reference_property():
                    for e in np.eye(pc.size)])
     assert np.max(np.abs(fd)) > 1e-3
     assert np.max(np.abs(g - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
+
+
+def test_fig6_from_a_larger_start_runs_and_learning_lowers_the_cost():
+    """Issue 24: from theta1 = 0.2, theta2 = -0.1 rad the replay's affine-projection step, then
+    unbounded, left the network's linear range at t = 0.18 s (||delta p_c|| = 161, then 3e6)
+    and the run stopped with a NaN window cost.  Bounded by max_step it runs, and learning
+    lowers the regulation cost below its learning-off twin's (the reference LQR) over 1 s
+    (measured 50.6 against 67.4 over 1 s, 57.7 against 68.6 over 3 s through this loop)."""
+    plant, params, cost = scenario_parts("pendulum_neural.toml")
+    plant = {**plant, "theta1_0": 0.2, "theta2_0": -0.1}
+    params["jit"] = False
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0})):
+        c = NeuralController("ctrl", **{**params, **over})
+        T, X, U, _ = closed_loop(c, plant, stop_time=1.0)
+        assert np.all(np.isfinite(X)) and T[-1] == pytest.approx(1.0)
+        J[label] = regulation_cost(T, X, U, cost["q"], cost["r"])
+    assert J["on"] < 0.95 * J["off"], J
