@@ -50,6 +50,10 @@ the current state only and leaves the network's slope between states untrained, 
 at the next state its output is no better than the zero network's; the projection fits the
 recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
+Defaults: the settings' defaults go beyond the paper (terminal cost, 5 Cauchy steps inside the
+trust region, replay of 3 states, |v| < 3 u_scale); ``variant = "paper"`` gives Eqs. 9-16 as
+printed (``cosim.controllers.neural_variants``).
+
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
 trained every control step by steepest descent on the defect error of the last
@@ -71,6 +75,7 @@ import numpy as np
 
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
+from cosim.controllers.neural_variants import resolve_variant
 from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
@@ -144,21 +149,24 @@ class NeuralSettings:
     u_ref: list[float] | None = setting(None, doc="control at the set point (default zeros)")
     w_ref: list[float] | None = setting(None, doc="disturbances at the LQR linearisation point (default zeros)")
     prediction_window: float = setting(1.0, unit="s", doc="prediction window Tp")
-    terminal_weight: str | None = setting(None, choices=("lqr",),
-                                          doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix (none: Eq. 2 as printed)")
+    variant: str = setting("default", choices=("default", "paper"),
+                           doc="'paper': Eqs. 9-16 as printed (fixes the keys of neural_variants.PAPER_FORM: no terminal cost, one fixed-eta step, no trust region, bound or replay); 'default': these settings' defaults")
+    terminal_weight: str | None = setting("lqr", choices=("lqr", "none"),
+                                          doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix; 'none': Eq. 2 as printed")
     grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
     n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
     shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
-    hidden: int = setting(8, min=1, doc="hidden tanh neurons of the control network")
+    hidden: int = setting(16, min=1, doc="hidden tanh neurons of the control network")
     network_bias: bool = setting(False, doc="biases in the control network")
-    v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: off)")
+    v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: v_max_scale x the model's u_scale)")
+    v_max_scale: float = setting(3.0, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
     learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
     normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
-    iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
-    step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
+    iterations_per_step: int = setting(5, min=1, doc="steepest-descent steps per control step")
+    step_rule: str = setting("cauchy", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
-    max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent and per replay (affine-projection) step (none: off)")
-    replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
+    max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
+    replay_states: int = setting(3, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
     replay_iterations: int = setting(1, min=1, doc="affine-projection steps per control step")
     replay_regularization: float = setting(1e-6, min=0.0, doc="delta of the affine projection, relative to the mean diagonal of G G' (damps the replay's weakest directions)")
@@ -200,7 +208,7 @@ class NeuralController(PythonComponent):
         model = parameters.get("model")
         if isinstance(model, ReducedModel):  # from Python: the model object itself
             parameters = {**parameters, "model": model.name}
-        super().__init__(name, **parameters)
+        super().__init__(name, **resolve_variant(parameters))
         self.model = load_model(model if isinstance(model, ReducedModel) else self.p("model"),
                                 self.p("model_parameters"), f"component '{name}' (NeuralController)")
         m = self.model
@@ -261,9 +269,11 @@ class NeuralController(PythonComponent):
             self.p_m = np.zeros(0)
             trainer = None
 
+        bound = (vector(p("v_max"), m.nu, "v_max", 0) if p("v_max") is not None
+                 else float(p("v_max_scale")) * np.asarray(m.u_scale, float)
+                 if p("v_max_scale") > 0 else None)
         self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
-                                m.u_scale, bool(p("network_bias")), int(p("seed")),
-                                bound=None if p("v_max") is None else vector(p("v_max"), m.nu, "v_max", 0))
+                                m.u_scale, bool(p("network_bias")), int(p("seed")), bound=bound)
         self.window = NeuralWindow(
             f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
             float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
@@ -377,13 +387,13 @@ class NeuralController(PythonComponent):
         the direction the replay barely spans, the difference between consecutive states, at
         (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run.
 
-        Each step is bounded to ||delta p_c|| <= ``max_step``, the trust region of the descent
-        steps.  The replayed states are consecutive, so G is nearly rank deficient (singular
-        values 0.005-80 on the Fig. 6 run) and the step amplifies differences between the
-        states' targets by up to 1/sigma_min; the linearisation dU = G delta holds only for
-        small delta.  Unbounded, from theta = (0.2, -0.1) rad one step of ||delta|| = 161 left
-        that region at t = 0.18 s, saturated the hidden layer and the v_max bound (G -> 0) and
-        the next solve gave ||delta|| = 3e6 and a NaN window cost."""
+        The step rests on the linearisation dU = G delta, and the replayed states are
+        consecutive, so G is nearly rank deficient (singular values 0.005-80 on the Fig. 6 run):
+        the step amplifies differences between the states' targets by up to 1/sigma_min.  Each
+        step is therefore halved until the network's nodal values move as G delta predicts
+        (``_linear_range``).  Without that test, from theta = (0.2, -0.1) rad one step of
+        ||delta|| = 161 left the linear range at t = 0.18 s, saturated the hidden layer and the
+        v_max bound (G -> 0) and the next solve gave ||delta|| = 3e6 and a NaN window cost."""
         Xr, Wr, filled = self._replay
         keep = np.concatenate([[True], filled])
         X = np.column_stack([x0, Xr])
@@ -391,18 +401,30 @@ class NeuralController(PythonComponent):
         n = self.model.nu * self.net.n_nodes
         rows = np.repeat(keep, n)
         delta = float(self.p("replay_regularization"))
-        max_step = self.p("max_step")
         for _ in range(int(self.p("replay_iterations"))):
             E, G = (np.array(a) for a in self.window.projection_terms(X, W, p_c, self.p_m))
             e = -(self._H_inv @ E[:, keep]).ravel(order="F")
             G = G[rows]
             A = G @ G.T
             A[np.diag_indices_from(A)] += delta * np.mean(np.diag(A)) + 1e-300
-            step = eta * (G.T @ np.linalg.solve(A, e))
-            if max_step is not None:  # the descent steps' trust region (see the docstring)
-                step *= min(1.0, float(max_step) / (np.linalg.norm(step) + 1e-300))
+            step = self._linear_range(X[:, keep], W[:, keep], p_c,
+                                      eta * (G.T @ np.linalg.solve(A, e)), G)
             p_c = p_c + step
         return p_c
+
+    def _linear_range(self, X, W, p_c, step, G, tol: float = 0.5, halvings: int = 30):
+        """``step`` halved until the network's nodal values at the states X move as its
+        linearisation G step predicts, to ``tol`` relative (a trust-region acceptance test)."""
+        M = X.shape[1]
+        nodal = self.window.nodal.map(M)
+        U0 = np.array(nodal(X, W, p_c)).ravel(order="F")
+        for _ in range(halvings):
+            pred = G @ step
+            change = np.array(nodal(X, W, p_c + step)).ravel(order="F") - U0
+            if np.linalg.norm(change - pred) <= tol * np.linalg.norm(pred):
+                return step
+            step = 0.5 * step
+        return np.zeros_like(step)
 
     # --- metrics -------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:

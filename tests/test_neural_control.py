@@ -132,7 +132,7 @@ def test_costate_gradient_matches_finite_differences(adaptive, terminal):
 
 def test_steepest_descent_step_lowers_window_cost():
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=1.0, learning_rate=0.05,
-                         max_step=None, jit=False)
+                         variant="paper", jit=False)   # Eq. 14: one fixed-eta step
     c.setup(0.0)
     x0 = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
     w = np.zeros(0)
@@ -152,7 +152,8 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
     finite-difference second derivative of the window cost along g, and the cost on that line
     is (to the quadratic model's accuracy) least at the step taken."""
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=1.0, learning_rate=1.0,
-                         step_rule="cauchy", max_step=None, jit=False, terminal_weight="lqr")
+                         step_rule="cauchy", max_step=None, jit=False, terminal_weight="lqr",
+                         iterations_per_step=1)
     c.setup(0.0)
     x0 = np.array([0.0, 0.1, -0.05, 0.0, 0.2, 0.0])
     w = np.zeros(0)
@@ -474,10 +475,10 @@ def test_generic_model_with_disturbance_gradient_and_reference_property():
 
 def test_fig6_from_a_larger_start_runs_and_learning_lowers_the_cost():
     """Issue 24: from theta1 = 0.2, theta2 = -0.1 rad the replay's affine-projection step, then
-    unbounded, left the network's linear range at t = 0.18 s (||delta p_c|| = 161, then 3e6)
-    and the run stopped with a NaN window cost.  Bounded by max_step it runs, and learning
-    lowers the regulation cost below its learning-off twin's (the reference LQR) over 1 s
-    (measured 50.6 against 67.4 over 1 s, 57.7 against 68.6 over 3 s through this loop)."""
+    taken whole, left the network's linear range at t = 0.18 s (||delta p_c|| = 161, then 3e6)
+    and the run stopped with a NaN window cost.  Halved until the network moves as its
+    linearisation predicts, it runs, and learning lowers the regulation cost below its
+    learning-off twin's (the reference LQR) over 1 s."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     plant = {**plant, "theta1_0": 0.2, "theta2_0": -0.1}
     params["jit"] = False
