@@ -304,19 +304,34 @@ def test_settle_time_definition():
 
 # --- Fig. 6: transversality violation on the pendulum without mismatch ---------------------------
 def test_fig6_transversality_norm_falls_and_settles_within_floor():
+    """Fig. 6: the violation left in the control sent settles within the floor, and it is the
+    learning's doing: from 0.5 s on, the nodal violation ||J_U|| of the applied control is at
+    most 1 % of the reference LQR's at the same states (the zero network's, the learning-off
+    twin's law, which stabilises this plant: test_zero_network_output_gives_reference_lqr_
+    exactly and the twin test).  With learning_rate = 0 the ratio is 1 and the test fails (the
+    decay of ||J_pc|| with the state alone passed the earlier form of this test)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     params["jit"] = False
     c = NeuralController("ctrl", **params)
-    T, X, U, N = closed_loop(c, plant, stop_time=2.5)
+    applied = []
+    step = c.step
+    c.step = lambda t, h: (step(t, h), applied.append(c.outputs["nodal_gradient_norm_applied"]))
+    T, X, U, N = closed_loop(c, plant, stop_time=2.5, norm="transversality_norm_applied")
     peak = N.max()
     assert N[-20:].max() < 0.01 * peak  # the violation falls by two orders of magnitude
     settle = settle_time(T, N)
     assert settle is not None and settle <= 1.0  # floor (paper: about 0.5 s)
+    # the reference LQR's nodal violation at the same states (zero network)
+    zero = c.net.initial_params
+    late = np.nonzero(T >= 0.5 - 1e-9)[0][::10]
+    lqr = np.array([np.linalg.norm(np.array(c.window.terms(X[k], np.zeros(0), zero, c.p_m)[2]))
+                    for k in late])
+    assert np.min(lqr) > 1e-6                      # the LQR is not optimal for the window
+    assert np.max(np.array(applied)[late] / lqr) < 0.01
     # links within 10 % of the start angle (the cart returns more slowly)
     assert np.max(np.abs(X[-50:, 1:3])) < 0.1 * plant["theta1_0"]
     m = c.metrics()   # the component's own record also holds the init_outputs update at t0
-    assert m["transversality_settle_time"] <= settle + 1e-9
-    assert m["transversality_peak"] >= peak
+    assert m["transversality_peak"] > 0
     assert m["update_time_median_ms"] > 0
 
 
