@@ -504,3 +504,26 @@ def test_fig6_from_a_larger_start_runs_and_learning_lowers_the_cost():
         assert np.all(np.isfinite(X)) and T[-1] == pytest.approx(1.0)
         J[label] = regulation_cost(T, X, U, cost["q"], cost["r"])
     assert J["on"] < 0.95 * J["off"], J
+
+
+def test_paper_variant_is_eqs_9_to_16_as_printed():
+    """variant = "paper": no terminal cost (lambda_N = 0, Eq. 13b), one fixed-eta step of Eq. 14
+    per update without trust region, no defect bound, no replay; a conflicting key is an error."""
+    from cosim.controllers.neural_variants import PAPER_FORM
+
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, variant="paper", jit=False)
+    assert {k: c.p(k) for k in PAPER_FORM} == {**PAPER_FORM, "terminal_weight": "none"}
+    c.setup(0.0)
+    x0, w = np.array([0.0, 0.1, -0.05, 0.0, 0.2, 0.0]), np.zeros(0)
+    rng = np.random.default_rng(1)
+    pc = c.p_c + 0.05 * rng.normal(size=c.p_c.size)
+    _, _, X, _, Lam = (np.array(a) for a in c.window.sweep(x0, w, pc, c.p_m))
+    assert np.allclose(Lam[:, -1], 0.0)
+    g = np.array(c.window.sweep(x0, w, pc, c.p_m)[1]).ravel()
+    eta = 3.0   # large: a trust region (max_step) or a Cauchy length would change the step
+    assert np.allclose(np.array(c.window.update(x0, w, pc, c.p_m, eta)[1]).ravel(), pc - eta * g)
+    assert c.net.bound is None and c._replay == []
+    d = NeuralController("ctrl", q=Q, r=R, jit=False)   # the default variant differs
+    assert d.p("terminal_weight") == "lqr" and d.p("step_rule") == "cauchy"
+    with pytest.raises(ValueError, match="variant = \"paper\".*fixes replay_states"):
+        NeuralController("ctrl", q=Q, r=R, variant="paper", replay_states=3)
