@@ -50,9 +50,12 @@ the current state only and leaves the network's slope between states untrained, 
 at the next state its output is no better than the zero network's; the projection fits the
 recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
-Defaults: the settings' defaults go beyond the paper (terminal cost, 5 Cauchy steps inside the
-trust region, replay of 3 states, |v| < 3 u_scale); ``variant = "paper"`` gives Eqs. 9-16 as
-printed (``cosim.controllers.neural_variants``).
+Defaults: one fixed step eta = 0.1 per sample (Eq. 14) inside the trust region max_step = 0.5,
+and the control defect bounded to |v| < 0.3 u_scale (``v_max_scale``): the network's authority
+is a bounded perturbation of the stabilising reference LQR, so a wrong network (a model still
+learning, a plant nobody tuned for) cannot take the loop far from the LQR's.  ``variant =
+"paper"`` gives Eqs. 9-16 as printed (``cosim.controllers.neural_variants``); the Fig. 6 scenario
+sets the faster Cauchy steps, terminal cost and replay explicitly.
 
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
@@ -151,22 +154,22 @@ class NeuralSettings:
     prediction_window: float = setting(1.0, unit="s", doc="prediction window Tp")
     variant: str = setting("default", choices=("default", "paper"),
                            doc="'paper': Eqs. 9-16 as printed (fixes the keys of neural_variants.PAPER_FORM: no terminal cost, one fixed-eta step, no trust region, bound or replay); 'default': these settings' defaults")
-    terminal_weight: str | None = setting("lqr", choices=("lqr", "none"),
+    terminal_weight: str | None = setting("none", choices=("lqr", "none"),
                                           doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix; 'none': Eq. 2 as printed")
     grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
     n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
     shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
-    hidden: int = setting(16, min=1, doc="hidden tanh neurons of the control network")
+    hidden: int = setting(8, min=1, doc="hidden tanh neurons of the control network")
     network_bias: bool = setting(False, doc="biases in the control network")
     v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: v_max_scale x the model's u_scale)")
-    v_max_scale: float = setting(3.0, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
-    learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
+    v_max_scale: float = setting(0.3, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
+    learning_rate: float = setting(0.1, min=0.0, doc="eta of Eq. 14 (0: learning off)")
     normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
-    iterations_per_step: int = setting(5, min=1, doc="steepest-descent steps per control step")
-    step_rule: str = setting("cauchy", choices=("fixed", "cauchy"),
+    iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
+    step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
-    replay_states: int = setting(3, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
+    replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
     replay_iterations: int = setting(1, min=1, doc="affine-projection steps per control step")
     replay_regularization: float = setting(1e-6, min=0.0, doc="delta of the affine projection, relative to the mean diagonal of G G' (damps the replay's weakest directions)")

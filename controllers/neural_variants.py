@@ -7,10 +7,12 @@ the control defect, the network trained on the current state only.  ``PAPER_FORM
 settings this fixes; giving one of them a different value beside ``variant = "paper"`` is an
 error rather than silently overridden.
 
-``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): terminal cost
-x_N' S x_N (S the reference LQR's Riccati matrix), 5 Cauchy-length descent steps per sample
-inside a trust region, the affine-projection replay of 3 earlier states and the defect bound
-3 x u_scale.  Measured on the pendulum cases in benchmarks/records/neural/README.md.
+``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): as the paper but
+eta = 0.1, each step inside the trust region max_step = 0.5, and the control defect bounded to
+0.3 u_scale around the reference LQR.  Chosen by measurement over six pendulum cases (no
+mismatch from two starts, joint springs, masses +50 %, joint dampers and cart friction, the
+MuJoCo plant): the only setting measured that stays at or below both the learning-off twin and
+the LQR in all six (benchmarks/records/neural/README.md).
 """
 from __future__ import annotations
 

@@ -523,7 +523,8 @@ def test_paper_variant_is_eqs_9_to_16_as_printed():
     eta = 3.0   # large: a trust region (max_step) or a Cauchy length would change the step
     assert np.allclose(np.array(c.window.update(x0, w, pc, c.p_m, eta)[1]).ravel(), pc - eta * g)
     assert c.net.bound is None and c._replay == []
-    d = NeuralController("ctrl", q=Q, r=R, jit=False)   # the default variant differs
-    assert d.p("terminal_weight") == "lqr" and d.p("step_rule") == "cauchy"
+    d = NeuralController("ctrl", q=Q, r=R, jit=False)   # the default: trust region and bound
+    d.setup(0.0)
+    assert d.p("max_step") == 0.5 and np.allclose(d.net.bound, 0.3 * d.model.u_scale[0])
     with pytest.raises(ValueError, match="variant = \"paper\".*fixes replay_states"):
         NeuralController("ctrl", q=Q, r=R, variant="paper", replay_states=3)
