@@ -172,7 +172,7 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
 # --- the network training on a replay of recent states (affine projection) -----------------------
 def _replay_controller(**kw):
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, grid_step=0.02, n_nodes=4,
-                         terminal_weight="lqr", replay_states=2, jit=False, **kw)
+                         terminal_weight="lqr", replay_states=2, v_max_scale=0.0, jit=False, **kw)
     c.setup(0.0)
     return c
 
@@ -242,7 +242,7 @@ def test_replay_with_nodes_that_do_not_act():
     acts and the nodal Hessian is singular; the projection (pseudo-inverse) still lowers the
     violation and leaves that node's value alone."""
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.1, grid_step=0.02, n_nodes=6,
-                         replay_states=1, jit=False)
+                         replay_states=1, v_max_scale=0.0, jit=False)
     c.setup(0.0)
     w = np.zeros(0)
     x = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
@@ -528,3 +528,25 @@ def test_paper_variant_is_eqs_9_to_16_as_printed():
     assert d.p("max_step") == 0.5 and np.allclose(d.net.bound, 0.3 * d.model.u_scale[0])
     with pytest.raises(ValueError, match="variant = \"paper\".*fixes replay_states"):
         NeuralController("ctrl", q=Q, r=R, variant="paper", replay_states=3)
+
+
+@pytest.mark.slow
+def test_default_settings_beat_the_learning_off_twin_on_an_untuned_damped_plant():
+    """Default learning settings (nothing tuned for this plant) on the pendulum with joint
+    dampers (0.05 N m s/rad) and cart friction (1 N s/m) that the model lacks, adaptive model
+    on: the 10 s cost is below the learning-off twin's (the reference LQR, which stabilises this
+    plant), here on an independent CVODES plant.  Through cosim (benchmarks/neural_cases.py,
+    case damp): 7.927 against 8.671; the LQR with a disturbance observer gets 21.42."""
+    q, r = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0], [0.1]
+    plant = {"theta1_0": 0.1, "c1": 0.05, "c2": 0.05, "cart_friction": 1.0}
+    params = dict(q=q, r=r, u_min=[-50.0], u_max=[50.0], prediction_window=1.5, adaptive=True)
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0, "defect_learning_rate": 0.0})):
+        c = NeuralController("ctrl", **params, **over)
+        T, X, U, _ = closed_loop(c, plant, stop_time=10.0)
+        J[label] = regulation_cost(T, X, U, q, r)
+    K = lqr_gain(c.model, q, r)
+    T, X, U, _ = closed_loop(None, plant, stop_time=10.0, lqr_K=K)
+    assert J["off"] == pytest.approx(regulation_cost(T, X, U, q, r), rel=1e-6)  # twin = LQR
+    assert np.max(np.abs(X[-50:, 1:3])) < 0.01                                  # which stabilises
+    assert J["on"] < 0.97 * J["off"], J
