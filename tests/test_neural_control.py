@@ -550,3 +550,17 @@ def test_default_settings_beat_the_learning_off_twin_on_an_untuned_damped_plant(
     assert J["off"] == pytest.approx(regulation_cost(T, X, U, q, r), rel=1e-6)  # twin = LQR
     assert np.max(np.abs(X[-50:, 1:3])) < 0.01                                  # which stabilises
     assert J["on"] < 0.97 * J["off"], J
+
+
+@pytest.mark.slow
+def test_fig7_default_settings_below_the_learning_off_twin():
+    """scenarios/pendulum_neural_springs.toml (Fig. 7 plant, default learning settings) on an
+    independent CVODES plant: the 10 s cost is below the learning-off twin's, the LQR of the
+    spring-less model (through cosim 3.2125 against 3.2690; LQR + observer 2.838 is lower)."""
+    plant, params, cost = scenario_parts("pendulum_neural_springs.toml")
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0, "defect_learning_rate": 0.0})):
+        c = NeuralController("ctrl", **{**params, **over})
+        T, X, U, _ = closed_loop(c, plant, stop_time=10.0)
+        J[label] = regulation_cost(T, X, U, cost["q"], cost["r"])
+    assert J["on"] < 0.99 * J["off"], J
