@@ -346,7 +346,7 @@ def test_fig6_learning_beats_its_learning_off_twin():
     learning-off twin's (measured 3e-5x through cosim), and so is the regulation cost lower.  The
     network's violation on arrival at a new state, before that state's descent, trained on the
     earlier states only (replay_states = 3, affine projection), is also at most 0.2x the
-    learning-off one (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||); with the paper's
+    learning-off one (measured 0.0048x in ||J_pc||, 0.0030x in ||J_U||); with the paper's
     per-sample update alone (replay_states = 0) it is not (measured 1.31x and 1.07x)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     params["jit"] = False
@@ -399,8 +399,8 @@ def test_twin_procedure_reports_each_figure_beside_its_learning_off_run(tmp_path
 def test_fig6_full_run_learning_against_learning_off():
     """The whole 10 s scenario through cosim (the regression case's settings): the issue-14
     floor, transversality mean over 0.5-2 s at most 0.2x the learning-off twin's (measured
-    3.1e-5x: 1.23e-7 against 3.99e-3), the network's violation on arrival at each new state too
-    (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||) and a lower regulation cost (7.986
+    4.1e-5x: 1.63e-7 against 3.99e-3), the network's violation on arrival at each new state too
+    (measured 0.0048x in ||J_pc||, 0.0030x in ||J_U||) and a lower regulation cost (7.986
     against 8.109)."""
     from cosim.runner import run_scenario
 
