@@ -50,6 +50,13 @@ the current state only and leaves the network's slope between states untrained, 
 at the next state its output is no better than the zero network's; the projection fits the
 recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
+Defaults: one fixed step eta = 0.1 per sample (Eq. 14) inside the trust region max_step = 0.5,
+and the control defect bounded to |v| < 0.3 u_scale (``v_max_scale``): the network's authority
+is a bounded perturbation of the stabilising reference LQR, so a wrong network (a model still
+learning, a plant nobody tuned for) cannot take the loop far from the LQR's.  ``variant =
+"paper"`` gives Eqs. 9-16 as printed (``cosim.controllers.neural_variants``); the Fig. 6 scenario
+sets the faster Cauchy steps, terminal cost and replay explicitly.
+
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
 trained every control step by steepest descent on the defect error of the last
@@ -71,48 +78,13 @@ import numpy as np
 
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.lqr import load_model, lqr_design
+from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
+from cosim.controllers.neural_variants import resolve_variant
 from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
 from cosim.settings import setting
 from cosim.component import ComponentError, PythonComponent
-
-
-def defect_trainer(defect, model, n_samples: int, iterations: int = 1,
-                   clip: float | None = 10.0) -> ca.Function:
-    """Compiled steepest-descent training of a bound ``DefectNetwork`` (Eqs. 6-8), one call.
-
-    Function (p_m, X [nx x M], Xdot [nx x M], U [nu x M], W [nw x M], mask [1 x M], eta_m)
-    -> (p_m_new, E): targets T_j = Xdot_j[D] - f(X_j, U_j, W_j)[D], error
-    E = sum_j mask_j ||(T_j - d(i_j; p_m)) / s_out||^2 / max(1, sum mask) (E before the step),
-    ``iterations`` steps p_m <- p_m - eta_m dE/dp_m with the gradient norm clipped to ``clip``
-    (the DefectNetwork's own rule); a non-finite gradient leaves p_m unchanged."""
-    nx, nu, nw, M = model.nx, model.nu, model.nw, int(n_samples)
-    x, xd = ca.SX.sym("x", nx), ca.SX.sym("xdot", nx)
-    u, w = ca.SX.sym("u", nu), ca.SX.sym("w", nw)
-    p = ca.SX.sym("p_m", defect.n_params)
-    D = list(defect.defect_idx)
-    target = xd[D] - model.f(x, u, w)[D]
-    err = ca.sumsqr((target - defect.defect(xd, x, u, p)) / ca.DM(defect.output_scale))
-    sample_err = ca.Function("defect_sample_error", [p, x, xd, u, w], [err])
-    P = ca.MX.sym("p_m", defect.n_params)
-    X, XD = ca.MX.sym("X", nx, M), ca.MX.sym("Xdot", nx, M)
-    U, W = ca.MX.sym("U", nu, M), ca.MX.sym("W", nw, M)
-    mask, eta = ca.MX.sym("mask", 1, M), ca.MX.sym("eta_m")
-    pm = ca.MX.sym("p", defect.n_params)
-    errs = sample_err.map(M)(pm, X, XD, U, W)
-    E = ca.dot(mask, errs) / ca.fmax(1, ca.sum2(mask))
-    loss = ca.Function("defect_loss", [pm, X, XD, U, W, mask], [E, ca.gradient(E, pm)])
-    p_it, E0 = P, None
-    for _ in range(max(1, int(iterations))):
-        Ei, g = loss(p_it, X, XD, U, W, mask)
-        E0 = Ei if E0 is None else E0
-        if clip is not None:
-            g = g * ca.fmin(1, clip / (ca.norm_2(g) + 1e-300))
-        ok = ca.logic_and(Ei < np.inf, ca.norm_2(g) < np.inf)  # False for nan too
-        p_it = ca.if_else(ok, p_it - eta * g, p_it)
-    return ca.Function("defect_train", [P, X, XD, U, W, mask, eta], [p_it, E0],
-                       ["p_m", "X", "Xdot", "U", "W", "mask", "eta_m"], ["p_m_new", "E"])
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,15 +119,18 @@ class NeuralSettings:
     u_ref: list[float] | None = setting(None, doc="control at the set point (default zeros)")
     w_ref: list[float] | None = setting(None, doc="disturbances at the LQR linearisation point (default zeros)")
     prediction_window: float = setting(1.0, unit="s", doc="prediction window Tp")
-    terminal_weight: str | None = setting(None, choices=("lqr",),
-                                          doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix (none: Eq. 2 as printed)")
+    variant: str = setting("default", choices=("default", "paper"),
+                           doc="'paper': Eqs. 9-16 as printed (fixes the keys of neural_variants.PAPER_FORM: no terminal cost, one fixed-eta step, no trust region, bound or replay); 'default': these settings' defaults")
+    terminal_weight: str | None = setting("none", choices=("lqr", "none"),
+                                          doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix; 'none': Eq. 2 as printed")
     grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
     n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
     shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
     hidden: int = setting(8, min=1, doc="hidden tanh neurons of the control network")
     network_bias: bool = setting(False, doc="biases in the control network")
-    v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: off)")
-    learning_rate: float = setting(1.0, min=0.0, doc="eta of Eq. 14 (0: learning off)")
+    v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: v_max_scale x the model's u_scale)")
+    v_max_scale: float = setting(0.3, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
+    learning_rate: float = setting(0.1, min=0.0, doc="eta of Eq. 14 (0: learning off)")
     normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
@@ -203,7 +178,7 @@ class NeuralController(PythonComponent):
         model = parameters.get("model")
         if isinstance(model, ReducedModel):  # from Python: the model object itself
             parameters = {**parameters, "model": model.name}
-        super().__init__(name, **parameters)
+        super().__init__(name, **resolve_variant(parameters))
         self.model = load_model(model if isinstance(model, ReducedModel) else self.p("model"),
                                 self.p("model_parameters"), f"component '{name}' (NeuralController)")
         m = self.model
@@ -264,9 +239,11 @@ class NeuralController(PythonComponent):
             self.p_m = np.zeros(0)
             trainer = None
 
+        bound = (vector(p("v_max"), m.nu, "v_max", 0) if p("v_max") is not None
+                 else float(p("v_max_scale")) * np.asarray(m.u_scale, float)
+                 if p("v_max_scale") > 0 else None)
         self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
-                                m.u_scale, bool(p("network_bias")), int(p("seed")),
-                                bound=None if p("v_max") is None else vector(p("v_max"), m.nu, "v_max", 0))
+                                m.u_scale, bool(p("network_bias")), int(p("seed")), bound=bound)
         self.window = NeuralWindow(
             f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
             float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
@@ -339,6 +316,9 @@ class NeuralController(PythonComponent):
         self.u_prev = u
         if train and self._replay and eta != 0.0:
             p_c = self._project(x0, w, p_c, eta)
+            if not np.all(np.isfinite(p_c)):
+                raise ComponentError(f"neural control: the replay's affine projection gave "
+                                     f"non-finite weights at t = {t:g} s")
         self.p_c = p_c
         if train and self._replay and not np.array_equal(x0, self._x_last):
             self._remember(x0, w)
@@ -375,7 +355,15 @@ class NeuralController(PythonComponent):
         the smallest change of the weights that moves the network's output at every replayed
         state by its step at once.  Steepest descent on the states' mean window cost would move
         the direction the replay barely spans, the difference between consecutive states, at
-        (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run."""
+        (|x_k - x_k-1| / |x_k|)^2 of its speed along x_k: ~1e-3 on the Fig. 6 run.
+
+        The step rests on the linearisation dU = G delta, and the replayed states are
+        consecutive, so G is nearly rank deficient (singular values 0.005-80 on the Fig. 6 run):
+        the step amplifies differences between the states' targets by up to 1/sigma_min.  Each
+        step is therefore halved until the network's nodal values move as G delta predicts
+        (``_linear_range``).  Without that test, from theta = (0.2, -0.1) rad one step of
+        ||delta|| = 161 left the linear range at t = 0.18 s, saturated the hidden layer and the
+        v_max bound (G -> 0) and the next solve gave ||delta|| = 3e6 and a NaN window cost."""
         Xr, Wr, filled = self._replay
         keep = np.concatenate([[True], filled])
         X = np.column_stack([x0, Xr])
@@ -389,8 +377,24 @@ class NeuralController(PythonComponent):
             G = G[rows]
             A = G @ G.T
             A[np.diag_indices_from(A)] += delta * np.mean(np.diag(A)) + 1e-300
-            p_c = p_c + eta * (G.T @ np.linalg.solve(A, e))
+            step = self._linear_range(X[:, keep], W[:, keep], p_c,
+                                      eta * (G.T @ np.linalg.solve(A, e)), G)
+            p_c = p_c + step
         return p_c
+
+    def _linear_range(self, X, W, p_c, step, G, tol: float = 0.5, halvings: int = 30):
+        """``step`` halved until the network's nodal values at the states X move as its
+        linearisation G step predicts, to ``tol`` relative (a trust-region acceptance test)."""
+        M = X.shape[1]
+        nodal = self.window.nodal.map(M)
+        U0 = np.array(nodal(X, W, p_c)).ravel(order="F")
+        for _ in range(halvings):
+            pred = G @ step
+            change = np.array(nodal(X, W, p_c + step)).ravel(order="F") - U0
+            if np.linalg.norm(change - pred) <= tol * np.linalg.norm(pred):
+                return step
+            step = 0.5 * step
+        return np.zeros_like(step)
 
     # --- metrics -------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:

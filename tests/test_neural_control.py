@@ -132,7 +132,7 @@ def test_costate_gradient_matches_finite_differences(adaptive, terminal):
 
 def test_steepest_descent_step_lowers_window_cost():
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=1.0, learning_rate=0.05,
-                         max_step=None, jit=False)
+                         variant="paper", jit=False)   # Eq. 14: one fixed-eta step
     c.setup(0.0)
     x0 = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
     w = np.zeros(0)
@@ -152,7 +152,8 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
     finite-difference second derivative of the window cost along g, and the cost on that line
     is (to the quadratic model's accuracy) least at the step taken."""
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=1.0, learning_rate=1.0,
-                         step_rule="cauchy", max_step=None, jit=False, terminal_weight="lqr")
+                         step_rule="cauchy", max_step=None, jit=False, terminal_weight="lqr",
+                         iterations_per_step=1)
     c.setup(0.0)
     x0 = np.array([0.0, 0.1, -0.05, 0.0, 0.2, 0.0])
     w = np.zeros(0)
@@ -171,7 +172,7 @@ def test_cauchy_step_is_the_exact_line_minimiser_of_the_window_cost():
 # --- the network training on a replay of recent states (affine projection) -----------------------
 def _replay_controller(**kw):
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, grid_step=0.02, n_nodes=4,
-                         terminal_weight="lqr", replay_states=2, jit=False, **kw)
+                         terminal_weight="lqr", replay_states=2, v_max_scale=0.0, jit=False, **kw)
     c.setup(0.0)
     return c
 
@@ -241,7 +242,7 @@ def test_replay_with_nodes_that_do_not_act():
     acts and the nodal Hessian is singular; the projection (pseudo-inverse) still lowers the
     violation and leaves that node's value alone."""
     c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.1, grid_step=0.02, n_nodes=6,
-                         replay_states=1, jit=False)
+                         replay_states=1, v_max_scale=0.0, jit=False)
     c.setup(0.0)
     w = np.zeros(0)
     x = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
@@ -303,19 +304,34 @@ def test_settle_time_definition():
 
 # --- Fig. 6: transversality violation on the pendulum without mismatch ---------------------------
 def test_fig6_transversality_norm_falls_and_settles_within_floor():
+    """Fig. 6: the violation left in the control sent settles within the floor, and it is the
+    learning's doing: from 0.5 s on, the nodal violation ||J_U|| of the applied control is at
+    most 1 % of the reference LQR's at the same states (the zero network's, the learning-off
+    twin's law, which stabilises this plant: test_zero_network_output_gives_reference_lqr_
+    exactly and the twin test).  With learning_rate = 0 the ratio is 1 and the test fails (the
+    decay of ||J_pc|| with the state alone passed the earlier form of this test)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     params["jit"] = False
     c = NeuralController("ctrl", **params)
-    T, X, U, N = closed_loop(c, plant, stop_time=2.5)
+    applied = []
+    step = c.step
+    c.step = lambda t, h: (step(t, h), applied.append(c.outputs["nodal_gradient_norm_applied"]))
+    T, X, U, N = closed_loop(c, plant, stop_time=2.5, norm="transversality_norm_applied")
     peak = N.max()
     assert N[-20:].max() < 0.01 * peak  # the violation falls by two orders of magnitude
     settle = settle_time(T, N)
     assert settle is not None and settle <= 1.0  # floor (paper: about 0.5 s)
+    # the reference LQR's nodal violation at the same states (zero network)
+    zero = c.net.initial_params
+    late = np.nonzero(T >= 0.5 - 1e-9)[0][::10]
+    lqr = np.array([np.linalg.norm(np.array(c.window.terms(X[k], np.zeros(0), zero, c.p_m)[2]))
+                    for k in late])
+    assert np.min(lqr) > 1e-6                      # the LQR is not optimal for the window
+    assert np.max(np.array(applied)[late] / lqr) < 0.01
     # links within 10 % of the start angle (the cart returns more slowly)
     assert np.max(np.abs(X[-50:, 1:3])) < 0.1 * plant["theta1_0"]
     m = c.metrics()   # the component's own record also holds the init_outputs update at t0
-    assert m["transversality_settle_time"] <= settle + 1e-9
-    assert m["transversality_peak"] >= peak
+    assert m["transversality_peak"] > 0
     assert m["update_time_median_ms"] > 0
 
 
@@ -330,7 +346,7 @@ def test_fig6_learning_beats_its_learning_off_twin():
     learning-off twin's (measured 3e-5x through cosim), and so is the regulation cost lower.  The
     network's violation on arrival at a new state, before that state's descent, trained on the
     earlier states only (replay_states = 3, affine projection), is also at most 0.2x the
-    learning-off one (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||); with the paper's
+    learning-off one (measured 0.0048x in ||J_pc||, 0.0030x in ||J_U||); with the paper's
     per-sample update alone (replay_states = 0) it is not (measured 1.31x and 1.07x)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     params["jit"] = False
@@ -383,8 +399,8 @@ def test_twin_procedure_reports_each_figure_beside_its_learning_off_run(tmp_path
 def test_fig6_full_run_learning_against_learning_off():
     """The whole 10 s scenario through cosim (the regression case's settings): the issue-14
     floor, transversality mean over 0.5-2 s at most 0.2x the learning-off twin's (measured
-    3.1e-5x: 1.23e-7 against 3.99e-3), the network's violation on arrival at each new state too
-    (measured 0.0037x in ||J_pc||, 0.0024x in ||J_U||) and a lower regulation cost (7.986
+    4.1e-5x: 1.63e-7 against 3.99e-3), the network's violation on arrival at each new state too
+    (measured 0.0048x in ||J_pc||, 0.0030x in ||J_U||) and a lower regulation cost (7.986
     against 8.109)."""
     from cosim.runner import run_scenario
 
@@ -470,3 +486,81 @@ def test_generic_model_with_disturbance_gradient_and_reference_property():
                    for e in np.eye(pc.size)])
     assert np.max(np.abs(fd)) > 1e-3
     assert np.max(np.abs(g - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
+
+
+def test_fig6_from_a_larger_start_runs_and_learning_lowers_the_cost():
+    """Issue 24: from theta1 = 0.2, theta2 = -0.1 rad the replay's affine-projection step, then
+    taken whole, left the network's linear range at t = 0.18 s (||delta p_c|| = 161, then 3e6)
+    and the run stopped with a NaN window cost.  Halved until the network moves as its
+    linearisation predicts, it runs, and learning lowers the regulation cost below its
+    learning-off twin's (the reference LQR) over 1 s."""
+    plant, params, cost = scenario_parts("pendulum_neural.toml")
+    plant = {**plant, "theta1_0": 0.2, "theta2_0": -0.1}
+    params["jit"] = False
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0})):
+        c = NeuralController("ctrl", **{**params, **over})
+        T, X, U, _ = closed_loop(c, plant, stop_time=1.0)
+        assert np.all(np.isfinite(X)) and T[-1] == pytest.approx(1.0)
+        J[label] = regulation_cost(T, X, U, cost["q"], cost["r"])
+    assert J["on"] < 0.95 * J["off"], J
+
+
+def test_paper_variant_is_eqs_9_to_16_as_printed():
+    """variant = "paper": no terminal cost (lambda_N = 0, Eq. 13b), one fixed-eta step of Eq. 14
+    per update without trust region, no defect bound, no replay; a conflicting key is an error."""
+    from cosim.controllers.neural_variants import PAPER_FORM
+
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.6, variant="paper", jit=False)
+    assert {k: c.p(k) for k in PAPER_FORM} == {**PAPER_FORM, "terminal_weight": "none"}
+    c.setup(0.0)
+    x0, w = np.array([0.0, 0.1, -0.05, 0.0, 0.2, 0.0]), np.zeros(0)
+    rng = np.random.default_rng(1)
+    pc = c.p_c + 0.05 * rng.normal(size=c.p_c.size)
+    _, _, X, _, Lam = (np.array(a) for a in c.window.sweep(x0, w, pc, c.p_m))
+    assert np.allclose(Lam[:, -1], 0.0)
+    g = np.array(c.window.sweep(x0, w, pc, c.p_m)[1]).ravel()
+    eta = 3.0   # large: a trust region (max_step) or a Cauchy length would change the step
+    assert np.allclose(np.array(c.window.update(x0, w, pc, c.p_m, eta)[1]).ravel(), pc - eta * g)
+    assert c.net.bound is None and c._replay == []
+    d = NeuralController("ctrl", q=Q, r=R, jit=False)   # the default: trust region and bound
+    d.setup(0.0)
+    assert d.p("max_step") == 0.5 and np.allclose(d.net.bound, 0.3 * d.model.u_scale[0])
+    with pytest.raises(ValueError, match="variant = \"paper\".*fixes replay_states"):
+        NeuralController("ctrl", q=Q, r=R, variant="paper", replay_states=3)
+
+
+@pytest.mark.slow
+def test_default_settings_beat_the_learning_off_twin_on_an_untuned_damped_plant():
+    """Default learning settings (nothing tuned for this plant) on the pendulum with joint
+    dampers (0.05 N m s/rad) and cart friction (1 N s/m) that the model lacks, adaptive model
+    on: the 10 s cost is below the learning-off twin's (the reference LQR, which stabilises this
+    plant), here on an independent CVODES plant.  Through cosim (benchmarks/neural_cases.py,
+    case damp): 7.927 against 8.671; the LQR with a disturbance observer gets 21.42."""
+    q, r = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0], [0.1]
+    plant = {"theta1_0": 0.1, "c1": 0.05, "c2": 0.05, "cart_friction": 1.0}
+    params = dict(q=q, r=r, u_min=[-50.0], u_max=[50.0], prediction_window=1.5, adaptive=True)
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0, "defect_learning_rate": 0.0})):
+        c = NeuralController("ctrl", **params, **over)
+        T, X, U, _ = closed_loop(c, plant, stop_time=10.0)
+        J[label] = regulation_cost(T, X, U, q, r)
+    K = lqr_gain(c.model, q, r)
+    T, X, U, _ = closed_loop(None, plant, stop_time=10.0, lqr_K=K)
+    assert J["off"] == pytest.approx(regulation_cost(T, X, U, q, r), rel=1e-6)  # twin = LQR
+    assert np.max(np.abs(X[-50:, 1:3])) < 0.01                                  # which stabilises
+    assert J["on"] < 0.97 * J["off"], J
+
+
+@pytest.mark.slow
+def test_fig7_default_settings_below_the_learning_off_twin():
+    """scenarios/pendulum_neural_springs.toml (Fig. 7 plant, default learning settings) on an
+    independent CVODES plant: the 10 s cost is below the learning-off twin's, the LQR of the
+    spring-less model (through cosim 3.2125 against 3.2690; LQR + observer 2.838 is lower)."""
+    plant, params, cost = scenario_parts("pendulum_neural_springs.toml")
+    J = {}
+    for label, over in (("on", {}), ("off", {"learning_rate": 0.0, "defect_learning_rate": 0.0})):
+        c = NeuralController("ctrl", **{**params, **over})
+        T, X, U, _ = closed_loop(c, plant, stop_time=10.0)
+        J[label] = regulation_cost(T, X, U, cost["q"], cost["r"])
+    assert J["on"] < 0.99 * J["off"], J
