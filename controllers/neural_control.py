@@ -77,7 +77,8 @@ import casadi as ca
 import numpy as np
 
 from cosim.models.arrays import vector, weight_matrix
-from cosim.controllers.lqr import load_model, lqr_design
+from cosim.controllers.lqr import load_model
+from cosim.controllers.window_reference import reference_lqr
 from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
 from cosim.controllers.neural_variants import resolve_variant
 from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
@@ -124,6 +125,8 @@ class NeuralSettings:
     terminal_weight: str | None = setting("none", choices=("lqr", "none"),
                                           doc="'lqr': add x_N' S x_N, S the reference LQR's Riccati matrix; 'none': Eq. 2 as printed")
     grid_step: float = setting(0.02, unit="s", doc="RK4 grid step h of the window")
+    reference_design: str = setting("auto", choices=("auto", "continuous", "discrete"),
+                                    doc="reference LQR: 'continuous' (CARE, the paper), 'discrete' (ZOH at grid_step), 'auto' (continuous unless its sampled loop at grid_step is unstable; cosim.controllers.window_reference)")
     n_nodes: int = setting(6, min=1, doc="shape-function nodes per control")
     shape: str = setting("hat", doc="shape functions: 'hat' (linear) or 'constant'")
     hidden: int = setting(8, min=1, doc="hidden tanh neurons of the control network")
@@ -205,7 +208,9 @@ class NeuralController(PythonComponent):
         self.w_ref = vector(p("w_ref"), m.nw, "w_ref", 0.0)
         self.Q = weight_matrix(np.ones(m.nx) if p("q") is None else p("q"), m.nx, "q")
         self.R = weight_matrix(np.ones(m.nu) if p("r") is None else p("r"), m.nu, "r")
-        self.K, S = lqr_design(m, self.Q, self.R, self.x_ref, self.u_ref, self.w_ref)
+        self.K, S, self.reference = reference_lqr(m, self.Q, self.R, self.x_ref, self.u_ref,
+                                                  self.w_ref, float(p("grid_step")),
+                                                  str(p("reference_design")))
         self.u_min = m.u_lb if p("u_min") is None else vector(p("u_min"), m.nu, "u_min", -np.inf)
         self.u_max = m.u_ub if p("u_max") is None else vector(p("u_max"), m.nu, "u_max", np.inf)
         if p("prediction_window") <= 0 or p("grid_step") <= 0:
@@ -409,6 +414,7 @@ class NeuralController(PythonComponent):
             "transversality_peak": float(np.max(self._norms)),
             "transversality_final": float(self._norms[-1]),
             "window_steps": self.window.N,
+            "reference_design": self.reference,
         }
 
 

@@ -1,0 +1,41 @@
+"""The reference LQR of the neural control window, consistent with the window's own sampling.
+
+The window (``cosim.controllers.neural_window``) holds the control over each grid step h and
+advances the model by RK4, so the reference law u = u* - K (x - x*) acts on a sampled-data loop.
+The paper's reference is the continuous LQR (CARE).  Its fastest closed-loop poles can lie far
+beyond what a grid of h resolves: then the sampled loop x_{k+1} = (Ad - Bd K) x_k (zero-order
+hold of the linearisation) is unstable and the window's forward sweep diverges at once (a
+double pendulum with h = 0.02 s: pole -146 1/s, |lambda| h = 2.9).  ``reference_lqr`` keeps the
+continuous design where its sampled loop is stable (spectral radius below 1) and otherwise takes
+the discrete LQR of the zero-order-hold model at h (python-control ``dlqr``; its Riccati matrix
+times h, the cost-to-go of the window's cost sum_k h (x'Qx + u'Ru)), which is stable by
+construction.  ``design``: "auto" (that rule), "continuous" (always the CARE design, the paper),
+"discrete" (always the sampled design).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.controllers.lqr import linearization, lqr_design, zoh_discretize
+
+
+def sampled_spectral_radius(model, K: np.ndarray, x_ref, u_ref, w_ref, h: float) -> float:
+    """Spectral radius of Ad - Bd K, (Ad, Bd) the zero-order hold of the model's linearisation at
+    the reference for the step h (s)."""
+    A, B = linearization(model, x_ref, u_ref, w_ref)
+    Ad, Bd = zoh_discretize(A, B, h)
+    return float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))))
+
+
+def reference_lqr(model, Q, R, x_ref, u_ref, w_ref, h: float,
+                  design: str = "auto") -> tuple[np.ndarray, np.ndarray, str]:
+    """(K (nu x nx), S (nx x nx), "continuous" or "discrete"): the reference LQR of the window on
+    the grid step h (s); see the module docstring."""
+    if design not in ("auto", "continuous", "discrete"):
+        raise ValueError(f"reference_design must be auto, continuous or discrete, got {design!r}")
+    if design != "discrete":
+        K, S = lqr_design(model, Q, R, x_ref, u_ref, w_ref)
+        if design == "continuous" or sampled_spectral_radius(model, K, x_ref, u_ref, w_ref, h) < 1.0:
+            return K, S, "continuous"
+    K, S = lqr_design(model, Q, R, x_ref, u_ref, w_ref, dt=h)
+    return K, S * h, "discrete"
