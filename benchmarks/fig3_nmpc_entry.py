@@ -48,7 +48,7 @@ def main(argv=None) -> int:
         for v in a.speeds:
             for seed in a.seeds:
                 c0 = time.process_time()
-                m = cosim.run(str(SCENARIO), set=entry_set(v, seed, ctrl), plots=False).metrics
+                m = cosim.run(str(SCENARIO), set=entry_set(v, seed, ctrl), plots=False, force=True).metrics
                 r = {"ctrl": ctrl, "mean_speed": v, "seed": seed,
                      "rotor_speed_std": m["rotor_speed_std"],
                      "rotor_speed_overshoot": m["rotor_speed_overshoot"],

@@ -41,7 +41,7 @@ def record(stop: float) -> list[dict]:
     try:
         s = turbulence_case(stop)
         s["components.ctrl.parameters"] = {**s["components.ctrl.parameters"], **REFERENCE}
-        cosim.run(str(ROOT / "scenarios/wind_turbulence.toml"), set=s)
+        cosim.run(str(ROOT / "scenarios/wind_turbulence.toml"), set=s, force=True)
     finally:
         TranscriptionProblem.solve = solve
     return rec

@@ -140,7 +140,7 @@ def main(argv=None) -> int:
         s = {"simulation.stop_time": a.stop}
         base = {"adaptive": True}
         s["components.ctrl.parameters"] = {**base, **a.ctrl, **a.path}
-        cosim.run(str(ROOT / "scenarios/wind_equal_information.toml"), set=s, plots=False)
+        cosim.run(str(ROOT / "scenarios/wind_equal_information.toml"), set=s, plots=False, force=True)
     finally:
         TranscriptionProblem.solve = solve
     print("solves", cnt[0], len(rows))

@@ -148,7 +148,7 @@ def run(scenario: str, base_set: dict, ctrl: dict) -> dict:
     s["components.ctrl.parameters"] = params
     load = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()
-    r = cosim.run(str(ROOT / scenario), set=s, plots=False)
+    r = cosim.run(str(ROOT / scenario), set=s, plots=False, force=True)
     cpu = time.process_time() - c0
     m = r.metrics
     span = m["end_time"] - m["start_time"]

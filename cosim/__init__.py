@@ -25,21 +25,24 @@ if (
 # Thin functions over the toolchain's applications, imported when called so `import cosim` stays
 # cheap (no numpy, fmpy or Dask until a run starts).
 
-def run(scenario, out=None, set=None, *, plots=None, base_dir=None, force=None):  # noqa: A002
+def run(scenario, out=None, set=None, *, plots=None, base_dir=None, force=False):  # noqa: A002
     """Run one scenario; returns a ``cosim.runner.RunResult`` (``metrics``, ``error``, ``paths``,
     ``series``, ``exit_code``).
 
     scenario: a TOML file path or a scenario dict (its relative paths are taken relative to
     ``base_dir``, default the current directory); out: results directory (default
     ``results/<name>``); set: overrides, ``{"simulation.stop_time": 2.0}`` like ``--set``;
-    force: None takes ``out`` as it is, False refuses a directory holding an earlier run or other
-    files, True replaces an earlier run (as ``cosim run --force``).
+    force: False (default) refuses a directory holding an earlier run or other files (an
+    ``InputError``, a ``ValueError``, that says ``force=True``), True replaces an earlier run,
+    deleting only the files its manifest lists (as ``cosim run --force``), None takes ``out`` as
+    it is.
     A bad scenario raises ``cosim.errors.InputError``; a failed simulation is a result with
     ``error`` set.
     """
     from cosim.runner import run_scenario
 
-    return run_scenario(scenario, out, dict(set or {}), plots=plots, base_dir=base_dir, force=force)
+    return run_scenario(scenario, out, dict(set or {}), plots=plots, base_dir=base_dir, force=force,
+                        force_option="force=True")
 
 
 def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noqa: A002

@@ -57,6 +57,10 @@ def default_isolation(spec: dict) -> str:
     return "process" if "fmu" in spec else "none"
 
 
+#: the longest time-out a wait can hold (poll(2) takes milliseconds as a C int: 24.8 days)
+MAX_TIMEOUT_S = 1e6
+
+
 def isolate(components: dict[str, Component], scenario: dict) -> None:
     """Apply the scenario's ``isolation`` and ``step_timeout`` keys (per component, the latter
     with a ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
@@ -75,8 +79,10 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
 def _timeout(value, where: str) -> float | None:
     if value is None:
         return None
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise InputError(f"{where} must be a positive number of seconds, got {value!r}")
+    if not (isinstance(value, (int, float)) and math.isfinite(value)
+            and 0 < value <= MAX_TIMEOUT_S):
+        raise InputError(f"{where} must be a positive number of seconds up to "
+                         f"{MAX_TIMEOUT_S:g}, got {value!r}")
     return float(value)
 
 

@@ -106,21 +106,22 @@ def run_scenario(
     plots: bool | None = None,
     base_dir: str | Path | None = None,
     force: bool | None = None,
+    force_option: str = "--force",
 ) -> RunResult:
     """Run a scenario file (or an already loaded dict) and write its results directory.
 
     The directory is locked for the run; ``force`` says what to do with one that is not empty
     (``cosim.outdir.claim``: None takes it as it is, False refuses an earlier run or other files,
-    True replaces an earlier run)."""
+    True replaces an earlier run; ``force_option``: how messages name the choice)."""
     sc = load(scenario, overrides, base_dir)
     out = Path(out_dir) if out_dir is not None else default_out_dir(sc)
     if "procedure" in sc:
-        with claim(out, force):
+        with claim(out, force, force_option):
             _write_scenario(sc, out / "scenario.toml")
             return _run_procedure(sc, out)
     execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
     try:
-        with claim(out, force):
+        with claim(out, force, force_option):
             _write_scenario(sc, out / "scenario.toml")
             summary = execution.run()
             return _report(sc, out, summary, execution, recorder, timing, plots)

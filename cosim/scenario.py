@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import InputError
+from cosim.limits import check_steps
 from cosim.settings import check_table, printable
 from cosim.system import Connection
 
@@ -82,9 +83,13 @@ def _check(table: dict, schema: dict, where: str) -> None:
 # --------------------------------------------------------------------------------- loading
 def read_toml(path: Path, error: type[InputError] | None = None, what: str = "scenario") -> dict:
     """A TOML file as a dict; a missing file, non-UTF-8 bytes or bad TOML is one line (``error``)."""
+    from cosim.limits import regular_file
+
     error = error or ScenarioError
-    if not path.is_file():
-        raise error(f"{what} file not found: {path}")
+    try:  # a regular file within COSIM_MAX_SCENARIO_BYTES, checked before it is read
+        regular_file(path, f"{what} file", "COSIM_MAX_SCENARIO_BYTES")
+    except InputError as exc:
+        raise error(str(exc)) from None
     try:
         return tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -122,6 +127,7 @@ def scenario_from_dict(
     check_finite(data)
     _check(data, TOP_KEYS, "")
     data.setdefault("name", default_name)
+    _plain_name(data["name"])
     data.setdefault("seed", 0)
     data.setdefault("connections", [])
     data.setdefault("events", [])
@@ -159,6 +165,14 @@ def check_finite(value: Any, where: str = "") -> None:
             check_finite(v, f"{where}[{i}]")
 
 
+def _plain_name(name: str) -> None:
+    """A scenario name names its results folder (``results/<name>``): no path in it."""
+    if (not name or name in (".", "..") or any(c in name for c in "/\\\0")
+            or not name.isprintable()):
+        raise ScenarioError(f"name = {printable(name)!r} must be a plain name (no '/', '\\', "
+                            "'..' or control characters): it names the results folder")
+
+
 def _whole(n: float) -> bool:
     return abs(n - round(n)) <= 1e-6 * max(1.0, n)
 
@@ -181,6 +195,7 @@ def _simulation(sim: Any) -> dict:
     if sim["stop_time"] <= sim["start_time"]:
         raise ScenarioError("simulation.stop_time must be greater than simulation.start_time")
     duration = sim["stop_time"] - sim["start_time"]
+    check_steps(duration, sim["step"], "simulation")
     if not _whole(duration / sim["step"]):
         raise ScenarioError(
             f"simulation.stop_time - start_time = {duration:g} s is not a "
@@ -215,7 +230,7 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
                 spec["parameters"][k] = str(base_dir / p)
     spec["step"] = float(spec.get("step", sim["step"]))
     ratio = spec["step"] / sim["step"]
-    if spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+    if not math.isfinite(ratio) or spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ScenarioError(
             f"{where}.step = {spec['step']} must be a positive integer multiple of "
             f"simulation.step = {sim['step']}"
@@ -300,10 +315,14 @@ def _output(out: dict) -> None:
     _check(out, OUTPUT_KEYS, "output")
     out.setdefault("plots", True)
     for key in ("variables", "plot_variables"):
+        seen: set[str] = set()
         for i, v in enumerate(out.get(key, [])):
             if not isinstance(v, str):
                 raise ScenarioError(f"output.{key}[{i}] must be a string 'component.variable'")
             split_var(v, f"output.{key}[{i}]")
+            if v in seen:
+                raise ScenarioError(f"output.{key}[{i}]: '{printable(v)}' is listed twice")
+            seen.add(v)
 
 
 def parse_override(text: str) -> tuple[str, Any]:

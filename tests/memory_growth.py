@@ -84,7 +84,7 @@ def measure(sc, runs, out, warm_up, every, after_run=None) -> list[Mark]:
     ``every`` runs after it and at the end.  ``after_run(i)`` is called after run ``i``."""
     marks = []
     for i in range(1, runs + 1):
-        r = cosim.run(sc, out=out / str(i % 3), plots=False)
+        r = cosim.run(sc, out=out / str(i % 3), plots=False, force=True)
         assert r.ok, r.error
         if after_run is not None:
             after_run(i)

@@ -1,13 +1,13 @@
 """Model description: read an FMU's modelDescription.xml and answer questions about it.
 
-``read_description(path)`` validates the file (exists, is a zip, parses) and returns fmpy's
+``read_description(path)`` validates the file (a regular file, a zip within ``cosim.limits``,
+parses) and returns fmpy's
 ``ModelDescription``; the helpers below choose the interface, read the declared feedthrough and
 list the variables for ``cosim inspect``.  Every mistake a user can make about the file is an
 ``FMUInputError`` (an ``InputError``: exit code 2) naming the FMU.
 """
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -23,11 +23,17 @@ def read_description(path: Path):
     """fmpy ModelDescription of the FMU at ``path``; FMUInputError if missing or corrupt."""
     from fmpy import read_model_description
 
+    from cosim import limits
+
     path = Path(path)
-    if not path.exists():
-        raise FMUInputError(f"FMU file not found: {path}")
-    if not zipfile.is_zipfile(path):
-        raise FMUInputError(f"not an FMU (not a zip archive): {path}")
+    try:  # a regular file within the size limits, checked before fmpy reads it
+        members = {m.filename: m for m in limits.archive_members(path, "FMU")}
+    except InputError as exc:
+        raise FMUInputError(str(exc)) from None
+    md = members.get("modelDescription.xml")
+    if md is not None and md.file_size > limits.limit("COSIM_MAX_XML_BYTES"):
+        raise FMUInputError(f"FMU {path}: modelDescription.xml is {md.file_size} bytes, more "
+                            f"than the limit (COSIM_MAX_XML_BYTES)")
     try:
         return read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises plain Exceptions for broken XML

@@ -44,11 +44,18 @@ def python_slave_module(unzipdir: Path) -> str | None:
 
 
 def unpack(path: Path, name: str) -> str:
-    """Extract the FMU into a new temporary folder (removed by ``remove``); return the folder."""
-    from fmpy import extract
+    """Extract the FMU into a new temporary folder (removed by ``remove``); return the folder.
+
+    The archive's limits and member names are checked first (``cosim.limits.extract``: an
+    ``InputError``); on any failure the folder is removed again."""
+    from cosim.limits import extract
 
     unzipdir = tempfile.mkdtemp(prefix=f"cosim-{name}-")
-    extract(str(path), unzipdir)
+    try:
+        extract(path, unzipdir, "FMU")
+    except BaseException:
+        remove(unzipdir)
+        raise
     return unzipdir
 
 

@@ -18,12 +18,12 @@ import hashlib
 import os
 import shutil
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
+from cosim.errors import InputError
 from cosim.ssp.schema import SSPError, validate
 from cosim.units import BaseUnit
 
@@ -129,26 +129,26 @@ def unpack(path: Path) -> Path:
         if not (path / SSD_NAME).is_file():
             raise SSPError(f"{path}: folder without {SSD_NAME}")
         return path
-    if not path.is_file():
-        raise SSPError(f"SSP not found: {path}")
+    from cosim import limits
+
+    try:
+        limits.regular_file(path, "SSP", "COSIM_MAX_ARCHIVE_BYTES")
+    except InputError as exc:
+        raise SSPError(str(exc)) from None
     if path.suffix.lower() == ".ssd":
         return path.parent
-    if not zipfile.is_zipfile(path):
-        raise SSPError(f"not an SSP archive (not a zip file): {path}")
     from cosim.fmi.builder import cache_dir
 
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    target = cache_dir() / "ssp" / f"{path.stem}-{digest}"
+    target = cache_dir() / "ssp" / f"{path.stem}-{_digest(path)}"
     if (target / SSD_NAME).is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.stem}-", dir=target.parent))
     try:
-        with zipfile.ZipFile(path) as z:
-            for name in z.namelist():  # no member may leave the folder
-                if name.startswith("/") or ".." in Path(name).parts:
-                    raise SSPError(f"{path}: unsafe member name '{name}'")
-            z.extractall(tmp)
+        try:  # limits, sizes and member names checked before and while unpacking
+            limits.extract(path, tmp, "SSP")
+        except InputError as exc:
+            raise SSPError(str(exc).replace("illegal member path", "unsafe member name")) from None
         if not (tmp / SSD_NAME).is_file():
             raise SSPError(f"{path}: the archive has no {SSD_NAME} at its root")
         try:
@@ -161,13 +161,26 @@ def unpack(path: Path) -> Path:
     return target
 
 
+def _digest(path: Path) -> str:
+    """The first 16 hex digits of the file's SHA-256 (read in blocks, not whole)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
 def _parse(path: Path, kind: str, version: str | None = None):
     """The root element of an SSP XML file, validated against the schema of its own version
     attribute (``version``: the SSD's, for files without one)."""
     from lxml import etree
 
-    if not path.is_file():
-        raise SSPError(f"SSP file not found: {path}")
+    from cosim import limits
+
+    try:  # parsed in memory: within COSIM_MAX_XML_BYTES
+        limits.regular_file(path, "SSP file", "COSIM_MAX_XML_BYTES")
+    except InputError as exc:
+        raise SSPError(str(exc)) from None
     try:
         root = etree.parse(str(path)).getroot()
     except etree.XMLSyntaxError as exc:
@@ -310,9 +323,20 @@ def _default_experiment(root) -> tuple[float | None, float | None, float | None]
 
 
 def read_ssp(path: str | Path) -> SystemDescription:
-    """Parse and validate an SSP archive, an SSD file or a folder with SystemStructure.ssd."""
+    """Parse and validate an SSP archive, an SSD file or a folder with SystemStructure.ssd; an
+    archive that fails is not kept in the cache."""
     path = Path(path)
     folder = unpack(path)
+    if folder == path or folder == path.parent:
+        return _read_system(path, folder)
+    try:
+        return _read_system(path, folder)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+
+
+def _read_system(path: Path, folder: Path) -> SystemDescription:
     ssd_path = path if path.suffix.lower() == ".ssd" else folder / SSD_NAME
     root = _parse(ssd_path, "ssd")
     version = root.get("version", "1.0")
