@@ -56,6 +56,7 @@ def _overrides(args) -> list[str]:
 
 def cmd_run(args) -> int:
     from cosim.runner import run_scenario
+    from cosim.settings import printable
 
     result = run_scenario(args.file, args.out, _overrides(args), quiet=args.quiet,
                           plots=False if args.no_plots else None, force=args.force)
@@ -63,8 +64,8 @@ def cmd_run(args) -> int:
         print(f"cosim: {result.error}; results in {result.out_dir}", file=sys.stderr)
         return result.exit_code
     if result.error:
-        print(f"cosim: simulation failed: {result.error}", file=sys.stderr)
-        print(f"cosim: results up to the failure are in {result.out_dir}", file=sys.stderr)
+        print(f"cosim: simulation failed: {printable(result.error)}; results up to the failure "
+              f"are in {result.out_dir}", file=sys.stderr)  # one line
         return result.exit_code
     if result.metrics.get("terminated"):  # an FMU ended the run: a normal end, said once
         print(f"cosim: {result.metrics['terminated']}", file=sys.stderr)

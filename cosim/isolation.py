@@ -12,16 +12,21 @@ What can go wrong in the child becomes a ``ComponentError`` (the execution adds 
 the time): a crash ("segmentation fault (SIGSEGV)"), an exit ("exited with status 3"), a broken
 channel, or a step slower than ``step_timeout`` seconds of wall time, after which the child is
 killed.  Exceptions raised by the component travel back with their type and message.  The child
-ignores SIGINT (a terminal's Ctrl-C reaches the whole process group; the master decides when to
-stop) and ends when the master's end of the pipe closes.
+runs in a process group of its own (a terminal's Ctrl-C reaches only the master, which decides
+when to stop; it also ignores SIGINT), with its own temporary folder; when it ends, its group is
+killed (nothing an FMU forked outlives the run) and the folder removed.  It also ends when the
+master's end of the pipe closes, and, on Linux, when the master dies.
 """
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -168,18 +173,25 @@ class ProcessComponent(Component):
         self._inner: Component | None = inner
         self._proc = None
         self._conn = None
+        #: the child's temporary folder (removed when it has ended)
+        self._tmp: str | None = None
         #: a request was sent and its answer not received (the child may be stuck in it)
         self._busy = False
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, t0: float) -> None:
         ours, theirs = socket.socketpair()
+        # the child's temporary folder (its unpacked FMU): removed by the master when the child
+        # has ended, however it ended (a crash, a kill at a time-out)
+        self._tmp = tempfile.mkdtemp(prefix=f"cosim-child-{self.name}-")
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "cosim.isolation", str(theirs.fileno())],
-                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
+                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                env=dict(os.environ, TMPDIR=self._tmp), start_new_session=True)
         except OSError as exc:
             ours.close()
+            self._remove_tmp()
             raise ComponentError(f"cannot start its process: {exc}") from None
         finally:
             theirs.close()
@@ -235,6 +247,13 @@ class ProcessComponent(Component):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+            _kill_group(proc.pid)  # what the FMU forked ends with it
+            self._remove_tmp()
+
+    def _remove_tmp(self) -> None:
+        tmp, self._tmp = self._tmp, None
+        if tmp:
+            shutil.rmtree(tmp, ignore_errors=True)
 
     # --------------------------------------------------------------------- channel
     def _call(self, op: str, args: tuple, what: str, timeout: float | None = None):
@@ -272,9 +291,24 @@ class ProcessComponent(Component):
         self._proc.wait()
 
     def abort(self) -> None:
-        """The master is about to exit at once: end the child now."""
+        """The master is about to exit at once: end the child (and its group) now."""
         if self._proc is not None:
             self._proc.kill()
+            _kill_group(self._proc.pid)
+            try:
+                self._proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                return
+            self._remove_tmp()
+
+
+def _kill_group(pgid: int) -> None:
+    """SIGKILL to the process group the child leads (``start_new_session``): processes the FMU
+    started must not outlive the run."""
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def _die_with_parent() -> None:

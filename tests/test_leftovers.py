@@ -1,0 +1,86 @@
+"""Nothing left behind (issue 28, part 3): the folders FMUs are unpacked into are removed on
+every path -- a completed run, a failed step, a crash or a time-out of the isolated child, a
+setup error, SIGTERM -- in and out of process isolation; the processes an FMU forks end with
+the run.  Each run is a child process under a memory limit with its own TMPDIR (``hostile``)."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+
+import pytest
+
+from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty, write_scenario
+from hostile import _limit_memory, cosim, leftovers, one_line, private_env
+
+
+@pytest.fixture(scope="module")
+def faulty_fmu(tmp_path_factory):
+    from c_fmus import GccMissing
+
+    try:
+        return faulty(tmp_path_factory.mktemp("faulty"))
+    except GccMissing as exc:
+        pytest.skip(str(exc))
+
+
+def run(tmp, sc, *extra):
+    return cosim(tmp, "run", str(sc), "--out", str(tmp / "out"), "--quiet", "--no-plots", *extra)
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_a_completed_run_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
+    sc = write_scenario(tmp_path, faulty_fmu, 0, stop_time=0.3,
+                        component=f'isolation = "{isolation}"')
+    r = run(tmp_path, sc)
+    assert r.returncode == 0, r.stderr
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("fault, words", [
+    (NAN, "is nan"), (SEGFAULT, "segmentation fault"), (EXIT, "exited with status 3")])
+def test_a_failed_step_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, fault, words):
+    sc = write_scenario(tmp_path, faulty_fmu, fault, stop_time=2.0)
+    line = one_line(run(tmp_path, sc), 1, "component 'plant' failed at t = 1 s", words)
+    assert str(tmp_path / "out") in line  # where the rows up to the failure are
+    assert leftovers(tmp_path) == []
+
+
+def test_a_child_killed_at_its_step_timeout_leaves_no_unpacked_fmu(tmp_path, faulty_fmu):
+    sc = write_scenario(tmp_path, faulty_fmu, HANG, extra="step_timeout = 1.0", stop_time=2.0)
+    one_line(run(tmp_path, sc), 1, "no answer within step_timeout = 1 s")
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_a_setup_error_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
+    """A shared library that does not load: the run fails in setup (exit 1)."""
+    broken = tmp_path / "src" / "broken.fmu"
+    broken.parent.mkdir()
+    with zipfile.ZipFile(faulty_fmu) as src, zipfile.ZipFile(broken, "w") as dst:
+        for m in src.infolist():
+            dst.writestr(m, b"not a library" if m.filename.endswith(".so") else src.read(m))
+    sc = write_scenario(tmp_path, broken, 0, component=f'isolation = "{isolation}"')
+    one_line(run(tmp_path, sc), 1, "component 'plant' failed", "instantiate")
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_sigterm_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
+    sc = write_scenario(tmp_path, faulty_fmu, 0, stop_time=1e5,
+                        component=f'isolation = "{isolation}"')
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(sc), "--out", str(out),
+                             "--quiet", "--no-plots", "--yes"], env=private_env(tmp_path),
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_limit_memory)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120:
+        if (out / "results.csv").exists() and (out / "results.csv").read_text().count("\n") > 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert leftovers(tmp_path) == []
