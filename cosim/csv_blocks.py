@@ -10,7 +10,8 @@
   GIL: done in a thread it would stall every FMI call of the master, which releases the GIL, for
   a switch interval) and writes it to a file descriptor from one background thread, in the
   order submitted, each with as many ``os.write`` calls as the kernel needs for the whole block
-  (the file never ends in part of a row).  Arrow formats without holding the GIL, so on a
+  (the file never ends in part of a row; a write that fails part-way, on a full disk, is cut
+  back to the last complete row: ``write_whole_rows``).  Arrow formats without holding the GIL, so on a
   machine with a second core the master goes on stepping while a block is formatted.
   ``drain()`` waits for every block and raises the first write error (a full disk); the master
   drains on flush, finish and abort.  ``BlockWriter(fd, tick_s, on_tick)`` also calls ``on_tick()`` from
@@ -80,6 +81,23 @@ def write_all(fd: int, data) -> None:
         view = view[os.write(fd, view):]
 
 
+def write_whole_rows(fd: int, data) -> None:
+    """``write_all``; when a write fails part-way (a full disk), the file is cut back to the last
+    complete row it received (the file never ends in a torn row) and the error raised."""
+    start = os.lseek(fd, 0, os.SEEK_CUR)
+    try:
+        write_all(fd, data)
+    except OSError:
+        try:
+            written = os.lseek(fd, 0, os.SEEK_CUR) - start
+            keep = start + bytes(memoryview(data)[:written]).rfind(b"\n") + 1
+            os.ftruncate(fd, keep)
+            os.lseek(fd, keep, os.SEEK_SET)
+        except OSError:
+            pass
+        raise
+
+
 class BlockWriter:
     """Formats and writes blocks of columns to ``fd`` from one background thread (in order)."""
 
@@ -92,6 +110,8 @@ class BlockWriter:
         self._cv = threading.Condition()
         self._busy = False
         self._error: BaseException | None = None
+        #: a write failed: later blocks are dropped
+        self._broken = False
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="cosim-results-writer", daemon=True)
         self._thread.start()
@@ -146,9 +166,10 @@ class BlockWriter:
             if block is None:
                 continue
             try:
-                write_all(self.fd, block_bytes(block))
+                if not self._broken:  # after a failed write nothing more: no gap in the rows
+                    write_whole_rows(self.fd, block_bytes(block))
             except BaseException as exc:  # reported to the master by submit/drain
-                self._error = exc
+                self._error, self._broken = exc, True
             finally:
                 with self._cv:
                     self._busy = False

@@ -4,6 +4,7 @@
   file, an FMU path, a variable name, a value, a controller setting.  One line, no traceback.
 - ``SimulationError`` (exit 1): a run that failed -- names the component, the simulated time and
   the reason; every result row up to that time is on disk.
+- ``DiskFull`` (a ``SimulationError``): a results file could not be written (no space left).
 - ``AlgebraicLoopError`` (an ``InputError``): connections gauss-seidel cannot order.
 - ``ComponentError``: raised inside a component (an FMU status, a non-finite output, a failed
   solve); the master wraps it in a ``SimulationError`` with the component's name and the time.
@@ -62,6 +63,25 @@ class Interrupted(SimulationError):
 
     def __str__(self) -> str:
         return f"interrupted at t = {self.time:.6g} s"
+
+
+class DiskFull(SimulationError):
+    """Writing a results file failed (a full disk, a file-size or disk quota; exit code 1): the
+    file and the reason; the rows written before are kept, whole."""
+
+    #: errno values that mean "no room" rather than a bad path
+    ERRNOS = frozenset({28, 27, 122})  # ENOSPC, EFBIG, EDQUOT
+
+    def __init__(self, path, time: float, exc: OSError):
+        self.path, self.strerror = str(path), exc.strerror or str(exc)
+        super().__init__("results", time, f"cannot write {path}: {self.strerror}")
+
+    def __str__(self) -> str:
+        return f"cannot write {self.path} at t = {self.time:.6g} s: {self.strerror}"
+
+    @classmethod
+    def is_full(cls, exc: BaseException) -> bool:
+        return isinstance(exc, OSError) and exc.errno in cls.ERRNOS
 
 
 class AlgebraicLoopError(InputError):

@@ -197,6 +197,9 @@ class Execution:
         for obs in self.observers:
             try:
                 obs.finish(self, summary)
+            except SimulationError as exc:  # e.g. the recorder's last rows found a full disk
+                if summary.error is None:
+                    summary.error = exc
             except Exception as exc:
                 cleanup.append(f"{type(obs).__name__}: {exc}")
         if cleanup and summary.error is None:

@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.csv_blocks import BlockWriter, write_all
+from cosim.csv_blocks import BlockWriter, write_whole_rows
+from cosim.errors import DiskFull, SimulationError
 
 
 class Recorder:
@@ -62,6 +63,8 @@ class Recorder:
         self._flush_due = False
         self._lock = threading.Lock()  # abort() may run in the interrupt watchdog's thread
         self._layout = _Layout(None, self.variables)
+        #: the execution (for the time of a failed write) and the failure of a write, if any
+        self._master, self._failed = None, None
         self._clear()
 
     def _clear(self) -> None:
@@ -84,12 +87,17 @@ class Recorder:
     def start(self, master) -> None:
         self._layout = _Layout(master.components, self.variables)
         self._clear()
+        self._master, self._failed = master, None
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
             header = io.StringIO()
             csv.writer(header).writerow(self.columns)
-            write_all(fd, header.getvalue().encode())
+            try:
+                write_whole_rows(fd, header.getvalue().encode())
+            except OSError as exc:
+                os.close(fd)
+                raise self._failure(exc) from None
             self._flush_due = False
             self._writer = BlockWriter(fd, tick_s=self.flush_s if self.flush_s > 0 else None,
                                        on_tick=self._tick)
@@ -137,26 +145,41 @@ class Recorder:
         """Queue the rows recorded since the last block as one piece (whole rows) for the
         writer thread (``cosim.csv_blocks``); wait: until it is on disk."""
         with self._lock:
-            if self._writer is None:
+            if self._writer is None or self._failed is not None:
                 return
-            self._extract()
-            if self._n_rows > self._n_written:
-                blocks = self._blocks[self._blocks_written:]
-                floats = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=1)
-                columns: list = [None] * len(self.columns)
-                for j, values in zip(self._layout.floats, floats):
-                    columns[j] = values
-                n0 = self._n_written
-                for j, col in zip(self._layout.other, self._other):
-                    col = col[n0:]  # plain floats and ints print as they are
-                    columns[j] = col if set(map(type, col)) <= _PLAIN else list(map(_cell, col))
-                self._writer.submit(columns)
-                if len(self._blocks) - self._merged >= 64:  # a few small blocks become one
-                    self._blocks[self._merged:] = [np.concatenate(self._blocks[self._merged:], axis=1)]
-                    self._merged = len(self._blocks)
-                self._n_written, self._blocks_written = self._n_rows, len(self._blocks)
-            if wait:
-                self._writer.drain()
+            try:
+                self._submit(wait)
+            except OSError as exc:  # a full disk: no more writes, the rows before are whole
+                raise self._failure(exc) from None
+
+    def _failure(self, exc: OSError) -> Exception:
+        """The error a failed write of results.csv ends the run with (``DiskFull`` for no
+        space, a file-size limit or a quota), remembered: nothing more is written."""
+        t = getattr(self._master, "time", float("nan"))
+        self._failed = DiskFull(self.path, t, exc) if DiskFull.is_full(exc) else \
+            SimulationError("results", t, f"cannot write {self.path}: {exc.strerror or exc}")
+        return self._failed
+
+    def _submit(self, wait: bool) -> None:
+        """Queue the rows since the last block (under the lock); wait: until written."""
+        self._extract()
+        if self._n_rows > self._n_written:
+            blocks = self._blocks[self._blocks_written:]
+            floats = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=1)
+            columns: list = [None] * len(self.columns)
+            for j, values in zip(self._layout.floats, floats):
+                columns[j] = values
+            n0 = self._n_written
+            for j, col in zip(self._layout.other, self._other):
+                col = col[n0:]  # plain floats and ints print as they are
+                columns[j] = col if set(map(type, col)) <= _PLAIN else list(map(_cell, col))
+            self._writer.submit(columns)
+            if len(self._blocks) - self._merged >= 64:  # a few small blocks become one
+                self._blocks[self._merged:] = [np.concatenate(self._blocks[self._merged:], axis=1)]
+                self._merged = len(self._blocks)
+            self._n_written, self._blocks_written = self._n_rows, len(self._blocks)
+        if wait:
+            self._writer.drain()
 
     def flush(self) -> None:
         """Write the rows recorded so far (whole rows only) to the file."""
@@ -175,6 +198,9 @@ class Recorder:
                 writer, self._writer = self._writer, None
                 try:
                     writer.close()
+                except OSError as exc:
+                    if self._failed is None:
+                        raise self._failure(exc) from None
                 finally:
                     os.close(writer.fd)
         self._extract()

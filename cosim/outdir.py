@@ -166,8 +166,9 @@ def claim(out: str | Path, force: bool | None = None, option: str = "--force") -
         before = set(_files(out))
         kept = [f for f in read_manifest(out) or [] if f in before]
         stamp = _dt.datetime.now().isoformat(timespec="seconds")
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()}, since {stamp}\n".encode(), 0)
+        with contextlib.suppress(OSError):  # the holder's name only informs (a full disk)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()}, since {stamp}\n".encode(), 0)
         _manifest(out, kept + list(RUN_FILES), False)
         _held.add(key)
         try:

@@ -13,13 +13,14 @@ import functools
 import json
 import logging
 import math
+import os
 import platform
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import CosimError, InputError, Interrupted, SimulationError
+from cosim.errors import CosimError, DiskFull, InputError, Interrupted, SimulationError
 from cosim.execution import Execution, RunSummary
 from cosim.observers import Progress, Recorder, Timing
 from cosim.isolation import isolate
@@ -136,17 +137,40 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
     series = recorder.series()
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
-    write_metrics(out / "metrics.json", metrics)
     want_plots = sc["output"]["plots"] if plots is None else plots
-    if want_plots and series["time"].size > 1:
-        from cosim.plots import plot_series
-        from cosim.units import column_units
+    err = summary.error
+    if isinstance(err, DiskFull) and want_plots:
+        metrics["plots_skipped"] = "the results directory is full"
+    try:
+        write_metrics(out / "metrics.json", metrics)
+    except OSError as exc:  # a full disk: the short record fits in the file's reserved bytes
+        err = err or (DiskFull(out / "metrics.json", summary.end_time, exc) if DiskFull.is_full(exc)
+                      else SimulationError("results", summary.end_time, f"cannot write metrics.json: {exc}"))
+        if want_plots:
+            metrics["plots_skipped"] = "the results directory is full"
+        metrics.update(completed=False, error=str(err))
+        write_short_metrics(out / "metrics.json", metrics)
+    if "plots_skipped" in metrics:
+        err = f"{err}; plots skipped"
+    elif want_plots and series["time"].size > 1:
+        err = _plots(sc, out, series, execution, summary) or err
+    code = 0 if err is None else getattr(summary.error, "exit_code", DiskFull.exit_code)
+    return RunResult(out, metrics, None if err is None else str(err), series, code)
 
+
+def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: RunSummary) -> str | None:
+    """Draw the plots; the failure as one line when the disk is full (None when drawn)."""
+    from cosim.plots import plot_series
+    from cosim.units import column_units
+
+    try:
         plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"],
                     units=column_units(execution.components, series))
-    err = summary.error
-    return RunResult(out, metrics, None if err is None else str(err), series,
-                     0 if err is None else err.exit_code)
+    except OSError as exc:
+        if not DiskFull.is_full(exc):
+            raise
+        return f"{DiskFull(out / 'plots', summary.end_time, exc)}; plots skipped"
+    return None
 
 
 def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
@@ -276,8 +300,51 @@ def _clean(v):
     return v
 
 
+#: bytes of metrics.json reserved when a run starts: room for ``write_short_metrics`` on a
+#: full disk (a file rewritten in place, within its size, needs no new blocks)
+RESERVED_METRICS_BYTES = 4096
+
+
 def write_metrics(path: Path, metrics: dict) -> None:
-    path.write_text(json.dumps(_clean(metrics), indent=2, sort_keys=False) + "\n")
+    """metrics.json, whole: written beside it and renamed over it (an OSError leaves the
+    earlier file as it was)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_text(json.dumps(_clean(metrics), indent=2, sort_keys=False) + "\n")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_short_metrics(path: Path, metrics: dict) -> None:
+    """The figures that say how a run ended, written in place into the bytes ``reserve_metrics``
+    kept (padded with spaces, which JSON allows), so that they fit on a full disk."""
+    keys = ("scenario", "version", "seed", "start_time", "end_time", "steps", "completed",
+            "error", "interrupted", "plots_skipped")
+    short = {k: (v[:1000] if isinstance(v, str) else v) for k, v in metrics.items() if k in keys}
+    text = json.dumps(_clean(short), indent=1).encode() + b"\n"
+    try:
+        with open(path, "r+b") as fh:
+            size = fh.seek(0, os.SEEK_END)
+            fh.seek(0)
+            fh.write(text.ljust(size, b" "))
+    except OSError:
+        pass
+
+
+def reserve_metrics(path: Path, name: str) -> None:
+    """metrics.json of a run that has not finished (``"completed": false``), padded to
+    ``RESERVED_METRICS_BYTES``: what a run killed at any moment leaves, and the room its
+    ending is written into on a full disk."""
+    text = json.dumps({"scenario": name, "completed": False,
+                       "error": "the run did not finish"}, indent=1).encode()
+    try:
+        path.write_bytes(text + b"\n" + b" " * (RESERVED_METRICS_BYTES - len(text) - 2) + b"\n")
+    except OSError as exc:
+        if DiskFull.is_full(exc):
+            raise DiskFull(path, float("nan"), exc) from None
+        raise InputError(f"cannot write the results directory {path.parent}: {exc}") from None
 
 
 def _write_scenario(sc: dict, path: Path) -> None:
@@ -288,4 +355,7 @@ def _write_scenario(sc: dict, path: Path) -> None:
     try:
         path.write_text(text + dumps(data))
     except OSError as exc:
+        if DiskFull.is_full(exc):
+            raise DiskFull(path, float(sc.get("simulation", {}).get("start_time", 0.0)), exc) from None
         raise InputError(f"cannot write the results directory {path.parent}: {exc}") from None
+    reserve_metrics(path.parent / "metrics.json", sc["name"])
