@@ -121,6 +121,8 @@ class Execution:
                     self._end_early(request, self.steps_done, summary)
                 else:
                     summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
+                    if interrupts.signum is not None and not isinstance(exc, Interrupted):
+                        summary.error = Interrupted(interrupts.signum, self.time)  # e.g. in setup
                     summary.steps, summary.end_time = self.steps_done, self.time
             finally:
                 self._close(summary, wall0)

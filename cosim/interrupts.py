@@ -83,6 +83,16 @@ class Interrupts:
                         os._exit(128 + signum)
 
 
+#: the interrupts of the run in progress in this process (main thread), None between runs
+_active: "Interrupts | None" = None
+
+
+def pending_interrupt() -> int | None:
+    """The signal that interrupted the run in progress (None: none, or no run): for a wait that
+    must not outlast an interrupt (a child stuck in its setup)."""
+    return _active.signum if _active is not None else None
+
+
 @contextlib.contextmanager
 def catch_interrupts(on_second: Callable[[int], None] | None = None) -> Iterator[Interrupts]:
     """Handle SIGINT/SIGTERM as described above while the block runs (main thread only)."""
@@ -98,9 +108,12 @@ def catch_interrupts(on_second: Callable[[int], None] | None = None) -> Iterator
                                 name="cosim-interrupts")
     watchdog.start()
     state.install()
+    global _active
+    outer, _active = _active, state
     try:
         yield state
     finally:
+        _active = outer
         for s, h in previous.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
         signal.set_wakeup_fd(old_fd)

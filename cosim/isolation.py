@@ -27,14 +27,21 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from multiprocessing.connection import Connection
 from typing import Any
 
 from cosim.component import Component
 from cosim.errors import ComponentError, InputError, StepDiscarded
+from cosim.interrupts import pending_interrupt
 
 #: how long a child may take to terminate its component before it is killed, s
 TERMINATE_TIMEOUT_S = 10.0
+#: default ``setup_timeout``: the wall-time limit of every call but a step (instantiating and
+#: initialising, the initial outputs, a parameter, the metrics, a saved state), s
+SETUP_TIMEOUT_S = 600.0
+#: how often a wait for the child looks at the clock and for an interrupt, s
+_POLL_S = 0.25
 
 _SIGNAL_NAMES = {
     signal.SIGSEGV: "segmentation fault", signal.SIGABRT: "aborted", signal.SIGBUS: "bus error",
@@ -70,6 +77,7 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
     """Apply the scenario's ``isolation`` and ``step_timeout`` keys (per component, the latter
     with a ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
     default_timeout = _timeout(scenario["simulation"].get("step_timeout"), "simulation.step_timeout")
+    default_setup = _timeout(scenario["simulation"].get("setup_timeout"), "simulation.setup_timeout")
     for name, comp in list(components.items()):
         spec = scenario["components"][name]
         mode = spec.get("isolation", default_isolation(spec))
@@ -77,8 +85,10 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
             raise InputError(f"components.{name}.isolation must be 'process' or 'none', got {mode!r}")
         timeout = _timeout(spec.get("step_timeout"), f"components.{name}.step_timeout")
         comp.step_timeout = default_timeout if timeout is None else timeout
+        setup = _timeout(spec.get("setup_timeout"), f"components.{name}.setup_timeout")
+        setup = setup or default_setup or SETUP_TIMEOUT_S
         if mode == "process":
-            components[name] = ProcessComponent(comp, comp.step_timeout)
+            components[name] = ProcessComponent(comp, comp.step_timeout, setup)
 
 
 def _timeout(value, where: str) -> float | None:
@@ -161,7 +171,8 @@ class EndRequested(ComponentError):
 class ProcessComponent(Component):
     """``inner`` run in a child process; its variables and flags are mirrored here."""
 
-    def __init__(self, inner: Component, step_timeout: float | None = None):
+    def __init__(self, inner: Component, step_timeout: float | None = None,
+                 setup_timeout: float = SETUP_TIMEOUT_S):
         super().__init__(inner.name)
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
@@ -170,6 +181,8 @@ class ProcessComponent(Component):
         self.rate, self.run_dir = inner.rate, inner.run_dir
         #: wall-time limit of one step, s (past it the child is killed); None: no limit
         self.step_timeout = step_timeout
+        #: wall-time limit of every other call, s (``setup_timeout``)
+        self.setup_timeout = setup_timeout
         self._inner: Component | None = inner
         self._proc = None
         self._conn = None
@@ -263,11 +276,7 @@ class ProcessComponent(Component):
         try:
             self._busy = True
             self._conn.send((op, self.inputs if op in ("init_outputs", "step", "setup") else None, args))
-            ready = self._conn.poll(timeout)
-            if not ready:
-                self._kill()
-                raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
-                                     "its process was killed")
+            self._wait(op, what, timeout)
             status, outputs, value = self._conn.recv()
             self._busy = False
         except (EOFError, OSError) as exc:
@@ -279,6 +288,26 @@ class ProcessComponent(Component):
             raise EndRequested(*value)
         return value
 
+    def _wait(self, op: str, what: str, timeout: float | None) -> None:
+        """Wait for the child's answer: a step at most ``timeout`` (``step_timeout``, None: no
+        limit), any other call at most ``setup_timeout`` and only until an interrupt (a child
+        stuck in its instantiation must not outlive a Ctrl-C); past it the child is killed."""
+        if op == "step":  # one wait, as short as it can be
+            if not self._conn.poll(timeout):
+                self._kill()
+                raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
+                                     "its process was killed")
+            return
+        deadline = time.monotonic() + self.setup_timeout
+        while not self._conn.poll(max(0.0, min(_POLL_S, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline:
+                self._kill()
+                raise ComponentError(f"{what}: no answer within setup_timeout = "
+                                     f"{self.setup_timeout:g} s; its process was killed")
+            if pending_interrupt() is not None:
+                self._kill()
+                raise ComponentError(f"{what}: interrupted; its process was killed")
+
     def _died(self) -> str:
         try:
             return describe_exit(self._proc.wait(2.0))
@@ -289,6 +318,7 @@ class ProcessComponent(Component):
     def _kill(self) -> None:
         self._proc.kill()
         self._proc.wait()
+        _kill_group(self._proc.pid)
 
     def abort(self) -> None:
         """The master is about to exit at once: end the child (and its group) now."""

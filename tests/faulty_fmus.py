@@ -25,10 +25,12 @@ def write_scenario(directory: Path, fmu: Path, fault: int, extra: str = "", comp
     return p
 
 
-def faulty(dest: Path) -> Path:
-    """``dest/faulty.fmu``."""
+def faulty(dest: Path, at_instantiate: int = 0) -> Path:
+    """``dest/faulty.fmu``; ``at_instantiate`` = 1: fmi2Instantiate never returns, 2: it forks
+    a process that sleeps for 10 minutes (``faulty.c``)."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     guid, ident = _guid(), "faulty"
     xml = Template((SOURCES / "faulty.xml").read_text()).substitute(guid=guid, model_identifier=ident)
-    return _pack(dest, ident, "linux64", "faulty.c", xml, {"GUID": f'"{guid}"'})
+    defines = {"GUID": f'"{guid}"', **({"AT_INSTANTIATE": str(at_instantiate)} if at_instantiate else {})}
+    return _pack(dest, ident, "linux64", "faulty.c", xml, defines)

@@ -7,7 +7,9 @@
    3 calls exit(3), 4 sets x to NaN and returns OK.  A step longer than max_step returns
    fmi2Discard with the state unchanged; the state can be saved and restored (fmi2Get/SetFMUstate).
    Value references: 0 x, 1 u, 2 k, 3 x0, 4 fault_time, 5 max_step; integer 0 fault.
-   GUID is given at compile time (-DGUID="...") and checked. */
+   GUID is given at compile time (-DGUID="...") and checked.  Compiled with
+   -DAT_INSTANTIATE=1, fmi2Instantiate never returns; with 2 it forks a process that sleeps for
+   10 minutes (an FMU whose helper process would outlive the run) and goes on as usual. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,6 +40,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String resourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)resourceLocation; (void)visible; (void)loggingOn;
+#if defined(AT_INSTANTIATE) && AT_INSTANTIATE == 1
+    for (;;) sleep(1000);
+#elif defined(AT_INSTANTIATE) && AT_INSTANTIATE == 2
+    if (fork() == 0) { sleep(600); _exit(0); }
+#endif
     if (fmuType != fmi2CoSimulation || !fmuGUID || strcmp(fmuGUID, GUID) != 0) return NULL;
     Faulty *m = calloc(1, sizeof(Faulty));
     if (!m) return NULL;
