@@ -40,6 +40,8 @@ TERMINATE_TIMEOUT_S = 10.0
 #: default ``setup_timeout``: the wall-time limit of every call but a step (instantiating and
 #: initialising, the initial outputs, a parameter, the metrics, a saved state), s
 SETUP_TIMEOUT_S = 600.0
+#: the environment variable that hands ``memory_limit_mib`` (in bytes) to the child
+MEMORY_ENV = "COSIM_CHILD_MEMORY_LIMIT"
 #: how often a wait for the child looks at the clock and for an interrupt, s
 _POLL_S = 0.25
 
@@ -74,8 +76,9 @@ MAX_TIMEOUT_S = 1e6
 
 
 def isolate(components: dict[str, Component], scenario: dict) -> None:
-    """Apply the scenario's ``isolation`` and ``step_timeout`` keys (per component, the latter
-    with a ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
+    """Apply the scenario's ``isolation``, ``step_timeout``, ``setup_timeout`` and
+    ``memory_limit_mib`` keys (per component, the last three with a ``[simulation]`` default) to
+    ``components`` in place; InputError on bad values."""
     default_timeout = _timeout(scenario["simulation"].get("step_timeout"), "simulation.step_timeout")
     default_setup = _timeout(scenario["simulation"].get("setup_timeout"), "simulation.setup_timeout")
     for name, comp in list(components.items()):
@@ -87,8 +90,22 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
         comp.step_timeout = default_timeout if timeout is None else timeout
         setup = _timeout(spec.get("setup_timeout"), f"components.{name}.setup_timeout")
         setup = setup or default_setup or SETUP_TIMEOUT_S
+        memory = _memory(spec.get("memory_limit_mib"), f"components.{name}.memory_limit_mib")
+        if memory is not None and mode != "process":
+            raise InputError(f"components.{name}.memory_limit_mib needs isolation = \"process\"")
+        memory = memory or _memory(scenario["simulation"].get("memory_limit_mib"),
+                                   "simulation.memory_limit_mib")
         if mode == "process":
-            components[name] = ProcessComponent(comp, comp.step_timeout, setup)
+            components[name] = ProcessComponent(comp, comp.step_timeout, setup, memory)
+
+
+def _memory(value, where: str) -> float | None:
+    """A memory limit in MiB: positive and finite (None when not given)."""
+    if value is None:
+        return None
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and 64 <= value <= 2**40):
+        raise InputError(f"{where} must be a number of MiB from 64 to 2**40, got {value!r}")
+    return float(value)
 
 
 def _timeout(value, where: str) -> float | None:
@@ -172,7 +189,7 @@ class ProcessComponent(Component):
     """``inner`` run in a child process; its variables and flags are mirrored here."""
 
     def __init__(self, inner: Component, step_timeout: float | None = None,
-                 setup_timeout: float = SETUP_TIMEOUT_S):
+                 setup_timeout: float = SETUP_TIMEOUT_S, memory_limit_mib: float | None = None):
         super().__init__(inner.name)
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
@@ -183,6 +200,8 @@ class ProcessComponent(Component):
         self.step_timeout = step_timeout
         #: wall-time limit of every other call, s (``setup_timeout``)
         self.setup_timeout = setup_timeout
+        #: the child's address-space limit (RLIMIT_AS), MiB; None: none
+        self.memory_limit_mib = memory_limit_mib
         self._inner: Component | None = inner
         self._proc = None
         self._conn = None
@@ -201,7 +220,7 @@ class ProcessComponent(Component):
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "cosim.isolation", str(theirs.fileno())],
                 pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
-                env=dict(os.environ, TMPDIR=self._tmp), start_new_session=True)
+                env=self._child_env(), start_new_session=True)
         except OSError as exc:
             ours.close()
             self._remove_tmp()
@@ -263,6 +282,26 @@ class ProcessComponent(Component):
             _kill_group(proc.pid)  # what the FMU forked ends with it
             self._remove_tmp()
 
+    def _child_env(self) -> dict:
+        env = dict(os.environ, TMPDIR=self._tmp)
+        if self.memory_limit_mib is not None:
+            env[MEMORY_ENV] = str(int(self.memory_limit_mib * 2**20))
+        return env
+
+    def _limit_note(self) -> str:
+        """' (memory_limit_mib = N reached)' when the child's address space came within 25 % of
+        its limit (an allocation that failed is not counted) (read from /proc while the child lives, else assumed for a death by a
+        signal), else ''."""
+        if self.memory_limit_mib is None or self._proc is None:
+            return ""
+        limit = self.memory_limit_mib * 2**20
+        try:
+            with open(f"/proc/{self._proc.pid}/status") as fh:
+                peak = next((int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmPeak:")), 0)
+        except (OSError, ValueError):
+            peak = limit if (self._proc.poll() or 0) < 0 else 0
+        return f" (memory_limit_mib = {self.memory_limit_mib:g} reached)" if peak >= 0.75 * limit else ""
+
     def _remove_tmp(self) -> None:
         tmp, self._tmp = self._tmp, None
         if tmp:
@@ -282,7 +321,8 @@ class ProcessComponent(Component):
         except (EOFError, OSError) as exc:
             raise ComponentError(f"{what}: its process died: {self._died()}") from None
         if status == "err":
-            raise _KINDS.get(outputs, RuntimeError)(value if outputs in _KINDS else f"{outputs}: {value}")
+            value = (value if outputs in _KINDS else f"{outputs}: {value}") + self._limit_note()
+            raise _KINDS.get(outputs, RuntimeError)(value)
         self.outputs.update(outputs)
         if status == "end":
             raise EndRequested(*value)
@@ -310,7 +350,7 @@ class ProcessComponent(Component):
 
     def _died(self) -> str:
         try:
-            return describe_exit(self._proc.wait(2.0))
+            return describe_exit(self._proc.wait(2.0)) + self._limit_note()
         except subprocess.TimeoutExpired:
             self._kill()
             return "its channel broke while it still ran (it was killed)"
@@ -357,6 +397,11 @@ def main(argv: list[str]) -> None:
     """The child: ``python -m cosim.isolation FD`` (FD: its end of the socket pair)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
+    if os.environ.get(MEMORY_ENV):  # memory_limit_mib: the address space of this process
+        import resource
+
+        limit = int(os.environ.pop(MEMORY_ENV))
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     conn = Connection(int(argv[1]))
     try:
         comp = conn.recv()

@@ -49,8 +49,8 @@ TOP_KEYS = {
     "system": str,
 }
 SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
-                   "step_timeout": _NUM, "setup_timeout": _NUM, "rollback": bool,
-                   "component_timing": bool}
+                   "step_timeout": _NUM, "setup_timeout": _NUM, "memory_limit_mib": _NUM,
+                   "rollback": bool, "component_timing": bool}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -65,6 +65,7 @@ COMPONENT_KEYS = {
     "isolation": str,
     "step_timeout": _NUM,
     "setup_timeout": _NUM,
+    "memory_limit_mib": _NUM,
 }
 CONNECTION_KEYS = {"from": str, "to": str, "factor": _NUM, "offset": _NUM}
 EVENT_KEYS = {"time": _NUM, "set": dict}
