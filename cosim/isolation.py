@@ -330,8 +330,9 @@ class ProcessComponent(Component):
 
     def _wait(self, op: str, what: str, timeout: float | None) -> None:
         """Wait for the child's answer: a step at most ``timeout`` (``step_timeout``, None: no
-        limit), any other call at most ``setup_timeout`` and only until an interrupt (a child
-        stuck in its instantiation must not outlive a Ctrl-C); past it the child is killed."""
+        limit), any other call at most ``setup_timeout``, setup and the initial outputs only
+        until an interrupt (a child stuck in its instantiation must not outlive a Ctrl-C; later
+        calls end at the next communication point as before); past it the child is killed."""
         if op == "step":  # one wait, as short as it can be
             if not self._conn.poll(timeout):
                 self._kill()
@@ -344,7 +345,7 @@ class ProcessComponent(Component):
                 self._kill()
                 raise ComponentError(f"{what}: no answer within setup_timeout = "
                                      f"{self.setup_timeout:g} s; its process was killed")
-            if pending_interrupt() is not None:
+            if op in ("setup", "init_outputs") and pending_interrupt() is not None:
                 self._kill()
                 raise ComponentError(f"{what}: interrupted; its process was killed")
 

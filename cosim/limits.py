@@ -108,7 +108,7 @@ def unsafe_name(name: str) -> bool:
     """True for a member name that could land outside the folder it is unpacked into."""
     p = PurePosixPath(name)
     return ("\\" in name or ":" in name or "\0" in name or p.is_absolute()
-            or ".." in p.parts)
+            or ".." in p.parts or not p.parts)
 
 
 def archive_members(path: str | Path, what: str) -> list[zipfile.ZipInfo]:
@@ -135,7 +135,7 @@ def archive_members(path: str | Path, what: str) -> list[zipfile.ZipInfo]:
     for m in members:
         if unsafe_name(m.filename):
             raise InputError(f"{what} {path}: illegal member path '{m.filename}' (absolute, "
-                             "a drive, a backslash or '..')")
+                             "a drive, a backslash, '..' or empty)")
         if m.file_size > max_member:
             raise InputError(f"{what} {path}: member '{m.filename}' unpacks to "
                              f"{_size(m.file_size)}, more than the limit of {_size(max_member)} "
@@ -203,6 +203,9 @@ def extract(path: str | Path, dest: str | Path, what: str) -> None:
                     os.chmod(target, 0o755)
     except (zipfile.BadZipFile, ValueError, EOFError, NotImplementedError) as exc:
         raise InputError(f"corrupt {what} {path}: {exc}") from None
+    except (IsADirectoryError, NotADirectoryError, FileExistsError) as exc:
+        raise InputError(f"{what} {path}: a member is both a file and a folder "
+                         f"({Path(exc.filename or '?').name})") from None
 
 
 def remove_tree(folder: str | Path | None) -> None:
