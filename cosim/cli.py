@@ -103,6 +103,20 @@ def cmd_build_fmus(args) -> int:
     return EXIT_OK
 
 
+def cmd_list(args) -> int:
+    from cosim.catalog import print_list
+
+    return print_list(sys.stdout)
+
+
+def cmd_describe(args) -> int:
+    from cosim.catalog import describe
+    from cosim.scenario import parse_override
+
+    settings = dict(parse_override(text) for text in (args.set or []))
+    return describe(args.name, settings, sys.stdout)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
     p.add_argument("--version", action=_Version)
@@ -132,6 +146,15 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("inspect", help="list an FMU's variables")
     i.add_argument("file")
     i.set_defaults(func=cmd_inspect)
+
+    ls = sub.add_parser("list", help="the registered plants, controllers, sources, reduced models and procedures")
+    ls.set_defaults(func=cmd_list)
+
+    d = sub.add_parser("describe", help="one entry's inputs, outputs (with units) and settings")
+    d.add_argument("name", help="a name from `cosim list`")
+    d.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="a setting of the entry (TOML value), e.g. model=pendulum or 'q=[1, 2]'")
+    d.set_defaults(func=cmd_describe)
 
     b = sub.add_parser("build-fmus", help="build (or find in the cache) every bundled plant FMU")
     b.set_defaults(func=cmd_build_fmus)
@@ -182,6 +205,14 @@ def main(argv: list[str] | None = None) -> int:
         kind = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
         print(f"cosim: {kind}: {printable(str(exc))}", file=sys.stderr)  # one line, whatever the input held
         return exc.exit_code
+    except ModuleNotFoundError as exc:  # an optional engine that is not installed: its extra
+        from cosim.extras import missing_extra
+
+        line = missing_extra(exc)
+        if line is None:
+            raise
+        print(f"cosim: error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # outside a run's steps (loading, building FMUs): no rows to keep
         print("cosim: interrupted", file=sys.stderr)
         return 130

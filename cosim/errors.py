@@ -5,6 +5,8 @@
 - ``SimulationError`` (exit 1): a run that failed -- names the component, the simulated time and
   the reason; every result row up to that time is on disk.
 - ``DiskFull`` (a ``SimulationError``): a results file could not be written (no space left).
+- ``ScenarioError`` (an ``InputError``): a scenario file's mistake; ``UnitError`` and ``SSPError``
+  its kinds (incompatible units, a malformed SSP).
 - ``AlgebraicLoopError`` (an ``InputError``): connections gauss-seidel cannot order.
 - ``ComponentError``: raised inside a component (an FMU status, a non-finite output, a failed
   solve); the master wraps it in a ``SimulationError`` with the component's name and the time.
@@ -82,6 +84,18 @@ class DiskFull(SimulationError):
     @classmethod
     def is_full(cls, exc: BaseException) -> bool:
         return isinstance(exc, OSError) and exc.errno in cls.ERRNOS
+
+
+class ScenarioError(InputError):
+    """A mistake in a scenario file (exit code 2)."""
+
+
+class UnitError(ScenarioError):
+    """Two connected units are incompatible, or a unit is used without a definition (exit 2)."""
+
+
+class SSPError(ScenarioError):
+    """A malformed or unsupported SSP file (a scenario mistake: exit code 2)."""
 
 
 class AlgebraicLoopError(InputError):

@@ -226,3 +226,12 @@ def check_steps(duration: float, step: float, where: str) -> int:
         raise InputError(f"{where}: {duration:g} s in steps of {step:g} s is more than "
                          f"{max_steps:g} steps (COSIM_MAX_STEPS)")
     return round(n)
+
+
+def plain_name(name: str) -> None:
+    """A scenario name names its results folder (``results/<name>``): no path in it."""
+    if (not name or name in (".", "..") or any(c in name for c in "/\\\0")
+            or not name.isprintable()):
+        shown = name.encode("unicode_escape").decode()
+        raise InputError(f"name = '{shown}' must be a plain name (no '/', '\\', '..' or control "
+                         "characters): it names the results folder")

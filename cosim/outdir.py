@@ -35,7 +35,8 @@ MANIFEST = ".cosim-manifest.json"
 #: the first line of a scenario.toml written by ``cosim.runner``
 SCENARIO_MARK = "# resolved scenario, written by cosim"
 #: what a run writes, declared when it starts (and assumed for a run of an older version)
-RUN_FILES = ("scenario.toml", "results.csv", "metrics.json", "plots/", "plots/*.png")
+RUN_FILES = ("scenario.toml", "results.csv", "metrics.json", "results.parquet", "results.mat",
+             "plots/", "plots/*.png")
 
 
 def _files(out: Path) -> list[str]:

@@ -9,6 +9,7 @@ mistake in the scenario raises an ``InputError`` before anything runs.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import logging
@@ -48,10 +49,19 @@ class RunResult:
 
     @property
     def paths(self) -> dict[str, Path]:
-        """The files of the results directory that exist: results, metrics, scenario, plots."""
+        """The files of the results directory that exist: results, metrics, scenario, plots,
+        parquet, mat."""
         names = {"results": "results.csv", "metrics": "metrics.json", "scenario": "scenario.toml",
-                 "plots": "plots"}
+                 "plots": "plots", "parquet": "results.parquet", "mat": "results.mat"}
         return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
+
+    def to_pandas(self):
+        """The recorded rows as a pandas DataFrame indexed by "time" (s), one column per
+        recorded variable ("component.variable")."""
+        import pandas as pd
+
+        frame = pd.DataFrame({k: v for k, v in self.series.items()})
+        return frame.set_index("time") if "time" in frame else frame
 
 
 @functools.cache
@@ -114,13 +124,22 @@ def run_scenario(
     The directory is locked for the run; ``force`` says what to do with one that is not empty
     (``cosim.outdir.claim``: None takes it as it is, False refuses an earlier run or other files,
     True replaces an earlier run; ``force_option``: how messages name the choice)."""
+    wall0 = _time.perf_counter()
     sc = load(scenario, overrides, base_dir)
     out = Path(out_dir) if out_dir is not None else default_out_dir(sc)
     if "procedure" in sc:
         with claim(out, force, force_option):
             _write_scenario(sc, out / "scenario.toml")
             return _run_procedure(sc, out)
-    execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    try:
+        execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
+    except ModuleNotFoundError as exc:
+        from cosim.extras import missing_extra
+
+        if missing_extra(exc) is None:
+            raise
+        raise InputError(missing_extra(exc)) from None
+    timing.build_time_s = _time.perf_counter() - wall0
     try:
         with claim(out, force, force_option):
             _write_scenario(sc, out / "scenario.toml")
@@ -133,14 +152,20 @@ def run_scenario(
 
 def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, recorder: Recorder,
             timing: Timing, plots: bool | None) -> RunResult:
-    """metrics.json and the plots of a finished (or failed) run; its RunResult."""
+    """metrics.json, the other result formats and the plots of a finished (or failed) run; its
+    RunResult.  On a full disk the metrics go into the bytes reserved for them and the rest is
+    skipped with a note."""
     series = recorder.series()
+    t_out = _time.perf_counter()
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
     want_plots = sc["output"]["plots"] if plots is None else plots
-    err = summary.error
+    err: Any = summary.error
+    if not isinstance(err, DiskFull):
+        err = _formats(sc, out, series, execution, summary) or err
     if isinstance(err, DiskFull) and want_plots:
         metrics["plots_skipped"] = "the results directory is full"
+    metrics["output_time_s"] = _time.perf_counter() - t_out
     try:
         write_metrics(out / "metrics.json", metrics)
     except OSError as exc:  # a full disk: the short record fits in the file's reserved bytes
@@ -153,9 +178,33 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
     if "plots_skipped" in metrics:
         err = f"{err}; plots skipped"
     elif want_plots and series["time"].size > 1:
-        err = _plots(sc, out, series, execution, summary) or err
+        failed = _plots(sc, out, series, execution, summary)
+        if failed:
+            err = failed
+        else:
+            metrics["output_time_s"] = _time.perf_counter() - t_out    # the plots included
+            with contextlib.suppress(OSError):  # the earlier metrics.json stays whole
+                write_metrics(out / "metrics.json", metrics)
     code = 0 if err is None else getattr(summary.error, "exit_code", DiskFull.exit_code)
     return RunResult(out, metrics, None if err is None else str(err), series, code)
+
+
+def _formats(sc: dict, out: Path, series: dict, execution: Execution,
+             summary: RunSummary) -> DiskFull | None:
+    """Write the result formats besides CSV (``output.format``); a DiskFull when no room."""
+    formats = sc["output"].get("format", ["csv"])
+    if not set(formats) - {"csv"}:
+        return None
+    from cosim.result_files import write_formats
+    from cosim.units import column_units
+
+    try:
+        write_formats(formats, series, out, column_units(execution.components, series))
+    except OSError as exc:
+        if not DiskFull.is_full(exc):
+            raise
+        return DiskFull(out / "results.*", summary.end_time, exc)
+    return None
 
 
 def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: RunSummary) -> str | None:
@@ -176,7 +225,7 @@ def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: Run
 def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
     """Build the system and its execution with a recorder (and a progress bar unless quiet)."""
     from cosim.metrics import MetricSpecError, validate
-    from cosim.scenario import build_system
+    from cosim.build import build_system
 
     system = build_system(sc)
     for comp in system.components.values():
@@ -219,7 +268,10 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
         "end_time": summary.end_time,
         "steps": summary.steps,
         "wall_time_s": summary.wall_time_s,
+        "build_time_s": timing.build_time_s,
         "setup_time_s": summary.setup_time_s,
+        "stepping_time_s": summary.stepping_time_s,
+        "teardown_time_s": summary.teardown_time_s,
         "real_time_factor": summary.real_time_factor,
         "completed": summary.error is None,
     }

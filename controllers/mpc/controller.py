@@ -3,15 +3,17 @@ adaptive defect network (Bottasso et al. 2006, Eqs. 1-8), as a co-simulation com
 
 Every steering window Ts the controller (1) takes the plant's measured response over the window
 just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
-``train_iterations`` steepest-descent steps (Eqs. 6-8) on the samples of the last
-``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
-``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.sample_filter,
+``train_iterations`` steepest-descent steps (Eqs. 6-8, ``defect_update = "paper"``, the
+default) on the samples of the last ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
+``defect_update = "rls"`` / ``"nlms"``: recursive least squares / normalised LMS on its output
+layer instead, each new sample once, cosim.controllers.defect_update;
+``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.mpc.sample_filter,
 and no training until the filter's start-up has decayed, ``SampleLowpass.settle_samples``);
 (2) records the one-window prediction error of the model used for that window and, on the same
 window, of the reference model alone (the untrained network); (3) re-solves the NLP of
-``cosim.controllers.transcription`` from the measured state, warm-started from the previous
+``cosim.controllers.mpc.transcription`` from the measured state, warm-started from the previous
 solution shifted by Ts; (4) applies the computed piecewise-constant controls over the next Ts.
-With ``gate_windows`` > 0 (default 0: off; cosim.controllers.network_gate) the network's
+With ``gate_windows`` > 0 (default 0: off; cosim.controllers.mpc.network_gate) the network's
 correction enters the NLP scaled by a gain g in [0, 1] that is 1 only while the network's own
 one-window error (step 2, computed every window, before it trains on that window) is clearly
 below the zero network's over the last ``gate_windows`` windows (``gate_ratio``); the network
@@ -21,19 +23,19 @@ If the solver fails or exceeds ``time_budget_s`` the window is flown by the fall
 (x_ref, u_ref, w_ref), ``cosim.controllers.lqr``; ``hold``: the last control), and
 ``solver_failures`` counts it.
 
-Solver paths (``solver``, ``jit``, ``warm_start``; cosim.controllers.transcription and
-cosim.controllers.nmpc_solvers): CasADi sqpmethod, IPOPT, or real-time iterations (one
+Solver paths (``solver``, ``jit``, ``warm_start``; cosim.controllers.mpc.transcription and
+cosim.controllers.mpc.rti): CasADi sqpmethod, IPOPT, or real-time iterations (one
 Gauss-Newton QP step per solve from the shifted solution, accepted when it halves the
 guess's constraint residual, else up to 2 further steps; an IPOPT rescue when the QP fails or
 the step is still not accepted, ``solver_rescues`` counts them, ``rti_rejected`` /
 ``rti_extra_iterations`` the rejected steps and the further steps); ``jit`` compiles the NLP's functions to C (cached by content);
 ``warm_start = "primal-dual"`` also hands IPOPT the shifted multipliers; ``solver = "fatrop"``
 solves the same NLP in explicit-stage form (the mid-point state a stage variable,
-cosim.controllers.nmpc_structured) by the structure-exploiting fatrop.
+cosim.controllers.mpc.stage_problem) by the structure-exploiting fatrop.
 
 Composition: an application passes its own pieces to the constructor (``reduced_model``,
 ``schedule``, ``measurement``, ``fallback_policy``, ``actuation``; protocols and defaults in
-``cosim.controllers.nmpc_parts``) instead of overriding methods; see
+``cosim.controllers.mpc.parts``) instead of overriding methods; see
 ``cosim.controllers.turbine.nmpc`` for a complete example.
 
 Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
@@ -73,11 +75,15 @@ import numpy as np
 from cosim.component import ComponentError, PythonComponent
 from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
-from cosim.controllers.nmpc_parts import (DirectActuation, FallbackContext, HoldFallback,
+from cosim.controllers.defect_update import output_layer_update
+from cosim.controllers.disturbance_observer import ObserverSettings
+from cosim.controllers.mpc.offset_free import (OffsetFree, OffsetFreeMeasurement,
+                                               OffsetFreeReference)
+from cosim.controllers.mpc.parts import (DirectActuation, FallbackContext, HoldFallback,
                                           LQRFallback, SettingsReference, StateMeasurement)
-from cosim.controllers.network_gate import NetworkGate, gated_params
-from cosim.controllers.nmpc_structured import nmpc_problem
-from cosim.controllers.sample_filter import SampleLowpass
+from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
+from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
@@ -88,11 +94,14 @@ Mat = list[float] | list[list[float]] | float | None
 
 
 @dataclass
-class NMPCSettings:
-    """Scenario keys of ``NMPCController`` (``components.<name>.parameters``)."""
+class _NMPCCore:
+    """The NMPC's own keys (``NMPCSettings`` adds the disturbance observer's after them)."""
 
-    model: str = setting("pendulum", doc="reduced model name (cosim.reduced_models entry point)")
-    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder")
+    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
+                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
+                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
+    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder "
+                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     prediction_window: float = setting(1.0, unit="s", min=0.0, doc="prediction horizon Tp")
     control_horizon: float | None = setting(None, unit="s", doc="control horizon Tc (None: Tp)")
     steering_window: float = setting(0.02, unit="s", min=0.0,
@@ -108,8 +117,8 @@ class NMPCSettings:
     solver: str = setting("sqp", choices=("sqp", "ipopt", "rti", "fatrop"),
                           doc="NLP solver: CasADi sqpmethod, IPOPT, real-time iterations "
                           "(one Gauss-Newton QP step per solve from the shifted solution, "
-                          "cosim.controllers.nmpc_solvers), fatrop on the explicit-stage form "
-                          "(cosim.controllers.nmpc_structured)")
+                          "cosim.controllers.mpc.rti), fatrop on the explicit-stage form "
+                          "(cosim.controllers.mpc.stage_problem)")
     solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options; rti: a table "
                                    "rti (qpsol, qpsol_options, steps, tol, rescue, condense, "
                                    "accept, accept_tol, accept_steps, accept_kkt, accept_hessian, accept_indefinite, bound_push) and ipopt (its rescue "
@@ -134,20 +143,35 @@ class NMPCSettings:
     output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
     defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
     clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
+    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
+                                 doc="how the network learns: the paper's steepest-descent "
+                                 "steps (Eqs. 6-8: learning_rate, clip, train_iterations, "
+                                 "training_windows), or recursive least squares / normalised "
+                                 "LMS on its output layer, each sample once "
+                                 "(cosim.controllers.defect_update)")
+    rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
+    rls_p0: float = setting(100.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0)")
+    nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")
     train_iterations: int = setting(1, min=1, doc="training steps per steering window")
     training_windows: int = setting(1, min=1, doc="past windows in each training batch")
     seed: int = setting(0, doc="seed of the network's random input weights")
     train_lowpass: float = setting(0.0, unit="rad/s", min=0.0, doc="Butterworth low-pass "
                                    "corner on the training inputs and targets (0: off; "
                                    "no training before the filter has settled; "
-                                   "cosim.controllers.sample_filter)")
+                                   "cosim.controllers.mpc.sample_filter)")
     train_lowpass_order: int = setting(2, min=1, doc="order of the train_lowpass filter")
     gate_windows: int = setting(0, min=0, doc="validation gate on the network's correction: "
                                 "the last N windows of its prequential one-window error against "
-                                "the zero network's (0: off; cosim.controllers.network_gate)")
+                                "the zero network's (0: off; cosim.controllers.mpc.network_gate)")
     gate_ratio: list[float] | float = setting(
         [0.7, 0.85], doc="gate: error ratio at or below which the correction is used in full "
         "and at or above which it is not (linear between); one number: a hard switch")
+
+
+@dataclass
+class NMPCSettings(ObserverSettings, _NMPCCore):
+    """Scenario keys of ``NMPCController`` (``components.<name>.parameters``); the observer's
+    (``disturbance_observer`` ...): cosim.controllers.mpc.offset_free."""
 
 
 class NMPCController(PythonComponent):
@@ -155,9 +179,9 @@ class NMPCController(PythonComponent):
 
     reduced_model: the ReducedModel to control (None: ``settings.model`` from the registry).
     schedule, measurement, fallback_policy, actuation: the injected pieces (protocols in
-    ``cosim.controllers.nmpc_parts``; None: the defaults built from the settings).
+    ``cosim.controllers.mpc.parts``; None: the defaults built from the settings).
     weights: None (constant Q) or a callable (t, x) -> the diagonal of Q (nx,) at each solve
-    (``cosim.controllers.weight_schedule.WeightSchedule``); Q then enters the NLP as a
+    (``cosim.controllers.mpc.weight_schedule.WeightSchedule``); Q then enters the NLP as a
     parameter (``q_parameter``), the NLP is still built once.
     """
 
@@ -169,21 +193,36 @@ class NMPCController(PythonComponent):
         super().__init__(name, **parameters)
         self.weights = weights      # WeightSchedule or None (constant Q)
         model = reduced_model
-        if model is None:
-            import cosim.models
-            model = cosim.models.reduced_model(self.p("model"), **dict(self.p("model_parameters")))
+        if model is None:       # a registered name, "fmu" or "file.py:function"
+            from cosim.controllers.lqr import load_model
+            model = load_model(self.p("model"), self.p("model_parameters"),
+                               f"component '{name}' (NMPCController)")
         self.model = m = model
         self.schedule = schedule or SettingsReference(lambda: self.settings, m.nx, m.nu)
         self.measurement = measurement or StateMeasurement(m.state_names, m.disturbance_names)
+        self.offset_free = None     # disturbance observer (cosim.controllers.mpc.offset_free)
+        if self.p("disturbance_observer"):
+            if schedule is not None or measurement is not None:
+                raise ValueError(f"component '{name}': disturbance_observer needs the default "
+                                 "reference and measurement (it is not supported by "
+                                 f"{type(self).__name__}'s injected ones)")
+            self.offset_free = OffsetFree(m, self.p, f"component '{name}'")
+            self.schedule = OffsetFreeReference(self.schedule, self.offset_free)
+            self.measurement = OffsetFreeMeasurement(self.measurement, self.offset_free)
+            self.model = self.offset_free.model_d    # w carries d_hat from here on
         self.actuation = actuation or DirectActuation(self.schedule)
         self._fallback = fallback_policy
         self.inputs = {s: 0.0 for s in self.measurement.input_names}
         self.outputs = {c: 0.0 for c in m.control_names}
         self.outputs.update(solve_time_ms=0.0, prediction_error=0.0)
         self.outputs.update({k: 0.0 for k in self.actuation.output_names})
+        if self.offset_free is not None:
+            self.outputs.update(self.offset_free.outputs())
         self.units = {**m.units, **rates({s: m.units[s] for s in m.state_names if s in m.units}),
                       "solve_time_ms": "ms", "prediction_error": "1",
                       **getattr(self.actuation, "units", {})}
+        if self.offset_free is not None:
+            self.units.update(self.offset_free.output_units())
         self._make_gate()       # a bad gate setting fails here, adaptive or not
 
     def _make_gate(self) -> NetworkGate | None:
@@ -220,6 +259,9 @@ class NMPCController(PythonComponent):
                                            else HoldFallback())
         self.fallback.reset(t0)
         self.net = self._network()
+        self.updater = None if self.net is None else output_layer_update(
+            self.net, self.p("defect_update"), forgetting=self.p("rls_forgetting"),
+            p0=self.p("rls_p0"), eta=self.p("nlms_step"), where=f"component '{self.name}'")
         self.gate = None if self.net is None else self._make_gate()
         self.p_m = None if self.net is None else self._used_params()
         corner = float(self.p("train_lowpass"))
@@ -232,7 +274,18 @@ class NMPCController(PythonComponent):
             warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
         self._predictors: dict[int, ca.Function] = {}
         self._f_maps: dict[int, ca.Function] = {}     # the model mapped over n samples
+        if self.offset_free is not None:
+            self._hook_observer()
         self._reset_run(t0)
+
+    def _hook_observer(self) -> None:
+        """The observer predicts with the NLP's model (network included) over each step."""
+        of = self.offset_free
+        of.predict = lambda x0, u, w, h: self._predict(x0, np.atleast_2d(u), w, h, self.p_m)
+        if self.net is not None:
+            f_aug, f = self.net.augment(self.model), self.model.f
+            of.rate_correction = lambda x, u, w: (np.array(f_aug(x, u, w, self.p_m))
+                                                  - np.array(f(x, u, w))).reshape(-1)
 
     def _reset_run(self, t0: float) -> None:
         self.t0 = self.t_last = self.t_plan = self.t_next = t0
@@ -278,12 +331,18 @@ class NMPCController(PythonComponent):
         if not needed:
             return None, None
         m = self.model
-        w_ref = vector(self.p("w_ref"), m.nw, "w_ref", default=0.0)
+        w_ref = vector(self.p("w_ref"), m.nw - self._nd, "w_ref", default=0.0)
+        w_ref = np.concatenate([w_ref, np.zeros(self._nd)])     # d_hat = 0 at t0
         x_ref, u_ref = self.schedule.reference(t0)
         try:
             return lqr_design(m, self.Q, self.R, x_ref, u_ref, w_ref)
         except ValueError as e:
             raise ValueError(f"component '{self.name}': {e}; use fallback = 'hold'") from None
+
+    @property
+    def _nd(self) -> int:
+        """Number of observer disturbances appended to w (0 without the observer)."""
+        return 0 if self.offset_free is None else self.offset_free.Bd.shape[1]
 
     # --- measurements -------------------------------------------------------------------------
     def _measure(self, t: float):
@@ -328,7 +387,11 @@ class NMPCController(PythonComponent):
             if self.train_filter is not None:   # only rows after the filter's start-up
                 samples = self.train_filter(*samples, h=h)
                 samples = tuple(s[self.train_filter.settled] for s in samples)
-            if len(samples[0]):
+            if len(samples[0]) and self.updater is not None:   # recursive: newest samples
+                loss = self.updater.step(samples)
+                if math.isfinite(loss):
+                    self.losses.append((tm, loss))
+            elif len(samples[0]):
                 self.history.append(samples)
                 self.history = self.history[-int(self.p("training_windows")):]
                 I = np.vstack([s[0] for s in self.history])
@@ -426,6 +489,8 @@ class NMPCController(PythonComponent):
         for c, v in zip(self.model.control_names, u):
             self.outputs[c] = float(v)
         self.outputs.update(self.actuation.outputs(tm, x, u))
+        if self.offset_free is not None:
+            self.outputs.update(self.offset_free.outputs())
         if self.windows_log:
             self.outputs["prediction_error"] = self.windows_log[-1][1]
 
