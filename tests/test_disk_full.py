@@ -14,7 +14,6 @@ import uuid
 from pathlib import Path
 
 import pytest
-
 from hostile import SINE, cosim, leftovers, one_line
 
 SCENARIO = ('[simulation]\nstop_time = 2000.0\nstep = 0.01\n' + SINE

@@ -10,7 +10,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from hostile import SINE, cosim, leftovers, one_line, private_env
 
 RUN = '[simulation]\nstop_time = 0.1\nstep = 0.01\n'

@@ -12,7 +12,6 @@ import time
 
 import psutil
 import pytest
-
 from faulty_fmus import faulty, write_scenario
 from hostile import _limit_memory, cosim, leftovers, one_line, private_env
 

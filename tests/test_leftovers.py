@@ -11,7 +11,6 @@ import time
 import zipfile
 
 import pytest
-
 from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty, write_scenario
 from hostile import _limit_memory, cosim, leftovers, one_line, private_env
 

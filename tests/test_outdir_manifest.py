@@ -8,11 +8,12 @@ import json
 import os
 
 import pytest
+from hostile import SINE, leftovers, one_line
+from hostile import cosim as cosim_cli
 
 import cosim
 from cosim.errors import InputError
 from cosim.outdir import MANIFEST
-from hostile import SINE, cosim as cosim_cli, leftovers, one_line
 
 RUN = '[simulation]\nstop_time = 0.05\nstep = 0.01\n'
 
