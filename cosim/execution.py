@@ -130,6 +130,8 @@ class Execution:
                     self._end_early(request, self.steps_done, summary)
                 else:
                     summary.error = exc if isinstance(exc, CosimError) else _translate(exc, "master", self.time, "step")
+                    if interrupts.signum is not None and not isinstance(exc, Interrupted):
+                        summary.error = Interrupted(interrupts.signum, self.time)  # e.g. in setup
                     summary.steps, summary.end_time = self.steps_done, self.time
                     if self._loop_start is not None:  # failed while stepping
                         summary.stepping_time_s = _time.perf_counter() - self._loop_start
@@ -211,6 +213,9 @@ class Execution:
         for obs in self.observers:
             try:
                 obs.finish(self, summary)
+            except SimulationError as exc:  # e.g. the recorder's last rows found a full disk
+                if summary.error is None:
+                    summary.error = exc
             except Exception as exc:
                 cleanup.append(f"{type(obs).__name__}: {exc}")
         if cleanup and summary.error is None:

@@ -12,24 +12,38 @@ What can go wrong in the child becomes a ``ComponentError`` (the execution adds 
 the time): a crash ("segmentation fault (SIGSEGV)"), an exit ("exited with status 3"), a broken
 channel, or a step slower than ``step_timeout`` seconds of wall time, after which the child is
 killed.  Exceptions raised by the component travel back with their type and message.  The child
-ignores SIGINT (a terminal's Ctrl-C reaches the whole process group; the master decides when to
-stop) and ends when the master's end of the pipe closes.
+runs in a process group of its own (a terminal's Ctrl-C reaches only the master, which decides
+when to stop; it also ignores SIGINT), with its own temporary folder; when it ends, its group is
+killed (nothing an FMU forked outlives the run) and the folder removed.  It also ends when the
+master's end of the pipe closes, and, on Linux, when the master dies.
 """
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
+import time
 from multiprocessing.connection import Connection
 from typing import Any
 
 from cosim.component import Component
 from cosim.errors import ComponentError, InputError, StepDiscarded
+from cosim.interrupts import pending_interrupt
 
 #: how long a child may take to terminate its component before it is killed, s
 TERMINATE_TIMEOUT_S = 10.0
+#: default ``setup_timeout``: the wall-time limit of every call but a step (instantiating and
+#: initialising, the initial outputs, a parameter, the metrics, a saved state), s
+SETUP_TIMEOUT_S = 600.0
+#: the environment variable that hands ``memory_limit_mib`` (in bytes) to the child
+MEMORY_ENV = "COSIM_CHILD_MEMORY_LIMIT"
+#: how often a wait for the child looks at the clock and for an interrupt, s
+_POLL_S = 0.25
 
 _SIGNAL_NAMES = {
     signal.SIGSEGV: "segmentation fault", signal.SIGABRT: "aborted", signal.SIGBUS: "bus error",
@@ -57,10 +71,16 @@ def default_isolation(spec: dict) -> str:
     return "process" if "fmu" in spec else "none"
 
 
+#: the longest time-out a wait can hold (poll(2) takes milliseconds as a C int: 24.8 days)
+MAX_TIMEOUT_S = 1e6
+
+
 def isolate(components: dict[str, Component], scenario: dict) -> None:
-    """Apply the scenario's ``isolation`` and ``step_timeout`` keys (per component, the latter
-    with a ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
+    """Apply the scenario's ``isolation``, ``step_timeout``, ``setup_timeout`` and
+    ``memory_limit_mib`` keys (per component, the last three with a ``[simulation]`` default) to
+    ``components`` in place; InputError on bad values."""
     default_timeout = _timeout(scenario["simulation"].get("step_timeout"), "simulation.step_timeout")
+    default_setup = _timeout(scenario["simulation"].get("setup_timeout"), "simulation.setup_timeout")
     for name, comp in list(components.items()):
         spec = scenario["components"][name]
         mode = spec.get("isolation", default_isolation(spec))
@@ -68,15 +88,33 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
             raise InputError(f"components.{name}.isolation must be 'process' or 'none', got {mode!r}")
         timeout = _timeout(spec.get("step_timeout"), f"components.{name}.step_timeout")
         comp.step_timeout = default_timeout if timeout is None else timeout
+        setup = _timeout(spec.get("setup_timeout"), f"components.{name}.setup_timeout")
+        setup = setup or default_setup or SETUP_TIMEOUT_S
+        memory = _memory(spec.get("memory_limit_mib"), f"components.{name}.memory_limit_mib")
+        if memory is not None and mode != "process":
+            raise InputError(f"components.{name}.memory_limit_mib needs isolation = \"process\"")
+        memory = memory or _memory(scenario["simulation"].get("memory_limit_mib"),
+                                   "simulation.memory_limit_mib")
         if mode == "process":
-            components[name] = ProcessComponent(comp, comp.step_timeout)
+            components[name] = ProcessComponent(comp, comp.step_timeout, setup, memory)
+
+
+def _memory(value, where: str) -> float | None:
+    """A memory limit in MiB: positive and finite (None when not given)."""
+    if value is None:
+        return None
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and 64 <= value <= 2**40):
+        raise InputError(f"{where} must be a number of MiB from 64 to 2**40, got {value!r}")
+    return float(value)
 
 
 def _timeout(value, where: str) -> float | None:
     if value is None:
         return None
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise InputError(f"{where} must be a positive number of seconds, got {value!r}")
+    if not (isinstance(value, (int, float)) and math.isfinite(value)
+            and 0 < value <= MAX_TIMEOUT_S):
+        raise InputError(f"{where} must be a positive number of seconds up to "
+                         f"{MAX_TIMEOUT_S:g}, got {value!r}")
     return float(value)
 
 
@@ -150,7 +188,8 @@ class EndRequested(ComponentError):
 class ProcessComponent(Component):
     """``inner`` run in a child process; its variables and flags are mirrored here."""
 
-    def __init__(self, inner: Component, step_timeout: float | None = None):
+    def __init__(self, inner: Component, step_timeout: float | None = None,
+                 setup_timeout: float = SETUP_TIMEOUT_S, memory_limit_mib: float | None = None):
         super().__init__(inner.name)
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
@@ -159,21 +198,32 @@ class ProcessComponent(Component):
         self.rate, self.run_dir = inner.rate, inner.run_dir
         #: wall-time limit of one step, s (past it the child is killed); None: no limit
         self.step_timeout = step_timeout
+        #: wall-time limit of every other call, s (``setup_timeout``)
+        self.setup_timeout = setup_timeout
+        #: the child's address-space limit (RLIMIT_AS), MiB; None: none
+        self.memory_limit_mib = memory_limit_mib
         self._inner: Component | None = inner
         self._proc = None
         self._conn = None
+        #: the child's temporary folder (removed when it has ended)
+        self._tmp: str | None = None
         #: a request was sent and its answer not received (the child may be stuck in it)
         self._busy = False
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, t0: float) -> None:
         ours, theirs = socket.socketpair()
+        # the child's temporary folder (its unpacked FMU): removed by the master when the child
+        # has ended, however it ended (a crash, a kill at a time-out)
+        self._tmp = tempfile.mkdtemp(prefix=f"cosim-child-{self.name}-")
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "cosim.isolation", str(theirs.fileno())],
-                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
+                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                env=self._child_env(), start_new_session=True)
         except OSError as exc:
             ours.close()
+            self._remove_tmp()
             raise ComponentError(f"cannot start its process: {exc}") from None
         finally:
             theirs.close()
@@ -229,6 +279,33 @@ class ProcessComponent(Component):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+            _kill_group(proc.pid)  # what the FMU forked ends with it
+            self._remove_tmp()
+
+    def _child_env(self) -> dict:
+        env = dict(os.environ, TMPDIR=self._tmp)
+        if self.memory_limit_mib is not None:
+            env[MEMORY_ENV] = str(int(self.memory_limit_mib * 2**20))
+        return env
+
+    def _limit_note(self) -> str:
+        """' (memory_limit_mib = N reached)' when the child's address space came within 25 % of
+        its limit (an allocation that failed is not counted) (read from /proc while the child lives, else assumed for a death by a
+        signal), else ''."""
+        if self.memory_limit_mib is None or self._proc is None:
+            return ""
+        limit = self.memory_limit_mib * 2**20
+        try:
+            with open(f"/proc/{self._proc.pid}/status") as fh:
+                peak = next((int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmPeak:")), 0)
+        except (OSError, ValueError):
+            peak = limit if (self._proc.poll() or 0) < 0 else 0
+        return f" (memory_limit_mib = {self.memory_limit_mib:g} reached)" if peak >= 0.75 * limit else ""
+
+    def _remove_tmp(self) -> None:
+        tmp, self._tmp = self._tmp, None
+        if tmp:
+            shutil.rmtree(tmp, ignore_errors=True)
 
     # --------------------------------------------------------------------- channel
     def _call(self, op: str, args: tuple, what: str, timeout: float | None = None):
@@ -238,25 +315,43 @@ class ProcessComponent(Component):
         try:
             self._busy = True
             self._conn.send((op, self.inputs if op in ("init_outputs", "step", "setup") else None, args))
-            ready = self._conn.poll(timeout)
-            if not ready:
-                self._kill()
-                raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
-                                     "its process was killed")
+            self._wait(op, what, timeout)
             status, outputs, value = self._conn.recv()
             self._busy = False
         except (EOFError, OSError) as exc:
             raise ComponentError(f"{what}: its process died: {self._died()}") from None
         if status == "err":
-            raise _KINDS.get(outputs, RuntimeError)(value if outputs in _KINDS else f"{outputs}: {value}")
+            value = (value if outputs in _KINDS else f"{outputs}: {value}") + self._limit_note()
+            raise _KINDS.get(outputs, RuntimeError)(value)
         self.outputs.update(outputs)
         if status == "end":
             raise EndRequested(*value)
         return value
 
+    def _wait(self, op: str, what: str, timeout: float | None) -> None:
+        """Wait for the child's answer: a step at most ``timeout`` (``step_timeout``, None: no
+        limit), any other call at most ``setup_timeout``, setup and the initial outputs only
+        until an interrupt (a child stuck in its instantiation must not outlive a Ctrl-C; later
+        calls end at the next communication point as before); past it the child is killed."""
+        if op == "step":  # one wait, as short as it can be
+            if not self._conn.poll(timeout):
+                self._kill()
+                raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
+                                     "its process was killed")
+            return
+        deadline = time.monotonic() + self.setup_timeout
+        while not self._conn.poll(max(0.0, min(_POLL_S, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline:
+                self._kill()
+                raise ComponentError(f"{what}: no answer within setup_timeout = "
+                                     f"{self.setup_timeout:g} s; its process was killed")
+            if op in ("setup", "init_outputs") and pending_interrupt() is not None:
+                self._kill()
+                raise ComponentError(f"{what}: interrupted; its process was killed")
+
     def _died(self) -> str:
         try:
-            return describe_exit(self._proc.wait(2.0))
+            return describe_exit(self._proc.wait(2.0)) + self._limit_note()
         except subprocess.TimeoutExpired:
             self._kill()
             return "its channel broke while it still ran (it was killed)"
@@ -264,11 +359,27 @@ class ProcessComponent(Component):
     def _kill(self) -> None:
         self._proc.kill()
         self._proc.wait()
+        _kill_group(self._proc.pid)
 
     def abort(self) -> None:
-        """The master is about to exit at once: end the child now."""
+        """The master is about to exit at once: end the child (and its group) now."""
         if self._proc is not None:
             self._proc.kill()
+            _kill_group(self._proc.pid)
+            try:
+                self._proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                return
+            self._remove_tmp()
+
+
+def _kill_group(pgid: int) -> None:
+    """SIGKILL to the process group the child leads (``start_new_session``): processes the FMU
+    started must not outlive the run."""
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 def _die_with_parent() -> None:
@@ -287,6 +398,11 @@ def main(argv: list[str]) -> None:
     """The child: ``python -m cosim.isolation FD`` (FD: its end of the socket pair)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
+    if os.environ.get(MEMORY_ENV):  # memory_limit_mib: the address space of this process
+        import resource
+
+        limit = int(os.environ.pop(MEMORY_ENV))
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     conn = Connection(int(argv[1]))
     try:
         comp = conn.recv()

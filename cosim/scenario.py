@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import InputError, ScenarioError  # noqa: F401 (ScenarioError: raised here, re-exported)
+from cosim.limits import check_steps, plain_name
 from cosim.settings import check_table, printable
 from cosim.system import Connection
 
@@ -48,7 +49,8 @@ TOP_KEYS = {
     "system": str,
 }
 SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
-                   "step_timeout": _NUM, "rollback": bool, "component_timing": bool}
+                   "step_timeout": _NUM, "setup_timeout": _NUM, "memory_limit_mib": _NUM,
+                   "rollback": bool, "component_timing": bool}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -62,6 +64,8 @@ COMPONENT_KEYS = {
     "feedthrough": bool,
     "isolation": str,
     "step_timeout": _NUM,
+    "setup_timeout": _NUM,
+    "memory_limit_mib": _NUM,
 }
 CONNECTION_KEYS = {"from": str, "to": str, "factor": _NUM, "offset": _NUM}
 EVENT_KEYS = {"time": _NUM, "set": dict}
@@ -83,9 +87,13 @@ def _check(table: dict, schema: dict, where: str) -> None:
 # --------------------------------------------------------------------------------- loading
 def read_toml(path: Path, error: type[InputError] | None = None, what: str = "scenario") -> dict:
     """A TOML file as a dict; a missing file, non-UTF-8 bytes or bad TOML is one line (``error``)."""
+    from cosim.limits import regular_file
+
     error = error or ScenarioError
-    if not path.is_file():
-        raise error(f"{what} file not found: {path}")
+    try:  # a regular file within COSIM_MAX_SCENARIO_BYTES, checked before it is read
+        regular_file(path, f"{what} file", "COSIM_MAX_SCENARIO_BYTES")
+    except InputError as exc:
+        raise error(str(exc)) from None
     try:
         return tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -123,6 +131,7 @@ def scenario_from_dict(
     check_finite(data)
     _check(data, TOP_KEYS, "")
     data.setdefault("name", default_name)
+    plain_name(data["name"])
     data.setdefault("seed", 0)
     data.setdefault("connections", [])
     data.setdefault("events", [])
@@ -182,6 +191,7 @@ def _simulation(sim: Any) -> dict:
     if sim["stop_time"] <= sim["start_time"]:
         raise ScenarioError("simulation.stop_time must be greater than simulation.start_time")
     duration = sim["stop_time"] - sim["start_time"]
+    check_steps(duration, sim["step"], "simulation")
     if not _whole(duration / sim["step"]):
         raise ScenarioError(
             f"simulation.stop_time - start_time = {duration:g} s is not a "
@@ -217,7 +227,7 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
     model_paths(spec["parameters"], base_dir)
     spec["step"] = float(spec.get("step", sim["step"]))
     ratio = spec["step"] / sim["step"]
-    if spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+    if not math.isfinite(ratio) or spec["step"] <= 0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise ScenarioError(
             f"{where}.step = {spec['step']} must be a positive integer multiple of "
             f"simulation.step = {sim['step']}"
@@ -338,10 +348,14 @@ def _output(out: dict) -> None:
         if f not in FORMATS:
             raise ScenarioError(f"output.format[{i}] = {f!r}: choose from {', '.join(FORMATS)}")
     for key in ("variables", "plot_variables"):
+        seen: set[str] = set()
         for i, v in enumerate(out.get(key, [])):
             if not isinstance(v, str):
                 raise ScenarioError(f"output.{key}[{i}] must be a string 'component.variable'")
             split_var(v, f"output.{key}[{i}]")
+            if v in seen:
+                raise ScenarioError(f"output.{key}[{i}]: '{printable(v)}' is listed twice")
+            seen.add(v)
 
 
 def parse_override(text: str) -> tuple[str, Any]:
