@@ -76,16 +76,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.models.arrays import vector, weight_matrix
+from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.lqr import load_model
-from cosim.controllers.window_reference import reference_lqr
 from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
 from cosim.controllers.neural_variants import resolve_variant
-from cosim.controllers.neural_window import NeuralWindow, NodalNetwork, NLMS_EPS  # noqa: F401 (re-exported)
+from cosim.controllers.neural_window import NLMS_EPS, NeuralWindow, NodalNetwork  # noqa: F401 (re-exported)
+from cosim.controllers.window_reference import reference_lqr
+from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
 from cosim.settings import setting
-from cosim.component import ComponentError, PythonComponent
 
 
 # --------------------------------------------------------------------------------------------

@@ -19,6 +19,7 @@ import numpy as np
 from cosim.controllers.shape_functions import shape_matrix
 from cosim.models.integrators import rk4_step
 
+
 # --------------------------------------------------------------------------------------------
 # control network
 # --------------------------------------------------------------------------------------------
@@ -241,7 +242,6 @@ class NeuralWindow:
         one = ca.Function("projection_term", [X0, Wd, PC, PM], [ca.vec(J_U), dU(X0, Wd, PC)])
         Xs, Ws = ca.MX.sym("X", self.nx, M), ca.MX.sym("W", self.nw, M)
         E, G = one.map(M)(Xs, Ws, PC, PM)
-        n = self.nu * self.net.n_nodes
         Gs = ca.vertcat(*[G[:, j * self.net.n_params:(j + 1) * self.net.n_params]
                           for j in range(M)])
         return ca.Function("neural_projection_terms", [Xs, Ws, PC, PM], [E, Gs],

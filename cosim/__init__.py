@@ -47,9 +47,9 @@ def run(scenario, out=None, set=None, *, plots=None, base_dir=None, force=False)
 
 def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noqa: A002
     """Run a scenario's ``[sweep]`` (``cosim.sweep.run_sweep``); returns its ``SweepSummary``."""
-    from cosim.sweep import run_sweep
-
     import json
+
+    from cosim.sweep import run_sweep
 
     overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
     return run_sweep(scenario, out, overrides, scheduler=scheduler, workers=workers)

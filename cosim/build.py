@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.component import Component
-from cosim.errors import InputError, did_you_mean
+from cosim.errors import did_you_mean
 from cosim.fmi.step_constraint import check_step
-from cosim.system import Connection, Event
 from cosim.scenario import ScenarioError, parse_connection, split_var
+from cosim.system import Connection, Event
 
 
 @dataclass

@@ -232,7 +232,7 @@ class ProcessComponent(Component):
         inner, self._inner = self._inner, None
         try:
             self._conn.send(inner)
-        except (OSError, EOFError) as exc:
+        except (OSError, EOFError):
             raise ComponentError(f"setup: its process died: {self._died()}") from None
         self._call("setup", (t0,), "setup")
 
@@ -318,7 +318,7 @@ class ProcessComponent(Component):
             self._wait(op, what, timeout)
             status, outputs, value = self._conn.recv()
             self._busy = False
-        except (EOFError, OSError) as exc:
+        except (EOFError, OSError):
             raise ComponentError(f"{what}: its process died: {self._died()}") from None
         if status == "err":
             value = (value if outputs in _KINDS else f"{outputs}: {value}") + self._limit_note()

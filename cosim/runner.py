@@ -23,8 +23,8 @@ from typing import Any
 
 from cosim.errors import CosimError, DiskFull, InputError, Interrupted, SimulationError
 from cosim.execution import Execution, RunSummary
-from cosim.observers import Progress, Recorder, Timing
 from cosim.isolation import isolate
+from cosim.observers import Progress, Recorder, Timing
 from cosim.outdir import SCENARIO_MARK, claim
 
 log = logging.getLogger("cosim")
@@ -224,8 +224,8 @@ def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: Run
 
 def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
     """Build the system and its execution with a recorder (and a progress bar unless quiet)."""
-    from cosim.metrics import MetricSpecError, validate
     from cosim.build import build_system
+    from cosim.metrics import MetricSpecError, validate
 
     system = build_system(sc)
     for comp in system.components.values():

@@ -152,12 +152,11 @@ def run_job(job: Job, *datas: bytes, digests: tuple[str, ...] = ()) -> dict:
     ``{"metrics", "error", "files"}`` with the run directory's files as bytes."""
     import traceback
 
-    from cosim.errors import InputError
-    from cosim.runner import run_scenario
-
     # the FMU builder imports the installed pythonfmu before any shipped pythonfmu FMU can put its
     # bundled copy first on the path, so this worker can still build bundled plants afterwards
     import cosim.fmi.builder  # noqa: F401
+    from cosim.errors import InputError
+    from cosim.runner import run_scenario
 
     blobs = dict(zip(digests, datas))
     work = Path(tempfile.mkdtemp(prefix="cosim-run-"))

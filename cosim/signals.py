@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from dataclasses import dataclass
 
 from cosim.component import PythonComponent
 from cosim.settings import setting

@@ -27,7 +27,6 @@ import csv
 import itertools
 import json
 import logging
-import math
 import os
 import re
 import time as _time

@@ -67,7 +67,7 @@ class TurbineExudyn(rigid.Turbine):
                             blade_torsion=bool(float(self.blade_torsion)))
 
     def _initialise(self):
-        from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine, FlexSettings
+        from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine
 
         if self._model is None:
             self._model = FlexibleTurbine(self._p, self._settings())
@@ -128,7 +128,7 @@ class TurbineExudyn(rigid.Turbine):
         self._held = held
         if model is not None:
             if self._model is None:
-                from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine, FlexSettings
+                from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine
                 self._model = FlexibleTurbine(self._p,
                                               self._settings())
             self._model.set_state(model)

@@ -29,8 +29,8 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from cosim.fmus.runtime import StartOutputs
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES as REDUCED_NAMES
 from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
-from cosim.models.units import rates
 from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
+from cosim.models.units import rates
 
 OUTPUT_NAMES = ("P_e", "P_req", "T", "v_i", "k_G")
 DERIVATIVE_NAMES = tuple(f"der_{s}" for s in REDUCED_NAMES)

@@ -109,8 +109,8 @@ class Turbine(StartOutputs, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
         from cosim.models.turbine.params import turbine_params
+        from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
 
         p = turbine_params(TURBINE)
         self._p = p

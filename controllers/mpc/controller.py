@@ -73,17 +73,22 @@ import casadi as ca
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
-from cosim.models.arrays import vector, weight_matrix
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.defect_update import output_layer_update
 from cosim.controllers.disturbance_observer import ObserverSettings
-from cosim.controllers.mpc.offset_free import (OffsetFree, OffsetFreeMeasurement,
-                                               OffsetFreeReference)
-from cosim.controllers.mpc.parts import (DirectActuation, FallbackContext, HoldFallback,
-                                          LQRFallback, SettingsReference, StateMeasurement)
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
-from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.controllers.mpc.offset_free import OffsetFree, OffsetFreeMeasurement, OffsetFreeReference
+from cosim.controllers.mpc.parts import (
+    DirectActuation,
+    FallbackContext,
+    HoldFallback,
+    LQRFallback,
+    SettingsReference,
+    StateMeasurement,
+)
 from cosim.controllers.mpc.sample_filter import SampleLowpass
+from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.models.arrays import vector, weight_matrix
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates

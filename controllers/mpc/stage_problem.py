@@ -43,7 +43,6 @@ from cosim.controllers.mpc.solvers import make_solver
 from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem
 
 
-
 def nmpc_problem(model, horizon_steps, dt, control_steps=None, Q=None, R=None, P=None,
                  solver="ipopt", **kw) -> TranscriptionProblem:
     """The NMPC's NLP for ``solver``: a ``StageProblem`` for "fatrop", otherwise the

@@ -137,7 +137,8 @@ class TranscriptionProblem:
         self.dt = float(dt)
         if not self.dt > 0:
             raise ValueError(f"dt must be positive, got {dt}")
-        nx, nu, nw = self.nx, self.nu, self.nw = model.nx, model.nu, model.nw
+        nx, nu = self.nx, self.nu = model.nx, model.nu
+        self.nw = model.nw
         self.Q = weight_matrix(Q, nx, "Q")
         self.R = weight_matrix(R, nu, "R")
         self.P = None if P is None else weight_matrix(P, nx, "P")

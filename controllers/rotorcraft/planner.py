@@ -40,8 +40,8 @@ import numpy as np
 
 from cosim.controllers.mpc.transcription import midpoint_defect
 from cosim.models.integrators import rk4_function
-from cosim.settings import parse, setting
 from cosim.models.rotorcraft import longitudinal as rc
+from cosim.settings import parse, setting
 
 FT = 0.3048  # m
 

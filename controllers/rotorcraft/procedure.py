@@ -36,11 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import SimulationError
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
-from cosim.controllers.rotorcraft.tracking import (CTOTracker, TrackingSettings,
-                                                  adapt_defect_online, fit_defect,
-                                                  measured_hover, track)
+from cosim.controllers.rotorcraft.tracking import (
+    CTOTracker,
+    TrackingSettings,
+    adapt_defect_online,
+    fit_defect,
+    measured_hover,
+    track,
+)
+from cosim.errors import SimulationError
 from cosim.models.rotorcraft import longitudinal as rc
 from cosim.settings import parse, setting
 
@@ -162,7 +167,7 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
                  fit["loss_after"])
         prev = plan
 
-    final_plan, final_run = plans[-1], runs[-1] if runs else None
+    final_run = runs[-1] if runs else None
     metrics = _metrics(plans, final_run, planner_s, model, converged, changes, tol)
     metrics.update({"fits": fits, "build_time_s": build_s,
                     "procedure_wall_time_s": time.perf_counter() - wall0,

@@ -214,8 +214,8 @@ class _Collector:
 
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    from cosim.fmi import FMUComponent
     from cosim.execution import Execution
+    from cosim.fmi import FMUComponent
     from cosim.system import Connection
 
     freeze_end = float(plan.t[plan.ocp_start])

@@ -147,8 +147,8 @@ def steady_loads(fmu_path: Path, values: dict, inputs: dict, vmap: dict, settle_
     (held) set before initialisation, stepped by ``cosim.execution.Execution`` for settle + average time, the
     mean taken over the averaging rows.  RuntimeError if the run fails or the loads are not
     finite."""
-    from cosim.fmi import FMUComponent
     from cosim.execution import Execution as Master
+    from cosim.fmi import FMUComponent
 
     n_settle = int(round(settle_time / step))
     n_avg = max(1, int(round(average_time / step)))

@@ -118,19 +118,25 @@ from typing import Any
 
 import numpy as np
 
-from cosim.models.arrays import vector
 from cosim.controllers.mpc.controller import NMPCController, NMPCSettings, parse_settings
-from cosim.controllers.mpc.parts import (PlanFallback)
-from cosim.models.reduced import ReducedModel
-from cosim.controllers.turbine.nmpc_parts import (MeasuredStateEstimation, OperatingSchedule,
-                                                   PIFallback, PlantStateMeasurement,
-                                                   PowerToTorque, WindFilter)
+from cosim.controllers.mpc.parts import PlanFallback
+from cosim.controllers.mpc.weight_schedule import WeightSchedule, parse_weight_schedule
+from cosim.controllers.turbine.nmpc_parts import (
+    MeasuredStateEstimation,
+    OperatingSchedule,
+    PIFallback,
+    PlantStateMeasurement,
+    PowerToTorque,
+    WindFilter,
+)
 from cosim.controllers.turbine.operating_table import OperatingTable, operating_reference  # noqa: F401
 from cosim.controllers.turbine.power_model import power_controlled_model, turbine_params_of
 from cosim.controllers.turbine.rotor_wind import RotorDefect, wind_estimator  # noqa: F401
 from cosim.controllers.turbine.sensors import CHANNEL_UNITS
-from cosim.controllers.mpc.weight_schedule import WeightSchedule, parse_weight_schedule
+from cosim.models.arrays import vector
+from cosim.models.reduced import ReducedModel
 from cosim.settings import setting
+
 
 @dataclass
 class TurbineNMPCSettings(NMPCSettings):

@@ -15,6 +15,7 @@ from cosim.controllers.turbine.power_model import turbine_params_of
 from cosim.controllers.turbine.rotor_wind import RotorDefect, wind_estimator
 from cosim.models.reduced import ReducedModel
 
+
 class WindFilter:
     """The wind the NLP and the references use: an estimate or measurement v (m/s) low-pass
     filtered twice, with ``wind_filter_tau`` (s) for the NLP's disturbance and ``reference_tau``

@@ -11,6 +11,7 @@ import numpy as np
 from cosim.models.reduced import ReducedModel
 from cosim.models.turbine.reduced import TurbineModelParams
 
+
 def turbine_params_of(model: ReducedModel) -> TurbineModelParams:
     """The model's TurbineModelParams; ValueError when it is not a turbine reduced model."""
     if not isinstance(model.params, TurbineModelParams):

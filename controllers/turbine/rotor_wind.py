@@ -11,6 +11,7 @@ import numpy as np
 from cosim.controllers.turbine.power_model import turbine_params_of
 from cosim.models.reduced import ReducedModel
 
+
 def wind_estimator(model: ReducedModel, newton_steps: int = 4) -> ca.Function:
     """Function (x (6,), rotor acceleration (rad/s^2), guess (m/s)) -> rotor-effective wind
     (m/s): the v that balances the reduced model's rotor equation

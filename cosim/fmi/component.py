@@ -26,15 +26,19 @@ from typing import Any
 from cosim.component import Component
 from cosim.errors import ComponentError, StepDiscarded, did_you_mean
 from cosim.fmi import pool
-from cosim.fmi.cosimulation import CoSimulationDriver, fast_step
 from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
-from cosim.fmi.description import (FMUInputError, check_supported, choose_interface,
-                                   has_feedthrough, read_description)
+from cosim.fmi.cosimulation import CoSimulationDriver, fast_step
+from cosim.fmi.description import (
+    FMUInputError,
+    check_supported,
+    choose_interface,
+    has_feedthrough,
+    read_description,
+)
 from cosim.fmi.model_exchange import ModelExchangeDriver
 from cosim.fmi.step_constraint import read_step_constraint
 from cosim.fmi.termination import TerminationRequested
 from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, kind, start_value
-
 
 _ERROR_STATUS = 3  # fmi2Error / fmi3Error
 _DISCARD_STATUS = 2  # fmi2Discard / fmi3Discard: the step was not taken (rollback may retry it)

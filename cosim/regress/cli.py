@@ -4,8 +4,8 @@ from __future__ import annotations
 import sys
 
 from cosim.errors import InputError
-from cosim.settings import printable
 from cosim.regress.runner import EXIT_BAD_INPUT, run_suite
+from cosim.settings import printable
 
 
 def add_cli(subparsers) -> None:

@@ -75,7 +75,7 @@ def _parameter_set(name: str, values: dict, variables: dict):
     return root
 
 
-def _ssd(sc: dict, fmus: dict, mds: dict, conns: list) -> "etree._Element":
+def _ssd(sc: dict, fmus: dict, mds: dict, conns: list) -> "etree._Element":  # noqa: F821 (lxml, imported inside)
     from lxml import etree
 
     root = etree.Element(_q("ssd", "SystemStructureDescription"),

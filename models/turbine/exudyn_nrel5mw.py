@@ -38,8 +38,7 @@ import numpy as np
 
 from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, polar_function
 from .elastic_data import DATA_DIR
-from .flexible_tree import (build_tree, point_force_function, point_kinematics_function, rot_x,
-                            rot_y)
+from .flexible_tree import build_tree, point_force_function, point_kinematics_function, rot_x, rot_y
 from .params import TurbineParams, nrel5mw
 
 B = 3

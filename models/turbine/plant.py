@@ -51,8 +51,7 @@ import numpy as np
 
 from cosim.models.integrators import rk4_function
 
-from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, polar_function
-from .bem import solve_induction
+from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, polar_function, solve_induction
 from .params import TurbineParams
 from .structure import modal_props
 

@@ -168,8 +168,8 @@ def generate_turbulence(mean_speed: float, turbulence_class: str = "A", *, seed:
     exponent of the power-law mean profile.  The standard deviation is sigma_1 = ntm_sigma(...)
     at every point (IEC NTM, pyconturb's ``iec_sig`` law, extended to A+).
     """
-    from pyconturb import gen_turb  # import here: pyconturb pulls in pandas (slow import)
     import pandas as pd
+    from pyconturb import gen_turb  # import here: pyconturb pulls in pandas (slow import)
 
     if mean_speed <= 0:
         raise ValueError(f"mean_speed must be > 0 m/s, got {mean_speed}")

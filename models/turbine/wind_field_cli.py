@@ -9,7 +9,6 @@ Bad input: one line on stderr, exit code 2.
 """
 from __future__ import annotations
 
-
 #: option -> (type, default, help); --mean-speed is required
 OPTIONS = {
     "--mean-speed": (float, None, "hub-height mean, m/s (required)"),
