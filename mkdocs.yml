@@ -15,7 +15,6 @@ exclude_docs: |
   gen_reference.py
   reference/package_functions.md
   README-build.md
-  README.front.md
 plugins:
   - search
   - mkdocstrings:

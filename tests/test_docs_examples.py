@@ -1,4 +1,4 @@
-"""Every code example of the documentation site runs (docs/**/*.md).
+"""Every code example of the documentation site runs (docs/**/*.md, and README.md).
 
 - A ```python block runs as a script (``python -c``-like, ``__name__ == "__main__"``) in a
   temporary folder that holds a ``scenarios`` symlink to the repository's scenarios; the blocks of
@@ -45,7 +45,7 @@ class Example:
 
     @property
     def id(self) -> str:
-        return f"{self.page.relative_to(DOCS)}#{self.index}-{self.lang}"
+        return f"{self.page.relative_to(ROOT)}#{self.index}-{self.lang}"
 
 
 def _is_scenario(code: str) -> bool:
@@ -59,9 +59,9 @@ def _is_scenario(code: str) -> bool:
 
 def examples() -> list[Example]:
     found = []
-    for page in sorted(DOCS.rglob("*.md")):
-        if "reference" in page.relative_to(DOCS).parts:  # generated pages hold no examples
-            continue
+    for page in [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]:   # the front page too
+        if page.parent != ROOT and "reference" in page.relative_to(DOCS).parts:
+            continue                                     # generated pages hold no examples
         for i, m in enumerate(FENCE.finditer(page.read_text(encoding="utf-8"))):
             if m["lang"] == "toml" and not _is_scenario(m["code"]):
                 continue
