@@ -297,10 +297,16 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
             raise
         raise InputError(missing_extra(exc)) from None
 
+    from cosim.scheduler_address import LOCAL_DASHBOARD
     from cosim.shipping import run_job
 
     cluster = None
     if scheduler:
+        from cosim.scheduler_address import plain_remote
+
+        warning = plain_remote(scheduler)
+        if warning:
+            _log.warning("%s", warning)
         client = Client(scheduler)
     else:
         from cosim.main_guard import unguarded_call
@@ -312,7 +318,7 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
                              "processes import the script again)")
         n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=50)
+                               dashboard_address=LOCAL_DASHBOARD, silence_logs=50)
         client = Client(cluster)
     try:
         scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
