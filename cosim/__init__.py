@@ -10,6 +10,13 @@ namespace is touched.
 from __future__ import annotations
 
 import os as _os
+from os import PathLike
+from typing import TYPE_CHECKING, Any, Mapping
+
+if TYPE_CHECKING:  # the public types, imported only by type checkers (import cosim stays cheap)
+    from cosim.regress.runner import SuiteResult
+    from cosim.runner import RunResult
+    from cosim.sweep import SweepSummary
 
 _here = _os.path.dirname(_os.path.abspath(__file__))
 _checkout = _os.path.dirname(_here)
@@ -25,7 +32,9 @@ if (
 # Thin functions over the toolchain's applications, imported when called so `import cosim` stays
 # cheap (no numpy, fmpy or Dask until a run starts).
 
-def run(scenario, out=None, set=None, *, plots=None, base_dir=None, force=False):  # noqa: A002
+def run(scenario: str | PathLike | Mapping[str, Any], out: str | PathLike | None = None,  # noqa: A002
+        set: Mapping[str, Any] | None = None, *, plots: bool | None = None,
+        base_dir: str | PathLike | None = None, force: bool | None = False) -> RunResult:
     """Run one scenario; returns a ``cosim.runner.RunResult`` (``metrics``, ``error``, ``paths``,
     ``series``, ``exit_code``).
 
@@ -45,7 +54,9 @@ def run(scenario, out=None, set=None, *, plots=None, base_dir=None, force=False)
                         force_option="force=True")
 
 
-def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noqa: A002
+def sweep(scenario: str | PathLike, out: str | PathLike | None = None,  # noqa: A002
+          set: Mapping[str, Any] | None = None, *, scheduler: str | None = None,
+          workers: int | None = None) -> SweepSummary:
     """Run a scenario's ``[sweep]`` (``cosim.sweep.run_sweep``); returns its ``SweepSummary``."""
     import json
 
@@ -55,7 +66,7 @@ def sweep(scenario, out=None, set=None, *, scheduler=None, workers=None):  # noq
     return run_sweep(scenario, out, overrides, scheduler=scheduler, workers=workers)
 
 
-def load(directory):
+def load(directory: str | PathLike) -> RunResult | SweepSummary:
     """A results directory read back: a run's as a ``RunResult``, a sweep's as a
     ``SweepSummary`` (``cosim.loading.load``); ``cosim.load(d).to_pandas()``."""
     from cosim.loading import load as _load
@@ -63,7 +74,8 @@ def load(directory):
     return _load(directory)
 
 
-def regress(suite, out=None, **options):
+def regress(suite: str | PathLike, out: str | PathLike | None = None,
+            **options: Any) -> SuiteResult:
     """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
     plots); returns its ``SuiteResult``."""
     from cosim.regress import run_suite
