@@ -17,6 +17,7 @@ import numpy as np
 
 from cosim.component import PythonComponent
 from cosim.controllers.disturbance_observer import ObserverSettings, observer_for
+from cosim.controllers.model_keys import ModelKeys
 from cosim.models.arrays import vector, weight_matrix
 from cosim.settings import setting
 
@@ -110,14 +111,9 @@ def lqr_gain(model, q, r, x_ref=None, u_ref=None, w_ref=None, dt=None) -> np.nda
 
 
 @dataclass
-class _LQRCore:
+class _LQRCore(ModelKeys):
     """The LQR's own settings (``LQRSettings`` adds the observer's after them)."""
 
-    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
-                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
-                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
-    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory "
-                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     q: list[float] | None = setting(None, doc="diagonal of Q, nx values (required)")
     r: list[float] | None = setting(None, doc="diagonal of R, nu values (required)")
     x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")

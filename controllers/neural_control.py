@@ -78,6 +78,7 @@ import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.lqr import load_model
+from cosim.controllers.model_keys import ModelKeys
 from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
 from cosim.controllers.neural_variants import resolve_variant
 from cosim.controllers.neural_window import NLMS_EPS, NeuralWindow, NodalNetwork  # noqa: F401 (re-exported)
@@ -106,14 +107,9 @@ def settle_time(times, values, fraction: float = 0.05):
 
 
 @dataclass
-class NeuralSettings:
+class NeuralSettings(ModelKeys):
     """Settings of ``NeuralController`` (the scenario's ``components.<name>.parameters``)."""
 
-    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
-                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
-                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
-    model_parameters: dict = setting({}, doc="keyword parameters of the reduced model's factory "
-                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     q: list | None = setting(None, doc="diagonal (nx values) or full matrix of Q (default ones)")
     r: list | None = setting(None, doc="diagonal (nu values) or full matrix of R (default ones)")
     x_ref: list[float] | None = setting(None, doc="state set point, nx values (default zeros)")

@@ -76,6 +76,7 @@ from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.defect_update import output_layer_update
 from cosim.controllers.disturbance_observer import ObserverSettings
+from cosim.controllers.model_keys import ModelKeys
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
 from cosim.controllers.mpc.offset_free import OffsetFree, OffsetFreeMeasurement, OffsetFreeReference
 from cosim.controllers.mpc.parts import (
@@ -99,14 +100,9 @@ Mat = list[float] | list[list[float]] | float | None
 
 
 @dataclass
-class _NMPCCore:
+class _NMPCCore(ModelKeys):
     """The NMPC's own keys (``NMPCSettings`` adds the disturbance observer's after them)."""
 
-    model: str = setting("pendulum", doc="reduced model: a name of the entry-point group "
-                         "cosim.reduced_models ('fmu': linearised from the plant FMU, "
-                         "cosim.models.fmu_reduced) or 'path/to/file.py:function'")
-    model_parameters: dict = setting({}, doc="keyword arguments of the reduced model's builder "
-                                     "(model 'fmu': fmu, states, inputs, parameters, about)")
     prediction_window: float = setting(1.0, unit="s", min=0.0, doc="prediction horizon Tp")
     control_horizon: float | None = setting(None, unit="s", doc="control horizon Tc (None: Tp)")
     steering_window: float = setting(0.02, unit="s", min=0.0,
