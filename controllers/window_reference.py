@@ -9,14 +9,21 @@ double pendulum with h = 0.02 s: pole -146 1/s, |lambda| h = 2.9).  ``reference_
 continuous design where its sampled loop is stable (spectral radius below 1) and otherwise takes
 the discrete LQR of the zero-order-hold model at h (python-control ``dlqr``; its Riccati matrix
 times h, the cost-to-go of the window's cost sum_k h (x'Qx + u'Ru)), which is stable by
-construction.  ``design``: "auto" (that rule), "continuous" (always the CARE design, the paper),
-"discrete" (always the sampled design).
+construction.  Where the sampled loop is stable but far from the sampled optimum (its quadratic
+cost-to-go more than ``AUTO_TOLERANCE`` times the discrete LQR's in some direction: the largest
+generalised eigenvalue of (P_c, S_d), P_c from the discrete Lyapunov equation of the loop), the
+discrete design is taken as well.  ``design``: "auto" (that rule), "continuous" (always the CARE
+design, the paper), "discrete" (always the sampled design).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from cosim.controllers.lqr import linearization, lqr_design, zoh_discretize
+
+#: "auto" keeps the continuous design while its sampled cost-to-go is within this factor of the
+#: sampled optimum in every direction (the bundled pendulum at 0.02 s: 1.06)
+AUTO_TOLERANCE = 1.25
 
 
 def sampled_spectral_radius(model, K: np.ndarray, x_ref, u_ref, w_ref, h: float) -> float:
@@ -27,6 +34,22 @@ def sampled_spectral_radius(model, K: np.ndarray, x_ref, u_ref, w_ref, h: float)
     return float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))))
 
 
+def sampled_cost_ratio(model, K: np.ndarray, Q, R, x_ref, u_ref, w_ref, h: float) -> float:
+    """Largest ratio, over initial states, of the sampled loop's cost sum (x'Qx + u'Ru) under
+    u = -K x to the discrete LQR's optimum (inf for an unstable loop)."""
+    from scipy.linalg import eigvals, solve_discrete_lyapunov
+
+    A, B = linearization(model, x_ref, u_ref, w_ref)
+    Ad, Bd = zoh_discretize(A, B, h)
+    closed = Ad - Bd @ K
+    if np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0:
+        return float("inf")
+    Q, R = np.asarray(Q, float), np.asarray(R, float)
+    P = solve_discrete_lyapunov(closed.T, Q + K.T @ R @ K)
+    _, Sd = lqr_design(model, Q, R, x_ref, u_ref, w_ref, dt=h)
+    return float(np.max(np.real(eigvals(P, Sd))))
+
+
 def reference_lqr(model, Q, R, x_ref, u_ref, w_ref, h: float,
                   design: str = "auto") -> tuple[np.ndarray, np.ndarray, str]:
     """(K (nu x nx), S (nx x nx), "continuous" or "discrete"): the reference LQR of the window on
@@ -35,7 +58,8 @@ def reference_lqr(model, Q, R, x_ref, u_ref, w_ref, h: float,
         raise ValueError(f"reference_design must be auto, continuous or discrete, got {design!r}")
     if design != "discrete":
         K, S = lqr_design(model, Q, R, x_ref, u_ref, w_ref)
-        if design == "continuous" or sampled_spectral_radius(model, K, x_ref, u_ref, w_ref, h) < 1.0:
+        if design == "continuous" or sampled_cost_ratio(
+                model, K, Q, R, x_ref, u_ref, w_ref, h) <= AUTO_TOLERANCE:
             return K, S, "continuous"
     K, S = lqr_design(model, Q, R, x_ref, u_ref, w_ref, dt=h)
     return K, S * h, "discrete"

@@ -68,3 +68,28 @@ def test_the_neural_controller_on_fast_poles_runs_where_the_continuous_design_di
                     plots=False, set={**base, "components.ctrl.parameters.reference_design":
                                       "continuous"})
     assert not bad.ok and "diverged" in bad.error
+
+
+def test_a_stable_but_poor_sampled_loop_takes_the_discrete_design_too():
+    """The bundled pendulum at 0.02 s stays continuous (the paper's figures); a grid so coarse
+    that the continuous gain's sampled cost is far above the sampled optimum takes dlqr."""
+    from cosim.controllers.window_reference import AUTO_TOLERANCE, sampled_cost_ratio
+    from cosim.models import reduced_model
+
+    m = reduced_model("pendulum")
+    Q, R = np.diag([10.0, 100.0, 100.0, 1.0, 1.0, 1.0]), np.diag([0.1])
+    x, u = np.zeros(6), np.zeros(1)
+    Kc, _, _ = control.lqr(*_pendulum_ab(m), Q, R)
+    fine = sampled_cost_ratio(m, Kc, Q, R, x, u, None, 0.02)
+    coarse = sampled_cost_ratio(m, Kc, Q, R, x, u, None, 0.05)
+    assert 1.0 <= fine <= AUTO_TOLERANCE < coarse
+    assert reference_lqr(m, Q, R, x, u, None, 0.02)[2] == "continuous"
+    K, _, used = reference_lqr(m, Q, R, x, u, None, 0.05)
+    Ad, Bd = zoh_discretize(*_pendulum_ab(m), 0.05)
+    assert used == "discrete" and np.allclose(K, control.dlqr(Ad, Bd, Q, R)[0], rtol=1e-8)
+
+
+def _pendulum_ab(m):
+    from cosim.controllers.lqr import linearization
+
+    return linearization(m, np.zeros(6), np.zeros(1))
