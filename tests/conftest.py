@@ -10,6 +10,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _test_caches(tmp_path_factory):
+    """The FMU and JIT caches of a test session in its temporary folder (never the user's
+    ~/.cache/cosim), unless the caller chose them (CI sets COSIM_FMU_CACHE); subprocesses the
+    tests start inherit them."""
+    with pytest.MonkeyPatch.context() as mp:
+        for var, name in (("COSIM_FMU_CACHE", "fmu-cache"), ("COSIM_JIT_CACHE", "jit-cache")):
+            if not os.environ.get(var):
+                mp.setenv(var, str(tmp_path_factory.mktemp(name)))
+        yield
+
+
 def _casadi_fmu(dest: Path, name: str, build) -> Path:
     """Export, compile and pack an FMI 3.0 Model Exchange FMU with CasADi's DaeBuilder."""
     import casadi as ca

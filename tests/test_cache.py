@@ -35,3 +35,10 @@ def test_the_fmu_builder_and_the_nmpc_jit_use_the_same_helper(monkeypatch, tmp_p
 def test_an_unknown_kind_is_refused():
     with pytest.raises(ValueError, match="unknown cache kind 'x'"):
         cache_dir("x")
+
+
+def test_a_test_session_keeps_its_caches_out_of_the_users_home():
+    """conftest's session fixture: the suite's FMUs and JIT libraries never land in ~/.cache."""
+    home_cache = Path.home() / ".cache" / "cosim"
+    for kind in ("fmus", "jit"):
+        assert home_cache not in cache_dir(kind).resolve().parents, kind

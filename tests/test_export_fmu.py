@@ -3,7 +3,6 @@ plant FMU it was designed for -- in a plain fmpy loop and in libcosim -- it repr
 ``cosim run`` trajectory of the same scenario with the same algorithm and step to round-off."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +113,6 @@ def cosim_rows(scenario, tmp_path, algorithm, outputs, overrides=()):
 
 @pytest.fixture(scope="module")
 def pendulum_fmu(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.pendulum import build
 
     return build()

@@ -5,7 +5,6 @@ closed loops of ``cosim.run`` on the wrapped plant.
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +23,6 @@ M, MP, L, G = 1.0, 0.2, 0.6, 9.81
 
 @pytest.fixture(scope="module")
 def cartpole_fmu(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.mujoco_wrap import wrap_mujoco
 
     return wrap_mujoco(CARTPOLE_XML, tmp_path_factory.mktemp("out") / "CartPole.fmu")

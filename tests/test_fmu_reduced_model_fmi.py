@@ -5,7 +5,6 @@ pendulum_me.c), the analytic ``cosim.models.pendulum`` linearisation, python-con
 """
 from __future__ import annotations
 
-import os
 import textwrap
 from pathlib import Path
 
@@ -107,7 +106,6 @@ PENDULUM_STATES = ["x", "theta1", "theta2", "v", "omega1", "omega2"]
 
 @pytest.fixture(scope="module")
 def pendulum_cs(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.pendulum import build
 
     return build()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +30,6 @@ MISMATCH = {"k1": 2.0, "c2": 0.05, "cart_friction": 0.3}
 
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.pendulum import build
 
     return build()

@@ -26,11 +26,6 @@ THEIRS = ["cart.q", "hinge1.q", "theta2", "cart.qd", "hinge1.qd", "omega2", "der
           "der_hinge1.qd", "alpha2[1]"]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _cache(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
-
-
 def test_registered_as_a_plant():
     from cosim import registry
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 
 import numpy as np
 import pytest
@@ -86,7 +85,6 @@ def arm_xml(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def arm_fmu(arm_xml, tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.mujoco_wrap import wrap_mujoco
 
     return wrap_mujoco(arm_xml, tmp_path_factory.mktemp("out") / "Arm.fmu")

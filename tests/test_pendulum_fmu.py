@@ -19,9 +19,6 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
-    import os
-
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
     from cosim.fmus.pendulum import build
 
     return build()

@@ -19,11 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PLANTS = ["pendulum", "helicopter", "nrel5mw", "windpact15", "pendulum_mujoco", "nrel5mw_exudyn"]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _cache(tmp_path_factory):
-    os.environ.setdefault("COSIM_FMU_CACHE", str(tmp_path_factory.mktemp("fmu_cache")))
-
-
 def plant_fmu(name: str) -> Path:
     from cosim import registry
 
