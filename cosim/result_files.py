@@ -26,14 +26,10 @@ def numeric_columns(series: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The columns that are numbers (booleans as 0/1), as float64; text columns are left out."""
     out = {}
     for name, values in series.items():
-        a = np.asarray(values)
-        if a.dtype.kind in "biuf":
-            out[name] = a.astype(float)
-        else:
-            try:
-                out[name] = a.astype(float)
-            except (TypeError, ValueError):
-                continue
+        try:
+            out[name] = np.asarray(values).astype(float)
+        except (TypeError, ValueError):
+            continue
     return out
 
 

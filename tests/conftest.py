@@ -9,6 +9,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: the smallest sweep: two runs of a sine source, 0.2 s each (scenario TOML)
+TINY_SWEEP = """name = "tiny"
+[simulation]
+stop_time = 0.2
+step = 0.1
+[components.src]
+source = "sine"
+[sweep]
+"components.src.parameters.amplitude" = [1.0, 2.0]
+"""
+
 
 @pytest.fixture(scope="session", autouse=True)
 def _test_caches(tmp_path_factory):

@@ -9,6 +9,8 @@ import textwrap
 
 import pytest
 
+from conftest import TINY_SWEEP
+
 SCRIPT = textwrap.dedent("""
     import sys
     import cosim
@@ -25,22 +27,13 @@ SCRIPT = textwrap.dedent("""
 
 SWEEP_TWICE = textwrap.dedent("""
     import cosim
-    TOML = '''
-    name = "tiny"
-    [simulation]
-    stop_time = 0.2
-    step = 0.1
-    [components.src]
-    source = "sine"
-    [sweep]
-    "components.src.parameters.amplitude" = [1.0, 2.0]
-    '''
+    TOML = %r
     if __name__ == "__main__":
         open("tiny.toml", "w").write(TOML)
         first = cosim.sweep("tiny.toml", out="one", workers=1)
         second = cosim.sweep("tiny.toml", out="two", workers=1)
         print(first.n_runs, first.n_failed, second.n_runs, second.n_failed)
-""")
+""") % TINY_SWEEP
 
 
 def _python(code: str, cwd) -> subprocess.CompletedProcess:

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import tomllib
 
-from conftest import ROOT
+from conftest import ROOT, TINY_SWEEP
 from cosim.extras import EXTRAS, missing_extra
 
 BLOCK = """
@@ -45,9 +45,7 @@ def test_missing_engine_in_a_run_is_one_line_naming_the_extra(tmp_path):
 
 
 def test_missing_cluster_in_a_sweep_names_cluster(tmp_path):
-    (tmp_path / "s.toml").write_text('[simulation]\nstop_time = 0.2\nstep = 0.1\n'
-                                     '[components.src]\nsource = "sine"\n[sweep]\n'
-                                     '"components.src.parameters.amplitude" = [1.0, 2.0]\n')
+    (tmp_path / "s.toml").write_text(TINY_SWEEP)
     r = _cli(["dask", "distributed"], "sweep", "s.toml", "--workers", "1", cwd=tmp_path)
     assert r.returncode == 2 and "[cluster] extra" in r.stderr and r.stderr.count("\n") == 1
 

@@ -6,19 +6,9 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
-SWEEP = textwrap.dedent("""
-    name = "tiny"
-    [simulation]
-    stop_time = 0.2
-    step = 0.1
-    [components.src]
-    source = "sine"
-    [sweep]
-    "components.src.parameters.amplitude" = [1.0, 2.0]
-""")
+from conftest import TINY_SWEEP as SWEEP
 
 
 def _run(script: Path, cwd: Path) -> subprocess.CompletedProcess:

@@ -8,7 +8,7 @@ import pytest
 import scipy.io
 
 import cosim
-from conftest import ROOT
+from conftest import ROOT, TINY_SWEEP
 from cosim.cli import main
 from cosim.errors import InputError
 
@@ -54,9 +54,7 @@ def test_to_pandas_and_load_give_the_same_frame(run):
 
 
 def test_load_reads_a_sweep_back(tmp_path):
-    (tmp_path / "s.toml").write_text(
-        'name = "tiny"\n[simulation]\nstop_time = 0.2\nstep = 0.1\n[components.src]\n'
-        'source = "sine"\n[sweep]\n"components.src.parameters.amplitude" = [1.0, 2.0]\n')
+    (tmp_path / "s.toml").write_text(TINY_SWEEP)
     from cosim.sweep import run_sweep
 
     summary = run_sweep(tmp_path / "s.toml", tmp_path / "sw", [], workers=1)

@@ -97,8 +97,7 @@ def fatrop_solver(nlp: dict, opts: dict, *, max_iter: int | None, jit: bool, N: 
         raise ValueError("solver 'fatrop' does not accept the implicit mid-point "
                          "transcription (its structure detection needs explicit stage "
                          "dynamics); use cosim.controllers.mpc.stage_problem.StageProblem")
-    o = dict(opts)
-    o.pop("ipopt", None); o.pop("rti", None)
+    o = dict(opts)                           # make_solver took the other solvers' tables out
     fo = {**FATROP_DEFAULTS, **o.pop("fatrop", {})}
     if max_iter is not None:
         fo["max_iter"] = int(max_iter)
