@@ -12,13 +12,18 @@ no mismatch) with the model's ctrlrange as input bounds; the learning settings a
 project's defaults, the same on every plant (never tuned per case).  Controllers:
 - ``lqr``: discrete LQR of the nominal model at the control step;
 - ``lqr_do``: the same with ``disturbance_observer = true``;
-- ``nmpc``: NMPC, learning off (prediction window 1 s, grid 0.05 s, LQR terminal weight,
-  sqpmethod with at most 15 iterations, LQR fallback);
+- ``nmpc``: NMPC, learning off (prediction window 1 s, grid 0.02 s = the control step, LQR
+  terminal weight, sqpmethod with at most 15 iterations, LQR fallback);
 - ``nmpc_do``: the same with ``disturbance_observer = true``;
 - ``nmpc_adaptive``: the same NMPC with the defect network on (``adaptive = true``,
   ``defect_states`` the joint-rate states, other learning settings default);
 - ``neural``: neural control with its defaults and the defect network on (``adaptive = true``);
-- ``neural_off``: the same with both learning rates 0 (its learning-off twin).
+- ``neural_off``: the same with both learning rates 0 (its learning-off twin);
+- ``lqr_true``: not a contender but a yardstick: the discrete LQR designed on the linearisation
+  of the TRUE plant (the case's mismatch given to the model as ``model_parameters.parameters``),
+  the cost a perfectly learnt linear model would reach.  Where it is close to ``lqr``, no
+  learning can gain much; with Coulomb friction (MuJoCo's ``frictionloss``) the linearisation
+  is not meaningful and the column is worse than ``lqr``.
 Measurements: every controller reads the full state (``<joint>.q``, ``<joint>.qd``); the
 adaptive ones (``nmpc_adaptive``, ``neural``, ``neural_off``) also read the state rates
 (``<joint>.qd`` and MuJoCo's ``der_<joint>.qd``), which their training needs.
@@ -45,10 +50,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import adaptation_cases as ac  # noqa: E402
 
-CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "nmpc_adaptive", "neural", "neural_off")
+CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "nmpc_adaptive", "neural", "neural_off",
+               "lqr_true")
 NON_LEARNING = ("lqr", "lqr_do", "nmpc", "nmpc_do")
 READS_RATES = ("nmpc_adaptive", "neural", "neural_off")
-NMPC_BASE = {"prediction_window": 1.0, "grid_step": 0.05, "terminal_weight": "lqr",
+NMPC_BASE = {"prediction_window": 1.0, "terminal_weight": "lqr",
              "solver": "sqp", "max_iter": 15, "fallback": "lqr"}
 RECORD = Path(__file__).resolve().parent / "records" / "adaptation"
 
@@ -70,12 +76,14 @@ def actuators(key: str) -> list[str]:
     return layout(mujoco.MjModel.from_xml_path(str(ac.asset(key))))["actuators"]
 
 
-def controller(kind: str, plant: ac.Plant, fmu: Path) -> dict:
+def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None) -> dict:
     """The ``[components.ctrl]`` table of controller ``kind`` on ``plant`` (reduced model from
-    the FMU at its file's nominal values)."""
+    the FMU at its file's nominal values; ``lqr_true``: at ``truth``, the plant's parameters)."""
     lo, hi = ctrl_range(plant.key)
+    believed = dict(truth or {}) if kind == "lqr_true" else {}
     model = {"model": "fmu", "model_parameters": {
-        "fmu": str(fmu), "states": plant.states, "inputs": actuators(plant.key), "parameters": {}}}
+        "fmu": str(fmu), "states": plant.states, "inputs": actuators(plant.key),
+        "parameters": believed}}
     common = {**model, "q": list(plant.q), "r": list(plant.r), "u_min": lo, "u_max": hi}
     rate_states = [f"{j}.qd" for j in plant.joints]
     table = {
@@ -87,6 +95,7 @@ def controller(kind: str, plant: ac.Plant, fmu: Path) -> dict:
         "neural": ("neural", {"adaptive": True}),
         "neural_off": ("neural", {"adaptive": True, "learning_rate": 0.0,
                                   "defect_learning_rate": 0.0}),
+        "lqr_true": ("lqr", {"discrete": True}),
     }
     name, extra = table[kind]
     params = {**common, **extra}
@@ -121,7 +130,7 @@ def scenario(case: ac.Case, kind: str, fmu: Path, stop: float | None = None) -> 
         "connections": links,
         "simulation": {"stop_time": stop or p.stop, "step": p.step, "algorithm": "gauss-seidel"},
         "components": {"plant": {"fmu": str(fmu), "parameters": params},
-                       "ctrl": controller(kind, p, fmu)},
+                       "ctrl": controller(kind, p, fmu, ac.mismatch(p.key, case.mismatch))},
         "output": {"variables": states + controls},
         "metrics": {"regulation_cost": {"states": states, "controls": controls,
                                         "q": list(p.q), "r": list(p.r)},
@@ -197,6 +206,7 @@ def ratios(rows: list[dict]) -> dict:
         entry = {"best_non_learning": best, "best_cost": base.get(best),
                  "held": sorted(k for k in runs if cost(k) is not None)}
         for label, a, b in (("nmpc_adaptive/best", "nmpc_adaptive", None),
+                            ("lqr_true/best", "lqr_true", None),
                             ("nmpc_adaptive/nmpc", "nmpc_adaptive", "nmpc"),
                             ("neural/neural_off", "neural", "neural_off"),
                             ("neural/lqr", "neural", "lqr")):
@@ -239,7 +249,8 @@ def cell(r: dict | None) -> str:
 
 def table(rows: list[dict], kinds, quotient: dict) -> str:
     """Markdown table: one row per case, one column per controller, then the ratios."""
-    head = ["case", *kinds, "best non-learning", "adaptive/best", "adaptive/nmpc", "neural/off"]
+    head = ["case", *kinds, "best non-learning", "adaptive/best", "adaptive/nmpc", "neural/off",
+            "lqr_true/best"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     by = {(r["case"], r["controller"]): r for r in rows}
     for case in dict.fromkeys(r["case"] for r in rows):
@@ -249,7 +260,8 @@ def table(rows: list[dict], kinds, quotient: dict) -> str:
                                         q["best_non_learning"] or "none",
                                         fmt(q.get("nmpc_adaptive/best")),
                                         fmt(q.get("nmpc_adaptive/nmpc")),
-                                        fmt(q.get("neural/neural_off"))]) + " |")
+                                        fmt(q.get("neural/neural_off")),
+                                        fmt(q.get("lqr_true/best"))]) + " |")
     return "\n".join(lines)
 
 

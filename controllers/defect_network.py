@@ -6,13 +6,29 @@ single-hidden-layer sigmoid network acting on the rates of the states listed in 
 
     xdot[D] = f(x, u, w)[D] + d_p(i; p_m),     d_p = s_out * (W' sigma(V' i_n + a) + b)      (Eq. 5)
 
+optionally with a linear term beside the hidden layer (``linear=True``, a "functional-link"
+network: Pao, Adaptive Pattern Recognition and Neural Networks, 1989, ch. 8):
+
+    d_p = s_out * (W' sigma(V' i_n + a) + L' i_n + b)
+
+so that a defect linear in (xdot[X], x, u) -- a missing spring, a wrong mass or actuator gain
+about the operating point -- is in the output layer's span exactly, not only approximately by
+Nh sigmoids.  L starts at zero (before learning the model is the reference model).
+
+``anchored=True`` makes the defect vanish at the network's input offset i_0 (the operating point
+the reference model was made at):  d_p = s_out (W' (sigma(V' i_n + a) - sigma(a)) + L' i_n), no
+b.  The network then learns only a state- and input-dependent defect; a constant one (a bias) is
+left to a disturbance observer (issue 24: "slow bias there, state-dependent defect in the
+network").  Without it, a bias fitted to transient data where the defect correlates with the
+state moves the regulator's steady state (a nonzero force held at the upright pendulum).
+
     i   = (xdot[X], x, u)        network inputs; X = ``xdot_inputs`` (default: the states NOT in
                                  ``defect_states``, whose rates are kinematic and known exactly)
     i_n = (i - input_offset) / input_scale                      (normalised inputs)
     d   = bound * tanh(d_p / bound)  when ``defect_bound`` is set (smooth bound on the defect).
 
-Parameters p_m = (vec W [Nh x no], vec V [ni x Nh], a [Nh], b [no]) (column-major vec), one flat
-numpy vector.  W and b start at zero, so before any learning the augmented model is exactly the
+Parameters p_m = (vec W [Nh x no], vec V [ni x Nh], a [Nh], vec L [ni x no] when linear, b [no])
+(column-major vec), one flat numpy vector.  W and b start at zero, so before any learning the augmented model is exactly the
 reference model; V starts random (``seed``) with N(0, 1/ni) entries, a at zero.
 
 Which xdot enters i: in training, the plant's *measured* rates (``der_<state>`` outputs of the
@@ -60,12 +76,17 @@ class DefectNetwork:
     (n_inputs,) normalisation of i.  output_scale: (n_outputs,) scale of d (units of xdot rows).
     learning_rate: eta of Eq. 8 (on the normalised loss).  clip: max gradient norm (None: off).
     defect_bound: (n_outputs,) or scalar bound on |d| (smooth tanh saturation; None: off).
+    linear: add the linear term L' i_n beside the hidden layer (L: ni x no, starts at zero).
+    anchored: d = 0 at i = input_offset (no bias b; the hidden layer's value there subtracted).
     """
 
     def __init__(self, n_inputs: int, n_outputs: int, hidden: int = 8, seed: int = 0,
                  input_scale=None, output_scale=None, learning_rate: float = 0.05,
-                 clip: float | None = 10.0, defect_bound=None, input_offset=None):
+                 clip: float | None = 10.0, defect_bound=None, input_offset=None,
+                 linear: bool = False, anchored: bool = False):
         self.n_inputs, self.n_outputs, self.hidden = int(n_inputs), int(n_outputs), int(hidden)
+        self.linear = bool(linear)
+        self.anchored = bool(anchored)
         self.input_scale = vector(input_scale, n_inputs, "input_scale", 1.0)
         self.input_offset = vector(input_offset, n_inputs, "input_offset", 0.0)
         self.output_scale = vector(output_scale, n_outputs, "output_scale", 1.0)
@@ -80,7 +101,8 @@ class DefectNetwork:
         V = rng.normal(0.0, 1.0 / np.sqrt(max(ni, 1)), size=(ni, nh))
         a = np.zeros(nh)
         b = np.zeros(no)
-        self.params = np.concatenate([W.ravel(order="F"), V.ravel(order="F"), a, b])
+        L = np.zeros(ni * no if self.linear else 0)
+        self.params = np.concatenate([W.ravel(order="F"), V.ravel(order="F"), a, L, b])
         # bound to a model by augment() / for_model()
         self.defect_idx: tuple[int, ...] | None = None
         self.xdot_idx: tuple[int, ...] | None = None
@@ -102,25 +124,32 @@ class DefectNetwork:
     @property
     def n_params(self) -> int:
         nh, ni, no = self.hidden, self.n_inputs, self.n_outputs
-        return nh * no + ni * nh + nh + no
+        return nh * no + ni * nh + nh + (ni * no if self.linear else 0) + no
 
     def unpack(self, p):
-        """(W [Nh x no], V [ni x Nh], a [Nh], b [no]) from a flat p (numpy or CasADi)."""
+        """(W [Nh x no], V [ni x Nh], a [Nh], L [ni x no] or None, b [no]) from a flat p
+        (numpy or CasADi)."""
         nh, ni, no = self.hidden, self.n_inputs, self.n_outputs
         o = 0
         W = ca.reshape(p[o:o + nh * no], nh, no); o += nh * no
         V = ca.reshape(p[o:o + ni * nh], ni, nh); o += ni * nh
         a = p[o:o + nh]; o += nh
+        L = None
+        if self.linear:
+            L = ca.reshape(p[o:o + ni * no], ni, no); o += ni * no
         b = p[o:o + no]
-        return W, V, a, b
+        return W, V, a, L, b
 
     # --- the network ---------------------------------------------------------------------
     def expr(self, i_sym, p_sym):
         """Symbolic defect d (n_outputs x 1) for inputs i_sym (n_inputs) and parameters p_sym."""
-        W, V, a, b = self.unpack(p_sym)
+        W, V, a, L, b = self.unpack(p_sym)
         i_n = (i_sym - ca.DM(self.input_offset)) / ca.DM(self.input_scale)
         h = _sigmoid(ca.mtimes(V.T, i_n) + a)
-        d = (ca.mtimes(W.T, h) + b) * ca.DM(self.output_scale)
+        if self.anchored:
+            h, b = h - _sigmoid(a), 0
+        lin = 0 if L is None else ca.mtimes(L.T, i_n)
+        d = (ca.mtimes(W.T, h) + lin + b) * ca.DM(self.output_scale)
         if self.defect_bound is not None:
             bnd = ca.DM(self.defect_bound)
             d = ca.tanh(d / bnd) * bnd
@@ -141,7 +170,8 @@ class DefectNetwork:
                   xdot_inputs: Sequence[str] | None = None, hidden: int = 8, seed: int = 0,
                   learning_rate: float = 0.05, clip: float | None = 10.0,
                   input_scale=None, output_scale=None, defect_bound=None,
-                  rate_scale: float = 10.0) -> "DefectNetwork":
+                  rate_scale: float = 10.0, linear: bool = False,
+                  anchored: bool = False, input_offset=None) -> "DefectNetwork":
         """A network sized and scaled for ``model`` (a ReducedModel) and bound to it.
 
         defect_states: state names whose rates get a defect (default: all).  xdot_inputs: state
@@ -158,7 +188,8 @@ class DefectNetwork:
             output_scale = rate_scale * model.x_scale[list(d_idx)]
         net = cls(ni, len(d_idx), hidden=hidden, seed=seed, input_scale=input_scale,
                   output_scale=output_scale, learning_rate=learning_rate, clip=clip,
-                  defect_bound=defect_bound)
+                  defect_bound=defect_bound, linear=linear, anchored=anchored,
+                  input_offset=input_offset)
         net._bind(model, d_idx, x_idx)
         return net
 

@@ -35,7 +35,9 @@ import numpy as np
 
 
 def features(net, I: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
-    """Output-layer regressors phi = [sigma(V' i_n + a); 1] of inputs I (M, ni) -> (M, Nh + 1)."""
+    """Output-layer regressors phi = [sigma(V' i_n + a); i_n if net.linear; 1] of inputs
+    I (M, ni) -> (M, n_theta) with n_theta = Nh (+ ni) + 1; for an anchored network
+    [sigma(V' i_n + a) - sigma(a); i_n if linear] (no constant: d = 0 at the input offset)."""
     p = net.params if p is None else p
     nh, ni, no = net.hidden, net.n_inputs, net.n_outputs
     o = nh * no
@@ -43,14 +45,29 @@ def features(net, I: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
     a = p[o + ni * nh:o + ni * nh + nh]
     i_n = (np.atleast_2d(I) - net.input_offset) / net.input_scale
     h = 1.0 / (1.0 + np.exp(-(i_n @ V + a)))
-    return np.hstack([h, np.ones((h.shape[0], 1))])
+    if net.anchored:
+        h = h - 1.0 / (1.0 + np.exp(-a))
+    cols = [h, i_n] if net.linear else [h]
+    if not net.anchored:
+        cols.append(np.ones((h.shape[0], 1)))
+    return np.hstack(cols)
+
+
+def _linear_slice(net) -> slice:
+    """Where vec L sits in net.params (empty when the network has no linear term)."""
+    nh, ni, no = net.hidden, net.n_inputs, net.n_outputs
+    o = nh * no + ni * nh + nh
+    return slice(o, o + (ni * no if net.linear else 0))
 
 
 def output_layer(net) -> np.ndarray:
-    """theta = [W; b] (Nh + 1, no) of the network's current parameters."""
-    nh, no = net.hidden, net.n_outputs
+    """theta = [W; L; b] (n_theta, no) of the network's current parameters (L only when
+    net.linear, b only when not net.anchored)."""
+    nh, ni, no = net.hidden, net.n_inputs, net.n_outputs
     W = net.params[:nh * no].reshape(nh, no, order="F")
-    return np.vstack([W, net.params[-no:][None, :]])
+    L = net.params[_linear_slice(net)].reshape(ni if net.linear else 0, no, order="F")
+    b = net.params[-no:][None, :][:0 if net.anchored else 1]
+    return np.vstack([W, L, b])
 
 
 def set_output_layer(net, theta: np.ndarray) -> None:
@@ -58,7 +75,10 @@ def set_output_layer(net, theta: np.ndarray) -> None:
     nh, no = net.hidden, net.n_outputs
     p = net.params.copy()
     p[:nh * no] = theta[:nh].ravel(order="F")
-    p[-no:] = theta[nh]
+    nl = net.n_inputs if net.linear else 0
+    p[_linear_slice(net)] = theta[nh:nh + nl].ravel(order="F")
+    if not net.anchored:
+        p[-no:] = theta[nh + nl]
     net.params = p
 
 
@@ -85,7 +105,7 @@ class OutputLayerRLS:
         if not p0 > 0.0:
             raise ValueError(f"RLS p0 must be > 0, got {p0}")
         self.net, self.lam, self.p0 = net, float(forgetting), float(p0)
-        n = net.hidden + 1
+        n = net.hidden + (0 if net.anchored else 1) + (net.n_inputs if net.linear else 0)
         self.P = self.p0 * np.eye(n)
         self.trace_cap = self.p0 * n
 

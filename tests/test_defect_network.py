@@ -40,7 +40,7 @@ def test_zero_output_weights_give_reference_model_exactly():
     m = reduced_model()
     net = _net(hidden=6, seed=4)
     # V is random (non-zero), W and b are zero
-    W, V, a, b = net.unpack(ca.DM(net.params))
+    W, V, a, _, b = net.unpack(ca.DM(net.params))
     assert float(ca.norm_fro(V)) > 0 and float(ca.norm_fro(W)) == 0 and float(ca.norm_2(b)) == 0
     f_aug = net.augment(m, DEFECT)
     rng = np.random.default_rng(2)

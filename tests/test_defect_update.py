@@ -93,3 +93,59 @@ def test_guards():
     assert np.isnan(OutputLayerRLS(net).step((np.full((1, net.n_inputs), np.nan),
                                               np.zeros((1, 3)))))
     assert np.array_equal(net.params, p)
+
+
+def test_linear_term_network_is_the_reference_model_before_learning():
+    """L and W start at zero: the network with a linear term predicts no defect, and its
+    parameter layout keeps W first and b last (the gate scales both)."""
+    net = _net(hidden=3, linear=True)
+    I, _ = _spring_samples(net, 5)
+    assert net.n_params == 3 * 3 + net.n_inputs * 3 + 3 + net.n_inputs * 3 + 3
+    assert np.all(net.predict(I) == 0.0)
+
+
+def test_rls_with_linear_term_equals_ridge_regression_on_both_layers():
+    """RLS on theta = [W; L; b] with phi = [sigma(V' i_n + a); i_n; 1] ends at the ridge solution
+    computed by numpy, and the network's prediction is Phi theta (the symbolic expression and
+    the regressors agree)."""
+    net = _net(hidden=4, seed=1, linear=True)
+    I, T = _spring_samples(net, 25)
+    upd = OutputLayerRLS(net, forgetting=1.0, p0=3.0)
+    upd.step((I, T))
+    Phi = features(net, I)
+    assert Phi.shape == (25, 4 + net.n_inputs + 1)
+    Y = T / net.output_scale
+    ridge = np.linalg.solve(Phi.T @ Phi + np.eye(Phi.shape[1]) / 3.0, Phi.T @ Y)
+    assert np.allclose(output_layer(net), ridge, rtol=1e-6, atol=1e-8 * np.abs(ridge).max())
+    assert np.allclose(net.predict(I), Phi @ ridge * net.output_scale, rtol=1e-9, atol=1e-12)
+
+
+def test_linear_term_learns_a_spring_defect_that_sigmoids_alone_do_not():
+    """The joint-spring defect is linear in the angles (through the inverse mass matrix, nearly
+    linear over these states): 30 samples fed once to RLS; held-out error with the linear term
+    well below the same network without it (same seed, same Nh = 4, same prior)."""
+    test = _spring_samples(_net(), 200, seed=9)
+    with_l, without = _net(seed=0, hidden=4, linear=True), _net(seed=0, hidden=4)
+    e_zero = with_l.loss(test)
+    train = _spring_samples(with_l, 30, seed=4)
+    for net in (with_l, without):
+        OutputLayerRLS(net, p0=3.0).step(train)
+    assert with_l.loss(test) < 0.05 * e_zero
+    assert with_l.loss(test) < 0.3 * without.loss(test)
+
+
+def test_anchored_network_learns_no_defect_at_the_operating_point():
+    """anchored = True: after RLS on data with a constant offset in the defect, the network
+    still predicts exactly zero at its input offset (the operating point), and the fit is the
+    ridge regression on the regressors without the constant column."""
+    net = _net(hidden=4, seed=1, linear=True, anchored=True)
+    I, T = _spring_samples(net, 25)
+    T = T + np.array([0.3, -0.2, 0.1])           # a bias: left to the disturbance observer
+    OutputLayerRLS(net, p0=3.0).step((I, T))
+    Phi = features(net, I)
+    assert Phi.shape == (25, 4 + net.n_inputs)
+    ridge = np.linalg.solve(Phi.T @ Phi + np.eye(Phi.shape[1]) / 3.0,
+                            Phi.T @ (T / net.output_scale))
+    assert np.allclose(output_layer(net), ridge, rtol=1e-6, atol=1e-8 * np.abs(ridge).max())
+    assert np.abs(net.predict(I)).max() > 0.0
+    assert np.all(net.predict(np.zeros(net.n_inputs)) == 0.0)

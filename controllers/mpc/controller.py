@@ -135,6 +135,13 @@ class _NMPCCore(ModelKeys):
     fallback: str = setting("lqr", choices=("lqr", "hold"), doc="control after a failed solve")
     adaptive: bool = setting(False, doc="train the defect network on-line (Eqs. 6-8)")
     hidden: int = setting(8, min=1, doc="hidden neurons Nh of the defect network")
+    defect_linear: bool | None = setting(
+        None, doc="a linear term L' i_n beside the network's hidden layer (functional link; "
+        "cosim.controllers.defect_network); None: on unless defect_update = 'paper'")
+    defect_anchored: bool | None = setting(
+        None, doc="the network's defect is zero at the reference (x_ref, u_ref): no bias, a "
+        "constant defect is left to the disturbance observer (cosim.controllers."
+        "defect_network); None: on unless defect_update = 'paper'")
     learning_rate: float = setting(0.05, min=0.0, doc="steepest-descent step eta (Eq. 8)")
     defect_states: list[str] | None = setting(None, doc="states whose rates the network "
                                               "corrects (None: all)")
@@ -144,14 +151,16 @@ class _NMPCCore(ModelKeys):
     output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
     defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
     clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
-    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
+    defect_update: str = setting("rls", choices=("paper", "rls", "nlms"),
                                  doc="how the network learns: the paper's steepest-descent "
                                  "steps (Eqs. 6-8: learning_rate, clip, train_iterations, "
                                  "training_windows), or recursive least squares / normalised "
                                  "LMS on its output layer, each sample once "
                                  "(cosim.controllers.defect_update)")
     rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
-    rls_p0: float = setting(100.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0)")
+    rls_p0: float = setting(3.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0; "
+                            "benchmarks/records/adaptation: 1e4 loses a pendulum, 100 "
+                            "over-fits the first samples)")
     nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")
     train_iterations: int = setting(1, min=1, doc="training steps per steering window")
     training_windows: int = setting(1, min=1, doc="past windows in each training batch")
@@ -311,15 +320,28 @@ class NMPCController(PythonComponent):
         self.gate_log: list[tuple[float, float, float, float]] = []
         self.losses: list[tuple[float, float]] = []
 
+    def _structure(self, key: str) -> bool:
+        """defect_linear / defect_anchored: the setting, or (None) on unless the paper's update."""
+        value = self.p(key)
+        return self.p("defect_update") != "paper" if value is None else bool(value)
+
     def _network(self) -> DefectNetwork | None:
         if not self.p("adaptive"):
             return None
+        anchored, offset = self._structure("defect_anchored"), None
+        if anchored:   # i = (xdot[X], x, u) at the reference: rates 0, x_ref, u_ref
+            from cosim.controllers.defect_network import _indices
+            _, x_idx = _indices(self.model, self.p("defect_states"), self.p("xdot_inputs"))
+            offset = np.concatenate([np.zeros(len(x_idx)),
+                                     vector(self.p("x_ref"), self.model.nx, "x_ref", 0.0),
+                                     vector(self.p("u_ref"), self.model.nu, "u_ref", 0.0)])
         return DefectNetwork.for_model(
             self.model, defect_states=self.p("defect_states"), xdot_inputs=self.p("xdot_inputs"),
             hidden=int(self.p("hidden")), seed=int(self.p("seed")),
             learning_rate=float(self.p("learning_rate")), clip=self.p("clip"),
             input_scale=self.p("input_scale"), output_scale=self.p("output_scale"),
-            defect_bound=self.p("defect_bound"))
+            defect_bound=self.p("defect_bound"), linear=self._structure("defect_linear"),
+            anchored=anchored, input_offset=offset)
 
     def _lqr(self, t0: float):
         """LQR gain K (nu, nx) and CARE solution S (nx, nx) of the reference model linearised at

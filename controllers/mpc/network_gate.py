@@ -85,11 +85,11 @@ def gate_gain(rho: float, r_full: float, r_zero: float) -> float:
 
 
 def gated_params(net, params: np.ndarray, gain: float) -> np.ndarray:
-    """``params`` of ``net`` (a DefectNetwork) with its output layer W and b scaled by gain."""
+    """``params`` of ``net`` (a DefectNetwork) with its output layer W, L and b scaled by gain."""
     p = np.array(params, float, copy=True)
     if gain == 1.0:
         return p
     nh, ni, no = net.hidden, net.n_inputs, net.n_outputs
     p[:nh * no] *= gain                       # W
-    p[nh * no + ni * nh + nh:] *= gain        # b
+    p[nh * no + ni * nh + nh:] *= gain        # L (when linear) and b
     return p

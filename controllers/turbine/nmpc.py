@@ -157,6 +157,10 @@ class TurbineNMPCSettings(NMPCSettings):
                             doc="after a failed solve: the baseline PI or the last plan")
     defect_states: list[str] | None = setting(["rotor_speed", "tower_top_vel"],
                                               doc="states whose rates the network corrects")
+    defect_update: str = setting("paper", choices=("paper", "rls", "nlms"),
+                                 doc="how the network learns (the NMPC's default is 'rls'; the "
+                                 "turbine keeps the paper's steepest descent, Eqs. 6-8, whose "
+                                 "seeds criterion it was measured on)")
     power_max: float | None = setting(None, unit="W", min=0.0,
                                       doc="shaft-power bound (None: rated shaft power)")
     q_scaled: list[float] = setting([1.0e4, 0.0, 1.0, 0.0, 1.0, 0.0],
