@@ -14,6 +14,8 @@ from os import PathLike
 from typing import TYPE_CHECKING, Any, Mapping
 
 if TYPE_CHECKING:  # the public types, imported only by type checkers (import cosim stays cheap)
+    from pathlib import Path
+
     from cosim.regress.runner import SuiteResult
     from cosim.runner import RunResult
     from cosim.sweep import SweepSummary
@@ -74,6 +76,15 @@ def load(directory: str | PathLike) -> RunResult | SweepSummary:
     return _load(directory)
 
 
+def report(directory: str | PathLike, out: str | PathLike | None = None) -> Path:
+    """Write the self-contained HTML page of a run's or a sweep's results directory
+    (``cosim.report.write_report``: metrics, scenario, interactive plots; nothing fetched from a
+    network); returns its path, ``directory/report.html`` unless ``out`` is given."""
+    from cosim.report import write_report
+
+    return write_report(directory, out)
+
+
 def regress(suite: str | PathLike, out: str | PathLike | None = None,
             **options: Any) -> SuiteResult:
     """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
@@ -84,8 +95,8 @@ def regress(suite: str | PathLike, out: str | PathLike | None = None,
 
 
 class _Package(type(_os)):
-    """The ``cosim`` package's module type: importing the sub-modules ``cosim.sweep`` and
-    ``cosim.regress`` leaves the functions ``cosim.sweep`` and ``cosim.regress`` in place.
+    """The ``cosim`` package's module type: importing the sub-modules ``cosim.sweep``,
+    ``cosim.regress`` and ``cosim.report`` leaves the functions of those names in place.
 
     The import system binds a sub-module to the package attribute of its name, which would turn
     ``cosim.sweep`` into a module after its first call (a second call: "'module' object is not
@@ -93,7 +104,7 @@ class _Package(type(_os)):
     """
 
     def __setattr__(self, name, value):
-        if name in ("sweep", "regress") and isinstance(value, type(_os)):
+        if name in ("sweep", "regress", "report") and isinstance(value, type(_os)):
             return
         super().__setattr__(name, value)
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from cosim.component import Component
 from cosim.errors import did_you_mean
 from cosim.fmi.step_constraint import check_step
+from cosim.progress import phase
 from cosim.scenario import ScenarioError, parse_connection, split_var
 from cosim.system import Connection, Event
 
@@ -61,7 +62,11 @@ def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
     params = dict(spec["parameters"])
     try:
         if "fmu" in spec or "plant" in spec:
-            fmu_path = Path(registry.lookup("plant", spec["plant"])()) if "plant" in spec else Path(spec["fmu"])
+            if "plant" in spec:
+                with phase(f"building FMU {spec['plant']} (or finding it in the cache)"):
+                    fmu_path = Path(registry.lookup("plant", spec["plant"])())
+            else:
+                fmu_path = Path(spec["fmu"])
             return FMUComponent(name, fmu_path, parameters=params, interface=spec.get("interface"),
                                 rtol=spec.get("rtol", sim["rtol"]), feedthrough=spec.get("feedthrough"))
         for bad in ("interface", "rtol"):
@@ -71,7 +76,8 @@ def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
         cls = registry.lookup(kind, spec[kind])
         if "seed" in _parameter_names(cls) and "seed" not in params:
             params["seed"] = seed  # one seed reaches every random element
-        comp = cls(name, **params)
+        with phase(f"creating component '{name}' ({kind} {spec[kind]})"):
+            comp = cls(name, **params)
         if "feedthrough" in spec:
             comp.feedthrough = bool(spec["feedthrough"])
         return comp

@@ -1,8 +1,9 @@
 """The ``cosim`` command.
 
-  cosim run FILE [--out DIR] [--set key.path=value ...] [--quiet] [--no-plots] [--force]
-  cosim sweep FILE [--out DIR] [--scheduler ADDRESS] [--workers N] [--set ...]
+  cosim run FILE [--out DIR] [--set key.path=value ...] [--quiet] [--no-plots] [--force] [--report]
+  cosim sweep FILE [--out DIR] [--scheduler ADDRESS] [--workers N] [--set ...] [--report]
   cosim inspect FILE.fmu
+  cosim report DIR [--out FILE]   (a run's or a sweep's self-contained HTML page; also --report)
   cosim build-fmus
   cosim VERB ...              (verbs of installed packages, cosim.commands: aero-tables, wrap, ...)
   cosim regress SUITE ...     (scripted regression against stored references)
@@ -55,11 +56,15 @@ def _overrides(args) -> list[str]:
 
 
 def cmd_run(args) -> int:
+    from cosim.progress import announcing
     from cosim.runner import run_scenario
     from cosim.settings import printable
 
-    result = run_scenario(args.file, args.out, _overrides(args), quiet=args.quiet,
-                          plots=False if args.no_plots else None, force=args.force)
+    with announcing(not args.quiet):
+        result = run_scenario(args.file, args.out, _overrides(args), quiet=args.quiet,
+                              plots=False if args.no_plots else None, force=args.force)
+    if args.report:
+        _write_report(result.out_dir, args.quiet)
     if result.metrics.get("interrupted"):
         print(f"cosim: {result.error}; results in {result.out_dir}", file=sys.stderr)
         return result.exit_code
@@ -78,14 +83,27 @@ def cmd_run(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from cosim.progress import announcing
     from cosim.sweep import run_sweep
 
-    summary = run_sweep(args.file, args.out, _overrides(args), scheduler=args.scheduler,
-                        workers=args.workers, quiet=args.quiet)
+    with announcing(not args.quiet):
+        summary = run_sweep(args.file, args.out, _overrides(args), scheduler=args.scheduler,
+                            workers=args.workers, quiet=args.quiet)
     if not args.quiet:
         print(f"cosim: {summary.n_runs} runs, {summary.n_failed} failed, in {summary.wall_time_s:.1f} s; "
               f"table in {summary.table}")
+    if args.report:
+        _write_report(summary.out_dir, args.quiet)
     return EXIT_FAILED if summary.n_failed else EXIT_OK
+
+
+def _write_report(directory: Path, quiet: bool) -> None:
+    """``--report``: the results directory's HTML page (``cosim.report``), said unless quiet."""
+    from cosim.report import write_report
+
+    page = write_report(directory)
+    if not quiet:
+        print(f"cosim: report in {page}")
 
 
 def cmd_inspect(args) -> int:
@@ -131,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--yes", action="store_true", help="go on with a very large run (no size check)")
     r.add_argument("--force", action="store_true",
                    help="replace an earlier run in the results directory (its results and plots are deleted first)")
+    r.add_argument("--report", action="store_true", help="also write report.html (cosim report)")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("sweep", help="run a scenario's [sweep] on a Dask cluster")
@@ -141,6 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="KEY=VALUE")
     s.add_argument("--quiet", action="store_true")
     s.add_argument("--yes", action="store_true", help="go on with very large runs (no size check)")
+    s.add_argument("--report", action="store_true",
+                   help="also write report.html for the sweep and each run (cosim report)")
     s.set_defaults(func=cmd_sweep)
 
     i = sub.add_parser("inspect", help="list an FMU's variables")
@@ -155,6 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a setting of the entry (TOML value), e.g. model=pendulum or 'q=[1, 2]'")
     d.set_defaults(func=cmd_describe)
+
+    from cosim.report import add_cli as add_report
+
+    add_report(sub)
 
     b = sub.add_parser("build-fmus", help="build (or find in the cache) every bundled plant FMU")
     b.set_defaults(func=cmd_build_fmus)

@@ -7,8 +7,13 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.errors import InputError
+
+if TYPE_CHECKING:
+    from cosim.runner import RunResult
+    from cosim.sweep import SweepSummary
 
 
 def _value(text: str):
@@ -24,28 +29,40 @@ def _value(text: str):
     return int(number) if number.is_integer() and "." not in text and "e" not in text.lower() else number
 
 
-def load(directory: str | Path):
+def load_sweep(directory: str | Path) -> SweepSummary:
+    """The sweep in ``directory`` (``sweep.json`` + ``sweep.csv``) as a ``SweepSummary``."""
+    from cosim.sweep import SweepSummary
+
+    d = Path(directory)
+    info = json.loads((d / "sweep.json").read_text())
+    with open(d / "sweep.csv", newline="") as f:
+        rows = [{k: _value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    failed = sum(1 for r in rows if r.get("completed") is False)
+    return SweepSummary(d, d / "sweep.csv", len(rows), failed,
+                        float(info.get("wall_time_s", float("nan"))), rows)
+
+
+def load_run(directory: str | Path) -> RunResult:
+    """The run in ``directory`` (``metrics.json``, ``results.csv`` when there) as a ``RunResult``."""
+    from cosim.result_files import read_results
+    from cosim.runner import RunResult
+
+    d = Path(directory)
+    metrics = json.loads((d / "metrics.json").read_text())
+    series = read_results(d / "results.csv") if (d / "results.csv").is_file() else {}
+    error = metrics.get("error")
+    code = 0 if metrics.get("completed", error is None) else (130 if metrics.get("interrupted") else 1)
+    return RunResult(d, metrics, error, series, code)
+
+
+def load(directory: str | Path) -> RunResult | SweepSummary:
     """The run or sweep in ``directory``: a ``cosim.runner.RunResult`` (metrics, series from
     results.csv, error, exit code) or a ``cosim.sweep.SweepSummary`` (rows from sweep.csv).
     InputError (one line) when the directory holds neither."""
     d = Path(directory)
     if (d / "sweep.json").is_file() and (d / "sweep.csv").is_file():
-        from cosim.sweep import SweepSummary
-
-        info = json.loads((d / "sweep.json").read_text())
-        with open(d / "sweep.csv", newline="") as f:
-            rows = [{k: _value(v) for k, v in row.items()} for row in csv.DictReader(f)]
-        failed = sum(1 for r in rows if r.get("completed") is False)
-        return SweepSummary(d, d / "sweep.csv", len(rows), failed,
-                            float(info.get("wall_time_s", float("nan"))), rows)
+        return load_sweep(d)
     if (d / "metrics.json").is_file():
-        from cosim.result_files import read_results
-        from cosim.runner import RunResult
-
-        metrics = json.loads((d / "metrics.json").read_text())
-        series = read_results(d / "results.csv") if (d / "results.csv").is_file() else {}
-        error = metrics.get("error")
-        code = 0 if metrics.get("completed", error is None) else (130 if metrics.get("interrupted") else 1)
-        return RunResult(d, metrics, error, series, code)
+        return load_run(d)
     raise InputError(f"{d}: not a run's or a sweep's results directory (no metrics.json or "
                      "sweep.json)")

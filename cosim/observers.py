@@ -23,7 +23,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import sys
 import threading
 import time as _time
 from pathlib import Path
@@ -315,33 +314,32 @@ def _number(x) -> float:
 
 
 class Progress:
-    """A progress bar on stderr when it is a terminal (nothing otherwise)."""
+    """The run's bar on stderr (``cosim.progress.Bar`` over simulated seconds): redrawn in place
+    with rate and ETA on a terminal, a plain line at every tenth of the run otherwise."""
 
     def __init__(self, label: str, stream=None):
         self.label = label
-        self.stream = stream or sys.stderr
-        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self._last = 0.0
+        self.stream = stream
+        self.bar = None
+        self._setup = None
 
     def start(self, master) -> None:
-        self._t0, self._t1 = master.t0, master.t_end
+        from cosim.progress import Bar, phase
+
+        self.bar = Bar(self.label, master.t_end, "s", stream=self.stream, start=master.t0)
+        names = ", ".join(f"'{n}'" for n in master.components)
+        self._setup = phase(f"setting up {names} (instantiating FMUs, building NLPs)").begin()
 
     def record(self, t: float, row) -> None:
-        if not self.enabled:
-            return
-        now = _time.perf_counter()
-        if now - self._last < 0.1 and t < self._t1:
-            return
-        self._last = now
-        frac = (t - self._t0) / (self._t1 - self._t0)
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t = {t:.2f} s")
-        self.stream.flush()
+        if self.bar is not None:
+            if self._setup is not None:  # the first row: the setup is over
+                self._setup, setup = None, self._setup
+                setup.end()
+            self.bar.update(t)
 
     def finish(self, master, summary) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.bar is not None:
+            self.bar.close()
 
 
 class Timing:

@@ -36,7 +36,7 @@ MANIFEST = ".cosim-manifest.json"
 SCENARIO_MARK = "# resolved scenario, written by cosim"
 #: what a run writes, declared when it starts (and assumed for a run of an older version)
 RUN_FILES = ("scenario.toml", "results.csv", "metrics.json", "results.parquet", "results.mat",
-             "plots/", "plots/*.png")
+             "units.json", "report.html", "plots/", "plots/*.png")
 
 
 def _files(out: Path) -> list[str]:

@@ -160,6 +160,7 @@ def _report(sc: dict, out: Path, summary: RunSummary, execution: Execution, reco
     metrics = _run_metrics(sc, summary, timing)
     _add_figures(metrics, sc, series, execution.components)
     want_plots = sc["output"]["plots"] if plots is None else plots
+    _write_units(out, execution, series)
     err: Any = summary.error
     if not isinstance(err, DiskFull):
         err = _formats(sc, out, series, execution, summary) or err
@@ -205,6 +206,16 @@ def _formats(sc: dict, out: Path, series: dict, execution: Execution,
             raise
         return DiskFull(out / "results.*", summary.end_time, exc)
     return None
+
+
+def _write_units(out: Path, execution: Execution, series: dict) -> None:
+    """``units.json``: the unit of each recorded column whose unit is declared (read by
+    ``cosim report``); skipped on a full disk (the run's own writes report it)."""
+    from cosim.units import column_units
+
+    with contextlib.suppress(OSError):
+        (out / "units.json").write_text(json.dumps(
+            {"time": "s", **column_units(execution.components, series)}, indent=1) + "\n")
 
 
 def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: RunSummary) -> str | None:

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import InputError
+from cosim.progress import Bar, phase
 from cosim.scenario import ScenarioError, load_scenario, parse_override
 
 RESERVED = {"plot"}
@@ -206,7 +207,8 @@ def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
             resolved.append(load_scenario(path, merged))  # every combination checked before any run
         rows.append((labels, unique[k]))
     for name in _plants_used(resolved):  # build FMUs once here: the client checks their variables
-        registry.lookup("plant", name)()
+        with phase(f"building FMU {name} (or finding it in the cache)"):
+            registry.lookup("plant", name)()
     descriptions: dict[str, set[str]] = {}
     for r in resolved:
         check_fmu_parameters(r, descriptions)
@@ -317,9 +319,10 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
                              "under `if __name__ == \"__main__\":` (the local cluster's worker "
                              "processes import the script again)")
         n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=LOCAL_DASHBOARD, silence_logs=50)
-        client = Client(cluster)
+        with phase(f"starting a local Dask cluster ({n} worker{'s' if n > 1 else ''})"):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=LOCAL_DASHBOARD, silence_logs=50)
+            client = Client(cluster)
     try:
         scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
         futures = {}
@@ -329,6 +332,7 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
                                 key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False)
             futures[fut] = i
         results: dict[int, dict] = {}
+        bar = None if quiet else Bar(plan.name, len(plan.jobs), "runs").begin()
         for n_done, fut in enumerate(as_completed(futures), 1):
             i = futures[fut]
             try:
@@ -336,9 +340,13 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
             except Exception as exc:  # worker died
                 results[i] = {"metrics": {}, "error": f"worker failed: {exc}"}
             done(i, results[i])
-            if not quiet:
-                err = results[i]["error"]
-                _log.info("[%d/%d] run_%03d: %s", n_done, len(plan.jobs), i, "FAILED " + err if err else "ok")
+            if bar is not None:
+                if results[i]["error"]:  # a failure is said at once, on its own line
+                    bar.close()
+                    _log.warning("run_%03d failed: %s", i, results[i]["error"])
+                bar.update(n_done)
+        if bar is not None:
+            bar.close()
         return results
     finally:
         client.close()

@@ -93,6 +93,7 @@ from cosim.models.arrays import vector, weight_matrix
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
+from cosim.progress import phase
 from cosim.settings import parse, setting
 
 Vec = list[float] | None
@@ -277,11 +278,13 @@ class NMPCController(PythonComponent):
         corner = float(self.p("train_lowpass"))
         self.train_filter = (SampleLowpass(corner, int(self.p("train_lowpass_order")))
                              if self.net is not None and corner > 0 else None)
-        self.problem = nmpc_problem(
-            m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
-            solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
-            time_budget_s=self.p("time_budget_s"), jit=self.p("jit"),
-            warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
+        with phase(f"building the NLP of component '{self.name}' ({N} intervals, "
+                   f"solver {self.p('solver')})"):
+            self.problem = nmpc_problem(
+                m, N, dt, Nc, self.Q, self.R, P, defect=self.net, solver=self.p("solver"),
+                solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
+                time_budget_s=self.p("time_budget_s"), jit=self.p("jit"),
+                warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
         self._predictors: dict[int, ca.Function] = {}
         self._f_maps: dict[int, ca.Function] = {}     # the model mapped over n samples
         if self.offset_free is not None:

@@ -20,6 +20,7 @@ from pathlib import Path
 import casadi as ca
 
 from cosim.cache import cache_dir
+from cosim.progress import phase
 
 log = logging.getLogger("cosim")
 
@@ -49,7 +50,8 @@ def compile_c(source: str, lib: Path | None = None) -> Path:
     if lib.exists():
         return lib
     cache.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache) as tmp:
+    with phase(f"compiling the NLP functions with {cc} (once; cached)"), \
+            tempfile.TemporaryDirectory(dir=cache) as tmp:
         src, out = Path(tmp) / "nlp.c", Path(tmp) / "nlp.so"
         src.write_text(source)
         r = subprocess.run([cc, *JIT_FLAGS, str(src), "-o", str(out), "-lm"],
