@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os as _os
 from os import PathLike
+from types import ModuleType as _ModuleType
 from typing import TYPE_CHECKING, Any, Mapping
 
 if TYPE_CHECKING:  # the public types, imported only by type checkers (import cosim stays cheap)
@@ -34,9 +35,19 @@ if (
 # Thin functions over the toolchain's applications, imported when called so `import cosim` stays
 # cheap (no numpy, fmpy or Dask until a run starts).
 
-def run(scenario: str | PathLike | Mapping[str, Any], out: str | PathLike | None = None,  # noqa: A002
+def _path(p: str | PathLike[str]) -> Path:
+    from pathlib import Path
+
+    return Path(p)
+
+
+def _maybe_path(p: str | PathLike[str] | None) -> Path | None:
+    return None if p is None else _path(p)
+
+
+def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[str] | None = None,  # noqa: A002
         set: Mapping[str, Any] | None = None, *, plots: bool | None = None,
-        base_dir: str | PathLike | None = None, force: bool | None = False) -> RunResult:
+        base_dir: str | PathLike[str] | None = None, force: bool | None = False) -> RunResult:
     """Run one scenario; returns a ``cosim.runner.RunResult`` (``metrics``, ``error``, ``paths``,
     ``series``, ``exit_code``).
 
@@ -52,49 +63,58 @@ def run(scenario: str | PathLike | Mapping[str, Any], out: str | PathLike | None
     """
     from cosim.runner import run_scenario
 
-    return run_scenario(scenario, out, dict(set or {}), plots=plots, base_dir=base_dir, force=force,
-                        force_option="force=True")
+    source = dict(scenario) if isinstance(scenario, Mapping) else _path(scenario)
+    return run_scenario(source, _maybe_path(out), dict(set or {}), plots=plots,
+                        base_dir=_maybe_path(base_dir), force=force, force_option="force=True")
 
 
-def sweep(scenario: str | PathLike, out: str | PathLike | None = None,  # noqa: A002
+def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,  # noqa: A002
           set: Mapping[str, Any] | None = None, *, scheduler: str | None = None,
           workers: int | None = None) -> SweepSummary:
-    """Run a scenario's ``[sweep]`` (``cosim.sweep.run_sweep``); returns its ``SweepSummary``."""
+    """Run every combination of a scenario file's ``[sweep]`` on Dask (``cosim.sweep.run_sweep``;
+    the ``[cluster]`` extra) and return its ``SweepSummary`` (``rows``, ``to_pandas()``).
+
+    out: the sweep directory (default ``results/<name>_sweep``); set: overrides as for ``run``;
+    scheduler: the address of a running dask.distributed scheduler (default: a local cluster of
+    ``workers`` processes, default one per core).  From a script, call it under
+    ``if __name__ == "__main__":`` (the local workers import the script again).
+    """
     import json
 
     from cosim.sweep import run_sweep
 
     overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
-    return run_sweep(scenario, out, overrides, scheduler=scheduler, workers=workers)
+    return run_sweep(_path(scenario), _maybe_path(out), overrides, scheduler=scheduler,
+                     workers=workers)
 
 
-def load(directory: str | PathLike) -> RunResult | SweepSummary:
+def load(directory: str | PathLike[str]) -> RunResult | SweepSummary:
     """A results directory read back: a run's as a ``RunResult``, a sweep's as a
     ``SweepSummary`` (``cosim.loading.load``); ``cosim.load(d).to_pandas()``."""
     from cosim.loading import load as _load
 
-    return _load(directory)
+    return _load(_path(directory))
 
 
-def report(directory: str | PathLike, out: str | PathLike | None = None) -> Path:
+def report(directory: str | PathLike[str], out: str | PathLike[str] | None = None) -> Path:
     """Write the self-contained HTML page of a run's or a sweep's results directory
     (``cosim.report.write_report``: metrics, scenario, interactive plots; nothing fetched from a
     network); returns its path, ``directory/report.html`` unless ``out`` is given."""
     from cosim.report import write_report
 
-    return write_report(directory, out)
+    return write_report(_path(directory), _maybe_path(out))
 
 
-def regress(suite: str | PathLike, out: str | PathLike | None = None,
+def regress(suite: str | PathLike[str], out: str | PathLike[str] | None = None,
             **options: Any) -> SuiteResult:
     """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
     plots); returns its ``SuiteResult``."""
     from cosim.regress import run_suite
 
-    return run_suite(suite, out, **options)
+    return run_suite(_path(suite), _maybe_path(out), **options)
 
 
-class _Package(type(_os)):
+class _Package(_ModuleType):
     """The ``cosim`` package's module type: importing the sub-modules ``cosim.sweep``,
     ``cosim.regress`` and ``cosim.report`` leaves the functions of those names in place.
 
@@ -104,7 +124,7 @@ class _Package(type(_os)):
     """
 
     def __setattr__(self, name, value):
-        if name in ("sweep", "regress", "report") and isinstance(value, type(_os)):
+        if name in ("sweep", "regress", "report") and isinstance(value, _ModuleType):
             return
         super().__setattr__(name, value)
 

@@ -19,6 +19,7 @@ before any of them steps, so a command reaches the plant one communication step 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, ClassVar
 
 from cosim.errors import ComponentError  # noqa: F401  (re-exported: components raise it)
@@ -53,7 +54,7 @@ class Component:
         self.wall_time: float = 0.0
         #: the run's results directory (set before setup by ``cosim run``; None outside a run),
         #: for components that write files of their own (e.g. a controller library's log files)
-        self.run_dir = None
+        self.run_dir: Path | None = None
         #: seconds of wall time one step may take (``step_timeout``); None: no limit
         self.step_timeout: float | None = None
 

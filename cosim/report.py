@@ -109,11 +109,12 @@ def run_page(d: Path) -> str:
     units = _units(d)
     cols, k = _decimated(result.series)
     time = cols.pop("time", np.zeros(0))
-    columns = [{"name": n, "unit": units.get(n, ""), "values": [_number(x) for x in v]}
+    columns: list[dict[str, Any]] = [
+        {"name": n, "unit": units.get(n, ""), "values": [_number(x) for x in v]}
                for n, v in cols.items()]
     scenario = (d / "scenario.toml").read_text() if (d / "scenario.toml").is_file() else ""
     plot_vars = [c for c in _plot_variables(scenario) if c in cols]
-    shown = plot_vars or [c["name"] for c in columns[:SHOWN]]
+    shown = plot_vars or [str(c["name"]) for c in columns[:SHOWN]]
     name = str(result.metrics.get("scenario", d.name))
     note = (f'<p class="note">{len(result.series.get("time", []))} rows; drawn at every {k}-th row'
             f' (the result files hold all)</p>' if k > 1 else "")

@@ -19,7 +19,10 @@ import platform
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 from cosim.errors import CosimError, DiskFull, InputError, Interrupted, SimulationError
 from cosim.execution import Execution, RunSummary
@@ -45,6 +48,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
+        """True for a run that completed (``error`` is None)."""
         return self.error is None
 
     @property
@@ -55,7 +59,7 @@ class RunResult:
                  "plots": "plots", "parquet": "results.parquet", "mat": "results.mat"}
         return {k: self.out_dir / v for k, v in names.items() if (self.out_dir / v).exists()}
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """The recorded rows as a pandas DataFrame indexed by "time" (s), one column per
         recorded variable ("component.variable")."""
         import pandas as pd
@@ -112,7 +116,7 @@ def load(scenario: str | Path | dict, overrides=(), base_dir: str | Path | None 
 def run_scenario(
     scenario: str | Path | dict,
     out_dir: str | Path | None = None,
-    overrides: list[str] | dict[str, Any] = (),
+    overrides: Sequence[str] | Mapping[str, Any] = (),
     quiet: bool = True,
     plots: bool | None = None,
     base_dir: str | Path | None = None,

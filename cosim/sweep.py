@@ -32,11 +32,14 @@ import re
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 from cosim.errors import InputError
 from cosim.progress import Bar, phase
 from cosim.scenario import ScenarioError, load_scenario, parse_override
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 RESERVED = {"plot"}
 _VAR = re.compile(r"^\$\{(\w+)\}$")
@@ -57,7 +60,7 @@ class SweepSummary:
     wall_time_s: float
     rows: list[dict[str, Any]]
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """One row per run (the swept values, the run's scalar metrics, its error if any) as a
         pandas DataFrame."""
         import pandas as pd
@@ -183,14 +186,14 @@ class SweepPlan:
     scenarios: list[dict]
 
 
-def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
+def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
     """Check a sweep and every combination of it (FMU parameters against the FMUs' variables),
     build the bundled plants once, and pack one job per distinct run."""
     from cosim import registry
     from cosim.shipping import pack
 
     path = Path(path).resolve()
-    sc = load_scenario(path, overrides)
+    sc = load_scenario(path, list(overrides))
     if "sweep" not in sc:
         raise ScenarioError(f"{path.name} has no [sweep] table")
     axes = parse_axes(sc["sweep"])
@@ -220,7 +223,7 @@ def plan_sweep(path: str | Path, overrides: list[str] = ()) -> SweepPlan:
 def run_sweep(
     path: str | Path,
     out_dir: str | Path | None = None,
-    overrides: list[str] = (),
+    overrides: Sequence[str] = (),
     scheduler: str | None = None,
     workers: int | None = None,
     quiet: bool = True,

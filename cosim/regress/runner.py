@@ -33,6 +33,7 @@ class SuiteResult:
 
     @property
     def exit_code(self) -> int:
+        """0 when every case passed (with ``update``: when none failed to run), else 1."""
         if self.update:
             return EXIT_FAILED if any(c.error for c in self.cases) else EXIT_OK
         return EXIT_OK if all(c.passed for c in self.cases) else EXIT_FAILED
