@@ -72,6 +72,8 @@ nav:
       - Regression suites: howto/regression.md
       - Faults, isolation, interrupts: howto/faults.md
       - Results files: howto/results-files.md
+      - Reports and progress: howto/report.md
+  - Example notebooks: notebooks.md
   - Adaptation and baselines: adaptation.md
   - Paper experiments:
       - Overview: experiments/index.md

@@ -2,7 +2,7 @@
 
 Writes ``docs/reference/settings.md`` (every controller's and source's settings, from
 ``cosim.settings``), ``docs/reference/cli.md`` (the argparse help of ``cosim`` and each
-command) and ``docs/reference/package_functions.md`` (``cosim.sweep`` and ``cosim.regress``,
+command) and ``docs/reference/package_functions.md`` (``cosim.sweep``, ``cosim.regress``, ``cosim.report``,
 included into the Python API page).  Run it as a script (``python docs/gen_reference.py``) or let ``mkdocs build`` run it:
 ``mkdocs.yml`` lists this file under ``hooks:``, and ``on_pre_build`` below calls ``main``.
 A file is rewritten only when its text changes, so ``mkdocs serve`` does not rebuild in a loop.
@@ -64,7 +64,7 @@ def cli_page() -> str:
     return "\n".join(parts)
 
 
-def package_functions(names: tuple[str, ...] = ("sweep", "regress")) -> str:
+def package_functions(names: tuple[str, ...] = ("sweep", "regress", "report")) -> str:
     """Markdown of the ``cosim`` package functions whose names its sub-modules share.
 
     mkdocstrings (griffe) resolves ``cosim.sweep`` to the module ``cosim/sweep.py``, so these are
