@@ -67,8 +67,9 @@ def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
                     fmu_path = Path(registry.lookup("plant", spec["plant"])())
             else:
                 fmu_path = Path(spec["fmu"])
-            return FMUComponent(name, fmu_path, parameters=params, interface=spec.get("interface"),
-                                rtol=spec.get("rtol", sim["rtol"]), feedthrough=spec.get("feedthrough"))
+            with phase(f"loading {fmu_path.name} for component '{name}'"):
+                return FMUComponent(name, fmu_path, parameters=params, interface=spec.get("interface"),
+                                    rtol=spec.get("rtol", sim["rtol"]), feedthrough=spec.get("feedthrough"))
         for bad in ("interface", "rtol"):
             if bad in spec:
                 raise ScenarioError(f"{where}.{bad} applies only to FMU components")
