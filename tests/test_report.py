@@ -84,6 +84,23 @@ def test_run_page_screenshot_shows_curves(run_dir, tmp_path):
     assert covered > 0.95, f"a curve covers only {covered:.0%} of the plot width"
 
 
+def test_a_failed_run_reports_its_failure_and_its_rows(tmp_path, failing_fmu):
+    """``--report`` on a run that fails: the page says component, time and reason, and holds
+    the rows up to the failure."""
+    import json
+    import shutil
+
+    shutil.copy(failing_fmu, tmp_path / "failing.fmu")
+    (tmp_path / "s.toml").write_text('[simulation]\nstop_time = 2.0\nstep = 0.1\n[components.tank]\n'
+                                     'fmu = "failing.fmu"\nparameters = { fail_time = 0.5 }\n')
+    r = run_cli("run", "s.toml", "--out", "o", "--report", "--no-plots", cwd=tmp_path)
+    assert r.returncode == 1 and (tmp_path / "o" / "report.html").is_file(), r.stderr
+    text = (tmp_path / "o" / "report.html").read_text()
+    assert "failed: component &#x27;tank&#x27; failed at t = 0.5 s" in text
+    data = json.loads(re.search(r'id="cosim-data">(.*?)</script>', text, re.S).group(1))
+    assert data["time"] == [0.0, 0.1, 0.2, 0.3, 0.4]          # the rows kept before the failure
+
+
 def test_report_of_a_directory_without_a_run_is_one_line(tmp_path):
     r = run_cli("report", str(tmp_path))
     assert r.returncode == 2
