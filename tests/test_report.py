@@ -84,6 +84,36 @@ def test_run_page_screenshot_shows_curves(run_dir, tmp_path):
     assert covered > 0.95, f"a curve covers only {covered:.0%} of the plot width"
 
 
+#: the pointer over the middle of the first plot (its readout), then a drag over its first quarter
+POINTER = """(() => {
+  const first = () => document.querySelector('#panels svg.plot');
+  const rects = first().querySelectorAll('rect'), hit = rects[rects.length - 1];
+  const r = hit.getBoundingClientRect();
+  const at = f => ({clientX: r.left + f * r.width, clientY: r.top + r.height / 2, bubbles: true});
+  hit.dispatchEvent(new MouseEvent('mousemove', at(0.5)));
+  const readout = first().querySelector('text.readout').textContent;
+  hit.dispatchEvent(new MouseEvent('mousedown', at(0.0)));
+  hit.dispatchEvent(new MouseEvent('mouseup', at(0.25)));
+  const labels = [...document.querySelectorAll('#panels svg.plot')].map(
+    svg => [...svg.querySelectorAll('text')].map(t => t.textContent));
+  return {readout: readout, labels: labels};
+})()"""
+
+
+@needs_chromium
+def test_run_page_reads_values_and_zooms(run_dir):
+    """In the browser: the pointer at t = 1 s reads plant.x of results.csv at 1 s; a drag over
+    the first quarter zooms every plot to 0..0.5 s."""
+    pytest.importorskip("tornado")  # the DevTools client of tests/headless.py
+    from headless import evaluate_when
+
+    page = evaluate_when(cosim.report(run_dir).as_uri(), POINTER, lambda v: bool(v), timeout_s=60)
+    x_at_1 = cosim.load(run_dir).to_pandas()["plant.x"].loc[1.0]
+    assert page["readout"] == f"time = 1:  plant.x = {float(f'{x_at_1:.4g}'):g}"
+    for labels in page["labels"]:   # x ticks 0 ... 0.5 on every plot, nothing up to 2 s
+        assert "0.5" in labels and "1.5" not in labels and "2" not in labels[:12]
+
+
 def test_a_failed_run_reports_its_failure_and_its_rows(tmp_path, failing_fmu):
     """``--report`` on a run that fails: the page says component, time and reason, and holds
     the rows up to the failure."""
