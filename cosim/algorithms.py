@@ -29,7 +29,7 @@ execution measures component timing.
 from __future__ import annotations
 
 import time as _time
-from typing import Callable
+from typing import Any, Callable
 
 from cosim.component import Component, check_finite
 from cosim.errors import ComponentError, CosimError, InputError, SimulationError, StepDiscarded
@@ -170,6 +170,8 @@ class Algorithm:
         #: sampled components among them (fixed, so computed once)
         self._every: list[str] | None = None
         self._every_sampled: list[str] = []
+        #: polynomial extrapolation of the routed inputs (``cosim.extrapolation``; jacobi only)
+        self.extrapolation: Any = None
 
     def _order(self) -> list[str]:
         return list(self.system.components)
@@ -271,6 +273,8 @@ class Jacobi(Algorithm):
             for c in self._source_list:
                 step(c, t, h)
             self._route_all()
+            if self.extrapolation is not None:
+                self.extrapolation.apply(t, h)
             for c in self._others:
                 step(c, t, h)
             return
@@ -280,6 +284,8 @@ class Jacobi(Algorithm):
             self._step(name, t)
         for name in due:
             self.system.route(name)
+        if self.extrapolation is not None:
+            self.extrapolation.apply(t, self.h)
         for name in due:
             if name not in sources:
                 self._step(name, t)

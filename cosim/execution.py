@@ -25,6 +25,7 @@ from cosim.component import Component
 from cosim.errors import CosimError, InputError, Interrupted, SimulationError
 from cosim.interrupts import Interrupts, catch_interrupts
 from cosim.manipulators import EventManipulator, Manipulator
+from cosim.step_control import StepControl, attach
 from cosim.system import Connection, Event, SystemStructure
 
 log = logging.getLogger("cosim")
@@ -58,6 +59,9 @@ class RunSummary:
     #: set when a component ended the run early on purpose (an FMU's termination request):
     #: one line naming it and the time; the run is complete up to ``end_time``
     terminated: str | None = None
+    #: with step control: accepted and rejected steps, component steps, smallest and largest
+    #: step (s) (``cosim.step_control.StepController.figures``)
+    step_control: dict[str, float] = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -81,14 +85,18 @@ class Execution:
     ``cosim.observers``); ``rollback``: a step a component discards is re-run from its saved
     state in smaller steps (``cosim.algorithms.step_with_rollback``); ``component_timing``: the
     wall time of every component step is measured (two clock reads per step, about 0.1-0.3 us)
-    and reported in ``RunSummary.component_wall_time_s`` (off: only when asked).
+    and reported in ``RunSummary.component_wall_time_s`` (off: only when asked);
+    ``step_control``: an error-controlled step (``cosim.step_control``, ``step`` is then the
+    first one); ``extrapolation``: order 0-2 of the input extrapolation of jacobi
+    (``cosim.extrapolation``).
     """
 
     def __init__(self, components: dict[str, Component], connections: Iterable[Connection],
                  step: float, stop_time: float, start_time: float = 0.0,
                  algorithm: str | Algorithm = "jacobi", events: Iterable[Event] = (),
                  observers: Iterable[Any] = (), manipulators: Iterable[Manipulator] = (),
-                 rollback: bool = False, component_timing: bool = False):
+                 rollback: bool = False, component_timing: bool = False,
+                 step_control: StepControl | None = None, extrapolation: int = 0):
         if not step > 0:
             raise InputError("step must be positive")
         if not stop_time > start_time:
@@ -103,6 +111,8 @@ class Execution:
         self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
         self.observers = list(observers)
         self.n_steps = int(round((self.t_end - self.t0) / self.h))
+        #: the error-controlled loop (``cosim.step_control``), None for fixed steps
+        self.step_controller = attach(self, step_control, extrapolation)
         #: the current communication point, s
         self.time = self.t0
 
@@ -144,7 +154,7 @@ class Execution:
     def _end_early(self, request: Exception, n: int, summary: RunSummary) -> None:
         """A component asked to end the run at ``request.time`` (s) while stepping from the
         communication point t: record the row of t and, if later, a last row at that time."""
-        t = self.t0 + n * self.h
+        t = self.time  # the communication point being stepped
         self._notify(t, self.algorithm.interrupted_row())
         end = max(float(request.time), t)
         if end > t + 1e-9 * self.h:
@@ -165,7 +175,12 @@ class Execution:
         active = [m for m in self.manipulators
                   if not (isinstance(m, EventManipulator) and not m.events)]
         do_step, observers = self.algorithm.do_step, self.observers
-        for n in range(self.n_steps):
+        if self.step_controller is not None:
+            try:
+                self.step_controller.run(self, active, interrupts)
+            finally:
+                summary.step_control = self.step_controller.figures()
+        for n in range(self.n_steps if self.step_controller is None else 0):
             t = self.time = self.t0 + n * self.h
             self.steps_done = n  # steps completed before this one
             if interrupts.signum is not None:
@@ -176,11 +191,12 @@ class Execution:
             for obs in observers:
                 obs.record(t, row)
             self.time = self.t0 + (n + 1) * self.h
-        self.steps_done = self.n_steps
+        if self.step_controller is None:
+            self.steps_done = self.n_steps
         if interrupts.signum is not None:
             raise Interrupted(interrupts.signum, self.time)
         self._notify(self.t_end, self.algorithm.finish(self.t_end))
-        summary.steps, summary.end_time = self.n_steps, self.t_end
+        summary.steps, summary.end_time = self.steps_done, self.t_end
         summary.stepping_time_s = _time.perf_counter() - self._loop_start
 
     def _abort(self, signum: int) -> None:

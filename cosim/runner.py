@@ -29,6 +29,7 @@ from cosim.execution import Execution, RunSummary
 from cosim.isolation import isolate
 from cosim.observers import Progress, Recorder, Timing
 from cosim.outdir import SCENARIO_MARK, claim
+from cosim.step_control import StepControl
 
 log = logging.getLogger("cosim")
 
@@ -263,7 +264,9 @@ def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Tim
                               stop_time=sim["stop_time"], start_time=sim["start_time"],
                               algorithm=sim["algorithm"], events=system.events, observers=observers,
                               rollback=sim.get("rollback", False),
-                              component_timing=sim.get("component_timing", False))
+                              component_timing=sim.get("component_timing", False),
+                              step_control=StepControl.parse(sim["step_control"]) if "step_control" in sim else None,
+                              extrapolation=sim.get("extrapolation", 0))
     except (MetricSpecError, InputError) as exc:  # algebraic loop, bad times, bad metric
         for c in system.components.values():
             c.terminate()
@@ -292,6 +295,8 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
     }
     if summary.component_wall_time_s:  # simulation.component_timing = true
         metrics["component_wall_time_s"] = summary.component_wall_time_s
+    if summary.step_control:  # simulation.step_control
+        metrics["step_control"] = summary.step_control
     metrics.update(timing.figures())
     if summary.error is not None:
         metrics["error"] = str(summary.error)

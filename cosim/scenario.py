@@ -28,6 +28,7 @@ from typing import Any
 from cosim.errors import InputError, ScenarioError  # noqa: F401 (ScenarioError: raised here, re-exported)
 from cosim.limits import check_steps, plain_name
 from cosim.settings import check_table, printable
+from cosim.step_control import StepControl
 from cosim.system import Connection
 
 _log = logging.getLogger(__name__)
@@ -50,7 +51,8 @@ TOP_KEYS = {
 }
 SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
                    "step_timeout": _NUM, "setup_timeout": _NUM, "memory_limit_mib": _NUM,
-                   "rollback": bool, "component_timing": bool}
+                   "rollback": bool, "component_timing": bool, "step_control": dict,
+                   "extrapolation": int}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -200,6 +202,10 @@ def _simulation(sim: Any) -> dict:
         raise ScenarioError(f"simulation.algorithm must be 'jacobi' or 'gauss-seidel', got '{sim['algorithm']}'")
     if not 0 < sim["rtol"] < 1:
         raise ScenarioError(f"simulation.rtol must be in (0, 1), got {sim['rtol']}")
+    if sim.get("extrapolation", 0) not in (0, 1, 2):
+        raise ScenarioError(f"simulation.extrapolation must be 0, 1 or 2, got {sim['extrapolation']}")
+    if "step_control" in sim:
+        StepControl.parse(sim["step_control"])  # checked here; parsed again by the runner
     return sim
 
 

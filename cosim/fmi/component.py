@@ -263,6 +263,29 @@ class FMUComponent(Component):
             instance.close()
 
     # ---------------------------------------------------------------- state save/restore
+    def can_save_state(self) -> bool:
+        """The FMU declares canGetAndSetFMUstate (Co-Simulation)."""
+        return self.interface == "cs" and bool(getattr(self.md.coSimulation, "canGetAndSetFMUstate", False))
+
+    @property
+    def interpolates_inputs(self) -> bool:
+        """An FMI 2 Co-Simulation FMU declaring canInterpolateInputs (takes input derivatives)."""
+        return self.interface == "cs" and not self.fmi3 and \
+            bool(getattr(self.md.coSimulation, "canInterpolateInputs", False))
+
+    def set_input_derivatives(self, derivatives: dict[str, list[float]]) -> None:
+        """``fmi2SetRealInputDerivatives`` before the next step: ``derivatives[name][k - 1]`` is
+        the k-th time derivative of input ``name`` at the step's start (its unit / s^k)."""
+        vrs, orders, values = [], [], []
+        for name, ders in derivatives.items():
+            vr = self._vars[name].valueReference
+            for k, d in enumerate(ders, 1):
+                vrs.append(vr)
+                orders.append(k)
+                values.append(float(d))
+        with self._calls("setting input derivatives"):
+            self._fmu.setRealInputDerivatives(vrs, orders, values)
+
     def get_state(self):
         if not self.md.coSimulation or not getattr(self.md.coSimulation, "canGetAndSetFMUstate", False):
             raise NotImplementedError(f"FMU '{self.name}' cannot get/set its state")
