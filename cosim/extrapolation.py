@@ -14,8 +14,9 @@ second or third order.  How the polynomial reaches a component:
 - Python components (controllers, sources) sample their inputs at t and are left as they are.
 
 At the first points fewer values are known and the order used drops to what they allow.  The
-polynomial's value at t + h (``predicted``) is also the prediction the step-size control's
-``defect`` estimate compares the outputs with (``cosim.step_control``).  PyFMI's master
+value each FMU was fed at t + h (the polynomial there, or the step mean) is what the step-size
+control's ``defect`` estimate compares the sources' outputs at t + h with (``defects``,
+``cosim.step_control``).  PyFMI's master
 (``extrapolation_order``) does the same through input derivatives only, and falls back to order 0
 for FMUs that cannot interpolate; libcosim has no extrapolation.
 """
@@ -76,6 +77,18 @@ class InputExtrapolation:
         for k, d in enumerate(self._ders, 1):
             y += d * h ** k / _FACT[k]
         return y
+
+    def defects(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """After the step over h: (each link's source output at t + h, the value its FMU was fed
+        at t + h: the polynomial there, or the step mean for FMUs that cannot interpolate)."""
+        y, fed = self.values(), []
+        ends = self.predicted(h)
+        means = self._values[-1] + sum((d * h ** k / _FACT[k + 1] for k, d in enumerate(self._ders, 1)),
+                                       np.zeros(len(self.sources)))
+        for _, interpolates, links in self._targets:
+            fed += [(i, ends[i] if interpolates else means[i]) for _, i, _ in links]
+        index = [i for i, _ in fed]
+        return y[index], np.array([v for _, v in fed])
 
     def apply(self, t: float, h: float) -> None:
         """After the inputs were routed at t: record the point, then give each FMU its inputs'

@@ -12,17 +12,18 @@ The next step is ``h * clip(0.9 err^(-1/q), 0.2, 5)`` (at most h after a rejecti
 [min_step, max_step], and never past the stop time or the next event.
 
 Two estimates (``method``):
-- ``"defect"`` (default, one step per point): y_ref is the polynomial the inputs were extrapolated
-  with (``cosim.extrapolation``, order p = ``simulation.extrapolation``; p = 0: the value at t),
-  evaluated at t + h, i.e. how far the signals the components were fed over the step are from
-  what the sources then produced; its error is O(h^(p+1)), q = p + 1.
+- ``"defect"`` (default, jacobi, one step per point): for every connection into an FMU, y is the
+  source's output at t + h and y_ref what the FMU was fed at t + h (``cosim.extrapolation``,
+  order p = ``simulation.extrapolation``: the polynomial there, or for an FMU that cannot
+  interpolate inputs the step mean; p = 0: the value at t), i.e. how far the input the FMU
+  followed over the step ended from what its source then produced; O(h^(p+1)), q = p + 1.
 - ``"doubling"`` (three steps per point): y_ref is the result of one step of h, y of two of h/2
   from the same state (the rows of t and t + h/2 are kept); q = p + 2.  This is PyFMI's master
   (``error_controlled``: step doubling on the connection outputs, Jacobi only).
 libcosim's ``ecco_algorithm`` (Sadjina et al.) instead estimates the energy residual on declared
 power bonds, adapts h with a PI controller and never rejects a step (no state saving).
 
-Every component must save and restore its state: an FMU that declares
+Every component must save and restore its state (outputs included): an FMU that declares
 ``canGetAndSetFMUstate``; a Python component only if it implements ``get_state``/``set_state``
 (none of the bundled ones does, since a rejected step would have to undo what a controller
 learnt or logged) -- otherwise ``check`` refuses the run with one line naming it.  Multi-rate
@@ -107,6 +108,9 @@ def attach(ex, control: StepControl | None, order: int) -> "StepController | Non
     if control is None:
         return None
     check(ex.components)
+    if control.method == "defect" and name != "jacobi":
+        raise InputError("simulation.step_control.method = 'defect' needs algorithm = 'jacobi' "
+                         "(gauss-seidel feeds fresh values forward); use method = 'doubling'")
     return StepController(control, extrap)
 
 
@@ -180,7 +184,7 @@ class StepController:
             self.component_steps += len(comps)
             rows = [(t, row)]
             if self.control.method == "defect":
-                y, ref = self.extrap.values(), self.extrap.predicted(h)
+                y, ref = self.extrap.defects(h)
             else:
                 ref = self.extrap.values()
                 _restore(comps, saved)

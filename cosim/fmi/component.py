@@ -294,6 +294,8 @@ class FMUComponent(Component):
     def set_state(self, state) -> None:
         self._fmu.setFMUState(state)
         self._in_io.forget()  # the restored state carries its own input values
+        with self._calls("reading the outputs of the restored state"):
+            self._read_outputs()  # the outputs are those of the restored state
 
     def free_state(self, state) -> None:
         if self._fmu is not None:
