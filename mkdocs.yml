@@ -87,6 +87,7 @@ nav:
   - Concepts:
       - Architecture: architecture.md
       - Master algorithm: concepts/master-algorithm.md
+      - Step-size control and extrapolation: concepts/step-control.md
   - Reference:
       - Controllers and sources: controllers.md
       - Component settings: reference/settings.md

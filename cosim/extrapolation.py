@@ -22,6 +22,8 @@ for FMUs that cannot interpolate; libcosim has no extrapolation.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from cosim.system import SystemStructure
@@ -41,7 +43,7 @@ class InputExtrapolation:
         index = {s: i for i, s in enumerate(self.sources)}
         #: connections into components that hold their inputs over a step (FMUs), per component:
         #: (component, interpolates, [(input, source index, factor)])
-        self._targets = []
+        self._targets: list[tuple[Any, bool, list[tuple[str, int, float]]]] = []
         for name, comp in comps.items():
             links = [(c.dst_var, index[(c.src, c.src_var)], c.factor)
                      for c in system.connections if c.dst == name]

@@ -75,7 +75,8 @@ class StepControl:
             elif isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
                     or not math.isfinite(value):
                 raise InputError(f"{where}.{key} must be a positive number, got {value!r}")
-        sc = cls(**{k: (v if k == "method" else float(v)) for k, v in spec.items()})
+        values: dict[str, Any] = {k: (v if k == "method" else float(v)) for k, v in spec.items()}
+        sc = cls(**values)
         if sc.min_step is not None and sc.max_step is not None and sc.min_step > sc.max_step:
             raise InputError(f"{where}: min_step {sc.min_step:g} s is above max_step {sc.max_step:g} s")
         return sc

@@ -8,10 +8,10 @@ import shutil
 
 import numpy as np
 import pytest
-
 import two_mass as tm
 from c_fmus import GccMissing
 from conftest import run_cli
+
 from cosim.errors import InputError
 from cosim.extrapolation import derivatives
 from cosim.step_control import StepControl

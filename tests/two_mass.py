@@ -15,9 +15,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 import c_fmus
+import numpy as np
 
 #: masses (kg), coupling stiffness (N/m) and damping (N s/m), initial positions (m), velocity (m/s)
 M1, M2, K, D, X1, X2, V0 = 1.0, 1.0, 1e4, 20.0, 0.0, 0.05, 1.0
