@@ -15,6 +15,7 @@ exclude_docs: |
   gen_reference.py
   reference/package_functions.md
   README-build.md
+  results/step-control-table.md
 plugins:
   - search
   - mkdocstrings:

@@ -13,7 +13,9 @@ ones included) and the stepping wall time.
 Contenders: fixed steps h with input extrapolation of order 0, 1, 2
 (``simulation.extrapolation``), and step control (``simulation.step_control``, first step
 1e-4 s, max_step 0.05 s, extrapolation 2) with the ``defect`` and ``doubling`` estimates at
-several tolerances (rtol = atol).  For each target error the script reports the cheapest
+several tolerances (rtol = atol); and once with max_step = 1e-3 s (first step 1e-5 s), which
+takes about the fixed 1e-3 s steps after the first ones and so shows how much of the fixed
+step's error is made in its first steps.  For each target error the script reports the cheapest
 fixed-step run and the cheapest step-control run that reach it, and the ratio of their FMU
 steps.  It writes the Markdown table (``--out``) and prints one JSON object last; the record of
 a run is under benchmarks/records/step_control/.
@@ -57,12 +59,15 @@ def measure(stop_time: float) -> list[dict]:
     for order in (0, 1, 2):
         for h in FIXED_STEPS:
             out = tm.run(fmu, h, stop_time, ref, extrapolation=order)
-            rows.append({"kind": "fixed", "extrapolation": order, "setting": h, **asdict(out)})
-    for method in ("defect", "doubling"):
-        for tol in TOLERANCES:
-            sc = StepControl(rtol=tol, atol=tol, method=method, max_step=0.05)
-            out = tm.run(fmu, 1e-4, stop_time, ref, sc, extrapolation=2)
-            rows.append({"kind": method, "extrapolation": 2, "setting": tol, **asdict(out)})
+            rows.append({"kind": "fixed", "extrapolation": order, "setting": h, "max_step": None,
+                         **asdict(out)})
+    runs = [(method, tol, 0.05) for method in ("defect", "doubling") for tol in TOLERANCES]
+    runs.append(("defect", 1e-3, 1e-3))  # capped at the fixed step: where the error is made
+    for method, tol, max_step in runs:
+        sc = StepControl(rtol=tol, atol=tol, method=method, max_step=max_step)
+        out = tm.run(fmu, 1e-4 if max_step > 1e-3 else 1e-5, stop_time, ref, sc, extrapolation=2)
+        rows.append({"kind": method, "extrapolation": 2, "setting": tol, "max_step": max_step,
+                     **asdict(out)})
     return rows
 
 
@@ -78,7 +83,8 @@ def table(rows: list[dict], stop_time: float) -> str:
              "| run | extrapolation | h (s) / tol | max error (m) | FMU steps | rejected | rows | wall (s) |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        what = "fixed h" if r["kind"] == "fixed" else f"step control, {r['kind']}"
+        what = "fixed h" if r["kind"] == "fixed" else \
+            f"step control, {r['kind']}, max_step {r['max_step']:g} s"
         lines.append(f"| {what} | {r['extrapolation']} | {r['setting']:g} | {r['error']:.2e} | "
                      f"{r['component_steps']} | {r['rejected']} | {r['rows']} | {r['wall_s']:.3f} |")
     lines += ["", "| target error (m) | cheapest fixed step | FMU steps | cheapest step control | FMU steps | fixed / controlled |",
