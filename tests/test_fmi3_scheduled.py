@@ -1,0 +1,59 @@
+"""FMI 3.0 Scheduled Execution (cosim/fmi/scheduled.py) on the Reference FMUs' ``Clocks`` model,
+compiled with gcc from a checkout of github.com/modelica/Reference-FMUs named by the environment
+variable ``REFERENCE_FMUS_SRC`` (skipped without it: the sources are not part of this project).
+
+The reference is the schedule the model documents in its model description: inClock1 ticks every
+second (0..9 s), inClock2 at 0, 1, 8 and 9 s (given by the importer), the countdown clock inClock3
+once, at 4 s, when partition 1 sets its interval to 0; every partition adds one to
+totalInClockTicks, and outClock ticks at the instants where that count reaches a multiple of 5."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from cosim.fmi.scheduled import run_scheduled
+
+SRC = os.environ.get("REFERENCE_FMUS_SRC")
+
+
+@pytest.fixture(scope="module")
+def clocks_fmu(tmp_path_factory):
+    if not SRC or not (Path(SRC) / "Clocks" / "model.c").is_file():
+        pytest.skip("set REFERENCE_FMUS_SRC to a checkout of modelica/Reference-FMUs")
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not found")
+    src, out = Path(SRC), tmp_path_factory.mktemp("clocks")
+    binary = out / "binaries" / "x86_64-linux" / "Clocks.so"
+    binary.parent.mkdir(parents=True)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-DFMI_VERSION=3", "-DDISABLE_PREFIX",
+                    f"-I{src / 'include'}", f"-I{src / 'Clocks'}", str(src / "src" / "fmi3Functions.c"),
+                    str(src / "src" / "cosimulation.c"), str(src / "Clocks" / "model.c"),
+                    "-o", str(binary), "-lm"], check=True, capture_output=True)
+    fmu = out / "Clocks.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(binary, "binaries/x86_64-linux/Clocks.so")
+        z.write(src / "Clocks" / "FMI3.xml", "modelDescription.xml")
+    return fmu
+
+
+def test_the_reference_clocks_model_follows_its_documented_schedule(clocks_fmu):
+    cols, rows = run_scheduled(clocks_fmu, 10.0, {"inClock2": [0, 1, 8, 9]})
+    col = {name: [r[cols.index(name)] for r in rows] for name in cols}
+    times = list(range(10))
+    assert col["time"] == times
+    ticks1 = [t + 1 for t in times]
+    ticks2 = [sum(1 for s in (0, 1, 8, 9) if s <= t) for t in times]
+    ticks3 = [1 if t >= 4 else 0 for t in times]
+    assert col["inClock1Ticks"] == ticks1 and col["inClock2Ticks"] == ticks2
+    assert col["inClock3Ticks"] == ticks3
+    total = [a + b + c for a, b, c in zip(ticks1, ticks2, ticks3)]
+    assert col["totalInClockTicks"] == total
+    before = [0] + total[:-1]
+    assert [t for t in times if col["outClock"][t]] == \
+        [t for t in times if total[t] // 5 > before[t] // 5]
+    assert col["output3"] == [1000.0 if t >= 4 else 0.0 for t in times]  # partition 3 ran at 4 s
