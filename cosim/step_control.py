@@ -180,7 +180,8 @@ class StepController:
         saved = {name: (c.get_state(), dict(c.outputs)) for name, c in comps.items()}
         try:
             alg.h = h
-            self.extrap.record(t)  # (again in jacobi's extrapolation: the same values)
+            if alg.extrapolation is not self.extrap:  # else jacobi records it as it extrapolates
+                self.extrap.record(t)
             row = alg.do_step(n, t)
             self.component_steps += len(comps)
             rows = [(t, row)]

@@ -27,7 +27,7 @@ from cosim.component import Component
 from cosim.errors import ComponentError, StepDiscarded, did_you_mean
 from cosim.fmi import pool
 from cosim.fmi.arrays import dimension_sizes, element_names, flatten, spread
-from cosim.fmi.cosimulation import CoSimulationDriver, fast_step
+from cosim.fmi.cosimulation import CoSimulationDriver, fast_step, uses_event_mode
 from cosim.fmi.description import (
     FMUInputError,
     check_supported,
@@ -187,7 +187,7 @@ class FMUComponent(Component):
                 self._driver = ModelExchangeDriver(fmu, self.md, self.fmi3, self.rtol)
                 self._driver.start(t0)
             else:
-                self._driver = CoSimulationDriver(fmu, self.fmi3)
+                self._driver = CoSimulationDriver(fmu, self.fmi3, uses_event_mode(self.md))
         self._out_io.bind(fmu)
         self._in_io.bind(fmu, setter=True)
         self._fast_step = fast_step(self)

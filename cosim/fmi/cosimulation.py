@@ -20,11 +20,27 @@ _FMI2_DISCARD = 2
 _WARNING = 1  # statuses above fmi2Warning / fmi3Warning are failures
 
 
-class CoSimulationDriver:
-    """Steps an initialised CS instance (fmpy FMU2Slave/FMU3Slave); fmi3: FMI 3."""
+def uses_event_mode(md) -> bool:
+    """An FMI 3 Co-Simulation FMU that declares ``hasEventMode``: instantiated with
+    ``eventModeUsed`` and ``earlyReturnAllowed``, its events handled by the driver."""
+    cs = md.coSimulation
+    return md.fmiVersion.startswith("3") and cs is not None and bool(getattr(cs, "hasEventMode", False))
 
-    def __init__(self, fmu, fmi3: bool):
-        self.fmu, self.fmi3 = fmu, fmi3
+
+#: event iterations (updateDiscreteStates) at one instant before the step fails
+MAX_EVENT_ITERATIONS = 100
+
+
+class CoSimulationDriver:
+    """Steps an initialised CS instance (fmpy FMU2Slave/FMU3Slave); fmi3: FMI 3; event_mode:
+    the instance uses FMI 3 event mode with early return (``uses_event_mode``): a doStep that
+    returns early is continued to the communication point after the event is handled in event
+    mode (``enterEventMode``, ``updateDiscreteStates`` until no more are needed,
+    ``enterStepMode``); ``events`` counts those instants."""
+
+    def __init__(self, fmu, fmi3: bool, event_mode: bool = False):
+        self.fmu, self.fmi3, self.event_mode = fmu, fmi3, event_mode
+        self.events = 0
         self._name = "fmi3DoStep" if fmi3 else "fmi2DoStep"
         self._do_step, self._handle = raw_function(fmu, self._name), c_void_p(fmu.component)
         #: the step size as a ctypes double (made again only when it changes)
@@ -38,10 +54,16 @@ class CoSimulationDriver:
     def step(self, t: float, h: float) -> None:
         """doStep from t over h; TerminationRequested when the FMU asks to end the run."""
         if self.fmi3:
-            terminate, last = self._step_fmi3(t, h)
-            if terminate:
-                raise TerminationRequested(max(last, t), how="fmi3DoStep")
-            return
+            now, end = t, t + h
+            while True:
+                terminate, last, event, early = self._step_fmi3(now, end - now)
+                if terminate:
+                    raise TerminationRequested(max(last, t), how="fmi3DoStep")
+                if event and self.event_mode:
+                    self._handle_event(last)
+                if not (early and self.event_mode and t <= last < end - 1e-12 * max(1.0, abs(end))):
+                    return
+                now = last
         try:
             if self._do_step is None:
                 self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
@@ -63,16 +85,32 @@ class CoSimulationDriver:
             if last is not None:
                 raise TerminationRequested(last, how="fmi2Discard, fmi2Terminated") from None
 
-    def _step_fmi3(self, t: float, h: float) -> tuple[bool, float]:
-        """(terminateSimulation, lastSuccessfulTime) of one fmi3DoStep."""
+    def _step_fmi3(self, t: float, h: float) -> tuple[bool, float, bool, bool]:
+        """(terminateSimulation, lastSuccessfulTime, eventHandlingNeeded, earlyReturn) of one
+        fmi3DoStep."""
         if self._do_step is None:
-            _, terminate, _, last = self.fmu.doStep(currentCommunicationPoint=t,
-                                                    communicationStepSize=h)
-            return terminate, last
+            event, terminate, early, last = self.fmu.doStep(currentCommunicationPoint=t,
+                                                            communicationStepSize=h)
+            return terminate, last, event, early
         status = self._do_step(self._handle, c_double(t), c_double(h), self._true, *self._out_ptrs)
         if status > _WARNING:
             raise FMICallException(function=self._name, status=status)
-        return self._out[1].value, self._out[3].value
+        return self._out[1].value, self._out[3].value, self._out[0].value, self._out[2].value
+
+    def _handle_event(self, t: float) -> None:
+        """The FMU's event at t (s), in event mode; TerminationRequested if it asks to end."""
+        self.fmu.enterEventMode()
+        for _ in range(MAX_EVENT_ITERATIONS):
+            needed, terminate, *_ = self.fmu.updateDiscreteStates()
+            if terminate:
+                raise TerminationRequested(t, how="fmi3UpdateDiscreteStates")
+            if not needed:
+                break
+        else:
+            raise RuntimeError(f"event iteration at t = {t:g} s did not settle in "
+                               f"{MAX_EVENT_ITERATIONS} updateDiscreteStates calls")
+        self.fmu.enterStepMode()
+        self.events += 1
 
 
 def fast_step(comp):
