@@ -139,6 +139,7 @@ def _serve(conn, comp: Component) -> None:
         "get_state": save,
         "set_state": lambda key: comp.set_state(states[key]),
         "free_state": lambda key: comp.free_state(states.pop(key)),
+        "set_input_derivatives": lambda d: comp.set_input_derivatives(d),
         "terminate": lambda: comp.terminate(),
     }
     while True:
@@ -196,6 +197,10 @@ class ProcessComponent(Component):
         self.parameters = dict(inner.parameters)
         self.feedthrough, self.samples_at_step_start = inner.feedthrough, inner.samples_at_step_start
         self.rate, self.run_dir = inner.rate, inner.run_dir
+        #: mirrored for step control and input extrapolation (``cosim.step_control``)
+        saves = getattr(inner, "can_save_state", None)
+        self._saves_state = bool(saves()) if callable(saves) else type(inner).get_state is not Component.get_state
+        self.interpolates_inputs = bool(getattr(inner, "interpolates_inputs", False))
         #: wall-time limit of one step, s (past it the child is killed); None: no limit
         self.step_timeout = step_timeout
         #: wall-time limit of every other call, s (``setup_timeout``)
@@ -248,6 +253,13 @@ class ProcessComponent(Component):
 
     def metrics(self) -> dict[str, Any]:
         return self._call("metrics", (), "metrics") if self._conn is not None else {}
+
+    def can_save_state(self) -> bool:
+        return self._saves_state
+
+    def set_input_derivatives(self, derivatives: dict[str, list[float]]) -> None:
+        """The inner FMU's ``set_input_derivatives`` (one round trip before its step)."""
+        self._call("set_input_derivatives", (derivatives,), "setting input derivatives")
 
     def get_state(self) -> Any:
         return self._call("get_state", (), "saving its state")

@@ -71,6 +71,14 @@ def test_error_control_beats_the_best_fixed_step_at_lower_cost(fmu, ref, method)
     assert ctl.error < fixed.error / 10 and ctl.component_steps < fixed.component_steps / 2
 
 
+def test_isolated_fmus_take_part_alike(fmu, ref):
+    sc = StepControl(rtol=1e-3, atol=1e-3, max_step=0.05)
+    here = tm.run(fmu, 1e-4, 0.3, ref, sc, extrapolation=2)
+    there = tm.run(fmu, 1e-4, 0.3, ref, sc, extrapolation=2, isolated=True)
+    assert there.rejected == here.rejected > 0 and there.component_steps == here.component_steps
+    assert there.error == pytest.approx(here.error, rel=1e-9)
+
+
 def test_tighter_tolerance_gives_smaller_error(fmu, ref):
     errors = [tm.run(fmu, 1e-4, T, ref, StepControl(rtol=tol, atol=tol, max_step=0.05), extrapolation=2).error
               for tol in (1e-2, 1e-4)]

@@ -56,8 +56,9 @@ class Outcome:
 
 
 def run(fmu: Path, step: float, stop_time: float, ref, step_control=None, extrapolation: int = 0,
-        algorithm: str = "jacobi") -> Outcome:
-    """The split system through ``cosim.execution.Execution``; errors against ``ref``."""
+        algorithm: str = "jacobi", isolated: bool = False) -> Outcome:
+    """The split system through ``cosim.execution.Execution``; errors against ``ref``;
+    ``isolated``: each FMU in its own process (``cosim.isolation.ProcessComponent``)."""
     from cosim.execution import Execution
     from cosim.fmi import FMUComponent
     from cosim.observers import Recorder
@@ -65,6 +66,10 @@ def run(fmu: Path, step: float, stop_time: float, ref, step_control=None, extrap
 
     a = FMUComponent("a", fmu, parameters=dict(m=M1, k_c=K, d_c=D, x0=X1, v0=V0))
     b = FMUComponent("b", fmu, parameters=dict(m=M2, k_c=K, d_c=D, x0=X2, v0=V0))
+    if isolated:
+        from cosim.isolation import ProcessComponent
+
+        a, b = ProcessComponent(a), ProcessComponent(b)
     rec = Recorder(None, [("a", "x"), ("b", "x")])
     ex = Execution({"a": a, "b": b}, [Connection(*c) for c in CONNECTIONS], step=step,
                    stop_time=stop_time, observers=[rec], step_control=step_control,
