@@ -141,11 +141,18 @@ def add_cli(subparsers) -> None:
     add_scenario_arguments(p)
     p.add_argument("--component", required=True, help="name of the component to export")
     p.add_argument("--out", required=True, help="FMU file to write (its stem is the model identifier)")
+    p.add_argument("--fmi", default="2", help="FMI version of the FMU: 2 (3 is refused: pythonfmu builds FMI 2.0 only)")
     p.set_defaults(func=run_cli)
 
 
 def run_cli(args) -> int:
     """Export and print the FMU's path (bad input raises ScenarioError: exit code 2)."""
+    if str(args.fmi) != "2":
+        from importlib.metadata import version
+
+        raise ScenarioError(f"--fmi {args.fmi}: controllers are exported with pythonfmu "
+                            f"{version('pythonfmu')}, which builds FMI 2.0 Co-Simulation FMUs only; "
+                            "use --fmi 2")
     path = export_component(args.file, args.component, args.out, args.set or [])
     print(f"cosim: wrote {path}")
     return 0

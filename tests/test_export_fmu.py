@@ -171,3 +171,12 @@ def test_export_refuses_an_fmu_component_and_unknown_names(tmp_path, capsys):
     assert "is an FMU already" in capsys.readouterr().err
     assert main(["export-fmu", sc, "--component", "nope", "--out", str(tmp_path / "P.fmu")]) == 2
     assert "no component 'nope'" in capsys.readouterr().err
+
+
+def test_fmi3_export_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "Ctrl.fmu"
+    code = main(["export-fmu", str(ROOT / "scenarios" / "pendulum_lqr.toml"), "--component", "ctrl",
+                 "--out", str(out), "--fmi", "3"])
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert "builds FMI 2.0 Co-Simulation FMUs only" in err and len(err.strip().splitlines()) == 1
