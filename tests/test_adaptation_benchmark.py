@@ -166,3 +166,32 @@ def test_quick_benchmark_prints_every_controller(capsys):
     ran = {(r["case"], r["controller"]) for r in result["runs"]}
     assert len(ran) == 2 * len(bench.CONTROLLERS)
     assert all(r["status"] in ("ok", "lost", "error") for r in result["runs"]), result["runs"]
+
+
+def _costs(case: str, kinds, tmp_path, stop=None, **ctrl) -> dict:
+    """Regulation cost of each controller kind on one benchmark case (the benchmark's own
+    scenario builder; ``ctrl`` overrides the controller's parameters)."""
+    import cosim
+
+    c = {x.name: x for x in ac.cases()}[case]
+    fmu = bench.wrap_all([c.plant.key], tmp_path / "fmu")[c.plant.key]
+    out = {}
+    for kind in kinds:
+        sc = bench.scenario(c, kind, fmu, stop)
+        sc["components"]["ctrl"]["parameters"].update(ctrl if kind == "nmpc_adaptive" else {})
+        r = cosim.run(sc, out=tmp_path / kind, plots=False)
+        assert r.error is None and bench.lost(c.plant, r.series) is None, kind
+        out[kind] = r.metrics["regulation_cost"]
+    return out
+
+
+def test_adaptive_nmpc_beats_every_non_learning_controller_on_a_gymnasium_model(tmp_path):
+    """Issue 24's claim on a plant nobody tuned (gymnasium's InvertedDoublePendulum, every
+    mismatch, small start; 1 s of the benchmark's 2 s), default learning settings: the adaptive
+    NMPC costs <= 0.8 x the best of the LQR, the LQR + observer and its learning-off twin
+    (measured 0.124 against nmpc's 0.254, lqr 0.297, lqr_do 1.118).  With ``adaptive = false``
+    it is its twin (0.254, ratio 1.0) and the test fails (checked once by hand)."""
+    J = _costs("inverted_double_pendulum/all/small", ("lqr", "lqr_do", "nmpc", "nmpc_adaptive"),
+               tmp_path, stop=1.0)
+    best = min(J["lqr"], J["lqr_do"], J["nmpc"])
+    assert J["nmpc_adaptive"] <= 0.8 * best, J
