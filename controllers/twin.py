@@ -83,3 +83,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     metrics.update(paired(main.metrics, twin.metrics, s.label))
     metrics[s.label] = {**twin.metrics, "set": dict(s.set)}
     return metrics
+
+
+#: its settings table (no path-typed keys): ``cosim.path_keys``
+run.Settings = TwinSettings  # type: ignore[attr-defined]

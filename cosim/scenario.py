@@ -7,10 +7,9 @@ components, connections and events, checking that every connected or recorded va
 with the right causality.  Every user mistake raises ``ScenarioError`` (an ``InputError``: exit
 code 2) with one line that names the key path and what was expected.
 
-Path-valued component settings are declared by the component class: the ``path=True`` fields of
-its ``Settings`` dataclass (``cosim.settings.path_keys``), else its ``PATH_PARAMETERS`` tuple;
-a class that declares neither (and every FMU) follows the naming convention ``file``, ``path``,
-``*_file``, ``*_path``.  A controller's reduced model names files too (``model_paths``):
+Path-valued keys are declared by the component's class (``cosim.path_keys``: the ``path=True``
+fields of its ``Settings``, else its ``PATH_PARAMETERS``, else the naming convention ``file``,
+``path``, ``*_file``, ``*_path``).  A controller's reduced model names files too (``model_paths``):
 ``model_parameters.fmu`` of ``model = "fmu"`` and the file of ``model = "file.py:function"``.
 Relative paths are resolved against the scenario file's folder.  A MuJoCo model file (``.xml``)
 given as a component's ``fmu`` or as ``model_parameters.fmu`` is wrapped into its FMU on first
@@ -27,6 +26,7 @@ from typing import Any
 
 from cosim.errors import InputError, ScenarioError  # noqa: F401 (ScenarioError: raised here, re-exported)
 from cosim.limits import check_steps, plain_name
+from cosim.path_keys import component_path_keys, is_path_key
 from cosim.settings import check_table, printable
 from cosim.step_control import StepControl
 from cosim.system import Connection
@@ -74,8 +74,6 @@ EVENT_KEYS = {"time": _NUM, "set": dict}
 OUTPUT_KEYS = {"variables": list, "plots": bool, "plot_variables": list, "allow_large": bool,
                "format": list}
 PROCEDURE_KEYS = {"name": str, "settings": dict}
-#: path-valued parameter names for components that declare none (and FMUs)
-CONVENTIONAL_PATH_NAMES = ("file", "path")
 
 
 def _check(table: dict, schema: dict, where: str) -> None:
@@ -226,7 +224,7 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
         spec["fmu"] = wrapped(fmu if fmu.is_absolute() else (base_dir / fmu), f"{where}.fmu")
     keys = component_path_keys(spec)
     for k, v in spec["parameters"].items():
-        if isinstance(v, str) and v and (k in keys if keys is not None else _conventional_path(k)):
+        if isinstance(v, str) and v and is_path_key(k, keys):
             p = Path(v)
             if not p.is_absolute():
                 spec["parameters"][k] = str(base_dir / p)
@@ -271,31 +269,6 @@ def wrapped(path: Path, where: str) -> str:
         return str(wrap_mujoco(path))
     except InputError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
-
-
-def _conventional_path(key: str) -> bool:
-    return key in CONVENTIONAL_PATH_NAMES or key.endswith("_file") or key.endswith("_path")
-
-
-def component_path_keys(spec: dict) -> tuple[str, ...] | None:
-    """The path-valued parameters a controller's or source's class declares (``Settings``
-    fields with ``path=True``, else ``PATH_PARAMETERS``); None when it declares none, is an FMU,
-    or cannot be found (``build_system`` reports an unknown name)."""
-    from cosim import registry
-    from cosim.settings import path_keys
-
-    kind = "controller" if "controller" in spec else "source" if "source" in spec else None
-    if kind is None or not isinstance(spec[kind], str):
-        return None
-    try:
-        cls = registry.lookup(kind, spec[kind])
-    except InputError:
-        return None
-    settings = getattr(cls, "Settings", None)
-    if settings is not None:
-        return path_keys(settings)
-    declared = getattr(cls, "PATH_PARAMETERS", None)
-    return tuple(declared) if declared is not None else None
 
 
 def _connections(raw: list) -> list[str]:

@@ -1,10 +1,11 @@
 """Runs shipped to workers that share no disk with the client (``cosim sweep --scheduler``).
 
-The client packs each run as a ``Job``: its resolved scenario dict, in which every string naming
-a file on the client (an FMU, a controller's library or table: any absolute path to an existing
-file, and any relative path that exists beside the scenario) is replaced by a content address
+The client packs each run as a ``Job``: its resolved scenario dict, in which the value of every
+path-typed key (``cosim.path_keys``: an FMU, a controller's library or table, a reduced model's
+file) that names an existing file on the client is replaced by a content address
 ``cosim-file:<sha256>/<name>`` (a controller's ``model = "file.py:function"`` keeps its
-``:function``), and the bytes of those files, once per digest.  A worker writes
+``:function``; a relative path is placed beside the worker's scenario), and the bytes of those
+files, once per digest.  A string under any other key is never read, whatever it names.  A worker writes
 each file once into its content-addressed cache (``$COSIM_WORKER_CACHE``, default
 ``<tmp>/cosim-worker-cache/<sha256>/<name>``), builds bundled plants locally (``plant = "..."``:
 the worker's own ``cosim`` install and FMU cache), runs the scenario in a private temporary
@@ -17,15 +18,16 @@ plugin the scenario names: its controllers, plants, procedures).
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import os
 import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from cosim.models.user_model import is_file_model, split_file_model
+from cosim.path_keys import path_slots
 
 PREFIX = "cosim-file:"
 
@@ -46,9 +48,11 @@ def digest(data: bytes) -> str:
 
 def pack(scenario: dict, blobs: dict[str, bytes]) -> Job:
     """A ``Job`` for a resolved scenario; file contents are added to ``blobs`` (digest -> bytes,
-    shared by every job of a sweep, so each file is read and sent once)."""
+    shared by every job of a sweep, so each file is read and sent once).  Only the values of
+    path-typed keys (``cosim.path_keys.path_slots``) are shipped: a string under any other key
+    stays text, whatever file it names."""
     base = Path(scenario.get("base_dir", "."))
-    job = Job({})
+    job = Job(copy.deepcopy({k: v for k, v in scenario.items() if k != "base_dir"}))
     known: dict[str, str] = {}  # client path -> digest, within this job
 
     def address(path: Path) -> str:
@@ -61,25 +65,17 @@ def pack(scenario: dict, blobs: dict[str, bytes]) -> Job:
             job.files[d] = path.name
         return f"{PREFIX}{known[key]}/{path.name}"
 
-    def visit(value: Any) -> Any:
-        if isinstance(value, dict):
-            return {k: visit(v) for k, v in value.items()}
-        if isinstance(value, list):
-            return [visit(v) for v in value]
-        if isinstance(value, str) and is_file_model(value):   # model = "file.py:function"
-            file, function = split_file_model(value)
-            if Path(file).is_absolute() and Path(file).is_file():
-                return f"{address(Path(file))}:{function}"
-        if isinstance(value, str) and value and "\n" not in value and len(value) < 4096:
-            p = Path(value)
-            if p.is_absolute() and p.is_file():
-                return address(p)
-            if not p.is_absolute() and ".." not in p.parts and (base / p).is_file():
-                address(base / p)
-                job.beside[str(p)] = known[str(base / p)]
-        return value
-
-    job.scenario = {k: visit(v) for k, v in scenario.items() if k != "base_dir"}
+    for table, key in path_slots(job.scenario):
+        value, function = table[key], ""
+        if key == "model" and is_file_model(value):   # model = "file.py:function"
+            value, function = split_file_model(value)
+            function = f":{function}"
+        p = Path(value)
+        if p.is_absolute() and p.is_file():
+            table[key] = address(p) + function
+        elif not p.is_absolute() and ".." not in p.parts and (base / p).is_file():
+            address(base / p)
+            job.beside[str(p)] = known[str(base / p)]
     return job
 
 
@@ -116,17 +112,12 @@ def unpack(job: Job, blobs: dict[str, bytes], base_dir: Path) -> dict:
         if not dst.exists():
             shutil.copyfile(local[d], dst)
 
-    def visit(value: Any) -> Any:
-        if isinstance(value, dict):
-            return {k: visit(v) for k, v in value.items()}
-        if isinstance(value, list):
-            return [visit(v) for v in value]
-        if isinstance(value, str) and value.startswith(PREFIX):
+    sc = copy.deepcopy(job.scenario)
+    for table, key in path_slots(sc):
+        value = table[key]
+        if value.startswith(PREFIX):
             d, name = value[len(PREFIX):].split("/", 1)
-            return str(local[d]) + name[len(job.files[d]):]    # ":function" of a model file
-        return value
-
-    sc = visit(job.scenario)
+            table[key] = str(local[d]) + name[len(job.files[d]):]    # ":function" of a model file
     sc["base_dir"] = str(base_dir)
     return sc
 

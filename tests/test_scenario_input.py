@@ -153,8 +153,8 @@ def test_shipped_files_are_content_addressed_and_placed_beside_the_scenario(tmp_
     (client / "data").mkdir(parents=True)
     (client / "data" / "t.csv").write_text("time,value\n0,1\n")
     (client / "lib.so").write_bytes(b"\x7fELF-not-really")
-    sc = {"base_dir": str(client), "components": {"c": {"parameters": {
-        "library": str(client / "lib.so"), "table": "data/t.csv", "label": "data"}}}}
+    sc = {"base_dir": str(client), "components": {"c": {"controller": "discon", "parameters": {
+        "library": str(client / "lib.so"), "infile": "data/t.csv", "label": "data"}}}}
     blobs: dict[str, bytes] = {}
     job = pack(sc, blobs)
     d_lib = hashlib.sha256(b"\x7fELF-not-really").hexdigest()

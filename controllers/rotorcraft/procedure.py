@@ -309,3 +309,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     metrics = result["metrics"]
     (Path(out_dir) / "cto_metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
     return metrics
+
+
+#: its settings table: ``cosim.path_keys`` reads the path-typed keys (``fmu``) from it
+run.Settings = ProcedureSettings  # type: ignore[attr-defined]
