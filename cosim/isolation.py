@@ -26,7 +26,6 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from multiprocessing.connection import Connection
 from typing import Any
@@ -34,6 +33,7 @@ from typing import Any
 from cosim.component import Component
 from cosim.errors import ComponentError, InputError, StepDiscarded
 from cosim.interrupts import pending_interrupt
+from cosim.scratch import scratch_dir
 
 #: how long a child may take to terminate its component before it is killed, s
 TERMINATE_TIMEOUT_S = 10.0
@@ -220,7 +220,7 @@ class ProcessComponent(Component):
         ours, theirs = socket.socketpair()
         # the child's temporary folder (its unpacked FMU): removed by the master when the child
         # has ended, however it ended (a crash, a kill at a time-out)
-        self._tmp = tempfile.mkdtemp(prefix=f"cosim-child-{self.name}-")
+        self._tmp = scratch_dir(f"child-{self.name}")
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "cosim.isolation", str(theirs.fileno())],

@@ -148,9 +148,10 @@ def run_job(job: Job, *datas: bytes, digests: tuple[str, ...] = ()) -> dict:
     import cosim.fmi.builder  # noqa: F401
     from cosim.errors import InputError
     from cosim.runner import run_scenario
+    from cosim.scratch import scratch_dir
 
     blobs = dict(zip(digests, datas))
-    work = Path(tempfile.mkdtemp(prefix="cosim-run-"))
+    work = Path(scratch_dir("run"))
     try:
         sc = unpack(job, blobs, work / "scenario")
         (work / "scenario").mkdir(exist_ok=True)

@@ -38,8 +38,13 @@ def cosim(tmp: Path, *args: str, env: dict | None = None, timeout: float = 300,
 
 
 def leftovers(tmp: Path) -> list[str]:
-    """What the child left in its temporary folder and in the SSP part of its cache."""
+    """What the child left in its temporary folder (inside cosim's scratch root there, not the
+    root itself) and in the SSP part of its cache."""
     found = sorted(os.listdir(tmp / "tmp")) if (tmp / "tmp").is_dir() else []
+    mine = f"cosim-{os.getuid()}"  # cosim.scratch's root: kept, its folders are not
+    if mine in found:
+        found.remove(mine)
+        found += sorted(f"{mine}/{n}" for n in os.listdir(tmp / "tmp" / mine))
     ssp = tmp / "cache" / "ssp"
     return found + (sorted(f"cache/ssp/{n}" for n in os.listdir(ssp)) if ssp.is_dir() else [])
 

@@ -4,6 +4,7 @@ are never pooled, and a pool belongs to one thread."""
 from __future__ import annotations
 
 import gc
+import os
 import subprocess
 import sys
 import threading
@@ -112,3 +113,4 @@ def test_idle_instances_are_freed_at_exit(pendulum_fmu, tmp_path):
     assert done.returncode == 0, done.stderr
     folder = Path(done.stdout.strip())
     assert folder.name.startswith("cosim-plant-") and not folder.exists()
+    assert folder.parent.name == f"cosim-{os.getuid()}"  # cosim.scratch's root

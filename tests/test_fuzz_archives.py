@@ -85,7 +85,8 @@ def test_hostile_fmu_archives_are_accepted_or_refused_in_one_line(monkeypatch, m
             folder = loading.unpack(fmu, "m")
         except InputError as exc:
             assert "\n" not in str(exc)
-            assert os.listdir(root / "tmp") == []  # the unpack folder went with the failure
+            scratch = root / "tmp" / f"cosim-{os.getuid()}"  # cosim.scratch's root stays
+            assert os.listdir(root / "tmp") == [scratch.name] and os.listdir(scratch) == []
         else:
             total = sum(f.stat().st_size for f in Path(folder).rglob("*") if f.is_file())
             assert total <= limits.limit("COSIM_MAX_UNPACKED_BYTES")

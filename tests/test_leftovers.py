@@ -83,3 +83,41 @@ def test_sigterm_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
     assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_the_next_run_removes_what_a_sigkilled_master_left(tmp_path, faulty_fmu, isolation):
+    """SIGKILL of the master leaves its unpack folders (nothing can run); the next run removes
+    them, and only them: a file, a folder of another name and a live process's folder stay, a
+    folder whose process id now belongs to a process started at another time goes."""
+    import os
+
+    from cosim.scratch import start_time
+
+    sc = write_scenario(tmp_path, faulty_fmu, 0, stop_time=1e5,
+                        component=f'isolation = "{isolation}"')
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(sc), "--out", str(out),
+                             "--quiet", "--no-plots", "--yes"], env=private_env(tmp_path),
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_limit_memory)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120 and not (
+            (out / "results.csv").exists() and (out / "results.csv").read_text().count("\n") > 3):
+        time.sleep(0.05)
+    proc.kill()
+    proc.communicate(timeout=60)
+    left = leftovers(tmp_path)
+    mine = f"cosim-{os.getuid()}"
+    assert left and all(n.startswith(f"{mine}/cosim-") and f"-{proc.pid}." in n for n in left), left
+    scratch = tmp_path / "tmp" / mine
+    me, start = os.getpid(), start_time(os.getpid())
+    kept = ["notes.txt", "cosim-user-folder", f"cosim-plant-{me}.{start}-live0001"]
+    (scratch / kept[0]).write_text("not cosim's")
+    for name in kept[1:] + [f"cosim-plant-{me}.{start + 1}-reused01"]:
+        (scratch / name).mkdir()
+        (scratch / name / "modelDescription.xml").write_text("<x/>")
+    time.sleep(1.0)  # the killed master's child (isolation) ends with it (PR_SET_PDEATHSIG)
+    sc2 = write_scenario(tmp_path, faulty_fmu, 0, stop_time=0.3)
+    r = run(tmp_path, sc2, "--force")
+    assert r.returncode == 0, r.stderr
+    assert leftovers(tmp_path) == sorted(f"{mine}/{n}" for n in kept)

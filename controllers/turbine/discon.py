@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
+from cosim.scratch import scratch_dir
 from cosim.settings import setting
 
 #: size of the swap array (ROSCO with Ext_Interface = 1 reads records up to 1018; structural
@@ -122,7 +123,7 @@ class DisconLibrary:
         if copy:
             # the original first: its RPATH finds the dependencies the copy then reuses
             self._original = ctypes.CDLL(str(self.library))
-            self._copy_dir = tempfile.mkdtemp(prefix="discon_lib_")
+            self._copy_dir = scratch_dir("discon-lib")
             path = Path(self._copy_dir) / self.library.name
             shutil.copy2(self.library, path)
         else:
@@ -299,7 +300,7 @@ class DisconController(PythonComponent):
             os.makedirs(self._workdir, exist_ok=True)
             self._own_workdir = False
         else:
-            self._workdir = tempfile.mkdtemp(prefix=f"discon_{self.name}_")
+            self._workdir = scratch_dir(f"discon-{self.name}")
             self._own_workdir = True
         # an extension on the outname: DISCON codes strip one to get the root name
         outname = Path(self._workdir) / f"{self.p('outname')}.SvD"

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -49,8 +48,9 @@ def unpack(path: Path, name: str) -> str:
     The archive's limits and member names are checked first (``cosim.limits.extract``: an
     ``InputError``); on any failure the folder is removed again."""
     from cosim.limits import extract
+    from cosim.scratch import scratch_dir
 
-    unzipdir = tempfile.mkdtemp(prefix=f"cosim-{name}-")
+    unzipdir = scratch_dir(name)
     try:
         extract(path, unzipdir, "FMU")
     except BaseException:
