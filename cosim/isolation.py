@@ -30,6 +30,7 @@ import time
 from multiprocessing.connection import Connection
 from typing import Any
 
+from cosim.child_limits import apply_limits, limit_note, limits_env, scenario_limits
 from cosim.component import Component
 from cosim.errors import ComponentError, InputError, StepDiscarded
 from cosim.interrupts import pending_interrupt
@@ -40,8 +41,6 @@ TERMINATE_TIMEOUT_S = 10.0
 #: default ``setup_timeout``: the wall-time limit of every call but a step (instantiating and
 #: initialising, the initial outputs, a parameter, the metrics, a saved state), s
 SETUP_TIMEOUT_S = 600.0
-#: the environment variable that hands ``memory_limit_mib`` (in bytes) to the child
-MEMORY_ENV = "COSIM_CHILD_MEMORY_LIMIT"
 #: how often a wait for the child looks at the clock and for an interrupt, s
 _POLL_S = 0.25
 
@@ -49,6 +48,7 @@ _SIGNAL_NAMES = {
     signal.SIGSEGV: "segmentation fault", signal.SIGABRT: "aborted", signal.SIGBUS: "bus error",
     signal.SIGFPE: "floating-point exception", signal.SIGILL: "illegal instruction",
     signal.SIGKILL: "killed", signal.SIGTERM: "terminated",
+    signal.SIGXCPU: "CPU time limit exceeded",
 }
 
 
@@ -76,9 +76,9 @@ MAX_TIMEOUT_S = 1e6
 
 
 def isolate(components: dict[str, Component], scenario: dict) -> None:
-    """Apply the scenario's ``isolation``, ``step_timeout``, ``setup_timeout`` and
-    ``memory_limit_mib`` keys (per component, the last three with a ``[simulation]`` default) to
-    ``components`` in place; InputError on bad values."""
+    """Apply the scenario's ``isolation``, ``step_timeout``, ``setup_timeout``,
+    ``memory_limit_mib`` and ``cpu_limit_s`` keys (per component, all but the first with a
+    ``[simulation]`` default) to ``components`` in place; InputError on bad values."""
     default_timeout = _timeout(scenario["simulation"].get("step_timeout"), "simulation.step_timeout")
     default_setup = _timeout(scenario["simulation"].get("setup_timeout"), "simulation.setup_timeout")
     for name, comp in list(components.items()):
@@ -90,22 +90,9 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
         comp.step_timeout = default_timeout if timeout is None else timeout
         setup = _timeout(spec.get("setup_timeout"), f"components.{name}.setup_timeout")
         setup = setup or default_setup or SETUP_TIMEOUT_S
-        memory = _memory(spec.get("memory_limit_mib"), f"components.{name}.memory_limit_mib")
-        if memory is not None and mode != "process":
-            raise InputError(f"components.{name}.memory_limit_mib needs isolation = \"process\"")
-        memory = memory or _memory(scenario["simulation"].get("memory_limit_mib"),
-                                   "simulation.memory_limit_mib")
+        memory, cpu = scenario_limits(spec, scenario["simulation"], name, mode == "process")
         if mode == "process":
-            components[name] = ProcessComponent(comp, comp.step_timeout, setup, memory)
-
-
-def _memory(value, where: str) -> float | None:
-    """A memory limit in MiB: positive and finite (None when not given)."""
-    if value is None:
-        return None
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and 64 <= value <= 2**40):
-        raise InputError(f"{where} must be a number of MiB from 64 to 2**40, got {value!r}")
-    return float(value)
+            components[name] = ProcessComponent(comp, comp.step_timeout, setup, memory, cpu)
 
 
 def _timeout(value, where: str) -> float | None:
@@ -190,7 +177,8 @@ class ProcessComponent(Component):
     """``inner`` run in a child process; its variables and flags are mirrored here."""
 
     def __init__(self, inner: Component, step_timeout: float | None = None,
-                 setup_timeout: float = SETUP_TIMEOUT_S, memory_limit_mib: float | None = None):
+                 setup_timeout: float = SETUP_TIMEOUT_S, memory_limit_mib: float | None = None,
+                 cpu_limit_s: float | None = None):
         super().__init__(inner.name)
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
@@ -207,6 +195,8 @@ class ProcessComponent(Component):
         self.setup_timeout = setup_timeout
         #: the child's address-space limit (RLIMIT_AS), MiB; None: none
         self.memory_limit_mib = memory_limit_mib
+        #: the child's CPU-time limit (RLIMIT_CPU), s; None: none
+        self.cpu_limit_s = cpu_limit_s
         self._inner: Component | None = inner
         self._proc = None
         self._conn = None
@@ -295,24 +285,15 @@ class ProcessComponent(Component):
             self._remove_tmp()
 
     def _child_env(self) -> dict:
-        env = dict(os.environ, TMPDIR=self._tmp)
-        if self.memory_limit_mib is not None:
-            env[MEMORY_ENV] = str(int(self.memory_limit_mib * 2**20))
-        return env
+        return dict(os.environ, TMPDIR=self._tmp,
+                    **limits_env(self.memory_limit_mib, self.cpu_limit_s))
 
     def _limit_note(self) -> str:
-        """' (memory_limit_mib = N reached)' when the child's address space came within 25 % of
-        its limit (an allocation that failed is not counted) (read from /proc while the child lives, else assumed for a death by a
-        signal), else ''."""
-        if self.memory_limit_mib is None or self._proc is None:
+        """The limit the child died of, if any (``cosim.child_limits.limit_note``)."""
+        if self._proc is None:
             return ""
-        limit = self.memory_limit_mib * 2**20
-        try:
-            with open(f"/proc/{self._proc.pid}/status") as fh:
-                peak = next((int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmPeak:")), 0)
-        except (OSError, ValueError):
-            peak = limit if (self._proc.poll() or 0) < 0 else 0
-        return f" (memory_limit_mib = {self.memory_limit_mib:g} reached)" if peak >= 0.75 * limit else ""
+        return limit_note(self._proc.pid, self._proc.poll(), self.memory_limit_mib,
+                          self.cpu_limit_s)
 
     def _remove_tmp(self) -> None:
         tmp, self._tmp = self._tmp, None
@@ -410,11 +391,7 @@ def main(argv: list[str]) -> None:
     """The child: ``python -m cosim.isolation FD`` (FD: its end of the socket pair)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
-    if os.environ.get(MEMORY_ENV):  # memory_limit_mib: the address space of this process
-        import resource
-
-        limit = int(os.environ.pop(MEMORY_ENV))
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    apply_limits()  # memory_limit_mib, cpu_limit_s
     conn = Connection(int(argv[1]))
     try:
         comp = conn.recv()

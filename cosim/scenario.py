@@ -51,8 +51,8 @@ TOP_KEYS = {
 }
 SIMULATION_KEYS = {"start_time": _NUM, "stop_time": _NUM, "step": _NUM, "algorithm": str, "rtol": _NUM,
                    "step_timeout": _NUM, "setup_timeout": _NUM, "memory_limit_mib": _NUM,
-                   "rollback": bool, "component_timing": bool, "step_control": dict,
-                   "extrapolation": int}
+                   "cpu_limit_s": _NUM, "rollback": bool, "component_timing": bool,
+                   "step_control": dict, "extrapolation": int}
 COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
@@ -68,6 +68,7 @@ COMPONENT_KEYS = {
     "step_timeout": _NUM,
     "setup_timeout": _NUM,
     "memory_limit_mib": _NUM,
+    "cpu_limit_s": _NUM,
 }
 CONNECTION_KEYS = {"from": str, "to": str, "factor": _NUM, "offset": _NUM}
 EVENT_KEYS = {"time": _NUM, "set": dict}

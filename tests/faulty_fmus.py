@@ -1,6 +1,7 @@
 """The "Faulty" FMI 2.0 CS test FMU (``tests/fmu_sources/faulty.c``), compiled with gcc by
 ``c_fmus``' helpers: a first-order system that segfaults, hangs, exits or returns NaN from
-``fault_time`` on (parameter ``fault`` = 1, 2, 3, 4), and discards steps longer than ``max_step``."""
+``fault_time`` on (parameter ``fault`` = 1, 2, 3, 4), spins on the CPU (5; 6: with SIGXCPU
+ignored), and discards steps longer than ``max_step``."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,7 +9,7 @@ from string import Template
 
 from c_fmus import SOURCES, _guid, _pack
 
-SEGFAULT, HANG, EXIT, NAN = 1, 2, 3, 4
+SEGFAULT, HANG, EXIT, NAN, SPIN, SPIN_IGNORING_SIGXCPU = 1, 2, 3, 4, 5, 6
 
 
 def write_scenario(directory: Path, fmu: Path, fault: int, extra: str = "", component: str = "",

@@ -4,13 +4,15 @@
    der(x) = -k x + u, output x; doStep integrates exactly over the step with the input held:
    x(t + h) = x e^{-k h} + u (1 - e^{-k h}) / k.  From t >= fault_time on, doStep misbehaves as
    the parameter `fault` says: 1 dereferences a null pointer (segmentation fault), 2 never returns,
-   3 calls exit(3), 4 sets x to NaN and returns OK.  A step longer than max_step returns
+   3 calls exit(3), 4 sets x to NaN and returns OK, 5 spins on the CPU for ever, 6 does so
+   with SIGXCPU ignored.  A step longer than max_step returns
    fmi2Discard with the state unchanged; the state can be saved and restored (fmi2Get/SetFMUstate).
    Value references: 0 x, 1 u, 2 k, 3 x0, 4 fault_time, 5 max_step; integer 0 fault.
    GUID is given at compile time (-DGUID="...") and checked.  Compiled with
    -DAT_INSTANTIATE=1, fmi2Instantiate never returns; with 2 it forks a process that sleeps for
    10 minutes (an FMU whose helper process would outlive the run) and goes on as usual. */
 #include <math.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -128,6 +130,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         case 2: for (;;) sleep(1);
         case 3: exit(3);
         case 4: m->x = NAN; m->time = t + h; return fmi2OK;
+        case 6: signal(SIGXCPU, SIG_IGN); /* fall through */
+        case 5: for (volatile unsigned long spin = 0;; spin++) {}
         default: break;
         }
     }

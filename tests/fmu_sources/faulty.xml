@@ -13,7 +13,7 @@
     <!-- 4 --><ScalarVariable name="x0" valueReference="3" causality="parameter" variability="fixed" description="initial state"><Real start="1"/></ScalarVariable>
     <!-- 5 --><ScalarVariable name="fault_time" valueReference="4" causality="parameter" variability="fixed" description="the fault happens in the first step from this time on, s"><Real start="1e30"/></ScalarVariable>
     <!-- 6 --><ScalarVariable name="max_step" valueReference="5" causality="parameter" variability="fixed" description="longer steps are discarded, s"><Real start="1e30"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="fault" valueReference="0" causality="parameter" variability="fixed" description="0 none, 1 segmentation fault, 2 hang, 3 exit(3), 4 NaN"><Integer start="0"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="fault" valueReference="0" causality="parameter" variability="fixed" description="0 none, 1 segmentation fault, 2 hang, 3 exit(3), 4 NaN, 5 CPU spin, 6 CPU spin ignoring SIGXCPU"><Integer start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
