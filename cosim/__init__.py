@@ -70,14 +70,15 @@ def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[s
 
 def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,  # noqa: A002
           set: Mapping[str, Any] | None = None, *, scheduler: str | None = None,
-          workers: int | None = None) -> SweepSummary:
+          workers: int | None = None, tls: Mapping[str, str] | None = None) -> SweepSummary:
     """Run every combination of a scenario file's ``[sweep]`` on Dask (``cosim.sweep.run_sweep``;
     the ``[cluster]`` extra) and return its ``SweepSummary`` (``rows``, ``to_pandas()``).
 
     out: the sweep directory (default ``results/<name>_sweep``); set: overrides as for ``run``;
     scheduler: the address of a running dask.distributed scheduler (default: a local cluster of
     ``workers`` processes, default one per core).  From a script, call it under
-    ``if __name__ == "__main__":`` (the local workers import the script again).
+    ``if __name__ == "__main__":`` (the local workers import the script again).  tls:
+    ``{"ca_file", "cert", "key"}``, the PEM files of a ``tls://`` scheduler.
     """
     import json
 
@@ -85,7 +86,7 @@ def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,
 
     overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
     return run_sweep(_path(scenario), _maybe_path(out), overrides, scheduler=scheduler,
-                     workers=workers)
+                     workers=workers, tls=dict(tls) if tls else None)
 
 
 def load(directory: str | PathLike[str]) -> RunResult | SweepSummary:

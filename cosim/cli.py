@@ -2,6 +2,7 @@
 
   cosim run FILE [--out DIR] [--set key.path=value ...] [--quiet] [--no-plots] [--force] [--report]
   cosim sweep FILE [--out DIR] [--scheduler ADDRESS] [--workers N] [--set ...] [--report]
+              [--tls-ca-file PEM --tls-cert PEM --tls-key PEM]
   cosim inspect FILE.fmu
   cosim report DIR [--out FILE]   (a run's or a sweep's self-contained HTML page; also --report)
   cosim build-fmus
@@ -86,9 +87,10 @@ def cmd_sweep(args) -> int:
     from cosim.progress import announcing
     from cosim.sweep import run_sweep
 
+    tls = {"ca_file": args.tls_ca_file, "cert": args.tls_cert, "key": args.tls_key}
     with announcing(not args.quiet):
         summary = run_sweep(args.file, args.out, _overrides(args), scheduler=args.scheduler,
-                            workers=args.workers, quiet=args.quiet)
+                            workers=args.workers, quiet=args.quiet, tls=tls)
     if not args.quiet:
         print(f"cosim: {summary.n_runs} runs, {summary.n_failed} failed, in {summary.wall_time_s:.1f} s; "
               f"table in {summary.table}")
@@ -157,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="sweep directory (default results/<scenario name>_sweep)")
     s.add_argument("--scheduler", help="address of a dask.distributed scheduler (default: a local cluster)")
     s.add_argument("--workers", type=int, default=None, help="local cluster workers (default: number of cores)")
+    s.add_argument("--tls-ca-file", metavar="PEM", help="tls:// scheduler: the CA of the cluster's certificates")
+    s.add_argument("--tls-cert", metavar="PEM", help="tls:// scheduler: this client's certificate")
+    s.add_argument("--tls-key", metavar="PEM", help="tls:// scheduler: this client's private key")
     s.add_argument("--set", action="append", metavar="KEY=VALUE")
     s.add_argument("--quiet", action="store_true")
     s.add_argument("--yes", action="store_true", help="go on with very large runs (no size check)")

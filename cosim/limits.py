@@ -13,6 +13,7 @@ variable                       default    limits
 ``COSIM_MAX_XML_BYTES``        256 MiB    a model description or SSD (parsed in memory)
 ``COSIM_MAX_SCENARIO_BYTES``   16 MiB     a scenario or suite file (TOML)
 ``COSIM_MAX_STEPS``            1e9        communication steps of one run
+``COSIM_FMU_CACHE_MAX_BYTES``  2 GiB      the FMU cache (``cosim.fmu_cache``: LRU eviction)
 =============================  =========  ===================================================
 
 - ``regular_file(path, what)``: the path names an existing regular file (not ``/dev/zero``, a
@@ -44,6 +45,7 @@ DEFAULTS = {
     "COSIM_MAX_XML_BYTES": 256 << 20,
     "COSIM_MAX_SCENARIO_BYTES": 16 << 20,
     "COSIM_MAX_STEPS": 10**9,
+    "COSIM_FMU_CACHE_MAX_BYTES": 2 << 30,
 }
 _SUFFIX = {"k": 1 << 10, "m": 1 << 20, "g": 1 << 30}
 _CHUNK = 1 << 20

@@ -41,7 +41,7 @@ from cosim.scenario import ScenarioError, load_scenario, parse_override
 if TYPE_CHECKING:
     import pandas as pd
 
-RESERVED = {"plot"}
+RESERVED = {"plot", "tls"}
 _VAR = re.compile(r"^\$\{(\w+)\}$")
 
 _log = logging.getLogger("cosim.sweep")
@@ -184,6 +184,8 @@ class SweepPlan:
     blobs: dict[str, bytes]
     #: per unique run: its resolved scenario as the client sees it (client paths)
     scenarios: list[dict]
+    #: ``[sweep] tls``: certificate files of a tls:// scheduler (absolute paths)
+    tls: dict[str, str] | None = None
 
 
 def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
@@ -217,7 +219,21 @@ def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
         check_fmu_parameters(r, descriptions)
     blobs: dict[str, bytes] = {}
     jobs = [pack(r, blobs) for r in resolved]
-    return SweepPlan(sc["name"], axes, plots, rows, jobs, blobs, resolved)
+    return SweepPlan(sc["name"], axes, plots, rows, jobs, blobs, resolved,
+                     tls_table(sc["sweep"].get("tls"), path.parent))
+
+
+def tls_table(tls: Any, base: Path) -> dict[str, str] | None:
+    """``[sweep] tls = { ca_file, cert, key }`` checked, its paths resolved against ``base``."""
+    from cosim.scheduler_address import TLS_OPTIONS
+    from cosim.settings import check_table
+
+    if tls is None:
+        return None
+    if not isinstance(tls, dict):
+        raise ScenarioError("sweep.tls must be a table { ca_file, cert, key }")
+    check_table(tls, dict.fromkeys(TLS_OPTIONS, str), "sweep.tls")
+    return {k: str(base / v) for k, v in tls.items()}
 
 
 def run_sweep(
@@ -227,17 +243,25 @@ def run_sweep(
     scheduler: str | None = None,
     workers: int | None = None,
     quiet: bool = True,
+    tls: dict[str, str] | None = None,
 ) -> SweepSummary:
     """Run every combination of ``path``'s [sweep] and write ``sweep.csv`` (+ plots)."""
-    return run_plan(plan_sweep(path, overrides), out_dir, scheduler, workers, quiet)
+    return run_plan(plan_sweep(path, overrides), out_dir, scheduler, workers, quiet, tls)
 
 
 def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str | None = None,
-             workers: int | None = None, quiet: bool = True) -> SweepSummary:
+             workers: int | None = None, quiet: bool = True,
+             tls: dict[str, str] | None = None) -> SweepSummary:
     """Run a planned sweep on Dask (a local cluster, or ``scheduler``'s) and write the sweep
     directory: one run directory per distinct run (written by the client from what the worker
-    returns), ``sweep.csv``, ``sweep.json`` and the plots."""
+    returns), ``sweep.csv``, ``sweep.json`` and the plots.  ``tls``: the certificate files of a
+    ``tls://`` scheduler (``ca_file``, ``cert``, ``key``; each given one replaces the plan's
+    ``[sweep] tls`` entry)."""
+    from cosim.scheduler_address import tls_security
     from cosim.shipping import write_back
+
+    given = {k: v for k, v in (tls or {}).items() if v}
+    security = tls_security(scheduler, {**(plan.tls or {}), **given})  # before anything is written
 
     out = Path(out_dir) if out_dir else Path("results") / f"{plan.name}_sweep"
     out.mkdir(parents=True, exist_ok=True)
@@ -249,7 +273,7 @@ def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str 
         if (run_dirs[i] / "scenario.toml").is_file():  # the worker's copy names its own cache paths
             write_scenario(plan.scenarios[i], run_dirs[i] / "scenario.toml")
 
-    results = _execute(plan, scheduler, workers, quiet, done)
+    results = _execute(plan, scheduler, workers, quiet, done, security)
     rows = []
     for labels, i in plan.rows:
         res = results[i]
@@ -291,7 +315,8 @@ def _write_table(table: Path, rows: list[dict]) -> Path:
     return table
 
 
-def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done) -> dict[int, dict]:
+def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done,
+             security=None) -> dict[int, dict]:
     """Submit every job (its files scattered once per digest) and gather the results."""
     try:
         from dask.distributed import Client, LocalCluster, as_completed
@@ -312,7 +337,7 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
         warning = plain_remote(scheduler)
         if warning:
             _log.warning("%s", warning)
-        client = Client(scheduler)
+        client = Client(scheduler, security=security)
     else:
         from cosim.main_guard import unguarded_call
 

@@ -71,11 +71,11 @@ def test_build_reuse_and_rebuild(project):
     assert not any("__pycache__" in n for n in names)
     assert run_scaler(first, 1.5) == pytest.approx(3.0)
 
-    mtime = first.stat().st_mtime_ns
+    inode = first.stat().st_ino  # a rebuild replaces the file (its mtime is the cache's use clock)
     (pkg_dir / "__pycache__").mkdir(exist_ok=True)  # byte code is not part of the key
     (pkg_dir / "__pycache__" / "gain.cpython-311.pyc").write_bytes(b"\0junk")
     again = build_fmu(script, packages=(pkg,))
-    assert again == first and again.stat().st_mtime_ns == mtime  # reused, not rebuilt
+    assert again == first and again.stat().st_ino == inode  # reused, not rebuilt
 
     # a change of physics (package source) rebuilds under a new key
     (pkg_dir / "gain.py").write_text("GAIN = 5.0\n")

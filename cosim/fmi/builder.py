@@ -5,7 +5,8 @@ packages (copied as pythonfmu project files, so the FMU's Python can ``import co
 and pythonfmu itself into an ``.fmu``.  The result is cached in ``$COSIM_FMU_CACHE`` (default
 ``~/.cache/cosim/fmus``) under a key hashing the script, every file of the packages (sources and
 data, not ``__pycache__``), the build options and the pythonfmu version: a change of physics
-rebuilds, an unchanged source tree reuses the file.  Builds go to a private temporary directory
+rebuilds, an unchanged source tree reuses the file (the cache stays within its size budget,
+least recently used FMUs evicted first: ``cosim.fmu_cache``).  Builds go to a private temporary directory
 and are moved into place with an atomic rename, so concurrent builders never see a partial file.
 """
 from __future__ import annotations
@@ -26,6 +27,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
+from cosim import fmu_cache
 from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
 from cosim.fmi.model_structure import declare_initial_unknowns
@@ -184,7 +186,7 @@ def build_fmu(
     digest = source_hash(script, packages, {**opts, **declared} if units or display_units
                          or step_constraint or limits else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
-    if target.is_file() and not force:
+    if target.is_file() and not force and fmu_cache.use(target):
         return target
 
     # pythonfmu imports the script by its stem (it must find this file, not a module of that name
@@ -219,4 +221,6 @@ def build_fmu(
             if limits:
                 declare_limits(out, limits)
             os.replace(out, target)  # atomic on one file system
+    fmu_cache.use(target)
+    fmu_cache.evict()  # within COSIM_FMU_CACHE_MAX_BYTES, least recently used first
     return target

@@ -129,7 +129,7 @@ def unpack(path: Path) -> Path:
         if not (path / SSD_NAME).is_file():
             raise SSPError(f"{path}: folder without {SSD_NAME}")
         return path
-    from cosim import limits
+    from cosim import fmu_cache, limits
 
     try:
         limits.regular_file(path, "SSP", "COSIM_MAX_ARCHIVE_BYTES")
@@ -140,7 +140,7 @@ def unpack(path: Path) -> Path:
     from cosim.fmi.builder import cache_dir
 
     target = cache_dir() / "ssp" / f"{path.stem}-{_digest(path)}"
-    if (target / SSD_NAME).is_file():
+    if (target / SSD_NAME).is_file() and fmu_cache.use(target):
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.stem}-", dir=target.parent))
@@ -158,6 +158,8 @@ def unpack(path: Path) -> Path:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    fmu_cache.use(target)
+    fmu_cache.evict()
     return target
 
 
