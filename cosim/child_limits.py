@@ -90,12 +90,20 @@ def apply_limits() -> None:
         resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + CPU_GRACE_S))
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds of every child this process has reaped: at least the dead child's own (a
+    SIGKILL below the limit was not the CPU limit's)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def limit_note(pid: int, returncode: int | None, memory_limit_mib: float | None,
                cpu_limit_s: float | None) -> str:
-    """' (cpu_limit_s = N reached)' for a child ended by SIGXCPU (or SIGKILL, under a CPU
-    limit), ' (memory_limit_mib = N reached)' when its address space came within 25 % of its
+    """' (cpu_limit_s = N reached)' for a child ended by SIGXCPU (or by SIGKILL, under a CPU
+    limit, once the reaped children used that much CPU), ' (memory_limit_mib = N reached)' when its address space came within 25 % of its
     limit (read from /proc while it lives, else assumed for a death by a signal), else ''."""
-    if cpu_limit_s is not None and returncode in (-signal.SIGXCPU, -signal.SIGKILL):
+    if cpu_limit_s is not None and (returncode == -signal.SIGXCPU or (
+            returncode == -signal.SIGKILL and _children_cpu_s() >= cpu_limit_s)):
         return f" (cpu_limit_s = {cpu_limit_s:g} reached)"
     if memory_limit_mib is None:
         return ""

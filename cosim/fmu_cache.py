@@ -46,12 +46,15 @@ def use(path: str | Path) -> bool:
     path = Path(path)
     key = str(path)
     if key in _held and _same(_held[key], path):
-        os.utime(path)
+        _touch(path)
         return True
     fd = _open(path)
     if fd is None:
         return False
-    fcntl.flock(fd, fcntl.LOCK_SH)  # waits only while an evictor removes it
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)  # waits only while an evictor removes it
+    except OSError:  # a file system without locks: the entry is used unprotected
+        pass
     if not _same(fd, path):
         os.close(fd)
         return False
@@ -59,8 +62,16 @@ def use(path: str | Path) -> bool:
     if old is not None:
         os.close(old)
     _held[key] = fd
-    os.utime(path)
+    _touch(path)
     return True
+
+
+def _touch(path: Path) -> None:
+    """The entry's modification time -> now (a cache this user may not write keeps its times)."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
 
 
 def entries(root: Path) -> list[Path]:
@@ -87,8 +98,8 @@ def _remove(path: Path) -> bool:
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return False  # in use
+        except OSError:
+            return False  # in use (or a file system without locks: nothing is evicted)
         if not _same(fd, path):
             return False
         if path.is_dir():

@@ -35,3 +35,14 @@ def faulty(dest: Path, at_instantiate: int = 0) -> Path:
     xml = Template((SOURCES / "faulty.xml").read_text()).substitute(guid=guid, model_identifier=ident)
     defines = {"GUID": f'"{guid}"', **({"AT_INSTANTIATE": str(at_instantiate)} if at_instantiate else {})}
     return _pack(dest, ident, "linux64", "faulty.c", xml, defines)
+
+
+def faulty_or_skip(tmp_path_factory, at_instantiate: int = 0) -> Path:
+    """``faulty`` into a fresh temporary folder for a pytest fixture; skips without gcc."""
+    import pytest
+    from c_fmus import GccMissing
+
+    try:
+        return faulty(tmp_path_factory.mktemp(f"faulty{at_instantiate}"), at_instantiate)
+    except GccMissing as exc:
+        pytest.skip(str(exc))

@@ -9,18 +9,13 @@ import csv
 import math
 
 import pytest
-from faulty_fmus import SPIN, SPIN_IGNORING_SIGXCPU, faulty, write_scenario
+from faulty_fmus import SPIN, SPIN_IGNORING_SIGXCPU, faulty_or_skip, write_scenario
 from hostile import cosim, leftovers, one_line
 
 
 @pytest.fixture(scope="module")
 def faulty_fmu(tmp_path_factory):
-    from c_fmus import GccMissing
-
-    try:
-        return faulty(tmp_path_factory.mktemp("faulty"))
-    except GccMissing as exc:
-        pytest.skip(str(exc))
+    return faulty_or_skip(tmp_path_factory)
 
 
 def run(tmp, sc):

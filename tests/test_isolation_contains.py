@@ -12,17 +12,12 @@ import time
 
 import psutil
 import pytest
-from faulty_fmus import faulty, write_scenario
+from faulty_fmus import faulty_or_skip, write_scenario
 from hostile import _limit_memory, cosim, leftovers, one_line, private_env
 
 
 def _build(tmp_path_factory, mode):
-    from c_fmus import GccMissing
-
-    try:
-        return faulty(tmp_path_factory.mktemp(f"at_instantiate{mode}"), at_instantiate=mode)
-    except GccMissing as exc:
-        pytest.skip(str(exc))
+    return faulty_or_skip(tmp_path_factory, mode)
 
 
 @pytest.fixture(scope="module")

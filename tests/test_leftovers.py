@@ -11,18 +11,13 @@ import time
 import zipfile
 
 import pytest
-from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty, write_scenario
+from faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty_or_skip, write_scenario
 from hostile import _limit_memory, cosim, leftovers, one_line, private_env
 
 
 @pytest.fixture(scope="module")
 def faulty_fmu(tmp_path_factory):
-    from c_fmus import GccMissing
-
-    try:
-        return faulty(tmp_path_factory.mktemp("faulty"))
-    except GccMissing as exc:
-        pytest.skip(str(exc))
+    return faulty_or_skip(tmp_path_factory)
 
 
 def run(tmp, sc, *extra):
@@ -66,19 +61,23 @@ def test_a_setup_error_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
     assert leftovers(tmp_path) == []
 
 
-@pytest.mark.parametrize("isolation", ["process", "none"])
-def test_sigterm_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
-    sc = write_scenario(tmp_path, faulty_fmu, 0, stop_time=1e5,
-                        component=f'isolation = "{isolation}"')
-    out = tmp_path / "out"
+def _long_run(tmp, fmu, isolation: str) -> subprocess.Popen:
+    """``cosim run`` of a very long run in a process of its own, once it has written rows."""
+    sc = write_scenario(tmp, fmu, 0, stop_time=1e5, component=f'isolation = "{isolation}"')
+    out = tmp / "out"
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(sc), "--out", str(out),
-                             "--quiet", "--no-plots", "--yes"], env=private_env(tmp_path),
+                             "--quiet", "--no-plots", "--yes"], env=private_env(tmp),
                             stderr=subprocess.PIPE, text=True, preexec_fn=_limit_memory)
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 120:
-        if (out / "results.csv").exists() and (out / "results.csv").read_text().count("\n") > 3:
-            break
+    while time.monotonic() - t0 < 120 and not (
+            (out / "results.csv").exists() and (out / "results.csv").read_text().count("\n") > 3):
         time.sleep(0.05)
+    return proc
+
+
+@pytest.mark.parametrize("isolation", ["process", "none"])
+def test_sigterm_leaves_no_unpacked_fmu(tmp_path, faulty_fmu, isolation):
+    proc = _long_run(tmp_path, faulty_fmu, isolation)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
@@ -94,16 +93,7 @@ def test_the_next_run_removes_what_a_sigkilled_master_left(tmp_path, faulty_fmu,
 
     from cosim.scratch import start_time
 
-    sc = write_scenario(tmp_path, faulty_fmu, 0, stop_time=1e5,
-                        component=f'isolation = "{isolation}"')
-    out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(sc), "--out", str(out),
-                             "--quiet", "--no-plots", "--yes"], env=private_env(tmp_path),
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_limit_memory)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120 and not (
-            (out / "results.csv").exists() and (out / "results.csv").read_text().count("\n") > 3):
-        time.sleep(0.05)
+    proc = _long_run(tmp_path, faulty_fmu, isolation)
     proc.kill()
     proc.communicate(timeout=60)
     left = leftovers(tmp_path)

@@ -13,12 +13,12 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
+from dask_processes import scheduler_address, stop
+
 from cosim.cli import main
 from cosim.runner import run_scenario
 from cosim.sweep import plan_sweep, run_plan
@@ -57,27 +57,17 @@ def cluster(tmp_path):
                                "--dashboard-address", ":0", "--no-show"], cwd=home, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        for _ in range(600):
-            if sf.is_file() and sf.stat().st_size:
-                break
-            time.sleep(0.1)
+        address = scheduler_address(sf)
         procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(sf), "--nworkers", "1",
                                        "--nthreads", "1", "--no-dashboard", "--local-directory", str(home)],
                                       cwd=home, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from dask.distributed import Client
 
-        address = json.loads(sf.read_text())["address"]
         with Client(address, timeout="60s") as c:
             c.wait_for_workers(1, timeout=120)
         yield address, tmp_path / "worker_cache"
     finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs)
 
 
 def test_sweep_runs_on_a_worker_that_cannot_see_the_client_files(client_dir, cluster, tmp_path):

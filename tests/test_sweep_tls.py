@@ -12,11 +12,11 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from conftest import TINY_SWEEP
+from dask_processes import scheduler_address, stop
 
 from cosim.cli import main
 
@@ -76,11 +76,7 @@ def tls_cluster(tmp_path_factory, certs):
                                "127.0.0.1:0", "--no-show", *_tls(certs, "cluster")], cwd=tmp,
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        for _ in range(600):
-            if sf.is_file() and sf.stat().st_size:
-                break
-            time.sleep(0.1)
-        address = json.loads(sf.read_text())["address"]
+        address = scheduler_address(sf)
         assert address.startswith("tls://127.0.0.1:")
         procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads",
                                        "1", "--no-dashboard", "--local-directory", str(tmp),
@@ -97,13 +93,7 @@ def tls_cluster(tmp_path_factory, certs):
             c.wait_for_workers(1, timeout=120)
         yield address
     finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs)
 
 
 @pytest.mark.parametrize("given", ["options", "table"])
