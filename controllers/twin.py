@@ -41,6 +41,9 @@ class TwinSettings:
                             "{ \"components.ctrl.parameters.learning_rate\" = 0.0 }")
     label: str = setting("twin", doc="the twin's name: its folder and the suffix of its figures")
 
+    #: settings that are scenario overrides (their paths are shipped: ``cosim.path_keys``)
+    OVERRIDES = ("set",)
+
     def __post_init__(self):
         if not self.set:
             raise ValueError("'set' must change at least one key")

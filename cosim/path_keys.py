@@ -10,7 +10,9 @@ A scenario names files only through its *path-typed* keys:
 - a controller's reduced model: ``parameters.model_parameters.fmu`` of ``model = "fmu"``, and
   the file of ``parameters.model = "path/to/file.py:function"``;
 - ``procedure.settings.<key>`` for the ``path=True`` fields of the procedure's ``Settings``
-  (an attribute of its entry point), else the naming convention.
+  (an attribute of its entry point), else the naming convention; and within the settings its
+  ``Settings.OVERRIDES`` names (dotted scenario key -> value, as the ``twin`` procedure's
+  ``set``), each value that lands on a path-typed key of the scenario.
 
 ``path_slots(scenario)`` lists them as ``(table, key)`` pairs of the scenario dict, so that a
 caller reads or replaces each value in place.  Any other string is text, whatever it names: a
@@ -58,16 +60,53 @@ def component_path_keys(spec: dict) -> tuple[str, ...] | None:
         return None
 
 
-def procedure_path_keys(name: object) -> tuple[str, ...] | None:
-    """The path-valued settings a registered procedure declares (None: the convention)."""
+def _procedure(name: object):
+    """The registered procedure ``name`` (None when there is none)."""
     from cosim import registry
 
     if not isinstance(name, str):
         return None
     try:
-        return _declared(registry.lookup("procedure", name))
+        return registry.lookup("procedure", name)
     except InputError:
         return None
+
+
+def procedure_path_keys(name: object) -> tuple[str, ...] | None:
+    """The path-valued settings a registered procedure declares (None: the convention)."""
+    proc = _procedure(name)
+    return None if proc is None else _declared(proc)
+
+
+def _tables(value) -> list[dict]:
+    """Every table in a TOML value (itself included)."""
+    if isinstance(value, dict):
+        return [value] + [t for v in value.values() for t in _tables(v)]
+    if isinstance(value, list):
+        return [t for v in value for t in _tables(v)]
+    return []
+
+
+def override_slots(scenario: dict, overrides: dict) -> Iterator[tuple[dict, str]]:
+    """The path-typed entries of ``overrides`` (dotted key -> value, such as the ``twin``
+    procedure's ``set``): ``(overrides, key)`` for a string that lands on a path-typed key, and
+    the slots inside a table it sets."""
+    import copy
+
+    from cosim.scenario import set_dotted
+
+    probe = copy.deepcopy({k: v for k, v in scenario.items() if k != "procedure"})
+    for key, value in overrides.items():
+        try:
+            set_dotted(probe, key, value)  # the value itself, not a copy: found again below
+        except InputError:
+            continue
+    inside = {id(t) for v in overrides.values() for t in _tables(v)}
+    for table, key in path_slots(probe):
+        if id(table) in inside:
+            yield table, key
+        else:
+            yield from ((overrides, k) for k, v in overrides.items() if table[key] is v)
 
 
 def is_path_key(key: str, declared: tuple[str, ...] | None) -> bool:
@@ -109,3 +148,7 @@ def path_slots(scenario: dict) -> Iterator[tuple[dict, str]]:
         settings = proc["settings"]
         declared = procedure_path_keys(proc.get("name"))
         yield from _strings(settings, [k for k in settings if is_path_key(k, declared)])
+        cls = getattr(_procedure(proc.get("name")), "Settings", None)
+        for name in getattr(cls, "OVERRIDES", ()):  # settings that are scenario overrides
+            if isinstance(settings.get(name), dict):
+                yield from override_slots(scenario, settings[name])

@@ -7,6 +7,7 @@ import csv
 import hashlib
 import math
 import shutil
+from pathlib import Path
 
 import pytest
 from c_fmus import built, dahlquist
@@ -97,5 +98,32 @@ def test_path_keys_of_models_and_procedures_are_shipped_and_other_strings_are_no
     assert job.beside == {"heli.fmu": hashlib.sha256(b"PK-not-really").hexdigest()}
     assert job.scenario["components"]["plant"]["parameters"]["note"] == str(tmp_path / "secret.txt")
     twin = pack({"base_dir": str(tmp_path), "procedure": {"name": "twin", "settings": {
-        "label": "secret.txt", "set": {}}}}, blobs)
+        "label": "secret.txt", "set": {"description": "secret.txt"}}}}, blobs)
     assert twin.files == {} and twin.beside == {}
+
+
+def test_the_paths_a_twin_sets_are_shipped(tmp_path, monkeypatch):
+    """The ``twin`` procedure's ``set`` overrides keys of the scenario: a value that lands on a
+    path-typed key (an FMU, a table source's file inside a component table it adds) travels,
+    one that lands on the description does not; the worker sees its own paths."""
+    from cosim.shipping import unpack
+
+    for name, data in (("other.fmu", b"PK-other"), ("t.csv", b"time,y\n0,1\n"),
+                       ("secret.txt", b"secret")):
+        (tmp_path / name).write_bytes(data)
+    twin_set = {"components.plant.fmu": str(tmp_path / "other.fmu"), "description": "secret.txt",
+                "components.extra": {"source": "table", "parameters": {"file": "t.csv"}}}
+    sc = {"base_dir": str(tmp_path), "name": "x",
+          "components": {"plant": {"fmu": str(tmp_path / "other.fmu")}},
+          "procedure": {"name": "twin", "settings": {"set": twin_set}}}
+    blobs: dict[str, bytes] = {}
+    job = pack(sc, blobs)
+    assert sorted(blobs.values()) == [b"PK-other", b"time,y\n0,1\n"]
+    shipped = job.scenario["procedure"]["settings"]["set"]
+    assert shipped["components.plant.fmu"].startswith(PREFIX) and shipped["description"] == "secret.txt"
+    assert job.beside == {"t.csv": hashlib.sha256(b"time,y\n0,1\n").hexdigest()}
+    monkeypatch.setenv("COSIM_WORKER_CACHE", str(tmp_path / "worker-cache"))
+    local = unpack(job, blobs, tmp_path / "worker")
+    fmu = Path(local["procedure"]["settings"]["set"]["components.plant.fmu"])
+    assert fmu.read_bytes() == b"PK-other" and (tmp_path / "worker-cache") in fmu.parents
+    assert (tmp_path / "worker" / "t.csv").read_bytes() == b"time,y\n0,1\n"
