@@ -16,10 +16,10 @@ import hashlib
 import json
 import re
 import shutil
-import tempfile
 from pathlib import Path
 
 from cosim.scenario import ScenarioError, load_scenario
+from cosim.scratch import scratch_tree
 
 _SCRIPT = '''"""{doc}"""
 import json
@@ -114,8 +114,8 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
            f"(exported by cosim export-fmu)")
     text = _SCRIPT.format(doc=doc, ident=ident, cls=f"{cls.__module__}:{cls.__qualname__}",
                           name=component, params=json.dumps(params, sort_keys=True))
-    with tempfile.TemporaryDirectory(prefix="cosim-export-") as tmp:
-        script = Path(tmp) / f"{ident}.py"
+    with scratch_tree("export") as tmp:
+        script = tmp / f"{ident}.py"
         script.write_text(text)
         built = build_fmu(script, packages=_bundled_packages(),
                           options={"canGetAndSetFMUstate": False, "canSerializeFMUstate": False})

@@ -12,7 +12,9 @@ failed).
 - ``evict()``: while the entries total more than ``COSIM_FMU_CACHE_MAX_BYTES`` (default 2 GiB,
   ``cosim.limits``), the least recently used one that no process holds (an exclusive
   ``flock`` without waiting succeeds) is removed.  Called after each new entry, which its
-  maker holds first, so a new entry is never the one evicted.
+  maker holds first, so a new entry is never the one evicted.  The partial entries of a
+  process killed while it built or unpacked one (hidden, owner-tagged: ``cosim.scratch``) go
+  first.
 """
 from __future__ import annotations
 
@@ -20,6 +22,8 @@ import fcntl
 import os
 import shutil
 from pathlib import Path
+
+from cosim.scratch import owner_tag, sweep
 
 #: the entries this process holds: path -> open descriptor (with its shared lock)
 _held: dict[str, int] = {}
@@ -103,7 +107,7 @@ def _remove(path: Path) -> bool:
         if not _same(fd, path):
             return False
         if path.is_dir():
-            gone = path.with_name(f".evicted-{path.name}-{os.getpid()}")
+            gone = path.with_name(f".evicted-{path.name}-{owner_tag()}-0")
             os.replace(path, gone)  # readers see the entry or nothing, never half of it
             shutil.rmtree(gone, ignore_errors=True)
         else:
@@ -120,6 +124,9 @@ def evict(root: Path | None = None) -> list[Path]:
     from cosim.limits import limit
 
     root = cache_dir() if root is None else root
+    for folder in (root, root / "ssp"):  # partial entries of killed processes
+        if folder.is_dir():
+            sweep(folder)
     budget = limit("COSIM_FMU_CACHE_MAX_BYTES")
     sized = []
     for p in entries(root):

@@ -8,6 +8,8 @@ The caller removes the folder when it is done.  A master ended by SIGKILL cannot
 ``scratch_dir`` of every later process removes each folder of that pattern in the root whose
 owner no longer runs (no such process, or one that started at another time: a reused id).
 Nothing else is deleted: not a file, not a folder of another pattern, not a live process's.
+Partial cache entries (an FMU being built, an SSP being unpacked) carry the same owner tag in a
+hidden name (``scratch_dir(label, where=cache folder)``) and are swept with the cache.
 """
 from __future__ import annotations
 
@@ -15,10 +17,13 @@ import os
 import re
 import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-#: a scratch folder's name: cosim-<label>-<pid>.<start>-<mkdtemp's random suffix>
-_NAME = re.compile(r"^cosim-.+-(\d+)\.(\d+)-\w+$")
+#: a scratch folder's name: cosim-<label>-<pid>.<start>-<mkdtemp's random suffix>, or
+#: .<label>-<pid>.<start>-<suffix> for a partial entry inside a cache folder
+_NAME = re.compile(r"^(?:cosim-|\.).+-(\d+)\.(\d+)-\w+$")
 _swept: set[str] = set()
 
 
@@ -80,12 +85,31 @@ def sweep(folder: Path) -> list[Path]:
     return gone
 
 
-def scratch_dir(label: str) -> str:
-    """A new scratch folder for ``label`` (its owner: this process); the stale folders of
-    killed processes are removed first, once per process and root."""
+def owner_tag() -> str:
+    """``<pid>.<start>`` of this process, as scratch folder names carry it."""
     pid = os.getpid()
-    where = root()
-    if where is not None and str(where) not in _swept:
-        _swept.add(str(where))
-        sweep(where)
-    return tempfile.mkdtemp(prefix=f"cosim-{label}-{pid}.{start_time(pid) or 0}-", dir=where)
+    return f"{pid}.{start_time(pid) or 0}"
+
+
+def scratch_dir(label: str, where: Path | None = None) -> str:
+    """A new scratch folder for ``label`` (its owner: this process); the stale folders of
+    killed processes are removed first, once per process and root.  ``where``: a cache folder
+    instead of the root, for a partial entry (a hidden name, ``.<label>-<owner>-XXXXXXXX``,
+    swept by ``cosim.fmu_cache.evict``)."""
+    if where is not None:
+        return tempfile.mkdtemp(prefix=f".{label}-{owner_tag()}-", dir=where)
+    folder = root()
+    if folder is not None and str(folder) not in _swept:
+        _swept.add(str(folder))
+        sweep(folder)
+    return tempfile.mkdtemp(prefix=f"cosim-{label}-{owner_tag()}-", dir=folder)
+
+
+@contextmanager
+def scratch_tree(label: str, where: Path | None = None) -> Iterator[Path]:
+    """``scratch_dir`` as a context: the folder, removed at the end."""
+    path = Path(scratch_dir(label, where))
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)

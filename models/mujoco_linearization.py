@@ -27,7 +27,6 @@ differences then give the slope across the kink, so linearise away from them.
 from __future__ import annotations
 
 import json
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -36,6 +35,7 @@ import numpy as np
 from cosim.errors import InputError
 from cosim.models.fmu_reduced import state_list_error
 from cosim.models.linear_model import LinearModel, central_differences
+from cosim.scratch import scratch_tree
 
 #: relative central-difference step
 STEP = 1e-6
@@ -48,7 +48,7 @@ def load_wrapped(path: Path):
     from cosim.fmus.mujoco_slave import MANIFEST, MODEL_FOLDER, layout
 
     prefix = f"resources/{MODEL_FOLDER}/"
-    with tempfile.TemporaryDirectory(prefix="cosim-mjlin-") as tmp, zipfile.ZipFile(path) as z:
+    with scratch_tree("mjlin") as tmp, zipfile.ZipFile(path) as z:
         z.extractall(tmp, [n for n in z.namelist() if n.startswith(prefix)])
         folder = Path(tmp) / prefix
         manifest = json.loads((folder / MANIFEST).read_text())

@@ -135,3 +135,22 @@ def test_unpacked_ssps_stay_within_the_budget(tmp_path, two_ssps):
     finally:
         holder.close()
     assert sorted(fmu_cache.entries(cache)) == sorted([first, second])
+
+
+def test_partial_entries_of_killed_processes_are_swept(tmp_path):
+    """An FMU build or SSP unpacking killed half-way leaves a hidden, owner-tagged folder; the
+    next eviction removes it, not a live process's nor a hidden folder without a tag."""
+    from cosim.scratch import start_time
+
+    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    dead, me = int(done.stdout), os.getpid()
+    cache = tmp_path / "cache"
+    (cache / "ssp").mkdir(parents=True)
+    stale = [cache / f".build-plant-{dead}.1-abcd1234", cache / "ssp" / f".two-{dead}.1-x_y"]
+    kept = [cache / f".build-plant-{me}.{start_time(me)}-live0001", cache / ".build-x"]
+    for folder in stale + kept:
+        folder.mkdir()
+        (folder / "part.fmu").write_bytes(b"p")
+    assert fmu_cache.evict(cache) == []          # no entry over budget ...
+    assert [p.exists() for p in stale + kept] == [False, False, True, True]  # ... partials swept

@@ -15,7 +15,6 @@ import hashlib
 import importlib.util
 import os
 import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -33,6 +32,7 @@ from cosim.fmi.loading import contained_imports
 from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
+from cosim.scratch import scratch_tree
 
 #: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
 DEFAULT_OPTIONS = {
@@ -193,8 +193,7 @@ def build_fmu(
     # already imported, e.g. by an FMU of an older build loaded in this process) and leaves the
     # script folder on sys.path and the script in sys.modules
     with contained_imports(script.stem):
-        with tempfile.TemporaryDirectory(prefix=f".build-{script.stem}-", dir=cache_dir()) as tmp:
-            tmp = Path(tmp)
+        with scratch_tree(f"build-{script.stem}", cache_dir()) as tmp:
             src = tmp / "src"
             src.mkdir()
             _stage_packages(packages, src)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -130,6 +129,7 @@ def unpack(path: Path) -> Path:
             raise SSPError(f"{path}: folder without {SSD_NAME}")
         return path
     from cosim import fmu_cache, limits
+    from cosim.scratch import scratch_dir
 
     try:
         limits.regular_file(path, "SSP", "COSIM_MAX_ARCHIVE_BYTES")
@@ -143,7 +143,7 @@ def unpack(path: Path) -> Path:
     if (target / SSD_NAME).is_file() and fmu_cache.use(target):
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.stem}-", dir=target.parent))
+    tmp = Path(scratch_dir(path.stem, target.parent))  # owner-tagged: swept if we are killed
     try:
         try:  # limits, sizes and member names checked before and while unpacking
             limits.extract(path, tmp, "SSP")

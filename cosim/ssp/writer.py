@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.scenario import ScenarioError, load_scenario, parse_connection
+from cosim.scratch import scratch_tree
 from cosim.ssp.reader import NS, SSD_NAME
 from cosim.ssp.schema import validate
 from cosim.units import variable_unit
@@ -136,8 +137,8 @@ def write_ssp(scenario: str | Path, out: str | Path, overrides: list[str] = (),
     """Export the FMU components of a scenario file (or SSP) and their connections to ``out``;
     with ``controllers`` its controllers and sources too, each packaged by ``cosim export-fmu``
     (so that the whole closed loop runs in another SSP tool)."""
-    with tempfile.TemporaryDirectory(prefix="cosim-export-ssp-") as tmp:
-        return _write(scenario, Path(out), list(overrides), Path(tmp) if controllers else None)
+    with scratch_tree("export-ssp") as tmp:
+        return _write(scenario, Path(out), list(overrides), tmp if controllers else None)
 
 
 def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -> ExportSummary:
