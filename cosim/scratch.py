@@ -1,8 +1,9 @@
 """Scratch folders (an unpacked FMU, an isolated child's TMPDIR, a worker's run): named by the
 process that owns them, so that those of a process killed outright are found and removed.
 
-``scratch_dir(label)`` makes ``<tmp>/cosim-<uid>/cosim-<label>-<pid>.<start>-XXXXXXXX``: one
-root per user (mode 0700, owned by the user, never a symbolic link), the owner's process id and
+``scratch_dir(label)`` makes ``<tmp>/cosim-<uid>-<ns>/cosim-<label>-<pid>.<start>-XXXXXXXX``: one
+root per user and PID namespace (``root_name``; mode 0700, owned by the user, never a symbolic
+link), the owner's process id and
 its start time (clock ticks since boot, ``/proc/<pid>/stat``; 0 where there is no ``/proc``).
 The caller removes the folder when it is done.  A master ended by SIGKILL cannot: the first
 ``scratch_dir`` of every later process removes each folder of that pattern in the root whose
@@ -49,10 +50,21 @@ def _exists(pid: int) -> bool:
     return True
 
 
+def root_name() -> str:
+    """``cosim-<uid>``, with ``-<pid namespace>`` on Linux: processes of another PID namespace
+    (another container sharing the temporary folder) have roots of their own, so that no process
+    takes a live process it cannot see for a dead one."""
+    try:
+        ns = os.readlink("/proc/self/ns/pid").split("[", 1)[1].rstrip("]")
+    except (OSError, IndexError):
+        return f"cosim-{os.getuid()}"
+    return f"cosim-{os.getuid()}-{ns}"
+
+
 def root() -> Path | None:
-    """``<tmp>/cosim-<uid>`` (created 0700), or None when that name is taken by something that
+    """``<tmp>/<root_name()>`` (created 0700), or None when that name is taken by something that
     is not this user's own folder (then scratch folders go into the temporary directory)."""
-    path = Path(tempfile.gettempdir()) / f"cosim-{os.getuid()}"
+    path = Path(tempfile.gettempdir()) / root_name()
     try:
         path.mkdir(mode=0o700, exist_ok=True)
         st = os.lstat(path)

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from cosim.scratch import root_name
+
 ROOT = Path(__file__).resolve().parents[1]
 #: address-space limit of the child (bytes): a normal run needs well under 2 GiB
 MEMORY_LIMIT = 3 << 30
@@ -41,7 +43,7 @@ def leftovers(tmp: Path) -> list[str]:
     """What the child left in its temporary folder (inside cosim's scratch root there, not the
     root itself) and in the SSP part of its cache."""
     found = sorted(os.listdir(tmp / "tmp")) if (tmp / "tmp").is_dir() else []
-    mine = f"cosim-{os.getuid()}"  # cosim.scratch's root: kept, its folders are not
+    mine = root_name()  # cosim.scratch's root: kept, its folders are not
     if mine in found:
         found.remove(mine)
         found += sorted(f"{mine}/{n}" for n in os.listdir(tmp / "tmp" / mine))

@@ -4,7 +4,6 @@ are never pooled, and a pool belongs to one thread."""
 from __future__ import annotations
 
 import gc
-import os
 import subprocess
 import sys
 import threading
@@ -15,6 +14,7 @@ import pytest
 
 import cosim
 from cosim.fmi import loading, pool
+from cosim.scratch import root_name
 
 fmpy = pytest.importorskip("fmpy")
 
@@ -113,4 +113,4 @@ def test_idle_instances_are_freed_at_exit(pendulum_fmu, tmp_path):
     assert done.returncode == 0, done.stderr
     folder = Path(done.stdout.strip())
     assert folder.name.startswith("cosim-plant-") and not folder.exists()
-    assert folder.parent.name == f"cosim-{os.getuid()}"  # cosim.scratch's root
+    assert folder.parent.name == root_name()  # cosim.scratch's root

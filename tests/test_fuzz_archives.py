@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cosim.errors import InputError
+from cosim.scratch import root_name
 
 NAMES = st.sampled_from(["modelDescription.xml", "SystemStructure.ssd", "binaries/linux64/m.so",
                          "resources/a.txt", "../up.txt", "/abs.txt", "a/../../b.txt", "c:\\x",
@@ -85,7 +86,7 @@ def test_hostile_fmu_archives_are_accepted_or_refused_in_one_line(monkeypatch, m
             folder = loading.unpack(fmu, "m")
         except InputError as exc:
             assert "\n" not in str(exc)
-            scratch = root / "tmp" / f"cosim-{os.getuid()}"  # cosim.scratch's root stays
+            scratch = root / "tmp" / root_name()  # cosim.scratch's root stays
             assert os.listdir(root / "tmp") == [scratch.name] and os.listdir(scratch) == []
         else:
             total = sum(f.stat().st_size for f in Path(folder).rglob("*") if f.is_file())

@@ -91,13 +91,13 @@ def test_the_next_run_removes_what_a_sigkilled_master_left(tmp_path, faulty_fmu,
     folder whose process id now belongs to a process started at another time goes."""
     import os
 
-    from cosim.scratch import start_time
+    from cosim.scratch import root_name, start_time
 
     proc = _long_run(tmp_path, faulty_fmu, isolation)
     proc.kill()
     proc.communicate(timeout=60)
     left = leftovers(tmp_path)
-    mine = f"cosim-{os.getuid()}"
+    mine = root_name()
     assert left and all(n.startswith(f"{mine}/cosim-") and f"-{proc.pid}." in n for n in left), left
     scratch = tmp_path / "tmp" / mine
     me, start = os.getpid(), start_time(os.getpid())
