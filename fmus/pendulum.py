@@ -1,16 +1,61 @@
-"""The bundled pendulum plant FMU (registered as ``pendulum`` in ``cosim.plants``)."""
+"""The bundled pendulum plant FMU (registered as ``pendulum`` in ``cosim.plants``).
+
+``build()``: the plant as scenarios use it -- the compiled FMU (``build_compiled``), or the
+pythonfmu FMU (``build_python``) where no C compiler is found.  Both have the same variables,
+units and integration (RK4 sub-steps of ``internal_step``, ``fmus/pendulum_slave.py``).
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.fmi.builder import build_fmu
-
 SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
 
 
-def build(force: bool = False) -> Path:
-    """Path of the (cached) pendulum FMU, built from ``fmus/pendulum_slave.py`` + ``models``."""
+def build_python(force: bool = False) -> Path:
+    """Path of the (cached) pythonfmu pendulum FMU, from ``fmus/pendulum_slave.py`` + ``models``."""
+    from cosim.fmi.builder import build_fmu
     from cosim.fmus.pendulum_slave import DISPLAY_UNITS, UNITS
 
     return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus.runtime"), units=UNITS,
                      display_units=DISPLAY_UNITS, force=force)
+
+
+def casadi_functions() -> list:
+    """The CasADi Functions compiled into the C FMU: ``plant_sub(x, u, p, h)`` (one RK4 sub-step,
+    the twin's ``rk4_function`` sub-step) and ``plant_f(x, u, p)`` (the dynamics)."""
+    import casadi as ca
+
+    from cosim.fmus.pendulum_slave import PARAM_NAMES
+    from cosim.models.integrators import rk4_function
+    from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics
+
+    x = ca.SX.sym("x", len(STATE_NAMES))
+    u = ca.SX.sym("u", 1)
+    p = ca.SX.sym("p", len(PARAM_NAMES))
+    params = PendulumParams(**{name: p[i] for i, name in enumerate(PARAM_NAMES)})
+    f = ca.Function("plant_f", [x, u, p], [dynamics(x, u, params)])
+    return [rk4_function(f, 1, "plant_sub"), f]
+
+
+def build_compiled(force: bool = False) -> Path:
+    """Path of the (cached) compiled pendulum FMU (FMI 2.0 CS, C, ``cosim.fmi.cbuild``)."""
+    from cosim.fmi.cbuild import CPlant, build_c_fmu
+    from cosim.fmus.compiled import C_DIR, SHELL, rk4_defines
+    from cosim.fmus.pendulum_slave import DERIVATIVE_NAMES, INITIAL_NAMES, PARAM_NAMES
+    from cosim.models.pendulum import CONTROL_NAMES, STATE_NAMES
+
+    def defines(refs):
+        return rk4_defines(refs, states=STATE_NAMES, initial=INITIAL_NAMES,
+                           derivatives=DERIVATIVE_NAMES, inputs=CONTROL_NAMES,
+                           parameters=PARAM_NAMES)
+
+    plant = CPlant("pendulum", build_python(), (*SHELL, C_DIR / "rk4_plant.c"),
+                   casadi_functions, defines, "pendulum")
+    return build_c_fmu(plant, force=force)
+
+
+def build(force: bool = False) -> Path:
+    """Path of the pendulum FMU scenarios use: compiled, or pythonfmu without a C compiler."""
+    from cosim.fmus.compiled import compiled_or_twin
+
+    return compiled_or_twin(lambda: build_compiled(force), lambda: build_python(force), "pendulum")

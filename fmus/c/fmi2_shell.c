@@ -1,0 +1,316 @@
+/* Generic FMI 2.0 Co-Simulation shell around one plant (plant.h; built by cosim.fmi.cbuild).
+
+   Behaviour follows the project's pythonfmu plant slaves (cosim.fmus.runtime.StartOutputs):
+   - outputs read in initialisation mode are those of the start values set so far (recomputed
+     after any set there), and leaving initialisation mode computes them from the final values;
+   - inputs and parameters may be set in any mode (tunable parameters take effect at the next
+     step), outputs may not be set;
+   - a step that fails (non-finite state, bad parameter) returns fmi2Error, logs why and leaves
+     the outputs unchanged;  a negative step size is an error, a zero one does nothing;
+   - the FMU state (fmi2GetFMUstate / serialisation) is every variable and the plant's work. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "plant.h"
+
+enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_ERROR };
+
+typedef struct {
+    PlantData d;
+    int mode;
+    int stale;                      /* outputs must be recomputed from the start values */
+    int logging;
+    double time;
+    char *name;
+    fmi2CallbackFunctions cb;
+} Instance;
+
+static void log_msg(Instance *c, fmi2Status status, const char *category, const char *fmt, ...) {
+    char buf[1024];
+    va_list ap;
+    if (!c->cb.logger) return;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", buf);
+}
+
+static void reset_data(Instance *c) {
+    memset(&c->d, 0, sizeof c->d);
+    memcpy(c->d.r, PLANT_START, sizeof c->d.r);
+    c->mode = MODE_INSTANTIATED;
+    c->stale = 0;
+    c->time = 0.0;
+}
+
+static fmi2Status refresh(Instance *c) {
+    char msg[512] = "";
+    if (!c->stale) return fmi2OK;
+    c->stale = 0;
+    if (plant_start_outputs(&c->d, msg, sizeof msg)) {
+        log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- common functions */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    (void)n; (void)cats;
+    ((Instance *)comp)->logging = on;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean logging) {
+    Instance *c;
+    (void)location; (void)visible;
+    if (type != fmi2CoSimulation) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                              "this FMU supports Co-Simulation only");
+        return NULL;
+    }
+    if (guid && strcmp(guid, PLANT_GUID) != 0) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                              "GUID %s does not match this FMU's %s", guid, PLANT_GUID);
+        return NULL;
+    }
+    c = (Instance *)calloc(1, sizeof(Instance));
+    if (!c) return NULL;
+    c->name = (char *)malloc(strlen(name ? name : "") + 1);
+    if (!c->name) { free(c); return NULL; }
+    strcpy(c->name, name ? name : "");
+    if (functions) c->cb = *functions;
+    c->logging = logging;
+    reset_data(c);
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component comp) {
+    Instance *c = (Instance *)comp;
+    if (!c) return;
+    free(c->name);
+    free(c);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tol_defined, fmi2Real tol,
+                               fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop) {
+    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+    ((Instance *)comp)->time = start;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
+    Instance *c = (Instance *)comp;
+    c->mode = MODE_INIT;
+    c->stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
+    Instance *c = (Instance *)comp;
+    char msg[512] = "";
+    if (plant_check_parameters(&c->d, msg, sizeof msg)) {
+        log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+        c->mode = MODE_ERROR;
+        return fmi2Error;
+    }
+    c->stale = 1;
+    c->mode = MODE_STEP;
+    return refresh(c);
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp) {
+    ((Instance *)comp)->mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component comp) {
+    reset_data((Instance *)comp);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- values */
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    Instance *c = (Instance *)comp;
+    size_t i;
+    if (n && c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
+    for (i = 0; i < n; i++) {
+        if (vr[i] >= PLANT_N_REAL) {
+            log_msg(c, fmi2Error, "logStatusError", "no Real variable with value reference %u", vr[i]);
+            return fmi2Error;
+        }
+        value[i] = c->d.r[vr[i]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
+    Instance *c = (Instance *)comp;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (vr[i] >= PLANT_N_REAL || !PLANT_SETTABLE[vr[i]]) {
+            log_msg(c, fmi2Error, "logStatusError", "value reference %u cannot be set", vr[i]);
+            return fmi2Error;
+        }
+        c->d.r[vr[i]] = value[i];
+    }
+    if (n && c->mode == MODE_INIT) c->stale = 1;
+    return fmi2OK;
+}
+
+static fmi2Status no_such(fmi2Component comp, size_t n, const char *kind) {
+    if (!n) return fmi2OK;
+    log_msg((Instance *)comp, fmi2Error, "logStatusError", "this FMU has no %s variables", kind);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    (void)vr; (void)v; return no_such(c, n, "Integer");
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    (void)vr; (void)v; return no_such(c, n, "Boolean");
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    (void)vr; (void)v; return no_such(c, n, "String");
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+    (void)vr; (void)v; return no_such(c, n, "Integer");
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+    (void)vr; (void)v; return no_such(c, n, "Boolean");
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+    (void)vr; (void)v; return no_such(c, n, "String");
+}
+
+/* ---------------------------------------------------------------- FMU state */
+typedef struct { PlantData d; int stale; double time; } Saved;
+
+fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
+    Instance *c = (Instance *)comp;
+    Saved *s = *state ? (Saved *)*state : (Saved *)malloc(sizeof(Saved));
+    if (!s) return fmi2Error;
+    s->d = c->d;
+    s->stale = c->stale;
+    s->time = c->time;
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
+    Instance *c = (Instance *)comp;
+    const Saved *s = (const Saved *)state;
+    if (!s) return fmi2Error;
+    c->d = s->d;
+    c->stale = s->stale;
+    c->time = s->time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
+    (void)comp;
+    if (state && *state) { free(*state); *state = NULL; }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size) {
+    (void)comp; (void)state;
+    *size = sizeof(Saved);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    (void)comp;
+    if (size < sizeof(Saved) || !state) return fmi2Error;
+    memcpy(bytes, state, sizeof(Saved));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
+    Saved *s;
+    if (size != sizeof(Saved)) {
+        log_msg((Instance *)comp, fmi2Error, "logStatusError", "serialized state of %lu bytes, expected %lu",
+                (unsigned long)size, (unsigned long)sizeof(Saved));
+        return fmi2Error;
+    }
+    s = (Saved *)malloc(sizeof(Saved));
+    if (!s) return fmi2Error;
+    memcpy(s, bytes, sizeof(Saved));
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real dv[], fmi2Real dz[]) {
+    (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+    log_msg((Instance *)comp, fmi2Error, "logStatusError", "no directional derivatives");
+    return fmi2Error;
+}
+
+/* ---------------------------------------------------------------- Co-Simulation */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr; (void)order; (void)value;
+    return no_such(comp, n, "interpolated input");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr; (void)order; (void)value;
+    return no_such(comp, n, "output derivative");
+}
+
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean new_step) {
+    Instance *c = (Instance *)comp;
+    char msg[512] = "";
+    (void)new_step;
+    if (c->mode != MODE_STEP) {
+        log_msg(c, fmi2Error, "logStatusError", "fmi2DoStep outside step mode");
+        return fmi2Error;
+    }
+    if (h <= 0.0) {
+        if (h == 0.0) return fmi2OK;
+        log_msg(c, fmi2Error, "logStatusError", "negative step size %g s", h);
+        return fmi2Error;
+    }
+    if (plant_do_step(&c->d, t, h, msg, sizeof msg)) {
+        log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+        return fmi2Error;
+    }
+    c->d.stepped = 1;
+    c->time = t + h;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component comp) { (void)comp; return fmi2Error; }
+
+fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value) {
+    (void)comp; (void)s; *value = fmi2OK; return fmi2OK;
+}
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value) {
+    Instance *c = (Instance *)comp;
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = c->time;
+    return fmi2OK;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value) {
+    (void)comp; (void)s; (void)value; return fmi2Discard;
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value) {
+    (void)comp; (void)s; *value = fmi2False; return fmi2Discard;
+}
+fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value) {
+    (void)comp; (void)s; (void)value; return fmi2Discard;
+}

@@ -1,0 +1,50 @@
+"""Compiled (C) plant FMUs of the bundled plants, with the pythonfmu twin as the fallback.
+
+``compiled_or_twin(build_compiled, build_twin, name)``: the compiled FMU when a C compiler is
+there (built lazily on first use and cached, ``cosim.fmi.cbuild``), else the pythonfmu twin with
+one warning line.  ``rk4_defines(...)``: the value-reference tables of ``fmus/c/rk4_plant.c``.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+#: the C sources shipped with the bundled plants
+C_DIR = Path(__file__).with_name("c")
+#: the generic FMI 2.0 Co-Simulation shell (every compiled plant)
+SHELL = (C_DIR / "fmi2_shell.c", C_DIR / "plant.h")
+
+log = logging.getLogger("cosim")
+_warned: set[str] = set()
+
+
+def compiled_or_twin(build_compiled: Callable[[], Path], build_twin: Callable[[], Path],
+                     name: str) -> Path:
+    """The compiled FMU of plant ``name``, or (no C compiler) its pythonfmu twin with one
+    warning per process."""
+    from cosim.fmi.cbuild import compiler
+
+    if compiler() is None:
+        if name not in _warned:
+            _warned.add(name)
+            log.warning("no C compiler (gcc): plant %s runs as its pythonfmu FMU", name)
+        return build_twin()
+    return build_compiled()
+
+
+def rk4_defines(refs: Mapping[str, int], *, states: Sequence[str], initial: Sequence[str],
+                derivatives: Sequence[str], inputs: Sequence[str], parameters: Sequence[str],
+                internal_step: str = "internal_step") -> str:
+    """The ``RK4_*`` lines of plant_table.h for ``fmus/c/rk4_plant.c`` (value references of the
+    named variables; KeyError names a variable the twin does not have)."""
+    from cosim.fmi.cbuild import c_array
+
+    lines = [f"#define RK4_NX {len(states)}\n#define RK4_NU {len(inputs)}\n"
+             f"#define RK4_NP {len(parameters)}\n"
+             f"#define RK4_VR_INTERNAL_STEP {refs[internal_step]}\n"
+             f'#define RK4_INPUT_LABEL "{inputs[0] if inputs else "-"}"\n']
+    for key, names in (("X", states), ("INIT", initial), ("DX", derivatives), ("U", inputs),
+                       ("P", parameters)):
+        lines.append(c_array(f"RK4_VR_{key}", [refs[n] for n in names]))
+    return "".join(lines)
