@@ -108,9 +108,10 @@ def failing_fmu(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def pendulum_fmu() -> Path:
-    from cosim.fmus.pendulum import build
+    """The pythonfmu pendulum FMU (scenarios' ``plant = "pendulum"`` is the compiled one)."""
+    from cosim.fmus.pendulum import build_python
 
-    return build()
+    return build_python()
 
 
 def run_cli(*args: str, cwd: Path | None = None):

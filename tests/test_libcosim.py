@@ -1,4 +1,4 @@
-"""The pendulum FMU gives the same open-loop trajectory in fmpy (FMU2Slave) and in OSP libcosim
+"""The pendulum FMU (compiled and pythonfmu) gives the same open-loop trajectory in fmpy (FMU2Slave) and in OSP libcosim
 (libcosimpy), and both agree with scipy solve_ivp."""
 from __future__ import annotations
 
@@ -28,11 +28,11 @@ START = {"theta1_0": 0.08, "theta2_0": -0.03, "v_0": 0.1}
 MISMATCH = {"k1": 2.0, "c2": 0.05, "cart_friction": 0.3}
 
 
-@pytest.fixture(scope="module")
-def fmu_path(tmp_path_factory):
-    from cosim.fmus.pendulum import build
+@pytest.fixture(scope="module", params=["compiled", "python"])
+def fmu_path(request):
+    from cosim.fmus import pendulum
 
-    return build()
+    return pendulum.build_compiled() if request.param == "compiled" else pendulum.build_python()
 
 
 def run_fmpy(path):

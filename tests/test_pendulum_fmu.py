@@ -17,11 +17,11 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def fmu_path(tmp_path_factory):
-    from cosim.fmus.pendulum import build
+@pytest.fixture(scope="module", params=["compiled", "python"])
+def fmu_path(request):
+    from cosim.fmus import pendulum
 
-    return build()
+    return pendulum.build_compiled() if request.param == "compiled" else pendulum.build_python()
 
 
 class Plant:
@@ -97,7 +97,11 @@ def test_model_description(fmu_path):
     assert md.coSimulation.canHandleVariableCommunicationStepSize
     assert md.coSimulation.canGetAndSetFMUstate
     names = zipfile.ZipFile(fmu_path).namelist()
-    assert "resources/cosim/models/pendulum.py" in names
+    if "sources/plant_casadi.c" in names:  # compiled: no Python inside
+        assert not any(n.endswith(".py") for n in names)
+        assert "binaries/linux64/Pendulum.so" in names
+    else:
+        assert "resources/cosim/models/pendulum.py" in names
 
 
 def test_open_loop_matches_solve_ivp(fmu_path):

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 #: bump when the generated files or the compile command change (part of the cache key)
-C_BUILD_VERSION = 1
+C_BUILD_VERSION = 2
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -116,8 +116,6 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
     with zipfile.ZipFile(plant.twin) as z:
         description = ET.fromstring(z.read("modelDescription.xml"))
     identifier, refs, table = describe(description, guid)
-    (root / "modelDescription.xml").write_bytes(
-        ET.tostring(description, encoding="UTF-8", xml_declaration=True))
     for path in plant.sources:
         shutil.copy(path, src / Path(path).name)
     for name in _HEADERS:
@@ -127,6 +125,11 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
         table(plant.work, plant.label) + plant.defines(refs) + "\n#endif\n")
     sources = sorted(p.name for p in src.glob("*.c"))
     (src / "buildDescription.xml").write_text(build_description(identifier, sources))
+    listed = ET.SubElement(description.find("CoSimulation"), "SourceFiles")  # FMI 2.0 sec. 4.3.1
+    for name in sources:
+        ET.SubElement(listed, "File", name=name)
+    (root / "modelDescription.xml").write_bytes(
+        ET.tostring(description, encoding="UTF-8", xml_declaration=True))
     return identifier
 
 

@@ -1,0 +1,147 @@
+"""The compiled (C) plant FMUs against their pythonfmu twins: same model description, same
+outputs to 1e-10 through the same FMI call sequence in fmpy (start-value reads in initialisation
+mode, variable steps, a tunable parameter changed mid-run, FMU state rolled back), fmpy's
+validation, a binary rebuilt from the FMU's own sources, and the fallback without a compiler."""
+from __future__ import annotations
+
+import logging
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from cosim.fmi.cbuild import compiler
+
+pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+
+#: plant -> (module, start values, input values per step, tunable changed mid-run)
+CASES = {
+    "pendulum": ("cosim.fmus.pendulum", {"theta1_0": 0.1, "theta2_0": -0.05, "k1": 3.0,
+                                         "c2": 0.1, "cart_friction": 0.2, "internal_step": 3e-3},
+                 lambda k: {"force": 4.0 * np.sin(0.3 * k)}, ("k2", 5.0)),
+}
+STEPS = [0.01, 0.0137, 0.002, 0.025, 0.01] * 8        # s, variable communication steps
+TOL = 1e-10
+
+
+def _module(plant):
+    import importlib
+
+    return importlib.import_module(CASES[plant][0])
+
+
+class Driver:
+    """fmpy FMU2Slave with values by name."""
+
+    def __init__(self, path, tmp):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp)),
+                           modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="p")
+        self.s.instantiate()
+
+    def set(self, values):
+        self.s.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+
+    def get(self, names):
+        return np.array(self.s.getReal([self.vr[n] for n in names]))
+
+
+def _trajectory(path, plant, tmp):
+    """Outputs after initialisation-mode reads and every step of the scripted call sequence."""
+    _, start, inputs, (tunable, value) = CASES[plant]
+    d = Driver(path, tmp)
+    d.s.setupExperiment(startTime=0.0)
+    d.s.enterInitializationMode()
+    rows = [d.get(d.outputs)]               # outputs of the defaults
+    d.set(start)
+    rows.append(d.get(d.outputs))           # outputs of the start values set so far
+    d.set(inputs(0))
+    d.s.exitInitializationMode()
+    rows.append(d.get(d.outputs))
+    t, saved = 0.0, None
+    for k, h in enumerate(STEPS):
+        if k == 10:
+            d.set({tunable: value})
+        if k == 20:
+            saved = d.s.getFMUstate()
+        d.set(inputs(k))
+        d.s.doStep(t, h)
+        t += h
+        rows.append(d.get(d.outputs))
+    d.s.setFMUstate(saved)                  # back to step 20: repeat its step
+    d.set(inputs(20))
+    d.s.doStep(sum(STEPS[:20]), STEPS[20])
+    rows.append(d.get(d.outputs))
+    d.s.freeFMUstate(saved)
+    d.s.terminate()
+    d.s.freeInstance()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("plant", sorted(CASES))
+def test_compiled_matches_its_twin(plant, tmp_path):
+    m = _module(plant)
+    a = _trajectory(m.build_compiled(), plant, tmp_path / "c")
+    b = _trajectory(m.build_python(), plant, tmp_path / "py")
+    assert np.all(np.isfinite(b)) and np.max(np.abs(b)) > 0
+    assert np.max(np.abs(a - b) / (1.0 + np.abs(b))) <= TOL
+    np.testing.assert_array_equal(a[-1], a[3 + 20])   # the rolled-back step repeats step 20
+
+
+def _table(path):
+    md = read_model_description(str(path))
+    return [(v.name, v.valueReference, v.causality, v.variability, v.initial, v.start,
+             v.declaredType, v.unit, v.displayUnit) for v in md.modelVariables]
+
+
+@pytest.mark.parametrize("plant", sorted(CASES))
+def test_compiled_fmu_is_valid_and_has_the_twins_variables(plant):
+    m = _module(plant)
+    path = m.build_compiled()
+    assert validate_fmu(str(path)) == []
+    assert _table(path) == _table(m.build_python())
+    names = zipfile.ZipFile(path).namelist()
+    assert not any(n.endswith(".py") for n in names)
+    assert "sources/buildDescription.xml" in names
+
+
+@pytest.mark.parametrize("plant", sorted(CASES))
+def test_sources_build_the_same_binary(plant, tmp_path):
+    """fmpy's CMake build of the FMU's sources/ (as on another platform) gives the same run."""
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        pytest.skip("no cmake")
+    m = _module(plant)
+    path = m.build_compiled()
+    unzipped = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as z:
+        z.extractall(unzipped)
+    shutil.rmtree(unzipped / "binaries")
+    build_dir = tmp_path / "build"
+    build_dir.mkdir()
+    build_platform_binary(unzipped, build_dir)
+    rebuilt = tmp_path / "rebuilt.fmu"
+    shutil.make_archive(str(rebuilt.with_suffix("")), "zip", unzipped)
+    rebuilt.with_suffix(".zip").rename(rebuilt)
+    a = _trajectory(rebuilt, plant, tmp_path / "a")
+    b = _trajectory(path, plant, tmp_path / "b")
+    assert np.max(np.abs(a - b) / (1.0 + np.abs(b))) <= TOL
+
+
+def test_no_compiler_falls_back_to_the_twin_with_one_warning(monkeypatch, caplog):
+    from cosim.fmus import compiled, pendulum
+
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    monkeypatch.setattr(compiled, "_warned", set())
+    with caplog.at_level(logging.WARNING, logger="cosim"):
+        first, second = pendulum.build(), pendulum.build()
+    assert first == second == pendulum.build_python()
+    assert [r.getMessage() for r in caplog.records].count(
+        "no C compiler (gcc): plant pendulum runs as its pythonfmu FMU") == 1
