@@ -115,11 +115,18 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_build_fmus(args) -> int:
+    import inspect
+
     from cosim import registry
 
     for name in registry.names("plant"):
-        path = registry.lookup("plant", name)()
-        print(f"{name}: {path}")
+        build = registry.lookup("plant", name)
+        if args.kind == "default":
+            print(f"{name}: {build()}")
+        elif "kind" in inspect.signature(build).parameters:
+            print(f"{name}: {build(kind=args.kind)}")
+        else:
+            print(f"{name}: no {args.kind} FMU (this plant has one kind)")
     return EXIT_OK
 
 
@@ -187,6 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_report(sub)
 
     b = sub.add_parser("build-fmus", help="build (or find in the cache) every bundled plant FMU")
+    b.add_argument("--kind", choices=("default", "c", "python"), default="default",
+                   help="c: the compiled (C) FMUs, python: the pythonfmu FMUs, default: the ones "
+                        "scenarios use (compiled where there is one and a C compiler)")
     b.set_defaults(func=cmd_build_fmus)
 
     from cosim import registry

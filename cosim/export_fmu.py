@@ -9,6 +9,8 @@ key); the FMU builds its heavy objects when it is instantiated and set up.  The 
 needs the project's dependencies (numpy, casadi, ...) and pythonfmu, as every pythonfmu FMU does.
 
 CLI: ``cosim export-fmu scenario.toml --component ctrl --out Ctrl.fmu [--set key=value ...]``.
+``cosim export-fmu --plant NAME --out Plant.fmu [--kind c|python]`` copies a bundled plant's FMU
+(``export_plant``; default the compiled one: C sources and a linux64 binary, no Python inside).
 """
 from __future__ import annotations
 
@@ -124,6 +126,28 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     return out
 
 
+def export_plant(name: str, out: str | Path, kind: str = "c") -> Path:
+    """Copy the bundled plant ``name``'s FMU of ``kind`` ("c" or "python") to ``out``;
+    UnknownNameError for an unknown plant, ScenarioError for "c" of a plant with no compiled FMU
+    (its builder takes no ``kind``: a pythonfmu FMU only)."""
+    import inspect
+
+    from cosim import registry
+
+    build = registry.lookup("plant", name)
+    if "kind" in inspect.signature(build).parameters:
+        path = build(kind=kind)
+    elif kind == "python":
+        path = build()
+    else:
+        raise ScenarioError(f"plant {name} has no compiled FMU; --kind python exports its "
+                            "pythonfmu FMU")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(path, out)
+    return out
+
+
 # ------------------------------------------------------------------------------------- CLI
 def add_scenario_arguments(p) -> None:
     """The scenario file and its ``--set`` overrides (shared with ``export-ssp``)."""
@@ -138,8 +162,12 @@ def add_cli(subparsers) -> None:
         description="Package a configured controller (LQR, PID, turbine PI, NMPC, neural control, "
                     "...) of a scenario as an FMI 2.0 Co-Simulation FMU (pythonfmu) with its "
                     "settings baked in.")
-    add_scenario_arguments(p)
-    p.add_argument("--component", required=True, help="name of the component to export")
+    p.add_argument("file", nargs="?", help="scenario TOML (or SSP); not with --plant")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
+    p.add_argument("--component", help="name of the component to export")
+    p.add_argument("--plant", help="a bundled plant (cosim list) to export instead of a component")
+    p.add_argument("--kind", choices=("c", "python"), default="c",
+                   help="with --plant: c = compiled FMU (default), python = pythonfmu FMU")
     p.add_argument("--out", required=True, help="FMU file to write (its stem is the model identifier)")
     p.add_argument("--fmi", default="2", help="FMI version of the FMU: 2 (3 is refused: pythonfmu builds FMI 2.0 only)")
     p.set_defaults(func=run_cli)
@@ -147,6 +175,17 @@ def add_cli(subparsers) -> None:
 
 def run_cli(args) -> int:
     """Export and print the FMU's path (bad input raises ScenarioError: exit code 2)."""
+    if args.plant:
+        if args.file or args.component:
+            raise ScenarioError("export-fmu takes either --plant NAME or a scenario file and "
+                                "--component, not both")
+        if str(args.fmi) != "2":
+            raise ScenarioError(f"--fmi {args.fmi}: the bundled plants' FMUs are FMI 2.0 only; "
+                                "use --fmi 2")
+        print(f"cosim: wrote {export_plant(args.plant, args.out, args.kind)}")
+        return 0
+    if not (args.file and args.component):
+        raise ScenarioError("export-fmu needs a scenario file and --component NAME (or --plant NAME)")
     if str(args.fmi) != "2":
         from importlib.metadata import version
 

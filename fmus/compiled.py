@@ -1,8 +1,9 @@
 """Compiled (C) plant FMUs of the bundled plants, with the pythonfmu twin as the fallback.
 
-``compiled_or_twin(build_compiled, build_twin, name)``: the compiled FMU when a C compiler is
-there (built lazily on first use and cached, ``cosim.fmi.cbuild``), else the pythonfmu twin with
-one warning line.  ``rk4_defines(...)``: the value-reference tables of ``fmus/c/rk4_plant.c``.
+``build_kind(kind, build_compiled, build_twin, name)``: the FMU of a plant builder's ``kind``
+argument -- "default": the compiled FMU when a C compiler is there (built lazily on first use and
+cached, ``cosim.fmi.cbuild``), else the pythonfmu twin with one warning line; "c": the compiled
+FMU; "python": the twin.  ``rk4_defines(...)``: the value-reference tables of ``fmus/c/rk4_plant.c``.
 """
 from __future__ import annotations
 
@@ -19,12 +20,21 @@ log = logging.getLogger("cosim")
 _warned: set[str] = set()
 
 
-def compiled_or_twin(build_compiled: Callable[[], Path], build_twin: Callable[[], Path],
-                     name: str) -> Path:
-    """The compiled FMU of plant ``name``, or (no C compiler) its pythonfmu twin with one
-    warning per process."""
+#: values of a plant builder's ``kind`` argument
+KINDS = ("default", "c", "python")
+
+
+def build_kind(kind: str, build_compiled: Callable[[], Path], build_twin: Callable[[], Path],
+               name: str) -> Path:
+    """The FMU of plant ``name`` of ``kind`` (see the module docstring); InputError for another
+    kind, RuntimeError for "c" without a C compiler."""
+    from cosim.errors import InputError
     from cosim.fmi.cbuild import compiler
 
+    if kind not in KINDS:
+        raise InputError(f"FMU kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind != "default":
+        return build_compiled() if kind == "c" else build_twin()
     if compiler() is None:
         if name not in _warned:
             _warned.add(name)

@@ -1,6 +1,6 @@
 """The bundled pendulum plant FMU (registered as ``pendulum`` in ``cosim.plants``).
 
-``build()``: the plant as scenarios use it -- the compiled FMU (``build_compiled``), or the
+``build(kind="default")``: the plant as scenarios use it -- the compiled FMU (``build_compiled``), or the
 pythonfmu FMU (``build_python``) where no C compiler is found.  Both have the same variables,
 units and integration (RK4 sub-steps of ``internal_step``, ``fmus/pendulum_slave.py``).
 """
@@ -54,8 +54,9 @@ def build_compiled(force: bool = False) -> Path:
     return build_c_fmu(plant, force=force)
 
 
-def build(force: bool = False) -> Path:
-    """Path of the pendulum FMU scenarios use: compiled, or pythonfmu without a C compiler."""
-    from cosim.fmus.compiled import compiled_or_twin
+def build(force: bool = False, kind: str = "default") -> Path:
+    """Path of the pendulum FMU of ``kind``: "default" (what scenarios use: compiled, or pythonfmu
+    without a C compiler), "c" or "python"."""
+    from cosim.fmus.compiled import build_kind
 
-    return compiled_or_twin(lambda: build_compiled(force), lambda: build_python(force), "pendulum")
+    return build_kind(kind, lambda: build_compiled(force), lambda: build_python(force), "pendulum")

@@ -1,0 +1,126 @@
+"""Cost per communication step of a compiled (C) plant FMU against its pythonfmu twin, in one run.
+
+    python benchmarks/compiled_fmu_step.py [--plant pendulum] [--steps 500] [--repeat 5] [--json]
+
+Both FMUs are driven the same way (set the inputs, doStep, read every output), interleaved
+repeat by repeat so the machine's load hits both alike; the best repeat of each is kept.  Two
+loops on each instance: fmpy's FMU2Slave methods (what an fmpy user pays: fmpy's own Python costs
+~10 us per call here) and a lean ctypes loop with preallocated arrays (the FMU's own cost plus
+about a microsecond of ctypes per call: what a compiled master such as libcosim pays).  Steps of 0.01 s (the quick start's) with the plant's default internal step
+(pendulum: 10 RK4 sub-steps of 1 ms per step).  Also reported: the time to load and
+instantiate each FMU up to the end of initialisation (once, the first repeat).
+Last line with ``--json``: one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import platform
+import subprocess
+import time
+from datetime import date
+
+H = 0.01  # s
+
+
+def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
+    """(seconds to load + initialise, seconds per step in fmpy's FMU2Slave loop, seconds per step
+    in a lean ctypes loop on the same instance) of ``steps`` steps each."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    t0 = time.perf_counter()
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    ins = [vr[n] for n in inputs]
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    t1 = time.perf_counter()
+    for k in range(steps):
+        fmu.setReal(ins, [math.sin(0.01 * k)] * len(ins))
+        fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+        fmu.getReal(outs)
+    t2 = time.perf_counter()
+    lean = lean_loop(fmu, ins, outs, steps)
+    fmu.terminate()
+    fmu.freeInstance()
+    return t1 - t0, (t2 - t1) / steps, lean
+
+
+def lean_loop(fmu, ins: list[int], outs: list[int], steps: int) -> float:
+    """Seconds per step of set inputs / doStep / get outputs called through ctypes with
+    preallocated arrays (what a compiled master pays: the FMU's own cost plus ~1 us of ctypes)."""
+    import ctypes as ct
+
+    dll, comp = fmu.dll, fmu.component
+    uint_n = ct.c_uint * len(ins)
+    set_real, do_step, get_real = dll.fmi2SetReal, dll.fmi2DoStep, dll.fmi2GetReal
+    set_real.argtypes = [ct.c_void_p, ct.POINTER(ct.c_uint), ct.c_size_t, ct.POINTER(ct.c_double)]
+    get_real.argtypes = set_real.argtypes
+    do_step.argtypes = [ct.c_void_p, ct.c_double, ct.c_double, ct.c_int]
+    in_vr, out_vr = uint_n(*ins), (ct.c_uint * len(outs))(*outs)
+    values, out_values = (ct.c_double * len(ins))(), (ct.c_double * len(outs))()
+    n_in, n_out, t_start = len(ins), len(outs), steps * H
+    t0 = time.perf_counter()
+    for k in range(steps):
+        for i in range(n_in):
+            values[i] = math.sin(0.01 * k)
+        set_real(comp, in_vr, n_in, values)
+        if do_step(comp, t_start + k * H, H, 1) != 0:
+            raise RuntimeError("doStep failed")
+        get_real(comp, out_vr, n_out, out_values)
+    return (time.perf_counter() - t0) / steps
+
+
+def machine() -> str:
+    """The CPU model name (``lscpu``)."""
+    out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+    return next((line.split(":", 1)[1].strip() for line in out.splitlines()
+                 if line.startswith("Model name")), platform.processor())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--plant", default="pendulum", choices=["pendulum"])
+    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    import cosim.fmi.builder  # noqa: F401  (before any pythonfmu FMU is loaded; see builder)
+
+    m = importlib.import_module(f"cosim.fmus.{args.plant}")
+    inputs = {"pendulum": ["force"]}[args.plant]
+    paths = {"compiled": str(m.build_compiled()), "pythonfmu": str(m.build_python())}
+    best = {(k, loop): math.inf for k in paths for loop in ("fmpy", "lean")}
+    setup: dict[str, float] = {}
+    for _ in range(args.repeat):
+        for kind, path in paths.items():
+            load, fmpy_step, lean_step = run(path, args.steps, inputs)
+            setup.setdefault(kind, load)
+            best[kind, "fmpy"] = min(best[kind, "fmpy"], fmpy_step)
+            best[kind, "lean"] = min(best[kind, "lean"], lean_step)
+    result = {"benchmark": "compiled_fmu_step", "plant": args.plant, "steps": args.steps,
+              "step_s": H, "repeat": args.repeat}
+    for kind in paths:
+        print(f"{kind:9s}: {best[kind, 'lean'] * 1e6:9.2f} us/step lean ctypes loop, "
+              f"{best[kind, 'fmpy'] * 1e6:9.2f} us/step fmpy FMU2Slave loop, load + "
+              f"initialisation {setup[kind] * 1e3:7.1f} ms")
+        result.update({f"{kind}_lean_us_per_step": best[kind, "lean"] * 1e6,
+                       f"{kind}_fmpy_us_per_step": best[kind, "fmpy"] * 1e6,
+                       f"{kind}_setup_ms": setup[kind] * 1e3})
+    for loop in ("lean", "fmpy"):
+        result[f"ratio_{loop}"] = best["pythonfmu", loop] / best["compiled", loop]
+        print(f"pythonfmu / compiled per step, {loop} loop: {result[f'ratio_{loop}']:.1f}")
+    if args.json:
+        print(json.dumps({**result, "machine": machine(), "date": date.today().isoformat()}))
+
+
+if __name__ == "__main__":
+    main()
