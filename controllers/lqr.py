@@ -51,20 +51,24 @@ def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     """The one LQR routine of the project: gain K (nu x nx) and Riccati solution S (nx x nx).
 
     A (nx x nx), B (nx x nu): xdot = A x + B u; Q (nx x nx) >= 0, R (nu x nu) > 0 (full
-    matrices).  dt None: continuous problem (python-control ``lqr``, the integral of
-    x'Qx + u'Ru); dt > 0 (s): discrete problem of the zero-order-hold discretisation
-    (``dlqr``, the sum).  ValueError for an unstabilisable pair or a bad dt.
+    matrices).  dt None: continuous problem (the integral of x'Qx + u'Ru); dt > 0 (s): discrete
+    problem of the zero-order-hold discretisation (the sum).  Solved by scipy's Riccati solvers
+    and K = R^-1 B'S (discrete: (B'SB + R)^-1 B'SA), what python-control's ``lqr`` / ``dlqr``
+    compute without slycot (importing python-control costs about a second: it imports
+    matplotlib).  ValueError for an unstabilisable pair or a bad dt.
     """
-    import control
+    from scipy.linalg import solve_continuous_are, solve_discrete_are
 
     try:
         if dt is None:
-            K, S, _ = control.lqr(A, B, Q, R)
+            S = solve_continuous_are(A, B, Q, R)
+            K = np.linalg.solve(R, B.T @ S)
         else:
             if not dt > 0:
                 raise ValueError(f"LQR: sample time must be > 0, got {dt}")
             Ad, Bd = zoh_discretize(A, B, float(dt))
-            K, S, _ = control.dlqr(Ad, Bd, Q, R)
+            S = solve_discrete_are(Ad, Bd, Q, R)
+            K = np.linalg.solve(Bd.T @ S @ Bd + R, Bd.T @ S @ Ad)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"LQR failed: {exc}") from exc
     return np.asarray(K, float).reshape(B.shape[1], A.shape[0]), np.asarray(S, float)

@@ -144,7 +144,12 @@ def cmd_describe(args) -> int:
     return describe(args.name, settings, sys.stdout)
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: the verbs defined here (a command line with one of them loads no plug-in command module)
+BUILT_IN = ("run", "sweep", "inspect", "list", "describe", "build-fmus")
+
+
+def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
+    """The ``cosim`` parser; ``plugins`` False: the built-in verbs only (``BUILT_IN``)."""
     p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
     p.add_argument("--version", action=_Version)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -199,6 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "scenarios use (compiled where there is one and a C compiler)")
     b.set_defaults(func=cmd_build_fmus)
 
+    if not plugins:
+        return p
     from cosim import registry
 
     for verb in registry.names("command"):  # verbs added by packages (entry points cosim.commands)
@@ -228,8 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     from cosim.settings import printable
 
     configure()
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(plugins=not argv or argv[0] not in BUILT_IN)
     if not argv:  # a command line without a command: what there is to run, as a usage error
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
