@@ -54,6 +54,34 @@ def _message(exc: BaseException) -> str:
     return str(exc)
 
 
+#: values of a bundled plant's ``fmu_kind`` key
+FMU_KINDS = ("default", "c", "python")
+
+
+def plant_fmu(spec: dict) -> Path:
+    """The FMU of a ``plant = NAME`` component spec: of its ``fmu_kind`` ("c": compiled,
+    "python": pythonfmu, "default": compiled where the plant has one and a C compiler is found).
+    Without ``fmu_kind``, a non-empty String parameter (a turbine's ``wind_field_file``) picks
+    "python": compiled FMUs take Real parameters only.  ScenarioError for a bad kind."""
+    import inspect
+
+    from cosim import registry
+
+    build = registry.lookup("plant", spec["plant"])
+    kind = spec.get("fmu_kind")
+    if kind is None and any(isinstance(v, str) and v for v in spec.get("parameters", {}).values()):
+        kind = "python"
+    if kind is None:
+        return Path(build())
+    if kind not in FMU_KINDS:
+        raise ScenarioError(f"fmu_kind must be one of {', '.join(FMU_KINDS)}, got {kind!r}")
+    if "kind" in inspect.signature(build).parameters:
+        return Path(build(kind=kind))
+    if kind == "c":
+        raise ScenarioError(f"plant {spec['plant']} has no compiled FMU (fmu_kind = \"c\")")
+    return Path(build())
+
+
 def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
     from cosim import registry
     from cosim.fmi import FMUComponent
@@ -64,13 +92,13 @@ def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
         if "fmu" in spec or "plant" in spec:
             if "plant" in spec:
                 with phase(f"building FMU {spec['plant']} (or finding it in the cache)"):
-                    fmu_path = Path(registry.lookup("plant", spec["plant"])())
+                    fmu_path = plant_fmu(spec)
             else:
                 fmu_path = Path(spec["fmu"])
             with phase(f"loading {fmu_path.name} for component '{name}'"):
                 return FMUComponent(name, fmu_path, parameters=params, interface=spec.get("interface"),
                                     rtol=spec.get("rtol", sim["rtol"]), feedthrough=spec.get("feedthrough"))
-        for bad in ("interface", "rtol"):
+        for bad in ("interface", "rtol", "fmu_kind"):
             if bad in spec:
                 raise ScenarioError(f"{where}.{bad} applies only to FMU components")
         kind = "controller" if "controller" in spec else "source"

@@ -57,6 +57,7 @@ COMPONENT_KINDS = ("fmu", "plant", "controller", "source")
 COMPONENT_KEYS = {
     "fmu": str,
     "plant": str,
+    "fmu_kind": str,
     "controller": str,
     "source": str,
     "parameters": dict,

@@ -148,13 +148,13 @@ def check_fmu_parameters(sc: dict, descriptions: dict[str, set[str]]) -> None:
     names per FMU path for the caller."""
     from fmpy import read_model_description
 
-    from cosim import registry
+    from cosim.build import plant_fmu
     from cosim.errors import did_you_mean
 
     for name, spec in sc.get("components", {}).items():
         if not spec.get("parameters") or not ("fmu" in spec or "plant" in spec):
             continue
-        path = spec["fmu"] if "fmu" in spec else str(registry.lookup("plant", spec["plant"])())
+        path = spec["fmu"] if "fmu" in spec else str(plant_fmu(spec))
         if path not in descriptions:
             try:
                 md = read_model_description(path, validate=False)

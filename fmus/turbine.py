@@ -2,7 +2,10 @@
 
 One slave script (``fmus/turbine_slave.py``) serves every turbine: ``build(turbine)`` writes a
 copy with its ``TURBINE = ...`` line set to the turbine name into the FMU cache (so each turbine
-gets its own cache key and FMU file) and builds it with ``models`` bundled.
+gets its own cache key and FMU file) and builds it with ``models`` bundled (``build_python``).
+``build_compiled(turbine)``: the compiled twin (C around CasADi-generated code of the same
+equations, ``fmus/c/turbine_plant.c``); ``build(turbine, kind=...)`` picks one ("default":
+compiled where a C compiler is found).
 """
 from __future__ import annotations
 
@@ -34,19 +37,91 @@ def slave_script(turbine: str) -> Path:
     return target
 
 
-def build(turbine: str = "nrel5mw", force: bool = False) -> Path:
-    """Path of the (cached) plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
+def build_python(turbine: str = "nrel5mw", force: bool = False) -> Path:
+    """Path of the (cached) pythonfmu plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
     from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
 
     return build_fmu(slave_script(turbine), packages=("cosim.models", "cosim.fmus.runtime"),
                      units=UNITS, display_units=DISPLAY_UNITS, force=force)
 
 
-def build_nrel5mw(force: bool = False) -> Path:
+def casadi_functions(turbine: str) -> list:
+    """The CasADi Functions compiled into the C FMU (``fmus/c/turbine_plant.c``): the twin's
+    ``plant_f`` (its expanded rhs), ``plant_out`` (outputs) and ``plant_aux`` (the inflow fixed
+    point's quasi-steady velocities and the loads of the statics)."""
+    import casadi as ca
+
+    from cosim.fmus.turbine_slave import _model
+
+    m = _model(turbine)
+    x = m.rhs.sx_in()
+    fns = [ca.Function("plant_f", x, m.rhs.call(x))]
+    for name, fn in (("plant_out", m.outputs), ("plant_aux", m.aux)):
+        args = fn.mx_in()
+        fns.append(ca.Function(name, args, fn.call(args)))
+    return fns
+
+
+def _defines(turbine: str, refs) -> str:
+    """The ``TB_*`` lines of plant_table.h: sizes, value references and the constants of
+    ``PlantModel.initial_state`` (as Python computes them, written to round-trip)."""
+    import math
+
+    import numpy as np
+
+    from cosim.fmi.cbuild import c_array
+    from cosim.models.turbine.bem import OYE_K
+    from cosim.models.turbine.params import turbine_params
+    from cosim.models.turbine.plant import INPUT_NAMES, NS, OUTPUT_NAMES, PARAM_NAMES
+    from cosim.models.turbine.structure import modal_props
+
+    p = turbine_params(turbine)
+    mp = modal_props(p)
+    n = 3 * p.blade.r.size
+    constants = {"GEAR_RATIO": p.gear_ratio, "COS_TILT": np.cos(p.shaft_tilt), "K_T": mp.k_T,
+                 "K_F": mp.k_f, "K_CF": mp.k_cf, "SHAFT_STIFFNESS": p.shaft_stiffness,
+                 "OYE_K": OYE_K, "TWO_PI": 2 * math.pi}
+    lines = [f"#define TB_NS {NS}\n#define TB_N {n}\n#define TB_NX {NS + 4 * n}\n"
+             f"#define TB_NY {len(OUTPUT_NAMES)}\n"]
+    lines += [f"#define TB_{k} {float(v)!r}\n" for k, v in constants.items()]
+    for name in ("rotor_speed_0", "pitch_0", "gen_torque_0", "azimuth_0", "init_steady",
+                 "internal_step"):
+        lines.append(f"#define TB_VR_{name.upper()} {refs[name]}\n")
+    lines.append(f"#define TB_VR_HOLD {refs['hold_rotor_speed']}\n")
+    for key, names in (("U", INPUT_NAMES), ("Q", PARAM_NAMES), ("Y", OUTPUT_NAMES)):
+        lines.append(c_array(f"TB_VR_{key}", [refs[k] for k in names]))
+    return "".join(lines)
+
+
+def build_compiled(turbine: str = "nrel5mw", force: bool = False) -> Path:
+    """Path of the (cached) compiled plant FMU of ``turbine`` (FMI 2.0 CS, C, ``cosim.fmi.cbuild``;
+    hub-point wind only: a ``wind_field_file`` needs ``build_python``)."""
+    from cosim.fmi.cbuild import CPlant, build_c_fmu
+    from cosim.fmus.compiled import C_DIR, SHELL
+    from cosim.models.turbine.params import turbine_params
+    from cosim.models.turbine.plant import NS
+
+    nx = NS + 4 * 3 * turbine_params(turbine).blade.r.size
+    plant = CPlant(f"turbine_{turbine}", build_python(turbine),
+                   (*SHELL, C_DIR / "turbine_plant.c"), lambda: casadi_functions(turbine),
+                   lambda refs: _defines(turbine, refs), turbine, work=nx + 3)
+    return build_c_fmu(plant, force=force)
+
+
+def build(turbine: str = "nrel5mw", force: bool = False, kind: str = "default") -> Path:
+    """Path of the plant FMU of ``turbine`` of ``kind`` ("default": compiled, or pythonfmu
+    without a C compiler; "c"; "python")."""
+    from cosim.fmus.compiled import build_kind
+
+    return build_kind(kind, lambda: build_compiled(turbine, force),
+                      lambda: build_python(turbine, force), turbine)
+
+
+def build_nrel5mw(force: bool = False, kind: str = "default") -> Path:
     """NREL 5-MW plant FMU."""
-    return build("nrel5mw", force=force)
+    return build("nrel5mw", force=force, kind=kind)
 
 
-def build_windpact15(force: bool = False) -> Path:
+def build_windpact15(force: bool = False, kind: str = "default") -> Path:
     """WindPACT 1.5 MW plant FMU (rotor derived from the 5-MW blade, see cosim.models.turbine.params)."""
-    return build("windpact15", force=force)
+    return build("windpact15", force=force, kind=kind)

@@ -23,15 +23,34 @@ CASES = {
     "pendulum": ("cosim.fmus.pendulum", {"theta1_0": 0.1, "theta2_0": -0.05, "k1": 3.0,
                                          "c2": 0.1, "cart_friction": 0.2, "internal_step": 3e-3},
                  lambda k: {"force": 4.0 * np.sin(0.3 * k)}, ("k2", 5.0)),
+    # near rated at 14 m/s, started at its steady inflow, pitch commands moving, icing mid-run
+    "nrel5mw": ("cosim.fmus.turbine", {"rotor_speed_0": 1.25, "pitch_0": 0.08,
+                                       "gen_torque_0": 40000.0, "azimuth_0": 0.3},
+                lambda k: {"wind_speed": 14.0 + np.sin(0.2 * k), "pitch_command": 0.08 + 0.01 * k,
+                           "gen_torque_command": 41000.0}, ("ice", 0.5)),
 }
 STEPS = [0.01, 0.0137, 0.002, 0.025, 0.01] * 8        # s, variable communication steps
 TOL = 1e-10
 
 
+class _Builders:
+    """build_compiled / build_python of a plant (a turbine's with its name bound)."""
+
+    def __init__(self, module, turbine=None):
+        self.m, self.args = module, (() if turbine is None else (turbine,))
+
+    def build_compiled(self):
+        return self.m.build_compiled(*self.args)
+
+    def build_python(self):
+        return self.m.build_python(*self.args)
+
+
 def _module(plant):
     import importlib
 
-    return importlib.import_module(CASES[plant][0])
+    module = importlib.import_module(CASES[plant][0])
+    return _Builders(module, plant if module.__name__.endswith("turbine") else None)
 
 
 class Driver:

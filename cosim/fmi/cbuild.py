@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 #: bump when the generated files or the compile command change (part of the cache key)
-C_BUILD_VERSION = 2
+C_BUILD_VERSION = 3
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -147,13 +147,15 @@ def describe(root: ET.Element, guid: str) -> tuple[str, dict[str, int], Callable
     cs.set("needsExecutionTool", "false")
     start, settable, refs = [], [], {}
     for k, sv in enumerate(root.iter("ScalarVariable")):
-        real = sv.find("Real")
-        if real is None or int(sv.get("valueReference")) != k:
-            raise ValueError(f"variable {sv.get('name')}: only Real variables with value "
-                             "references 0..n-1 are supported")
+        real, text = sv.find("Real"), sv.find("String")
+        if int(sv.get("valueReference")) != k or (real is None and (
+                text is None or text.get("start", "") != "" or sv.get("causality") != "parameter")):
+            raise ValueError(f"variable {sv.get('name')}: only Real variables and String "
+                             "parameters starting at '' with value references 0..n-1 are supported")
         refs[sv.get("name")] = k
-        start.append(float(real.get("start", "0")))
-        settable.append(0 if sv.get("causality") in ("output", "calculatedParameter") else 1)
+        start.append(0.0 if real is None else float(real.get("start", "0")))
+        settable.append(2 if real is None else
+                        0 if sv.get("causality") in ("output", "calculatedParameter") else 1)
 
     def head(work: int, label: str) -> str:
         values = ", ".join(repr(v) for v in start)

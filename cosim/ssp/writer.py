@@ -42,9 +42,9 @@ def _q(prefix: str, tag: str) -> str:
 def _fmu_path(spec: dict) -> Path:
     if "fmu" in spec:
         return Path(spec["fmu"])
-    from cosim import registry
+    from cosim.build import plant_fmu
 
-    return Path(registry.lookup("plant", spec["plant"])())
+    return plant_fmu(spec)
 
 
 def _typed(parent, prefix: str, var, value=None):

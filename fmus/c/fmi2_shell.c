@@ -146,7 +146,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     size_t i;
     if (n && c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
     for (i = 0; i < n; i++) {
-        if (vr[i] >= PLANT_N_REAL) {
+        if (vr[i] >= PLANT_N_REAL || PLANT_SETTABLE[vr[i]] == 2) {
             log_msg(c, fmi2Error, "logStatusError", "no Real variable with value reference %u", vr[i]);
             return fmi2Error;
         }
@@ -159,7 +159,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = (Instance *)comp;
     size_t i;
     for (i = 0; i < n; i++) {
-        if (vr[i] >= PLANT_N_REAL || !PLANT_SETTABLE[vr[i]]) {
+        if (vr[i] >= PLANT_N_REAL || PLANT_SETTABLE[vr[i]] != 1) {
             log_msg(c, fmi2Error, "logStatusError", "value reference %u cannot be set", vr[i]);
             return fmi2Error;
         }
@@ -181,8 +181,17 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
     (void)vr; (void)v; return no_such(c, n, "Boolean");
 }
+static int is_string(const fmi2ValueReference vr) {
+    return vr < PLANT_N_REAL && PLANT_SETTABLE[vr] == 2;
+}
+
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
-    (void)vr; (void)v; return no_such(c, n, "String");
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (!is_string(vr[i])) return no_such(c, n, "such String");
+        v[i] = "";
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
     (void)vr; (void)v; return no_such(c, n, "Integer");
@@ -191,7 +200,16 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     (void)vr; (void)v; return no_such(c, n, "Boolean");
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    (void)vr; (void)v; return no_such(c, n, "String");
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (!is_string(vr[i])) return no_such(c, n, "such String");
+        if (v[i] && v[i][0]) {
+            log_msg((Instance *)c, fmi2Error, "logStatusError", "String parameter %u = '%s': this "
+                    "compiled FMU takes only \"\" (use the plant's pythonfmu FMU)", vr[i], v[i]);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
 }
 
 /* ---------------------------------------------------------------- FMU state */
@@ -280,8 +298,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean ne
         log_msg(c, fmi2Error, "logStatusError", "fmi2DoStep outside step mode");
         return fmi2Error;
     }
-    if (h <= 0.0) {
-        if (h == 0.0) return fmi2OK;
+    if (!(h >= 0.0)) {
         log_msg(c, fmi2Error, "logStatusError", "negative step size %g s", h);
         return fmi2Error;
     }
@@ -289,7 +306,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean ne
         log_msg(c, fmi2Error, "logStatusError", "%s", msg);
         return fmi2Error;
     }
-    c->d.stepped = 1;
+    if (h > 0.0) c->d.stepped = 1;
     c->time = t + h;
     return fmi2OK;
 }

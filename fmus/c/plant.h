@@ -1,7 +1,8 @@
 /* Interface between the generic FMI 2.0 shell (fmi2_shell.c) and one plant's glue code.
 
-   Every variable of the FMU is a Real with value reference 0 .. PLANT_N_REAL-1 (the table in the
-   generated plant_table.h: start values, which ones a master may set).  A plant keeps its
+   The FMU's variables have value references 0 .. PLANT_N_REAL-1 (the table in the generated
+   plant_table.h: start values; PLANT_SETTABLE 1 for a Real a master may set, 0 for an output,
+   2 for a String parameter, which only takes its start value "").  A plant keeps its
    integrator state in PlantData.work (PLANT_N_WORK doubles, copied by fmi2GetFMUstate). */
 #ifndef COSIM_PLANT_H
 #define COSIM_PLANT_H
@@ -19,7 +20,8 @@ typedef struct {
 int plant_start_outputs(PlantData *d, char *msg, size_t n);
 /* Checks when leaving initialisation mode (0 = ok, else msg says why). */
 int plant_check_parameters(const PlantData *d, char *msg, size_t n);
-/* One communication step [t, t + h], h > 0.  0 = ok; else msg says why and d is unchanged. */
+/* One communication step [t, t + h], h >= 0 (h = 0: no time passes).  0 = ok; else msg says
+   why and the outputs are unchanged. */
 int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n);
 
 #endif

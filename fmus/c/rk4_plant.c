@@ -71,6 +71,7 @@ int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n) {
     long k, steps;
     int i, ok = 1;
     double dt = d->r[RK4_VR_INTERNAL_STEP];
+    if (h == 0.0) return 0;
     gather(d, RK4_VR_X, RK4_NX, x);
     gather(d, RK4_VR_U, RK4_NU, u);
     gather(d, RK4_VR_P, RK4_NP, p);
