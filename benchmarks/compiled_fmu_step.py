@@ -2,11 +2,14 @@
 
     python benchmarks/compiled_fmu_step.py [--plant pendulum] [--steps 500] [--repeat 5] [--json]
 
-Both FMUs are driven the same way (set the inputs, doStep, read every output), interleaved
-repeat by repeat so the machine's load hits both alike; the best repeat of each is kept.  Two
-loops on each instance: fmpy's FMU2Slave methods (what an fmpy user pays: fmpy's own Python costs
-~10 us per call here) and a lean ctypes loop with preallocated arrays (the FMU's own cost plus
-about a microsecond of ctypes per call: what a compiled master such as libcosim pays).  Steps of 0.01 s (the quick start's) with the plant's default internal step
+Both FMUs are driven the same way (set the input, doStep, read every output), interleaved
+repeat by repeat so the machine's load hits both alike; each run is timed in blocks of BLOCK
+steps and the fastest block of all repeats is kept (per step).  Three masters:
+``c_master``: ``benchmarks/fmu_step_driver.c``, compiled here, in its own process (the FMU's
+own cost: the figure of issue 30; ``c_master_mean`` is its mean over all steps, preemption
+included); ``lean``: ctypes calls with preallocated arrays on the fmpy instance (about a
+microsecond of ctypes per call on top); ``fmpy``: fmpy's FMU2Slave methods (what an fmpy user
+pays: fmpy's own Python costs several microseconds per call).  Steps of 0.01 s (the quick start's) with the plant's default internal step
 (pendulum: 10 RK4 sub-steps of 1 ms per step).  Also reported: the time to load and
 instantiate each FMU up to the end of initialisation (once, the first repeat).
 Last line with ``--json``: one JSON object.
@@ -17,12 +20,18 @@ import argparse
 import importlib
 import json
 import math
+import os
 import platform
 import subprocess
+import tempfile
 import time
 from datetime import date
+from pathlib import Path
 
 H = 0.01  # s
+#: steps per timed block: the cost per step is the fastest block's (a loaded machine preempts
+#: some blocks of each run; the fastest is the cost of the calls themselves)
+BLOCK = 25
 
 
 def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
@@ -43,15 +52,19 @@ def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     t1 = time.perf_counter()
+    best = math.inf
     for k in range(steps):
+        if k % BLOCK == 0:
+            start = time.perf_counter()
         fmu.setReal(ins, [math.sin(0.01 * k)] * len(ins))
         fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
         fmu.getReal(outs)
-    t2 = time.perf_counter()
+        if k % BLOCK == BLOCK - 1:
+            best = min(best, (time.perf_counter() - start) / BLOCK)
     lean = lean_loop(fmu, ins, outs, steps)
     fmu.terminate()
     fmu.freeInstance()
-    return t1 - t0, (t2 - t1) / steps, lean
+    return t1 - t0, best, lean
 
 
 def lean_loop(fmu, ins: list[int], outs: list[int], steps: int) -> float:
@@ -68,15 +81,50 @@ def lean_loop(fmu, ins: list[int], outs: list[int], steps: int) -> float:
     in_vr, out_vr = uint_n(*ins), (ct.c_uint * len(outs))(*outs)
     values, out_values = (ct.c_double * len(ins))(), (ct.c_double * len(outs))()
     n_in, n_out, t_start = len(ins), len(outs), steps * H
-    t0 = time.perf_counter()
+    best = math.inf
     for k in range(steps):
+        if k % BLOCK == 0:
+            start = time.perf_counter()
         for i in range(n_in):
             values[i] = math.sin(0.01 * k)
         set_real(comp, in_vr, n_in, values)
         if do_step(comp, t_start + k * H, H, 1) != 0:
             raise RuntimeError("doStep failed")
         get_real(comp, out_vr, n_out, out_values)
-    return (time.perf_counter() - t0) / steps
+        if k % BLOCK == BLOCK - 1:
+            best = min(best, (time.perf_counter() - start) / BLOCK)
+    return best
+
+
+def compile_driver(folder: Path) -> Path:
+    """``benchmarks/fmu_step_driver.c`` compiled into ``folder`` (the system C compiler)."""
+    exe = folder / "fmu_step_driver"
+    subprocess.run([os.environ.get("CC", "gcc"), "-O2", "-std=c99", "-o", str(exe),
+                    str(Path(__file__).with_name("fmu_step_driver.c")), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def driver_run(exe: Path, path: str, steps: int, inputs: list[str]) -> tuple[float, float]:
+    """(fastest block, mean) seconds per step of the FMU driven by the compiled master (the
+    pythonfmu FMU gets this interpreter's libpython and sys.path)."""
+    import sys
+    import sysconfig
+
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(path)
+    folder = extract(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"]
+    lib = Path(folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    env = dict(os.environ, FMU_DRIVER_PRELOAD=str(libpython),
+               PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    done = subprocess.run([str(exe), str(lib), md.guid, (Path(folder) / "resources").as_uri(),
+                           str(steps), str(H), str(BLOCK), str(vr[inputs[0]]), *outs],
+                          capture_output=True, text=True, env=env, check=True)
+    fastest, mean = (float(v) * 1e-9 for v in done.stdout.split())
+    return fastest, mean
 
 
 def machine() -> str:
@@ -98,24 +146,27 @@ def main() -> None:
     m = importlib.import_module(f"cosim.fmus.{args.plant}")
     inputs = {"pendulum": ["force"]}[args.plant]
     paths = {"compiled": str(m.build_compiled()), "pythonfmu": str(m.build_python())}
-    best = {(k, loop): math.inf for k in paths for loop in ("fmpy", "lean")}
+    loops = ("c_master", "c_master_mean", "lean", "fmpy")
+    best = {(k, loop): math.inf for k in paths for loop in loops}
     setup: dict[str, float] = {}
-    for _ in range(args.repeat):
-        for kind, path in paths.items():
-            load, fmpy_step, lean_step = run(path, args.steps, inputs)
-            setup.setdefault(kind, load)
-            best[kind, "fmpy"] = min(best[kind, "fmpy"], fmpy_step)
-            best[kind, "lean"] = min(best[kind, "lean"], lean_step)
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = compile_driver(Path(tmp))
+        for _ in range(args.repeat):
+            for kind, path in paths.items():
+                load, fmpy_step, lean_step = run(path, args.steps, inputs)
+                fastest, mean = driver_run(exe, path, args.steps, inputs)
+                setup.setdefault(kind, load)
+                for loop, value in zip(loops, (fastest, mean, lean_step, fmpy_step)):
+                    best[kind, loop] = min(best[kind, loop], value)
     result = {"benchmark": "compiled_fmu_step", "plant": args.plant, "steps": args.steps,
-              "step_s": H, "repeat": args.repeat}
+              "step_s": H, "repeat": args.repeat, "block": BLOCK}
     for kind in paths:
-        print(f"{kind:9s}: {best[kind, 'lean'] * 1e6:9.2f} us/step lean ctypes loop, "
-              f"{best[kind, 'fmpy'] * 1e6:9.2f} us/step fmpy FMU2Slave loop, load + "
-              f"initialisation {setup[kind] * 1e3:7.1f} ms")
-        result.update({f"{kind}_lean_us_per_step": best[kind, "lean"] * 1e6,
-                       f"{kind}_fmpy_us_per_step": best[kind, "fmpy"] * 1e6,
-                       f"{kind}_setup_ms": setup[kind] * 1e3})
-    for loop in ("lean", "fmpy"):
+        print(f"{kind:9s}: us/step " + ", ".join(f"{loop} {best[kind, loop] * 1e6:.2f}"
+                                                 for loop in loops)
+              + f"; fmpy load + initialisation {setup[kind] * 1e3:.1f} ms")
+        result.update({f"{kind}_{loop}_us_per_step": best[kind, loop] * 1e6 for loop in loops})
+        result[f"{kind}_setup_ms"] = setup[kind] * 1e3
+    for loop in loops:
         result[f"ratio_{loop}"] = best["pythonfmu", loop] / best["compiled", loop]
         print(f"pythonfmu / compiled per step, {loop} loop: {result[f'ratio_{loop}']:.1f}")
     if args.json:

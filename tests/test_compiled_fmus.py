@@ -28,7 +28,13 @@ CASES = {
                                        "gen_torque_0": 40000.0, "azimuth_0": 0.3},
                 lambda k: {"wind_speed": 14.0 + np.sin(0.2 * k), "pitch_command": 0.08 + 0.01 * k,
                            "gen_torque_command": 41000.0}, ("ice", 0.5)),
+    # the rotor at its start value and a pitch step, rotor speed held from step 10 on
+    "windpact15": ("cosim.fmus.turbine", {"pitch_0": 0.1, "azimuth_0": 1.0},
+                   lambda k: {"wind_speed": 16.0, "pitch_command": 0.1 if k < 5 else 0.2},
+                   ("hold_rotor_speed", 1.0)),
 }
+#: plants whose compiled FMU takes a while to build twice (the CMake rebuild)
+SLOW = {"nrel5mw", "windpact15"}
 STEPS = [0.01, 0.0137, 0.002, 0.025, 0.01] * 8        # s, variable communication steps
 TOL = 1e-10
 
@@ -130,7 +136,8 @@ def test_compiled_fmu_is_valid_and_has_the_twins_variables(plant):
     assert "sources/buildDescription.xml" in names
 
 
-@pytest.mark.parametrize("plant", sorted(CASES))
+@pytest.mark.parametrize("plant", [pytest.param(p, marks=pytest.mark.slow) if p in SLOW else p
+                                   for p in sorted(CASES)])
 def test_sources_build_the_same_binary(plant, tmp_path):
     """fmpy's CMake build of the FMU's sources/ (as on another platform) gives the same run."""
     from fmpy.build import build_platform_binary
