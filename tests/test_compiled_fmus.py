@@ -171,3 +171,48 @@ def test_no_compiler_falls_back_to_the_twin_with_one_warning(monkeypatch, caplog
     assert first == second == pendulum.build_python()
     assert [r.getMessage() for r in caplog.records].count(
         "no C compiler (gcc): plant pendulum runs as its pythonfmu FMU") == 1
+
+
+def test_cli_builds_and_exports_the_compiled_fmu(tmp_path):
+    from conftest import run_cli
+
+    from cosim.fmus import pendulum
+
+    built = run_cli("build-fmus", "--kind", "c")
+    assert built.returncode == 0, built.stderr
+    assert f"pendulum: {pendulum.build_compiled()}" in built.stdout.splitlines()
+    assert "helicopter: no c FMU (this plant has one kind)" in built.stdout.splitlines()
+    out = tmp_path / "Pendulum.fmu"
+    done = run_cli("export-fmu", "--plant", "pendulum", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert out.read_bytes() == pendulum.build_compiled().read_bytes()
+    bad = run_cli("export-fmu", "--plant", "helicopter", "--out", str(tmp_path / "H.fmu"))
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines()[-1] == ("cosim: error: plant helicopter has no "
+                                                   "compiled FMU; --kind python exports its pythonfmu FMU")
+
+
+def test_fmu_kind_of_a_plant_component():
+    from cosim.build import plant_fmu
+    from cosim.errors import InputError
+    from cosim.fmus import pendulum, turbine
+
+    assert plant_fmu({"plant": "pendulum", "parameters": {}}) == pendulum.build_compiled()
+    assert plant_fmu({"plant": "pendulum", "fmu_kind": "python"}) == pendulum.build_python()
+    # a full-field file is a String parameter: only the pythonfmu turbine takes it
+    assert plant_fmu({"plant": "nrel5mw", "parameters": {"wind_field_file": "f.npz"}}) == \
+        turbine.build_python("nrel5mw")
+    with pytest.raises(InputError, match="fmu_kind must be one of default, c, python, got 'cc'"):
+        plant_fmu({"plant": "pendulum", "fmu_kind": "cc"})
+    with pytest.raises(InputError, match="plant helicopter has no compiled FMU"):
+        plant_fmu({"plant": "helicopter", "fmu_kind": "c"})
+
+
+def test_compiled_turbine_refuses_a_wind_field_file(tmp_path):
+    d = Driver(_module("nrel5mw").build_compiled(), tmp_path)
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException):
+        d.s.setString([d.vr["wind_field_file"]], ["field.npz"])
+    d.s.setString([d.vr["wind_field_file"]], [""])
+    assert d.s.getString([d.vr["wind_field_file"]]) == [b""]
