@@ -38,7 +38,8 @@ def casadi_functions() -> list:
 
 
 def build_compiled(force: bool = False) -> Path:
-    """Path of the (cached) compiled pendulum FMU (FMI 2.0 CS, C, ``cosim.fmi.cbuild``)."""
+    """Path of the (cached) compiled pendulum FMU (FMI 2.0 Co-Simulation and Model Exchange, C,
+    ``cosim.fmi.cbuild``)."""
     from cosim.fmi.cbuild import CPlant, build_c_fmu
     from cosim.fmus.compiled import C_DIR, SHELL, rk4_defines
     from cosim.fmus.pendulum_slave import DERIVATIVE_NAMES, INITIAL_NAMES, PARAM_NAMES
@@ -50,7 +51,8 @@ def build_compiled(force: bool = False) -> Path:
                            parameters=PARAM_NAMES)
 
     plant = CPlant("pendulum", build_python(), (*SHELL, C_DIR / "rk4_plant.c"),
-                   casadi_functions, defines, "pendulum")
+                   casadi_functions, defines, "pendulum",
+                   me_states=dict(zip(STATE_NAMES, DERIVATIVE_NAMES)))
     return build_c_fmu(plant, force=force)
 
 

@@ -216,3 +216,29 @@ def test_compiled_turbine_refuses_a_wind_field_file(tmp_path):
         d.s.setString([d.vr["wind_field_file"]], ["field.npz"])
     d.s.setString([d.vr["wind_field_file"]], [""])
     assert d.s.getString([d.vr["wind_field_file"]]) == [b""]
+
+
+def test_compiled_pendulum_model_exchange_matches_solve_ivp():
+    """The compiled pendulum's Model Exchange interface under fmpy's CVode against scipy's
+    DOP853 of the same equations (cosim.models.pendulum), falling from 0.1 rad with 2 N."""
+    import fmpy
+    from scipy.integrate import solve_ivp
+
+    from cosim.fmus.pendulum import build_compiled
+    from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics_function
+
+    params = {"k1": 3.0, "c2": 0.1}
+    res = fmpy.simulate_fmu(str(build_compiled()), fmi_type="ModelExchange", stop_time=0.5,
+                            output_interval=0.05, relative_tolerance=1e-11,
+                            start_values={"theta1_0": 0.1, **params},
+                            input=np.array([(0.0, 2.0), (1.0, 2.0)],
+                                           dtype=[("time", float), ("force", float)]))
+    f = dynamics_function(PendulumParams(**params))
+    ref = solve_ivp(lambda t, y: np.array(f(y, 2.0)).ravel(), (0.0, 0.5),
+                    [0.0, 0.1, 0.0, 0.0, 0.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-13,
+                    t_eval=res["time"])
+    got = np.array([res[s] for s in STATE_NAMES])
+    assert np.max(np.abs(got)) > 0.1
+    assert np.max(np.abs(got - ref.y)) / np.max(np.abs(ref.y)) < 1e-7
+    der = np.array([res[f"der_{s}"] for s in STATE_NAMES])
+    np.testing.assert_allclose(der[:, -1], np.array(f(ref.y[:, -1], 2.0)).ravel(), rtol=1e-6)

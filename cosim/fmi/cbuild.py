@@ -1,4 +1,5 @@
-"""Build (and cache) a compiled FMI 2.0 Co-Simulation FMU of a plant: C sources, no Python inside.
+"""Build (and cache) a compiled FMI 2.0 FMU of a plant (Co-Simulation, and Model Exchange where
+the plant's glue has it): C sources, no Python inside.
 
 ``build_c_fmu(plant)`` takes a ``CPlant``: the plant's pythonfmu twin FMU (its model description
 is reused: same variable names, value references, units, causality, start values and
@@ -33,7 +34,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 #: bump when the generated files or the compile command change (part of the cache key)
-C_BUILD_VERSION = 3
+C_BUILD_VERSION = 4
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -50,7 +51,9 @@ class CPlant:
     defines: value references by variable name -> extra lines of ``plant_table.h`` (the glue's
         ``#define``s and tables);
     label: the plant's name in error messages;
-    work: doubles of plant-private state kept in the FMU state (hidden integrator states)."""
+    work: doubles of plant-private state kept in the FMU state (hidden integrator states);
+    me_states: continuous state -> its derivative variable, for a Model Exchange interface too
+        (the glue implements plant.h's plant_me_* functions); None: Co-Simulation only."""
 
     name: str
     twin: Path
@@ -59,6 +62,7 @@ class CPlant:
     defines: Callable[[Mapping[str, int]], str]
     label: str
     work: int = 0
+    me_states: Mapping[str, str] | None = None
 
 
 def compiler() -> str | None:
@@ -116,18 +120,24 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
     with zipfile.ZipFile(plant.twin) as z:
         description = ET.fromstring(z.read("modelDescription.xml"))
     identifier, refs, table = describe(description, guid)
+    if plant.me_states:
+        add_model_exchange(description, plant.me_states)
     for path in plant.sources:
         shutil.copy(path, src / Path(path).name)
     for name in _HEADERS:
         shutil.copy(fmi_headers() / name, src / name)
     _generate_casadi(plant.functions(), src)
     (src / "plant_table.h").write_text(
-        table(plant.work, plant.label) + plant.defines(refs) + "\n#endif\n")
+        table(plant.work, plant.label) + f"#define PLANT_ME_NX {len(plant.me_states or {})}\n"
+        + plant.defines(refs) + "\n#endif\n")
     sources = sorted(p.name for p in src.glob("*.c"))
     (src / "buildDescription.xml").write_text(build_description(identifier, sources))
-    listed = ET.SubElement(description.find("CoSimulation"), "SourceFiles")  # FMI 2.0 sec. 4.3.1
-    for name in sources:
-        ET.SubElement(listed, "File", name=name)
+    for interface in ("ModelExchange", "CoSimulation"):       # FMI 2.0 sec. 3.3.1 and 4.3.1
+        element = description.find(interface)
+        if element is not None:
+            listed = ET.SubElement(element, "SourceFiles")
+            for name in sources:
+                ET.SubElement(listed, "File", name=name)
     (root / "modelDescription.xml").write_bytes(
         ET.tostring(description, encoding="UTF-8", xml_declaration=True))
     return identifier
@@ -167,6 +177,31 @@ def describe(root: ET.Element, guid: str) -> tuple[str, dict[str, int], Callable
                 f"static const double PLANT_START[PLANT_N_REAL] = {{{values}}};\n"
                 f"static const int PLANT_SETTABLE[PLANT_N_REAL] = {{{flags}}};\n")
     return identifier, refs, head
+
+
+def add_model_exchange(root: ET.Element, states: Mapping[str, str]) -> None:
+    """Declare a Model Exchange interface in a parsed model description (in place): the
+    ``ModelExchange`` element (the CoSimulation element's identifier and state flags), each
+    derivative variable's ``derivative`` attribute, ``<Derivatives>`` and the InitialUnknowns
+    that then include the derivatives (``cosim.fmi.model_structure``)."""
+    from cosim.fmi.model_structure import add_initial_unknowns
+
+    cs = root.find("CoSimulation")
+    keys = ("modelIdentifier", "needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess",
+            "canNotUseMemoryManagementFunctions", "canGetAndSetFMUstate", "canSerializeFMUstate")
+    me = ET.Element("ModelExchange", {k: cs.get(k) for k in keys if cs.get(k) is not None})
+    me.tail = cs.tail
+    root.insert(list(root).index(cs), me)
+    index = {sv.get("name"): k for k, sv in enumerate(root.iter("ScalarVariable"), start=1)}
+    variables = list(root.iter("ScalarVariable"))
+    structure = root.find("ModelStructure")
+    derivatives = ET.Element("Derivatives")
+    for state, der in states.items():
+        variables[index[der] - 1].find("Real").set("derivative", str(index[state]))
+        ET.SubElement(derivatives, "Unknown", index=str(index[der]))
+    outputs = structure.find("Outputs")
+    structure.insert(0 if outputs is None else list(structure).index(outputs) + 1, derivatives)
+    add_initial_unknowns(root)
 
 
 def c_array(name: str, values: Sequence[int]) -> str:

@@ -1,4 +1,6 @@
-/* Generic FMI 2.0 Co-Simulation shell around one plant (plant.h; built by cosim.fmi.cbuild).
+/* Generic FMI 2.0 shell around one plant (plant.h; built by cosim.fmi.cbuild): Co-Simulation,
+   and Model Exchange for plants whose table defines PLANT_ME_NX > 0 (no events: the states are
+   variables of the plant, the derivatives come from plant_me_update).
 
    Behaviour follows the project's pythonfmu plant slaves (cosim.fmus.runtime.StartOutputs):
    - outputs read in initialisation mode are those of the start values set so far (recomputed
@@ -22,6 +24,8 @@ enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_ERROR };
 typedef struct {
     PlantData d;
     int mode;
+    int me;                         /* instantiated for Model Exchange */
+    int dirty;                      /* Model Exchange: derivatives not yet at the current values */
     int stale;                      /* outputs must be recomputed from the start values */
     int logging;
     double time;
@@ -58,6 +62,24 @@ static fmi2Status refresh(Instance *c) {
     return fmi2OK;
 }
 
+/* Model Exchange outside initialisation: derivatives (and derivative outputs) at the current
+   states and inputs, computed once per change */
+static fmi2Status me_refresh(Instance *c) {
+#if PLANT_ME_NX > 0
+    double xdot[PLANT_ME_NX];
+    char msg[512] = "";
+    if (!c->me || !c->dirty || c->mode == MODE_INIT || c->mode == MODE_INSTANTIATED) return fmi2OK;
+    c->dirty = 0;
+    if (plant_me_update(&c->d, xdot, msg, sizeof msg)) {
+        log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+        return fmi2Error;
+    }
+#else
+    (void)c;
+#endif
+    return fmi2OK;
+}
+
 /* ---------------------------------------------------------------- common functions */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -73,7 +95,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               fmi2Boolean logging) {
     Instance *c;
     (void)location; (void)visible;
-    if (type != fmi2CoSimulation) {
+    if (type != fmi2CoSimulation && !(type == fmi2ModelExchange && PLANT_ME_NX > 0)) {
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
                               "this FMU supports Co-Simulation only");
@@ -92,6 +114,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strcpy(c->name, name ? name : "");
     if (functions) c->cb = *functions;
     c->logging = logging;
+    c->me = type == fmi2ModelExchange;
     reset_data(c);
     return c;
 }
@@ -145,6 +168,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = (Instance *)comp;
     size_t i;
     if (n && c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
+    if (n && me_refresh(c) != fmi2OK) return fmi2Error;
     for (i = 0; i < n; i++) {
         if (vr[i] >= PLANT_N_REAL || PLANT_SETTABLE[vr[i]] == 2) {
             log_msg(c, fmi2Error, "logStatusError", "no Real variable with value reference %u", vr[i]);
@@ -166,6 +190,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         c->d.r[vr[i]] = value[i];
     }
     if (n && c->mode == MODE_INIT) c->stale = 1;
+    if (n) c->dirty = 1;
     return fmi2OK;
 }
 
@@ -330,4 +355,95 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 }
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value) {
     (void)comp; (void)s; (void)value; return fmi2Discard;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+fmi2Status fmi2EnterEventMode(fmi2Component comp) { (void)comp; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info) {
+    (void)comp;
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp) { (void)comp; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_prior, fmi2Boolean *event,
+                                       fmi2Boolean *terminate) {
+    (void)comp; (void)no_prior;
+    *event = fmi2False;
+    *terminate = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real t) {
+    ((Instance *)comp)->time = t;
+    return fmi2OK;
+}
+
+static fmi2Status me_size(Instance *c, size_t n) {
+    if (c->me && n == (size_t)PLANT_ME_NX) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "%lu continuous states asked, this FMU has %d",
+            (unsigned long)n, c->me ? PLANT_ME_NX : 0);
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t n) {
+    Instance *c = (Instance *)comp;
+    if (me_size(c, n) != fmi2OK) return fmi2Error;
+#if PLANT_ME_NX > 0
+    plant_me_set_states(&c->d, x);
+    c->dirty = 1;
+#else
+    (void)x;
+#endif
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t n) {
+    Instance *c = (Instance *)comp;
+    if (me_size(c, n) != fmi2OK) return fmi2Error;
+    if (c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
+#if PLANT_ME_NX > 0
+    plant_me_get_states(&c->d, x);
+#else
+    (void)x;
+#endif
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t n) {
+    Instance *c = (Instance *)comp;
+    if (me_size(c, n) != fmi2OK) return fmi2Error;
+    if (c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
+#if PLANT_ME_NX > 0
+    {
+        char msg[512] = "";
+        if (plant_me_update(&c->d, dx, msg, sizeof msg)) {
+            log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+            return fmi2Error;
+        }
+        c->dirty = 0;
+    }
+#else
+    (void)dx;
+#endif
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real z[], size_t n) {
+    (void)z;
+    return no_such(comp, n, "event indicator");
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x[], size_t n) {
+    size_t i;
+    if (me_size((Instance *)comp, n) != fmi2OK) return fmi2Error;
+    for (i = 0; i < n; i++) x[i] = 1.0;
+    return fmi2OK;
 }

@@ -24,4 +24,13 @@ int plant_check_parameters(const PlantData *d, char *msg, size_t n);
    why and the outputs are unchanged. */
 int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n);
 
+#if PLANT_ME_NX > 0
+/* Model Exchange (plants whose table defines PLANT_ME_NX > 0): the continuous states (read and
+   written in the variables) and the update of the derivatives (and outputs) at the current
+   states and inputs. */
+void plant_me_get_states(const PlantData *d, double *x);
+void plant_me_set_states(PlantData *d, const double *x);
+int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n);
+#endif
+
 #endif

@@ -7,7 +7,8 @@
 
    doStep [t, t + h]: n = max(1, ceil(h / internal_step - 1e-9)) equal sub-steps of h / n, then
    xdot at the end; a non-finite state or derivative is an error (outputs unchanged).
-   plant_table.h gives the value references (RK4_VR_*) and the label used in messages. */
+   plant_table.h gives the value references (RK4_VR_*) and the label used in messages.
+   Model Exchange: the states are the RK4_VR_X variables, the derivatives plant_f there. */
 #include <math.h>
 #include <stdio.h>
 
@@ -96,5 +97,27 @@ int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n) {
         d->r[RK4_VR_X[i]] = x[i];
         d->r[RK4_VR_DX[i]] = xdot[i];
     }
+    return 0;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+void plant_me_get_states(const PlantData *d, double *x) { gather(d, RK4_VR_X, RK4_NX, x); }
+
+void plant_me_set_states(PlantData *d, const double *x) {
+    int i;
+    for (i = 0; i < RK4_NX; i++) d->r[RK4_VR_X[i]] = x[i];
+}
+
+int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    double x[RK4_NX], u[RK4_NU + 1], p[RK4_NP + 1];
+    int i;
+    gather(d, RK4_VR_X, RK4_NX, x);
+    gather(d, RK4_VR_U, RK4_NU, u);
+    gather(d, RK4_VR_P, RK4_NP, p);
+    if (derivative(x, u, p, xdot)) {
+        snprintf(msg, n, "%s: evaluating the dynamics failed", PLANT_LABEL);
+        return 1;
+    }
+    for (i = 0; i < RK4_NX; i++) d->r[RK4_VR_DX[i]] = xdot[i];
     return 0;
 }
