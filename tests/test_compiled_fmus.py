@@ -59,6 +59,31 @@ def _module(plant):
     return _Builders(module, plant if module.__name__.endswith("turbine") else None)
 
 
+def _callbacks(log: list):
+    """FMI callbacks whose logger appends (status, message) to ``log``.  fmpy's logger proxy
+    keeps one Python logger for the whole process, the one of the last instantiation given
+    callbacks (cosim's components give their own, freed with them): an FMU instantiated with
+    fmpy's default callbacks after a cosim run would log into a freed one."""
+    from ctypes import byref
+
+    from fmpy.fmi2 import (
+        addLoggerProxy,
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: log.append((status, msg)))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    return cb
+
+
 class Driver:
     """fmpy FMU2Slave with values by name."""
 
@@ -68,7 +93,9 @@ class Driver:
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp)),
                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="p")
-        self.s.instantiate()
+        self.log: list = []
+        self.callbacks = _callbacks(self.log)       # kept alive with the instance
+        self.s.instantiate(callbacks=self.callbacks)
 
     def set(self, values):
         self.s.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
@@ -214,6 +241,7 @@ def test_compiled_turbine_refuses_a_wind_field_file(tmp_path):
 
     with pytest.raises(FMICallException):
         d.s.setString([d.vr["wind_field_file"]], ["field.npz"])
+    assert b"takes only" in d.log[-1][1]
     d.s.setString([d.vr["wind_field_file"]], [""])
     assert d.s.getString([d.vr["wind_field_file"]]) == [b""]
 

@@ -11,7 +11,7 @@ code generator writes as self-contained C (``plant_casadi.c``).  The FMU holds
   (start values, settable flags, GUID, the glue's value references) and ``buildDescription.xml``
   (FMI 3.0 build description, as FMI 2.0.4 uses it), so other platforms can build the binary;
 - ``binaries/linux64/<modelIdentifier>.so``, compiled at build time with the system C compiler
-  (``$CC``, default ``gcc``; ``-O2``, no fast-math).
+  (``$CC``, default ``gcc``; ``-O2``, no fast-math, only the ``fmi2*`` functions exported).
 
 The FMU is built lazily on first use and cached in ``$COSIM_FMU_CACHE`` under a key hashing the
 twin (whose file name carries the digest of the physics), every C source and this module's
@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 #: bump when the generated files or the compile command change (part of the cache key)
-C_BUILD_VERSION = 4
+C_BUILD_VERSION = 5
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -238,7 +238,10 @@ def _compile(cc: str, root: Path, identifier: str) -> None:
     src = root / "sources"
     out = root / "binaries" / PLATFORM / f"{identifier}.so"
     out.parent.mkdir(parents=True)
-    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-I", str(src), "-o", str(out),
+    # only the fmi2* functions exported (FMI2_Export): two compiled FMUs in one process share
+    # the glue's and CasADi's function names, which must not resolve to each other
+    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-I", str(src),
+           "-o", str(out),
            *sorted(str(p) for p in src.glob("*.c")), "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
