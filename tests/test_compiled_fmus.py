@@ -270,3 +270,58 @@ def test_compiled_pendulum_model_exchange_matches_solve_ivp():
     assert np.max(np.abs(got - ref.y)) / np.max(np.abs(ref.y)) < 1e-7
     der = np.array([res[f"der_{s}"] for s in STATE_NAMES])
     np.testing.assert_allclose(der[:, -1], np.array(f(ref.y[:, -1], 2.0)).ravel(), rtol=1e-6)
+
+
+def _libcosim_run(path, start, inputs, steps, h):
+    """Outputs after each step of the FMU run by OSP libcosim (libcosimpy): start values as
+    initial values, inputs(k) overridden before step k."""
+    libcosim = pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    execution = libcosim.CosimExecution.from_step_size(round(h * 1e9))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
+    assert index >= 0
+    variables = execution.slave_variables(index)
+    refs = {v.name.decode(): v.reference for v in variables}
+    outs = [v.name.decode() for v in variables if v.causality == 2]   # 2: output
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    override = CosimManipulator.create_override()
+    execution.add_manipulator(override)
+    for name, value in start.items():
+        assert execution.real_initial_value(index, refs[name], value)
+    rows = []
+    for k in range(steps):
+        u = inputs(k)
+        assert override.slave_real_values(index, [refs[n] for n in u], list(u.values()))
+        assert execution.step()
+        rows.append(observer.last_real_values(index, [refs[n] for n in outs]))
+    return outs, np.array(rows)
+
+
+@pytest.mark.parametrize("plant", sorted(CASES))
+def test_compiled_fmu_runs_in_libcosim_as_in_fmpy(plant, tmp_path):
+    _, start, inputs, _ = CASES[plant]
+    path = _module(plant).build_compiled()
+    h, steps = 0.01, 30
+    outs, got = _libcosim_run(path, start, inputs, steps, h)
+    d = Driver(path, tmp_path)
+    d.s.setupExperiment(startTime=0.0)
+    d.s.enterInitializationMode()
+    d.set(start)
+    d.s.exitInitializationMode()
+    want = []
+    for k in range(steps):
+        d.set(inputs(k))
+        d.s.doStep(k * h, h)
+        want.append(d.get(outs))
+    d.s.terminate()
+    d.s.freeInstance()
+    want = np.array(want)
+    assert np.ptp(want, axis=0).max() > 0
+    # libcosim's step is 10^7 ns x 1e-9 = 0.010000000000000002 s: differences of 1e-16
+    # relative, which der_gen_torque (a difference of two torques of 4e4 N m) shows at 1e-14
+    scale = 1.0 + np.max(np.abs(want), axis=0)
+    assert np.max(np.abs(got - want) / scale) <= 1e-12
