@@ -60,10 +60,9 @@ def _module(plant):
 
 
 def _callbacks(log: list):
-    """FMI callbacks whose logger appends (status, message) to ``log``.  fmpy's logger proxy
-    keeps one Python logger for the whole process, the one of the last instantiation given
-    callbacks (cosim's components give their own, freed with them): an FMU instantiated with
-    fmpy's default callbacks after a cosim run would log into a freed one."""
+    """FMI callbacks whose logger appends (status, message) to ``log`` (fmpy's logger proxy
+    sends every FMI 2 FMU's messages to the logger of the last instantiation given callbacks:
+    these, while the test runs)."""
     from ctypes import byref
 
     from fmpy.fmi2 import (

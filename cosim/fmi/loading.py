@@ -82,5 +82,22 @@ def instantiate(unzipdir: str, md, interface: str, logger):
             return instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
                                    debug_logging=True, event_mode_used=events,
                                    early_return_allowed=events)
+    global _proxy_target
+    fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
+    with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
+        try:
+            fmu = instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
+                                  debug_logging=True)
         except Exception as exc:
             raise ComponentError(f"cannot instantiate: {exc}") from None
+    if not md.fmiVersion.startswith("3"):
+        _proxy_target = getattr(fmu, "callbacks", None)
+    return fmu
+
+
+#: the FMI 1/2 callbacks of the last instantiation, kept for the process: fmpy's logger proxy
+#: (``fmpy.logging.addLoggerProxy``, which formats an FMU's variadic log messages) calls one
+#: logger for the whole process, the one of the last callbacks it was given; when they were freed
+#: with their instance, the next FMU that logged (a compiled FMU run by fmpy directly after a
+#: cosim run, say) called freed memory
+_proxy_target = None
