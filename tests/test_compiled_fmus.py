@@ -60,9 +60,10 @@ def _module(plant):
 
 
 def _callbacks(log: list):
-    """FMI callbacks whose logger appends (status, message) to ``log`` (fmpy's logger proxy
-    sends every FMI 2 FMU's messages to the logger of the last instantiation given callbacks:
-    these, while the test runs)."""
+    """FMI callbacks whose logger appends (status, message) to ``log``.  fmpy's logger proxy
+    sends every FMI 2 FMU's messages to the logger of the last callbacks it was given, for the
+    whole process: these are kept for the process (``_KEPT``), so a later FMU never logs into a
+    freed logger."""
     from ctypes import byref
 
     from fmpy.fmi2 import (
@@ -80,7 +81,11 @@ def _callbacks(log: list):
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     addLoggerProxy(byref(cb))
+    _KEPT.append(cb)
     return cb
+
+
+_KEPT: list = []
 
 
 class Driver:
