@@ -75,19 +75,14 @@ def instantiate(unzipdir: str, md, interface: str, logger):
 
     from cosim.fmi.cosimulation import uses_event_mode
 
-    fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
-    with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
-        try:
-            events = interface == "cs" and uses_event_mode(md)  # FMI 3 event mode, early return
-            return instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
-                                   debug_logging=True, event_mode_used=events,
-                                   early_return_allowed=events)
     global _proxy_target
     fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
     with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
         try:
+            events = interface == "cs" and uses_event_mode(md)  # FMI 3 event mode, early return
             fmu = instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
-                                  debug_logging=True)
+                                  debug_logging=True, event_mode_used=events,
+                                  early_return_allowed=events)
         except Exception as exc:
             raise ComponentError(f"cannot instantiate: {exc}") from None
     if not md.fmiVersion.startswith("3"):
