@@ -38,14 +38,6 @@ _FLOAT64 = pa.float64()
 _ARROW_TYPES = {frozenset({float}): _FLOAT64, frozenset({int}): pa.int64()}
 
 
-def _arrow(col, arrow_type):
-    """The Arrow array of a float64 numpy array (no copy) or a list of floats or integers, built
-    from its buffer: ``pa.array`` would import pandas (0.3 s) to check for pandas types.
-    OverflowError for an integer beyond 64 bits."""
-    values = np.ascontiguousarray(col, dtype=np.float64 if arrow_type == _FLOAT64 else np.int64)
-    return pa.Array.from_buffers(arrow_type, len(values), [None, pa.py_buffer(values)])
-
-
 def prepare_block(columns: Sequence):
     """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (float64
     numpy arrays, taken as they are, and plain float and integer lists, converted here, in the
@@ -57,7 +49,7 @@ def prepare_block(columns: Sequence):
              else _ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
     if all(t is not None for t in types):
         try:
-            return pa.Table.from_arrays([_arrow(col, t) for col, t in zip(columns, types)],
+            return pa.Table.from_arrays([pa.array(col, type=t) for col, t in zip(columns, types)],
                                         names=[f"c{j}" for j in range(len(columns))])
         except (OverflowError, pa.ArrowException):  # an integer beyond 64 bits
             pass

@@ -75,7 +75,6 @@ def instantiate(unzipdir: str, md, interface: str, logger):
 
     from cosim.fmi.cosimulation import uses_event_mode
 
-    global _proxy_target
     fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
     with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
         try:
@@ -85,14 +84,44 @@ def instantiate(unzipdir: str, md, interface: str, logger):
                                   early_return_allowed=events)
         except Exception as exc:
             raise ComponentError(f"cannot instantiate: {exc}") from None
-    if not md.fmiVersion.startswith("3"):
-        _proxy_target = getattr(fmu, "callbacks", None)
+    if md.fmiVersion.startswith("2"):
+        _point_proxy_at(logger)
     return fmu
 
 
-#: the FMI 1/2 callbacks of the last instantiation, kept for the process: fmpy's logger proxy
-#: (``fmpy.logging.addLoggerProxy``, which formats an FMU's variadic log messages) calls one
-#: logger for the whole process, the one of the last callbacks it was given; when they were freed
-#: with their instance, the next FMU that logged (a compiled FMU run by fmpy directly after a
-#: cosim run, say) called freed memory
+#: fmpy's logger proxy (``fmpy.logging.addLoggerProxy``, which formats an FMU's variadic log
+#: messages) calls one logger for the whole process: the one of the last callbacks it was given.
+#: Those were fmpy's callbacks of the last instantiation, freed with their instance, and the
+#: next FMU that logged (a compiled FMU run by fmpy directly after a cosim run, say) called freed
+#: memory.  Here the proxy is pointed, after every FMI 2 instantiation, at one callback that lives
+#: as long as the process (``_PROXY_LOGGER``) and forwards to that instantiation's logger, held
+#: weakly (``_proxy_target``): the same messages, and none sent to freed memory.
 _proxy_target = None
+_PROXY_LOGGER = None
+
+
+def _forward(*args) -> None:
+    target = _proxy_target() if _proxy_target is not None else None
+    if target is not None:
+        target(*args)
+
+
+def _point_proxy_at(logger) -> None:
+    """Send fmpy's logger proxy to ``logger`` (weakly; see ``_PROXY_LOGGER``)."""
+    import ctypes
+    import weakref
+
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    from fmpy.logging import addLoggerProxy
+
+    global _proxy_target, _PROXY_LOGGER
+    try:
+        _proxy_target = weakref.ref(logger)
+    except TypeError:           # a plain function: held as long as the next instantiation
+        _proxy_target = (lambda f: (lambda: f))(logger)
+    if _PROXY_LOGGER is None:
+        _PROXY_LOGGER = fmi2CallbackLoggerTYPE(_forward)
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(_PROXY_LOGGER))  # never freed, even at exit
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _PROXY_LOGGER
+    addLoggerProxy(ctypes.byref(callbacks))
