@@ -33,6 +33,7 @@ from typing import Any, Callable
 
 from cosim.component import Component, check_finite
 from cosim.errors import ComponentError, CosimError, InputError, SimulationError, StepDiscarded
+from cosim.initialization import settle
 from cosim.system import SystemStructure
 
 Row = dict[str, dict[str, float]]
@@ -177,7 +178,8 @@ class Algorithm:
         return list(self.system.components)
 
     def initialize(self, t0: float) -> None:
-        """Set up every component in order, then compute the first outputs of feedthrough ones."""
+        """Set up every component in order (FMUs enter initialization mode), let the connected
+        values settle at t0 (``cosim.initialization.settle``), then end initialization."""
         comps = self.system.components
         self._items = list(comps.items())
         # the hot path needs every component stepping every step, no rollback, no time-outs
@@ -187,9 +189,9 @@ class Algorithm:
         self._every_sampled = [n for n in self.order if comps[n].samples_at_step_start]
         for name in self.order:
             invoke(comps[name], t0, comps[name].setup, t0, phase="setup")
+        settle(self.system, t0, lambda c, t, fn, *a: invoke(c, t, fn, *a, phase="setup"))
         for name in self.order:
-            self.system.route(name)
-            invoke(comps[name], t0, comps[name].init_outputs, t0, phase="setup")
+            invoke(comps[name], t0, comps[name].end_initialization, t0, phase="setup")
 
     def do_step(self, n: int, t: float) -> Row:
         """Take communication step ``n`` from ``t`` to ``t + h``; the row for ``t``."""

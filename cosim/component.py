@@ -63,8 +63,13 @@ class Component:
         """Build heavy objects, initialise; outputs valid at t0."""
 
     def init_outputs(self, t0: float) -> None:
-        """Called once after setup with inputs routed at t0 (feedthrough components compute their
-        first outputs from them here).  Default: nothing."""
+        """Called after setup with the inputs routed at t0, again whenever they change while the
+        initial values settle (``cosim.initialization``): feedthrough components compute their
+        first outputs from them here (FMUs in initialization mode).  Default: nothing."""
+
+    def end_initialization(self, t0: float) -> None:
+        """Called once the initial values settled, before the first step (FMUs leave
+        initialization mode).  Default: nothing."""
 
     def step(self, t: float, h: float) -> None:
         """Advance from t to t + h with the inputs last set."""

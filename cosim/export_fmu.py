@@ -98,6 +98,7 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     component's class and settings: pythonfmu imports a slave by its identifier, so two different
     FMUs of one identifier cannot run in one process (libcosim runs them all in one)."""
     from cosim.fmi.builder import build_fmu
+    from cosim.fmi.sampling import declare_sampled
 
     scenario = Path(scenario)
     out = Path(out)
@@ -121,6 +122,7 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
                           options={"canGetAndSetFMUstate": False, "canSerializeFMUstate": False})
     out.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(built, out)
+    declare_sampled(out)  # recorded as the Python component is (cosim.fmi.sampling)
     return out
 
 

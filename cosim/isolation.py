@@ -133,6 +133,7 @@ def _serve(conn, comp: Component) -> None:
     ops = {
         "setup": lambda t0: comp.setup(t0),
         "init_outputs": lambda t0: comp.init_outputs(t0),
+        "end_initialization": lambda t0: comp.end_initialization(t0),
         "step": lambda t, h: comp.step(t, h),
         "set_parameter": lambda name, value: comp.set_parameter(name, value),
         "metrics": lambda: comp.metrics(),
@@ -244,6 +245,9 @@ class ProcessComponent(Component):
     def init_outputs(self, t0: float) -> None:
         self._call("init_outputs", (t0,), "initial outputs")
 
+    def end_initialization(self, t0: float) -> None:
+        self._call("end_initialization", (t0,), "leaving initialization")
+
     def step(self, t: float, h: float) -> None:
         self._call("step", (t, h), f"step at t = {t:g} s", self.step_timeout)
 
@@ -326,7 +330,7 @@ class ProcessComponent(Component):
             raise ComponentError(f"{what}: its process is not running")
         try:
             self._busy = True
-            self._conn.send((op, self.inputs if op in ("init_outputs", "step", "setup") else None, args))
+            self._conn.send((op, self.inputs if op in ("init_outputs", "end_initialization", "step", "setup") else None, args))
             self._wait(op, what, timeout)
             status, outputs, value = self._conn.recv()
             self._busy = False
@@ -357,7 +361,7 @@ class ProcessComponent(Component):
                 self._kill()
                 raise ComponentError(f"{what}: no answer within setup_timeout = "
                                      f"{self.setup_timeout:g} s; its process was killed")
-            if op in ("setup", "init_outputs") and pending_interrupt() is not None:
+            if op in ("setup", "init_outputs", "end_initialization") and pending_interrupt() is not None:
                 self._kill()
                 raise ComponentError(f"{what}: interrupted; its process was killed")
 

@@ -36,6 +36,7 @@ from cosim.fmi.description import (
     read_description,
 )
 from cosim.fmi.model_exchange import ModelExchangeDriver
+from cosim.fmi.sampling import is_sampled
 from cosim.fmi.step_constraint import read_step_constraint
 from cosim.fmi.termination import TerminationRequested
 from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, kind, start_value
@@ -103,6 +104,8 @@ class FMUComponent(Component):
         self.float_outputs = frozenset(e for v in outs if v.type in FLOAT_TYPES
                                        for e in self._elements[v.name])
         self.feedthrough = has_feedthrough(self.md) if feedthrough is None else bool(feedthrough)
+        #: an exported controller: its outputs after doStep(t, h) belong to t (cosim.fmi.sampling)
+        self.samples_at_step_start = self.interface == "cs" and is_sampled(self.path)
         #: the FMU's fixed internal step, if it declares one (cosim.fmi.step_constraint)
         self.step_constraint = read_step_constraint(self.path, self.md) if self.interface == "cs" else None
         self._fmu = None
@@ -114,6 +117,8 @@ class FMUComponent(Component):
         #: the worst status the FMU logged during the current step (fmi2/fmi3Status: 3 = error)
         self._worst_logged = 0
         self._time = 0.0
+        #: between setup and end_initialization: the FMU is in initialization mode
+        self._initializing = False
         self._out_io = VariableIO([(v, self._elements[v.name]) for v in outs], self.fmi3)
         self._in_io = VariableIO([(v, self._elements[v.name]) for v in ins], self.fmi3)
 
@@ -167,6 +172,9 @@ class FMUComponent(Component):
 
     # ------------------------------------------------------------------------- life cycle
     def setup(self, t0: float) -> None:
+        """Instantiate, set the parameters and start values, enter initialization mode (and
+        stay there: ``init_outputs`` sets the routed inputs and reads the outputs again until
+        the master's values settle, ``end_initialization`` leaves it)."""
         self._time = t0
         self._written: dict[str, Any] = {}
         self._instance = pool.open_instance(self.path, self.md, self.interface, self.name,
@@ -182,28 +190,48 @@ class FMUComponent(Component):
                 fmu.setupExperiment(startTime=t0, tolerance=self.rtol)
                 self._set_values(values)
                 fmu.enterInitializationMode()
+            self._initializing = True
+            self._out_io.bind(fmu)
+            self._read_outputs()
+
+    def init_outputs(self, t0: float) -> None:
+        """The inputs routed at t0 (e.g. a table's value at t0, a controller's first command)
+        replace the start values; outputs that depend on them are read again (in
+        initialization mode until ``end_initialization``)."""
+        if self._fmu is None or all(self._written.get(n) == v for n, v in self.inputs.items()):
+            return
+        with self._calls(f"setting the inputs at t = {t0:g} s"):
+            if self._initializing:
+                self._set_changed_inputs()
+            elif self.interface == "cs":
+                self._write_inputs()
+            else:
+                self._me_inputs()
+            self._read_outputs()
+
+    def end_initialization(self, t0: float) -> None:
+        """Leave initialization mode (inputs set since the last ``init_outputs`` written first)
+        and read the outputs the FMU starts stepping from."""
+        if self._fmu is None or not self._initializing:
+            return
+        fmu = self._fmu
+        with self._calls("leaving initialisation"):
+            self._set_changed_inputs()
             fmu.exitInitializationMode()
+            self._initializing = False
             if self.interface == "me":
                 self._driver = ModelExchangeDriver(fmu, self.md, self.fmi3, self.rtol)
                 self._driver.start(t0)
             else:
                 self._driver = CoSimulationDriver(fmu, self.fmi3, uses_event_mode(self.md))
-        self._out_io.bind(fmu)
-        self._in_io.bind(fmu, setter=True)
-        self._fast_step = fast_step(self)
-        self._read_outputs()
-
-    def init_outputs(self, t0: float) -> None:
-        """The inputs routed at t0 (e.g. a table's value at t0) replace the start values before
-        the first step; outputs that depend on them are read again."""
-        if self._fmu is None or all(self._written.get(n) == v for n, v in self.inputs.items()):
-            return
-        with self._calls(f"setting the inputs at t = {t0:g} s"):
-            if self.interface == "cs":
-                self._write_inputs()
-            else:
-                self._me_inputs()
+            self._in_io.bind(fmu, setter=True)
+            self._fast_step = fast_step(self)
             self._read_outputs()
+
+    def get_outputs(self) -> dict[str, Any]:
+        if self._initializing:  # used outside a master: set up is ready to step
+            self.end_initialization(self._time)
+        return self.outputs
 
     def step(self, t: float, h: float) -> None:
         # the hot path: no context manager, no message formatted unless something fails
@@ -212,6 +240,9 @@ class FMUComponent(Component):
             if self._fast_step is not None:  # FMI 2 CS, floats: the whole step in one call
                 self._fast_step(t, h)
                 return
+            if self._initializing:  # stepped outside a master, right after setup
+                self.end_initialization(t)
+                return self.step(t, h)
             if self.interface == "cs":
                 self._in_io.write_changed(self._fmu, self.inputs)
                 self._driver.step(t, h)
@@ -257,6 +288,7 @@ class FMUComponent(Component):
                     self._set_values({name: value})
 
     def terminate(self) -> None:
+        self._initializing = False
         instance, self._instance = self._instance, None
         self._fmu = self._driver = self._fast_step = None
         if instance is not None:
@@ -338,6 +370,13 @@ class FMUComponent(Component):
         order = sorted(chosen.values(), key=lambda v: v.causality != "structuralParameter")
         VariableIO([(v, self._elements[v.name]) for v in order], self.fmi3).write(self._fmu, flat)
         self._in_io.forget()  # an input may have been set here: write them all before the next step
+
+    def _set_changed_inputs(self) -> None:
+        """Initialization mode: set the inputs that changed since they were last set."""
+        changed = {n: v for n, v in self.inputs.items() if self._written.get(n) != v}
+        if changed:
+            self._set_values(changed)
+            self._written.update(changed)
 
     def _write_inputs(self) -> None:
         self._in_io.write(self._fmu, self.inputs)

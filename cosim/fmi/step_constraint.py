@@ -70,16 +70,23 @@ def annotate(root: ET.Element, internal_step: str, substeps: str | None = None) 
         if name is not None and (name not in params or params[name].find(kind) is None):
             raise ValueError(f"step constraint: '{name}' is not a {kind} parameter of "
                              f"{root.get('modelName')}")
+    tool = tool_element(root)
+    for old in tool.findall("StepConstraint"):
+        tool.remove(old)
+    attrib = {"internalStep": internal_step, **({"substeps": substeps} if substeps else {})}
+    ET.SubElement(tool, "StepConstraint", attrib)
+
+
+def tool_element(root: ET.Element) -> ET.Element:
+    """This project's ``<VendorAnnotations><Tool name=TOOL>`` of a parsed model description,
+    made (in schema order) when it is not there."""
     vendor = root.find("VendorAnnotations")
     if vendor is None:
         vendor = ET.Element("VendorAnnotations")
         after = [i for i, e in enumerate(root) if e.tag in _BEFORE]
         root.insert(max(after) + 1 if after else 0, vendor)
-    for old in vendor.findall(f"Tool[@name='{TOOL}']"):
-        vendor.remove(old)
-    tool = ET.SubElement(vendor, "Tool", name=TOOL)
-    attrib = {"internalStep": internal_step, **({"substeps": substeps} if substeps else {})}
-    ET.SubElement(tool, "StepConstraint", attrib)
+    tool = vendor.find(f"Tool[@name='{TOOL}']")
+    return tool if tool is not None else ET.SubElement(vendor, "Tool", name=TOOL)
 
 
 def declare_step_constraint(fmu: Path, internal_step: str, substeps: str | None = None) -> None:
