@@ -7,7 +7,9 @@ bindings in document order, later ones winning, then the system's bindings, whos
 unit of the target variable; one connection per SSP connection, written ``"a.y -> b.u"`` or, when
 a unit conversion or a linear transformation applies, as a table ``{from, to, factor, offset}``
 with ``value_to = factor * value_from + offset``; ``[simulation]`` from the default experiment
-(algorithm ``jacobi``, which is what libcosim's fixed-step algorithm does).
+(algorithm ``jacobi``, which is what libcosim's fixed-step algorithm does), unless the archive
+carries the scenario it was exported from (``cosim.ssp.sidecar``): then its algorithm and other
+``[simulation]`` settings, ``[output]``, ``[metrics]`` and seed.
 
 ``include_system(data, base_dir)`` merges the SSP named by a scenario's ``system`` key into it: the
 scenario adds components (controllers, sources) and connections, may set parameters of an SSP
@@ -22,6 +24,7 @@ from pathlib import Path
 
 from cosim.ssp.reader import Binding, ComponentDescription, SystemDescription, read_ssp
 from cosim.ssp.schema import SSPError
+from cosim.ssp.sidecar import merge
 from cosim.units import BaseUnit, UnitError, conversion, fmu_units, variable_unit
 
 log = logging.getLogger(__name__)
@@ -152,7 +155,7 @@ def scenario_data(desc: SystemDescription) -> dict:
 def ssp_scenario(path: str | Path) -> tuple[dict, Path]:
     """``(data, base_dir)`` for ``cosim run system.ssp``."""
     path = Path(path)
-    data = scenario_data(read_ssp(path))
+    data = merge(scenario_data(read_ssp(path)), path)  # and the run settings it carries
     if "step" not in data["simulation"]:
         log.info("%s declares no step (osp:FixedStepAlgorithm); set simulation.step", path.name)
     return data, path.resolve().parent

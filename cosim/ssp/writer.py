@@ -6,7 +6,8 @@ built first) and one ``parameters/<component>.ssv`` per component with parameter
 connection between two FMU components becomes an ``ssd:Connection`` (with an
 ``ssc:LinearTransformation`` when it has a factor or offset), connectors declare the FMU
 variable's type and unit, and ``ssd:DefaultExperiment`` carries the start and stop time with the
-step as the OSP ``FixedStepAlgorithm`` annotation libcosim reads.  The SSD and SSVs are checked
+step as the OSP ``FixedStepAlgorithm`` annotation libcosim reads; the scenario's algorithm,
+``[output]`` and ``[metrics]`` go into ``resources/cosim-scenario.toml`` (``cosim.ssp.sidecar``).  The SSD and SSVs are checked
 against the SSP 1.0 schema before the archive is written.  It returns an ``ExportSummary`` naming
 what an SSP cannot hold and was left out: Python components (controllers, sources), the
 connections that touch them, and events.
@@ -21,6 +22,8 @@ from pathlib import Path
 from cosim.scenario import ScenarioError, load_scenario, parse_connection
 from cosim.ssp.reader import NS, SSD_NAME
 from cosim.ssp.schema import validate
+from cosim.ssp.sidecar import NAME as SIDECAR
+from cosim.ssp.sidecar import sidecar_text
 from cosim.units import variable_unit
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
@@ -192,5 +195,6 @@ def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -
                     root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
             for name, path in fmus.items():
                 z.write(path, f"resources/{name}.fmu")
+            z.writestr(SIDECAR, sidecar_text(sc))  # the run settings (cosim.ssp.sidecar)
     Path(tmp.name).replace(out)
     return ExportSummary(out, list(fmus), len(conns), left_out)
