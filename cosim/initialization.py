@@ -80,7 +80,8 @@ def settle(system: SystemStructure, t0: float, call: Call) -> int:
     order = initialization_order(system)
     seen: dict[str, dict] = {}  # the inputs each component last computed its outputs from
     for sweep in range(1, MAX_SWEEPS + 1):
-        moved: dict[str, tuple[str, float]] = {}
+        moved: dict[str, tuple[str, float]] = {}  # visited before, inputs changed since
+        computed = False
         for name in order:
             c = comps[name]
             system.route(name)
@@ -91,7 +92,8 @@ def settle(system: SystemStructure, t0: float, call: Call) -> int:
                 moved[name] = change
             seen[name] = dict(c.inputs)
             call(c, t0, c.init_outputs, t0)
-        if not moved:
+            computed = True
+        if not computed:  # a pass that changed nothing: settled
             return sweep
     loop = [n for n in order if n in moved]
     worst = max(moved, key=lambda n: moved[n][1])
