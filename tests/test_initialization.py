@@ -19,6 +19,8 @@ from cosim.runner import run_scenario
 from cosim.system import Connection
 
 STOP = 1.0  # s
+import os
+ISOLATION = os.environ.get("ISO", "process")
 
 
 @pytest.fixture(scope="module")
@@ -91,3 +93,41 @@ def test_a_diverging_loop_is_an_error_naming_it():
     text = str(summary.error)
     assert "the loop a -> b -> a" in text and f"{MAX_SWEEPS} passes" in text
     assert summary.error.phase == "setup"
+
+
+def single_system(name: str, folder, stop: float) -> dict:
+    """The scenario without its [procedure] (one system, as export-fmu takes it), shortened."""
+    sc = tomllib.loads((ROOT / "scenarios" / name).read_text())
+    sc.pop("procedure", None)
+    sc["simulation"]["stop_time"] = stop
+    return sc
+
+
+def numeric(res) -> dict:
+    """The result columns but wall-clock timings (``*_ms``), which no two runs share."""
+    return {k: v for k, v in res.series.items() if not k.endswith("_ms")}
+
+
+@pytest.mark.parametrize("name, stop", [
+    ("pendulum_neural.toml", 0.3),
+    pytest.param("pendulum_nmpc_adaptive.toml", 0.3, marks=pytest.mark.slow)])
+def test_exported_adaptive_controllers_reproduce_their_python_runs(name, stop, tmp_path):
+    """Neural control (learning online) and the adaptive NMPC, each exported as an FMU and run
+    by cosim run in place of the Python controller: every row and metric as the Python run's."""
+    from cosim import tomlwrite
+
+    sc = single_system(name, tmp_path, stop)
+    src = tmp_path / name
+    src.write_text(tomlwrite.dumps(sc))
+    fmu = tmp_path / "Ctrl.fmu"
+    assert main(["export-fmu", str(src), "--component", "ctrl", "--out", str(fmu)]) == 0
+    for algorithm in ("jacobi", "gauss-seidel"):
+        sc["simulation"]["algorithm"] = algorithm
+        ours = run_scenario(sc, tmp_path / f"py-{algorithm}", plots=False)
+        with_fmu = {**sc, "components": {**sc["components"], "ctrl": {"fmu": str(fmu), "isolation": ISOLATION}}}
+        theirs = run_scenario(with_fmu, tmp_path / f"fmu-{algorithm}", plots=False)
+        assert ours.ok and theirs.ok, (ours.error, theirs.error)
+        a, b = numeric(ours), numeric(theirs)
+        assert a.keys() == b.keys() and len(a) > 8
+        for key in a:
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-12, err_msg=f"{algorithm} {key}")

@@ -119,6 +119,8 @@ class FMUComponent(Component):
         self._time = 0.0
         #: between setup and end_initialization: the FMU is in initialization mode
         self._initializing = False
+        #: a feedthrough FMU's outputs were read in initialization mode (from routed inputs)
+        self._read_in_initialization = False
         self._out_io = VariableIO([(v, self._elements[v.name]) for v in outs], self.fmi3)
         self._in_io = VariableIO([(v, self._elements[v.name]) for v in ins], self.fmi3)
 
@@ -190,16 +192,20 @@ class FMUComponent(Component):
                 fmu.setupExperiment(startTime=t0, tolerance=self.rtol)
                 self._set_values(values)
                 fmu.enterInitializationMode()
-            self._initializing = True
+            self._initializing, self._read_in_initialization = True, False
             self._out_io.bind(fmu)
-            self._read_outputs()
+            if not self.feedthrough:  # outputs of the start values (a feedthrough FMU's are
+                self._read_outputs()  # read from its routed inputs: a stateful one computes once)
 
     def init_outputs(self, t0: float) -> None:
         """The inputs routed at t0 (e.g. a table's value at t0, a controller's first command)
         replace the start values; outputs that depend on them are read again (in
         initialization mode until ``end_initialization``)."""
-        if self._fmu is None or all(self._written.get(n) == v for n, v in self.inputs.items()):
+        first = self._initializing and self.feedthrough and not self._read_in_initialization
+        if self._fmu is None or (not first and all(self._written.get(n) == v
+                                                   for n, v in self.inputs.items())):
             return
+        self._read_in_initialization = self._initializing
         with self._calls(f"setting the inputs at t = {t0:g} s"):
             if self._initializing:
                 self._set_changed_inputs()
