@@ -9,8 +9,8 @@ import tomllib
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
+
 from cosim.cli import main
 from cosim.component import PythonComponent
 from cosim.execution import Execution
@@ -20,6 +20,7 @@ from cosim.system import Connection
 
 STOP = 1.0  # s
 import os
+
 ISOLATION = os.environ.get("ISO", "process")
 
 
@@ -124,7 +125,7 @@ def test_exported_adaptive_controllers_reproduce_their_python_runs(name, stop, t
     for algorithm in ("jacobi", "gauss-seidel"):
         sc["simulation"]["algorithm"] = algorithm
         ours = run_scenario(sc, tmp_path / f"py-{algorithm}", plots=False)
-        with_fmu = {**sc, "components": {**sc["components"], "ctrl": {"fmu": str(fmu), "isolation": ISOLATION}}}
+        with_fmu = {**sc, "components": {**sc["components"], "ctrl": {"fmu": str(fmu)}}}
         theirs = run_scenario(with_fmu, tmp_path / f"fmu-{algorithm}", plots=False)
         assert ours.ok and theirs.ok, (ours.error, theirs.error)
         a, b = numeric(ours), numeric(theirs)

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
+
 from cosim.cli import main
 from cosim.models.pendulum import STATE_NAMES
 from cosim.runner import run_scenario

@@ -79,8 +79,30 @@ def instantiate(unzipdir: str, md, interface: str, logger):
     with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):
         try:
             events = interface == "cs" and uses_event_mode(md)  # FMI 3 event mode, early return
-            return instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
-                                   debug_logging=True, event_mode_used=events,
-                                   early_return_allowed=events)
+            fmu = instantiate_fmu(unzipdir, md, fmi_type=fmi_type, logger=logger,
+                                  debug_logging=True, event_mode_used=events,
+                                  early_return_allowed=events)
         except Exception as exc:
             raise ComponentError(f"cannot instantiate: {exc}") from None
+    release_python_state(fmu)
+    return fmu
+
+
+def release_python_state(fmu) -> None:
+    """Drop a pythonfmu library's global reference to its interpreter state (``pyState``).
+
+    pythonfmu 0.7's export library holds the state in a static ``std::shared_ptr`` and also
+    resets it in an ``__attribute__((destructor))`` function (``finalizePythonInterpreter``).
+    When the library is unloaded -- at ``dlclose`` or at process exit -- the C++ static
+    destructor releases the state first, then the destructor function releases it again through
+    the dangling pointer: a double free, which glibc reports at exit as ``corrupted
+    double-linked list`` (valgrind: "Invalid read ... in finalizePythonInterpreter, inside a
+    block free'd by __run_exit_handlers").  Calling the exported ``finalizePythonInterpreter``
+    right after instantiation empties the static pointer while it is valid; every instance
+    holds its own reference, so the state lives on until the last instance is freed, and the
+    two unload-time releases then find nothing to free.  Other FMUs lack the symbol: nothing."""
+    library = getattr(fmu, "dll", None)
+    release = getattr(library, "finalizePythonInterpreter", None) if library is not None else None
+    if release is not None:
+        release.restype, release.argtypes = None, []
+        release()
