@@ -19,9 +19,6 @@ from cosim.runner import run_scenario
 from cosim.system import Connection
 
 STOP = 1.0  # s
-import os
-
-ISOLATION = os.environ.get("ISO", "process")
 
 
 @pytest.fixture(scope="module")
