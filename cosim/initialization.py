@@ -9,8 +9,10 @@ Promise: ``settle(system, t0, call)`` runs while every FMU is in initialization 
   in the scenario's order;
 - each visit sets the component's connected inputs from its sources' current outputs and, the
   first time or when an input changed, lets it compute its outputs from them
-  (``init_outputs``: an FMU sets the inputs and reads its outputs again in initialization mode,
-  a Python controller computes its first command);
+  (``init_outputs``: an FMU sets the inputs and, when its outputs depend on them, reads its
+  outputs again in initialization mode; a Python controller computes its first command); an FMU
+  without declared feedthrough keeps the outputs of its start values until it leaves
+  initialization mode;
 - visits repeat (a fixed-point iteration) until no input changes by more than
   ``RTOL * max(1, |value|)``; an acyclic system settles in one pass, exactly.  When the values
   still change after ``MAX_SWEEPS`` passes, ``InitializationError`` names the components whose

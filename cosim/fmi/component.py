@@ -199,8 +199,8 @@ class FMUComponent(Component):
 
     def init_outputs(self, t0: float) -> None:
         """The inputs routed at t0 (e.g. a table's value at t0, a controller's first command)
-        replace the start values; outputs that depend on them are read again (in
-        initialization mode until ``end_initialization``)."""
+        replace the start values; outputs that depend on them (a feedthrough FMU's) are read
+        again (in initialization mode until ``end_initialization``, which reads them all)."""
         first = self._initializing and self.feedthrough and not self._read_in_initialization
         if self._fmu is None or (not first and all(self._written.get(n) == v
                                                    for n, v in self.inputs.items())):
@@ -209,6 +209,8 @@ class FMUComponent(Component):
         with self._calls(f"setting the inputs at t = {t0:g} s"):
             if self._initializing:
                 self._set_changed_inputs()
+                if not self.feedthrough:  # declared independent of the inputs (ModelStructure):
+                    return  # its outputs of setup stay those of t0 while the values settle
             elif self.interface == "cs":
                 self._write_inputs()
             else:
