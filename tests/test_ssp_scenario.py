@@ -62,3 +62,14 @@ def test_libcosim_on_the_exported_ssp_matches_cosim_run(tmp_path):
     np.testing.assert_allclose(np.array(states), mine[1:], rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(forces, ours["ctrl.force"][:-1], rtol=1e-10, atol=1e-10)
     assert forces[0] > 20.0
+
+
+def test_a_plant_only_ssp_keeps_what_it_can_measure(tmp_path):
+    """Without its controller the SSP keeps the metrics and outputs of the plant alone."""
+    ssp = tmp_path / "plant.ssp"
+    assert main(["export-ssp", str(SCENARIO), "--out", str(ssp), "--set", STOP]) == 0
+    res = run_scenario(ssp, tmp_path / "run", plots=False)
+    assert res.ok, res.error
+    assert "regulation_cost" not in res.metrics and "ctrl.force" not in res.series
+    # the uncontrolled pendulum falls from 0.1 rad: its final state is far from upright
+    assert res.metrics["final_state_norm"] > 0.5

@@ -23,11 +23,31 @@ TABLES = ("seed", "simulation", "output", "metrics")
 _IN_SSD = ("start_time", "stop_time", "step")
 
 
-def sidecar_text(sc: dict) -> str:
-    """The TOML text of a loaded scenario's run settings (see the module docstring)."""
+def _names(value) -> list[str]:
+    """Every string inside a (nested) scenario value."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, dict):
+        return [n for v in value.values() for n in _names(v)]
+    if isinstance(value, (list, tuple)):
+        return [n for v in value for n in _names(v)]
+    return []
+
+
+def sidecar_text(sc: dict, exported: list[str]) -> str:
+    """The TOML text of a loaded scenario's run settings (see the module docstring); outputs
+    and metrics that name a component left out of the SSP (``exported``: the ones in it) are
+    dropped."""
+    gone = tuple(f"{n}." for n in sc["components"] if n not in exported)
     data = {key: sc[key] for key in TABLES if sc.get(key) not in (None, {})}
     data["simulation"] = {k: v for k, v in sc["simulation"].items()
                           if k not in _IN_SSD and v is not None}
+    if gone and "output" in data:
+        data["output"] = {**data["output"], "variables": [
+            v for v in data["output"].get("variables", []) if not v.startswith(gone)]}
+    if gone and "metrics" in data:
+        data["metrics"] = {k: m for k, m in data["metrics"].items()
+                           if not any(n.startswith(gone) for n in _names(m))}
     return tomlwrite.dumps(data)
 
 

@@ -195,6 +195,6 @@ def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -
                     root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
             for name, path in fmus.items():
                 z.write(path, f"resources/{name}.fmu")
-            z.writestr(SIDECAR, sidecar_text(sc))  # the run settings (cosim.ssp.sidecar)
+            z.writestr(SIDECAR, sidecar_text(sc, list(fmus)))  # the run settings (cosim.ssp.sidecar)
     Path(tmp.name).replace(out)
     return ExportSummary(out, list(fmus), len(conns), left_out)
