@@ -11,6 +11,7 @@ cause every time (see ``release_python_state``), so the long version runs the mi
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -55,3 +56,31 @@ def test_mixed_runs_exit_cleanly(lqr_fmu):
 @pytest.mark.slow
 def test_200_mixed_runs_exit_cleanly(lqr_fmu):
     check(run_mix(200, lqr_fmu), 200)
+
+
+ONE_INSTANCE = """import sys
+from pathlib import Path
+from cosim.fmi import FMUComponent
+c = FMUComponent("ctrl", Path(sys.argv[1]))
+c.setup(0.0)
+c.step(0.0, 0.01)
+c.terminate()
+"""
+
+
+@pytest.mark.slow
+def test_pythonfmu_library_unloads_without_touching_freed_memory(lqr_fmu, tmp_path):
+    """The cause itself, every time: under valgrind (minutes), a process that ran one instance of
+    the exported FMU and exited reads no freed block in pythonfmu's ``finalizePythonInterpreter``
+    (before the fix: "Invalid read of size 4 ... inside a block of size 128 free'd")."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed")
+    log = tmp_path / "valgrind.log"
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    proc = subprocess.run([valgrind, "-q", f"--log-file={log}", sys.executable, "-c", ONE_INSTANCE,
+                           str(lqr_fmu)], env=env, capture_output=True, text=True, timeout=3600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = log.read_text()
+    assert "finalizePythonInterpreter" not in text, text[-3000:]
+    assert "Invalid free" not in text
