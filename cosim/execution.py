@@ -24,6 +24,7 @@ from cosim.algorithms import Algorithm, _translate, make_algorithm
 from cosim.component import Component
 from cosim.errors import CosimError, InputError, Interrupted, SimulationError
 from cosim.interrupts import Interrupts, catch_interrupts
+from cosim.isolation_group import GroupRun, plan_group
 from cosim.manipulators import EventManipulator, Manipulator
 from cosim.step_control import StepControl, attach
 from cosim.system import Connection, Event, SystemStructure
@@ -106,6 +107,10 @@ class Execution:
         self.h, self.t0, self.t_end = float(step), float(start_time), float(stop_time)
         self.algorithm = algorithm if isinstance(algorithm, Algorithm) \
             else make_algorithm(algorithm, self.system, self.h, rollback)
+        #: the algorithm's name when given by name (a child process can make the same one)
+        self.algorithm_name = None if isinstance(algorithm, Algorithm) else algorithm
+        #: the whole run in one child process, when it can be (``cosim.isolation_group``)
+        self._group: GroupRun | None = None
         self.component_timing = bool(component_timing)
         self.algorithm.timed = self.component_timing
         self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
@@ -164,7 +169,12 @@ class Execution:
         self.time = end
 
     def _simulate(self, summary: RunSummary, wall0: float, interrupts: Interrupts) -> None:
-        """The loop: manipulators at t, the algorithm's step from t, observers see the row."""
+        """The loop: manipulators at t, the algorithm's step from t, observers see the row
+        (or all of it in one child process: ``cosim.isolation_group``)."""
+        self._group = plan_group(self)
+        if self._group is not None:
+            self._group.simulate(summary, wall0, interrupts)
+            return
         for obs in self.observers:
             obs.start(self)
         self.algorithm.initialize(self.t0)
@@ -203,7 +213,8 @@ class Execution:
         """A second interrupt: observers keep what they have (the rows), components in child
         processes are ended, then the process exits."""
         log.warning("interrupted again at t = %.6g s: stopping at once", self.time)
-        for obs in [*self.observers, *self.components.values()]:
+        first = [self._group] if self._group is not None else []  # its rows to the recorder
+        for obs in [*first, *self.observers, *self.components.values()]:
             abort = getattr(obs, "abort", None)
             if abort is not None:
                 try:
@@ -218,6 +229,8 @@ class Execution:
     def _close(self, summary: RunSummary, wall0: float) -> None:
         """Terminate every component and finish every observer, whatever happened before."""
         cleanup: list[str] = []
+        if self._group is not None:
+            self._group.terminate()
         for name, c in self.components.items():
             try:
                 c.terminate()

@@ -184,6 +184,7 @@ class ProcessComponent(Component):
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
         self.parameters = dict(inner.parameters)
+        self.float_outputs = inner.float_outputs
         self.feedthrough, self.samples_at_step_start = inner.feedthrough, inner.samples_at_step_start
         self.rate, self.run_dir = inner.rate, inner.run_dir
         #: mirrored for step control and input extrapolation (``cosim.step_control``)

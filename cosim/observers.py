@@ -105,6 +105,17 @@ class Recorder:
     def record(self, t: float, row: dict[str, dict[str, float]]) -> None:
         self.record(t, row)  # the instance's own, made at start (``_Layout.recorder``)
 
+    def record_block(self, block: np.ndarray) -> None:
+        """Rows given as one (n, 1 + number of float columns) array, the time first
+        (``cosim.isolation_group``: every column a float one)."""
+        with self._lock:
+            self._extract()
+            self._blocks.append(np.array(block.T))
+            self._n_rows += len(block)
+        if self._writer is not None and (self._flush_due or self.flush_s <= 0):
+            self._flush_due = False
+            self._write_block()
+
     def _tick(self) -> None:
         """The flush interval has passed (called from the writer thread)."""
         self._flush_due = True
@@ -366,6 +377,17 @@ class Timing:
             self._max = now - self._last
         self._last = now
         self._n += 1
+
+    def record_block(self, first: float, last: float, n: int, largest: float) -> None:
+        """Take over ``n`` points timed elsewhere (a child process, same clock): the first and
+        the last point's clock and the largest interval between two, s."""
+        if n < 1:
+            return
+        if self._first is None:
+            self._first = first
+        else:
+            self._max = max(self._max, first - self._last)
+        self._last, self._n, self._max = last, self._n + n, max(self._max, largest)
 
     def finish(self, master, summary) -> None:
         pass

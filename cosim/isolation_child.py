@@ -1,0 +1,149 @@
+"""The child of ``cosim.isolation_group``: runs an ``Execution`` of the components it is sent and
+writes every row into the shared ring (``python -m cosim.isolation_child FD MEMFD``).
+
+Per row one generated function stores the time and the recorder's float columns into the ring
+(a memoryview of the shared mapping), counts the row in the header, and every ``NOTIFY`` rows
+(or when the ring is full, or the parent asked to stop) calls ``RowSink.after``.  Each call of a
+component (setup, initial outputs, step) is marked in the header first (its index, a call
+count) when the parent watches a ``step_timeout`` or hosts several components, so that a crash
+or a hang is reported for the component being called.
+"""
+from __future__ import annotations
+
+import mmap
+import os
+import signal
+import time
+from multiprocessing.connection import Connection
+
+from cosim.errors import InputError, Interrupted
+from cosim.isolation import _die_with_parent
+from cosim.isolation_group import _C, _CALLS, _COMP, _HEADER, _PHASE, _STOP, _W, _WAIT, NOTIFY, ROWS
+from cosim.observers import _Layout
+
+
+class RowSink:
+    """The child's only observer: rows into the ring, the step timing kept for the summary."""
+
+    def __init__(self, conn: Connection, header, data, variables):
+        self.conn, self.header, self.data, self.variables = conn, header, data, variables
+        #: [last row's clock, largest interval between rows, first row's clock], s
+        self.stamps = [float("inf"), 0.0, 0.0]
+
+    def start(self, execution) -> None:
+        layout = _Layout(execution.components, self.variables)
+        comps = list(dict.fromkeys(c for c, _ in layout._float_src))
+        local = {c: f"r{k}" for k, c in enumerate(comps)}
+        values = ["t"] + [f"{local[c]}[{v!r}]" for c, v in layout._float_src]
+        width = len(values)
+        code = ["def record(t, row):"]
+        code += [f"    r{k} = row[{c!r}]" for k, c in enumerate(comps)]
+        code += ["    i = hdr[W]", f"    k = (i % {ROWS}) * {width}"]
+        code += [f"    d[k + {j}] = {v}" for j, v in enumerate(values)]
+        code += ["    i += 1", "    hdr[W] = i",
+                 "    now = clock()", "    dt = now - st[0]", "    st[0] = now",
+                 "    if dt > st[1]:", "        st[1] = dt",
+                 "    if i == 1:", "        st[2] = now",
+                 f"    if hdr[STOP] or not i % {NOTIFY} or i - hdr[C] >= {ROWS}:",
+                 "        after(i, t)"]
+        env = {"hdr": self.header, "d": self.data, "st": self.stamps, "clock": time.perf_counter,
+               "after": self.after, "W": _W, "C": _C, "STOP": _STOP}
+        exec("\n".join(code), env)
+        self.record = env["record"]
+
+    def record(self, t: float, row) -> None:  # replaced at start
+        raise RuntimeError("RowSink.record before start")
+
+    def after(self, i: int, t: float) -> None:
+        """Every NOTIFY rows: tell the parent; a full ring: wait for room; a stop: stop."""
+        hdr = self.header
+        if hdr[_STOP]:
+            raise Interrupted(int(hdr[_STOP]), t)
+        if i - hdr[_C] >= ROWS:
+            hdr[_WAIT] = 1
+            self.conn.send(("full",))
+            self.conn.recv()
+            hdr[_WAIT] = 0
+        else:
+            self.conn.send(("rows",))
+
+    def finish(self, execution, summary) -> None:
+        pass
+
+
+def _mark(index: int, comp, header) -> None:
+    """Each call of ``comp`` that may hang or crash marks its index and a count in the header."""
+    for attr in ("setup", "init_outputs", "step"):
+        call = getattr(comp, attr)
+
+        def marked(*args, _call=call):
+            header[_COMP] = index
+            header[_CALLS] += 1
+            return _call(*args)
+
+        setattr(comp, attr, marked)
+
+
+def _error(exc) -> tuple | None:
+    if exc is None:
+        return None
+    return (type(exc).__name__, exc.component, exc.time, exc.reason, exc.phase)
+
+
+def run(conn: Connection, spec: dict, header, data) -> dict:
+    """Run the spec's execution into the ring; the summary the parent takes over."""
+    from cosim.execution import Execution
+
+    comps = spec["components"]
+    watch = len(comps) > 1 or any(c.step_timeout is not None for c in comps.values())
+    for i, c in enumerate(comps.values()):
+        c.step_timeout = None  # the parent watches it; in here the hot path
+        if watch:
+            _mark(i, c, header)
+    sink = RowSink(conn, header, data, spec["variables"])
+    ex = Execution(comps, spec["connections"], step=spec["step"], stop_time=spec["stop_time"],
+                   start_time=spec["start_time"], algorithm=spec["algorithm"],
+                   events=spec["events"], observers=[sink], rollback=spec["rollback"],
+                   component_timing=spec["component_timing"])
+    initialize = ex.algorithm.initialize
+
+    def initialized(t0: float) -> None:
+        initialize(t0)
+        header[_PHASE] = 1
+
+    ex.algorithm.initialize = initialized  # type: ignore[method-assign]
+    try:
+        s = ex.run()
+    except InputError as exc:
+        return {"input_error": str(exc)}
+    first, last = sink.stamps[2], sink.stamps[0]
+    return {"error": _error(s.error), "terminated": s.terminated, "steps": s.steps,
+            "end_time": s.end_time, "loop_start": ex._loop_start,
+            "component_wall_time_s": s.component_wall_time_s,
+            "timing": (first, last, int(header[_W]), sink.stamps[1])}
+
+
+def main(argv: list[str]) -> None:
+    """``python -m cosim.isolation_child FD MEMFD``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    conn, fd = Connection(int(argv[1])), int(argv[2])
+    shared = mmap.mmap(fd, os.fstat(fd).st_size)
+    os.close(fd)
+    view = memoryview(shared)
+    header, data = view[:_HEADER * 8].cast("q"), view[_HEADER * 8:].cast("d")
+    try:
+        spec = conn.recv()
+    except (EOFError, OSError):
+        return
+    try:
+        done = run(conn, spec, header, data)
+        conn.send(("done", done))
+    except (EOFError, OSError):  # the parent went away
+        return
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(sys.argv)
