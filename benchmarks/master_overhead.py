@@ -18,13 +18,15 @@ Per communication step it measures
   every FMU per step), i.e. the FMI calls a master must make;
 - ``fmpy_csv``: the bare loops also writing their outputs to a CSV file with the csv module
   (one ``writerow`` per step): the same recording work as cosim's results.csv;
-- ``cosim``: ``cosim run`` of the system as a scenario (results.csv of every output, metrics.json;
-  the FMUs in process, ``isolation = "none"``, as in the bare loops),
+- ``cosim``: ``cosim run`` of the system as a scenario as a user writes it (results.csv of every
+  output, metrics.json; the default isolation, an FMU given by path in a child process: the whole
+  FMU-only run in one child, ``cosim.isolation_group``); ``cosim_none`` the same with
+  ``isolation = "none"`` (the FMUs in process, as in the bare loops);
   wall and CPU time per step from two run lengths (``(x(N) - x(N/4)) / (3N/4)``, which cancels
   setup and teardown and keeps everything that grows with the steps); ``cosim_metrics_wall`` is
-  metrics.json's wall minus setup time over N (the issue's figure; it ends before the recorder's
+  metrics.json's wall minus setup time over N (``cosim_none_metrics_wall`` in process; the issue's figure; it ends before the recorder's
   last block is written, so for a run shorter than the flush interval it leaves results.csv out);
-- ``cosim_nocsv``: the same through ``Execution`` with the recorder in memory and the step
+- ``cosim_nocsv``: the in-process run through ``Execution`` with the recorder in memory and the step
   timing (``cosim run`` without formatting results.csv), timed from the first row to the end;
 - ``libcosim_step``: libcosimpy stepping from Python (``execution.step()`` + reading the outputs
   from a last-value observer every step), and ``libcosim``: ``simulate_until`` (libcosim's own
@@ -33,13 +35,13 @@ Per communication step it measures
 Repeats alternate between the contenders (fmpy, cosim, libcosim, fmpy, ...) so that a change of
 the machine's load hits all of them; the figures are medians (and minima) over the repeats.
 
-The rule for the issue's floors (at most 1.5): ``cosim_over_fmpy``, i.e. ``cosim run`` as a user
-runs it (results.csv of every output written at every step, metrics.json, the step timing;
+The rule for the issue's floors (issue 29: at most 2 with the default isolation and below libcosim,
+at most 1.2 in process): ``cosim_over_fmpy``, i.e. ``cosim run`` as a user runs it (results.csv of every output written at every step, metrics.json, the step timing;
 component timing off, its default) against the bare fmpy loop that records nothing (doStep +
 getReal of the same outputs every step).  ``cosim_over_fmpy_csv`` (the bare loop also writing the
 CSV) and, for the ring, ``cosim_over_fmpy_coupled`` (the same FMI calls by hand) are printed
 beside it, never instead of it.  ``*_cpu`` ratios are the process's CPU time per step, the
-writer thread's included: on a loaded machine they vary less than wall time.  ``--profile`` adds a cProfile of
+writer thread's and the child's (isolation) included: on a loaded machine they vary less than wall time.  ``--profile`` adds a cProfile of
 the chain's ``cosim run`` (top functions by own time).  The last line printed is one JSON object.
 """
 from __future__ import annotations
@@ -148,7 +150,8 @@ def coupled_fmpy(paths: list[Path], steps: int) -> tuple[float, float]:
 
 
 # ----------------------------------------------------------------------------------- cosim
-def scenario(paths: list[Path], steps: int, chain: bool) -> dict:
+def scenario(paths: list[Path], steps: int, chain: bool, isolation: str | None = "none") -> dict:
+    """The system as a scenario; isolation None: the default (an FMU given by path: "process")."""
     names = [f"fmu{i}" for i in range(len(paths))]
     connections = []
     if chain:
@@ -158,14 +161,14 @@ def scenario(paths: list[Path], steps: int, chain: bool) -> dict:
     return {
         "name": "master_overhead", "seed": 0, "connections": connections,
         "simulation": {"stop_time": steps * H, "step": H, "algorithm": "jacobi"},
-        # in process, as the bare fmpy loops (an FMU given by path is isolated by default:
-        # benchmarks/isolation_overhead.py measures that)
-        "components": {n: {"fmu": str(p), "isolation": "none"} for n, p in zip(names, paths)},
+        "components": {n: {"fmu": str(p)} | ({"isolation": isolation} if isolation else {})
+                       for n, p in zip(names, paths)},
         "output": {"plots": False},
     }
 
 
-def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[float, float, float]:
+def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path,
+              isolation: str | None = None) -> tuple[float, float, float]:
     """(wall, cpu, metrics wall) s per step of ``cosim run``: wall and cpu from two run lengths
     (``(x(N) - x(N/4)) / (3N/4)``: everything that grows with the steps, results.csv included,
     and nothing of setup or teardown); metrics wall is metrics.json's wall minus setup time of
@@ -174,14 +177,22 @@ def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path) -> tuple[fl
 
     cpu, wall = {}, {}
     for n in (steps // 4, steps):
-        w0, c0 = time.perf_counter(), time.process_time()
-        r = run_scenario(scenario(paths, n, chain), out / f"run{n}", base_dir=out)
-        wall[n], cpu[n] = time.perf_counter() - w0, time.process_time() - c0
+        w0, c0 = time.perf_counter(), _cpu()
+        r = run_scenario(scenario(paths, n, chain, isolation), out / f"run{n}", base_dir=out)
+        wall[n], cpu[n] = time.perf_counter() - w0, _cpu() - c0
         assert r.ok, r.error
         m = r.metrics
     dn = steps - steps // 4
     return ((wall[steps] - wall[steps // 4]) / dn, (cpu[steps] - cpu[steps // 4]) / dn,
             (m["wall_time_s"] - m["setup_time_s"]) / steps)
+
+
+def _cpu() -> float:
+    """CPU time of this process and of its ended children (the isolated run's child), s."""
+    import resource
+
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
 
 
 class _Clock:
@@ -290,6 +301,8 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
             add("fmpy_coupled", w), add("fmpy_coupled_cpu", c)
         w, c, mw = cosim_run(paths, steps, chain, out)
         add("cosim", w), add("cosim_cpu", c), add("cosim_metrics_wall", mw)
+        w, c, mw = cosim_run(paths, steps, chain, out, "none")
+        add("cosim_none", w), add("cosim_none_cpu", c), add("cosim_none_metrics_wall", mw)
         w, c = cosim_in_memory(paths, steps, chain, out)
         add("cosim_nocsv", w), add("cosim_nocsv_cpu", c)
         lc = libcosim(paths, steps, chain)
@@ -299,6 +312,9 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
     fig = {f"{k}_us": round(v * 1e6, 2) for k, v in med.items()}
     fig.update({f"{k}_min_us": round(min(v) * 1e6, 2) for k, v in res.items()})
     fig["cosim_over_fmpy"] = round(med["cosim"] / med["fmpy"], 3)
+    fig["cosim_metrics_wall_over_fmpy"] = round(med["cosim_metrics_wall"] / med["fmpy"], 3)
+    fig["cosim_none_over_fmpy"] = round(med["cosim_none"] / med["fmpy"], 3)
+    fig["cosim_none_metrics_wall_over_fmpy"] = round(med["cosim_none_metrics_wall"] / med["fmpy"], 3)
     fig["cosim_over_fmpy_cpu"] = round(med["cosim_cpu"] / med["fmpy_cpu"], 3)
     fig["cosim_over_fmpy_csv"] = round(med["cosim"] / med["fmpy_csv"], 3)
     fig["cosim_nocsv_over_fmpy"] = round(med["cosim_nocsv"] / med["fmpy"], 3)
@@ -307,6 +323,7 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
         fig["cosim_over_fmpy_coupled"] = round(med["cosim"] / med["fmpy_coupled"], 3)
     if "libcosim" in med:
         fig["cosim_over_libcosim"] = round(med["cosim"] / med["libcosim"], 3)
+        fig["cosim_metrics_wall_over_libcosim"] = round(med["cosim_metrics_wall"] / med["libcosim"], 3)
     return fig
 
 
