@@ -274,7 +274,8 @@ class Jacobi(Algorithm):
             h, step = self.h, step_component if self.timed else step_untimed
             for c in self._source_list:
                 step(c, t, h)
-            self._route_all()
+            if self._route_all is not None:
+                self._route_all()
             if self.extrapolation is not None:
                 self.extrapolation.apply(t, h)
             for c in self._others:
@@ -298,7 +299,8 @@ class Jacobi(Algorithm):
         self._source_list = [comps[n] for n in self.order if is_source(comps[n])]
         self._others = [comps[n] for n in self.order if not is_source(comps[n])]
         self._routed = [n for n in self.order if self.system.has_routes(n)]
-        self._route_all = self.system.router(self._routed)  # one call routes them all
+        # one call routes them all (None: nothing to route)
+        self._route_all = self.system.router(self._routed) if self._routed else None
 
 
 class GaussSeidel(Algorithm):

@@ -28,7 +28,6 @@ import sys
 import tempfile
 import time
 from multiprocessing.connection import Connection
-from typing import Any
 
 import numpy as np
 
@@ -36,7 +35,6 @@ from cosim.errors import InputError, Interrupted, SimulationError
 from cosim.isolation import (
     TERMINATE_TIMEOUT_S,
     ProcessComponent,
-    _die_with_parent,
     _kill_group,
     describe_exit,
 )

@@ -16,7 +16,7 @@ from cosim.execution import Execution
 from cosim.fmi import FMUComponent
 from cosim.isolation import ProcessComponent
 from cosim.observers import Recorder
-from cosim.system import Connection
+from cosim.system import Connection, Event
 from faulty_fmus import SEGFAULT, faulty
 from test_lean_master import H, fmpy_ring
 
@@ -32,7 +32,7 @@ def ring_fmus(tmp_path_factory):
         pytest.skip(str(exc))
 
 
-def ring(paths, steps, isolated: bool):
+def ring(paths, steps, isolated: bool, events=()):
     """(rows, execution) of the jacobi ring of ``paths`` (one FMU: no connections)."""
     names = [f"fmu{i}" for i in range(len(paths))]
     comps = {n: FMUComponent(n, p) for n, p in zip(names, paths)}
@@ -43,7 +43,8 @@ def ring(paths, steps, isolated: bool):
         for i, n in enumerate(names):
             conns += [Connection(names[i - 1], "x0", n, "u0"), Connection(names[i - 1], "x1", n, "u1")]
     rec = Recorder(None, [(n, v) for n in names for v in ("x0", "x1")])
-    ex = Execution(comps, conns, step=H, stop_time=steps * H, algorithm="jacobi", observers=[rec])
+    ex = Execution(comps, conns, step=H, stop_time=steps * H, algorithm="jacobi", events=events,
+                   observers=[rec])
     summary = ex.run()
     assert summary.error is None, summary.error
     return rec.array(), ex
@@ -61,6 +62,13 @@ def test_isolated_ring_is_one_child_with_the_rows_of_in_process_and_of_fmpy(ring
     np.testing.assert_array_equal(isolated, in_process)
     np.testing.assert_allclose(isolated, ref, rtol=0, atol=1e-12)
     assert np.ptp(isolated[:, 1]) > 1.0  # the oscillators move
+
+
+def test_an_event_reaches_an_fmu_of_the_child_at_its_step(ring_fmus):
+    """The scenario's events are applied in the child at the same communication point."""
+    isolated, ex = ring(ring_fmus[:1], 200, isolated=True, events=[Event(0.1, "fmu0", "u1", 3.0)])
+    assert ex._group is not None
+    np.testing.assert_array_equal(isolated, fmpy_ring(ring_fmus[:1], 200, events=[(100, 0, "u1", 3.0)]))
 
 
 def test_cosim_run_of_a_path_fmu_by_default_matches_in_process_and_fmpy(ring_fmus, tmp_path):
