@@ -84,6 +84,7 @@ nav:
   - Results:
       - Overview: results/index.md
       - Speed: results/speed.md
+      - Speed, measurements and investigations: results/speed-details.md
       - Turbine NMPC on the flexible plant: results/turbine-fullfield.md
   - Concepts:
       - Architecture: architecture.md

@@ -1,8 +1,8 @@
 """The child of ``cosim.isolation_group``: runs an ``Execution`` of the components it is sent and
 writes every row into the shared ring (``python -m cosim.isolation_child FD MEMFD``).
 
-Per row one generated function stores the time and the recorder's float columns into the ring
-(a memoryview of the shared mapping), counts the row in the header, and every ``NOTIFY`` rows
+Per row one generated function packs the time and the recorder's float columns into the ring
+(one ``struct.pack_into`` into the shared mapping), counts the row in the header, and every ``NOTIFY`` rows
 (or when the ring is full, or the parent asked to stop) calls ``RowSink.after``.  Each call of a
 component (setup, initial outputs, step) is marked in the header first (its index, a call
 count) when the parent watches a ``step_timeout`` or hosts several components, so that a crash
@@ -13,6 +13,7 @@ from __future__ import annotations
 import mmap
 import os
 import signal
+import struct
 import time
 from multiprocessing.connection import Connection
 
@@ -25,8 +26,9 @@ from cosim.observers import _Layout
 class RowSink:
     """The child's only observer: rows into the ring, the step timing kept for the summary."""
 
-    def __init__(self, conn: Connection, header, data, variables):
-        self.conn, self.header, self.data, self.variables = conn, header, data, variables
+    def __init__(self, conn: Connection, header, shared, variables):
+        #: the parent's channel, the shared header (int64 memoryview), the shared mapping
+        self.conn, self.header, self.shared, self.variables = conn, header, shared, variables
         #: [last row's clock, largest interval between rows, first row's clock], s
         self.stamps = [float("inf"), 0.0, 0.0]
 
@@ -38,15 +40,16 @@ class RowSink:
         width = len(values)
         code = ["def record(t, row):"]
         code += [f"    r{k} = row[{c!r}]" for k, c in enumerate(comps)]
-        code += ["    i = hdr[W]", f"    k = (i % {ROWS}) * {width}"]
-        code += [f"    d[k + {j}] = {v}" for j, v in enumerate(values)]
+        code += ["    i = hdr[W]", f"    pack(shared, {_HEADER * 8} + (i % {ROWS}) * {width * 8}, "
+                 f"{', '.join(values)})"]
         code += ["    i += 1", "    hdr[W] = i",
                  "    now = clock()", "    dt = now - st[0]", "    st[0] = now",
                  "    if dt > st[1]:", "        st[1] = dt",
                  "    if i == 1:", "        st[2] = now",
                  f"    if hdr[STOP] or not i % {NOTIFY} or i - hdr[C] >= {ROWS}:",
                  "        after(i, t)"]
-        env = {"hdr": self.header, "d": self.data, "st": self.stamps, "clock": time.perf_counter,
+        env = {"hdr": self.header, "shared": self.shared, "pack": struct.Struct(f"{width}d").pack_into,
+               "st": self.stamps, "clock": time.perf_counter,
                "after": self.after, "W": _W, "C": _C, "STOP": _STOP}
         exec("\n".join(code), env)
         self.record = env["record"]
@@ -71,15 +74,21 @@ class RowSink:
         pass
 
 
-def _mark(index: int, comp, header) -> None:
-    """Each call of ``comp`` that may hang or crash marks its index and a count in the header."""
+def _mark(index: int, comp, header, count: bool) -> None:
+    """Each call of ``comp`` that may hang or crash marks its index in the header (and counts
+    the calls, for the parent's ``step_timeout`` watch, when ``count``)."""
     for attr in ("setup", "init_outputs", "step"):
         call = getattr(comp, attr)
 
-        def marked(*args, _call=call):
-            header[_COMP] = index
-            header[_CALLS] += 1
-            return _call(*args)
+        if count:
+            def marked(*args, _call=call):
+                header[_COMP] = index
+                header[_CALLS] += 1
+                return _call(*args)
+        else:
+            def marked(*args, _call=call):
+                header[_COMP] = index
+                return _call(*args)
 
         setattr(comp, attr, marked)
 
@@ -90,17 +99,17 @@ def _error(exc) -> tuple | None:
     return (type(exc).__name__, exc.component, exc.time, exc.reason, exc.phase)
 
 
-def run(conn: Connection, spec: dict, header, data) -> dict:
+def run(conn: Connection, spec: dict, header, shared) -> dict:
     """Run the spec's execution into the ring; the summary the parent takes over."""
     from cosim.execution import Execution
 
     comps = spec["components"]
-    watch = len(comps) > 1 or any(c.step_timeout is not None for c in comps.values())
+    timed = any(c.step_timeout is not None for c in comps.values())
     for i, c in enumerate(comps.values()):
         c.step_timeout = None  # the parent watches it; in here the hot path
-        if watch:
-            _mark(i, c, header)
-    sink = RowSink(conn, header, data, spec["variables"])
+        if timed or len(comps) > 1:
+            _mark(i, c, header, timed)
+    sink = RowSink(conn, header, shared, spec["variables"])
     ex = Execution(comps, spec["connections"], step=spec["step"], stop_time=spec["stop_time"],
                    start_time=spec["start_time"], algorithm=spec["algorithm"],
                    events=spec["events"], observers=[sink], rollback=spec["rollback"],
@@ -130,14 +139,13 @@ def main(argv: list[str]) -> None:
     conn, fd = Connection(int(argv[1])), int(argv[2])
     shared = mmap.mmap(fd, os.fstat(fd).st_size)
     os.close(fd)
-    view = memoryview(shared)
-    header, data = view[:_HEADER * 8].cast("q"), view[_HEADER * 8:].cast("d")
+    header = memoryview(shared)[:_HEADER * 8].cast("q")
     try:
         spec = conn.recv()
     except (EOFError, OSError):
         return
     try:
-        done = run(conn, spec, header, data)
+        done = run(conn, spec, header, shared)
         conn.send(("done", done))
     except (EOFError, OSError):  # the parent went away
         return

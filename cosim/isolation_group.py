@@ -26,6 +26,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from multiprocessing.connection import Connection
 
@@ -79,6 +80,8 @@ class GroupRun:
         self._conn: Connection | None = None
         self._tmp: str | None = None
         self._consumed = 0
+        #: abort() may run in the interrupt watchdog's thread while the loop copies rows
+        self._lock = threading.Lock()
 
     # ------------------------------------------------------------------------- the run
     def simulate(self, summary, wall0: float, interrupts) -> None:
@@ -186,6 +189,10 @@ class GroupRun:
 
     def _consume(self) -> None:
         """Hand the rows written since the last call to the observers (a block each)."""
+        with self._lock:
+            self._consume_unlocked()
+
+    def _consume_unlocked(self) -> None:
         if self._proc is None:
             return
         written, start = int(self.header[_W]), self._consumed
