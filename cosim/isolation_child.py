@@ -14,6 +14,7 @@ import mmap
 import os
 import signal
 import struct
+import sys
 import time
 from multiprocessing.connection import Connection
 
@@ -149,9 +150,12 @@ def main(argv: list[str]) -> None:
         conn.send(("done", done))
     except (EOFError, OSError):  # the parent went away
         return
+    # the components are terminated (Execution's end): nothing is left to clean up, and the
+    # interpreter's own shutdown would only add to the run's teardown time
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":
-    import sys
-
     main(sys.argv)
