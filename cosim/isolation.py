@@ -16,6 +16,9 @@ runs in a process group of its own (a terminal's Ctrl-C reaches only the master,
 when to stop; it also ignores SIGINT), with its own temporary folder; when it ends, its group is
 killed (nothing an FMU forked outlives the run) and the folder removed.  It also ends when the
 master's end of the pipe closes, and, on Linux, when the master dies.
+
+When every component of a run is isolated (and the observers allow it), the run is not stepped
+through these proxies: ``cosim.isolation_group`` takes it whole in one child hosting them all.
 """
 from __future__ import annotations
 

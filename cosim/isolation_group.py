@@ -80,6 +80,8 @@ class GroupRun:
         self._conn: Connection | None = None
         self._tmp: str | None = None
         self._consumed = 0
+        #: the child sent its summary (it ends by itself; else it is killed at the end)
+        self._done = False
         #: abort() may run in the interrupt watchdog's thread while the loop copies rows
         self._lock = threading.Lock()
 
@@ -105,8 +107,7 @@ class GroupRun:
         return {"components": inner, "connections": list(ex.connections), "step": ex.h,
                 "stop_time": ex.t_end, "start_time": ex.t0, "algorithm": ex.algorithm_name,
                 "events": list(ex.manipulators[0].events), "rollback": ex.algorithm.rollback,
-                "component_timing": ex.component_timing, "variables": self.recorder.variables,
-                "stop_check": True}
+                "component_timing": ex.component_timing, "variables": self.recorder.variables}
 
     def _start(self) -> None:
         size = (_HEADER + ROWS * self.width) * 8
@@ -150,6 +151,7 @@ class GroupRun:
                 except (EOFError, OSError):
                     return None
                 if msg[0] == "done":
+                    self._done = True
                     return msg[1]
             self._consume()
             if ready and msg[0] == "full":
@@ -260,6 +262,8 @@ class GroupRun:
         """After the run: the child ends (it terminated its components), its group is killed,
         its folder removed."""
         proc, self._proc = self._proc, None
+        if proc is not None and not self._done:  # the run ended here (e.g. a full disk)
+            proc.kill()
         if proc is not None:
             try:
                 proc.wait(TERMINATE_TIMEOUT_S)
