@@ -24,7 +24,9 @@ Per communication step it measures
   ``isolation = "none"`` (the FMUs in process, as in the bare loops);
   wall and CPU time per step from two run lengths (``(x(N) - x(N/4)) / (3N/4)``, which cancels
   setup and teardown and keeps everything that grows with the steps); ``cosim_metrics_wall`` is
-  metrics.json's wall minus setup time over N (``cosim_none_metrics_wall`` in process; the issue's figure; it ends before the recorder's
+  metrics.json's wall minus setup time over N (``cosim_none_metrics_wall`` in process; the issue's figure;
+  ``cosim_stepping``: metrics.json's stepping time over N, which leaves out the child's start-up
+  whose CPU time varies between runs on a loaded machine and does not cancel in the difference; it ends before the recorder's
   last block is written, so for a run shorter than the flush interval it leaves results.csv out);
 - ``cosim_nocsv``: the in-process run through ``Execution`` with the recorder in memory and the step
   timing (``cosim run`` without formatting results.csv), timed from the first row to the end;
@@ -168,7 +170,7 @@ def scenario(paths: list[Path], steps: int, chain: bool, isolation: str | None =
 
 
 def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path,
-              isolation: str | None = None) -> tuple[float, float, float]:
+              isolation: str | None = None) -> tuple[float, float, float, float]:
     """(wall, cpu, metrics wall) s per step of ``cosim run``: wall and cpu from two run lengths
     (``(x(N) - x(N/4)) / (3N/4)``: everything that grows with the steps, results.csv included,
     and nothing of setup or teardown); metrics wall is metrics.json's wall minus setup time of
@@ -184,7 +186,7 @@ def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path,
         m = r.metrics
     dn = steps - steps // 4
     return ((wall[steps] - wall[steps // 4]) / dn, (cpu[steps] - cpu[steps // 4]) / dn,
-            (m["wall_time_s"] - m["setup_time_s"]) / steps)
+            (m["wall_time_s"] - m["setup_time_s"]) / steps, m["stepping_time_s"] / steps)
 
 
 def _cpu() -> float:
@@ -299,10 +301,11 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
         if chain:
             w, c = coupled_fmpy(paths, steps)
             add("fmpy_coupled", w), add("fmpy_coupled_cpu", c)
-        w, c, mw = cosim_run(paths, steps, chain, out)
-        add("cosim", w), add("cosim_cpu", c), add("cosim_metrics_wall", mw)
-        w, c, mw = cosim_run(paths, steps, chain, out, "none")
+        w, c, mw, st = cosim_run(paths, steps, chain, out)
+        add("cosim", w), add("cosim_cpu", c), add("cosim_metrics_wall", mw), add("cosim_stepping", st)
+        w, c, mw, st = cosim_run(paths, steps, chain, out, "none")
         add("cosim_none", w), add("cosim_none_cpu", c), add("cosim_none_metrics_wall", mw)
+        add("cosim_none_stepping", st)
         w, c = cosim_in_memory(paths, steps, chain, out)
         add("cosim_nocsv", w), add("cosim_nocsv_cpu", c)
         lc = libcosim(paths, steps, chain)
@@ -315,6 +318,8 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
     fig["cosim_metrics_wall_over_fmpy"] = round(med["cosim_metrics_wall"] / med["fmpy"], 3)
     fig["cosim_none_over_fmpy"] = round(med["cosim_none"] / med["fmpy"], 3)
     fig["cosim_none_metrics_wall_over_fmpy"] = round(med["cosim_none_metrics_wall"] / med["fmpy"], 3)
+    fig["cosim_stepping_over_fmpy"] = round(med["cosim_stepping"] / med["fmpy"], 3)
+    fig["cosim_none_stepping_over_fmpy"] = round(med["cosim_none_stepping"] / med["fmpy"], 3)
     fig["cosim_over_fmpy_cpu"] = round(med["cosim_cpu"] / med["fmpy_cpu"], 3)
     fig["cosim_over_fmpy_csv"] = round(med["cosim"] / med["fmpy_csv"], 3)
     fig["cosim_nocsv_over_fmpy"] = round(med["cosim_nocsv"] / med["fmpy"], 3)
@@ -324,6 +329,7 @@ def measure(paths: list[Path], steps: int, repeat: int, chain: bool, out: Path) 
     if "libcosim" in med:
         fig["cosim_over_libcosim"] = round(med["cosim"] / med["libcosim"], 3)
         fig["cosim_metrics_wall_over_libcosim"] = round(med["cosim_metrics_wall"] / med["libcosim"], 3)
+        fig["cosim_stepping_over_libcosim"] = round(med["cosim_stepping"] / med["libcosim"], 3)
     return fig
 
 
