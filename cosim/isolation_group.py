@@ -3,7 +3,7 @@
 When every component of an execution is isolated (``isolation = "process"``, the default for an
 FMU given by path) and nothing in the parent needs them between steps (the observers are the
 recorder with float columns only, the step timing and the progress bar; the manipulators only
-the scenario's events; no ``memory_limit_mib``), ``plan_group`` returns a ``GroupRun``: one child
+the scenario's events; no ``memory_limit_mib``, no step-size control or input extrapolation), ``plan_group`` returns a ``GroupRun``: one child
 (``python -m cosim.isolation_child FD MEMFD``) hosts all the components and runs the same
 ``Execution`` on them (same algorithm, routing, events, rollback: the same rows, bit for bit),
 writing every row into a ring of float64 rows in shared memory (``os.memfd_create``, ``ROWS``
@@ -59,6 +59,8 @@ def plan_group(execution) -> "GroupRun | None":
         return None
     if execution.algorithm_name is None or len(execution.manipulators) != 1:
         return None
+    if execution.step_controller is not None or execution.algorithm.extrapolation is not None:
+        return None  # step-size control and input extrapolation: the loop in the parent
     recorders = [o for o in execution.observers if type(o) is Recorder]
     if len(recorders) != 1 or not all(type(o) in (Recorder, Timing, Progress)
                                       for o in execution.observers):
