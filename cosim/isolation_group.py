@@ -3,7 +3,7 @@
 When every component of an execution is isolated (``isolation = "process"``, the default for an
 FMU given by path) and nothing in the parent needs them between steps (the observers are the
 recorder with float columns only, the step timing and the progress bar; the manipulators only
-the scenario's events; no ``memory_limit_mib``, no step-size control or input extrapolation), ``plan_group`` returns a ``GroupRun``: one child
+the scenario's events; no ``memory_limit_mib`` or ``cpu_limit_s``, no step-size control or input extrapolation), ``plan_group`` returns a ``GroupRun``: one child
 (``python -m cosim.isolation_child FD MEMFD``) hosts all the components and runs the same
 ``Execution`` on them (same algorithm, routing, events, rollback: the same rows, bit for bit),
 writing every row into a ring of float64 rows in shared memory (``os.memfd_create``, ``ROWS``
@@ -25,7 +25,6 @@ import os
 import socket
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from multiprocessing.connection import Connection
@@ -40,6 +39,7 @@ from cosim.isolation import (
     describe_exit,
 )
 from cosim.observers import Progress, Recorder, Timing, _Layout
+from cosim.scratch import scratch_dir
 
 #: rows the ring holds; the child tells the parent every ``NOTIFY`` rows and waits when full
 ROWS, NOTIFY = 8192, 2048
@@ -55,7 +55,8 @@ def plan_group(execution) -> "GroupRun | None":
     """A ``GroupRun`` for ``execution`` when its whole run can be taken in one child, else None."""
     comps = execution.components
     if not comps or not all(type(c) is ProcessComponent and c._inner is not None
-                            and c.memory_limit_mib is None for c in comps.values()):
+                            and c.memory_limit_mib is None and c.cpu_limit_s is None
+                            for c in comps.values()):
         return None
     if execution.algorithm_name is None or len(execution.manipulators) != 1:
         return None
@@ -114,7 +115,7 @@ class GroupRun:
     def _start(self) -> None:
         size = (_HEADER + ROWS * self.width) * 8
         fd = os.memfd_create("cosim-rows") if hasattr(os, "memfd_create") else None
-        self._tmp = tempfile.mkdtemp(prefix="cosim-child-group-")
+        self._tmp = scratch_dir("child-group")   # swept by the next run if we are killed
         if fd is None:
             fd = os.open(os.path.join(self._tmp, "rows"), os.O_RDWR | os.O_CREAT, 0o600)
         os.ftruncate(fd, size)
