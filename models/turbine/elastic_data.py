@@ -52,6 +52,11 @@ class ElasticProps:
     hub_inertia: float = 115_926.0       # HubIner, kg m^2 about the shaft
     nacelle_mass: float = 240_000.0      # NacMass, kg
     nacelle_yaw_inertia: float = 2.60789e6   # NacYIner, kg m^2
+    #: nacelle roll (about x) and tilt (about y) inertia about its COM, kg m^2: the deck and
+    #: Jonkman 2009 Table 4-1 give only the yaw inertia (FAST's nacelle is a point mass with a
+    #: yaw inertia), so zero as in the models behind Table 9-1
+    nacelle_roll_inertia: float = 0.0
+    nacelle_tilt_inertia: float = 0.0
     nacelle_cm: tuple = (1.9, 0.0, 1.75)     # NacCMxn/yn/zn from the tower top, m (x downwind)
     twr2shft: float = 1.96256            # Twr2Shft, m
     blade_damping: float = 0.00477465    # BldFlDmp = BldEdDmp, fraction of critical

@@ -4,9 +4,9 @@ locked generator, the conditions of Jonkman et al. 2009 (NREL/TP-500-38060) Tabl
 exudyn linearises the kinematic tree (``exudyn.solver.ComputeLinearizedSystem``: mass and tangent
 stiffness, gravity included, at the undeflected state); the generator and pitch coordinates are
 removed (locked) and the symmetric generalized eigenproblem K v = w^2 M v is solved with scipy.
-Modes are named by where their strain energy K_ii v_i^2 sits: tower fore-aft / side-side hinges,
-the shaft spring, blade flap or edge hinges (the two lowest blade-flap modes are the asymmetric
-ones, the third the collective one, as in Table 9-1).
+Each mode is classified by its shape (``mode_shapes``: strain-energy share per body, collective
+or asymmetric pitch / yaw from the per-blade phase, order from the curvature's sign changes) and a
+Table 9-1 row takes the lowest mode of its shape, whatever its place in the frequency order.
 """
 from __future__ import annotations
 
@@ -14,36 +14,35 @@ from pathlib import Path
 
 import numpy as np
 
+from .mode_shapes import assign, describe, mode_shape, shape_key
+
 TABLE_9_1 = Path(__file__).resolve().parent / "data" / "nrel5mw_table9_1.txt"
+#: the discretisation at which the table is converged (blade / tower RFEM segments; 8 / 4, the
+#: plant's, gives the 2nd tower side-side mode 1 % higher, see docs/howto/exudyn.md)
+TABLE_SEGMENTS = (16, 16)
+
+
+def table_rows() -> list[dict]:
+    """Table 9-1 rows in the report's order: key, the report's row name, FAST and ADAMS (Hz)."""
+    rows = []
+    for line in TABLE_9_1.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            nums, name = line.split("|")
+            key, fast, adams = nums.split()
+            rows.append({"key": key, "mode": name.strip(), "fast_hz": float(fast),
+                         "adams_hz": float(adams)})
+    return rows
 
 
 def published_frequencies(column: int = 1) -> dict:
-    """Table 9-1 (Hz) by mode name; column 1: FAST, 2: ADAMS."""
-    out = {}
-    for line in TABLE_9_1.read_text().splitlines():
-        if line.strip() and not line.startswith("#"):
-            parts = line.split()
-            out[parts[0]] = float(parts[column])
-    return out
+    """Table 9-1 (Hz) by mode key; column 1: FAST, 2: ADAMS."""
+    col = {1: "fast_hz", 2: "adams_hz"}[column]
+    return {r["key"]: r[col] for r in table_rows()}
 
 
-def _energy_groups(tree, free, v, kdiag):
-    e = v ** 2 * kdiag
-    e = e / e.sum()
-    share = {}
-    for name, idx in tree.groups.items():
-        kind = name.split("_")[-1] if name.startswith("blade") else name
-        kind = {"1": "flap", "2": "edge", "3": "torsion"}.get(kind, kind)
-        share[kind] = share.get(kind, 0.0) + sum(e[free.index(i)] for i in idx if i in free)
-    return share
-
-
-def parked_frequencies(p=None, n_blade=8, n_tower=4, gravity=9.80665, n_modes=14,
-                       torsion=False) -> dict:
-    """Named natural frequencies (Hz) of the parked, generator-locked turbine, plus 'all'
-    (the lowest n_modes frequencies) and 'shares' (energy shares per mode).  With ``torsion``
-    (blade torsion joints) also 'torsion_1': the lowest mode whose strain energy is mostly in the
-    torsion hinges (searched among all modes)."""
+def parked_modes(p=None, n_blade=8, n_tower=4, gravity=9.80665, torsion=False):
+    """(frequencies (Hz, ascending), shapes (``mode_shape`` dicts), tree) of the parked,
+    generator- and pitch-locked turbine."""
     import exudyn as exu
     import exudyn.solver as es
     import scipy.linalg as sl
@@ -65,32 +64,55 @@ def parked_frequencies(p=None, n_blade=8, n_tower=4, gravity=9.80665, n_modes=14
     w2, vecs = sl.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
     f = np.sqrt(np.abs(w2)) / (2 * np.pi)
     kdiag = np.diag(K)
-    shares = [_energy_groups(tree, free, vecs[:, k], kdiag) for k in range(n_modes)]
-    named, flap, edge = {}, [], []
-    for k in range(n_modes):
-        kind = max(shares[k], key=shares[k].get)
-        if kind in ("tower_fa", "tower_ss") and f"{kind}_1" not in named:
-            named[f"{kind}_1"] = f[k]
-        elif kind == "shaft" and "drivetrain_1" not in named:
-            named["drivetrain_1"] = f[k]
-        elif kind == "flap":
-            flap.append(f[k])
-        elif kind == "edge":
-            edge.append(f[k])
-    for name, val in zip(("flap_asym_yaw_1", "flap_asym_pitch_1", "flap_coll_1"), flap):
-        named[name] = val
-    for name, val in zip(("edge_asym_pitch_1", "edge_asym_yaw_1"), edge):
-        named[name] = val
+    return f, [mode_shape(tree, free, vecs[:, k], kdiag) for k in range(f.size)], tree
+
+
+def parked_frequencies(p=None, n_blade=8, n_tower=4, gravity=9.80665, n_modes=14,
+                       torsion=False) -> dict:
+    """Natural frequencies (Hz) of the parked, generator-locked turbine by Table 9-1 key (the
+    lowest mode of that shape; NaN when no mode has it), plus 'all' (the lowest n_modes
+    frequencies), 'shares' (their energy shares), 'shapes' (their one-line descriptions) and,
+    with ``torsion`` (blade torsion joints), 'torsion_1' / 'torsion_1_share': the lowest mode
+    whose strain energy is mostly in the torsion hinges."""
+    f, shapes, _ = parked_modes(p, n_blade, n_tower, gravity, torsion)
+    keys = list(published_frequencies())
+    named = {k: (float(f[i]) if i is not None else float("nan"))
+             for k, i in assign(keys, shapes, f).items()}
     if torsion:
-        for k in range(f.size):
-            sh = _energy_groups(tree, free, vecs[:, k], kdiag)
-            if max(sh, key=sh.get) == "torsion":
-                named["torsion_1"] = f[k]
-                named["torsion_1_share"] = sh["torsion"]
-                break
+        k = next(k for k, sh in enumerate(shapes) if sh["kind"] == "torsion")
+        named["torsion_1"] = float(f[k])
+        named["torsion_1_share"] = shapes[k]["energy"]["torsion"]
     named["all"] = f[:n_modes]
-    named["shares"] = shares
+    named["shares"] = [shapes[k]["energy"] for k in range(n_modes)]
+    named["shapes"] = [f"{shape_key(sh)}: {describe(sh)}" for sh in shapes[:n_modes]]
     return named
+
+
+def table_9_1(n_blade=TABLE_SEGMENTS[0], n_tower=TABLE_SEGMENTS[1], torsion=True) -> list[dict]:
+    """Table 9-1 against this model: one dict per row (report order) with mode (the report's
+    row name), key, reference_hz (FAST), adams_hz, computed_hz, rel_diff (vs FAST), shape (the
+    matched mode's description); with ``torsion`` a last row for the first blade torsion mode
+    (reference: the clamped blade, ``torsion_cantilever_frequencies``; not in Table 9-1)."""
+    f, shapes, _ = parked_modes(n_blade=n_blade, n_tower=n_tower, torsion=torsion)
+    rows = table_rows()
+    idx = assign([r["key"] for r in rows], shapes, f)
+    out = []
+    for r in rows:
+        i = idx[r["key"]]
+        hz = float(f[i]) if i is not None else float("nan")
+        out.append({"mode": r["mode"], "key": r["key"], "reference_hz": r["fast_hz"],
+                    "adams_hz": r["adams_hz"], "computed_hz": round(hz, 4),
+                    "rel_diff": round(hz / r["fast_hz"] - 1, 4),
+                    "shape": describe(shapes[i]) if i is not None else "no mode of this shape"})
+    if torsion:
+        k = next(k for k, sh in enumerate(shapes) if sh["kind"] == "torsion")
+        ref = float(torsion_cantilever_frequencies()[0])
+        out.append({"mode": "1st Blade Torsion (not in Table 9-1)", "key": "torsion_1",
+                    "reference_hz": round(ref, 4), "adams_hz": None,
+                    "computed_hz": round(float(f[k]), 4),
+                    "rel_diff": round(float(f[k]) / ref - 1, 4), "shape": describe(shapes[k]),
+                    "reference": "isolated blade clamped at the root, 2000 linear elements"})
+    return out
 
 
 def torsion_cantilever_frequencies(n_elements: int = 2000, n_modes: int = 3) -> np.ndarray:

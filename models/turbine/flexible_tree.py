@@ -246,7 +246,7 @@ def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=8, n_tower=4, jt=None,
     h_top = p.tower_height - prev_s          # tower top above the last hinge
     iy = ep.nacelle_yaw_inertia
     spec.add_mass(top, ep.nacelle_mass, np.array(ep.nacelle_cm) + (0, 0, h_top),
-                  np.diag([iy / 2, iy / 2, iy]))  # roll/pitch inertia: assumed half the yaw inertia
+                  np.diag([ep.nacelle_roll_inertia, ep.nacelle_tilt_inertia, iy]))
     # shaft: x axis along the tilted shaft (downwind), upwind end up for a positive tilt
     shaft_rot = rot_y(p.shaft_tilt)
     gen = spec.add(jt.RevoluteX, top, rot=shaft_rot, offset=(0, 0, h_top + ep.twr2shft),
@@ -276,7 +276,7 @@ def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None, n_blade=8,
     """Add the turbine's kinematic tree (node + ObjectKinematicTree) to ``mbs`` (``torsion``:
     blade torsion joints, see ``tree_spec``)."""
     import exudyn as exu
-    from exudyn.itemInterface import NodeGenericODE2, ObjectKinematicTree
+    from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2, ObjectKinematicTree
 
     ep = ep or elastic_properties()
     spec, info = tree_spec(p, ep, n_blade, n_tower, exu.JointType, torsion=torsion)
@@ -294,7 +294,37 @@ def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None, n_blade=8,
         linkForces=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
         linkTorques=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
         jointForceVector=[0.0] * n))
+    m_gen = generator_mass_correction(spec, info, p)
+    mbs.AddObject(ObjectGenericODE2(nodeNumbers=[node], massMatrix=m_gen,
+                                    stiffnessMatrix=np.zeros((n, n)),
+                                    dampingMatrix=np.zeros((n, n))))
     return TreeModel(spec=spec, object=obj, node=node, n=n, groups=spec.groups, **info)
+
+
+def generator_mass_correction(spec: TreeSpec, info: dict, p: TurbineParams) -> np.ndarray:
+    """Constant mass matrix (n, n) that turns the generator link's kinetic energy into the geared
+    generator's.  The link carries N^2 J_g about the shaft, so the tree gives it
+    1/2 N^2 J_g (w_n + qd_g)^2 (w_n: the nacelle's angular velocity about the shaft, qd_g: the
+    generator coordinate, LSS-equivalent); the HSS generator spinning at N qd_g relative to the
+    nacelle has 1/2 J_g (w_n + N qd_g)^2.  The difference, with w_n = a . qd (a: the shaft-axis
+    component of the tower joints' axes at the undeflected state, exact to first order in the
+    tower's deflection), is 1/2 qd^T M qd with M = (1 - N^2) J_g a a^T + (N - N^2) J_g (a e_g^T +
+    e_g a^T).  Without it a locked generator (Table 9-1: high-speed-shaft brake engaged) adds
+    N^2 J_g = 5.0e6 kg m^2 of roll inertia to the nacelle."""
+    n = len(spec.types)
+    A, _, _, _ = Kinematics(spec)(np.zeros(n), np.zeros(n))
+    gen = info["generator"]
+    shaft = A[gen][:, 0]
+    a = np.zeros(n)
+    k = spec.parents[gen]
+    while k >= 0:                      # joints between the ground and the nacelle
+        a[k] = A[k][:, Kinematics._AXIS[str(spec.types[k]).split(".")[-1]]] @ shaft
+        k = spec.parents[k]
+    e = np.zeros(n)
+    e[gen] = 1.0
+    N, jg = p.gear_ratio, p.gen_inertia
+    return (1 - N ** 2) * jg * np.outer(a, a) + (N - N ** 2) * jg * (np.outer(a, e) +
+                                                                     np.outer(e, a))
 
 
 class Kinematics:
