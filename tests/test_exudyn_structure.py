@@ -12,7 +12,8 @@ from exudyn.itemInterface import (GenericJoint, LoadForceVector, MarkerBodyRigid
                                   ObjectGround, ObjectKinematicTree)
 
 from cosim.models.turbine.elastic_data import elastic_properties  # noqa: E402
-from cosim.models.turbine.flexible_modes import parked_frequencies, published_frequencies  # noqa: E402
+from cosim.models.turbine.flexible_modes import (TABLE_SEGMENTS, parked_frequencies,  # noqa: E402
+                                                 published_frequencies)
 from cosim.models.turbine.flexible_tree import (Kinematics, TreeSpec, add_beam,  # noqa: E402
                                                 discretise, point_kinematics_function)
 
@@ -165,6 +166,10 @@ def test_rfem_blade_matches_geometrically_exact_reference():
 
 
 def test_full_system_frequencies_within_5_percent_of_table_9_1():
-    f = parked_frequencies()
-    for mode, ref in published_frequencies().items():
+    """All 13 rows at the converged discretisation (the plant's 8 / 4 is checked against it in
+    tests/test_exudyn_table9_1.py)."""
+    f = parked_frequencies(n_blade=TABLE_SEGMENTS[0], n_tower=TABLE_SEGMENTS[1])
+    pub = published_frequencies()
+    assert len(pub) == 13
+    for mode, ref in pub.items():
         assert f[mode] == pytest.approx(ref, rel=0.05), mode

@@ -106,12 +106,12 @@ def table_9_1(n_blade=TABLE_SEGMENTS[0], n_tower=TABLE_SEGMENTS[1], torsion=True
                     "shape": describe(shapes[i]) if i is not None else "no mode of this shape"})
     if torsion:
         k = next(k for k, sh in enumerate(shapes) if sh["kind"] == "torsion")
-        ref = float(torsion_cantilever_frequencies()[0])
+        ref = float(torsion_cantilever_frequencies(400)[0])    # 2000 elements: 0.01 % apart
         out.append({"mode": "1st Blade Torsion (not in Table 9-1)", "key": "torsion_1",
                     "reference_hz": round(ref, 4), "adams_hz": None,
                     "computed_hz": round(float(f[k]), 4),
                     "rel_diff": round(float(f[k]) / ref - 1, 4), "shape": describe(shapes[k]),
-                    "reference": "isolated blade clamped at the root, 2000 linear elements"})
+                    "reference": "isolated blade clamped at the root, 400 linear elements"})
     return out
 
 
