@@ -81,6 +81,34 @@ def test_results_csv_is_consistent_with_the_plant_and_metrics(coarse_run):
     assert m["final_speed_m_s"] == pytest.approx(float(plant[-1]["vx"]), rel=1e-6)
 
 
+def test_same_plans_with_one_and_two_omp_threads(coarse_run, tmp_path):
+    """The coarse procedure again in a process started with OMP_NUM_THREADS=2 (the fixture's
+    process: whatever the test run has): the same iteration count and every plan within 1e-6
+    relative (the procedure runs every OpenBLAS at ``blas_threads`` = 1)."""
+    import os
+    import subprocess
+    import sys
+
+    from cosim.tomlwrite import dumps
+
+    out, m = coarse_run
+    toml = tmp_path / "coarse.toml"
+    toml.write_text(dumps({"name": "cto_coarse", **COARSE}))
+    env = {**os.environ, "OMP_NUM_THREADS": "2", "OPENBLAS_NUM_THREADS": "2"}
+    cosim = str(Path(sys.executable).parent / "cosim")
+    subprocess.run([cosim, "run", str(toml), "--quiet", "--no-plots",
+                    "--out", str(tmp_path / "run")], check=True, env=env, cwd=tmp_path)
+    m2 = json.loads((tmp_path / "run" / "cto_metrics.json").read_text())
+    assert m2["iterations"] == m["iterations"]
+    a = [r for r in _read(out) if r["source"] == "plan"]
+    b = [r for r in _read(tmp_path / "run") if r["source"] == "plan"]
+    assert len(a) == len(b)
+    keys = [k for k in a[0] if k not in ("source", "iteration")]
+    A = np.array([[float(r[k]) for k in keys] for r in a])
+    B = np.array([[float(r[k]) for k in keys] for r in b])
+    assert np.allclose(B, A, rtol=1e-6, atol=1e-9 * np.max(np.abs(A)))
+
+
 def test_unknown_setting_is_an_input_error_with_a_hint(tmp_path):
     from cosim.errors import InputError
     from cosim.scenario import ScenarioError

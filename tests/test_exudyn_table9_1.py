@@ -13,8 +13,7 @@ import pytest
 
 pytest.importorskip("exudyn")
 
-from cosim.models.turbine.flexible_modes import (TABLE_SEGMENTS, parked_modes,  # noqa: E402
-                                                 table_9_1, table_rows)
+from cosim.models.turbine.flexible_modes import TABLE_SEGMENTS, parked_modes, table_9_1, table_rows  # noqa: E402
 from cosim.models.turbine.mode_shapes import node_count, symmetry  # noqa: E402
 from cosim.models.turbine.params import nrel5mw  # noqa: E402
 

@@ -92,6 +92,9 @@ class CTOSettings:
                                  doc="weight of the (normalised control rate)^2 regularisation")
     freeze_samples: int = setting(10, doc="samples of the freeze segment in the plan")
     max_iter: int = setting(500, doc="IPOPT iterations")
+    tol: float = setting(1e-9, min=0.0,
+                         doc="IPOPT tolerance (acceptable: 10x): far below the procedure's "
+                             "plan-change test, so the plan does not depend on rounding")
     slack_weight: float = setting(1000.0, doc="penalty (m per unit) on terminal-condition slacks")
 
     @classmethod
@@ -233,7 +236,7 @@ class CTOPlanner:
         self._nX, self._nU = nx * N, nu * N
         self.N = N
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        ip = {"print_level": 0, "sb": "yes", "tol": 1e-7, "acceptable_tol": 1e-5,
+        ip = {"print_level": 0, "sb": "yes", "tol": float(s.tol), "acceptable_tol": 10 * float(s.tol),
               "max_iter": int(s.max_iter), "mu_strategy": "adaptive"}
         self._solver = ca.nlpsol("cto_plan", "ipopt", nlp,
                                  {"print_time": False, "ipopt": ip, "error_on_fail": False})

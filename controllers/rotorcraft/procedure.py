@@ -8,9 +8,18 @@ Each iteration i = 1, 2, ...:
   3. train the defect network (Eq. 6): batch L-BFGS on the plant data of all tracking runs so far
      (``training = "lbfgs"``, default) or the paper's on-line steepest descent (Eqs. 7-8) along
      the latest run (``training = "steepest_descent"``);
-until the planned trajectory stops changing: max over the plan of the (x, h) distance to the
-previous plan <= ``tolerance_m``, or ``max_iterations``.  The plan of the converged iteration is
-tracked once more with the final model; that run is "the plant trajectory of the final tracking".
+until the procedure has converged, judged on the plan itself: the plan moved <= ``tolerance_m``
+(max over the plan of the (x, h) distance to the previous plan), the plan meets its terminal
+conditions, and the plant flying it meets every terminal condition and the clearance height
+(``terminal_met``); or ``max_iterations``.  The tracking run of the converged iteration is "the
+plant trajectory of the final tracking".
+
+One answer on any machine: every OpenBLAS in the process runs ``blas_threads`` threads
+(``cosim.blas_threads``: summation order independent of OMP_NUM_THREADS), IPOPT solves the plan
+to 1e-9 and the NMPC to 1e-8, and L-BFGS trains the network to its gradient tolerance
+(``train_gtol``) instead of stopping at an iteration count, so rounding (1e-16) is not amplified
+into the plans; the convergence test (0.2 m) sits far from the plan changes of the last two
+iterations (0.59 and 0.05 m on the bundled scenario).
 
 Entry point (``cosim.procedures`` group, name ``cto``):
     run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> metrics dict
@@ -36,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.blas_threads import blas_threads, set_blas_threads
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
 from cosim.controllers.rotorcraft.tracking import (
     CTOTracker,
@@ -62,7 +72,13 @@ class ProcedureSettings:
                                  doc="converged when the plan moves <= this (max (x, h) distance)")
     hidden: int = setting(12, min=1, doc="defect-network hidden neurons (Eq. 5)")
     weight_decay: float = setting(1e-4, min=0.0, doc="L2 weight of the defect training")
-    train_iterations: int = setting(300, min=1, doc="L-BFGS iterations per training")
+    train_iterations: int = setting(300, min=1, doc="L-BFGS iteration limit per training")
+    train_gtol: float = setting(1e-5, min=0.0, doc="L-BFGS stops when the projected gradient's "
+                                                  "largest component is below this")
+    train_ftol: float = setting(2.2e-9, min=0.0, doc="L-BFGS stops when the relative loss "
+                                                    "decrease is below this")
+    blas_threads: int = setting(1, min=1, doc="threads of every OpenBLAS during the procedure "
+                                              "(results independent of OMP_NUM_THREADS)")
     mass: float = setting(8800.0, unit="kg", min=0.0, doc="mass of the reduced model and the plant")
     hover_height: float = setting(15.0, unit="m", doc="c.g. above the take-off surface at the failure")
     plant: dict = setting({}, doc="helicopter FMU parameters")
@@ -106,38 +122,48 @@ def plan_change(a, b) -> float:
     return float(np.max(np.hypot(a.X[:, 0] - rb[:, 0], a.X[:, 1] - rb[:, 1])))
 
 
+def terminal_met(plan, run, s: CTOSettings, omega_nominal: float) -> dict[str, bool]:
+    """Every terminal condition at the end of an iteration: the plan's own (its slacks zero),
+    the plant's final state against each (``check_terminal``, tolerance 1e-3 in SI units) and
+    the clearance height over the whole plant run."""
+    met = {"plan": bool(plan.extra["terminal_feasible"])}
+    met.update({k: bool(v) for k, v in check_terminal(run.X[-1], s, omega_nominal,
+                                                       tol=1e-3).items()})
+    met["clearance"] = bool(np.min(run.X[:, 1]) >= s.clearance_height - 1e-3)
+    return met
+
+
 def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
     """The whole procedure; returns dict with plans, final plant trajectory, metrics.
     settings: the ``[procedure.settings]`` table (``ProcedureSettings``; InputError when bad).
     Progress goes to this module's logger (INFO)."""
     st = parse(ProcedureSettings, settings, "procedure.settings")
-    mass, h0 = float(st.mass), float(st.hover_height)
-    model = rc.reduced_model(**{"mass": mass, **st.model})
-    planner_s = CTOSettings.from_dict({"hover_height": h0, **st.planner})
-    track_s = TrackingSettings.from_dict(st.tracking)
-    plant_pars = {"mass": mass, "hover_height": h0, "oei_power": model.params.oei_power,
-                  **st.plant}
-    max_it, tol = st.max_iterations, float(st.tolerance_m)
-    wall0 = time.perf_counter()
+    with blas_threads(st.blas_threads):
+        return _iterate(st, fmu_path, seed)
 
+
+def _iterate(st: ProcedureSettings, fmu_path, seed: int) -> dict:
+    model = rc.reduced_model(**{"mass": float(st.mass), **st.model})
+    planner_s = CTOSettings.from_dict({"hover_height": float(st.hover_height), **st.planner})
+    track_s = TrackingSettings.from_dict(st.tracking)
+    plant_pars = {"mass": float(st.mass), "hover_height": float(st.hover_height),
+                  "oei_power": model.params.oei_power, **st.plant}
+    wall0 = time.perf_counter()
     net = make_network(model, hidden=st.hidden, seed=seed, defect_bound=tuple(st.defect_bound))
-    t0 = time.perf_counter()
     planner = CTOPlanner(model, planner_s, net=net)
     tracker = CTOTracker(model, net, track_s)
-    build_s = time.perf_counter() - t0
+    build_s = time.perf_counter() - wall0
+    set_blas_threads(st.blas_threads)      # IPOPT's OpenBLAS loads with the solvers
     x_hover, u_hover = measured_hover(fmu_path, plant_pars)
-
-    plans, runs, fits, samples, changes = [], [], [], [], []
-    converged = False
-    prev = None
-    for it in range(1, max_it + 1):
+    plans, runs, fits, samples, changes, met = [], [], [], [], [], []
+    converged, prev, tol = False, None, float(st.tolerance_m)
+    for it in range(1, st.max_iterations + 1):
         plan = planner.plan(x_hover, u_hover, p_m=net.params, warm=prev)
         plans.append(plan)
-        change = np.inf if prev is None else plan_change(plan, prev)
-        changes.append(change)
+        changes.append(np.inf if prev is None else plan_change(plan, prev))
         log.info("iteration %d: plan %s, altitude loss %.3f m, solve %.2f s, change %.3f m, "
                  "terminal slack %s", it, plan.status, plan.altitude_loss, plan.solve_time_s,
-                 change, np.round(plan.extra["terminal_slack"], 4).tolist())
+                 changes[-1], np.round(plan.extra["terminal_slack"], 4).tolist())
         if not plan.success:
             log.warning("iteration %d: planning failed (%s); stopping", it, plan.status)
             break
@@ -149,32 +175,37 @@ def run_iterations(settings: dict, fmu_path, seed: int = 0) -> dict:
             exc.partial_result = {"plans": plans, "runs": runs + ([partial] if partial else [])}
             raise
         runs.append(run)
-        log.info("iteration %d: tracking rms %.3f m, NMPC failures %d, wall %.1f s", it,
-                 run.rms_position_error(plan), run.nmpc_failures, run.wall_time_s)
-        if change <= tol and plan.extra["terminal_feasible"]:
+        met.append(terminal_met(plan, run, planner_s, model.params.omega_nominal))
+        log.info("iteration %d: tracking rms %.3f m, NMPC failures %d, wall %.1f s, terminal "
+                 "conditions met %s", it, run.rms_position_error(plan), run.nmpc_failures,
+                 run.wall_time_s, met[-1])
+        if changes[-1] <= tol and all(met[-1].values()):
             converged = True
             break
         samples.append(net.samples(run.X[1:], run.Xdot[1:], run.U[1:]))
-        if st.training == "lbfgs":
-            fit = fit_defect(net, samples, weight_decay=float(st.weight_decay),
-                             max_iter=st.train_iterations)
-        else:
-            fit = adapt_defect_online(net, samples[-1] if st.training_data == "latest" else samples,
-                                      st.training_window, st.window_iterations, st.learning_rate,
-                                      passes=st.training_passes, step_rule=st.training_step)
-        fits.append(fit)
-        log.info("iteration %d: defect fit loss %.4g -> %.4g", it, fit["loss_before"],
-                 fit["loss_after"])
+        fits.append(_train(net, samples, st))
+        log.info("iteration %d: defect fit loss %.4g -> %.4g (%d L-BFGS iterations)", it,
+                 fits[-1]["loss_before"], fits[-1]["loss_after"], fits[-1]["iterations"])
         prev = plan
-
     final_run = runs[-1] if runs else None
     metrics = _metrics(plans, final_run, planner_s, model, converged, changes, tol)
-    metrics.update({"fits": fits, "build_time_s": build_s,
+    metrics.update({"fits": fits, "build_time_s": build_s, "terminal_met": met,
                     "procedure_wall_time_s": time.perf_counter() - wall0,
                     "nmpc_mean_solve_time_s": (float(np.mean(final_run.nmpc_solve_times))
                                                if final_run else None)})
     return {"plans": plans, "runs": runs, "metrics": metrics, "settings": planner_s,
             "model": model, "net": net}
+
+
+def _train(net, samples, st: ProcedureSettings) -> dict:
+    """One training of the defect network on the tracking data so far (``st.training``)."""
+    if st.training == "lbfgs":
+        return fit_defect(net, samples, weight_decay=float(st.weight_decay),
+                          max_iter=st.train_iterations, gtol=float(st.train_gtol),
+                          ftol=float(st.train_ftol))
+    return adapt_defect_online(net, samples[-1] if st.training_data == "latest" else samples,
+                               st.training_window, st.window_iterations, st.learning_rate,
+                               passes=st.training_passes, step_rule=st.training_step)
 
 
 def _metrics(plans, run, s: CTOSettings, model, converged, changes, tol) -> dict:

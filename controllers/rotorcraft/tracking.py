@@ -47,6 +47,7 @@ class TrackingSettings:
     R: tuple[float, ...] = setting((300.0, 300.0), doc="NMPC control weights (diagonal), 2 values")
     terminal_weight: float = setting(5.0, min=0.0, doc="terminal weight P = terminal_weight * Q")
     max_iter: int = setting(60, min=1, doc="IPOPT iterations per NMPC solve")
+    tol: float = setting(1e-8, min=0.0, doc="IPOPT tolerance of the NMPC (was 1e-6)")
     omega_range: tuple[float, ...] = setting((0.80, 1.10), doc="rotor-speed bounds of the NMPC, "
                                                                "fractions of nominal")
     driver: str = setting("master", choices=("master",),
@@ -116,7 +117,7 @@ class CTOTracker:
         self.problem = TranscriptionProblem(
             tm, s.horizon_steps, self.dt, Q=Q, R=np.asarray(s.R, float),
             P=s.terminal_weight * np.diag(Q), defect=net, solver="ipopt",
-            max_iter=s.max_iter, solver_options={"ipopt": {"tol": 1e-6}})
+            max_iter=s.max_iter, solver_options={"ipopt": {"tol": float(s.tol)}})
         self._warm = None
         self.solve_times: list[float] = []
         self.failures = 0
@@ -248,10 +249,13 @@ def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t
     return (T, X, XD, U, EX), summary.error
 
 
-def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 300) -> dict:
+def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 300,
+               gtol: float = 1e-5, ftol: float = 2.2e-9) -> dict:
     """Train the defect network on plant data (Eq. 6 error), batch over all ``samples``
     ((I, T) pairs from ``net.samples``), by L-BFGS on E + weight_decay |p|^2 (instead of the
-    paper's on-line steepest descent, Eq. 8).  Updates net.params; returns loss figures."""
+    paper's on-line steepest descent, Eq. 8), until the projected gradient is below ``gtol`` or
+    the relative decrease below ``ftol`` (scipy's L-BFGS-B tests) or ``max_iter``.  Updates
+    net.params; returns loss figures and whether it converged (not stopped by max_iter)."""
     from scipy.optimize import minimize
 
     I = np.vstack([s[0] for s in samples])
@@ -265,10 +269,11 @@ def fit_defect(net, samples: list, weight_decay: float = 1e-4, max_iter: int = 3
 
     e0 = net.loss(data)
     r = minimize(fun, net.params.copy(), jac=True, method="L-BFGS-B",
-                 options={"maxiter": int(max_iter)})
+                 options={"maxiter": int(max_iter), "gtol": float(gtol), "ftol": float(ftol)})
     net.params = np.asarray(r.x, float)
     return {"loss_before": float(e0), "loss_after": float(net.loss(data)),
-            "iterations": int(r.nit), "samples": int(ok.sum())}
+            "iterations": int(r.nit), "samples": int(ok.sum()), "converged": bool(r.nit <
+                                                                               int(max_iter))}
 
 
 def adapt_defect_online(net, samples, window: int = 20, iterations: int = 1,
