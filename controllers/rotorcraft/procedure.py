@@ -14,12 +14,13 @@ conditions, and the plant flying it meets every terminal condition and the clear
 (``terminal_met``); or ``max_iterations``.  The tracking run of the converged iteration is "the
 plant trajectory of the final tracking".
 
-One answer on any machine: every OpenBLAS in the process runs ``blas_threads`` threads
-(``cosim.blas_threads``: summation order independent of OMP_NUM_THREADS), IPOPT solves the plan
-to 1e-9 and the NMPC to 1e-8, and L-BFGS trains the network to its gradient tolerance
-(``train_gtol``) instead of stopping at an iteration count, so rounding (1e-16) is not amplified
-into the plans; the convergence test (0.2 m) sits far from the plan changes of the last two
-iterations (0.59 and 0.05 m on the bundled scenario).
+One answer whatever the thread count: every OpenBLAS in the process runs ``blas_threads``
+threads (``cosim.blas_threads``: the summation order does not follow OMP_NUM_THREADS), IPOPT
+solves the plan to 1e-9 and the NMPC to 1e-8, far below the convergence test, and the plan
+change test (0.2 m on the bundled scenario) sits a factor 3-4 from the plan changes of the last
+two iterations (0.59 and 0.05 m), so rounding cannot move the iteration count.  L-BFGS stops at
+``train_iterations`` unless its tolerances (``train_gtol``, ``train_ftol``) stop it first; on
+this loss it does not reach them (5000 iterations lower the first fit's loss by 0.45 % only).
 
 Entry point (``cosim.procedures`` group, name ``cto``):
     run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> metrics dict
