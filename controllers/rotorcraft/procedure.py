@@ -17,8 +17,8 @@ plant trajectory of the final tracking".
 One answer whatever the thread count: every OpenBLAS in the process runs ``blas_threads``
 threads (``cosim.blas_threads``: the summation order does not follow OMP_NUM_THREADS), IPOPT
 solves the plan to 1e-9 and the NMPC to 1e-8, far below the convergence test, and the plan
-change test (0.2 m on the bundled scenario) sits a factor 3-4 from the plan changes of the last
-two iterations (0.59 and 0.05 m), so rounding cannot move the iteration count.  L-BFGS stops at
+change test (0.36 m on the bundled scenario) sits 18 % from the plan changes of the last two
+iterations (0.44 and 0.31 m), so rounding cannot move the iteration count.  L-BFGS stops at
 ``train_iterations`` unless its tolerances (``train_gtol``, ``train_ftol``) stop it first; on
 this loss it does not reach them (5000 iterations lower the first fit's loss by 0.45 % only).
 
