@@ -416,6 +416,51 @@ def test_rti_bound_push_leaves_the_bound_kkt_point_that_plain_gauss_newton_keeps
     assert r["x"][0] == pytest.approx(ref.x, abs=1e-6) and r["f"] == pytest.approx(ref.fun, rel=1e-6)
 
 
+def test_rti_bound_guard_hands_the_bound_kkt_point_to_the_converged_rescue():
+    """The guard (solver_options.rti.guard): a real-time iteration whose iterate has a guarded
+    variable on a bound is re-solved by the IPOPT rescue, which leaves the Gauss-Newton fixed
+    point on the bound for scipy's bounded optimum; unguarded, the same step keeps the bound."""
+    from scipy.optimize import minimize_scalar
+    from cosim.controllers.mpc.solvers import make_solver
+    nlp = _bound_trap_nlp()
+    args = dict(x0=[0.0, 0.0], p=[0.0], lbx=[0.0, -np.inf], ubx=[2.0, np.inf], lbg=[0.0],
+                ubg=[0.0], single_step=True)
+    ref = minimize_scalar(lambda u: (u * u - 0.005 * u - 1) ** 2 + 1e-3 * u * u,
+                          bounds=(0.0, 2.0), method="bounded", options={"xatol": 1e-12})
+    variables = {"u": [0], "y": [1]}
+    plain = make_solver("rti", nlp, {"rti": {"qpsol": "qrqp"}}, variables=variables)
+    r = plain(**args)
+    assert abs(r["x"][0]) < 1e-12 and plain.rescues == 0           # stuck on the bound
+    guarded = make_solver("rti", nlp, {"rti": {"qpsol": "qrqp", "guard": ["u"]}},
+                          variables=variables)
+    r = guarded(**args)
+    assert guarded.main.guarded == 1 and guarded.rescues == 1
+    assert guarded.stats()["success"] and "guarded bound active" in guarded.stats()["return_status"]
+    assert float(r["x"][0]) == pytest.approx(ref.x, abs=1e-6)
+    assert float(r["f"]) == pytest.approx(ref.fun, rel=1e-6)
+    # off the bound the guard does nothing: the real-time iteration's own step is kept
+    r = guarded(**{**args, "x0": [1.0, 1.0]})
+    assert guarded.rescues == 1 and guarded.stats()["return_status"] == "real-time iteration"
+    with pytest.raises(ValueError, match="unknown variable"):
+        make_solver("rti", nlp, {"rti": {"guard": ["pitch"]}}, variables=variables)
+
+
+def test_transcription_variable_indices_name_every_state_and_control():
+    prob = TranscriptionProblem(reduced_model(PendulumParams()), horizon_steps=4, dt=0.05,
+                                Q=Q, R=[0.1], solver="rti")
+    idx = prob.variable_indices()
+    m = prob.model
+    assert sorted(idx) == sorted(m.state_names + m.control_names)
+    every = sorted(i for v in idx.values() for i in v)
+    assert every == list(range(prob.nlp["x"].numel()))               # each variable once
+    z = np.arange(prob.nlp["x"].numel(), dtype=float)
+    X, U, _ = prob._traj(z, np.zeros(prob.nlp["p"].numel()))
+    for k, name in enumerate(m.control_names):                       # u_k of every stage
+        assert np.allclose(np.asarray(U)[:, k] / m.u_scale[k], z[idx[name]])
+    for k, name in enumerate(m.state_names):                         # x_1 .. x_N
+        assert np.allclose(np.asarray(X)[1:, k] / m.x_scale[k], z[idx[name]])
+
+
 def test_push_from_bounds_is_ipopts_starting_point_rule():
     from cosim.controllers.mpc.rti import push_from_bounds
     lb = np.array([0.0, -5.0, 1.0, -np.inf, 0.0, 2.0])

@@ -123,8 +123,8 @@ class _NMPCCore(ModelKeys):
                           "(cosim.controllers.mpc.stage_problem)")
     solver_options: dict = setting({}, doc="CasADi nlpsol / sqpmethod options; rti: a table "
                                    "rti (qpsol, qpsol_options, steps, tol, rescue, condense, "
-                                   "accept, accept_tol, accept_steps, accept_kkt, accept_hessian, accept_indefinite, bound_push) and ipopt (its rescue "
-                                   "solver's options)")
+                                   "accept, accept_tol, accept_steps, accept_kkt, accept_hessian, accept_indefinite, bound_push, "
+                                   "guard, rescue_jit) and ipopt (its rescue solver's options)")
     jit: bool = setting(False, doc="compile the NLP functions to C (gcc, cached by content "
                         "in $COSIM_JIT_CACHE or ~/.cache/cosim/jit)")
     warm_start: str = setting("primal", choices=("primal", "primal-dual"),

@@ -70,6 +70,16 @@ class RTISolver:
     instead of the KKT test ("contraction"; ``contraction_accepted`` counts the iterates it
     accepted).
 
+    Bound guard (``guard``: indices of z, None: off): when a guarded variable of the
+    accepted iterate lies on one of its finite bounds (within ``guard_tol``, scaled), the solve
+    is reported failed ("guarded bound active"), so that ``RescuedSolver`` re-solves that
+    sample with its converged interior-point rescue from the same guess (``guarded`` counts
+    them).  A Gauss-Newton (or Newton) step cannot leave a KKT point that has the bound active
+    with a positive multiplier, even where the NLP's optimum lies off the bound (the turbine's
+    pitch at 0 rad below the Cp maximum, ``bound_push`` below); an interior point started
+    pushed off the bounds can.  The guard costs one rescue per sample on the bound and nothing
+    elsewhere; the next sample's real-time iteration starts from the rescue's solution.
+
     ``bound_push`` (kappa, None: off): before the steps the guess is moved into the interior of
     its bounds by IPOPT's starting-point rule (``push_from_bounds``; IPOPT's default 0.01 in
     the scaled variables).  A guess ON a bound whose linearisation points the wrong way is a
@@ -85,8 +95,11 @@ class RTISolver:
                  condense: tuple | None = None, accept: float | None = None,
                  accept_tol: float = 1e-8, accept_steps: int = 2,
                  accept_kkt: float | None = None, accept_hessian: str = "gauss-newton",
-                 accept_indefinite: str = "gauss-newton", bound_push: float | None = None):
+                 accept_indefinite: str = "gauss-newton", bound_push: float | None = None,
+                 guard=None, guard_tol: float = 1e-7):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        self.guard = None if guard is None else np.asarray(guard, int).reshape(-1)
+        self.guard_tol, self.guarded = float(guard_tol), 0
         self.bound_push = None if bound_push in (None, False) else float(bound_push)
         if self.bound_push is not None and not 0.0 < self.bound_push <= 0.5:
             raise ValueError(f"rti bound_push must be in (0, 0.5] (IPOPT's bound_frac range), "
@@ -210,9 +223,18 @@ class RTISolver:
                       + (" (reduced Hessian indefinite)" if indefinite else ""))
         elif single_step and qp_ok and not ok:
             status, ok = "real-time iteration", True
+        if ok and self.guard is not None and self._on_guarded_bound(z, lbx, ubx):
+            self.guarded += 1
+            status, ok = "guarded bound active", False
         self._stats = {"success": ok, "iter_count": it, "return_status": status}
         return {"x": z, "f": float(J), "lam_x": lam_x, "lam_g": lam_g}
 
+
+    def _on_guarded_bound(self, z, lbx, ubx) -> bool:
+        """True when a guarded variable (``guard``) of the iterate z lies within ``guard_tol``
+        (scaled) of one of its finite bounds."""
+        i = self.guard
+        return bool(np.any((z[i] - lbx[i] <= self.guard_tol) | (ubx[i] - z[i] <= self.guard_tol)))
 
     def residual(self, z, p, lbg, ubg) -> float:
         """Nonlinear constraint residual at z: the largest bound violation of g(z, p) (scaled)."""

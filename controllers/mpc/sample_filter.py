@@ -23,7 +23,6 @@ static map of the reduced state cannot represent -- no longer enters the fit.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 #: fraction of the initial state's response below which the filter counts as settled
 SETTLE = 0.02
@@ -46,6 +45,8 @@ class SampleLowpass:
     def __call__(self, *blocks: np.ndarray, h: float):
         """Filter the row-aligned blocks (each (M, n_k), one row per sample) with step h (s);
         returns the filtered blocks."""
+        from scipy import signal            # here: scipy.signal costs ~1 s to import
+
         Y = np.hstack([np.atleast_2d(b) for b in blocks])
         if Y.shape[0] == 0:
             return blocks
@@ -72,6 +73,8 @@ class SampleLowpass:
 def settle_samples(b, a, fraction: float = SETTLE) -> int:
     """Samples after which the response of the filter (b, a) to its at-rest initial state for a
     unit sample, with zero input afterwards, stays below ``fraction`` in magnitude."""
+    from scipy import signal
+
     r = float(np.max(np.abs(np.roots(a)))) if len(a) > 1 else 0.0
     n = 1 if r == 0.0 else int(np.ceil(np.log(fraction * 1e-3) / np.log(r))) + 1
     y = signal.lfilter(b, a, np.zeros(n), zi=signal.lfilter_zi(b, a))[0]

@@ -20,13 +20,17 @@ SOLVERS = ("sqp", "ipopt", "rti", "fatrop")
 
 def make_solver(solver: str, nlp: dict, opts: dict, *, max_iter: int | None = None,
                 time_budget_s: float | None = None, warm_start: str = "primal",
-                jit: bool = False, condense_layout=None, fatrop_layout: dict | None = None):
+                jit: bool = False, condense_layout=None, fatrop_layout: dict | None = None,
+                variables: dict | None = None):
     """The solver of ``nlp`` named ``solver`` (one of ``SOLVERS``) with the scenario's
     ``solver_options`` ``opts`` (consumed), called like an nlpsol.
 
     ipopt: IPOPT (``warm_start = "primal-dual"``: started from the given multipliers, rescued by a
     plain IPOPT when that fails); sqp: CasADi sqpmethod; rti: ``RTISolver`` rescued by IPOPT
-    (``condense_layout``: (state indices, dynamics rows) of the condensed QP); fatrop: the
+    (its functions compiled only with ``rescue_jit = true`` besides ``jit``)
+    (``condense_layout``: (state indices, dynamics rows) of the condensed QP; ``guard``: names
+    of ``variables``, {name: indices in x}, whose active bounds hand a sample to the rescue,
+    ``RTISolver``); fatrop: the
     explicit-stage NLP (``fatrop_layout``: N, nx, nu, ng, equality of
     ``cosim.controllers.mpc.stage_problem.StageProblem``).  jit: the NLP's functions compiled to C.
     ValueError for an unknown solver or bad rti options.
@@ -51,7 +55,7 @@ def make_solver(solver: str, nlp: dict, opts: dict, *, max_iter: int | None = No
         o = dict(opts.pop("rti", {}))
         ip = {"ipopt": opts.pop("ipopt", {})}
         o.update(opts)
-        rescue = o.pop("rescue", "ipopt")
+        rescue, rescue_jit = o.pop("rescue", "ipopt"), bool(o.pop("rescue_jit", False))
         if rescue not in ("ipopt", None):
             raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
         rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
@@ -67,16 +71,31 @@ def make_solver(solver: str, nlp: dict, opts: dict, *, max_iter: int | None = No
                         accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
                         accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
                         bound_push=o.pop("bound_push", None),
+                        guard=guard_indices(o.pop("guard", None), variables or {}),
                         condense=condense_layout if o.pop("condense", False) else None)
         if rescue is None:
             return rti
-        return RescuedSolver(rti, _nlpsol(jit, "ipopt", nlp, _ipopt_options(
+        # the rescue solves few samples: compiling its NLP (minutes) pays only when asked
+        return RescuedSolver(rti, _nlpsol(jit and rescue_jit, "ipopt", nlp, _ipopt_options(
             ip, max_iter, time_budget_s)))
     if solver == "fatrop":
         # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
         # the implicit mid-point residual couples x_{k+1} non-linearly: stage form only.
         return fatrop_solver(nlp, opts, max_iter=max_iter, jit=jit, **(fatrop_layout or {}))
     raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti or fatrop")
+
+
+def guard_indices(names, variables: dict):
+    """Indices of the decision vector of the guarded variable ``names`` (a name or a list;
+    None: no guard) in ``variables`` ({name: indices}); ValueError for an unknown name."""
+    if names in (None, False, [], ()):
+        return None
+    names = [names] if isinstance(names, str) else list(names)
+    unknown = [n for n in names if n not in variables]
+    if unknown:
+        raise ValueError(f"solver_options.rti.guard: unknown variable(s) {unknown}; choose "
+                         f"from {sorted(variables)}")
+    return sorted(int(i) for n in names for i in variables[n])
 
 
 def _nlpsol(jit: bool, plugin: str, nlp: dict, opts: dict) -> ca.Function:

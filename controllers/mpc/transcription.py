@@ -252,7 +252,15 @@ class TranscriptionProblem:
         condense = (np.concatenate([np.arange(k, k + nx) for k in self._x_pos]),
                     np.array(self._dyn_rows))
         return make_solver(solver, nlp, opts, max_iter=max_iter, time_budget_s=self.time_budget_s,
-                           warm_start=self.warm_start, jit=self.jit, condense_layout=condense)
+                           warm_start=self.warm_start, jit=self.jit, condense_layout=condense,
+                           variables=self.variable_indices())
+
+    def variable_indices(self) -> dict:
+        """{state or control name: its indices in the decision vector} (every stage)."""
+        m = self.model
+        out = {n: [o + i for o in self._x_pos] for i, n in enumerate(m.state_names)}
+        out.update({n: [o + i for o in self._u_pos] for i, n in enumerate(m.control_names)})
+        return out
 
     def shift(self, sol: Solution, m: int) -> Solution:
         """``sol`` moved m grid steps ahead for a warm start: ``sol.shifted(m)``, and with
@@ -285,7 +293,8 @@ class TranscriptionProblem:
             return {}
         rti = getattr(self._solver, "main", self._solver)
         out = {"rejected": int(getattr(rti, "rejected", 0)),
-               "extra_iterations": int(getattr(rti, "extra_iterations", 0))}
+               "extra_iterations": int(getattr(rti, "extra_iterations", 0)),
+               "guarded": int(getattr(rti, "guarded", 0))}
         if getattr(rti, "exact", False):
             out["indefinite"] = int(rti.indefinite)
             out["contraction_accepted"] = int(rti.contraction_accepted)

@@ -146,13 +146,17 @@ class TurbineNMPCSettings(NMPCSettings):
     prediction_window: float = setting(4.0, unit="s", min=0.0, doc="prediction horizon Tp")
     steering_window: float = setting(0.2, unit="s", min=0.0, doc="re-solve period Ts")
     grid_step: float | None = setting(0.2, unit="s", doc="NLP grid step dt")
-    solver: str = setting("ipopt", choices=("sqp", "ipopt", "rti", "fatrop"),
-                          doc="NLP solver (rti: one Gauss-Newton QP step per solve; fatrop: "
-                          "the explicit-stage form)")
+    solver: str = setting("rti", choices=("sqp", "ipopt", "rti", "fatrop"),
+                          doc="NLP solver (rti: one Gauss-Newton QP step per solve, the "
+                          "pitch-bound samples by the IPOPT rescue; ipopt: the interior "
+                          "point to convergence; fatrop: the explicit-stage form)")
     max_iter: int | None = setting(30, min=1, doc="iteration limit per solve")
     solver_options: dict = setting(
-        {"ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2, "mu_init": 1e-3}},
-        doc="CasADi nlpsol options (warm-started interior point)")
+        {"rti": {"condense": True, "qpsol": "daqp", "guard": ["pitch", "pitch_command"]},
+         "ipopt": {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 2, "mu_init": 1e-3}},
+        doc="CasADi nlpsol options: rti (condensed dense QP by daqp; guard: a plan with the "
+        "pitch on a bound is re-solved by IPOPT, the real-time iteration's pitch-bound trap) "
+        "and ipopt (the rescue's, or the solver's with solver = 'ipopt')")
     fallback: str = setting("pi", choices=("hold", "pi"),
                             doc="after a failed solve: the baseline PI or the last plan")
     defect_states: list[str] | None = setting(["rotor_speed", "tower_top_vel"],
