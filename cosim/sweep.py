@@ -41,7 +41,7 @@ from cosim.scenario import ScenarioError, load_scenario, parse_override
 if TYPE_CHECKING:
     import pandas as pd
 
-RESERVED = {"plot", "tls"}
+RESERVED = {"plot", "tls", "run_plots"}
 _VAR = re.compile(r"^\$\{(\w+)\}$")
 
 _log = logging.getLogger("cosim.sweep")
@@ -211,6 +211,12 @@ def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
             unique[k] = len(resolved)
             resolved.append(load_scenario(path, merged))  # every combination checked before any run
         rows.append((labels, unique[k]))
+    run_plots = sc["sweep"].get("run_plots", False)
+    if not isinstance(run_plots, bool):
+        raise ScenarioError(f"sweep.run_plots must be true or false, got {run_plots!r}")
+    if not run_plots:  # per-run PNGs off the workers' critical path (seconds a run); the sweep's own plots stay
+        for r in resolved:
+            r["output"]["plots"] = False
     for name in _plants_used(resolved):  # build FMUs once here: the client checks their variables
         with phase(f"building FMU {name} (or finding it in the cache)"):
             registry.lookup("plant", name)()

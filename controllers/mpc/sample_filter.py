@@ -45,7 +45,7 @@ class SampleLowpass:
     def __call__(self, *blocks: np.ndarray, h: float):
         """Filter the row-aligned blocks (each (M, n_k), one row per sample) with step h (s);
         returns the filtered blocks."""
-        from scipy import signal            # here: scipy.signal costs ~1 s to import
+        from scipy import signal  # here: scipy.signal costs ~1 s to import
 
         Y = np.hstack([np.atleast_2d(b) for b in blocks])
         if Y.shape[0] == 0:

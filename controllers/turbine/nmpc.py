@@ -59,8 +59,15 @@ is overridden): ``OperatingSchedule`` (reference), ``MeasuredStateEstimation`` o
 (actuation: torque command from the power command, extra outputs).
 
 Settings (``TurbineNMPCSettings``): every ``NMPCSettings`` key (defaults changed: model "nrel5mw",
-prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "ipopt", max_iter 30,
-solver_options {"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}
+prediction_window 4 s, steering_window 0.2 s, grid_step 0.2 s, solver "rti", max_iter 30,
+solver_options {"rti": {condense true, qpsol "daqp", guard ["pitch", "pitch_command"]},
+"ipopt": {tol 1e-6, acceptable_tol 1e-4, acceptable_iter 2, mu_init 1e-3}}: real-time
+iterations (one condensed Gauss-Newton QP per sample) whose plans with the pitch on a bound are
+re-solved by the warm-started IPOPT rescue -- a Gauss-Newton step cannot leave the bound KKT
+point below the Cp maximum, where the model's rotor acceleration rises with pitch (the
+run-away of the unguarded RTI on the ECG, docs/results/speed.md) -- measured against a converged
+IPOPT with benchmarks/turbine_default_seeds.py; before session 10 the default was solver "ipopt"
+with those ipopt options
 (warm-started interior point: no failure in the measured runs; sqpmethod with qrqp was 3x
 faster per median solve but had rare 1-4 s solves and failures; the fast paths are
 ``jit = true, warm_start = "primal-dual"`` -- the same NLP and IPOPT, compiled functions and
