@@ -10,7 +10,9 @@ scenarios/wind_turbulence.toml and scenarios/wind_ecg.toml: ``adaptive = true, i
 Paths: ``default`` (the controller's own settings, {}), ``reference`` (IPOPT tol 1e-10, no
 acceptable-point stop, max_iter 200: every sample solved to its optimum,
 benchmarks/turbine_nmpc_rtf.py's ``REFERENCE``, compiled and warm-started from the shifted
-multipliers; ``reference_plain``: the same without either), and any ``--ctrl NAME=JSON`` (controller
+multipliers; ``reference_plain``: the same without either), ``ipopt`` (the default before
+session 10: the controller's IPOPT, tol 1e-6), ``pi`` (the scenario's baseline PI: the
+real-time factor's floor, the plant and the master), and any ``--ctrl NAME=JSON`` (controller
 parameters added to the entry's).  Per run: the real-time factor as metrics.json reports it
 (stepping time / simulated time), the set-up time, solves / failures / rescues (rti: guarded
 samples, rejected steps), and the closed-loop figures from 30 s: rotor_speed_std,
@@ -50,23 +52,24 @@ PITCH_RMS = {"kind": "rms", "signal": "plant.pitch_rate", "scale": 57.29578, "st
 #: 0.1 % (std) / 0.35 % (overshoot) of the plain converged IPOPT on 12 seeds,
 #: benchmarks/records/turbine_nmpc_seeds_train_lowpass), 2.3 x faster than it
 PATHS = {"default": {}, "reference": {**REFERENCE, "jit": True, "warm_start": "primal-dual"},
-         "reference_plain": REFERENCE}
+         "reference_plain": REFERENCE, "ipopt": {"solver": "ipopt"}, "pi": None}
 
 
 def entry_set(scenario: str, ctrl: dict, **extra) -> dict:
     """The ``--set`` of ``scenario``'s ``nmpc`` sweep entry with ``ctrl`` added to the controller
     parameters and the ``extra`` keys (dots in the names written as ``__``)."""
     sc = tomllib.loads((ROOT / "scenarios" / scenario).read_text())
-    entry = next(c for c in sc["sweep"]["controller"] if c["label"] == "nmpc")
-    s = dict(entry["set"])
-    s["components.ctrl.parameters"] = {**s["components.ctrl.parameters"], **ctrl}
-    s["metrics.pitch_rate_rms_deg_s"] = PITCH_RMS
+    s = {"metrics.pitch_rate_rms_deg_s": PITCH_RMS}
+    if ctrl is not None:                # None: the scenario's own controller, the baseline PI
+        entry = next(c for c in sc["sweep"]["controller"] if c["label"] == "nmpc")
+        s.update(entry["set"])
+        s["components.ctrl.parameters"] = {**s["components.ctrl.parameters"], **ctrl}
     s.update({k.replace("__", "."): v for k, v in extra.items()})
     return s
 
 
 def run(scenario: str, s: dict) -> dict:
-    """One run: its timing, solver counts and closed-loop figures."""
+    """One run: its timing, solver counts (0 for the PI) and closed-loop figures."""
     import cosim
 
     load = os.getloadavg()[0]
@@ -74,11 +77,14 @@ def run(scenario: str, s: dict) -> dict:
     with tempfile.TemporaryDirectory(prefix="turbine-default-") as out:   # one per process
         m = cosim.run(str(ROOT / "scenarios" / scenario), out, set=s, plots=False,
                       force=True).metrics
-    c = m["ctrl"]
+    if m.get("interrupted") or not m.get("completed", False):
+        raise SystemExit(f"{scenario}: the run did not complete ({m.get('error')}); "
+                         "nothing recorded for it")
+    c = m.get("ctrl", {})
     out = {"load_1min": load, "wall_s": time.perf_counter() - t0,
            "rtf": m["real_time_factor"], "setup_s": m["setup_time_s"],
-           "n_solves": c["n_solves"], "failures": c["solver_failures"],
-           "rescues": c.get("solver_rescues", 0), "solve_median_ms": c["solve_time_median_ms"],
+           "n_solves": c.get("n_solves", 0), "failures": c.get("solver_failures", 0),
+           "rescues": c.get("solver_rescues", 0), "solve_median_ms": c.get("solve_time_median_ms"),
            **{k: c[k] for k in ("rti_guarded", "rti_rejected") if k in c}}
     out.update({k: m[k] for k in FIGURES if k in m})
     return out
@@ -95,6 +101,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="write the JSON object here too")
     ap.add_argument("--merge", nargs="+", help="JSON files of earlier runs: statistics only")
     ap.add_argument("--margin", type=float, default=2.0)
+    ap.add_argument("--repeat", type=int, default=1, help="run the paths of a seed this many "
+                    "times, interleaved (timing; the last repetition's figures are kept)")
     a = ap.parse_args(argv)
     if a.merge:
         return merge(a.merge, a.margin)
@@ -103,15 +111,17 @@ def main(argv=None) -> int:
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores", "date": time.strftime(
         "%Y-%m-%d %H:%M UTC", time.gmtime()), "stop_s": a.stop, "speed": a.speed,
         "paths": paths, "seeds": {}, "ecg": {}}
-    for seed in a.seeds:
-        for name, ctrl in paths.items():
-            s = entry_set("wind_turbulence.toml", ctrl, simulation__stop_time=a.stop,
-                          **{"components.wind.parameters.mean_speed": a.speed,
-                             "components.wind.parameters.seed": seed})
-            r = out["seeds"].setdefault(str(seed), {})[name] = run("wind_turbulence.toml", s)
-            print(f"seed {seed} {name:12s} " + line(r), flush=True)
-            if a.out:                  # after every run: a cut-off run keeps its seeds
-                Path(a.out).write_text(json.dumps(out) + "\n")
+    out["rtf"] = {}
+    for seed, name in ((sd, n) for sd in a.seeds for _ in range(a.repeat) for n in paths):
+        ctrl = paths[name]
+        s = entry_set("wind_turbulence.toml", ctrl, simulation__stop_time=a.stop,
+                      **{"components.wind.parameters.mean_speed": a.speed,
+                         "components.wind.parameters.seed": seed})
+        r = out["seeds"].setdefault(str(seed), {})[name] = run("wind_turbulence.toml", s)
+        out["rtf"].setdefault(name, []).append(r["rtf"])
+        print(f"seed {seed} {name:12s} " + line(r), flush=True)
+        if a.out:                  # after every run: a cut-off run keeps its seeds
+            Path(a.out).write_text(json.dumps(out) + "\n")
     if a.ecg:
         for name, ctrl in paths.items():
             r = out["ecg"][name] = run("wind_ecg.toml", entry_set("wind_ecg.toml", ctrl))
