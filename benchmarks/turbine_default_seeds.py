@@ -147,7 +147,7 @@ def merge(files: list[str], margin: float) -> int:
         for k, paths in json.loads(Path(f).read_text().strip().splitlines()[-1])["seeds"].items():
             seeds.setdefault(k, {}).update(paths)   # paths of one seed run in several files
     names = sorted({p for s in seeds.values() for p in s} - {"reference"})
-    keys = sorted(seeds, key=int)
+    keys = sorted((k for k in seeds if "reference" in seeds[k] and len(seeds[k]) > 1), key=int)
     result: dict = {"seeds": [int(k) for k in keys], "paths": {}}
     print(f"over seeds {result['seeds']}: % difference to the converged reference")
     for p in names:
