@@ -28,7 +28,7 @@ BASE = (ROOT / "scenarios" / "pendulum_lqr.toml").read_text()
 
 def scenario_text() -> str:
     text = BASE.replace("stop_time = 5.0", "stop_time = 0.5").replace('plant = "pendulum"', 'fmu = "fmus/Plant.fmu"')
-    return text + ('\n[sweep]\nrun_plots = true\nth = [0.05, 0.1]\nsource = [
+    return text + ('\n[sweep]\nrun_plots = true\nth = [0.05, 0.1]\nsource = ['
                    '{ label = "file", set = { "components.plant" = { fmu = "fmus/Plant.fmu", parameters = { theta1_0 = "${th}" } } } }, '
                    '{ label = "bundled", set = { "components.plant" = { plant = "pendulum", parameters = { theta1_0 = "${th}" } } } }]\n')
 
