@@ -33,6 +33,32 @@ def _test_caches(tmp_path_factory):
         yield
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _pythonfmu_state_released():
+    """FMUs the tests instantiate with fmpy directly (``FMU2Slave``/``FMU2Model``, bypassing
+    ``cosim.fmi.loading``) get the same treatment as cosim's own: a pythonfmu 0.7 library's
+    global interpreter state is released after instantiation, so its unload at the end of the
+    test process does not free it twice (``cosim.fmi.loading.release_python_state``; glibc's
+    "corrupted double-linked list" at exit, issue 27)."""
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+    from cosim.fmi.loading import release_python_state
+
+    originals = {cls: cls.instantiate for cls in (FMU2Slave, FMU2Model)}
+
+    def wrapped(original):
+        def instantiate(self, *args, **kwargs):
+            out = original(self, *args, **kwargs)
+            release_python_state(self)
+            return out
+        return instantiate
+
+    with pytest.MonkeyPatch.context() as mp:
+        for cls, original in originals.items():
+            mp.setattr(cls, "instantiate", wrapped(original))
+        yield
+
+
 def _casadi_fmu(dest: Path, name: str, build) -> Path:
     """Export, compile and pack an FMI 3.0 Model Exchange FMU with CasADi's DaeBuilder."""
     import casadi as ca

@@ -106,9 +106,10 @@ PENDULUM_STATES = ["x", "theta1", "theta2", "v", "omega1", "omega2"]
 
 @pytest.fixture(scope="module")
 def pendulum_cs(tmp_path_factory):
-    from cosim.fmus.pendulum import build
+    """The pythonfmu pendulum (Co-Simulation only; the compiled one also has Model Exchange)."""
+    from cosim.fmus.pendulum import build_python
 
-    return build()
+    return build_python()
 
 
 def test_cosimulation_identification_matches_analytic_pendulum(pendulum_cs):

@@ -167,12 +167,6 @@ def build_fmu(
     script = Path(script).resolve()
     if not script.is_file():
         raise ValueError(f"FMU slave script not found: {script}")
-    if not FmuBuilder.has_binary():
-        raise RuntimeError(
-            f"cannot build the FMU of {script.name}: pythonfmu imported from "
-            f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
-            "in an FMU?); import cosim.fmi.builder before loading pythonfmu FMUs"
-        )
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
     resources = {name: Path(folder) for name, folder in (resources or {}).items()}
@@ -188,6 +182,12 @@ def build_fmu(
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force and fmu_cache.use(target):
         return target
+    if not FmuBuilder.has_binary():   # only a build needs pythonfmu's own binaries
+        raise RuntimeError(
+            f"cannot build the FMU of {script.name}: pythonfmu imported from "
+            f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
+            "in an FMU?); import cosim.fmi.builder before loading pythonfmu FMUs"
+        )
 
     # pythonfmu imports the script by its stem (it must find this file, not a module of that name
     # already imported, e.g. by an FMU of an older build loaded in this process) and leaves the
