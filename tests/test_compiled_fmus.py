@@ -13,6 +13,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
+from libcosim_driver import one_fmu_rows
 
 from cosim.fmi.cbuild import compiler
 
@@ -276,41 +277,12 @@ def test_compiled_pendulum_model_exchange_matches_solve_ivp():
     np.testing.assert_allclose(der[:, -1], np.array(f(ref.y[:, -1], 2.0)).ravel(), rtol=1e-6)
 
 
-def _libcosim_run(path, start, inputs, steps, h):
-    """Outputs after each step of the FMU run by OSP libcosim (libcosimpy): start values as
-    initial values, inputs(k) overridden before step k."""
-    libcosim = pytest.importorskip("libcosimpy.CosimExecution")
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    execution = libcosim.CosimExecution.from_step_size(round(h * 1e9))
-    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
-    assert index >= 0
-    variables = execution.slave_variables(index)
-    refs = {v.name.decode(): v.reference for v in variables}
-    outs = [v.name.decode() for v in variables if v.causality == 2]   # 2: output
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    override = CosimManipulator.create_override()
-    execution.add_manipulator(override)
-    for name, value in start.items():
-        assert execution.real_initial_value(index, refs[name], value)
-    rows = []
-    for k in range(steps):
-        u = inputs(k)
-        assert override.slave_real_values(index, [refs[n] for n in u], list(u.values()))
-        assert execution.step()
-        rows.append(observer.last_real_values(index, [refs[n] for n in outs]))
-    return outs, np.array(rows)
-
-
 @pytest.mark.parametrize("plant", sorted(CASES))
 def test_compiled_fmu_runs_in_libcosim_as_in_fmpy(plant, tmp_path):
     _, start, inputs, _ = CASES[plant]
     path = _module(plant).build_compiled()
     h, steps = 0.01, 30
-    outs, got = _libcosim_run(path, start, inputs, steps, h)
+    outs, got = one_fmu_rows(path, start, inputs, steps, h)
     d = Driver(path, tmp_path)
     d.s.setupExperiment(startTime=0.0)
     d.s.enterInitializationMode()

@@ -18,6 +18,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from libcosim_driver import one_fmu_rows  # noqa: E402
 
 from cosim.errors import InputError  # noqa: E402
 
@@ -211,30 +212,13 @@ def test_integrator_and_step_parameters(arm_xml, arm_fmu):
 
 
 def test_libcosim_equals_direct_mj_step(arm_xml, arm_fmu):
-    libcosim = pytest.importorskip("libcosimpy.CosimExecution")
+    pytest.importorskip("libcosimpy.CosimExecution")
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
 
     log_output_level(CosimLogLevel.WARNING)
-    execution = libcosim.CosimExecution.from_step_size(round(H * 1e9))  # ns
-    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(arm_fmu), instance_name="arm"))
-    assert index >= 0
-    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    override = CosimManipulator.create_override()
-    execution.add_manipulator(override)
-    for name, value in START.items():
-        assert execution.real_initial_value(index, refs[name], value)
-    rows = []
-    for k in range(N):
-        assert override.slave_real_values(index, [refs[a] for a in CONTROLS],
-                                          [CONTROLS[a][k] for a in CONTROLS])
-        assert execution.step()
-        rows.append(observer.last_real_values(index, [refs[n] for n in OUTPUTS]))
-    np.testing.assert_allclose(np.array(rows), reference(arm_xml), rtol=1e-13, atol=1e-13)
+    _, rows = one_fmu_rows(arm_fmu, START, lambda k: {a: CONTROLS[a][k] for a in CONTROLS},
+                           N, H, outputs=OUTPUTS)
+    np.testing.assert_allclose(rows, reference(arm_xml), rtol=1e-13, atol=1e-13)
 
 
 def test_cosim_run_equals_direct_mj_step(arm_xml, arm_fmu, tmp_path):
