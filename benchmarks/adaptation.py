@@ -24,9 +24,11 @@ project's defaults, the same on every plant (never tuned per case).  Controllers
   the cost a perfectly learnt linear model would reach.  Where it is close to ``lqr``, no
   learning can gain much; with Coulomb friction (MuJoCo's ``frictionloss``) the linearisation
   is not meaningful and the column is worse than ``lqr``.
-Measurements: every controller reads the full state (``<joint>.q``, ``<joint>.qd``); the
-adaptive ones (``nmpc_adaptive``, ``neural``, ``neural_off``) also read the state rates
-(``<joint>.qd`` and MuJoCo's ``der_<joint>.qd``), which their training needs.
+Measurements: every controller reads the full state (``<joint>.q``, ``<joint>.qd``) and
+nothing else, the adaptive NMPC included (its defect network learns from the states' one-step
+prediction errors, ``defect_targets = "states"``, its default); neural control (``neural``,
+``neural_off``) also reads the state rates (``<joint>.qd`` and MuJoCo's ``der_<joint>.qd``),
+which its training needs.
 Per case the regulation cost (``[metrics] regulation_cost``, the integral of x'Qx + u'Ru over
 the run, weights in ``adaptation_cases``), failures (``lost``: a pendulum angle beyond the
 case's bound; ``error``: the simulation stopped; ``solver_failures`` of the NMPC) and the ratio
@@ -53,7 +55,7 @@ import adaptation_cases as ac  # noqa: E402
 CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "nmpc_adaptive", "neural", "neural_off",
                "lqr_true")
 NON_LEARNING = ("lqr", "lqr_do", "nmpc", "nmpc_do")
-READS_RATES = ("nmpc_adaptive", "neural", "neural_off")
+READS_RATES = ("neural", "neural_off")
 NMPC_BASE = {"prediction_window": 1.0, "terminal_weight": "lqr",
              "solver": "sqp", "max_iter": 15, "fallback": "lqr"}
 RECORD = Path(__file__).resolve().parent / "records" / "adaptation"

@@ -2,11 +2,14 @@
 adaptive defect network (Bottasso et al. 2006, Eqs. 1-8), as a co-simulation component.
 
 Every steering window Ts the controller (1) takes the plant's measured response over the window
-just ended (states, ``der_<state>`` rates, applied controls) and, when ``adaptive``, makes
-``train_iterations`` steepest-descent steps (Eqs. 6-8, ``defect_update = "paper"``, the
-default) on the samples of the last ``training_windows`` windows (defaults 1 and 1: the paper's single step on the last window;
-``defect_update = "rls"`` / ``"nlms"``: recursive least squares / normalised LMS on its output
-layer instead, each new sample once, cosim.controllers.defect_update;
+just ended (states, applied controls; with ``defect_targets = "rates"`` also the ``der_<state>``
+rates) and, when ``adaptive``, trains the defect network on it: by default
+(``defect_update = "rls"``) recursive least squares on its output layer, each new sample once
+(cosim.controllers.defect_update), on targets made from the states alone (the reference model's
+one-step prediction error, ``defect_targets = "states"``, cosim.controllers.mpc.state_targets);
+``defect_update = "paper"``: ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the
+samples of the last ``training_windows`` windows, on the measured rates;
+``"nlms"``: normalised LMS on the output layer;
 ``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.mpc.sample_filter,
 and no training until the filter's start-up has decayed, ``SampleLowpass.settle_samples``);
 (2) records the one-window prediction error of the model used for that window and, on the same
@@ -45,7 +48,8 @@ command held over [t - h, t), which produced them.
 
 Settings: ``NMPCSettings`` (one field per scenario key, with units and a one-line doc).
 Inputs: the measurement filter's ``input_names``; by default the model's state names,
-``der_<state>`` (used when adaptive) and disturbance names.
+``der_<state>`` (read only when adaptive with ``defect_targets = "rates"``; leave them
+unconnected otherwise) and disturbance names.
 Outputs: the model's control names, ``solve_time_ms``, ``prediction_error`` (RMS of the last
 window's scaled prediction error (x_pred - x_meas) / x_scale at the window's end), and the
 actuation's extra outputs.
@@ -87,6 +91,7 @@ from cosim.controllers.mpc.parts import (
 from cosim.controllers.mpc.run_metrics import _rms, nmpc_metrics
 from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.controllers.mpc.settings import NMPCSettings, multiple_of, parse_settings  # noqa: F401
+from cosim.controllers.mpc.state_targets import StateDifferenceSamples
 from cosim.controllers.mpc.stage_problem import nmpc_problem
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.integrators import rk4_step
@@ -184,6 +189,8 @@ class NMPCController(PythonComponent):
             self.net, self.p("defect_update"), forgetting=self.p("rls_forgetting"),
             p0=self.p("rls_p0"), eta=self.p("nlms_step"), where=f"component '{self.name}'")
         self.gate = None if self.net is None else self._make_gate()
+        self.state_samples = None if self.net is None or self._targets() != "states" \
+            else StateDifferenceSamples(self._one_step, lambda x, u, w: self.model.f(x, u, w))
         self.p_m = None if self.net is None else self._used_params()
         corner = float(self.p("train_lowpass"))
         self.train_filter = (SampleLowpass(corner, int(self.p("train_lowpass_order")))
@@ -238,6 +245,13 @@ class NMPCController(PythonComponent):
         value = self.p(key)
         return self.p("defect_update") != "paper" if value is None else bool(value)
 
+    def _targets(self) -> str:
+        """defect_targets: the setting, or (None) "states" unless the paper's update."""
+        value = self.p("defect_targets")
+        if value is None:
+            return "rates" if self.p("defect_update") == "paper" else "states"
+        return str(value)
+
     def _network(self) -> DefectNetwork | None:
         if not self.p("adaptive"):
             return None
@@ -288,6 +302,8 @@ class NMPCController(PythonComponent):
     def init_outputs(self, t0: float) -> None:
         self.fallback.observe(t0, None, self.inputs)
         x, _, w = self._measure(t0)
+        if self.state_samples is not None:
+            self.state_samples.observe(x)
         self.u_now = np.asarray(self.actuation.reset(t0, x), float).copy()
         self._new_window(t0, x, w)
         self._write_outputs(t0, x)
@@ -306,12 +322,28 @@ class NMPCController(PythonComponent):
         x, xd, w = self._measure(t)
         if self._t_out is not None and t > self._t_out + eps:
             # the plant's rates at t were produced under the command held over [t - h, t)
-            self.window.append((x, xd, self.u_now.copy(), w))
+            self._add_sample(x, xd, w, h)
         self.t_last = t
         if t >= self.t_next - eps:
             self._end_window(t, x, h)
             self._new_window(t, x, w)
         self._write_outputs(t, x)
+
+    def _add_sample(self, x, xd, w, h):
+        """One training sample (x, xdot, u held over [t - h, t), w) into the window; with
+        defect_targets = "states" the rates come from the states (controllers/mpc/state_targets)."""
+        u = self.u_now.copy()
+        if self.state_samples is not None:
+            pair = self.state_samples.sample(x, u, w, h)
+            if pair is None:
+                return
+            x, xd = pair
+        self.window.append((x, xd, u, w))
+
+    def _one_step(self, x0, u, w, h):
+        """The reference model's state after one step of h (s) from x0 under u (network off)."""
+        zero = None if self.net is None else np.zeros(self.net.n_params)
+        return self._predict(x0, np.atleast_2d(u), w, h, zero)
 
     # --- one steering window ------------------------------------------------------------------
     def _end_window(self, tm, x, h):

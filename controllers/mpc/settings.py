@@ -77,6 +77,12 @@ class _NMPCCore(ModelKeys):
                                  "training_windows), or recursive least squares / normalised "
                                  "LMS on its output layer, each sample once "
                                  "(cosim.controllers.defect_update)")
+    defect_targets: str | None = setting(
+        None, choices=("rates", "states"), doc="what the network learns from: the "
+        "measured rates der_<state> (the paper's Eq. 6), or the measured states alone through "
+        "the reference model's one-step prediction error (cosim.controllers.mpc."
+        "state_targets; no der_<state> input needed); None: states unless defect_update = "
+        "'paper'")
     rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
     rls_p0: float = setting(3.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0; "
                             "benchmarks/records/adaptation: 1e4 loses a pendulum, 100 "
