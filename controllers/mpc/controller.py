@@ -91,8 +91,8 @@ from cosim.controllers.mpc.parts import (
 from cosim.controllers.mpc.run_metrics import _rms, nmpc_metrics
 from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.controllers.mpc.settings import NMPCSettings, multiple_of, parse_settings  # noqa: F401
-from cosim.controllers.mpc.state_targets import StateDifferenceSamples
 from cosim.controllers.mpc.stage_problem import nmpc_problem
+from cosim.controllers.mpc.state_targets import StateDifferenceSamples
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
