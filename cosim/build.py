@@ -84,7 +84,7 @@ def plant_fmu(spec: dict) -> Path:
 
 def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
     from cosim import registry
-    from cosim.fmi import FMUComponent
+    from cosim.fmi.factory import fmu_component
 
     where = f"components.{name}"
     params = dict(spec["parameters"])
@@ -96,9 +96,8 @@ def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
             else:
                 fmu_path = Path(spec["fmu"])
             with phase(f"loading {fmu_path.name} for component '{name}'"):
-                return FMUComponent(name, fmu_path, parameters=params, interface=spec.get("interface"),
-                                    rtol=spec.get("rtol", sim["rtol"]), feedthrough=spec.get("feedthrough"))
-        for bad in ("interface", "rtol", "fmu_kind"):
+                return fmu_component(name, fmu_path, spec, params, spec.get("rtol", sim["rtol"]))
+        for bad in ("interface", "rtol", "fmu_kind", "clock_ticks"):
             if bad in spec:
                 raise ScenarioError(f"{where}.{bad} applies only to FMU components")
         kind = "controller" if "controller" in spec else "source"

@@ -24,6 +24,7 @@ from cosim.algorithms import Algorithm, _translate, make_algorithm
 from cosim.component import Component
 from cosim.errors import CosimError, InputError, Interrupted, SimulationError
 from cosim.interrupts import Interrupts, catch_interrupts
+from cosim.clock_phase import clock_phase_for
 from cosim.isolation_group import GroupRun, plan_group
 from cosim.manipulators import EventManipulator, Manipulator
 from cosim.step_control import StepControl, attach
@@ -118,6 +119,7 @@ class Execution:
         self.n_steps = int(round((self.t_end - self.t0) / self.h))
         #: the error-controlled loop (``cosim.step_control``), None for fixed steps
         self.step_controller = attach(self, step_control, extrapolation)
+        self.algorithm.clocks = clock_phase_for(self.system, self.t0, self.t_end, self.h, step_control)
         #: the current communication point, s
         self.time = self.t0
 

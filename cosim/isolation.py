@@ -86,9 +86,13 @@ def isolate(components: dict[str, Component], scenario: dict) -> None:
     default_setup = _timeout(scenario["simulation"].get("setup_timeout"), "simulation.setup_timeout")
     for name, comp in list(components.items()):
         spec = scenario["components"][name]
-        mode = spec.get("isolation", default_isolation(spec))
+        clocked = getattr(comp, "is_clocked", False)  # its clock phase runs in the master
+        mode = spec.get("isolation", "none" if clocked else default_isolation(spec))
         if mode not in MODES:
             raise InputError(f"components.{name}.isolation must be 'process' or 'none', got {mode!r}")
+        if clocked and mode == "process":
+            raise InputError(f"components.{name}.isolation: an FMU with clocks runs in the "
+                             "master's process (isolation = 'none')")
         timeout = _timeout(spec.get("step_timeout"), f"components.{name}.step_timeout")
         comp.step_timeout = default_timeout if timeout is None else timeout
         setup = _timeout(spec.get("setup_timeout"), f"components.{name}.setup_timeout")

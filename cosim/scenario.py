@@ -63,6 +63,7 @@ COMPONENT_KEYS = {
     "parameters": dict,
     "step": _NUM,
     "interface": str,
+    "clock_ticks": dict,
     "rtol": _NUM,
     "feedthrough": bool,
     "isolation": str,

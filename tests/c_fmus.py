@@ -169,6 +169,13 @@ def vanderpol_cs(dest: Path, identifier: str = "vanderpol_cs") -> Path:
     return build(dest, "vanderpol_cs", fmi3=False, identifier=identifier)
 
 
+def clocks(dest: Path, interval: float = 1.0, shift: float = 0.0, identifier: str = "clocks") -> Path:
+    """FMI 3.0 clocked model (Co-Simulation with event mode and Scheduled Execution in one
+    binary) on the Reference FMUs' Clocks schedule; inClock1 ticks at shift + k interval (s)."""
+    return build(dest, "clocks", identifier=identifier,
+                 substitutions={"interval": repr(float(interval)), "shift": repr(float(shift))})
+
+
 def all_types(dest: Path) -> Path:
     """FMI 3.0 Co-Simulation feedthrough y_T = u_T of every FMI 3 variable type T."""
     return build(dest, "all_types")

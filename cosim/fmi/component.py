@@ -79,7 +79,7 @@ class FMUComponent(Component):
         self.path = Path(path)
         self.md = read_description(self.path)
         self.fmi3 = self.md.fmiVersion.startswith("3")
-        check_supported(self.md, self.path)
+        self._check_supported()
         self.interface = choose_interface(self.md, interface, self.path)
         self.rtol = float(rtol)
         self._vars = {v.name: v for v in self.md.modelVariables}
@@ -93,8 +93,9 @@ class FMUComponent(Component):
         self._element_of = {e: self._vars[n] for n, names in self._elements.items() for e in names}
         for key, value in self.parameters.items():
             self._check_size(key, value)
-        ins = [v for v in self.md.modelVariables if v.causality == "input"]
-        outs = [v for v in self.md.modelVariables if v.causality == "output"]
+        # Clock variables are not values (cosim.fmi.clocked drives them)
+        ins = [v for v in self.md.modelVariables if v.causality == "input" and v.type != "Clock"]
+        outs = [v for v in self.md.modelVariables if v.causality == "output" and v.type != "Clock"]
         self.inputs = self._start_values(ins)
         for v in ins:  # a scenario's start value of an input holds until something drives it
             if v.name in self.parameters:
@@ -123,6 +124,10 @@ class FMUComponent(Component):
         self._read_in_initialization = False
         self._out_io = VariableIO([(v, self._elements[v.name]) for v in outs], self.fmi3)
         self._in_io = VariableIO([(v, self._elements[v.name]) for v in ins], self.fmi3)
+
+    def _check_supported(self) -> None:
+        """FMUInputError for an FMU this class does not run (``check_supported``)."""
+        check_supported(self.md, self.path)
 
     def _start_values(self, variables) -> dict[str, Any]:
         """{element name: start value} of the variables (arrays broadcast a scalar start)."""
@@ -232,9 +237,16 @@ class FMUComponent(Component):
                 self._driver.start(t0)
             else:
                 self._driver = CoSimulationDriver(fmu, self.fmi3, uses_event_mode(self.md))
+                self._initial_event_mode(t0)
             self._in_io.bind(fmu, setter=True)
             self._fast_step = fast_step(self)
             self._read_outputs()
+
+    def _initial_event_mode(self, t0: float) -> None:
+        """FMI 3 CS with event mode: the FMU is in Event Mode after exitInitializationMode;
+        its discrete states are updated there and it enters Step Mode."""
+        if self._driver.event_mode:
+            self._driver.leave_event_mode(t0)
 
     def get_outputs(self) -> dict[str, Any]:
         if self._initializing:  # used outside a master: set up is ready to step

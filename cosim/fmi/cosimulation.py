@@ -100,6 +100,17 @@ class CoSimulationDriver:
     def _handle_event(self, t: float) -> None:
         """The FMU's event at t (s), in event mode; TerminationRequested if it asks to end."""
         self.fmu.enterEventMode()
+        self.leave_event_mode(t)
+        self.events += 1
+
+    def leave_event_mode(self, t: float) -> None:
+        """In event mode at t (s): ``update_discrete_states``, then ``enterStepMode``."""
+        self.update_discrete_states(t)
+        self.fmu.enterStepMode()
+
+    def update_discrete_states(self, t: float) -> None:
+        """``updateDiscreteStates`` until no more are needed (at most ``MAX_EVENT_ITERATIONS``);
+        TerminationRequested if the FMU asks to end the run."""
         for _ in range(MAX_EVENT_ITERATIONS):
             needed, terminate, *_ = self.fmu.updateDiscreteStates()
             if terminate:
@@ -109,8 +120,6 @@ class CoSimulationDriver:
         else:
             raise RuntimeError(f"event iteration at t = {t:g} s did not settle in "
                                f"{MAX_EVENT_ITERATIONS} updateDiscreteStates calls")
-        self.fmu.enterStepMode()
-        self.events += 1
 
 
 def fast_step(comp):

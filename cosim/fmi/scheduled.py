@@ -16,7 +16,7 @@ tick time from the start to before ``stop_time``:
 
 Partitions run one after another in this thread (no preemption: the lock callbacks do nothing).
 This is what the Reference FMUs' ``scs_synchronous`` example does for their ``Clocks`` model.
-``cosim run`` does not use it yet: a clocked FMU in a scenario is refused (``description``).
+``cosim run`` runs such an FMU among others through ``cosim.fmi.scheduled_component``.
 """
 from __future__ import annotations
 
@@ -51,6 +51,15 @@ def _clocks(md) -> tuple[list, list, list]:
 
 def _open(path: Path, md, on_update):
     """An instantiated, initialised fmpy FMU3ScheduledExecution calling ``on_update()``."""
+    fmu = instantiate(path, md, on_update)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu
+
+
+def instantiate(path: Path, md, on_update, logger=None):
+    """An instantiated fmpy FMU3ScheduledExecution calling ``on_update()`` at a clockUpdate
+    (``logger(env, status, category, message)``: its log messages; default: printed)."""
     from fmpy import extract
     from fmpy.fmi3 import (
         FMU3ScheduledExecution,
@@ -66,7 +75,8 @@ def _open(path: Path, md, on_update):
     fmu = FMU3ScheduledExecution(guid=md.guid, unzipDirectory=extract(str(path)),
                                  modelIdentifier=md.scheduledExecution.modelIdentifier,
                                  instanceName="scheduled")
-    keep = (fmi3LogMessageCallback(printLogMessage), fmi3ClockUpdateCallback(lambda env: on_update()),
+    keep = (fmi3LogMessageCallback(logger or printLogMessage),
+            fmi3ClockUpdateCallback(lambda env: on_update()),
             fmi3LockPreemptionCallback(lambda: None), fmi3UnlockPreemptionCallback(lambda: None))
     fmu._callbacks = keep  # kept alive as long as the instance
     fmu.component = fmu.fmi3InstantiateScheduledExecution(
@@ -74,8 +84,6 @@ def _open(path: Path, md, on_update):
         fmi3Boolean(False), fmi3Boolean(False), fmi3InstanceEnvironment(), *keep)
     if not fmu.component:
         raise FMUInputError(f"FMU {path.name}: fmi3InstantiateScheduledExecution failed")
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
     return fmu
 
 
