@@ -60,8 +60,6 @@ class ClockPhase:
                 for t in times:
                     self._schedule(name, clock, t, "ticks")
         self._last: int | None = None
-        #: ticks handled per component and clock (reported in the metrics)
-        self.counts: dict[str, dict[str, int]] = {n: {} for n in self.clocked}
 
     def _add_edge(self, conn) -> None:
         """Record a clock connection; InputError when it joins a clock to a non-clock."""
@@ -110,8 +108,6 @@ class ClockPhase:
                 continue
             self.system.route(name)
             later = c.clock_event(t, sorted(active))
-            for clock in active:
-                self.counts[name][clock] = self.counts[name].get(clock, 0) + 1
             for clock, when in later.items():
                 if when <= t:
                     raise ComponentError(f"countdown clock {clock} set to tick at {when:g} s, "

@@ -117,9 +117,9 @@ class Execution:
         self.manipulators = [EventManipulator(self.system, events, self.h), *manipulators]
         self.observers = list(observers)
         self.n_steps = int(round((self.t_end - self.t0) / self.h))
+        self.algorithm.clocks = clock_phase_for(self.system, self.t0, self.t_end, self.h, step_control)
         #: the error-controlled loop (``cosim.step_control``), None for fixed steps
         self.step_controller = attach(self, step_control, extrapolation)
-        self.algorithm.clocks = clock_phase_for(self.system, self.t0, self.t_end, self.h, step_control)
         #: the current communication point, s
         self.time = self.t0
 

@@ -1,9 +1,12 @@
-"""FMI 3.0 Scheduled Execution (cosim/fmi/scheduled.py) on the Reference FMUs' ``Clocks`` model,
-compiled with gcc from a checkout of github.com/modelica/Reference-FMUs named by the environment
-variable ``REFERENCE_FMUS_SRC`` (skipped without it: the sources are not part of this project).
+"""FMI 3.0 Scheduled Execution (cosim/fmi/scheduled.py) of a clocked model: always the one of
+tests/fmu_sources/clocks.c (written for these tests on the schedule of the Reference FMUs'
+``Clocks`` model), and the Reference FMUs' own ``Clocks`` model too when the environment variable
+``REFERENCE_FMUS_SRC`` names a checkout of github.com/modelica/Reference-FMUs (compiled with gcc;
+skipped without it: those sources are not part of this project).
 
-The reference is the schedule the model documents in its model description: inClock1 ticks every
-second (0..9 s), inClock2 at 0, 1, 8 and 9 s (given by the importer), the countdown clock inClock3
+The reference is the schedule the Reference model documents in its model description (the
+Reference-FMUs repository has no reference result for Clocks): inClock1 ticks every second
+(0..9 s), inClock2 at 0, 1, 8 and 9 s (given by the importer), the countdown clock inClock3
 once, at 4 s, when partition 1 sets its interval to 0; every partition adds one to
 totalInClockTicks, and outClock ticks at the instants where that count reaches a multiple of 5."""
 from __future__ import annotations
@@ -16,13 +19,21 @@ from pathlib import Path
 
 import pytest
 
+import c_fmus
 from cosim.fmi.scheduled import run_scheduled
 
 SRC = os.environ.get("REFERENCE_FMUS_SRC")
 
 
-@pytest.fixture(scope="module")
-def clocks_fmu(tmp_path_factory):
+@pytest.fixture(scope="module", params=["ours", "reference"])
+def clocks_fmu(request, tmp_path_factory):
+    if request.param == "ours":
+        return c_fmus.built(tmp_path_factory, c_fmus.clocks)
+    return reference_clocks(tmp_path_factory)
+
+
+def reference_clocks(tmp_path_factory):
+    """The Reference FMUs' Clocks.fmu built from REFERENCE_FMUS_SRC (skipped without it)."""
     if not SRC or not (Path(SRC) / "Clocks" / "model.c").is_file():
         pytest.skip("set REFERENCE_FMUS_SRC to a checkout of modelica/Reference-FMUs")
     if shutil.which("gcc") is None:

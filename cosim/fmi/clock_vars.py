@@ -107,3 +107,26 @@ def input_ticks(clocks: dict[str, ClockVar], given: dict[str, list], start: floa
                 k += 1
             ticks[c.name] = times
     return ticks
+
+
+class ClockedComponent:
+    """What the clocked components share (mixed in before ``Component``): ``is_clocked``,
+    the ticks known in advance, the ticks counted per input clock (``metrics``:
+    ``clock_ticks``).  The class sets ``clocks`` and ``clock_ticks``."""
+
+    is_clocked = True
+    clocks: dict[str, ClockVar] = {}
+    clock_ticks: dict[str, list] = {}
+
+    def known_ticks(self, start: float, stop: float) -> dict[str, list[float]]:
+        """Input clock -> its tick times in [start, stop) known in advance (s)."""
+        return input_ticks(self.clocks, self.clock_ticks, start, stop)
+
+    def count_ticks(self, active: list[str]) -> None:
+        """Count one tick of each input clock in ``active``."""
+        counts = self.__dict__.setdefault("_tick_counts", {})
+        for clock in active:
+            counts[clock] = counts.get(clock, 0) + 1
+
+    def metrics(self) -> dict:
+        return {"clock_ticks": dict(self.__dict__.get("_tick_counts", {}))}

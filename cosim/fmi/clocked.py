@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ComponentError
-from cosim.fmi.clock_vars import check_clocks, input_ticks, clocked_names, read_clocks
+from cosim.fmi.clock_vars import ClockedComponent, check_clocks, clocked_names, read_clocks
 from cosim.fmi.component import FMUComponent
 from cosim.fmi.cosimulation import CoSimulationDriver
 from cosim.fmi.description import FMUInputError
@@ -86,11 +86,10 @@ class _ClockedDriver(CoSimulationDriver):
         self.events += 1
 
 
-class ClockedCoSimulation(FMUComponent):
+class ClockedCoSimulation(ClockedComponent, FMUComponent):
     """One clocked FMI 3 CS FMU (see the module docstring); ``clock_ticks``: triggered input
     clock -> tick times (s) given by the scenario."""
 
-    is_clocked = True
 
     def __init__(self, name: str, path: Path, parameters: dict[str, Any] | None = None,
                  clock_ticks: dict[str, list] | None = None, rtol: float = 1e-6,
@@ -130,10 +129,6 @@ class ClockedCoSimulation(FMUComponent):
         self._driver = _ClockedDriver(self._fmu, self._out_clock_vars)
         self._in_event, self._updated = True, False  # the clock phase at t0 may tick here
 
-    def known_ticks(self, start: float, stop: float) -> dict[str, list[float]]:
-        """Input clock -> its tick times in [start, stop) known in advance (s)."""
-        return input_ticks(self.clocks, self.clock_ticks, start, stop)
-
     def clock_event(self, t: float, active: list[str]) -> dict[str, float]:
         """Tick the input clocks ``active`` at t (s); the countdown ticks scheduled later."""
         fmu = self._fmu
@@ -143,6 +138,7 @@ class ClockedCoSimulation(FMUComponent):
                 self._in_event = True
             pending, later = list(active), {}
             for _ in range(MAX_SUPERDENSE):
+                self.count_ticks(pending)
                 self._clocked_in.write(fmu, self.inputs)
                 fmu.setClock([self.clocks[c].vr for c in pending], [True] * len(pending))
                 self._driver.update_discrete_states(t)

@@ -21,16 +21,15 @@ from typing import Any
 
 from cosim.component import Component
 from cosim.errors import ComponentError, did_you_mean
-from cosim.fmi.clock_vars import check_clocks, input_ticks, read_clocks
+from cosim.fmi.clock_vars import ClockedComponent, check_clocks, read_clocks
 from cosim.fmi.clocked import countdown_ticks
 from cosim.fmi.description import FMUInputError, read_description
 from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, start_value
 
 
-class ScheduledFMU(Component):
+class ScheduledFMU(ClockedComponent, Component):
     """One Scheduled Execution FMU instance (see the module docstring)."""
 
-    is_clocked = True
     samples_at_step_start = False
     feedthrough = False
 
@@ -123,10 +122,6 @@ class ScheduledFMU(Component):
             self.outputs[n] = 0.0
         self._time = t + h
 
-    def known_ticks(self, start: float, stop: float) -> dict[str, list[float]]:
-        """Input clock -> its tick times in [start, stop) known in advance (s)."""
-        return input_ticks(self.clocks, self.clock_ticks, start, stop)
-
     def clock_event(self, t: float, active: list[str]) -> dict[str, float]:
         """Run the partitions of the input clocks ``active`` at t (s) in priority order; the
         countdown ticks scheduled later."""
@@ -137,6 +132,7 @@ class ScheduledFMU(Component):
             self._in_io.write(fmu, self.inputs)
             while queue:
                 clock = queue.pop(0)
+                self.count_ticks([clock])
                 self._updated.clear()
                 fmu.activateModelPartition(self.clocks[clock].vr, t)
                 if self._updated:
