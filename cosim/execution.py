@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from cosim.algorithms import Algorithm, _translate, make_algorithm
+from cosim.clock_phase import clock_phase_for
 from cosim.component import Component
 from cosim.errors import CosimError, InputError, Interrupted, SimulationError
 from cosim.interrupts import Interrupts, catch_interrupts
-from cosim.clock_phase import clock_phase_for
 from cosim.isolation_group import GroupRun, plan_group
 from cosim.manipulators import EventManipulator, Manipulator
 from cosim.step_control import StepControl, attach

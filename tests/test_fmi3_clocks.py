@@ -17,10 +17,10 @@ import math
 import os
 from pathlib import Path
 
+import c_fmus
 import numpy as np
 import pytest
 
-import c_fmus
 import cosim
 from cosim.cli import main
 

@@ -17,9 +17,9 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import c_fmus
 import pytest
 
-import c_fmus
 from cosim.fmi.scheduled import run_scheduled
 
 SRC = os.environ.get("REFERENCE_FMUS_SRC")
