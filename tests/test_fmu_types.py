@@ -122,7 +122,7 @@ def test_wrong_toml_values_are_refused(all_types_fmu):
 
 CLOCKED = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="Clocked" instantiationToken="{x}">
-  <ScheduledExecution modelIdentifier="clocked"/>
+  <ModelExchange modelIdentifier="clocked"/>
   <ModelVariables>
     <Clock name="tick" valueReference="1" causality="input" variability="discrete" intervalVariability="constant" intervalDecimal="0.1"/>
   </ModelVariables>
@@ -131,7 +131,9 @@ CLOCKED = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def test_clocked_fmu_is_refused_up_front(tmp_path):
+def test_clocks_in_model_exchange_are_refused_up_front(tmp_path):
+    """Clocked FMUs run in Co-Simulation with event mode or Scheduled Execution
+    (tests/test_fmi3_clocks.py); Model Exchange clocks are refused before anything runs."""
     fmu = tmp_path / "clocked.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("modelDescription.xml", CLOCKED)
@@ -139,9 +141,9 @@ def test_clocked_fmu_is_refused_up_front(tmp_path):
                                      '[components.c]\nfmu = "clocked.fmu"\n')
     r = run_cli("run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--quiet")
     assert r.returncode == 2
-    assert r.stderr.strip() == ("cosim: error: FMU clocked.fmu offers only Scheduled Execution, an "
-                                "interface that is not supported (clocked FMUs); use an FMU with "
-                                "Co-Simulation or Model Exchange")
+    assert r.stderr.strip() == ("cosim: error: FMU clocked.fmu has clocks but no Co-Simulation "
+                                "interface with event mode (hasEventMode): its clocks cannot be "
+                                "driven in Co-Simulation")
 
 
 FMI2_SLAVE = '''

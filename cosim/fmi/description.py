@@ -100,15 +100,17 @@ def has_feedthrough(md) -> bool:
 
 
 def check_supported(md, path: Path) -> None:
-    """FMUInputError, before anything is instantiated, for what this toolchain does not run:
-    clocked FMUs (Clock variables, Scheduled Execution only) and FMI 1.0."""
+    """FMUInputError, before anything is instantiated, for what ``FMUComponent`` does not run:
+    FMUs with clocks or Scheduled Execution only (``cosim.fmi.factory`` picks their classes)
+    and FMI 1.0."""
     name = Path(path).name
     if md.fmiVersion.startswith("1"):
         raise FMUInputError(f"FMU {name} is FMI {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
     if md.coSimulation is None and md.modelExchange is None:
-        raise FMUInputError(f"FMU {name} offers only Scheduled Execution, an interface that is not "
-                            "supported (clocked FMUs); use an FMU with Co-Simulation or Model Exchange")
+        raise FMUInputError(f"FMU {name} offers only Scheduled Execution: run it as "
+                            "cosim.fmi.scheduled_component.ScheduledFMU (cosim run does)")
     clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
     if clocks:
         raise FMUInputError(f"FMU {name} has clock variables ({', '.join(clocks[:3])}"
-                            f"{', ...' if len(clocks) > 3 else ''}): clocks are not supported")
+                            f"{', ...' if len(clocks) > 3 else ''}): run it as "
+                            "cosim.fmi.clocked.ClockedCoSimulation (cosim run does)")

@@ -13,7 +13,7 @@ _ORDER = {"input": 0, "output": 1, "structuralParameter": 2, "parameter": 3,
 def _interfaces(md) -> str:
     kinds = []
     for attr, label in (("coSimulation", "Co-Simulation"), ("modelExchange", "Model Exchange"),
-                        ("scheduledExecution", "Scheduled Execution (not supported)")):
+                        ("scheduledExecution", "Scheduled Execution")):
         if getattr(md, attr, None) is not None:
             kinds.append(label)
     return ", ".join(kinds)

@@ -22,9 +22,11 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 from ctypes import c_double, c_int, c_uint32
 from pathlib import Path
 
+from cosim.errors import ComponentError
 from cosim.fmi.description import FMUInputError
 
 _INTERVAL_CHANGED = 2  # fmi3IntervalChanged
@@ -72,9 +74,14 @@ def instantiate(path: Path, md, on_update, logger=None):
         printLogMessage,
     )
 
-    fmu = FMU3ScheduledExecution(guid=md.guid, unzipDirectory=extract(str(path)),
-                                 modelIdentifier=md.scheduledExecution.modelIdentifier,
-                                 instanceName="scheduled")
+    unzipdir = extract(str(path))
+    try:
+        fmu = FMU3ScheduledExecution(guid=md.guid, unzipDirectory=unzipdir,
+                                     modelIdentifier=md.scheduledExecution.modelIdentifier,
+                                     instanceName="scheduled")
+    except Exception as exc:  # no binary for this platform, a library that does not load
+        shutil.rmtree(unzipdir, ignore_errors=True)
+        raise ComponentError(f"cannot instantiate: {exc}") from None
     keep = (fmi3LogMessageCallback(logger or printLogMessage),
             fmi3ClockUpdateCallback(lambda env: on_update()),
             fmi3LockPreemptionCallback(lambda: None), fmi3UnlockPreemptionCallback(lambda: None))
@@ -83,6 +90,7 @@ def instantiate(path: Path, md, on_update, logger=None):
         b"scheduled", md.guid.encode(), (os.path.join(fmu.unzipDirectory, "resources") + os.sep).encode(),
         fmi3Boolean(False), fmi3Boolean(False), fmi3InstanceEnvironment(), *keep)
     if not fmu.component:
+        shutil.rmtree(unzipdir, ignore_errors=True)
         raise FMUInputError(f"FMU {path.name}: fmi3InstantiateScheduledExecution failed")
     return fmu
 
