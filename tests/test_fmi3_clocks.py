@@ -147,6 +147,14 @@ def test_what_is_not_supported_is_one_line_with_exit_code_2(fmu, tmp_path, capsy
     assert code == 2 and message in line, line
 
 
+def test_an_output_clock_ticking_inside_a_step_stops_the_run(fmu, tmp_path):
+    sc = _with(scenario(fmu, "cs"), components__a__parameters={"event_at": 3.2})
+    res = cosim.run(sc, tmp_path / "run", plots=False)
+    assert res.exit_code == 1
+    assert "'a' failed at t = 3 s" in res.error and "output clock outClock ticked at t = 3.2 s" in res.error
+    assert 2.5 <= res.series["time"][-1] <= 3.0  # the rows before the failing step are kept
+
+
 REFERENCE = os.environ.get("REFERENCE_CLOCKS_FMU")
 
 

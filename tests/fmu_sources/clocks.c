@@ -16,23 +16,26 @@
 
    Co-Simulation: instantiated with eventModeUsed (refused otherwise); in event mode the importer
    sets the input clocks (fmi3SetClock) and fmi3UpdateDiscreteStates runs their partitions;
-   fmi3DoStep only advances time.  Scheduled Execution: fmi3ActivateModelPartition runs one
+   fmi3DoStep only advances time, except that with the parameter event_at > 0 it returns early
+   there once (eventHandlingNeeded), and the event ticks outClock (an output clock ticking inside
+   a communication step, which the importer refuses).  Scheduled Execution: fmi3ActivateModelPartition runs one
    partition and calls clockUpdate when inClock3's interval or outClock changed.
    Value references: 0 time, 1-3 inClock1-3, 4 outClock, 10-13 inClock1Ticks-inClock3Ticks and totalInClockTicks, 14 result2,
-   15 input2, 16 output3 (Int32), 20 u, 21 u_sampled, 22 last_tick (Float64). */
+   15 input2, 16 output3 (Int32), 20 u, 21 u_sampled, 22 last_tick, 23 event_at (Float64). */
 #define NO_EVENT_INDICATORS
 #include "fmi3_base.h"
 
 enum { VR_TIME = 0, VR_CLOCK1 = 1, VR_CLOCK2, VR_CLOCK3, VR_OUTCLOCK,
        VR_TICKS1 = 10, VR_TICKS2, VR_TICKS3, VR_TOTAL, VR_RESULT2, VR_INPUT2, VR_OUTPUT3,
-       VR_U = 20, VR_U_SAMPLED, VR_LAST_TICK };
+       VR_U = 20, VR_U_SAMPLED, VR_LAST_TICK, VR_EVENT_AT };
 
 typedef struct {
     Base b;
     fmi3ClockUpdateCallback clock_update;  /* Scheduled Execution only */
     int active[3];                         /* Co-Simulation: input clocks set in event mode */
     int ticks[3], total, result2, input2, output3, out_clock, cd_qualifier;
-    double cd_interval, u, u_sampled, last_tick;
+    double cd_interval, u, u_sampled, last_tick, event_at;
+    int event_pending, event_done;
 } Clocks;
 
 static void partition(Clocks *m, int k, double t) {
@@ -143,6 +146,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Float64 *nextEventTime) {
     Clocks *m = instance;
     *valuesChanged = fmi3False;
+    if (m->event_pending) { m->out_clock = 1; m->event_pending = 0; *valuesChanged = fmi3True; }
     for (int k = 0; k < 3; k++) {
         if (m->active[k]) { partition(m, k, m->b.time); m->active[k] = 0; *valuesChanged = fmi3True; }
     }
@@ -160,6 +164,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 step,
     if (m->b.event_mode) { say(m, fmi3Error, "logStatusError", "fmi3DoStep in event mode"); return fmi3Error; }
     m->b.time = t + step;
     *eventHandlingNeeded = fmi3False; *terminateSimulation = fmi3False; *earlyReturn = fmi3False;
+    if (m->event_at > 0 && !m->event_done && t < m->event_at && m->event_at < t + step) {
+        m->b.time = m->event_at;
+        m->event_done = m->event_pending = 1;
+        *eventHandlingNeeded = fmi3True; *earlyReturn = fmi3True;
+    }
     *lastSuccessfulTime = m->b.time;
     return fmi3OK;
 }
@@ -214,6 +223,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         case VR_U: values[i] = m->u; break;
         case VR_U_SAMPLED: values[i] = m->u_sampled; break;
         case VR_LAST_TICK: values[i] = m->last_tick; break;
+        case VR_EVENT_AT: values[i] = m->event_at; break;
         default: return bad_vr(m, vr[i], "is unknown");
         }
     }
@@ -225,8 +235,9 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     Clocks *m = instance;
     if (nValues != nvr) return bad_vr(m, 0, "array sizes differ");
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != VR_U) return bad_vr(m, vr[i], "cannot be set");
-        m->u = values[i];
+        if (vr[i] == VR_U) m->u = values[i];
+        else if (vr[i] == VR_EVENT_AT && !m->b.initialized) m->event_at = values[i];
+        else return bad_vr(m, vr[i], "cannot be set");
     }
     return fmi3OK;
 }

@@ -5,7 +5,7 @@
     description="clocked partitions on the schedule of the Reference FMUs' Clocks model"
     generationTool="cosim tests (hand-written C)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="$model_identifier" canHandleVariableCommunicationStepSize="true"
-      hasEventMode="true"/>
+      hasEventMode="true" mightReturnEarlyFromDoStep="true"/>
   <ScheduledExecution modelIdentifier="$model_identifier"/>
   <DefaultExperiment stopTime="10" stepSize="1"/>
   <ModelVariables>
@@ -23,6 +23,7 @@
     <Int32 name="output3" valueReference="16" causality="output" variability="discrete" clocks="3"/>
     <Float64 name="u" valueReference="20" causality="input" variability="discrete" start="0" clocks="1"/>
     <Float64 name="u_sampled" valueReference="21" causality="output" variability="discrete" clocks="1"/>
+    <Float64 name="event_at" valueReference="23" causality="parameter" variability="fixed" start="0" description="time of one event inside a step that ticks outClock (0: none), s"/>
     <Float64 name="last_tick" valueReference="22" causality="output" variability="discrete" clocks="1 2 3" description="activation time of the last partition, s"/>
   </ModelVariables>
   <ModelStructure>
