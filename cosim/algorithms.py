@@ -174,7 +174,7 @@ class Algorithm:
         #: polynomial extrapolation of the routed inputs (``cosim.extrapolation``; jacobi only)
         self.extrapolation: Any = None
         #: the clock ticks of FMI 3 clocked FMUs at each communication point
-        #: (``cosim.fmi.clock_phase.ClockPhase``; None without clocks), set by ``Execution``
+        #: (``cosim.clock_phase.ClockPhase``; None without clocks), set by ``Execution``
         self.clocks: Any = None
 
     def _order(self) -> list[str]:
@@ -196,22 +196,13 @@ class Algorithm:
         for name in self.order:
             invoke(comps[name], t0, comps[name].end_initialization, t0, phase="setup")
         if self.clocks is not None:
-            self._clock_phase(t0)
-
-    def _clock_phase(self, t: float) -> None:
-        """The clocks' ticks at t (``ClockPhase.at``), failures named like a step's."""
-        try:
-            self.clocks.at(t)
-        except CosimError:
-            raise
-        except Exception as exc:
-            raise _translate(exc, "clocks", t, "step") from exc
+            self.clocks.at(t0)
 
     def do_step(self, n: int, t: float) -> Row:
         """Take communication step ``n`` from ``t`` to ``t + h``; the row for ``t``."""
         comps = self.system.components
         if self.clocks is not None:  # the ticks at t, before the row of t is taken
-            self._clock_phase(t)
+            self.clocks.at(t)
         due = self._every
         if due is None:
             due = [name for name in self.order if n % comps[name].rate == 0]

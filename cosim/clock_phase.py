@@ -24,6 +24,7 @@ is not a clock, or an error-controlled step raise an ``InputError`` (or, at run 
 """
 from __future__ import annotations
 
+from cosim.algorithms import _translate
 from cosim.errors import ComponentError, InputError
 from cosim.system import SystemStructure, _find_cycle, _toposort
 
@@ -106,16 +107,22 @@ class ClockPhase:
                           if comps[src].outputs.get(src_var) == 1.0)
             if not active:
                 continue
-            self.system.route(name)
-            later = c.clock_event(t, sorted(active))
-            for clock, when in later.items():
-                if when <= t:
-                    raise ComponentError(f"countdown clock {clock} set to tick at {when:g} s, "
-                                         f"not after t = {t:g} s")
-                try:
-                    self._schedule(name, clock, when, "(countdown) ticks")
-                except InputError as exc:
-                    raise ComponentError(str(exc)) from None
+            try:
+                self.system.route(name)
+                self._later(name, t, c.clock_event(t, sorted(active)))
+            except Exception as exc:  # a SimulationError naming the component and the time
+                raise _translate(exc, name, t, "step") from exc
+
+    def _later(self, name: str, t: float, later: dict[str, float]) -> None:
+        """Schedule the countdown ticks ``later`` (clock -> time, s) that ``name`` set at t."""
+        for clock, when in later.items():
+            if when <= t:
+                raise ComponentError(f"countdown clock {clock} set to tick at {when:g} s, "
+                                     f"not after t = {t:g} s")
+            try:
+                self._schedule(name, clock, when, "(countdown) ticks")
+            except InputError as exc:
+                raise ComponentError(str(exc)) from None
 
 
 def clock_phase_for(system: SystemStructure, start: float, stop: float, step: float,
