@@ -111,6 +111,28 @@ def test_a_periodic_clock_with_a_shift_ticks_at_shift_plus_k_intervals(shifted_f
     assert res.series["a.last_tick"][t == 9.75][0] == 9.75  # the last tick before the stop time
 
 
+def test_an_exported_ssp_keeps_the_clock_connections_and_ticks(fmu, tmp_path):
+    """``cosim export-ssp`` writes a clock connection as an ssd:Connection and keeps clock_ticks
+    in the archive's sidecar: ``cosim run system.ssp`` gives the scenario run's rows."""
+    from cosim.ssp.sidecar import read_sidecar
+    from cosim.ssp.writer import write_ssp
+    from cosim.tomlwrite import dumps
+
+    sc = _with(scenario(fmu, "se"), connections=["a.outClock -> b.inClock2",
+                                                 "a.totalInClockTicks -> b.input2"])
+    del sc["components"]["src"]
+    (tmp_path / "sc.toml").write_text(dumps(sc))
+    write_ssp(tmp_path / "sc.toml", tmp_path / "system.ssp")
+    direct = cosim.run(tmp_path / "sc.toml", tmp_path / "direct", plots=False)
+    ssp = cosim.run(tmp_path / "system.ssp", tmp_path / "ssp", plots=False)
+    assert direct.error is None and ssp.error is None, (direct.error, ssp.error)
+    assert (tmp_path / "direct/results.csv").read_text() == (tmp_path / "ssp/results.csv").read_text()
+    assert ssp.metrics["b"]["clock_ticks"] == {"inClock1": 10, "inClock2": 3, "inClock3": 1}
+    stored = read_sidecar(tmp_path / "system.ssp")["components"]
+    assert stored == {"a": {"clock_ticks": {"inClock2": TRIGGERED}, "interface": "se"},
+                      "b": {"interface": "se"}}
+
+
 def _exit(sc: dict, tmp_path: Path, capsys) -> tuple[int, str]:
     from cosim.tomlwrite import dumps
 
