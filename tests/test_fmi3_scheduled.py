@@ -1,8 +1,8 @@
 """FMI 3.0 Scheduled Execution (cosim/fmi/scheduled.py) of a clocked model: always the one of
 tests/fmu_sources/clocks.c (written for these tests on the schedule of the Reference FMUs'
-``Clocks`` model), and the Reference FMUs' own ``Clocks`` model too when the environment variable
-``REFERENCE_FMUS_SRC`` names a checkout of github.com/modelica/Reference-FMUs (compiled with gcc;
-skipped without it: those sources are not part of this project).
+``Clocks`` model), and the Reference FMUs' own ``Clocks.fmu`` too when the environment variable
+``REFERENCE_CLOCKS_FMU`` names one the user built (skipped without it: the project neither ships
+nor builds those sources).
 
 The reference is the schedule the Reference model documents in its model description (the
 Reference-FMUs repository has no reference result for Clocks): inClock1 ticks every second
@@ -12,9 +12,6 @@ totalInClockTicks, and outClock ticks at the instants where that count reaches a
 from __future__ import annotations
 
 import os
-import shutil
-import subprocess
-import zipfile
 from pathlib import Path
 
 import c_fmus
@@ -22,34 +19,16 @@ import pytest
 
 from cosim.fmi.scheduled import run_scheduled
 
-SRC = os.environ.get("REFERENCE_FMUS_SRC")
+FMU = os.environ.get("REFERENCE_CLOCKS_FMU")
 
 
 @pytest.fixture(scope="module", params=["ours", "reference"])
 def clocks_fmu(request, tmp_path_factory):
     if request.param == "ours":
         return c_fmus.built(tmp_path_factory, c_fmus.clocks)
-    return reference_clocks(tmp_path_factory)
-
-
-def reference_clocks(tmp_path_factory):
-    """The Reference FMUs' Clocks.fmu built from REFERENCE_FMUS_SRC (skipped without it)."""
-    if not SRC or not (Path(SRC) / "Clocks" / "model.c").is_file():
-        pytest.skip("set REFERENCE_FMUS_SRC to a checkout of modelica/Reference-FMUs")
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc not found")
-    src, out = Path(SRC), tmp_path_factory.mktemp("clocks")
-    binary = out / "binaries" / "x86_64-linux" / "Clocks.so"
-    binary.parent.mkdir(parents=True)
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-DFMI_VERSION=3", "-DDISABLE_PREFIX",
-                    f"-I{src / 'include'}", f"-I{src / 'Clocks'}", str(src / "src" / "fmi3Functions.c"),
-                    str(src / "src" / "cosimulation.c"), str(src / "Clocks" / "model.c"),
-                    "-o", str(binary), "-lm"], check=True, capture_output=True)
-    fmu = out / "Clocks.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.write(binary, "binaries/x86_64-linux/Clocks.so")
-        z.write(src / "Clocks" / "FMI3.xml", "modelDescription.xml")
-    return fmu
+    if not FMU or not Path(FMU).is_file():
+        pytest.skip("set REFERENCE_CLOCKS_FMU to a Clocks.fmu built from modelica/Reference-FMUs")
+    return Path(FMU)
 
 
 def test_the_reference_clocks_model_follows_its_documented_schedule(clocks_fmu):
