@@ -33,6 +33,12 @@ CASES = {
     "windpact15": ("cosim.fmus.turbine", {"pitch_0": 0.1, "azimuth_0": 1.0},
                    lambda k: {"wind_speed": 16.0, "pitch_command": 0.1 if k < 5 else 0.2},
                    ("hold_rotor_speed", 1.0)),
+    # the CTO scenario's mass from a 10 m hover, engine 1 failing at 0.1 s, collective and
+    # cyclic moving (every parameter is fixed: nothing to change mid-run)
+    "helicopter": ("cosim.fmus.helicopter", {"mass": 8600.0, "hover_height": 10.0,
+                                             "failure_time": 0.1, "internal_step": 0.004},
+                   lambda k: {"collective": 0.18 + 0.01 * np.sin(0.3 * k),
+                              "cyclic": 0.002 * k}, None),
 }
 #: plants whose compiled FMU takes a while to build twice (the CMake rebuild)
 SLOW = {"nrel5mw", "windpact15"}
@@ -111,7 +117,7 @@ class Driver:
 
 def _trajectory(path, plant, tmp):
     """Outputs after initialisation-mode reads and every step of the scripted call sequence."""
-    _, start, inputs, (tunable, value) = CASES[plant]
+    _, start, inputs, change = CASES[plant]
     d = Driver(path, tmp)
     d.s.setupExperiment(startTime=0.0)
     d.s.enterInitializationMode()
@@ -123,8 +129,8 @@ def _trajectory(path, plant, tmp):
     rows.append(d.get(d.outputs))
     t, saved = 0.0, None
     for k, h in enumerate(STEPS):
-        if k == 10:
-            d.set({tunable: value})
+        if k == 10 and change is not None:
+            d.set({change[0]: change[1]})
         if k == 20:
             saved = d.s.getFMUstate()
         d.set(inputs(k))
@@ -213,14 +219,14 @@ def test_cli_builds_and_exports_the_compiled_fmu(tmp_path):
     built = run_cli("build-fmus", "--kind", "c")
     assert built.returncode == 0, built.stderr
     assert f"pendulum: {pendulum.build_compiled()}" in built.stdout.splitlines()
-    assert "helicopter: no c FMU (this plant has one kind)" in built.stdout.splitlines()
+    assert "pendulum_mujoco: no c FMU (this plant has one kind)" in built.stdout.splitlines()
     out = tmp_path / "Pendulum.fmu"
     done = run_cli("export-fmu", "--plant", "pendulum", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert out.read_bytes() == pendulum.build_compiled().read_bytes()
-    bad = run_cli("export-fmu", "--plant", "helicopter", "--out", str(tmp_path / "H.fmu"))
+    bad = run_cli("export-fmu", "--plant", "pendulum_mujoco", "--out", str(tmp_path / "M.fmu"))
     assert bad.returncode == 2
-    assert bad.stderr.strip().splitlines()[-1] == ("cosim: error: plant helicopter has no "
+    assert bad.stderr.strip().splitlines()[-1] == ("cosim: error: plant pendulum_mujoco has no "
                                                    "compiled FMU; --kind python exports its pythonfmu FMU")
 
 
@@ -236,8 +242,8 @@ def test_fmu_kind_of_a_plant_component():
         turbine.build_python("nrel5mw")
     with pytest.raises(InputError, match="fmu_kind must be one of default, c, python, got 'cc'"):
         plant_fmu({"plant": "pendulum", "fmu_kind": "cc"})
-    with pytest.raises(InputError, match="plant helicopter has no compiled FMU"):
-        plant_fmu({"plant": "helicopter", "fmu_kind": "c"})
+    with pytest.raises(InputError, match="plant pendulum_mujoco has no compiled FMU"):
+        plant_fmu({"plant": "pendulum_mujoco", "fmu_kind": "c"})
 
 
 def test_compiled_turbine_refuses_a_wind_field_file(tmp_path):

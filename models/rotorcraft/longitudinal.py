@@ -250,15 +250,17 @@ def hover_trim(height: float, p: RotorcraftParams = RotorcraftParams(), thrust_f
     At hover (mu = 0, q = 0) a1 = 0, so thc = theta = 0; T = thrust_factor * W, lambda_i =
     sqrt(C_T/2) (Glauert), th0 from the blade-element C_T with the disc inflow
     induced_factor * lambda_i; P_e = total power required (both engines running).  thrust_factor
-    and induced_factor serve the plant (download, ground effect); the reduced model uses 1, 1."""
+    and induced_factor serve the plant (download, ground effect); the reduced model uses 1, 1.
+    Numbers give floats; CasADi expressions (height, parameters) give expressions (the compiled
+    helicopter FMU's trim, ``fmus/helicopter.py``)."""
     vt = p.omega_nominal * p.radius
     T = thrust_factor * p.mass * p.g
     ct = T / (p.rho * p.disc_area * vt ** 2)
-    li = math.sqrt(ct / 2.0)
+    li = ca.sqrt(ct / 2.0)  # a float for a float (std::sqrt, as math.sqrt)
     th0 = 1.5 * (4.0 * ct / (p.lift_slope * p.solidity) + induced_factor * li)
     p_main = T * vt * induced_factor * li + p.rho * p.disc_area * vt ** 3 * p.solidity * p.cd0 / 8
     p_req = (1.0 + p.power_loss_fraction) * p_main
-    x = [0.0, float(height), 0.0, 0.0, 0.0, 0.0, p.omega_nominal, p_req]
+    x = [0.0, 1.0 * height, 0.0, 0.0, 0.0, 0.0, p.omega_nominal, p_req]  # 1.0 *: float(int)
     u = [th0, 0.0]
     return x, u, {"T": T, "CT": ct, "lambda_i": li, "v_i": li * vt, "P_req": p_req}
 

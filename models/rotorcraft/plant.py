@@ -87,8 +87,9 @@ def ground_factor(h, pp: PlantParams, speed_ratio=0.0):
 
 def hover_trim(height: float, pp: PlantParams = PlantParams()):
     """Closed-form hover trim of the plant at c.g. height ``height`` (m): (xp[12], u[2], info).
-    Download makes T = W / (1 - k_dl); ground effect scales the disc inflow by k_G."""
-    kg = float(ground_factor(height, pp))
+    Download makes T = W / (1 - k_dl); ground effect scales the disc inflow by k_G.  Numbers
+    give floats, CasADi expressions (height, parameters) expressions."""
+    kg = ground_factor(height, pp)  # casadi's fmax of floats is a float
     x, u, info = rc.hover_trim(height, pp.base, thrust_factor=1.0 / (1.0 - pp.download_fraction),
                                induced_factor=kg)
     p_req = info["P_req"]
