@@ -72,7 +72,7 @@ _RPM = 2 * math.pi / 60
 _DEG = math.pi / 180
 #: well-known unit names (FMI/Modelica spelling) -> BaseUnit
 CATALOGUE: dict[str, BaseUnit] = {
-    "1": BaseUnit(), "s": BaseUnit(s=1), "ms": BaseUnit(s=1, factor=1e-3),
+    "1": BaseUnit(), "1/s": BaseUnit(s=-1), "s": BaseUnit(s=1), "ms": BaseUnit(s=1, factor=1e-3),
     "m": BaseUnit(m=1), "m2": BaseUnit(m=2), "m/s": BaseUnit(m=1, s=-1),
     "m/s2": BaseUnit(m=1, s=-2), "km/h": BaseUnit(m=1, s=-1, factor=1 / 3.6),
     "rad": BaseUnit(rad=1), "deg": BaseUnit(rad=1, factor=_DEG),

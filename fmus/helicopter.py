@@ -66,19 +66,35 @@ def _defines(refs) -> str:
                  "engine_failed", "trim_collective", "trim_cyclic"):
         lines.append(f"#define HC_VR_{name.upper()} {refs[name]}\n")
     for key, names in (("X", PLANT_STATE_NAMES), ("Q", PARAM_NAMES), ("O", OUTPUT_NAMES),
-                       ("D", DERIVATIVE_NAMES)):
+                       ("D", DERIVATIVE_NAMES), ("XD", list(state_derivatives().values()))):
         lines.append(c_array(f"HC_VR_{key}", [refs[n] for n in names]))
-    return "".join(lines)
+    return "".join(lines) + "#define PLANT_ME_EVENTS 1\n"
+
+
+def state_derivatives() -> dict[str, str]:
+    """Each plant state -> its derivative variable: the twin's ``der_<s>`` of the reduced
+    model's states, the compiled FMU's local ``der(<s>)`` for the others (flapping, inflow,
+    engines, governor integrator; ``cosim.fmi.cbuild_states.append_derivatives``)."""
+    from cosim.fmus.helicopter_slave import DERIVATIVE_NAMES
+    from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
+
+    shown = set(DERIVATIVE_NAMES)
+    return {s: f"der_{s}" if f"der_{s}" in shown else f"der({s})" for s in PLANT_STATE_NAMES}
 
 
 def build_compiled(force: bool = False) -> Path:
-    """Path of the (cached) compiled helicopter FMU (FMI 2.0 Co-Simulation, C,
-    ``cosim.fmi.cbuild``)."""
+    """Path of the (cached) compiled helicopter FMU (FMI 2.0 Co-Simulation and Model Exchange,
+    C, ``cosim.fmi.cbuild``).  Besides the twin's variables it has the locals ``der(a1)``,
+    ``der(lambda_i)``, ``der(P_1)``, ``der(P_2)``, ``der(I_gov)`` (``state_derivatives``)."""
     from cosim.fmi.cbuild import CPlant, build_c_fmu
+    from cosim.fmi.cbuild_states import append_derivatives
     from cosim.fmus.compiled import C_DIR, SHELL
 
+    rates = state_derivatives()
+    hidden = [s for s, der in rates.items() if der.startswith("der(")]
     plant = CPlant("helicopter", build_python(), (*SHELL, C_DIR / "helicopter_plant.c"),
-                   casadi_functions, _defines, "helicopter", work=1 + len(PARAM_NAMES))
+                   casadi_functions, _defines, "helicopter", work=1 + len(PARAM_NAMES),
+                   me_states=rates, variables=lambda root: append_derivatives(root, hidden))
     return build_c_fmu(plant, force=force)
 
 

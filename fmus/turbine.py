@@ -70,6 +70,7 @@ def _defines(turbine: str, refs) -> str:
     import numpy as np
 
     from cosim.fmi.cbuild import c_array
+    from cosim.fmi.cbuild_states import derivative_name, first_derivative_vr, state_name
     from cosim.models.turbine.bem import OYE_K
     from cosim.models.turbine.params import turbine_params
     from cosim.models.turbine.plant import INPUT_NAMES, NS, OUTPUT_NAMES, PARAM_NAMES
@@ -90,21 +91,42 @@ def _defines(turbine: str, refs) -> str:
     lines.append(f"#define TB_VR_HOLD {refs['hold_rotor_speed']}\n")
     for key, names in (("U", INPUT_NAMES), ("Q", PARAM_NAMES), ("Y", OUTPUT_NAMES)):
         lines.append(c_array(f"TB_VR_{key}", [refs[k] for k in names]))
+    states = hidden_states(turbine)
+    lines.append(c_array("TB_VR_STATE", [refs[state_name(k)] for k, _ in states]))
+    lines.append(c_array("TB_VR_DER", [refs[derivative_name(k)] for k, _ in states]))
+    lines.append(f"#define PLANT_ME_LAZY_VR {first_derivative_vr(refs, states)}\n")
     return "".join(lines)
 
 
-def build_compiled(turbine: str = "nrel5mw", force: bool = False) -> Path:
-    """Path of the (cached) compiled plant FMU of ``turbine`` (FMI 2.0 CS, C, ``cosim.fmi.cbuild``;
-    hub-point wind only: a ``wind_field_file`` needs ``build_python``)."""
-    from cosim.fmi.cbuild import CPlant, build_c_fmu
-    from cosim.fmus.compiled import C_DIR, SHELL
+def hidden_states(turbine: str) -> list[tuple[str, str]]:
+    """(name, unit) of every integrator state of ``turbine``'s plant (``STATE_NAMES``, then the
+    Øye inflow blocks y_n, u_n, y_t, u_t per element, m/s): the Model Exchange states."""
+    from cosim.fmus.turbine_slave import UNITS
     from cosim.models.turbine.params import turbine_params
-    from cosim.models.turbine.plant import NS
+    from cosim.models.turbine.plant import STATE_NAMES
 
-    nx = NS + 4 * 3 * turbine_params(turbine).blade.r.size
+    units = {**UNITS, **{f"flap_{k}": "m" for k in (1, 2, 3)},
+             **{f"flap_rate_{k}": "m/s" for k in (1, 2, 3)}}
+    n = 3 * turbine_params(turbine).blade.r.size
+    return ([(name, units[name]) for name in STATE_NAMES]
+            + [(f"{block}[{k}]", "m/s") for block in ("y_n", "u_n", "y_t", "u_t")
+               for k in range(1, n + 1)])
+
+
+def build_compiled(turbine: str = "nrel5mw", force: bool = False) -> Path:
+    """Path of the (cached) compiled plant FMU of ``turbine`` (FMI 2.0 CS and Model Exchange, C,
+    ``cosim.fmi.cbuild``; hub-point wind only: a ``wind_field_file`` needs ``build_python``).
+    Besides the twin's variables it has each hidden state and its derivative as locals
+    (``cosim.fmi.cbuild_states``, after the twin's value references)."""
+    from cosim.fmi.cbuild import CPlant, build_c_fmu
+    from cosim.fmi.cbuild_states import state_map, state_variables
+    from cosim.fmus.compiled import C_DIR, SHELL
+
+    states = hidden_states(turbine)
     plant = CPlant(f"turbine_{turbine}", build_python(turbine),
                    (*SHELL, C_DIR / "turbine_plant.c"), lambda: casadi_functions(turbine),
-                   lambda refs: _defines(turbine, refs), turbine, work=nx + 3)
+                   lambda refs: _defines(turbine, refs), turbine, work=len(states) + 3,
+                   me_states=state_map(states), variables=state_variables(states))
     return build_c_fmu(plant, force=force)
 
 

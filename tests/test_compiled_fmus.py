@@ -168,7 +168,10 @@ def test_compiled_fmu_is_valid_and_has_the_twins_variables(plant):
     m = _module(plant)
     path = m.build_compiled()
     assert validate_fmu(str(path)) == []
-    assert _table(path) == _table(m.build_python())
+    twin, table = _table(m.build_python()), _table(path)
+    assert table[:len(twin)] == twin
+    # after the twin's variables only the Model Exchange locals (hidden states, derivatives)
+    assert all(row[2] == "local" and (row[0].startswith(("state.", "der("))) for row in table[len(twin):])
     names = zipfile.ZipFile(path).namelist()
     assert not any(n.endswith(".py") for n in names)
     assert "sources/buildDescription.xml" in names

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 #: bump when the generated files or the compile command change (part of the cache key)
-C_BUILD_VERSION = 5
+C_BUILD_VERSION = 6
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
 _HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -53,7 +53,9 @@ class CPlant:
     label: the plant's name in error messages;
     work: doubles of plant-private state kept in the FMU state (hidden integrator states);
     me_states: continuous state -> its derivative variable, for a Model Exchange interface too
-        (the glue implements plant.h's plant_me_* functions); None: Co-Simulation only."""
+        (the glue implements plant.h's plant_me_* functions); None: Co-Simulation only;
+    variables: appends plant-specific variables to the twin's parsed description before its
+        table is made (hidden states for Model Exchange, ``cosim.fmi.cbuild_states``)."""
 
     name: str
     twin: Path
@@ -63,6 +65,7 @@ class CPlant:
     label: str
     work: int = 0
     me_states: Mapping[str, str] | None = None
+    variables: Callable[[ET.Element], None] | None = None
 
 
 def compiler() -> str | None:
@@ -119,6 +122,8 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
     guid = "{" + str(uuid.UUID(key[:32])) + "}"
     with zipfile.ZipFile(plant.twin) as z:
         description = ET.fromstring(z.read("modelDescription.xml"))
+    if plant.variables is not None:
+        plant.variables(description)
     identifier, refs, table = describe(description, guid)
     if plant.me_states:
         add_model_exchange(description, plant.me_states)
@@ -165,7 +170,7 @@ def describe(root: ET.Element, guid: str) -> tuple[str, dict[str, int], Callable
         refs[sv.get("name")] = k
         start.append(0.0 if real is None else float(real.get("start", "0")))
         settable.append(2 if real is None else
-                        0 if sv.get("causality") in ("output", "calculatedParameter") else 1)
+                        0 if sv.get("causality") in ("output", "calculatedParameter", "local") else 1)
 
     def head(work: int, label: str) -> str:
         values = ", ".join(repr(v) for v in start)

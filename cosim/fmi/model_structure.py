@@ -16,7 +16,8 @@ from pathlib import Path
 
 def initial_unknown_indices(root: ET.Element) -> list[int]:
     """1-based indices of the variables that must be initial unknowns (outputs and calculated
-    parameters whose ``initial`` is not "exact", and derivatives listed under ``Derivatives``)."""
+    parameters whose ``initial`` is not "exact", and the derivatives listed under ``Derivatives``
+    and their states with such an ``initial``)."""
     variables = list(root.iter("ScalarVariable"))
     found = set()
     for i, sv in enumerate(variables, start=1):
@@ -28,9 +29,11 @@ def initial_unknown_indices(root: ET.Element) -> list[int]:
     derivatives = root.find("ModelStructure/Derivatives")
     if derivatives is not None and root.find("ModelExchange") is not None:
         for u in derivatives.iter("Unknown"):
-            sv = variables[int(u.get("index")) - 1]
-            if sv.get("initial") in (None, "approx", "calculated"):
-                found.add(int(u.get("index")))
+            index = int(u.get("index"))
+            state = int(variables[index - 1].find("Real").get("derivative", "0"))
+            for i in (index, state) if state else (index,):   # a state too (FMI 2.0.4 2.2.8)
+                if variables[i - 1].get("initial") in (None, "approx", "calculated"):
+                    found.add(i)
     return sorted(found)
 
 

@@ -1,6 +1,7 @@
 /* Generic FMI 2.0 shell around one plant (plant.h; built by cosim.fmi.cbuild): Co-Simulation,
-   and Model Exchange for plants whose table defines PLANT_ME_NX > 0 (no events: the states are
-   variables of the plant, the derivatives come from plant_me_update).
+   and Model Exchange for plants whose table defines PLANT_ME_NX > 0 (the states are variables
+   of the plant, the derivatives come from plant_me_update; time events where the plant gives
+   them, PLANT_ME_EVENTS).
 
    Behaviour follows the project's pythonfmu plant slaves (cosim.fmus.runtime.StartOutputs):
    - outputs read in initialisation mode are those of the start values set so far (recomputed
@@ -46,6 +47,7 @@ static void log_msg(Instance *c, fmi2Status status, const char *category, const 
 static void reset_data(Instance *c) {
     memset(&c->d, 0, sizeof c->d);
     memcpy(c->d.r, PLANT_START, sizeof c->d.r);
+    c->d.me = c->me;
     c->mode = MODE_INSTANTIATED;
     c->stale = 0;
     c->time = 0.0;
@@ -63,19 +65,23 @@ static fmi2Status refresh(Instance *c) {
 }
 
 /* Model Exchange outside initialisation: derivatives (and derivative outputs) at the current
-   states and inputs, computed once per change */
-static fmi2Status me_refresh(Instance *c) {
+   states and inputs, computed once per change; Co-Simulation: the variables from
+   PLANT_ME_LAZY_VR on, when one of vr[0..n-1] is among them */
+static fmi2Status me_refresh(Instance *c, const fmi2ValueReference vr[], size_t n) {
 #if PLANT_ME_NX > 0
     double xdot[PLANT_ME_NX];
     char msg[512] = "";
-    if (!c->me || !c->dirty || c->mode == MODE_INIT || c->mode == MODE_INSTANTIATED) return fmi2OK;
+    size_t i;
+    int wanted = c->me;
+    for (i = 0; i < n && !wanted; i++) wanted = vr[i] >= PLANT_ME_LAZY_VR;
+    if (!wanted || !c->dirty || c->mode == MODE_INIT || c->mode == MODE_INSTANTIATED) return fmi2OK;
     c->dirty = 0;
     if (plant_me_update(&c->d, xdot, msg, sizeof msg)) {
         log_msg(c, fmi2Error, "logStatusError", "%s", msg);
         return fmi2Error;
     }
 #else
-    (void)c;
+    (void)c; (void)vr; (void)n;
 #endif
     return fmi2OK;
 }
@@ -114,7 +120,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strcpy(c->name, name ? name : "");
     if (functions) c->cb = *functions;
     c->logging = logging;
-    c->me = type == fmi2ModelExchange;
+    c->me = type == fmi2ModelExchange && PLANT_ME_NX > 0;
     reset_data(c);
     return c;
 }
@@ -168,7 +174,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = (Instance *)comp;
     size_t i;
     if (n && c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
-    if (n && me_refresh(c) != fmi2OK) return fmi2Error;
+    if (n && me_refresh(c, vr, n) != fmi2OK) return fmi2Error;
     for (i = 0; i < n; i++) {
         if (vr[i] >= PLANT_N_REAL || PLANT_SETTABLE[vr[i]] == 2) {
             log_msg(c, fmi2Error, "logStatusError", "no Real variable with value reference %u", vr[i]);
@@ -258,6 +264,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     c->d = s->d;
     c->stale = s->stale;
     c->time = s->time;
+    c->dirty = 1;
     return fmi2OK;
 }
 
@@ -333,6 +340,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean ne
     }
     if (h > 0.0) c->d.stepped = 1;
     c->time = t + h;
+    c->dirty = 1;
     return fmi2OK;
 }
 
@@ -361,13 +369,23 @@ fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2S
 fmi2Status fmi2EnterEventMode(fmi2Component comp) { (void)comp; return fmi2OK; }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info) {
-    (void)comp;
+    Instance *c = (Instance *)comp;
+    double next = 0.0;
+    int defined = 0;
+#if PLANT_ME_NX > 0 && PLANT_ME_EVENTS
+    if (c->me) {
+        defined = plant_me_event(&c->d, c->time, &next);
+        c->dirty = 1;
+    }
+#else
+    (void)c;
+#endif
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
     info->valuesOfContinuousStatesChanged = fmi2False;
-    info->nextEventTimeDefined = fmi2False;
-    info->nextEventTime = 0.0;
+    info->nextEventTimeDefined = defined ? fmi2True : fmi2False;
+    info->nextEventTime = next;
     return fmi2OK;
 }
 

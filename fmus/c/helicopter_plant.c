@@ -12,7 +12,12 @@
    parameters q are kept in PlantData.work (the twin's _p_ff and _pp: final when leaving
    initialisation mode).  doStep [t, t + h]: failed = t >= failure_time - 1e-12, held over the
    step; n = max(1, ceil(h / internal_step - 1e-9)) RK4 sub-steps of h / n with the inputs held;
-   outputs at t + h; a non-finite state or output is an error (outputs unchanged). */
+   outputs at t + h; a non-finite state or output is an error (outputs unchanged).
+   The plant state rate goes into the derivative variables HC_VR_XD (der_x ... der_Omega and
+   the locals der(a1) ... der(I_gov)).
+   Model Exchange: the 12 plant states; engine_failed is a discrete state set at the events
+   (after initialisation and at the time event failure_time - 1e-12), the derivatives and
+   outputs follow the inputs as set. */
 #include <math.h>
 #include <stdio.h>
 
@@ -62,6 +67,8 @@ static void store(PlantData *d, const double *x, const double *o, const double *
     d->r[HC_VR_ENGINE_FAILED] = failed;
 }
 
+static void store_rates(PlantData *d, const double *xdot) { scatter(d, HC_VR_XD, HC_NX, xdot); }
+
 int plant_start_outputs(PlantData *d, char *msg, size_t n) {
     double x[HC_NX], u[2], o[HC_NO], der[HC_ND], xdot[HC_NX], height = d->r[HC_VR_HOVER_HEIGHT];
     const casadi_real *arg[HC_SZ_ARG + 1] = {&height, Q(d)};
@@ -74,6 +81,7 @@ int plant_start_outputs(PlantData *d, char *msg, size_t n) {
     d->r[HC_VR_TRIM_COLLECTIVE] = d->r[HC_VR_COLLECTIVE] = u[0];
     d->r[HC_VR_TRIM_CYCLIC] = d->r[HC_VR_CYCLIC] = u[1];
     store(d, x, o, der, 0.0);
+    store_rates(d, xdot);
     return 0;
 }
 
@@ -115,5 +123,32 @@ int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n) {
         return 1;
     }
     store(d, x, o, der, failed);
+    store_rates(d, xdot);
     return 0;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+void plant_me_get_states(const PlantData *d, double *x) { gather(d, HC_VR_X, HC_NX, x); }
+
+void plant_me_set_states(PlantData *d, const double *x) { scatter(d, HC_VR_X, HC_NX, x); }
+
+int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    double x[HC_NX], u[2], o[HC_NO], der[HC_ND], failed = d->r[HC_VR_ENGINE_FAILED];
+    gather(d, HC_VR_X, HC_NX, x);
+    u[0] = d->r[HC_VR_COLLECTIVE];
+    u[1] = d->r[HC_VR_CYCLIC];
+    if (evaluate(d, x, u, failed, o, der, xdot)) {
+        snprintf(msg, n, "%s: evaluating the dynamics failed", PLANT_LABEL);
+        return 1;
+    }
+    store(d, x, o, der, failed);
+    store_rates(d, xdot);
+    return 0;
+}
+
+int plant_me_event(PlantData *d, double t, double *next) {
+    double at = d->r[HC_VR_FAILURE_TIME] - 1e-12;
+    d->r[HC_VR_ENGINE_FAILED] = t >= at ? 1.0 : 0.0;
+    *next = at;
+    return t < at;
 }

@@ -13,7 +13,12 @@
    inputs changed since; the held rotor speed (hold_rotor_speed); n = ceil(h / internal_step -
    1e-9) classical RK4 sub-steps (cosim.models.integrators.rk4_step); outputs at t + h; a
    non-finite output is an error; the azimuth state wrapped by fmod 2 pi.
-   Full-field wind files need the pythonfmu twin (no String parameter is settable here). */
+   Full-field wind files need the pythonfmu twin (no String parameter is settable here).
+   The states are also the locals state.<name> (TB_VR_STATE, after each step) and their
+   derivatives der(state.<name>) (TB_VR_DER, computed when read: PLANT_ME_LAZY_VR).
+   Model Exchange: the states X(d) as initialised above, xdot = plant_f with the inputs as set,
+   outputs plant_out; hold_rotor_speed = 1 holds rotor and generator speed (their rates 0); the
+   azimuth is not wrapped. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -114,14 +119,26 @@ static int initial_state(PlantData *d, const double *u, const double *q) {
 static void store(PlantData *d, const double *y) {
     int i;
     for (i = 0; i < TB_NY; i++) d->r[TB_VR_Y[i]] = y[i];
+    for (i = 0; i < TB_NX; i++) d->r[TB_VR_STATE[i]] = X(d)[i];
+}
+
+/* xdot at the states X(d) (held speeds' rates zeroed) into the derivative locals; 0 = ok */
+static int derivatives(PlantData *d, const double *u, const double *q, double *xdot) {
+    double *out[1] = {xdot};
+    int i;
+    if (call3(plant_f, X(d), u, q, out, 1)) return 1;
+    if (q[1] != 0.0) xdot[1] = xdot[2] = 0.0;
+    for (i = 0; i < TB_NX; i++) d->r[TB_VR_DER[i]] = xdot[i];
+    return 0;
 }
 
 static int initialise(PlantData *d, char *msg, size_t n) {
-    double u[3], q[5], y[TB_NY];
+    double u[3], q[5], y[TB_NY], xdot[TB_NX];
     double *out[1] = {y};
     gather(d, TB_VR_U, 3, u);
     gather(d, TB_VR_Q, 5, q);
-    if (initial_state(d, u, q) || call3(plant_out, X(d), u, q, out, 1)) {
+    if (initial_state(d, u, q) || call3(plant_out, X(d), u, q, out, 1)
+        || derivatives(d, u, q, xdot)) {
         snprintf(msg, n, "%s: evaluating the initial state failed", PLANT_LABEL);
         return 1;
     }
@@ -188,5 +205,27 @@ int plant_do_step(PlantData *d, double t, double h, char *msg, size_t n) {
     x[0] = fmod(x[0], TB_TWO_PI);
     memcpy(X(d), x, sizeof x);
     store(d, y);
+    return 0;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+void plant_me_get_states(const PlantData *d, double *x) { memcpy(x, X(d), sizeof(double) * TB_NX); }
+
+void plant_me_set_states(PlantData *d, const double *x) {
+    int i;
+    memcpy(X(d), x, sizeof(double) * TB_NX);
+    for (i = 0; i < TB_NX; i++) d->r[TB_VR_STATE[i]] = x[i];
+}
+
+int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    double u[3], q[5], y[TB_NY];
+    double *out[1] = {y};
+    gather(d, TB_VR_U, 3, u);
+    gather(d, TB_VR_Q, 5, q);
+    if (derivatives(d, u, q, xdot) || (d->me && call3(plant_out, X(d), u, q, out, 1))) {
+        snprintf(msg, n, "%s: evaluating the dynamics failed", PLANT_LABEL);
+        return 1;
+    }
+    if (d->me) store(d, y);
     return 0;
 }
