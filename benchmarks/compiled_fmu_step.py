@@ -1,6 +1,7 @@
 """Cost per communication step of a compiled (C) plant FMU against its pythonfmu twin, in one run.
 
-    python benchmarks/compiled_fmu_step.py [--plant pendulum] [--steps 500] [--repeat 5] [--json]
+    python benchmarks/compiled_fmu_step.py [--plant pendulum|helicopter] [--steps 500] [--repeat 5]
+                                           [--json]
 
 Both FMUs are driven the same way (set the input, doStep, read every output), interleaved
 repeat by repeat so the machine's load hits both alike; each run is timed in blocks of BLOCK
@@ -9,9 +10,12 @@ steps and the fastest block of all repeats is kept (per step).  Three masters:
 own cost: the figure of issue 30; ``c_master_mean`` is its mean over all steps, preemption
 included); ``lean``: ctypes calls with preallocated arrays on the fmpy instance (about a
 microsecond of ctypes per call on top); ``fmpy``: fmpy's FMU2Slave methods (what an fmpy user
-pays: fmpy's own Python costs several microseconds per call).  Steps of 0.01 s (the quick start's) with the plant's default internal step
-(pendulum: 10 RK4 sub-steps of 1 ms per step).  Also reported: the time to load and
-instantiate each FMU up to the end of initialisation (once, the first repeat).
+pays: fmpy's own Python costs several microseconds per call).  The input and step per plant
+(``PLANTS``), with the plant's default internal step: pendulum ``force = sin(0.01 k)`` N, steps
+of 0.01 s (the quick start's: 10 RK4 sub-steps of 1 ms); helicopter ``collective = 0.1977 +
+0.005 sin(0.01 k)`` rad (its default hover trim, engine 1 failed from t = 0), steps of 0.05 s
+(the helicopter_cto scenario's: 5 RK4 sub-steps of 0.01 s).  Also reported: the time to load
+and instantiate each FMU up to the end of initialisation (once, the first repeat).
 Last line with ``--json``: one JSON object.
 """
 from __future__ import annotations
@@ -28,10 +32,21 @@ import time
 from datetime import date
 from pathlib import Path
 
-H = 0.01  # s
+#: plant -> (input set each step, its bias, its amplitude, communication step s): input =
+#: bias + amplitude sin(0.01 k) at step k
+PLANTS = {"pendulum": ("force", 0.0, 1.0, 0.01),
+          "helicopter": ("collective", 0.1977, 0.005, 0.05)}
+H = 0.01  # s, the communication step (set per plant by main)
+BIAS, AMPLITUDE = 0.0, 1.0  # of the input (set per plant by main)
 #: steps per timed block: the cost per step is the fastest block's (a loaded machine preempts
 #: some blocks of each run; the fastest is the cost of the calls themselves)
 BLOCK = 25
+
+
+def _input(k: int) -> float:
+    """The input value at step k (``PLANTS``: bias + amplitude sin(0.01 k))."""
+    return BIAS + AMPLITUDE * math.sin(0.01 * k)
+
 
 
 def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
@@ -56,7 +71,7 @@ def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
     for k in range(steps):
         if k % BLOCK == 0:
             start = time.perf_counter()
-        fmu.setReal(ins, [math.sin(0.01 * k)] * len(ins))
+        fmu.setReal(ins, [_input(k)] * len(ins))
         fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
         fmu.getReal(outs)
         if k % BLOCK == BLOCK - 1:
@@ -86,7 +101,7 @@ def lean_loop(fmu, ins: list[int], outs: list[int], steps: int) -> float:
         if k % BLOCK == 0:
             start = time.perf_counter()
         for i in range(n_in):
-            values[i] = math.sin(0.01 * k)
+            values[i] = _input(k)
         set_real(comp, in_vr, n_in, values)
         if do_step(comp, t_start + k * H, H, 1) != 0:
             raise RuntimeError("doStep failed")
@@ -119,7 +134,8 @@ def driver_run(exe: Path, path: str, steps: int, inputs: list[str]) -> tuple[flo
     lib = Path(folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
     env = dict(os.environ, FMU_DRIVER_PRELOAD=str(libpython),
-               PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+               PYTHONPATH=os.pathsep.join(p for p in sys.path if p),
+               FMU_DRIVER_INPUT_BIAS=repr(BIAS), FMU_DRIVER_INPUT_AMPLITUDE=repr(AMPLITUDE))
     done = subprocess.run([str(exe), str(lib), md.guid, (Path(folder) / "resources").as_uri(),
                            str(steps), str(H), str(BLOCK), str(vr[inputs[0]]), *outs],
                           capture_output=True, text=True, env=env, check=True)
@@ -136,15 +152,17 @@ def machine() -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--plant", default="pendulum", choices=["pendulum"])
+    ap.add_argument("--plant", default="pendulum", choices=sorted(PLANTS))
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     import cosim.fmi.builder  # noqa: F401  (before any pythonfmu FMU is loaded; see builder)
 
+    global H, BIAS, AMPLITUDE
     m = importlib.import_module(f"cosim.fmus.{args.plant}")
-    inputs = {"pendulum": ["force"]}[args.plant]
+    name, BIAS, AMPLITUDE, H = PLANTS[args.plant]
+    inputs = [name]
     paths = {"compiled": str(m.build_compiled()), "pythonfmu": str(m.build_python())}
     loops = ("c_master", "c_master_mean", "lean", "fmpy")
     best = {(k, loop): math.inf for k in paths for loop in loops}

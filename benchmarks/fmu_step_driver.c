@@ -3,7 +3,8 @@
 
    fmu_step_driver LIB GUID RESOURCE_URI STEPS H BLOCK IN_VR OUT_VR...
    loads LIB, instantiates it, leaves initialisation mode, then STEPS times sets input IN_VR to
-   sin(0.01 k), calls fmi2DoStep(k H, H) and reads every OUT_VR.  Prints one line:
+   BIAS + AMPLITUDE sin(0.01 k) ($FMU_DRIVER_INPUT_BIAS, default 0; $FMU_DRIVER_INPUT_AMPLITUDE,
+   default 1), calls fmi2DoStep(k H, H) and reads every OUT_VR.  Prints one line:
    "<fastest block, ns per step> <mean over all steps, ns per step>"; exit 1 on an FMI error.
    $FMU_DRIVER_PRELOAD: a library loaded first with its symbols global (the libpython a
    pythonfmu FMU's binary expects from its host process). */
@@ -56,7 +57,7 @@ int main(int argc, char **argv) {
     Callbacks cb = {logger, calloc, free, NULL, NULL};
     Comp c;
     long steps, k, block;
-    double h, best = INFINITY, t0, start = 0, value;
+    double h, best = INFINITY, t0, start = 0, value, bias = 0.0, amplitude = 1.0;
     unsigned in_vr, *out_vr;
     double *out;
     int n_out, i;
@@ -65,6 +66,8 @@ int main(int argc, char **argv) {
         fprintf(stderr, "%s\n", dlerror());   /* libpython for a pythonfmu FMU */
         return 1;
     }
+    if (getenv("FMU_DRIVER_INPUT_BIAS")) bias = atof(getenv("FMU_DRIVER_INPUT_BIAS"));
+    if (getenv("FMU_DRIVER_INPUT_AMPLITUDE")) amplitude = atof(getenv("FMU_DRIVER_INPUT_AMPLITUDE"));
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 1; }
     {
@@ -91,7 +94,7 @@ int main(int argc, char **argv) {
         t0 = now();
         for (k = 0; k < steps; k++) {
             if (k % block == 0) start = now();
-            value = sin(0.01 * k);
+            value = bias + amplitude * sin(0.01 * k);
             if (fmi2SetReal(c, &in_vr, 1, &value) > 1 || fmi2DoStep(c, k * h, h, 1) > 1
                 || fmi2GetReal(c, out_vr, n_out, out) > 1) { fprintf(stderr, "step %ld failed\n", k); return 1; }
             if (k % block == block - 1 && (now() - start) / block < best) best = (now() - start) / block;

@@ -25,9 +25,10 @@ def _relative(a, b, names):
     return max(float(np.max(np.abs(a[n] - b[n])) / np.max(np.abs(b[n]))) for n in names)
 
 
-def _cs(path, start, outputs, stop, internal_step):
+def _cs(path, start, outputs, stop, internal_step, signal=None):
     return simulate_fmu(str(path), stop_time=stop, step_size=0.01, output_interval=0.01,
-                        start_values={**start, "internal_step": internal_step}, output=outputs)
+                        start_values={**start, "internal_step": internal_step}, output=outputs,
+                        input=signal)
 
 
 def _turbine_runs(turbine, start, steps):
@@ -106,12 +107,17 @@ HELI_STATES = ["x", "h", "vx", "vz", "theta", "q", "Omega", "a1", "lambda_i", "P
                "I_gov", "P_e", "T", "k_G"]
 #: the CTO scenario's mass from a 5 m hover in ground effect, engine 1 failing at 0.3 s
 HELI_START = {"mass": 8600.0, "failure_time": 0.3, "hover_height": 5.0}
+#: controls held above the hover trim (0.1865 rad collective at this mass)
+HELI_INPUT = np.array([(0.0, 0.19, 0.004), (4.0, 0.19, 0.004)],
+                      dtype=[("time", float), ("collective", float), ("cyclic", float)])
 
 
 def test_helicopter_model_exchange_matches_cs_with_the_failure_as_a_time_event():
-    """CVode (rtol 1e-10) on the ME interface, trim controls held, against the CS FMU's RK4 at
-    1 ms sub-steps (whose own error, 16/15 |CS(2 ms) - CS(1 ms)|, is about 1e-11 here): within
-    1e-8 of each signal's range, the failure switched at 0.3 s by the time event."""
+    """CVode (rtol 1e-10) on the ME interface, controls held, against the CS FMU's RK4 at 1 ms
+    sub-steps (whose own error, 16/15 |CS(2 ms) - CS(1 ms)|, is about 1e-11 here): within 1e-8
+    of each signal's range (measured 3e-10), the failure switched at 0.3 s by the time event.
+    In ME the inputs set in initialisation mode are kept (CS resets them to the trim, as the
+    twin; fmpy sets them again before every CS step)."""
     from cosim.fmus.helicopter import build_compiled
 
     path = build_compiled()
@@ -119,9 +125,10 @@ def test_helicopter_model_exchange_matches_cs_with_the_failure_as_a_time_event()
     outputs = HELI_STATES + ["engine_failed"]
     me = simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=4.0, output_interval=0.01,
                       relative_tolerance=1e-10, start_values=HELI_START, output=outputs,
-                      record_events=False)
-    cs = _cs(path, HELI_START, outputs, 4.0, 1e-3)
-    assert _relative(me, cs, HELI_STATES) <= 1e-8
+                      record_events=False, input=HELI_INPUT)
+    cs = _cs(path, HELI_START, outputs, 4.0, 1e-3, HELI_INPUT)
+    # from the first step on: at t = 0 the CS outputs are those of the trim inputs (reset)
+    assert _relative(me[1:], cs[1:], HELI_STATES) <= 1e-8
     # the live engine at its OEI limit, the failed one run down, the rotor drooping
     assert cs["P_1"][-1] < 1e-3 * cs["P_1"][0] and cs["Omega"][-1] < 0.99 * 27.0
     assert me["engine_failed"][29] == 0.0 and me["engine_failed"][31] == 1.0
@@ -156,3 +163,28 @@ def test_scenarios_use_the_compiled_helicopter_by_default():
     assert helicopter.build() == helicopter.build_compiled()
     assert plant_fmu({"plant": "helicopter", "parameters": {}}) == helicopter.build_compiled()
     assert plant_fmu({"plant": "helicopter", "fmu_kind": "python"}) == helicopter.build_python()
+
+
+def test_helicopter_model_exchange_in_cosim_with_a_collective_step():
+    """cosim's own ME driver (``interface = "me"``, CVode rtol 1e-10) on the compiled
+    helicopter, a collective step 0.19 -> 0.2 rad at 1 s from a source, against the CS
+    interface at 1 ms sub-steps: within 1e-8 (measured 3e-10)."""
+    from cosim.execution import Execution
+    from cosim.fmi import FMUComponent
+    from cosim.fmus.helicopter import build_compiled
+    from cosim.observers import Recorder
+    from cosim.signals import Step
+    from cosim.system import Connection
+
+    rows = []
+    for extra, kw in (({}, {"interface": "me", "rtol": 1e-10}), ({"internal_step": 1e-3}, {})):
+        plant = FMUComponent("plant", build_compiled(), parameters={**HELI_START, **extra}, **kw)
+        rec = Recorder(None, [("plant", n) for n in ("Omega", "h", "P_1", "vx")])
+        comps = {"plant": plant, "u": Step("u", initial=0.19, final=0.2, time=1.0)}
+        done = Execution(comps, [Connection("u", "value", "plant", "collective")], step=0.01,
+                         stop_time=3.0, algorithm="gauss-seidel", observers=[rec]).run()
+        assert done.error is None, done.error
+        rows.append(rec.array()[:, 1:])
+    me, cs = rows
+    assert np.ptp(cs[:, 0]) > 1.0
+    assert np.max(np.abs(me - cs) / np.max(np.abs(cs), axis=0)) <= 1e-8

@@ -20,6 +20,18 @@
 #include "fmi2Functions.h"
 #include "plant.h"
 
+#if PLANT_ME_NX == 0    /* Co-Simulation only: the Model Exchange calls below do nothing */
+#define PLANT_ME_LAZY_VR PLANT_N_REAL
+static void plant_me_get_states(const PlantData *d, double *x) { (void)d; (void)x; }
+static void plant_me_set_states(PlantData *d, const double *x) { (void)d; (void)x; }
+static int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    (void)d; (void)xdot; (void)msg; (void)n; return 0;
+}
+#endif
+#if !(PLANT_ME_NX > 0 && PLANT_ME_EVENTS)   /* no time events */
+static int plant_me_event(PlantData *d, double t, double *next) { (void)d; (void)t; (void)next; return 0; }
+#endif
+
 enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_ERROR };
 
 typedef struct {
@@ -67,23 +79,21 @@ static fmi2Status refresh(Instance *c) {
 /* Model Exchange outside initialisation: derivatives (and derivative outputs) at the current
    states and inputs, computed once per change; Co-Simulation: the variables from
    PLANT_ME_LAZY_VR on, when one of vr[0..n-1] is among them */
-static fmi2Status me_refresh(Instance *c, const fmi2ValueReference vr[], size_t n) {
-#if PLANT_ME_NX > 0
-    double xdot[PLANT_ME_NX];
+static fmi2Status me_update(Instance *c, double *xdot) {
     char msg[512] = "";
+    c->dirty = 0;
+    if (!plant_me_update(&c->d, xdot, msg, sizeof msg)) return fmi2OK;
+    log_msg(c, fmi2Error, "logStatusError", "%s", msg);
+    return fmi2Error;
+}
+
+static fmi2Status me_refresh(Instance *c, const fmi2ValueReference vr[], size_t n) {
+    double xdot[PLANT_ME_NX + 1];
     size_t i;
     int wanted = c->me;
     for (i = 0; i < n && !wanted; i++) wanted = vr[i] >= PLANT_ME_LAZY_VR;
     if (!wanted || !c->dirty || c->mode == MODE_INIT || c->mode == MODE_INSTANTIATED) return fmi2OK;
-    c->dirty = 0;
-    if (plant_me_update(&c->d, xdot, msg, sizeof msg)) {
-        log_msg(c, fmi2Error, "logStatusError", "%s", msg);
-        return fmi2Error;
-    }
-#else
-    (void)c; (void)vr; (void)n;
-#endif
-    return fmi2OK;
+    return me_update(c, xdot);
 }
 
 /* ---------------------------------------------------------------- common functions */
@@ -371,15 +381,8 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp) { (void)comp; return fmi2OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info) {
     Instance *c = (Instance *)comp;
     double next = 0.0;
-    int defined = 0;
-#if PLANT_ME_NX > 0 && PLANT_ME_EVENTS
-    if (c->me) {
-        defined = plant_me_event(&c->d, c->time, &next);
-        c->dirty = 1;
-    }
-#else
-    (void)c;
-#endif
+    int defined = c->me && plant_me_event(&c->d, c->time, &next);
+    if (c->me) c->dirty = 1;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -414,12 +417,8 @@ static fmi2Status me_size(Instance *c, size_t n) {
 fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t n) {
     Instance *c = (Instance *)comp;
     if (me_size(c, n) != fmi2OK) return fmi2Error;
-#if PLANT_ME_NX > 0
     plant_me_set_states(&c->d, x);
     c->dirty = 1;
-#else
-    (void)x;
-#endif
     return fmi2OK;
 }
 
@@ -427,11 +426,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t n) {
     Instance *c = (Instance *)comp;
     if (me_size(c, n) != fmi2OK) return fmi2Error;
     if (c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
-#if PLANT_ME_NX > 0
     plant_me_get_states(&c->d, x);
-#else
-    (void)x;
-#endif
     return fmi2OK;
 }
 
@@ -439,19 +434,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t n) {
     Instance *c = (Instance *)comp;
     if (me_size(c, n) != fmi2OK) return fmi2Error;
     if (c->mode == MODE_INIT && refresh(c) != fmi2OK) return fmi2Error;
-#if PLANT_ME_NX > 0
-    {
-        char msg[512] = "";
-        if (plant_me_update(&c->d, dx, msg, sizeof msg)) {
-            log_msg(c, fmi2Error, "logStatusError", "%s", msg);
-            return fmi2Error;
-        }
-        c->dirty = 0;
-    }
-#else
-    (void)dx;
-#endif
-    return fmi2OK;
+    return me_update(c, dx);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real z[], size_t n) {

@@ -15,7 +15,8 @@
    outputs at t + h; a non-finite state or output is an error (outputs unchanged).
    The plant state rate goes into the derivative variables HC_VR_XD (der_x ... der_Omega and
    the locals der(a1) ... der(I_gov)).
-   Model Exchange: the 12 plant states; engine_failed is a discrete state set at the events
+   Model Exchange: the 12 plant states (trim as above, but the inputs keep the values set: an
+   ODE master sets an input only when it changes); engine_failed is a discrete state set at the events
    (after initialisation and at the time event failure_time - 1e-12), the derivatives and
    outputs follow the inputs as set. */
 #include <math.h>
@@ -78,8 +79,12 @@ int plant_start_outputs(PlantData *d, char *msg, size_t n) {
         snprintf(msg, n, "%s: evaluating the hover trim failed", PLANT_LABEL);
         return 1;
     }
-    d->r[HC_VR_TRIM_COLLECTIVE] = d->r[HC_VR_COLLECTIVE] = u[0];
-    d->r[HC_VR_TRIM_CYCLIC] = d->r[HC_VR_CYCLIC] = u[1];
+    d->r[HC_VR_TRIM_COLLECTIVE] = u[0];
+    d->r[HC_VR_TRIM_CYCLIC] = u[1];
+    if (!d->me) {        /* Co-Simulation (the twin): the inputs are reset to the trim */
+        d->r[HC_VR_COLLECTIVE] = u[0];
+        d->r[HC_VR_CYCLIC] = u[1];
+    }
     store(d, x, o, der, 0.0);
     store_rates(d, xdot);
     return 0;
