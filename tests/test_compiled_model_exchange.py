@@ -58,9 +58,10 @@ def test_turbine_model_exchange_matches_cs_on_a_smooth_rhs(turbine):
 
 def test_turbine_cs_converges_to_model_exchange_with_the_tower_shadow():
     """The default tower shadow switches on at cos(psi) < 0 (models/turbine/plant.py) with a
-    small jump, where fixed-step RK4 is first order: |ME - CS(h)| measured 1.6e-6 at 2 ms and
-    3.1e-7 at 0.25 ms (NREL 5-MW); CVode's step control resolves the jump.  Asked: 5e-7 at
-    0.25 ms and a factor 3 from 2 ms (first order would give 8)."""
+    small jump, where fixed-step RK4 converges slowly and irregularly: |ME - CS(h)| measured
+    1.6e-6, 2.0e-6, 4.9e-7, 3.1e-7 at 2, 1, 0.5, 0.25 ms (NREL 5-MW,
+    benchmarks/compiled_me_accuracy.py); CVode's step control resolves the jump.  Asked: 5e-7
+    at 0.25 ms and a factor 3 from 2 ms."""
     me, (coarse, fine) = _turbine_runs("nrel5mw", TURBINE_START, [2e-3, 2.5e-4])
     e_coarse = _relative(me, coarse, TURBINE_OUTPUTS)
     e_fine = _relative(me, fine, TURBINE_OUTPUTS)
@@ -115,7 +116,8 @@ HELI_INPUT = np.array([(0.0, 0.19, 0.004), (4.0, 0.19, 0.004)],
 def test_helicopter_model_exchange_matches_cs_with_the_failure_as_a_time_event():
     """CVode (rtol 1e-10) on the ME interface, controls held, against the CS FMU's RK4 at 1 ms
     sub-steps (whose own error, 16/15 |CS(2 ms) - CS(1 ms)|, is about 1e-11 here): within 1e-8
-    of each signal's range (measured 3e-10), the failure switched at 0.3 s by the time event.
+    of each signal's range (measured 9.7e-10, CVode's own error: rtol 1e-12 moves it by 9.5e-10;
+    benchmarks/compiled_me_accuracy.py), the failure switched at 0.3 s by the time event.
     In ME the inputs set in initialisation mode are kept (CS resets them to the trim, as the
     twin; fmpy sets them again before every CS step)."""
     from cosim.fmus.helicopter import build_compiled
