@@ -148,12 +148,7 @@ def cmd_describe(args) -> int:
 BUILT_IN = ("run", "sweep", "inspect", "list", "describe", "build-fmus")
 
 
-def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
-    """The ``cosim`` parser; ``plugins`` False: the built-in verbs only (``BUILT_IN``)."""
-    p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
-    p.add_argument("--version", action=_Version)
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
+def _add_run(sub) -> None:
     r = sub.add_parser("run", help="run one scenario file")
     r.add_argument("file")
     r.add_argument("--out", help="results directory (default results/<scenario name>)")
@@ -166,6 +161,8 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
     r.add_argument("--report", action="store_true", help="also write report.html (cosim report)")
     r.set_defaults(func=cmd_run)
 
+
+def _add_sweep(sub) -> None:
     s = sub.add_parser("sweep", help="run a scenario's [sweep] on a Dask cluster")
     s.add_argument("file")
     s.add_argument("--out", help="sweep directory (default results/<scenario name>_sweep)")
@@ -181,6 +178,9 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
                    help="also write report.html for the sweep and each run (cosim report)")
     s.set_defaults(func=cmd_sweep)
 
+
+def _add_catalog_verbs(sub) -> None:
+    """inspect, list, describe, report and build-fmus (in the order of ``cosim --help``)."""
     i = sub.add_parser("inspect", help="list an FMU's variables")
     i.add_argument("file")
     i.set_defaults(func=cmd_inspect)
@@ -204,6 +204,15 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
                         "scenarios use (compiled where there is one and a C compiler)")
     b.set_defaults(func=cmd_build_fmus)
 
+
+def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
+    """The ``cosim`` parser; ``plugins`` False: the built-in verbs only (``BUILT_IN``)."""
+    p = _Parser(prog="cosim", description="FMI co-simulation with neural adaptive model predictive control")
+    p.add_argument("--version", action=_Version)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_run(sub)
+    _add_sweep(sub)
+    _add_catalog_verbs(sub)
     if not plugins:
         return p
     from cosim import registry

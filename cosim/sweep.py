@@ -321,67 +321,81 @@ def _write_table(table: Path, rows: list[dict]) -> Path:
     return table
 
 
-def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done,
-             security=None) -> dict[int, dict]:
-    """Submit every job (its files scattered once per digest) and gather the results."""
+def _distributed():
+    """``dask.distributed`` (InputError naming the extra when it is not installed)."""
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        import dask.distributed
     except ModuleNotFoundError as exc:
         from cosim.extras import missing_extra
 
         if missing_extra(exc) is None:
             raise
         raise InputError(missing_extra(exc)) from None
+    return dask.distributed
 
-    from cosim.scheduler_address import LOCAL_DASHBOARD
-    from cosim.shipping import run_job
 
-    cluster = None
+def _connect(distributed, plan: SweepPlan, scheduler: str | None, workers: int | None, security):
+    """(client, local cluster or None): the named scheduler's client, else a local cluster's."""
     if scheduler:
         from cosim.scheduler_address import plain_remote
 
         warning = plain_remote(scheduler)
         if warning:
             _log.warning("%s", warning)
-        client = Client(scheduler, security=security)
-    else:
-        from cosim.main_guard import unguarded_call
+        return distributed.Client(scheduler, security=security), None
+    from cosim.main_guard import unguarded_call
+    from cosim.scheduler_address import LOCAL_DASHBOARD
 
-        where = unguarded_call()
-        if where is not None:  # every spawned worker would import the script and sweep again
-            raise InputError(f"cosim.sweep is called at the top level of {where}: put the call "
-                             "under `if __name__ == \"__main__\":` (the local cluster's worker "
-                             "processes import the script again)")
-        n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
-        with phase(f"starting a local Dask cluster ({n} worker{'s' if n > 1 else ''})"):
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=LOCAL_DASHBOARD, silence_logs=50)
-            client = Client(cluster)
-    try:
-        scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
-        futures = {}
-        for i, job in enumerate(plan.jobs):
-            digests = tuple(job.files)
-            fut = client.submit(run_job, job, *[scattered[d] for d in digests], digests=digests,
-                                key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False)
-            futures[fut] = i
-        results: dict[int, dict] = {}
-        bar = None if quiet else Bar(plan.name, len(plan.jobs), "runs").begin()
-        for n_done, fut in enumerate(as_completed(futures), 1):
-            i = futures[fut]
-            try:
-                results[i] = fut.result()
-            except Exception as exc:  # worker died
-                results[i] = {"metrics": {}, "error": f"worker failed: {exc}"}
-            done(i, results[i])
-            if bar is not None:
-                if results[i]["error"]:  # a failure is said at once, on its own line
-                    bar.close()
-                    _log.warning("run_%03d failed: %s", i, results[i]["error"])
-                bar.update(n_done)
+    where = unguarded_call()
+    if where is not None:  # every spawned worker would import the script and sweep again
+        raise InputError(f"cosim.sweep is called at the top level of {where}: put the call "
+                         "under `if __name__ == \"__main__\":` (the local cluster's worker "
+                         "processes import the script again)")
+    n = max(1, min(workers or os.cpu_count() or 1, len(plan.jobs)))
+    with phase(f"starting a local Dask cluster ({n} worker{'s' if n > 1 else ''})"):
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           dashboard_address=LOCAL_DASHBOARD, silence_logs=50)
+        return distributed.Client(cluster), cluster
+
+
+def _gather(distributed, client, plan: SweepPlan, quiet: bool, done) -> dict[int, dict]:
+    """Submit every job (its files scattered once per digest); run index -> result, each passed
+    to ``done(i, result)`` as it arrives (a failure is said at once unless quiet)."""
+    from cosim.shipping import run_job
+
+    scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
+    futures = {}
+    for i, job in enumerate(plan.jobs):
+        digests = tuple(job.files)
+        fut = client.submit(run_job, job, *[scattered[d] for d in digests], digests=digests,
+                            key=f"cosim-run-{i}-{os.getpid()}-{_time.time_ns()}", pure=False)
+        futures[fut] = i
+    results: dict[int, dict] = {}
+    bar = None if quiet else Bar(plan.name, len(plan.jobs), "runs").begin()
+    for n_done, fut in enumerate(distributed.as_completed(futures), 1):
+        i = futures[fut]
+        try:
+            results[i] = fut.result()
+        except Exception as exc:  # worker died
+            results[i] = {"metrics": {}, "error": f"worker failed: {exc}"}
+        done(i, results[i])
         if bar is not None:
-            bar.close()
-        return results
+            if results[i]["error"]:  # a failure is said at once, on its own line
+                bar.close()
+                _log.warning("run_%03d failed: %s", i, results[i]["error"])
+            bar.update(n_done)
+    if bar is not None:
+        bar.close()
+    return results
+
+
+def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet: bool, done,
+             security=None) -> dict[int, dict]:
+    """Submit every job (its files scattered once per digest) and gather the results."""
+    distributed = _distributed()
+    client, cluster = _connect(distributed, plan, scheduler, workers, security)
+    try:
+        return _gather(distributed, client, plan, quiet, done)
     finally:
         client.close()
         if cluster is not None:

@@ -16,6 +16,7 @@ import importlib.util
 import os
 import shutil
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -136,6 +137,74 @@ def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
     return staged
 
 
+@dataclass(frozen=True)
+class _ModelDescriptionExtras:
+    """What ``build_fmu`` writes into the model description after pythonfmu (which cannot)."""
+
+    units: dict[str, str]
+    display_units: dict[str, str]
+    step_constraint: tuple[str, str | None] | None
+    limits: dict[str, tuple[float, float]]
+
+    def __bool__(self) -> bool:
+        """Whether there is anything to declare (an FMU without extras hashes its options only)."""
+        return bool(self.units or self.display_units or self.step_constraint or self.limits)
+
+    def declared(self) -> dict:
+        """The hashed form (sorted lists), so that the cache key follows every declaration."""
+        declared: dict = {"units": sorted(self.units.items()),
+                          "display_units": sorted(self.display_units.items())}
+        if self.step_constraint:
+            declared["step_constraint"] = list(self.step_constraint)
+        if self.limits:
+            declared["limits"] = sorted((k, list(v)) for k, v in self.limits.items())
+        return declared
+
+    def write(self, fmu: Path) -> None:
+        """Declare the initial unknowns (pythonfmu 0.7 leaves them out), units, step constraint
+        and limits in ``fmu`` in place."""
+        declare_initial_unknowns(fmu)
+        if self.units or self.display_units:
+            declare_units(fmu, self.units, self.display_units)
+        if self.step_constraint:
+            declare_step_constraint(fmu, *self.step_constraint)
+        if self.limits:
+            declare_limits(fmu, self.limits)
+
+
+def _require_pythonfmu_binary(script: Path) -> None:
+    """RuntimeError unless the imported pythonfmu has its binaries (only a build needs them)."""
+    if not FmuBuilder.has_binary():
+        raise RuntimeError(
+            f"cannot build the FMU of {script.name}: pythonfmu imported from "
+            f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
+            "in an FMU?); import cosim.fmi.builder before loading pythonfmu FMUs"
+        )
+
+
+def _build_in(tmp: Path, script: Path, packages: tuple[str, ...], resources: dict[str, Path],
+              opts: dict) -> Path:
+    """Stage the packages and resources under ``tmp/src``, run pythonfmu; the built FMU's path
+    (RuntimeError naming the script if the build fails or has no binary for this platform)."""
+    src = tmp / "src"
+    src.mkdir()
+    _stage_packages(packages, src)
+    for name, folder in resources.items():
+        shutil.copytree(folder, src / name)
+    staged = sorted(src.iterdir())  # top-level folders: 'cosim' for 'cosim.models'
+    out = tmp / f"{script.stem}.fmu"
+    try:
+        FmuBuilder.build_FMU(script, dest=out, project_files=staged, **opts)
+    except Exception as exc:  # pythonfmu raises many types; report the script
+        raise RuntimeError(f"building the FMU of {script.name} failed: {exc}") from exc
+    if not out.is_file():
+        raise RuntimeError(f"building the FMU of {script.name} produced no file")
+    with zipfile.ZipFile(out) as z:
+        if not any(n.startswith(f"binaries/{get_platform()}/") for n in z.namelist()):
+            raise RuntimeError(f"building the FMU of {script.name} produced no {get_platform()} binary")
+    return out
+
+
 def build_fmu(
     script: Path,
     *,
@@ -170,55 +239,20 @@ def build_fmu(
     packages = tuple(packages)
     opts = {**DEFAULT_OPTIONS, **(options or {})}
     resources = {name: Path(folder) for name, folder in (resources or {}).items()}
-    units, display_units = dict(units or {}), dict(display_units or {})
-    declared = {"units": sorted(units.items()), "display_units": sorted(display_units.items())}
-    if step_constraint:
-        declared["step_constraint"] = list(step_constraint)
-    limits = {k: (float(lo), float(hi)) for k, (lo, hi) in (limits or {}).items()}
-    if limits:
-        declared["limits"] = sorted((k, list(v)) for k, v in limits.items())
-    digest = source_hash(script, packages, {**opts, **declared} if units or display_units
-                         or step_constraint or limits else opts, resources)
+    extra = _ModelDescriptionExtras(dict(units or {}), dict(display_units or {}), step_constraint,
+                                    {k: (float(lo), float(hi)) for k, (lo, hi) in (limits or {}).items()})
+    digest = source_hash(script, packages, {**opts, **extra.declared()} if extra else opts, resources)
     target = cache_dir() / f"{script.stem}-{digest[:20]}.fmu"
     if target.is_file() and not force and fmu_cache.use(target):
         return target
-    if not FmuBuilder.has_binary():   # only a build needs pythonfmu's own binaries
-        raise RuntimeError(
-            f"cannot build the FMU of {script.name}: pythonfmu imported from "
-            f"{Path(pythonfmu.__file__).parent} has no {get_platform()} binary (a copy bundled "
-            "in an FMU?); import cosim.fmi.builder before loading pythonfmu FMUs"
-        )
-
+    _require_pythonfmu_binary(script)
     # pythonfmu imports the script by its stem (it must find this file, not a module of that name
     # already imported, e.g. by an FMU of an older build loaded in this process) and leaves the
     # script folder on sys.path and the script in sys.modules
     with contained_imports(script.stem):
         with scratch_tree(f"build-{script.stem}", cache_dir()) as tmp:
-            src = tmp / "src"
-            src.mkdir()
-            _stage_packages(packages, src)
-            for name, folder in resources.items():
-                shutil.copytree(folder, src / name)
-            staged = sorted(src.iterdir())  # top-level folders: 'cosim' for 'cosim.models'
-            out = tmp / f"{script.stem}.fmu"
-            try:
-                FmuBuilder.build_FMU(script, dest=out, project_files=staged, **opts)
-            except Exception as exc:  # pythonfmu raises many types; report the script
-                raise RuntimeError(f"building the FMU of {script.name} failed: {exc}") from exc
-            if not out.is_file():
-                raise RuntimeError(f"building the FMU of {script.name} produced no file")
-            with zipfile.ZipFile(out) as z:
-                if not any(n.startswith(f"binaries/{get_platform()}/") for n in z.namelist()):
-                    raise RuntimeError(
-                        f"building the FMU of {script.name} produced no {get_platform()} binary"
-                    )
-            declare_initial_unknowns(out)            # pythonfmu 0.7 leaves them out
-            if units or display_units:
-                declare_units(out, units, display_units)
-            if step_constraint:
-                declare_step_constraint(out, *step_constraint)
-            if limits:
-                declare_limits(out, limits)
+            out = _build_in(tmp, script, packages, resources, opts)
+            extra.write(out)
             os.replace(out, target)  # atomic on one file system
     fmu_cache.use(target)
     fmu_cache.evict()  # within COSIM_FMU_CACHE_MAX_BYTES, least recently used first

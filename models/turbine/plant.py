@@ -71,6 +71,8 @@ OUTPUT_NAMES = (
     "rotor_speed_rate", "wind_speed_out",
 ) + tuple(f"der_{s}" for s in REDUCED_STATES)
 NS = len(STATE_NAMES)
+#: the first nine states by the short names of the equations
+_SHORT_STATES = ("psi", "om", "wg", "twist", "xt", "vt", "th", "thd", "tg")
 
 
 class PlantModel:
@@ -145,15 +147,35 @@ class PlantModel:
         return v_z * (1 - shadow * ca.if_else(cpsi < 0, deficit, 0))
 
     def _equations(self, x, u, q, v_field=None):
-        p, mp, geo, N, ne = self.p, self.mp, self.geo, self.N, self.ne
-        psi, om, wg, twist, xt, vt, th, thd, tg = (x[i] for i in range(9))
-        fl = x[9:12]
-        fld = x[12:15]
+        """(xdot, y, aux) of state x, inputs u and parameters q (see the module docstring); with
+        ``v_field`` (N,) the free wind of every element instead of the hub wind with shear."""
+        N = self.N
+        st = dict(zip(_SHORT_STATES, (x[i] for i in range(9))))
+        fl, fld = x[9:12], x[12:15]
         y_n, u_n = x[NS:NS + N], x[NS + N:NS + 2 * N]
         y_t, u_t = x[NS + 2 * N:NS + 3 * N], x[NS + 3 * N:NS + 4 * N]
-        wind, th_cmd, tg_cmd = u[0], u[1], u[2]
+        wind = u[0]
         ice, hold, shear, shadow, rho = (q[i] for i in range(5))
+        rotor = self._rotor_loads(st, fld, u_n, u_t, wind, ice, shear, shadow, rho, v_field)
+        e, tau1, tau2, k = rotor["e"], rotor["tau1"], rotor["tau2"], OYE_K
+        dy_n = ((1 - k) * e["u_n_qs"] - y_n) / tau1
+        du_n = (y_n + k * e["u_n_qs"] - u_n) / tau2
+        dy_t = ((1 - k) * e["u_t_qs"] - y_t) / tau1
+        du_t = (y_t + k * e["u_t_qs"] - u_t) / tau2
+        r = self._structure_rates(st, u, fl, fld, hold, rotor)
+        xdot = ca.vertcat(st["om"], r["dom"], r["dwg"], r["dtwist"], st["vt"], r["xdd"], st["thd"],
+                          r["thdd"], r["dtg"], fld, r["fldd"], dy_n, du_n, dy_t, du_t)
+        y = self._output_vector(st, fl, wind, rotor, r)
+        aux = {"u_n_qs": e["u_n_qs"], "u_t_qs": e["u_t_qs"], "thrust": rotor["thrust"],
+               "f_blade": rotor["f_blade"], "aero_torque": rotor["aero_torque"]}
+        return xdot, y, aux
 
+    def _rotor_loads(self, st, fld, u_n, u_t, wind, ice, shear, shadow, rho, v_field):
+        """Blade-element loads (st: the first nine states by short name): 'e' (``element_aero``),
+        the Øye time constants 'tau1', 'tau2', element normal forces 'fn' [N], 'aero_torque'
+        [N m], 'thrust' [N], modal 'f_blade' (B,) and the element mode shape 'phi_e' (N,)."""
+        p, mp, geo, ne = self.p, self.mp, self.geo, self.ne
+        psi, om, vt, th = st["psi"], st["om"], st["vt"], st["th"]
         cone, tilt = p.precone, p.shaft_tilt
         v_sh = self._free_wind(psi, wind, shear, shadow, v_field)
         phi_e = ca.DM(np.tile(mp.phi_el, B))
@@ -162,29 +184,31 @@ class PlantModel:
 
         e = element_aero(geo, self._polar, v0n, om, th, u_n, u_t, ice, rho)
         tau1, tau2 = oye_time_constants(geo, e["a"], wind)
-        k = OYE_K
-        dy_n = ((1 - k) * e["u_n_qs"] - y_n) / tau1
-        du_n = (y_n + k * e["u_n_qs"] - u_n) / tau2
-        dy_t = ((1 - k) * e["u_t_qs"] - y_t) / tau1
-        du_t = (y_t + k * e["u_t_qs"] - u_t) / tau2
-
         dr = ca.DM(geo.dr)
         fn = e["p_n"] * dr                                   # N per element
         aero_torque = ca.sum1(e["p_t"] * ca.DM(geo.rp) * dr)
         thrust = ca.sum1(fn) * np.cos(cone)
         f_blade = ca.vertcat(*[ca.sum1(fn[b * ne:(b + 1) * ne] * ca.DM(mp.phi_el))
                                for b in range(B)])
-        # tower + flap (coupled mass matrix, see structure.py)
+        return {"e": e, "tau1": tau1, "tau2": tau2, "fn": fn, "aero_torque": aero_torque,
+                "thrust": thrust, "f_blade": f_blade, "phi_e": phi_e}
+
+    def _structure_rates(self, st, u, fl, fld, hold, rotor):
+        """Tower + flap accelerations 'xdd', 'fldd' (coupled mass matrix, see structure.py),
+        drive-train rates 'dom', 'dwg', 'dtwist', pitch actuator 'thdd' and generator lag 'dtg'."""
+        p, mp = self.p, self.mp
+        _, om, wg, twist, xt, vt, th, thd, tg = st.values()
+        th_cmd, tg_cmd = u[1], u[2]
         kf = mp.k_f + mp.k_cf * om ** 2
-        f_b = f_blade - kf * fl - mp.c_f * fld
-        f_t = thrust * np.cos(tilt) - mp.k_T * xt - mp.c_T * vt
+        f_b = rotor["f_blade"] - kf * fl - mp.c_f * fld
+        f_t = rotor["thrust"] * np.cos(p.shaft_tilt) - mp.k_T * xt - mp.c_T * vt
         xdd = (f_t - mp.m_c / mp.m_f * ca.sum1(f_b)) / (mp.M_T - B * mp.m_c ** 2 / mp.m_f)
         fldd = (f_b - mp.m_c * xdd) / mp.m_f
         # drive train
         n_gb = p.gear_ratio
         t_shaft = p.shaft_stiffness * twist + p.shaft_damping * (om - wg / n_gb)
         free = 1 - hold
-        dom = free * (aero_torque - t_shaft) / p.rotor_inertia
+        dom = free * (rotor["aero_torque"] - t_shaft) / p.rotor_inertia
         dwg = free * (t_shaft / n_gb - tg) / p.gen_inertia
         dtwist = free * (om - wg / n_gb)
         # pitch actuator: 2nd order, command clipped to the angle limits, rate limited
@@ -195,25 +219,26 @@ class PlantModel:
         # generator torque lag
         tg_c = ca.fmin(ca.fmax(tg_cmd, 0.0), p.gen_torque_max)
         dtg = (tg_c - tg) / p.gen_torque_tau
+        return {"xdd": xdd, "fldd": fldd, "dom": dom, "dwg": dwg, "dtwist": dtwist, "thdd": thdd,
+                "dtg": dtg}
 
-        xdot = ca.vertcat(om, dom, dwg, dtwist, vt, xdd, thd, thdd, dtg, fld, fldd,
-                          dy_n, du_n, dy_t, du_t)
-        # outputs
+    def _output_vector(self, st, fl, wind, rotor, r):
+        """The outputs y (``OUTPUT_NAMES``) from the state, the rotor loads and the rates."""
+        p, mp, geo, ne = self.p, self.mp, self.geo, self.ne
+        psi, om, wg, twist, xt, vt, th, thd, tg = st.values()
+        fldd, xdd, dom, aero_torque = r["fldd"], r["xdd"], r["dom"], rotor["aero_torque"]
         lever = ca.DM(geo.r - p.hub_radius)
         m_el = ca.DM(np.tile(mp.mass_el, B))
-        acc_e = ca.vertcat(*[ca.repmat(fldd[b], ne, 1) for b in range(B)]) * phi_e + xdd
-        m_root = (fn - m_el * acc_e) * lever
+        acc_e = ca.vertcat(*[ca.repmat(fldd[b], ne, 1) for b in range(B)]) * rotor["phi_e"] + xdd
+        m_root = (rotor["fn"] - m_el * acc_e) * lever
         roots = [ca.sum1(m_root[b * ne:(b + 1) * ne]) for b in range(B)]
         az = ca.fmod(psi, 2 * np.pi)
         az = ca.if_else(az < 0, az + 2 * np.pi, az)
-        y = ca.vertcat(
+        return ca.vertcat(
             om, wg, az, th, thd, tg, p.gen_efficiency * tg * wg,
-            aero_torque, aero_torque * om, thrust, xt, vt, xdd, *roots, fl[0], fl[1], fl[2],
+            aero_torque, aero_torque * om, rotor["thrust"], xt, vt, xdd, *roots, fl[0], fl[1], fl[2],
             twist, om * p.tip_radius / ca.fmax(wind, 0.1), dom, wind,
-            dom, vt, xdd, thd, thdd, dtg)
-        aux = {"u_n_qs": e["u_n_qs"], "u_t_qs": e["u_t_qs"], "thrust": thrust,
-               "f_blade": f_blade, "aero_torque": aero_torque}
-        return xdot, y, aux
+            dom, vt, xdd, thd, r["thdd"], r["dtg"])
 
     # ------------------------------------------------------------------------------------------
     def stepper(self, nsub: int, field: bool = False) -> ca.Function:
