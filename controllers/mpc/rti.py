@@ -18,10 +18,35 @@ The compiled functions come from ``cosim.controllers.mpc.jit``; the choice of so
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.mpc.condensing import Condensing, complementarity, wrong_sign
 from cosim.controllers.mpc.jit import compiled_function
+
+
+@dataclass
+class _Iterate:
+    """One call's iteration: the iterate z and multipliers, the step count ``it``, the cost J,
+    the outcome (status, ok, qp_ok), the acceptance test (kkt, test, bound, accepted, r_last:
+    the last tested residual, indefinite: ended by an indefinite exact Hessian)."""
+
+    z: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    kkt: bool
+    test: bool
+    bound: float | None
+    it: int = 0
+    J: float = np.nan
+    status: str = "max_iter"
+    ok: bool = False
+    qp_ok: bool = True
+    accepted: bool = False
+    r_last: float = np.nan
+    indefinite: bool = False
 
 
 class RTISolver:
@@ -34,7 +59,7 @@ class RTISolver:
     qpsol: a CasADi conic plugin ("qrqp", "osqp", "daqp", "qpoases", ...); jit: compile the
     linearisation function (``compiled_function``).  condense: None (the sparse QP in all
     variables) or (ix, eq): eliminate the variables ``ix`` through the equality rows ``eq``
-    (``_Condensing``) and solve the dense QP in the others -- the same step.  A failed Gauss-Newton step (an infeasible
+    (``Condensing``) and solve the dense QP in the others -- the same step.  A failed Gauss-Newton step (an infeasible
     linearisation, typically a state bound the measured state makes unreachable to first
     order) is reported as such; ``RescuedSolver`` adds a rescue solver.
 
@@ -98,12 +123,10 @@ class RTISolver:
                  accept_indefinite: str = "gauss-newton", bound_push: float | None = None,
                  guard=None, guard_tol: float = 1e-7):
         z, p, J, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        _check_options(bound_push, accept_hessian, accept_indefinite, condense, accept_kkt)
         self.guard = None if guard is None else np.asarray(guard, int).reshape(-1)
         self.guard_tol, self.guarded = float(guard_tol), 0
         self.bound_push = None if bound_push in (None, False) else float(bound_push)
-        if self.bound_push is not None and not 0.0 < self.bound_push <= 0.5:
-            raise ValueError(f"rti bound_push must be in (0, 0.5] (IPOPT's bound_frac range), "
-                             f"got {bound_push!r}")
         H = ca.hessian(J, z)[0]
         A = ca.jacobian(g, z)
         lin = ca.Function("rti_lin", [z, p], [ca.gradient(J, z), g, A, H, J])
@@ -119,30 +142,17 @@ class RTISolver:
         self._kkt = ca.Function("rti_kkt", [z, p, lam], [ca.gradient(J + ca.dot(lam, g), z), g])
         if jit and self.accept_kkt is not None:
             self._kkt = compiled_function(self._kkt)
-        if accept_hessian not in ("gauss-newton", "exact"):
-            raise ValueError(f"accept_hessian must be 'gauss-newton' or 'exact', "
-                             f"got {accept_hessian!r}")
         self.exact = accept_hessian == "exact"
         self.indefinite = self.contraction_accepted = 0
-        if accept_indefinite not in ("gauss-newton", "contraction"):
-            raise ValueError(f"accept_indefinite must be 'gauss-newton' or 'contraction', "
-                             f"got {accept_indefinite!r}")
         self.accept_indefinite = accept_indefinite
-        if self.exact and (condense is None or self.accept_kkt is None):
-            raise ValueError("accept_hessian = 'exact' needs condense and accept_kkt")
-        opts = {"error_on_fail": False}
-        opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
-                     "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
-                                       "max_iter": 20000, "polish": True}},
-                     "qpoases": {"printLevel": "none", "sparse": condense is None}}.get(qpsol, {}))
-        opts.update(qpsol_options or {})
+        opts = _qp_options(qpsol, qpsol_options, sparse=condense is None)
         self.max_iter, self.tol, self.steps = int(max_iter), float(tol), max(int(steps), 1)
         self._stats = {"success": False, "iter_count": 0, "return_status": "not solved"}
         self._cond = None
         if condense is None:
             self.qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": A.sparsity()}, opts)
         else:
-            self._cond = _Condensing(self.lin, z.numel(), p.numel(), g.numel(), *condense)
+            self._cond = Condensing(self.lin, z.numel(), p.numel(), g.numel(), *condense)
             self._qpsol, self._qp_opts, self.qp = qpsol, opts, None
         self._last_qp = self.qp
         if self.exact:   # the same linearisation with the Lagrangian's Hessian, p_ext = (p, lam_g)
@@ -150,8 +160,8 @@ class RTISolver:
             linx = ca.Function("rti_lin_exact", [z, ca.vertcat(p, lam)],
                                [ca.gradient(J, z), g, A, HL, J])
             linx = compiled_function(linx) if jit else linx
-            self._condx = _Condensing(linx, z.numel(), p.numel() + g.numel(), g.numel(),
-                                      *condense)
+            self._condx = Condensing(linx, z.numel(), p.numel() + g.numel(), g.numel(),
+                                     *condense)
             self._qpx = None
 
     def stats(self) -> dict:
@@ -167,68 +177,81 @@ class RTISolver:
         lam_x = np.zeros(z.size) if lam_x0 is None else np.asarray(lam_x0, float)
         lam_g = np.zeros(lbg.size) if lam_g0 is None else np.asarray(lam_g0, float)
         n = self.steps if single_step else self.max_iter
-        status, ok, it, J, qp_ok = "max_iter", False, 0, np.nan, True
         kkt = single_step and self.accept_kkt is not None
         test = kkt or (single_step and self.accept is not None)
+        bounds = self._acceptance_bounds(kkt, test, z, p, lbg, ubg)
+        if test:
+            n += self.accept_steps
+        run = _Iterate(z=z, lam_x=lam_x, lam_g=lam_g, kkt=kkt, test=test, bound=bounds[0])
+        self._iterate(run, n, p, lbx, ubx, lbg, ubg, bounds[1])
+        it, ok, status = run.it, run.ok, run.status
+        if test and it > self.steps:
+            self.extra_iterations += it - self.steps
+        if test and run.qp_ok and not ok and not run.accepted:
+            status = (f"not accepted: {'KKT' if kkt and not run.indefinite else 'constraint'} "
+                      f"residual {run.r_last:.3g} > {run.bound:.3g} after {it} Gauss-Newton steps"
+                      + (" (reduced Hessian indefinite)" if run.indefinite else ""))
+        elif single_step and run.qp_ok and not ok:
+            status, ok = "real-time iteration", True
+        if ok and self.guard is not None and self._on_guarded_bound(run.z, lbx, ubx):
+            self.guarded += 1
+            status, ok = "guarded bound active", False
+        self._stats = {"success": ok, "iter_count": it, "return_status": status}
+        return {"x": run.z, "f": float(run.J), "lam_x": run.lam_x, "lam_g": run.lam_g}
+
+    def _acceptance_bounds(self, kkt: bool, test: bool, z, p, lbg, ubg):
+        """(bound of the acceptance test, bound of the contraction fallback of an indefinite
+        exact Hessian); None where unused."""
+        bound = bound0 = None
         if kkt:
             bound = self.accept_kkt
-            n += self.accept_steps
             if self.exact and self.accept_indefinite == "contraction":   # the fallback's bound
                 bound0 = max((0.5 if self.accept is None else self.accept)
                              * self.residual(z, p, lbg, ubg), self.accept_tol)
         elif test:
             bound = max(self.accept * self.residual(z, p, lbg, ubg), self.accept_tol)
-            n += self.accept_steps
+        return bound, bound0
+
+    def _iterate(self, run: "_Iterate", n: int, p, lbx, ubx, lbg, ubg, bound0) -> None:
+        """Up to n QP steps from ``run.z``, updating ``run``: stopped by a failed QP, a step
+        below ``tol`` (converged) or an accepted iterate (the acceptance test after step
+        ``steps`` and every further one)."""
         step = self._sparse_step if self._cond is None else self._condensed_step
-        accepted, r_last, indefinite = False, np.nan, False
         for it in range(1, n + 1):
-            if test and self.exact and it > self.steps:   # Newton-SQP steps after a rejection
-                r, J = self._exact_step(z, p, lbx, ubx, lbg, ubg, lam_g)
+            run.it = it
+            if run.test and self.exact and it > self.steps:   # Newton-SQP steps after a rejection
+                r, run.J = self._exact_step(run.z, p, lbx, ubx, lbg, ubg, run.lam_g)
                 if r is None:     # indefinite, "contraction": the iterate judged by Bock's test
-                    it, indefinite = it - 1, True
-                    r_last = self.residual(z, p, lbg, ubg)
-                    accepted = r_last <= bound0
-                    self.contraction_accepted += int(accepted)
-                    bound = bound0
-                    break
+                    run.it, run.indefinite = it - 1, True
+                    run.r_last = self.residual(run.z, p, lbg, ubg)
+                    run.accepted = run.r_last <= bound0
+                    self.contraction_accepted += int(run.accepted)
+                    run.bound = bound0
+                    return
             else:
-                r, J = step(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
+                r, run.J = step(run.z, p, lbx, ubx, lbg, ubg, run.lam_x, run.lam_g)
             dz = r["x"]
             qs = self._last_qp.stats()
             if not (qs.get("success", False) and np.all(np.isfinite(dz))):
-                status, qp_ok = f"QP failed: {qs.get('return_status', '?')}", False
-                break
-            z = z + dz
-            lam_x, lam_g = r["lam_x"], r["lam_a"]
+                run.status, run.qp_ok = f"QP failed: {qs.get('return_status', '?')}", False
+                return
+            run.z = run.z + dz
+            run.lam_x, run.lam_g = r["lam_x"], r["lam_a"]
             if np.max(np.abs(dz), initial=0.0) <= self.tol:
-                status, ok = "converged", True
-                break
-            if test and it >= self.steps:   # the acceptance test at the iterate after step it
-                if kkt:
-                    r_last = self.kkt(z, p, lbx, ubx, lbg, ubg, lam_x, lam_g)
+                run.status, run.ok = "converged", True
+                return
+            if run.test and it >= self.steps:   # the acceptance test at the iterate after step it
+                if run.kkt:
+                    run.r_last = self.kkt(run.z, p, lbx, ubx, lbg, ubg, run.lam_x, run.lam_g)
                     if it == self.steps:
-                        self.kkt_values.append(r_last)
+                        self.kkt_values.append(run.r_last)
                 else:
-                    r_last = self.residual(z, p, lbg, ubg)
-                accepted = r_last <= bound
-                if accepted:
-                    break
+                    run.r_last = self.residual(run.z, p, lbg, ubg)
+                run.accepted = run.r_last <= run.bound
+                if run.accepted:
+                    return
                 if it == self.steps:
                     self.rejected += 1
-        if test and it > self.steps:
-            self.extra_iterations += it - self.steps
-        if test and qp_ok and not ok and not accepted:
-            status = (f"not accepted: {'KKT' if kkt and not indefinite else 'constraint'} "
-                      f"residual {r_last:.3g} > {bound:.3g} after {it} Gauss-Newton steps"
-                      + (" (reduced Hessian indefinite)" if indefinite else ""))
-        elif single_step and qp_ok and not ok:
-            status, ok = "real-time iteration", True
-        if ok and self.guard is not None and self._on_guarded_bound(z, lbx, ubx):
-            self.guarded += 1
-            status, ok = "guarded bound active", False
-        self._stats = {"success": ok, "iter_count": it, "return_status": status}
-        return {"x": z, "f": float(J), "lam_x": lam_x, "lam_g": lam_g}
-
 
     def _on_guarded_bound(self, z, lbx, ubx) -> bool:
         """True when a guarded variable (``guard``) of the iterate z lies within ``guard_tol``
@@ -262,12 +285,12 @@ class RTISolver:
         z, lam_x, lam_g = (np.asarray(v, float).reshape(-1) for v in (z, lam_x, lam_g))
         lbx, ubx, lbg, ubg = (np.asarray(v, float).reshape(-1) for v in (lbx, ubx, lbg, ubg))
         stat = gl + lam_x
-        sign = max(_wrong_sign(lam_x, lbx, ubx), _wrong_sign(lam_g, lbg, ubg))
+        sign = max(wrong_sign(lam_x, lbx, ubx), wrong_sign(lam_g, lbg, ubg))
         dual = max(float(np.max(np.abs(stat), initial=0.0)), sign)
         primal = max(float(np.max(np.maximum(lbg - gv, gv - ubg), initial=0.0)),
                      float(np.max(np.maximum(lbx - z, z - ubx), initial=0.0)), 0.0)
-        cg, ineq = _complementarity(lam_g, gv, lbg, ubg)
-        cx, _ = _complementarity(lam_x, z, lbx, ubx)
+        cg, ineq = complementarity(lam_g, gv, lbg, ubg)
+        cx, _ = complementarity(lam_x, z, lbx, ubx)
         compl = float(np.max(np.concatenate([cg, cx]), initial=0.0))
         s_max = 100.0
         s_d = max(s_max, (np.abs(lam_g).sum() + np.abs(lam_x).sum())
@@ -344,6 +367,33 @@ class RTISolver:
                  "lam_a": np.array(lam_g).reshape(-1)}, float(J))
 
 
+def _check_options(bound_push, accept_hessian: str, accept_indefinite: str, condense,
+                   accept_kkt) -> None:
+    """ValueError for an RTISolver option out of its range or a combination it cannot run."""
+    if bound_push not in (None, False) and not 0.0 < float(bound_push) <= 0.5:
+        raise ValueError(f"rti bound_push must be in (0, 0.5] (IPOPT's bound_frac range), "
+                         f"got {bound_push!r}")
+    if accept_hessian not in ("gauss-newton", "exact"):
+        raise ValueError(f"accept_hessian must be 'gauss-newton' or 'exact', "
+                         f"got {accept_hessian!r}")
+    if accept_indefinite not in ("gauss-newton", "contraction"):
+        raise ValueError(f"accept_indefinite must be 'gauss-newton' or 'contraction', "
+                         f"got {accept_indefinite!r}")
+    if accept_hessian == "exact" and (condense is None or accept_kkt is None):
+        raise ValueError("accept_hessian = 'exact' needs condense and accept_kkt")
+
+
+def _qp_options(qpsol: str, qpsol_options: dict | None, sparse: bool) -> dict:
+    """The conic options: quiet defaults of the known plugins, then the scenario's own."""
+    opts = {"error_on_fail": False}
+    opts.update({"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+                 "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
+                                   "max_iter": 20000, "polish": True}},
+                 "qpoases": {"printLevel": "none", "sparse": sparse}}.get(qpsol, {}))
+    opts.update(qpsol_options or {})
+    return opts
+
+
 def push_from_bounds(z, lb, ub, kappa: float) -> np.ndarray:
     """z (n,) moved into the interior of [lb, ub] as IPOPT moves its starting point
     (Waechter and Biegler 2006, Math. Program. 106:25-57, sec. 3.6; options bound_push =
@@ -361,98 +411,3 @@ def push_from_bounds(z, lb, ub, kappa: float) -> np.ndarray:
     lo[fl] = lb[fl] + pl[fl]             # only finite sides: no inf - inf
     hi[fu] = ub[fu] - pu[fu]
     return np.clip(z, lo, hi)
-
-
-def _wrong_sign(lam, lb, ub) -> float:
-    """Largest multiplier of the wrong sign for its bounds: lam > 0 with no upper bound,
-    lam < 0 with no lower bound (CasADi's signs)."""
-    up = np.where(np.isinf(ub), np.maximum(lam, 0.0), 0.0)
-    lo = np.where(np.isinf(lb), np.maximum(-lam, 0.0), 0.0)
-    return float(np.max(np.maximum(up, lo), initial=0.0))
-
-
-def _complementarity(lam, v, lb, ub):
-    """|lam+ (ub - v)| + |lam- (v - lb)| per inequality row (lb < ub; infinite sides count 0),
-    and the mask of those rows."""
-    ineq = lb < ub
-    dup = np.where(np.isfinite(ub), ub - v, 0.0)
-    dlo = np.where(np.isfinite(lb), v - lb, 0.0)
-    c = np.abs(np.maximum(lam, 0.0) * dup) + np.abs(np.maximum(-lam, 0.0) * dlo)
-    return c[ineq], ineq
-
-
-class _Condensing:
-    """Condensing of the Gauss-Newton QP (Bock and Plitt 1984; Diehl et al. 2005, sec. 4): the
-    states ``ix`` of the decision vector are eliminated through the equality rows ``eq`` of the
-    linearised constraints (the dynamics: A_eq,x dx + A_eq,u du = -g_eq, A_eq,x square and
-    invertible), dx = M du + m, leaving a dense QP in the remaining variables ``iu`` whose
-    general constraints are the other constraint rows and the finite bounds of the eliminated
-    states.  ``expand`` maps its solution back: dz, the bound multipliers, and the equality
-    rows' multipliers from the stationarity of the full QP in dx.  One CasADi MX function each
-    (the sparse QR of A_eq,x in CasADi's linear solver, no Python loops over stages)."""
-
-    def __init__(self, lin: ca.Function, nz: int, n_p: int, ng: int, ix, eq):
-        self.lin, self.nz, self.n_p, self.ng = lin, nz, n_p, ng
-        self.ix = np.asarray(ix, int)
-        self.eq = np.asarray(eq, int)
-        if self.ix.size != self.eq.size:
-            raise ValueError("condensing needs as many equality rows as eliminated variables")
-        self.iu = np.setdiff1d(np.arange(nz), self.ix)
-        self.ineq = np.setdiff1d(np.arange(ng), self.eq)
-        self.finite = None
-
-    def build(self, finite: np.ndarray, reuse: bool = False) -> None:
-        """The MX functions for the eliminated states whose bounds are finite (``finite``).
-        reuse: ``condense`` also returns P, q and the linearisation (grad, A, H), which
-        ``expand`` then takes instead of evaluating the linearisation again (for the costlier
-        exact-Hessian linearisation)."""
-        self.finite, self.reuse = finite.copy(), reuse
-        ix, iu, eq, ineq = (list(map(int, v)) for v in (self.ix, self.iu, self.eq, self.ineq))
-        fin = [ix[k] for k in np.flatnonzero(finite)]
-        z, p = ca.MX.sym("z", self.nz), ca.MX.sym("p", self.n_p)
-        lbx, ubx = ca.MX.sym("lbx", self.nz), ca.MX.sym("ubx", self.nz)
-        lbg, ubg = ca.MX.sym("lbg", self.ng), ca.MX.sym("ubg", self.ng)
-        grad, gv, A, H, J = self.lin(z, p)
-        Ax, Au = A[eq, ix], A[eq, iu]
-        M = -ca.solve(Ax, Au, "qr")                       # dx = M du + m
-        m = ca.solve(Ax, lbg[eq] - gv[eq], "qr")          # equality rows: lbg = ubg
-        P = ca.MX(self.nz, len(iu))
-        P[iu, :] = ca.MX.eye(len(iu))
-        P[ix, :] = M
-        q = ca.MX(self.nz, 1)
-        q[ix] = m
-        Hc = ca.densify(ca.mtimes([P.T, H, P]))
-        gc = ca.densify(ca.mtimes(P.T, ca.mtimes(H, q) + grad))
-        rows = ca.densify(ca.vertcat(ca.mtimes(A[ineq, :], P), P[fin, :]))
-        off = ca.vertcat(ca.mtimes(A[ineq, :], q), q[fin])
-
-        def col(v, idx):                                  # v[idx], (0, 1) when idx is empty
-            return v[idx] if idx else ca.MX(0, 1)
-        lo = ca.vertcat(col(lbg, ineq) - col(gv, ineq), col(lbx, fin) - col(z, fin)) - off
-        hi = ca.vertcat(col(ubg, ineq) - col(gv, ineq), col(ubx, fin) - col(z, fin)) - off
-        self.condense = ca.Function("rti_condense", [z, p, lbx, ubx, lbg, ubg],
-                                    [Hc, gc, rows, lo, hi, J] + ([P, q, grad, A, H] if reuse
-                                                                 else []))
-        self.hc_sparsity, self.rows_sparsity = Hc.sparsity(), rows.sparsity()
-        du, lam_rows = ca.MX.sym("du", len(iu)), ca.MX.sym("lam_rows", rows.size1())
-        lam_u = ca.MX.sym("lam_u", len(iu))
-        if reuse:                  # the condensing's P, q and linearisation as inputs
-            P, q = ca.MX.sym("P", P.sparsity()), ca.MX.sym("q", q.sparsity())
-            grad, A, H = (ca.MX.sym(n, v.sparsity()) for n, v in (("grad", grad), ("A", A),
-                                                                  ("H", H)))
-            Ax = A[eq, ix]
-        dz = ca.mtimes(P, du) + q
-        lam_x = ca.MX(self.nz, 1)
-        lam_x[iu] = lam_u
-        if fin:
-            lam_x[fin] = lam_rows[len(ineq):]
-        lam_g = ca.MX(self.ng, 1)
-        # stationarity in dx: H dz + grad + A' lam_g + lam_x = 0, solved for the equality rows
-        if ineq:
-            lam_g[ineq] = lam_rows[:len(ineq)]
-            rest = ca.mtimes(H, dz) + grad + ca.mtimes(A[ineq, :].T, lam_rows[:len(ineq)]) + lam_x
-        else:
-            rest = ca.mtimes(H, dz) + grad + lam_x
-        lam_g[eq] = -ca.solve(Ax.T, rest[ix], "qr")
-        ins = [P, q, grad, A, H] if reuse else [z, p, lbg]
-        self.expand = ca.Function("rti_expand", ins + [du, lam_rows, lam_u], [dz, lam_x, lam_g])

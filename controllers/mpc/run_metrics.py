@@ -1,5 +1,18 @@
 """The run metrics of an ``NMPCController`` (``metrics()``): solver figures, the prediction errors
-of the first and last fifth of the run, the gate's gains and the training losses."""
+of the first and last fifth of the run, the gate's gains and the training losses.
+
+Keys: n_solves, solver_failures, solver_rescues (rti also rti_rejected, rti_extra_iterations; with
+accept_kkt rti_kkt_median / rti_kkt_p95, the KKT residual after the first step, and with
+accept_hessian = "exact" rti_indefinite, rti_contraction_accepted), solve_time_median_ms,
+solve_time_p95_ms, mean_iterations, prediction_error_first / _last (RMS over windows ending in the
+first / last fifth of the run), prediction_error_untrained_last (same windows, reference model
+alone), with a gate prediction_error_network_last (same windows, the network's own prediction,
+used or not), gate_gain_mean / gate_gain_mean_last (the gain the windows were flown with: whole
+run / last fifth) and gate_open_fraction (windows with g > 0), q_scaled_mean_<state> (with
+scheduled weights: the mean over the solves of each weight times x_scale^2), their ratios to the
+error a defect of the measured size makes over one window (``*_rel``, see ``metrics``),
+training_loss_first / _last.
+"""
 from __future__ import annotations
 
 import math

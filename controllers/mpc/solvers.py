@@ -41,48 +41,60 @@ def make_solver(solver: str, nlp: dict, opts: dict, *, max_iter: int | None = No
     if solver != "rti":
         opts.pop("rti", None)
     if solver == "ipopt":
-        plain = _nlpsol(jit, "ipopt", nlp, _ipopt_options(
-            {**opts, "ipopt": dict(opts.get("ipopt", {}))}, max_iter, time_budget_s))
-        if warm_start == "primal":
-            return plain
-        # the shifted multipliers too (see shift); a failed warm solve is re-solved plainly
-        warm = {**opts, "ipopt": {**WARM_IPOPT, **opts.get("ipopt", {})}}
-        return RescuedSolver(_nlpsol(jit, "ipopt", nlp, _ipopt_options(
-            warm, max_iter, time_budget_s)), plain)
+        return _ipopt_solver(nlp, opts, max_iter, time_budget_s, warm_start, jit)
     if solver == "sqp":
         return _nlpsol(jit, "sqpmethod", nlp, _sqp_options(opts, max_iter))
     if solver == "rti":
-        o = dict(opts.pop("rti", {}))
-        ip = {"ipopt": opts.pop("ipopt", {})}
-        o.update(opts)
-        rescue, rescue_jit = o.pop("rescue", "ipopt"), bool(o.pop("rescue_jit", False))
-        if rescue not in ("ipopt", None):
-            raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
-        rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
-                        qpsol_options=o.pop("qpsol_options", None),
-                        max_iter=50 if max_iter is None else int(max_iter),
-                        tol=float(o.pop("tol", 1e-9)), jit=jit,
-                        steps=int(o.pop("steps", 1)),
-                        accept=None if (a := o.pop("accept", RTI_ACCEPT)) in (None, False)
-                        else float(a), accept_tol=float(o.pop("accept_tol", 1e-8)),
-                        accept_steps=int(o.pop("accept_steps", 2)),
-                        accept_kkt=None if (k := o.pop("accept_kkt", None)) in (None, False)
-                        else float(k),
-                        accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
-                        accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
-                        bound_push=o.pop("bound_push", None),
-                        guard=guard_indices(o.pop("guard", None), variables or {}),
-                        condense=condense_layout if o.pop("condense", False) else None)
-        if rescue is None:
-            return rti
-        # the rescue solves few samples: compiling its NLP (minutes) pays only when asked
-        return RescuedSolver(rti, _nlpsol(jit and rescue_jit, "ipopt", nlp, _ipopt_options(
-            ip, max_iter, time_budget_s)))
+        return _rti_solver(nlp, opts, max_iter, time_budget_s, jit, condense_layout, variables)
     if solver == "fatrop":
         # fatrop's structure detection needs explicit stage dynamics x_{k+1} = F(x_k, u_k);
         # the implicit mid-point residual couples x_{k+1} non-linearly: stage form only.
         return fatrop_solver(nlp, opts, max_iter=max_iter, jit=jit, **(fatrop_layout or {}))
     raise ValueError(f"unknown solver '{solver}'; choose ipopt, sqp, rti or fatrop")
+
+
+def _ipopt_solver(nlp: dict, opts: dict, max_iter, time_budget_s, warm_start: str, jit: bool):
+    """IPOPT; with a "primal-dual" warm start also from the shifted multipliers (see shift),
+    a failed warm solve re-solved plainly."""
+    plain = _nlpsol(jit, "ipopt", nlp, _ipopt_options(
+        {**opts, "ipopt": dict(opts.get("ipopt", {}))}, max_iter, time_budget_s))
+    if warm_start == "primal":
+        return plain
+    warm = {**opts, "ipopt": {**WARM_IPOPT, **opts.get("ipopt", {})}}
+    return RescuedSolver(_nlpsol(jit, "ipopt", nlp, _ipopt_options(
+        warm, max_iter, time_budget_s)), plain)
+
+
+def _rti_solver(nlp: dict, opts: dict, max_iter, time_budget_s, jit: bool, condense_layout,
+                variables: dict | None):
+    """``RTISolver`` from the ``rti`` options table (and the top-level options), rescued by a
+    plain IPOPT (``ipopt`` table) unless ``rescue = none``."""
+    o = dict(opts.pop("rti", {}))
+    ip = {"ipopt": opts.pop("ipopt", {})}
+    o.update(opts)
+    rescue, rescue_jit = o.pop("rescue", "ipopt"), bool(o.pop("rescue_jit", False))
+    if rescue not in ("ipopt", None):
+        raise ValueError(f"solver_options.rescue must be 'ipopt' or none, got {rescue!r}")
+    rti = RTISolver(nlp, qpsol=o.pop("qpsol", "qrqp"),
+                    qpsol_options=o.pop("qpsol_options", None),
+                    max_iter=50 if max_iter is None else int(max_iter),
+                    tol=float(o.pop("tol", 1e-9)), jit=jit,
+                    steps=int(o.pop("steps", 1)),
+                    accept=None if (a := o.pop("accept", RTI_ACCEPT)) in (None, False)
+                    else float(a), accept_tol=float(o.pop("accept_tol", 1e-8)),
+                    accept_steps=int(o.pop("accept_steps", 2)),
+                    accept_kkt=None if (k := o.pop("accept_kkt", None)) in (None, False)
+                    else float(k),
+                    accept_hessian=str(o.pop("accept_hessian", "gauss-newton")),
+                    accept_indefinite=str(o.pop("accept_indefinite", "gauss-newton")),
+                    bound_push=o.pop("bound_push", None),
+                    guard=guard_indices(o.pop("guard", None), variables or {}),
+                    condense=condense_layout if o.pop("condense", False) else None)
+    if rescue is None:
+        return rti
+    # the rescue solves few samples: compiling its NLP (minutes) pays only when asked
+    return RescuedSolver(rti, _nlpsol(jit and rescue_jit, "ipopt", nlp, _ipopt_options(
+        ip, max_iter, time_budget_s)))
 
 
 def guard_indices(names, variables: dict):

@@ -51,6 +51,30 @@ def nmpc_problem(model, horizon_steps, dt, control_steps=None, Q=None, R=None, P
     return cls(model, horizon_steps, dt, control_steps, Q, R, P, solver=solver, **kw)
 
 
+class _StageRows:
+    """The stage NLP as it grows: decision variables ``z`` with bounds, constraint rows ``g``
+    with bounds and equality flags ``eq``, path rows per stage ``ng``, the unscaled trajectories
+    ``X``, ``U`` and the objective ``J``."""
+
+    def __init__(self):
+        self.z, self.lbz, self.ubz = [], [], []
+        self.g, self.lbg, self.ubg, self.eq = [], [], [], []
+        self.ng: list[int] = []
+        self.X, self.U = [], []
+        self.J = 0
+
+    def variables(self, symbols, lower, upper) -> None:
+        self.z += symbols
+        self.lbz += lower
+        self.ubz += upper
+
+    def add(self, expr, lo, hi, equality: bool) -> None:
+        self.g.append(expr)
+        self.lbg.append(lo)
+        self.ubg.append(hi)
+        self.eq.extend([equality] * expr.numel())
+
+
 class StageProblem(TranscriptionProblem):
     """The transcription NLP in explicit-stage form, solved by fatrop; see the module docstring."""
 
@@ -61,72 +85,66 @@ class StageProblem(TranscriptionProblem):
             # libfatrop 1.1.8 (CasADi 3.8) has no warm_start_init_point: a primal guess only
             raise ValueError("solver 'fatrop' takes a primal warm start only: use "
                              "warm_start = 'primal'")
-        m, N, Nc, dt = self.model, self.N, self.Nc, self.dt
-        nx, nu = self.nx, self.nu
-        xs, us = ca.DM(m.x_scale), ca.DM(m.u_scale)
-        x0, w, xr, ur, up, pm, params = self._parameter_symbols()
-        net = self.defect
-        rate_bounded = bool(np.any(np.isfinite(m.du_lb)) or np.any(np.isfinite(m.du_ub)))
-        inf_x, inf_u = np.full(nx, np.inf), np.full(nu, np.inf)
-
-        z, lbz, ubz = [], [], []
-        g, lbg, ubg, eq = [], [], [], []
-        ng = []
-        X, U = [], []
-        J = 0
-
-        def add(expr, lo, hi, equality):
-            g.append(expr); lbg.append(lo); ubg.append(hi)
-            eq.extend([equality] * expr.numel())
-
+        m, N, nx, nu = self.model, self.N, self.nx, self.nu
+        symbols = self._parameter_symbols()
+        xr, params = symbols[2], symbols[6]
+        rows = _StageRows()
         Xs = ca.SX.sym("x_0", nx)
         Vs = ca.SX.sym("v_0", nu)
         self._stage = 2 * (nx + nu)          # variables of stages 0..N-1 (x, v, u, xm)
         for k in range(N):
-            Us, Ms = ca.SX.sym(f"u_{k}", nu), ca.SX.sym(f"xm_{k}", nx)
-            z += [Xs, Vs, Us, Ms]
-            xb = (-inf_x, inf_x) if k == 0 else (m.x_lb / m.x_scale, m.x_ub / m.x_scale)
-            lbz += [xb[0], -inf_u, m.u_lb / m.u_scale, -inf_x]
-            ubz += [xb[1], inf_u, m.u_ub / m.u_scale, inf_x]
-            xk, vk, uk, xm = Xs * xs, Vs * us, Us * us, Ms * xs
-            X.append(xk); U.append(uk)
-            Xn, Vn = ca.SX.sym(f"x_{k + 1}", nx), ca.SX.sym(f"v_{k + 1}", nu)
-            # dynamics x_{k+1} - F(s_k, c_k) (scaled), then the stage's path constraints
-            add(ca.vertcat(Xn - (2 * Ms - Xs), Vn - Us), np.zeros(nx + nu), np.zeros(nx + nu),
-                True)
-            n0 = len(eq)
-            if k == 0:
-                add(ca.vertcat((xk - x0) / xs, (vk - up) / us), np.zeros(nx + nu),
-                    np.zeros(nx + nu), True)
-            xdot = 2 * (xm - xk) / dt
-            fk = m.f(xm, uk, w)
-            if net is not None:
-                fk = fk + net.defect_full(xdot, xm, uk, pm)
-            add((xm - xk - dt / 2 * fk) / xs, np.zeros(nx), np.zeros(nx), True)
-            if k >= Nc:
-                add((uk - vk) / us, np.zeros(nu), np.zeros(nu), True)
-            elif rate_bounded:
-                add((uk - vk) / dt / us, m.du_lb / m.u_scale, m.du_ub / m.u_scale, False)
-            ng.append(len(eq) - n0)
-            J += self._stage_cost(xm, uk, k, xr, ur)
-            Xs, Vs = Xn, Vn
-        z += [Xs, Vs]
-        lbz += [m.x_lb / m.x_scale, -inf_u]
-        ubz += [m.x_ub / m.x_scale, inf_u]
-        X.append(Xs * xs)
-        ng.append(0)
-        J += self._terminal_cost(X[N], xr)
+            Xs, Vs = self._add_stage(rows, k, Xs, Vs, symbols)
+        rows.variables([Xs, Vs], [m.x_lb / m.x_scale, -np.full(nu, np.inf)],
+                       [m.x_ub / m.x_scale, np.full(nu, np.inf)])
+        rows.X.append(Xs * ca.DM(m.x_scale))
+        rows.ng.append(0)
+        rows.J += self._terminal_cost(rows.X[N], xr)
 
-        Z, G = ca.vertcat(*z), ca.vertcat(*g)
+        Z, G = ca.vertcat(*rows.z), ca.vertcat(*rows.g)
         self._nz = Z.numel()
-        self._lbz, self._ubz = np.concatenate(lbz), np.concatenate(ubz)
-        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self._traj = ca.Function("traj", [Z, params], [ca.horzcat(*X).T, ca.horzcat(*U).T, J])
+        self._lbz, self._ubz = np.concatenate(rows.lbz), np.concatenate(rows.ubz)
+        self._lbg, self._ubg = np.concatenate(rows.lbg), np.concatenate(rows.ubg)
+        self._traj = ca.Function("traj", [Z, params],
+                                 [ca.horzcat(*rows.X).T, ca.horzcat(*rows.U).T, rows.J])
         self._g = ca.Function("stage_g", [Z, params], [G])
-        nlp = self.nlp = {"x": Z, "p": params, "f": J, "g": G}
+        nlp = self.nlp = {"x": Z, "p": params, "f": rows.J, "g": G}
         self._solver = make_solver(solver, nlp, dict(opts), max_iter=max_iter, jit=self.jit,
-                                   fatrop_layout={"N": N, "nx": nx, "nu": nu, "ng": ng,
-                                                  "equality": eq})
+                                   fatrop_layout={"N": N, "nx": nx, "nu": nu, "ng": rows.ng,
+                                                  "equality": rows.eq})
+
+    def _add_stage(self, rows: "_StageRows", k: int, Xs, Vs, symbols):
+        """Stage k's variables (x_k, v_k, u_k, xm_k), its dynamics to the next stage, its path
+        constraints and its cost into ``rows``; the next stage's state symbols (x_{k+1}, v_{k+1})."""
+        m, nx, nu, dt = self.model, self.nx, self.nu, self.dt
+        x0, w, xr, ur, up, pm, _ = symbols
+        xs, us = ca.DM(m.x_scale), ca.DM(m.u_scale)
+        inf_x, inf_u = np.full(nx, np.inf), np.full(nu, np.inf)
+        Us, Ms = ca.SX.sym(f"u_{k}", nu), ca.SX.sym(f"xm_{k}", nx)
+        xb = (-inf_x, inf_x) if k == 0 else (m.x_lb / m.x_scale, m.x_ub / m.x_scale)
+        rows.variables([Xs, Vs, Us, Ms], [xb[0], -inf_u, m.u_lb / m.u_scale, -inf_x],
+                       [xb[1], inf_u, m.u_ub / m.u_scale, inf_x])
+        xk, vk, uk, xm = Xs * xs, Vs * us, Us * us, Ms * xs
+        rows.X.append(xk)
+        rows.U.append(uk)
+        Xn, Vn = ca.SX.sym(f"x_{k + 1}", nx), ca.SX.sym(f"v_{k + 1}", nu)
+        # dynamics x_{k+1} - F(s_k, c_k) (scaled), then the stage's path constraints
+        rows.add(ca.vertcat(Xn - (2 * Ms - Xs), Vn - Us), np.zeros(nx + nu), np.zeros(nx + nu), True)
+        n0 = len(rows.eq)
+        if k == 0:
+            rows.add(ca.vertcat((xk - x0) / xs, (vk - up) / us), np.zeros(nx + nu),
+                     np.zeros(nx + nu), True)
+        xdot = 2 * (xm - xk) / dt
+        fk = m.f(xm, uk, w)
+        if self.defect is not None:
+            fk = fk + self.defect.defect_full(xdot, xm, uk, pm)
+        rows.add((xm - xk - dt / 2 * fk) / xs, np.zeros(nx), np.zeros(nx), True)
+        if k >= self.Nc:
+            rows.add((uk - vk) / us, np.zeros(nu), np.zeros(nu), True)
+        elif bool(np.any(np.isfinite(m.du_lb)) or np.any(np.isfinite(m.du_ub))):  # rate bounded
+            rows.add((uk - vk) / dt / us, m.du_lb / m.u_scale, m.du_ub / m.u_scale, False)
+        rows.ng.append(len(rows.eq) - n0)
+        rows.J += self._stage_cost(xm, uk, k, xr, ur)
+        return Xn, Vn
 
     # --- guesses and checks -------------------------------------------------------------------
     def stage_vector(self, x, u, u_prev) -> np.ndarray:
