@@ -173,7 +173,7 @@ class CTOPlanner:
 
     # --- NLP ----------------------------------------------------------------------------------
     def _build(self):
-        s, m, p = self.s, self.model, self.params
+        s, m = self.s, self.model
         N = s.intervals
         dt = s.horizon / N
         self.dt = dt
@@ -184,8 +184,6 @@ class CTOPlanner:
         hh = ca.SX.sym("h_hover")
         pm = ca.SX.sym("p_m", self.n_p)
         P = ca.vertcat(x0, u0, hh, pm)
-        preq = rc.output_function(p)
-        i_preq = list(rc.outputs(ca.SX.sym("x", 8), ca.SX.sym("u", 2), p)).index("P_req")
 
         Xs = ca.SX.sym("X", nx, N)       # x_1..x_N (scaled)
         Us = ca.SX.sym("U", nu, N)       # u_0..u_{N-1} (scaled)
@@ -195,22 +193,47 @@ class CTOPlanner:
         g, lbg, ubg = [], [], []
         J = hh - h_low
         g.append(x0[1] - h_low); lbg.append(0.0); ubg.append(np.inf)   # the freeze's end too
-        on = p.omega_nominal
-        for k in range(N):
+        for rate_cost in self._path_rows(g, lbg, ubg, X, U, u0, pm, h_low, dt):
+            J += rate_cost
+        # terminal conditions, softened by slacks sl >= 0 with an exact (L1) penalty so that the
+        # iteration can go on from an infeasible plan; Plan.extra["terminal_slack"] reports them
+        sl = ca.SX.sym("slack", 5)
+        J += s.slack_weight * ca.dot(ca.DM([1.0, 1.0, 10.0, 100.0, 1.0]), sl)
+        self._terminal_rows(g, lbg, ubg, X, sl, dt)
+        z = ca.vertcat(ca.vec(Xs), ca.vec(Us), h_low, sl)
+        self._lbz, self._ubz = self._variable_bounds(N)
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        self._nX, self._nU = nx * N, nu * N
+        self.N = N
+        nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
+        ip = {"print_level": 0, "sb": "yes", "tol": float(s.tol), "acceptable_tol": 10 * float(s.tol),
+              "max_iter": int(s.max_iter), "mu_strategy": "adaptive"}
+        self._solver = ca.nlpsol("cto_plan", "ipopt", nlp,
+                                 {"print_time": False, "ipopt": ip, "error_on_fail": False})
+
+    def _path_rows(self, g, lbg, ubg, X, U, u0, pm, h_low, dt):
+        """Interval k's rows into g, lbg, ubg (mid-point dynamics, control rates, required power
+        <= power_max, height above h_low); yields each interval's control-rate cost in order."""
+        s, m, nx = self.s, self.model, self.model.nx
+        xs, us = np.asarray(m.x_scale), np.asarray(m.u_scale)
+        preq = rc.output_function(self.params)
+        i_preq = list(rc.outputs(ca.SX.sym("x", 8), ca.SX.sym("u", 2), self.params)).index("P_req")
+        for k in range(s.intervals):
             g.append(midpoint_defect(lambda xm, u_, w_: self.f_p(xm, u_, pm),
                                      X[k], X[k + 1], U[k], None, dt) / xs)
             lbg += [0.0] * nx; ubg += [0.0] * nx
             u_before = u0 if k == 0 else U[k - 1]
             rate = (U[k] - u_before) / dt
             g.append(rate / us); lbg += list(m.du_lb / us); ubg += list(m.du_ub / us)
-            J += s.rate_weight * dt * ca.sumsqr(rate / us)
+            yield s.rate_weight * dt * ca.sumsqr(rate / us)
             xm = 0.5 * (X[k] + X[k + 1])
             g.append(preq(xm, U[k])[i_preq] / s.power_max); lbg.append(-np.inf); ubg.append(1.0)
             g.append(X[k + 1][1] - h_low); lbg.append(0.0); ubg.append(np.inf)
-        # terminal conditions, softened by slacks sl >= 0 with an exact (L1) penalty so that the
-        # iteration can go on from an infeasible plan; Plan.extra["terminal_slack"] reports them
-        sl = ca.SX.sym("slack", 5)
-        J += s.slack_weight * ca.dot(ca.DM([1.0, 1.0, 10.0, 100.0, 1.0]), sl)
+
+    def _terminal_rows(self, g, lbg, ubg, X, sl, dt) -> None:
+        """The terminal conditions held over the last ``terminal_hold`` seconds (speed, climb
+        rate, pitch rate, rotor speed) and the final height, softened by the slacks ``sl``."""
+        s, N, on = self.s, self.s.intervals, self.params.omega_nominal
         n_hold = max(1, int(round(s.terminal_hold / dt)))
         for k in range(N - n_hold + 1, N + 1):
             xk = X[k]
@@ -222,24 +245,21 @@ class CTOPlanner:
             ubg += [np.inf, np.inf, np.inf, q_lim, np.inf, s.omega_final_max]
         g.append(X[N][1] - s.final_height_min - s.height_margin + sl[4])
         lbg.append(0.0); ubg.append(np.inf)
-        z = ca.vertcat(ca.vec(Xs), ca.vec(Us), h_low, sl)
+
+    def _variable_bounds(self, N: int):
+        """(lower, upper) of the decision vector (X, U scaled, h_low, slacks): the model's
+        bounds, never below the clearance height, the pitch within its settings."""
+        s, m = self.s, self.model
+        xs, us = np.asarray(m.x_scale), np.asarray(m.u_scale)
         xlb = np.array(m.x_lb, float).copy()
         xub = np.array(m.x_ub, float).copy()
         xlb[1] = max(xlb[1], s.clearance_height)       # never below the clearance height
         xlb[4] = math.radians(s.pitch_min_deg)
         xub[4] = math.radians(s.pitch_max_deg)
-        self._lbz = np.concatenate([np.tile(xlb / xs, N), np.tile(m.u_lb / us, N), [-np.inf],
-                                    np.zeros(5)])
-        self._ubz = np.concatenate([np.tile(xub / xs, N), np.tile(m.u_ub / us, N), [np.inf],
-                                    np.full(5, np.inf)])
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        self._nX, self._nU = nx * N, nu * N
-        self.N = N
-        nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        ip = {"print_level": 0, "sb": "yes", "tol": float(s.tol), "acceptable_tol": 10 * float(s.tol),
-              "max_iter": int(s.max_iter), "mu_strategy": "adaptive"}
-        self._solver = ca.nlpsol("cto_plan", "ipopt", nlp,
-                                 {"print_time": False, "ipopt": ip, "error_on_fail": False})
+        return (np.concatenate([np.tile(xlb / xs, N), np.tile(m.u_lb / us, N), [-np.inf],
+                                np.zeros(5)]),
+                np.concatenate([np.tile(xub / xs, N), np.tile(m.u_ub / us, N), [np.inf],
+                                np.full(5, np.inf)]))
 
     # --- freeze phase ---------------------------------------------------------------------------
     def freeze(self, x_hover, u_hover, p_m=None):
