@@ -255,12 +255,11 @@ class TurbineStateEstimator:
         self._prev_omega = self._prev_pitch = None
         self._notch: NotchFilter | None = None      # built at the first sample (settings)
 
-    def measure(self, t: float, inputs: Mapping[str, float], u_last: np.ndarray):
-        s, prm = self._settings(), self.prm
-        om_m = inputs["gen_speed"] / prm.gear_ratio
-        h = 0.0 if self._t is None else max(t - self._t, 0.0)
+    def _filter(self, s, inputs: Mapping[str, float], h: float, first: bool) -> None:
+        """The filtered rotor speed (notch, then low-pass), pitch, torque and tower-top
+        acceleration into ``self._f`` (the notch built at the first sample)."""
         f = self._f
-        first = f["omega"] is None
+        om_m = inputs["gen_speed"] / self.prm.gear_ratio
         if first and s.notch_frequency > 0:
             self._notch = NotchFilter(s.notch_frequency, s.notch_beta_num, s.notch_beta_den)
         if self._notch is not None:
@@ -269,6 +268,41 @@ class TurbineStateEstimator:
         f["pitch"] = _lowpass(f["pitch"], inputs["pitch"], h, s.pitch_corner)
         f["torque"] = _lowpass(f["torque"], inputs["gen_torque"], h, s.torque_corner)
         f["acc"] = _lowpass(f["acc"], inputs["tower_top_acc"], h, s.acc_corner)
+
+    def _estimate_wind(self, s, inputs: Mapping[str, float], x: np.ndarray, h: float,
+                       om_rate: float, u_last: np.ndarray) -> float:
+        """The wind estimate (m/s) after an interval h > 0: the flap observer and the tower's
+        integrated velocity and displacement advanced over it, then the EKF or the inversion of
+        the rotor equation (x's flap and tower-velocity entries are set on the way)."""
+        f, flap = self._f, self.flap
+        if flap is not None:      # over the interval just ended, with the last wind estimate
+            z = x.copy()
+            z[1], z[2] = (f["static"] or 0.0) + f["disp"], f["vel"]
+            if getattr(s, "flap_estimate", "observer") == "quasi_static":
+                flap.start(z, self.wind_estimate)
+            else:
+                flap.step(h, z, self.wind_estimate, f["acc"])
+            # the inversion sees the flap velocity as the tower's (free stream only)
+            x[6], x[7] = flap.q, (flap.qd if s.wind_free_stream else 0.0)
+        f["vel"] += h * (inputs["tower_top_acc"] - s.tower_leak * f["vel"])
+        f["disp"] += h * (f["vel"] - s.tower_leak * f["disp"])
+        # free stream: the rotor sees v - xdot_T, so v = (relative wind) + xdot_T
+        vel = f["vel"] if s.wind_free_stream else 0.0
+        if self.ekf is not None:
+            return self.ekf.update(h, f["omega"], f["pitch"], f["torque"]) + vel
+        d = 0.0 if self._defect is None else self._defect(
+            np.r_[x[0], (f["static"] or 0.0) + f["disp"], f["vel"], x[3:]], u_last)
+        x[2] = vel
+        return float(self._invert(x, om_rate - d, self.wind_estimate))
+
+    def measure(self, t: float, inputs: Mapping[str, float], u_last: np.ndarray):
+        """(x (nx,), xdot (nx,), w): the estimated state, its rates and the NLP disturbance at
+        t from the measured ``inputs`` (``input_names``) and the last applied control."""
+        s, prm = self._settings(), self.prm
+        h = 0.0 if self._t is None else max(t - self._t, 0.0)
+        f = self._f
+        first = f["omega"] is None
+        self._filter(s, inputs, h, first)
         om_rate = 0.0 if h <= 0 else (f["omega"] - self._prev_omega) / h
         p_rate = 0.0 if h <= 0 else (f["pitch"] - self._prev_pitch) / h
         x = np.zeros(self.model.nx)
@@ -283,26 +317,7 @@ class TurbineStateEstimator:
                 flap.start(x, v)
                 x[6] = flap.q
         elif h > 0:
-            if flap is not None:      # over the interval just ended, with the last wind estimate
-                z = x.copy()
-                z[1], z[2] = (f["static"] or 0.0) + f["disp"], f["vel"]
-                if getattr(s, "flap_estimate", "observer") == "quasi_static":
-                    flap.start(z, self.wind_estimate)
-                else:
-                    flap.step(h, z, self.wind_estimate, f["acc"])
-                # the inversion sees the flap velocity as the tower's (free stream only)
-                x[6], x[7] = flap.q, (flap.qd if s.wind_free_stream else 0.0)
-            f["vel"] += h * (inputs["tower_top_acc"] - s.tower_leak * f["vel"])
-            f["disp"] += h * (f["vel"] - s.tower_leak * f["disp"])
-            # free stream: the rotor sees v - xdot_T, so v = (relative wind) + xdot_T
-            vel = f["vel"] if s.wind_free_stream else 0.0
-            if self.ekf is not None:
-                v = self.ekf.update(h, f["omega"], f["pitch"], f["torque"]) + vel
-            else:
-                d = 0.0 if self._defect is None else self._defect(
-                    np.r_[x[0], (f["static"] or 0.0) + f["disp"], f["vel"], x[3:]], u_last)
-                x[2] = vel
-                v = float(self._invert(x, om_rate - d, self.wind_estimate))
+            v = self._estimate_wind(s, inputs, x, h, om_rate, u_last)
         else:
             v = self.wind_estimate
         self.wind_estimate = v
