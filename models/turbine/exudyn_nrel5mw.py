@@ -38,12 +38,13 @@ import numpy as np
 
 from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, polar_function
 from .elastic_data import DATA_DIR
+from .exudyn_loads import BladeElementLoads
+from .exudyn_outputs import EXTRA_OUTPUTS, turbine_outputs
 from .flexible_tree import build_tree, point_force_function, point_kinematics_function, rot_x, rot_y
 from .params import TurbineParams, nrel5mw
 
 B = 3
-EXTRA_OUTPUTS = ("tip_edge_disp_1", "tip_edge_disp_2", "tip_edge_disp_3",
-                 "root_edge_moment_1", "root_edge_moment_2", "root_edge_moment_3")
+__all__ = ["EXTRA_OUTPUTS", "FlexSettings", "FlexibleTurbine", "default_params"]
 
 
 @dataclass
@@ -69,8 +70,9 @@ def _sensor(mbs, obj, link, pos, kind):
         storeInternal=False, outputVariableType=getattr(exu.OutputVariableType, kind)))
 
 
-class FlexibleTurbine:
-    """The exudyn NREL 5-MW with BEM loads (see module docstring)."""
+class FlexibleTurbine(BladeElementLoads):
+    """The exudyn NREL 5-MW with BEM loads (see module docstring; the loads: ``BladeElementLoads``
+    of ``exudyn_loads``)."""
 
     def __init__(self, p: TurbineParams | None = None, settings: FlexSettings | None = None):
         import exudyn as exu
@@ -272,106 +274,6 @@ class FlexibleTurbine:
         self._given_acc = qdd is not None
         self._solver = None     # re-initialise from the new state
 
-    # --- aerodynamics ----------------------------------------------------------------------
-    def effective_wind(self, wind: float) -> float:
-        """The rotor-effective wind [m/s] of Øye's time constants, the tip-speed ratio and
-        ``wind_speed_out``: with a full field, its disk average at the sampling time
-        (``RotorWind.rotor_effective``); else ``wind``, the wind_speed input."""
-        field = getattr(self, "wind_field", None)
-        return float(wind) if field is None else field.rotor_effective(getattr(self, "_t_wind",
-                                                                               0.0))
-
-    def _wind_at(self, pos, wind, q):
-        """Free wind (global x) at the element positions (N, 3): shear and tower shadow."""
-        p = self.p
-        z = pos[:, 2]
-        field = getattr(self, "wind_field", None)   # rotor_sampling.RotorWind, set by the FMU
-        v = wind * (np.maximum(z, 1.0) / p.hub_height) ** q["shear_exp"] if field is None else \
-            field.sampler(getattr(self, "_t_wind", 0.0), pos[:, 1], z)
-        d_tw = p.tower_base_diameter + (p.tower_top_diameter - p.tower_base_diameter) * \
-            np.clip(z, 0.0, p.tower_height) / p.tower_height
-        x_up, y_lat = -pos[:, 0], pos[:, 1]
-        rr2 = np.maximum(x_up ** 2 + y_lat ** 2, 1e-6)
-        deficit = (d_tw / 2) ** 2 * (x_up ** 2 - y_lat ** 2) / rr2 ** 2
-        below = z < p.tower_height
-        return v * (1 - q["tower_shadow"] * np.where(below & (x_up > 0), deficit, 0.0))
-
-    def aero_loads(self, wind, q, induction=None):
-        """Element loads from the current deflected state.  Returns dict with p_n, p_t (N/m),
-        u_n_qs, u_t_qs, a, forces (N, 3) global, positions (N, 3)."""
-        N = self.geo.r.size
-        pos, vel, a_rot = self.kinematics()
-        pos, vel = pos[:N], vel[:N]
-        frames = [a_rot @ rb for rb in self.r_blade]
-        ne = self.p.blade.r.size
-        n_b = np.repeat(np.array([f[:, 0] for f in frames]), ne, axis=0)
-        t_b = -np.repeat(np.array([f[:, 1] for f in frames]), ne, axis=0)   # motion direction
-        w = -vel
-        w[:, 0] += self._wind_at(pos, wind, q)
-        v0n = np.einsum("ij,ij->i", w, n_b)
-        v_tan = -np.einsum("ij,ij->i", w, t_b)
-        om = v_tan / self.geo.rp
-        u_n, u_t = induction if induction is not None else (self.u_n, self.u_t)
-        th = self.pitch_state[0]
-        if self.s.blade_torsion:
-            th = th - self.elastic_twist()
-        out = self._aero_fn(v0n, om, th, u_n, u_t, q["ice"], q["air_density"])
-        pn, pt, unq, utq, a, alpha = (np.array(o).ravel() for o in out)
-        forces = (pn * self.geo.dr)[:, None] * n_b + (pt * self.geo.dr)[:, None] * t_b
-        e = {"p_n": pn, "p_t": pt, "u_n_qs": unq, "u_t_qs": utq, "a": a, "forces": forces,
-             "positions": pos, "v0n": v0n, "alpha": alpha}
-        if self.s.blade_torsion:
-            geo = self.geo
-            w2 = (v0n - u_n) ** 2 + (om * geo.rp + u_t) ** 2
-            cm = np.empty(N)
-            for i, tab in enumerate(self._cm):
-                sel = geo.airfoil == i
-                cm[sel] = np.interp(np.degrees(alpha[sel]), tab[:, 0], tab[:, 1])
-            m_ac = 0.5 * q["air_density"] * w2 * geo.chord ** 2 * cm * geo.dr   # N m, nose up
-            ang = geo.twist + th                    # chord angle from the rotor plane
-            le = np.cos(ang)[:, None] * t_b - np.sin(ang)[:, None] * n_b   # towards the LE
-            z_b = np.repeat(np.array([f[:, 2] for f in frames]), ne, axis=0)
-            e["points"] = pos + self._ac[:, None] * le          # aerodynamic centres
-            e["torques"] = m_ac[:, None] * z_b
-            e["cm"] = cm
-        return e
-
-    def _apply_loads(self, e):
-        """Element forces F_e at the points p_e of their links, as exudyn link forces/torques.
-
-        exudyn 1.13.6's ObjectKinematicTree acts as if ``linkForces`` f were -f applied at the
-        global origin and ``linkTorques`` t were -t (measured on a two-link chain, see
-        tests/test_exudyn_structure.py), so a force F at p is passed as f = -F, t = -(p x F).
-        Such a load stays at p while the step turns the rotor (0.03 rad, 1.9 m at the tip in
-        25 ms): the flapwise force then twists the blade by (1.9 m / 2) x F_n on average, which
-        a torsion hinge feels.  With ``joint_loads`` the forces on the pitch axis go in as
-        generalized joint forces J(q)^T F (attached to the links) and only the couples (the
-        aerodynamic-centre offset d x F and the Cm moment) as link torques."""
-        import exudyn as exu
-
-        n = self.tree.n
-        f = np.zeros((n, 3))
-        m = np.zeros((n, 3))
-        o = self.tree.object
-        if self._joint_loads:
-            q, _ = self.coordinates()
-            self._q_aero = np.array(self._force_fn(q, e["forces"])).ravel()
-            couple = np.cross(e.get("points", e["positions"]) - e["positions"], e["forces"])
-            if "torques" in e:
-                couple = couple + e["torques"]
-            np.add.at(m, self._elem_link, -couple)
-            self.mbs.SetObjectParameter(o, "linkForces", exu.Vector3DList(f.tolist()))
-            self.mbs.SetObjectParameter(o, "linkTorques", exu.Vector3DList(m.tolist()))
-            self.mbs.SetObjectParameter(o, "jointForceVector",
-                                        (self._q_gen + self._q_aero).tolist())
-            return
-        np.add.at(f, self._elem_link, -e["forces"])
-        np.add.at(m, self._elem_link, -np.cross(e.get("points", e["positions"]), e["forces"]))
-        if "torques" in e:
-            np.add.at(m, self._elem_link, -e["torques"])
-        self.mbs.SetObjectParameter(o, "linkForces", exu.Vector3DList(f.tolist()))
-        self.mbs.SetObjectParameter(o, "linkTorques", exu.Vector3DList(m.tolist()))
-
     # --- actuators ---------------------------------------------------------------------------
     def _pitch_rhs(self, x, cmd):
         p = self.p
@@ -489,48 +391,9 @@ class FlexibleTurbine:
         return float(qd[self.i_gen] + qd[self.i_shaft])
 
     def outputs(self, wind=None) -> dict:
-        """Output values (plant.OUTPUT_NAMES + EXTRA_OUTPUTS) at the current state."""
-        p, mbs, t = self.p, self.mbs, self.tree
-        wind = self.effective_wind(self._wind if wind is None else wind)
-        q, qd = self.coordinates()
-        e = self.aero_loads(wind, self.q)
-        rp, dr = self.geo.rp, self.geo.dr
-        om = float(qd[self.i_gen] + qd[self.i_shaft])
-        wg = p.gear_ratio * float(qd[self.i_gen])
-        tg = self.gen_torque
-        aero_torque = float(np.sum(e["p_t"] * rp * dr))
-        thrust = float(np.sum(e["p_n"] * dr) * math.cos(p.precone))
-        pos, vel, a_rot = self.kinematics()
-        N = self.geo.r.size
-        frames = [a_rot @ rb for rb in self.r_blade]
-        top = [pos[-1], vel[-1], np.array(mbs.GetSensorValues(self.s_top_acc))]
-        az = math.fmod(float(q[self.i_gen] + q[self.i_shaft]), 2 * math.pi)
-        y = {"rotor_speed": om, "gen_speed": wg, "azimuth": az + 2 * math.pi if az < 0 else az,
-             "pitch": float(self.pitch_state[0]), "pitch_rate": float(self.pitch_state[1]),
-             "gen_torque": tg, "elec_power": p.gen_efficiency * tg * wg,
-             "aero_torque": aero_torque, "aero_power": aero_torque * om, "thrust": thrust,
-             "tower_top_disp": float(top[0][0] - self.top0[0]), "tower_top_vel": float(top[1][0]),
-             "tower_top_acc": float(top[2][0]), "shaft_twist": float(q[self.i_shaft]),
-             "tip_speed_ratio": om * p.tip_radius / max(wind, 0.1),
-             "rotor_speed_rate": self._rotor_acc, "wind_speed_out": wind}
-        th = float(self.pitch_state[0])
-        for b in range(B):
-            rel = frames[b].T @ (pos[N + b] - pos[N + B + b])
-            y[f"tip_flap_disp_{b + 1}"] = float(rel[0])
-            y[f"tip_edge_disp_{b + 1}"] = float(-rel[1])
-            i1, i2 = self.i_root[b]
-            m1 = self._kp0[i1] * q[i1] + self._kd0[i1] * qd[i1]    # about the hinge y (flap)
-            m2 = self._kp0[i2] * q[i2] + self._kd0[i2] * qd[i2]    # about the hinge x (edge)
-            ang = th + t.blade_disc.twist[0]        # hinge axes turned about -z by pitch + twist
-            c, s = math.cos(ang), math.sin(ang)
-            # out-of-plane (positive: tip downwind) and in-plane (positive: tip towards the
-            # direction of rotation) moments at the innermost hinge, coned blade frame
-            y[f"root_flap_moment_{b + 1}"] = float(m1 * c - m2 * s)
-            y[f"root_edge_moment_{b + 1}"] = float(m1 * s + m2 * c)
-        y.update({"der_rotor_speed": self._rotor_acc, "der_tower_top_disp": y["tower_top_vel"],
-                  "der_tower_top_vel": y["tower_top_acc"], "der_pitch": y["pitch_rate"],
-                  "der_pitch_rate": float(self.pitch_acc), "der_gen_torque": self.torque_rate})
-        return y
+        """Output values (plant.OUTPUT_NAMES + EXTRA_OUTPUTS) at the current state
+        (``exudyn_outputs.turbine_outputs``)."""
+        return turbine_outputs(self, wind)
 
     # --- state save/restore --------------------------------------------------------------------
     def get_state(self) -> dict:
