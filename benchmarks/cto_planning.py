@@ -41,7 +41,7 @@ def main(argv=None):
              **st.get("plant", {})}
     x_h, u_h = measured_hover(fmu, plant)
 
-    net = make_network(model, hidden=int(st.get("hidden", 12)))
+    net = make_network(model, hidden=int(st.get("defect_hidden", 12)))
     t0 = time.perf_counter()
     planner = CTOPlanner(model, ps, net=net)
     build_s = time.perf_counter() - t0

@@ -55,7 +55,8 @@ WEIGHTS = {
 }
 
 #: the scenarios' own learning settings (tuned on these scenarios)
-_TUNED = ("hidden", "learning_rate", "output_scale", "train_iterations", "training_windows")
+_TUNED = ("defect_hidden", "defect_learning_rate", "defect_output_scale", "defect_iterations",
+          "training_windows")
 
 #: column -> (controller, function(scenario's nmpc parameters) -> the column's parameters)
 COLUMNS = {

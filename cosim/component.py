@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from cosim.errors import ComponentError  # noqa: F401  (re-exported: components raise it)
-from cosim.settings import as_dict, parse
+from cosim.settings import as_dict, parse, renamed_keys
 
 
 class Component:
@@ -156,7 +156,8 @@ class PythonComponent(Component):
         """Change a setting between steps (events), checked like the scenario's value."""
         if self.Settings is None:
             return super().set_parameter(name, value)
-        values = {**self.parameters, name: value}
+        current = renamed_keys(self.Settings).get(name)   # an old name: parse renames it
+        values = {**{k: v for k, v in self.parameters.items() if k != current}, name: value}
         self.settings = parse(self.Settings, values, where=f"components.{self.name}.parameters")
         self.parameters = as_dict(self.settings)
 

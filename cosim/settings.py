@@ -11,12 +11,14 @@ A component declares its settings as a dataclass, one field per key, each made w
 
 ``parse(LQRSettings, values, where)`` returns an instance; an unknown key, a wrong type or a value
 outside ``choices``/``min``/``max`` raises ``InputError`` with the key path and a "did you mean"
-hint.  ``check_table`` does the same for a plain schema ``{key: type or tuple of types}``.
+hint; a key renamed with ``setting(..., renamed_from="old")`` is still accepted under its old name,
+with one warning line.  ``check_table`` does the same for a plain schema ``{key: type or tuple of types}``.
 ``describe(cls)`` lists the fields (name, type, unit, default, doc) for README's key tables.
 """
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import types
 import typing
@@ -26,19 +28,56 @@ from typing import Any, Union
 from cosim.errors import InputError, did_you_mean
 
 #: field metadata keys used by ``setting``
-_META = ("unit", "doc", "choices", "min", "max", "path")
+_META = ("unit", "doc", "choices", "min", "max", "path", "renamed_from")
 
 
 def setting(default: Any = MISSING, *, unit: str = "", doc: str = "", choices: tuple | None = None,
-            min: float | None = None, max: float | None = None, path: bool = False) -> Any:
+            min: float | None = None, max: float | None = None, path: bool = False,
+            renamed_from: str | tuple[str, ...] = ()) -> Any:
     """A settings field: default (a list or dict default is copied per instance), SI unit (empty
     for none), one-line doc, allowed ``choices``, numeric ``min``/``max`` (inclusive), ``path``:
-    a file path resolved against the scenario file's folder."""
-    meta = {"unit": unit, "doc": doc, "choices": choices, "min": min, "max": max, "path": path}
+    a file path resolved against the scenario file's folder; ``renamed_from``: earlier names of
+    the key, still accepted by ``parse`` with one deprecation warning each."""
+    old = (renamed_from,) if isinstance(renamed_from, str) else tuple(renamed_from)
+    meta = {"unit": unit, "doc": doc, "choices": choices, "min": min, "max": max, "path": path,
+            "renamed_from": old}
     if isinstance(default, (list, dict)):
         value = default
         return dataclasses.field(default_factory=lambda: type(value)(value), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
+
+
+def renamed_keys(cls: type) -> dict[str, str]:
+    """Deprecated name -> current name of the fields of ``cls`` declared with ``renamed_from``."""
+    return {old: f.name for f in dataclasses.fields(cls) for old in f.metadata.get("renamed_from", ())}
+
+
+#: (settings class, deprecated key) pairs already warned about in this process
+_WARNED: set[tuple[type, str]] = set()
+
+
+def _current_names(cls: type, values: dict, where: str) -> dict:
+    """``values`` with deprecated keys under their current names, one warning line per key and
+    class in a process; InputError when a key is given under both names."""
+    renamed = renamed_keys(cls)
+    if not renamed or not renamed.keys() & values.keys():
+        return values
+    prefix = f"{where}." if where else ""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        new = renamed.get(key)
+        if new is None:
+            out[key] = value
+            continue
+        if new in values:
+            raise InputError(f"'{printable(prefix + key)}' is the old name of "
+                             f"'{printable(prefix + new)}': give only '{new}'")
+        if (cls, key) not in _WARNED:
+            _WARNED.add((cls, key))
+            logging.getLogger("cosim").warning("'%s' is deprecated: it is now called '%s'",
+                                               printable(prefix + key), new)
+        out[new] = value
+    return out
 
 
 _NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true or false",
@@ -124,7 +163,7 @@ def _check_value(key: str, value: Any, tp: Any, meta: dict, where: str) -> None:
 
 def parse(cls: type, values: dict | None, where: str = "") -> Any:
     """An instance of the settings dataclass ``cls`` from ``values`` (InputError on bad input)."""
-    values = dict(values or {})
+    values = _current_names(cls, dict(values or {}), where)
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     for key in values:
@@ -159,7 +198,7 @@ def check_table(table: dict, schema: dict[str, Any], where: str = "",
 
 
 def describe(cls: type) -> list[dict[str, Any]]:
-    """One dict per field: name, type (words), unit, default, doc, choices, path."""
+    """One dict per field: name, type (words), unit, default, doc, choices, path, renamed_from."""
     hints = typing.get_type_hints(cls)
     rows = []
     for f in dataclasses.fields(cls):
@@ -170,7 +209,8 @@ def describe(cls: type) -> list[dict[str, Any]]:
         rows.append({"name": f.name, "type": _describe_type(hints[f.name]),
                      "unit": f.metadata.get("unit", ""), "default": default,
                      "doc": f.metadata.get("doc", ""), "choices": f.metadata.get("choices"),
-                     "path": bool(f.metadata.get("path", False))})
+                     "path": bool(f.metadata.get("path", False)),
+                     "renamed_from": tuple(f.metadata.get("renamed_from", ()))})
     return rows
 
 
@@ -212,6 +252,8 @@ def markdown_table(cls: type, name: str) -> str:
             doc += f" (one of {', '.join(map(repr, row['choices']))})"
         if row["path"]:
             doc += " (a path, relative to the scenario file)"
+        if row["renamed_from"]:
+            doc += f" (formerly {', '.join(f'`{k}`' for k in row['renamed_from'])}, still accepted)"
         lines.append(f"| `{row['name']}` | {_cell(row['type'])} | {_cell(row['unit'])} | "
                      f"{_cell(_default_text(row['default']))} | {_cell(doc.strip())} |")
     lines.append(END.format(name=name))
@@ -297,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["setting", "parse", "check_table", "describe", "path_keys", "as_dict", "dataclass",
+__all__ = ["setting", "renamed_keys", "parse", "check_table", "describe", "path_keys", "as_dict", "dataclass",
            "markdown_table", "table_keys", "documented_names", "settings_classes", "refresh_readme"]
 
 if __name__ == "__main__":

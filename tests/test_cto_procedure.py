@@ -18,7 +18,7 @@ COARSE = {
     "simulation": {"stop_time": 11.0, "step": 0.05},
     "procedure": {"name": "cto", "settings": {
         "max_iterations": 2, "tolerance_m": 0.0, "mass": 8600.0, "hover_height": 15.0,
-        "hidden": 6, "train_iterations": 60,
+        "defect_hidden": 6, "train_iterations": 60,
         "planner": {"horizon": 10.0, "intervals": 16},
         "tracking": {"control_every": 4, "horizon_steps": 5},
     }},

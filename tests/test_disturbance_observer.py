@@ -261,7 +261,8 @@ def test_nmpc_observer_runs_with_the_defect_network():
     """The network trains on what d_hat leaves; together they stay offset-free."""
     x, c = _nmpc_with_force_offset(
         2.0, 8.0, disturbance_observer=True, adaptive=True, defect_states=["v", "omega1", "omega2"],
-        learning_rate=0.2, output_scale=[1.0, 1.0, 1.0], train_iterations=5, training_windows=25)
+        defect_learning_rate=0.2, defect_output_scale=[1.0, 1.0, 1.0], defect_iterations=5,
+        training_windows=25)
     m = c.metrics()
     assert np.abs(x).max() < 1e-3 and m["solver_failures"] == 0
     assert np.isfinite(m["training_loss_last"])

@@ -89,7 +89,7 @@ def test_path_keys_of_models_and_procedures_are_shipped_and_other_strings_are_no
     sc = {"base_dir": str(tmp_path), "name": "x", "components": {
         "ctrl": {"controller": "lqr", "parameters": {"model": f"{tmp_path / 'model.py'}:f"}},
         "plant": {"plant": "pendulum", "parameters": {"note": str(tmp_path / "secret.txt")}}},
-        "procedure": {"name": "cto", "settings": {"fmu": "heli.fmu", "hidden": 3}}}
+        "procedure": {"name": "cto", "settings": {"fmu": "heli.fmu", "defect_hidden": 3}}}
     blobs: dict[str, bytes] = {}
     job = pack(sc, blobs)
     model = job.scenario["components"]["ctrl"]["parameters"]["model"]

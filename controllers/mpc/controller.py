@@ -7,7 +7,7 @@ rates) and, when ``adaptive``, trains the defect network on it: by default
 (``defect_update = "rls"``) recursive least squares on its output layer, each new sample once
 (cosim.controllers.defect_update), on targets made from the states alone (the reference model's
 one-step prediction error, ``defect_targets = "states"``, cosim.controllers.mpc.state_targets);
-``defect_update = "paper"``: ``train_iterations`` steepest-descent steps (Eqs. 6-8) on the
+``defect_update = "paper"``: ``defect_iterations`` steepest-descent steps (Eqs. 6-8) on the
 samples of the last ``training_windows`` windows, on the measured rates;
 ``"nlms"``: normalised LMS on the output layer;
 ``train_lowpass`` > 0: inputs and targets low-passed first, cosim.controllers.mpc.sample_filter,
@@ -253,9 +253,9 @@ class NMPCController(PythonComponent):
                                      vector(self.p("u_ref"), self.model.nu, "u_ref", 0.0)])
         return DefectNetwork.for_model(
             self.model, defect_states=self.p("defect_states"), xdot_inputs=self.p("xdot_inputs"),
-            hidden=int(self.p("hidden")), seed=int(self.p("seed")),
-            learning_rate=float(self.p("learning_rate")), clip=self.p("clip"),
-            input_scale=self.p("input_scale"), output_scale=self.p("output_scale"),
+            hidden=int(self.p("defect_hidden")), seed=int(self.p("seed")),
+            learning_rate=float(self.p("defect_learning_rate")), clip=self.p("clip"),
+            input_scale=self.p("defect_input_scale"), output_scale=self.p("defect_output_scale"),
             defect_bound=self.p("defect_bound"), linear=self._structure("defect_linear"),
             anchored=anchored, input_offset=offset)
 
@@ -353,7 +353,7 @@ class NMPCController(PythonComponent):
                 self.history = self.history[-int(self.p("training_windows")):]
                 I = np.vstack([s[0] for s in self.history])
                 T = np.vstack([s[1] for s in self.history])
-                loss = self.net.train_step((I, T), iterations=int(self.p("train_iterations")))
+                loss = self.net.train_step((I, T), iterations=int(self.p("defect_iterations")))
                 if math.isfinite(loss):
                     self.losses.append((tm, loss))
             self.p_m = self._used_params()   # trained or not, the gate's gain may have changed

@@ -54,7 +54,8 @@ class _NMPCCore(ModelKeys):
                                           "counts as failed (None: no limit)")
     fallback: str = setting("lqr", choices=("lqr", "hold"), doc="control after a failed solve")
     adaptive: bool = setting(False, doc="train the defect network on-line (Eqs. 6-8)")
-    hidden: int = setting(8, min=1, doc="hidden neurons Nh of the defect network")
+    defect_hidden: int = setting(8, min=1, renamed_from="hidden",
+                                 doc="hidden neurons Nh of the defect network")
     defect_linear: bool | None = setting(
         None, doc="a linear term L' i_n beside the network's hidden layer (functional link; "
         "cosim.controllers.defect_network); None: on unless defect_update = 'paper'")
@@ -62,18 +63,21 @@ class _NMPCCore(ModelKeys):
         None, doc="the network's defect is zero at the reference (x_ref, u_ref): no bias, a "
         "constant defect is left to the disturbance observer (cosim.controllers."
         "defect_network); None: on unless defect_update = 'paper'")
-    learning_rate: float = setting(0.05, min=0.0, doc="steepest-descent step eta (Eq. 8)")
+    defect_learning_rate: float = setting(0.05, min=0.0, renamed_from="learning_rate",
+                                          doc="steepest-descent step eta_m of the defect network (Eq. 8)")
     defect_states: list[str] | None = setting(None, doc="states whose rates the network "
                                               "corrects (None: all)")
     xdot_inputs: list[str] | None = setting(None, doc="states whose rates enter the network "
                                             "(None: states not in defect_states)")
-    input_scale: Vec = setting(None, doc="network input scales (None: the model's scales)")
-    output_scale: Vec = setting(None, doc="network output scales (None: the model's scales)")
+    defect_input_scale: Vec = setting(None, renamed_from="input_scale",
+                                      doc="defect network input scales (None: the model's scales)")
+    defect_output_scale: Vec = setting(None, renamed_from="output_scale",
+                                       doc="defect network output scales (None: the model's scales)")
     defect_bound: Vec | float = setting(None, doc="smooth bound on |defect| (None: none)")
     clip: float | None = setting(10.0, doc="largest gradient norm of a training step")
     defect_update: str = setting("rls", choices=("paper", "rls", "nlms"),
                                  doc="how the network learns: the paper's steepest-descent "
-                                 "steps (Eqs. 6-8: learning_rate, clip, train_iterations, "
+                                 "steps (Eqs. 6-8: defect_learning_rate, clip, defect_iterations, "
                                  "training_windows), or recursive least squares / normalised "
                                  "LMS on its output layer, each sample once "
                                  "(cosim.controllers.defect_update)")
@@ -88,7 +92,8 @@ class _NMPCCore(ModelKeys):
                             "benchmarks/records/adaptation: 1e4 loses a pendulum, 100 "
                             "over-fits the first samples)")
     nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")
-    train_iterations: int = setting(1, min=1, doc="training steps per steering window")
+    defect_iterations: int = setting(1, min=1, renamed_from="train_iterations",
+                                     doc="training steps of the defect network per steering window")
     training_windows: int = setting(1, min=1, doc="past windows in each training batch")
     seed: int = setting(0, doc="seed of the network's random input weights")
     train_lowpass: float = setting(0.0, unit="rad/s", min=0.0, doc="Butterworth low-pass "

@@ -25,7 +25,7 @@ this loss it does not reach them (5000 iterations lower the first fit's loss by 
 Entry point (``cosim.procedures`` group, name ``cto``):
     run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> metrics dict
 Scenario tables used: ``[procedure.settings]`` (``ProcedureSettings``) with keys
-    max_iterations, tolerance_m, hidden, weight_decay, train_iterations, mass, hover_height,
+    max_iterations, tolerance_m, defect_hidden, weight_decay, train_iterations, mass, hover_height,
     defect_bound, fmu, plant = {FMU parameters}, planner = {CTOSettings fields},
     tracking = {TrackingSettings fields}, model = {RotorcraftParams fields}
 Files written in out_dir:
@@ -71,7 +71,8 @@ class ProcedureSettings:
     max_iterations: int = setting(8, min=1, doc="iteration limit")
     tolerance_m: float = setting(0.5, unit="m", min=0.0,
                                  doc="converged when the plan moves <= this (max (x, h) distance)")
-    hidden: int = setting(12, min=1, doc="defect-network hidden neurons (Eq. 5)")
+    defect_hidden: int = setting(12, min=1, renamed_from="hidden",
+                                 doc="defect-network hidden neurons (Eq. 5)")
     weight_decay: float = setting(1e-4, min=0.0, doc="L2 weight of the defect training")
     train_iterations: int = setting(300, min=1, doc="L-BFGS iteration limit per training")
     train_gtol: float = setting(1e-5, min=0.0, doc="L-BFGS stops when the projected gradient's "
@@ -92,9 +93,12 @@ class ProcedureSettings:
     training: str = setting("lbfgs", choices=("lbfgs", "steepest_descent"),
                             doc="defect training: batch L-BFGS on all runs so far, or the paper's "
                                 "on-line steepest descent (Eqs. 7-8) along the latest run")
-    learning_rate: float = setting(0.5, min=0.0, doc="eta of Eq. 8 (training = steepest_descent)")
-    training_window: int = setting(20, min=1, doc="samples per steepest-descent window")
-    window_iterations: int = setting(20, min=1, doc="steepest-descent steps per window")
+    defect_learning_rate: float = setting(0.5, min=0.0, renamed_from="learning_rate",
+                                          doc="eta_m of Eq. 8 (training = steepest_descent)")
+    defect_window: int = setting(20, min=1, renamed_from="training_window",
+                                 doc="samples per steepest-descent window")
+    defect_iterations: int = setting(20, min=1, renamed_from="window_iterations",
+                                     doc="steepest-descent steps per window")
     training_passes: int = setting(1, min=1, doc="passes over the training data per training (steepest_descent)")
     training_data: str = setting("latest", choices=("latest", "all"),
                                  doc="steepest_descent on the latest run only, or on all runs so far in flight order")
@@ -150,7 +154,7 @@ def _iterate(st: ProcedureSettings, fmu_path, seed: int) -> dict:
     plant_pars = {"mass": float(st.mass), "hover_height": float(st.hover_height),
                   "oei_power": model.params.oei_power, **st.plant}
     wall0 = time.perf_counter()
-    net = make_network(model, hidden=st.hidden, seed=seed, defect_bound=tuple(st.defect_bound))
+    net = make_network(model, hidden=st.defect_hidden, seed=seed, defect_bound=tuple(st.defect_bound))
     planner = CTOPlanner(model, planner_s, net=net)
     tracker = CTOTracker(model, net, track_s)
     build_s = time.perf_counter() - wall0
@@ -205,7 +209,7 @@ def _train(net, samples, st: ProcedureSettings) -> dict:
                           max_iter=st.train_iterations, gtol=float(st.train_gtol),
                           ftol=float(st.train_ftol))
     return adapt_defect_online(net, samples[-1] if st.training_data == "latest" else samples,
-                               st.training_window, st.window_iterations, st.learning_rate,
+                               st.defect_window, st.defect_iterations, st.defect_learning_rate,
                                passes=st.training_passes, step_rule=st.training_step)
 
 

@@ -42,9 +42,10 @@ class TrackingSettings:
     control_every: int = setting(2, min=1, doc="plant steps per NMPC solve (the steering window "
                                                "Ts = control_every * comm_step, also the NMPC grid step)")
     horizon_steps: int = setting(10, min=1, doc="NMPC window in grid steps (Tp = horizon_steps * Ts)")
-    Q: tuple[float, ...] = setting((1.0, 4.0, 2.0, 10.0, 50.0, 30.0, 20.0, 0.0),
+    q: tuple[float, ...] = setting((1.0, 4.0, 2.0, 10.0, 50.0, 30.0, 20.0, 0.0), renamed_from="Q",
                                    doc="NMPC state weights (diagonal, SI units), 8 values")
-    R: tuple[float, ...] = setting((300.0, 300.0), doc="NMPC control weights (diagonal), 2 values")
+    r: tuple[float, ...] = setting((300.0, 300.0), renamed_from="R",
+                                   doc="NMPC control weights (diagonal), 2 values")
     terminal_weight: float = setting(5.0, min=0.0, doc="terminal weight P = terminal_weight * Q")
     max_iter: int = setting(60, min=1, doc="IPOPT iterations per NMPC solve")
     tol: float = setting(1e-8, min=0.0, doc="IPOPT tolerance of the NMPC (was 1e-6)")
@@ -113,9 +114,9 @@ class CTOTracker:
         x_lb[6], x_ub[6] = s.omega_range[0] * on, s.omega_range[1] * on
         tm = dataclasses.replace(model, x_lb=x_lb, x_ub=x_ub)
         self.dt = s.comm_step * s.control_every
-        Q = np.asarray(s.Q, float)
+        Q = np.asarray(s.q, float)
         self.problem = TranscriptionProblem(
-            tm, s.horizon_steps, self.dt, Q=Q, R=np.asarray(s.R, float),
+            tm, s.horizon_steps, self.dt, Q=Q, R=np.asarray(s.r, float),
             P=s.terminal_weight * np.diag(Q), defect=net, solver="ipopt",
             max_iter=s.max_iter, solver_options={"ipopt": {"tol": float(s.tol)}})
         self._warm = None
