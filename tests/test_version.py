@@ -72,3 +72,23 @@ def test_a_checkout_without_git_metadata_builds_with_the_fallback_version(tmp_pa
     built = json.loads(report.read_text())["install"][0]["metadata"]["version"]
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     assert built == cfg["tool"]["setuptools_scm"]["fallback_version"]
+
+
+def test_the_changelog_is_in_keep_a_changelog_form():
+    """``## [Unreleased]`` first, then ``## [X.Y.Z] - YYYY-MM-DD`` newest first (the latest
+    matching the latest release tag, where the clone has one), sections only of the six kinds."""
+    text = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
+    releases = re.findall(r"^## \[(.+?)\]( - \d{4}-\d{2}-\d{2})?$", text, flags=re.M)
+    assert releases[0] == ("Unreleased", "")
+    versions = [v for v, _ in releases[1:]]
+    assert versions and all(re.fullmatch(r"\d+\.\d+\.\d+", v) for v in versions), versions
+    assert all(d for _, d in releases[1:-1])       # dated (the first release predates the log)
+    key = [tuple(map(int, v.split("."))) for v in versions]
+    assert key == sorted(key, reverse=True)
+    kinds = set(re.findall(r"^### (.+)$", text, flags=re.M))
+    assert kinds <= {"Added", "Changed", "Deprecated", "Removed", "Fixed", "Security"}, kinds
+    assert not re.search(r"^## (?!\[)", text, flags=re.M)    # every release heading bracketed
+    if shutil.which("git") and git("rev-parse", "--git-dir").returncode == 0:
+        tag = git("describe", "--tags", "--abbrev=0", "--match", "v[0-9]*").stdout.strip()
+        if tag:
+            assert versions[0] == tag[1:]
