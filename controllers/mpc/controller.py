@@ -61,7 +61,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from cosim.component import ComponentError, PythonComponent
@@ -82,8 +81,8 @@ from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.controllers.mpc.settings import NMPCSettings, multiple_of, parse_settings  # noqa: F401
 from cosim.controllers.mpc.stage_problem import nmpc_problem
 from cosim.controllers.mpc.state_targets import StateDifferenceSamples
+from cosim.controllers.mpc.window_prediction import WindowPredictor
 from cosim.models.arrays import vector, weight_matrix
-from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
 from cosim.progress import phase
@@ -191,8 +190,7 @@ class NMPCController(PythonComponent):
                 solver_options=dict(self.p("solver_options") or {}), max_iter=self.p("max_iter"),
                 time_budget_s=self.p("time_budget_s"), jit=self.p("jit"),
                 warm_start=self.p("warm_start"), q_parameter=self.weights is not None)
-        self._predictors: dict[int, ca.Function] = {}
-        self._f_maps: dict[int, ca.Function] = {}     # the model mapped over n samples
+        self.predictor = WindowPredictor(m, self.net)
         if self.offset_free is not None:
             self._hook_observer()
         self._reset_run(t0)
@@ -200,7 +198,8 @@ class NMPCController(PythonComponent):
     def _hook_observer(self) -> None:
         """The observer predicts with the NLP's model (network included) over each step."""
         of = self.offset_free
-        of.predict = lambda x0, u, w, h: self._predict(x0, np.atleast_2d(u), w, h, self.p_m)
+        of.predict = lambda x0, u, w, h: self.predictor.predict(x0, np.atleast_2d(u), w, h,
+                                                                self.p_m)
         if self.net is not None:
             f_aug, f = self.net.augment(self.model), self.model.f
             of.rate_correction = lambda x, u, w: (np.array(f_aug(x, u, w, self.p_m))
@@ -332,7 +331,7 @@ class NMPCController(PythonComponent):
     def _one_step(self, x0, u, w, h):
         """The reference model's state after one step of h (s) from x0 under u (network off)."""
         zero = None if self.net is None else np.zeros(self.net.n_params)
-        return self._predict(x0, np.atleast_2d(u), w, h, zero)
+        return self.predictor.predict(x0, np.atleast_2d(u), w, h, zero)
 
     # --- one steering window ------------------------------------------------------------------
     def _end_window(self, tm, x, h):
@@ -370,31 +369,23 @@ class NMPCController(PythonComponent):
         """One-window prediction errors of the model used and of the reference model alone;
         with a gate also the network's own (its parameters from before it trains on this window:
         prequential), which updates the gate."""
-        m = self.model
+        m, predict = self.model, self.predictor.predict
         U = np.array(self.u_applied)
-        e = (self._predict(self.x_start, U, self.w_start, h, self.p_m) - x) / m.x_scale
+        e = (predict(self.x_start, U, self.w_start, h, self.p_m) - x) / m.x_scale
         if self.net is None:
             e0, size = e, float("nan")
         else:
             zero = np.zeros(self.net.n_params)
-            e0 = (self._predict(self.x_start, U, self.w_start, h, zero) - x) / m.x_scale
+            e0 = (predict(self.x_start, U, self.w_start, h, zero) - x) / m.x_scale
             if self.gate is not None:
                 g = self.gate.gain
                 e_net = e if g == 1.0 else \
-                    (self._predict(self.x_start, U, self.w_start, h, self.net.params) - x) / m.x_scale
+                    (predict(self.x_start, U, self.w_start, h, self.net.params) - x) / m.x_scale
                 r_net, r0 = _rms(e_net), _rms(e0)
                 if math.isfinite(r_net) and math.isfinite(r0):
                     self.gate_log.append((tm, r_net, r0, g))
                     self.gate.update(r_net, r0)
-            size = float("nan")
-            if self.window:          # the window's samples in one call of the mapped model
-                X, Xd, Uw, W = (np.array(c) for c in zip(*self.window))
-                n = len(X)
-                if n not in self._f_maps:
-                    self._f_maps[n] = m.f.map(n)
-                f0 = np.array(self._f_maps[n](X.T, Uw.T, W.T)).T.reshape(n, m.nx)
-                d = (Xd - f0) / m.x_scale
-                size = self.Ts * float(np.sqrt(np.mean(np.square(d))))
+            size = self.predictor.defect_size(self.window, self.Ts)
         if np.all(np.isfinite(e)) and np.all(np.isfinite(e0)):
             self.windows_log.append((tm, _rms(e), _rms(e0), size))
 
@@ -450,28 +441,6 @@ class NMPCController(PythonComponent):
             self.outputs.update(self.offset_free.outputs())
         if self.windows_log:
             self.outputs["prediction_error"] = self.windows_log[-1][1]
-
-    def _predict(self, x0, U, w, h, p_m):
-        """State after len(U) steps of h with the (augmented) model, RK4 with 4 sub-steps
-        (cosim.models.integrators); p_m: network parameters (None without a network)."""
-        n = len(U)
-        if n not in self._predictors:
-            m = self.model
-            xs = ca.SX.sym("x", m.nx); Us = ca.SX.sym("U", m.nu, n)
-            ws = ca.SX.sym("w", m.nw)
-            ps = ca.SX.sym("p", 0 if self.net is None else self.net.n_params)
-            if self.net is None:
-                rhs = lambda x_, u_: m.f(x_, u_, ws)  # noqa: E731
-            else:
-                f = self.net.augment(m)
-                rhs = lambda x_, u_: f(x_, u_, ws, ps)  # noqa: E731
-            xk = xs
-            for j in range(n):
-                for _ in range(4):
-                    xk = rk4_step(rhs, xk, h / 4, Us[:, j])
-            self._predictors[n] = ca.Function("predict", [xs, Us, ws, ps], [xk])
-        p = np.zeros(0) if p_m is None else p_m
-        return np.array(self._predictors[n](x0, U.T, w, p)).reshape(-1)
 
     # --- metrics ------------------------------------------------------------------------------
     def metrics(self) -> dict[str, Any]:
