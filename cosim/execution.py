@@ -24,6 +24,7 @@ from cosim.algorithms import Algorithm, _translate, make_algorithm
 from cosim.clock_phase import clock_phase_for
 from cosim.component import Component
 from cosim.errors import CosimError, InputError, Interrupted, SimulationError
+from cosim.fused_loop import run_fused
 from cosim.interrupts import Interrupts, catch_interrupts
 from cosim.isolation_group import GroupRun, plan_group
 from cosim.manipulators import EventManipulator, Manipulator
@@ -122,6 +123,8 @@ class Execution:
         self.step_controller = attach(self, step_control, extrapolation)
         #: the current communication point, s
         self.time = self.t0
+        #: the steps are taken by the generated loop of an FMU-only system (``cosim.fused_loop``)
+        self.fused = False
 
     @property
     def order(self) -> list[str]:
@@ -192,7 +195,9 @@ class Execution:
                 self.step_controller.run(self, active, interrupts)
             finally:
                 summary.step_control = self.step_controller.figures()
-        for n in range(self.n_steps if self.step_controller is None else 0):
+        # an FMU-only system: every step in one generated loop (``cosim.fused_loop``)
+        first = run_fused(self, active, interrupts) if self.step_controller is None else 0
+        for n in range(first, self.n_steps if self.step_controller is None else 0):
             t = self.time = self.t0 + n * self.h
             self.steps_done = n  # steps completed before this one
             if interrupts.signum is not None:
