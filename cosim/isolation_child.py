@@ -92,6 +92,8 @@ def _mark(index: int, comp, header, count: bool) -> None:
                 return _call(*args)
 
         setattr(comp, attr, marked)
+    # the same marks for the generated loop of an FMU-only system (``cosim.fused_loop``)
+    comp._call_mark = (header, _COMP, index, _CALLS if count else None)
 
 
 def _error(exc) -> tuple | None:
