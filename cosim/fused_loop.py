@@ -21,9 +21,8 @@ is the one the general loop raises.  A component marked by the isolation child
 """
 from __future__ import annotations
 
+import sys
 from ctypes import c_double
-
-from fmpy.fmi1 import FMICallException
 
 from cosim.algorithms import GaussSeidel, Jacobi, step_untimed
 from cosim.errors import Interrupted
@@ -34,6 +33,8 @@ _WARNING = 1  # statuses above fmi2Warning are failures
 
 def _eligible(c) -> bool:
     """An FMI 2 CS FMU stepped by its fast step, every step, with plain inputs."""
+    if "cosim.fmi.component" not in sys.modules:  # no FMU built: nothing to import for it
+        return False
     from cosim.component import Component
     from cosim.fmi.component import FMUComponent
 
@@ -151,6 +152,8 @@ def _route_code(ex, name: str, index: dict[str, int]) -> list[str]:
 
 def _generate(ex, interrupts):
     """The generated ``loop(n_steps)`` of ``ex`` (see the module docstring)."""
+    from fmpy.fmi1 import FMICallException
+
     from cosim.algorithms import _check_outputs
 
     comps, alg = ex.components, ex.algorithm
