@@ -187,8 +187,11 @@ class WindTurbulence(_FieldSource):
             self._setup_full_field()
             self._sample(t0)
             return
-        self.field = wind.generate_turbulence(
-            float(self.p("mean_speed")), str(self.p("turbulence_class")),
+        from cosim.controllers.turbine.turbulence_cache import cached_turbulence
+
+        # generated once per machine for the same arguments (a sweep's runs share winds)
+        self.field = cached_turbulence(
+            mean_speed=float(self.p("mean_speed")), turbulence_class=str(self.p("turbulence_class")),
             seed=int(self.p("seed")), duration=float(self.p("duration")),
             dt=float(self.p("dt")), hub_height=float(self.p("hub_height")),
             grid=int(self.p("grid")), rotor_diameter=float(self.p("rotor_diameter")),
