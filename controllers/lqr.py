@@ -171,6 +171,8 @@ class LQRController(PythonComponent):
         self.observer = None
         if self.p("disturbance_observer"):
             self._add_observer(where)
+        #: every output is a Python float (``float(...)`` above): recorded as float columns
+        self.float_outputs = frozenset(self.outputs)
 
     def _add_observer(self, where: str) -> None:
         """The observer, its inputs (measured states only) and outputs (d_hat, x_hat)."""

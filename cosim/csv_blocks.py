@@ -38,6 +38,13 @@ _FLOAT64 = pa.float64()
 _ARROW_TYPES = {frozenset({float}): _FLOAT64, frozenset({int}): pa.int64()}
 
 
+def _arrow_array(col, t):
+    """The Arrow array of one column (float64 or int64) from its buffer: ``pa.array`` would
+    import pandas (seconds on a loaded machine) to look at a numpy array or a list."""
+    values = np.ascontiguousarray(col, dtype=np.float64 if t is _FLOAT64 else np.int64)
+    return pa.Array.from_buffers(t, len(values), [None, pa.py_buffer(values)])
+
+
 def prepare_block(columns: Sequence):
     """What the writer thread writes for the rows ``zip(*columns)``: an Arrow table (float64
     numpy arrays, taken as they are, and plain float and integer lists, converted here, in the
@@ -49,7 +56,7 @@ def prepare_block(columns: Sequence):
              else _ARROW_TYPES.get(frozenset(map(type, col))) for col in columns]
     if all(t is not None for t in types):
         try:
-            return pa.Table.from_arrays([pa.array(col, type=t) for col, t in zip(columns, types)],
+            return pa.Table.from_arrays([_arrow_array(col, t) for col, t in zip(columns, types)],
                                         names=[f"c{j}" for j in range(len(columns))])
         except (OverflowError, pa.ArrowException):  # an integer beyond 64 bits
             pass

@@ -21,6 +21,7 @@ from multiprocessing.connection import Connection
 from cosim.errors import InputError, Interrupted
 from cosim.isolation import _die_with_parent
 from cosim.isolation_group import _C, _CALLS, _COMP, _HEADER, _PHASE, _STOP, _W, _WAIT, NOTIFY, ROWS
+from cosim.isolation_riders import pack
 from cosim.observers import _Layout
 
 
@@ -129,7 +130,8 @@ def run(conn: Connection, spec: dict, header, shared) -> dict:
     except InputError as exc:
         return {"input_error": str(exc)}
     first, last = sink.stamps[2], sink.stamps[0]
-    return {"error": _error(s.error), "terminated": s.terminated, "steps": s.steps,
+    riders = pack(comps, spec.get("riders", []))  # Python components in their end state
+    return {"riders": riders, "error": _error(s.error), "terminated": s.terminated, "steps": s.steps,
             "end_time": s.end_time, "loop_start": ex._loop_start,
             "component_wall_time_s": s.component_wall_time_s,
             "timing": (first, last, int(header[_W]), sink.stamps[1])}

@@ -32,6 +32,7 @@ from multiprocessing.connection import Connection
 import numpy as np
 
 from cosim.errors import InputError, Interrupted, SimulationError
+from cosim.isolation_riders import can_ride, take_back
 from cosim.isolation import (
     TERMINATE_TIMEOUT_S,
     ProcessComponent,
@@ -54,10 +55,13 @@ _POLL_S = 0.05
 def plan_group(execution) -> "GroupRun | None":
     """A ``GroupRun`` for ``execution`` when its whole run can be taken in one child, else None."""
     comps = execution.components
-    if not comps or not all(type(c) is ProcessComponent and c._inner is not None
-                            and c.memory_limit_mib is None and c.cpu_limit_s is None
-                            for c in comps.values()):
+    isolated = [c for c in comps.values() if type(c) is ProcessComponent]
+    if not isolated or not all(c._inner is not None and c.memory_limit_mib is None
+                               and c.cpu_limit_s is None for c in isolated):
         return None
+    if len(isolated) < len(comps) and not all(type(c) is ProcessComponent or can_ride(c)
+                                              for c in comps.values()):
+        return None  # Python components that cannot travel (``cosim.isolation_riders``)
     if execution.algorithm_name is None or len(execution.manipulators) != 1:
         return None
     if execution.step_controller is not None or execution.algorithm.extrapolation is not None:
@@ -105,9 +109,13 @@ class GroupRun:
         ex = self.ex
         inner = {}
         for name, proxy in ex.components.items():
+            if type(proxy) is not ProcessComponent:  # a Python component riding along
+                inner[name] = proxy
+                continue
             proxy._inner.run_dir = proxy.run_dir
             inner[name], proxy._inner = proxy._inner, None
-        return {"components": inner, "connections": list(ex.connections), "step": ex.h,
+        riders = [n for n, c in ex.components.items() if type(c) is not ProcessComponent]
+        return {"components": inner, "riders": riders, "connections": list(ex.connections), "step": ex.h,
                 "stop_time": ex.t_end, "start_time": ex.t0, "algorithm": ex.algorithm_name,
                 "events": list(ex.manipulators[0].events), "rollback": ex.algorithm.rollback,
                 "component_timing": ex.component_timing, "variables": self.recorder.variables}
@@ -144,7 +152,8 @@ class GroupRun:
         """Wait for the child's end, copying rows as they come and watching the time-outs;
         the child's summary (None if it died)."""
         comps = self.ex.components
-        setup_deadline = time.monotonic() + max(c.setup_timeout for c in comps.values())
+        setup_limit = max(getattr(c, "setup_timeout", 0.0) for c in comps.values())  # riders: none
+        setup_deadline = time.monotonic() + setup_limit
         calls, since = -1, time.monotonic()
         while True:
             ready = self._conn.poll(_POLL_S)
@@ -165,14 +174,15 @@ class GroupRun:
             if h[_PHASE] == 0:
                 if now >= setup_deadline:
                     self._fail_kill(f"no answer within setup_timeout = "
-                                    f"{comps[self._current()].setup_timeout:g} s", "setup")
+                                    f"{getattr(comps[self._current()], 'setup_timeout', setup_limit):g} s",
+                                    "setup")
                 if interrupts.signum is not None:
                     self._fail_kill("interrupted", "setup")
                 continue
             if h[_CALLS] != calls or h[_WAIT]:
                 calls, since = int(h[_CALLS]), now
                 continue
-            limit = comps[self._current()].step_timeout
+            limit = getattr(comps[self._current()], "step_timeout", None)
             if limit is not None and now - since > limit:
                 self._fail_kill(f"no answer within step_timeout = {limit:g} s", "step")
 
@@ -228,6 +238,7 @@ class GroupRun:
         for obs in ex.observers:
             if type(obs) is Timing:
                 obs.record_block(*done["timing"])
+        take_back(ex.components, done.get("riders", {}))
         for name, wall in done["component_wall_time_s"].items():
             ex.components[name].wall_time = wall
         if done["loop_start"] is not None:
