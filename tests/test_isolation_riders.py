@@ -1,0 +1,123 @@
+"""Python components riding along into the one child of an isolated run
+(``cosim.isolation_riders``): an LQR on the pendulum FMU given by path (isolated by default)
+gives the rows, metrics and end state of the in-process run, with no per-step round trip; a
+failing rider is named with the time as in process; a component that cannot travel keeps the
+per-step path with the same rows."""
+from __future__ import annotations
+
+import filecmp
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.build import build_system
+from cosim.component import PythonComponent
+from cosim.execution import Execution
+from cosim.fmi import FMUComponent
+from cosim.isolation import ProcessComponent
+from cosim.isolation_riders import can_ride
+from cosim.observers import Recorder
+from cosim.runner import _prepare, load, run_scenario
+from cosim.system import Connection
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def pendulum_fmu():
+    return build_system(load(ROOT / "scenarios" / "pendulum_lqr.toml")).components["plant"].path
+
+
+def lqr_scenario(fmu: Path, isolation: str | None) -> dict:
+    raw = tomllib.loads((ROOT / "scenarios" / "pendulum_lqr.toml").read_text())
+    raw["components"]["plant"] = {"fmu": str(fmu), "parameters": {"theta1_0": 0.1}} | (
+        {"isolation": isolation} if isolation else {})
+    raw["simulation"]["stop_time"] = 2.0
+    raw["output"]["plots"] = False
+    return raw
+
+
+def test_lqr_on_an_isolated_fmu_rides_along_with_the_rows_of_in_process(pendulum_fmu, tmp_path):
+    ex, _, _ = _prepare(load(lqr_scenario(pendulum_fmu, None), base_dir=tmp_path), tmp_path / "x", True)
+    assert type(ex.components["plant"]) is ProcessComponent and can_ride(ex.components["ctrl"])
+    summary = ex.run()
+    assert summary.error is None and ex._group is not None  # the whole run in one child
+    assert ex.components["ctrl"].K is not None  # the parent's object holds the end state
+    for c in ex.components.values():
+        c.terminate()
+    iso = run_scenario(lqr_scenario(pendulum_fmu, None), tmp_path / "iso", base_dir=tmp_path)
+    ref = run_scenario(lqr_scenario(pendulum_fmu, "none"), tmp_path / "ref", base_dir=tmp_path)
+    assert iso.ok and ref.ok
+    assert filecmp.cmp(tmp_path / "iso" / "results.csv", tmp_path / "ref" / "results.csv",
+                       shallow=False)
+    for key in ("regulation_cost", "final_state_norm", "max_force"):
+        assert iso.metrics[key] == ref.metrics[key]
+    assert iso.metrics["ctrl"]["K"] == ref.metrics["ctrl"]["K"]
+    assert ref.metrics["final_state_norm"] < 0.05  # the LQR brought the pendulum back up
+
+
+class Gain(PythonComponent):
+    """u = -k y, failing from ``fail_at`` s on (a module a fresh interpreter cannot import)."""
+
+    INPUTS = {"y": 0.0}
+    OUTPUTS = {"u": 0.0}
+    PARAMETERS = {"k": 0.5, "fail_at": 1e9}
+
+    def step(self, t: float, h: float) -> None:
+        if t >= self.p("fail_at"):
+            raise RuntimeError("gain saturated")
+        self.outputs["u"] = -self.p("k") * self.inputs["y"]
+
+
+def test_a_component_that_cannot_travel_keeps_the_per_step_path(tmp_path):
+    import c_fmus
+
+    try:
+        path = c_fmus.vanderpol_cs(tmp_path)
+    except c_fmus.GccMissing as exc:
+        pytest.skip(str(exc))
+
+    def run(isolated: bool):
+        plant = FMUComponent("plant", path)
+        comps = {"plant": ProcessComponent(plant) if isolated else plant, "gain": Gain("gain")}
+        conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
+        rec = Recorder(None, [("plant", "x0"), ("plant", "x1"), ("gain", "u")])
+        ex = Execution(comps, conns, step=1e-2, stop_time=1.0, algorithm="gauss-seidel",
+                       observers=[rec])
+        assert ex.run().error is None
+        return rec.array(), ex
+
+    assert not can_ride(Gain("gain"))  # its class lives in a test module
+    (iso, ex), (ref, _) = run(True), run(False)
+    assert ex._group is None
+    np.testing.assert_array_equal(iso, ref)
+
+
+def test_a_failing_rider_is_named_with_the_time_as_in_process(tmp_path):
+    """A ramp overflowing to inf at t = 2 s (1e308 per second) stops the run there, naming it."""
+    import c_fmus
+    from cosim.signals import Ramp
+
+    try:
+        path = c_fmus.vanderpol_cs(tmp_path)
+    except c_fmus.GccMissing as exc:
+        pytest.skip(str(exc))
+
+    def run(isolated: bool):
+        plant = FMUComponent("plant", path)
+        ramp = Ramp("ramp", slope=1e308)
+        comps = {"plant": ProcessComponent(plant) if isolated else plant, "ramp": ramp}
+        rec = Recorder(None, [("plant", "x0"), ("plant", "x1")])
+        ex = Execution(comps, [], step=0.5, stop_time=3.0, observers=[rec])  # ramp unread
+        return ex.run(), rec.array(), ex
+
+    assert can_ride(Ramp("ramp"))
+    (s1, rows1, ex1), (s2, rows2, _) = run(True), run(False)
+    assert ex1._group is not None
+    assert (s1.error.component, s1.error.time, s1.error.reason) == \
+        (s2.error.component, s2.error.time, s2.error.reason) == ("ramp", 2.0, s2.error.reason)
+    assert "inf" in s2.error.reason.lower()
+    np.testing.assert_array_equal(rows1, rows2)
+    assert len(rows1) == 4  # the rows at 0, 0.5, 1, 1.5 s
