@@ -104,7 +104,7 @@ def main() -> None:
     res: dict[str, list[float]] = {}
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp)
+        out, K = Path(tmp), None
         for _ in range(args.repeat):
             for key, iso, ride in (("none", "none", True), ("fmpy", None, None),
                                    ("default", None, True), ("per_step", None, False)):

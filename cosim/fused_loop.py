@@ -21,7 +21,6 @@ is the one the general loop raises.  A component marked by the isolation child
 """
 from __future__ import annotations
 
-import sys
 from ctypes import c_double
 
 from cosim.algorithms import GaussSeidel, Jacobi, step_untimed
@@ -32,17 +31,18 @@ _WARNING = 1  # statuses above fmi2Warning are failures
 
 
 def _eligible(c) -> bool:
-    """An FMI 2 CS FMU stepped by its fast step, every step, with plain inputs."""
-    if "cosim.fmi.component" not in sys.modules:  # no FMU built: nothing to import for it
-        return False
+    """An FMI 2 CS FMU (``cosim.fmi.FMUComponent``, whose class marks its step with
+    ``fused_step``) stepped by its fast step, every step, with plain inputs."""
     from cosim.component import Component
-    from cosim.fmi.component import FMUComponent
 
-    if not isinstance(c, FMUComponent) or c._fast_step is None or c.samples_at_step_start:
+    step = getattr(type(c), "step", None)
+    if step is None or step is not getattr(type(c), "fused_step", None):
+        return False  # not an FMU component, or a subclass with a step of its own
+    if getattr(c, "_fast_step", None) is None or c.samples_at_step_start:
         return False
     if c.rate != 1 or getattr(c, "step_timeout", None) is not None:
         return False
-    if type(c).set_inputs is not Component.set_inputs or type(c).step is not FMUComponent.step:
+    if type(c).set_inputs is not Component.set_inputs:
         return False
     # an instance's own step: only the isolation child's call marks, which the loop writes too
     return "step" not in vars(c) or getattr(c, "_call_mark", None) is not None

@@ -32,13 +32,13 @@ from multiprocessing.connection import Connection
 import numpy as np
 
 from cosim.errors import InputError, Interrupted, SimulationError
-from cosim.isolation_riders import can_ride, take_back
 from cosim.isolation import (
     TERMINATE_TIMEOUT_S,
     ProcessComponent,
     _kill_group,
     describe_exit,
 )
+from cosim.isolation_riders import can_ride, take_back
 from cosim.observers import Progress, Recorder, Timing, _Layout
 from cosim.scratch import scratch_dir
 

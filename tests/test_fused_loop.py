@@ -4,17 +4,17 @@ hand-written fmpy ring: the same rows bit for bit, the same errors (component, t
 same end on an FMU's termination request."""
 from __future__ import annotations
 
+import c_fmus
 import numpy as np
 import pytest
-
-import c_fmus
 from c_fmus import stopper_fmu  # noqa: F401  (fixture)
+from faulty_fmus import NAN, faulty_or_skip
+from test_lean_master import fmpy_ring
+
 from cosim.execution import Execution
 from cosim.fmi import FMUComponent
 from cosim.observers import Recorder
 from cosim.system import Connection
-from faulty_fmus import NAN, faulty_or_skip
-from test_lean_master import fmpy_ring
 
 H = 1e-3
 
@@ -90,7 +90,7 @@ def test_a_failing_fmu_fails_the_fused_loop_as_the_general_one(faulty_fmu, param
         assert s1.error.time == 0.0 and "discard" in s1.error.reason.lower()
 
 
-def test_a_termination_request_ends_the_fused_loop_as_the_general_one(stopper_fmu):
+def test_a_termination_request_ends_the_fused_loop_as_the_general_one(stopper_fmu):  # noqa: F811
     def clock():
         return {"clock": FMUComponent("clock", stopper_fmu, parameters={"stop_time": 0.35})}
 

@@ -282,6 +282,9 @@ class FMUComponent(Component):
         except Exception as exc:
             raise ComponentError(f"step at t = {t:g} s: {exc}{self._last_log()}") from None
 
+    #: the step ``cosim.fused_loop`` may take in its generated loop (a subclass's own is not)
+    fused_step = step
+
     def _terminated(self, exc: TerminationRequested) -> None:
         """The FMU asked to end the run while stepping: its outputs at that time, then the
         request named with this component (a discard with an error logged is a failure)."""
