@@ -13,6 +13,7 @@ import casadi as ca
 
 from cosim.controllers.mpc.jit import compiled_nlpsol
 from cosim.controllers.mpc.rti import RTISolver
+from cosim.controllers.mpc.solver_cache import cached_nlpsol
 
 #: solver names of the ``solver`` setting
 SOLVERS = ("sqp", "ipopt", "rti", "fatrop")
@@ -113,7 +114,7 @@ def guard_indices(names, variables: dict):
 def _nlpsol(jit: bool, plugin: str, nlp: dict, opts: dict) -> ca.Function:
     if jit:
         return compiled_nlpsol("nmpc", plugin, nlp, opts)
-    return ca.nlpsol("nmpc", plugin, nlp, opts)
+    return cached_nlpsol("nmpc", plugin, nlp, opts)  # made once per problem in this process
 
 
 #: fatrop's options of the stage form (tolerances as the IPOPT path's)

@@ -68,14 +68,15 @@ def cached_turbulence(**arguments) -> wind.WindField:
     """``wind.generate_turbulence(**arguments)``, generated once per machine (module docstring)."""
     key = _key(arguments)
     field = _memory.get(key)
+    if field is not None:
+        _memory.move_to_end(key)
+        return _copy(field)
+    path = cache_dir("worker") / "turbulence" / f"{key}.npz"
+    field = _read(path)
     if field is None:
-        path = cache_dir("worker") / "turbulence" / f"{key}.npz"
-        field = _read(path)
-        if field is None:
-            field = wind.generate_turbulence(**arguments)
-            _write(path, field)
-        _memory[key] = field
-        while len(_memory) > MEMORY_ENTRIES:
-            _memory.popitem(last=False)
-    _memory.move_to_end(key)
+        field = wind.generate_turbulence(**arguments)
+        _write(path, field)
+    _memory[key] = field
+    while len(_memory) > MEMORY_ENTRIES:
+        _memory.popitem(last=False)
     return _copy(field)
