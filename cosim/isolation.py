@@ -17,8 +17,9 @@ when to stop; it also ignores SIGINT), with its own temporary folder; when it en
 killed (nothing an FMU forked outlives the run) and the folder removed.  It also ends when the
 master's end of the pipe closes, and, on Linux, when the master dies.
 
-When every component of a run is isolated (and the observers allow it), the run is not stepped
-through these proxies: ``cosim.isolation_group`` takes it whole in one child hosting them all.
+When every component of a run is isolated, or a Python component that can travel with them
+(``cosim.isolation_riders``), and the observers allow it, the run is not stepped through these
+proxies: ``cosim.isolation_group`` takes it whole in one child hosting them all.
 """
 from __future__ import annotations
 

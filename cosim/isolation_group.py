@@ -1,7 +1,8 @@
 """A whole run of isolated components in one child process, its rows streamed back in shared memory.
 
 When every component of an execution is isolated (``isolation = "process"``, the default for an
-FMU given by path) and nothing in the parent needs them between steps (the observers are the
+FMU given by path) or a Python component that can travel with them (``cosim.isolation_riders``)
+and nothing in the parent needs them between steps (the observers are the
 recorder with float columns only, the step timing and the progress bar; the manipulators only
 the scenario's events; no ``memory_limit_mib`` or ``cpu_limit_s``, no step-size control or input extrapolation), ``plan_group`` returns a ``GroupRun``: one child
 (``python -m cosim.isolation_child FD MEMFD``) hosts all the components and runs the same
