@@ -56,6 +56,8 @@ def can_fuse(ex, active: list) -> bool:
         return False
     if alg.timed or alg.rollback or alg.extrapolation is not None or alg._every is None:
         return False
+    if getattr(alg, "clocks", None) is not None:  # FMI 3 clock ticks at each point
+        return False
     if any(not (isinstance(m, EventManipulator) and not m.events) for m in ex.manipulators):
         return False
     return bool(ex.components) and all(_eligible(c) for c in ex.components.values())
