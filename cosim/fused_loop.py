@@ -75,8 +75,12 @@ def run_fused(ex, active: list, interrupts) -> int:
 
 
 def _replay(c, t: float, h: float, exc: Exception, do_step_failed: bool) -> None:
-    """Raise what the general path raises when ``c``'s fast step fails with ``exc`` at t."""
+    """Raise what the general path raises when ``c``'s fast step fails with ``exc`` at t (the
+    worst status the FMU logged in the failed call kept: ``FMUComponent.step`` resets it)."""
+    worst = c._worst_logged
+
     def failing(t_: float, h_: float) -> None:
+        c._worst_logged = worst
         if do_step_failed:
             c._driver.failed(exc, t_)
         raise exc

@@ -100,3 +100,18 @@ def test_a_termination_request_ends_the_fused_loop_as_the_general_one(stopper_fm
     assert s1.error is None and s1.terminated == s2.terminated and "0.35" in s1.terminated
     np.testing.assert_allclose(fused[:, 0], [0.0, 0.1, 0.2, 0.3, 0.35], atol=1e-12)
     np.testing.assert_array_equal(fused, general)
+
+
+def test_a_discard_with_an_error_logged_is_a_failure_in_the_fused_loop(failing_fmu):
+    """The tank FMU discards its step at 0.5 s and logs an error: a failure naming it, not an
+    end of the run (the worst logged status survives the replay through the general path)."""
+    def tank():
+        return {"tank": FMUComponent("tank", failing_fmu, parameters={"fail_time": 0.5})}
+
+    fused, s1, ex1 = run(tank(), [], 20, h=0.1)
+    general, s2, _ = run(tank(), [], 20, h=0.1, general=True)
+    assert ex1.fused and s1.terminated is None and s2.terminated is None
+    assert (s1.error.component, s1.error.time, s1.error.reason) == \
+        (s2.error.component, s2.error.time, s2.error.reason)
+    assert s1.error.time == pytest.approx(0.5) and "pressure exceeded" in s1.error.reason
+    np.testing.assert_array_equal(fused, general)
