@@ -145,6 +145,13 @@ class NeuralSettings(ModelKeys):
     defect_states: list[str] | None = setting(None, doc="states whose rates the defect corrects (default the last nx/2)")
     defect_hidden: int = setting(8, min=1, doc="hidden neurons of the defect network")
     defect_learning_rate: float = setting(0.3, min=0.0, doc="eta_m of the defect training (Eq. 8)")
+    defect_update: str = setting("rls", choices=("paper", "rls", "nlms"),
+                                 doc="how the defect network learns: 'paper' (Eqs. 6-8: steepest descent on the last defect_window samples, compiled into the update), 'rls' / 'nlms' (recursive least squares / normalised LMS on its output layer, each new sample once; cosim.controllers.defect_update); defect_learning_rate = 0 switches every form off")
+    defect_linear: bool | None = setting(None, doc="a linear term beside the defect network's hidden layer (cosim.controllers.defect_network); None: on unless defect_update = 'paper'")
+    defect_anchored: bool | None = setting(None, doc="the defect is zero at the reference (x_ref, u_ref): no bias (cosim.controllers.defect_network); None: on unless defect_update = 'paper'")
+    rls_p0: float = setting(3.0, min=0.0, doc="rls: initial covariance p0 (prior weight 1/p0), as the NMPC's")
+    rls_forgetting: float = setting(1.0, min=0.0, doc="rls: forgetting factor in (0, 1]")
+    nlms_step: float = setting(0.5, min=0.0, doc="nlms: normalised step in (0, 2)")
     defect_window: int = setting(50, min=1, doc="plant samples (control steps) per training step (Eq. 6)")
     defect_iterations: int = setting(5, min=1, doc="training steps per control step")
     defect_input_scale: list[float] | None = setting(None, doc="defect input scales (default from x/u_scale)")
@@ -211,49 +218,8 @@ class NeuralController(PythonComponent):
         self.u_max = m.u_ub if p("u_max") is None else vector(p("u_max"), m.nu, "u_max", np.inf)
         if p("prediction_window") <= 0 or p("grid_step") <= 0:
             raise ValueError("prediction_window and grid_step must be positive")
-
-        self.defect = None
-        if p("adaptive"):
-            from cosim.controllers.defect_network import DefectNetwork
-
-            states = p("defect_states")
-            if states is None:
-                states = m.state_names[m.nx // 2:]
-            self.defect = DefectNetwork.for_model(
-                m, defect_states=states, hidden=int(p("defect_hidden")), seed=int(p("seed")) + 1,
-                learning_rate=float(p("defect_learning_rate")),
-                input_scale=p("defect_input_scale"), output_scale=p("defect_output_scale"))
-            f = self.defect.augment(m)
-            self.p_m = self.defect.params.copy()
-            n = int(p("defect_window"))
-            trainer = defect_trainer(self.defect, m, n, int(p("defect_iterations")),
-                                     self.defect.clip)
-            # ring buffer of the last n plant samples (x, der_x, u, w); mask marks filled slots
-            self._buf = [np.zeros((m.nx, n)), np.zeros((m.nx, n)), np.zeros((m.nu, n)),
-                         np.zeros((m.nw, n)), np.zeros((1, n))]
-            self._buf_next = 0
-        else:
-            x = ca.SX.sym("x", m.nx)
-            u = ca.SX.sym("u", m.nu)
-            w = ca.SX.sym("w", m.nw)
-            f = ca.Function("f", [x, u, w, ca.SX.sym("p_m", 0)], [m.f(x, u, w)])
-            self.p_m = np.zeros(0)
-            trainer = None
-
-        bound = (vector(p("v_max"), m.nu, "v_max", 0) if p("v_max") is not None
-                 else float(p("v_max_scale")) * np.asarray(m.u_scale, float)
-                 if p("v_max_scale") > 0 else None)
-        self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
-                                m.u_scale, bool(p("network_bias")), int(p("seed")), bound=bound)
-        self.window = NeuralWindow(
-            f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
-            float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
-            int(p("n_nodes")), self.net, iterations=int(p("iterations_per_step")),
-            max_step=None if p("max_step") is None else float(p("max_step")),
-            jit=_use_jit(p("jit")),
-            trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
-            normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
-            replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0)
+        f, trainer = self._setup_defect()
+        self._setup_window(f, trainer, S)
         R = int(p("replay_states"))
         # ring buffer of earlier measured states (x, w) for the replay; mask marks filled slots
         self._replay = ([np.zeros((m.nx, R)), np.zeros((m.nw, R)), np.zeros(R, bool)]
@@ -270,6 +236,68 @@ class NeuralController(PythonComponent):
         self._times: list[float] = []
         self._norms: list[float] = []
         self._update_ms: list[float] = []
+
+    def _structure(self, key: str) -> bool:
+        """defect_linear / defect_anchored: the setting, or (None) on unless the paper's update."""
+        value = self.p(key)
+        return self.p("defect_update") != "paper" if value is None else bool(value)
+
+    def _setup_defect(self) -> tuple[ca.Function, ca.Function | None]:
+        """The window's model f(x, u, w, p_m) and the compiled trainer of the paper's defect
+        update (None without one); sets defect, p_m, the output-layer updater and the buffer."""
+        m, p = self.model, self.p
+        self.defect, self.defect_updater = None, None
+        if not p("adaptive"):
+            x, u, w = ca.SX.sym("x", m.nx), ca.SX.sym("u", m.nu), ca.SX.sym("w", m.nw)
+            self.p_m = np.zeros(0)
+            return ca.Function("f", [x, u, w, ca.SX.sym("p_m", 0)], [m.f(x, u, w)]), None
+        from cosim.controllers.defect_network import DefectNetwork, _indices
+        from cosim.controllers.defect_update import output_layer_update
+
+        states = p("defect_states")
+        if states is None:
+            states = m.state_names[m.nx // 2:]
+        anchored, offset = self._structure("defect_anchored"), None
+        if anchored:   # i = (xdot[X], x, u) at the reference: rates 0, x_ref, u_ref
+            _, x_idx = _indices(m, states, None)
+            offset = np.concatenate([np.zeros(len(x_idx)), self.x_ref, self.u_ref])
+        self.defect = DefectNetwork.for_model(
+            m, defect_states=states, hidden=int(p("defect_hidden")), seed=int(p("seed")) + 1,
+            learning_rate=float(p("defect_learning_rate")),
+            input_scale=p("defect_input_scale"), output_scale=p("defect_output_scale"),
+            linear=self._structure("defect_linear"), anchored=anchored, input_offset=offset)
+        f = self.defect.augment(m)
+        self.p_m = self.defect.params.copy()
+        self.defect_updater = output_layer_update(
+            self.defect, str(p("defect_update")), forgetting=float(p("rls_forgetting")),
+            p0=float(p("rls_p0")), eta=float(p("nlms_step")), where=f"component '{self.name}'")
+        if self.defect_updater is not None:
+            return f, None
+        n = int(p("defect_window"))
+        trainer = defect_trainer(self.defect, m, n, int(p("defect_iterations")), self.defect.clip)
+        # ring buffer of the last n plant samples (x, der_x, u, w); mask marks filled slots
+        self._buf = [np.zeros((m.nx, n)), np.zeros((m.nx, n)), np.zeros((m.nu, n)),
+                     np.zeros((m.nw, n)), np.zeros((1, n))]
+        self._buf_next = 0
+        return f, trainer
+
+    def _setup_window(self, f: ca.Function, trainer: ca.Function | None, S) -> None:
+        """The control network ``net`` and the compiled window problem ``window``."""
+        m, p = self.model, self.p
+        bound = (vector(p("v_max"), m.nu, "v_max", 0) if p("v_max") is not None
+                 else float(p("v_max_scale")) * np.asarray(m.u_scale, float)
+                 if p("v_max_scale") > 0 else None)
+        self.net = NodalNetwork(m.nx + m.nw, m.nu, int(p("n_nodes")), int(p("hidden")),
+                                m.u_scale, bool(p("network_bias")), int(p("seed")), bound=bound)
+        self.window = NeuralWindow(
+            f, self.K, self.Q, self.R, self.x_ref, self.u_ref, m.x_scale,
+            float(p("prediction_window")), float(p("grid_step")), str(p("shape")),
+            int(p("n_nodes")), self.net, iterations=int(p("iterations_per_step")),
+            max_step=None if p("max_step") is None else float(p("max_step")),
+            jit=_use_jit(p("jit")),
+            trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
+            normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
+            replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0)
 
     def init_outputs(self, t0: float) -> None:
         self._control(t0, train=False)
@@ -288,25 +316,7 @@ class NeuralController(PythonComponent):
         if not np.all(np.isfinite(x0)):
             raise ComponentError(f"non-finite state input at t = {t:g} s: {x0}")
         eta = float(self.p("learning_rate"))
-        if self.defect is not None:
-            # newest plant sample: state, measured rates, and the command held over the step
-            # that produced them.  A state equal to the last one seen is not a new sample (a
-            # master that steps the controller before the plant shows it the initial state
-            # twice, the second time with rates computed before any command was applied).
-            if train and not np.array_equal(x0, self._x_last):
-                xdot = np.array([self.inputs[f"der_{s}"] for s in m.state_names], dtype=float)
-                j = self._buf_next
-                for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
-                    buf[:, j] = val
-                self._buf_next = (j + 1) % self._buf[0].shape[1]
-            *out, p_m, E = self.window.adaptive_update(
-                x0, w, self.p_c, self.p_m, eta, *self._buf,
-                float(self.p("defect_learning_rate")))
-            self.p_m = np.array(p_m).reshape(-1)
-            self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
-            self.outputs["defect_loss"] = float(E)
-        else:
-            out = self.window.update(x0, w, self.p_c, self.p_m, eta)
+        out = self._window_update(x0, w, eta, train)
         u0, p_c, norm, J, norm1, nodal, nodal1 = out
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
@@ -336,6 +346,38 @@ class NeuralController(PythonComponent):
         self._times.append(t)
         self._norms.append(float(norm))
         self._update_ms.append(ms)
+
+    def _window_update(self, x0: np.ndarray, w: np.ndarray, eta: float, train: bool):
+        """The defect network's training on the newest plant sample (adaptive), then the
+        compiled control update with the new p_m; ``NeuralWindow.update``'s outputs."""
+        m = self.model
+        if self.defect is None:
+            return self.window.update(x0, w, self.p_c, self.p_m, eta)
+        eta_m = float(self.p("defect_learning_rate"))
+        # newest plant sample: state, measured rates, and the command held over the step
+        # that produced them.  A state equal to the last one seen is not a new sample (a
+        # master that steps the controller before the plant shows it the initial state
+        # twice, the second time with rates computed before any command was applied).
+        new = train and not np.array_equal(x0, self._x_last)
+        xdot = (np.array([self.inputs[f"der_{s}"] for s in m.state_names], dtype=float)
+                if new else None)
+        if self.defect_updater is not None:   # rls / nlms on the output layer, sample once
+            if new and eta_m != 0.0:
+                E = self.defect_updater.step(self.defect.samples(x0, xdot, self.u_prev, w))
+                self.p_m = self.defect.params.copy()
+                self.outputs["defect_loss"] = float(E)
+            return self.window.update(x0, w, self.p_c, self.p_m, eta)
+        if new:
+            j = self._buf_next
+            for buf, val in zip(self._buf, (x0, xdot, self.u_prev, w, 1.0)):
+                buf[:, j] = val
+            self._buf_next = (j + 1) % self._buf[0].shape[1]
+        *out, p_m, E = self.window.adaptive_update(x0, w, self.p_c, self.p_m, eta, *self._buf,
+                                                   eta_m)
+        self.p_m = np.array(p_m).reshape(-1)
+        self.defect.params = self.p_m  # keep the DefectNetwork object current (predict())
+        self.outputs["defect_loss"] = float(E)
+        return out
 
     def _remember(self, x0: np.ndarray, w: np.ndarray) -> None:
         """Keep every ``replay_stride``-th new measured state in the replay ring buffer."""
