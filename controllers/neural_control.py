@@ -134,6 +134,7 @@ class NeuralSettings(ModelKeys):
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
+    gate: bool = setting(False, doc="apply the network's correction only where the window cost predicted with it (on the adaptive model) is below the reference LQR's alone; else send the LQR's command")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
     replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
@@ -236,6 +237,7 @@ class NeuralController(PythonComponent):
         self._times: list[float] = []
         self._norms: list[float] = []
         self._update_ms: list[float] = []
+        self._gate_log: list[float] = []    # 1 where the correction was applied
 
     def _structure(self, key: str) -> bool:
         """defect_linear / defect_anchored: the setting, or (None) on unless the paper's update."""
@@ -297,7 +299,8 @@ class NeuralController(PythonComponent):
             jit=_use_jit(p("jit")),
             trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
             normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
-            replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0)
+            replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0,
+            gate=bool(p("gate")))
 
     def init_outputs(self, t0: float) -> None:
         self._control(t0, train=False)
@@ -317,7 +320,8 @@ class NeuralController(PythonComponent):
             raise ComponentError(f"non-finite state input at t = {t:g} s: {x0}")
         eta = float(self.p("learning_rate"))
         out = self._window_update(x0, w, eta, train)
-        u0, p_c, norm, J, norm1, nodal, nodal1 = out
+        u0, p_c, norm, J, norm1, nodal, nodal1, on = out
+        self._gate_log.append(float(on))
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
         if not (np.all(np.isfinite(p_c)) and np.all(np.isfinite(u))):
@@ -453,6 +457,7 @@ class NeuralController(PythonComponent):
             "transversality_final": float(self._norms[-1]),
             "window_steps": self.window.N,
             "reference_design": self.reference,
+            "correction_on_fraction": float(np.mean(self._gate_log)),
         }
 
 

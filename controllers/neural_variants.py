@@ -3,7 +3,8 @@
 ``variant = "paper"``: Bottasso et al. 2006, Eqs. 9-16 as printed -- the window cost of Eq. 2
 without a terminal cost (co-states from lambda(t + Tp) = 0, Eq. 13b), ONE steepest-descent step
 p_c <- p_c - eta J_pc per control step with a fixed eta (Eq. 14), no trust region, no bound on
-the control defect, the network trained on the current state only.  ``PAPER_FORM`` lists the
+the control defect, no gate, the network trained on the current state only, and the defect
+network trained by the paper's steepest descent (Eqs. 6-8, ``defect_update = "paper"``).  ``PAPER_FORM`` lists the
 settings this fixes; giving one of them a different value beside ``variant = "paper"`` is an
 error rather than silently overridden.
 
@@ -22,6 +23,7 @@ from typing import Any
 PAPER_FORM: dict[str, Any] = {
     "terminal_weight": "none", "step_rule": "fixed", "iterations_per_step": 1,
     "replay_states": 0, "max_step": None, "normalized_step": False, "v_max_scale": 0.0,
+    "gate": False, "defect_update": "paper",
 }
 
 

@@ -101,8 +101,10 @@ class NeuralWindow:
       projection_terms(X [nx x M], W [nw x M], p_c, p_m) -> (E_U [n x M], G [n M x n_pc]):
           column j of E_U = J_U at state j, rows n j .. n j + n - 1 of G = dU/dp_c there
       update(x0, w, p_c, p_m, eta)
-          -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new, |J_U|, |J_U| at p_c_new)
-          one call per control step; norms and J at the current state x0
+          -> (u0 [nu], p_c_new, |J_pc|, J, |J_pc| at p_c_new, |J_U|, |J_U| at p_c_new, on)
+          one call per control step; norms and J at the current state x0; on = 1 when the
+          correction is in u0 (with ``gate``: only where the window cost predicted with it is
+          below the reference controller's alone; else u0 = u_ref(x0))
       adaptive_update(x0, w, p_c, p_m, eta, X, Xdot, U, W, mask, eta_m)
           -> (update's outputs, p_m_new, E)   with ``trainer`` (see ``defect_trainer``):
           the defect-network training step first, then ``update`` with the new p_m.
@@ -112,11 +114,14 @@ class NeuralWindow:
                  grid_step: float, shape: str, n_nodes: int, net: NodalNetwork,
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
-                 normalized: bool = False, step_rule: str = "fixed", replay: int = 0):
+                 normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
+                 gate: bool = False):
         if step_rule not in ("fixed", "cauchy"):
             raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
         #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
         self._cauchy = step_rule == "cauchy"
+        #: the correction is applied only where it lowers the predicted window cost
+        self._gate = bool(gate)
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
         #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
@@ -267,13 +272,24 @@ class NeuralWindow:
             if max_step is not None:  # trust region on the steepest-descent step
                 step = step * ca.fmin(1, max_step / (ca.norm_2(step) + 1e-300))
             pc_it = pc_it - step  # Eq. 14
-        v0 = ca.mtimes(self.nodal(X0, Wd, pc_it), ca.DM(self.phi)[0, :].T)
+        U_new = self.nodal(X0, Wd, pc_it)
+        on = self._gate_open(X0, Wd, U_new, PM) if self._gate else ca.MX(1)
+        v0 = ca.if_else(on, ca.mtimes(U_new, ca.DM(self.phi)[0, :].T), ca.MX.zeros(self.nu))
         u0 = self._ur - ca.mtimes(self._K, X0 - self._xr) + v0
         # the violation left in the control actually applied (the window at p_c_new)
         _, g1, U1 = self.terms(X0, Wd, pc_it, PM)
-        outs = [u0, pc_it, ca.norm_2(g0), J0, ca.norm_2(g1), ca.norm_fro(U0), ca.norm_fro(U1)]
+        outs = [u0, pc_it, ca.norm_2(g0), J0, ca.norm_2(g1), ca.norm_fro(U0), ca.norm_fro(U1),
+                on]
         return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], outs,
                            ["x0", "w", "p_c", "p_m", "eta"], list(UPDATE_OUTPUTS), opts)
+
+    def _gate_open(self, X0, Wd, U_new, PM):
+        """1 where the window cost predicted with the network's correction U_new is below the
+        reference controller's alone (zero correction), else 0 (also for a non-finite cost)."""
+        J_on = self._nodal_sweep(X0, Wd, U_new, PM, with_costates=False)[0]
+        J_off = self._nodal_sweep(X0, Wd, ca.MX.zeros(self.nu, self.net.n_nodes), PM,
+                                  with_costates=False)[0]
+        return J_on < J_off
 
     def _cauchy_length(self) -> ca.Function:
         """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
@@ -301,7 +317,7 @@ class NeuralWindow:
 
 #: outputs of ``NeuralWindow.update``, in order
 UPDATE_OUTPUTS = ("u0", "p_c_new", "transversality_norm", "J", "transversality_norm_applied",
-                  "nodal_gradient_norm", "nodal_gradient_norm_applied")
+                  "nodal_gradient_norm", "nodal_gradient_norm_applied", "correction_on")
 
 
 def _jit_options() -> dict:
