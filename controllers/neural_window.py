@@ -115,13 +115,15 @@ class NeuralWindow:
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
                  normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
-                 gate: bool = False):
+                 gate: bool = False, gate_margin: float = 0.0):
         if step_rule not in ("fixed", "cauchy"):
             raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
         #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
         self._cauchy = step_rule == "cauchy"
         #: the correction is applied only where it lowers the predicted window cost
         self._gate = bool(gate)
+        #: ... and by more than this fraction of the reference controller's predicted cost
+        self._gate_margin = float(gate_margin)
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
         #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
@@ -285,11 +287,12 @@ class NeuralWindow:
 
     def _gate_open(self, X0, Wd, U_new, PM):
         """1 where the window cost predicted with the network's correction U_new is below the
-        reference controller's alone (zero correction), else 0 (also for a non-finite cost)."""
+        reference controller's alone (zero correction) by more than the fraction gate_margin
+        of it, else 0 (also for a non-finite cost)."""
         J_on = self._nodal_sweep(X0, Wd, U_new, PM, with_costates=False)[0]
         J_off = self._nodal_sweep(X0, Wd, ca.MX.zeros(self.nu, self.net.n_nodes), PM,
                                   with_costates=False)[0]
-        return J_on < J_off
+        return J_on < (1.0 - self._gate_margin) * J_off
 
     def _cauchy_length(self) -> ca.Function:
         """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
