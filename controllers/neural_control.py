@@ -130,12 +130,13 @@ class NeuralSettings(ModelKeys):
     v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: v_max_scale x the model's u_scale)")
     v_max_scale: float = setting(0.3, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
     learning_rate: float = setting(0.1, min=0.0, doc="eta of Eq. 14 (0: learning off)")
-    normalized_step: bool = setting(False, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
+    normalized_step: bool = setting(True, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
+    normalized_eps: float = setting(NLMS_EPS, min=0.0, doc="normalized_step: eps of eta / (eps + |i|^2) (|i|^2 below which the step stops growing; 1e-4: a state 1 % of x_scale)")
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")
     step_rule: str = setting("fixed", choices=("fixed", "cauchy"),
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
-    gate: bool = setting(False, doc="apply the network's correction only where the window cost predicted with it (on the adaptive model) is below the reference LQR's alone; else send the LQR's command")
-    gate_margin: float = setting(0.0, min=0.0, doc="gate: the correction must lower the predicted window cost by more than this fraction of the LQR's")
+    gate: bool = setting(True, doc="apply the network's correction only where the window cost predicted with it (on the adaptive model) is below the reference LQR's alone; else send the LQR's command")
+    gate_margin: float = setting(0.001, min=0.0, doc="gate: the correction must lower the predicted window cost by more than this fraction of the LQR's")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
     replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
@@ -301,7 +302,8 @@ class NeuralController(PythonComponent):
             trainer=trainer, terminal_weight=S if p("terminal_weight") == "lqr" else None,
             normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
             replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0,
-            gate=bool(p("gate")), gate_margin=float(p("gate_margin")))
+            gate=bool(p("gate")), gate_margin=float(p("gate_margin")),
+            nlms_eps=float(p("normalized_eps")))
 
     def init_outputs(self, t0: float) -> None:
         self._control(t0, train=False)

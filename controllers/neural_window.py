@@ -115,7 +115,7 @@ class NeuralWindow:
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
                  normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
-                 gate: bool = False, gate_margin: float = 0.0):
+                 gate: bool = False, gate_margin: float = 0.0, nlms_eps: float = NLMS_EPS):
         if step_rule not in ("fixed", "cauchy"):
             raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
         #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
@@ -129,6 +129,7 @@ class NeuralWindow:
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
         self._xs = ca.DM(x_scale)
         self._normalized = bool(normalized)
+        self._nlms_eps = float(nlms_eps)
         self.nw, self.npm = f.size1_in(2), f.size1_in(3)
         self.N = N = max(1, int(round(window / grid_step)))
         self.h = window / N
@@ -263,7 +264,7 @@ class NeuralWindow:
         eta = ETA
         if self._normalized:  # normalised steepest descent (NLMS): eta / (eps + |i|^2)
             i2 = ca.sumsqr((X0 - self._xr) / self._xs) + ca.sumsqr(Wd)
-            eta = ETA / (NLMS_EPS + i2)
+            eta = ETA / (self._nlms_eps + i2)
         J0, g0, U0 = self.terms(X0, Wd, PC, PM)  # the network as it arrives at x0
         pc_it = PC
         for it in range(max(1, int(iterations))):

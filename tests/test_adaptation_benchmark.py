@@ -196,3 +196,15 @@ def test_adaptive_nmpc_beats_every_non_learning_controller_on_a_gymnasium_model(
                tmp_path, stop=1.0)
     best = min(J["lqr"], J["lqr_do"], J["nmpc"])
     assert J["nmpc_adaptive"] <= 0.8 * best, J
+
+
+def test_neural_control_learns_on_a_gymnasium_model(tmp_path):
+    """Issue 24's neural claim on a plant nobody tuned (gymnasium's InvertedDoublePendulum with
+    joint springs the model lacks, medium start, the benchmark's 2 s), default learning
+    settings: neural control costs <= 0.95 x its learning-off twin, which is the benchmark's
+    discrete LQR (benchmarks/records/adaptation: 0.707).  With both learning rates 0 it is its
+    twin (ratio 1.0) and the test fails (checked once by hand)."""
+    J = _costs("inverted_double_pendulum/spring/medium", ("lqr", "neural", "neural_off"),
+               tmp_path)
+    assert J["neural_off"] == pytest.approx(J["lqr"], rel=1e-9)
+    assert J["neural"] <= 0.95 * J["neural_off"], J

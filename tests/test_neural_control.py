@@ -271,7 +271,7 @@ def test_zero_network_output_gives_reference_lqr_exactly():
 
 
 def test_jit_and_interpreted_updates_agree():
-    kw = dict(q=Q, r=R, prediction_window=0.4, adaptive=True, seed=2)
+    kw = dict(q=Q, r=R, prediction_window=0.4, adaptive=True, seed=2, defect_update="paper")
     a = NeuralController("a", jit=False, **kw)
     b = NeuralController("b", jit=True, **kw)
     a.setup(0.0)
@@ -281,6 +281,36 @@ def test_jit_and_interpreted_updates_agree():
     args = (np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]), np.zeros(0), pc, a.p_m, 0.1, *a._buf, 0.1)
     for ya, yb in zip(a.window.adaptive_update(*args), b.window.adaptive_update(*args)):
         assert np.allclose(np.array(ya), np.array(yb), rtol=1e-10, atol=1e-12)
+
+
+def test_gate_applies_the_correction_only_where_it_lowers_the_predicted_window_cost():
+    """gate = true: u0 = u_ref(x0) + v0 where the window cost with the network's correction (the
+    forward sweep at p_c) is below (1 - gate_margin) x the cost with the zero correction (zero
+    output weights: the reference LQR alone), else u0 = u_ref(x0) exactly; random networks and
+    states give both branches."""
+    c = NeuralController("ctrl", q=Q, r=R, prediction_window=0.5, learning_rate=0.0, jit=False,
+                         gate=True, gate_margin=0.01, v_max_scale=0.0)
+    c.setup(0.0)
+    K = lqr_gain(c.model, Q, R)
+    n_w = c.net.n_out * c.net.hidden
+    o = c.net.hidden * c.net.n_in
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(40):
+        x0 = rng.normal(0.0, 0.05, 6)
+        pc = c.p_c.copy()
+        pc[o:o + n_w] = rng.normal(0.0, rng.choice([0.02, 0.3]), n_w)
+        zero = pc.copy()
+        zero[o:o + n_w] = 0.0
+        J_on, J_off = (float(c.window.cost(x0, np.zeros(0), p, c.p_m)) for p in (pc, zero))
+        out = c.window.update(x0, np.zeros(0), pc, c.p_m, 0.0)
+        u_ref = float(-(K @ x0)[0])
+        v0 = float(np.array(c.window.nodal(x0, np.zeros(0), pc))[0, 0])  # phi_k(0) = node 0
+        on = J_on < 0.99 * J_off
+        assert float(out[7]) == float(on)
+        assert float(out[0]) == pytest.approx(u_ref + (v0 if on else 0.0), rel=1e-9, abs=1e-12)
+        seen.add(on)
+    assert seen == {True, False}
 
 
 def test_parameter_errors():
