@@ -159,6 +159,7 @@ class NeuralSettings(ModelKeys):
     defect_iterations: int = setting(5, min=1, doc="training steps per control step")
     defect_input_scale: list[float] | None = setting(None, doc="defect input scales (default from x/u_scale)")
     defect_output_scale: list[float] | None = setting(None, doc="defect output scales (default DefectNetwork.for_model's)")
+    on_divergence: str = setting("lqr", choices=("lqr", "error"), doc="a non-finite update (window cost or weights): 'lqr' keeps the network and sends the reference LQR's command (counted in the metric update_divergences); 'error' stops the run")
     seed: int = setting(0, doc="seed of the networks' random initial input weights")
     jit: bool | str = setting("auto", doc="compile the update with a C compiler: true, false or 'auto' (when gcc/cc is on PATH)")
 
@@ -240,6 +241,7 @@ class NeuralController(PythonComponent):
         self._norms: list[float] = []
         self._update_ms: list[float] = []
         self._gate_log: list[float] = []    # 1 where the correction was applied
+        self._divergences = 0               # non-finite updates answered by the LQR
 
     def _structure(self, key: str) -> bool:
         """defect_linear / defect_anchored: the setting, or (None) on unless the paper's update."""
@@ -324,13 +326,11 @@ class NeuralController(PythonComponent):
         eta = float(self.p("learning_rate"))
         out = self._window_update(x0, w, eta, train)
         u0, p_c, norm, J, norm1, nodal, nodal1, on = out
-        self._gate_log.append(float(on))
         p_c = np.array(p_c).reshape(-1)
         u = np.clip(np.array(u0).reshape(-1), self.u_min, self.u_max)
         if not (np.all(np.isfinite(p_c)) and np.all(np.isfinite(u))):
-            raise ComponentError(
-                f"neural control update diverged at t = {t:g} s (window cost {float(J):g}; "
-                f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
+            p_c, u, on = self._diverged(t, float(J), x0)
+        self._gate_log.append(float(on))
         self.u_prev = u
         if train and self._replay and eta != 0.0:
             p_c = self._project(x0, w, p_c, eta)
@@ -344,15 +344,27 @@ class NeuralController(PythonComponent):
         ms = (time.perf_counter() - tic) * 1e3
         for name, val in zip(m.control_names, u):
             self.outputs[name] = float(val)
-        self.outputs["transversality_norm"] = float(norm)
-        self.outputs["transversality_norm_applied"] = float(norm1)
-        self.outputs["nodal_gradient_norm"] = float(nodal)
-        self.outputs["nodal_gradient_norm_applied"] = float(nodal1)
-        self.outputs["window_cost"] = float(J)
+        diag = {"transversality_norm": norm, "transversality_norm_applied": norm1,
+                "nodal_gradient_norm": nodal, "nodal_gradient_norm_applied": nodal1,
+                "window_cost": J}
+        for key, val in diag.items():   # a divergent update's keep their last finite values
+            if np.isfinite(float(val)):
+                self.outputs[key] = float(val)
         self.outputs["update_time_ms"] = ms
         self._times.append(t)
-        self._norms.append(float(norm))
+        self._norms.append(self.outputs["transversality_norm"])
         self._update_ms.append(ms)
+
+    def _diverged(self, t: float, J: float, x0: np.ndarray):
+        """A non-finite update: ComponentError (``on_divergence = "error"``) or the network kept
+        as it was and the reference LQR's command sent, (p_c, u, 0)."""
+        if self.p("on_divergence") == "error":
+            raise ComponentError(
+                f"neural control update diverged at t = {t:g} s (window cost {J:g}; "
+                f"learning_rate {self.p('learning_rate')} or the defect network's too large?)")
+        self._divergences += 1
+        u = self.u_ref - np.asarray(self.K, float) @ (x0 - self.x_ref)
+        return self.p_c, np.clip(u, self.u_min, self.u_max), 0.0
 
     def _window_update(self, x0: np.ndarray, w: np.ndarray, eta: float, train: bool):
         """The defect network's training on the newest plant sample (adaptive), then the
@@ -461,6 +473,7 @@ class NeuralController(PythonComponent):
             "window_steps": self.window.N,
             "reference_design": self.reference,
             "correction_on_fraction": float(np.mean(self._gate_log)),
+            "update_divergences": self._divergences,
         }
 
 

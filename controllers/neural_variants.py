@@ -23,7 +23,7 @@ from typing import Any
 PAPER_FORM: dict[str, Any] = {
     "terminal_weight": "none", "step_rule": "fixed", "iterations_per_step": 1,
     "replay_states": 0, "max_step": None, "normalized_step": False, "v_max_scale": 0.0,
-    "gate": False, "defect_update": "paper",
+    "gate": False, "defect_update": "paper", "on_divergence": "error",
 }
 
 
