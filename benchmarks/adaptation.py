@@ -3,7 +3,7 @@ wrapped by ``cosim wrap mujoco``, with mismatches set on the plant FMU, regulate
 controller from the same start and seed with the same measurements.
 
     python benchmarks/adaptation.py [--quick] [--plants KEY ...] [--controllers NAME ...]
-        [--jobs 2] [--stop S] [--record DIR] [--update] [--out DIR]
+        [--jobs 2] [--stop S] [--record DIR] [--update] [--out DIR] [--set KEY=VALUE ...]
 
 Cases, weights and mismatches: ``adaptation_cases`` (its docstring says which gymnasium models
 fit a regulation task and why the others do not).  Every controller's reduced model comes from
@@ -78,9 +78,11 @@ def actuators(key: str) -> list[str]:
     return layout(mujoco.MjModel.from_xml_path(str(ac.asset(key))))["actuators"]
 
 
-def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None) -> dict:
+def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None,
+               neural_set: dict | None = None) -> dict:
     """The ``[components.ctrl]`` table of controller ``kind`` on ``plant`` (reduced model from
-    the FMU at its file's nominal values; ``lqr_true``: at ``truth``, the plant's parameters)."""
+    the FMU at its file's nominal values; ``lqr_true``: at ``truth``, the plant's parameters;
+    ``neural_set``: settings of the neural columns, the twin's learning rates kept at 0)."""
     lo, hi = ctrl_range(plant.key)
     believed = dict(truth or {}) if kind == "lqr_true" else {}
     model = {"model": "fmu", "model_parameters": {
@@ -100,7 +102,7 @@ def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None)
         "lqr_true": ("lqr", {"discrete": True}),
     }
     name, extra = table[kind]
-    params = {**common, **extra}
+    params = {**common, **((neural_set or {}) if name == "neural" else {}), **extra}
     if not {"u_min", "u_max"} <= settings_of(name):   # then the model's bounds (the ctrlrange)
         params = {k: v for k, v in params.items() if k not in ("u_min", "u_max")}
     return {"controller": name, "step": plant.step, "parameters": params}
@@ -115,7 +117,8 @@ def settings_of(controller_name: str) -> set[str]:
     return {f.name for f in fields(lookup("controller", controller_name).Settings)}
 
 
-def scenario(case: ac.Case, kind: str, fmu: Path, stop: float | None = None) -> dict:
+def scenario(case: ac.Case, kind: str, fmu: Path, stop: float | None = None,
+             neural_set: dict | None = None) -> dict:
     """The scenario dict of one run: plant FMU with the case's mismatch and start, controller
     ``kind`` reading the states (and the rates, for the adaptive ones)."""
     p = case.plant
@@ -132,7 +135,8 @@ def scenario(case: ac.Case, kind: str, fmu: Path, stop: float | None = None) -> 
         "connections": links,
         "simulation": {"stop_time": stop or p.stop, "step": p.step, "algorithm": "gauss-seidel"},
         "components": {"plant": {"fmu": str(fmu), "parameters": params},
-                       "ctrl": controller(kind, p, fmu, ac.mismatch(p.key, case.mismatch))},
+                       "ctrl": controller(kind, p, fmu, ac.mismatch(p.key, case.mismatch),
+                                          neural_set)},
         "output": {"variables": states + controls},
         "metrics": {"regulation_cost": {"states": states, "controls": controls,
                                         "q": list(p.q), "r": list(p.r)},
@@ -159,8 +163,8 @@ def run_one(job: tuple) -> dict:
     import cosim
     from cosim.errors import InputError
 
-    case, kind, fmu, stop, out = job
-    sc = scenario(case, kind, Path(fmu), stop)
+    case, kind, fmu, stop, out, *neural_set = job
+    sc = scenario(case, kind, Path(fmu), stop, *neural_set)
     row = {"case": case.name, "controller": kind}
     try:
         r = cosim.run(sc, out=out, plots=False, force=True)
@@ -280,16 +284,33 @@ def parse(argv=None) -> argparse.Namespace:
     ap.add_argument("--out", default=None, help="folder for the runs' results (default: temporary)")
     ap.add_argument("--update", action="store_true", help="keep the record's runs of the "
                     "(case, controller) pairs not run now (e.g. --controllers nmpc_do --update)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a neural control setting for the neural and neural_off columns (VALUE "
+                    "as JSON, else a string; repeatable), e.g. --set gate=false")
     return ap.parse_args(argv)
 
 
-def run_all(cases, controllers, stop, jobs: int, out_dir) -> list[dict]:
+def settings_given(pairs) -> dict:
+    """{key: value} of ``--set KEY=VALUE`` arguments (VALUE parsed as JSON, else a string)."""
+    out = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set expects KEY=VALUE, got {pair!r}")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
+def run_all(cases, controllers, stop, jobs: int, out_dir, neural_set=None) -> list[dict]:
     """Every (case, controller) run, ``jobs`` at a time; prints one line per run."""
     with tempfile.TemporaryDirectory(prefix="adaptation-") as tmp:
         out = Path(out_dir or tmp)
         fmus = wrap_all(dict.fromkeys(c.plant.key for c in cases), out / "fmus")
-        work = [(c, k, str(fmus[c.plant.key]), stop, str(out / "runs" / c.name.replace("/", "_") / k))
-                for c in cases for k in controllers]
+        work = [(c, k, str(fmus[c.plant.key]), stop, str(out / "runs" / c.name.replace("/", "_") / k),
+                 neural_set) for c in cases for k in controllers]
         rows = []
         with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
             for row in pool.map(run_one, work):
@@ -315,7 +336,9 @@ def main(argv=None) -> dict:
 
     args = parse(argv)
     stop = args.stop or (1.5 if args.quick else None)
-    rows = run_all(ac.cases(args.quick, args.plants), args.controllers, stop, args.jobs, args.out)
+    neural_set = settings_given(args.set)
+    rows = run_all(ac.cases(args.quick, args.plants), args.controllers, stop, args.jobs, args.out,
+                   neural_set)
     record = args.record or (None if args.quick else str(RECORD))
     if record and args.update:
         rows = merged(rows, Path(record))
@@ -326,7 +349,7 @@ def main(argv=None) -> dict:
         " cases): " + ", ".join(f"{k} {v}" for k, v in done.items() if k != "cases")
     print(md)
     result = {"machine": machine_description(), "quick": args.quick, "stop": stop,
-              "controllers": kinds, "summary": done, "cases": quotient, "runs": rows}
+              "controllers": kinds, "neural_set": neural_set, "summary": done, "cases": quotient, "runs": rows}
     if record:
         Path(record).mkdir(parents=True, exist_ok=True)
         (Path(record) / "table.md").write_text(md + "\n")

@@ -36,7 +36,7 @@ CASES = {  # name: (scenario giving connections and metrics, plant parameters (N
     "mj": ("pendulum_mujoco_neural.toml", None, True),
 }
 FIG6 = dict(terminal_weight="lqr", hidden=16, learning_rate=1.0, step_rule="cauchy",
-            iterations_per_step=5, replay_states=3, v_max=[30.0])
+            iterations_per_step=5, replay_states=3, v_max=[30.0], gate=False)
 COLUMNS = {
     "lqr": ("lqr", {}), "lqr_observer": ("lqr", {"disturbance_observer": True}),
     "neural_off": ("neural", {"learning_rate": 0.0, "defect_learning_rate": 0.0}),
