@@ -137,6 +137,7 @@ class NeuralSettings(ModelKeys):
                              doc="steepest-descent step length: 'fixed' (eta, or eta / |i|^2 with normalized_step) or 'cauchy' (eta x the exact minimiser along -J_pc of the window cost's quadratic model, g'g / g'Hg)")
     gate: bool = setting(True, doc="apply the network's correction only where the window cost predicted with it (on the adaptive model) is below the reference LQR's alone; else send the LQR's command")
     gate_margin: float = setting(0.001, min=0.0, doc="gate: the correction must lower the predicted window cost by more than this fraction of the LQR's")
+    gate_cost: str = setting("window", choices=("window", "lqr_tail"), doc="the gate's cost: 'window' (the window cost J) or 'lqr_tail' (J plus the reference LQR's cost-to-go (x_N - x*)' S (x_N - x*) at the window's end)")
     max_step: float | None = setting(0.5, doc="bound on ||delta p_c|| per steepest-descent step (none: off)")
     replay_states: int = setting(0, min=0, doc="earlier measured states the network is also trained on after each update, by an affine-projection step on their transversality violations (0: off, the current state only, as the paper)")
     replay_stride: int = setting(1, min=1, doc="control steps between the states kept for the replay")
@@ -305,7 +306,8 @@ class NeuralController(PythonComponent):
             normalized=bool(p("normalized_step")), step_rule=str(p("step_rule")),
             replay=int(p("replay_states")) + 1 if int(p("replay_states")) else 0,
             gate=bool(p("gate")), gate_margin=float(p("gate_margin")),
-            nlms_eps=float(p("normalized_eps")))
+            nlms_eps=float(p("normalized_eps")),
+            gate_terminal=S if p("gate_cost") == "lqr_tail" else None)
 
     def init_outputs(self, t0: float) -> None:
         self._control(t0, train=False)

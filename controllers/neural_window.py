@@ -115,7 +115,8 @@ class NeuralWindow:
                  iterations: int = 1, max_step: float | None = None, jit: bool = False,
                  trainer: ca.Function | None = None, terminal_weight=None,
                  normalized: bool = False, step_rule: str = "fixed", replay: int = 0,
-                 gate: bool = False, gate_margin: float = 0.0, nlms_eps: float = NLMS_EPS):
+                 gate: bool = False, gate_margin: float = 0.0, nlms_eps: float = NLMS_EPS,
+                 gate_terminal=None):
         if step_rule not in ("fixed", "cauchy"):
             raise ValueError(f"step_rule must be 'fixed' or 'cauchy', got '{step_rule}'")
         #: "cauchy": step eta g'g / g'Hg along -g (H the window cost's Hessian in p_c)
@@ -124,6 +125,8 @@ class NeuralWindow:
         self._gate = bool(gate)
         #: ... and by more than this fraction of the reference controller's predicted cost
         self._gate_margin = float(gate_margin)
+        #: S of the gate's terminal cost (None: the window cost as it is)
+        self._S_gate = None if gate_terminal is None else ca.DM(gate_terminal)
         self.nx, self.nu = f.size1_in(0), f.size1_in(1)
         #: P (nx x nx) of the terminal cost (x_N - x*)' P (x_N - x*), or None (Eq. 2 as printed)
         self._P = None if terminal_weight is None else ca.DM(terminal_weight)
@@ -290,10 +293,21 @@ class NeuralWindow:
         """1 where the window cost predicted with the network's correction U_new is below the
         reference controller's alone (zero correction) by more than the fraction gate_margin
         of it, else 0 (also for a non-finite cost)."""
-        J_on = self._nodal_sweep(X0, Wd, U_new, PM, with_costates=False)[0]
-        J_off = self._nodal_sweep(X0, Wd, ca.MX.zeros(self.nu, self.net.n_nodes), PM,
-                                  with_costates=False)[0]
+        J_on = self._gate_cost(X0, Wd, U_new, PM)
+        J_off = self._gate_cost(X0, Wd, ca.MX.zeros(self.nu, self.net.n_nodes), PM)
         return J_on < (1.0 - self._gate_margin) * J_off
+
+    def _gate_cost(self, X0, Wd, Unn, PM):
+        """The gate's cost of the nodal values Unn: the window cost, plus
+        (x_N - x*)' S_gate (x_N - x*) when ``gate_terminal`` S_gate is given (and no terminal
+        weight is in the window cost already)."""
+        if self._P is not None or self._S_gate is None:
+            return self._nodal_sweep(X0, Wd, Unn, PM, with_costates=False)[0]
+        N = self.N
+        Vseq = ca.mtimes(Unn, ca.DM(self.phi).T)
+        Xn, Ls, _ = self._fwd(X0, Vseq, ca.repmat(Wd, 1, N), ca.repmat(PM, 1, N))
+        dxN = Xn[:, N - 1] - self._xr
+        return ca.sum2(Ls) + ca.bilin(self._S_gate, dxN, dxN)
 
     def _cauchy_length(self) -> ca.Function:
         """(x0, w, p_c, p_m) -> g'g / g'Hg (0 where g'Hg <= 0), g = J_pc, Hg by forward mode."""
