@@ -50,19 +50,26 @@ the current state only and leaves the network's slope between states untrained, 
 at the next state its output is no better than the zero network's; the projection fits the
 recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
-Defaults: one fixed step eta = 0.1 per sample (Eq. 14) inside the trust region max_step = 0.5,
-and the control defect bounded to |v| < 0.3 u_scale (``v_max_scale``): the network's authority
-is a bounded perturbation of the stabilising reference LQR, so a wrong network (a model still
-learning, a plant nobody tuned for) cannot take the loop far from the LQR's.  ``variant =
-"paper"`` gives Eqs. 9-16 as printed (``cosim.controllers.neural_variants``); the Fig. 6 scenario
-sets the faster Cauchy steps, terminal cost and replay explicitly.
+Defaults: one normalised step eta / (1e-4 + |i|^2), eta = 0.1, per sample (Eq. 14 with the NLMS
+rule) inside the trust region max_step = 0.5, the control defect bounded to |v| < 0.3 u_scale
+(``v_max_scale``), and a gate (``gate``): the correction is sent only where the window cost
+predicted with it is below the reference LQR's alone by more than ``gate_margin`` (0.1 %) of it,
+else u = u_ref (the network keeps learning).  The network's authority is a bounded, checked
+perturbation of the stabilising reference LQR, so a wrong network (a model still learning, a
+plant nobody tuned for) cannot take the loop far from the LQR's
+(benchmarks/records/adaptation/README.md, session 11).  A non-finite update keeps the network
+and sends u_ref (``on_divergence = "lqr"``).  ``variant = "paper"`` gives Eqs. 6-16 as printed
+(``cosim.controllers.neural_variants``); the Fig. 6 scenario sets the faster Cauchy steps,
+terminal cost and replay explicitly.
 
 Adaptive reduced model (``adaptive = true``): the reference model is augmented by
 ``cosim.controllers.defect_network.DefectNetwork`` on the rates of ``defect_states`` (Eqs. 3-5),
-trained every control step by steepest descent on the defect error of the last
-``defect_window`` plant samples (x, der_x, u) (Eqs. 6-8), inside the same compiled call as the
-control update, whose prediction then uses the new p_m.  The inputs ``der_<state>`` (measured
-state rates) are then required.
+trained every control step on the newest plant sample (x, der_x, u) by recursive least squares
+on its output layer, with a linear term and anchored at the reference (``defect_update =
+"rls"``, the default; ``cosim.controllers.defect_update``), or (``"paper"``) by steepest descent
+on the defect error of the last ``defect_window`` samples (Eqs. 6-8) inside the same compiled
+call as the control update; the prediction then uses the new p_m.  The inputs ``der_<state>``
+(measured state rates) are then required.
 
 The command sent to the plant is u(0) after the update, clipped to [u_min, u_max] (the window
 problem itself is unconstrained, as in the paper).

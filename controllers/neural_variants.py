@@ -4,16 +4,16 @@
 without a terminal cost (co-states from lambda(t + Tp) = 0, Eq. 13b), ONE steepest-descent step
 p_c <- p_c - eta J_pc per control step with a fixed eta (Eq. 14), no trust region, no bound on
 the control defect, no gate, the network trained on the current state only, and the defect
-network trained by the paper's steepest descent (Eqs. 6-8, ``defect_update = "paper"``).  ``PAPER_FORM`` lists the
-settings this fixes; giving one of them a different value beside ``variant = "paper"`` is an
+network trained by the paper's steepest descent (Eqs. 6-8, ``defect_update = "paper"``).
+``PAPER_FORM`` lists the settings this fixes; giving one of them a different value beside ``variant = "paper"`` is an
 error rather than silently overridden.
 
-``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): as the paper but
-eta = 0.1, each step inside the trust region max_step = 0.5, and the control defect bounded to
-0.3 u_scale around the reference LQR.  Chosen by measurement over six pendulum cases (no
-mismatch from two starts, joint springs, masses +50 %, joint dampers and cart friction, the
-MuJoCo plant): the only setting measured that stays at or below both the learning-off twin and
-the LQR in all six (benchmarks/records/neural/README.md).
+``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): eta = 0.1 in
+normalised steps inside the trust region max_step = 0.5, the control defect bounded to 0.3
+u_scale around the reference LQR, the gate on the correction, the defect network's RLS update.
+Chosen by measurement on gymnasium's MuJoCo models (benchmarks/records/adaptation/README.md,
+session 11: at or below the learning-off twin and the LQR in 20 of 22 cases) and six pendulum
+cases (benchmarks/records/neural/README.md).
 """
 from __future__ import annotations
 
