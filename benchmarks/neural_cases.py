@@ -40,7 +40,7 @@ FIG6 = dict(terminal_weight="lqr", hidden=16, learning_rate=1.0, step_rule="cauc
 COLUMNS = {
     "lqr": ("lqr", {}), "lqr_observer": ("lqr", {"disturbance_observer": True}),
     "neural_off": ("neural", {"learning_rate": 0.0, "defect_learning_rate": 0.0}),
-    "neural": ("neural", {}), "neural_paper": ("neural", {"variant": "paper"}),
+    "neural": ("neural", {}), "neural_paper": ("neural", {"variant": "paper", "learning_rate": 0.1}),
     "neural_fig6": ("neural", FIG6),
 }
 

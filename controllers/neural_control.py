@@ -50,7 +50,7 @@ the current state only and leaves the network's slope between states untrained, 
 at the next state its output is no better than the zero network's; the projection fits the
 recent states at once, so the network carries what it learnt one state (and ~0.1 s) ahead.
 
-Defaults: one normalised step eta / (1e-4 + |i|^2), eta = 0.1, per sample (Eq. 14 with the NLMS
+Defaults: one normalised step eta / (1e-4 + |i|^2), eta = 0.05, per sample (Eq. 14 with the NLMS
 rule) inside the trust region max_step = 0.5, the control defect bounded to |v| < 0.3 u_scale
 (``v_max_scale``), and a gate (``gate``): the correction is sent only where the window cost
 predicted with it is below the reference LQR's alone by more than ``gate_margin`` (0.1 %) of it,
@@ -137,7 +137,7 @@ class NeuralSettings(ModelKeys):
     network_bias: bool = setting(False, doc="biases in the control network")
     v_max: list[float] | None = setting(None, doc="smooth bound on the control defect |v| (units of u; none: v_max_scale x the model's u_scale)")
     v_max_scale: float = setting(0.3, min=0.0, doc="bound on |v| in units of the model's u_scale when v_max is not given (0: no bound)")
-    learning_rate: float = setting(0.1, min=0.0, doc="eta of Eq. 14 (0: learning off)")
+    learning_rate: float = setting(0.05, min=0.0, doc="eta of Eq. 14 (0: learning off)")
     normalized_step: bool = setting(True, doc="divide eta by (1e-4 + |i|^2), i the normalised network input (NLMS)")
     normalized_eps: float = setting(NLMS_EPS, min=0.0, doc="normalized_step: eps of eta / (eps + |i|^2) (|i|^2 below which the step stops growing; 1e-4: a state 1 % of x_scale)")
     iterations_per_step: int = setting(1, min=1, doc="steepest-descent steps per control step")

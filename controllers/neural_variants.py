@@ -8,7 +8,7 @@ network trained by the paper's steepest descent (Eqs. 6-8, ``defect_update = "pa
 ``PAPER_FORM`` lists the settings this fixes; giving one of them a different value beside ``variant = "paper"`` is an
 error rather than silently overridden.
 
-``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): eta = 0.1 in
+``variant = "default"``: the settings' own defaults (see ``NeuralSettings``): eta = 0.05 in
 normalised steps inside the trust region max_step = 0.5, the control defect bounded to 0.3
 u_scale around the reference LQR, the gate on the correction, the defect network's RLS update.
 Chosen by measurement on gymnasium's MuJoCo models (benchmarks/records/adaptation/README.md,
