@@ -202,7 +202,7 @@ def test_neural_control_learns_on_a_gymnasium_model(tmp_path):
     """Issue 24's neural claim on a plant nobody tuned (gymnasium's InvertedDoublePendulum with
     joint springs the model lacks, medium start, the benchmark's 2 s), default learning
     settings: neural control costs <= 0.95 x its learning-off twin, which is the benchmark's
-    discrete LQR (benchmarks/records/adaptation: 0.707).  With both learning rates 0 it is its
+    discrete LQR (benchmarks/records/adaptation: 0.689).  With both learning rates 0 it is its
     twin (ratio 1.0) and the test fails (checked once by hand)."""
     J = _costs("inverted_double_pendulum/spring/medium", ("lqr", "neural", "neural_off"),
                tmp_path)
