@@ -566,7 +566,7 @@ def test_default_settings_beat_the_learning_off_twin_on_an_untuned_damped_plant(
     dampers (0.05 N m s/rad) and cart friction (1 N s/m) that the model lacks, adaptive model
     on: the 10 s cost is below the learning-off twin's (the reference LQR, which stabilises this
     plant), here on an independent CVODES plant.  Through cosim (benchmarks/neural_cases.py,
-    case damp): 6.955 against 8.671; the LQR with a disturbance observer gets 21.42."""
+    case damp): 6.957 against 8.671; the LQR with a disturbance observer gets 21.42."""
     q, r = [10.0, 100.0, 100.0, 1.0, 1.0, 1.0], [0.1]
     plant = {"theta1_0": 0.1, "c1": 0.05, "c2": 0.05, "cart_friction": 1.0}
     params = dict(q=q, r=r, u_min=[-50.0], u_max=[50.0], prediction_window=1.5, adaptive=True)
@@ -586,7 +586,7 @@ def test_default_settings_beat_the_learning_off_twin_on_an_untuned_damped_plant(
 def test_fig7_default_settings_below_the_learning_off_twin():
     """scenarios/pendulum_neural_springs.toml (Fig. 7 plant, default learning settings) on an
     independent CVODES plant: the 10 s cost is below the learning-off twin's, the LQR of the
-    spring-less model (benchmarks/neural_cases.py f7: 2.806 against 3.269; LQR + observer 2.838)."""
+    spring-less model (benchmarks/neural_cases.py f7: 2.845 against 3.269; LQR + observer 2.838)."""
     plant, params, cost = scenario_parts("pendulum_neural_springs.toml")
     J = {}
     for label, over in (("on", {}), ("off", {"learning_rate": 0.0, "defect_learning_rate": 0.0})):
