@@ -394,7 +394,8 @@ class NeuralController(ReplayTraining, PythonComponent):
             if new and eta_m != 0.0:
                 E = self.defect_updater.step(self.defect.samples(x0, xdot, self.u_prev, w))
                 self.p_m = self.defect.params.copy()
-                self.outputs["defect_loss"] = float(E)
+                if np.isfinite(E):   # nan: a non-finite sample, nothing learnt
+                    self.outputs["defect_loss"] = float(E)
             return self.window.update(x0, w, self.p_c, self.p_m, eta)
         if new:
             j = self._buf_next

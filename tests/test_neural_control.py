@@ -462,6 +462,31 @@ def test_adaptive_model_learns_the_missing_joint_springs():
     assert E_learned < 0.05 * E_reference
 
 
+def test_default_rls_defect_learns_the_missing_joint_springs():
+    """The default defect update (recursive least squares on the output layer, linear term,
+    anchored) on the Fig. 7 plant: after 2 s the network explains the spring torques the
+    spring-less model misses on the run's last second, judged against the true plant's rates
+    (cosim.models.pendulum with the springs), not the controller's own buffer (measured: 0.026 x
+    the reference model's error; with defect_learning_rate = 0 it is 1.0 and the test fails,
+    checked once by hand)."""
+    plant, params, _ = scenario_parts("pendulum_neural_springs.toml")
+    c = NeuralController("ctrl", **{**params, "jit": False})
+    T, X, U, _ = closed_loop(c, plant, stop_time=2.0)
+    assert c.p("defect_update") == "rls" and c.defect.linear and c.defect.anchored
+    p = PendulumParams(**{k: v for k, v in plant.items() if not k.endswith("_0")})
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u")
+    f = ca.Function("f", [x, u], [dynamics(x, u, p)])
+    last = T >= 1.0
+    Xdot = np.array([np.array(f(xi, ui)).ravel() for xi, ui in zip(X[last], U[last])])
+    samples = c.defect.samples(X[last], Xdot, U[last][:, None])
+    fresh = NeuralController("fresh", **{**params, "jit": False})
+    fresh.setup(0.0)
+    E_reference = c.defect.loss(samples, fresh.p_m)   # W = L = 0: the reference model
+    E_learned = c.defect.loss(samples)
+    assert E_reference > 1e-4  # the springs are visible in the data
+    assert E_learned < 0.1 * E_reference, (E_learned, E_reference)
+
+
 # --- Fig. 7: with joint springs, neural NMPC beats the LQR at the longest window ------------------
 @pytest.mark.slow
 def test_fig7_neural_cost_below_lqr_at_longest_window():
