@@ -119,12 +119,16 @@ def cmd_build_fmus(args) -> int:
 
     from cosim import registry
 
+    fmi = {} if args.fmi == "2" else {"fmi": int(args.fmi)}
     for name in registry.names("plant"):
         build = registry.lookup("plant", name)
-        if args.kind == "default":
-            print(f"{name}: {build()}")
-        elif "kind" in inspect.signature(build).parameters:
-            print(f"{name}: {build(kind=args.kind)}")
+        takes = inspect.signature(build).parameters
+        if fmi and "fmi" not in takes:
+            print(f"{name}: no FMI {args.fmi} FMU (this plant's FMU is FMI 2.0)")
+        elif args.kind == "default":
+            print(f"{name}: {build(**fmi)}")
+        elif "kind" in takes:
+            print(f"{name}: {build(kind=args.kind, **fmi)}")
         else:
             print(f"{name}: no {args.kind} FMU (this plant has one kind)")
     return EXIT_OK
@@ -202,6 +206,8 @@ def _add_catalog_verbs(sub) -> None:
     b.add_argument("--kind", choices=("default", "c", "python"), default="default",
                    help="c: the compiled (C) FMUs, python: the pythonfmu FMUs, default: the ones "
                         "scenarios use (compiled where there is one and a C compiler)")
+    b.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version: 3 builds the compiled FMI 3.0 FMUs (with --kind c or default)")
     b.set_defaults(func=cmd_build_fmus)
 
 

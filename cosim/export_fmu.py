@@ -128,17 +128,21 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     return out
 
 
-def export_plant(name: str, out: str | Path, kind: str = "c") -> Path:
-    """Copy the bundled plant ``name``'s FMU of ``kind`` ("c" or "python") to ``out``;
-    UnknownNameError for an unknown plant, ScenarioError for "c" of a plant with no compiled FMU
-    (its builder takes no ``kind``: a pythonfmu FMU only)."""
+def export_plant(name: str, out: str | Path, kind: str = "c", fmi: int = 2) -> Path:
+    """Copy the bundled plant ``name``'s FMU of ``kind`` ("c" or "python") and FMI version
+    ``fmi`` (2 or 3: compiled only) to ``out``; UnknownNameError for an unknown plant,
+    ScenarioError for "c" or FMI 3 of a plant with no compiled FMU (its builder takes no ``kind``
+    or no ``fmi``)."""
     import inspect
 
     from cosim import registry
 
     build = registry.lookup("plant", name)
-    if "kind" in inspect.signature(build).parameters:
-        path = build(kind=kind)
+    takes = inspect.signature(build).parameters
+    if fmi != 2 and "fmi" not in takes:
+        raise ScenarioError(f"plant {name} has no FMI {fmi} FMU; --fmi 2 exports its FMI 2.0 FMU")
+    if "kind" in takes:
+        path = build(kind=kind, **({"fmi": fmi} if fmi != 2 else {}))
     elif kind == "python":
         path = build()
     else:
@@ -171,7 +175,9 @@ def add_cli(subparsers) -> None:
     p.add_argument("--kind", choices=("c", "python"), default="c",
                    help="with --plant: c = compiled FMU (default), python = pythonfmu FMU")
     p.add_argument("--out", required=True, help="FMU file to write (its stem is the model identifier)")
-    p.add_argument("--fmi", default="2", help="FMI version of the FMU: 2 (3 is refused: pythonfmu builds FMI 2.0 only)")
+    p.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version of the FMU: 2 (pythonfmu) or 3 (pythonfmu3 for a component, "
+                        "the compiled FMU for a plant)")
     p.set_defaults(func=run_cli)
 
 
@@ -181,10 +187,7 @@ def run_cli(args) -> int:
         if args.file or args.component:
             raise ScenarioError("export-fmu takes either --plant NAME or a scenario file and "
                                 "--component, not both")
-        if str(args.fmi) != "2":
-            raise ScenarioError(f"--fmi {args.fmi}: the bundled plants' FMUs are FMI 2.0 only; "
-                                "use --fmi 2")
-        print(f"cosim: wrote {export_plant(args.plant, args.out, args.kind)}")
+        print(f"cosim: wrote {export_plant(args.plant, args.out, args.kind, int(args.fmi))}")
         return 0
     if not (args.file and args.component):
         raise ScenarioError("export-fmu needs a scenario file and --component NAME (or --plant NAME)")

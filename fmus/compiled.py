@@ -3,7 +3,8 @@
 ``build_kind(kind, build_compiled, build_twin, name)``: the FMU of a plant builder's ``kind``
 argument -- "default": the compiled FMU when a C compiler is there (built lazily on first use and
 cached, ``cosim.fmi.cbuild``), else the pythonfmu twin with one warning line; "c": the compiled
-FMU; "python": the twin.  ``rk4_defines(...)``: the value-reference tables of ``fmus/c/rk4_plant.c``.
+FMU; "python": the twin; ``fmi=3``: the compiled FMI 3.0 FMU (there is no FMI 3.0 twin).
+``rk4_defines(...)``: the value-reference tables of ``fmus/c/rk4_plant.c``.
 """
 from __future__ import annotations
 
@@ -15,6 +16,14 @@ from typing import Callable, Mapping, Sequence
 C_DIR = Path(__file__).with_name("c")
 #: the generic FMI 2.0 Co-Simulation shell (every compiled plant)
 SHELL = (C_DIR / "fmi2_shell.c", C_DIR / "plant.h")
+#: the generic FMI 3.0 shell (the same plant glue)
+SHELL3 = (C_DIR / "fmi3_shell.c", C_DIR / "fmi3_shell.h", C_DIR / "fmi3_unsupported.c",
+          C_DIR / "plant.h")
+
+
+def shell(fmi: int) -> tuple[Path, ...]:
+    """The shell's sources for FMI version ``fmi`` (2 or 3)."""
+    return SHELL3 if fmi == 3 else SHELL
 
 log = logging.getLogger("cosim")
 _warned: set[str] = set()
@@ -22,17 +31,27 @@ _warned: set[str] = set()
 
 #: values of a plant builder's ``kind`` argument
 KINDS = ("default", "c", "python")
+#: values of a plant builder's ``fmi`` argument (FMI version)
+VERSIONS = (2, 3)
 
 
 def build_kind(kind: str, build_compiled: Callable[[], Path], build_twin: Callable[[], Path],
-               name: str) -> Path:
-    """The FMU of plant ``name`` of ``kind`` (see the module docstring); InputError for another
-    kind, RuntimeError for "c" without a C compiler."""
+               name: str, fmi: int = 2) -> Path:
+    """The FMU of plant ``name`` of ``kind`` and FMI version ``fmi`` (see the module docstring);
+    InputError for another kind or version or for an FMI 3.0 "python" FMU, RuntimeError for "c"
+    (or FMI 3.0) without a C compiler."""
     from cosim.errors import InputError
     from cosim.fmi.cbuild import compiler
 
     if kind not in KINDS:
         raise InputError(f"FMU kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if fmi not in VERSIONS:
+        raise InputError(f"FMI version must be 2 or 3, got {fmi!r}")
+    if fmi == 3:
+        if kind == "python":
+            raise InputError(f"plant {name}: the pythonfmu FMUs are FMI 2.0 only; the FMI 3.0 "
+                             "FMU is the compiled one (kind c)")
+        return build_compiled()
     if kind != "default":
         return build_compiled() if kind == "c" else build_twin()
     if compiler() is None:

@@ -37,11 +37,11 @@ def casadi_functions() -> list:
     return [rk4_function(f, 1, "plant_sub"), f]
 
 
-def build_compiled(force: bool = False) -> Path:
-    """Path of the (cached) compiled pendulum FMU (FMI 2.0 Co-Simulation and Model Exchange, C,
-    ``cosim.fmi.cbuild``)."""
+def build_compiled(force: bool = False, fmi: int = 2) -> Path:
+    """Path of the (cached) compiled pendulum FMU (FMI ``fmi`` = 2 or 3 Co-Simulation and Model
+    Exchange, C, ``cosim.fmi.cbuild``)."""
     from cosim.fmi.cbuild import CPlant, build_c_fmu
-    from cosim.fmus.compiled import C_DIR, SHELL, rk4_defines
+    from cosim.fmus.compiled import C_DIR, rk4_defines, shell
     from cosim.fmus.pendulum_slave import DERIVATIVE_NAMES, INITIAL_NAMES, PARAM_NAMES
     from cosim.models.pendulum import CONTROL_NAMES, STATE_NAMES
 
@@ -50,15 +50,16 @@ def build_compiled(force: bool = False) -> Path:
                            derivatives=DERIVATIVE_NAMES, inputs=CONTROL_NAMES,
                            parameters=PARAM_NAMES)
 
-    plant = CPlant("pendulum", build_python(), (*SHELL, C_DIR / "rk4_plant.c"),
+    plant = CPlant("pendulum", build_python(), (*shell(fmi), C_DIR / "rk4_plant.c"),
                    casadi_functions, defines, "pendulum",
-                   me_states=dict(zip(STATE_NAMES, DERIVATIVE_NAMES)))
+                   me_states=dict(zip(STATE_NAMES, DERIVATIVE_NAMES)), fmi=fmi)
     return build_c_fmu(plant, force=force)
 
 
-def build(force: bool = False, kind: str = "default") -> Path:
+def build(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """Path of the pendulum FMU of ``kind``: "default" (what scenarios use: compiled, or pythonfmu
-    without a C compiler), "c" or "python"."""
+    without a C compiler), "c" or "python"; ``fmi=3``: the compiled FMI 3.0 FMU."""
     from cosim.fmus.compiled import build_kind
 
-    return build_kind(kind, lambda: build_compiled(force), lambda: build_python(force), "pendulum")
+    return build_kind(kind, lambda: build_compiled(force, fmi), lambda: build_python(force),
+                      "pendulum", fmi)

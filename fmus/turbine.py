@@ -113,37 +113,39 @@ def hidden_states(turbine: str) -> list[tuple[str, str]]:
                for k in range(1, n + 1)])
 
 
-def build_compiled(turbine: str = "nrel5mw", force: bool = False) -> Path:
-    """Path of the (cached) compiled plant FMU of ``turbine`` (FMI 2.0 CS and Model Exchange, C,
+def build_compiled(turbine: str = "nrel5mw", force: bool = False, fmi: int = 2) -> Path:
+    """Path of the (cached) compiled plant FMU of ``turbine`` (FMI ``fmi`` = 2 or 3 CS and Model Exchange, C,
     ``cosim.fmi.cbuild``; hub-point wind only: a ``wind_field_file`` needs ``build_python``).
     Besides the twin's variables it has each hidden state and its derivative as locals
     (``cosim.fmi.cbuild_states``, after the twin's value references)."""
     from cosim.fmi.cbuild import CPlant, build_c_fmu
     from cosim.fmi.cbuild_states import state_map, state_variables
-    from cosim.fmus.compiled import C_DIR, SHELL
+    from cosim.fmus.compiled import C_DIR, shell
 
     states = hidden_states(turbine)
     plant = CPlant(f"turbine_{turbine}", build_python(turbine),
-                   (*SHELL, C_DIR / "turbine_plant.c"), lambda: casadi_functions(turbine),
+                   (*shell(fmi), C_DIR / "turbine_plant.c"), lambda: casadi_functions(turbine),
                    lambda refs: _defines(turbine, refs), turbine, work=len(states) + 3,
-                   me_states=state_map(states), variables=state_variables(states))
+                   me_states=state_map(states), variables=state_variables(states),
+                   fmi=fmi)
     return build_c_fmu(plant, force=force)
 
 
-def build(turbine: str = "nrel5mw", force: bool = False, kind: str = "default") -> Path:
+def build(turbine: str = "nrel5mw", force: bool = False, kind: str = "default",
+          fmi: int = 2) -> Path:
     """Path of the plant FMU of ``turbine`` of ``kind`` ("default": compiled, or pythonfmu
-    without a C compiler; "c"; "python")."""
+    without a C compiler; "c"; "python"); ``fmi=3``: the compiled FMI 3.0 FMU."""
     from cosim.fmus.compiled import build_kind
 
-    return build_kind(kind, lambda: build_compiled(turbine, force),
-                      lambda: build_python(turbine, force), turbine)
+    return build_kind(kind, lambda: build_compiled(turbine, force, fmi),
+                      lambda: build_python(turbine, force), turbine, fmi)
 
 
-def build_nrel5mw(force: bool = False, kind: str = "default") -> Path:
+def build_nrel5mw(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """NREL 5-MW plant FMU."""
-    return build("nrel5mw", force=force, kind=kind)
+    return build("nrel5mw", force=force, kind=kind, fmi=fmi)
 
 
-def build_windpact15(force: bool = False, kind: str = "default") -> Path:
+def build_windpact15(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """WindPACT 1.5 MW plant FMU (rotor derived from the 5-MW blade, see cosim.models.turbine.params)."""
-    return build("windpact15", force=force, kind=kind)
+    return build("windpact15", force=force, kind=kind, fmi=fmi)

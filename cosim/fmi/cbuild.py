@@ -1,4 +1,4 @@
-"""Build (and cache) a compiled FMI 2.0 FMU of a plant (Co-Simulation, and Model Exchange where
+"""Build (and cache) a compiled FMI 2.0 or 3.0 FMU of a plant (Co-Simulation, and Model Exchange where
 the plant's glue has it): C sources, no Python inside.
 
 ``build_c_fmu(plant)`` takes a ``CPlant``: the plant's pythonfmu twin FMU (its model description
@@ -12,6 +12,10 @@ code generator writes as self-contained C (``plant_casadi.c``).  The FMU holds
   (FMI 3.0 build description, as FMI 2.0.4 uses it), so other platforms can build the binary;
 - ``binaries/linux64/<modelIdentifier>.so``, compiled at build time with the system C compiler
   (``$CC``, default ``gcc``; ``-O2``, no fast-math, only the ``fmi2*`` functions exported).
+
+``CPlant.fmi = 3``: the FMI 3.0 FMU of the same plant (``fmus/c/fmi3_shell.c`` around the same
+glue; model description from ``cosim.fmi.cbuild3``; FMI 3.0 headers; binary in
+``binaries/x86_64-linux``; file ``<name>-c3-<digest>.fmu``).
 
 The FMU is built lazily on first use and cached in ``$COSIM_FMU_CACHE`` under a key hashing the
 twin (whose file name carries the digest of the physics), every C source and this module's
@@ -37,7 +41,10 @@ from typing import Callable, Mapping, Sequence
 C_BUILD_VERSION = 6
 #: platform folder of the binary (FMI 2.0)
 PLATFORM = "linux64"
-_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: platform folder of the binary (FMI 3.0 sec. 2.5.1.1)
+PLATFORM3 = "x86_64-linux"
+_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 
 
 @dataclass(frozen=True)
@@ -55,7 +62,8 @@ class CPlant:
     me_states: continuous state -> its derivative variable, for a Model Exchange interface too
         (the glue implements plant.h's plant_me_* functions); None: Co-Simulation only;
     variables: appends plant-specific variables to the twin's parsed description before its
-        table is made (hidden states for Model Exchange, ``cosim.fmi.cbuild_states``)."""
+        table is made (hidden states for Model Exchange, ``cosim.fmi.cbuild_states``);
+    fmi: 2 or 3, the FMI version (``sources`` then hold that version's shell)."""
 
     name: str
     twin: Path
@@ -66,6 +74,7 @@ class CPlant:
     work: int = 0
     me_states: Mapping[str, str] | None = None
     variables: Callable[[ET.Element], None] | None = None
+    fmi: int = 2
 
 
 def compiler() -> str | None:
@@ -77,7 +86,7 @@ def compiler() -> str | None:
 
 
 def fmi_headers() -> Path:
-    """Folder of fmpy's copy of the FMI 2.0 headers."""
+    """Folder of fmpy's copy of the FMI 2.0 and 3.0 headers."""
     import fmpy
 
     return Path(fmpy.__file__).parent / "c-code"
@@ -87,6 +96,8 @@ def digest(plant: CPlant) -> str:
     """Hex digest of everything the compiled FMU is built from."""
     h = hashlib.sha256(f"c-build {C_BUILD_VERSION} {plant.name} {plant.work}\0".encode())
     h.update(f"twin {Path(plant.twin).name}\0".encode())
+    if plant.fmi != 2:
+        h.update(f"fmi {plant.fmi}\0".encode())
     for src in sorted(Path(s) for s in plant.sources):
         h.update(src.name.encode() + b"\0" + src.read_bytes() + b"\0")
     return h.hexdigest()
@@ -98,7 +109,7 @@ def build_c_fmu(plant: CPlant, force: bool = False) -> Path:
     from cosim.fmi.builder import cache_dir
 
     key = digest(plant)
-    target = cache_dir() / f"{plant.name}-c-{key[:20]}.fmu"
+    target = cache_dir() / f"{plant.name}-c{'3' if plant.fmi == 3 else ''}-{key[:20]}.fmu"
     if target.is_file() and not force:
         return target
     cc = compiler()
@@ -108,7 +119,7 @@ def build_c_fmu(plant: CPlant, force: bool = False) -> Path:
     with tempfile.TemporaryDirectory(prefix=f".build-{plant.name}-c-", dir=cache_dir()) as tmp:
         root = Path(tmp) / "fmu"
         identifier = _write_tree(plant, root, key)
-        _compile(cc, root, identifier)
+        _compile(cc, root, identifier, PLATFORM3 if plant.fmi == 3 else PLATFORM)
         out = Path(tmp) / "out.fmu"
         _zip(root, out)
         os.replace(out, target)
@@ -129,7 +140,7 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
         add_model_exchange(description, plant.me_states)
     for path in plant.sources:
         shutil.copy(path, src / Path(path).name)
-    for name in _HEADERS:
+    for name in _HEADERS[plant.fmi]:
         shutil.copy(fmi_headers() / name, src / name)
     _generate_casadi(plant.functions(), src)
     (src / "plant_table.h").write_text(
@@ -137,8 +148,12 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
         + plant.defines(refs) + "\n#endif\n")
     sources = sorted(p.name for p in src.glob("*.c"))
     (src / "buildDescription.xml").write_text(build_description(identifier, sources))
+    if plant.fmi == 3:
+        from cosim.fmi.cbuild3 import fmi3_description
+
+        description = fmi3_description(description)
     for interface in ("ModelExchange", "CoSimulation"):       # FMI 2.0 sec. 3.3.1 and 4.3.1
-        element = description.find(interface)
+        element = description.find(interface) if plant.fmi == 2 else None
         if element is not None:
             listed = ET.SubElement(element, "SourceFiles")
             for name in sources:
@@ -238,12 +253,12 @@ def build_description(identifier: str, sources: Sequence[str]) -> str:
             "</fmiBuildDescription>\n")
 
 
-def _compile(cc: str, root: Path, identifier: str) -> None:
-    """Compile every ``sources/*.c`` into ``binaries/linux64/<identifier>.so``."""
+def _compile(cc: str, root: Path, identifier: str, platform: str) -> None:
+    """Compile every ``sources/*.c`` into ``binaries/<platform>/<identifier>.so``."""
     src = root / "sources"
-    out = root / "binaries" / PLATFORM / f"{identifier}.so"
+    out = root / "binaries" / platform / f"{identifier}.so"
     out.parent.mkdir(parents=True)
-    # only the fmi2* functions exported (FMI2_Export): two compiled FMUs in one process share
+    # only the fmi2*/fmi3* functions exported (FMI2_Export, FMI3_Export): two compiled FMUs in one process share
     # the glue's and CasADi's function names, which must not resolve to each other
     cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-I", str(src),
            "-o", str(out),
