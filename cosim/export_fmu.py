@@ -164,10 +164,10 @@ def add_scenario_arguments(p) -> None:
 def add_cli(subparsers) -> None:
     """The ``export-fmu`` sub-command."""
     p = subparsers.add_parser(
-        "export-fmu", help="package a scenario's controller or source as an FMI 2.0 CS FMU",
+        "export-fmu", help="package a scenario's controller or source as an FMI 2.0 or 3.0 CS FMU",
         description="Package a configured controller (LQR, PID, turbine PI, NMPC, neural control, "
-                    "...) of a scenario as an FMI 2.0 Co-Simulation FMU (pythonfmu) with its "
-                    "settings baked in.")
+                    "...) of a scenario as an FMI 2.0 (pythonfmu) or 3.0 (pythonfmu3) "
+                    "Co-Simulation FMU with its settings baked in.")
     p.add_argument("file", nargs="?", help="scenario TOML (or SSP); not with --plant")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
     p.add_argument("--component", help="name of the component to export")
@@ -191,12 +191,11 @@ def run_cli(args) -> int:
         return 0
     if not (args.file and args.component):
         raise ScenarioError("export-fmu needs a scenario file and --component NAME (or --plant NAME)")
-    if str(args.fmi) != "2":
-        from importlib.metadata import version
+    if str(args.fmi) == "3":
+        from cosim.export_fmu3 import export_component3
 
-        raise ScenarioError(f"--fmi {args.fmi}: controllers are exported with pythonfmu "
-                            f"{version('pythonfmu')}, which builds FMI 2.0 Co-Simulation FMUs only; "
-                            "use --fmi 2")
-    path = export_component(args.file, args.component, args.out, args.set or [])
+        path = export_component3(args.file, args.component, args.out, args.set or [])
+    else:
+        path = export_component(args.file, args.component, args.out, args.set or [])
     print(f"cosim: wrote {path}")
     return 0

@@ -9,6 +9,9 @@ project's vendor annotation (FMI 2.0 sec. 2.2.6, tool ``cosim.fmi.step_constrain
 
     <VendorAnnotations><Tool name="cosim-adaptive"><SampledOutputs/></Tool></VendorAnnotations>
 
+(FMI 3.0: ``<Annotations><Annotation type="cosim-adaptive"><SampledOutputs/>...``, written by
+``cosim.export_fmu3``)
+
 and declares each output to depend on every input (``<Outputs><Unknown dependencies=...>``: its
 command follows its inputs at t, direct feedthrough).  ``FMUComponent`` then records it as it
 records a Python controller (``Component.samples_at_step_start``).  Other tools ignore the
@@ -59,4 +62,5 @@ def is_sampled(fmu: Path) -> bool:
         root = ET.fromstring(text)
     except ET.ParseError:
         return False
-    return root.find(f"VendorAnnotations/Tool[@name='{TOOL}']/{TAG}") is not None
+    return (root.find(f"VendorAnnotations/Tool[@name='{TOOL}']/{TAG}") is not None
+            or root.find(f"Annotations/Annotation[@type='{TOOL}']/{TAG}") is not None)  # FMI 3.0

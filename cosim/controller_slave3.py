@@ -1,0 +1,77 @@
+"""A configured cosim controller (or signal source) as a pythonfmu3 FMI 3.0 Co-Simulation slave.
+
+The FMI 3.0 counterpart of ``cosim.controller_slave`` (``cosim export-fmu --fmi 3``, built by
+``cosim.export_fmu3``), with the same behaviour: the component is constructed at instantiation
+from the settings baked into the generated script, every component input becomes a Float64
+input and every output a Float64 output; entering initialisation mode sets the component up at
+the start time ``fmi3EnterInitializationMode`` gives; outputs read in initialisation mode (and on
+leaving it) are its first outputs from the inputs set so far (``init_outputs``); ``fmi3DoStep(t,
+h)`` calls ``step(t, h)`` (inputs sampled at t, outputs held over [t, t + h)).  FMI 3.0 asks for
+exactly one independent variable: ``time`` (s), the start of the last step taken, after it its
+end.  An exception in the component makes ``fmi3DoStep`` log it and return fmi3Error.
+"""
+from __future__ import annotations
+
+import traceback
+from typing import Any, ClassVar
+
+from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64
+from pythonfmu3.enums import Fmi3Status
+
+from cosim.controller_slave import _Bridge, load_class
+
+
+class ControllerSlave3(Fmi3Slave):
+    """Base of the exported FMI 3.0 component FMUs; subclasses set the class attributes below."""
+
+    #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
+    COMPONENT_CLASS: ClassVar[str] = ""
+    #: instance name the component was given in its scenario
+    COMPONENT_NAME: ClassVar[str] = "ctrl"
+    #: its parameters, as the scenario gave them (JSON types)
+    PARAMETERS: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = load_class(self.COMPONENT_CLASS)
+        self.component = comp = cls(self.COMPONENT_NAME, **self.PARAMETERS)
+        self.bridge = bridge = _Bridge(comp)
+        self.time = 0.0
+        self.register_variable(Float64(
+            "time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
+            description="simulation time, s", getter=lambda: self.time))
+        for name in list(comp.inputs):
+            self.register_variable(Float64(
+                name, causality=Fmi3Causality.input, variability=Fmi3Variability.continuous,
+                getter=(lambda n=name: float(comp.inputs[n])),
+                setter=(lambda v, n=name: bridge.set_input(n, v))))
+        for name in list(comp.outputs):
+            self.register_variable(Float64(
+                name, causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
+                getter=(lambda n=name: bridge.output(n))))
+
+    def setup_experiment(self, start_time: float) -> None:
+        self.bridge.t0 = self.time = float(start_time)
+
+    def enter_initialization_mode(self) -> None:
+        self.component.setup(self.bridge.t0)
+        self.bridge.initializing = True
+        self.bridge.stale = True
+
+    def exit_initialization_mode(self) -> None:
+        if self.bridge.stale:
+            self.component.init_outputs(self.bridge.t0)
+        self.bridge.initializing = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.component.step(current_time, step_size)
+        except Exception:  # reported through the FMI logger, the step fails with fmi3Error
+            self.log(f"{self.COMPONENT_NAME} failed at t = {current_time:g} s:\n"
+                     f"{traceback.format_exc()}", status=Fmi3Status.error)
+            return False
+        self.time = current_time + step_size
+        return True
+
+    def terminate(self) -> None:
+        self.component.terminate()
