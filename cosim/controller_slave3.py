@@ -15,7 +15,7 @@ from __future__ import annotations
 import traceback
 from typing import Any, ClassVar
 
-from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64
+from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability
 from pythonfmu3.enums import Fmi3Status
 
 from cosim.controller_slave import _Bridge, load_class

@@ -93,12 +93,13 @@ def _component_spec(sc: dict, component: str) -> tuple[type, dict, dict]:
 
 
 def export_component(scenario: str | Path, component: str, out: str | Path,
-                     overrides: list[str] = (), unique: bool = False) -> Path:
+                     overrides: list[str] = (), unique: bool = False, fmi: int = 2) -> Path:
     """Write the FMU of ``component`` of the scenario file to ``out``; return its path.
 
     The model identifier is the file's stem, with ``unique`` followed by a digest of the
     component's class and settings: pythonfmu imports a slave by its identifier, so two different
-    FMUs of one identifier cannot run in one process (libcosim runs them all in one)."""
+    FMUs of one identifier cannot run in one process (libcosim runs them all in one).
+    ``fmi=3``: an FMI 3.0 FMU built with pythonfmu3 (``cosim.export_fmu3``)."""
     from cosim.fmi.builder import build_fmu
     from cosim.fmi.sampling import declare_sampled
 
@@ -106,13 +107,21 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     out = Path(out)
     if out.suffix.lower() != ".fmu":
         raise ScenarioError(f"--out must name a .fmu file, got '{out}'")
+    if fmi == 3:
+        from cosim.export_fmu3 import pythonfmu3_version
+
+        pythonfmu3_version()            # ScenarioError naming the extra before any work
     sc = load_scenario(scenario, list(overrides))
     cls, params, _ = _component_spec(sc, component)
     ident = model_identifier(out)
     if unique:
-        digest = hashlib.sha256(f"{cls.__module__}:{cls.__qualname__} {json.dumps(params, sort_keys=True)}"
-                                .encode()).hexdigest()[:10]
+        digest = hashlib.sha256(f"{'fmi3 ' if fmi == 3 else ''}{cls.__module__}:{cls.__qualname__} "
+                                f"{json.dumps(params, sort_keys=True)}".encode()).hexdigest()[:10]
         ident = f"{ident}_{digest}"
+    if fmi == 3:
+        from cosim.export_fmu3 import write_fmu3
+
+        return write_fmu3(cls, component, params, ident, sc["name"], _bundled_packages(), out)
     doc = (f"{cls.__name__} '{component}' of scenario {sc['name']} as an FMU "
            f"(exported by cosim export-fmu)")
     text = _SCRIPT.format(doc=doc, ident=ident, cls=f"{cls.__module__}:{cls.__qualname__}",
@@ -191,11 +200,6 @@ def run_cli(args) -> int:
         return 0
     if not (args.file and args.component):
         raise ScenarioError("export-fmu needs a scenario file and --component NAME (or --plant NAME)")
-    if str(args.fmi) == "3":
-        from cosim.export_fmu3 import export_component3
-
-        path = export_component3(args.file, args.component, args.out, args.set or [])
-    else:
-        path = export_component(args.file, args.component, args.out, args.set or [])
+    path = export_component(args.file, args.component, args.out, args.set or [], fmi=int(args.fmi))
     print(f"cosim: wrote {path}")
     return 0

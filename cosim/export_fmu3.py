@@ -1,22 +1,22 @@
-"""Export a configured controller (or signal source) of a scenario as an FMI 3.0 CS FMU.
+"""The FMI 3.0 build of an exported controller (or signal source): ``export-fmu --fmi 3``.
 
-``export_component3(scenario, component, out)`` is ``cosim.export_fmu.export_component`` built
-with pythonfmu3 (the optional dependency of the ``fmi3`` extra) instead of pythonfmu: the same
-component settings baked into a generated slave script (``cosim.controller_slave3``), the same
-``cosim`` packages bundled, the same checks of the settings.  Its model description declares the
-outputs sampled (``cosim.fmi.sampling``, as an FMI 3.0 ``<Annotations>`` element) and each
-output to depend on every input.  The target Python needs the project's dependencies and
-pythonfmu3.  ``cosim export-fmu scenario.toml --component ctrl --fmi 3 --out Ctrl.fmu``.
+``write_fmu3(cls, name, params, ident, scenario, packages, out)`` is the pythonfmu3 (optional
+dependency, the ``fmi3`` extra) counterpart of pythonfmu's build in
+``cosim.export_fmu.export_component``, which checks the scenario's settings and calls it: the
+component's class, instance name and parameters baked into a generated slave script
+(``cosim.controller_slave3``), the ``packages`` bundled.  Its model description declares the
+outputs sampled (``cosim.fmi.sampling``, as an FMI 3.0 ``<Annotations>`` element) and each output
+to depend on every input.  The target Python needs the project's dependencies and pythonfmu3.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Iterable
 
-from cosim.scenario import ScenarioError, load_scenario
+from cosim.errors import ScenarioError
 from cosim.scratch import scratch_tree
 
 _SCRIPT = '''"""{doc}"""
@@ -49,49 +49,35 @@ def pythonfmu3_version() -> str:
     return pythonfmu3.__version__
 
 
-def export_component3(scenario: str | Path, component: str, out: str | Path,
-                      overrides: list[str] = (), unique: bool = False) -> Path:
-    """Write the FMI 3.0 FMU of ``component`` of the scenario file to ``out``; return its path
-    (``unique``: the model identifier followed by a digest of the class and settings, as in
-    ``cosim.export_fmu.export_component``)."""
-    from cosim.export_fmu import _component_spec, model_identifier
-
+def write_fmu3(cls: type, name: str, params: dict, ident: str, scenario: str,
+               packages: Iterable[str], out: Path) -> Path:
+    """Write the FMI 3.0 FMU (model identifier ``ident``) of component ``name`` of class ``cls``
+    with ``params`` (checked by the caller) to ``out``; return ``out``."""
     pythonfmu3_version()
-    scenario, out = Path(scenario), Path(out)
-    if out.suffix.lower() != ".fmu":
-        raise ScenarioError(f"--out must name a .fmu file, got '{out}'")
-    sc = load_scenario(scenario, list(overrides))
-    cls, params, _ = _component_spec(sc, component)
-    ident = model_identifier(out)
-    if unique:
-        digest = hashlib.sha256(f"fmi3 {cls.__module__}:{cls.__qualname__} "
-                                f"{json.dumps(params, sort_keys=True)}".encode()).hexdigest()[:10]
-        ident = f"{ident}_{digest}"
-    doc = (f"{cls.__name__} '{component}' of scenario {sc['name']} as an FMI 3.0 FMU "
+    doc = (f"{cls.__name__} '{name}' of scenario {scenario} as an FMI 3.0 FMU "
            f"(exported by cosim export-fmu --fmi 3)")
     text = _SCRIPT.format(doc=doc, ident=ident, cls=f"{cls.__module__}:{cls.__qualname__}",
-                          name=component, params=json.dumps(params, sort_keys=True))
+                          name=name, params=json.dumps(params, sort_keys=True))
     out.parent.mkdir(parents=True, exist_ok=True)
     with scratch_tree("export3") as tmp:
         script = tmp / f"{ident}.py"
         script.write_text(text)
-        built = _build(script, tmp / "build")
+        built = _build(script, tuple(packages), tmp / "build")
         _declare_sampled(built)
         shutil.copyfile(built, out)
     return out
 
 
-def _build(script: Path, dest: Path) -> Path:
-    """pythonfmu3's FMU of ``script`` with the ``cosim`` packages bundled, in ``dest``."""
+def _build(script: Path, packages: tuple[str, ...], dest: Path) -> Path:
+    """pythonfmu3's FMU of ``script`` with ``packages`` bundled, in ``dest``."""
     from pythonfmu3.builder import FmuBuilder
 
-    from cosim.export_fmu import _bundled_packages
     from cosim.fmi.builder import _stage_packages
     from cosim.fmi.loading import contained_imports
 
     src = dest / "src"
     src.mkdir(parents=True)
-    _stage_packages(_bundled_packages(), src)
+    _stage_packages(packages, src)
     with contained_imports(script.stem):
         try:
             built = FmuBuilder.build_FMU(script, dest=dest, project_files=sorted(src.iterdir()),

@@ -3,14 +3,15 @@
 The core (``pip install .``) runs FMUs, the bundled pendulum and every controller; the engines
 come with extras: ``[mujoco]`` (MuJoCo plants, ``cosim wrap mujoco``), ``[exudyn]`` (the flexible
 NREL 5-MW), ``[cluster]`` (sweeps on dask.distributed, with the dashboard), ``[turbulence]``
-(pyconturb wind fields), ``[all]`` all of them.  ``missing_extra(exc)`` turns the
+(pyconturb wind fields), ``[fmi3]`` (pythonfmu3: FMI 3.0 controller exports), ``[all]`` the
+engines.  ``missing_extra(exc)`` turns the
 ``ModuleNotFoundError`` of a missing engine into that line (None for any other module).
 """
 from __future__ import annotations
 
 #: top-level module -> the extra that installs it
 EXTRAS = {"mujoco": "mujoco", "exudyn": "exudyn", "dask": "cluster", "distributed": "cluster",
-          "bokeh": "cluster", "pyconturb": "turbulence"}
+          "bokeh": "cluster", "pyconturb": "turbulence", "pythonfmu3": "fmi3"}
 
 
 def missing_extra(exc: BaseException) -> str | None:

@@ -1,0 +1,136 @@
+"""``cosim export-fmu --fmi 3``: controllers packaged as FMI 3.0 Co-Simulation FMUs with
+pythonfmu3 (``cosim.export_fmu3``).  Each FMU passes fmpy's validation, runs in fmpy's
+simulate_fmu with an input table giving the Python controller's commands, and in ``cosim run`` in
+place of the Python controller gives its rows bit for bit under both algorithms (its outputs in
+initialisation mode follow the plant's start, as the FMI 2.0 exports' do: test_initialization);
+a process that ran the mix exits without heap errors under glibc's checks."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from test_exit_memory import check, run_mix
+from test_initialization import numeric, pendulum, single_system, table
+
+from cosim.cli import main
+from cosim.runner import run_scenario
+
+pytest.importorskip("pythonfmu3")
+
+LQR = ROOT / "scenarios" / "pendulum_lqr.toml"
+STATES = ["x", "theta1", "theta2", "v", "omega1", "omega2"]
+
+
+@pytest.fixture(scope="module")
+def lqr3(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export3") / "PendulumLQR3.fmu"
+    assert main(["export-fmu", str(LQR), "--component", "ctrl", "--fmi", "3", "--out", str(out)]) == 0
+    return out
+
+
+def test_the_fmi3_export_is_valid_and_declared_sampled(lqr3):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    from cosim.fmi.sampling import is_sampled
+
+    assert validate_fmu(str(lqr3)) == []
+    md = read_model_description(str(lqr3))
+    assert md.fmiVersion == "3.0" and md.coSimulation.canHandleVariableCommunicationStepSize
+    assert [(v.name, v.causality, v.type) for v in md.modelVariables] == [
+        ("time", "independent", "Float64"), *((s, "input", "Float64") for s in STATES),
+        ("force", "output", "Float64")]
+    assert is_sampled(lqr3)
+
+
+def _python_lqr_commands(table_in: np.ndarray, h: float) -> np.ndarray:
+    """The Python LQR of the scenario driven as fmpy drives a CS FMU: outputs of the inputs at
+    0 after initialisation, then after each step(t_k, h) the command of the inputs at t_k."""
+    import tomllib
+
+    from cosim import registry
+
+    spec = tomllib.loads(LQR.read_text())["components"]["ctrl"]
+    ctrl = registry.lookup("controller", spec["controller"])("ctrl", **spec["parameters"])
+    ctrl.setup(0.0)
+    row = lambda k: {s: float(table_in[s][k]) for s in STATES}  # noqa: E731
+    ctrl.set_inputs(row(0))
+    ctrl.init_outputs(0.0)
+    out = [ctrl.outputs["force"]]
+    for k in range(len(table_in) - 1):
+        ctrl.set_inputs(row(k))
+        ctrl.step(k * h, h)
+        out.append(ctrl.outputs["force"])
+    ctrl.terminate()
+    return np.array(out)
+
+
+def test_simulate_fmu_with_inputs_gives_the_python_lqr_commands(lqr3):
+    import fmpy
+
+    h, n = 0.01, 41
+    t = np.arange(n) * h
+    inputs = np.zeros(n, dtype=[("time", float)] + [(s, float) for s in STATES])
+    inputs["time"] = t
+    inputs["theta1"], inputs["omega2"], inputs["x"] = 0.1 * np.cos(5 * t), -0.3 * t, 0.05
+    res = fmpy.simulate_fmu(str(lqr3), stop_time=t[-1], output_interval=h, input=inputs)
+    want = _python_lqr_commands(inputs, h)
+    np.testing.assert_allclose(res["time"], t, rtol=0, atol=1e-12)
+    assert np.ptp(want) > 5.0            # the command follows the moving inputs
+    np.testing.assert_allclose(res["force"], want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_fmi3_lqr_reproduces_the_python_lqr_in_cosim_run(lqr3, tmp_path, algorithm):
+    ours = run_scenario(pendulum(algorithm), tmp_path / "py", plots=False)
+    fmu = run_scenario(pendulum(algorithm, {"fmu": str(lqr3)}), tmp_path / "fmu", plots=False)
+    assert ours.ok and fmu.ok, (ours.error, fmu.error)
+    assert ours.series.keys() == fmu.series.keys()
+    np.testing.assert_allclose(table(fmu), table(ours), rtol=1e-12, atol=1e-12)
+    for key in ("regulation_cost", "final_state_norm", "max_force"):
+        assert fmu.metrics[key] == pytest.approx(ours.metrics[key], rel=1e-12)
+    # initialisation mode: the command at t = 0 follows the plant's start (theta1_0 = 0.1 rad)
+    assert fmu.series["ctrl.force"][0] == ours.series["ctrl.force"][0] > 20.0
+
+
+@pytest.mark.parametrize("name, stop", [
+    ("pendulum_neural.toml", 0.3),
+    pytest.param("pendulum_nmpc_adaptive.toml", 0.3, marks=pytest.mark.slow)])
+def test_fmi3_adaptive_controllers_reproduce_their_python_runs(name, stop, tmp_path):
+    """Neural control (learning online) and the adaptive NMPC exported with --fmi 3."""
+    from cosim import tomlwrite
+
+    sc = single_system(name, tmp_path, stop)
+    src = tmp_path / name
+    src.write_text(tomlwrite.dumps(sc))
+    fmu = tmp_path / "Ctrl3.fmu"
+    assert main(["export-fmu", str(src), "--component", "ctrl", "--fmi", "3", "--out", str(fmu)]) == 0
+    for algorithm in ("jacobi", "gauss-seidel"):
+        sc["simulation"]["algorithm"] = algorithm
+        ours = run_scenario(sc, tmp_path / f"py-{algorithm}", plots=False)
+        with_fmu = {**sc, "components": {**sc["components"], "ctrl": {"fmu": str(fmu)}}}
+        theirs = run_scenario(with_fmu, tmp_path / f"fmu-{algorithm}", plots=False)
+        assert ours.ok and theirs.ok, (ours.error, theirs.error)
+        a, b = numeric(ours), numeric(theirs)
+        assert a.keys() == b.keys() and len(a) > 8
+        for key in a:
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-12,
+                                       err_msg=f"{algorithm} {key}")
+
+
+def test_mixed_runs_with_the_fmi3_export_exit_cleanly(lqr3):
+    """The Python LQR and its FMI 3.0 FMU in turn, 5 times in one process, under MALLOC_CHECK_=3
+    (test_exit_memory's harness): exit code 0, nothing about the heap on stderr."""
+    check(run_mix(5, lqr3), 5)
+
+
+def test_without_pythonfmu3_the_cli_names_the_extra(monkeypatch, tmp_path, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pythonfmu3", None)     # import pythonfmu3 -> ImportError
+    code = main(["export-fmu", str(LQR), "--component", "ctrl", "--fmi", "3",
+                 "--out", str(tmp_path / "C.fmu")])
+    assert code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        "cosim: error: --fmi 3 exports components with pythonfmu3, which is not installed: "
+        "pip install 'cosim-adaptive[fmi3]'")
