@@ -173,10 +173,13 @@ def test_export_refuses_an_fmu_component_and_unknown_names(tmp_path, capsys):
     assert "no component 'nope'" in capsys.readouterr().err
 
 
-def test_fmi3_export_is_refused_in_one_line(tmp_path, capsys):
+def test_an_unknown_fmi_version_is_refused_in_one_line(tmp_path):
+    """FMI 2 and 3 are exported (FMI 3: tests/test_export_fmu3.py); another version is bad input."""
+    from conftest import run_cli
+
     out = tmp_path / "Ctrl.fmu"
-    code = main(["export-fmu", str(ROOT / "scenarios" / "pendulum_lqr.toml"), "--component", "ctrl",
-                 "--out", str(out), "--fmi", "3"])
-    err = capsys.readouterr().err
-    assert code == 2 and not out.exists()
-    assert "builds FMI 2.0 Co-Simulation FMUs only" in err and len(err.strip().splitlines()) == 1
+    done = run_cli("export-fmu", str(ROOT / "scenarios" / "pendulum_lqr.toml"), "--component",
+                   "ctrl", "--out", str(out), "--fmi", "4")
+    assert done.returncode == 2 and not out.exists()
+    assert done.stderr.strip().splitlines() == [
+        "cosim: error: argument --fmi: invalid choice: '4' (choose from '2', '3')"]

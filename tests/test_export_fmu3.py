@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import ROOT
-from test_exit_memory import check, run_mix
+from test_exit_memory import ONE_INSTANCE, check, run_mix
 from test_initialization import numeric, pendulum, single_system, table
 
 from cosim.cli import main
@@ -122,6 +122,30 @@ def test_mixed_runs_with_the_fmi3_export_exit_cleanly(lqr3):
     """The Python LQR and its FMI 3.0 FMU in turn, 5 times in one process, under MALLOC_CHECK_=3
     (test_exit_memory's harness): exit code 0, nothing about the heap on stderr."""
     check(run_mix(5, lqr3), 5)
+
+
+@pytest.mark.slow
+def test_pythonfmu3_library_unloads_without_touching_freed_memory(lqr3, tmp_path):
+    """pythonfmu3's export library has pythonfmu 0.7's unload-time double release of its
+    interpreter state (valgrind, plain fmpy: "Invalid read ... in finalizePythonInterpreter,
+    inside a block free'd by __run_exit_handlers"); cosim's loader releases it at instantiation
+    (``cosim.fmi.loading.release_python_state``): under valgrind, no read of freed memory."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed")
+    log = tmp_path / "valgrind.log"
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    proc = subprocess.run([valgrind, "-q", f"--log-file={log}", sys.executable, "-c", ONE_INSTANCE,
+                           str(lqr3)], env=env, capture_output=True, text=True, timeout=3600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = log.read_text()
+    assert "finalizePythonInterpreter" not in text, text[-3000:]
+    assert "Invalid free" not in text
 
 
 def test_without_pythonfmu3_the_cli_names_the_extra(monkeypatch, tmp_path, capsys):

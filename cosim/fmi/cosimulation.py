@@ -56,7 +56,8 @@ class CoSimulationDriver:
         if self.fmi3:
             now, end = t, t + h
             while True:
-                terminate, last, event, early = self._step_fmi3(now, end - now)
+                # h itself first: (t + h) - t can differ from h in the last bit
+                terminate, last, event, early = self._step_fmi3(now, h if now == t else end - now)
                 if terminate:
                     raise TerminationRequested(max(last, t), how="fmi3DoStep")
                 if event and self.event_mode:
