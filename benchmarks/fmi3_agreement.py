@@ -6,7 +6,8 @@
   ``simulate_fmu`` (0.3 s, 10 ms output, Co-Simulation; the pendulum also Model Exchange under
   CVode, rtol 1e-10): max |a - b| / (1 + |b|) over every output and time;
 - ``pendulum_lqr_plant``: ``cosim run scenarios/pendulum_lqr.toml`` (1 s) with the compiled
-  pendulum as FMI 3.0 vs FMI 2.0 FMU, max absolute difference over every result column;
+  pendulum as FMI 3.0 vs FMI 2.0 FMU (``cs``, and ``me`` under CVode), max absolute difference
+  over every result column;
 - ``controllers``: the LQR (1 s) and neural controller (0.3 s) exported with ``--fmi 3`` in
   ``cosim run`` in place of the Python controller, jacobi and gauss-seidel, max absolute
   difference over every result column but timings.
@@ -65,7 +66,7 @@ def _scenario(name: str, stop: float) -> dict:
     return sc
 
 
-def plant_in_cosim_run(tmp: Path) -> float:
+def plant_in_cosim_run(tmp: Path, interface: str) -> float:
     from cosim.fmus import pendulum
     from cosim.runner import run_scenario
 
@@ -73,8 +74,8 @@ def plant_in_cosim_run(tmp: Path) -> float:
     for fmi in (2, 3):
         sc = _scenario("pendulum_lqr.toml", 1.0)
         sc["components"]["plant"] = {"fmu": str(pendulum.build_compiled(fmi=fmi)),
-                                     "parameters": {"theta1_0": 0.1}}
-        runs.append(run_scenario(sc, tmp / f"plant{fmi}", plots=False))
+                                     "parameters": {"theta1_0": 0.1}, "interface": interface}
+        runs.append(run_scenario(sc, tmp / f"plant{fmi}-{interface}", plots=False))
     return _max_diff(*runs)
 
 
@@ -103,7 +104,7 @@ def main() -> None:
         result["plants"][plant] = {"CoSimulation": plant_difference(plant, "CoSimulation")}
     result["plants"]["pendulum"]["ModelExchange"] = plant_difference("pendulum", "ModelExchange")
     with tempfile.TemporaryDirectory() as tmp:
-        result["pendulum_lqr_plant"] = plant_in_cosim_run(Path(tmp))
+        result["pendulum_lqr_plant"] = {i: plant_in_cosim_run(Path(tmp), i) for i in ("cs", "me")}
         result["controllers"] = {"lqr": controller_differences("pendulum_lqr.toml", 1.0, Path(tmp)),
                                  "neural": controller_differences("pendulum_neural.toml", 0.3, Path(tmp))}
     json.dump(result, sys.stdout, indent=1)

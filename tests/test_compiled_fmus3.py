@@ -1,7 +1,7 @@
 """The compiled FMI 3.0 plant FMUs (``fmus/c/fmi3_shell.c``) against their FMI 2.0 compiled twins
 (themselves checked against the pythonfmu FMUs in test_compiled_fmus): the same outputs through
 the same FMI call sequence in fmpy (start-value reads in initialisation mode, variable steps, a
-tunable parameter changed mid-run, FMU state rolled back), fmpy's simulate_fmu in Co-Simulation
+tunable parameter changed mid-run, FMU state serialised and rolled back), fmpy's simulate_fmu in Co-Simulation
 and Model Exchange, fmpy's validation, the same variables, and ``cosim run`` with the FMI 3.0
 plant giving the FMI 2.0 plant's rows."""
 from __future__ import annotations
@@ -59,18 +59,21 @@ def _trajectory3(path, plant, tmp):
     for k, h in enumerate(STEPS):
         if k == 10:
             d.set({tunable: value})
-        if k == 20:
-            saved = d.s.getFMUState()
+        if k == 20:                         # saved as bytes: serialisation round trip
+            state = d.s.getFMUState()
+            saved = d.s.serializeFMUState(state)
+            d.s.freeFMUState(state)
         d.set(inputs(k))
         d.s.doStep(t, h)
         t += h
         rows.append(d.get(d.outputs))
     assert d.get(["time"])[0] == pytest.approx(t, rel=1e-15)
-    d.s.setFMUState(saved)
+    state = d.s.deserializeFMUState(saved)
+    d.s.setFMUState(state)
     d.set(inputs(20))
     d.s.doStep(sum(STEPS[:20]), STEPS[20])
     rows.append(d.get(d.outputs))
-    d.s.freeFMUState(saved)
+    d.s.freeFMUState(state)
     d.s.terminate()
     d.s.freeInstance()
     return np.array(rows)
