@@ -59,7 +59,42 @@ class _Bridge:
         return float(self.component.outputs[name])
 
 
-class ControllerSlave(Fmi2Slave):
+class ComponentLifecycle:
+    """The FMI calls of an exported component after instantiation, shared by the FMI 2.0 slave
+    (below) and the FMI 3.0 one (``cosim.controller_slave3``); ``ERROR`` is the library's error
+    status, ``time`` the end of the last step taken."""
+
+    ERROR: ClassVar[Any] = Fmi2Status.error
+    COMPONENT_NAME: ClassVar[str]
+    component: Any
+    bridge: _Bridge
+    time: float = 0.0
+
+    def enter_initialization_mode(self) -> None:
+        self.component.setup(self.bridge.t0)
+        self.bridge.initializing = True
+        self.bridge.stale = True
+
+    def exit_initialization_mode(self) -> None:
+        if self.bridge.stale:
+            self.component.init_outputs(self.bridge.t0)
+        self.bridge.initializing = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.component.step(current_time, step_size)
+        except Exception:  # reported through the FMI logger, the step fails with an error status
+            self.log(f"{self.COMPONENT_NAME} failed at t = {current_time:g} s:\n"
+                     f"{traceback.format_exc()}", status=self.ERROR)
+            return False
+        self.time = current_time + step_size
+        return True
+
+    def terminate(self) -> None:
+        self.component.terminate()
+
+
+class ControllerSlave(ComponentLifecycle, Fmi2Slave):
     """Base of the exported component FMUs; subclasses set the class attributes below."""
 
     #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
@@ -86,25 +121,3 @@ class ControllerSlave(Fmi2Slave):
 
     def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
         self.bridge.t0 = float(start_time)
-
-    def enter_initialization_mode(self) -> None:
-        self.component.setup(self.bridge.t0)
-        self.bridge.initializing = True
-        self.bridge.stale = True
-
-    def exit_initialization_mode(self) -> None:
-        if self.bridge.stale:
-            self.component.init_outputs(self.bridge.t0)
-        self.bridge.initializing = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.component.step(current_time, step_size)
-        except Exception:  # reported through the FMI logger, the step fails with fmi2Error
-            self.log(f"{self.COMPONENT_NAME} failed at t = {current_time:g} s:\n"
-                     f"{traceback.format_exc()}", status=Fmi2Status.error)
-            return False
-        return True
-
-    def terminate(self) -> None:
-        self.component.terminate()

@@ -12,18 +12,18 @@ end.  An exception in the component makes ``fmi3DoStep`` log it and return fmi3E
 """
 from __future__ import annotations
 
-import traceback
 from typing import Any, ClassVar
 
 from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability
 from pythonfmu3.enums import Fmi3Status
 
-from cosim.controller_slave import _Bridge, load_class
+from cosim.controller_slave import ComponentLifecycle, _Bridge, load_class
 
 
-class ControllerSlave3(Fmi3Slave):
+class ControllerSlave3(ComponentLifecycle, Fmi3Slave):
     """Base of the exported FMI 3.0 component FMUs; subclasses set the class attributes below."""
 
+    ERROR = Fmi3Status.error
     #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
     COMPONENT_CLASS: ClassVar[str] = ""
     #: instance name the component was given in its scenario
@@ -52,26 +52,3 @@ class ControllerSlave3(Fmi3Slave):
 
     def setup_experiment(self, start_time: float) -> None:
         self.bridge.t0 = self.time = float(start_time)
-
-    def enter_initialization_mode(self) -> None:
-        self.component.setup(self.bridge.t0)
-        self.bridge.initializing = True
-        self.bridge.stale = True
-
-    def exit_initialization_mode(self) -> None:
-        if self.bridge.stale:
-            self.component.init_outputs(self.bridge.t0)
-        self.bridge.initializing = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.component.step(current_time, step_size)
-        except Exception:  # reported through the FMI logger, the step fails with fmi3Error
-            self.log(f"{self.COMPONENT_NAME} failed at t = {current_time:g} s:\n"
-                     f"{traceback.format_exc()}", status=Fmi3Status.error)
-            return False
-        self.time = current_time + step_size
-        return True
-
-    def terminate(self) -> None:
-        self.component.terminate()
