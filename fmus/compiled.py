@@ -15,10 +15,10 @@ from typing import Callable, Mapping, Sequence
 #: the C sources shipped with the bundled plants
 C_DIR = Path(__file__).with_name("c")
 #: the generic FMI 2.0 Co-Simulation shell (every compiled plant)
-SHELL = (C_DIR / "fmi2_shell.c", C_DIR / "plant.h")
+SHELL = (C_DIR / "fmi2_shell.c", C_DIR / "plant.h", C_DIR / "plant_state.c", C_DIR / "plant_state.h")
 #: the generic FMI 3.0 shell (the same plant glue)
 SHELL3 = (C_DIR / "fmi3_shell.c", C_DIR / "fmi3_shell.h", C_DIR / "fmi3_unsupported.c",
-          C_DIR / "plant.h")
+          C_DIR / "plant.h", C_DIR / "plant_state.c", C_DIR / "plant_state.h")
 
 
 def shell(fmi: int) -> tuple[Path, ...]:

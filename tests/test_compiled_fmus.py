@@ -96,31 +96,47 @@ _KEPT: list = []
 
 
 class Driver:
-    """fmpy FMU2Slave with values by name."""
+    """fmpy FMU2Slave with values by name (the FMI 3.0 subclass: test_compiled_fmus3)."""
+
+    SLAVE, SET, GET = FMU2Slave, "setReal", "getReal"
 
     def __init__(self, path, tmp):
         self.md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
-        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp)),
-                           modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="p")
+        self.s = self.SLAVE(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp)),
+                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="p")
         self.log: list = []
+        self.instantiate()
+
+    def instantiate(self):
         self.callbacks = _callbacks(self.log)       # kept alive with the instance
         self.s.instantiate(callbacks=self.callbacks)
 
+    def initialize(self):
+        self.s.setupExperiment(startTime=0.0)
+        self.s.enterInitializationMode()
+
+    def save(self):
+        return self.s.getFMUstate()
+
+    def restore(self, saved):
+        """Back to the saved state, which is freed."""
+        self.s.setFMUstate(saved)
+        self.s.freeFMUstate(saved)
+
     def set(self, values):
-        self.s.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+        getattr(self.s, self.SET)([self.vr[n] for n in values], [float(v) for v in values.values()])
 
     def get(self, names):
-        return np.array(self.s.getReal([self.vr[n] for n in names]))
+        return np.array(getattr(self.s, self.GET)([self.vr[n] for n in names]))
 
 
-def _trajectory(path, plant, tmp):
+def _trajectory(path, plant, tmp, driver=Driver):
     """Outputs after initialisation-mode reads and every step of the scripted call sequence."""
     _, start, inputs, change = CASES[plant]
-    d = Driver(path, tmp)
-    d.s.setupExperiment(startTime=0.0)
-    d.s.enterInitializationMode()
+    d = driver(path, tmp)
+    d.initialize()
     rows = [d.get(d.outputs)]               # outputs of the defaults
     d.set(start)
     rows.append(d.get(d.outputs))           # outputs of the start values set so far
@@ -132,16 +148,15 @@ def _trajectory(path, plant, tmp):
         if k == 10 and change is not None:
             d.set({change[0]: change[1]})
         if k == 20:
-            saved = d.s.getFMUstate()
+            saved = d.save()
         d.set(inputs(k))
         d.s.doStep(t, h)
         t += h
         rows.append(d.get(d.outputs))
-    d.s.setFMUstate(saved)                  # back to step 20: repeat its step
+    d.restore(saved)                        # back to step 20: repeat its step
     d.set(inputs(20))
     d.s.doStep(sum(STEPS[:20]), STEPS[20])
     rows.append(d.get(d.outputs))
-    d.s.freeFMUstate(saved)
     d.s.terminate()
     d.s.freeInstance()
     return np.array(rows)

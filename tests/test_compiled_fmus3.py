@@ -1,6 +1,6 @@
 """The compiled FMI 3.0 plant FMUs (``fmus/c/fmi3_shell.c``) against their FMI 2.0 compiled twins
 (themselves checked against the pythonfmu FMUs in test_compiled_fmus): the same outputs through
-the same FMI call sequence in fmpy (start-value reads in initialisation mode, variable steps, a
+the same FMI call sequence in fmpy (test_compiled_fmus._trajectory: start-value reads in initialisation mode, variable steps, a
 tunable parameter changed mid-run, FMU state serialised and rolled back), fmpy's simulate_fmu in Co-Simulation
 and Model Exchange, fmpy's validation, the same variables, and ``cosim run`` with the FMI 3.0
 plant giving the FMI 2.0 plant's rows."""
@@ -11,10 +11,10 @@ import tomllib
 import numpy as np
 import pytest
 from conftest import ROOT, run_cli
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
-from test_compiled_fmus import CASES, STEPS, TOL, _module, _table, _trajectory
+from test_compiled_fmus import CASES, TOL, Driver, _module, _table, _trajectory
 
 from cosim.fmi.cbuild import compiler
 
@@ -26,62 +26,32 @@ def _build3(plant):
     return m.m.build_compiled(*m.args, fmi=3)
 
 
-class Driver3:
-    """fmpy FMU3Slave with values by name."""
+class Driver3(Driver):
+    """fmpy FMU3Slave with values by name; the saved FMU state goes through its serialisation."""
 
-    def __init__(self, path, tmp):
-        self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
-        self.s = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp)),
-                           modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="p")
+    SLAVE, SET, GET = FMU3Slave, "setFloat64", "getFloat64"
+
+    def instantiate(self):
         self.s.instantiate()
 
-    def set(self, values):
-        self.s.setFloat64([self.vr[n] for n in values], [float(v) for v in values.values()])
+    def initialize(self):
+        self.s.enterInitializationMode(startTime=0.0)
 
-    def get(self, names):
-        return np.array(self.s.getFloat64([self.vr[n] for n in names]))
+    def save(self):
+        state = self.s.getFMUState()
+        saved = self.s.serializeFMUState(state)
+        self.s.freeFMUState(state)
+        return saved
 
-
-def _trajectory3(path, plant, tmp):
-    """test_compiled_fmus._trajectory's call sequence through the FMI 3.0 API."""
-    _, start, inputs, (tunable, value) = CASES[plant]
-    d = Driver3(path, tmp)
-    d.s.enterInitializationMode(startTime=0.0)
-    rows = [d.get(d.outputs)]
-    d.set(start)
-    rows.append(d.get(d.outputs))
-    d.set(inputs(0))
-    d.s.exitInitializationMode()
-    rows.append(d.get(d.outputs))
-    t, saved = 0.0, None
-    for k, h in enumerate(STEPS):
-        if k == 10:
-            d.set({tunable: value})
-        if k == 20:                         # saved as bytes: serialisation round trip
-            state = d.s.getFMUState()
-            saved = d.s.serializeFMUState(state)
-            d.s.freeFMUState(state)
-        d.set(inputs(k))
-        d.s.doStep(t, h)
-        t += h
-        rows.append(d.get(d.outputs))
-    assert d.get(["time"])[0] == pytest.approx(t, rel=1e-15)
-    state = d.s.deserializeFMUState(saved)
-    d.s.setFMUState(state)
-    d.set(inputs(20))
-    d.s.doStep(sum(STEPS[:20]), STEPS[20])
-    rows.append(d.get(d.outputs))
-    d.s.freeFMUState(state)
-    d.s.terminate()
-    d.s.freeInstance()
-    return np.array(rows)
+    def restore(self, saved):
+        state = self.s.deserializeFMUState(saved)
+        self.s.setFMUState(state)
+        self.s.freeFMUState(state)
 
 
 @pytest.mark.parametrize("plant", sorted(CASES))
 def test_fmi3_plant_matches_the_fmi2_one(plant, tmp_path):
-    a = _trajectory3(_build3(plant), plant, tmp_path / "c3")
+    a = _trajectory(_build3(plant), plant, tmp_path / "c3", Driver3)
     b = _trajectory(_module(plant).build_compiled(), plant, tmp_path / "c2")
     assert np.all(np.isfinite(b)) and np.ptp(b, axis=0).max() > 0
     assert np.max(np.abs(a - b) / (1.0 + np.abs(b))) <= TOL

@@ -74,13 +74,19 @@ def test_pythonfmu_library_unloads_without_touching_freed_memory(lqr_fmu, tmp_pa
     """The cause itself, every time: under valgrind (minutes), a process that ran one instance of
     the exported FMU and exited reads no freed block in pythonfmu's ``finalizePythonInterpreter``
     (before the fix: "Invalid read of size 4 ... inside a block of size 128 free'd")."""
+    check_unload_under_valgrind(lqr_fmu, tmp_path)
+
+
+def check_unload_under_valgrind(fmu: Path, tmp_path: Path) -> None:
+    """One instance of the pythonfmu (or pythonfmu3) FMU through cosim.fmi, under valgrind: no
+    read of freed memory in the library's ``finalizePythonInterpreter``, no invalid free."""
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind is not installed")
     log = tmp_path / "valgrind.log"
     env = dict(os.environ, PYTHONMALLOC="malloc")
     proc = subprocess.run([valgrind, "-q", f"--log-file={log}", sys.executable, "-c", ONE_INSTANCE,
-                           str(lqr_fmu)], env=env, capture_output=True, text=True, timeout=3600)
+                           str(fmu)], env=env, capture_output=True, text=True, timeout=3600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     text = log.read_text()
     assert "finalizePythonInterpreter" not in text, text[-3000:]

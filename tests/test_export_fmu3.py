@@ -9,11 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import ROOT
-from test_exit_memory import ONE_INSTANCE, check, run_mix
-from test_initialization import numeric, pendulum, single_system, table
+from test_exit_memory import check, check_unload_under_valgrind, run_mix
+from test_initialization import check_exported_controller, check_lqr_fmu
 
 from cosim.cli import main
-from cosim.runner import run_scenario
 
 pytest.importorskip("pythonfmu3")
 
@@ -82,15 +81,9 @@ def test_simulate_fmu_with_inputs_gives_the_python_lqr_commands(lqr3):
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_fmi3_lqr_reproduces_the_python_lqr_in_cosim_run(lqr3, tmp_path, algorithm):
-    ours = run_scenario(pendulum(algorithm), tmp_path / "py", plots=False)
-    fmu = run_scenario(pendulum(algorithm, {"fmu": str(lqr3)}), tmp_path / "fmu", plots=False)
-    assert ours.ok and fmu.ok, (ours.error, fmu.error)
-    assert ours.series.keys() == fmu.series.keys()
-    np.testing.assert_allclose(table(fmu), table(ours), rtol=1e-12, atol=1e-12)
-    for key in ("regulation_cost", "final_state_norm", "max_force"):
-        assert fmu.metrics[key] == pytest.approx(ours.metrics[key], rel=1e-12)
-    # initialisation mode: the command at t = 0 follows the plant's start (theta1_0 = 0.1 rad)
-    assert fmu.series["ctrl.force"][0] == ours.series["ctrl.force"][0] > 20.0
+    """Rows and metrics within 1e-12; the command at t = 0 follows the plant's start
+    (initialisation mode)."""
+    check_lqr_fmu(lqr3, tmp_path, algorithm)
 
 
 @pytest.mark.parametrize("name, stop", [
@@ -98,24 +91,7 @@ def test_fmi3_lqr_reproduces_the_python_lqr_in_cosim_run(lqr3, tmp_path, algorit
     pytest.param("pendulum_nmpc_adaptive.toml", 0.3, marks=pytest.mark.slow)])
 def test_fmi3_adaptive_controllers_reproduce_their_python_runs(name, stop, tmp_path):
     """Neural control (learning online) and the adaptive NMPC exported with --fmi 3."""
-    from cosim import tomlwrite
-
-    sc = single_system(name, tmp_path, stop)
-    src = tmp_path / name
-    src.write_text(tomlwrite.dumps(sc))
-    fmu = tmp_path / "Ctrl3.fmu"
-    assert main(["export-fmu", str(src), "--component", "ctrl", "--fmi", "3", "--out", str(fmu)]) == 0
-    for algorithm in ("jacobi", "gauss-seidel"):
-        sc["simulation"]["algorithm"] = algorithm
-        ours = run_scenario(sc, tmp_path / f"py-{algorithm}", plots=False)
-        with_fmu = {**sc, "components": {**sc["components"], "ctrl": {"fmu": str(fmu)}}}
-        theirs = run_scenario(with_fmu, tmp_path / f"fmu-{algorithm}", plots=False)
-        assert ours.ok and theirs.ok, (ours.error, theirs.error)
-        a, b = numeric(ours), numeric(theirs)
-        assert a.keys() == b.keys() and len(a) > 8
-        for key in a:
-            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-12,
-                                       err_msg=f"{algorithm} {key}")
+    check_exported_controller(name, stop, tmp_path, "--fmi", "3")
 
 
 def test_mixed_runs_with_the_fmi3_export_exit_cleanly(lqr3):
@@ -130,22 +106,7 @@ def test_pythonfmu3_library_unloads_without_touching_freed_memory(lqr3, tmp_path
     interpreter state (valgrind, plain fmpy: "Invalid read ... in finalizePythonInterpreter,
     inside a block free'd by __run_exit_handlers"); cosim's loader releases it at instantiation
     (``cosim.fmi.loading.release_python_state``): under valgrind, no read of freed memory."""
-    import os
-    import shutil
-    import subprocess
-    import sys
-
-    valgrind = shutil.which("valgrind")
-    if valgrind is None:
-        pytest.skip("valgrind is not installed")
-    log = tmp_path / "valgrind.log"
-    env = dict(os.environ, PYTHONMALLOC="malloc")
-    proc = subprocess.run([valgrind, "-q", f"--log-file={log}", sys.executable, "-c", ONE_INSTANCE,
-                           str(lqr3)], env=env, capture_output=True, text=True, timeout=3600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    text = log.read_text()
-    assert "finalizePythonInterpreter" not in text, text[-3000:]
-    assert "Invalid free" not in text
+    check_unload_under_valgrind(lqr3, tmp_path)
 
 
 def test_without_pythonfmu3_the_cli_names_the_extra(monkeypatch, tmp_path, capsys):

@@ -44,6 +44,12 @@ def table(res) -> np.ndarray:
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_exported_lqr_fmu_reproduces_the_python_lqr(lqr_fmu, tmp_path, algorithm):
+    check_lqr_fmu(lqr_fmu, tmp_path, algorithm)
+
+
+def check_lqr_fmu(lqr_fmu, tmp_path, algorithm: str) -> None:
+    """The exported LQR (FMI 2.0 here, 3.0 in test_export_fmu3) in cosim run: the Python LQR's
+    rows and metrics."""
     ours = run_scenario(pendulum(algorithm), tmp_path / "py", plots=False)
     fmu = run_scenario(pendulum(algorithm, {"fmu": str(lqr_fmu)}), tmp_path / "fmu", plots=False)
     assert ours.ok and fmu.ok, (ours.error, fmu.error)
@@ -112,13 +118,19 @@ def numeric(res) -> dict:
 def test_exported_adaptive_controllers_reproduce_their_python_runs(name, stop, tmp_path):
     """Neural control (learning online) and the adaptive NMPC, each exported as an FMU and run
     by cosim run in place of the Python controller: every row and metric as the Python run's."""
+    check_exported_controller(name, stop, tmp_path)
+
+
+def check_exported_controller(name: str, stop: float, tmp_path, *export_args: str) -> None:
+    """``export-fmu`` (with ``export_args``, e.g. ``--fmi 3``) of the scenario's controller, run
+    in its place under both algorithms: every row as the Python run's within 1e-12."""
     from cosim import tomlwrite
 
     sc = single_system(name, tmp_path, stop)
     src = tmp_path / name
     src.write_text(tomlwrite.dumps(sc))
     fmu = tmp_path / "Ctrl.fmu"
-    assert main(["export-fmu", str(src), "--component", "ctrl", "--out", str(fmu)]) == 0
+    assert main(["export-fmu", str(src), "--component", "ctrl", "--out", str(fmu), *export_args]) == 0
     for algorithm in ("jacobi", "gauss-seidel"):
         sc["simulation"]["algorithm"] = algorithm
         ours = run_scenario(sc, tmp_path / f"py-{algorithm}", plots=False)

@@ -19,6 +19,7 @@
 
 #include "fmi2Functions.h"
 #include "plant.h"
+#include "plant_state.h"
 
 #if PLANT_ME_NX == 0    /* Co-Simulation only: the Model Exchange calls below do nothing */
 #define PLANT_ME_LAZY_VR PLANT_N_REAL
@@ -253,60 +254,46 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2OK;
 }
 
-/* ---------------------------------------------------------------- FMU state */
-typedef struct { PlantData d; int stale; double time; } Saved;
-
+/* ---------------------------------------------------------------- FMU state (plant_state.c) */
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
     Instance *c = (Instance *)comp;
-    Saved *s = *state ? (Saved *)*state : (Saved *)malloc(sizeof(Saved));
+    PlantState *s = plant_state_save((PlantState *)*state, &c->d, c->stale, c->time);
     if (!s) return fmi2Error;
-    s->d = c->d;
-    s->stale = c->stale;
-    s->time = c->time;
     *state = s;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     Instance *c = (Instance *)comp;
-    const Saved *s = (const Saved *)state;
-    if (!s) return fmi2Error;
-    c->d = s->d;
-    c->stale = s->stale;
-    c->time = s->time;
+    if (plant_state_load((const PlantState *)state, &c->d, &c->stale, &c->time)) return fmi2Error;
     c->dirty = 1;
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
     (void)comp;
-    if (state && *state) { free(*state); *state = NULL; }
+    plant_state_free(state);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size) {
     (void)comp; (void)state;
-    *size = sizeof(Saved);
+    *size = sizeof(PlantState);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     (void)comp;
-    if (size < sizeof(Saved) || !state) return fmi2Error;
-    memcpy(bytes, state, sizeof(Saved));
-    return fmi2OK;
+    return plant_state_serialize((const PlantState *)state, bytes, size) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
-    Saved *s;
-    if (size != sizeof(Saved)) {
+    PlantState *s = plant_state_deserialize(bytes, size);
+    if (!s) {
         log_msg((Instance *)comp, fmi2Error, "logStatusError", "serialized state of %lu bytes, expected %lu",
-                (unsigned long)size, (unsigned long)sizeof(Saved));
+                (unsigned long)size, (unsigned long)sizeof(PlantState));
         return fmi2Error;
     }
-    s = (Saved *)malloc(sizeof(Saved));
-    if (!s) return fmi2Error;
-    memcpy(s, bytes, sizeof(Saved));
     *state = s;
     return fmi2OK;
 }

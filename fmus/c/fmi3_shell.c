@@ -18,6 +18,7 @@
 
 #include "fmi3Functions.h"
 #include "plant.h"
+#include "plant_state.h"
 #include "fmi3_shell.h"
 
 #define VR_TIME PLANT_N_REAL
@@ -225,60 +226,44 @@ fmi3Status fmi3SetString(fmi3Instance inst, const fmi3ValueReference vr[], size_
     return fmi3OK;
 }
 
-/* ---------------------------------------------------------------- FMU state */
-typedef struct { PlantData d; int stale; double time; } Saved;
-
+/* ---------------------------------------------------------------- FMU state (plant_state.c) */
 fmi3Status fmi3GetFMUState(fmi3Instance inst, fmi3FMUState *state) {
     Instance *c = (Instance *)inst;
-    Saved *s = *state ? (Saved *)*state : (Saved *)malloc(sizeof(Saved));
+    PlantState *s = plant_state_save((PlantState *)*state, &c->d, c->stale, c->time);
     if (!s) return fmi3Error;
-    s->d = c->d;
-    s->stale = c->stale;
-    s->time = c->time;
     *state = s;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance inst, fmi3FMUState state) {
     Instance *c = (Instance *)inst;
-    const Saved *s = (const Saved *)state;
-    if (!s) return fmi3Error;
-    c->d = s->d;
-    c->stale = s->stale;
-    c->time = s->time;
-    return fmi3OK;
+    return plant_state_load((const PlantState *)state, &c->d, &c->stale, &c->time) ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance inst, fmi3FMUState *state) {
     (void)inst;
-    if (state && *state) { free(*state); *state = NULL; }
+    plant_state_free(state);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance inst, fmi3FMUState state, size_t *size) {
     (void)inst; (void)state;
-    *size = sizeof(Saved);
+    *size = sizeof(PlantState);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance inst, fmi3FMUState state, fmi3Byte bytes[], size_t size) {
     (void)inst;
-    if (size < sizeof(Saved) || !state) return fmi3Error;
-    memcpy(bytes, state, sizeof(Saved));
-    return fmi3OK;
+    return plant_state_serialize((const PlantState *)state, bytes, size) ? fmi3Error : fmi3OK;
 }
 
-fmi3Status fmi3DeserializeFMUState(fmi3Instance inst, const fmi3Byte bytes[], size_t size,
-                                   fmi3FMUState *state) {
-    Saved *s;
-    if (size != sizeof(Saved)) {
+fmi3Status fmi3DeserializeFMUState(fmi3Instance inst, const fmi3Byte bytes[], size_t size, fmi3FMUState *state) {
+    PlantState *s = plant_state_deserialize(bytes, size);
+    if (!s) {
         log_msg((Instance *)inst, fmi3Error, "serialized state of %lu bytes, expected %lu",
-                (unsigned long)size, (unsigned long)sizeof(Saved));
+                (unsigned long)size, (unsigned long)sizeof(PlantState));
         return fmi3Error;
     }
-    s = (Saved *)malloc(sizeof(Saved));
-    if (!s) return fmi3Error;
-    memcpy(s, bytes, sizeof(Saved));
     *state = s;
     return fmi3OK;
 }
