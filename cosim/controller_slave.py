@@ -65,10 +65,22 @@ class ComponentLifecycle:
     status, ``time`` the end of the last step taken."""
 
     ERROR: ClassVar[Any] = Fmi2Status.error
-    COMPONENT_NAME: ClassVar[str]
+    #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
+    COMPONENT_CLASS: ClassVar[str] = ""
+    #: instance name the component was given in its scenario
+    COMPONENT_NAME: ClassVar[str] = "ctrl"
+    #: its parameters, as the scenario gave them (JSON types)
+    PARAMETERS: ClassVar[dict[str, Any]] = {}
     component: Any
     bridge: _Bridge
     time: float = 0.0
+
+    def make_component(self):
+        """Construct the component from the class attributes; return it and its bridge."""
+        cls = load_class(self.COMPONENT_CLASS)
+        self.component = comp = cls(self.COMPONENT_NAME, **self.PARAMETERS)
+        self.bridge = _Bridge(comp)
+        return comp, self.bridge
 
     def enter_initialization_mode(self) -> None:
         self.component.setup(self.bridge.t0)
@@ -95,20 +107,12 @@ class ComponentLifecycle:
 
 
 class ControllerSlave(ComponentLifecycle, Fmi2Slave):
-    """Base of the exported component FMUs; subclasses set the class attributes below."""
-
-    #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
-    COMPONENT_CLASS: ClassVar[str] = ""
-    #: instance name the component was given in its scenario
-    COMPONENT_NAME: ClassVar[str] = "ctrl"
-    #: its parameters, as the scenario gave them (JSON types)
-    PARAMETERS: ClassVar[dict[str, Any]] = {}
+    """Base of the exported component FMUs; subclasses set the class attributes of
+    ``ComponentLifecycle``."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        cls = load_class(self.COMPONENT_CLASS)
-        self.component = comp = cls(self.COMPONENT_NAME, **self.PARAMETERS)
-        self.bridge = bridge = _Bridge(comp)
+        comp, bridge = self.make_component()
         for name in list(comp.inputs):
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,

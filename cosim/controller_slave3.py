@@ -12,30 +12,21 @@ end.  An exception in the component makes ``fmi3DoStep`` log it and return fmi3E
 """
 from __future__ import annotations
 
-from typing import Any, ClassVar
-
 from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability
 from pythonfmu3.enums import Fmi3Status
 
-from cosim.controller_slave import ComponentLifecycle, _Bridge, load_class
+from cosim.controller_slave import ComponentLifecycle
 
 
 class ControllerSlave3(ComponentLifecycle, Fmi3Slave):
-    """Base of the exported FMI 3.0 component FMUs; subclasses set the class attributes below."""
+    """Base of the exported FMI 3.0 component FMUs; subclasses set the class attributes of
+    ``ComponentLifecycle``."""
 
     ERROR = Fmi3Status.error
-    #: ``module:Class`` of the component (a ``cosim.component.PythonComponent``)
-    COMPONENT_CLASS: ClassVar[str] = ""
-    #: instance name the component was given in its scenario
-    COMPONENT_NAME: ClassVar[str] = "ctrl"
-    #: its parameters, as the scenario gave them (JSON types)
-    PARAMETERS: ClassVar[dict[str, Any]] = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        cls = load_class(self.COMPONENT_CLASS)
-        self.component = comp = cls(self.COMPONENT_NAME, **self.PARAMETERS)
-        self.bridge = bridge = _Bridge(comp)
+        comp, bridge = self.make_component()
         self.time = 0.0
         self.register_variable(Float64(
             "time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
