@@ -82,26 +82,27 @@ def state_derivatives() -> dict[str, str]:
     return {s: f"der_{s}" if f"der_{s}" in shown else f"der({s})" for s in PLANT_STATE_NAMES}
 
 
-def build_compiled(force: bool = False) -> Path:
-    """Path of the (cached) compiled helicopter FMU (FMI 2.0 Co-Simulation and Model Exchange,
+def build_compiled(force: bool = False, fmi: int = 2) -> Path:
+    """Path of the (cached) compiled helicopter FMU (FMI ``fmi`` = 2 or 3 Co-Simulation and Model Exchange,
     C, ``cosim.fmi.cbuild``).  Besides the twin's variables it has the locals ``der(a1)``,
     ``der(lambda_i)``, ``der(P_1)``, ``der(P_2)``, ``der(I_gov)`` (``state_derivatives``)."""
     from cosim.fmi.cbuild import CPlant, build_c_fmu
     from cosim.fmi.cbuild_states import append_derivatives
-    from cosim.fmus.compiled import C_DIR, SHELL
+    from cosim.fmus.compiled import C_DIR, shell
 
     rates = state_derivatives()
     hidden = [s for s, der in rates.items() if der.startswith("der(")]
-    plant = CPlant("helicopter", build_python(), (*SHELL, C_DIR / "helicopter_plant.c"),
+    plant = CPlant("helicopter", build_python(), (*shell(fmi), C_DIR / "helicopter_plant.c"),
                    casadi_functions, _defines, "helicopter", work=1 + len(PARAM_NAMES),
-                   me_states=rates, variables=lambda root: append_derivatives(root, hidden))
+                   me_states=rates, variables=lambda root: append_derivatives(root, hidden),
+                   fmi=fmi)
     return build_c_fmu(plant, force=force)
 
 
-def build(force: bool = False, kind: str = "default") -> Path:
+def build(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """Path of the helicopter FMU of ``kind``: "default" (what scenarios use: compiled, or
-    pythonfmu without a C compiler), "c" or "python"."""
+    pythonfmu without a C compiler), "c" or "python"; ``fmi=3``: the compiled FMI 3.0 FMU."""
     from cosim.fmus.compiled import build_kind
 
-    return build_kind(kind, lambda: build_compiled(force), lambda: build_python(force),
-                      "helicopter")
+    return build_kind(kind, lambda: build_compiled(force, fmi), lambda: build_python(force),
+                      "helicopter", fmi)

@@ -64,7 +64,7 @@ def test_fmi3_plant_is_valid_and_has_the_fmi2_variables(plant):
     assert validate_fmu(str(path)) == []
     md = read_model_description(str(path))
     assert md.fmiVersion == "3.0" and md.coSimulation is not None
-    assert (md.modelExchange is not None) == (plant == "pendulum")
+    assert md.modelExchange is not None
     table3 = _table(path)
     assert table3[-1][:3] == ("time", len(table3) - 1, "independent")
     two = _table(_module(plant).build_compiled())
@@ -79,7 +79,7 @@ def _inputs(plant):
                     dtype=[("time", float)] + [(k, float) for k in first])
 
 
-@pytest.mark.parametrize("plant, fmi_type", [("pendulum", "ModelExchange"),
+@pytest.mark.parametrize("plant, fmi_type", [("pendulum", "ModelExchange"), ("helicopter", "ModelExchange"),
                                              *((p, "CoSimulation") for p in sorted(CASES))])
 def test_simulate_fmu_runs_the_fmi3_plant_as_the_fmi2_one(plant, fmi_type):
     kw = dict(fmi_type=fmi_type, stop_time=0.3, output_interval=0.01, relative_tolerance=1e-10,

@@ -1,6 +1,6 @@
 /* Generic FMI 3.0 shell around one plant (plant.h; built by cosim.fmi.cbuild with --fmi 3):
-   Co-Simulation, and Model Exchange for plants whose table defines PLANT_ME_NX > 0 (no events,
-   no clocks).  The plant glue (rk4_plant.c, turbine_plant.c) is the one of the FMI 2.0 shell
+   Co-Simulation, and Model Exchange for plants whose table defines PLANT_ME_NX > 0 (time events
+   where the plant gives them, PLANT_ME_EVENTS; no state events, no clocks).  The plant glue (rk4_plant.c, turbine_plant.c) is the one of the FMI 2.0 shell
    (fmi2_shell.c), and so is the behaviour:
    - outputs read in initialisation mode are those of the start values set so far, leaving
      initialisation mode computes them from the final values;
@@ -23,6 +23,18 @@
 
 #define VR_TIME PLANT_N_REAL
 
+#if PLANT_ME_NX == 0    /* Co-Simulation only: the Model Exchange calls below do nothing */
+#define PLANT_ME_LAZY_VR PLANT_N_REAL
+static void plant_me_get_states(const PlantData *d, double *x) { (void)d; (void)x; }
+static void plant_me_set_states(PlantData *d, const double *x) { (void)d; (void)x; }
+static int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    (void)d; (void)xdot; (void)msg; (void)n; return 0;
+}
+#endif
+#if !(PLANT_ME_NX > 0 && PLANT_ME_EVENTS)   /* no time events */
+static int plant_me_event(PlantData *d, double t, double *next) { (void)d; (void)t; (void)next; return 0; }
+#endif
+
 static void log_msg(Instance *c, fmi3Status status, const char *fmt, ...) {
     char buf[1024];
     va_list ap;
@@ -41,6 +53,7 @@ fmi3Status fmi3_shell_fail(Instance *c, const char *msg) {
 static void reset_data(Instance *c) {
     memset(&c->d, 0, sizeof c->d);
     memcpy(c->d.r, PLANT_START, sizeof c->d.r);
+    c->d.me = c->me;
     c->mode = MODE_INSTANTIATED;
     c->stale = 0;
     c->time = 0.0;
@@ -54,17 +67,21 @@ static fmi3Status refresh(Instance *c) {
 }
 
 /* Model Exchange outside initialisation: derivatives (and derivative outputs) at the current
-   states and inputs (recomputed at every read: the plant's evaluation is cheap) */
-static fmi3Status me_refresh(Instance *c) {
-#if PLANT_ME_NX > 0
-    double xdot[PLANT_ME_NX];
+   states and inputs, computed once per change; Co-Simulation: the variables from
+   PLANT_ME_LAZY_VR on, when one of vr[0..n-1] is among them (as fmi2_shell.c) */
+static fmi3Status me_update(Instance *c, double *xdot) {
     char msg[512] = "";
-    if (!c->me || c->mode != MODE_STEP) return fmi3OK;
+    c->dirty = 0;
     return plant_me_update(&c->d, xdot, msg, sizeof msg) ? fmi3_shell_fail(c, msg) : fmi3OK;
-#else
-    (void)c;
-    return fmi3OK;
-#endif
+}
+
+static fmi3Status me_refresh(Instance *c, const fmi3ValueReference vr[], size_t n) {
+    double xdot[PLANT_ME_NX + 1];
+    size_t i;
+    int wanted = c->me;
+    for (i = 0; i < n && !wanted; i++) wanted = vr[i] >= PLANT_ME_LAZY_VR && vr[i] != VR_TIME;
+    if (!wanted || !c->dirty || c->mode == MODE_INIT || c->mode == MODE_INSTANTIATED) return fmi3OK;
+    return me_update(c, xdot);
 }
 
 /* ---------------------------------------------------------------- instances */
@@ -170,7 +187,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance inst, const fmi3ValueReference vr[], size
     size_t i;
     if (nv != nvr) return fmi3_shell_fail(c, "fmi3GetFloat64: one value per value reference (no arrays)");
     if (nvr && c->mode == MODE_INIT && refresh(c) != fmi3OK) return fmi3Error;
-    if (nvr && me_refresh(c) != fmi3OK) return fmi3Error;
+    if (nvr && me_refresh(c, vr, nvr) != fmi3OK) return fmi3Error;
     for (i = 0; i < nvr; i++) {
         if (vr[i] == VR_TIME) { value[i] = c->time; continue; }
         if (vr[i] > VR_TIME || PLANT_SETTABLE[vr[i]] == 2) {
@@ -195,6 +212,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance inst, const fmi3ValueReference vr[], size
         c->d.r[vr[i]] = value[i];
     }
     if (nvr && c->mode == MODE_INIT) c->stale = 1;
+    if (nvr) c->dirty = 1;
     return fmi3OK;
 }
 
@@ -237,7 +255,9 @@ fmi3Status fmi3GetFMUState(fmi3Instance inst, fmi3FMUState *state) {
 
 fmi3Status fmi3SetFMUState(fmi3Instance inst, fmi3FMUState state) {
     Instance *c = (Instance *)inst;
-    return plant_state_load((const PlantState *)state, &c->d, &c->stale, &c->time) ? fmi3Error : fmi3OK;
+    if (plant_state_load((const PlantState *)state, &c->d, &c->stale, &c->time)) return fmi3Error;
+    c->dirty = 1;
+    return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance inst, fmi3FMUState *state) {
@@ -274,9 +294,13 @@ fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance inst) { (void)inst; return fm
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance inst, fmi3Boolean *need_update, fmi3Boolean *terminate,
                                     fmi3Boolean *nominals_changed, fmi3Boolean *values_changed,
                                     fmi3Boolean *next_defined, fmi3Float64 *next_time) {
-    (void)inst;
-    *need_update = *terminate = *nominals_changed = *values_changed = *next_defined = fmi3False;
-    *next_time = 0.0;
+    Instance *c = (Instance *)inst;
+    double next = 0.0;
+    int defined = c->me && plant_me_event(&c->d, c->time, &next);
+    if (c->me) c->dirty = 1;
+    *need_update = *terminate = *nominals_changed = *values_changed = fmi3False;
+    *next_defined = defined ? fmi3True : fmi3False;
+    *next_time = next;
     return fmi3OK;
 }
 
@@ -299,6 +323,7 @@ fmi3Status fmi3DoStep(fmi3Instance inst, fmi3Float64 t, fmi3Float64 h, fmi3Boole
     if (plant_do_step(&c->d, t, h, msg, sizeof msg)) return fmi3_shell_fail(c, msg);
     if (h > 0.0) c->d.stepped = 1;
     c->time = *last = t + h;
+    c->dirty = 1;
     return fmi3OK;
 }
 
@@ -324,11 +349,8 @@ static fmi3Status me_size(Instance *c, size_t n) {
 fmi3Status fmi3SetContinuousStates(fmi3Instance inst, const fmi3Float64 x[], size_t n) {
     Instance *c = (Instance *)inst;
     if (me_size(c, n) != fmi3OK) return fmi3Error;
-#if PLANT_ME_NX > 0
     plant_me_set_states(&c->d, x);
-#else
-    (void)x;
-#endif
+    c->dirty = 1;
     return fmi3OK;
 }
 
@@ -336,11 +358,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance inst, fmi3Float64 x[], size_t n)
     Instance *c = (Instance *)inst;
     if (me_size(c, n) != fmi3OK) return fmi3Error;
     if (c->mode == MODE_INIT && refresh(c) != fmi3OK) return fmi3Error;
-#if PLANT_ME_NX > 0
     plant_me_get_states(&c->d, x);
-#else
-    (void)x;
-#endif
     return fmi3OK;
 }
 
@@ -348,15 +366,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance inst, fmi3Float64 dx[]
     Instance *c = (Instance *)inst;
     if (me_size(c, n) != fmi3OK) return fmi3Error;
     if (c->mode == MODE_INIT && refresh(c) != fmi3OK) return fmi3Error;
-#if PLANT_ME_NX > 0
-    {
-        char msg[512] = "";
-        if (plant_me_update(&c->d, dx, msg, sizeof msg)) return fmi3_shell_fail(c, msg);
-    }
-#else
-    (void)dx;
-#endif
-    return fmi3OK;
+    return me_update(c, dx);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance inst, fmi3Float64 z[], size_t n) {

@@ -13,6 +13,7 @@ typedef struct {
     int mode;
     int me;                         /* instantiated for Model Exchange */
     int stale;                      /* outputs must be recomputed from the start values */
+    int dirty;                      /* derivatives (lazy variables) not yet at the current values */
     double time;
     char *name;
     fmi3InstanceEnvironment env;
