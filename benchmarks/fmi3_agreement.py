@@ -3,8 +3,8 @@
 ``python benchmarks/fmi3_agreement.py`` prints one JSON object:
 
 - ``plants``: each compiled plant's FMI 3.0 FMU against its FMI 2.0 compiled FMU, in fmpy's
-  ``simulate_fmu`` (0.3 s, 10 ms output, Co-Simulation; the pendulum also Model Exchange under
-  CVode, rtol 1e-10): max |a - b| / (1 + |b|) over every output and time;
+  ``simulate_fmu`` (0.3 s, 10 ms output, Co-Simulation; the pendulum and the helicopter also
+  Model Exchange under CVode, rtol 1e-10): max |a - b| / (1 + |b|) over every output and time;
 - ``pendulum_lqr_plant``: ``cosim run scenarios/pendulum_lqr.toml`` (1 s) with the compiled
   pendulum as FMI 3.0 vs FMI 2.0 FMU (``cs``, and ``me`` under CVode), max absolute difference
   over every result column;
@@ -24,17 +24,19 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 START = {"pendulum": {"theta1_0": 0.1, "k1": 3.0}, "nrel5mw": {"rotor_speed_0": 1.25, "pitch_0": 0.08},
-         "windpact15": {"pitch_0": 0.1}}
+         "windpact15": {"pitch_0": 0.1},
+         "helicopter": {"mass": 8600.0, "hover_height": 10.0, "failure_time": 0.1, "internal_step": 0.004}}
 INPUTS = {"pendulum": {"force": 2.0},
           "nrel5mw": {"wind_speed": 14.0, "pitch_command": 0.08, "gen_torque_command": 41000.0},
-          "windpact15": {"wind_speed": 16.0, "pitch_command": 0.1}}
+          "windpact15": {"wind_speed": 16.0, "pitch_command": 0.1},
+          "helicopter": {"collective": 0.18, "cyclic": 0.0}}
 
 
 def _builders(plant):
-    from cosim.fmus import pendulum, turbine
+    from cosim.fmus import helicopter, pendulum, turbine
 
-    if plant == "pendulum":
-        return lambda fmi: pendulum.build_compiled(fmi=fmi)
+    if plant in ("pendulum", "helicopter"):
+        return lambda fmi: (pendulum if plant == "pendulum" else helicopter).build_compiled(fmi=fmi)
     return lambda fmi: turbine.build_compiled(plant, fmi=fmi)
 
 
@@ -102,7 +104,8 @@ def main() -> None:
     result: dict = {"plants": {}}
     for plant in START:
         result["plants"][plant] = {"CoSimulation": plant_difference(plant, "CoSimulation")}
-    result["plants"]["pendulum"]["ModelExchange"] = plant_difference("pendulum", "ModelExchange")
+    for plant in ("pendulum", "helicopter"):
+        result["plants"][plant]["ModelExchange"] = plant_difference(plant, "ModelExchange")
     with tempfile.TemporaryDirectory() as tmp:
         result["pendulum_lqr_plant"] = {i: plant_in_cosim_run(Path(tmp), i) for i in ("cs", "me")}
         result["controllers"] = {"lqr": controller_differences("pendulum_lqr.toml", 1.0, Path(tmp)),
