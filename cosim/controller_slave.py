@@ -75,12 +75,21 @@ class ComponentLifecycle:
     bridge: _Bridge
     time: float = 0.0
 
-    def make_component(self):
-        """Construct the component from the class attributes; return it and its bridge."""
+    def make_component(self, variable, causality, continuous) -> None:
+        """Construct the component from the class attributes and register its inputs and
+        outputs as FMI variables: ``variable`` is the library's float variable class,
+        ``causality`` its causality enum, ``continuous`` its continuous variability."""
         cls = load_class(self.COMPONENT_CLASS)
         self.component = comp = cls(self.COMPONENT_NAME, **self.PARAMETERS)
-        self.bridge = _Bridge(comp)
-        return comp, self.bridge
+        self.bridge = bridge = _Bridge(comp)
+        register = self.register_variable  # type: ignore[attr-defined]
+        for name in list(comp.inputs):
+            register(variable(name, causality=causality.input, variability=continuous,
+                              getter=(lambda n=name: float(comp.inputs[n])),
+                              setter=(lambda v, n=name: bridge.set_input(n, v))))
+        for name in list(comp.outputs):
+            register(variable(name, causality=causality.output, variability=continuous,
+                              getter=(lambda n=name: bridge.output(n))))
 
     def enter_initialization_mode(self) -> None:
         self.component.setup(self.bridge.t0)
@@ -112,16 +121,7 @@ class ControllerSlave(ComponentLifecycle, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        comp, bridge = self.make_component()
-        for name in list(comp.inputs):
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                getter=(lambda n=name: float(comp.inputs[n])),
-                setter=(lambda v, n=name: bridge.set_input(n, v))))
-        for name in list(comp.outputs):
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                getter=(lambda n=name: bridge.output(n))))
+        self.make_component(Real, Fmi2Causality, Fmi2Variability.continuous)
 
     def setup_experiment(self, start_time: float, stop_time, tolerance) -> None:
         self.bridge.t0 = float(start_time)

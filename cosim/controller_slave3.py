@@ -26,20 +26,11 @@ class ControllerSlave3(ComponentLifecycle, Fmi3Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        comp, bridge = self.make_component()
         self.time = 0.0
         self.register_variable(Float64(
             "time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
             description="simulation time, s", getter=lambda: self.time))
-        for name in list(comp.inputs):
-            self.register_variable(Float64(
-                name, causality=Fmi3Causality.input, variability=Fmi3Variability.continuous,
-                getter=(lambda n=name: float(comp.inputs[n])),
-                setter=(lambda v, n=name: bridge.set_input(n, v))))
-        for name in list(comp.outputs):
-            self.register_variable(Float64(
-                name, causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
-                getter=(lambda n=name: bridge.output(n))))
+        self.make_component(Float64, Fmi3Causality, Fmi3Variability.continuous)
 
     def setup_experiment(self, start_time: float) -> None:
         self.bridge.t0 = self.time = float(start_time)

@@ -64,15 +64,25 @@ def _python_lqr_commands(table_in: np.ndarray, h: float) -> np.ndarray:
     return np.array(out)
 
 
-def test_simulate_fmu_with_inputs_gives_the_python_lqr_commands(lqr3):
+def test_simulate_fmu_with_inputs_gives_the_python_lqr_commands(lqr3, tmp_path):
     import fmpy
+
+    from cosim.fmi.loading import release_python_state
 
     h, n = 0.01, 41
     t = np.arange(n) * h
     inputs = np.zeros(n, dtype=[("time", float)] + [(s, float) for s in STATES])
     inputs["time"] = t
     inputs["theta1"], inputs["omega2"], inputs["x"] = 0.1 * np.cos(5 * t), -0.3 * t, 0.05
-    res = fmpy.simulate_fmu(str(lqr3), stop_time=t[-1], output_interval=h, input=inputs)
+    # an instance whose library gave up its unload-time double release (as cosim's loader does:
+    # without it this process may abort at exit, see test_pythonfmu3_library_unloads_...)
+    md = fmpy.read_model_description(str(lqr3))
+    unzipped = fmpy.extract(str(lqr3), str(tmp_path / "fmu"))
+    instance = fmpy.instantiate_fmu(unzipped, md, fmi_type="CoSimulation")
+    release_python_state(instance)
+    res = fmpy.simulate_fmu(unzipped, model_description=md, fmu_instance=instance,
+                            stop_time=t[-1], output_interval=h, input=inputs)
+    instance.freeInstance()
     want = _python_lqr_commands(inputs, h)
     np.testing.assert_allclose(res["time"], t, rtol=0, atol=1e-12)
     assert np.ptp(want) > 5.0            # the command follows the moving inputs
