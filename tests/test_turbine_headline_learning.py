@@ -1,0 +1,49 @@
+"""The headline turbine NMPC's learning under equal information (issue 24, item 6;
+docs/results/turbine-headline.md), on the scenarios' own NMPC entry (measured signals only):
+
+- adaptive claim: in the paper's gust (scenarios/wind_ecg.toml, 35 s: the gust is 20-30 s) the
+  rotor-row defect network without the gate lowers the rotor-speed overshoot to at most 0.7 x
+  learning off's (measured 0.025 against 0.049 over 80 s); the test fails when learning is
+  switched off (on and off then fly the same loop);
+- the scenario's gate: while its network does not predict better than the reference model the
+  gated NMPC flies learning off's closed loop (rotor speed equal to 1e-9 rad/s).
+"""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ECG = ROOT / "scenarios" / "wind_ecg.toml"
+
+
+def nmpc_run(tmp_path, tag: str, stop: float, **params):
+    """The scenario's nmpc entry, its parameters updated by ``params``."""
+    from cosim.runner import run_scenario
+    from cosim.scenario import load_scenario
+    from cosim.sweep import combinations, parse_axes
+
+    ov = next(o for lab, o in combinations(parse_axes(load_scenario(ECG)["sweep"]))
+              if lab["controller"] == "nmpc")
+    ov = {**ov, "simulation.stop_time": stop}
+    ov["components.ctrl.parameters"] = {**ov["components.ctrl.parameters"], **params}
+    res = run_scenario(ECG, tmp_path / tag, ov, plots=False)
+    assert res.error is None, res.error
+    return res
+
+
+def test_rotor_row_learning_lowers_the_gust_overshoot(tmp_path):
+    on = nmpc_run(tmp_path, "on", 35.0, gate_windows=0)
+    off = nmpc_run(tmp_path, "off", 35.0, adaptive=False)
+    assert off.metrics["rotor_speed_overshoot"] > 0.03          # the gust drives the rotor up
+    assert on.metrics["rotor_speed_overshoot"] <= 0.7 * off.metrics["rotor_speed_overshoot"]
+    assert on.metrics["ctrl"]["solver_failures"] == 0
+
+
+@pytest.mark.slow
+def test_scenario_gate_shut_flies_learning_off(tmp_path):
+    on = nmpc_run(tmp_path, "on", 35.0)
+    off = nmpc_run(tmp_path, "off", 35.0, adaptive=False)
+    assert on.metrics["ctrl"]["gate_open_fraction"] == 0.0
+    np.testing.assert_allclose(on.series["plant.rotor_speed"], off.series["plant.rotor_speed"],
+                               rtol=0, atol=1e-9)
