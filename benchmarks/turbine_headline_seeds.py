@@ -16,7 +16,7 @@ NMPC's solver failures and gate gain.  ``--ecg``: scenarios/wind_ecg.toml instea
 to both NMPC kinds (exploration; the claim is the scenario's own entry).  One JSON line per run
 is appended to --out as soon as it ends (a cut-off campaign keeps its runs).
 
-``--table``: per (case, seed) the four figures and the ratios NMPC / PI, NMPC / ROSCO and
+``--table`` (``--figure rotor_speed_overshoot`` for the ECG): per (case, seed) the four figures and the ratios NMPC / PI, NMPC / ROSCO and
 learning on / off, the worst of each, and whether the issue's criteria hold (<= 0.6 x PI,
 <= 0.9 x ROSCO, on / off <= 1.0 on every seed).
 """
@@ -35,6 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("pi", "rosco", "nmpc_off", "nmpc")
 #: the issue's criteria: NMPC / PI, NMPC / ROSCO, learning on / off (all at most)
 CRITERIA = {"nmpc/pi": 0.6, "nmpc/rosco": 0.9, "on/off": 1.0}
+#: a ratio within this of its bound counts as at the bound (on == off to rounding: a shut gate
+#: scales the network's output layer by 0 and the two loops part by ~1e-11 relative)
+ROUNDING = 1e-9
 
 
 def entry_set(scenario: str, kind: str, nmpc_set: dict) -> dict:
@@ -89,13 +92,14 @@ def toml_keys(items: list[str]) -> dict:
     return out
 
 
-def table(files: list[str]) -> int:
-    """Per case and seed: figures, ratios, worst ratios and the criteria; one JSON line last."""
+def table(files: list[str], figure: str = "rotor_speed_std") -> int:
+    """Per case and seed: ``figure``, its ratios, the worst ratios and the criteria; one JSON
+    line last."""
     runs: dict = {}
     for f in files:
         for line in Path(f).read_text().splitlines():
             r = json.loads(line)
-            runs.setdefault((r["case"], r["seed"]), {})[r["kind"]] = r["rotor_speed_std"]
+            runs.setdefault((r["case"], r["seed"]), {})[r["kind"]] = r[figure]
     print(f"{'case':8s} {'seed':>4s} " + " ".join(f"{k:>9s}" for k in KINDS)
           + " " + " ".join(f"{k:>10s}" for k in CRITERIA))
     worst: dict = {}
@@ -107,13 +111,13 @@ def table(files: list[str]) -> int:
         for k, x in ratios.items():
             worst.setdefault(case, {}).setdefault(k, []).append(x)
         print(f"{case:8s} {seed:4d} " + " ".join(f"{v[k]:9.5f}" for k in KINDS) + " "
-              + " ".join(f"{x:10.3f}" for x in ratios.values()))
+              + " ".join(f"{x:10.4f}" for x in ratios.values()))
     result = {}
     for case, w in worst.items():
-        result[case] = {k: {"max": max(x), "n": len(x), "holds": max(x) <= CRITERIA[k]}
+        result[case] = {k: {"max": max(x), "n": len(x), "holds": max(x) <= CRITERIA[k] + ROUNDING}
                         for k, x in w.items()}
         print(f"{case}: worst " + ", ".join(
-            f"{k} {r['max']:.3f} ({'holds' if r['holds'] else 'FAILS'}, {r['n']} seeds)"
+            f"{k} {r['max']:.4f} ({'holds' if r['holds'] else 'FAILS'}, {r['n']} seeds)"
             for k, r in result[case].items()))
     print(json.dumps(result))
     return 0
@@ -129,9 +133,11 @@ def main(argv=None) -> int:
     ap.add_argument("--nmpc-set", nargs="*", default=[], metavar="KEY=VALUE")
     ap.add_argument("--out", help="JSON lines appended here")
     ap.add_argument("--table", nargs="+", metavar="FILE", help="tabulate earlier runs")
+    ap.add_argument("--figure", default="rotor_speed_std", help="--table: the figure compared "
+                    "(rotor_speed_std or rotor_speed_overshoot)")
     a = ap.parse_args(argv)
     if a.table:
-        return table(a.table)
+        return table(a.table, a.figure)
     scenario = "wind_ecg.toml" if a.ecg else "wind_turbulence.toml"
     stop = a.stop or (80.0 if a.ecg else 300.0)
     case = "ecg" if a.ecg else f"{a.speed:g}ms"
