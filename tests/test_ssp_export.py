@@ -216,12 +216,28 @@ def fmpy_jacobi(ssp, n):
     return rows, exported
 
 
+def pi_on_plant_signals(src: Path, dest: Path) -> Path:
+    """``src`` (scenarios/wind_ecg.toml) with the PI reading the plant's own generator speed and
+    pitch, without the sensors and the sweep: the PI + wind loop this test exports (the sensor
+    component's inputs and outputs share their names, which an FMU cannot)."""
+    text = src.read_text()
+    i, j = text.index("connections = ["), text.index("]\n", text.index("connections = ["))
+    direct = ('connections = ["wind.wind_speed -> plant.wind_speed", "plant.gen_speed -> '
+              'ctrl.gen_speed", "plant.pitch -> ctrl.pitch", "ctrl.pitch_command -> '
+              'plant.pitch_command", "ctrl.gen_torque_command -> plant.gen_torque_command"')
+    text = text[:i] + direct + text[j:]
+    k = text.index("[components.sens]")
+    text = text[:k] + text[text.index("\n[", k) + 1:]
+    dest.write_text(text[:text.index("\n[sweep]")] + "\n")
+    return dest
+
+
 def test_turbine_pi_and_wind_source_closed_loop_in_fmpy(tmp_path):
     """The NREL 5-MW plant FMU, the ECG wind source and the baseline turbine PI, the last two
     exported as FMUs, in a plain fmpy Jacobi loop: every output as in ``cosim run``."""
     over = ["simulation.stop_time=3.0", "simulation.algorithm='jacobi'",
             "components.wind.parameters.start_time=0.5"]
-    sc = ROOT / "scenarios/wind_ecg.toml"
+    sc = pi_on_plant_signals(ROOT / "scenarios/wind_ecg.toml", tmp_path / "wind_ecg.toml")
     ssp = tmp_path / "wind_ecg.ssp"
     assert main(["export-ssp", str(sc), "--out", str(ssp), "--with-controllers",
                  *sum((["--set", o] for o in over), [])]) == 0
