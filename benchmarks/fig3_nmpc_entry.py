@@ -1,5 +1,6 @@
-"""The Fig. 3 sweep's adaptive NMPC entry (scenarios/wind_turbulence.toml, controller label
-``nmpc``: information = "plant_states", the controller's default IPOPT) run alone at chosen mean
+"""The Fig. 3 sweep's exact-state adaptive NMPC (information = "plant_states",
+benchmarks/turbine_plant_states_entry.py: scenarios/wind_turbulence.toml's ``nmpc`` entry until
+it moved to equal information) run alone at chosen mean
 winds and seeds, with extra controller parameters -- e.g. the same runs with and without
 ``train_lowpass``, without running the whole 60-run sweep.
 
@@ -14,20 +15,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from turbine_plant_states_entry import plant_states_set  # noqa: E402
+
 SCENARIO = ROOT / "scenarios/wind_turbulence.toml"
 
 
 def entry_set(speed: float, seed: int, ctrl: dict) -> dict:
     """The ``--set`` of the sweep's nmpc entry at ``speed`` (m/s) and ``seed``, with ``ctrl``
     added to the controller parameters."""
-    sc = tomllib.loads(SCENARIO.read_text())
-    entry = next(c for c in sc["sweep"]["controller"] if c["label"] == "nmpc")
-    s = dict(entry["set"])
+    s = plant_states_set()
     s["components.wind.parameters.mean_speed"] = float(speed)
     s["components.wind.parameters.seed"] = int(seed)
     s["components.ctrl.parameters"] = {**s["components.ctrl.parameters"], **ctrl}

@@ -1,6 +1,7 @@
-"""The DEFAULT adaptive turbine NMPC of the scenarios (the ``nmpc`` entry of
-scenarios/wind_turbulence.toml and scenarios/wind_ecg.toml: ``adaptive = true, information =
-"plant_states"``, nothing else set) against a CONVERGED IPOPT of the same NLP, in the same run.
+"""The DEFAULT adaptive turbine NMPC on exact states (``adaptive = true, information =
+"plant_states"``, nothing else set: the ``nmpc`` entry of scenarios/wind_turbulence.toml and
+wind_ecg.toml until they moved to equal information, now benchmarks/turbine_plant_states_entry.py;
+the PI path is the scenario's own, since session 11 on turbine_sensors) against a CONVERGED IPOPT of the same NLP, in the same run.
 
     python benchmarks/turbine_default_seeds.py [--stop 300] [--speed 18] [--seeds 1 2 ...]
                                                [--paths default reference] [--ecg]
@@ -33,7 +34,6 @@ import platform
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from turbine_nmpc_rtf import REFERENCE, paired_equivalence  # noqa: E402
+from turbine_plant_states_entry import plant_states_set  # noqa: E402
 
 #: closed-loop figures compared with the reference (all from 30 s)
 FIGURES = ("rotor_speed_std", "rotor_speed_overshoot", "pitch_rate_rms_deg_s", "power_mean_w",
@@ -58,11 +59,9 @@ PATHS = {"default": {}, "reference": {**REFERENCE, "jit": True, "warm_start": "p
 def entry_set(scenario: str, ctrl: dict, **extra) -> dict:
     """The ``--set`` of ``scenario``'s ``nmpc`` sweep entry with ``ctrl`` added to the controller
     parameters and the ``extra`` keys (dots in the names written as ``__``)."""
-    sc = tomllib.loads((ROOT / "scenarios" / scenario).read_text())
     s = {"metrics.pitch_rate_rms_deg_s": PITCH_RMS}
     if ctrl is not None:                # None: the scenario's own controller, the baseline PI
-        entry = next(c for c in sc["sweep"]["controller"] if c["label"] == "nmpc")
-        s.update(entry["set"])
+        s.update(plant_states_set())    # the exact-state entry (the scenarios' until session 11)
         s["components.ctrl.parameters"] = {**s["components.ctrl.parameters"], **ctrl}
     s.update({k.replace("__", "."): v for k, v in extra.items()})
     return s
