@@ -86,6 +86,7 @@ nav:
       - Speed: results/speed.md
       - Speed, measurements and investigations: results/speed-details.md
       - Turbine NMPC on the flexible plant: results/turbine-fullfield.md
+      - Turbine headline scenarios, equal information: results/turbine-headline.md
   - Concepts:
       - Architecture: architecture.md
       - Master algorithm: concepts/master-algorithm.md
