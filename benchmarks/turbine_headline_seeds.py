@@ -96,12 +96,18 @@ def table(files: list[str], figure: str = "rotor_speed_std") -> int:
     """Per case and seed: ``figure``, its ratios, the worst ratios and the criteria; one JSON
     line last."""
     runs: dict = {}
+    gate: dict = {}
     for f in files:
         for line in Path(f).read_text().splitlines():
             r = json.loads(line)
+            if "nmpc_set" in r and r["nmpc_set"]:
+                continue                       # exploration runs: not the scenario's entry
             runs.setdefault((r["case"], r["seed"]), {})[r["kind"]] = r[figure]
+            if r["kind"] == "nmpc":
+                gate[(r["case"], r["seed"])] = (r.get("gate_open_fraction", float("nan")),
+                                                r.get("solver_failures", 0))
     print(f"{'case':8s} {'seed':>4s} " + " ".join(f"{k:>9s}" for k in KINDS)
-          + " " + " ".join(f"{k:>10s}" for k in CRITERIA))
+          + " " + " ".join(f"{k:>10s}" for k in CRITERIA) + "  gate_open fails")
     worst: dict = {}
     for (case, seed), v in sorted(runs.items()):
         if not all(k in v for k in KINDS):
@@ -110,8 +116,9 @@ def table(files: list[str], figure: str = "rotor_speed_std") -> int:
                   "on/off": v["nmpc"] / v["nmpc_off"]}
         for k, x in ratios.items():
             worst.setdefault(case, {}).setdefault(k, []).append(x)
+        g, fails = gate[(case, seed)]
         print(f"{case:8s} {seed:4d} " + " ".join(f"{v[k]:9.5f}" for k in KINDS) + " "
-              + " ".join(f"{x:10.4f}" for x in ratios.values()))
+              + " ".join(f"{x:10.4f}" for x in ratios.values()) + f"  {g:9.3f} {fails:5d}")
     result = {}
     for case, w in worst.items():
         result[case] = {k: {"max": max(x), "n": len(x), "holds": max(x) <= CRITERIA[k] + ROUNDING}
