@@ -92,7 +92,18 @@ def toml_keys(items: list[str]) -> dict:
     return out
 
 
-def table(files: list[str], figure: str = "rotor_speed_std") -> int:
+def markdown(runs: dict, gate: dict) -> None:
+    """The per-seed rows as a Markdown table (docs/results/turbine-headline.md)."""
+    print("| case | seed | PI | ROSCO | NMPC learning off | NMPC learning on | NMPC / PI | "
+          "NMPC / ROSCO | on / off | gate open |\n|---|---|---|---|---|---|---|---|---|---|")
+    for (case, seed), v in sorted(runs.items()):
+        if all(k in v for k in KINDS):
+            print(f"| {case} | {seed} | " + " | ".join(f"{v[k]:.5f}" for k in KINDS)
+                  + f" | {v['nmpc'] / v['pi']:.3f} | {v['nmpc'] / v['rosco']:.3f} | "
+                  f"{v['nmpc'] / v['nmpc_off']:.4f} | {gate[(case, seed)][0]:.2f} |")
+
+
+def table(files: list[str], figure: str = "rotor_speed_std", md: bool = False) -> int:
     """Per case and seed: ``figure``, its ratios, the worst ratios and the criteria; one JSON
     line last."""
     runs: dict = {}
@@ -106,6 +117,9 @@ def table(files: list[str], figure: str = "rotor_speed_std") -> int:
             if r["kind"] == "nmpc":
                 gate[(r["case"], r["seed"])] = (r.get("gate_open_fraction", float("nan")),
                                                 r.get("solver_failures", 0))
+    if md:
+        markdown(runs, gate)
+        return 0
     print(f"{'case':8s} {'seed':>4s} " + " ".join(f"{k:>9s}" for k in KINDS)
           + " " + " ".join(f"{k:>10s}" for k in CRITERIA) + "  gate_open fails")
     worst: dict = {}
@@ -142,9 +156,10 @@ def main(argv=None) -> int:
     ap.add_argument("--table", nargs="+", metavar="FILE", help="tabulate earlier runs")
     ap.add_argument("--figure", default="rotor_speed_std", help="--table: the figure compared "
                     "(rotor_speed_std or rotor_speed_overshoot)")
+    ap.add_argument("--markdown", action="store_true", help="--table: the rows as Markdown")
     a = ap.parse_args(argv)
     if a.table:
-        return table(a.table, a.figure)
+        return table(a.table, a.figure, a.markdown)
     scenario = "wind_ecg.toml" if a.ecg else "wind_turbulence.toml"
     stop = a.stop or (80.0 if a.ecg else 300.0)
     case = "ecg" if a.ecg else f"{a.speed:g}ms"
