@@ -110,7 +110,7 @@ def settings_of(controller_name: str) -> set[str]:
     """The scenario keys a registered controller accepts (its Settings dataclass fields)."""
     from dataclasses import fields
 
-    from cosim.registry import lookup
+    from cosim.core.registry import lookup
 
     return {f.name for f in fields(lookup("controller", controller_name).Settings)}
 
@@ -157,7 +157,7 @@ def lost(plant: ac.Plant, series: dict) -> str | None:
 def run_one(job: tuple) -> dict:
     """Run one (case, controller) and summarise it: cost, failure, solver failures."""
     import cosim
-    from cosim.errors import InputError
+    from cosim.core.errors import InputError
 
     case, kind, fmu, stop, out = job
     sc = scenario(case, kind, Path(fmu), stop)
@@ -311,7 +311,7 @@ def merged(rows: list[dict], record: Path) -> list[dict]:
 
 
 def main(argv=None) -> dict:
-    from cosim.runner import machine_description
+    from cosim.run.scenario_runner import machine_description
 
     args = parse(argv)
     stop = args.stop or (1.5 if args.quick else None)

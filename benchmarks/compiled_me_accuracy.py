@@ -7,7 +7,7 @@ and the CS interface at RK4 sub-steps of 2, 1, 0.5 and 0.25 ms, 2 s (turbines: 1
 steady inflow, inputs constant, with and without the tower shadow) or 4 s (helicopter: 8600 kg,
 5 m hover, engine 1 failing at 0.3 s, collective 0.19 rad, cyclic 0.004 rad).  Printed: the
 largest |ME - CS(h)| over the signals, each scaled by its largest |CS| (the figures quoted in
-tests/test_compiled_model_exchange.py and docs/howto/bundled-plants.md).
+tests/fmus/test_compiled_model_exchange.py and docs/howto/bundled-plants.md).
 """
 from __future__ import annotations
 

@@ -18,11 +18,11 @@ H = 0.001
 
 
 def per_step(path, steps: int, isolated: bool) -> float:
-    from cosim.execution import Execution
+    from cosim.core.signals import Constant
+    from cosim.core.system import Connection
     from cosim.fmi import FMUComponent
-    from cosim.isolation import ProcessComponent
-    from cosim.signals import Constant
-    from cosim.system import Connection
+    from cosim.master.execution import Execution
+    from cosim.master.isolation import ProcessComponent
 
     plant = FMUComponent("plant", path)
     if isolated:
@@ -40,7 +40,7 @@ def main() -> None:
         ap.add_argument(option, type=int, default=default)
     args = ap.parse_args()
     from cosim.fmus.pendulum import build
-    from cosim.runner import machine_description
+    from cosim.run.scenario_runner import machine_description
 
     path = build()
     res: dict[str, list[float]] = {"in_process": [], "isolated": []}

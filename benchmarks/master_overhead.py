@@ -3,8 +3,8 @@
 
     python benchmarks/master_overhead.py [--steps 20000] [--repeat 5] [--profile]
 
-The FMU is tests/fmu_sources/vanderpol_cs.c (FMI 2.0 Co-Simulation Van der Pol, outputs x0, x1,
-coupling inputs u0, u1; one RK4 step per doStep), compiled with gcc as tests/c_fmus.py does.
+The FMU is tests/helpers/fmu_sources/vanderpol_cs.c (FMI 2.0 Co-Simulation Van der Pol, outputs x0, x1,
+coupling inputs u0, u1; one RK4 step per doStep), compiled with gcc as tests/helpers/c_fmus.py does.
 Two systems:
 
 - ``single``: one FMU, nothing connected; every output recorded;
@@ -20,7 +20,7 @@ Per communication step it measures
   (one ``writerow`` per step): the same recording work as cosim's results.csv;
 - ``cosim``: ``cosim run`` of the system as a scenario as a user writes it (results.csv of every
   output, metrics.json; the default isolation, an FMU given by path in a child process: the whole
-  FMU-only run in one child, ``cosim.isolation_group``); ``cosim_none`` the same with
+  FMU-only run in one child, ``cosim.master.isolation_group``); ``cosim_none`` the same with
   ``isolation = "none"`` (the FMUs in process, as in the bare loops);
   wall and CPU time per step from two run lengths (``(x(N) - x(N/4)) / (3N/4)``, which cancels
   setup and teardown and keeps everything that grows with the steps); ``cosim_metrics_wall`` is
@@ -69,8 +69,8 @@ N_CHAIN = 10
 
 def build_fmus(dest: Path, n: int) -> list[Path]:
     """n copies of the Van der Pol CS FMU (one file each, as separate models would be)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-    import c_fmus
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.helpers import c_fmus
 
     return [c_fmus.vanderpol_cs(dest, identifier=f"vdp{i}") for i in range(n)]
 
@@ -78,7 +78,7 @@ def build_fmus(dest: Path, n: int) -> list[Path]:
 # ------------------------------------------------------------------------------- bare fmpy
 def _slaves(paths: list[Path]):
     """(fmpy FMU2Slave, output value references, input value references) per FMU, initialised."""
-    import c_fmus
+    from tests.helpers import c_fmus
 
     slaves = []
     for i, p in enumerate(paths):
@@ -175,7 +175,7 @@ def cosim_run(paths: list[Path], steps: int, chain: bool, out: Path,
     (``(x(N) - x(N/4)) / (3N/4)``: everything that grows with the steps, results.csv included,
     and nothing of setup or teardown); metrics wall is metrics.json's wall minus setup time of
     the N-step run over N (it ends before the recorder writes its last block)."""
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     cpu, wall = {}, {}
     for n in (steps // 4, steps):
@@ -215,10 +215,10 @@ def cosim_in_memory(paths: list[Path], steps: int, chain: bool, out: Path) -> tu
     """(wall, cpu) s per step of the same system through ``Execution`` with the recorder keeping
     the rows in memory only (what metrics need) and the step timing: ``cosim run`` without
     formatting results.csv."""
-    from cosim.build import build_system
-    from cosim.execution import Execution
-    from cosim.observers import Recorder, Timing
-    from cosim.runner import load
+    from cosim.master.execution import Execution
+    from cosim.master.observers import Recorder, Timing
+    from cosim.run.scenario_runner import load
+    from cosim.scenario.build_system import build_system
 
     sc = load(scenario(paths, steps, chain), base_dir=out)
     system = build_system(sc)
@@ -232,7 +232,7 @@ def cosim_in_memory(paths: list[Path], steps: int, chain: bool, out: Path) -> tu
 
 
 def profile_cosim(paths: list[Path], steps: int, out: Path, top: int = 14) -> str:
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     prof = cProfile.Profile()
     prof.enable()
@@ -346,7 +346,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="cProfile the chain's cosim run")
     args = ap.parse_args()
-    from cosim.runner import machine_description
+    from cosim.run.scenario_runner import machine_description
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -1,5 +1,5 @@
 """Model Exchange accuracy and speed: cosim's ME driver against ``fmpy.simulate_fmu`` on the same
-C FMUs (tests/fmu_sources, compiled with gcc), at the same relative tolerance and output grid.
+C FMUs (tests/helpers/fmu_sources, compiled with gcc), at the same relative tolerance and output grid.
 
     python benchmarks/me_accuracy.py [--rtol 1e-6] [--repeat 5]
 
@@ -7,7 +7,7 @@ Cases (errors against exact solutions, never against either importer's output):
 - Van der Pol (FMI 3.0 ME), mu = 1, x(0) = (2, 0), 20 s on a 0.05 s grid; reference: scipy's
   DOP853 at rtol = atol = 1e-12;
 - bouncing ball (FMI 2.0 ME, state events), h0 = 1 m, e = 0.7, 3 s on a 0.01 s grid; reference:
-  the analytic solution (tests/c_fmus.py ``ball_reference``).
+  the analytic solution (tests/helpers/c_fmus.py ``ball_reference``).
 For each: the largest absolute error over the grid of each importer, the error ratio
 cosim / fmpy (target <= 2) and the CPU-time ratio cosim / fmpy (best of ``--repeat`` alternating
 runs, unpacking and instantiation included in both; target <= 1.5).  Last line: one JSON object.
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import c_fmus  # noqa: E402  (the C test FMUs and their analytic references)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.helpers import c_fmus  # noqa: E402  (the C test FMUs and their analytic references)
 
 
 def vdp_reference(t: np.ndarray) -> np.ndarray:
@@ -52,8 +52,8 @@ def run_fmpy(path: Path, var: str, stop: float, h: float, rtol: float):
 
 def run_cosim(path: Path, var: str, stop: float, h: float, rtol: float):
     from cosim.fmi import FMUComponent
-    from cosim.execution import Execution as Master
-    from cosim.observers import Recorder
+    from cosim.master.execution import Execution as Master
+    from cosim.master.observers import Recorder
 
     plant = FMUComponent("plant", path, interface="me", rtol=rtol)
     rec = Recorder(None, [("plant", var)])

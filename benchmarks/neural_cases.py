@@ -22,7 +22,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from cosim.runner import run_scenario
+from cosim.run.scenario_runner import run_scenario
 
 SC = Path(__file__).resolve().parents[1] / "scenarios"
 PROBLEM = dict(model="pendulum", q=[10.0, 100.0, 100.0, 1.0, 1.0, 1.0], r=[0.1], u_min=[-50.0],

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from nmpc_vs_dompc import Q, R, U_MAX, X0, our_problem, terminal_weight  # noqa: E402
+from nmpc_vs_dompc import U_MAX, X0, Q, R, our_problem, terminal_weight  # noqa: E402
+
 from cosim.controllers.mpc.stage_problem import StageProblem  # noqa: E402
 from cosim.models.pendulum import reduced_model  # noqa: E402
 

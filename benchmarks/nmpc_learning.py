@@ -109,6 +109,7 @@ def scenario(case: str, column: str, stop: float, extra: dict | None = None) -> 
 def run_one(case: str, column: str, stop: float, out: Path, extra: dict | None = None) -> dict:
     """One run: its cost, whether it kept the pendulum, solver failures, CPU s."""
     import numpy as np
+
     import cosim
 
     c0 = time.process_time()

@@ -46,8 +46,8 @@ import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 from cosim.controllers.mpc.solvers import _ipopt_options  # noqa: E402
+from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 from cosim.models.pendulum import PendulumParams, dynamics, reduced_model  # noqa: E402
 
 Q = np.diag([10.0, 50.0, 50.0, 1.0, 1.0, 1.0])
@@ -59,6 +59,7 @@ U_MAX = 50.0
 def terminal_weight() -> np.ndarray:
     """CARE solution of the pendulum linearised upright (control.lqr), the terminal weight."""
     import control
+
     from cosim.models.pendulum import linearize
     A, B = linearize()
     return np.asarray(control.lqr(A, B, Q, R)[1])

@@ -58,7 +58,7 @@ def columns(plant: str) -> tuple[Path, dict, dict[str, dict]]:
 
 
 def run(plant: str, stop_time: float, out: Path) -> dict:
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     path, common, cols = columns(plant)
     results = {}

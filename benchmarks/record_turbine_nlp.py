@@ -1,9 +1,9 @@
 """Record the NLP arguments of the adaptive turbine NMPC at some samples of the converged-IPOPT
 closed loop (the regression case wind_turbulence_nmpc's set-up, as benchmarks/turbine_nmpc_rtf.py),
-for tests that compare solvers on real NLPs (tests/test_nmpc_structured.py).
+for tests that compare solvers on real NLPs (tests/controllers/test_nmpc_structured.py).
 
     python benchmarks/record_turbine_nlp.py [--stop 60] [--samples 0 3 100 250]
-                                            [--out tests/data/turbine_nlp_samples.npz]
+                                            [--out tests/controllers/data/turbine_nlp_samples.npz]
 
 Stored per sample k (arrays named <field>_<k>): x0, w, x_ref, u_ref, u_prev, p_m (the NLP's
 parameters) and warm_x, warm_u (the shifted previous solution the controller started from;
@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from turbine_nmpc_rtf import REFERENCE, ROOT, turbulence_case  # noqa: E402
+
 import cosim  # noqa: E402
 from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=60.0)
     ap.add_argument("--samples", type=int, nargs="+", default=[0, 3, 100, 250])
-    ap.add_argument("--out", default=str(ROOT / "tests/data/turbine_nlp_samples.npz"))
+    ap.add_argument("--out", default=str(ROOT / "tests/controllers/data/turbine_nlp_samples.npz"))
     a = ap.parse_args(argv)
     rec = record(a.stop)
     out = {f"{k}_{i}": v for i in a.samples for k, v in rec[i].items()}

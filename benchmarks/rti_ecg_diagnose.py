@@ -22,9 +22,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from turbine_nmpc_rtf import ROOT  # noqa: E402
+
 import cosim  # noqa: E402
-from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 from cosim.controllers.mpc.controller import NMPCController as NMPC  # noqa: E402
+from cosim.controllers.mpc.transcription import TranscriptionProblem  # noqa: E402
 
 RTI = {"solver": "rti", "jit": True,
        "solver_options": {"rti": {"condense": True, "qpsol": "daqp"}}}

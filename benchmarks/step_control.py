@@ -2,10 +2,10 @@
 
     python benchmarks/step_control.py [--stop-time 2] [--out docs/results/step-control-table.md]
 
-The case is tests/two_mass.py: two free 1 kg masses joined by a 1e4 N/m, 20 N s/m spring-damper,
-split across two C FMUs (tests/fmu_sources/coupled_mass.c, FMI 2.0 CS with canGetAndSetFMUstate
+The case is tests/helpers/two_mass.py: two free 1 kg masses joined by a 1e4 N/m, 20 N s/m spring-damper,
+split across two C FMUs (tests/helpers/fmu_sources/coupled_mass.c, FMI 2.0 CS with canGetAndSetFMUstate
 and canInterpolateInputs, RK4 sub-steps of at most 1e-4 s inside), coupled by position and
-velocity under jacobi.  Every run goes through ``cosim.execution.Execution`` in process; its
+velocity under jacobi.  Every run goes through ``cosim.master.execution.Execution`` in process; its
 error is the largest |x - x_ref| of both positions over its rows, x_ref from scipy's solve_ivp
 (Radau, rtol 1e-12) on the monolithic ODE.  Its cost is the number of FMU steps taken (rejected
 ones included) and the stepping wall time.
@@ -32,10 +32,9 @@ import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import two_mass as tm  # noqa: E402  (the FMU and the monolithic reference)
-
-from cosim.step_control import StepControl  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from cosim.master.step_control import StepControl  # noqa: E402
+from tests.helpers import two_mass as tm  # noqa: E402  (the FMU and the monolithic reference)
 
 FIXED_STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5)
 TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)

@@ -1,5 +1,5 @@
 """Per-run time outside the execution in a sweep, on the worker: each chosen job of the Fig. 3
-sweep (scenarios/wind_turbulence.toml's [sweep]) run through ``cosim.shipping.run_job`` exactly as
+sweep (scenarios/wind_turbulence.toml's [sweep]) run through ``cosim.sweep.shipping.run_job`` exactly as
 a Dask worker runs it (unpack, build, run, write the results, collect the files), without Dask.
 
     python benchmarks/sweep_run_overhead.py [--stop 0.5] [--jobs 0 1 2 0 1 2] [--set KEY=VALUE ...]
@@ -22,8 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
-    from cosim.shipping import run_job
-    from cosim.sweep import plan_sweep
+    from cosim.sweep.parameter_sweep import plan_sweep
+    from cosim.sweep.shipping import run_job
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=0.5, help="simulation.stop_time of every run")

@@ -42,7 +42,7 @@ def lpt_makespan(costs: list[float], n: int) -> float:
 
 
 def run(workers: int, stop: float, out: Path) -> dict:
-    from cosim.sweep import run_sweep
+    from cosim.sweep.parameter_sweep import run_sweep
 
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -65,7 +65,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    from cosim.runner import machine_description
+    from cosim.run.scenario_runner import machine_description
 
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)

@@ -62,7 +62,7 @@ NOTCH_KEYS = ("F_NumNotchFilts", "F_NotchFreqs", "F_NotchBetaNum", "F_NotchBetaD
 
 def nmpc_model(plant: str) -> str:
     """The reduced model named like ``plant`` if registered, else ``nrel5mw``."""
-    from cosim import registry
+    from cosim.core import registry
 
     return plant if plant in registry.names("reduced_model") else "nrel5mw"
 
@@ -170,7 +170,7 @@ def ecg(kind, seed, stop=60.0):
 
 
 def run(sc: dict, out: Path) -> dict:
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     res = run_scenario(sc, out)
     if not res.ok:

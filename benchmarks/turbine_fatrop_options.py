@@ -25,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from record_turbine_nlp import record  # noqa: E402
+
 from cosim.controllers.mpc.stage_problem import StageProblem  # noqa: E402
 from cosim.controllers.mpc.transcription import Solution, TranscriptionProblem  # noqa: E402
 

@@ -85,7 +85,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import cosim  # noqa: E402
 
-
 #: IPOPT run to its optimum at every sample: tight tolerance, no acceptable-point stop
 CONVERGED_IPOPT = {"tol": 1e-10, "acceptable_iter": 0, "mu_init": 1e-3}
 REFERENCE = {"solver": "ipopt", "max_iter": 200,

@@ -72,10 +72,10 @@ def model_run(name: str, wind: float, theta0: float, amp: float, f: float, stop:
 
 def plant_run(plant: str, wind: float, theta0: float, amp: float, f: float, stop: float,
               out: Path):
-    """(t, dict) of the plant FMU under the sinusoidal pitch command (cosim.runner)."""
+    """(t, dict) of the plant FMU under the sinusoidal pitch command (cosim.run.scenario_runner)."""
     import pandas as pd
 
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     sc = {
         "name": "pitch_response", "seed": 0,
@@ -120,8 +120,9 @@ def main(argv=None) -> int:
     ap.add_argument("--models", nargs="*", default=["nrel5mw_exudyn", "nrel5mw_exudyn_flap"])
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    import cosim.models
     from scipy.optimize import brentq
+
+    import cosim.models
 
     m0 = cosim.models.reduced_model(args.models[0])
     gear = m0.params.gear_ratio

@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--stop", type=float, default=300.0)
     ap.add_argument("--step", type=float, default=0.02)
     args = ap.parse_args(argv)
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     with tempfile.TemporaryDirectory() as tmp:
         res = run_scenario(scenario(args.turbine, args.stop, args.step), Path(tmp) / "run")

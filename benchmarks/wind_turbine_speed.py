@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=None, help="results directory (default: a temporary one)")
     args = ap.parse_args(argv)
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     out = Path(args.out or tempfile.mkdtemp(prefix="wind_speed_"))
     exact = {"information": "plant_states"}   # the NMPC on the plant's states (as README's table)
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
               f"{m['rotor_speed_std']:12.4f} {fmt(med)} {fmt(p95)} "
               f"{c.get('solver_failures', '-'):>9}")
     if args.sweep:
-        cmd = [sys.executable, "-m", "cosim.cli", "sweep", str(SCENARIO), "--out",
+        cmd = [sys.executable, "-m", "cosim.commands.cli", "sweep", str(SCENARIO), "--out",
                str(out / "sweep"), "--workers", str(args.workers)]
         t0 = time.perf_counter()
         rc = subprocess.call(cmd)

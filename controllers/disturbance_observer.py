@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import null_space, solve_discrete_are
 
+from cosim.core.settings import setting
 from cosim.models.arrays import vector
-from cosim.settings import setting
 
 
 def disturbance_matrix(state_names, control_names, B, disturbance_states,

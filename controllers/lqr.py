@@ -15,11 +15,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.component import PythonComponent
 from cosim.controllers.disturbance_observer import ObserverSettings, observer_for
 from cosim.controllers.model_keys import ModelKeys
+from cosim.core.component import PythonComponent
+from cosim.core.settings import setting
 from cosim.models.arrays import vector, weight_matrix
-from cosim.settings import setting
 
 
 def linearization(model, x_ref, u_ref, w_ref=None) -> tuple[np.ndarray, np.ndarray]:
@@ -253,10 +253,10 @@ def load_model(model, model_parameters, where: str):
     ``"path/to/file.py:function"``) built with ``model_parameters``, or ``model`` itself when it
     is one (from Python).  An unknown name is the registry's UnknownNameError; bad parameters a
     ValueError (an InputError from the model's builder stays one) naming ``where``."""
-    from cosim.errors import InputError
+    from cosim.core.errors import InputError
+    from cosim.core.registry import UnknownNameError
     from cosim.models import reduced_model
     from cosim.models.reduced import ReducedModel
-    from cosim.registry import UnknownNameError
 
     if isinstance(model, ReducedModel):
         return model

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from cosim.settings import setting
+from cosim.core.settings import setting
 
 
 @dataclass

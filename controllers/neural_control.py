@@ -76,17 +76,17 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.lqr import load_model
 from cosim.controllers.model_keys import ModelKeys
 from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
 from cosim.controllers.neural_variants import resolve_variant
 from cosim.controllers.neural_window import NLMS_EPS, NeuralWindow, NodalNetwork  # noqa: F401 (re-exported)
 from cosim.controllers.window_reference import reference_lqr
+from cosim.core.component import ComponentError, PythonComponent
+from cosim.core.settings import setting
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
-from cosim.settings import setting
 
 
 # --------------------------------------------------------------------------------------------

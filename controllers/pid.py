@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from cosim.component import PythonComponent
-from cosim.settings import setting
+from cosim.core.component import PythonComponent
+from cosim.core.settings import setting
 
 ANTI_WINDUP = ("conditional", "back-calculation", "none")
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.settings import parse, setting
+from cosim.core.settings import parse, setting
 
 #: figures that measure the machine, not the experiment: not paired
 WALL_CLOCK = {"wall_time_s", "setup_time_s", "real_time_factor", "update_time_median_ms",
@@ -41,7 +41,7 @@ class TwinSettings:
                             "{ \"components.ctrl.parameters.learning_rate\" = 0.0 }")
     label: str = setting("twin", doc="the twin's name: its folder and the suffix of its figures")
 
-    #: settings that are scenario overrides (their paths are shipped: ``cosim.path_keys``)
+    #: settings that are scenario overrides (their paths are shipped: ``cosim.scenario.path_keys``)
     OVERRIDES = ("set",)
 
     def __post_init__(self):
@@ -64,10 +64,10 @@ def paired(main: dict[str, Any], twin: dict[str, Any], label: str) -> dict[str, 
 
 def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     """``cosim.procedures`` entry point: the main run and its twin, metrics side by side.
-    A failed main run or twin raises cosim.errors.SimulationError (the rows are kept)."""
-    from cosim.errors import SimulationError
-    from cosim.runner import run_scenario
-    from cosim.tomlwrite import dumps
+    A failed main run or twin raises cosim.core.errors.SimulationError (the rows are kept)."""
+    from cosim.core.errors import SimulationError
+    from cosim.core.toml_writer import dumps
+    from cosim.run.scenario_runner import run_scenario
 
     s = parse(TwinSettings, scenario.get("procedure", {}).get("settings", {}),
               "procedure.settings")
@@ -88,5 +88,5 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     return metrics
 
 
-#: its settings table (no path-typed keys): ``cosim.path_keys``
+#: its settings table (no path-typed keys): ``cosim.scenario.path_keys``
 run.Settings = TwinSettings  # type: ignore[attr-defined]

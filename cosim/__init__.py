@@ -1,15 +1,12 @@
 """cosim: FMI co-simulation toolchain for the neural adaptive control of multibody systems.
 
-Installed, the design card's folders are sub-packages of this one (pyproject's ``package-dir``):
-``models/`` is ``cosim.models``, ``controllers/`` is ``cosim.controllers``, ``fmus/`` is
-``cosim.fmus``.  In a source checkout (tests run from the repository root import this folder, not
-the installed copy) the same names resolve to the sibling folders through ``__path__`` below, the
-standard mechanism for a package spread over several directories; nothing outside this package's
-namespace is touched.
+The design card's folders are sub-packages of this one: ``models/`` is ``cosim.models``,
+``controllers/`` is ``cosim.controllers``, ``fmus/`` is ``cosim.fmus`` -- installed through
+pyproject's ``package-dir``, in a source checkout through the relative symlinks
+``cosim/models -> ../models`` (and the two others), which editors, mypy and import-linter follow.
 """
 from __future__ import annotations
 
-import os as _os
 from os import PathLike
 from types import ModuleType as _ModuleType
 from typing import TYPE_CHECKING, Any, Mapping
@@ -17,19 +14,9 @@ from typing import TYPE_CHECKING, Any, Mapping
 if TYPE_CHECKING:  # the public types, imported only by type checkers (import cosim stays cheap)
     from pathlib import Path
 
-    from cosim.regress.runner import SuiteResult
-    from cosim.runner import RunResult
-    from cosim.sweep import SweepSummary
-
-_here = _os.path.dirname(_os.path.abspath(__file__))
-_checkout = _os.path.dirname(_here)
-if (
-    _os.path.isfile(_os.path.join(_checkout, "pyproject.toml"))
-    and _os.path.isfile(_os.path.join(_checkout, "models", "__init__.py"))
-    and not _os.path.isdir(_os.path.join(_here, "models"))
-):
-    __path__.append(_checkout)  # type: ignore[name-defined]  # noqa: F821
-
+    from cosim.regress.suite_runner import SuiteResult
+    from cosim.run.scenario_runner import RunResult
+    from cosim.sweep.parameter_sweep import SweepSummary
 
 # ------------------------------------------------------------------------- public Python API
 # Thin functions over the toolchain's applications, imported when called so `import cosim` stays
@@ -48,7 +35,7 @@ def _maybe_path(p: str | PathLike[str] | None) -> Path | None:
 def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[str] | None = None,  # noqa: A002
         set: Mapping[str, Any] | None = None, *, plots: bool | None = None,
         base_dir: str | PathLike[str] | None = None, force: bool | None = False) -> RunResult:
-    """Run one scenario; returns a ``cosim.runner.RunResult`` (``metrics``, ``error``, ``paths``,
+    """Run one scenario; returns a ``cosim.run.scenario_runner.RunResult`` (``metrics``, ``error``, ``paths``,
     ``series``, ``exit_code``).
 
     scenario: a TOML file path or a scenario dict (its relative paths are taken relative to
@@ -58,10 +45,10 @@ def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[s
     ``InputError``, a ``ValueError``, that says ``force=True``), True replaces an earlier run,
     deleting only the files its manifest lists (as ``cosim run --force``), None takes ``out`` as
     it is.
-    A bad scenario raises ``cosim.errors.InputError``; a failed simulation is a result with
+    A bad scenario raises ``cosim.core.errors.InputError``; a failed simulation is a result with
     ``error`` set.
     """
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     source = dict(scenario) if isinstance(scenario, Mapping) else _path(scenario)
     return run_scenario(source, _maybe_path(out), dict(set or {}), plots=plots,
@@ -71,7 +58,7 @@ def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[s
 def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,  # noqa: A002
           set: Mapping[str, Any] | None = None, *, scheduler: str | None = None,
           workers: int | None = None, tls: Mapping[str, str] | None = None) -> SweepSummary:
-    """Run every combination of a scenario file's ``[sweep]`` on Dask (``cosim.sweep.run_sweep``;
+    """Run every combination of a scenario file's ``[sweep]`` on Dask (``cosim.sweep.parameter_sweep.run_sweep``;
     the ``[cluster]`` extra) and return its ``SweepSummary`` (``rows``, ``to_pandas()``).
 
     out: the sweep directory (default ``results/<name>_sweep``); set: overrides as for ``run``;
@@ -82,7 +69,7 @@ def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,
     """
     import json
 
-    from cosim.sweep import run_sweep
+    from cosim.sweep.parameter_sweep import run_sweep
 
     overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
     return run_sweep(_path(scenario), _maybe_path(out), overrides, scheduler=scheduler,
@@ -91,17 +78,17 @@ def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,
 
 def load(directory: str | PathLike[str]) -> RunResult | SweepSummary:
     """A results directory read back: a run's as a ``RunResult``, a sweep's as a
-    ``SweepSummary`` (``cosim.loading.load``); ``cosim.load(d).to_pandas()``."""
-    from cosim.loading import load as _load
+    ``SweepSummary`` (``cosim.report.results_loader.load``); ``cosim.load(d).to_pandas()``."""
+    from cosim.report.results_loader import load as _load
 
     return _load(_path(directory))
 
 
 def report(directory: str | PathLike[str], out: str | PathLike[str] | None = None) -> Path:
     """Write the self-contained HTML page of a run's or a sweep's results directory
-    (``cosim.report.write_report``: metrics, scenario, interactive plots; nothing fetched from a
+    (``cosim.report.html_report.write_report``: metrics, scenario, interactive plots; nothing fetched from a
     network); returns its path, ``directory/report.html`` unless ``out`` is given."""
-    from cosim.report import write_report
+    from cosim.report.html_report import write_report
 
     return write_report(_path(directory), _maybe_path(out))
 
@@ -116,16 +103,17 @@ def regress(suite: str | PathLike[str], out: str | PathLike[str] | None = None,
 
 
 class _Package(_ModuleType):
-    """The ``cosim`` package's module type: importing the sub-modules ``cosim.sweep``,
-    ``cosim.regress`` and ``cosim.report`` leaves the functions of those names in place.
+    """The ``cosim`` package's module type: importing the sub-packages ``cosim.run``,
+    ``cosim.sweep``, ``cosim.regress`` and ``cosim.report`` leaves the functions of those names
+    in place.
 
     The import system binds a sub-module to the package attribute of its name, which would turn
     ``cosim.sweep`` into a module after its first call (a second call: "'module' object is not
-    callable").  The sub-modules stay in ``sys.modules`` (``from cosim.sweep import ...``).
+    callable").  The sub-modules stay in ``sys.modules`` (``from cosim.sweep.parameter_sweep import ...``).
     """
 
     def __setattr__(self, name, value):
-        if name in ("sweep", "regress", "report") and isinstance(value, _ModuleType):
+        if name in ("run", "sweep", "regress", "report") and isinstance(value, _ModuleType):
             return
         super().__setattr__(name, value)
 

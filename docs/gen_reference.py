@@ -1,8 +1,9 @@
 """Generate the reference pages that come from the code: settings tables and the CLI.
 
 Writes ``docs/reference/settings.md`` (every controller's and source's settings, from
-``cosim.settings``), ``docs/reference/cli.md`` (the argparse help of ``cosim`` and each
-command) and ``docs/reference/package_functions.md`` (``cosim.sweep``, ``cosim.regress``, ``cosim.report``,
+``cosim.core.settings``), ``docs/reference/cli.md`` (the argparse help of ``cosim`` and each
+command) and ``docs/reference/package_functions.md`` (``cosim.run``, ``cosim.sweep``,
+``cosim.regress``, ``cosim.report``,
 included into the Python API page).  Run it as a script (``python docs/gen_reference.py``) or let ``mkdocs build`` run it:
 ``mkdocs.yml`` lists this file under ``hooks:``, and ``on_pre_build`` below calls ``main``.
 A file is rewritten only when its text changes, so ``mkdocs serve`` does not rebuild in a loop.
@@ -24,12 +25,12 @@ def _write(path: Path, text: str) -> None:
 
 def settings_page() -> str:
     """Markdown of every registered controller's and source's settings table."""
-    from cosim.settings import markdown_table, settings_classes
+    from cosim.core.settings import markdown_table, settings_classes
 
     classes = settings_classes()
     parts = ["# Component settings", "",
              ("Every key of a controller's or source's `parameters` table, generated from its "
-              "settings dataclass (`cosim.settings.setting` fields) when the site is built. "
+              "settings dataclass (`cosim.core.settings.setting` fields) when the site is built. "
               "`cosim describe NAME` prints the same table for one entry."), ""]
     for name in sorted(classes):
         parts += [f"## `{name}`", "", markdown_table(classes[name], name).strip(), ""]
@@ -50,12 +51,12 @@ def _help(parser: argparse.ArgumentParser) -> str:
 
 def cli_page() -> str:
     """Markdown of ``cosim --help`` and of every command's ``--help``."""
-    from cosim.cli import build_parser
+    from cosim.commands.cli import build_parser
 
     parser = build_parser()
     parts = ["# Command line", "",
              ("The help of `cosim` and of each command, generated from the argument parser "
-              "(`cosim.cli.build_parser`) when the site is built."), "",
+              "(`cosim.commands.cli.build_parser`) when the site is built."), "",
              "```text", _help(parser), "```", ""]
     for name, sub in sorted(_subparsers(parser).items()):
         parts += [f"## `cosim {name}`", "", "```text", _help(sub), "```", ""]
@@ -64,10 +65,10 @@ def cli_page() -> str:
     return "\n".join(parts)
 
 
-def package_functions(names: tuple[str, ...] = ("sweep", "regress", "report")) -> str:
+def package_functions(names: tuple[str, ...] = ("run", "sweep", "regress", "report")) -> str:
     """Markdown of the ``cosim`` package functions whose names its sub-modules share.
 
-    mkdocstrings (griffe) resolves ``cosim.sweep`` to the module ``cosim/sweep.py``, so these are
+    mkdocstrings (griffe) resolves ``cosim.sweep`` to the sub-package ``cosim/sweep/``, so these are
     read from ``cosim/__init__.py``'s syntax tree: signature and docstring, nothing imported.
     """
     import ast

@@ -28,7 +28,7 @@ def build_kind(kind: str, build_compiled: Callable[[], Path], build_twin: Callab
                name: str) -> Path:
     """The FMU of plant ``name`` of ``kind`` (see the module docstring); InputError for another
     kind, RuntimeError for "c" without a C compiler."""
-    from cosim.errors import InputError
+    from cosim.core.errors import InputError
     from cosim.fmi.cbuild import compiler
 
     if kind not in KINDS:

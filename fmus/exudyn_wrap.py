@@ -29,7 +29,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 
 log = logging.getLogger(__name__)
 TEMPLATE = Path(__file__).with_name("exudyn_wrap_slave.py")

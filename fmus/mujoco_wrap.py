@@ -20,7 +20,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Iterable
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 
 SLAVE_SCRIPT = Path(__file__).with_name("mujoco_slave.py")
 

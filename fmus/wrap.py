@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 
-from cosim import registry
+from cosim.core import registry
 
 _log = logging.getLogger(__name__)
 

@@ -9,10 +9,10 @@ def reduced_model(name: str, **params):
     """The reduced model registered as ``name``, built with ``params``; for a name
     ``<file>.py:<function>``, ``function(**params)`` from that file.
 
-    Unknown name: ``cosim.registry.UnknownNameError`` (an InputError, a ValueError) listing the
+    Unknown name: ``cosim.core.registry.UnknownNameError`` (an InputError, a ValueError) listing the
     registered names."""
+    from cosim.core.registry import lookup
     from cosim.models.user_model import file_model, is_file_model
-    from cosim.registry import lookup
 
     if is_file_model(name):
         return file_model(name, **params)

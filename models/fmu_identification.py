@@ -21,7 +21,7 @@ linear FMU up to its integrator; for a nonlinear one the error grows as the squa
 bursts' excursion, amplified by the conditioning of the regression (bursts shorter than the
 plant's time constants excite nearly collinear states: condition numbers of 1e6 for the
 pendulum), hence the small default amplitude 1e-4.  Measured on the bundled pendulum FMU
-against the analytic ``cosim.models.pendulum`` linearisation (tests/test_fmu_reduced_model_fmi.py):
+against the analytic ``cosim.models.pendulum`` linearisation (tests/models/test_fmu_reduced_model_fmi.py):
 max error of A relative to max |A| 2e-5 at amplitude 1e-3, 2e-7 at 1e-4, 3e-9 at 1e-5; B 1e-10.
 An FMU whose outputs carry solver noise (a variable-step integrator) needs a larger amplitude.
 Validation: the model, discretised, predicts two fresh bursts five times as long from their
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 from cosim.models.linear_model import LinearModel, default_scales
 
 #: largest free motion from the operating point over a burst, in units of the states' scales

@@ -11,7 +11,7 @@ Method: when the FMU declares ``providesDirectionalDerivative(s)``, each column 
 one ``fmi2GetDirectionalDerivative`` (``fmi3GetDirectionalDerivative``) call (unknowns: the
 derivatives, known: one state or input with seed 1) -- exact to the FMU's own arithmetic;
 otherwise central differences of the derivatives with step 1e-6 x max(1, |value|) (``linear_model.central_differences``;
-about 1e-9 relative for smooth dynamics).  tests/test_fmu_reduced_model_fmi.py measures both
+about 1e-9 relative for smooth dynamics).  tests/models/test_fmu_reduced_model_fmi.py measures both
 against the analytic Jacobian of a damped pendulum (FMI 2: directional exact, differences 3e-11
 relative) and the differences against a Van der Pol oscillator's (FMI 3: 9e-11).
 
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 from cosim.models.fmu_reduced import state_list_error
 from cosim.models.linear_model import LinearModel, central_differences
 

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 from cosim.models.linear_model import LinearModel, linear_reduced_model
 
 #: keys of ``model_parameters`` for model = "fmu"

@@ -14,7 +14,7 @@ input, step 1e-6 x max(1, |value|).  Central differences of ``mj_forward`` rathe
 whose conversion to continuous time (matrix logarithm) depends on the time step and, for the
 implicit integrators, is not the continuous model; ``mj_forward`` is the continuous model the
 integrators integrate.  Accuracy: truncation O(step^2) and rounding O(1e-16 / step), about 1e-9
-relative for smooth dynamics; tests/test_fmu_reduced_model.py measures the cart-pole against the
+relative for smooth dynamics; tests/models/test_fmu_reduced_model.py measures the cart-pole against the
 textbook closed form (largest error 3e-13 of the largest entry) and the double pendulum off
 upright against the analytic ``cosim.models.pendulum`` (A 1e-10, B 7e-10).
 
@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
+from cosim.core.scratch import scratch_tree
 from cosim.models.fmu_reduced import state_list_error
 from cosim.models.linear_model import LinearModel, central_differences
-from cosim.scratch import scratch_tree
 
 #: relative central-difference step
 STEP = 1e-6

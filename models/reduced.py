@@ -41,7 +41,7 @@ class ReducedModel:
     u_scale: np.ndarray | None = None
     #: the model's typed parameters (the dataclass of its physics module, e.g. PendulumParams)
     params: Any = None
-    #: unit of each state, control and disturbance name (``cosim.units`` names; may be partial)
+    #: unit of each state, control and disturbance name (``cosim.core.units`` names; may be partial)
     units: dict = field(default_factory=dict)
 
     def __post_init__(self):

@@ -1,6 +1,6 @@
 """Unit names of the models' variables (FMI/Modelica spelling: ``N.m``, ``m/s2``; ``1`` for a
 dimensionless quantity), shared by the plant FMUs (``cosim.fmus``) and the model-based
-controllers.  The unit arithmetic itself lives in ``cosim.units``; this module only names the
+controllers.  The unit arithmetic itself lives in ``cosim.core.units``; this module only names the
 unit of a time derivative, so that a model declares the units of its states once."""
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ import re
 import sys
 from pathlib import Path
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 
 _PATTERN = re.compile(r"^(?P<file>.+\.py):(?P<function>[A-Za-z_][A-Za-z0-9_]*)$")
 

@@ -2,23 +2,20 @@
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
-#: the smallest sweep: two runs of a sine source, 0.2 s each (scenario TOML)
-TINY_SWEEP = """name = "tiny"
-[simulation]
-stop_time = 0.2
-step = 0.1
-[components.src]
-source = "sine"
-[sweep]
-"components.src.parameters.amplitude" = [1.0, 2.0]
-"""
+from tests.helpers import ROOT, TINY_SWEEP, run_cli  # noqa: F401
+from tests.helpers.c_fmus import (  # noqa: F401  (the C test FMUs' fixtures, for every test)
+    all_types_fmu,
+    bouncing_ball_fmu,
+    state_space_fmu,
+    stopper_fmu,
+    thermostat_fmu,
+    vanderpol_cs_fmu,
+    vanderpol_fmu,
+)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -132,17 +129,13 @@ def failing_fmu(tmp_path_factory) -> Path:
     return build_fmu(script, packages=())
 
 
-@pytest.fixture(scope="session")
-def pendulum_fmu() -> Path:
-    """The pythonfmu pendulum FMU (scenarios' ``plant = "pendulum"`` is the compiled one)."""
-    from cosim.fmus.pendulum import build_python
+@pytest.fixture(scope="module")
+def pendulum_fmu(request) -> Path:
+    """The bundled cart-pendulum FMU, the one fixture for it: pythonfmu's by default (scenarios'
+    ``plant = "pendulum"`` is the compiled one); a test module with ``PENDULUM_FMU = "compiled"``
+    gets the compiled (C) one, and ``parametrize("pendulum_fmu", ["compiled", "python"],
+    indirect=True)`` gives each in turn."""
+    from cosim.fmus import pendulum
 
-    return build_python()
-
-
-def run_cli(*args: str, cwd: Path | None = None):
-    """Run the installed ``cosim`` command in a subprocess; returns CompletedProcess."""
-    import subprocess
-
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
+    kind = getattr(request, "param", None) or getattr(request.module, "PENDULUM_FMU", "python")
+    return pendulum.build_compiled() if kind == "compiled" else pendulum.build_python()

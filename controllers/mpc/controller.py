@@ -41,7 +41,7 @@ Composition: an application passes its own pieces to the constructor (``reduced_
 ``cosim.controllers.mpc.parts``) instead of overriding methods; see
 ``cosim.controllers.turbine.nmpc`` for a complete example.
 
-Time semantics (cosim.component): ``step(t, h)`` samples the plant at t and sets the command held
+Time semantics (cosim.core.component): ``step(t, h)`` samples the plant at t and sets the command held
 over [t, t + h); ``init_outputs(t0)`` makes the first solve from the state at t0 (a following
 ``step(t0, h)`` reuses it).  A sample (x(t), xdot(t), u) pairs the rates measured at t with the
 command held over [t - h, t), which produced them.
@@ -75,7 +75,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cosim.component import ComponentError, PythonComponent
 from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.defect_update import output_layer_update
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
@@ -93,11 +92,12 @@ from cosim.controllers.mpc.sample_filter import SampleLowpass
 from cosim.controllers.mpc.settings import NMPCSettings, multiple_of, parse_settings  # noqa: F401
 from cosim.controllers.mpc.stage_problem import nmpc_problem
 from cosim.controllers.mpc.state_targets import StateDifferenceSamples
+from cosim.core.component import ComponentError, PythonComponent
+from cosim.core.progress import phase
 from cosim.models.arrays import vector, weight_matrix
 from cosim.models.integrators import rk4_step
 from cosim.models.reduced import ReducedModel
 from cosim.models.units import rates
-from cosim.progress import phase
 
 
 class NMPCController(PythonComponent):

@@ -2,7 +2,7 @@
 
 ``compiled_function`` / ``compiled_nlpsol``: CasADi C code generation compiled by the system C
 compiler (``CC``, default ``gcc``) into a shared library cached by content in
-``cosim.cache.cache_dir("jit")`` (``$COSIM_JIT_CACHE``, default ``~/.cache/cosim/jit``):
+``cosim.core.cache_dirs.cache_dir("jit")`` (``$COSIM_JIT_CACHE``, default ``~/.cache/cosim/jit``):
 <sha256 of the C source, flags, compiler and CasADi version>.so, or for a whole NLP solver
 nlp-<sha256 of the serialized NLP, plugin, CasADi version>.so; a second build of the same NLP
 loads the library without generating code again.
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from cosim.cache import cache_dir
-from cosim.progress import phase
+from cosim.core.cache_dirs import cache_dir
+from cosim.core.progress import phase
 
 log = logging.getLogger("cosim")
 
@@ -29,7 +29,7 @@ JIT_FLAGS = ("-O1", "-shared", "-fPIC")
 
 
 def jit_cache_dir() -> Path:
-    """Directory of the compiled NLP libraries: ``cosim.cache.cache_dir("jit")``."""
+    """Directory of the compiled NLP libraries: ``cosim.core.cache_dirs.cache_dir("jit")``."""
     return cache_dir("jit")
 
 

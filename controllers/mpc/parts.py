@@ -148,7 +148,7 @@ class DirectActuation:
     """No extra outputs; the first u_prev is the reference control at t0."""
 
     output_names: tuple[str, ...] = ()
-    #: unit of each extra output (``cosim.units`` names)
+    #: unit of each extra output (``cosim.core.units`` names)
     units: dict[str, str] = {}
 
     def __init__(self, reference: ReferenceSchedule):

@@ -13,7 +13,7 @@ from typing import Any
 
 from cosim.controllers.disturbance_observer import ObserverSettings
 from cosim.controllers.model_keys import ModelKeys
-from cosim.settings import parse, setting
+from cosim.core.settings import parse, setting
 
 Vec = list[float] | None
 Mat = list[float] | list[list[float]] | float | None

@@ -39,9 +39,9 @@ import casadi as ca
 import numpy as np
 
 from cosim.controllers.mpc.transcription import midpoint_defect
+from cosim.core.settings import parse, setting
 from cosim.models.integrators import rk4_function
 from cosim.models.rotorcraft import longitudinal as rc
-from cosim.settings import parse, setting
 
 FT = 0.3048  # m
 
@@ -99,7 +99,7 @@ class CTOSettings:
 
     @classmethod
     def from_dict(cls, values: dict, where: str = "procedure.settings.planner") -> "CTOSettings":
-        """Checked settings (cosim.settings.parse: unknown keys rejected with a hint)."""
+        """Checked settings (cosim.core.settings.parse: unknown keys rejected with a hint)."""
         return parse(cls, values, where)
 
 

@@ -15,7 +15,7 @@ conditions, and the plant flying it meets every terminal condition and the clear
 plant trajectory of the final tracking".
 
 One answer whatever the thread count: every OpenBLAS in the process runs ``blas_threads``
-threads (``cosim.blas_threads``: the summation order does not follow OMP_NUM_THREADS), IPOPT
+threads (``cosim.core.blas_threads``: the summation order does not follow OMP_NUM_THREADS), IPOPT
 solves the plan to 1e-9 and the NMPC to 1e-8, far below the convergence test, and the plan
 change test (0.36 m on the bundled scenario) sits 18 % from the plan changes of the last two
 iterations (0.44 and 0.31 m), so rounding cannot move the iteration count.  L-BFGS stops at
@@ -46,7 +46,6 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.blas_threads import blas_threads, set_blas_threads
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
 from cosim.controllers.rotorcraft.tracking import (
     CTOTracker,
@@ -56,9 +55,10 @@ from cosim.controllers.rotorcraft.tracking import (
     measured_hover,
     track,
 )
-from cosim.errors import SimulationError
+from cosim.core.blas_threads import blas_threads, set_blas_threads
+from cosim.core.errors import SimulationError
+from cosim.core.settings import parse, setting
 from cosim.models.rotorcraft import longitudinal as rc
-from cosim.settings import parse, setting
 
 DEFECT_STATES = ("vx", "vz", "q", "Omega", "P_e")
 log = logging.getLogger(__name__)
@@ -301,9 +301,9 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
 
     ``[simulation] step`` is the plant communication step unless ``tracking.comm_step`` is
     given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
-    raises cosim.scenario.ScenarioError; a plant failure cosim.errors.SimulationError."""
-    from cosim.errors import InputError
-    from cosim.scenario import ScenarioError
+    raises cosim.scenario.scenario_file.ScenarioError; a plant failure cosim.core.errors.SimulationError."""
+    from cosim.core.errors import InputError
+    from cosim.scenario.scenario_file import ScenarioError
 
     proc = scenario.get("procedure", {})
     settings = {k: (dict(v) if isinstance(v, dict) else v)
@@ -343,5 +343,5 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     return metrics
 
 
-#: its settings table: ``cosim.path_keys`` reads the path-typed keys (``fmu``) from it
+#: its settings table: ``cosim.scenario.path_keys`` reads the path-typed keys (``fmu``) from it
 run.Settings = ProcedureSettings  # type: ignore[attr-defined]

@@ -6,7 +6,7 @@ The NMPC is ``cosim.controllers.mpc.transcription.TranscriptionProblem`` on the 
 model + defect network): references over the window are the planned states, and the planned
 controls are u_ref (the feed-forward; the NMPC cost penalises u - u_ref).  During the frozen
 phase the plant holds its trim controls.  The plant FMU is stepped by the co-simulation master
-(``cosim.fmi.FMUComponent`` + ``cosim.execution.Execution``, gauss-seidel, the NMPC as a
+(``cosim.fmi.FMUComponent`` + ``cosim.master.execution.Execution``, gauss-seidel, the NMPC as a
 PythonComponent on rate ``control_every``), exactly as ``cosim run`` steps it;
 ``track(plan, plant_fmu_path, settings, recorder)`` is the one entry point.
 
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.core.settings import parse, setting
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES
 from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
-from cosim.settings import parse, setting
 
 PLANT_EXTRA_OUTPUTS = ("P_req", "T", "v_i", "a1", "lambda_i", "k_G", "P_1", "P_2")
 
@@ -56,7 +56,7 @@ class TrackingSettings:
 
     @classmethod
     def from_dict(cls, values: dict, where: str = "procedure.settings.tracking") -> "TrackingSettings":
-        """Checked settings (cosim.settings.parse: unknown keys rejected with a hint)."""
+        """Checked settings (cosim.core.settings.parse: unknown keys rejected with a hint)."""
         return parse(cls, values, where)
 
 
@@ -174,7 +174,7 @@ class CTOTrackingComponent:
     def make(name, tracker, plan, p_m, freeze_end):
         """A cosim PythonComponent: inputs the plant's reduced states and trim outputs, outputs
         ``collective``, ``cyclic`` (rad); trim during the freeze, NMPC after."""
-        from cosim.component import PythonComponent
+        from cosim.core.component import PythonComponent
 
         class _Tracking(PythonComponent):
             INPUTS = {**{n: 0.0 for n in STATE_NAMES}, "trim_collective": 0.0,
@@ -215,9 +215,9 @@ class _Collector:
 
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    from cosim.execution import Execution
+    from cosim.core.system import Connection
     from cosim.fmi import FMUComponent
-    from cosim.system import Connection
+    from cosim.master.execution import Execution
 
     freeze_end = float(plan.t[plan.ocp_start])
     if abs(freeze_end / (s.comm_step * s.control_every)

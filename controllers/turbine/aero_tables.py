@@ -15,7 +15,7 @@ are ``wind_speed, pitch_command, pitch_0, rotor_speed_0, hold_rotor_speed, aero_
 values are used when ``rotor_radius`` / ``air_density`` are not given.  The FMU must be able to hold its rotor
 speed (a flag and a speed parameter); ``start_values`` sets further parameters (e.g. to switch off
 shear).  Each grid point is a run of the FMU through ``cosim.fmi.FMUComponent`` and
-``cosim.execution.Execution``, the same component and master as ``cosim run``.
+``cosim.master.execution.Execution``, the same component and master as ``cosim run``.
 
 ``table_differences(a, b, pitch_range, tsr_range)``: the largest Cp/Ct differences of two tables on
 their common grid points (and where).
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 
 DEFAULT_VARIABLE_MAP = {
     "wind_speed": "wind_speed",
@@ -59,7 +59,7 @@ def resolve_fmu(fmu: str | Path) -> Path:
         if not path.is_file():
             raise AeroTableError(f"FMU file not found: {path}")
         return path
-    from cosim import registry
+    from cosim.core import registry
 
     try:
         build = registry.lookup("plant", str(fmu))
@@ -144,11 +144,11 @@ def _rotor_constants(fmu_path, vars_, vmap, start_values, rotor_radius, air_dens
 def steady_loads(fmu_path: Path, values: dict, inputs: dict, vmap: dict, settle_time: float,
                  average_time: float, step: float) -> tuple[float, float]:
     """Mean (aero torque N m, thrust N) of one FMU run: parameters ``values`` and ``inputs``
-    (held) set before initialisation, stepped by ``cosim.execution.Execution`` for settle + average time, the
+    (held) set before initialisation, stepped by ``cosim.master.execution.Execution`` for settle + average time, the
     mean taken over the averaging rows.  RuntimeError if the run fails or the loads are not
     finite."""
-    from cosim.execution import Execution as Master
     from cosim.fmi import FMUComponent
+    from cosim.master.execution import Execution as Master
 
     n_settle = int(round(settle_time / step))
     n_avg = max(1, int(round(average_time / step)))

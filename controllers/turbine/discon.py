@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.component import ComponentError, PythonComponent
-from cosim.scratch import scratch_dir
-from cosim.settings import setting
+from cosim.core.component import ComponentError, PythonComponent
+from cosim.core.scratch import scratch_dir
+from cosim.core.settings import setting
 
 #: size of the swap array (ROSCO with Ext_Interface = 1 reads records up to 1018; structural
 #: and cable control use records from 2601 / 2801)

@@ -140,9 +140,9 @@ from cosim.controllers.turbine.operating_table import OperatingTable, operating_
 from cosim.controllers.turbine.power_model import power_controlled_model, turbine_params_of
 from cosim.controllers.turbine.rotor_wind import RotorDefect, wind_estimator  # noqa: F401
 from cosim.controllers.turbine.sensors import CHANNEL_UNITS
+from cosim.core.settings import setting
 from cosim.models.arrays import vector
 from cosim.models.reduced import ReducedModel
-from cosim.settings import setting
 
 
 @dataclass

@@ -25,8 +25,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, replace
 
-from cosim.component import PythonComponent
-from cosim.settings import setting
+from cosim.core.component import PythonComponent
+from cosim.core.settings import setting
 
 RPM = 2.0 * math.pi / 60.0
 
@@ -116,7 +116,7 @@ NREL5MW_GAIN_DATA = {"inertia": 43784725.0, "rotor_speed": 12.1 * RPM, "gearbox_
 
 #: WindPACT 1.5 MW numbers computed from the project's WindPACT rotor (cosim.models.turbine, blade
 #: scaled from the 5-MW; steady BEM) by ``pitch_sensitivity("windpact15")`` and
-#: ``optimal_region2_k("windpact15")`` (tests/test_turbine_pi.py recomputes them).  The same two
+#: ``optimal_region2_k("windpact15")`` (tests/controllers/test_turbine_pi.py recomputes them).  The same two
 #: procedures on the 5-MW give dP/dtheta(0) = -23.75e6 W/rad, theta_K = 5.50 deg (published
 #: -25.52e6, 6.302336) and K = 2.235 N m/(rad/s)^2 (published 2.332287).
 WINDPACT15_GAIN_DATA = {"dp_dtheta": -6.481e6, "theta_k_deg": 5.8334, "region2_k": 0.15404}

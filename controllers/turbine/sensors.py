@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.component import PythonComponent
-from cosim.settings import setting
+from cosim.core.component import PythonComponent
+from cosim.core.settings import setting
 
 CHANNELS = ("gen_speed", "rotor_speed", "pitch", "gen_torque", "elec_power", "tower_top_acc",
             "wind_speed")
-#: unit of each channel (``cosim.units`` names), the same on the input and the output
+#: unit of each channel (``cosim.core.units`` names), the same on the input and the output
 CHANNEL_UNITS = {"gen_speed": "rad/s", "rotor_speed": "rad/s", "pitch": "rad",
                  "gen_torque": "N.m", "elec_power": "W", "tower_top_acc": "m/s2",
                  "wind_speed": "m/s"}

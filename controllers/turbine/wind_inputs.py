@@ -3,7 +3,7 @@ turbulence (pyconturb, generated once in setup, or read from a full-field file) 
 (CSV or TurbSim .bts).
 
 Each has no inputs and the output ``wind_speed`` [m/s] (hub-height longitudinal speed, or the
-rotor-disk average when asked for).  Like ``cosim.signals``, the output after ``step(t, h)`` is
+rotor-disk average when asked for).  Like ``cosim.core.signals``, the output after ``step(t, h)`` is
 the signal at t, held over [t, t + h).
 Formulas live in ``cosim.models.turbine.wind``.
 """
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.component import PythonComponent
+from cosim.core.component import PythonComponent
+from cosim.core.settings import as_dict, setting
 from cosim.models.turbine import wind
-from cosim.settings import as_dict, setting
 
 
 @dataclass

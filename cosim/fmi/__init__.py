@@ -9,7 +9,7 @@
 - ``builder``: pythonfmu FMUs built (and cached) from slave scripts;
 - ``inspect``: the ``cosim inspect`` command.
 """
-from cosim.fmi.component import FMUComponent
 from cosim.fmi.description import FMUInputError, describe_variables, read_description
+from cosim.fmi.fmu_component import FMUComponent
 
 __all__ = ["FMUComponent", "FMUInputError", "describe_variables", "read_description"]

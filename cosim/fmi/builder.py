@@ -6,7 +6,7 @@ and pythonfmu itself into an ``.fmu``.  The result is cached in ``$COSIM_FMU_CAC
 ``~/.cache/cosim/fmus``) under a key hashing the script, every file of the packages (sources and
 data, not ``__pycache__``), the build options and the pythonfmu version: a change of physics
 rebuilds, an unchanged source tree reuses the file (the cache stays within its size budget,
-least recently used FMUs evicted first: ``cosim.fmu_cache``).  Builds go to a private temporary directory
+least recently used FMUs evicted first: ``cosim.fmi.fmu_cache``).  Builds go to a private temporary directory
 and are moved into place with an atomic rename, so concurrent builders never see a partial file.
 """
 from __future__ import annotations
@@ -26,13 +26,13 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 from pythonfmu.osutil import get_platform
 
-from cosim import fmu_cache
+from cosim.core.scratch import scratch_tree
+from cosim.fmi import fmu_cache
 from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
 from cosim.fmi.model_structure import declare_initial_unknowns
 from cosim.fmi.step_constraint import declare_step_constraint
 from cosim.fmi.unit_xml import declare_units
-from cosim.scratch import scratch_tree
 
 #: FMI model options passed to pythonfmu (attributes of the <CoSimulation> element).
 DEFAULT_OPTIONS = {
@@ -47,7 +47,7 @@ _IGNORED_SUFFIXES = {".pyc", ".pyo"}
 
 def cache_dir() -> Path:
     """The FMU cache directory (created on demand)."""
-    from cosim.cache import cache_dir as project_cache_dir
+    from cosim.core.cache_dirs import cache_dir as project_cache_dir
 
     root = project_cache_dir("fmus").expanduser()
     root.mkdir(parents=True, exist_ok=True)
@@ -117,6 +117,14 @@ def source_hash(script: Path, packages: Iterable[str], options: dict | None = No
     return h.hexdigest()
 
 
+def _ignored(folder: str, names: list[str]) -> set[str]:
+    """What a staged package leaves out: caches, compiled files and symlinked folders (a
+    checkout's ``cosim/models -> ../models``: a package of its own, staged and hashed under its
+    own name; ``_package_files`` does not follow the link either)."""
+    skip = shutil.ignore_patterns(*_IGNORED_DIRS, *(f"*{s}" for s in _IGNORED_SUFFIXES))
+    return set(skip(folder, names)) | {n for n in names if os.path.islink(os.path.join(folder, n))}
+
+
 def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
     """Copy the packages (without caches) into ``dest``; return the copied package dirs."""
     staged = []
@@ -127,11 +135,7 @@ def _stage_packages(packages: Iterable[str], dest: Path) -> list[Path]:
             parent.mkdir(parents=True, exist_ok=True)
             (parent / "__init__.py").write_text(_STUB_PARENT)
         target = dest.joinpath(*parts)
-        shutil.copytree(
-            package_dir(name),
-            target,
-            ignore=shutil.ignore_patterns(*_IGNORED_DIRS, *(f"*{s}" for s in _IGNORED_SUFFIXES)),
-        )
+        shutil.copytree(package_dir(name), target, ignore=_ignored)
         staged.append(target)
     return staged
 
@@ -155,7 +159,7 @@ def build_fmu(
     options: FMI CoSimulation flags overriding ``DEFAULT_OPTIONS``.
     resources: extra folders copied into the FMU's ``resources/<name>`` (data files the slave
         reads from ``self.resources``), hashed like the packages.
-    units: variable -> unit name (``cosim.units.CATALOGUE``), written with the unit definitions
+    units: variable -> unit name (``cosim.core.units.CATALOGUE``), written with the unit definitions
         into the model description (``cosim.fmi.unit_xml``; pythonfmu cannot declare units);
         display_units: variable -> default display unit (``deg``, ``rpm``).
     step_constraint: (internal-step parameter, sub-steps parameter or None) of a slave with a

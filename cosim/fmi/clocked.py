@@ -24,11 +24,11 @@ from ctypes import c_double, c_int, c_uint32
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import ComponentError
+from cosim.core.errors import ComponentError
 from cosim.fmi.clock_vars import ClockedComponent, check_clocks, clocked_names, read_clocks
-from cosim.fmi.component import FMUComponent
 from cosim.fmi.cosimulation import CoSimulationDriver
 from cosim.fmi.description import FMUInputError
+from cosim.fmi.fmu_component import FMUComponent
 from cosim.fmi.values import VariableIO
 
 _INTERVAL_CHANGED = 2  # fmi3IntervalChanged

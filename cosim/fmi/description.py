@@ -1,6 +1,6 @@
 """Model description: read an FMU's modelDescription.xml and answer questions about it.
 
-``read_description(path)`` validates the file (a regular file, a zip within ``cosim.limits``,
+``read_description(path)`` validates the file (a regular file, a zip within ``cosim.core.limits``,
 parses) and returns fmpy's
 ``ModelDescription``; the helpers below choose the interface, read the declared feedthrough and
 list the variables for ``cosim inspect``.  Every mistake a user can make about the file is an
@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import InputError
-from cosim.units import variable_unit
+from cosim.core.errors import InputError
+from cosim.core.units import variable_unit
 
 
 class FMUInputError(InputError):
@@ -23,7 +23,7 @@ def read_description(path: Path):
     """fmpy ModelDescription of the FMU at ``path``; FMUInputError if missing or corrupt."""
     from fmpy import read_model_description
 
-    from cosim import limits
+    from cosim.core import limits
 
     path = Path(path)
     try:  # a regular file within the size limits, checked before fmpy reads it

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from cosim.component import Component
+from cosim.core.component import Component
 from cosim.fmi.description import FMUInputError, read_description
 
 
@@ -24,7 +24,7 @@ def fmu_component(name: str, path: Path, spec: dict, parameters: dict[str, Any],
                   rtol: float) -> Component:
     """The component for the FMU at ``path`` (see the module docstring)."""
     from cosim.fmi.clocked import ClockedCoSimulation
-    from cosim.fmi.component import FMUComponent
+    from cosim.fmi.fmu_component import FMUComponent
     from cosim.fmi.scheduled_component import ScheduledFMU
 
     md = read_description(Path(path))

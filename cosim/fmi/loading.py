@@ -12,7 +12,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from cosim.errors import ComponentError
+from cosim.core.errors import ComponentError
 
 
 @contextmanager
@@ -45,10 +45,10 @@ def python_slave_module(unzipdir: Path) -> str | None:
 def unpack(path: Path, name: str) -> str:
     """Extract the FMU into a new temporary folder (removed by ``remove``); return the folder.
 
-    The archive's limits and member names are checked first (``cosim.limits.extract``: an
+    The archive's limits and member names are checked first (``cosim.core.limits.extract``: an
     ``InputError``); on any failure the folder is removed again."""
-    from cosim.limits import extract
-    from cosim.scratch import scratch_dir
+    from cosim.core.limits import extract
+    from cosim.core.scratch import scratch_dir
 
     unzipdir = scratch_dir(name)
     try:

@@ -6,7 +6,7 @@ more into a new namespace and looks for the ``Fmi2Slave`` subclass there; the li
 each class's ``__mro__`` is never released, so every instantiation leaves a slave class, its
 functions and through them the slave module's namespace behind: 200 instantiations of a
 two-variable slave keep 200 classes (7 KiB each); the bundled pendulum, whose module is imported
-afresh per instance, kept about 50 KiB per run (``tests/test_leaks.py``).  ``fmi2Reset`` (FMI 2.0,
+afresh per instance, kept about 50 KiB per run (``tests/run/test_leaks.py``).  ``fmi2Reset`` (FMI 2.0,
 sec. 2.1.6: the FMU returns to the state right after ``fmi2Instantiate``) makes pythonfmu create a
 new Python slave object from the class it already holds: nothing is imported or compiled again.
 

@@ -2,7 +2,7 @@
 description.
 
 A Co-Simulation FMU's outputs after ``doStep(t, h)`` are its values at t + h (FMI 2.0 sec. 4.2.2).
-A sampled controller packaged as an FMU (``cosim export-fmu``, ``cosim.controller_slave``)
+A sampled controller packaged as an FMU (``cosim export-fmu``, ``cosim.export.controller_slave``)
 computes in ``doStep(t, h)`` the command of its inputs at t and holds it over [t, t + h): its
 outputs after the step belong to t, as a Python controller's do.  Such an FMU says so with this
 project's vendor annotation (FMI 2.0 sec. 2.2.6, tool ``cosim.fmi.step_constraint.TOOL``):

@@ -26,7 +26,7 @@ import shutil
 from ctypes import c_double, c_int, c_uint32
 from pathlib import Path
 
-from cosim.errors import ComponentError
+from cosim.core.errors import ComponentError
 from cosim.fmi.description import FMUInputError
 
 _INTERVAL_CHANGED = 2  # fmi3IntervalChanged

@@ -19,8 +19,8 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-from cosim.component import Component
-from cosim.errors import ComponentError, did_you_mean
+from cosim.core.component import Component
+from cosim.core.errors import ComponentError, did_you_mean
 from cosim.fmi.clock_vars import ClockedComponent, check_clocks, read_clocks
 from cosim.fmi.clocked import countdown_ticks
 from cosim.fmi.description import FMUInputError, read_description

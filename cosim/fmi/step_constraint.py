@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
 
 TOOL = "cosim-adaptive"
 DESCRIPTION = "modelDescription.xml"

@@ -9,7 +9,7 @@ there, keeps every row up to and including ``time`` and reports ``str(exc)`` as 
 """
 from __future__ import annotations
 
-from cosim.errors import ComponentError
+from cosim.core.errors import ComponentError
 
 #: fmi2StatusKind values (FMI 2.0 standard, section 4.2.3)
 FMI2_LAST_SUCCESSFUL_TIME = 2

@@ -2,7 +2,7 @@
 
 ``declare_units(fmu, units, display_units)`` sets the ``unit`` (and ``displayUnit``) attribute
 of each named Real variable and writes a ``<UnitDefinitions>`` element with the SI base-unit
-exponents of every unit used and its display units (``cosim.units.CATALOGUE`` and
+exponents of every unit used and its display units (``cosim.core.units.CATALOGUE`` and
 ``DISPLAY_UNITS``), so fmpy, libcosim and SSP tools read them as from any other exporter.
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Mapping
 
-from cosim.units import CATALOGUE, DISPLAY_UNITS, conversion
+from cosim.core.units import CATALOGUE, DISPLAY_UNITS, conversion
 
 
 def _definitions(used: set[str], display: set[str]) -> ET.Element:
@@ -45,7 +45,7 @@ def annotate(root: ET.Element, units: Mapping[str, str],
     used, display = set(), set()
     for var, unit in units.items():
         if unit not in CATALOGUE:
-            raise ValueError(f"units: '{var}' has unit '{unit}', which cosim.units.CATALOGUE "
+            raise ValueError(f"units: '{var}' has unit '{unit}', which cosim.core.units.CATALOGUE "
                              "does not define")
         reals[var].set("unit", unit)
         used.add(unit)

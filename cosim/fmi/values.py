@@ -14,8 +14,8 @@ from typing import Any
 
 from fmpy.fmi1 import FMICallException
 
+from cosim.core.system import tuple_getter
 from cosim.fmi.description import FMUInputError
-from cosim.system import tuple_getter
 
 FLOAT_TYPES = {"Real", "Float64", "Float32"}
 #: integer types -> (min, max) of their range

@@ -3,7 +3,7 @@
 Promise: ``run_suite(suite, out_dir)`` runs every case of a suite file (a ``cosim run`` each, in
 its own directory ``out_dir/<case>``, in a process pool when there are several cores), compares
 the listed signals on the reference's time grid and the listed scalars of ``metrics.json``
-(rules in ``cosim.compare``), prints one line per case, and writes ``out_dir/report.md`` (a table,
+(rules in ``cosim.regress.compare``), prints one line per case, and writes ``out_dir/report.md`` (a table,
 and for every failing signal a PNG of reference vs new with the tolerance band in
 ``out_dir/diffs/<case>/``) and, if asked, JUnit XML.  ``update=True`` prints what changes and
 then writes the failing or new cases' results as their references (only the compared signals,
@@ -37,12 +37,19 @@ case and comparing it with its reference; ``diffplot`` draws a failing signal), 
 """
 from __future__ import annotations
 
-from cosim.regress.cli import add_cli, run_cli
 from cosim.regress.diffplot import plot_signal
 from cosim.regress.judge import CaseResult, judge, run_case, scenario_digest
-from cosim.regress.report import write_junit, write_report
-from cosim.regress.runner import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, SuiteResult, default_jobs, run_suite
+from cosim.regress.regress_command import add_cli, run_cli
 from cosim.regress.suite import Case, Suite, SuiteError, build_plants, check_cases, load_suite, plants_used
+from cosim.regress.suite_report import write_junit, write_report
+from cosim.regress.suite_runner import (
+           EXIT_BAD_INPUT,
+           EXIT_FAILED,
+           EXIT_OK,
+           SuiteResult,
+           default_jobs,
+           run_suite,
+)
 from cosim.regress.update import update_case
 
 __all__ = ["add_cli", "run_cli", "plot_signal", "CaseResult", "judge", "run_case", "scenario_digest",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.compare import SignalComparison, Tolerance, on_grid
+from cosim.regress.compare import SignalComparison, Tolerance, on_grid
 
 
 def plot_signal(path: Path, case: str, cmp: SignalComparison, t_ref, y_ref, t_new, y_new, tol: Tolerance) -> None:

@@ -1,7 +1,7 @@
 """Judging one case: run its scenario, compare the listed signals and metrics with the reference.
 
 ``run_case(case, out_dir) -> CaseResult`` never raises for a failing run: the run's error becomes
-the case's message.  The comparison rules are in ``cosim.compare``; a failing signal gets a PNG of
+the case's message.  The comparison rules are in ``cosim.regress.compare``; a failing signal gets a PNG of
 reference vs new with the tolerance band (``cosim.regress.diffplot``).
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.compare import (
+from cosim.regress.compare import (
     MetricComparison,
     SignalComparison,
     compare_metric,
@@ -66,7 +66,7 @@ class CaseResult:
 def run_case(case: Case, out_dir: str | Path, plots: bool = True, reference_required: bool = True) -> CaseResult:
     """Run one case in ``out_dir/<case>`` and compare it with its reference (never raises for a
     failing run: the run's error becomes the case's message)."""
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     out = Path(out_dir) / case.name
     t0 = _time.perf_counter()

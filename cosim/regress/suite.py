@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from cosim.compare import Tolerance
-from cosim.errors import InputError
-from cosim.scenario import ScenarioError, read_toml
-from cosim.settings import check_table
+from cosim.core.errors import InputError
+from cosim.core.settings import check_table
+from cosim.regress.compare import Tolerance
+from cosim.scenario.scenario_file import ScenarioError, read_toml
 
 
 class SuiteError(ScenarioError):
@@ -87,7 +87,7 @@ class Suite:
 
 
 def _check(table: dict, schema: dict, where: str, path: Path) -> None:
-    """The shared checker (``cosim.settings.check_table``), its message prefixed by the file."""
+    """The shared checker (``cosim.core.settings.check_table``), its message prefixed by the file."""
     try:
         check_table(table, schema, where.rstrip("."))
     except InputError as exc:
@@ -217,7 +217,7 @@ def _signal_tolerances(raw: dict, signals: list | None, tol: Tolerance, where: s
 def check_cases(suite: Suite, cases: list[Case], update: bool = False) -> list[dict]:
     """Load each case's scenario with its overrides (SuiteError names the case) and check that its
     reference exists (unless ``update``).  Returns the loaded scenarios."""
-    from cosim.scenario import load_scenario
+    from cosim.scenario.scenario_file import load_scenario
 
     loaded = []
     for c in cases:
@@ -239,7 +239,7 @@ def check_cases(suite: Suite, cases: list[Case], update: bool = False) -> list[d
 def plants_used(scenario: dict) -> set[str]:
     """Registered plant names a scenario uses: components' ``plant`` keys and any ``plant`` string
     inside a procedure's settings."""
-    from cosim import registry
+    from cosim.core import registry
 
     known = set(registry.names("plant"))
     found = {spec["plant"] for spec in scenario.get("components", {}).values() if "plant" in spec}
@@ -262,7 +262,7 @@ def plants_used(scenario: dict) -> set[str]:
 def build_plants(names: Iterable[str]) -> dict[str, str]:
     """Build (or find in the cache) each plant FMU once, before any worker starts, so parallel
     cases never race on a build.  Returns plant -> error message for the builds that failed."""
-    from cosim import registry
+    from cosim.core import registry
 
     errors = {}
     for name in sorted(set(names)):

@@ -10,7 +10,7 @@ import datetime as _dt
 import json
 from pathlib import Path
 
-from cosim.compare import MISSING, metric_value, read_csv, write_csv
+from cosim.regress.compare import MISSING, metric_value, read_csv, write_csv
 from cosim.regress.judge import CaseResult, plural, scenario_digest
 from cosim.regress.suite import Case
 
@@ -99,7 +99,7 @@ def _say_changes(case: Case, r: CaseResult, new, columns, old_columns, say) -> N
 
 
 def _write_reference_metrics(case: Case, r: CaseResult, new, metrics: dict) -> None:
-    from cosim.runner import package_version, write_metrics
+    from cosim.run.scenario_runner import package_version, write_metrics
 
     write_metrics(case.reference / "metrics.json", {
         **metrics,

@@ -8,7 +8,7 @@
 - ``write_ssp(scenario, out)``: the FMU part of a scenario as an SSP 1.0 archive
   (``cosim.ssp.writer``; CLI verb ``cosim export-ssp``).
 """
+from cosim.core.units import UnitError  # noqa: F401
 from cosim.ssp.reader import SystemDescription, is_ssp, read_ssp  # noqa: F401
 from cosim.ssp.schema import SSPError  # noqa: F401
 from cosim.ssp.to_scenario import include_system, ssp_scenario  # noqa: F401
-from cosim.units import UnitError  # noqa: F401

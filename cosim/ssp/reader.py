@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
-from cosim.errors import InputError
+from cosim.core.errors import InputError
+from cosim.core.units import BaseUnit
 from cosim.ssp.schema import SSPError, validate
-from cosim.units import BaseUnit
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -128,8 +128,9 @@ def unpack(path: Path) -> Path:
         if not (path / SSD_NAME).is_file():
             raise SSPError(f"{path}: folder without {SSD_NAME}")
         return path
-    from cosim import fmu_cache, limits
-    from cosim.scratch import scratch_dir
+    from cosim.core import limits
+    from cosim.core.scratch import scratch_dir
+    from cosim.fmi import fmu_cache
 
     try:
         limits.regular_file(path, "SSP", "COSIM_MAX_ARCHIVE_BYTES")
@@ -177,7 +178,7 @@ def _parse(path: Path, kind: str, version: str | None = None):
     attribute (``version``: the SSD's, for files without one)."""
     from lxml import etree
 
-    from cosim import limits
+    from cosim.core import limits
 
     try:  # parsed in memory: within COSIM_MAX_XML_BYTES
         limits.regular_file(path, "SSP file", "COSIM_MAX_XML_BYTES")

@@ -10,7 +10,7 @@ import importlib.util
 from functools import lru_cache
 from pathlib import Path
 
-from cosim.errors import SSPError  # noqa: F401 (raised here, re-exported)
+from cosim.core.errors import SSPError  # noqa: F401 (raised here, re-exported)
 
 #: kind of file -> schema file name (the same names in both schema folders)
 SCHEMAS = {

@@ -16,8 +16,8 @@ import tomllib
 import zipfile
 from pathlib import Path
 
-from cosim import tomlwrite
-from cosim.errors import SSPError
+from cosim.core import toml_writer as tomlwrite
+from cosim.core.errors import SSPError
 
 NAME = "resources/cosim-scenario.toml"
 #: the scenario tables the file carries

@@ -1,4 +1,4 @@
-"""An SSP system as a scenario dict (the form ``cosim.scenario.scenario_from_dict`` takes).
+"""An SSP system as a scenario dict (the form ``cosim.scenario.scenario_file.scenario_from_dict`` takes).
 
 Promise: ``ssp_scenario(path)`` returns ``(data, base_dir)``: one ``fmu`` component per SSP
 component (its name made an identifier), its parameters from every parameter binding (component
@@ -22,10 +22,10 @@ import logging
 import re
 from pathlib import Path
 
+from cosim.core.units import BaseUnit, UnitError, conversion, fmu_units, variable_unit
 from cosim.ssp.reader import Binding, ComponentDescription, SystemDescription, read_ssp
 from cosim.ssp.schema import SSPError
 from cosim.ssp.sidecar import merge
-from cosim.units import BaseUnit, UnitError, conversion, fmu_units, variable_unit
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +123,7 @@ def _connection(conn, elems: dict[str, _Element]) -> str | dict:
     if factor == 1.0 and offset == 0.0 and not (su and du and su != du):
         return f"{text_from} -> {text_to}"
     # a table: the conversion is declared (also a suppressed one, factor 1), so the build's
-    # unit check (cosim.units.connection_units) takes it as given
+    # unit check (cosim.core.units.connection_units) takes it as given
     return {"from": text_from, "to": text_to, "factor": factor, "offset": offset}
 
 

@@ -19,13 +19,13 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.scenario import ScenarioError, load_scenario, parse_connection
-from cosim.scratch import scratch_tree
+from cosim.core.scratch import scratch_tree
+from cosim.core.units import variable_unit
+from cosim.scenario.scenario_file import ScenarioError, load_scenario, parse_connection
 from cosim.ssp.reader import NS, SSD_NAME
 from cosim.ssp.schema import validate
 from cosim.ssp.sidecar import NAME as SIDECAR
 from cosim.ssp.sidecar import sidecar_text
-from cosim.units import variable_unit
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 
@@ -45,7 +45,7 @@ def _q(prefix: str, tag: str) -> str:
 def _fmu_path(spec: dict) -> Path:
     if "fmu" in spec:
         return Path(spec["fmu"])
-    from cosim.build import plant_fmu
+    from cosim.scenario.build_system import plant_fmu
 
     return plant_fmu(spec)
 
@@ -147,7 +147,7 @@ def write_ssp(scenario: str | Path, out: str | Path, overrides: list[str] = (),
 def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -> ExportSummary:
     from lxml import etree
 
-    from cosim.export_fmu import export_component
+    from cosim.export.controller_fmu import export_component
     from cosim.fmi import read_description
 
     if out.suffix.lower() != ".ssp":

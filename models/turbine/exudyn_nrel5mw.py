@@ -341,7 +341,7 @@ class FlexibleTurbine:
 
         exudyn 1.13.6's ObjectKinematicTree acts as if ``linkForces`` f were -f applied at the
         global origin and ``linkTorques`` t were -t (measured on a two-link chain, see
-        tests/test_exudyn_structure.py), so a force F at p is passed as f = -F, t = -(p x F).
+        tests/models/test_exudyn_structure.py), so a force F at p is passed as f = -F, t = -(p x F).
         Such a load stays at p while the step turns the rotor (0.03 rad, 1.9 m at the tip in
         25 ms): the flapwise force then twists the blade by (1.9 m / 2) x F_n on average, which
         a torsion hinge feels.  With ``joint_loads`` the forces on the pitch axis go in as

@@ -39,7 +39,7 @@ STATE_NAMES = ("rotor_speed", "tower_top_disp", "tower_top_vel", "pitch", "pitch
 FLAP_STATE_NAMES = ("flap_disp", "flap_rate")
 CONTROL_NAMES = ("pitch_command", "gen_torque_command")
 DISTURBANCE_NAMES = ("wind_speed",)
-#: unit of each reduced-model state, control and disturbance (``cosim.units`` names); the plant
+#: unit of each reduced-model state, control and disturbance (``cosim.core.units`` names); the plant
 #: FMU's same-named variables take theirs from here
 UNITS = {"rotor_speed": "rad/s", "tower_top_disp": "m", "tower_top_vel": "m/s", "pitch": "rad",
          "pitch_rate": "rad/s", "gen_torque": "N.m", "pitch_command": "rad",

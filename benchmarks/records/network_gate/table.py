@@ -1,5 +1,9 @@
 """Ratios to PI from the benchmark logs: python table.py PI_LOG [OFF_LOG] -- CAND_LOG..."""
-import json, re, sys
+import json
+import re
+import sys
+
+
 def read(paths):
     out = {}
     for p in paths:

@@ -1,9 +1,11 @@
 """NMPC first-control gain (finite differences of the converged NLP) against control.dlqr of
 the ZOH model at the NLP grid step and the continuous LQR (README section 1)."""
 import numpy as np
+
+from cosim.controllers.lqr import linearization, lqr, lqr_design, zoh_discretize
 from cosim.controllers.mpc.controller import NMPCController
-from cosim.controllers.lqr import lqr_design, linearization, zoh_discretize, lqr
 from cosim.models.pendulum import reduced_model
+
 m = reduced_model(); q=[10,50,50,1,1,1]; r=[0.1]
 A,B = linearization(m, np.zeros(6), np.zeros(1)); Q=np.diag(q); R=np.diag(r)
 K,S = lqr(A,B,Q,R)

@@ -1,8 +1,12 @@
 """Largest closed-loop real part of the nominal LQR / dlqr laws on the linearised mismatched
 plants, over weights (README section 1)."""
-import numpy as np, itertools
+import itertools
+
+import numpy as np
+
 from cosim.controllers.lqr import linearization, lqr, zoh_discretize
-from cosim.models.pendulum import reduced_model, PendulumParams
+from cosim.models.pendulum import PendulumParams, reduced_model
+
 nom = reduced_model()
 A,B = linearization(nom, np.zeros(6), np.zeros(1))
 plants = {"mj": reduced_model(PendulumParams(k1=0.5,k2=0.5,c1=0.02,c2=0.02,cart_friction=0.5)),

@@ -1,0 +1,1 @@
+"""Results directories read back (cosim.load) and shown (the HTML report)."""

@@ -1,0 +1,1 @@
+"""One scenario run end to end (run_scenario) and its results directory: outdir, metrics, plots."""
