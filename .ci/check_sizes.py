@@ -6,7 +6,7 @@ Walks the Python files of the folders (under ``--root``, default the checkout), 
 module's lines and each function's (``def`` line to its last line, nested functions and methods
 included, as ``ast`` gives them), prints one line per breach, ``path:line: name has N lines
 (limit 60)``, and exits 1 if there is any, else prints a one-line summary and exits 0.
-Run by ``.ci/run`` and by ``tests/test_code_size.py``.
+Run by ``.ci/run`` and by ``tests/project/test_code_size.py``.
 """
 from __future__ import annotations
 

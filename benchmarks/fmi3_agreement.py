@@ -70,7 +70,7 @@ def _scenario(name: str, stop: float) -> dict:
 
 def plant_in_cosim_run(tmp: Path, interface: str) -> float:
     from cosim.fmus import pendulum
-    from cosim.runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario
 
     runs = []
     for fmi in (2, 3):
@@ -82,9 +82,9 @@ def plant_in_cosim_run(tmp: Path, interface: str) -> float:
 
 
 def controller_differences(name: str, stop: float, tmp: Path) -> dict:
-    from cosim import tomlwrite
-    from cosim.export_fmu import export_component
-    from cosim.runner import run_scenario
+    from cosim.core import toml_writer as tomlwrite
+    from cosim.export.controller_fmu import export_component
+    from cosim.run.scenario_runner import run_scenario
 
     sc = _scenario(name, stop)
     src = tmp / name

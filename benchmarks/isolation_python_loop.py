@@ -2,7 +2,7 @@
 by default) stabilised by the LQR of scenarios/pendulum_lqr.toml, per communication step:
 
 - ``default``: ``cosim run`` as a user runs it (the FMU isolated; the LQR rides along into the
-  run's one child, ``cosim.isolation_riders``: no round trip per step);
+  run's one child, ``cosim.master.isolation_riders``: no round trip per step);
 - ``per_step``: the same with riding off (the LQR in the parent, one pickled round trip to the
   FMU's process per step: the path before riders);
 - ``none``: ``isolation = "none"`` (FMU and LQR in process);
@@ -42,8 +42,8 @@ def scenario(fmu: Path, steps: int, isolation: str | None) -> dict:
 
 def cosim(fmu: Path, steps: int, out: Path, isolation: str | None, ride: bool = True):
     """(s per step from two lengths, stepping s per step, metrics) of ``cosim run``."""
-    import cosim.isolation_group as group
-    from cosim.runner import run_scenario
+    import cosim.master.isolation_group as group
+    from cosim.run.scenario_runner import run_scenario
 
     saved = group.can_ride
     if not ride:
@@ -96,8 +96,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from cosim.build import build_system
-    from cosim.runner import load, machine_description
+    from cosim.run.scenario_runner import load, machine_description
+    from cosim.scenario.build_system import build_system
 
     fmu = build_system(load(ROOT / "scenarios" / "pendulum_lqr.toml")).components["plant"].path
     h = tomllib.loads((ROOT / "scenarios" / "pendulum_lqr.toml").read_text())["simulation"]["step"]

@@ -40,7 +40,7 @@ def build_kind(kind: str, build_compiled: Callable[[], Path], build_twin: Callab
     """The FMU of plant ``name`` of ``kind`` and FMI version ``fmi`` (see the module docstring);
     InputError for another kind or version or for an FMI 3.0 "python" FMU, RuntimeError for "c"
     (or FMI 3.0) without a C compiler."""
-    from cosim.errors import InputError
+    from cosim.core.errors import InputError
     from cosim.fmi.cbuild import compiler
 
     if kind not in KINDS:

@@ -4,7 +4,7 @@ class, seed, duration, step, grid, ...) generate it once per machine.
 ``cached_turbulence(**arguments)`` returns what ``models.turbine.wind.generate_turbulence`` returns
 for those arguments -- the same numbers bit for bit (float64 arrays stored as they are) -- from
 this process's memory (the last ``MEMORY_ENTRIES`` fields), else from the worker cache folder
-(``cosim.cache.cache_dir("worker") / "turbulence"``, one ``.npz`` per field, named by the SHA-256
+(``cosim.core.cache_dirs.cache_dir("worker") / "turbulence"``, one ``.npz`` per field, named by the SHA-256
 of the arguments and the pyconturb version; written to a temporary name and renamed, so that two
 workers generating the same field at once leave one whole file; at most ``DISK_ENTRIES`` files,
 the oldest removed), else generated and stored.  Each caller gets its own copy of the arrays.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.cache import cache_dir
+from cosim.core.cache_dirs import cache_dir
 from cosim.models.turbine import wind
 
 #: fields kept in this process's memory (a 300 s hub series at 0.05 s is 48 kB)
