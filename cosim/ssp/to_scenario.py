@@ -157,7 +157,7 @@ def ssp_scenario(path: str | Path) -> tuple[dict, Path]:
     path = Path(path)
     data = merge(scenario_data(read_ssp(path)), path)  # and the run settings it carries
     if "step" not in data["simulation"]:
-        log.info("%s declares no step (osp:FixedStepAlgorithm); set simulation.step", path.name)
+        log.debug("%s declares no step (osp:FixedStepAlgorithm); set simulation.step", path.name)
     return data, path.resolve().parent
 
 

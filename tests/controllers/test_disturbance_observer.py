@@ -220,10 +220,9 @@ def test_pendulum_fmu_with_joint_springs_observer_lowers_cost(tmp_path):
 def _nmpc_with_force_offset(d, stop_time, **kw):
     """NMPC on test_nmpc's RK4 pendulum (nominal parameters) whose force input carries a constant
     offset d (N); returns the final state and the controller."""
-    import test_nmpc
-
     from cosim.controllers.mpc.controller import NMPCController
     from cosim.models.pendulum import PendulumParams
+    from tests.controllers import test_nmpc
 
     c = NMPCController("ctrl", prediction_window=0.5, steering_window=0.02, grid_step=0.05,
                        q=np.diag(test_nmpc.Q).tolist(), r=[0.1], terminal_weight="lqr", **kw)

@@ -66,7 +66,8 @@ def test_the_neural_controller_on_fast_poles_runs_where_the_continuous_design_di
     assert ok.metrics["ctrl"]["reference_design"] == "discrete"
     bad = cosim.run(ROOT / "scenarios" / "pendulum_neural.toml", out=tmp_path / "cont",
                     plots=False, set={**base, "components.ctrl.parameters.reference_design":
-                                      "continuous"})
+                                      "continuous",
+                                      "components.ctrl.parameters.on_divergence": "error"})
     assert not bad.ok and "diverged" in bad.error
 
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.helpers import ROOT
-from test_exit_memory import check, check_unload_under_valgrind, run_mix
-from test_initialization import check_exported_controller, check_lqr_fmu
 
 from cosim.commands.cli import main
+from tests.helpers import ROOT
+from tests.master.test_initialization import check_exported_controller, check_lqr_fmu
+from tests.run.test_exit_memory import check, check_unload_under_valgrind, run_mix
 
 pytest.importorskip("pythonfmu3")
 

@@ -10,13 +10,13 @@ import tomllib
 
 import numpy as np
 import pytest
-from tests.helpers import ROOT, run_cli
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
-from test_compiled_fmus import CASES, TOL, Driver, _module, _table, _trajectory
 
 from cosim.fmi.cbuild import compiler
+from tests.fmus.test_compiled_fmus import CASES, TOL, Driver, _module, _table, _trajectory
+from tests.helpers import ROOT, run_cli
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
 

@@ -17,7 +17,9 @@ def test_variables_match_the_nrel5mw_plant():
     from cosim.fmus.turbine import build_nrel5mw
 
     names = {v.name for v in read_model_description(str(build())).modelVariables}
-    ref = {v.name for v in read_model_description(str(build_nrel5mw())).modelVariables}
+    # the compiled FMU's Model Exchange locals (state.<name>, der(state.<name>)) are its own
+    ref = {v.name for v in read_model_description(str(build_nrel5mw())).modelVariables
+           if v.causality != "local"}
     assert ref <= names
     assert set(OUTPUT_NAMES) | set(EXTRA_OUTPUTS) | set(INPUT_NAMES) <= names
     torsion = next(v for v in read_model_description(str(build())).modelVariables

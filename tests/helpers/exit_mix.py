@@ -1,7 +1,9 @@
 """``python tests/helpers/exit_mix.py N FMU``: the Python LQR and the same LQR exported as an FMU
-(``cosim export-fmu``), each run N times in turn through ``cosim.run`` in this one process (the
-plant in process, the FMU controller in its child process as ``cosim run`` isolates an FMU
-given by path), then a normal interpreter exit.  ``tests/run/test_exit_memory.py`` runs it under
+(``cosim export-fmu``), each run N times in turn through ``cosim.run`` in this one process, then
+a normal interpreter exit.  Everything is in process: the Python LQR runs on the compiled plant
+FMU; the FMU controller (``isolation = "none"``) on the pythonfmu plant FMU (``fmu_kind =
+"python"``), so pythonfmu's export library is loaded and unloaded in this process every run --
+the mix whose exit corrupted the heap before its fix (``cosim.fmi.loading.release_python_state``).  ``tests/run/test_exit_memory.py`` runs it under
 glibc's heap checks and reads the exit code and stderr."""
 from __future__ import annotations
 
@@ -23,7 +25,8 @@ def main(n: int, fmu: str) -> None:
             for kind in ("python", "fmu"):
                 comps = dict(base["components"])
                 if kind == "fmu":
-                    comps["ctrl"] = {"fmu": fmu}
+                    comps["ctrl"] = {"fmu": fmu, "isolation": "none"}
+                    comps["plant"] = {**comps["plant"], "fmu_kind": "python"}
                 res = cosim.run({**base, "components": comps}, Path(tmp) / f"{kind}{i}", plots=False)
                 if res.error is not None:
                     raise SystemExit(f"run {i} ({kind}): {res.error}")

@@ -4,17 +4,17 @@ hand-written fmpy ring: the same rows bit for bit, the same errors (component, t
 same end on an FMU's termination request."""
 from __future__ import annotations
 
-import c_fmus
 import numpy as np
 import pytest
-from tests.helpers.c_fmus import stopper_fmu  # noqa: F401  (fixture)
-from tests.helpers.faulty_fmus import NAN, faulty_or_skip
-from test_lean_master import fmpy_ring
 
 from cosim.core.system import Connection
 from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution
 from cosim.master.observers import Recorder
+from tests.helpers import c_fmus
+from tests.helpers.c_fmus import stopper_fmu  # noqa: F401  (fixture)
+from tests.helpers.faulty_fmus import NAN, faulty_or_skip
+from tests.master.test_lean_master import fmpy_ring
 
 H = 1e-3
 

@@ -9,7 +9,6 @@ import tomllib
 
 import numpy as np
 import pytest
-from tests.helpers import ROOT
 
 from cosim.commands.cli import main
 from cosim.core.component import PythonComponent
@@ -17,6 +16,7 @@ from cosim.core.system import Connection
 from cosim.master.execution import Execution
 from cosim.master.initialization import MAX_SWEEPS, InitializationError
 from cosim.run.scenario_runner import run_scenario
+from tests.helpers import ROOT
 
 STOP = 1.0  # s
 

@@ -72,7 +72,7 @@ class Gain(PythonComponent):
 
 
 def test_a_component_that_cannot_travel_keeps_the_per_step_path(tmp_path):
-    import c_fmus
+    from tests.helpers import c_fmus
 
     try:
         path = c_fmus.vanderpol_cs(tmp_path)
@@ -97,9 +97,8 @@ def test_a_component_that_cannot_travel_keeps_the_per_step_path(tmp_path):
 
 def test_a_failing_rider_is_named_with_the_time_as_in_process(tmp_path):
     """A ramp overflowing to inf at t = 2 s (1e308 per second) stops the run there, naming it."""
-    import c_fmus
-
     from cosim.core.signals import Ramp
+    from tests.helpers import c_fmus
 
     try:
         path = c_fmus.vanderpol_cs(tmp_path)
