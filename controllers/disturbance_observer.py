@@ -185,7 +185,7 @@ class DisturbanceObserver:
         self.z = np.zeros(self.nx + self.nd)
 
     def discretize(self, dt: float) -> None:
-        from cosim.controllers.lqr import zoh_discretize
+        from cosim.controllers.linear_design import zoh_discretize
 
         d, nx, nd = self.design, self.nx, self.nd
         Ad, G = zoh_discretize(d.A, np.hstack([d.B, d.Bd, d.f0[:, None]]), float(dt))
@@ -290,7 +290,7 @@ def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str,
     ValueError (one line) for bad settings or an undetectable disturbance model."""
     import casadi as ca
 
-    from cosim.controllers.lqr import linearization
+    from cosim.controllers.linear_design import linearization
 
     A, B = linearization(model, x_ref, u_ref, w_ref)
     f0 = np.array(ca.DM(model.f(x_ref, u_ref, w_ref))).reshape(-1)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.core.errors import InputError
-from cosim.models.fmu_reduced import state_list_error
+from cosim.models.fmu_names import state_list_error
 from cosim.models.linear_model import LinearModel, central_differences
 
 #: relative central-difference step

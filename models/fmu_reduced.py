@@ -26,13 +26,14 @@ InputError, one line.
 """
 from __future__ import annotations
 
-import difflib
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from cosim.core.errors import InputError
+from cosim.models.fmu_names import close_match as _close
+from cosim.models.fmu_names import state_list_error  # noqa: F401  (re-exported)
 from cosim.models.linear_model import LinearModel, linear_reduced_model
 
 #: keys of ``model_parameters`` for model = "fmu"
@@ -191,22 +192,3 @@ def start_values(md, names) -> dict[str, float]:
         if v.name in names and v.start is not None and v.type in REAL_TYPES:
             out[v.name] = float(v.start)
     return out
-
-
-def state_list_error(key_names, valid, what: str) -> InputError:
-    """The one-line error for listed states that are not ``valid`` (the FMU's own)."""
-    missing = [n for n in valid if n not in key_names]
-    extra = [n for n in key_names if n not in valid]
-    parts = []
-    if extra:
-        parts.append(f"'{extra[0]}' is not one{_close(extra[0], valid)}")
-    if missing:
-        parts.append(f"missing {', '.join(missing)}")
-    return InputError(f"model_parameters.states must list each of the FMU's {what} once "
-                      f"({'; '.join(parts)}; valid: {', '.join(valid)})")
-
-
-def _close(name: str, valid) -> str:
-    """" (did you mean 'x'?)" for a near miss among ``valid``, else ''."""
-    close = difflib.get_close_matches(name, list(valid), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""

@@ -34,7 +34,7 @@ import numpy as np
 
 from cosim.core.errors import InputError
 from cosim.core.scratch import scratch_tree
-from cosim.models.fmu_reduced import state_list_error
+from cosim.models.fmu_names import state_list_error
 from cosim.models.linear_model import LinearModel, central_differences
 
 #: relative central-difference step

@@ -29,6 +29,7 @@ from pythonfmu.osutil import get_platform
 
 from cosim.core.scratch import scratch_tree
 from cosim.fmi import fmu_cache
+from cosim.fmi.fmu_cache import cache_dir  # noqa: F401  (re-exported: the FMU cache directory)
 from cosim.fmi.limits_xml import declare_limits
 from cosim.fmi.loading import contained_imports
 from cosim.fmi.model_structure import declare_initial_unknowns
@@ -44,15 +45,6 @@ DEFAULT_OPTIONS = {
 
 _IGNORED_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
 _IGNORED_SUFFIXES = {".pyc", ".pyo"}
-
-
-def cache_dir() -> Path:
-    """The FMU cache directory (created on demand)."""
-    from cosim.core.cache_dirs import cache_dir as project_cache_dir
-
-    root = project_cache_dir("fmus").expanduser()
-    root.mkdir(parents=True, exist_ok=True)
-    return root
 
 
 #: ``__init__.py`` of each parent package staged above a bundled dotted package (``cosim`` above

@@ -106,7 +106,7 @@ def digest(plant: CPlant) -> str:
 def build_c_fmu(plant: CPlant, force: bool = False) -> Path:
     """Path of the (cached) compiled FMU of ``plant``; RuntimeError naming the step that failed
     (no compiler, compiler errors)."""
-    from cosim.fmi.builder import cache_dir
+    from cosim.fmi.fmu_cache import cache_dir
 
     key = digest(plant)
     target = cache_dir() / f"{plant.name}-c{'3' if plant.fmi == 3 else ''}-{key[:20]}.fmu"

@@ -25,6 +25,15 @@ from pathlib import Path
 
 from cosim.core.scratch import owner_tag, sweep
 
+
+def cache_dir() -> Path:
+    """The FMU cache directory (created on demand)."""
+    from cosim.core.cache_dirs import cache_dir as project_cache_dir
+
+    root = project_cache_dir("fmus").expanduser()
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
 #: the entries this process holds: path -> open descriptor (with its shared lock)
 _held: dict[str, int] = {}
 
@@ -121,7 +130,6 @@ def evict(root: Path | None = None) -> list[Path]:
     """Remove least-recently-used entries that no process holds until the cache fits its budget
     (``COSIM_FMU_CACHE_MAX_BYTES``); return the removed ones."""
     from cosim.core.limits import limit
-    from cosim.fmi.builder import cache_dir
 
     root = cache_dir() if root is None else root
     for folder in (root, root / "ssp"):  # partial entries of killed processes

@@ -93,7 +93,7 @@ def override_slots(scenario: dict, overrides: dict) -> Iterator[tuple[dict, str]
     the slots inside a table it sets."""
     import copy
 
-    from cosim.scenario.scenario_file import set_dotted
+    from cosim.scenario.dotted_keys import set_dotted
 
     probe = copy.deepcopy({k: v for k, v in scenario.items() if k != "procedure"})
     for key, value in overrides.items():

@@ -138,7 +138,7 @@ def unpack(path: Path) -> Path:
         raise SSPError(str(exc)) from None
     if path.suffix.lower() == ".ssd":
         return path.parent
-    from cosim.fmi.builder import cache_dir
+    from cosim.fmi.fmu_cache import cache_dir
 
     target = cache_dir() / "ssp" / f"{path.stem}-{_digest(path)}"
     if (target / SSD_NAME).is_file() and fmu_cache.use(target):

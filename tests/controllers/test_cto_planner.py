@@ -1,5 +1,4 @@
 """CTO planning OCP on the reduced rotorcraft model alone (cosim.controllers.rotorcraft.planner)."""
-import math
 
 import numpy as np
 import pytest

@@ -23,7 +23,7 @@ def test_each_kind_follows_its_own_variable_then_the_common_root(monkeypatch, tm
 
 def test_the_fmu_builder_and_the_nmpc_jit_use_the_same_helper(monkeypatch, tmp_path):
     from cosim.controllers.mpc.jit import jit_cache_dir
-    from cosim.fmi.builder import cache_dir as fmu_cache_dir
+    from cosim.fmi.fmu_cache import cache_dir as fmu_cache_dir
 
     monkeypatch.delenv("COSIM_FMU_CACHE", raising=False)
     monkeypatch.delenv("COSIM_JIT_CACHE", raising=False)

@@ -5,7 +5,6 @@ initialisation mode (where libcosim reads it)."""
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np

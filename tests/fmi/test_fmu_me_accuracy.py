@@ -4,7 +4,6 @@ solver runs across communication points and restarts only where the right-hand s
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.core.signals import Step

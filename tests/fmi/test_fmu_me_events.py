@@ -6,14 +6,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from cosim.core.signals import Step
 from cosim.core.system import Connection
 from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution as Master
 from cosim.master.observers import Recorder
-from tests.helpers import c_fmus
 
 K, T_AMB, P_UNIT, T_LOW, T_HIGH, PERIOD, T0 = 0.5, 10.0, 2.0, 19.0, 21.0, 0.3, 20.0
 RTOL = 1e-8

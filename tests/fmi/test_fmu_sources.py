@@ -11,7 +11,6 @@ from cosim.core.system import Connection
 from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution as Master
 from cosim.master.observers import Recorder
-from tests.helpers import c_fmus
 
 TABLE = "time,level,power\n0,5,1.0\n0.2,-2,3.0\n0.5,7,2.0\n1,7,2.0\n"  # times on the grid
 

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution as Master
 from cosim.master.observers import Recorder
-from tests.helpers import c_fmus, run_cli
+from tests.helpers import run_cli
 
 SCENARIO = """
 [simulation]

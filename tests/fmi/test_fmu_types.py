@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cosim.fmi import FMUComponent, FMUInputError
-from tests.helpers import c_fmus, run_cli
+from tests.helpers import run_cli
 
 VALUES = ("{ u_Float32 = 0.1, u_Float64 = -1.5e-300, u_Int8 = -128, u_UInt8 = 255, u_Int16 = -32768, "
           "u_UInt16 = 65535, u_Int32 = -2147483648, u_UInt32 = 4294967295, "

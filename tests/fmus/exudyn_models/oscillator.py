@@ -14,8 +14,6 @@ def build(mbs, parameters):
         MassPoint,
         NodePoint,
         NodePointGround,
-        ObjectGround,
-        SensorNode,
     )
     n = mbs.AddNode(NodePoint(referenceCoordinates=[0, 0, 0], initialCoordinates=[parameters["x0"], 0, 0]))
     mbs.AddObject(MassPoint(mass=parameters["mass"], nodeNumber=n))
