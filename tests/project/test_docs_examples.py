@@ -72,7 +72,9 @@ def examples() -> list[Example]:
 def _params():
     out = []
     for ex in examples():
-        marks = [pytest.mark.slow] if "slow" in ex.markers else []
+        # the blocks of one page share a folder and run in order: one xdist worker per page
+        marks = [pytest.mark.xdist_group(str(ex.page.relative_to(ROOT)))]
+        marks += [pytest.mark.slow] if "slow" in ex.markers else []
         out.append(pytest.param(ex, id=ex.id, marks=marks))
     return out
 
@@ -83,9 +85,11 @@ def test_the_site_has_examples():
     assert langs.count("python") >= 4 and langs.count("toml") >= 1
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def folders(tmp_path_factory):
-    """One working folder per page, with ``scenarios`` linked to the repository's."""
+    """One working folder per page, with ``scenarios`` linked to the repository's (session scope:
+    under pytest-xdist a worker may run other modules between one page's blocks, and a module
+    fixture would then be made anew)."""
     made: dict[Path, Path] = {}
 
     def folder(page: Path) -> Path:
