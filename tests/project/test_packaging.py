@@ -41,3 +41,29 @@ def test_every_physics_data_file_is_package_data():
     unmatched = [p.relative_to(models).as_posix() for p in data
                  if not any(_glob(pat).match(p.relative_to(models).as_posix()) for pat in patterns)]
     assert not unmatched, f"add to package-data of cosim.models: {unmatched}"
+
+
+def test_the_wheel_holds_the_packages_behind_the_symlinks_and_their_data(tmp_path):
+    """``pip install .`` builds a wheel: it must build (with setuptools-scm, every git-tracked
+    file would be package data, the cosim/models, cosim/controllers and cosim/fmus symlinks
+    included, and setuptools cannot copy those), hold the three symlinked packages' modules and
+    data files, and no entry for the symlinks themselves."""
+    import subprocess
+    import sys
+    import zipfile
+
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                           str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (wheel,) = tmp_path.glob("cosim_adaptive-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for expected in ("cosim/controllers/lqr.py", "cosim/models/turbine/data/airfoils/airfoils.txt",
+                     "cosim/fmus/c/fmi2_shell.c", "cosim/models/data/pendulum_mujoco.xml",
+                     "cosim/core/errors.py", "cosim/commands/cli.py"):
+        assert expected in names, expected
+    assert not {"cosim/controllers", "cosim/models", "cosim/fmus"} & names
+    data = [p.relative_to(ROOT).as_posix() for top in ("models", "fmus/c")
+            for p in (ROOT / top).rglob("*") if p.is_file() and p.suffix not in (".py", ".pyc")
+            and "__pycache__" not in p.parts]
+    missing = [d for d in data if f"cosim/{d}" not in names]
+    assert not missing, missing
