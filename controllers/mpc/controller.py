@@ -145,7 +145,9 @@ class NMPCController(PythonComponent):
         if n == 0:
             return None
         try:
-            return NetworkGate(n, self.p("gate_ratio"))
+            rows = None if getattr(self, "net", None) is None else self.net.defect_idx
+            return NetworkGate(n, self.p("gate_ratio"), self.p("gate_test"), self.p("gate_bias_t"),
+                               rows)
         except ValueError as exc:
             raise ValueError(f"component '{self.name}': {exc}") from None
 
@@ -384,7 +386,7 @@ class NMPCController(PythonComponent):
                 r_net, r0 = _rms(e_net), _rms(e0)
                 if math.isfinite(r_net) and math.isfinite(r0):
                     self.gate_log.append((tm, r_net, r0, g))
-                    self.gate.update(r_net, r0)
+                    self.gate.update(r_net, r0, e0)
             size = self.predictor.defect_size(self.window, self.Ts)
         if np.all(np.isfinite(e)) and np.all(np.isfinite(e0)):
             self.windows_log.append((tm, _rms(e), _rms(e0), size))

@@ -17,6 +17,16 @@ augmented model is exactly the reference model).  The network keeps training wha
 
 Settings (``NMPCSettings``): ``gate_windows`` N (0: off, the default) and ``gate_ratio``
 ([r_full, r_zero] or one number r).
+
+``gate_test = "bias"`` asks another question: is the reference model's error systematic?  Over
+the last N windows, per defect row i, the signed scaled end-of-window errors e_0,k,i of the
+reference model alone give
+
+    t_i = |mean_k e_0,k,i| / (std_k e_0,k,i / sqrt(N))        (Student's t of a zero mean)
+    g   = 0 for max_i t_i <= t_zero, 1 for >= t_full, linear in between   (``gate_bias_t``)
+
+A sustained one-signed residual (a gust's ramp, a lasting defect) opens the gate; zero-mean
+residuals (turbulence, noise) keep it shut, whatever the network predicts.
 """
 from __future__ import annotations
 
@@ -48,23 +58,36 @@ class NetworkGate:
     windows: N >= 1 (last windows in the ratio).  ratio: ``gate_ratio`` (see parse_gate_ratio).
     """
 
-    def __init__(self, windows: int, ratio):
+    def __init__(self, windows: int, ratio, test: str = "prediction", bias_t=(4.0, 6.0),
+                 rows=None):
         if isinstance(windows, bool) or int(windows) != windows or windows < 1:
             raise ValueError(f"gate_windows must be a positive integer, got {windows!r}")
+        if test not in ("prediction", "bias"):
+            raise ValueError(f"gate_test must be 'prediction' or 'bias', got {test!r}")
         self.windows = int(windows)
         self.r_full, self.r_zero = parse_gate_ratio(ratio)
+        self.test, self.rows = test, None if rows is None else list(rows)
+        t = [float(v) for v in bias_t]
+        if len(t) != 2 or not 0 <= t[0] < t[1]:
+            raise ValueError(f"gate_bias_t needs [t_zero, t_full] with 0 <= t_zero < t_full, "
+                             f"got {bias_t!r}")
+        self.t_zero, self.t_full = t
         self.reset()
 
     def reset(self) -> None:
         self._e_net: deque[float] = deque(maxlen=self.windows)
         self._e_0: deque[float] = deque(maxlen=self.windows)
+        self._signed: deque[np.ndarray] = deque(maxlen=self.windows)
         self.gain = 0.0
         self.ratio = float("nan")
 
-    def update(self, e_net: float, e_0: float) -> float:
-        """Record one window's errors (network, zero network) and return the new gain."""
+    def update(self, e_net: float, e_0: float, e_0_signed=None) -> float:
+        """Record one window's errors (network, zero network: RMS; the zero network's signed
+        scaled errors per state for ``test = "bias"``) and return the new gain."""
         if not (np.isfinite(e_net) and np.isfinite(e_0)):
             return self.gain                  # a window without a valid prediction: no change
+        if self.test == "bias":
+            return self._update_bias(e_0_signed)
         self._e_net.append(float(e_net))
         self._e_0.append(float(e_0))
         if len(self._e_net) < self.windows:
@@ -73,6 +96,23 @@ class NetworkGate:
         num = float(np.sum(np.square(self._e_net)))
         self.ratio = float(np.sqrt(num / den)) if den > 0 else (0.0 if num == 0 else np.inf)
         self.gain = gate_gain(self.ratio, self.r_full, self.r_zero)
+        return self.gain
+
+
+    def _update_bias(self, e_0_signed) -> float:
+        e = np.asarray(e_0_signed, float).ravel()
+        if self.rows is not None:
+            e = e[self.rows]
+        if not np.all(np.isfinite(e)):
+            return self.gain
+        self._signed.append(e)
+        if len(self._signed) < max(self.windows, 2):
+            return self.gain
+        E = np.array(self._signed)
+        se = E.std(axis=0, ddof=1) / np.sqrt(len(E))
+        t = np.where(se > 0, np.abs(E.mean(axis=0)) / np.where(se > 0, se, 1.0), 0.0)
+        self.ratio = float(np.max(t))         # the t statistic, logged as the gate's figure
+        self.gain = float(np.clip((self.ratio - self.t_zero) / (self.t_full - self.t_zero), 0, 1))
         return self.gain
 
 

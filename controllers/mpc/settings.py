@@ -107,6 +107,13 @@ class _NMPCCore(ModelKeys):
     gate_ratio: list[float] | float = setting(
         [0.7, 0.85], doc="gate: error ratio at or below which the correction is used in full "
         "and at or above which it is not (linear between); one number: a hard switch")
+    gate_test: str = setting("prediction", choices=("prediction", "bias"), doc="gate: "
+                             "'prediction' compares the network's one-window error with the "
+                             "reference model's (gate_ratio); 'bias' opens for a systematic "
+                             "reference-model error (t statistic of its mean, gate_bias_t)")
+    gate_bias_t: list[float] = setting([4.0, 6.0], doc="gate_test = 'bias': t statistic at or "
+                                       "below which the correction is off, at or above which "
+                                       "it is used in full (linear between)")
 
 
 @dataclass

@@ -116,6 +116,8 @@ def test_controller_flies_the_gain_of_its_own_logged_errors():
     ("gate_ratio", 0.0, "0 < r_full <= r_zero"),
     ("gate_ratio", [0.5, 0.6, 0.7], r"\[r_full, r_zero\]"),
     ("gate_ratio", "high", "gate_ratio"),
+    ("gate_test", "vote", "gate_test"),
+    ("gate_bias_t", [6.0, 4.0], "t_zero < t_full"),
 ])
 def test_bad_gate_settings_are_one_error_line(key, value, match):
     kw = {"gate_windows": 10, key: value}
@@ -130,3 +132,31 @@ def test_turbine_nmpc_names_the_component():
     with pytest.raises(ValueError, match=r"component 'ctrl': gate_ratio needs") as e:
         TurbineNMPC("ctrl", adaptive=True, gate_windows=50, gate_ratio=[0.85, 0.7])
     assert "\n" not in str(e.value)
+
+
+def test_bias_test_is_students_t_of_the_reference_residual_on_the_defect_rows():
+    """gate_test = "bias": the gate's figure is scipy's one-sample t statistic (zero mean) of
+    the reference model's signed errors over the last N windows, on the defect rows only; a
+    sustained offset opens the gate, zero-mean noise keeps it shut."""
+    from scipy import stats
+
+    rng = np.random.default_rng(3)
+    gate = NetworkGate(25, 0.8, test="bias", bias_t=[4.0, 6.0], rows=[1])
+    noise = rng.normal(0.0, 1.0, size=(60, 3))
+    for k, e in enumerate(noise):
+        g = gate.update(1.0, 1.0, e)          # the RMS figures play no part in this test
+        if k >= 24:
+            window = noise[k - 24:k + 1, 1]
+            assert gate.ratio == pytest.approx(abs(stats.ttest_1samp(window, 0.0).statistic))
+    assert g == 0.0
+    biased = noise + np.array([0.0, 1.5, 0.0])   # the defect row carries a lasting offset
+    gains = [gate.update(1.0, 1.0, e) for e in biased]
+    assert gains[-1] == 1.0
+    other = NetworkGate(25, 0.8, test="bias", rows=[0])  # the same offset on a row not learnt
+    assert max(other.update(1.0, 1.0, e) for e in biased) == 0.0
+    t = gate.ratio
+    mid = NetworkGate(2, 0.8, test="bias", bias_t=[t - 1.0, t + 1.0])
+    for e in biased[-2:, 1:2]:
+        mid.update(1.0, 1.0, e)
+    assert mid.gain == pytest.approx(np.clip((mid.ratio - (t - 1.0)) / 2.0, 0, 1))
+

@@ -5,8 +5,10 @@ docs/results/turbine-headline.md), on the scenarios' own NMPC entry (measured si
   rotor-row defect network without the gate lowers the rotor-speed overshoot to at most 0.7 x
   learning off's (measured 0.025 against 0.049 over 80 s); the test fails when learning is
   switched off (on and off then fly the same loop);
-- the scenario's gate: while its network does not predict better than the reference model the
-  gated NMPC flies learning off's closed loop (rotor speed equal to 1e-9 rad/s).
+- the prediction gate (the scenarios' until the bias gate): while its network does not predict
+  better than the reference model the gated NMPC flies learning off's closed loop (rotor speed
+  equal to 1e-9 rad/s);
+- the scenarios' bias gate opens in the gust and lowers its overshoot (below).
 """
 from pathlib import Path
 
@@ -41,9 +43,24 @@ def test_rotor_row_learning_lowers_the_gust_overshoot(tmp_path):
 
 
 @pytest.mark.slow
-def test_scenario_gate_shut_flies_learning_off(tmp_path):
-    on = nmpc_run(tmp_path, "on", 35.0)
+def test_prediction_gate_shut_flies_learning_off(tmp_path):
+    on = nmpc_run(tmp_path, "on", 35.0, gate_test="prediction", gate_windows=10,
+                  gate_ratio=[0.7, 0.9])
     off = nmpc_run(tmp_path, "off", 35.0, adaptive=False)
     assert on.metrics["ctrl"]["gate_open_fraction"] == 0.0
     np.testing.assert_allclose(on.series["plant.rotor_speed"], off.series["plant.rotor_speed"],
                                rtol=0, atol=1e-9)
+
+
+def test_the_bias_gate_opens_in_the_gust_and_lowers_its_overshoot(tmp_path):
+    """gate_test = "bias" (the reference model's rotor error systematic over 25 windows, t from
+    6 to 9): in the gust the gate opens and the overshoot falls to at most 0.85 x learning off's
+    (measured over 80 s: 0.039-0.041 against 0.050-0.051 on three sensor seeds). The gain is the
+    learning's: with ``defect_learning_rate = 0`` the gate opens the same way and the overshoot is
+    learning off's (0.0512 both over 35 s), and with learning off there is no gate at all."""
+    on = nmpc_run(tmp_path, "bias", 35.0, gate_test="bias", gate_windows=25,
+                  gate_bias_t=[6.0, 9.0])
+    off = nmpc_run(tmp_path, "off", 35.0, adaptive=False)
+    assert on.metrics["ctrl"]["gate_open_fraction"] > 0.05
+    assert on.metrics["rotor_speed_overshoot"] <= 0.85 * off.metrics["rotor_speed_overshoot"]
+    assert on.metrics["ctrl"]["solver_failures"] == 0
