@@ -115,12 +115,8 @@ def _skip_reason(ex: Example) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("ex", _params())
-def test_example_runs(ex: Example, folders):
-    reason = _skip_reason(ex)
-    if reason:
-        pytest.skip(reason)
-    cwd = folders(ex.page)
+def _run(ex: Example, cwd: Path) -> None:
+    """Run one block in ``cwd`` (the page's folder); AssertionError with its output on failure."""
     env = dict(os.environ, MPLBACKEND="Agg")
     if ex.lang == "python":
         script = cwd / f"example_{ex.index}.py"
@@ -139,3 +135,25 @@ def test_example_runs(ex: Example, folders):
                        set={"simulation.stop_time": stop})
     assert result.ok, f"{ex.id}: {result.error}"
     assert result.series["time"][-1] == pytest.approx(stop)
+
+
+#: page -> indices of its blocks run in this process (their files are in the page's folder)
+_DONE: dict[Path, set[int]] = {}
+
+
+@pytest.mark.parametrize("ex", _params())
+def test_example_runs(ex: Example, folders):
+    reason = _skip_reason(ex)
+    if reason:
+        pytest.skip(reason)
+    cwd = folders(ex.page)
+    done = _DONE.setdefault(ex.page, set())
+    # the earlier blocks of the page first, when this process has not run them (pytest-xdist may
+    # give a page's blocks to different workers): a block may build on the ones before it
+    for before in examples():
+        if (before.page == ex.page and before.index < ex.index and before.index not in done
+                and _skip_reason(before) is None and "slow" not in before.markers):
+            _run(before, cwd)
+            done.add(before.index)
+    _run(ex, cwd)
+    done.add(ex.index)
