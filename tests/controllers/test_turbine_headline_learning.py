@@ -8,7 +8,8 @@ docs/results/turbine-headline.md), on the scenarios' own NMPC entry (measured si
 - the prediction gate (the scenarios' until the bias gate): while its network does not predict
   better than the reference model the gated NMPC flies learning off's closed loop (rotor speed
   equal to 1e-9 rad/s);
-- the scenarios' bias gate opens in the gust and lowers its overshoot (below).
+- the scenarios' bias gate opens in the gust and lowers its overshoot, and stays shut in
+  turbulence (below).
 """
 from pathlib import Path
 
@@ -64,3 +65,26 @@ def test_the_bias_gate_opens_in_the_gust_and_lowers_its_overshoot(tmp_path):
     assert on.metrics["ctrl"]["gate_open_fraction"] > 0.05
     assert on.metrics["rotor_speed_overshoot"] <= 0.85 * off.metrics["rotor_speed_overshoot"]
     assert on.metrics["ctrl"]["solver_failures"] == 0
+
+
+def test_the_bias_gate_stays_shut_in_turbulence(tmp_path):
+    """The same entry in Fig. 3's turbulence (scenarios/wind_turbulence.toml, 18 m/s, seed 1,
+    120 s): the reference model's rotor error is zero-mean, the bias gate does not open and the
+    loop is learning off's (on 24 seed-speed cases outside the suite, 300 s: open in <= 0.7 % of
+    the windows, on / off 0.9989-1.0005)."""
+    from cosim.run.scenario_runner import run_scenario
+    from cosim.scenario.scenario_file import load_scenario
+    from cosim.sweep.parameter_sweep import combinations, parse_axes
+
+    scenario = ROOT / "scenarios" / "wind_turbulence.toml"
+    ov = next(o for lab, o in combinations(parse_axes(load_scenario(scenario)["sweep"]))
+              if lab["controller"] == "nmpc")
+    runs = {}
+    for tag, extra in (("on", {}), ("off", {"adaptive": False})):
+        o = {**ov, "simulation.stop_time": 120.0, "components.wind.parameters.duration": 120.0}
+        o["components.ctrl.parameters"] = {**o["components.ctrl.parameters"], **extra}
+        runs[tag] = run_scenario(scenario, tmp_path / tag, o, plots=False)
+        assert runs[tag].error is None, runs[tag].error
+    assert runs["on"].metrics["ctrl"]["gate_open_fraction"] <= 0.01
+    assert runs["on"].metrics["rotor_speed_std"] == pytest.approx(
+        runs["off"].metrics["rotor_speed_std"], rel=2e-3)
