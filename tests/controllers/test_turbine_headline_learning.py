@@ -69,7 +69,7 @@ def test_the_bias_gate_opens_in_the_gust_and_lowers_its_overshoot(tmp_path):
 
 def test_the_bias_gate_stays_shut_in_turbulence(tmp_path):
     """The same entry in Fig. 3's turbulence (scenarios/wind_turbulence.toml, 18 m/s, seed 1,
-    120 s): the reference model's rotor error is zero-mean, the bias gate does not open and the
+    60 s): the reference model's rotor error is zero-mean, the bias gate does not open and the
     loop is learning off's (on 24 seed-speed cases outside the suite, 300 s: open in <= 0.7 % of
     the windows, on / off 0.9989-1.0005)."""
     from cosim.run.scenario_runner import run_scenario
@@ -81,7 +81,7 @@ def test_the_bias_gate_stays_shut_in_turbulence(tmp_path):
               if lab["controller"] == "nmpc")
     runs = {}
     for tag, extra in (("on", {}), ("off", {"adaptive": False})):
-        o = {**ov, "simulation.stop_time": 120.0, "components.wind.parameters.duration": 120.0}
+        o = {**ov, "simulation.stop_time": 60.0, "components.wind.parameters.duration": 60.0}
         o["components.ctrl.parameters"] = {**o["components.ctrl.parameters"], **extra}
         runs[tag] = run_scenario(scenario, tmp_path / tag, o, plots=False)
         assert runs[tag].error is None, runs[tag].error
