@@ -21,18 +21,6 @@
 #include "plant.h"
 #include "plant_state.h"
 
-#if PLANT_ME_NX == 0    /* Co-Simulation only: the Model Exchange calls below do nothing */
-#define PLANT_ME_LAZY_VR PLANT_N_REAL
-static void plant_me_get_states(const PlantData *d, double *x) { (void)d; (void)x; }
-static void plant_me_set_states(PlantData *d, const double *x) { (void)d; (void)x; }
-static int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
-    (void)d; (void)xdot; (void)msg; (void)n; return 0;
-}
-#endif
-#if !(PLANT_ME_NX > 0 && PLANT_ME_EVENTS)   /* no time events */
-static int plant_me_event(PlantData *d, double t, double *next) { (void)d; (void)t; (void)next; return 0; }
-#endif
-
 enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_ERROR };
 
 typedef struct {

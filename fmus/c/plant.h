@@ -46,6 +46,18 @@ int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n);
    time if there is one, else 0. */
 int plant_me_event(PlantData *d, double t, double *next);
 #endif
+#else   /* Co-Simulation only: the shells' Model Exchange calls do nothing */
+#define PLANT_ME_LAZY_VR PLANT_N_REAL
+static inline void plant_me_get_states(const PlantData *d, double *x) { (void)d; (void)x; }
+static inline void plant_me_set_states(PlantData *d, const double *x) { (void)d; (void)x; }
+static inline int plant_me_update(PlantData *d, double *xdot, char *msg, size_t n) {
+    (void)d; (void)xdot; (void)msg; (void)n; return 0;
+}
+#endif
+#if !(PLANT_ME_NX > 0 && PLANT_ME_EVENTS)   /* no time events */
+static inline int plant_me_event(PlantData *d, double t, double *next) {
+    (void)d; (void)t; (void)next; return 0;
+}
 #endif
 
 #endif
