@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
 import re
@@ -57,7 +58,8 @@ def _is_scenario(code: str) -> bool:
             and "procedure" not in data)
 
 
-def examples() -> list[Example]:
+@functools.lru_cache(maxsize=1)
+def examples() -> tuple[Example, ...]:
     found = []
     for page in [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]:   # the front page too
         if page.parent != ROOT and "reference" in page.relative_to(DOCS).parts:
@@ -66,15 +68,13 @@ def examples() -> list[Example]:
             if m["lang"] == "toml" and not _is_scenario(m["code"]):
                 continue
             found.append(Example(page, i, m["lang"], m["code"], (m["what"] or "").strip()))
-    return found
+    return tuple(found)
 
 
 def _params():
     out = []
     for ex in examples():
-        # the blocks of one page share a folder and run in order: one xdist worker per page
-        marks = [pytest.mark.xdist_group(str(ex.page.relative_to(ROOT)))]
-        marks += [pytest.mark.slow] if "slow" in ex.markers else []
+        marks = [pytest.mark.slow] if "slow" in ex.markers else []
         out.append(pytest.param(ex, id=ex.id, marks=marks))
     return out
 
