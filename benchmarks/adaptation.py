@@ -23,7 +23,11 @@ project's defaults, the same on every plant (never tuned per case).  Controllers
   of the TRUE plant (the case's mismatch given to the model as ``model_parameters.parameters``),
   the cost a perfectly learnt linear model would reach.  Where it is close to ``lqr``, no
   learning can gain much; with Coulomb friction (MuJoCo's ``frictionloss``) the linearisation
-  is not meaningful and the column is worse than ``lqr``.
+  is not meaningful and the column is worse than ``lqr``;
+- ``nmpc_true``: the same yardstick for the NMPC: ``nmpc`` (learning off) on the TRUE plant's
+  linearisation, what the adaptive NMPC would reach with a perfectly learnt model.  The
+  better of ``lqr_true`` and ``nmpc_true`` over the best non-learning controller bounds what
+  learning can gain in a case: where it is above 0.8, no learnt model reaches 0.8 x best.
 Measurements: every controller reads the full state (``<joint>.q``, ``<joint>.qd``) and
 nothing else, the adaptive NMPC included (its defect network learns from the states' one-step
 prediction errors, ``defect_targets = "states"``, its default); neural control (``neural``,
@@ -53,7 +57,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import adaptation_cases as ac  # noqa: E402
 
 CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "nmpc_adaptive", "neural", "neural_off",
-               "lqr_true")
+               "lqr_true", "nmpc_true")
 NON_LEARNING = ("lqr", "lqr_do", "nmpc", "nmpc_do")
 READS_RATES = ("neural", "neural_off")
 NMPC_BASE = {"prediction_window": 1.0, "terminal_weight": "lqr",
@@ -84,7 +88,7 @@ def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None,
     the FMU at its file's nominal values; ``lqr_true``: at ``truth``, the plant's parameters;
     ``neural_set``: settings of the neural columns, the twin's learning rates kept at 0)."""
     lo, hi = ctrl_range(plant.key)
-    believed = dict(truth or {}) if kind == "lqr_true" else {}
+    believed = dict(truth or {}) if kind.endswith("_true") else {}
     model = {"model": "fmu", "model_parameters": {
         "fmu": str(fmu), "states": plant.states, "inputs": actuators(plant.key),
         "parameters": believed}}
@@ -100,6 +104,7 @@ def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None,
         "neural_off": ("neural", {"adaptive": True, "learning_rate": 0.0,
                                   "defect_learning_rate": 0.0}),
         "lqr_true": ("lqr", {"discrete": True}),
+        "nmpc_true": ("nmpc", dict(NMPC_BASE)),
     }
     name, extra = table[kind]
     params = {**common, **((neural_set or {}) if name == "neural" else {}), **extra}
@@ -213,6 +218,7 @@ def ratios(rows: list[dict]) -> dict:
                  "held": sorted(k for k in runs if cost(k) is not None)}
         for label, a, b in (("nmpc_adaptive/best", "nmpc_adaptive", None),
                             ("lqr_true/best", "lqr_true", None),
+                            ("nmpc_true/best", "nmpc_true", None),
                             ("nmpc_adaptive/nmpc", "nmpc_adaptive", "nmpc"),
                             ("neural/neural_off", "neural", "neural_off"),
                             ("neural/lqr", "neural", "lqr")):
@@ -225,7 +231,9 @@ def ratios(rows: list[dict]) -> dict:
 def summary(quotient: dict) -> dict:
     """Issue 24's Done-when counts over the cases: nmpc_adaptive <= 0.8 x best non-learning,
     <= 1.02 x nmpc (learning off), neural <= neural_off and <= lqr; a failed run meets
-    nothing, and one that holds where the other failed meets it."""
+    nothing, and one that holds where the other failed meets it.  ``perfect_model_le_0.8_best``:
+    the cases where a perfectly learnt linear model (lqr_true or nmpc_true) reaches 0.8 x best,
+    the most that the 0.8 count can be (when those yardsticks were run)."""
     def count(label, bound):
         num, den = label.split("/")
         return sum(1 for q in quotient.values()
@@ -236,7 +244,11 @@ def summary(quotient: dict) -> dict:
             "adaptive_le_0.8_best": count("nmpc_adaptive/best", 0.8),
             "adaptive_le_1.02_off": count("nmpc_adaptive/nmpc", 1.02),
             "neural_le_off": count("neural/neural_off", 1.0),
-            "neural_le_lqr": count("neural/lqr", 1.0)}
+            "neural_le_lqr": count("neural/lqr", 1.0),
+            "perfect_model_le_0.8_best": sum(
+                1 for q in quotient.values()
+                if min((v for v in (q.get("lqr_true/best"), q.get("nmpc_true/best"))
+                        if v is not None), default=9.0) <= 0.8)}
 
 
 def cell(r: dict | None) -> str:
@@ -256,7 +268,7 @@ def cell(r: dict | None) -> str:
 def table(rows: list[dict], kinds, quotient: dict) -> str:
     """Markdown table: one row per case, one column per controller, then the ratios."""
     head = ["case", *kinds, "best non-learning", "adaptive/best", "adaptive/nmpc", "neural/off",
-            "lqr_true/best"]
+            "lqr_true/best", "nmpc_true/best"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     by = {(r["case"], r["controller"]): r for r in rows}
     for case in dict.fromkeys(r["case"] for r in rows):
@@ -267,7 +279,8 @@ def table(rows: list[dict], kinds, quotient: dict) -> str:
                                         fmt(q.get("nmpc_adaptive/best")),
                                         fmt(q.get("nmpc_adaptive/nmpc")),
                                         fmt(q.get("neural/neural_off")),
-                                        fmt(q.get("lqr_true/best"))]) + " |")
+                                        fmt(q.get("lqr_true/best")),
+                                        fmt(q.get("nmpc_true/best"))]) + " |")
     return "\n".join(lines)
 
 

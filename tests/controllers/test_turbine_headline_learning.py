@@ -54,13 +54,13 @@ def test_prediction_gate_shut_flies_learning_off(tmp_path):
 
 
 def test_the_bias_gate_opens_in_the_gust_and_lowers_its_overshoot(tmp_path):
-    """gate_test = "bias" (the reference model's rotor error systematic over 25 windows, t from
-    6 to 9): in the gust the gate opens and the overshoot falls to at most 0.85 x learning off's
-    (measured over 80 s: 0.039-0.041 against 0.050-0.051 on three sensor seeds). The gain is the
-    learning's: with ``defect_learning_rate = 0`` the gate opens the same way and the overshoot is
-    learning off's (0.0512 both over 35 s), and with learning off there is no gate at all."""
-    on = nmpc_run(tmp_path, "bias", 35.0, gate_test="bias", gate_windows=25,
-                  gate_bias_t=[6.0, 9.0])
+    """The scenario's own entry, gate_test = "bias" (the reference model's rotor error
+    systematic over 25 windows, t from 8 to 12): in the gust the gate opens and the overshoot
+    falls to at most 0.85 x learning off's (measured over 80 s: 0.039-0.043 against 0.050-0.051
+    on three sensor seeds). The gain is the learning's: with ``defect_learning_rate = 0`` the
+    gate opens the same way and the overshoot is learning off's, and with learning off there
+    is no gate at all."""
+    on = nmpc_run(tmp_path, "bias", 35.0)
     off = nmpc_run(tmp_path, "off", 35.0, adaptive=False)
     assert on.metrics["ctrl"]["gate_open_fraction"] > 0.05
     assert on.metrics["rotor_speed_overshoot"] <= 0.85 * off.metrics["rotor_speed_overshoot"]
@@ -70,8 +70,8 @@ def test_the_bias_gate_opens_in_the_gust_and_lowers_its_overshoot(tmp_path):
 def test_the_bias_gate_stays_shut_in_turbulence(tmp_path):
     """The same entry in Fig. 3's turbulence (scenarios/wind_turbulence.toml, 18 m/s, seed 1,
     60 s): the reference model's rotor error is zero-mean, the bias gate does not open and the
-    loop is learning off's (on 24 seed-speed cases outside the suite, 300 s: open in <= 0.7 % of
-    the windows, on / off 0.9989-1.0005)."""
+    loop is learning off's (on 24 seed-speed cases outside the suite, 300 s: open in <= 0.2 % of
+    the windows, on / off 0.99988-1.0 on every one)."""
     from cosim.run.scenario_runner import run_scenario
     from cosim.scenario.scenario_file import load_scenario
     from cosim.sweep.parameter_sweep import combinations, parse_axes
