@@ -16,6 +16,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.mpc.jit import compiled_function
 from cosim.controllers.shape_functions import shape_matrix
 from cosim.models.integrators import rk4_step
 
@@ -144,12 +145,13 @@ class NeuralWindow:
         self.nodal, self._nodal_vjp = self._network(ca.DM(x_scale), n_nodes)
         self._fwd = self.stage.mapaccum("forward_sweep", N)
         self._bwd = self.adjoint.mapaccum("costate_sweep", N)
-        opts = _jit_options() if jit else {}
+        self._jit = bool(jit)
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", net.n_params), ca.MX.sym("p_m", self.npm)
         J, J_pc, Xt, Ut, Lam, J_U = self._sweep(X0, Wd, PC, PM)
         self.nodal_hessian = self._nodal_hessian_function()
-        self.projection_terms = self._projection_function(int(replay), opts) if replay else None
+        self.projection_terms = self._compiled(self._projection_function(int(replay))) if replay \
+            else None
         self.sweep = ca.Function("neural_sweep", [X0, Wd, PC, PM], [J, J_pc, Xt, Ut, Lam],
                                  ["x0", "w", "p_c", "p_m"], ["J", "J_pc", "X", "U", "Lambda"])
         self.terms = ca.Function("neural_terms", [X0, Wd, PC, PM], [J, J_pc, J_U],
@@ -158,11 +160,17 @@ class NeuralWindow:
                                 [self._sweep(X0, Wd, PC, PM, with_costates=False)[0]],
                                 ["x0", "w", "p_c", "p_m"], ["J"])
         # only the Function the controller calls is compiled (jit); the other stays an MX graph
-        self.update = self._update_function(iterations, max_step,
-                                            {} if trainer is not None else opts)
+        self.update = self._update_function(iterations, max_step)
         self.adaptive_update = None
-        if trainer is not None:
-            self.adaptive_update = self._adaptive_function(trainer, opts)
+        if trainer is None:
+            self.update = self._compiled(self.update)
+        else:
+            self.adaptive_update = self._compiled(self._adaptive_function(trainer))
+
+    def _compiled(self, f: ca.Function) -> ca.Function:
+        """``f`` compiled to C and cached by content (``controllers.mpc.jit``) with ``jit``,
+        else ``f`` itself: a second controller with the same window loads the library."""
+        return compiled_function(f) if self._jit else f
 
     # --- one grid step (SX): state map Psi, stage cost L, and its adjoint ------------------
     def _grid_step(self, f: ca.Function, Q: ca.DM, R: ca.DM) -> tuple[ca.Function, ca.Function]:
@@ -241,7 +249,7 @@ class NeuralWindow:
                            [hess(X0, Wd, self.nodal(X0, Wd, PC), PM)],
                            ["x0", "w", "p_c", "p_m"], ["H"])
 
-    def _projection_function(self, M: int, opts: dict) -> ca.Function:
+    def _projection_function(self, M: int) -> ca.Function:
         """(X [nx x M], W [nw x M], p_c, p_m) -> (E_U [n x M], G [n M x n_pc]): the nodal
         transversality violation J_U and the network Jacobian dU/dp_c at each of M states."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
@@ -256,9 +264,9 @@ class NeuralWindow:
         Gs = ca.vertcat(*[G[:, j * self.net.n_params:(j + 1) * self.net.n_params]
                           for j in range(M)])
         return ca.Function("neural_projection_terms", [Xs, Ws, PC, PM], [E, Gs],
-                           ["X", "W", "p_c", "p_m"], ["E_U", "G"], opts)
+                           ["X", "W", "p_c", "p_m"], ["E_U", "G"])
 
-    def _update_function(self, iterations: int, max_step: float | None, opts: dict) -> ca.Function:
+    def _update_function(self, iterations: int, max_step: float | None) -> ca.Function:
         """The real-time update: ``iterations`` x (forward, backward, steepest descent), u(0)."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
@@ -287,7 +295,7 @@ class NeuralWindow:
         outs = [u0, pc_it, ca.norm_2(g0), J0, ca.norm_2(g1), ca.norm_fro(U0), ca.norm_fro(U1),
                 on]
         return ca.Function("neural_update", [X0, Wd, PC, PM, ETA], outs,
-                           ["x0", "w", "p_c", "p_m", "eta"], list(UPDATE_OUTPUTS), opts)
+                           ["x0", "w", "p_c", "p_m", "eta"], list(UPDATE_OUTPUTS))
 
     def _gate_open(self, X0, Wd, U_new, PM):
         """1 where the window cost predicted with the network's correction U_new is below the
@@ -318,7 +326,7 @@ class NeuralWindow:
         length = ca.if_else(curv > 0, ca.sumsqr(g) / (curv + 1e-300), 0)
         return ca.Function("cauchy_length", [X0, Wd, PC, PM], [length])
 
-    def _adaptive_function(self, trainer: ca.Function, opts: dict) -> ca.Function:
+    def _adaptive_function(self, trainer: ca.Function) -> ca.Function:
         """Defect training (Eqs. 6-8), then the control update with the new p_m: one call."""
         X0, Wd = ca.MX.sym("x0", self.nx), ca.MX.sym("w", self.nw)
         PC, PM = ca.MX.sym("p_c", self.net.n_params), ca.MX.sym("p_m", self.npm)
@@ -330,18 +338,9 @@ class NeuralWindow:
         outs = self.update(X0, Wd, PC, PM_new, ETA)
         return ca.Function("adaptive_neural_update", [X0, Wd, PC, PM, ETA, *t_in],
                            [*outs, PM_new, E], ["x0", "w", "p_c", "p_m", "eta", *names],
-                           [*UPDATE_OUTPUTS, "p_m_new", "E"], opts)
+                           [*UPDATE_OUTPUTS, "p_m_new", "E"])
 
 
 #: outputs of ``NeuralWindow.update``, in order
 UPDATE_OUTPUTS = ("u0", "p_c_new", "transversality_norm", "J", "transversality_norm_applied",
                   "nodal_gradient_norm", "nodal_gradient_norm_applied", "correction_on")
-
-
-def _jit_options() -> dict:
-    """CasADi options compiling a Function with the system C compiler (shell)."""
-    import tempfile
-
-    return {"jit": True, "compiler": "shell", "jit_cleanup": True,
-            "jit_options": {"flags": ["-O2", "-w"], "verbose": False,
-                            "directory": tempfile.gettempdir()}}
