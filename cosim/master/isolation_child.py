@@ -21,7 +21,7 @@ from multiprocessing.connection import Connection
 from cosim.core.errors import InputError, Interrupted
 from cosim.master.isolation import _die_with_parent
 from cosim.master.isolation_group import _C, _CALLS, _COMP, _HEADER, _PHASE, _STOP, _W, _WAIT, NOTIFY, ROWS
-from cosim.master.isolation_riders import pack
+from cosim.master.isolation_riders import adopt_paths, pack
 from cosim.master.observers import _Layout
 
 
@@ -146,8 +146,12 @@ def main(argv: list[str]) -> None:
     os.close(fd)
     header = memoryview(shared)[:_HEADER * 8].cast("q")
     try:
+        adopt_paths(conn.recv())   # the parent's sys.path, before the spec is unpickled
         spec = conn.recv()
     except (EOFError, OSError):
+        return
+    except Exception as exc:  # a component's module the child cannot import, say
+        conn.send(("done", {"load_error": f"{type(exc).__name__}: {exc}"}))
         return
     try:
         done = run(conn, spec, header, shared)

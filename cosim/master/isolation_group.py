@@ -40,7 +40,7 @@ from cosim.master.isolation import (
     _kill_group,
     describe_exit,
 )
-from cosim.master.isolation_riders import can_ride, take_back
+from cosim.master.isolation_riders import can_ride, child_paths, take_back
 from cosim.master.observers import Progress, Recorder, Timing, _Layout
 
 #: rows the ring holds; the child tells the parent every ``NOTIFY`` rows and waits when full
@@ -145,6 +145,7 @@ class GroupRun:
             os.close(fd)
         self._conn = Connection(ours.detach())
         try:
+            self._conn.send(child_paths())
             self._conn.send(self._spec())
         except (OSError, EOFError):
             pass  # the child died: _follow reports how
@@ -236,6 +237,9 @@ class GroupRun:
             self._fail(f"{what}: its process died: {code}", phase)
         if "input_error" in done:
             raise InputError(done["input_error"])
+        if "load_error" in done:
+            self._fail(f"setup: the isolation child cannot load the run: {done['load_error']}",
+                       "setup")
         for obs in ex.observers:
             if type(obs) is Timing:
                 obs.record_block(*done["timing"])

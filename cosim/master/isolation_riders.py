@@ -12,6 +12,10 @@ takes that state over (``take_back``), so what a caller reads from it afterwards
 logs, counters) is what an in-process run leaves; a rider whose end state does not pickle
 sends its ``metrics()`` alone.
 
+The child starts with the parent's ``sys.path`` (``child_paths``, ``adopt_paths``), so a
+component from any module it can import the same way rides too: a user's installed controller
+package, a project's own modules; not a class defined in ``__main__`` or in a file loaded by path.
+
 The FMUs stay contained as before (the parent survives a crash and names the component); a
 Python component's exception comes back as the ``SimulationError`` naming it, the time and the
 reason.  A component class that must stay in the parent (it talks to something there) sets
@@ -19,7 +23,11 @@ reason.  A component class that must stay in the parent (it talks to something t
 """
 from __future__ import annotations
 
+import importlib.machinery
+import io
+import os
 import pickle
+import sys
 from typing import Any
 
 from cosim.core.component import PythonComponent
@@ -28,9 +36,40 @@ from cosim.core.component import PythonComponent
 _CHILD_ATTRIBUTES = ("setup", "init_outputs", "step", "_call_mark")
 
 
-#: top-level packages (besides the standard library) a rider's pickle may refer to: what the
-#: child imports as the parent does (a user's module loaded from a file may not be importable)
+#: top-level packages that always travel (besides the standard library); any other module a
+#: rider's pickle refers to travels when the child can import it as the parent did (``travels``)
 TRAVELLING_PACKAGES = frozenset({"cosim", "numpy", "scipy", "casadi", "control"})
+
+
+def travels(module: str) -> bool:
+    """Whether the child, started with the parent's ``sys.path`` (``child_paths``), imports
+    ``module`` as the parent did: the standard library, ``TRAVELLING_PACKAGES``, or a package
+    found on ``sys.path`` at the file the parent loaded it from (an installed controller
+    package, a project's own modules); not ``__main__`` nor a module loaded from a file by
+    path."""
+    top = module.split(".")[0]
+    if top in TRAVELLING_PACKAGES or top in sys.stdlib_module_names:
+        return True
+    if top in ("__main__", "__mp_main__"):
+        return False
+    spec = importlib.machinery.PathFinder.find_spec(top, sys.path)
+    loaded = sys.modules.get(top)
+    if spec is None or loaded is None:
+        return False
+    origin = getattr(loaded, "__file__", None)
+    return origin is not None and spec.origin is not None and \
+        os.path.realpath(origin) == os.path.realpath(spec.origin)
+
+
+def child_paths() -> dict:
+    """What the parent sends its child before the run: its ``sys.path`` (see ``adopt_paths``)."""
+    return {"sys_path": list(sys.path)}
+
+
+def adopt_paths(message: dict) -> None:
+    """Child side: import from the parent's ``sys.path`` first (its own entries after)."""
+    parent = [p for p in message.get("sys_path", []) if isinstance(p, str)]
+    sys.path[:] = parent + [p for p in sys.path if p not in parent]
 
 
 class _ModuleRecorder(pickle.Pickler):
@@ -50,10 +89,7 @@ class _ModuleRecorder(pickle.Pickler):
 
 def can_ride(c) -> bool:
     """A Python component that can run in the isolation child (see the module docstring): it
-    pickles, and only with the standard library's, this project's and its numeric libraries'
-    classes and functions."""
-    import io
-    import sys
+    pickles, and only with classes and functions of modules that ``travel``."""
 
     if not isinstance(c, PythonComponent) or getattr(c, "step_timeout", None) is not None:
         return False
@@ -64,8 +100,7 @@ def can_ride(c) -> bool:
         recorder.dump(c)
     except Exception:  # open files, locks, lambdas: stays in the parent
         return False
-    tops = {m.split(".")[0] for m in recorder.modules}
-    return all(t in TRAVELLING_PACKAGES or t in sys.stdlib_module_names for t in tops)
+    return all(travels(m) for m in recorder.modules)
 
 
 def pack(comps: dict[str, Any], names: list[str]) -> dict[str, tuple[bytes | None, dict]]:

@@ -17,7 +17,7 @@ from cosim.core.system import Connection
 from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution
 from cosim.master.isolation import ProcessComponent
-from cosim.master.isolation_riders import can_ride
+from cosim.master.isolation_riders import TRAVELLING_PACKAGES, can_ride, travels
 from cosim.master.observers import Recorder
 from cosim.run.scenario_runner import _prepare, load, run_scenario
 from cosim.scenario.build_system import build_system
@@ -59,11 +59,13 @@ def test_lqr_on_an_isolated_fmu_rides_along_with_the_rows_of_in_process(pendulum
 
 
 class Gain(PythonComponent):
-    """u = -k y, failing from ``fail_at`` s on (a module a fresh interpreter cannot import)."""
+    """u = -k y, failing from ``fail_at`` s on (a class outside the project's packages, as a
+    user's installed controller package's: the child imports it from the parent's sys.path)."""
 
     INPUTS = {"y": 0.0}
     OUTPUTS = {"u": 0.0}
     PARAMETERS = {"k": 0.5, "fail_at": 1e9}
+    float_outputs = frozenset({"u"})   # its rows go through the child's ring of floats
 
     def step(self, t: float, h: float) -> None:
         if t >= self.p("fail_at"):
@@ -71,28 +73,122 @@ class Gain(PythonComponent):
         self.outputs["u"] = -self.p("k") * self.inputs["y"]
 
 
-def test_a_component_that_cannot_travel_keeps_the_per_step_path(tmp_path):
+def gain_loop(path: Path, gain: PythonComponent, isolated: bool):
+    """The Van der Pol FMU at ``path`` with ``gain`` closing x0 -> u1, 1 s: (rows, execution)."""
+    plant = FMUComponent("plant", path)
+    comps = {"plant": ProcessComponent(plant) if isolated else plant, "gain": gain}
+    conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
+    rec = Recorder(None, [("plant", "x0"), ("plant", "x1"), ("gain", "u")])
+    ex = Execution(comps, conns, step=1e-2, stop_time=1.0, algorithm="gauss-seidel",
+                   observers=[rec])
+    assert ex.run().error is None
+    return rec.array(), ex
+
+
+@pytest.fixture
+def vanderpol(tmp_path):
     from tests.helpers import c_fmus
 
     try:
-        path = c_fmus.vanderpol_cs(tmp_path)
+        return c_fmus.vanderpol_cs(tmp_path)
     except c_fmus.GccMissing as exc:
         pytest.skip(str(exc))
 
-    def run(isolated: bool):
-        plant = FMUComponent("plant", path)
-        comps = {"plant": ProcessComponent(plant) if isolated else plant, "gain": Gain("gain")}
-        conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
-        rec = Recorder(None, [("plant", "x0"), ("plant", "x1"), ("gain", "u")])
-        ex = Execution(comps, conns, step=1e-2, stop_time=1.0, algorithm="gauss-seidel",
-                       observers=[rec])
-        assert ex.run().error is None
-        return rec.array(), ex
 
-    assert not can_ride(Gain("gain"))  # its class lives in a test module
-    (iso, ex), (ref, _) = run(True), run(False)
+def test_a_component_from_a_users_own_package_rides_along(vanderpol):
+    """``Gain``'s module (top-level package ``tests``, not one of the project's) is imported
+    by the child from the parent's sys.path: the run goes whole to the child, the rows are the
+    in-process run's and the parent's object holds the end state."""
+    assert Gain.__module__.split(".")[0] not in TRAVELLING_PACKAGES and travels(Gain.__module__)
+    gain = Gain("gain", k=2.0)
+    (iso, ex), (ref, _) = gain_loop(vanderpol, gain, True), gain_loop(vanderpol, Gain("gain", k=2.0), False)
+    assert ex._group is not None       # no per-step round trip
+    np.testing.assert_array_equal(iso, ref)
+    assert gain.outputs["u"] == ref[-1, -1] != 0.0   # the end state came back to the parent
+
+
+USERS_PACKAGE = """
+from cosim.core.component import PythonComponent
+
+
+class Damper(PythonComponent):
+    INPUTS = {"y": 0.0}
+    OUTPUTS = {"u": 0.0}
+    PARAMETERS = {"k": 0.5}
+    float_outputs = frozenset({"u"})
+
+    def step(self, t, h):
+        self.outputs["u"] = -self.p("k") * self.inputs["y"]
+"""
+
+
+def test_a_package_on_a_path_the_parent_added_rides_along(vanderpol, tmp_path, monkeypatch):
+    """A controller package in a folder only the parent's sys.path names (as a user's script
+    adds its own folder): the child takes the parent's sys.path and imports it."""
+    import importlib
+
+    pkg = tmp_path / "site" / "users_damper"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text(USERS_PACKAGE)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    Damper = importlib.import_module("users_damper").Damper
+    assert travels("users_damper")
+    (iso, ex), (ref, _) = gain_loop(vanderpol, Damper("gain", k=2.0), True), \
+        gain_loop(vanderpol, Damper("gain", k=2.0), False)
+    assert ex._group is not None
+    np.testing.assert_array_equal(iso, ref)
+
+
+def test_a_rider_the_child_cannot_import_stops_the_run_with_the_reason(vanderpol, tmp_path,
+                                                                       monkeypatch):
+    """A package whose import fails in any process but the parent's: the run stops at setup
+    with the child's reason in one line, not with a dead process."""
+    import importlib
+    import os
+
+    pkg = tmp_path / "site" / "users_picky"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text(
+        f"import os\nif os.getpid() != {os.getpid()}:\n    raise ImportError('only in the parent')\n"
+        + USERS_PACKAGE)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    Damper = importlib.import_module("users_picky").Damper
+    plant = ProcessComponent(FMUComponent("plant", vanderpol))
+    ex = Execution({"plant": plant, "gain": Damper("gain")},
+                   [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")],
+                   step=1e-2, stop_time=1.0, observers=[Recorder(None, [("plant", "x0")])])
+    err = ex.run().error
+    assert err is not None and err.time == 0.0
+    assert "the isolation child cannot load the run: ImportError: only in the parent" in str(err)
+
+
+def test_a_component_that_cannot_travel_keeps_the_per_step_path(vanderpol):
+    """A class defined in a function (it does not pickle) and a module loaded from a file by
+    path (the child cannot import it by name) stay in the parent, with the same rows."""
+    class Local(Gain):
+        pass
+
+    assert not can_ride(Local("gain"))
+    (iso, ex), (ref, _) = gain_loop(vanderpol, Local("gain"), True), gain_loop(vanderpol, Local("gain"), False)
     assert ex._group is None
     np.testing.assert_array_equal(iso, ref)
+
+
+def test_a_module_loaded_by_path_or_main_does_not_travel(tmp_path, monkeypatch):
+    import importlib.util
+    import sys
+
+    src = tmp_path / "users_controller.py"
+    src.write_text("X = 1\n")
+    spec = importlib.util.spec_from_file_location("users_controller_by_path", src)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setitem(sys.modules, "users_controller_by_path", module)
+    assert not travels("users_controller_by_path")
+    assert not travels("__main__")
+    assert travels("json") and travels("numpy.linalg") and travels("cosim.core.signals")
+    monkeypatch.syspath_prepend(str(tmp_path))   # now on sys.path, but not what was loaded
+    assert not travels("users_controller_by_path")
 
 
 def test_a_failing_rider_is_named_with_the_time_as_in_process(tmp_path):

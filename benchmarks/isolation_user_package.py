@@ -1,0 +1,105 @@
+"""A user's own controller package in the loop with an isolated C FMU, per communication step.
+
+The package (``users_damper``: a PythonComponent u = -k y, written into a temporary folder that
+only this process's ``sys.path`` names, as a user's script adds its own folder) closes the loop
+on the Van der Pol FMI 2.0 CS FMU compiled from C (tests/helpers/fmu_sources), 1 ms steps:
+
+- ``ride``: the FMU isolated (the default for an FMU given by path), the component riding along
+  into the run's one child (``cosim.master.isolation_riders``: the child takes the parent's
+  ``sys.path`` and imports the package), no round trip per step;
+- ``per_step``: the same class with ``may_ride = False`` (the path such a package took before:
+  one pickled round trip to the FMU's process per step);
+- ``in_process``: no isolation.
+
+    python benchmarks/isolation_user_package.py [--steps 20000] [--repeat 3]
+
+Figures: ``stepping_time_s`` over N (no set-up, no child start); contenders alternate within
+each repeat; medians.  The last line printed is one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = '''
+from cosim.core.component import PythonComponent
+
+
+class Damper(PythonComponent):
+    INPUTS = {"y": 0.0}
+    OUTPUTS = {"u": 0.0}
+    PARAMETERS = {"k": 0.5}
+    float_outputs = frozenset({"u"})
+
+    def step(self, t, h):
+        self.outputs["u"] = -self.p("k") * self.inputs["y"]
+
+
+class StayingDamper(Damper):
+    may_ride = False
+'''
+
+
+def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool]:
+    """(stepping time per step in us, whether the run went whole to one child)."""
+    from cosim.core.system import Connection
+    from cosim.fmi import FMUComponent
+    from cosim.master.execution import Execution
+    from cosim.master.isolation import ProcessComponent
+    from cosim.master.observers import Recorder
+
+    plant = FMUComponent("plant", fmu)
+    comps = {"plant": ProcessComponent(plant) if isolated else plant, "gain": cls("gain")}
+    conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
+    ex = Execution(comps, conns, step=1e-3, stop_time=steps * 1e-3, algorithm="gauss-seidel",
+                   observers=[Recorder(None, [("plant", "x0"), ("gain", "u")])])
+    s = ex.run()
+    if s.error is not None:
+        raise SystemExit(f"run failed: {s.error}")
+    return s.stepping_time_s / steps * 1e6, ex._group is not None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    sys.path.insert(0, str(ROOT))
+    from cosim.run.scenario_runner import machine_description
+    from tests.helpers import c_fmus
+
+    with tempfile.TemporaryDirectory(prefix="user-package-") as tmp:
+        site = Path(tmp) / "site" / "users_damper"
+        site.mkdir(parents=True)
+        (site / "__init__.py").write_text(PACKAGE)
+        sys.path.insert(0, str(site.parent))
+        pkg = importlib.import_module("users_damper")
+        fmu = c_fmus.vanderpol_cs(Path(tmp))
+        load0 = os.getloadavg()[0]
+        runs: dict[str, list[float]] = {"ride": [], "per_step": [], "in_process": []}
+        for _ in range(args.repeat):
+            for name, cls, iso in (("ride", pkg.Damper, True), ("per_step", pkg.StayingDamper, True),
+                                   ("in_process", pkg.Damper, False)):
+                us, whole = per_step_us(fmu, cls, iso, args.steps)
+                assert whole == (name == "ride"), (name, whole)
+                runs[name].append(us)
+        load1 = os.getloadavg()[0]
+    med = {k: statistics.median(v) for k, v in runs.items()}
+    for k, v in med.items():
+        print(f"{k:<11} {v:8.2f} us per step  (runs: {', '.join(f'{x:.2f}' for x in runs[k])})")
+    print(f"per_step / ride {med['per_step'] / med['ride']:.2f} x; ride / in_process "
+          f"{med['ride'] / med['in_process']:.2f} x")
+    print(f"machine: {machine_description()}, load average {load0:.1f} -> {load1:.1f}")
+    print(json.dumps({"machine": machine_description(), "load_average": [load0, load1],
+                      "steps": args.steps, "per_step_us": med, "runs_us": runs}))
+
+
+if __name__ == "__main__":
+    main()
