@@ -1,7 +1,7 @@
 """A user's own controller package in the loop with an isolated C FMU, per communication step.
 
-The package (``users_damper``: a PythonComponent u = -k y, written into a temporary folder that
-only this process's ``sys.path`` names, as a user's script adds its own folder) closes the loop
+The package (``users_damper`` of tests/helpers/user_package.py: a PythonComponent u = -k y,
+written into a temporary folder that only this process's ``sys.path`` names) closes the loop
 on the Van der Pol FMI 2.0 CS FMU compiled from C (tests/helpers/fmu_sources), 1 ms steps:
 
 - ``ride``: the FMU isolated (the default for an FMU given by path), the component riding along
@@ -19,7 +19,6 @@ each repeat; medians.  The last line printed is one JSON object.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import statistics
@@ -28,25 +27,6 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = '''
-from cosim.core.component import PythonComponent
-
-
-class Damper(PythonComponent):
-    INPUTS = {"y": 0.0}
-    OUTPUTS = {"u": 0.0}
-    PARAMETERS = {"k": 0.5}
-    float_outputs = frozenset({"u"})
-
-    def step(self, t, h):
-        self.outputs["u"] = -self.p("k") * self.inputs["y"]
-
-
-class StayingDamper(Damper):
-    may_ride = False
-'''
-
-
 def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool]:
     """(stepping time per step in us, whether the run went whole to one child)."""
     from cosim.core.system import Connection
@@ -74,13 +54,10 @@ def main() -> None:
     sys.path.insert(0, str(ROOT))
     from cosim.run.scenario_runner import machine_description
     from tests.helpers import c_fmus
+    from tests.helpers.user_package import import_package
 
     with tempfile.TemporaryDirectory(prefix="user-package-") as tmp:
-        site = Path(tmp) / "site" / "users_damper"
-        site.mkdir(parents=True)
-        (site / "__init__.py").write_text(PACKAGE)
-        sys.path.insert(0, str(site.parent))
-        pkg = importlib.import_module("users_damper")
+        pkg = import_package(Path(tmp) / "site", "users_damper")
         fmu = c_fmus.vanderpol_cs(Path(tmp))
         load0 = os.getloadavg()[0]
         runs: dict[str, list[float]] = {"ride": [], "per_step": [], "in_process": []}

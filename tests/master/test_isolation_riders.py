@@ -107,31 +107,13 @@ def test_a_component_from_a_users_own_package_rides_along(vanderpol):
     assert gain.outputs["u"] == ref[-1, -1] != 0.0   # the end state came back to the parent
 
 
-USERS_PACKAGE = """
-from cosim.core.component import PythonComponent
-
-
-class Damper(PythonComponent):
-    INPUTS = {"y": 0.0}
-    OUTPUTS = {"u": 0.0}
-    PARAMETERS = {"k": 0.5}
-    float_outputs = frozenset({"u"})
-
-    def step(self, t, h):
-        self.outputs["u"] = -self.p("k") * self.inputs["y"]
-"""
-
-
 def test_a_package_on_a_path_the_parent_added_rides_along(vanderpol, tmp_path, monkeypatch):
     """A controller package in a folder only the parent's sys.path names (as a user's script
     adds its own folder): the child takes the parent's sys.path and imports it."""
-    import importlib
+    from tests.helpers.user_package import import_package
 
-    pkg = tmp_path / "site" / "users_damper"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text(USERS_PACKAGE)
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
-    Damper = importlib.import_module("users_damper").Damper
+    Damper = import_package(tmp_path / "site", "users_damper").Damper
     assert travels("users_damper")
     (iso, ex), (ref, _) = gain_loop(vanderpol, Damper("gain", k=2.0), True), \
         gain_loop(vanderpol, Damper("gain", k=2.0), False)
@@ -143,16 +125,14 @@ def test_a_rider_the_child_cannot_import_stops_the_run_with_the_reason(vanderpol
                                                                        monkeypatch):
     """A package whose import fails in any process but the parent's: the run stops at setup
     with the child's reason in one line, not with a dead process."""
-    import importlib
     import os
 
-    pkg = tmp_path / "site" / "users_picky"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text(
-        f"import os\nif os.getpid() != {os.getpid()}:\n    raise ImportError('only in the parent')\n"
-        + USERS_PACKAGE)
+    from tests.helpers.user_package import import_package
+
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
-    Damper = importlib.import_module("users_picky").Damper
+    Damper = import_package(tmp_path / "site", "users_picky", prelude=(
+        f"import os\nif os.getpid() != {os.getpid()}:\n    raise ImportError('only in the parent')\n"
+    )).Damper
     plant = ProcessComponent(FMUComponent("plant", vanderpol))
     ex = Execution({"plant": plant, "gain": Damper("gain")},
                    [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")],
