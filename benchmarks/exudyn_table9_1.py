@@ -4,10 +4,12 @@
 shape (``cosim.models.turbine.mode_shapes``), blade torsion as a degree of freedom and its first
 frequency in a 14th row (against the clamped blade's; Table 9-1 has none).
 
-Run: ``python benchmarks/exudyn_table9_1.py [--json] [--segments NB NT]`` (default: the converged
-discretisation ``flexible_modes.TABLE_SEGMENTS``; the plant runs with 8 / 4).  ``--json`` prints
-one JSON list of objects with mode, reference_hz (FAST), computed_hz, shape (and key, adams_hz,
-rel_diff); without it a text table.
+Run: ``python benchmarks/exudyn_table9_1.py [--json] [--segments NB NT] [--no-torsion]``
+(default: the plant's own discretisation ``flexible_modes.TABLE_SEGMENTS``, 8 blade / 10 tower RFEM
+segments, the default of ``FlexSettings``; ``--no-torsion``: without the blade torsion hinges, as
+the plant runs by default, and without the 14th row).  ``--json`` prints one JSON list of objects
+with mode, reference_hz (FAST), computed_hz, shape (and key, adams_hz, rel_diff); without it a
+text table.
 """
 from __future__ import annotations
 
@@ -22,8 +24,10 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--json", action="store_true", help="one JSON list on stdout")
     ap.add_argument("--segments", nargs=2, type=int, default=list(TABLE_SEGMENTS),
                     metavar=("NB", "NT"), help="RFEM segments per blade and of the tower")
+    ap.add_argument("--no-torsion", action="store_true",
+                    help="no blade torsion hinges (the plant's default) and no torsion row")
     a = ap.parse_args(argv)
-    rows = table_9_1(*a.segments)
+    rows = table_9_1(*a.segments, torsion=not a.no_torsion)
     if a.json:
         print(json.dumps(rows))
     else:

@@ -8,7 +8,7 @@ Coupling (loosely coupled, zero-order hold over one solver step ``solver_step``)
 solver step (exudyn pre-step user function) the deflected positions and velocities of the 17
 aerodynamic nodes of each blade are computed from exudyn's coordinates by one CasADi
 forward-kinematics call (``flexible_tree.point_kinematics_function``; reading one exudyn sensor of
-the 61-link tree costs about 0.1 ms, 100 of them per step were the bottleneck); the relative wind
+the 73-link tree costs about 0.1 ms, 100 of them per step were the bottleneck); the relative wind
 (power-law shear and potential-flow tower shadow as in ``plant.py``, minus the structural
 velocity) is projected on the coned blade frame of the rotor link; ``bem.element_aero`` (one
 CasADi call for all 51 elements, the tangential velocity passed per element as
@@ -40,7 +40,14 @@ from .bem import OYE_K, element_aero, element_geometry, oye_time_constants, pola
 from .elastic_data import DATA_DIR
 from .exudyn_loads import BladeElementLoads
 from .exudyn_outputs import EXTRA_OUTPUTS, turbine_outputs
-from .flexible_tree import build_tree, point_force_function, point_kinematics_function, rot_x, rot_y
+from .flexible_tree import (
+    PLANT_SEGMENTS,
+    build_tree,
+    point_force_function,
+    point_kinematics_function,
+    rot_x,
+    rot_y,
+)
 from .params import TurbineParams, nrel5mw
 
 B = 3
@@ -49,8 +56,8 @@ __all__ = ["EXTRA_OUTPUTS", "FlexSettings", "FlexibleTurbine", "default_params"]
 
 @dataclass
 class FlexSettings:
-    n_blade: int = 8             # RFEM segments per blade
-    n_tower: int = 4             # RFEM segments of the tower
+    n_blade: int = PLANT_SEGMENTS[0]    # RFEM segments per blade (8)
+    n_tower: int = PLANT_SEGMENTS[1]    # RFEM segments of the tower (10; Table 9-1: flexible_tree)
     solver_step: float = 0.025   # s, exudyn generalized-alpha step (loads held over it)
     spectral_radius: float = 0.8
     newton_tolerance: float = 1e-6   # relative tolerance of exudyn's Newton iteration

@@ -14,12 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .flexible_tree import PLANT_SEGMENTS
 from .mode_shapes import assign, describe, mode_shape, shape_key
 
 TABLE_9_1 = Path(__file__).resolve().parent / "data" / "nrel5mw_table9_1.txt"
-#: the discretisation at which the table is converged (blade / tower RFEM segments; 8 / 4, the
-#: plant's, gives the 2nd tower side-side mode 1 % higher, see docs/howto/exudyn.md)
-TABLE_SEGMENTS = (16, 16)
+#: the discretisation of ``table_9_1`` and ``benchmarks/exudyn_table9_1.py`` (blade / tower RFEM
+#: segments): the plant's own (``flexible_tree.PLANT_SEGMENTS``, ``FlexSettings``' default), so
+#: the table is that of the plant users run
+TABLE_SEGMENTS = PLANT_SEGMENTS
+#: a finer discretisation against which the tests check the plant's (every row within 1.5 %)
+CONVERGED_SEGMENTS = (16, 16)
 
 
 def table_rows() -> list[dict]:
@@ -40,7 +44,8 @@ def published_frequencies(column: int = 1) -> dict:
     return {r["key"]: r[col] for r in table_rows()}
 
 
-def parked_modes(p=None, n_blade=8, n_tower=4, gravity=9.80665, torsion=False):
+def parked_modes(p=None, n_blade=PLANT_SEGMENTS[0], n_tower=PLANT_SEGMENTS[1], gravity=9.80665,
+                 torsion=False):
     """(frequencies (Hz, ascending), shapes (``mode_shape`` dicts), tree) of the parked,
     generator- and pitch-locked turbine."""
     import exudyn as exu
@@ -67,8 +72,8 @@ def parked_modes(p=None, n_blade=8, n_tower=4, gravity=9.80665, torsion=False):
     return f, [mode_shape(tree, free, vecs[:, k], kdiag) for k in range(f.size)], tree
 
 
-def parked_frequencies(p=None, n_blade=8, n_tower=4, gravity=9.80665, n_modes=14,
-                       torsion=False) -> dict:
+def parked_frequencies(p=None, n_blade=PLANT_SEGMENTS[0], n_tower=PLANT_SEGMENTS[1],
+                       gravity=9.80665, n_modes=14, torsion=False) -> dict:
     """Natural frequencies (Hz) of the parked, generator-locked turbine by Table 9-1 key (the
     lowest mode of that shape; NaN when no mode has it), plus 'all' (the lowest n_modes
     frequencies), 'shares' (their energy shares), 'shapes' (their one-line descriptions) and,

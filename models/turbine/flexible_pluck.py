@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .flexible_tree import PLANT_SEGMENTS
+
 #: Hz, lock stiffness of the generator and pitch joints (well above every mode examined)
 LOCK_FREQ = 20.0
 
@@ -113,8 +115,8 @@ def _system(p, n_blade, n_tower, gravity, step, duration, torsion=False):
     return mbs, tree, sensor, ss
 
 
-def pluck_response(name: str, p=None, duration: float = 40.0, step: float = 0.01, n_blade=8,
-                   n_tower=4, gravity=9.80665):
+def pluck_response(name: str, p=None, duration: float = 40.0, step: float = 0.01,
+                   n_blade=PLANT_SEGMENTS[0], n_tower=PLANT_SEGMENTS[1], gravity=9.80665):
     """(t (n,), signal (n,)) of pluck ``name`` (``PLUCKS``, or "torsion": ``TORSION_PLUCK`` on
     the tree with torsion hinges): tip displacement in m (shaft, torsion: rad) relative to the
     gravity equilibrium."""

@@ -42,6 +42,15 @@ DAMPING_FREQ = {"flap": 0.68, "edge": 1.08, "tower": 0.32,
                 # with 8 hinges (no published value is stored here; see flexible_modes)
                 "torsion": 5.7}
 
+#: the plant's RFEM mesh: segments per blade, segments of the tower (``FlexSettings``' default and
+#: the mesh at which ``flexible_modes.table_9_1`` is checked against Jonkman et al. 2009,
+#: NREL/TP-500-38060, Table 9-1).  With 10 tower segments the worst row, the 2nd tower
+#: side-to-side mode, is +4.94 % (blade torsion off) / +4.87 % (on) from the report's 2.9361 Hz
+#: (FAST column); 4 segments gave +5.75 / +5.69 %, 8 gave +5.02 / +4.96 %.  The margin is thin
+#: at any mesh: finer blade meshes settle near +4.7 to +4.8 % (docs/howto/exudyn.md,
+#: "Validation"; benchmarks/records/exudyn_table9_1)
+PLANT_SEGMENTS = (8, 10)
+
 
 @dataclass(frozen=True)
 class Discretisation:
@@ -228,7 +237,8 @@ class TreeModel:
     shaft_rot: np.ndarray
 
 
-def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=8, n_tower=4, jt=None, torsion=False):
+def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=PLANT_SEGMENTS[0],
+              n_tower=PLANT_SEGMENTS[1], jt=None, torsion=False):
     """Kinematic-tree lists for the turbine (see module docstring).  ``jt``: exudyn.JointType;
     ``torsion``: blade torsion joints (groups ``blade{b}_3``)."""
     spec = TreeSpec()
@@ -271,8 +281,9 @@ def tree_spec(p: TurbineParams, ep: ElasticProps, n_blade=8, n_tower=4, jt=None,
                       blade_disc=bd, tower_disc=td, apex=apex, shaft_rot=shaft_rot)
 
 
-def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None, n_blade=8, n_tower=4,
-               gravity=9.80665, torsion=False) -> TreeModel:
+def build_tree(mbs, p: TurbineParams, ep: ElasticProps | None = None,
+               n_blade=PLANT_SEGMENTS[0], n_tower=PLANT_SEGMENTS[1], gravity=9.80665,
+               torsion=False) -> TreeModel:
     """Add the turbine's kinematic tree (node + ObjectKinematicTree) to ``mbs`` (``torsion``:
     blade torsion joints, see ``tree_spec``)."""
     import exudyn as exu

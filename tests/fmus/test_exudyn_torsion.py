@@ -70,7 +70,7 @@ def test_first_torsion_frequency_against_a_fine_torsion_model():
 
 
 def test_table_9_1_frequencies_within_5_percent_with_torsion():
-    f = parked_frequencies(n_blade=16, n_tower=16, torsion=True)
+    f = parked_frequencies(torsion=True)          # the plant's mesh
     for mode, ref in published_frequencies().items():
         assert f[mode] == pytest.approx(ref, rel=0.05), mode
 

@@ -178,8 +178,8 @@ def test_rfem_blade_matches_geometrically_exact_reference():
 
 
 def test_full_system_frequencies_within_5_percent_of_table_9_1():
-    """All 13 rows at the converged discretisation (the plant's 8 / 4 is checked against it in
-    tests/models/test_exudyn_table9_1.py)."""
+    """All 13 rows at the plant's own discretisation (``TABLE_SEGMENTS``, ``FlexSettings``'
+    default; against a finer one in tests/models/test_exudyn_table9_1.py)."""
     f = parked_frequencies(n_blade=TABLE_SEGMENTS[0], n_tower=TABLE_SEGMENTS[1])
     pub = published_frequencies()
     assert len(pub) == 13

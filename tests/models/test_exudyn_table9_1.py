@@ -13,7 +13,14 @@ import pytest
 
 pytest.importorskip("exudyn")
 
-from cosim.models.turbine.flexible_modes import TABLE_SEGMENTS, parked_modes, table_9_1, table_rows  # noqa: E402
+from cosim.models.turbine.exudyn_nrel5mw import FlexSettings  # noqa: E402
+from cosim.models.turbine.flexible_modes import (  # noqa: E402
+    CONVERGED_SEGMENTS,
+    TABLE_SEGMENTS,
+    parked_modes,
+    table_9_1,
+    table_rows,
+)
 from cosim.models.turbine.mode_shapes import node_count, symmetry  # noqa: E402
 from cosim.models.turbine.params import nrel5mw  # noqa: E402
 
@@ -33,8 +40,21 @@ def table():
     return table_9_1(*TABLE_SEGMENTS, torsion=True)
 
 
-def test_every_row_within_5_percent_of_table_9_1(table):
-    rows = [r for r in table if r["key"] != "torsion_1"]
+@pytest.fixture(scope="module")
+def plant_table():
+    """The plant as it runs by default: its mesh, blade torsion off."""
+    return table_9_1(*TABLE_SEGMENTS, torsion=False)
+
+
+def test_table_is_computed_on_the_plant_mesh():
+    s = FlexSettings()
+    assert TABLE_SEGMENTS == (s.n_blade, s.n_tower)
+
+
+@pytest.mark.parametrize("torsion", [False, True], ids=["torsion_off", "torsion_on"])
+def test_every_row_within_5_percent_of_table_9_1(table, plant_table, torsion):
+    """At the plant's own mesh, blade torsion off (the plant's default) and on."""
+    rows = [r for r in (table if torsion else plant_table) if r["key"] != "torsion_1"]
     assert len(rows) == 13
     for r in rows:
         assert r["computed_hz"] == pytest.approx(r["reference_hz"], rel=0.05), r
@@ -58,10 +78,10 @@ def test_first_torsion_row_against_the_clamped_blade(table):
     assert t["computed_hz"] == pytest.approx(t["reference_hz"], rel=0.02)
 
 
-def test_plant_discretisation_within_1_5_percent_of_the_converged_table(table):
-    coarse = {r["key"]: r["computed_hz"] for r in table_9_1(8, 4, torsion=False)}
-    for r in table[:13]:
-        assert coarse[r["key"]] == pytest.approx(r["computed_hz"], rel=0.015), r["key"]
+def test_plant_discretisation_within_1_5_percent_of_the_converged_table(plant_table):
+    fine = {r["key"]: r["computed_hz"] for r in table_9_1(*CONVERGED_SEGMENTS, torsion=False)}
+    for r in plant_table:
+        assert r["computed_hz"] == pytest.approx(fine[r["key"]], rel=0.015), r["key"]
 
 
 def test_symmetry_of_analytic_blade_patterns():
@@ -80,14 +100,15 @@ def test_locked_geared_generator_equals_an_ungeared_one():
     the two trees must agree (without the mass correction the first adds N^2 J_g = 5.0e6 kg m^2
     of nacelle roll inertia and its 2nd tower side-side mode falls by about 5 %)."""
     p = nrel5mw()
-    f_geared, _, _ = parked_modes(p, 8, 4)
-    f_plain, _, _ = parked_modes(dataclasses.replace(p, gear_ratio=1.0), 8, 4)
+    f_geared, _, _ = parked_modes(p)
+    f_plain, _, _ = parked_modes(dataclasses.replace(p, gear_ratio=1.0))
     assert f_geared[:20] == pytest.approx(f_plain[:20], rel=1e-9)
 
 
-def test_benchmark_prints_one_json_list():
+def test_benchmark_prints_one_json_list_of_the_plant(table):
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "exudyn_table9_1.py"),
                           "--json"], capture_output=True, text=True, check=True).stdout
     rows = json.loads(out.strip().splitlines()[-1])
     assert [r["mode"] for r in rows[:13]] == [r["mode"] for r in table_rows()]
     assert all({"mode", "reference_hz", "computed_hz", "shape"} <= set(r) for r in rows)
+    assert [r["computed_hz"] for r in rows] == [r["computed_hz"] for r in table]   # plant mesh
