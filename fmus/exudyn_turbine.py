@@ -21,7 +21,7 @@ def build(force: bool = False) -> Path:
     from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
 
     display = {**DISPLAY_UNITS, **{f"root_edge_moment_{k}": "kN.m" for k in (1, 2, 3)}}
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus"),
+    return build_fmu(SLAVE_SCRIPT, packages=("cosim.core", "cosim.models", "cosim.fmus"),
                      units={**UNITS, **EXTRA_UNITS}, display_units=display, force=force)
 
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cosim.fmus import BUNDLED
+
 SLAVE_SCRIPT = Path(__file__).with_name("helicopter_slave.py")
 #: the pythonfmu twin's physical parameters, in the order of the C glue's parameter vector q
 PARAM_NAMES = ("mass", "oei_power", "drag_area", "download_fraction", "ground_effect")
@@ -21,7 +23,7 @@ def build_python(force: bool = False) -> Path:
     from cosim.fmi.builder import build_fmu
     from cosim.fmus.helicopter_slave import DISPLAY_UNITS, UNITS
 
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus.runtime"), units=UNITS,
+    return build_fmu(SLAVE_SCRIPT, packages=BUNDLED, units=UNITS,
                      display_units=DISPLAY_UNITS, force=force)
 
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cosim.fmus import BUNDLED
+
 SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
 
 
@@ -16,7 +18,7 @@ def build_python(force: bool = False) -> Path:
     from cosim.fmi.builder import build_fmu
     from cosim.fmus.pendulum_slave import DISPLAY_UNITS, UNITS
 
-    return build_fmu(SLAVE_SCRIPT, packages=("cosim.models", "cosim.fmus.runtime"), units=UNITS,
+    return build_fmu(SLAVE_SCRIPT, packages=BUNDLED, units=UNITS,
                      display_units=DISPLAY_UNITS, force=force)
 
 

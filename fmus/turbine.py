@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 from cosim.fmi.builder import build_fmu, cache_dir
+from cosim.fmus import BUNDLED
 
 SLAVE_SCRIPT = Path(__file__).with_name("turbine_slave.py")
 
@@ -41,7 +42,7 @@ def build_python(turbine: str = "nrel5mw", force: bool = False) -> Path:
     """Path of the (cached) pythonfmu plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
     from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
 
-    return build_fmu(slave_script(turbine), packages=("cosim.models", "cosim.fmus.runtime"),
+    return build_fmu(slave_script(turbine), packages=BUNDLED,
                      units=UNITS, display_units=DISPLAY_UNITS, force=force)
 
 

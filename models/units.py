@@ -1,19 +1,10 @@
 """Unit names of the models' variables (FMI/Modelica spelling: ``N.m``, ``m/s2``; ``1`` for a
 dimensionless quantity), shared by the plant FMUs (``cosim.fmus``) and the model-based
-controllers.  The unit arithmetic itself lives in ``cosim.core.units``; this module only names the
-unit of a time derivative, so that a model declares the units of its states once."""
+controllers.  The unit arithmetic, the unit of a time derivative (``rate``) included, lives in
+``cosim.core.units`` (where the FMI layer takes it from too); ``rate`` and ``rates`` are
+re-exported here, so that a model declares the units of its states once."""
 from __future__ import annotations
 
-#: unit -> unit of its time derivative
-_RATES = {"m": "m/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2", "W": "W/s",
-          "N.m": "N.m/s", "N": "N/s", "1": "1/s"}
+from cosim.core.units import rate, rates
 
-
-def rate(unit: str) -> str:
-    """The unit of the time derivative of a quantity in ``unit`` ('' if not listed)."""
-    return _RATES.get(unit, "")
-
-
-def rates(units: dict[str, str], prefix: str = "der_") -> dict[str, str]:
-    """``{prefix + name: rate(unit)}`` for every listed variable with a known rate."""
-    return {prefix + name: rate(u) for name, u in units.items() if rate(u)}
+__all__ = ["rate", "rates"]

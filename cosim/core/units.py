@@ -9,7 +9,9 @@ with ``value_b = factor * value_a + offset``.
 ``CATALOGUE`` names the units the bundled FMUs and controllers declare (FMI/Modelica spelling:
 ``N.m``, ``m/s2``; ``1`` for a dimensionless quantity) and their display units (``deg``, ``rpm``,
 ``kW``); it also resolves a unit name that an FMU uses without defining it.  A unit that is
-neither defined nor catalogued is *unknown*: connections to it are not checked.
+neither defined nor catalogued is *unknown*: connections to it are not checked.  ``rate(unit)``
+names the unit of a time derivative (``rad`` -> ``rad/s``), ``rates(units)`` the derivatives' units
+of a model's states.
 """
 from __future__ import annotations
 
@@ -92,6 +94,21 @@ DISPLAY_UNITS: dict[str, tuple[str, ...]] = {
     "rad": ("deg",), "rad/s": ("rpm", "deg/s"), "m/s": ("km/h",), "W": ("kW", "MW"),
     "N": ("kN",), "N.m": ("kN.m",), "s": ("ms",),
 }
+
+
+#: unit -> unit of its time derivative (the units of a model's state derivatives, declared once)
+RATES: dict[str, str] = {"m": "m/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2",
+                         "W": "W/s", "N.m": "N.m/s", "N": "N/s", "1": "1/s"}
+
+
+def rate(unit: str) -> str:
+    """The unit of the time derivative of a quantity in ``unit`` ('' if not listed)."""
+    return RATES.get(unit, "")
+
+
+def rates(units: Mapping[str, str], prefix: str = "der_") -> dict[str, str]:
+    """``{prefix + name: rate(unit)}`` for every listed variable with a known rate."""
+    return {prefix + name: rate(u) for name, u in units.items() if rate(u)}
 
 
 def conversion(src_name: str, src: BaseUnit, dst_name: str, dst: BaseUnit,

@@ -14,6 +14,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import Callable, Mapping, Sequence
 
+from cosim.core.units import rate
+
 
 def state_name(name: str) -> str:
     """Variable name of a hidden state (``state.azimuth``)."""
@@ -43,8 +45,6 @@ def _local(name: str, vr: int, description: str, unit: str) -> ET.Element:
 def append_states(root: ET.Element, states: Sequence[tuple[str, str]]) -> None:
     """Append the state and derivative locals of ``states`` ((name, unit), unit '' for none) to
     a parsed model description (in place); value references continue after the last one."""
-    from cosim.models.units import rate
-
     _append(root, [entry for name, unit in states for entry in (
         (state_name(name), f"hidden state {name}", unit),
         (derivative_name(name), f"time derivative of {name}", rate(unit) if unit else ""))])
@@ -53,8 +53,6 @@ def append_states(root: ET.Element, states: Sequence[tuple[str, str]]) -> None:
 def append_derivatives(root: ET.Element, states: Sequence[str]) -> None:
     """Append a local ``der(<state>)`` for each of the description's variables ``states`` (in
     place, units from the states'): the derivatives of states the twin shows without one."""
-    from cosim.models.units import rate
-
     units = {sv.get("name"): sv.find("Real").get("unit", "") for sv in root.iter("ScalarVariable")
              if sv.find("Real") is not None}
     _append(root, [(f"der({name})", f"time derivative of {name}", rate(units[name]))
