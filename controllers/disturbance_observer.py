@@ -28,6 +28,7 @@ from scipy.linalg import null_space, solve_discrete_are
 
 from cosim.core.settings import setting
 from cosim.models.arrays import vector
+from cosim.models.units import rates
 
 
 def disturbance_matrix(state_names, control_names, B, disturbance_states,
@@ -136,8 +137,6 @@ def target_map(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np
 def estimate_units(state_names, disturbance_states, measured_states, units) -> dict[str, str]:
     """Units of ``d_hat[j]`` (the rate of a state's unit, or a control's unit) and of
     ``x_hat[i]`` (each unmeasured state's) from the model's units (may be partial)."""
-    from cosim.models.units import rates
-
     out = {}
     for j, s in enumerate(disturbance_states):
         u = rates({s: units[s]}).get(f"der_{s}") if s in state_names and s in units \
@@ -185,7 +184,7 @@ class DisturbanceObserver:
         self.z = np.zeros(self.nx + self.nd)
 
     def discretize(self, dt: float) -> None:
-        from cosim.controllers.linear_design import zoh_discretize
+        from cosim.controllers.linear_design import zoh_discretize  # lazy: pulls casadi
 
         d, nx, nd = self.design, self.nx, self.nd
         Ad, G = zoh_discretize(d.A, np.hstack([d.B, d.Bd, d.f0[:, None]]), float(dt))
@@ -290,7 +289,7 @@ def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str,
     ValueError (one line) for bad settings or an undetectable disturbance model."""
     import casadi as ca
 
-    from cosim.controllers.linear_design import linearization
+    from cosim.controllers.linear_design import linearization  # lazy: pulls casadi
 
     A, B = linearization(model, x_ref, u_ref, w_ref)
     f0 = np.array(ca.DM(model.f(x_ref, u_ref, w_ref))).reshape(-1)

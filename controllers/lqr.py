@@ -18,8 +18,12 @@ from cosim.controllers.disturbance_observer import ObserverSettings, observer_fo
 from cosim.controllers.linear_design import linearization, zoh_discretize  # noqa: F401  (re-exported)
 from cosim.controllers.model_keys import ModelKeys
 from cosim.core.component import PythonComponent
+from cosim.core.errors import InputError
+from cosim.core.registry import UnknownNameError
 from cosim.core.settings import setting
+from cosim.models import reduced_model
 from cosim.models.arrays import vector, weight_matrix
+from cosim.models.reduced import ReducedModel
 
 
 def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
@@ -231,11 +235,6 @@ def load_model(model, model_parameters, where: str):
     ``"path/to/file.py:function"``) built with ``model_parameters``, or ``model`` itself when it
     is one (from Python).  An unknown name is the registry's UnknownNameError; bad parameters a
     ValueError (an InputError from the model's builder stays one) naming ``where``."""
-    from cosim.core.errors import InputError
-    from cosim.core.registry import UnknownNameError
-    from cosim.models import reduced_model
-    from cosim.models.reduced import ReducedModel
-
     if isinstance(model, ReducedModel):
         return model
     try:

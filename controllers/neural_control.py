@@ -83,6 +83,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from cosim.controllers.defect_network import DefectNetwork, _indices
+from cosim.controllers.defect_update import output_layer_update
 from cosim.controllers.lqr import load_model
 from cosim.controllers.model_keys import ModelKeys
 from cosim.controllers.neural_defect import defect_trainer  # noqa: F401 (re-exported)
@@ -266,8 +268,6 @@ class NeuralController(ReplayTraining, PythonComponent):
             x, u, w = ca.SX.sym("x", m.nx), ca.SX.sym("u", m.nu), ca.SX.sym("w", m.nw)
             self.p_m = np.zeros(0)
             return ca.Function("f", [x, u, w, ca.SX.sym("p_m", 0)], [m.f(x, u, w)]), None
-        from cosim.controllers.defect_network import DefectNetwork, _indices
-        from cosim.controllers.defect_update import output_layer_update
 
         states = p("defect_states")
         if states is None:

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cosim.core.errors import SimulationError
 from cosim.core.settings import parse, setting
+from cosim.core.toml_writer import dumps
 
 #: figures that measure the machine, not the experiment: not paired
 WALL_CLOCK = {"wall_time_s", "setup_time_s", "real_time_factor", "update_time_median_ms",
@@ -65,9 +67,7 @@ def paired(main: dict[str, Any], twin: dict[str, Any], label: str) -> dict[str, 
 def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     """``cosim.procedures`` entry point: the main run and its twin, metrics side by side.
     A failed main run or twin raises cosim.core.errors.SimulationError (the rows are kept)."""
-    from cosim.core.errors import SimulationError
-    from cosim.core.toml_writer import dumps
-    from cosim.run.scenario_runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario  # lazy: pulls pyarrow, numpy
 
     s = parse(TwinSettings, scenario.get("procedure", {}).get("settings", {}),
               "procedure.settings")

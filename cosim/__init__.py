@@ -48,7 +48,7 @@ def run(scenario: str | PathLike[str] | Mapping[str, Any], out: str | PathLike[s
     A bad scenario raises ``cosim.core.errors.InputError``; a failed simulation is a result with
     ``error`` set.
     """
-    from cosim.run.scenario_runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario  # lazy: `import cosim` stays light
 
     source = dict(scenario) if isinstance(scenario, Mapping) else _path(scenario)
     return run_scenario(source, _maybe_path(out), dict(set or {}), plots=plots,
@@ -69,7 +69,7 @@ def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,
     """
     import json
 
-    from cosim.sweep.parameter_sweep import run_sweep
+    from cosim.sweep.parameter_sweep import run_sweep  # lazy: `import cosim` stays light
 
     overrides = [f"{k}={json.dumps(v)}" for k, v in dict(set or {}).items()]
     return run_sweep(_path(scenario), _maybe_path(out), overrides, scheduler=scheduler,
@@ -79,7 +79,7 @@ def sweep(scenario: str | PathLike[str], out: str | PathLike[str] | None = None,
 def load(directory: str | PathLike[str]) -> RunResult | SweepSummary:
     """A results directory read back: a run's as a ``RunResult``, a sweep's as a
     ``SweepSummary`` (``cosim.report.results_loader.load``); ``cosim.load(d).to_pandas()``."""
-    from cosim.report.results_loader import load as _load
+    from cosim.report.results_loader import load as _load  # lazy: `import cosim` stays light
 
     return _load(_path(directory))
 
@@ -88,7 +88,7 @@ def report(directory: str | PathLike[str], out: str | PathLike[str] | None = Non
     """Write the self-contained HTML page of a run's or a sweep's results directory
     (``cosim.report.html_report.write_report``: metrics, scenario, interactive plots; nothing fetched from a
     network); returns its path, ``directory/report.html`` unless ``out`` is given."""
-    from cosim.report.html_report import write_report
+    from cosim.report.html_report import write_report  # lazy: `import cosim` stays light
 
     return write_report(_path(directory), _maybe_path(out))
 
@@ -97,7 +97,7 @@ def regress(suite: str | PathLike[str], out: str | PathLike[str] | None = None,
             **options: Any) -> SuiteResult:
     """Run a regression suite (``cosim.regress.run_suite``; options: update, junit, only, jobs,
     plots); returns its ``SuiteResult``."""
-    from cosim.regress import run_suite
+    from cosim.regress import run_suite  # lazy: `import cosim` stays light
 
     return run_suite(_path(suite), _maybe_path(out), **options)
 

@@ -12,6 +12,8 @@ import logging
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from cosim.core.errors import InputError
+
 #: the C sources shipped with the bundled plants
 C_DIR = Path(__file__).with_name("c")
 #: the generic FMI 2.0 Co-Simulation shell (every compiled plant)
@@ -40,8 +42,7 @@ def build_kind(kind: str, build_compiled: Callable[[], Path], build_twin: Callab
     """The FMU of plant ``name`` of ``kind`` and FMI version ``fmi`` (see the module docstring);
     InputError for another kind or version or for an FMI 3.0 "python" FMU, RuntimeError for "c"
     (or FMI 3.0) without a C compiler."""
-    from cosim.core.errors import InputError
-    from cosim.fmi.cbuild import compiler
+    from cosim.fmi.cbuild import compiler  # lazy: pulls fmpy, numpy
 
     if kind not in KINDS:
         raise InputError(f"FMU kind must be one of {', '.join(KINDS)}, got {kind!r}")
@@ -67,7 +68,7 @@ def rk4_defines(refs: Mapping[str, int], *, states: Sequence[str], initial: Sequ
                 internal_step: str = "internal_step") -> str:
     """The ``RK4_*`` lines of plant_table.h for ``fmus/c/rk4_plant.c`` (value references of the
     named variables; KeyError names a variable the twin does not have)."""
-    from cosim.fmi.cbuild import c_array
+    from cosim.fmi.cbuild import c_array  # lazy: pulls fmpy, numpy
 
     lines = [f"#define RK4_NX {len(states)}\n#define RK4_NU {len(inputs)}\n"
              f"#define RK4_NP {len(parameters)}\n"

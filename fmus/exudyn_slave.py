@@ -25,6 +25,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 import cosim.fmus.turbine_slave as rigid
+from cosim.models.turbine.exudyn_nrel5mw import EXTRA_OUTPUTS, FlexibleTurbine, FlexSettings
 
 
 class TurbineExudyn(rigid.Turbine):
@@ -37,7 +38,6 @@ class TurbineExudyn(rigid.Turbine):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        from cosim.models.turbine.exudyn_nrel5mw import EXTRA_OUTPUTS
 
         self.settle_time = 8.0
         self.register_variable(Real("settle_time", causality=Fmi2Causality.parameter,
@@ -61,14 +61,10 @@ class TurbineExudyn(rigid.Turbine):
                 "tower_shadow": float(self.tower_shadow), "air_density": float(self.air_density)}
 
     def _settings(self):
-        from cosim.models.turbine.exudyn_nrel5mw import FlexSettings
-
         return FlexSettings(solver_step=float(self.internal_step),
                             blade_torsion=bool(float(self.blade_torsion)))
 
     def _initialise(self):
-        from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine
-
         if self._model is None:
             self._model = FlexibleTurbine(self._p, self._settings())
         self._model.wind_field = self._rotor_wind()   # full field (wind_field_file) or None
@@ -128,7 +124,6 @@ class TurbineExudyn(rigid.Turbine):
         self._held = held
         if model is not None:
             if self._model is None:
-                from cosim.models.turbine.exudyn_nrel5mw import FlexibleTurbine
                 self._model = FlexibleTurbine(self._p,
                                               self._settings())
             self._model.set_state(model)

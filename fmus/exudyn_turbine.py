@@ -18,7 +18,7 @@ EXTRA_UNITS = {**{f"tip_edge_disp_{k}": "m" for k in (1, 2, 3)},
 
 def build(force: bool = False) -> Path:
     """Path of the (cached) exudyn NREL 5-MW plant FMU."""
-    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
+    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS  # lazy: pulls casadi
 
     display = {**DISPLAY_UNITS, **{f"root_edge_moment_{k}": "kN.m" for k in (1, 2, 3)}}
     return build_fmu(SLAVE_SCRIPT, packages=("cosim.core", "cosim.models", "cosim.fmus"),
@@ -38,7 +38,7 @@ def steady_run(build_fn, wind: float, t_end: float = 10.0, extra=(), step: float
     import numpy as np
     from fmpy import simulate_fmu
 
-    from cosim.models.turbine.operating import operating_point
+    from cosim.models.turbine.operating import operating_point  # lazy: pulls casadi, scipy
 
     op = operating_point("nrel5mw", wind)
     start = {"rotor_speed_0": op["rotor_speed"], "pitch_0": op["pitch"],

@@ -60,7 +60,7 @@ def wrap_exudyn(module_path, out_fmu, data=(), model_identifier: str | None = No
     extra files or folders bundled in the FMU's resources.  Returns the FMU path."""
     from pythonfmu.builder import FmuBuilder
 
-    import cosim.fmi.builder  # noqa: F401  (imports pythonfmu before any FMU is loaded)
+    import cosim.fmi.builder  # noqa: F401  # lazy: pulls pythonfmu, fmpy; imports pythonfmu before any FMU loads
 
     module_path, out_fmu = Path(module_path).resolve(), Path(out_fmu).resolve()
     if not module_path.is_file():
@@ -102,7 +102,7 @@ def wrap_exudyn(module_path, out_fmu, data=(), model_identifier: str | None = No
         built = sorted((tmp / "out").glob("*.fmu"))
         if len(built) != 1:
             raise RuntimeError(f"building the FMU of {module_path.name} produced no file")
-        from cosim.fmi.model_structure import declare_initial_unknowns
+        from cosim.fmi.model_structure import declare_initial_unknowns  # lazy: pulls fmpy, numpy
 
         declare_initial_unknowns(built[0])       # pythonfmu 0.7 leaves them out
         shutil.move(str(built[0]), out_fmu)

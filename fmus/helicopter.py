@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.fmus import BUNDLED
+from cosim.fmus.compiled import C_DIR, build_kind, shell
 
 SLAVE_SCRIPT = Path(__file__).with_name("helicopter_slave.py")
 #: the pythonfmu twin's physical parameters, in the order of the C glue's parameter vector q
@@ -20,8 +21,8 @@ PARAM_NAMES = ("mass", "oei_power", "drag_area", "download_fraction", "ground_ef
 
 def build_python(force: bool = False) -> Path:
     """Path of the (cached) pythonfmu helicopter FMU, from ``fmus/helicopter_slave.py`` + ``models``."""
-    from cosim.fmi.builder import build_fmu
-    from cosim.fmus.helicopter_slave import DISPLAY_UNITS, UNITS
+    from cosim.fmi.builder import build_fmu  # lazy: pulls pythonfmu, fmpy
+    from cosim.fmus.helicopter_slave import DISPLAY_UNITS, UNITS  # lazy: pulls casadi, pythonfmu
 
     return build_fmu(SLAVE_SCRIPT, packages=BUNDLED, units=UNITS,
                      display_units=DISPLAY_UNITS, force=force)
@@ -35,9 +36,9 @@ def casadi_functions() -> list:
     xp'[12])`` (the twin's ``OUTPUT_NAMES``, ``DERIVATIVE_NAMES`` and the plant state rate)."""
     import casadi as ca
 
-    from cosim.fmus.helicopter_slave import OUTPUT_NAMES, plant_params
-    from cosim.models.integrators import rk4_function
-    from cosim.models.rotorcraft import plant as rp
+    from cosim.fmus.helicopter_slave import OUTPUT_NAMES, plant_params  # lazy: pulls casadi, pythonfmu
+    from cosim.models.integrators import rk4_function  # lazy: pulls casadi, numpy
+    from cosim.models.rotorcraft import plant as rp  # lazy: pulls casadi, numpy
 
     q = ca.SX.sym("q", len(PARAM_NAMES))
     pp = plant_params({name: q[i] for i, name in enumerate(PARAM_NAMES)})
@@ -58,9 +59,9 @@ def casadi_functions() -> list:
 
 def _defines(refs) -> str:
     """The ``HC_*`` lines of plant_table.h (value references of ``fmus/c/helicopter_plant.c``)."""
-    from cosim.fmi.cbuild import c_array
-    from cosim.fmus.helicopter_slave import DERIVATIVE_NAMES, OUTPUT_NAMES
-    from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
+    from cosim.fmi.cbuild import c_array  # lazy: pulls fmpy, numpy
+    from cosim.fmus.helicopter_slave import DERIVATIVE_NAMES, OUTPUT_NAMES  # lazy: pulls casadi, pythonfmu
+    from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES  # lazy: pulls casadi, numpy
 
     lines = [f"#define HC_NX {len(PLANT_STATE_NAMES)}\n#define HC_NQ {len(PARAM_NAMES)}\n"
              f"#define HC_NO {len(OUTPUT_NAMES)}\n#define HC_ND {len(DERIVATIVE_NAMES)}\n"]
@@ -77,8 +78,8 @@ def state_derivatives() -> dict[str, str]:
     """Each plant state -> its derivative variable: the twin's ``der_<s>`` of the reduced
     model's states, the compiled FMU's local ``der(<s>)`` for the others (flapping, inflow,
     engines, governor integrator; ``cosim.fmi.cbuild_states.append_derivatives``)."""
-    from cosim.fmus.helicopter_slave import DERIVATIVE_NAMES
-    from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
+    from cosim.fmus.helicopter_slave import DERIVATIVE_NAMES  # lazy: pulls casadi, pythonfmu
+    from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES  # lazy: pulls casadi, numpy
 
     shown = set(DERIVATIVE_NAMES)
     return {s: f"der_{s}" if f"der_{s}" in shown else f"der({s})" for s in PLANT_STATE_NAMES}
@@ -88,9 +89,8 @@ def build_compiled(force: bool = False, fmi: int = 2) -> Path:
     """Path of the (cached) compiled helicopter FMU (FMI ``fmi`` = 2 or 3 Co-Simulation and Model Exchange,
     C, ``cosim.fmi.cbuild``).  Besides the twin's variables it has the locals ``der(a1)``,
     ``der(lambda_i)``, ``der(P_1)``, ``der(P_2)``, ``der(I_gov)`` (``state_derivatives``)."""
-    from cosim.fmi.cbuild import CPlant, build_c_fmu
-    from cosim.fmi.cbuild_states import append_derivatives
-    from cosim.fmus.compiled import C_DIR, shell
+    from cosim.fmi.cbuild import CPlant, build_c_fmu  # lazy: pulls fmpy, numpy
+    from cosim.fmi.cbuild_states import append_derivatives  # lazy: pulls fmpy, numpy
 
     rates = state_derivatives()
     hidden = [s for s, der in rates.items() if der.startswith("der(")]
@@ -104,7 +104,5 @@ def build_compiled(force: bool = False, fmi: int = 2) -> Path:
 def build(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """Path of the helicopter FMU of ``kind``: "default" (what scenarios use: compiled, or
     pythonfmu without a C compiler), "c" or "python"; ``fmi=3``: the compiled FMI 3.0 FMU."""
-    from cosim.fmus.compiled import build_kind
-
     return build_kind(kind, lambda: build_compiled(force, fmi), lambda: build_python(force),
                       "helicopter", fmi)

@@ -27,9 +27,12 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from cosim.fmus.runtime import StartOutputs
+from cosim.models.integrators import rk4_function
+from cosim.models.rotorcraft import plant as rp
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES as REDUCED_NAMES
 from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
-from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES
+from cosim.models.rotorcraft.longitudinal import RotorcraftParams
+from cosim.models.rotorcraft.plant import PLANT_STATE_NAMES, PlantParams, hover_trim
 from cosim.models.units import rates
 
 OUTPUT_NAMES = ("P_e", "P_req", "T", "v_i", "k_G")
@@ -56,9 +59,6 @@ DISPLAY_UNITS = {**{n: "deg" for n in ("collective", "cyclic", "trim_collective"
 
 def plant_params(values: dict):
     """PlantParams from the FMU's fixed parameters."""
-    from cosim.models.rotorcraft.longitudinal import RotorcraftParams
-    from cosim.models.rotorcraft.plant import PlantParams
-
     base = RotorcraftParams(mass=values["mass"], oei_power=values["oei_power"])
     return PlantParams(base=base, drag_area=values["drag_area"],
                        download_fraction=values["download_fraction"],
@@ -70,9 +70,6 @@ def make_stepper(n: int, pp):
     der_reduced[8]): n RK4 sub-steps of h / n with u and failed held
     (``cosim.models.integrators.rk4_function``)."""
     import casadi as ca
-
-    from cosim.models.integrators import rk4_function
-    from cosim.models.rotorcraft import plant as rp
 
     nx = len(PLANT_STATE_NAMES)
     x = ca.SX.sym("x", nx)
@@ -130,8 +127,6 @@ class Helicopter(StartOutputs, Fmi2Slave):
 
     def _trim(self):
         """Hover trim for the current parameters: states, controls and outputs."""
-        from cosim.models.rotorcraft.plant import hover_trim
-
         self._pp = plant_params({k: float(getattr(self, k)) for k in FIXED})
         xp, u, info = hover_trim(float(self.hover_height), self._pp)
         for name, value in zip(PLANT_STATE_NAMES, xp):

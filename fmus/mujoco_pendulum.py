@@ -5,12 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.fmus.mujoco_wrap import wrap_mujoco
+from cosim.models import __path__ as models_path
 
 
 def model_path() -> Path:
     """The MJCF file (Bogdanov 2004 parameters, see the comment at its top)."""
-    from cosim.models import __path__ as models_path
-
     return Path(models_path[0]) / "data" / "pendulum_mujoco.xml"
 
 

@@ -70,8 +70,8 @@ def stage_model(model_xml: Path, dest: Path, joint_forces: Iterable[str] = ()
     """Copy the model and the files it reads into ``dest``, write the manifest, check that the
     copy loads and give the variables' units and display units (``mujoco_units``) and the
     inputs' limits (``control_limits``)."""
-    from cosim.fmus.mujoco_slave import MANIFEST, layout
-    from cosim.fmus.mujoco_units import variable_units
+    from cosim.fmus.mujoco_slave import MANIFEST, layout  # lazy: pulls mujoco, pythonfmu
+    from cosim.fmus.mujoco_units import variable_units  # lazy: pulls mujoco, pythonfmu
 
     model = _load(model_xml)
     root = model_xml.parent.resolve()
@@ -112,8 +112,8 @@ def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
     force: rebuild even if a cached FMU exists.
     Raises InputError (one line) for a missing, invalid or input-less model or an unknown name.
     """
-    from cosim.fmi.builder import build_fmu
-    from cosim.fmus.mujoco_slave import MODEL_FOLDER
+    from cosim.fmi.builder import build_fmu  # lazy: pulls pythonfmu, fmpy
+    from cosim.fmus.mujoco_slave import MODEL_FOLDER  # lazy: pulls mujoco, pythonfmu
 
     model_xml = Path(model_xml)
     if not model_xml.is_file():
@@ -135,7 +135,7 @@ def wrap_mujoco(model_xml: str | Path, out: str | Path | None = None, *,
 
 
 def _joint_layout(model_xml: Path):
-    from cosim.fmus.mujoco_slave import layout
+    from cosim.fmus.mujoco_slave import layout  # lazy: pulls mujoco, pythonfmu
 
     return layout(_load(model_xml))["joints"]
 

@@ -9,14 +9,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.fmus import BUNDLED
+from cosim.fmus.compiled import C_DIR, build_kind, rk4_defines, shell
 
 SLAVE_SCRIPT = Path(__file__).with_name("pendulum_slave.py")
 
 
 def build_python(force: bool = False) -> Path:
     """Path of the (cached) pythonfmu pendulum FMU, from ``fmus/pendulum_slave.py`` + ``models``."""
-    from cosim.fmi.builder import build_fmu
-    from cosim.fmus.pendulum_slave import DISPLAY_UNITS, UNITS
+    from cosim.fmi.builder import build_fmu  # lazy: pulls pythonfmu, fmpy
+    from cosim.fmus.pendulum_slave import DISPLAY_UNITS, UNITS  # lazy: pulls casadi, pythonfmu
 
     return build_fmu(SLAVE_SCRIPT, packages=BUNDLED, units=UNITS,
                      display_units=DISPLAY_UNITS, force=force)
@@ -27,9 +28,9 @@ def casadi_functions() -> list:
     the twin's ``rk4_function`` sub-step) and ``plant_f(x, u, p)`` (the dynamics)."""
     import casadi as ca
 
-    from cosim.fmus.pendulum_slave import PARAM_NAMES
-    from cosim.models.integrators import rk4_function
-    from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics
+    from cosim.fmus.pendulum_slave import PARAM_NAMES  # lazy: pulls casadi, pythonfmu
+    from cosim.models.integrators import rk4_function  # lazy: pulls casadi, numpy
+    from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics  # lazy: pulls casadi, numpy
 
     x = ca.SX.sym("x", len(STATE_NAMES))
     u = ca.SX.sym("u", 1)
@@ -42,10 +43,13 @@ def casadi_functions() -> list:
 def build_compiled(force: bool = False, fmi: int = 2) -> Path:
     """Path of the (cached) compiled pendulum FMU (FMI ``fmi`` = 2 or 3 Co-Simulation and Model
     Exchange, C, ``cosim.fmi.cbuild``)."""
-    from cosim.fmi.cbuild import CPlant, build_c_fmu
-    from cosim.fmus.compiled import C_DIR, rk4_defines, shell
-    from cosim.fmus.pendulum_slave import DERIVATIVE_NAMES, INITIAL_NAMES, PARAM_NAMES
-    from cosim.models.pendulum import CONTROL_NAMES, STATE_NAMES
+    from cosim.fmi.cbuild import CPlant, build_c_fmu  # lazy: pulls fmpy, numpy
+    from cosim.fmus.pendulum_slave import (  # lazy: pulls casadi, pythonfmu
+        DERIVATIVE_NAMES,
+        INITIAL_NAMES,
+        PARAM_NAMES,
+    )
+    from cosim.models.pendulum import CONTROL_NAMES, STATE_NAMES  # lazy: pulls casadi, numpy
 
     def defines(refs):
         return rk4_defines(refs, states=STATE_NAMES, initial=INITIAL_NAMES,
@@ -61,7 +65,5 @@ def build_compiled(force: bool = False, fmi: int = 2) -> Path:
 def build(force: bool = False, kind: str = "default", fmi: int = 2) -> Path:
     """Path of the pendulum FMU of ``kind``: "default" (what scenarios use: compiled, or pythonfmu
     without a C compiler), "c" or "python"; ``fmi=3``: the compiled FMI 3.0 FMU."""
-    from cosim.fmus.compiled import build_kind
-
     return build_kind(kind, lambda: build_compiled(force, fmi), lambda: build_python(force),
                       "pendulum", fmi)

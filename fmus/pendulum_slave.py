@@ -28,7 +28,8 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from cosim.fmus.runtime import StartOutputs
-from cosim.models.pendulum import STATE_NAMES, PendulumParams
+from cosim.models.integrators import rk4_function
+from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics
 from cosim.models.pendulum import UNITS as MODEL_UNITS
 from cosim.models.units import rates
 
@@ -51,9 +52,6 @@ def make_stepper(n: int):
     """CasADi Function (x[6], u[1], p[n_par], h) -> [x_end; xdot_end] (12): n RK4 sub-steps of
     h / n with u held (``cosim.models.integrators.rk4_function``), then f(x_end, u)."""
     import casadi as ca
-
-    from cosim.models.integrators import rk4_function
-    from cosim.models.pendulum import dynamics
 
     x = ca.SX.sym("x", len(STATE_NAMES))
     u = ca.SX.sym("u", 1)

@@ -13,14 +13,23 @@ import re
 from pathlib import Path
 
 from cosim.fmi.builder import build_fmu, cache_dir
+from cosim.fmi.cbuild import CPlant, build_c_fmu, c_array
+from cosim.fmi.cbuild_states import (
+    derivative_name,
+    first_derivative_vr,
+    state_map,
+    state_name,
+    state_variables,
+)
 from cosim.fmus import BUNDLED
+from cosim.fmus.compiled import C_DIR, build_kind, shell
 
 SLAVE_SCRIPT = Path(__file__).with_name("turbine_slave.py")
 
 
 def slave_script(turbine: str) -> Path:
     """Path of the per-turbine copy of the slave script (written when its content changes)."""
-    from cosim.models.turbine.params import TURBINES
+    from cosim.models.turbine.params import TURBINES  # lazy: pulls casadi
 
     if turbine not in TURBINES:
         raise ValueError(f"unknown turbine '{turbine}'; known: {', '.join(TURBINES)}")
@@ -40,7 +49,7 @@ def slave_script(turbine: str) -> Path:
 
 def build_python(turbine: str = "nrel5mw", force: bool = False) -> Path:
     """Path of the (cached) pythonfmu plant FMU of ``turbine`` ('nrel5mw' or 'windpact15')."""
-    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS
+    from cosim.fmus.turbine_slave import DISPLAY_UNITS, UNITS  # lazy: pulls casadi
 
     return build_fmu(slave_script(turbine), packages=BUNDLED,
                      units=UNITS, display_units=DISPLAY_UNITS, force=force)
@@ -52,7 +61,7 @@ def casadi_functions(turbine: str) -> list:
     point's quasi-steady velocities and the loads of the statics)."""
     import casadi as ca
 
-    from cosim.fmus.turbine_slave import _model
+    from cosim.fmus.turbine_slave import _model  # lazy: pulls casadi
 
     m = _model(turbine)
     x = m.rhs.sx_in()
@@ -70,12 +79,10 @@ def _defines(turbine: str, refs) -> str:
 
     import numpy as np
 
-    from cosim.fmi.cbuild import c_array
-    from cosim.fmi.cbuild_states import derivative_name, first_derivative_vr, state_name
-    from cosim.models.turbine.bem import OYE_K
-    from cosim.models.turbine.params import turbine_params
-    from cosim.models.turbine.plant import INPUT_NAMES, NS, OUTPUT_NAMES, PARAM_NAMES
-    from cosim.models.turbine.structure import modal_props
+    from cosim.models.turbine.bem import OYE_K  # lazy: pulls casadi
+    from cosim.models.turbine.params import turbine_params  # lazy: pulls casadi
+    from cosim.models.turbine.plant import INPUT_NAMES, NS, OUTPUT_NAMES, PARAM_NAMES  # lazy: pulls casadi
+    from cosim.models.turbine.structure import modal_props  # lazy: pulls casadi
 
     p = turbine_params(turbine)
     mp = modal_props(p)
@@ -102,9 +109,9 @@ def _defines(turbine: str, refs) -> str:
 def hidden_states(turbine: str) -> list[tuple[str, str]]:
     """(name, unit) of every integrator state of ``turbine``'s plant (``STATE_NAMES``, then the
     Øye inflow blocks y_n, u_n, y_t, u_t per element, m/s): the Model Exchange states."""
-    from cosim.fmus.turbine_slave import UNITS
-    from cosim.models.turbine.params import turbine_params
-    from cosim.models.turbine.plant import STATE_NAMES
+    from cosim.fmus.turbine_slave import UNITS  # lazy: pulls casadi
+    from cosim.models.turbine.params import turbine_params  # lazy: pulls casadi
+    from cosim.models.turbine.plant import STATE_NAMES  # lazy: pulls casadi
 
     units = {**UNITS, **{f"flap_{k}": "m" for k in (1, 2, 3)},
              **{f"flap_rate_{k}": "m/s" for k in (1, 2, 3)}}
@@ -119,10 +126,6 @@ def build_compiled(turbine: str = "nrel5mw", force: bool = False, fmi: int = 2) 
     ``cosim.fmi.cbuild``; hub-point wind only: a ``wind_field_file`` needs ``build_python``).
     Besides the twin's variables it has each hidden state and its derivative as locals
     (``cosim.fmi.cbuild_states``, after the twin's value references)."""
-    from cosim.fmi.cbuild import CPlant, build_c_fmu
-    from cosim.fmi.cbuild_states import state_map, state_variables
-    from cosim.fmus.compiled import C_DIR, shell
-
     states = hidden_states(turbine)
     plant = CPlant(f"turbine_{turbine}", build_python(turbine),
                    (*shell(fmi), C_DIR / "turbine_plant.c"), lambda: casadi_functions(turbine),
@@ -136,8 +139,6 @@ def build(turbine: str = "nrel5mw", force: bool = False, kind: str = "default",
           fmi: int = 2) -> Path:
     """Path of the plant FMU of ``turbine`` of ``kind`` ("default": compiled, or pythonfmu
     without a C compiler; "c"; "python"); ``fmi=3``: the compiled FMI 3.0 FMU."""
-    from cosim.fmus.compiled import build_kind
-
     return build_kind(kind, lambda: build_compiled(turbine, force, fmi),
                       lambda: build_python(turbine, force), turbine, fmi)
 

@@ -63,8 +63,11 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from cosim.fmus.runtime import StartOutputs
+from cosim.models.turbine.params import turbine_params
+from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES, PlantModel
 from cosim.models.turbine.reduced import STATE_NAMES as REDUCED_STATE_NAMES
 from cosim.models.turbine.reduced import UNITS as REDUCED_UNITS
+from cosim.models.turbine.rotor_sampling import RotorWind
 from cosim.models.units import rates
 
 TURBINE = "nrel5mw"
@@ -91,9 +94,6 @@ DISPLAY_UNITS = {**{n: "rpm" for n in ("rotor_speed", "gen_speed", "rotor_speed_
 def _model(name):
     """The plant's equations of turbine ``name`` (cosim.models.turbine.plant), rhs expanded to
     SX; its RK4 steppers come from cosim.models.integrators."""
-    from cosim.models.turbine.params import turbine_params
-    from cosim.models.turbine.plant import PlantModel
-
     m = PlantModel(turbine_params(name))
     m.rhs = m.rhs.expand()
     fns = m.field_functions()
@@ -109,8 +109,6 @@ class Turbine(StartOutputs, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        from cosim.models.turbine.params import turbine_params
-        from cosim.models.turbine.plant import INPUT_NAMES, OUTPUT_NAMES
 
         p = turbine_params(TURBINE)
         self._p = p
@@ -184,8 +182,6 @@ class Turbine(StartOutputs, Fmi2Slave):
         if not path:
             return None
         if self._field is None or self._field[0] != path:
-            from cosim.models.turbine.rotor_sampling import RotorWind
-
             self._field = (path, RotorWind.from_file(path, self._p))
         return self._field[1]
 

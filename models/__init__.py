@@ -4,6 +4,9 @@ the entry-point group ``cosim.reduced_models`` (so a user's package adds models 
 user's file without a package, ``"path/to/file.py:function"`` (``cosim.models.user_model``)."""
 from __future__ import annotations
 
+from cosim.core.registry import lookup
+from cosim.models.user_model import file_model, is_file_model
+
 
 def reduced_model(name: str, **params):
     """The reduced model registered as ``name``, built with ``params``; for a name
@@ -11,9 +14,6 @@ def reduced_model(name: str, **params):
 
     Unknown name: ``cosim.core.registry.UnknownNameError`` (an InputError, a ValueError) listing the
     registered names."""
-    from cosim.core.registry import lookup
-    from cosim.models.user_model import file_model, is_file_model
-
     if is_file_model(name):
         return file_model(name, **params)
     return lookup("reduced_model", name)(**params)

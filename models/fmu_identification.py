@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.core.errors import InputError
+from cosim.models.fmu_me_linearization import set_values
 from cosim.models.linear_model import LinearModel, default_scales
 
 #: largest free motion from the operating point over a burst, in units of the states' scales
@@ -136,7 +137,7 @@ def _deviations(bursts, free, length: int):
 def _validate(lin: LinearModel, deviations, length: int, step: float) -> float:
     """Largest relative error of the model's prediction of the deviations of bursts of
     ``length`` steps from the free motion (``_deviations``), from their first state."""
-    from cosim.controllers.lqr import zoh_discretize
+    from cosim.controllers.lqr import zoh_discretize  # lazy: pulls scipy
 
     dX, dU, dY = deviations
     Ad, Bd = zoh_discretize(lin.A, lin.B, step)
@@ -189,8 +190,7 @@ class _Slave:
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
 
     def __enter__(self):
-        from cosim.fmi.pool import open_instance
-        from cosim.models.fmu_me_linearization import set_values
+        from cosim.fmi.pool import open_instance  # lazy: pulls fmpy
 
         self.instance = open_instance(self.path, self.md, "cs", "identify", None)
         self.fmu = self.instance.fmu

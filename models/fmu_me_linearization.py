@@ -60,7 +60,7 @@ class _Instance:
     in one interface."""
 
     def __init__(self, path: Path, md, parameters: dict, inputs: dict):
-        from cosim.fmi.pool import open_instance
+        from cosim.fmi.pool import open_instance  # lazy: pulls fmpy
 
         self.fmi3 = md.fmiVersion.startswith("3")
         self.instance = open_instance(path, md, "me", "linearize", None)

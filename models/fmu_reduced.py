@@ -32,9 +32,14 @@ from pathlib import Path
 import numpy as np
 
 from cosim.core.errors import InputError
+from cosim.fmus.mujoco_wrap import wrap_mujoco
+from cosim.models.arrays import vector
+from cosim.models.fmu_identification import identify
+from cosim.models.fmu_me_linearization import linearize as me_linearize
 from cosim.models.fmu_names import close_match as _close
 from cosim.models.fmu_names import state_list_error  # noqa: F401  (re-exported)
 from cosim.models.linear_model import LinearModel, linear_reduced_model
+from cosim.models.mujoco_linearization import linearize as mujoco_linearize
 
 #: keys of ``model_parameters`` for model = "fmu"
 MODEL_KEYS = ("fmu", "states", "inputs", "parameters", "about", "u_min", "u_max", "x_scale",
@@ -93,14 +98,9 @@ def linearize(path: Path, md, states, inputs, parameters, about,
               identification=None) -> LinearModel:
     """The ``LinearModel`` of the FMU by the method its kind calls for (module docstring)."""
     if is_mujoco_fmu(path):
-        from cosim.models.mujoco_linearization import linearize as mujoco_linearize
-
         return mujoco_linearize(path, md, states, inputs, parameters, about)
     if md.modelExchange is not None:
-        from cosim.models.fmu_me_linearization import linearize as me_linearize
-
         return me_linearize(path, md, states, inputs, parameters, about)
-    from cosim.models.fmu_identification import identify
 
     return identify(path, md, states, inputs, parameters, about, **identification)
 
@@ -121,7 +121,6 @@ def _description(fmu):
     if not path.is_file():
         raise InputError(f"model_parameters.fmu: FMU file not found: {path}")
     if path.suffix.lower() == ".xml":           # a MuJoCo model: its (cached) wrapped FMU
-        from cosim.fmus.mujoco_wrap import wrap_mujoco
 
         path = wrap_mujoco(path)
     try:
@@ -173,8 +172,6 @@ def _check_parameters(parameters, variables) -> None:
 
 def _override(value, declared, key: str) -> np.ndarray:
     """``value`` (one number per input) where given, else the declared bounds."""
-    from cosim.models.arrays import vector
-
     try:
         return vector(value, len(declared), f"model_parameters.{key}", declared)
     except ValueError as exc:

@@ -45,7 +45,7 @@ def load_wrapped(path: Path):
     """(MjModel, layout) of the MJCF model inside a wrapped FMU (``cosim.fmus.mujoco_slave``)."""
     import mujoco
 
-    from cosim.fmus.mujoco_slave import MANIFEST, MODEL_FOLDER, layout
+    from cosim.fmus.mujoco_slave import MANIFEST, MODEL_FOLDER, layout  # lazy: pulls mujoco, pythonfmu
 
     prefix = f"resources/{MODEL_FOLDER}/"
     with scratch_tree("mjlin") as tmp, zipfile.ZipFile(path) as z:
@@ -83,7 +83,7 @@ def _input_map(lay) -> dict[str, tuple[str, int]]:
 def _apply(model, lay, parameters: dict) -> dict[str, float]:
     """Write the tunable parameters into ``model``; return the start-value overrides
     (``<joint>.q_0``, ``.qd_0``) among the others."""
-    from cosim.fmus.mujoco_slave import tunable_parameters
+    from cosim.fmus.mujoco_slave import tunable_parameters  # lazy: pulls mujoco, pythonfmu
 
     setters = tunable_parameters(model, lay)
     starts = {}

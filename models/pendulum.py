@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 
 from cosim.models.parameters import from_dict
+from cosim.models.reduced import ReducedModel
 
 STATE_NAMES = ("x", "theta1", "theta2", "v", "omega1", "omega2")
 CONTROL_NAMES = ("force",)
@@ -121,8 +122,6 @@ def reduced_model(p: PendulumParams | None = None, force_limit: float = 50.0, **
     """The pendulum as a ``ReducedModel`` (no disturbances); force bounded by +-force_limit N.
 
     Parameters are a ``PendulumParams`` or its field names as keywords (``k1=30.0``)."""
-    from cosim.models.reduced import ReducedModel
-
     if p is None:
         p = PendulumParams.from_dict(params)
     elif params:

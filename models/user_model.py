@@ -50,7 +50,7 @@ def _module(path: Path):
 
 def file_model(name: str, **params):
     """``function(**params)`` of the file named in ``name`` (see the module docstring)."""
-    from cosim.models.reduced import ReducedModel
+    from cosim.models.reduced import ReducedModel  # lazy: pulls casadi, numpy
 
     file, function = split_file_model(name)
     path = Path(file)

@@ -63,8 +63,9 @@ from typing import Any
 
 import numpy as np
 
-from cosim.controllers.defect_network import DefectNetwork
+from cosim.controllers.defect_network import DefectNetwork, _indices
 from cosim.controllers.defect_update import output_layer_update
+from cosim.controllers.lqr import load_model, lqr_design
 from cosim.controllers.mpc.network_gate import NetworkGate, gated_params
 from cosim.controllers.mpc.offset_free import OffsetFree, OffsetFreeMeasurement, OffsetFreeReference
 from cosim.controllers.mpc.parts import (
@@ -108,7 +109,6 @@ class NMPCController(PythonComponent):
         self.weights = weights      # WeightSchedule or None (constant Q)
         model = reduced_model
         if model is None:       # a registered name, "fmu" or "file.py:function"
-            from cosim.controllers.lqr import load_model
             model = load_model(self.p("model"), self.p("model_parameters"),
                                f"component '{name}' (NMPCController)")
         self.model = m = model
@@ -247,7 +247,6 @@ class NMPCController(PythonComponent):
             return None
         anchored, offset = self._structure("defect_anchored"), None
         if anchored:   # i = (xdot[X], x, u) at the reference: rates 0, x_ref, u_ref
-            from cosim.controllers.defect_network import _indices
             _, x_idx = _indices(self.model, self.p("defect_states"), self.p("xdot_inputs"))
             offset = np.concatenate([np.zeros(len(x_idx)),
                                      vector(self.p("x_ref"), self.model.nx, "x_ref", 0.0),
@@ -264,8 +263,6 @@ class NMPCController(PythonComponent):
         """LQR gain K (nu, nx) and CARE solution S (nx, nx) of the reference model linearised at
         the reference at t0 and w_ref; (None, None) when neither fallback nor terminal weight
         needs them."""
-        from cosim.controllers.lqr import lqr_design
-
         needed = (self._fallback is None and self.p("fallback") == "lqr") \
             or self.p("terminal_weight") == "lqr"
         if not needed:

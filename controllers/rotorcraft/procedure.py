@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.controllers.defect_network import DefectNetwork
 from cosim.controllers.rotorcraft.planner import CTOPlanner, CTOSettings, check_terminal
 from cosim.controllers.rotorcraft.tracking import (
     CTOTracker,
@@ -56,9 +57,12 @@ from cosim.controllers.rotorcraft.tracking import (
     track,
 )
 from cosim.core.blas_threads import blas_threads, set_blas_threads
-from cosim.core.errors import SimulationError
+from cosim.core.errors import InputError, SimulationError
 from cosim.core.settings import parse, setting
+from cosim.fmus.helicopter import build as build_helicopter
 from cosim.models.rotorcraft import longitudinal as rc
+from cosim.models.rotorcraft.longitudinal import STATE_NAMES
+from cosim.scenario.scenario_file import ScenarioError
 
 DEFECT_STATES = ("vx", "vz", "q", "Omega", "P_e")
 log = logging.getLogger(__name__)
@@ -109,8 +113,6 @@ class ProcedureSettings:
 def make_network(model, hidden: int = 12, seed: int = 0, defect_bound=(3.0, 3.0, 0.5, 3.0, 5e5)):
     """Defect network on the rates of DEFECT_STATES; inputs (x, u) normalised about the hover
     (the horizontal position x gets a huge scale: it carries no physics)."""
-    from cosim.controllers.defect_network import DefectNetwork
-
     p = model.params
     offset = [0.0, 10.0, 10.0, 0.0, 0.0, 0.0, p.omega_nominal, p.oei_power, 0.18, 0.0]
     scale = [1e6, 5.0, 10.0, 2.0, 0.15, 0.1, 1.5, 2e5, 0.03, 0.05]
@@ -251,8 +253,6 @@ def write_results(out_dir: Path, result: dict) -> list[Path]:
 
 def write_rows(out_dir: Path, result: dict) -> Path:
     """results.csv: every plan's nodes, then the last plant run's rows; returns its path."""
-    from cosim.models.rotorcraft.longitudinal import STATE_NAMES
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     plans, runs = result["plans"], result["runs"]
@@ -306,9 +306,6 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
     ``[simulation] step`` is the plant communication step unless ``tracking.comm_step`` is
     given; ``[simulation] stop_time`` must equal planner freeze_time + horizon.  A bad setting
     raises cosim.scenario.scenario_file.ScenarioError; a plant failure cosim.core.errors.SimulationError."""
-    from cosim.core.errors import InputError
-    from cosim.scenario.scenario_file import ScenarioError
-
     proc = scenario.get("procedure", {})
     settings = {k: (dict(v) if isinstance(v, dict) else v)
                 for k, v in proc.get("settings", {}).items()}
@@ -328,9 +325,7 @@ def run(scenario: dict, scenario_dir: Path, out_dir: Path, seed: int) -> dict:
         if not fmu_path.is_file():
             raise ScenarioError(f"procedure.settings.fmu: no such file {fmu_path}")
     else:
-        from cosim.fmus.helicopter import build
-
-        fmu_path = build()
+        fmu_path = build_helicopter()
     try:
         result = run_iterations(settings, fmu_path, seed=seed)
     except (InputError, SimulationError) as exc:  # SimulationError: a failed or interrupted

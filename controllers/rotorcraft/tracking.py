@@ -27,7 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.controllers.mpc.transcription import TranscriptionProblem
+from cosim.core.component import PythonComponent
 from cosim.core.settings import parse, setting
+from cosim.core.system import Connection
 from cosim.models.rotorcraft.longitudinal import STATE_NAMES
 from cosim.models.rotorcraft.longitudinal import UNITS as MODEL_UNITS
 
@@ -89,7 +92,7 @@ class PlantTrajectory:
 def measured_hover(fmu_path, plant_parameters: dict | None = None):
     """The plant's trimmed hover before the failure: reduced state (8,) and controls (2,),
     read from the FMU component after its initialisation (``cosim.fmi.FMUComponent``)."""
-    from cosim.fmi import FMUComponent
+    from cosim.fmi import FMUComponent  # lazy: pulls fmpy
 
     plant = FMUComponent("plant", Path(fmu_path), parameters=dict(plant_parameters or {}),
                          feedthrough=False)
@@ -106,8 +109,6 @@ class CTOTracker:
     """NMPC tracking controller (built once): ``control(t, x, u_prev, plan, p_m)`` -> u (2,)."""
 
     def __init__(self, model, net, settings: TrackingSettings):
-        from cosim.controllers.mpc.transcription import TranscriptionProblem
-
         s = self.s = settings
         on = model.params.omega_nominal
         x_lb = np.array(model.x_lb, float); x_ub = np.array(model.x_ub, float)
@@ -175,8 +176,6 @@ class CTOTrackingComponent:
     def make(name, tracker, plan, p_m, freeze_end):
         """A cosim PythonComponent: inputs the plant's reduced states and trim outputs, outputs
         ``collective``, ``cyclic`` (rad); trim during the freeze, NMPC after."""
-        from cosim.core.component import PythonComponent
-
         class _Tracking(PythonComponent):
             INPUTS = {**{n: 0.0 for n in STATE_NAMES}, "trim_collective": 0.0,
                       "trim_cyclic": 0.0}
@@ -216,9 +215,8 @@ class _Collector:
 
 
 def _track_master(plan, fmu_path, s, recorder, tracker, p_m, plant_parameters, t_end):
-    from cosim.core.system import Connection
-    from cosim.fmi import FMUComponent
-    from cosim.master.execution import Execution
+    from cosim.fmi import FMUComponent  # lazy: pulls fmpy
+    from cosim.master.execution import Execution  # lazy: pulls pyarrow
 
     freeze_end = float(plan.t[plan.ocp_start])
     if abs(freeze_end / (s.comm_step * s.control_every)

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.core import registry
 from cosim.core.errors import InputError
 
 DEFAULT_VARIABLE_MAP = {
@@ -59,7 +60,6 @@ def resolve_fmu(fmu: str | Path) -> Path:
         if not path.is_file():
             raise AeroTableError(f"FMU file not found: {path}")
         return path
-    from cosim.core import registry
 
     try:
         build = registry.lookup("plant", str(fmu))
@@ -105,7 +105,7 @@ def _check_grids(pitch_grid, tsr_grid, wind_speed, settle_time, average_time, st
 
 def _variables(fmu_path: Path, vmap: dict, start_values: dict):
     """(model description, name -> variable) of the FMU, checked against the variable map."""
-    from cosim.fmi import FMUInputError, read_description
+    from cosim.fmi import FMUInputError, read_description  # lazy: pulls fmpy
 
     try:
         md = read_description(fmu_path)
@@ -147,8 +147,8 @@ def steady_loads(fmu_path: Path, values: dict, inputs: dict, vmap: dict, settle_
     (held) set before initialisation, stepped by ``cosim.master.execution.Execution`` for settle + average time, the
     mean taken over the averaging rows.  RuntimeError if the run fails or the loads are not
     finite."""
-    from cosim.fmi import FMUComponent
-    from cosim.master.execution import Execution as Master
+    from cosim.fmi import FMUComponent  # lazy: pulls fmpy
+    from cosim.master.execution import Execution as Master  # lazy: pulls pyarrow
 
     n_settle = int(round(settle_time / step))
     n_avg = max(1, int(round(average_time / step)))
@@ -253,7 +253,7 @@ def table_differences(file_a, file_b, pitch_range=None, tsr_range=None) -> dict:
     {key: dict(max_diff, pitch_deg, tsr, a, b, rms)} for key 'cp' and 'ct' (b - a at the point of
     the largest |b - a|, the values there, and the RMS of b - a over the points), plus 'points'
     (how many were compared).  AeroTableError when the grids share fewer than one point."""
-    from cosim.models.turbine.reduced import read_table
+    from cosim.models.turbine.reduced import read_table  # lazy: pulls casadi
 
     ta, tb = read_table(file_a), read_table(file_b)
     keep = {}

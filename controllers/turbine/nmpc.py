@@ -125,6 +125,7 @@ from typing import Any
 
 import numpy as np
 
+import cosim.models
 from cosim.controllers.mpc.controller import NMPCController, NMPCSettings, parse_settings
 from cosim.controllers.mpc.parts import PlanFallback
 from cosim.controllers.mpc.weight_schedule import WeightSchedule, parse_weight_schedule
@@ -259,8 +260,6 @@ class TurbineNMPC(NMPCController):
     Settings = TurbineNMPCSettings
 
     def __init__(self, name: str, **parameters: Any):
-        import cosim.models
-
         s = parse_settings(self.Settings, name, parameters)
         base = cosim.models.reduced_model(s.model, **dict(s.model_parameters))
         try:

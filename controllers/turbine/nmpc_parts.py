@@ -10,7 +10,9 @@ from typing import Any, Callable
 import numpy as np
 
 from cosim.controllers.mpc.parts import Fallback, FallbackContext, StateMeasurement
+from cosim.controllers.turbine.estimation import TurbineStateEstimator
 from cosim.controllers.turbine.operating_table import OperatingTable
+from cosim.controllers.turbine.pi import TurbinePI
 from cosim.controllers.turbine.power_model import turbine_params_of
 from cosim.controllers.turbine.rotor_wind import RotorDefect, wind_estimator
 from cosim.models.reduced import ReducedModel
@@ -80,8 +82,6 @@ class MeasuredStateEstimation:
     def __init__(self, model: ReducedModel, settings: Callable[[], Any], wind: WindFilter,
                  preview: bool = False, method: str = "inversion",
                  defect: RotorDefect | None = None):
-        from cosim.controllers.turbine.estimation import TurbineStateEstimator
-
         self._wind, self.preview = wind, preview
         self._last_input: dict = {}
         self.estimator = TurbineStateEstimator(model, settings, self._disturbance, method,
@@ -139,8 +139,6 @@ class PIFallback(Fallback):
     shaft power)."""
 
     def __init__(self, name: str, turbine: str, gear_ratio: float):
-        from cosim.controllers.turbine.pi import TurbinePI
-
         self.pi = TurbinePI(name, turbine=turbine, speed_input="rotor_speed",
                             pitch_feedback="measured")
         self.n = gear_ratio

@@ -13,7 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.controllers.mpc.jit import jit_cache_dir
+from cosim.models.turbine import bem, operating
 from cosim.models.turbine.operating import OperatingPoints
+from cosim.models.turbine.params import turbine_params
 
 #: wind-speed grid step of the operating-point table (m/s)
 OP_GRID = 0.5
@@ -67,10 +70,6 @@ class OperatingTable:
         (every field, arrays by their bytes), the grid, and the source of the modules that
         compute the nodes (steady BEM, operating points), so that a change to either is a new
         file."""
-        from cosim.controllers.mpc.jit import jit_cache_dir
-        from cosim.models.turbine import bem, operating
-        from cosim.models.turbine.params import turbine_params
-
         h = hashlib.sha256()
         _digest(h, turbine_params(self.turbine))
         h.update(repr((OP_GRID, OP_RANGE)).encode())

@@ -162,8 +162,8 @@ def pitch_sensitivity(turbine: str, wind_speeds=None, d_theta: float = 0.002):
     import numpy as np
     from scipy.optimize import brentq
 
-    from cosim.models.turbine.bem import SteadyRotor
-    from cosim.models.turbine.params import turbine_params
+    from cosim.models.turbine.bem import SteadyRotor  # lazy: pulls casadi, numpy
+    from cosim.models.turbine.params import turbine_params  # lazy: pulls casadi, numpy
 
     p = turbine_params(turbine)
     rotor = SteadyRotor(p)
@@ -188,8 +188,8 @@ def optimal_region2_k(turbine: str, wind_speed: float = 8.0) -> tuple[float, flo
     BEM at pitch 0.  Returns (K, Cp_max, TSR_opt)."""
     from scipy.optimize import minimize_scalar
 
-    from cosim.models.turbine.bem import SteadyRotor
-    from cosim.models.turbine.params import turbine_params
+    from cosim.models.turbine.bem import SteadyRotor  # lazy: pulls casadi, numpy
+    from cosim.models.turbine.params import turbine_params  # lazy: pulls casadi, numpy
 
     p = turbine_params(turbine)
     rotor = SteadyRotor(p)

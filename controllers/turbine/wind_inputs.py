@@ -14,9 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.controllers.turbine.turbulence_cache import cached_turbulence
 from cosim.core.component import PythonComponent
 from cosim.core.settings import as_dict, setting
 from cosim.models.turbine import wind
+from cosim.models.turbine.rotor_sampling import FieldSampler
+from cosim.models.turbine.turbulence_field import TurbulenceField
 
 
 @dataclass
@@ -187,7 +190,6 @@ class WindTurbulence(_FieldSource):
             self._setup_full_field()
             self._sample(t0)
             return
-        from cosim.controllers.turbine.turbulence_cache import cached_turbulence
 
         # generated once per machine for the same arguments (a sweep's runs share winds)
         self.field = cached_turbulence(
@@ -203,9 +205,6 @@ class WindTurbulence(_FieldSource):
     def _setup_full_field(self) -> None:
         """Hub and rotor-average series of the field file (the rotor average over the disk of
         radius rotor_diameter / 2 at hub_height, ``FieldSampler.rotor_average``)."""
-        from cosim.models.turbine.rotor_sampling import FieldSampler
-        from cosim.models.turbine.turbulence_field import TurbulenceField
-
         box = TurbulenceField.load(self.p("field_file"))
         smp, hh = FieldSampler(box), float(self.p("hub_height"))
         radius = 0.5 * float(self.p("rotor_diameter"))

@@ -18,6 +18,8 @@ from typing import IO, Any
 
 from cosim.core import registry
 from cosim.core.errors import InputError, did_you_mean
+from cosim.core.settings import describe as describe_settings
+from cosim.models import reduced_model
 
 #: the kinds ``cosim list`` shows, in order, with their headings
 KINDS = {"plant": "plants (plant = NAME)", "controller": "controllers (controller = NAME)",
@@ -88,8 +90,6 @@ def _ports_table(names, units: dict, out: IO[str], label: str) -> None:
 
 
 def _component(kind: str, name: str, settings: dict, out: IO[str]) -> None:
-    from cosim.core.settings import describe as describe_settings
-
     cls = registry.lookup(kind, name)
     print(f"{kind} '{name}': {summary(cls)}", file=out)
     try:
@@ -126,8 +126,6 @@ def _model_of(cls, settings: dict):
         return None
     defaults = settings_cls()
     try:
-        from cosim.models import reduced_model
-
         return reduced_model(settings.get("model", defaults.model),
                              **dict(settings.get("model_parameters", defaults.model_parameters)))
     except (InputError, ValueError, TypeError):
@@ -137,7 +135,7 @@ def _model_of(cls, settings: dict):
 def _plant(kind: str, name: str, settings: dict, out: IO[str]) -> None:
     from pathlib import Path
 
-    from cosim.fmi.inspect import inspect_fmu
+    from cosim.fmi.inspect import inspect_fmu  # lazy: pulls fmpy, numpy
 
     builder = registry.lookup("plant", name)
     print(f"plant '{name}': {summary(builder)}", file=out)
@@ -145,8 +143,6 @@ def _plant(kind: str, name: str, settings: dict, out: IO[str]) -> None:
 
 
 def _reduced_model(kind: str, name: str, settings: dict, out: IO[str]) -> None:
-    from cosim.models import reduced_model
-
     factory = registry.lookup("reduced_model", name)
     print(f"reduced model '{name}': {summary(factory)}", file=out)
     try:

@@ -26,7 +26,13 @@ import os
 import sys
 from pathlib import Path
 
+from cosim.commands.catalog import describe, print_list
+from cosim.core import registry
 from cosim.core.errors import CosimError
+from cosim.core.extras import missing_extra
+from cosim.core.interrupts import ending_after_interrupt
+from cosim.core.progress import announcing
+from cosim.core.settings import printable
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_PIPE_CLOSED = 141  # 128 + SIGPIPE: what a shell reports for a tool whose reader went away
@@ -45,7 +51,7 @@ class _Version(argparse.Action):
         super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from cosim.run.scenario_runner import package_version
+        from cosim.run.scenario_runner import package_version  # lazy: pulls pyarrow, numpy
 
         print(f"cosim {package_version()}")
         parser.exit(EXIT_OK)
@@ -57,9 +63,7 @@ def _overrides(args) -> list[str]:
 
 
 def cmd_run(args) -> int:
-    from cosim.core.progress import announcing
-    from cosim.core.settings import printable
-    from cosim.run.scenario_runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario  # lazy: pulls pyarrow, numpy
 
     with announcing(not args.quiet):
         result = run_scenario(args.file, args.out, _overrides(args), quiet=args.quiet,
@@ -84,8 +88,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from cosim.core.progress import announcing
-    from cosim.sweep.parameter_sweep import run_sweep
+    from cosim.sweep.parameter_sweep import run_sweep  # lazy: pulls numpy
 
     tls = {"ca_file": args.tls_ca_file, "cert": args.tls_cert, "key": args.tls_key}
     with announcing(not args.quiet):
@@ -101,7 +104,7 @@ def cmd_sweep(args) -> int:
 
 def _write_report(directory: Path, quiet: bool) -> None:
     """``--report``: the results directory's HTML page (``cosim.report``), said unless quiet."""
-    from cosim.report.html_report import write_report
+    from cosim.report.html_report import write_report  # lazy: pulls numpy
 
     page = write_report(directory)
     if not quiet:
@@ -109,15 +112,13 @@ def _write_report(directory: Path, quiet: bool) -> None:
 
 
 def cmd_inspect(args) -> int:
-    from cosim.fmi.inspect import inspect_fmu
+    from cosim.fmi.inspect import inspect_fmu  # lazy: pulls fmpy, numpy
 
     return inspect_fmu(Path(args.file), sys.stdout)
 
 
 def cmd_build_fmus(args) -> int:
     import inspect
-
-    from cosim.core import registry
 
     fmi = {} if args.fmi == "2" else {"fmi": int(args.fmi)}
     for name in registry.names("plant"):
@@ -135,14 +136,11 @@ def cmd_build_fmus(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from cosim.commands.catalog import print_list
-
     return print_list(sys.stdout)
 
 
 def cmd_describe(args) -> int:
-    from cosim.commands.catalog import describe
-    from cosim.scenario.scenario_file import parse_override
+    from cosim.scenario.scenario_file import parse_override  # lazy: pulls numpy
 
     settings = dict(parse_override(text) for text in (args.set or []))
     return describe(args.name, settings, sys.stdout)
@@ -198,7 +196,7 @@ def _add_catalog_verbs(sub) -> None:
                    help="a setting of the entry (TOML value), e.g. model=pendulum or 'q=[1, 2]'")
     d.set_defaults(func=cmd_describe)
 
-    from cosim.report.html_report import add_cli as add_report
+    from cosim.report.html_report import add_cli as add_report  # lazy: pulls numpy
 
     add_report(sub)
 
@@ -221,7 +219,6 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
     _add_catalog_verbs(sub)
     if not plugins:
         return p
-    from cosim.core import registry
 
     for verb in registry.names("command"):  # verbs added by packages (entry points cosim.commands)
         try:
@@ -247,8 +244,6 @@ def configure() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; the exit code comes from the error's type (``exit_code``)."""
-    from cosim.core.settings import printable
-
     configure()
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(plugins=not argv or argv[0] not in BUILT_IN)
@@ -256,7 +251,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     args = parser.parse_args(argv)
-    from cosim.core.interrupts import ending_after_interrupt
 
     try:
         with ending_after_interrupt():  # a second Ctrl-C after a run's first: exit 130 at once
@@ -268,7 +262,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cosim: {kind}: {printable(str(exc))}", file=sys.stderr)  # one line, whatever the input held
         return exc.exit_code
     except ModuleNotFoundError as exc:  # an optional engine that is not installed: its extra
-        from cosim.core.extras import missing_extra
 
         line = missing_extra(exc)
         if line is None:

@@ -25,6 +25,7 @@ import typing
 from dataclasses import MISSING, dataclass
 from typing import Any, Union
 
+from cosim.core import registry
 from cosim.core.errors import InputError, did_you_mean
 
 #: field metadata keys used by ``setting``
@@ -283,8 +284,6 @@ def documented_names(markdown: str) -> list[str]:
 
 def settings_classes() -> dict[str, type]:
     """Registered controller and source name -> its ``Settings`` dataclass (those that have one)."""
-    from cosim.core import registry
-
     found = {}
     for kind in ("controller", "source"):
         for name in registry.names(kind):

@@ -20,7 +20,9 @@ import re
 import shutil
 from pathlib import Path
 
+from cosim.core import registry
 from cosim.core.scratch import scratch_tree
+from cosim.export.controller_fmu3 import pythonfmu3_version, write_fmu3
 from cosim.scenario.scenario_file import ScenarioError, load_scenario
 
 _SCRIPT = '''"""{doc}"""
@@ -52,7 +54,7 @@ def model_identifier(out: Path) -> str:
 def _bundled_packages() -> tuple[str, ...]:
     """``cosim`` and, where they live outside its folder (a source checkout), its sub-packages
     models and controllers."""
-    from cosim.fmi.builder import package_dir
+    from cosim.fmi.builder import package_dir  # lazy: pulls pythonfmu, fmpy
 
     root = package_dir("cosim")
     extra = tuple(p for p in ("cosim.models", "cosim.controllers")
@@ -62,8 +64,6 @@ def _bundled_packages() -> tuple[str, ...]:
 
 def _component_spec(sc: dict, component: str) -> tuple[type, dict, dict]:
     """(class, parameters, spec) of a controller or source of the loaded scenario."""
-    from cosim.core import registry
-
     comps = sc["components"]
     if component not in comps:
         raise ScenarioError(f"no component '{component}' in the scenario; "
@@ -100,16 +100,14 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
     component's class and settings: pythonfmu imports a slave by its identifier, so two different
     FMUs of one identifier cannot run in one process (libcosim runs them all in one).
     ``fmi=3``: an FMI 3.0 FMU built with pythonfmu3 (``cosim.export.controller_fmu3``)."""
-    from cosim.fmi.builder import build_fmu
-    from cosim.fmi.sampling import declare_sampled
+    from cosim.fmi.builder import build_fmu  # lazy: pulls pythonfmu, fmpy
+    from cosim.fmi.sampling import declare_sampled  # lazy: pulls fmpy
 
     scenario = Path(scenario)
     out = Path(out)
     if out.suffix.lower() != ".fmu":
         raise ScenarioError(f"--out must name a .fmu file, got '{out}'")
     if fmi == 3:
-        from cosim.export.controller_fmu3 import pythonfmu3_version
-
         pythonfmu3_version()            # ScenarioError naming the extra before any work
     sc = load_scenario(scenario, list(overrides))
     cls, params, _ = _component_spec(sc, component)
@@ -119,8 +117,6 @@ def export_component(scenario: str | Path, component: str, out: str | Path,
                                 f"{json.dumps(params, sort_keys=True)}".encode()).hexdigest()[:10]
         ident = f"{ident}_{digest}"
     if fmi == 3:
-        from cosim.export.controller_fmu3 import write_fmu3
-
         return write_fmu3(cls, component, params, ident, sc["name"], _bundled_packages(), out)
     doc = (f"{cls.__name__} '{component}' of scenario {sc['name']} as an FMU "
            f"(exported by cosim export-fmu)")
@@ -143,8 +139,6 @@ def export_plant(name: str, out: str | Path, kind: str = "c", fmi: int = 2) -> P
     ScenarioError for "c" or FMI 3 of a plant with no compiled FMU (its builder takes no ``kind``
     or no ``fmi``)."""
     import inspect
-
-    from cosim.core import registry
 
     build = registry.lookup("plant", name)
     takes = inspect.signature(build).parameters

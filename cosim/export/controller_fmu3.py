@@ -72,8 +72,8 @@ def _build(script: Path, packages: tuple[str, ...], dest: Path) -> Path:
     """pythonfmu3's FMU of ``script`` with ``packages`` bundled, in ``dest``."""
     from pythonfmu3.builder import FmuBuilder
 
-    from cosim.fmi.builder import _stage_packages
-    from cosim.fmi.loading import contained_imports
+    from cosim.fmi.builder import _stage_packages  # lazy: pulls pythonfmu, fmpy
+    from cosim.fmi.loading import contained_imports  # lazy: pulls fmpy, numpy
 
     src = dest / "src"
     src.mkdir(parents=True)
@@ -91,8 +91,8 @@ def _build(script: Path, packages: tuple[str, ...], dest: Path) -> Path:
 def annotate3(root: ET.Element) -> None:
     """The sampled-outputs annotation (``cosim.fmi.sampling``) in a parsed FMI 3.0 model
     description, and each ``<Output>`` declared to depend on every input (in place)."""
-    from cosim.fmi.sampling import TAG
-    from cosim.fmi.step_constraint import TOOL
+    from cosim.fmi.sampling import TAG  # lazy: pulls fmpy, numpy
+    from cosim.fmi.step_constraint import TOOL  # lazy: pulls fmpy, numpy
 
     inputs = [v.get("valueReference") for v in root.find("ModelVariables")
               if v.get("causality") == "input"]
@@ -106,6 +106,6 @@ def annotate3(root: ET.Element) -> None:
 
 
 def _declare_sampled(fmu: Path) -> None:
-    from cosim.fmi.step_constraint import rewrite_description
+    from cosim.fmi.step_constraint import rewrite_description  # lazy: pulls fmpy, numpy
 
     rewrite_description(fmu, annotate3)

@@ -37,6 +37,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from cosim.fmi.cbuild3 import fmi3_description
+from cosim.fmi.fmu_cache import cache_dir
+from cosim.fmi.model_structure import add_initial_unknowns
+
 #: bump when the generated files or the compile command change (part of the cache key)
 C_BUILD_VERSION = 6
 #: platform folder of the binary (FMI 2.0)
@@ -106,8 +110,6 @@ def digest(plant: CPlant) -> str:
 def build_c_fmu(plant: CPlant, force: bool = False) -> Path:
     """Path of the (cached) compiled FMU of ``plant``; RuntimeError naming the step that failed
     (no compiler, compiler errors)."""
-    from cosim.fmi.fmu_cache import cache_dir
-
     key = digest(plant)
     target = cache_dir() / f"{plant.name}-c{'3' if plant.fmi == 3 else ''}-{key[:20]}.fmu"
     if target.is_file() and not force:
@@ -149,8 +151,6 @@ def _write_tree(plant: CPlant, root: Path, key: str) -> str:
     sources = sorted(p.name for p in src.glob("*.c"))
     (src / "buildDescription.xml").write_text(build_description(identifier, sources))
     if plant.fmi == 3:
-        from cosim.fmi.cbuild3 import fmi3_description
-
         description = fmi3_description(description)
     for interface in ("ModelExchange", "CoSimulation"):       # FMI 2.0 sec. 3.3.1 and 4.3.1
         element = description.find(interface) if plant.fmi == 2 else None
@@ -204,8 +204,6 @@ def add_model_exchange(root: ET.Element, states: Mapping[str, str]) -> None:
     ``ModelExchange`` element (the CoSimulation element's identifier and state flags), each
     derivative variable's ``derivative`` attribute, ``<Derivatives>`` and the InitialUnknowns
     that then include the derivatives (``cosim.fmi.model_structure``)."""
-    from cosim.fmi.model_structure import add_initial_unknowns
-
     cs = root.find("CoSimulation")
     keys = ("modelIdentifier", "needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess",
             "canNotUseMemoryManagementFunctions", "canGetAndSetFMUstate", "canSerializeFMUstate")

@@ -15,6 +15,7 @@ import xml.etree.ElementTree as ET
 from typing import Callable, Mapping, Sequence
 
 from cosim.core.units import rate
+from cosim.fmi.unit_xml import annotate
 
 
 def state_name(name: str) -> str:
@@ -61,8 +62,6 @@ def append_derivatives(root: ET.Element, states: Sequence[str]) -> None:
 
 def _append(root: ET.Element, entries: Sequence[tuple[str, str, str]]) -> None:
     """Append locals (name, description, unit) and declare every unit used."""
-    from cosim.fmi.unit_xml import annotate
-
     variables = root.find("ModelVariables")
     vr = len(list(variables.iter("ScalarVariable")))
     for k, (name, description, unit) in enumerate(entries):

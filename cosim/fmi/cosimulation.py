@@ -13,6 +13,7 @@ from ctypes import c_bool, c_double, c_void_p, pointer
 
 from fmpy.fmi1 import FMICallException
 
+from cosim.core.errors import ComponentError
 from cosim.fmi.termination import TerminationRequested, fmi2_discard_is_termination
 from cosim.fmi.values import raw_function
 
@@ -132,8 +133,6 @@ def fast_step(comp):
     apply (FMI 3, Model Exchange, an FMI call logger, inputs or outputs of other types), and
     the component steps as before.  Failures raise what those raise: ``FMICallException``,
     ``TerminationRequested``; a failed read a ``ComponentError``."""
-    from cosim.core.errors import ComponentError
-
     drv, ins, outs = comp._driver, comp._in_io, comp._out_io
     if comp.interface != "cs" or comp.fmi3 or drv is None or drv._do_step is None:
         return None

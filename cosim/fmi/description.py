@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cosim.core import limits
 from cosim.core.errors import InputError
 from cosim.core.units import variable_unit
 
@@ -22,8 +23,6 @@ class FMUInputError(InputError):
 def read_description(path: Path):
     """fmpy ModelDescription of the FMU at ``path``; FMUInputError if missing or corrupt."""
     from fmpy import read_model_description
-
-    from cosim.core import limits
 
     path = Path(path)
     try:  # a regular file within the size limits, checked before fmpy reads it

@@ -12,7 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from cosim.core.component import Component
+from cosim.fmi.clocked import ClockedCoSimulation
 from cosim.fmi.description import FMUInputError, read_description
+from cosim.fmi.fmu_component import FMUComponent
+from cosim.fmi.scheduled_component import ScheduledFMU
 
 
 def has_clocks(md) -> bool:
@@ -23,10 +26,6 @@ def has_clocks(md) -> bool:
 def fmu_component(name: str, path: Path, spec: dict, parameters: dict[str, Any],
                   rtol: float) -> Component:
     """The component for the FMU at ``path`` (see the module docstring)."""
-    from cosim.fmi.clocked import ClockedCoSimulation
-    from cosim.fmi.fmu_component import FMUComponent
-    from cosim.fmi.scheduled_component import ScheduledFMU
-
     md = read_description(Path(path))
     interface, ticks = spec.get("interface"), spec.get("clock_ticks")
     only_se = md.scheduledExecution is not None and md.coSimulation is None and md.modelExchange is None

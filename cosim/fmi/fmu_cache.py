@@ -23,13 +23,13 @@ import os
 import shutil
 from pathlib import Path
 
+from cosim.core.cache_dirs import cache_dir as project_cache_dir
+from cosim.core.limits import limit
 from cosim.core.scratch import owner_tag, sweep
 
 
 def cache_dir() -> Path:
     """The FMU cache directory (created on demand)."""
-    from cosim.core.cache_dirs import cache_dir as project_cache_dir
-
     root = project_cache_dir("fmus").expanduser()
     root.mkdir(parents=True, exist_ok=True)
     return root
@@ -129,8 +129,6 @@ def _remove(path: Path) -> bool:
 def evict(root: Path | None = None) -> list[Path]:
     """Remove least-recently-used entries that no process holds until the cache fits its budget
     (``COSIM_FMU_CACHE_MAX_BYTES``); return the removed ones."""
-    from cosim.core.limits import limit
-
     root = cache_dir() if root is None else root
     for folder in (root, root / "ssp"):  # partial entries of killed processes
         if folder.is_dir():

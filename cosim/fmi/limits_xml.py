@@ -12,6 +12,8 @@ import math
 import xml.etree.ElementTree as ET
 from typing import Mapping
 
+from cosim.fmi.step_constraint import rewrite_description
+
 
 def annotate_limits(root: ET.Element, limits: Mapping[str, tuple[float, float]]) -> None:
     """Write ``limits`` (variable -> (min, max)) into a parsed FMI 2.0 model description (in
@@ -35,6 +37,4 @@ def annotate_limits(root: ET.Element, limits: Mapping[str, tuple[float, float]])
 
 def declare_limits(fmu, limits: Mapping[str, tuple[float, float]]) -> None:
     """Rewrite the FMU archive at ``fmu`` with the limits declared (see ``annotate_limits``)."""
-    from cosim.fmi.step_constraint import rewrite_description
-
     rewrite_description(fmu, lambda root: annotate_limits(root, limits))

@@ -13,6 +13,9 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from cosim.core.errors import ComponentError
+from cosim.core.limits import extract
+from cosim.core.scratch import scratch_dir
+from cosim.fmi.cosimulation import uses_event_mode
 
 
 @contextmanager
@@ -47,9 +50,6 @@ def unpack(path: Path, name: str) -> str:
 
     The archive's limits and member names are checked first (``cosim.core.limits.extract``: an
     ``InputError``); on any failure the folder is removed again."""
-    from cosim.core.limits import extract
-    from cosim.core.scratch import scratch_dir
-
     unzipdir = scratch_dir(name)
     try:
         extract(path, unzipdir, "FMU")
@@ -72,8 +72,6 @@ def instantiate(unzipdir: str, md, interface: str, logger):
     dropped first, so a rebuilt FMU runs its own code; its resources folder, which pythonfmu puts
     first on ``sys.path`` and is deleted at terminate, is taken off again."""
     from fmpy.simulation import instantiate_fmu
-
-    from cosim.fmi.cosimulation import uses_event_mode
 
     fmi_type = "CoSimulation" if interface == "cs" else "ModelExchange"
     with contained_imports(python_slave_module(Path(unzipdir)), restore_module=False):

@@ -13,6 +13,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from cosim.fmi.step_constraint import rewrite_description
+
 
 def initial_unknown_indices(root: ET.Element) -> list[int]:
     """1-based indices of the variables that must be initial unknowns (outputs and calculated
@@ -57,6 +59,4 @@ def add_initial_unknowns(root: ET.Element) -> None:
 
 def declare_initial_unknowns(fmu: Path) -> None:
     """Rewrite the FMU archive at ``fmu`` with its ``InitialUnknowns`` (see the module docstring)."""
-    from cosim.fmi.step_constraint import rewrite_description
-
     rewrite_description(fmu, add_initial_unknowns)

@@ -24,7 +24,8 @@ from cosim.core.errors import ComponentError, did_you_mean
 from cosim.fmi.clock_vars import ClockedComponent, check_clocks, read_clocks
 from cosim.fmi.clocked import countdown_ticks
 from cosim.fmi.description import FMUInputError, read_description
-from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, start_value
+from cosim.fmi.scheduled import instantiate
+from cosim.fmi.values import FLOAT_TYPES, VariableIO, check_value, kind, start_value
 
 
 class ScheduledFMU(ClockedComponent, Component):
@@ -80,8 +81,6 @@ class ScheduledFMU(ClockedComponent, Component):
 
     def variable_kind(self, name: str) -> str:
         """'float', 'int', 'bool', ...: what the variable carries (clocks: 'float')."""
-        from cosim.fmi.values import kind
-
         v = self._vars[name]
         return "float" if v.type == "Clock" else kind(v.type)
 
@@ -95,8 +94,6 @@ class ScheduledFMU(ClockedComponent, Component):
         return ComponentError(f"{what}: {exc}" + (f"; FMU says: {last.strip()}" if last else ""))
 
     def setup(self, t0: float) -> None:
-        from cosim.fmi.scheduled import instantiate
-
         self._time = t0
         self._fmu = fmu = instantiate(self.path, self.md, lambda: self._updated.append(True),
                                       self._logger)

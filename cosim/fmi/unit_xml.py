@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Mapping
 
 from cosim.core.units import CATALOGUE, DISPLAY_UNITS, conversion
+from cosim.fmi.step_constraint import rewrite_description
 
 
 def _definitions(used: set[str], display: set[str]) -> ET.Element:
@@ -67,6 +68,4 @@ def annotate(root: ET.Element, units: Mapping[str, str],
 def declare_units(fmu: Path, units: Mapping[str, str],
                   display_units: Mapping[str, str] | None = None) -> None:
     """Rewrite the FMU archive at ``fmu`` with the units declared (see ``annotate``)."""
-    from cosim.fmi.step_constraint import rewrite_description
-
     rewrite_description(fmu, lambda root: annotate(root, units, display_units))

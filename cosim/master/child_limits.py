@@ -20,6 +20,8 @@ import os
 import resource
 import signal
 
+from cosim.core.errors import InputError
+
 #: the environment variables that hand the limits to the child (bytes, seconds)
 MEMORY_ENV = "COSIM_CHILD_MEMORY_LIMIT"
 CPU_ENV = "COSIM_CHILD_CPU_LIMIT"
@@ -35,8 +37,6 @@ def _memory(value, where: str) -> float | None:
         return None
     if not (isinstance(value, (int, float)) and not isinstance(value, bool)
             and math.isfinite(value) and 64 <= value <= 2**40):
-        from cosim.core.errors import InputError
-
         raise InputError(f"{where} must be a number of MiB from 64 to 2**40, got {value!r}")
     return float(value)
 
@@ -47,8 +47,6 @@ def _cpu(value, where: str) -> float | None:
         return None
     if not (isinstance(value, (int, float)) and not isinstance(value, bool)
             and math.isfinite(value) and 1 <= value <= MAX_CPU_S):
-        from cosim.core.errors import InputError
-
         raise InputError(f"{where} must be a number of CPU seconds from 1 to {MAX_CPU_S:g}, "
                          f"got {value!r}")
     return float(value)
@@ -58,8 +56,6 @@ def scenario_limits(spec: dict, sim: dict, name: str, isolated: bool) -> tuple[f
     """``(memory_limit_mib, cpu_limit_s)`` of component ``name``: its own keys, else the
     ``[simulation]`` defaults; InputError on a bad value or on a key of its own without process
     isolation."""
-    from cosim.core.errors import InputError
-
     own = {"memory_limit_mib": _memory, "cpu_limit_s": _cpu}
     values = []
     for key, check in own.items():

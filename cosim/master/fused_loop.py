@@ -23,8 +23,9 @@ from __future__ import annotations
 
 from ctypes import c_double
 
+from cosim.core.component import Component
 from cosim.core.errors import Interrupted
-from cosim.master.algorithms import GaussSeidel, Jacobi, step_untimed
+from cosim.master.algorithms import GaussSeidel, Jacobi, _check_outputs, step_untimed
 from cosim.master.manipulators import EventManipulator
 
 _WARNING = 1  # statuses above fmi2Warning are failures
@@ -33,8 +34,6 @@ _WARNING = 1  # statuses above fmi2Warning are failures
 def _eligible(c) -> bool:
     """An FMI 2 CS FMU (``cosim.fmi.FMUComponent``, whose class marks its step with
     ``fused_step``) stepped by its fast step, every step, with plain inputs."""
-    from cosim.core.component import Component
-
     step = getattr(type(c), "step", None)
     if step is None or step is not getattr(type(c), "fused_step", None):
         return False  # not an FMU component, or a subclass with a step of its own
@@ -159,8 +158,6 @@ def _route_code(ex, name: str, index: dict[str, int]) -> list[str]:
 def _generate(ex, interrupts):
     """The generated ``loop(n_steps)`` of ``ex`` (see the module docstring)."""
     from fmpy.fmi1 import FMICallException
-
-    from cosim.master.algorithms import _check_outputs
 
     comps, alg = ex.components, ex.algorithm
     index = {name: k for k, name in enumerate(comps)}

@@ -19,6 +19,7 @@ import time
 from multiprocessing.connection import Connection
 
 from cosim.core.errors import InputError, Interrupted
+from cosim.master.execution import Execution
 from cosim.master.isolation import _die_with_parent
 from cosim.master.isolation_group import _C, _CALLS, _COMP, _HEADER, _PHASE, _STOP, _W, _WAIT, NOTIFY, ROWS
 from cosim.master.isolation_riders import pack
@@ -105,8 +106,6 @@ def _error(exc) -> tuple | None:
 
 def run(conn: Connection, spec: dict, header, shared) -> dict:
     """Run the spec's execution into the ring; the summary the parent takes over."""
-    from cosim.master.execution import Execution
-
     comps = spec["components"]
     timed = any(c.step_timeout is not None for c in comps.values())
     for i, c in enumerate(comps.values()):

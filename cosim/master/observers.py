@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.core.errors import DiskFull, SimulationError
+from cosim.core.progress import Bar, phase
 from cosim.master.csv_blocks import BlockWriter, write_whole_rows
 
 
@@ -335,8 +336,6 @@ class Progress:
         self._setup = None
 
     def start(self, master) -> None:
-        from cosim.core.progress import Bar, phase
-
         self.bar = Bar(self.label, master.t_end, "s", stream=self.stream, start=master.t0)
         names = ", ".join(f"'{n}'" for n in master.components)
         self._setup = phase(f"setting up {names} (instantiating FMUs, building NLPs)").begin()

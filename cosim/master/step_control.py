@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from cosim.core.component import Component
-from cosim.core.errors import InputError
+from cosim.core.errors import InputError, Interrupted
 from cosim.master.extrapolation import MAX_ORDER, InputExtrapolation
 
 METHODS = ("defect", "doubling")
@@ -142,8 +142,6 @@ class StepController:
 
     def run(self, ex, manipulators: list, interrupts) -> None:
         """From ex.t0 to ex.t_end: rows recorded at every accepted point (``ex._notify``)."""
-        from cosim.core.errors import Interrupted
-
         ctl, alg = self.control, ex.algorithm
         h_min = ctl.min_step or ex.h / 1000
         h_max = ctl.max_step or (ex.t_end - ex.t0)

@@ -22,6 +22,7 @@ from cosim.regress.compare import (
     coverage_problem,
     read_csv,
 )
+from cosim.regress.diffplot import plot_signal
 from cosim.regress.suite import Case
 
 
@@ -66,7 +67,7 @@ class CaseResult:
 def run_case(case: Case, out_dir: str | Path, plots: bool = True, reference_required: bool = True) -> CaseResult:
     """Run one case in ``out_dir/<case>`` and compare it with its reference (never raises for a
     failing run: the run's error becomes the case's message)."""
-    from cosim.run.scenario_runner import run_scenario
+    from cosim.run.scenario_runner import run_scenario  # lazy: pulls pyarrow
 
     out = Path(out_dir) / case.name
     t0 = _time.perf_counter()
@@ -138,8 +139,6 @@ def judge(case: Case, result: CaseResult, series: dict, metrics: dict, out_dir: 
 
 def _compare_signals(case: Case, result: CaseResult, ref, series: dict, diffs: Path, plots: bool) -> None:
     """One ``SignalComparison`` per compared signal; a PNG into ``diffs`` for each failing one."""
-    from cosim.regress.diffplot import plot_signal
-
     names = case.signals if case.signals is not None else [c for c in ref.columns if c != "time"]
     t_new = series.get("time")
     for old in diffs.glob("*.png") if diffs.is_dir() else []:

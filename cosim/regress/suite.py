@@ -13,10 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from cosim.core import registry
 from cosim.core.errors import InputError
 from cosim.core.settings import check_table
 from cosim.regress.compare import Tolerance
-from cosim.scenario.scenario_file import ScenarioError, read_toml
+from cosim.scenario.scenario_file import ScenarioError, load_scenario, read_toml
 
 
 class SuiteError(ScenarioError):
@@ -217,8 +218,6 @@ def _signal_tolerances(raw: dict, signals: list | None, tol: Tolerance, where: s
 def check_cases(suite: Suite, cases: list[Case], update: bool = False) -> list[dict]:
     """Load each case's scenario with its overrides (SuiteError names the case) and check that its
     reference exists (unless ``update``).  Returns the loaded scenarios."""
-    from cosim.scenario.scenario_file import load_scenario
-
     loaded = []
     for c in cases:
         try:
@@ -239,8 +238,6 @@ def check_cases(suite: Suite, cases: list[Case], update: bool = False) -> list[d
 def plants_used(scenario: dict) -> set[str]:
     """Registered plant names a scenario uses: components' ``plant`` keys and any ``plant`` string
     inside a procedure's settings."""
-    from cosim.core import registry
-
     known = set(registry.names("plant"))
     found = {spec["plant"] for spec in scenario.get("components", {}).values() if "plant" in spec}
 
@@ -262,8 +259,6 @@ def plants_used(scenario: dict) -> set[str]:
 def build_plants(names: Iterable[str]) -> dict[str, str]:
     """Build (or find in the cache) each plant FMU once, before any worker starts, so parallel
     cases never race on a build.  Returns plant -> error message for the builds that failed."""
-    from cosim.core import registry
-
     errors = {}
     for name in sorted(set(names)):
         try:

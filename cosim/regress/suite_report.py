@@ -23,7 +23,7 @@ def _md(text: str) -> str:
 
 def write_report(result, suite, jobs: int) -> Path:
     """``out_dir/report.md``: a table of cases, then every failing case's signals, metrics, plots."""
-    from cosim.run.scenario_runner import package_version
+    from cosim.run.scenario_runner import package_version  # lazy: pulls pyarrow
 
     out = result.out_dir
     n_pass = sum(c.passed for c in result.cases)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+from cosim.core import registry
 from cosim.regress.judge import CaseResult, run_case
 from cosim.regress.suite import Case, Suite, SuiteError, build_plants, check_cases, load_suite, plants_used
 from cosim.regress.suite_report import write_junit, write_report
@@ -97,8 +98,6 @@ def run_suite(
 def _build_plants(suite: Suite, cases: list[Case], scenarios: list[dict]) -> dict[str, str]:
     """Build every plant the cases use (all of them when a case runs a procedure, which may build
     any plant); returns plant -> error for the builds that failed."""
-    from cosim.core import registry
-
     known = registry.names("plant")
     for c, sc in zip(cases, scenarios):
         for p in sorted(plants_used(sc) - set(known)):

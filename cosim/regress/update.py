@@ -99,7 +99,7 @@ def _say_changes(case: Case, r: CaseResult, new, columns, old_columns, say) -> N
 
 
 def _write_reference_metrics(case: Case, r: CaseResult, new, metrics: dict) -> None:
-    from cosim.run.scenario_runner import package_version, write_metrics
+    from cosim.run.scenario_runner import package_version, write_metrics  # lazy: pulls pyarrow
 
     write_metrics(case.reference / "metrics.json", {
         **metrics,

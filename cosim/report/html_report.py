@@ -21,6 +21,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from cosim.core.errors import InputError
+from cosim.master.result_files import numeric_columns
+from cosim.report.report_assets import CSS, JS
+from cosim.report.results_loader import load_run, load_sweep
 
 #: rows drawn per column at most (a longer run is shown at every k-th row, the last row kept)
 MAX_POINTS = 4000
@@ -37,8 +40,6 @@ def _number(v: Any) -> float | None:
 
 def _decimated(series: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], int]:
     """The numeric columns at every k-th row (k chosen for at most ``MAX_POINTS``), and k."""
-    from cosim.master.result_files import numeric_columns
-
     cols = numeric_columns(series)
     n = len(cols.get("time", []))
     k = max(1, math.ceil(n / MAX_POINTS))
@@ -82,8 +83,6 @@ def _metrics_table(metrics: Mapping[str, Any]) -> str:
 
 def _page(title: str, body: str, data: dict) -> str:
     """The whole page: style, body, the data as JSON and the plotting script, all inline."""
-    from cosim.report.report_assets import CSS, JS
-
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>\n{body}\n"
@@ -103,8 +102,6 @@ def _status(metrics: Mapping[str, Any]) -> str:
 
 def run_page(d: Path) -> str:
     """The report page of the run directory ``d``."""
-    from cosim.report.results_loader import load_run
-
     result = load_run(d)
     units = _units(d)
     cols, k = _decimated(result.series)
@@ -140,8 +137,6 @@ def _plot_variables(scenario_toml: str) -> list[str]:
 
 def sweep_page(d: Path, run_reports: Mapping[str, str]) -> str:
     """The report page of the sweep directory ``d`` (``run_reports``: run_dir -> its page)."""
-    from cosim.report.results_loader import load_sweep
-
     summary = load_sweep(d)
     header = (d / "sweep.csv").read_text().splitlines()[0].split(",")
     params = header[:header.index("run_dir")] if "run_dir" in header else []

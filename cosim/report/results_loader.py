@@ -31,7 +31,7 @@ def _value(text: str):
 
 def load_sweep(directory: str | Path) -> SweepSummary:
     """The sweep in ``directory`` (``sweep.json`` + ``sweep.csv``) as a ``SweepSummary``."""
-    from cosim.sweep.parameter_sweep import SweepSummary
+    from cosim.sweep.parameter_sweep import SweepSummary  # lazy: pulls numpy
 
     d = Path(directory)
     info = json.loads((d / "sweep.json").read_text())
@@ -44,8 +44,8 @@ def load_sweep(directory: str | Path) -> SweepSummary:
 
 def load_run(directory: str | Path) -> RunResult:
     """The run in ``directory`` (``metrics.json``, ``results.csv`` when there) as a ``RunResult``."""
-    from cosim.master.result_files import read_results
-    from cosim.run.scenario_runner import RunResult
+    from cosim.master.result_files import read_results  # lazy: pulls numpy
+    from cosim.run.scenario_runner import RunResult  # lazy: pulls pyarrow, numpy
 
     d = Path(directory)
     metrics = json.loads((d / "metrics.json").read_text())

@@ -31,6 +31,7 @@ import numpy as np
 
 from cosim.core.errors import InputError
 from cosim.core.settings import check_table
+from cosim.core.units import label
 
 
 def _figure(figsize):
@@ -45,8 +46,6 @@ def plot_series(series: dict[str, np.ndarray], out_dir: Path, variables: list[st
     """Write ``<component>.png`` figures of the recorded variables (one axis per variable, shared
     time axis in s, each labelled with its name and unit from ``units``, column -> unit name,
     ``cosim.core.units.column_units``); returns the files."""
-    from cosim.core.units import label
-
     units = units or {}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -174,8 +173,8 @@ def plot_runs_series(rows: list[dict], spec: dict, out_dir: Path) -> Path:
         cols = _read_columns(path, ["time", sig] + ([overlay] if overlay else []))
         if sig not in cols:
             raise InputError(f"sweep.plot: '{sig}' is not recorded in {path}")
-        label = str(r.get(group)) if group else r["run_dir"]
-        ax.plot(cols["time"], cols[sig] / ref, label=label, lw=1.2)
+        run_label = str(r.get(group)) if group else r["run_dir"]
+        ax.plot(cols["time"], cols[sig] / ref, label=run_label, lw=1.2)
         if overlay and not drawn_overlay and overlay in cols:
             ax2 = ax.twinx()
             ax2.plot(cols["time"], cols[overlay], color="0.6", lw=0.8, ls="--", label=overlay)

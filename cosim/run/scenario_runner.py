@@ -24,12 +24,20 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 if TYPE_CHECKING:
     import pandas as pd
 
+from cosim.core import registry
 from cosim.core.errors import CosimError, DiskFull, InputError, Interrupted, SimulationError
+from cosim.core.extras import missing_extra
+from cosim.core.toml_writer import dumps
+from cosim.core.units import column_units
 from cosim.master.execution import Execution, RunSummary
 from cosim.master.isolation import isolate
 from cosim.master.observers import Progress, Recorder, Timing
+from cosim.master.result_files import write_formats
 from cosim.master.step_control import StepControl
+from cosim.run.metrics import MetricSpecError, compute, validate
 from cosim.run.outdir import SCENARIO_MARK, claim
+from cosim.run.plots import plot_series
+from cosim.scenario.scenario_file import load_scenario, scenario_from_dict
 
 log = logging.getLogger("cosim")
 
@@ -103,8 +111,6 @@ def default_out_dir(scenario: dict) -> Path:
 
 def load(scenario: str | Path | dict, overrides=(), base_dir: str | Path | None = None) -> dict:
     """A validated scenario dict from a file or from a dict (paths relative to ``base_dir``)."""
-    from cosim.scenario.scenario_file import load_scenario, scenario_from_dict
-
     if not isinstance(scenario, dict):
         return load_scenario(scenario, overrides)
     if "base_dir" in scenario and not overrides:
@@ -139,8 +145,6 @@ def run_scenario(
     try:
         execution, recorder, timing = _prepare(sc, out, quiet)  # bad input never touches ``out``
     except ModuleNotFoundError as exc:
-        from cosim.core.extras import missing_extra
-
         if missing_extra(exc) is None:
             raise
         raise InputError(missing_extra(exc)) from None
@@ -201,8 +205,6 @@ def _formats(sc: dict, out: Path, series: dict, execution: Execution,
     formats = sc["output"].get("format", ["csv"])
     if not set(formats) - {"csv"}:
         return None
-    from cosim.core.units import column_units
-    from cosim.master.result_files import write_formats
 
     try:
         write_formats(formats, series, out, column_units(execution.components, series))
@@ -216,8 +218,6 @@ def _formats(sc: dict, out: Path, series: dict, execution: Execution,
 def _write_units(out: Path, execution: Execution, series: dict) -> None:
     """``units.json``: the unit of each recorded column whose unit is declared (read by
     ``cosim report``); skipped on a full disk (the run's own writes report it)."""
-    from cosim.core.units import column_units
-
     with contextlib.suppress(OSError):
         (out / "units.json").write_text(json.dumps(
             {"time": "s", **column_units(execution.components, series)}, indent=1) + "\n")
@@ -225,9 +225,6 @@ def _write_units(out: Path, execution: Execution, series: dict) -> None:
 
 def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: RunSummary) -> str | None:
     """Draw the plots; the failure as one line when the disk is full (None when drawn)."""
-    from cosim.core.units import column_units
-    from cosim.run.plots import plot_series
-
     try:
         plot_series(series, out / "plots", sc["output"].get("plot_variables"), title=sc["name"],
                     units=column_units(execution.components, series))
@@ -240,8 +237,7 @@ def _plots(sc: dict, out: Path, series: dict, execution: Execution, summary: Run
 
 def _prepare(sc: dict, out: Path, quiet: bool) -> tuple[Execution, Recorder, Timing]:
     """Build the system and its execution with a recorder (and a progress bar unless quiet)."""
-    from cosim.run.metrics import MetricSpecError, validate
-    from cosim.scenario.build_system import build_system
+    from cosim.scenario.build_system import build_system  # lazy: pulls fmpy
 
     system = build_system(sc)
     for comp in system.components.values():
@@ -310,8 +306,6 @@ def _run_metrics(sc: dict, summary: RunSummary, timing: Timing) -> dict[str, Any
 def _add_figures(metrics: dict, sc: dict, series: dict, components: dict) -> None:
     """Add the scenario's own metrics and each component's figures (scalars also at top level,
     where sweeps and regressions look, unless the name is taken)."""
-    from cosim.run.metrics import compute
-
     metrics.update(compute(sc["metrics"], series) if series["time"].size else {})
     for name, comp in components.items():
         try:
@@ -327,8 +321,6 @@ def _add_figures(metrics: dict, sc: dict, series: dict, components: dict) -> Non
 
 def _run_procedure(sc: dict, out: Path) -> RunResult:
     """A registered procedure drives the execution itself (its messages go to the "cosim" log)."""
-    from cosim.core import registry
-
     proc = sc["procedure"]
     try:
         fn = registry.lookup("procedure", proc["name"])
@@ -420,8 +412,6 @@ def reserve_metrics(path: Path, name: str) -> None:
 
 
 def _write_scenario(sc: dict, path: Path) -> None:
-    from cosim.core.toml_writer import dumps
-
     data = {k: v for k, v in sc.items() if k != "base_dir"}
     text = f"{SCENARIO_MARK} {package_version()}; paths are absolute\n"
     try:

@@ -10,11 +10,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from cosim.core import registry
 from cosim.core.component import Component
 from cosim.core.errors import did_you_mean
 from cosim.core.progress import phase
 from cosim.core.system import Connection, Event
+from cosim.core.units import connection_units
+from cosim.fmi import FMUComponent, FMUInputError
+from cosim.fmi.arrays import expand_connection, expand_variable
+from cosim.fmi.factory import fmu_component
 from cosim.fmi.step_constraint import check_step
+from cosim.fmi.values import connection_problem
 from cosim.scenario.scenario_file import ScenarioError, parse_connection, split_var
 
 
@@ -65,8 +71,6 @@ def plant_fmu(spec: dict) -> Path:
     "python": compiled FMUs take Real parameters only.  ScenarioError for a bad kind."""
     import inspect
 
-    from cosim.core import registry
-
     build = registry.lookup("plant", spec["plant"])
     kind = spec.get("fmu_kind")
     if kind is None and any(isinstance(v, str) and v for v in spec.get("parameters", {}).values()):
@@ -83,9 +87,6 @@ def plant_fmu(spec: dict) -> Path:
 
 
 def _make_component(name: str, spec: dict, sim: dict, seed: int) -> Component:
-    from cosim.core import registry
-    from cosim.fmi.factory import fmu_component
-
     where = f"components.{name}"
     params = dict(spec["parameters"])
     try:
@@ -163,10 +164,6 @@ def _connections(comps: dict, texts: list[str]) -> tuple[list[Connection], dict[
     """The connections (whole arrays: one per element), checked: names, causality, kinds and
     units (``cosim.core.units.connection_units``; not for a table that declares its own factor or
     offset, which is the user's conversion)."""
-    from cosim.core.units import connection_units
-    from cosim.fmi.arrays import expand_connection
-    from cosim.fmi.values import connection_problem
-
     connections = [(e, isinstance(c, dict) and ("factor" in c or "offset" in c)) for c in texts
                    for e in expand_connection(comps, parse_connection(c))]
     driven: dict[tuple[str, str], str] = {}
@@ -200,8 +197,6 @@ def _events(comps: dict, raw: list[dict], driven: dict) -> list[Event]:
 
 
 def _check_event_target(c: Component, comp: str, var: str, value, where: str, driven: dict) -> None:
-    from cosim.fmi import FMUComponent, FMUInputError
-
     if var in c.inputs:
         if (comp, var) in driven:
             raise ScenarioError(f"{where}: input is driven by '{driven[(comp, var)]}'; "
@@ -227,7 +222,6 @@ def _check_event_target(c: Component, comp: str, var: str, value, where: str, dr
 def _recorded(comps: dict, out: dict) -> list[tuple[str, str]]:
     if "variables" not in out:
         return [(n, v) for n, c in comps.items() for v in c.outputs]
-    from cosim.fmi.arrays import expand_variable
 
     recorded = [split_var(v, "output.variables") for v in out["variables"]]
     recorded = [(c, e) for c, v in recorded  # whole arrays: one column per element

@@ -22,7 +22,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from cosim.core import registry
 from cosim.core.errors import InputError
+from cosim.core.settings import path_keys
+from cosim.models.user_model import is_file_model
+from cosim.scenario.dotted_keys import set_dotted
 
 #: path-valued parameter names for components that declare none (and FMUs)
 CONVENTIONAL_PATH_NAMES = ("file", "path")
@@ -36,8 +40,6 @@ def conventional_path(key: str) -> bool:
 def _declared(cls) -> tuple[str, ...] | None:
     """The path keys a class declares (``Settings`` with ``path=True`` fields, else
     ``PATH_PARAMETERS``), None when it declares neither."""
-    from cosim.core.settings import path_keys
-
     settings = getattr(cls, "Settings", None)
     if settings is not None:
         return path_keys(settings)
@@ -49,8 +51,6 @@ def component_path_keys(spec: dict) -> tuple[str, ...] | None:
     """The path-valued parameters a controller's or source's class declares; None when it
     declares none, is an FMU or a plant, or cannot be found (``build_system`` reports an
     unknown name)."""
-    from cosim.core import registry
-
     kind = "controller" if "controller" in spec else "source" if "source" in spec else None
     if kind is None or not isinstance(spec[kind], str):
         return None
@@ -62,8 +62,6 @@ def component_path_keys(spec: dict) -> tuple[str, ...] | None:
 
 def _procedure(name: object):
     """The registered procedure ``name`` (None when there is none)."""
-    from cosim.core import registry
-
     if not isinstance(name, str):
         return None
     try:
@@ -93,8 +91,6 @@ def override_slots(scenario: dict, overrides: dict) -> Iterator[tuple[dict, str]
     the slots inside a table it sets."""
     import copy
 
-    from cosim.scenario.dotted_keys import set_dotted
-
     probe = copy.deepcopy({k: v for k, v in scenario.items() if k != "procedure"})
     for key, value in overrides.items():
         try:
@@ -123,8 +119,6 @@ def _strings(table: dict, keys) -> Iterator[tuple[dict, str]]:
 def component_slots(spec: dict) -> Iterator[tuple[dict, str]]:
     """The ``(table, key)`` pairs of one component table that hold paths (``model`` holds
     ``file.py:function`` only when ``is_file_model``)."""
-    from cosim.models.user_model import is_file_model
-
     yield from _strings(spec, ("fmu",))
     params = spec.get("parameters")
     if not isinstance(params, dict):

@@ -25,12 +25,16 @@ from pathlib import Path
 from typing import Any
 
 from cosim.core.errors import InputError, ScenarioError  # noqa: F401 (ScenarioError: raised here, re-exported)
-from cosim.core.limits import check_steps, plain_name
+from cosim.core.limits import check_steps, plain_name, regular_file
 from cosim.core.settings import check_table, printable
 from cosim.core.system import Connection
+from cosim.fmus.mujoco_wrap import wrap_mujoco
+from cosim.master.result_files import FORMATS
 from cosim.master.step_control import StepControl
+from cosim.models.user_model import is_file_model, split_file_model
 from cosim.scenario.dotted_keys import get_dotted, set_dotted, split_key  # noqa: F401  (re-exported)
 from cosim.scenario.path_keys import component_path_keys, is_path_key
+from cosim.ssp import include_system, is_ssp, ssp_scenario
 
 _log = logging.getLogger(__name__)
 
@@ -91,8 +95,6 @@ def _check(table: dict, schema: dict, where: str) -> None:
 # --------------------------------------------------------------------------------- loading
 def read_toml(path: Path, error: type[InputError] | None = None, what: str = "scenario") -> dict:
     """A TOML file as a dict; a missing file, non-UTF-8 bytes or bad TOML is one line (``error``)."""
-    from cosim.core.limits import regular_file
-
     error = error or ScenarioError
     try:  # a regular file within COSIM_MAX_SCENARIO_BYTES, checked before it is read
         regular_file(path, f"{what} file", "COSIM_MAX_SCENARIO_BYTES")
@@ -109,7 +111,6 @@ def read_toml(path: Path, error: type[InputError] | None = None, what: str = "sc
 def load_scenario(path: str | Path, overrides: list[str] | dict[str, Any] = ()) -> dict:
     """Read, override (``key.path=value``), validate and resolve a scenario file."""
     path = Path(path)
-    from cosim.ssp import is_ssp, ssp_scenario  # an SSP runs as a scenario of its own
 
     if is_ssp(path):
         data, base = ssp_scenario(path)
@@ -128,7 +129,6 @@ def scenario_from_dict(
     for key, value in items:
         set_dotted(data, key, value)
     if "system" in data:  # an SSP as the plant system, extended by this scenario
-        from cosim.ssp import include_system
 
         data = include_system(data, base_dir)
     data.pop("base_dir", None)
@@ -249,8 +249,6 @@ def _component(name: str, spec: Any, sim: dict, base_dir: Path) -> None:
 def model_paths(params: dict, base_dir: Path) -> None:
     """Resolve (in place) the files a controller's reduced model names: ``model_parameters.fmu``
     when ``model = "fmu"``, and the file of ``model = "path/to/file.py:function"``."""
-    from cosim.models.user_model import is_file_model, split_file_model
-
     model = params.get("model")
     mp = params.get("model_parameters")
     if model == "fmu" and isinstance(mp, dict) and isinstance(mp.get("fmu"), str) and mp["fmu"]:
@@ -267,7 +265,6 @@ def wrapped(path: Path, where: str) -> str:
     FMU ``cosim wrap mujoco`` makes of it (built on first use, then cached by content)."""
     if path.suffix.lower() != ".xml":
         return str(path)
-    from cosim.fmus.mujoco_wrap import wrap_mujoco
 
     try:
         return str(wrap_mujoco(path))
@@ -325,7 +322,6 @@ def _events(raw: list, sim: dict, drop_late: bool = False) -> list[dict]:
 def _output(out: dict) -> None:
     _check(out, OUTPUT_KEYS, "output")
     out.setdefault("plots", True)
-    from cosim.master.result_files import FORMATS
 
     for i, f in enumerate(out.setdefault("format", ["csv"])):
         if f not in FORMATS:

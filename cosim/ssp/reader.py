@@ -22,7 +22,9 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
+from cosim.core import limits
 from cosim.core.errors import InputError
+from cosim.core.scratch import scratch_dir
 from cosim.core.units import BaseUnit
 from cosim.ssp.schema import SSPError, validate
 
@@ -128,9 +130,7 @@ def unpack(path: Path) -> Path:
         if not (path / SSD_NAME).is_file():
             raise SSPError(f"{path}: folder without {SSD_NAME}")
         return path
-    from cosim.core import limits
-    from cosim.core.scratch import scratch_dir
-    from cosim.fmi import fmu_cache
+    from cosim.fmi import fmu_cache  # lazy: pulls fmpy, numpy
 
     try:
         limits.regular_file(path, "SSP", "COSIM_MAX_ARCHIVE_BYTES")
@@ -138,7 +138,7 @@ def unpack(path: Path) -> Path:
         raise SSPError(str(exc)) from None
     if path.suffix.lower() == ".ssd":
         return path.parent
-    from cosim.fmi.fmu_cache import cache_dir
+    from cosim.fmi.fmu_cache import cache_dir  # lazy: pulls fmpy, numpy
 
     target = cache_dir() / "ssp" / f"{path.stem}-{_digest(path)}"
     if (target / SSD_NAME).is_file() and fmu_cache.use(target):
@@ -177,8 +177,6 @@ def _parse(path: Path, kind: str, version: str | None = None):
     """The root element of an SSP XML file, validated against the schema of its own version
     attribute (``version``: the SSD's, for files without one)."""
     from lxml import etree
-
-    from cosim.core import limits
 
     try:  # parsed in memory: within COSIM_MAX_XML_BYTES
         limits.regular_file(path, "SSP file", "COSIM_MAX_XML_BYTES")

@@ -6,7 +6,7 @@ import sys
 
 def add_cli(subparsers) -> None:
     """The ``export-ssp`` sub-command."""
-    from cosim.export.controller_fmu import add_scenario_arguments
+    from cosim.export.controller_fmu import add_scenario_arguments  # lazy: pulls numpy
 
     p = subparsers.add_parser(
         "export-ssp", help="write a scenario's FMUs, connections and parameters as an SSP 1.0 file",
@@ -23,7 +23,7 @@ def add_cli(subparsers) -> None:
 
 def run_cli(args) -> int:
     """Export; print what was written and what an SSP cannot hold."""
-    from cosim.ssp.writer import write_ssp
+    from cosim.ssp.writer import write_ssp  # lazy: pulls numpy
 
     s = write_ssp(args.file, args.out, args.set or [], controllers=args.with_controllers)
     print(f"cosim: wrote {s.path} ({len(s.components)} FMU(s): {', '.join(s.components)}; "

@@ -40,7 +40,7 @@ class _Element:
     """One component with what the conversion needs: its FMU variables, units, connectors."""
 
     def __init__(self, comp: ComponentDescription, ssd_units: dict[str, BaseUnit]):
-        from cosim.fmi import read_description
+        from cosim.fmi import read_description  # lazy: pulls fmpy, numpy
 
         self.comp = comp
         self.name = identifier(comp.name)

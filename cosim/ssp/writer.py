@@ -21,6 +21,7 @@ from pathlib import Path
 
 from cosim.core.scratch import scratch_tree
 from cosim.core.units import variable_unit
+from cosim.export.controller_fmu import export_component
 from cosim.scenario.scenario_file import ScenarioError, load_scenario, parse_connection
 from cosim.ssp.reader import NS, SSD_NAME
 from cosim.ssp.schema import validate
@@ -45,7 +46,7 @@ def _q(prefix: str, tag: str) -> str:
 def _fmu_path(spec: dict) -> Path:
     if "fmu" in spec:
         return Path(spec["fmu"])
-    from cosim.scenario.build_system import plant_fmu
+    from cosim.scenario.build_system import plant_fmu  # lazy: pulls fmpy
 
     return plant_fmu(spec)
 
@@ -147,8 +148,7 @@ def write_ssp(scenario: str | Path, out: str | Path, overrides: list[str] = (),
 def _write(scenario, out: Path, overrides: list[str], export_dir: Path | None) -> ExportSummary:
     from lxml import etree
 
-    from cosim.export.controller_fmu import export_component
-    from cosim.fmi import read_description
+    from cosim.fmi import read_description  # lazy: pulls fmpy
 
     if out.suffix.lower() != ".ssp":
         raise ScenarioError(f"--out must name a .ssp file, got '{out}'")

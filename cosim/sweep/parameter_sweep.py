@@ -34,9 +34,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
-from cosim.core.errors import InputError
+from cosim.core import registry
+from cosim.core.errors import InputError, did_you_mean
+from cosim.core.extras import missing_extra
 from cosim.core.progress import Bar, phase
+from cosim.core.settings import check_table
+from cosim.core.toml_writer import dumps
+from cosim.run.plots import plot_kind
 from cosim.scenario.scenario_file import ScenarioError, load_scenario, parse_override
+from cosim.sweep.main_guard import unguarded_call
+from cosim.sweep.scheduler_address import LOCAL_DASHBOARD, TLS_OPTIONS, plain_remote, tls_security
+from cosim.sweep.shipping import pack, run_job, write_back
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -148,8 +156,7 @@ def check_fmu_parameters(sc: dict, descriptions: dict[str, set[str]]) -> None:
     names per FMU path for the caller."""
     from fmpy import read_model_description
 
-    from cosim.core.errors import did_you_mean
-    from cosim.scenario.build_system import plant_fmu
+    from cosim.scenario.build_system import plant_fmu  # lazy: pulls fmpy
 
     for name, spec in sc.get("components", {}).items():
         if not spec.get("parameters") or not ("fmu" in spec or "plant" in spec):
@@ -191,9 +198,6 @@ class SweepPlan:
 def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
     """Check a sweep and every combination of it (FMU parameters against the FMUs' variables),
     build the bundled plants once, and pack one job per distinct run."""
-    from cosim.core import registry
-    from cosim.sweep.shipping import pack
-
     path = Path(path).resolve()
     sc = load_scenario(path, list(overrides))
     if "sweep" not in sc:
@@ -231,9 +235,6 @@ def plan_sweep(path: str | Path, overrides: Sequence[str] = ()) -> SweepPlan:
 
 def tls_table(tls: Any, base: Path) -> dict[str, str] | None:
     """``[sweep] tls = { ca_file, cert, key }`` checked, its paths resolved against ``base``."""
-    from cosim.core.settings import check_table
-    from cosim.sweep.scheduler_address import TLS_OPTIONS
-
     if tls is None:
         return None
     if not isinstance(tls, dict):
@@ -263,9 +264,6 @@ def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str 
     returns), ``sweep.csv``, ``sweep.json`` and the plots.  ``tls``: the certificate files of a
     ``tls://`` scheduler (``ca_file``, ``cert``, ``key``; each given one replaces the plan's
     ``[sweep] tls`` entry)."""
-    from cosim.sweep.scheduler_address import tls_security
-    from cosim.sweep.shipping import write_back
-
     given = {k: v for k, v in (tls or {}).items() if v}
     security = tls_security(scheduler, {**(plan.tls or {}), **given})  # before anything is written
 
@@ -300,8 +298,7 @@ def run_plan(plan: SweepPlan, out_dir: str | Path | None = None, scheduler: str 
 
 def write_scenario(sc: dict, path: Path) -> None:
     """The resolved scenario (client paths) as a run directory's ``scenario.toml``."""
-    from cosim.core.toml_writer import dumps
-    from cosim.run.scenario_runner import package_version
+    from cosim.run.scenario_runner import package_version  # lazy: pulls pyarrow
 
     text = f"# resolved scenario, written by cosim {package_version()}; paths are absolute\n"
     path.write_text(text + dumps({k: v for k, v in sc.items() if k != "base_dir"}))
@@ -326,8 +323,6 @@ def _distributed():
     try:
         import dask.distributed
     except ModuleNotFoundError as exc:
-        from cosim.core.extras import missing_extra
-
         if missing_extra(exc) is None:
             raise
         raise InputError(missing_extra(exc)) from None
@@ -337,14 +332,10 @@ def _distributed():
 def _connect(distributed, plan: SweepPlan, scheduler: str | None, workers: int | None, security):
     """(client, local cluster or None): the named scheduler's client, else a local cluster's."""
     if scheduler:
-        from cosim.sweep.scheduler_address import plain_remote
-
         warning = plain_remote(scheduler)
         if warning:
             _log.warning("%s", warning)
         return distributed.Client(scheduler, security=security), None
-    from cosim.sweep.main_guard import unguarded_call
-    from cosim.sweep.scheduler_address import LOCAL_DASHBOARD
 
     where = unguarded_call()
     if where is not None:  # every spawned worker would import the script and sweep again
@@ -361,8 +352,6 @@ def _connect(distributed, plan: SweepPlan, scheduler: str | None, workers: int |
 def _gather(distributed, client, plan: SweepPlan, quiet: bool, done) -> dict[int, dict]:
     """Submit every job (its files scattered once per digest); run index -> result, each passed
     to ``done(i, result)`` as it arrives (a failure is said at once unless quiet)."""
-    from cosim.sweep.shipping import run_job
-
     scattered = {d: client.scatter(data, hash=True) for d, data in plan.blobs.items()}
     futures = {}
     for i, job in enumerate(plan.jobs):
@@ -404,9 +393,6 @@ def _execute(plan: SweepPlan, scheduler: str | None, workers: int | None, quiet:
 
 def check_plots(plots: dict | list | None, axes: list[str]) -> list[tuple[Any, dict]]:
     """(plot function, spec) per ``[sweep] plot`` table, each checked before anything runs."""
-    from cosim.core import registry
-    from cosim.run.plots import plot_kind
-
     specs = [] if not plots else (plots if isinstance(plots, list) else [plots])
     out = []
     for i, spec in enumerate(specs):

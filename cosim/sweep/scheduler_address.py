@@ -14,6 +14,10 @@ import ipaddress
 import socket
 from urllib.parse import urlsplit
 
+from cosim.core.errors import InputError
+from cosim.core.extras import missing_extra
+from cosim.core.limits import regular_file
+
 #: where the local cluster's dashboard listens: this machine only, any free port
 LOCAL_DASHBOARD = "127.0.0.1:0"
 
@@ -56,9 +60,6 @@ def tls_security(address: str | None, tls: dict | None):
     this client's certificate and private key, PEM), None for any other scheduler.  InputError
     (one line) for a tls:// address without all three, for certificates without a tls://
     address, or for a file that is not a readable regular file."""
-    from cosim.core.errors import InputError
-    from cosim.core.limits import regular_file
-
     given = {k: v for k, v in (tls or {}).items() if v}
     if not (address or "").startswith("tls://"):
         if given:
@@ -74,8 +75,6 @@ def tls_security(address: str | None, tls: dict | None):
     try:
         from distributed.security import Security
     except ModuleNotFoundError as exc:
-        from cosim.core.extras import missing_extra
-
         if missing_extra(exc) is None:
             raise
         raise InputError(missing_extra(exc)) from None

@@ -26,6 +26,9 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.core.cache_dirs import cache_dir
+from cosim.core.errors import InputError
+from cosim.core.scratch import scratch_dir
 from cosim.models.user_model import is_file_model, split_file_model
 from cosim.scenario.path_keys import path_slots
 
@@ -81,8 +84,6 @@ def pack(scenario: dict, blobs: dict[str, bytes]) -> Job:
 
 def cache_root() -> Path:
     """The worker's file cache: ``cosim.core.cache_dirs.cache_dir("worker")``."""
-    from cosim.core.cache_dirs import cache_dir
-
     return cache_dir("worker")
 
 
@@ -145,10 +146,8 @@ def run_job(job: Job, *datas: bytes, digests: tuple[str, ...] = ()) -> dict:
 
     # the FMU builder imports the installed pythonfmu before any shipped pythonfmu FMU can put its
     # bundled copy first on the path, so this worker can still build bundled plants afterwards
-    import cosim.fmi.builder  # noqa: F401
-    from cosim.core.errors import InputError
-    from cosim.core.scratch import scratch_dir
-    from cosim.run.scenario_runner import run_scenario
+    import cosim.fmi.builder  # noqa: F401  # lazy: pulls pythonfmu, fmpy
+    from cosim.run.scenario_runner import run_scenario  # lazy: pulls pyarrow, numpy
 
     blobs = dict(zip(digests, datas))
     work = Path(scratch_dir("run"))

@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 
 from cosim.models.parameters import from_dict
+from cosim.models.reduced import ReducedModel
 
 STATE_NAMES = ("x", "h", "vx", "vz", "theta", "q", "Omega", "P_e")
 CONTROL_NAMES = ("collective", "cyclic")
@@ -273,8 +274,6 @@ def reduced_model(p: RotorcraftParams | None = None, collective_deg=(0.0, 22.0),
     Bounds: collective and cyclic (deg), their rates (deg/s) and rotor speed as a fraction of
     nominal are ASSUMED operating limits (UH-60-like).  ``overrides`` replace RotorcraftParams
     fields (e.g. oei_power=1.3e6)."""
-    from cosim.models.reduced import ReducedModel
-
     p = p or RotorcraftParams()
     if overrides:
         p = RotorcraftParams.from_dict({**p.as_dict(), **overrides})

@@ -116,7 +116,7 @@ def collective_matrices(mp: ModalProps, n_blades: int, rotor_speed: float = 0.0)
 
 
 def _operating_pitch(p: TurbineParams, wind: float) -> tuple[float, float]:
-    from .operating import OperatingPoints
+    from .operating import OperatingPoints  # lazy: pulls scipy
 
     op = OperatingPoints(p)(wind)
     return op["rotor_speed"], op["pitch"]

@@ -14,7 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .elastic_data import elastic_properties
+from .flexible_tree import build_tree
 from .mode_shapes import assign, describe, mode_shape, shape_key
+from .params import nrel5mw
 
 TABLE_9_1 = Path(__file__).resolve().parent / "data" / "nrel5mw_table9_1.txt"
 #: the discretisation at which the table is converged (blade / tower RFEM segments; 8 / 4, the
@@ -46,9 +49,6 @@ def parked_modes(p=None, n_blade=8, n_tower=4, gravity=9.80665, torsion=False):
     import exudyn as exu
     import exudyn.solver as es
     import scipy.linalg as sl
-
-    from .flexible_tree import build_tree
-    from .params import nrel5mw
 
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -121,9 +121,6 @@ def torsion_cantilever_frequencies(n_elements: int = 2000, n_modes: int = 3) -> 
     61.5 m span, theta(0) = 0, free tip, linear finite elements (consistent mass) on the deck's
     GJ and polar inertia per length (BeamDyn K66, M66; ``elastic_data``), scipy's eigh."""
     import scipy.linalg as sl
-
-    from .elastic_data import elastic_properties
-    from .params import nrel5mw
 
     p, ep = nrel5mw(), elastic_properties()
     length = p.tip_radius - p.hub_radius

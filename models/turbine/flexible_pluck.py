@@ -31,6 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .flexible_modes import published_frequencies
+from .flexible_tree import build_tree
+from .params import nrel5mw
+
 #: Hz, lock stiffness of the generator and pitch joints (well above every mode examined)
 LOCK_FREQ = 20.0
 
@@ -84,8 +88,6 @@ def _system(p, n_blade, n_tower, gravity, step, duration, torsion=False):
     import exudyn as exu
     from exudyn.itemInterface import SensorNode
 
-    from .flexible_tree import build_tree
-
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     tree = build_tree(mbs, p, n_blade=n_blade, n_tower=n_tower, gravity=gravity, torsion=torsion)
@@ -118,8 +120,6 @@ def pluck_response(name: str, p=None, duration: float = 40.0, step: float = 0.01
     """(t (n,), signal (n,)) of pluck ``name`` (``PLUCKS``, or "torsion": ``TORSION_PLUCK`` on
     the tree with torsion hinges): tip displacement in m (shaft, torsion: rad) relative to the
     gravity equilibrium."""
-    from .params import nrel5mw
-
     pl = TORSION_PLUCK if name == "torsion" else PLUCKS[name]
     p = p or nrel5mw()
     mbs, tree, sensor, ss = _system(p, n_blade, n_tower, gravity, step, duration,
@@ -176,8 +176,6 @@ def peak_frequency(t, y, band) -> float:
 def pluck_frequencies(names=None, duration: float = 40.0, step: float = 0.01, p=None) -> dict:
     """name -> {'hz': measured frequency, 'mode': nearest Table 9-1 mode, 'table_9_1': its value,
     'rel_diff': hz / table - 1} for the plucks ``names`` (default all of ``PLUCKS``)."""
-    from .flexible_modes import published_frequencies
-
     ref = published_frequencies()
     out = {}
     for name in names or PLUCKS:

@@ -9,6 +9,8 @@ Bad input: one line on stderr, exit code 2.
 """
 from __future__ import annotations
 
+from .turbulence_field import generate_field
+
 #: option -> (type, default, help); --mean-speed is required
 OPTIONS = {
     "--mean-speed": (float, None, "hub-height mean, m/s (required)"),
@@ -41,8 +43,6 @@ def add_cli(subparsers) -> None:
 def run_cli(args) -> int:
     """Generate and write the field; print its path.  Exit code 0 or 2."""
     import sys
-
-    from .turbulence_field import generate_field
 
     try:
         box = generate_field(args.mean_speed, args.turbulence_class, seed=args.seed,

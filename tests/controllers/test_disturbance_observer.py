@@ -35,14 +35,14 @@ def spring_mass(A=A) -> ReducedModel:
 @pytest.fixture(autouse=True)
 def _spring_mass_registered(monkeypatch):
     """``model = "spring_mass"`` (with an optional ``A``) names the linear model above."""
-    import cosim.models
+    import cosim.controllers.lqr as lqr  # its load_model looks models up by name
 
-    named = cosim.models.reduced_model
+    named = lqr.reduced_model
 
     def reduced(name, **params):
         return spring_mass(np.asarray(params["A"])) if name == "spring_mass" else named(name, **params)
 
-    monkeypatch.setattr(cosim.models, "reduced_model", reduced)
+    monkeypatch.setattr(lqr, "reduced_model", reduced)
 
 
 def closed_loop(ctrl, d_in=0.0, d_rate=(0.0, 0.0), steps=600, x0=(0.3, 0.0)):

@@ -36,11 +36,11 @@ def test_bounces_are_handled_in_event_mode_and_match_the_analytic_ball(fmu):
 
 
 def test_without_event_mode_the_fmu_bounces_inside_its_step(fmu, monkeypatch):
-    import cosim.fmi.cosimulation as cs
     import cosim.fmi.fmu_component as component
+    import cosim.fmi.loading as loading
 
     monkeypatch.setattr(component, "uses_event_mode", lambda md: False)  # the driver
-    monkeypatch.setattr(cs, "uses_event_mode", lambda md: False)  # the instantiation
+    monkeypatch.setattr(loading, "uses_event_mode", lambda md: False)  # the instantiation
     ball = FMUComponent("ball", fmu)
     rec = Recorder(None, [("ball", "h"), ("ball", "bounces_by_importer")])
     assert Execution({"ball": ball}, [], step=0.05, stop_time=T, observers=[rec]).run().error is None
