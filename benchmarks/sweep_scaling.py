@@ -13,8 +13,8 @@ Expected speed-up on N single-core machines, two models from the measured costs:
   done per run on the worker); the runs are scheduled longest first (LPT, what Dask approaches
   by handing a free worker the next job).  Speed-up ``sum / makespan``; it saturates at
   ``sum / longest run`` once every worker has one run;
-- ``amdahl``: a serial part S and a parallel part P fitted to the 1- and 2-worker wall times
-  (``T(N) = S + P / N``).  On a machine shared with other processes the 2-worker run does not get
+- ``amdahl``: a serial part S >= 0 and a parallel part P fitted to the 1- and 2-worker wall
+  times (``T(N) = S + P / N``; a measured speed-up above 2 gives S = 0).  On a machine shared with other processes the 2-worker run does not get
   two free cores, so this is the pessimistic bound.
 The last line printed is one JSON object.
 """
@@ -80,8 +80,10 @@ def main() -> None:
     amdahl = None
     two = next((r for r in results if r["workers"] == 2), None)
     if base["workers"] == 1 and two is not None:
-        p = 2 * (base["wall_s"] - two["wall_s"])
-        amdahl = (base["wall_s"] - p, p)
+        # a speed-up above 2 (the 1-worker run warmed caches the 2-worker run then found, or
+        # load noise) fits S < 0: no serial part, so S = 0 and P = T(1)
+        p = min(base["wall_s"], 2 * (base["wall_s"] - two["wall_s"]))
+        amdahl = (round(base["wall_s"] - p, 2), round(p, 2))
     expected = {}
     for n in (1, 2, 4, 8, 16, 32, 60):
         t = lpt_makespan(per_run, n)
