@@ -52,15 +52,21 @@ def _input(k: int) -> float:
 def run(path: str, steps: int, inputs: list[str]) -> tuple[float, float, float]:
     """(seconds to load + initialise, seconds per step in fmpy's FMU2Slave loop, seconds per step
     in a lean ctypes loop on the same instance) of ``steps`` steps each."""
-    from fmpy import extract, read_model_description
+    import sys
+
+    from fmpy import read_model_description
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from fmpy.fmi2 import FMU2Slave
+
+    from tests.helpers.unzipped import unzipped  # the FMU unpacked, removed at exit
 
     t0 = time.perf_counter()
     md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
     ins = [vr[n] for n in inputs]
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(path),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
@@ -125,10 +131,13 @@ def driver_run(exe: Path, path: str, steps: int, inputs: list[str]) -> tuple[flo
     import sys
     import sysconfig
 
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.helpers.unzipped import unzipped  # the FMU unpacked, removed at exit
 
     md = read_model_description(path)
-    folder = extract(path)
+    folder = unzipped(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"]
     lib = Path(folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"

@@ -64,13 +64,19 @@ def cosim(fmu: Path, steps: int, out: Path, isolation: str | None, ride: bool = 
 
 def bare_fmpy(fmu: Path, steps: int, K, h: float) -> float:
     """s per step of the fmpy loop with the LQR law (u = clip(-K x, -50, 50) N)."""
+    import sys
+
     import numpy as np
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from fmpy.fmi2 import FMU2Slave
+
+    from tests.helpers.unzipped import unzipped  # the FMU unpacked, removed at exit
 
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(fmu),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
     s.instantiate()
     s.setupExperiment(startTime=0.0)

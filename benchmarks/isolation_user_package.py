@@ -40,7 +40,11 @@ def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool
     conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
     ex = Execution(comps, conns, step=1e-3, stop_time=steps * 1e-3, algorithm="gauss-seidel",
                    observers=[Recorder(None, [("plant", "x0"), ("gain", "u")])])
-    s = ex.run()
+    try:
+        s = ex.run()
+    finally:
+        for c in comps.values():
+            c.terminate()
     if s.error is not None:
         raise SystemExit(f"run failed: {s.error}")
     return s.stepping_time_s / steps * 1e6, ex._group is not None

@@ -38,13 +38,20 @@ def bare(model_xml: str, steps: int, substeps: int) -> float:
 
 def wrapped(fmu_path: str, steps: int, substeps: int) -> float:
     """Seconds per communication step of the FMU in fmpy (set input, doStep, get outputs)."""
-    from fmpy import extract, read_model_description
+    import sys
+    from pathlib import Path
+
+    from fmpy import read_model_description
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from fmpy.fmi2 import FMU2Slave
+
+    from tests.helpers.unzipped import unzipped  # the FMU unpacked, removed at exit
 
     md = read_model_description(fmu_path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu_path),
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(fmu_path),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)

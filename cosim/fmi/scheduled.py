@@ -62,7 +62,6 @@ def _open(path: Path, md, on_update):
 def instantiate(path: Path, md, on_update, logger=None):
     """An instantiated fmpy FMU3ScheduledExecution calling ``on_update()`` at a clockUpdate
     (``logger(env, status, category, message)``: its log messages; default: printed)."""
-    from fmpy import extract
     from fmpy.fmi3 import (
         FMU3ScheduledExecution,
         fmi3Boolean,
@@ -74,7 +73,10 @@ def instantiate(path: Path, md, on_update, logger=None):
         printLogMessage,
     )
 
-    unzipdir = extract(str(path))
+    from cosim.fmi.loading import unpack  # lazy: pulls fmpy
+
+    # bounded and checked as every FMU cosim unpacks (cosim.core.limits), into the run's scratch
+    unzipdir = unpack(Path(path), "scheduled")
     try:
         fmu = FMU3ScheduledExecution(guid=md.guid, unzipDirectory=unzipdir,
                                      modelIdentifier=md.scheduledExecution.modelIdentifier,
@@ -152,6 +154,7 @@ def run_scheduled(path: Path, stop_time: float, triggered: dict[str, list[float]
     finally:
         fmu.terminate()
         fmu.freeInstance()
+        shutil.rmtree(fmu.unzipDirectory, ignore_errors=True)   # the folder _open unpacked
     return ["time", *(v.name for v in outputs), *(v.name for v in out_clocks)], rows
 
 

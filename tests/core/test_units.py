@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.commands.cli import main
+from tests.helpers.unzipped import unzipped
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANTS = ["pendulum", "helicopter", "nrel5mw", "windpact15", "pendulum_mujoco", "nrel5mw_exudyn"]
@@ -161,7 +162,7 @@ def test_plot_labels_carry_units_and_sweep_axes_read_well():
 # ------------------------------------------------------------ outputs in initialisation mode
 def _slave(path):
     md = read_model_description(str(path))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(path),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="init")
     s.instantiate()
     s.setupExperiment(startTime=0.0)

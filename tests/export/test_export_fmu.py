@@ -7,12 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.commands.cli import main
 from cosim.models.pendulum import STATE_NAMES
 from cosim.run.scenario_runner import run_scenario
+from tests.helpers.unzipped import unzipped
 
 ROOT = Path(__file__).resolve().parents[2]
 STOP, H = 1.5, 0.01
@@ -25,7 +26,7 @@ class Slave:
     def __init__(self, path, name, start=None, inputs=None):
         self.md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped(path),
                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.s.instantiate()
         self.s.setupExperiment(startTime=0.0)

@@ -47,3 +47,15 @@ def test_the_reference_clocks_model_follows_its_documented_schedule(clocks_fmu):
     assert [t for t in times if col["outClock"][t]] == \
         [t for t in times if total[t] // 5 > before[t] // 5]
     assert col["output3"] == [1000.0 if t >= 4 else 0.0 for t in times]  # partition 3 ran at 4 s
+
+
+def test_a_scheduled_run_removes_the_fmu_it_unpacked(clocks_fmu, tmp_path, monkeypatch):
+    """run_scheduled unpacks the FMU (bounded, into the run's scratch) and removes it again:
+    with the temporary directory pointed at an empty folder, nothing but empty folders is
+    left in it afterwards."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    run_scheduled(clocks_fmu, 3.0, {"inClock2": [0, 1]})
+    assert [p for p in (tmp_path / "tmp").rglob("*") if p.is_file()] == []

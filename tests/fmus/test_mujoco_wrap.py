@@ -16,11 +16,12 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from cosim.core.errors import InputError  # noqa: E402
 from tests.helpers.libcosim_driver import one_fmu_rows  # noqa: E402
+from tests.helpers.unzipped import unzipped  # noqa: E402
 
 ARM = """<mujoco model="arm">
   <compiler meshdir="meshes"/>
@@ -123,7 +124,7 @@ class Slave:
     def __init__(self, path, params):
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(path),
                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="arm")
         self.s.instantiate()
         self.s.setupExperiment(startTime=0.0)
@@ -191,7 +192,7 @@ def test_integrator_and_step_parameters(arm_xml, arm_fmu):
     communication step that is not a multiple of the physics step is refused."""
     md = read_model_description(str(arm_fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(arm_fmu)),
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(arm_fmu),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="rk4")
     s.instantiate()
     s.setupExperiment(startTime=0.0)

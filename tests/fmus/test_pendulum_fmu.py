@@ -10,9 +10,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.models.pendulum import STATE_NAMES, PendulumParams, dynamics_function
+from tests.helpers.unzipped import unzipped
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
@@ -26,7 +27,7 @@ class Plant:
     def __init__(self, path, params=None, name="plant"):
         self.md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.dir = extract(str(path))
+        self.dir = unzipped(path)
         self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                            modelIdentifier=self.md.coSimulation.modelIdentifier,
                            instanceName=name)

@@ -202,11 +202,13 @@ def pendulum_me(dest: Path, directional: bool = True) -> Path:
 def fmpy_cs_slave(path: Path, instance_name: str):
     """(fmpy FMU2Slave, {variable name: value reference}) of an FMI 2 CS FMU, instantiated and
     initialised at t = 0 (the reference loops of tests and benchmarks drive it by hand)."""
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
 
+    from tests.helpers.unzipped import unzipped
+
     md = read_model_description(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(path),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)

@@ -2,6 +2,7 @@
 browser: the DOM after the page's scripts ran, and screenshots."""
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import tempfile
@@ -20,7 +21,13 @@ def _chromium(*args: str, budget_ms: int) -> subprocess.CompletedProcess:
         return subprocess.run(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
              f"--user-data-dir={profile}", f"--virtual-time-budget={budget_ms}", *args],
-            capture_output=True, text=True, timeout=180)
+            capture_output=True, text=True, timeout=180, env=_env(profile))
+
+
+def _env(profile: str) -> dict:
+    """Chromium's environment: its own temporary files (org.chromium.Chromium.*) in the
+    profile, which is removed after it, not in the machine's /tmp."""
+    return dict(os.environ, TMPDIR=profile)
 
 
 def dump_dom(url: str, budget_ms: int = 5000) -> str:
@@ -52,7 +59,7 @@ def evaluate_when(url: str, expression: str, done, timeout_s: float = 60.0):
         proc = subprocess.Popen([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
                                  f"--user-data-dir={profile}", "--remote-debugging-port=0",
                                  "--window-size=1200,900", "about:blank"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(profile))
         try:
             active = Path(profile) / "DevToolsActivePort"
             end = time.monotonic() + timeout_s

@@ -81,7 +81,11 @@ def gain_loop(path: Path, gain: PythonComponent, isolated: bool):
     rec = Recorder(None, [("plant", "x0"), ("plant", "x1"), ("gain", "u")])
     ex = Execution(comps, conns, step=1e-2, stop_time=1.0, algorithm="gauss-seidel",
                    observers=[rec])
-    assert ex.run().error is None
+    try:
+        assert ex.run().error is None
+    finally:
+        for c in comps.values():   # an in-process FMU's unpacked folder goes with it
+            c.terminate()
     return rec.array(), ex
 
 
@@ -138,6 +142,8 @@ def test_a_rider_the_child_cannot_import_stops_the_run_with_the_reason(vanderpol
                    [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")],
                    step=1e-2, stop_time=1.0, observers=[Recorder(None, [("plant", "x0")])])
     err = ex.run().error
+    for c in ex.components.values():
+        c.terminate()
     assert err is not None and err.time == 0.0
     assert "the isolation child cannot load the run: ImportError: only in the parent" in str(err)
 
