@@ -98,8 +98,9 @@ class NetworkGate:
         self.gain = gate_gain(self.ratio, self.r_full, self.r_zero)
         return self.gain
 
-
     def _update_bias(self, e_0_signed) -> float:
+        """``test = 'bias'``: the gain from the t statistic of the zero network's signed errors
+        on the defect rows over the last N windows (module docstring)."""
         e = np.asarray(e_0_signed, float).ravel()
         if self.rows is not None:
             e = e[self.rows]

@@ -18,19 +18,21 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 ECG = ROOT / "scenarios" / "wind_ecg.toml"
+TURBULENCE = ROOT / "scenarios" / "wind_turbulence.toml"
 
 
-def nmpc_run(tmp_path, tag: str, stop: float, **params):
-    """The scenario's nmpc entry, its parameters updated by ``params``."""
+def nmpc_run(tmp_path, tag: str, stop: float, scenario: Path = ECG, overrides=None, **params):
+    """The scenario's nmpc entry for ``stop`` s, its parameters updated by ``params`` (and the
+    scenario by ``overrides``)."""
     from cosim.run.scenario_runner import run_scenario
     from cosim.scenario.scenario_file import load_scenario
     from cosim.sweep.parameter_sweep import combinations, parse_axes
 
-    ov = next(o for lab, o in combinations(parse_axes(load_scenario(ECG)["sweep"]))
+    ov = next(o for lab, o in combinations(parse_axes(load_scenario(scenario)["sweep"]))
               if lab["controller"] == "nmpc")
-    ov = {**ov, "simulation.stop_time": stop}
+    ov = {**ov, "simulation.stop_time": stop, **(overrides or {})}
     ov["components.ctrl.parameters"] = {**ov["components.ctrl.parameters"], **params}
-    res = run_scenario(ECG, tmp_path / tag, ov, plots=False)
+    res = run_scenario(scenario, tmp_path / tag, ov, plots=False)
     assert res.error is None, res.error
     return res
 
@@ -72,19 +74,9 @@ def test_the_bias_gate_stays_shut_in_turbulence(tmp_path):
     60 s): the reference model's rotor error is zero-mean, the bias gate does not open and the
     loop is learning off's (on 24 seed-speed cases outside the suite, 300 s: open in <= 0.2 % of
     the windows, on / off 0.99988-1.0 on every one)."""
-    from cosim.run.scenario_runner import run_scenario
-    from cosim.scenario.scenario_file import load_scenario
-    from cosim.sweep.parameter_sweep import combinations, parse_axes
-
-    scenario = ROOT / "scenarios" / "wind_turbulence.toml"
-    ov = next(o for lab, o in combinations(parse_axes(load_scenario(scenario)["sweep"]))
-              if lab["controller"] == "nmpc")
-    runs = {}
-    for tag, extra in (("on", {}), ("off", {"adaptive": False})):
-        o = {**ov, "simulation.stop_time": 60.0, "components.wind.parameters.duration": 60.0}
-        o["components.ctrl.parameters"] = {**o["components.ctrl.parameters"], **extra}
-        runs[tag] = run_scenario(scenario, tmp_path / tag, o, plots=False)
-        assert runs[tag].error is None, runs[tag].error
+    wind = {"components.wind.parameters.duration": 60.0}
+    runs = {tag: nmpc_run(tmp_path, tag, 60.0, TURBULENCE, wind, **extra)
+            for tag, extra in (("on", {}), ("off", {"adaptive": False}))}
     assert runs["on"].metrics["ctrl"]["gate_open_fraction"] <= 0.01
     assert runs["on"].metrics["rotor_speed_std"] == pytest.approx(
         runs["off"].metrics["rotor_speed_std"], rel=2e-3)

@@ -90,13 +90,9 @@ def gain_loop(path: Path, gain: PythonComponent, isolated: bool):
 
 
 @pytest.fixture
-def vanderpol(tmp_path):
-    from tests.helpers import c_fmus
-
-    try:
-        return c_fmus.vanderpol_cs(tmp_path)
-    except c_fmus.GccMissing as exc:
-        pytest.skip(str(exc))
+def vanderpol(vanderpol_cs_fmu):
+    """The Van der Pol FMI 2.0 CS FMU (tests/helpers/c_fmus.py's session build)."""
+    return vanderpol_cs_fmu
 
 
 def test_a_component_from_a_users_own_package_rides_along(vanderpol):
@@ -177,23 +173,20 @@ def test_a_module_loaded_by_path_or_main_does_not_travel(tmp_path, monkeypatch):
     assert not travels("users_controller_by_path")
 
 
-def test_a_failing_rider_is_named_with_the_time_as_in_process(tmp_path):
+def test_a_failing_rider_is_named_with_the_time_as_in_process(vanderpol):
     """A ramp overflowing to inf at t = 2 s (1e308 per second) stops the run there, naming it."""
     from cosim.core.signals import Ramp
-    from tests.helpers import c_fmus
-
-    try:
-        path = c_fmus.vanderpol_cs(tmp_path)
-    except c_fmus.GccMissing as exc:
-        pytest.skip(str(exc))
 
     def run(isolated: bool):
-        plant = FMUComponent("plant", path)
+        plant = FMUComponent("plant", vanderpol)
         ramp = Ramp("ramp", slope=1e308)
         comps = {"plant": ProcessComponent(plant) if isolated else plant, "ramp": ramp}
         rec = Recorder(None, [("plant", "x0"), ("plant", "x1")])
         ex = Execution(comps, [], step=0.5, stop_time=3.0, observers=[rec])  # ramp unread
-        return ex.run(), rec.array(), ex
+        summary = ex.run()
+        for c in comps.values():
+            c.terminate()
+        return summary, rec.array(), ex
 
     assert can_ride(Ramp("ramp"))
     (s1, rows1, ex1), (s2, rows2, _) = run(True), run(False)
