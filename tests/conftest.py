@@ -22,11 +22,18 @@ from tests.helpers.c_fmus import (  # noqa: F401  (the C test FMUs' fixtures, fo
 def _test_caches(tmp_path_factory):
     """The FMU and JIT caches of a test session in its temporary folder (never the user's
     ~/.cache/cosim), unless the caller chose them (CI sets COSIM_FMU_CACHE); subprocesses the
-    tests start inherit them."""
+    tests start inherit them.  The folder is the session's, shared by its pytest-xdist workers
+    (each worker's own temporary folder is below it), so an FMU or an NLP library one worker
+    built is found by the other: both caches write whole files only (``os.replace``)."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # .../pytest-N/popen-gwK -> .../pytest-N, the session's
     with pytest.MonkeyPatch.context() as mp:
         for var, name in (("COSIM_FMU_CACHE", "fmu-cache"), ("COSIM_JIT_CACHE", "jit-cache")):
             if not os.environ.get(var):
-                mp.setenv(var, str(tmp_path_factory.mktemp(name)))
+                folder = base / name
+                folder.mkdir(exist_ok=True)
+                mp.setenv(var, str(folder))
         yield
 
 

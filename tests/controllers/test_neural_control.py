@@ -341,7 +341,7 @@ def test_fig6_transversality_norm_falls_and_settles_within_floor():
     exactly and the twin test).  With learning_rate = 0 the ratio is 1 and the test fails (the
     decay of ||J_pc|| with the state alone passed the earlier form of this test)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
-    params["jit"] = False
+    params["jit"] = True  # the window functions compiled once, cached by content
     c = NeuralController("ctrl", **params)
     applied = []
     step = c.step
@@ -379,7 +379,7 @@ def test_fig6_learning_beats_its_learning_off_twin():
     learning-off one (measured 0.0048x in ||J_pc||, 0.0030x in ||J_U||); with the paper's
     per-sample update alone (replay_states = 0) it is not (measured 1.31x and 1.07x)."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
-    params["jit"] = False
+    params["jit"] = True
     assert params["replay_states"] > 0
     runs = {}
     for label, over in (("on", {}), ("off", {"learning_rate": 0.0}),
@@ -407,7 +407,7 @@ def test_twin_procedure_reports_each_figure_beside_its_learning_off_run(tmp_path
     learning-off run's figures, equal to a plain run of the same file with learning_rate = 0."""
     from cosim.run.scenario_runner import run_scenario
 
-    short = {"simulation.stop_time": 0.5, "components.ctrl.parameters.jit": False}
+    short = {"simulation.stop_time": 0.5}
     both = run_scenario(SCENARIOS / "pendulum_neural.toml", tmp_path / "twin", overrides=short)
     assert both.error is None
     m = both.metrics
@@ -450,7 +450,7 @@ def test_adaptive_model_learns_the_missing_joint_springs():
     from cosim.controllers.neural_control import defect_trainer
 
     plant, params, _ = scenario_parts("pendulum_window_sweep.toml")
-    params["jit"] = False
+    params["jit"] = True  # the window functions compiled once, cached by content
     c = NeuralController("ctrl", **params)
     closed_loop(c, plant, stop_time=2.0)
     untrained = NeuralController("fresh", **params)
@@ -551,7 +551,7 @@ def test_fig6_from_a_larger_start_runs_and_learning_lowers_the_cost():
     learning-off twin's (the reference LQR) over 1 s."""
     plant, params, cost = scenario_parts("pendulum_neural.toml")
     plant = {**plant, "theta1_0": 0.2, "theta2_0": -0.1}
-    params["jit"] = False
+    params["jit"] = True  # the window functions compiled once, cached by content
     J = {}
     for label, over in (("on", {}), ("off", {"learning_rate": 0.0})):
         c = NeuralController("ctrl", **{**params, **over})

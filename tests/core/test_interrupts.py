@@ -96,7 +96,8 @@ def c_scenario(tmp_path_factory):
 
 
 @pytest.mark.parametrize("kind, sig, code, times", [
-    ("c", signal.SIGINT, 130, 10),         # ten in a row
+    ("c", signal.SIGINT, 130, 5),          # five in a row
+    pytest.param("c", signal.SIGINT, 130, 30, marks=pytest.mark.slow),  # thirty (-m slow)
     ("pendulum", signal.SIGINT, 130, 3),   # a pythonfmu plant: Python code inside FMU calls
     ("pendulum", signal.SIGTERM, 143, 2),
 ])

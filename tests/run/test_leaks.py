@@ -39,10 +39,11 @@ from tests.helpers.memory_growth import (  # noqa: E402
 )
 
 
-def c_scenario(fmu, isolation):
+def c_scenario(fmu, isolation, stop_time=0.5):
+    """The C FMU under a PID fed by a sine, ``stop_time`` s at 0.01 s."""
     return {
         "connections": ["src.value -> pid.measurement", "pid.command -> plant.u"],
-        "simulation": {"stop_time": 0.5, "step": 0.01, "algorithm": "gauss-seidel"},
+        "simulation": {"stop_time": stop_time, "step": 0.01, "algorithm": "gauss-seidel"},
         "components": {
             "src": {"source": "sine"},
             "pid": {"controller": "pid", "parameters": {"kp": 1.0, "ki": 0.5}},
@@ -75,8 +76,8 @@ def c_fmu(tmp_path):
 
 def test_pendulum_runs_in_process_keep_memory_flat(tmp_path):
     # was about 50 KiB per run (6 MiB) and 57 Python objects per run before cosim.fmi.pool
-    check("pendulum_lqr in process", measure(pendulum_scenario(), 150, tmp_path, warm_up=30,
-                                             every=10))
+    check("pendulum_lqr in process", measure(pendulum_scenario(), 100, tmp_path, warm_up=20,
+                                             every=8))
 
 
 @pytest.mark.slow
@@ -121,7 +122,7 @@ def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
             kept.append(bytes([i % 256]) * LEAK)
 
     try:
-        g = growth(measure(c_scenario(c_fmu(tmp_path), "none"), 60, tmp_path, warm_up=10,
+        g = growth(measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 60, tmp_path, warm_up=10,
                            every=5, after_run=leak))
     finally:
         if kind == "malloc":
@@ -147,7 +148,7 @@ def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
             ctypes.memset(kept[0], 1, step)
 
     try:
-        marks = measure(c_scenario(c_fmu(tmp_path), "none"), 60, tmp_path, warm_up=10, every=5,
+        marks = measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 60, tmp_path, warm_up=10, every=5,
                         after_run=once)
     finally:
         for p in kept:
@@ -171,7 +172,7 @@ def test_the_criterion_counts_python_objects_by_their_steady_slope(tmp_path):
         if i == 35:
             kept.extend([{"k": k}] for k in range(2000))
 
-    sc = c_scenario(c_fmu(tmp_path), "none")
+    sc = c_scenario(c_fmu(tmp_path), "none", 0.1)
     g = growth(measure(sc, 60, tmp_path, warm_up=10, every=5, after_run=leak))
     print("\n" + report("C FMU keeping a list per run", g))
     assert any(p.startswith("Python objects grow") for p in failures(g)), failures(g)

@@ -55,12 +55,14 @@ def cluster(tmp_path):
     sf = tmp_path / "scheduler.json"
     procs = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(sf), "--port", "0",
                                "--dashboard-address", ":0", "--no-show"], cwd=home, env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
     try:
         address = scheduler_address(sf)
         procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(sf), "--nworkers", "1",
                                        "--nthreads", "1", "--no-dashboard", "--local-directory", str(home)],
-                                      cwd=home, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                      cwd=home, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True))
         from dask.distributed import Client
 
         with Client(address, timeout="60s") as c:

@@ -74,14 +74,16 @@ def tls_cluster(tmp_path_factory, certs):
     procs = [subprocess.Popen([dask, "scheduler", "--protocol", "tls", "--host", "127.0.0.1",
                                "--port", "0", "--scheduler-file", str(sf), "--dashboard-address",
                                "127.0.0.1:0", "--no-show", *_tls(certs, "cluster")], cwd=tmp,
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
     try:
         address = scheduler_address(sf)
         assert address.startswith("tls://127.0.0.1:")
         procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads",
                                        "1", "--no-dashboard", "--local-directory", str(tmp),
                                        *_tls(certs, "cluster")], cwd=tmp, env=env,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True))
         from dask.distributed import Client
 
         from cosim.sweep.scheduler_address import tls_security
