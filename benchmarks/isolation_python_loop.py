@@ -3,8 +3,8 @@ by default) stabilised by the LQR of scenarios/pendulum_lqr.toml, per communicat
 
 - ``default``: ``cosim run`` as a user runs it (the FMU isolated; the LQR rides along into the
   run's one child, ``cosim.master.isolation_riders``: no round trip per step);
-- ``per_step``: the same with riding off (the LQR in the parent, one pickled round trip to the
-  FMU's process per step: the path before riders);
+- ``per_step``: the same with riding off (the LQR in the parent, one round trip to the FMU's
+  process per step, through shared memory since session 13: the path before riders);
 - ``none``: ``isolation = "none"`` (FMU and LQR in process);
 - ``fmpy``: a bare fmpy loop with the same LQR law in Python (getReal of the six states,
   u = clip(-K x), setReal, doStep; K from the in-process run), recording nothing.

@@ -7,8 +7,11 @@ on the Van der Pol FMI 2.0 CS FMU compiled from C (tests/helpers/fmu_sources), 1
 - ``ride``: the FMU isolated (the default for an FMU given by path), the component riding along
   into the run's one child (``cosim.master.isolation_riders``: the child takes the parent's
   ``sys.path`` and imports the package), no round trip per step;
-- ``per_step``: the same class with ``may_ride = False`` (the path such a package took before:
-  one pickled round trip to the FMU's process per step);
+- ``shared``: the same class with ``may_ride = False``, kept in the parent: one call per step to
+  the FMU's process through shared memory with a one-byte wake-up each way
+  (``cosim.master.isolation_channel``);
+- ``pickled``: the same, with the proxy forced to the channel it had before
+  (``ProcessComponent(..., shared_memory=False)``: one pickled socket round trip per step);
 - ``in_process``: no isolation.
 
     python benchmarks/isolation_user_package.py [--steps 20000] [--repeat 3]
@@ -27,8 +30,13 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool]:
-    """(stepping time per step in us, whether the run went whole to one child)."""
+#: contender: (the damper class kept in the parent, isolated, through shared memory)
+CONTENDERS = {"ride": (False, True, True), "shared": (True, True, True),
+              "pickled": (True, True, False), "in_process": (False, False, True)}
+
+
+def per_step_us(fmu: Path, cls, isolated: bool, shared: bool, steps: int) -> tuple[float, bool, str]:
+    """(stepping time per step in us, whether the run went whole to one child, the channel)."""
     from cosim.core.system import Connection
     from cosim.fmi import FMUComponent
     from cosim.master.execution import Execution
@@ -36,7 +44,8 @@ def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool
     from cosim.master.observers import Recorder
 
     plant = FMUComponent("plant", fmu)
-    comps = {"plant": ProcessComponent(plant) if isolated else plant, "gain": cls("gain")}
+    proxy = ProcessComponent(plant, shared_memory=shared) if isolated else plant
+    comps = {"plant": proxy, "gain": cls("gain")}
     conns = [Connection("plant", "x0", "gain", "y"), Connection("gain", "u", "plant", "u1")]
     ex = Execution(comps, conns, step=1e-3, stop_time=steps * 1e-3, algorithm="gauss-seidel",
                    observers=[Recorder(None, [("plant", "x0"), ("gain", "u")])])
@@ -47,7 +56,7 @@ def per_step_us(fmu: Path, cls, isolated: bool, steps: int) -> tuple[float, bool
             c.terminate()
     if s.error is not None:
         raise SystemExit(f"run failed: {s.error}")
-    return s.stepping_time_s / steps * 1e6, ex._group is not None
+    return s.stepping_time_s / steps * 1e6, ex._group is not None, getattr(proxy, "channel", "")
 
 
 def main() -> None:
@@ -64,19 +73,22 @@ def main() -> None:
         pkg = import_package(Path(tmp) / "site", "users_damper")
         fmu = c_fmus.vanderpol_cs(Path(tmp))
         load0 = os.getloadavg()[0]
-        runs: dict[str, list[float]] = {"ride": [], "per_step": [], "in_process": []}
+        runs: dict[str, list[float]] = {name: [] for name in CONTENDERS}
         for _ in range(args.repeat):
-            for name, cls, iso in (("ride", pkg.Damper, True), ("per_step", pkg.StayingDamper, True),
-                                   ("in_process", pkg.Damper, False)):
-                us, whole = per_step_us(fmu, cls, iso, args.steps)
+            for name, (staying, iso, shared) in CONTENDERS.items():
+                cls = pkg.StayingDamper if staying else pkg.Damper
+                us, whole, channel = per_step_us(fmu, cls, iso, shared, args.steps)
                 assert whole == (name == "ride"), (name, whole)
+                assert channel == {"shared": "shared memory", "pickled": "pickled messages"}.get(
+                    name, channel), (name, channel)
                 runs[name].append(us)
         load1 = os.getloadavg()[0]
     med = {k: statistics.median(v) for k, v in runs.items()}
     for k, v in med.items():
         print(f"{k:<11} {v:8.2f} us per step  (runs: {', '.join(f'{x:.2f}' for x in runs[k])})")
-    print(f"per_step / ride {med['per_step'] / med['ride']:.2f} x; ride / in_process "
-          f"{med['ride'] / med['in_process']:.2f} x")
+    print(f"pickled / shared {med['pickled'] / med['shared']:.2f} x; shared / ride "
+          f"{med['shared'] / med['ride']:.2f} x; ride / in_process {med['ride'] / med['in_process']:.2f} x; "
+          f"shared / in_process {med['shared'] / med['in_process']:.2f} x")
     print(f"machine: {machine_description()}, load average {load0:.1f} -> {load1:.1f}")
     print(json.dumps({"machine": machine_description(), "load_average": [load0, load1],
                       "steps": args.steps, "per_step_us": med, "runs_us": runs}))

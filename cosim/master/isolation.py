@@ -5,8 +5,10 @@
 sends it to a child process (``python -m cosim.master.isolation FD``: a fresh interpreter that shares
 nothing with the master, started with ``subprocess`` so that it also works inside daemonic
 processes such as Dask workers) and forwards the life cycle over a socket pair wrapped in
-``multiprocessing.connection.Connection`` (pickled messages).  One round trip per step carries
-the step's inputs out and its outputs back, so the master's semantics are unchanged.
+``multiprocessing.connection.Connection``.  One round trip per step carries the step's inputs out
+and its outputs back, so the master's semantics are unchanged: the real-valued ones through a
+block of shared memory with a one-byte wake-up each way, anything else as a pickled message
+(``cosim.master.isolation_channel``).
 
 What can go wrong in the child becomes a ``ComponentError`` (the execution adds the component and
 the time): a crash ("segmentation fault (SIGSEGV)"), an exit ("exited with status 3"), a broken
@@ -35,10 +37,18 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from cosim.core.component import Component
-from cosim.core.errors import ComponentError, InputError, StepDiscarded
+from cosim.core.errors import ComponentError, InputError
 from cosim.core.interrupts import pending_interrupt
 from cosim.core.scratch import scratch_dir
 from cosim.master.child_limits import apply_limits, limit_note, limits_env, scenario_limits
+from cosim.master.isolation_channel import (
+    KINDS,
+    WITH_INPUTS,
+    ChildEnd,
+    Layout,
+    ParentEnd,
+    serve,
+)
 
 #: how long a child may take to terminate its component before it is killed, s
 TERMINATE_TIMEOUT_S = 10.0
@@ -113,63 +123,6 @@ def _timeout(value, where: str) -> float | None:
     return float(value)
 
 
-# --------------------------------------------------------------------------------- the child
-def _serve(conn, comp: Component) -> None:
-    """The child's loop: one request, one answer, until "terminate" or a closed pipe."""
-    states: dict[int, Any] = {}
-
-    keys = iter(range(1 << 62))
-
-    def save():
-        key = next(keys)
-        states[key] = comp.get_state()
-        return key
-
-    ops = {
-        "setup": lambda t0: comp.setup(t0),
-        "init_outputs": lambda t0: comp.init_outputs(t0),
-        "end_initialization": lambda t0: comp.end_initialization(t0),
-        "step": lambda t, h: comp.step(t, h),
-        "set_parameter": lambda name, value: comp.set_parameter(name, value),
-        "metrics": lambda: comp.metrics(),
-        "get_state": save,
-        "set_state": lambda key: comp.set_state(states[key]),
-        "free_state": lambda key: comp.free_state(states.pop(key)),
-        "set_input_derivatives": lambda d: comp.set_input_derivatives(d),
-        "terminate": lambda: comp.terminate(),
-    }
-    while True:
-        try:
-            op, inputs, args = conn.recv()
-        except (EOFError, OSError):
-            comp.terminate()
-            return
-        try:
-            if inputs:
-                comp.set_inputs(inputs)
-            value = ops[op](*args)
-            conn.send(("ok", comp.outputs, value if op in ("metrics", "get_state") else None))
-        except Exception as exc:  # sent back with its kind; the master decides what it means
-            if getattr(exc, "ends_run", False):  # a request to end the run (e.g. an FMU's)
-                conn.send(("end", comp.outputs, (float(exc.time), str(exc))))
-            else:
-                conn.send(("err", _kind(exc), str(exc) or type(exc).__name__))
-        if op == "terminate":
-            return
-
-
-def _kind(exc: Exception) -> str:
-    for cls in (StepDiscarded, InputError, ComponentError, NotImplementedError, KeyError,
-                TypeError, ValueError, ArithmeticError, RuntimeError):
-        if isinstance(exc, cls):
-            return cls.__name__
-    return type(exc).__name__
-
-
-_KINDS = {c.__name__: c for c in (StepDiscarded, InputError, ComponentError, NotImplementedError,
-                                  KeyError, TypeError, ValueError, ArithmeticError, RuntimeError)}
-
-
 class EndRequested(ComponentError):
     """The isolated component asked to end the run at ``time`` (s): a normal end (``ends_run``,
     as ``cosim.master.execution`` reads it), carried over the channel with the child's message."""
@@ -187,7 +140,7 @@ class ProcessComponent(Component):
 
     def __init__(self, inner: Component, step_timeout: float | None = None,
                  setup_timeout: float = SETUP_TIMEOUT_S, memory_limit_mib: float | None = None,
-                 cpu_limit_s: float | None = None):
+                 cpu_limit_s: float | None = None, shared_memory: bool = True):
         super().__init__(inner.name)
         self.inner_type = type(inner).__name__
         self.inputs, self.outputs = dict(inner.inputs), dict(inner.outputs)
@@ -214,6 +167,14 @@ class ProcessComponent(Component):
         self._tmp: str | None = None
         #: a request was sent and its answer not received (the child may be stuck in it)
         self._busy = False
+        #: the per-step calls through shared memory (``cosim.master.isolation_channel``); False:
+        #: every call a pickled message (as before it; kept for the benchmarks)
+        self._layout = Layout.of(inner) if shared_memory else None
+        self._end: ParentEnd | None = None
+        #: the calls made so far: through the shared block, as pickled messages
+        self.round_trips = {"shared": 0, "pickled": 0}
+        #: how the per-step calls travel (set at setup): "shared memory" or "pickled messages"
+        self.channel = "pickled messages"
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, t0: float) -> None:
@@ -221,22 +182,32 @@ class ProcessComponent(Component):
         # the child's temporary folder (its unpacked FMU): removed by the master when the child
         # has ended, however it ended (a crash, a kill at a time-out)
         self._tmp = scratch_dir(f"child-{self.name}")
+        end, fds = self._open_end()
+        fds = (theirs.fileno(), *fds)
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "cosim.master.isolation", str(theirs.fileno())],
-                pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                [sys.executable, "-m", "cosim.master.isolation", *map(str, fds)],
+                pass_fds=fds, stdin=subprocess.DEVNULL,
                 env=self._child_env(), start_new_session=True)
         except OSError as exc:
             ours.close()
+            if end is not None:
+                end.close()
             self._remove_tmp()
             raise ComponentError(f"cannot start its process: {exc}") from None
         finally:
             theirs.close()
+            for fd in fds[1:]:
+                os.close(fd)
         self._conn = Connection(ours.detach())
         self._inner.run_dir = self.run_dir
         inner, self._inner = self._inner, None
+        if end is not None:  # (closed by terminate, whatever happens next)
+            end.conn, self._end, self.channel = self._conn, end, "shared memory"
         try:
             self._conn.send(inner)
+            if end is not None:
+                self._conn.send(self._layout)
         except (OSError, EOFError):
             raise ComponentError(f"setup: its process died: {self._died()}") from None
         self._call("setup", (t0,), "setup")
@@ -276,19 +247,20 @@ class ProcessComponent(Component):
 
     def terminate(self) -> None:
         conn, proc, self._conn, self._proc = self._conn, self._proc, None, None
+        end, self._end = self._end, None
         if proc is None:
             return
         try:
             if self._busy:  # stuck in a request (e.g. interrupted while a step hangs)
                 proc.kill()
             elif proc.poll() is None:
-                conn.send(("terminate", None, ()))
-                if conn.poll(TERMINATE_TIMEOUT_S):
-                    conn.recv()
+                _ask_to_terminate(conn, end)
         except (EOFError, OSError):
             pass
         finally:
             conn.close()
+            if end is not None:
+                end.close()
             try:
                 proc.wait(TERMINATE_TIMEOUT_S)
             except subprocess.TimeoutExpired:
@@ -296,6 +268,15 @@ class ProcessComponent(Component):
                 proc.wait()
             _kill_group(proc.pid)  # what the FMU forked ends with it
             self._remove_tmp()
+
+    def _open_end(self) -> tuple[ParentEnd | None, tuple[int, ...]]:
+        """The shared block's end and the descriptors the child takes (none without one)."""
+        if self._layout is not None:
+            try:
+                return ParentEnd.open(self._layout, str(self._tmp))
+            except OSError:  # no shared memory: every call a pickled message
+                pass
+        return None, ()
 
     def _child_env(self) -> dict:
         return dict(os.environ, TMPDIR=self._tmp,
@@ -315,20 +296,30 @@ class ProcessComponent(Component):
 
     # --------------------------------------------------------------------- channel
     def _call(self, op: str, args: tuple, what: str, timeout: float | None = None):
-        """One round trip: send the inputs and the request, wait for the outputs."""
+        """One round trip: send the inputs and the request, wait for the outputs (through the
+        shared block when the call and its values allow, ``cosim.master.isolation_channel``)."""
         if self._conn is None:
             raise ComponentError(f"{what}: its process is not running")
+        end = self._end
         try:
             self._busy = True
-            self._conn.send((op, self.inputs if op in ("init_outputs", "end_initialization", "step", "setup") else None, args))
+            if end is None:
+                self._conn.send((op, self.inputs if op in WITH_INPUTS else None, args))
+                shared = False
+            else:
+                shared = end.send(op, args, self.inputs)
+            self.round_trips["shared" if shared else "pickled"] += 1
             self._wait(op, what, timeout)
+            if end is not None and end.receive(self.outputs):
+                self._busy = False
+                return None
             status, outputs, value = self._conn.recv()
             self._busy = False
         except (EOFError, OSError):
             raise ComponentError(f"{what}: its process died: {self._died()}") from None
         if status == "err":
-            value = (value if outputs in _KINDS else f"{outputs}: {value}") + self._limit_note()
-            raise _KINDS.get(outputs, RuntimeError)(value)
+            value = (value if outputs in KINDS else f"{outputs}: {value}") + self._limit_note()
+            raise KINDS.get(outputs, RuntimeError)(value)
         self.outputs.update(outputs)
         if status == "end":
             raise EndRequested(*value)
@@ -340,13 +331,13 @@ class ProcessComponent(Component):
         until an interrupt (a child stuck in its instantiation must not outlive a Ctrl-C; later
         calls end at the next communication point as before); past it the child is killed."""
         if op == "step":  # one wait, as short as it can be
-            if not self._conn.poll(timeout):
+            if not self._ready(timeout):
                 self._kill()
                 raise ComponentError(f"{what}: no answer within step_timeout = {timeout:g} s; "
                                      "its process was killed")
             return
         deadline = time.monotonic() + self.setup_timeout
-        while not self._conn.poll(max(0.0, min(_POLL_S, deadline - time.monotonic()))):
+        while not self._ready(max(0.0, min(_POLL_S, deadline - time.monotonic()))):
             if time.monotonic() >= deadline:
                 self._kill()
                 raise ComponentError(f"{what}: no answer within setup_timeout = "
@@ -354,6 +345,10 @@ class ProcessComponent(Component):
             if op in ("setup", "init_outputs", "end_initialization") and pending_interrupt() is not None:
                 self._kill()
                 raise ComponentError(f"{what}: interrupted; its process was killed")
+
+    def _ready(self, timeout: float | None) -> bool:
+        """The child's answer is there within ``timeout`` s (None: no limit)."""
+        return self._end.ready(timeout) if self._end is not None else self._conn.poll(timeout)
 
     def _died(self) -> str:
         try:
@@ -379,6 +374,18 @@ class ProcessComponent(Component):
             self._remove_tmp()
 
 
+def _ask_to_terminate(conn: Connection, end: ParentEnd | None) -> None:
+    """Ask the child to terminate its component; wait for its answer up to TERMINATE_TIMEOUT_S."""
+    if end is None:
+        conn.send(("terminate", None, ()))
+        if conn.poll(TERMINATE_TIMEOUT_S):
+            conn.recv()
+    else:
+        end.send("terminate", (), {})
+        if end.ready(TERMINATE_TIMEOUT_S) and not end.receive({}):
+            conn.recv()
+
+
 def _kill_group(pgid: int) -> None:
     """SIGKILL to the process group the child leads (``start_new_session``): processes the FMU
     started must not outlive the run."""
@@ -401,16 +408,19 @@ def _die_with_parent() -> None:
 
 
 def main(argv: list[str]) -> None:
-    """The child: ``python -m cosim.master.isolation FD`` (FD: its end of the socket pair)."""
+    """The child: ``python -m cosim.master.isolation FD [MEMFD WAKE ANSWER]`` (FD: its end of the
+    socket pair; the shared block and pipes of ``cosim.master.isolation_channel``, its layout sent
+    after the component)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
     apply_limits()  # memory_limit_mib, cpu_limit_s
     conn = Connection(int(argv[1]))
     try:
         comp = conn.recv()
+        end = ChildEnd(conn, [int(a) for a in argv[2:5]], conn.recv()) if len(argv) > 2 else None
     except (EOFError, OSError):
         return
-    _serve(conn, comp)
+    serve(conn, comp, end)
 
 
 if __name__ == "__main__":
