@@ -2,8 +2,8 @@
 controller that stays in the parent (``may_ride = False``) the FMU's child is stepped through
 shared memory, one byte each way, with the rows of the in-process run; values that are not
 floats still arrive (as pickled messages), an error in the child's step names the component,
-the time and the reason as in process, a hung step is killed at ``step_timeout``, and nothing is
-left in /dev/shm."""
+the time and the reason as in process, a crash says how the child died, a hung step is killed
+at ``step_timeout``, and nothing is left in /dev/shm."""
 from __future__ import annotations
 
 import os
@@ -18,7 +18,7 @@ from cosim.fmi import FMUComponent
 from cosim.master.execution import Execution
 from cosim.master.isolation import ProcessComponent
 from cosim.master.observers import Recorder
-from tests.helpers.faulty_fmus import HANG, NAN, faulty_or_skip
+from tests.helpers.faulty_fmus import EXIT, HANG, NAN, SEGFAULT, faulty_or_skip
 
 
 class Staying(PythonComponent):
@@ -139,6 +139,14 @@ def test_an_error_in_the_childs_step_names_the_component_time_and_reason(faulty_
     assert where in iso.reason and iso.component == "plant"
     np.testing.assert_array_equal(rows_iso, rows_ref)
     assert proxy.channel == "shared memory" and proxy.round_trips["shared"] >= 2
+
+
+@pytest.mark.parametrize("fault, how", [(SEGFAULT, "segmentation fault (SIGSEGV)"),
+                                        (EXIT, "exited with status 3")])
+def test_a_child_dying_in_its_step_is_named_with_how(faulty_fmu, fault, how):
+    err, rows, proxy = faulty_loop(faulty_fmu, {"fault": fault, "fault_time": 1.0}, True)
+    assert (err.component, err.time, err.reason) == ("plant", 1.0, f"step at t = 1 s: its process died: {how}")
+    assert len(rows) == 10 and proxy.round_trips["shared"] >= 10
 
 
 def test_a_hung_step_is_killed_at_step_timeout_and_nothing_is_left(faulty_fmu):
