@@ -4,6 +4,7 @@ controller from the same start and seed with the same measurements.
 
     python benchmarks/adaptation.py [--quick] [--plants KEY ...] [--controllers NAME ...]
         [--jobs 2] [--stop S] [--record DIR] [--update] [--out DIR] [--set KEY=VALUE ...]
+        [--family gymnasium|dm_control] [--dm-control DIR]
 
 Cases, weights and mismatches: ``adaptation_cases`` (its docstring says which gymnasium models
 fit a regulation task and why the others do not).  Every controller's reduced model comes from
@@ -48,6 +49,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -63,6 +65,8 @@ READS_RATES = ("neural", "neural_off")
 NMPC_BASE = {"prediction_window": 1.0, "terminal_weight": "lqr",
              "solver": "sqp", "max_iter": 15, "fallback": "lqr"}
 RECORD = Path(__file__).resolve().parent / "records" / "adaptation"
+#: the default record of each family of models (``adaptation_cases.FAMILIES``)
+RECORDS = {"gymnasium": RECORD, "dm_control": RECORD.with_name("adaptation_unseen")}
 
 
 def ctrl_range(key: str) -> tuple[list[float], list[float]]:
@@ -230,25 +234,34 @@ def ratios(rows: list[dict]) -> dict:
 
 def summary(quotient: dict) -> dict:
     """Issue 24's Done-when counts over the cases: nmpc_adaptive <= 0.8 x best non-learning,
-    <= 1.02 x nmpc (learning off), neural <= neural_off and <= lqr; a failed run meets
-    nothing, and one that holds where the other failed meets it.  ``perfect_model_le_0.8_best``:
-    the cases where a perfectly learnt linear model (lqr_true or nmpc_true) reaches 0.8 x best,
-    the most that the 0.8 count can be (when those yardsticks were run)."""
+    <= 1.02 x nmpc (learning off), neural <= neural_off and <= lqr, and the line for a model
+    nobody showed (the dm_control family): nmpc_adaptive <= 0.95 x best, neural <= 0.95 x
+    neural_off; a failed run meets nothing, and one that holds where the other failed meets
+    it.  ``perfect_model_le_<b>_best``: the cases where a perfectly learnt linear model
+    (lqr_true or nmpc_true) reaches b x best, the most that the count at b can be (when those
+    yardsticks were run)."""
     def count(label, bound):
         num, den = label.split("/")
         return sum(1 for q in quotient.values()
                    if (q.get(label) is not None and q[label] <= bound)
                    or (num in q["held"] and (q["best_non_learning"] if den == "best" else den)
                        not in q["held"]))      # held where the other lost or failed
+
+    def perfect(bound):
+        return sum(1 for q in quotient.values()
+                   if min((v for v in (q.get("lqr_true/best"), q.get("nmpc_true/best"))
+                           if v is not None), default=9.0) <= bound
+                   or (q["best_non_learning"] is None
+                       and {"lqr_true", "nmpc_true"} & set(q["held"])))
     return {"cases": len(quotient),
             "adaptive_le_0.8_best": count("nmpc_adaptive/best", 0.8),
             "adaptive_le_1.02_off": count("nmpc_adaptive/nmpc", 1.02),
             "neural_le_off": count("neural/neural_off", 1.0),
             "neural_le_lqr": count("neural/lqr", 1.0),
-            "perfect_model_le_0.8_best": sum(
-                1 for q in quotient.values()
-                if min((v for v in (q.get("lqr_true/best"), q.get("nmpc_true/best"))
-                        if v is not None), default=9.0) <= 0.8)}
+            "perfect_model_le_0.8_best": perfect(0.8),
+            "adaptive_le_0.95_best": count("nmpc_adaptive/best", 0.95),
+            "neural_le_0.95_off": count("neural/neural_off", 0.95),
+            "perfect_model_le_0.95_best": perfect(0.95)}
 
 
 def cell(r: dict | None) -> str:
@@ -288,12 +301,18 @@ def parse(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="CI size: inverted_pendulum, nominal "
                     "and all mismatches, 1.5 s")
-    ap.add_argument("--plants", nargs="+", choices=sorted(ac.PLANTS), default=None)
+    ap.add_argument("--plants", nargs="+", choices=sorted(ac.ALL_PLANTS), default=None)
+    ap.add_argument("--family", choices=sorted(ac.FAMILIES), default="gymnasium",
+                    help="the models: gymnasium's (default) or the dm_control suite's "
+                    f"(unseen; their folder in ${ac.DM_CONTROL_ENV} or --dm-control)")
+    ap.add_argument("--dm-control", default=None, metavar="DIR", help="folder of the dm_control "
+                    "suite's MJCF files (dm_control/suite of an unzipped dm-control wheel)")
     ap.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS))
     ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (processes)")
     ap.add_argument("--stop", type=float, default=None, help="simulated time, s (default per model)")
     ap.add_argument("--record", default=None, help=f"folder for table.md and runs.json "
-                    f"(default {RECORD.relative_to(RECORD.parents[2])}; with --quick: none)")
+                    f"(default {RECORD.relative_to(RECORD.parents[2])}, dm_control: "
+                    "adaptation_unseen; with --quick: none)")
     ap.add_argument("--out", default=None, help="folder for the runs' results (default: temporary)")
     ap.add_argument("--update", action="store_true", help="keep the record's runs of the "
                     "(case, controller) pairs not run now (e.g. --controllers nmpc_do --update)")
@@ -350,9 +369,18 @@ def main(argv=None) -> dict:
     args = parse(argv)
     stop = args.stop or (1.5 if args.quick else None)
     neural_set = settings_given(args.set)
-    rows = run_all(ac.cases(args.quick, args.plants), args.controllers, stop, args.jobs, args.out,
-                   neural_set)
-    record = args.record or (None if args.quick else str(RECORD))
+    if args.dm_control:
+        os.environ[ac.DM_CONTROL_ENV] = str(Path(args.dm_control).resolve())
+    cases = ac.cases(args.quick, args.plants, args.family)
+    try:
+        for key in dict.fromkeys(c.plant.key for c in cases):
+            ac.asset(key)
+    except FileNotFoundError as exc:
+        print(f"adaptation: skipped: {exc}")
+        return {"skipped": str(exc)}
+    rows = run_all(cases, args.controllers, stop, args.jobs, args.out, neural_set)
+    family = cases[0].plant.family if cases else args.family
+    record = args.record or (None if args.quick else str(RECORDS[family]))
     if record and args.update:
         rows = merged(rows, Path(record))
     kinds = [k for k in CONTROLLERS if any(r["controller"] == k for r in rows)]

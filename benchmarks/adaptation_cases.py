@@ -40,6 +40,20 @@ joint, ``all`` the four at once.  The double pendulum's values are half the sing
 pendulum's rule: at the full rule the nominal LQR loses it from the smallest start (springs,
 or damping and friction together), so no case would compare controllers that hold.  The values
 below are absolute (the file's damping plus the extra).
+
+A separate family, ``dm_control`` (``DM_CONTROL``; ``benchmarks/adaptation.py --family
+dm_control``), dry-runs issue 24's line on a model nobody here has seen on three MJCF files of
+the dm_control suite (``dm_control/suite/{cartpole,acrobot,pendulum}.xml``, with their
+``./common/*.xml`` includes), read from the folder named by ``COSIM_DM_CONTROL_SUITE`` (or
+``--dm-control DIR``; not bundled: ``pip download dm-control --no-deps`` and unzip the wheel).
+Upright balance of each (q = 0 is upright in all three files): the cart-pole (ctrl +-1, gear
+10), the acrobot (elbow motor only, ctrl +-1, gear 2) and the single pendulum (ctrl +-1 N m,
+semi-implicit Euler at the file's 0.02 s).  Weights by the same Bryson rule (slider 0.5 m,
+angles 0.1 rad, rates 1 m/s, 1 rad/s, u the ctrlrange); mismatches ``mass`` (+50 %), ``gear``
+(-30 %), ``spring`` (about 30 % of each hinge's gravity stiffness m g l at upright, 7.5 % for
+the acrobot's, a cart spring of about 1 rad/s; at 15 % the nominal LQR loses the acrobot with
+springs alone from the smallest start), ``damping`` (extra viscous damping, no dry
+friction) and ``all``; starts ``small`` (the nominal LQR holds every mismatch) and ``medium``.
 """
 from __future__ import annotations
 
@@ -53,6 +67,15 @@ SPRINGS = {
     "inverted_double_pendulum": {"slider.stiffness": 10.0, "hinge.stiffness": 5.5,
                                  "hinge2.stiffness": 1.85},
     "reacher": {"joint0.stiffness": 40.0, "joint1.stiffness": 40.0},  # ~10 % of the LQR's
+    # dm_control: m g l at upright 0.49 (cart-pole's pole), 14.7 and 4.9 (acrobot), 4.9 (pendulum)
+    "dmc_cartpole": {"slider.stiffness": 1.1, "hinge_1.stiffness": 0.15},
+    "dmc_acrobot": {"shoulder.stiffness": 1.1, "elbow.stiffness": 0.37},
+    "dmc_pendulum": {"hinge.stiffness": 1.5},
+}
+DAMPING = {   # dm_control: extra viscous damping, absolute (the file's plus the extra)
+    "dmc_cartpole": {"slider.damping": 1.0, "hinge_1.damping": 0.02},
+    "dmc_acrobot": {"shoulder.damping": 0.25, "elbow.damping": 0.25},
+    "dmc_pendulum": {"hinge.damping": 0.3},
 }
 FRICTION = {   # extra damping (added to the file's) and Coulomb friction
     "inverted_pendulum": {"slider.damping": 11.0, "hinge.damping": 2.0,
@@ -63,7 +86,12 @@ FRICTION = {   # extra damping (added to the file's) and Coulomb friction
     "reacher": {"joint0.damping": 11.0, "joint1.damping": 11.0, "joint0.frictionloss": 10.0,
                 "joint1.frictionloss": 10.0},
 }
-MISMATCHES = ("nominal", "mass", "gear", "spring", "friction", "all")
+MISMATCHES = ("nominal", "mass", "gear", "spring", "friction", "damping", "all")
+#: the parts of mismatch ``all``, per family (``damping`` is the dm_control family's)
+PARTS = {"gymnasium": ("mass", "gear", "spring", "friction"),
+         "dm_control": ("mass", "gear", "spring", "damping")}
+#: environment variable naming the folder of the dm_control suite's MJCF files
+DM_CONTROL_ENV = "COSIM_DM_CONTROL_SUITE"
 
 
 @dataclass(frozen=True)
@@ -89,8 +117,13 @@ class Plant:
     lost_angles: tuple[str, ...] = ()
     lost_at: float = 1.0
     lost_final: float = 0.2
-    mismatches: tuple[str, ...] = MISMATCHES
+    mismatches: tuple[str, ...] = ("nominal", *PARTS["gymnasium"], "all")
     sweep_starts: tuple[str, ...] | None = None   # None: every start but the default
+    source: str = ""          # dm_control family: the suite's file; "" for gymnasium
+
+    @property
+    def family(self) -> str:
+        return "dm_control" if self.source else "gymnasium"
 
     @property
     def states(self) -> list[str]:
@@ -125,6 +158,41 @@ PLANTS = {
                 "large": {"joint0.q_0": 2.5, "joint1.q_0": -2.5}},
         mismatches=("nominal", "mass", "gear", "all"), sweep_starts=("large",)),
 }
+_DMC = {"mismatches": ("nominal", *PARTS["dm_control"], "all"), "default_start": "small"}
+#: the dm_control family (module docstring): models nobody here tuned, run by ``--family``
+DM_CONTROL = {
+    "dmc_cartpole": Plant(
+        "dmc_cartpole", ("slider", "hinge_1"), step=0.02, stop=3.0,
+        q=(4.0, 100.0, 1.0, 1.0), r=(1.0,), source="cartpole.xml",
+        starts={"small": {"hinge_1.q_0": 0.1}, "medium": {"hinge_1.q_0": 0.25}},
+        lost_angles=("hinge_1",), **_DMC),
+    "dmc_acrobot": Plant(
+        "dmc_acrobot", ("shoulder", "elbow"), step=0.02, stop=3.0,
+        q=(100.0, 100.0, 1.0, 1.0), r=(1.0,), source="acrobot.xml",
+        starts={"small": {"shoulder.q_0": 0.003}, "medium": {"shoulder.q_0": 0.005}},
+        lost_angles=("shoulder", "elbow"), **_DMC),
+    "dmc_pendulum": Plant(
+        "dmc_pendulum", ("hinge",), step=0.02, stop=2.0,
+        q=(100.0, 1.0), r=(1.0,), source="pendulum.xml",
+        starts={"small": {"hinge.q_0": 0.05}, "medium": {"hinge.q_0": 0.1}},
+        lost_angles=("hinge",), **_DMC),
+}
+FAMILIES = {"gymnasium": PLANTS, "dm_control": DM_CONTROL}
+#: every model of every family, by key
+ALL_PLANTS = {**PLANTS, **DM_CONTROL}
+
+
+def dm_control_asset(name: str) -> Path:
+    """The dm_control suite's file ``name`` from the folder in ``$COSIM_DM_CONTROL_SUITE``;
+    FileNotFoundError (one line, how to get it) when it is not there."""
+    folder = os.environ.get(DM_CONTROL_ENV, "")
+    path = Path(folder) / name
+    if not folder or not path.is_file():
+        raise FileNotFoundError(
+            f"dm_control suite file {name} not found (set {DM_CONTROL_ENV} or --dm-control to "
+            "the folder dm_control/suite of an unzipped dm-control wheel: pip download "
+            "dm-control==1.0.50 --no-deps)")
+    return path
 
 
 #: bodies of a gymnasium file left out of the benchmark's copy (see the module docstring)
@@ -138,6 +206,8 @@ def asset(key: str) -> Path:
     import tempfile
     import xml.etree.ElementTree as ET
 
+    if key in DM_CONTROL:
+        return dm_control_asset(DM_CONTROL[key].source)
     import gymnasium
 
     path = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / f"{key}.xml"
@@ -183,7 +253,7 @@ def mismatch(key: str, kind: str) -> dict[str, float]:
         raise ValueError(f"unknown mismatch '{kind}' (one of {', '.join(MISMATCHES)})")
     if kind == "all":
         out: dict[str, float] = {}
-        for part in MISMATCHES[1:-1]:
+        for part in PARTS[ALL_PLANTS[key].family]:
             out.update(mismatch(key, part))
         return out
     values = file_values(key)
@@ -197,6 +267,8 @@ def mismatch(key: str, kind: str) -> dict[str, float]:
         return dict(SPRINGS[key])
     if kind == "friction":
         return dict(FRICTION[key])
+    if kind == "damping":
+        return dict(DAMPING[key])
     return {}
 
 
@@ -213,17 +285,18 @@ class Case:
         return f"{self.plant.key}/{self.mismatch}/{self.start}"
 
 
-def cases(quick: bool = False, plants=None) -> list[Case]:
-    """The benchmark's cases: per model its mismatches from the default start, then the other
-    starts (small to large, up to where the LQR loses the pendulum) with all mismatches at once
-    (``quick``: inverted_pendulum, nominal and all, default start).  Reacher runs fewer (its
-    springs and friction alone change little next to its 200 N m motors)."""
+def cases(quick: bool = False, plants=None, family: str = "gymnasium") -> list[Case]:
+    """The benchmark's cases: per model (``plants``, default every model of ``family``) its
+    mismatches from the default start, then the other starts (small to large, up to where the
+    LQR loses the pendulum) with all mismatches at once (``quick``: inverted_pendulum, nominal
+    and all, default start).  Reacher runs fewer (its springs and friction alone change little
+    next to its 200 N m motors)."""
     if quick:
         p = PLANTS["inverted_pendulum"]
         return [Case(p, "nominal", p.default_start), Case(p, "all", p.default_start)]
     out = []
-    for key in plants or PLANTS:
-        p = PLANTS[key]
+    for key in plants or FAMILIES[family]:
+        p = ALL_PLANTS[key]
         out += [Case(p, m, p.default_start) for m in p.mismatches]
         sweep = p.sweep_starts or [s for s in p.starts if s != p.default_start]
         out += [Case(p, "all", s) for s in sweep]

@@ -14,7 +14,8 @@ Variables (named after the model's own names; unnamed elements get ``joint3``, `
 - outputs (all evaluated at the communication point by ``mj_forward``): ``<joint>.q`` (m or rad;
   quaternion elements for ball/free joints), ``<joint>.qd`` (m/s or rad/s),
   ``der_<joint>.qd`` (``data.qacc``, m/s^2 or rad/s^2, with the inputs of the step just taken),
-  ``<sensor>`` (``data.sensordata``), ``time`` (s, MuJoCo's clock);
+  ``<sensor>`` (``data.sensordata``; ``<sensor>.sensor`` where another element's variable has
+  the sensor's name, e.g. an actuator of the same name), ``time`` (s, MuJoCo's clock);
 - fixed parameters: ``timestep`` (physics step, s; default the model's), ``integrator``
   (``Euler``, ``RK4``, ``implicit``, ``implicitfast``; default the model's), ``substeps``
   (physics steps per communication step, 0 = h / timestep; either way h must be an integer
@@ -24,7 +25,9 @@ Variables (named after the model's own names; unnamed elements get ``joint3``, `
 - tunable parameters, written into the ``MjModel`` when set: ``<body>.mass`` (kg; the body's
   inertia is scaled with it), ``<joint>.stiffness`` (N/m or N m/rad), ``<joint>.damping`` (N s/m
   or N m s/rad), ``<joint>.armature`` (kg or kg m^2), ``<joint>.frictionloss`` (N or N m) --
-  per-dof fields apply to every dof of the joint -- and ``<actuator>.gear`` (first gear element);
+  per-dof fields apply to every dof of the joint; mass and armature also refresh ``dof_M0``, the
+  mass matrix MuJoCo precomputes for a body with slide joints only and no children -- and
+  ``<actuator>.gear`` (first gear element);
   their setters are module functions (``tunable_parameters``), which
   ``cosim.models.mujoco_linearization`` also applies to the MjModel of a reduced model.
 
@@ -36,6 +39,7 @@ return fmi2Error.
 """
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -95,6 +99,7 @@ def layout(model, joint_forces=()) -> dict:
            "actuators": element_names(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu, "actuator"),
            # body 0 is the world: it has no mass to set
            "bodies": element_names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody, "body")[1:]}
+    out["sensors"] = _sensors_apart(out)
     seen: dict[str, str] = {}
     for var, what in variable_names(out):
         if var in seen:
@@ -102,6 +107,15 @@ def layout(model, joint_forces=()) -> dict:
                              f"{what}): rename one in the MJCF")
         seen[var] = what
     return out
+
+
+def _sensors_apart(lay: dict) -> list[tuple[str, slice]]:
+    """The layout's sensors, a sensor whose variable would be another element's (MuJoCo names
+    each kind of element apart: dm_control's finger has an actuator and a sensor 'proximal')
+    renamed ``<sensor>.sensor``."""
+    taken = {var for var, _ in variable_names({**lay, "sensors": []})}
+    return [(f"{name}.sensor" if taken.intersection(columns(name, sl.stop - sl.start)) else name, sl)
+            for name, sl in lay["sensors"]]
 
 
 def variable_names(lay: dict) -> list[tuple[str, str]]:
@@ -304,8 +318,25 @@ def joint_parameters(model, name: str, ds: slice, j: int) -> dict:
     out = {}
     for field, (array, per) in JOINT_FIELDS.items():
         index = slice(ds.start, ds.stop) if per == "dof" else j
-        out[f"{name}.{field}"] = (*_joint_field(getattr(model, array), index), None)
+        get, put = _joint_field(getattr(model, array), index)
+        out[f"{name}.{field}"] = (get, _refreshing(model, put) if field == "armature" else put,
+                                  None)
     return out
+
+
+def _refreshing(model, put):
+    """``put`` followed by a refresh of ``dof_M0``: MuJoCo computes it from the masses and the
+    armature when it compiles a model, and for the dofs of a 'simple' body (slide joints only,
+    no child bodies: a point mass, a block on a rail) ``mj_step`` takes the mass matrix from it,
+    not from ``body_mass``.  Only that field is recomputed (``mj_setConst`` on a copy), so every
+    other field stays as set, as for any other body."""
+    def put_and_refresh(value):
+        put(value)
+        if np.any(model.dof_simplenum):
+            scratch = copy.deepcopy(model)
+            mujoco.mj_setConst(scratch, mujoco.MjData(scratch))
+            model.dof_M0[:] = scratch.dof_M0
+    return put_and_refresh
 
 
 def mass_parameters(model, bodies) -> dict:
@@ -320,7 +351,8 @@ def mass_parameters(model, bodies) -> dict:
             scale = value / mass0[b] if mass0[b] > 0 else 1.0
             model.body_inertia[b] = inertia0[b] * scale
 
-        out[f"{name}.mass"] = (lambda b=b: float(model.body_mass[b]), set_mass,
+        out[f"{name}.mass"] = (lambda b=b: float(model.body_mass[b]),
+                               _refreshing(model, set_mass),
                                "body mass, kg (inertia scaled with it)")
     return out
 

@@ -37,14 +37,22 @@ def _load(path: Path):
 
 
 def _included(path: Path, root: Path) -> list[Path]:
-    """Files pulled in by ``<include file=...>`` (recursively; paths relative to ``root``)."""
+    """Files pulled in by ``<include file=...>``, recursively, found where MuJoCo finds them: the
+    path relative to the model's folder ``root`` if that file exists, else relative to the
+    folder of the file that includes it (a nested include such as ``parts/a.xml`` including
+    ``b.xml`` next to it)."""
     try:
         tree = ET.parse(path)
     except ET.ParseError as exc:
         raise InputError(f"{path.name}: invalid XML: {exc}") from None
     found = []
     for node in tree.iter("include"):
-        child = (root / node.get("file", "")).resolve()
+        name = node.get("file", "")
+        child = next((c.resolve() for c in (root / name, path.parent / name) if c.is_file()),
+                     None)
+        if child is None:
+            raise InputError(f"{path.name}: the included file {name} is neither in {root} nor "
+                             f"next to {path.name}")
         found += [child, *_included(child, root)]
     return found
 

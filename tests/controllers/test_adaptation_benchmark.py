@@ -54,14 +54,15 @@ def mujoco_model(key: str, params: dict):
     return m
 
 
-def one_step_map(key: str, h: float, eps: float = 1e-6):
+def one_step_map(key: str, h: float, eps: float = 1e-6, params: dict | None = None):
     """(Ad, Bd) of the controlled states over one step h of mj_step, by central differences;
-    states ordered as the benchmark's (``<joint>.q`` then ``<joint>.qd``)."""
+    states ordered as the benchmark's (``<joint>.q`` then ``<joint>.qd``); ``params``: FMU-named
+    parameters written into the model first (``mujoco_model``)."""
     import mujoco
 
-    m = mujoco_model(key, {})
+    m = mujoco_model(key, params or {})
     d = mujoco.MjData(m)
-    p = ac.PLANTS[key]
+    p = ac.ALL_PLANTS[key]
     jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in p.joints]
     qi = [int(m.jnt_qposadr[j]) for j in jids]
     vi = [int(m.jnt_dofadr[j]) for j in jids]

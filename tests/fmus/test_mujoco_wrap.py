@@ -151,7 +151,10 @@ def test_fmpy_equals_direct_mj_step(arm_xml, arm_fmu):
 
 def test_parameters_by_name_change_the_model(arm_xml, arm_fmu):
     """Mass, damping, stiffness, armature and gear set through the FMU = the same fields set in
-    MuJoCo directly (mass scales the inertia)."""
+    MuJoCo directly (mass scales the inertia), MuJoCo's constants then recomputed: the slider
+    is a 'simple' body, whose mass matrix mj_step takes from ``dof_M0`` (without mj_setConst
+    the rail's armature would not act; the FMU refreshes that field only, the other constants
+    mj_setConst recomputes move the trajectory by < 5e-12)."""
     def edit(m):
         m.body_mass[2] *= 1.5
         m.body_inertia[2] *= 1.5
@@ -159,6 +162,7 @@ def test_parameters_by_name_change_the_model(arm_xml, arm_fmu):
         m.jnt_stiffness[1] = 2.0
         m.dof_armature[5] = 0.1
         m.actuator_gear[0, 0] = 3.0
+        mujoco.mj_setConst(m, mujoco.MjData(m))
     params = {**START, "forearm.mass": None, "elbow.damping": 0.3, "elbow.stiffness": 2.0,
               "rail.armature": 0.1, "tau_shoulder.gear": 3.0}
     m = mujoco.MjModel.from_xml_path(str(arm_xml))
@@ -168,7 +172,7 @@ def test_parameters_by_name_change_the_model(arm_xml, arm_fmu):
     s.s.terminate()
     ref = reference(arm_xml, edit)
     assert np.max(np.abs(ref - reference(arm_xml))) > 1e-3  # the edit matters
-    np.testing.assert_allclose(rows, ref, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(rows, ref, rtol=1e-11, atol=1e-11)
 
 
 def test_state_rollback(arm_fmu):
