@@ -27,12 +27,13 @@ from cosim.models.reduced import ReducedModel
 
 
 def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
-        dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        dt: float | None = None, sampled=None) -> tuple[np.ndarray, np.ndarray]:
     """The one LQR routine of the project: gain K (nu x nx) and Riccati solution S (nx x nx).
 
     A (nx x nx), B (nx x nu): xdot = A x + B u; Q (nx x nx) >= 0, R (nu x nu) > 0 (full
     matrices).  dt None: continuous problem (the integral of x'Qx + u'Ru); dt > 0 (s): discrete
-    problem of the zero-order-hold discretisation (the sum).  Solved by scipy's Riccati solvers
+    problem of the zero-order-hold discretisation (the sum), or of ``sampled`` = (Ad, Bd), the
+    plant's own discrete map over dt where the model has one.  Solved by scipy's Riccati solvers
     and K = R^-1 B'S (discrete: (B'SB + R)^-1 B'SA), what python-control's ``lqr`` / ``dlqr``
     compute without slycot (importing python-control costs about a second: it imports
     matplotlib).  ValueError for an unstabilisable pair or a bad dt.
@@ -46,7 +47,7 @@ def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         else:
             if not dt > 0:
                 raise ValueError(f"LQR: sample time must be > 0, got {dt}")
-            Ad, Bd = zoh_discretize(A, B, float(dt))
+            Ad, Bd = zoh_discretize(A, B, float(dt)) if sampled is None else sampled
             S = solve_discrete_are(Ad, Bd, Q, R)
             K = np.linalg.solve(Bd.T @ S @ Bd + R, Bd.T @ S @ Ad)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -69,7 +70,9 @@ def lqr_design(model, q, r, x_ref=None, u_ref=None, w_ref=None,
     linearised there (the cost-to-go of the linear loop from dx is dx' S dx).
 
     q, r: diagonals of Q (nx values) and R (nu values), or full matrices (nx x nx, nu x nu).
-    dt: None -> continuous LQR; a sample time in s -> discrete LQR of the ZOH discretisation.
+    dt: None -> continuous LQR; a sample time in s -> discrete LQR of the ZOH discretisation, or
+    of the plant's own map over dt where the model has one (``LinearModel.sampled``: a wrapped
+    MuJoCo FMU's steps, ``cosim.models.mujoco_linearization``).
     ValueError for wrong lengths, negative weights or an unstabilisable pair.
     """
     x_ref = np.zeros(model.nx) if x_ref is None else np.asarray(x_ref, float).reshape(-1)
@@ -83,8 +86,10 @@ def lqr_design(model, q, r, x_ref=None, u_ref=None, w_ref=None,
             np.min(np.linalg.eigvalsh(0.5 * (R + R.T))) <= 0:
         raise ValueError("LQR: q must be >= 0 and r > 0")
     A, B = linearization(model, x_ref, u_ref, w_ref)
+    own = getattr(model.params, "sampled", None)
+    sampled = own(float(dt)) if dt is not None and dt > 0 and callable(own) else None
     try:
-        return lqr(A, B, Q, R, dt)
+        return lqr(A, B, Q, R, dt, sampled)
     except ValueError as exc:
         raise ValueError(f"LQR for model '{model.name}' failed: {exc}") from exc
 

@@ -9,6 +9,7 @@ and neural controllers use and the reference model the defect network augments.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -34,6 +35,9 @@ class LinearModel:
     u0: np.ndarray
     method: str
     info: dict = field(default_factory=dict)
+    #: dt (s) -> (Ad, Bd), the plant's own discrete map over a sample time, where the derivation
+    #: has one (a wrapped MuJoCo FMU: ``cosim.models.mujoco_linearization``), else None
+    sampled: Callable[[float], tuple[np.ndarray, np.ndarray] | None] | None = None
 
     def __post_init__(self):
         nx, nu = len(self.state_names), len(self.input_names)

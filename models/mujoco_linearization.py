@@ -18,6 +18,15 @@ relative for smooth dynamics; tests/models/test_fmu_reduced_model.py measures th
 textbook closed form (largest error 3e-13 of the largest entry) and the double pendulum off
 upright against the analytic ``cosim.models.pendulum`` (A 1e-10, B 7e-10).
 
+Sampled map (``LinearModel.sampled``, what the discrete LQR designs on): for a sample time dt
+that is an integer multiple n of the physics step (``timestep`` and ``integrator`` of the model
+file or of ``parameters``; ``substeps`` as the FMU reads it), the Jacobians of the FMU's own step
+-- n ``mj_step`` with the inputs held -- by the same central differences.  This is the plant's
+discrete map exactly as it runs (semi-implicit Euler at a coarse step included), where the
+zero-order hold of the continuous model is only its limit for small steps; the gain then equals
+a discrete LQR designed on MuJoCo's ``mjd_transitionFD`` (tests/controllers/
+test_adaptation_unseen.py).  Other sample times: None (the ZOH of the continuous model).
+
 States: every ``<joint>.q`` and ``<joint>.qd`` of the model's slide and hinge joints, each once,
 in any order; inputs: actuators (``data.ctrl``) and joint-force inputs ``<joint>.qfrc``.
 Models with ball or free joints or actuator activation states are not supported (InputError).
@@ -28,7 +37,9 @@ from __future__ import annotations
 
 import json
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -124,4 +135,66 @@ def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> 
 
     A, B = central_differences(rates, x0, u0, STEP)
     return LinearModel(states, inputs, A, B, rates(x0, u0), x0, u0,
-                       "MuJoCo mj_forward, central differences", {"step": STEP})
+                       "MuJoCo mj_forward, central differences", {"step": STEP},
+                       sampled=SampledMap(str(path), tuple(states), tuple(inputs),
+                                          tuple(parameters.items()), tuple(x0), tuple(u0)))
+
+
+def _options(model, parameters: dict) -> tuple[float, int]:
+    """(physics step in s, substeps: 0 = dt / step) of the FMU as ``parameters`` set them; the
+    model's ``opt.timestep`` and ``opt.integrator`` are set from them here."""
+    from cosim.fmus.mujoco_slave import INTEGRATORS  # lazy: pulls mujoco, pythonfmu
+
+    if "integrator" in parameters:
+        name = str(parameters["integrator"])
+        if name not in INTEGRATORS:
+            raise InputError(f"model = 'fmu': integrator must be one of {', '.join(INTEGRATORS)}, "
+                             f"got '{name}'")
+        model.opt.integrator = INTEGRATORS[name]
+    step = float(parameters.get("timestep", model.opt.timestep))
+    if not step > 0:
+        raise InputError(f"model = 'fmu': timestep must be > 0, got {step}")
+    model.opt.timestep = step
+    return step, int(parameters.get("substeps", 0))
+
+
+@dataclass(frozen=True)
+class SampledMap:
+    """dt (s) -> (Ad, Bd), the Jacobians of the wrapped FMU's own step over dt -- n ``mj_step``
+    from (x0, u0) with the inputs held -- or None when dt is not n physics steps (module
+    docstring).  Holds the FMU's path and the model's settings, not MuJoCo objects, so a
+    controller that carries it pickles (the isolation child, a sweep's worker)."""
+
+    path: str
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    parameters: tuple[tuple[str, Any], ...]
+    x0: tuple[float, ...]
+    u0: tuple[float, ...]
+
+    def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        import mujoco
+
+        model, lay = load_wrapped(Path(self.path))
+        parameters = dict(self.parameters)
+        _apply(model, lay, parameters)
+        step, substeps = _options(model, parameters)
+        n = substeps if substeps > 0 else round(dt / step)
+        if n < 1 or abs(n * step - dt) > 1e-9 * dt:
+            return None
+        smap, umap = _state_map(model, lay), _input_map(lay)
+        qi = [(k, smap[s]) for k, s in enumerate(self.states)]
+        data = mujoco.MjData(model)
+
+        def after(x, u):
+            mujoco.mj_resetData(model, data)
+            for k, (kind, i) in qi:
+                (data.qpos if kind == "q" else data.qvel)[i] = x[k]
+            for k, name in enumerate(self.inputs):
+                kind, i = umap[name]
+                (data.ctrl if kind == "ctrl" else data.qfrc_applied)[i] = u[k]
+            for _ in range(n):
+                mujoco.mj_step(model, data)
+            return np.array([data.qpos[i] if kind == "q" else data.qvel[i] for _, (kind, i) in qi])
+
+        return central_differences(after, np.array(self.x0), np.array(self.u0), STEP)

@@ -200,8 +200,10 @@ def test_neural_control_learns_on_a_gymnasium_model(tmp_path):
     joint springs the model lacks, medium start, the benchmark's 2 s), default learning
     settings: neural control costs <= 0.95 x its learning-off twin, which is the benchmark's
     discrete LQR (benchmarks/records/adaptation: 0.689).  With both learning rates 0 it is its
-    twin (ratio 1.0) and the test fails (checked once by hand)."""
+    twin (ratio 1.0) and the test fails (checked once by hand).  The twin's reference is the
+    discrete LQR of the zero-order hold of the continuous model, the LQR's the FMU's own RK4
+    step map: the same cost to 1e-6."""
     J = _costs("inverted_double_pendulum/spring/medium", ("lqr", "neural", "neural_off"),
                tmp_path)
-    assert J["neural_off"] == pytest.approx(J["lqr"], rel=1e-9)
+    assert J["neural_off"] == pytest.approx(J["lqr"], rel=1e-5)
     assert J["neural"] <= 0.95 * J["neural_off"], J

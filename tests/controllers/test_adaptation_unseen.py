@@ -49,11 +49,10 @@ def reference_map(key: str, h: float, params: dict):
 @pytest.mark.parametrize("key", KEYS)
 def test_project_lqr_equals_an_independent_discrete_lqr(fmus, key, kind, tmp_path):
     """Within 3 % (issue 24): the gain in norm, and the cost of the project's gain on the
-    plant's own one-step map from the case's start against the optimum there.  The RK4 files
-    match entry by entry to 2e-7; on the pendulum (semi-implicit Euler at 0.02 s, the control
-    step) the angle-rate gain differs by 5.4 % (4.4 % on the true plant), the gain's norm by
-    0.9 % and the cost by 0.13 % (0.07 %): the ZOH of the continuous model is not the Euler
-    step."""
+    plant's own one-step map from the case's start against the optimum there; and entry by
+    entry.  The project designs on the FMU's own step map (``LinearModel.sampled``); on the
+    ZOH of the continuous model, as before, the pendulum (semi-implicit Euler at 0.02 s, the
+    control step) had its angle-rate gain 5.4 % off (4.4 % on the true plant)."""
     p = ac.DM_CONTROL[key]
     case = ac.Case(p, "all", p.default_start)
     truth = ac.mismatch(key, "all") if kind == "lqr_true" else {}
@@ -70,5 +69,4 @@ def test_project_lqr_equals_an_independent_discrete_lqr(fmus, key, kind, tmp_pat
     P = solve_discrete_lyapunov(closed.T, Q + K.T @ R @ K)         # cost-to-go of the gain K
     x0 = np.array([case.plant.starts[case.start].get(f"{s}_0", 0.0) for s in p.states])
     assert x0 @ P @ x0 <= 1.03 * (x0 @ S @ x0), (x0 @ P @ x0, x0 @ S @ x0)
-    if key != "dmc_pendulum":
-        np.testing.assert_allclose(K, K_ref, rtol=1e-5, atol=1e-6 * np.abs(K_ref).max())
+    np.testing.assert_allclose(K, K_ref, rtol=1e-5, atol=1e-6 * np.abs(K_ref).max())
