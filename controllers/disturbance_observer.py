@@ -22,6 +22,7 @@ avoided.  Continuous and ZOH-discrete steady states coincide (I - Ad = -A Phi, B
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.linalg import null_space, solve_discrete_are
@@ -166,6 +167,8 @@ class ObserverDesign:
     measured_states: tuple = ()      # names of the rows of C
     state_names: tuple = ()          # the model's states
     x_ref: np.ndarray | None = None  # the linearisation point (nx), for absolute estimates
+    #: dt -> (Ad, Bu) or None: the plant's own discrete map of x and u (``LinearModel.sampled``)
+    sampled: Any = None
 
 
 class DisturbanceObserver:
@@ -189,6 +192,9 @@ class DisturbanceObserver:
         d, nx, nd = self.design, self.nx, self.nd
         Ad, G = zoh_discretize(d.A, np.hstack([d.B, d.Bd, d.f0[:, None]]), float(dt))
         nu = d.B.shape[1]
+        own = d.sampled(float(dt)) if callable(d.sampled) else None
+        if own is not None:  # x and u by the plant's own step map, d and f0 by the ZOH
+            Ad, G[:, :nu] = own
         self.Aa = np.block([[Ad, G[:, nu:nu + nd]], [np.zeros((nd, nx)), np.eye(nd)]])
         self.Ba = np.vstack([G[:, :nu], np.zeros((nd, nu))])
         self.ca = np.concatenate([G[:, -1], np.zeros(nd)])
@@ -307,4 +313,5 @@ def observer_for(model, p, Q, R, x_ref, u_ref, w_ref, where: str,
     r = _variances(p("observer_r"), len(meas), "observer_r", where, True)
     return DisturbanceObserver(ObserverDesign(
         A, B, f0, Bd, C, np.diag(np.concatenate([qx, qd])), np.diag(r), target_map(A, B, Q, R),
-        tuple(dist), tuple(meas), tuple(model.state_names), np.asarray(x_ref, float)))
+        tuple(dist), tuple(meas), tuple(model.state_names), np.asarray(x_ref, float),
+        getattr(model.params, "sampled", None)))

@@ -102,3 +102,17 @@ def test_another_sample_time_designs_on_the_zero_order_hold(pendulum_fmu):
     np.testing.assert_allclose(ctrl.K, dlqr(*zoh_discretize(lin.A, lin.B, 0.03)), rtol=1e-9)
     again = pickle.loads(pickle.dumps(lqr(pendulum_fmu, 0.02)))
     np.testing.assert_allclose(again.K, dlqr(*mujoco_map(1)), rtol=1e-6)
+
+
+def test_the_disturbance_observer_predicts_with_the_same_map(pendulum_fmu):
+    """``disturbance_observer = true``: the observer's prediction of x and u over the sample is
+    MuJoCo's map too (the disturbance's column stays the ZOH of the continuous model)."""
+    mp = {"fmu": str(pendulum_fmu), "states": ["hinge.q", "hinge.qd"], "inputs": ["torque"]}
+    ctrl = LQRController("ctrl", model="fmu", model_parameters=mp, q=[10.0, 1.0], r=[0.1],
+                         discrete=True, dt=0.02, disturbance_observer=True)
+    ctrl.setup(0.0)
+    ctrl.observer.discretize(0.02)
+    Ad, Bd = mujoco_map(1)
+    np.testing.assert_allclose(ctrl.observer.Aa[:2, :2], Ad, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(ctrl.observer.Ba[:2], Bd, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(ctrl.K, dlqr(Ad, Bd), rtol=1e-6)
