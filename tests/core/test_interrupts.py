@@ -196,6 +196,9 @@ SECOND_AFTER_RUN = """
 # raise_signal, not os.kill(getpid()): os.kill may deliver the signal to another thread (numpy's
 # BLAS threads), whose handler can run after the next line under load (seen: "no exit" printed)
 import signal, sys
+# as a Python started from a shell: a child inherits an ignored SIGINT from its parent (seen once
+# on CI, "no exit" printed: the test process had SIGINT ignored then; which test did it, not found)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from cosim.core.interrupts import catch_interrupts, ending_after_interrupt
 with ending_after_interrupt():
     if sys.argv[1] == "interrupted":
