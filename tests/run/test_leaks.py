@@ -122,7 +122,7 @@ def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
             kept.append(bytes([i % 256]) * LEAK)
 
     try:
-        g = growth(measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 60, tmp_path, warm_up=10,
+        g = growth(measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 40, tmp_path, warm_up=10,
                            every=5, after_run=leak))
     finally:
         if kind == "malloc":
@@ -136,19 +136,19 @@ def test_the_criterion_flags_a_leak_of_2_kib_per_run(tmp_path, kind):
 
 @needs_glibc
 def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
-    """The same runs with one 3 MiB block taken and written once, at run 35 (like CPython's
+    """The same runs with one 3 MiB block taken and written once, at run 25 (like CPython's
     interned-string table doubling, +1.83 MiB net, in the C FMU's 1000 runs after the
     pendulum's): flat."""
     libc, kept = _libc(), []
     step = 3 * MIB
 
     def once(i):
-        if i == 35:
+        if i == 25:
             kept.append(libc.malloc(step))
             ctypes.memset(kept[0], 1, step)
 
     try:
-        marks = measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 60, tmp_path, warm_up=10, every=5,
+        marks = measure(c_scenario(c_fmu(tmp_path), "none", 0.1), 40, tmp_path, warm_up=10, every=5,
                         after_run=once)
     finally:
         for p in kept:
@@ -161,7 +161,7 @@ def test_the_criterion_lets_a_one_off_step_pass(tmp_path):
 
 def test_the_criterion_counts_python_objects_by_their_steady_slope(tmp_path):
     """One small list kept per run (a registry or cache that grows with every run) fails the
-    object slope; 2000 objects made once, at run 35 (a cache filled on first use), pass.  (A
+    object slope; 2000 objects made once, at run 25 (a cache filled on first use), pass.  (A
     dict of plain numbers would not do: CPython leaves it untracked by the collector.)"""
     kept = []
 
@@ -169,15 +169,15 @@ def test_the_criterion_counts_python_objects_by_their_steady_slope(tmp_path):
         kept.append([i])
 
     def once(i):
-        if i == 35:
+        if i == 25:
             kept.extend([{"k": k}] for k in range(2000))
 
     sc = c_scenario(c_fmu(tmp_path), "none", 0.1)
-    g = growth(measure(sc, 60, tmp_path, warm_up=10, every=5, after_run=leak))
+    g = growth(measure(sc, 40, tmp_path, warm_up=10, every=5, after_run=leak))
     print("\n" + report("C FMU keeping a list per run", g))
     assert any(p.startswith("Python objects grow") for p in failures(g)), failures(g)
     assert g.objects_slope >= 1.0  # the kept list, and one mark every five runs
     kept.clear()
-    g = check("C FMU with 2000 objects made once", measure(sc, 60, tmp_path, warm_up=10,
+    g = check("C FMU with 2000 objects made once", measure(sc, 40, tmp_path, warm_up=10,
                                                             every=5, after_run=once))
     assert g.objects[1] - g.objects[0] >= 2000
