@@ -16,6 +16,10 @@ project's defaults, the same on every plant (never tuned per case).  Controllers
 - ``nmpc``: NMPC, learning off (prediction window 1 s, grid 0.02 s = the control step, LQR
   terminal weight, sqpmethod with at most 15 iterations, LQR fallback);
 - ``nmpc_do``: the same with ``disturbance_observer = true``;
+- ``lqr_do_input``, ``nmpc_do_input``: the same two with the observer's other classic
+  disturbance model, one input disturbance per actuator (``disturbance_states`` = the
+  actuators: matched, nd = nu) instead of the default constant on each joint rate; more robust
+  on under-actuated chains and with friction, sometimes worse (springs);
 - ``nmpc_adaptive``: the same NMPC with the defect network on (``adaptive = true``,
   ``defect_states`` the joint-rate states, other learning settings default);
 - ``neural``: neural control with its defaults and the defect network on (``adaptive = true``);
@@ -37,7 +41,8 @@ which its training needs.
 Per case the regulation cost (``[metrics] regulation_cost``, the integral of x'Qx + u'Ru over
 the run, weights in ``adaptation_cases``), failures (``lost``: a pendulum angle beyond the
 case's bound; ``error``: the simulation stopped; ``solver_failures`` of the NMPC) and the ratio
-``nmpc_adaptive`` / best non-learning (best of lqr, lqr_do, nmpc, nmpc_do that did not fail).
+``nmpc_adaptive`` / best non-learning (best of lqr, lqr_do, nmpc, nmpc_do, lqr_do_input,
+nmpc_do_input that did not fail).
 A controller whose settings do not exist in this checkout (e.g. ``disturbance_observer``
 before it is merged) is reported ``unavailable``.  Prints one line per run, a table per case,
 and, last, one JSON object (machine, cases, runs); ``--record DIR`` writes ``table.md`` and
@@ -58,9 +63,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import adaptation_cases as ac  # noqa: E402
 
-CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "nmpc_adaptive", "neural", "neural_off",
-               "lqr_true", "nmpc_true")
-NON_LEARNING = ("lqr", "lqr_do", "nmpc", "nmpc_do")
+CONTROLLERS = ("lqr", "lqr_do", "nmpc", "nmpc_do", "lqr_do_input", "nmpc_do_input",
+               "nmpc_adaptive", "neural", "neural_off", "lqr_true", "nmpc_true")
+NON_LEARNING = ("lqr", "lqr_do", "nmpc", "nmpc_do", "lqr_do_input", "nmpc_do_input")
 READS_RATES = ("neural", "neural_off")
 NMPC_BASE = {"prediction_window": 1.0, "terminal_weight": "lqr",
              "solver": "sqp", "max_iter": 15, "fallback": "lqr"}
@@ -103,6 +108,10 @@ def controller(kind: str, plant: ac.Plant, fmu: Path, truth: dict | None = None,
         "lqr_do": ("lqr", {"discrete": True, "disturbance_observer": True}),
         "nmpc": ("nmpc", dict(NMPC_BASE)),
         "nmpc_do": ("nmpc", {**NMPC_BASE, "disturbance_observer": True}),
+        "lqr_do_input": ("lqr", {"discrete": True, "disturbance_observer": True,
+                                 "disturbance_states": actuators(plant.key)}),
+        "nmpc_do_input": ("nmpc", {**NMPC_BASE, "disturbance_observer": True,
+                                   "disturbance_states": actuators(plant.key)}),
         "nmpc_adaptive": ("nmpc", {**NMPC_BASE, "adaptive": True, "defect_states": rate_states}),
         "neural": ("neural", {"adaptive": True}),
         "neural_off": ("neural", {"adaptive": True, "learning_rate": 0.0,

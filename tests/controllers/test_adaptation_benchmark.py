@@ -185,13 +185,14 @@ def _costs(case: str, kinds, tmp_path, stop=None, **ctrl) -> dict:
 def test_adaptive_nmpc_beats_every_non_learning_controller_on_a_gymnasium_model(tmp_path):
     """Issue 24's claim on a plant nobody tuned (gymnasium's InvertedDoublePendulum, every
     mismatch, small start; 1 s of the benchmark's 2 s), default learning settings: the adaptive
-    NMPC costs <= 0.8 x the best of the LQR, the LQR + observer and its learning-off twin,
-    every controller reading the same measurements (the states; the NMPC learns from their
-    one-step prediction errors): measured 0.128 against nmpc's 0.254, lqr 0.297, lqr_do 1.118.
-    With ``adaptive = false`` it is its twin (0.254, ratio 1.0) and the test fails (checked)."""
-    J = _costs("inverted_double_pendulum/all/small", ("lqr", "lqr_do", "nmpc", "nmpc_adaptive"),
-               tmp_path, stop=1.0)
-    best = min(J["lqr"], J["lqr_do"], J["nmpc"])
+    NMPC costs <= 0.8 x the best of the LQR, the LQR + observer (both disturbance models), the
+    NMPC + input-disturbance observer and its learning-off twin, every controller reading the
+    same measurements (the states; the NMPC learns from their one-step prediction errors):
+    measured 0.128 against nmpc's 0.254, lqr 0.297, lqr_do 1.118.  With ``adaptive = false``
+    it is its twin (0.254, ratio 1.0) and the test fails (checked)."""
+    kinds = ("lqr", "lqr_do", "lqr_do_input", "nmpc", "nmpc_do_input", "nmpc_adaptive")
+    J = _costs("inverted_double_pendulum/all/small", kinds, tmp_path, stop=1.0)
+    best = min(J[k] for k in kinds[:-1])
     assert J["nmpc_adaptive"] <= 0.8 * best, J
 
 
