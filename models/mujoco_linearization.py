@@ -106,6 +106,17 @@ def _apply(model, lay, parameters: dict) -> dict[str, float]:
     return starts
 
 
+def _place(data, qi, umap, inputs, x, u) -> None:
+    """Write the state x (``qi``: (index in x, ("q", qpos index) or ("qd", dof index))) and the
+    inputs u (named ``inputs``, ``umap``: name -> ("ctrl", actuator) or ("qfrc", dof)) into
+    ``data``."""
+    for k, (kind, i) in qi:
+        (data.qpos if kind == "q" else data.qvel)[i] = x[k]
+    for k, name in enumerate(inputs):
+        kind, i = umap[name]
+        (data.ctrl if kind == "ctrl" else data.qfrc_applied)[i] = u[k]
+
+
 def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> LinearModel:
     """A, B, f0 of the wrapped MuJoCo model at the operating point (module docstring)."""
     import mujoco
@@ -125,11 +136,7 @@ def linearize(path: Path, md, states, inputs, parameters: dict, about: dict) -> 
     qi = [(k, smap[s]) for k, s in enumerate(states)]
 
     def rates(x, u):
-        for k, (kind, i) in qi:
-            (data.qpos if kind == "q" else data.qvel)[i] = x[k]
-        for k, name in enumerate(inputs):
-            kind, i = umap[name]
-            (data.ctrl if kind == "ctrl" else data.qfrc_applied)[i] = u[k]
+        _place(data, qi, umap, inputs, x, u)
         mujoco.mj_forward(model, data)
         return np.array([data.qvel[i] if kind == "q" else data.qacc[i] for _, (kind, i) in qi])
 
@@ -188,11 +195,7 @@ class SampledMap:
 
         def after(x, u):
             mujoco.mj_resetData(model, data)
-            for k, (kind, i) in qi:
-                (data.qpos if kind == "q" else data.qvel)[i] = x[k]
-            for k, name in enumerate(self.inputs):
-                kind, i = umap[name]
-                (data.ctrl if kind == "ctrl" else data.qfrc_applied)[i] = u[k]
+            _place(data, qi, umap, self.inputs, x, u)
             for _ in range(n):
                 mujoco.mj_step(model, data)
             return np.array([data.qpos[i] if kind == "q" else data.qvel[i] for _, (kind, i) in qi])

@@ -94,15 +94,17 @@ def _unchanged(values: dict, names: set[str], sent: list | None) -> bool:
     return len(values) == len(names) if not sent else _others(values, names) == sent
 
 
-def create_block(layout: Layout, folder: str) -> tuple[mmap.mmap, int]:
-    """The parent's block and its file descriptor (for the child; the caller closes it)."""
+def create_block(size: int, folder: str, name: str) -> tuple[mmap.mmap, int]:
+    """A shared block of ``size`` bytes mapped in the parent and its file descriptor (for the
+    child; the caller closes it): a memfd named ``name``, or where there is none the file
+    ``folder/name``, removed with the child's temporary folder."""
     if hasattr(os, "memfd_create"):
-        fd = os.memfd_create("cosim-channel")
-    else:  # removed with the child's temporary folder
-        fd = os.open(os.path.join(folder, "channel"), os.O_RDWR | os.O_CREAT, 0o600)
+        fd = os.memfd_create(name)
+    else:
+        fd = os.open(os.path.join(folder, name), os.O_RDWR | os.O_CREAT, 0o600)
     try:
-        os.ftruncate(fd, layout.size)
-        return mmap.mmap(fd, layout.size), fd
+        os.ftruncate(fd, size)
+        return mmap.mmap(fd, size), fd
     except OSError:
         os.close(fd)
         raise
@@ -126,7 +128,7 @@ class ParentEnd:
         """The parent's end, and the descriptors the child takes (the caller closes them once
         it has started the child): the block, the wake-up pipe's reading end, the answer pipe's
         writing end."""
-        block, memfd = create_block(layout, folder)
+        block, memfd = create_block(layout.size, folder, "cosim-channel")
         (wake_r, wake_w), (answer_r, answer_w) = os.pipe(), os.pipe()
         return cls(block, layout, wake_w, answer_r), (memfd, wake_r, answer_w)
 

@@ -21,7 +21,6 @@ flag the child reads at the next row.
 """
 from __future__ import annotations
 
-import mmap
 import os
 import socket
 import subprocess
@@ -40,6 +39,7 @@ from cosim.master.isolation import (
     _kill_group,
     describe_exit,
 )
+from cosim.master.isolation_channel import create_block
 from cosim.master.isolation_riders import can_ride, child_paths, take_back
 from cosim.master.observers import Progress, Recorder, Timing, _Layout
 
@@ -123,12 +123,8 @@ class GroupRun:
 
     def _start(self) -> None:
         size = (_HEADER + ROWS * self.width) * 8
-        fd = os.memfd_create("cosim-rows") if hasattr(os, "memfd_create") else None
         self._tmp = scratch_dir("child-group")   # swept by the next run if we are killed
-        if fd is None:
-            fd = os.open(os.path.join(self._tmp, "rows"), os.O_RDWR | os.O_CREAT, 0o600)
-        os.ftruncate(fd, size)
-        self._map = mmap.mmap(fd, size)
+        self._map, fd = create_block(size, self._tmp, "cosim-rows")
         self.header = np.frombuffer(self._map, dtype=np.int64, count=_HEADER)
         self.data = np.frombuffer(self._map, dtype=np.float64, offset=_HEADER * 8).reshape(ROWS, -1)
         ours, theirs = socket.socketpair()
